@@ -1,0 +1,35 @@
+# SPDX-License-Identifier: MIT
+# Every examples/*.cpp and examples/paper/*.cpp is a program; no CMake edit needed for a new one.
+# examples/paper/x.cpp builds bin/paper/x. A file whose first line contains
+# "gridshield: needs-hdf5" is built only where the HDF5 component is available.
+function(gridshield_add_program src outdir prefix)
+  get_filename_component(stem ${src} NAME_WE)
+  file(STRINGS ${src} first LIMIT_COUNT 1)
+  set(name ${prefix}${stem})
+  if(first MATCHES "gridshield: needs-hdf5")
+    if(NOT TARGET gridshield::hdf5)
+      message(STATUS "gridshield: skipping ${stem} (needs HDF5)")
+      return()
+    endif()
+    set(extra gridshield::hdf5)
+  endif()
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE gridshield::gridshield ${extra})
+  find_package(Threads REQUIRED)
+  target_link_libraries(${name} PRIVATE Threads::Threads)
+  target_compile_options(${name} PRIVATE ${GRIDSHIELD_FAST_FLAGS} ${GRIDSHIELD_WARNINGS})
+  target_compile_definitions(${name} PRIVATE NDEBUG
+    GRIDSHIELD_MODELS_DIR="${GRIDSHIELD_MODELS_DIR}"
+    GRIDSHIELD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  set_target_properties(${name} PROPERTIES OUTPUT_NAME ${stem}
+                        RUNTIME_OUTPUT_DIRECTORY ${outdir})
+endfunction()
+
+file(GLOB GRIDSHIELD_EXAMPLE_SRCS CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
+foreach(src IN LISTS GRIDSHIELD_EXAMPLE_SRCS)
+  gridshield_add_program(${src} ${PROJECT_BINARY_DIR}/bin "")
+endforeach()
+file(GLOB GRIDSHIELD_PAPER_SRCS CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/paper/*.cpp")
+foreach(src IN LISTS GRIDSHIELD_PAPER_SRCS)
+  gridshield_add_program(${src} ${PROJECT_BINARY_DIR}/bin/paper paper_)
+endforeach()
