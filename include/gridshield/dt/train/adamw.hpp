@@ -1,0 +1,89 @@
+// SPDX-License-Identifier: MIT
+// AdamW with PyTorch's semantics and gradient clipping by global norm, over the flat layout.
+#pragma once
+
+#include <cmath>
+#include <vector>
+
+#include "gridshield/core/types.hpp"
+#include "gridshield/dt/train/params.hpp"
+
+namespace gridshield::dt::train {
+
+/// @brief torch.optim.AdamW hyper-parameters (SPEC §5 defaults: lr 3e-4, weight decay 0.01).
+struct AdamWConfig {
+  double lr = 3e-4;
+  double beta1 = 0.9;
+  double beta2 = 0.999;
+  double eps = 1e-8;
+  double weight_decay = 0.01;  ///< applied only to slots with TensorSlot::decay (Linear weights)
+};
+
+/// @brief AdamW state: first and second moments in the parameter layout, and the step count.
+///
+/// One step, per element (torch.optim.AdamW, amsgrad off, maximize off):
+///   p ← p·(1 − lr·wd)                       (decoupled decay, decayed slots only)
+///   m ← β1·m + (1 − β1)·g,  v ← β2·v + (1 − β2)·g²
+///   p ← p − (lr / (1 − β1ᵗ)) · m / (√v / √(1 − β2ᵗ) + eps)
+template <class S>
+class AdamW {
+ public:
+  AdamW() = default;
+  AdamW(const ParamLayout& layout, AdamWConfig cfg)
+      : layout_(&layout), cfg_(cfg), m_(layout.size(), S(0)), v_(layout.size(), S(0)) {}
+
+  /// Applies one update to params from grads (both layout.size()). @note allocation-free.
+  void step(S* params, const S* grads, double lr) noexcept {
+    ++t_;
+    const double bc1 = 1.0 - std::pow(cfg_.beta1, static_cast<double>(t_));
+    const double bc2 = 1.0 - std::pow(cfg_.beta2, static_cast<double>(t_));
+    const S step_size = static_cast<S>(lr / bc1);
+    const S bc2_sqrt = static_cast<S>(std::sqrt(bc2));
+    const S b1 = static_cast<S>(cfg_.beta1), b2 = static_cast<S>(cfg_.beta2);
+    const S eps = static_cast<S>(cfg_.eps);
+    for (const auto& slot : layout_->slots()) {
+      const S decay = slot.decay ? static_cast<S>(1.0 - lr * cfg_.weight_decay) : S(1);
+      S* p = params + slot.offset;
+      const S* g = grads + slot.offset;
+      S* m = m_.data() + slot.offset;
+      S* v = v_.data() + slot.offset;
+      for (Index i = 0; i < slot.numel; ++i) {
+        p[i] *= decay;
+        m[i] = b1 * m[i] + (S(1) - b1) * g[i];
+        v[i] = b2 * v[i] + (S(1) - b2) * g[i] * g[i];
+        p[i] -= step_size * m[i] / (std::sqrt(v[i]) / bc2_sqrt + eps);
+      }
+    }
+  }
+  void step(S* params, const S* grads) noexcept { step(params, grads, cfg_.lr); }
+
+  long steps() const noexcept { return t_; }
+  const AdamWConfig& config() const noexcept { return cfg_; }
+  const std::vector<S>& m() const noexcept { return m_; }
+  const std::vector<S>& v() const noexcept { return v_; }
+
+ private:
+  const ParamLayout* layout_ = nullptr;
+  AdamWConfig cfg_;
+  std::vector<S> m_, v_;
+  long t_ = 0;
+};
+
+/// @brief torch.nn.utils.clip_grad_norm_: scales g by min(1, max_norm / (‖g‖₂ + 1e-6)).
+/// @return the global norm before clipping. max_norm ≤ 0 disables clipping (norm still returned).
+template <class S>
+double clip_grad_norm(S* g, Index n, double max_norm) noexcept {
+  double s = 0;
+  for (Index i = 0; i < n; ++i) s += static_cast<double>(g[i]) * static_cast<double>(g[i]);
+  const double norm = std::sqrt(s);
+  if (max_norm > 0) {
+    const double coef = max_norm / (norm + 1e-6);
+    if (coef < 1.0) {
+      const S c = static_cast<S>(coef);
+      for (Index i = 0; i < n; ++i) g[i] *= c;
+    }
+  }
+  return norm;
+}
+
+}  // namespace gridshield::dt::train

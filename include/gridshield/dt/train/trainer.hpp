@@ -1,0 +1,145 @@
+// SPDX-License-Identifier: MIT
+// dt::train::Trainer: one optimiser step = threaded forward/backward, clipping, AdamW.
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+#include <thread>
+#include <vector>
+
+#include "gridshield/core/error.hpp"
+#include "gridshield/dt/train/adamw.hpp"
+#include "gridshield/dt/train/model.hpp"
+#include "gridshield/dt/train/params.hpp"
+
+namespace gridshield::dt::train {
+
+/// @brief Training hyper-parameters (SPEC §5 defaults).
+struct TrainerConfig {
+  AdamWConfig adamw;          ///< lr 3e-4, weight decay 0.01 on Linear weights
+  double dropout = 0.1;       ///< all four GPT-2 dropout sites
+  /// λ_ramp of the loss: weight of mean(Δâ²), the predicted normalised delta (ops/loss.hpp).
+  double lambda_ramp = 0.01;
+  double grad_clip = 0.25;    ///< max global L2 norm (the reference DT's 0.25); ≤ 0 = off
+  long warmup_steps = 0;      ///< linear LR warm-up: lr·min(1, (t+1)/warmup); 0 = none
+  std::uint64_t seed = 0;     ///< dropout masks (weights are initialised by the caller)
+  int threads = 1;            ///< the batch is split into this many contiguous parts
+};
+
+/// @brief Owns parameters, gradients, AdamW moments and per-thread activations.
+///
+/// Determinism: dropout masks depend only on (seed, step, site, global sequence index), so
+/// they do not depend on the thread count; each thread accumulates its part of the batch in
+/// its own gradient buffer and the buffers are added in thread order 1, 2, … into buffer 0.
+/// A given thread count therefore reproduces bit for bit; different counts differ only by
+/// float summation order.
+template <class S>
+class Trainer {
+ public:
+  Trainer(const NetDims& dims, TrainerConfig cfg, Index batch_capacity, std::vector<S> params)
+      : dims_(dims), cfg_(cfg), layout_(dims), params_(std::move(params)) {
+    if (static_cast<Index>(params_.size()) != layout_.size())
+      throw ConfigError("dt::train::Trainer: got " + std::to_string(params_.size()) +
+                        " parameters, layout needs " + std::to_string(layout_.size()));
+    if (cfg_.threads < 1) throw ConfigError("dt::train::Trainer: threads must be >= 1");
+    if (!(cfg_.dropout >= 0.0 && cfg_.dropout < 1.0))
+      throw ConfigError("dt::train::Trainer: dropout must be in [0, 1)");
+    if (batch_capacity < 1) throw ConfigError("dt::train::Trainer: batch capacity must be >= 1");
+    capacity_ = batch_capacity;
+    const Index per = (batch_capacity + cfg_.threads - 1) / cfg_.threads;
+    for (int t = 0; t < cfg_.threads; ++t) {
+      acts_.emplace_back(dims_, per, cfg_.dropout > 0);
+      grads_.emplace_back(layout_.size(), S(0));
+    }
+    opt_ = AdamW<S>(layout_, cfg_.adamw);
+  }
+
+  // Trainer holds a pointer to its own layout inside opt_: not copyable or movable.
+  Trainer(const Trainer&) = delete;
+  Trainer& operator=(const Trainer&) = delete;
+
+  /// @brief Forward + backward of one batch into grads() (zeroed first), without updating.
+  /// @param train true: dropout on (masks of optimiser step steps()); false: evaluation mode.
+  LossParts compute_gradients(const BatchView<S>& batch, bool train = true) {
+    return run(batch, train, true);
+  }
+
+  /// @brief Loss of a batch with dropout off and no gradient (validation).
+  LossParts evaluate(const BatchView<S>& batch) { return run(batch, false, false); }
+
+  /// @brief One optimiser step on `batch`: gradients, global-norm clipping, AdamW.
+  /// @return the loss of the batch before the update.
+  LossParts step(const BatchView<S>& batch) {
+    const LossParts l = run(batch, true, true);
+    grad_norm_ = clip_grad_norm(grads_[0].data(), layout_.size(), cfg_.grad_clip);
+    double lr = cfg_.adamw.lr;
+    if (cfg_.warmup_steps > 0)
+      lr *= std::min(1.0, static_cast<double>(opt_.steps() + 1) /
+                              static_cast<double>(cfg_.warmup_steps));
+    opt_.step(params_.data(), grads_[0].data(), lr);
+    return l;
+  }
+
+  const NetDims& dims() const noexcept { return dims_; }
+  const TrainerConfig& config() const noexcept { return cfg_; }
+  const ParamLayout& layout() const noexcept { return layout_; }
+  const std::vector<S>& params() const noexcept { return params_; }
+  std::vector<S>& params_mut() noexcept { return params_; }
+  /// Gradient of the last compute_gradients/step (after clipping, for step).
+  const std::vector<S>& grads() const noexcept { return grads_[0]; }
+  double last_grad_norm() const noexcept { return grad_norm_; }
+  long steps() const noexcept { return opt_.steps(); }
+  const AdamW<S>& optimiser() const noexcept { return opt_; }
+
+ private:
+  LossParts run(const BatchView<S>& batch, bool train, bool backward) {
+    if (batch.count < 1 || batch.count > capacity_)
+      throw ConfigError("dt::train::Trainer: batch of " + std::to_string(batch.count) +
+                        " windows, capacity " + std::to_string(capacity_));
+    const Index count = batch.count * dims_.context * dims_.act_dim;
+    const int nt = std::min<Index>(cfg_.threads, batch.count);
+    std::vector<LossParts> parts(static_cast<std::size_t>(nt));
+    auto work = [&](int t) {
+      const Index b0 = batch.count * t / nt, b1 = batch.count * (t + 1) / nt;
+      const auto sub = batch.slice(b0, b1 - b0, dims_);
+      DropoutCtx ctx;
+      ctx.p = train ? cfg_.dropout : 0.0;
+      ctx.seed = cfg_.seed;
+      ctx.step = static_cast<std::uint64_t>(opt_.steps());
+      ctx.first_sequence = b0;
+      const auto w = bind_tensors<const S>(layout_, dims_, params_.data());
+      parts[t] = train_forward(dims_, w, acts_[t], sub, ctx, count, cfg_.lambda_ramp);
+      if (backward) {
+        std::fill(grads_[t].begin(), grads_[t].end(), S(0));
+        auto g = bind_tensors<S>(layout_, dims_, grads_[t].data());
+        train_backward(dims_, w, acts_[t], sub, g, count, cfg_.lambda_ramp);
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int t = 1; t < nt; ++t) pool.emplace_back(work, t);
+    work(0);
+    for (auto& th : pool) th.join();
+    if (backward)
+      for (int t = 1; t < nt; ++t)  // fixed reduction order: deterministic for a thread count
+        for (Index i = 0; i < layout_.size(); ++i) grads_[0][i] += grads_[t][i];
+    LossParts sum;
+    for (const auto& p : parts) {
+      sum.mse += p.mse;
+      sum.ramp += p.ramp;
+      sum.total += p.total;
+    }
+    return sum;
+  }
+
+  NetDims dims_;
+  TrainerConfig cfg_;
+  ParamLayout layout_;
+  std::vector<S> params_;
+  Index capacity_ = 0;
+  std::vector<Activations<S>> acts_;
+  std::vector<std::vector<S>> grads_;
+  AdamW<S> opt_;
+  double grad_norm_ = 0;
+};
+
+}  // namespace gridshield::dt::train
