@@ -57,6 +57,18 @@ struct Config {
       bad("d_model", "must be a positive multiple of n_head (" + std::to_string(n_head) + ")");
     if (context < 1) bad("context", "must be >= 1");
     if (max_timestep < 1) bad("max_timestep", "must be >= 1");
+    // Upper bounds keep parameter_count() free of signed overflow (largest total about
+    // 2^46) and stop a malformed file from asking for absurd buffers; every real model is
+    // far below them.
+    auto at_most = [&](const char* f, Index v, Index max) {
+      if (v > max) bad(f, "is " + std::to_string(v) + ", above the limit " + std::to_string(max));
+    };
+    at_most("state_dim", state_dim, Index{1} << 20);
+    at_most("act_dim", act_dim, Index{1} << 20);
+    at_most("n_layer", n_layer, Index{1} << 10);
+    at_most("d_model", d_model, Index{1} << 16);
+    at_most("context", context, Index{1} << 16);
+    at_most("max_timestep", max_timestep, Index{1} << 24);
     if (!(layernorm_eps > 0.0) || !std::isfinite(layernorm_eps))
       bad("layernorm_eps", "must be finite and > 0");
     if (!(rtg_scale > 0.0) || !std::isfinite(rtg_scale)) bad("rtg_scale", "must be finite and > 0");

@@ -12,6 +12,7 @@
 // `repack()` before the next dt::forward (checked by GRIDSHIELD_ASSERT).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <map>
@@ -186,6 +187,19 @@ class Weights {
   /// As load(), from an already validated file image.
   static Weights from_file(const io::SafetensorsFile& f) {
     const Config cfg = Config::from_json(f.metadata("config"), f.path());
+    // The parameters are allocated from the config before any tensor is read: refuse a
+    // config that the file's data cannot possibly fill, so a few corrupt header bytes cannot
+    // make the loader allocate gigabytes.
+    // (The end of the last tensor bounds the data section from below; a missing tensor is
+    // left to the per-tensor check, which names it.)
+    std::uint64_t have_bytes = 0;
+    for (const auto& n : f.names()) have_bytes = std::max<std::uint64_t>(have_bytes, f.info(n).end);
+    const auto need_bytes = static_cast<std::uint64_t>(cfg.parameter_count()) * sizeof(float);
+    if (have_bytes < need_bytes)
+      throw LoadError(f.path() + ": config needs " + std::to_string(cfg.parameter_count()) +
+                      " F32 parameters (" + std::to_string(need_bytes) +
+                      " bytes), but the file's tensor data is only " + std::to_string(have_bytes) +
+                      " bytes (config does not match the tensors, or the file is truncated)");
     Weights w(cfg);
     for (const auto& e : w.layout_.entries) {
       std::span<float> dst(w.params_.data() + e.offset, e.size());
