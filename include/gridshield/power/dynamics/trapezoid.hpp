@@ -1,0 +1,224 @@
+// SPDX-License-Identifier: MIT
+// Implicit trapezoidal integration of the power-system DAE with a "very dishonest" Newton.
+//
+// Each step solves, for (x1, y1),
+//     x1 - x0 - h/2 (f(x1, y1) + f(x0, y0)) = 0,     g(x1, y1) = 0,
+// by Newton with a Jacobian kept across iterations and steps: it is refreshed only when a
+// step needs more than `max_iter_before_refresh` iterations, when a step fails to converge, when
+// h changes, or after an event (topology or parameter version changed). The Newton matrix
+//     [ I - h/2 F_x   -h/2 F_y ]
+//     [     g_x          g_y   ]
+// is block-diagonal over units in F_x (unit blocks <= 16 states, numerical derivatives), F_y
+// couples a unit to its bus voltage, and g_y = Y_red; it is solved through the Schur
+// complement onto y, S = Y_red - h/2 N_x A^{-1} F_y (dense, 2 n_genbus). All matrices live in
+// this object: step() allocates nothing.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "gridshield/power/dynamics/dae.hpp"
+
+namespace gridshield::power::dynamics {
+
+/// Outcome of one integration step.
+enum class TrapStatus : std::uint8_t { ok = 0, not_converged };
+
+/// Newton options of the trapezoidal solver.
+struct TrapOptions {
+  double tol = 1e-9;                ///< max |update| of x and y at convergence
+  int max_iter = 12;                ///< iterations before giving up (then refresh + retry)
+  int max_iter_before_refresh = 4;  ///< a step that needs more refreshes the Jacobian
+};
+
+/// Counters for tests and benchmarks.
+struct TrapStats {
+  long steps = 0;
+  long iterations = 0;
+  long refreshes = 0;
+  long failures = 0;
+};
+
+/// @brief Trapezoidal DAE solver bound to one DaeSystem.
+class TrapezoidSolver {
+ public:
+  using Options = TrapOptions;
+
+  TrapezoidSolver() = default;
+  explicit TrapezoidSolver(DaeSystem& sys, TrapOptions opt = TrapOptions{}) : sys_(&sys), opt_(opt) {
+    const Index nx = sys.n_states(), ng = sys.n_gen_bus(), nu = sys.n_units();
+    f0_ = VecX::Zero(nx);
+    f1_ = VecX::Zero(nx);
+    rx_ = VecX::Zero(nx);
+    z_ = VecX::Zero(nx);
+    x1_ = VecX::Zero(nx);
+    y1_ = VecX::Zero(2 * ng);
+    rg_ = VecX::Zero(2 * ng);
+    rhs_ = VecX::Zero(2 * ng);
+    dy_ = VecX::Zero(2 * ng);
+    inj_ = DaeSystem::VecC::Zero(ng);
+    s_ = MatX::Zero(2 * ng, 2 * ng);
+    slu_ = Eigen::PartialPivLU<MatX>(2 * ng);
+    ablk_.resize(static_cast<std::size_t>(nu));
+    alu_.resize(static_cast<std::size_t>(nu));
+    fy_.resize(static_cast<std::size_t>(nu));
+    nxb_.resize(static_cast<std::size_t>(nu));
+    m_.resize(static_cast<std::size_t>(nu));
+    for (Index u = 0; u < nu; ++u) {
+      const int n = sys.units()[static_cast<std::size_t>(u)].n;
+      ablk_[static_cast<std::size_t>(u)] = DaeSystem::MatU::Zero(n, n);
+      alu_[static_cast<std::size_t>(u)] = Eigen::PartialPivLU<DaeSystem::MatU>(n);
+      fy_[static_cast<std::size_t>(u)] = DaeSystem::MatU2::Zero(n, 2);
+      nxb_[static_cast<std::size_t>(u)] = DaeSystem::Mat2U::Zero(2, n);
+      m_[static_cast<std::size_t>(u)] = DaeSystem::MatU2::Zero(n, 2);
+    }
+    restart();
+  }
+
+  /// @brief Re-evaluate f at the current point (after an event or a state change); the next
+  /// step starts the trapezoidal rule afresh from (x, y).
+  void restart() noexcept {
+    sys_->eval_f(sys_->x(), sys_->y(), f0_, inj_);
+    valid_ = false;
+  }
+
+  /// @brief Advance by h (s). On failure the state is left at the start of the step.
+  TrapStatus step(double h) noexcept {
+    DaeSystem& s = *sys_;
+    if (!valid_ || h != h_ || topo_ != s.topology_version() || par_ != s.parameter_version()) {
+      h_ = h;
+      refresh(s.x(), s.y());
+    }
+    TrapStatus st = attempt();
+    if (st != TrapStatus::ok) {
+      refresh(s.x(), s.y());  // honest Jacobian at the start point, then retry once
+      st = attempt();
+      if (st != TrapStatus::ok) {
+        ++stats_.failures;
+        return st;
+      }
+    }
+    s.x_mut() = x1_;
+    s.y_mut() = y1_;
+    if (s.clamp_limits(s.x_mut())) {
+      s.eval_f(s.x(), s.y(), f0_, inj_);
+    } else {
+      f0_ = f1_;
+    }
+    ++stats_.steps;
+    return TrapStatus::ok;
+  }
+
+  [[nodiscard]] const TrapStats& stats() const noexcept { return stats_; }
+  /// Derivatives at the current point (valid after a step or restart()).
+  [[nodiscard]] const VecX& f_now() const noexcept { return f0_; }
+
+ private:
+  TrapStatus attempt() noexcept {
+    DaeSystem& s = *sys_;
+    const double hh = 0.5 * h_;
+    x1_ = s.x();
+    y1_ = s.y();
+    // predictor: explicit Euler on x keeps the iteration count low on smooth trajectories
+    x1_.noalias() += h_ * f0_;
+    for (int it = 0; it < opt_.max_iter; ++it) {
+      s.eval_f(x1_, y1_, f1_, inj_);
+      s.eval_g(y1_, inj_, rg_);
+      rx_ = x1_ - s.x();
+      rx_.noalias() -= hh * (f1_ + f0_);
+      // z_u = A_u^{-1} r_x,u ; rhs = -r_g + sum g_x,u z_u
+      rhs_ = -rg_;
+      for (std::size_t u = 0; u < s.units_.size(); ++u) {
+        const Unit& un = s.units_[u];
+        auto zu = z_.segment(un.off, un.n);
+        zu = alu_[u].solve(rx_.segment(un.off, un.n));
+        rhs_.segment<2>(2 * un.gbus).noalias() += nxb_[u] * zu;
+      }
+      dy_ = slu_.solve(rhs_);
+      double dmax = dy_.cwiseAbs().maxCoeff();
+      y1_ += dy_;
+      for (std::size_t u = 0; u < s.units_.size(); ++u) {
+        const Unit& un = s.units_[u];
+        auto dx = z_.segment(un.off, un.n);
+        dx = -dx;
+        dx.noalias() += hh * (m_[u] * dy_.segment<2>(2 * un.gbus));
+      }
+      dmax = std::max(dmax, z_.cwiseAbs().maxCoeff());
+      x1_ += z_;
+      ++stats_.iterations;
+      if (!std::isfinite(dmax)) return TrapStatus::not_converged;
+      if (dmax < opt_.tol) {
+        // f1_ must match the accepted point
+        s.eval_f(x1_, y1_, f1_, inj_);
+        if (it + 1 > opt_.max_iter_before_refresh) valid_ = false;
+        return TrapStatus::ok;
+      }
+    }
+    return TrapStatus::not_converged;
+  }
+
+  /// Numerical unit Jacobians at (x, y), block LUs and the Schur complement.
+  void refresh(const VecX& x, const VecX& y) noexcept {
+    DaeSystem& s = *sys_;
+    const double hh = 0.5 * h_;
+    s_ = s.yred_real_;
+    double fb[kMaxUnitStates], fp[kMaxUnitStates], xp[kMaxUnitStates];
+    for (std::size_t u = 0; u < s.units_.size(); ++u) {
+      const Unit& un = s.units_[u];
+      const int n = un.n;
+      const double* xu = x.data() + un.off;
+      const Complex v = DaeSystem::vg(y, un.gbus);
+      Complex inb, imb, inp, imp;
+      s.unit_eval(un, xu, v, fb, inb, imb);
+      auto& a = ablk_[u];
+      auto& fy = fy_[u];
+      auto& nx = nxb_[u];
+      for (int k = 0; k < n; ++k) xp[k] = xu[k];
+      for (int k = 0; k < n; ++k) {
+        const double d = 1e-7 * std::max(1.0, std::abs(xu[k]));
+        xp[k] = xu[k] + d;
+        s.unit_eval(un, xp, v, fp, inp, imp);
+        xp[k] = xu[k];
+        for (int m = 0; m < n; ++m) a(m, k) = -hh * (fp[m] - fb[m]) / d;
+        nx(0, k) = -(inp.real() - inb.real()) / d;  // g = Yred y - I_N  =>  g_x = -dI_N/dx
+        nx(1, k) = -(inp.imag() - inb.imag()) / d;
+      }
+      for (int k = 0; k < n; ++k) a(k, k) += 1.0;
+      for (int c = 0; c < 2; ++c) {
+        const double d = 1e-7;
+        const Complex vp = c == 0 ? v + Complex(d, 0.0) : v + Complex(0.0, d);
+        s.unit_eval(un, xu, vp, fp, inp, imp);
+        for (int m = 0; m < n; ++m) fy(m, c) = (fp[m] - fb[m]) / d;
+      }
+      alu_[u].compute(a);
+      m_[u] = alu_[u].solve(fy);
+      // Schur complement: S = g_y + (h/2) g_x A^{-1} F_y (a 2x2 block per unit at its bus)
+      s_.block<2, 2>(2 * un.gbus, 2 * un.gbus).noalias() += hh * (nx * m_[u]);
+    }
+    slu_.compute(s_);
+    valid_ = true;
+    topo_ = s.topology_version();
+    par_ = s.parameter_version();
+    ++stats_.refreshes;
+  }
+
+  DaeSystem* sys_ = nullptr;
+  Options opt_;
+  double h_ = 0.0;
+  bool valid_ = false;
+  long topo_ = -1, par_ = -1;
+  VecX f0_, f1_, rx_, z_, x1_, y1_, rg_, rhs_, dy_;
+  DaeSystem::VecC inj_;
+  MatX s_;
+  Eigen::PartialPivLU<MatX> slu_;
+  std::vector<DaeSystem::MatU> ablk_;
+  std::vector<Eigen::PartialPivLU<DaeSystem::MatU>> alu_;
+  std::vector<DaeSystem::MatU2> fy_, m_;
+  std::vector<DaeSystem::Mat2U> nxb_;
+  TrapStats stats_;
+};
+
+}  // namespace gridshield::power::dynamics

@@ -1,0 +1,338 @@
+// SPDX-License-Identifier: MIT
+// PSS/E DYR reader for the dynamic models the plant simulates: GENROU, GENCLS, IEEEX1, TGOV1.
+//
+// A DYR file is a sequence of records `BUS 'MODEL' ID p1 p2 ... /`, free format, a record may
+// span several lines and ends at the first '/'. Parameters follow the PSS/E Model Library
+// order (PSS/E 32/33 "Program Application Guide Vol. II", model data sheets):
+//   GENROU (14): T'do T''do T'qo T''qo H D Xd Xq X'd X'q X''d Xl S(1.0) S(1.2)
+//   GENCLS  (2): H D
+//   IEEEX1 (16): TR KA TA TB TC VRMAX VRMIN KE TE KF TF1 SWITCH E1 SE(E1) E2 SE(E2)
+//   TGOV1   (7): R T1 VMAX VMIN T2 T3 Dt
+// Any other model is unsupported: by default a LoadError naming the model and its line; with
+// `DyrOptions::allow_unsupported` it is recorded in `DyrCase::unsupported` and skipped.
+// Every error names the file (or "<buffer>"), the line and the field.
+#pragma once
+
+#include <cctype>
+#include <cmath>
+#include <cstdint>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "gridshield/core/error.hpp"
+
+namespace gridshield::power {
+
+/// GENROU round-rotor machine parameters (machine base MBASE, times in s).
+struct GenrouParams {
+  int bus = 0;            ///< bus number (RAW numbering)
+  std::string id;         ///< machine id, trimmed ("1")
+  int line = 0;           ///< line of the record in the DYR file (1-based)
+  double tdo_p_s = 0, tdo_pp_s = 0, tqo_p_s = 0, tqo_pp_s = 0;
+  double h_s = 0;         ///< inertia constant, s on MBASE
+  double d_pu = 0;        ///< speed damping, p.u. torque / p.u. speed on MBASE
+  double xd = 0, xq = 0, xd_p = 0, xq_p = 0, xd_pp = 0, xl = 0;  ///< reactances, p.u. MBASE
+  double s10 = 0, s12 = 0;  ///< saturation S(1.0), S(1.2)
+};
+
+/// GENCLS classical machine (constant voltage behind the RAW source reactance).
+struct GenclsParams {
+  int bus = 0;
+  std::string id;
+  int line = 0;
+  double h_s = 0;   ///< inertia constant, s on MBASE
+  double d_pu = 0;  ///< damping, p.u. on MBASE
+};
+
+/// IEEEX1 (IEEE type 1 / DC1) excitation system.
+struct Ieeex1Params {
+  int bus = 0;
+  std::string id;
+  int line = 0;
+  double tr_s = 0, ka = 0, ta_s = 0, tb_s = 0, tc_s = 0;
+  double vrmax = 0, vrmin = 0;  ///< regulator output limits, p.u.
+  double ke = 0, te_s = 0, kf = 0, tf_s = 0;
+  double switch_flag = 0;       ///< PSS/E SWITCH field (kept, not used by the model)
+  double e1 = 0, se1 = 0, e2 = 0, se2 = 0;  ///< exciter saturation points
+};
+
+/// TGOV1 steam turbine-governor.
+struct Tgov1Params {
+  int bus = 0;
+  std::string id;
+  int line = 0;
+  double r_pu = 0;              ///< permanent droop, p.u. speed / p.u. power (MBASE)
+  double t1_s = 0;              ///< valve time constant
+  double vmax_pu = 0, vmin_pu = 0;  ///< valve limits, p.u. of MBASE
+  double t2_s = 0, t3_s = 0;    ///< lead-lag (reheater) time constants
+  double dt_pu = 0;             ///< turbine damping
+};
+
+/// A record with a model this reader does not simulate.
+struct DyrUnsupported {
+  int bus = 0;
+  std::string model;
+  std::string id;
+  int line = 0;
+};
+
+/// Everything read from one DYR file, in file order per model.
+struct DyrCase {
+  std::string source;  ///< file name or "<buffer>"
+  std::vector<GenrouParams> genrou;
+  std::vector<GenclsParams> gencls;
+  std::vector<Ieeex1Params> ieeex1;
+  std::vector<Tgov1Params> tgov1;
+  std::vector<DyrUnsupported> unsupported;
+};
+
+/// Reader options.
+struct DyrOptions {
+  /// Record models other than the four supported ones in `DyrCase::unsupported` instead of
+  /// throwing.
+  bool allow_unsupported = false;
+};
+
+namespace detail {
+
+struct DyrToken {
+  std::string text;
+  int line = 0;
+  bool quoted = false;
+};
+
+[[noreturn]] inline void dyr_fail(const std::string& src, int line, const std::string& what) {
+  throw LoadError(src + ":" + std::to_string(line) + ": " + what);
+}
+
+inline double dyr_number(const std::string& src, const DyrToken& t, const std::string& model,
+                         const char* field) {
+  const std::string& s = t.text;
+  // Fortran-style exponents (1.0D-3) are accepted as PSS/E writes them.
+  std::string buf = s;
+  for (char& c : buf)
+    if (c == 'd' || c == 'D') c = 'E';
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(buf.c_str(), &end);
+  if (t.quoted || buf.empty() || end != buf.c_str() + buf.size())
+    dyr_fail(src, t.line, model + " field " + field + ": '" + s + "' is not a number");
+  if (!std::isfinite(v))
+    dyr_fail(src, t.line, model + " field " + field + ": value '" + s + "' is not finite");
+  return v;
+}
+
+inline void dyr_require(const std::string& src, int line, const std::string& model,
+                        const char* field, double v, bool ok, const char* rule) {
+  if (!ok) {
+    std::ostringstream os;
+    os << model << " field " << field << " = " << v << " violates " << rule;
+    dyr_fail(src, line, os.str());
+  }
+}
+
+inline std::vector<std::vector<DyrToken>> dyr_records(const std::string& src,
+                                                      std::string_view text) {
+  std::vector<std::vector<DyrToken>> records;
+  std::vector<DyrToken> cur;
+  int line = 1;
+  std::size_t i = 0;
+  const std::size_t n = text.size();
+  bool skip_to_eol = false;
+  int record_line = 0;
+  while (i < n) {
+    const char c = text[i];
+    if (c == '\n') {
+      ++line;
+      ++i;
+      skip_to_eol = false;
+      continue;
+    }
+    if (skip_to_eol) {
+      ++i;
+      continue;
+    }
+    if (c == '\0') dyr_fail(src, line, "binary data (NUL byte) in DYR text");
+    if (std::isspace(static_cast<unsigned char>(c)) || c == ',') {
+      ++i;
+      continue;
+    }
+    if (c == '/') {
+      // End of record; whatever follows on the line is a comment.
+      if (!cur.empty()) records.push_back(std::move(cur));
+      cur.clear();
+      skip_to_eol = true;
+      ++i;
+      continue;
+    }
+    if (c == '@' && i + 1 < n && text[i + 1] == '!') {  // PSS/E comment line marker
+      skip_to_eol = true;
+      continue;
+    }
+    if (cur.empty()) record_line = line;
+    (void)record_line;
+    DyrToken tok;
+    tok.line = line;
+    if (c == '\'' || c == '"') {
+      const char q = c;
+      ++i;
+      const std::size_t start = i;
+      while (i < n && text[i] != q && text[i] != '\n') ++i;
+      if (i >= n || text[i] != q) dyr_fail(src, line, "unterminated quoted string");
+      tok.text = std::string(text.substr(start, i - start));
+      tok.quoted = true;
+      ++i;
+    } else {
+      const std::size_t start = i;
+      while (i < n && !std::isspace(static_cast<unsigned char>(text[i])) && text[i] != ',' &&
+             text[i] != '/' && text[i] != '\'' && text[i] != '"')
+        ++i;
+      tok.text = std::string(text.substr(start, i - start));
+    }
+    cur.push_back(std::move(tok));
+  }
+  if (!cur.empty())
+    dyr_fail(src, cur.front().line,
+             "record starting here is not terminated by '/' (truncated file?)");
+  return records;
+}
+
+inline std::string dyr_trim(std::string s) {
+  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.pop_back();
+  std::size_t k = 0;
+  while (k < s.size() && std::isspace(static_cast<unsigned char>(s[k]))) ++k;
+  return s.substr(k);
+}
+
+}  // namespace detail
+
+/// @brief Parse DYR text. @param text the file contents; @param source name used in errors.
+/// @throws LoadError naming source, line and field on malformed or unsupported input.
+inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<buffer>",
+                         const DyrOptions& opt = {}) {
+  using detail::dyr_fail;
+  using detail::dyr_number;
+  using detail::dyr_require;
+  DyrCase out;
+  out.source = source;
+  const auto records = detail::dyr_records(source, text);
+  for (const auto& rec : records) {
+    const int line = rec.front().line;
+    if (rec.size() < 3)
+      dyr_fail(source, line, "record needs at least BUS 'MODEL' ID, got " +
+                                 std::to_string(rec.size()) + " field(s)");
+    const auto& tb = rec[0];
+    double busd = 0.0;
+    {
+      char* end = nullptr;
+      busd = std::strtod(tb.text.c_str(), &end);
+      if (tb.quoted || tb.text.empty() || end != tb.text.c_str() + tb.text.size() ||
+          !std::isfinite(busd) || busd != std::floor(busd) || busd < 1 || busd > 999999)
+        dyr_fail(source, line, "field BUS: '" + tb.text + "' is not a bus number");
+    }
+    const int bus = static_cast<int>(busd);
+    std::string model = rec[1].text;
+    for (char& ch : model) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+    const std::string id = detail::dyr_trim(rec[2].text);
+    if (id.empty() || id.size() > 2)
+      dyr_fail(source, line, model + " field ID: '" + rec[2].text + "' is not a machine id");
+    const std::size_t np = rec.size() - 3;
+    auto expect = [&](std::size_t want) {
+      if (np != want)
+        dyr_fail(source, line,
+                 model + " at bus " + std::to_string(bus) + " needs " + std::to_string(want) +
+                     " parameters, got " + std::to_string(np));
+    };
+    auto num = [&](std::size_t k, const char* field) {
+      return dyr_number(source, rec[3 + k], model, field);
+    };
+    if (model == "GENROU") {
+      expect(14);
+      GenrouParams p;
+      p.bus = bus; p.id = id; p.line = line;
+      p.tdo_p_s = num(0, "T'do"); p.tdo_pp_s = num(1, "T''do");
+      p.tqo_p_s = num(2, "T'qo"); p.tqo_pp_s = num(3, "T''qo");
+      p.h_s = num(4, "H"); p.d_pu = num(5, "D");
+      p.xd = num(6, "Xd"); p.xq = num(7, "Xq"); p.xd_p = num(8, "X'd"); p.xq_p = num(9, "X'q");
+      p.xd_pp = num(10, "X''d"); p.xl = num(11, "Xl"); p.s10 = num(12, "S(1.0)");
+      p.s12 = num(13, "S(1.2)");
+      dyr_require(source, line, model, "T'do", p.tdo_p_s, p.tdo_p_s > 0, "T'do > 0");
+      dyr_require(source, line, model, "T''do", p.tdo_pp_s, p.tdo_pp_s > 0, "T''do > 0");
+      dyr_require(source, line, model, "T'qo", p.tqo_p_s, p.tqo_p_s > 0, "T'qo > 0");
+      dyr_require(source, line, model, "T''qo", p.tqo_pp_s, p.tqo_pp_s > 0, "T''qo > 0");
+      dyr_require(source, line, model, "H", p.h_s, p.h_s > 0, "H > 0");
+      dyr_require(source, line, model, "Xl", p.xl, p.xl >= 0 && p.xl < p.xd_pp, "0 <= Xl < X''d");
+      dyr_require(source, line, model, "X''d", p.xd_pp, p.xd_pp < p.xd_p && p.xd_pp < p.xq_p,
+                  "X''d < X'd and X''d < X'q");
+      dyr_require(source, line, model, "X'd", p.xd_p, p.xd_p <= p.xd, "X'd <= Xd");
+      dyr_require(source, line, model, "X'q", p.xq_p, p.xq_p <= p.xq, "X'q <= Xq");
+      dyr_require(source, line, model, "S(1.0)", p.s10, p.s10 >= 0, "S(1.0) >= 0");
+      dyr_require(source, line, model, "S(1.2)", p.s12, p.s12 >= p.s10,
+                  "S(1.2) >= S(1.0)");
+      out.genrou.push_back(std::move(p));
+    } else if (model == "GENCLS") {
+      expect(2);
+      GenclsParams p;
+      p.bus = bus; p.id = id; p.line = line;
+      p.h_s = num(0, "H"); p.d_pu = num(1, "D");
+      dyr_require(source, line, model, "H", p.h_s, p.h_s > 0, "H > 0");
+      out.gencls.push_back(std::move(p));
+    } else if (model == "IEEEX1") {
+      expect(16);
+      Ieeex1Params p;
+      p.bus = bus; p.id = id; p.line = line;
+      p.tr_s = num(0, "TR"); p.ka = num(1, "KA"); p.ta_s = num(2, "TA"); p.tb_s = num(3, "TB");
+      p.tc_s = num(4, "TC"); p.vrmax = num(5, "VRMAX"); p.vrmin = num(6, "VRMIN");
+      p.ke = num(7, "KE"); p.te_s = num(8, "TE"); p.kf = num(9, "KF"); p.tf_s = num(10, "TF1");
+      p.switch_flag = num(11, "SWITCH"); p.e1 = num(12, "E1"); p.se1 = num(13, "SE(E1)");
+      p.e2 = num(14, "E2"); p.se2 = num(15, "SE(E2)");
+      for (auto [v, f] : {std::pair{p.tr_s, "TR"}, std::pair{p.tb_s, "TB"},
+                          std::pair{p.tc_s, "TC"}})
+        dyr_require(source, line, model, f, v, v >= 0, ">= 0");
+      dyr_require(source, line, model, "TA", p.ta_s, p.ta_s > 0, "TA > 0");
+      dyr_require(source, line, model, "TE", p.te_s, p.te_s > 0, "TE > 0");
+      dyr_require(source, line, model, "TF1", p.tf_s, p.tf_s > 0, "TF1 > 0");
+      dyr_require(source, line, model, "VRMIN", p.vrmin, p.vrmin <= p.vrmax, "VRMIN <= VRMAX");
+      dyr_require(source, line, model, "SE(E1)", p.se1, p.se1 >= 0, ">= 0");
+      dyr_require(source, line, model, "SE(E2)", p.se2, p.se2 >= 0, ">= 0");
+      dyr_require(source, line, model, "E2", p.e2, p.e2 > p.e1 || (p.se1 == 0 && p.se2 == 0),
+                  "E2 > E1");
+      out.ieeex1.push_back(std::move(p));
+    } else if (model == "TGOV1") {
+      expect(7);
+      Tgov1Params p;
+      p.bus = bus; p.id = id; p.line = line;
+      p.r_pu = num(0, "R"); p.t1_s = num(1, "T1"); p.vmax_pu = num(2, "VMAX");
+      p.vmin_pu = num(3, "VMIN"); p.t2_s = num(4, "T2"); p.t3_s = num(5, "T3");
+      p.dt_pu = num(6, "Dt");
+      dyr_require(source, line, model, "R", p.r_pu, p.r_pu > 0, "R > 0");
+      dyr_require(source, line, model, "T1", p.t1_s, p.t1_s > 0, "T1 > 0");
+      dyr_require(source, line, model, "T2", p.t2_s, p.t2_s >= 0, "T2 >= 0");
+      dyr_require(source, line, model, "T3", p.t3_s, p.t3_s >= 0, "T3 >= 0");
+      dyr_require(source, line, model, "VMIN", p.vmin_pu, p.vmin_pu <= p.vmax_pu,
+                  "VMIN <= VMAX");
+      out.tgov1.push_back(std::move(p));
+    } else {
+      if (!opt.allow_unsupported)
+        dyr_fail(source, line, "unsupported dynamic model '" + model + "' at bus " +
+                                   std::to_string(bus) +
+                                   " (supported: GENROU, GENCLS, IEEEX1, TGOV1)");
+      out.unsupported.push_back({bus, model, id, line});
+    }
+  }
+  return out;
+}
+
+/// @brief Read a DYR file from disk. @throws LoadError if it cannot be opened or is malformed.
+inline DyrCase load_dyr(const std::string& path, const DyrOptions& opt = {}) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw LoadError(path + ": cannot open DYR file");
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return parse_dyr(ss.str(), path, opt);
+}
+
+}  // namespace gridshield::power

@@ -1,0 +1,70 @@
+// SPDX-License-Identifier: MIT
+// A two-source test system: a machine at bus 1 feeding an (almost) infinite bus 2 over a line.
+#pragma once
+
+#include <complex>
+#include <string>
+
+#include "gridshield/power/dynamics/grid_data.hpp"
+#include "gridshield/power/io/psse_dyr.hpp"
+
+namespace smib {
+
+using gridshield::power::dynamics::Complex;
+
+/// Line reactance, infinite-bus source reactance, machine output (system base 100 MVA).
+inline constexpr double kXLine = 0.3, kXInf = 1e-4, kP = 0.8, kQ = 0.1, kV1 = 1.02;
+
+/// Bus 1 (machine) and bus 2 (infinite bus), solved by hand: line only, no shunts or loads.
+inline gridshield::power::dynamics::GridData grid(double mbase1 = 100.0) {
+  gridshield::power::dynamics::GridData g;
+  g.bus_number = {1, 2};
+  g.bus_area = {1, 1};
+  g.shunt_pu = {Complex{}, Complex{}};
+  g.load_s_pu = {Complex{}, Complex{}};
+  // machine injects S = kP + j kQ at V1 = kV1∠0: I = conj(S/V1); V2 = V1 - j x I.
+  const Complex v1(kV1, 0.0);
+  const Complex i = std::conj(Complex(kP, kQ) / v1);
+  const Complex v2 = v1 - Complex(0.0, kXLine) * i;
+  g.v_pu = {v1, v2};
+  gridshield::power::dynamics::GridBranch b;
+  b.from = 0;
+  b.to = 1;
+  const Complex y = 1.0 / Complex(0.0, kXLine);
+  b.yff = y; b.yft = -y; b.ytf = -y; b.ytt = y;
+  g.branches = {b};
+  gridshield::power::dynamics::GridGen g1;
+  g1.bus = 0; g1.bus_number = 1; g1.id = "1"; g1.mbase_mva = mbase1;
+  g1.z_source_pu = Complex(0.0, 0.25);
+  g1.s_pu = Complex(kP, kQ);
+  gridshield::power::dynamics::GridGen g2;
+  g2.bus = 1; g2.bus_number = 2; g2.id = "1"; g2.mbase_mva = 100.0;
+  g2.z_source_pu = Complex(0.0, kXInf);
+  g2.s_pu = -Complex(kP, kQ) + Complex(0.0, 0.0);  // absorbs the line's output
+  g.gens = {g1, g2};
+  return g;
+}
+
+/// DYR with a GENCLS (H, D) at bus 1 and a huge GENCLS at bus 2 (infinite bus).
+inline std::string dyr_gencls(double h, double d) {
+  return "1 'GENCLS' 1 " + std::to_string(h) + " " + std::to_string(d) +
+         " /\n2 'GENCLS' 1 1.0E9 0.0 /\n";
+}
+
+/// DYR with a GENROU + IEEEX1 + TGOV1 at bus 1 (NPCC bus-21 data) and an infinite bus at 2.
+inline std::string dyr_genrou() {
+  return R"(
+     1 'GENROU' 1     5.7000      0.30000E-01  0.35000      0.50000E-01
+          4.6400       0.0000       1.9050       1.8075      0.36000
+         0.36000      0.23270      0.20270       0.05       0.3    /
+     1 'IEEEX1' 1     0.02       50.000      0.60000E-01   0.1
+          0.2       1.0000      -1.0000     -0.20000E-01  0.50000
+         0.80000E-01   1.0000       0.0000       2.0000      0.16000E-02
+          3.0000       1.7300    /
+     1 'TGOV1'  1    0.050000  0.50000       1.0000      0.30000
+          2.0000       6.0000       0.0000    /
+     2 'GENCLS' 1 1.0E9 0.0 /
+)";
+}
+
+}  // namespace smib
