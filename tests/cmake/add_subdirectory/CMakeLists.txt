@@ -1,0 +1,8 @@
+cmake_minimum_required(VERSION 3.24)
+project(consumer_add_subdirectory LANGUAGES CXX)
+add_subdirectory(${GRIDSHIELD_SOURCE_DIR} gridshield)
+if(TARGET test_static OR GRIDSHIELD_BUILD_TESTS)
+  message(FATAL_ERROR "gridshield's tests must be off when it is not the top-level project")
+endif()
+add_executable(consumer ${GRIDSHIELD_CONSUMER_SOURCE})
+target_link_libraries(consumer PRIVATE gridshield::gridshield)

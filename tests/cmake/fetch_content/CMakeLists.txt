@@ -1,0 +1,8 @@
+cmake_minimum_required(VERSION 3.24)
+project(consumer_fetch_content LANGUAGES CXX)
+include(FetchContent)
+set(GRIDSHIELD_BUILD_EXAMPLES OFF)  # a parent's choice wins (CMP0077)
+FetchContent_Declare(gridshield SOURCE_DIR ${GRIDSHIELD_SOURCE_DIR})
+FetchContent_MakeAvailable(gridshield)
+add_executable(consumer ${GRIDSHIELD_CONSUMER_SOURCE})
+target_link_libraries(consumer PRIVATE gridshield::gridshield)

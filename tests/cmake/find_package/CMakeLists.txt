@@ -1,0 +1,8 @@
+cmake_minimum_required(VERSION 3.24)
+project(consumer_find_package LANGUAGES CXX)
+find_package(gridshield 0.1 CONFIG REQUIRED)
+if(NOT gridshield_DIR MATCHES "^${GRIDSHIELD_EXPECTED_PREFIX}/")
+  message(FATAL_ERROR "found gridshield in ${gridshield_DIR}, not in the test prefix")
+endif()
+add_executable(consumer ${GRIDSHIELD_CONSUMER_SOURCE})
+target_link_libraries(consumer PRIVATE gridshield::gridshield)
