@@ -7,6 +7,7 @@
 #   TARGET       e.g. raw dyr safetensors json (default: every fuzz_*.cpp present)
 # env: FUZZ_BUILD_DIR (default build-fuzz), FUZZ_CXX (default clang++-14),
 #      FUZZ_RSS_MB (default 2048), FUZZ_JOBS (parallel compiles, default 2)
+# exit: 0 all clean, 1 a target failed or did not compile, 2 no compiler, 77 no libFuzzer runtime
 #
 # Each target is compiled with -fsanitize=fuzzer,address,undefined (recompiled only when a
 # source or header it includes changed), then run on a scratch corpus seeded from
@@ -26,6 +27,13 @@ rss="${FUZZ_RSS_MB:-2048}"
 jobs="${FUZZ_JOBS:-2}"
 command -v "$cxx" >/dev/null || { echo "run_smoke: $cxx not found" >&2; exit 2; }
 mkdir -p "$build"
+# libFuzzer's runtime (libclang-rt-14-dev) may be missing where clang is installed: skip.
+printf 'extern "C" int LLVMFuzzerTestOneInput(const char*, unsigned long) { return 0; }\n' \
+  >"$build/probe.cpp"
+if ! "$cxx" -fsanitize=fuzzer "$build/probe.cpp" -o "$build/probe" 2>/dev/null; then
+  echo "run_smoke: $cxx cannot link -fsanitize=fuzzer (libclang-rt missing?): skipped" >&2
+  exit 77
+fi
 
 targets=("$@")
 if ((${#targets[@]} == 0)); then
