@@ -124,6 +124,11 @@ def safetensors(tensors, metadata=None, header_pad=b""):
     return struct.pack("<Q", len(h)) + h + blob
 
 
+def with_header(hdr, blob):
+    h = json.dumps(hdr, separators=(",", ":")).encode()
+    return struct.pack("<Q", len(h)) + h + blob
+
+
 def f32(*v):
     return struct.pack("<%df" % len(v), *v)
 
@@ -144,16 +149,22 @@ def st_seeds():
     write("safetensors", "truncated_data.safetensors", good[:-5])
     write("safetensors", "truncated_header.safetensors", good[:20])
     write("safetensors", "header_size_huge.safetensors", struct.pack("<Q", 1 << 62) + good[8:])
-    write("safetensors", "offsets_out_of_range.safetensors",
-          safetensors([("x", "F32", [2], f32(1, 2))]).replace(b"[0,8]", b"[0,9999]"))
-    write("safetensors", "offsets_reversed.safetensors",
-          safetensors([("x", "F32", [2], f32(1, 2))]).replace(b"[0,8]", b"[8,0]"))
-    write("safetensors", "shape_mismatch.safetensors",
-          safetensors([("x", "F32", [3], f32(1, 2))]))
+    def entry(dtype, shape, b, e):
+        return {"dtype": dtype, "shape": shape, "data_offsets": [b, e]}
+    two = f32(1, 2)
+    write("safetensors", "offsets_out_of_range.safetensors", with_header({"x": entry("F32", [2], 0, 9999)}, two))
+    write("safetensors", "offsets_reversed.safetensors", with_header({"x": entry("F32", [2], 8, 0)}, two))
+    write("safetensors", "offsets_overlap.safetensors",
+          with_header({"x": entry("F32", [2], 0, 8), "y": entry("F32", [1], 4, 8)}, two))
+    write("safetensors", "offsets_negative.safetensors", with_header({"x": entry("F32", [2], -8, 0)}, two))
+    write("safetensors", "shape_mismatch.safetensors", with_header({"x": entry("F32", [3], 0, 8)}, two))
     write("safetensors", "shape_overflow.safetensors",
-          safetensors([("x", "F32", [2], f32(1, 2))]).replace(b"[2]", b"[4611686018427387904,4]"))
-    write("safetensors", "negative_dim.safetensors",
-          safetensors([("x", "F32", [2], f32(1, 2))]).replace(b"[2]", b"[-2]"))
+          with_header({"x": entry("F32", [4611686018427387904, 4], 0, 8)}, two))
+    write("safetensors", "shape_wraps_to_size.safetensors",
+          with_header({"x": entry("F32", [2**62 + 2, 4], 0, 8)}, two))
+    write("safetensors", "negative_dim.safetensors", with_header({"x": entry("F32", [-2], 0, 8)}, two))
+    write("safetensors", "float_dim.safetensors", with_header({"x": entry("F32", [2.0], 0, 8)}, two))
+    write("safetensors", "scalar.safetensors", with_header({"x": entry("F32", [], 0, 4)}, f32(1)))
     write("safetensors", "wrong_dtype.safetensors",
           safetensors([("x", "F16", [4], f32(1, 2))]))
     write("safetensors", "header_not_json.safetensors", struct.pack("<Q", 5) + b"{abc]")
@@ -167,6 +178,38 @@ def st_seeds():
     flipped[30] ^= 0x10
     write("safetensors", "bitflip_header.safetensors", bytes(flipped))
     write("safetensors", "empty.safetensors", b"")
+    # A complete, loadable tiny Decision Transformer (SPEC §5 names and PyTorch shapes), so
+    # the fuzzer starts from a file that reaches the end of dt::Weights::from_file.
+    S, A, C, T = 3, 2, 4, 8
+    shapes = [("embed_timestep.weight", [T, C]), ("embed_return.weight", [C, 1]),
+              ("embed_return.bias", [C]), ("embed_state.weight", [C, S]), ("embed_state.bias", [C]),
+              ("embed_action.weight", [C, A]), ("embed_action.bias", [C]),
+              ("embed_ln.weight", [C]), ("embed_ln.bias", [C])]
+    for blk in ["blocks.0."]:
+        shapes += [(blk + "ln_1.weight", [C]), (blk + "ln_1.bias", [C]),
+                   (blk + "attn.c_attn.weight", [3 * C, C]), (blk + "attn.c_attn.bias", [3 * C]),
+                   (blk + "attn.c_proj.weight", [C, C]), (blk + "attn.c_proj.bias", [C]),
+                   (blk + "ln_2.weight", [C]), (blk + "ln_2.bias", [C]),
+                   (blk + "mlp.c_fc.weight", [4 * C, C]), (blk + "mlp.c_fc.bias", [4 * C]),
+                   (blk + "mlp.c_proj.weight", [C, 4 * C]), (blk + "mlp.c_proj.bias", [C])]
+    shapes += [("ln_f.weight", [C]), ("ln_f.bias", [C]), ("predict_action.weight", [A, C]),
+               ("predict_action.bias", [A]), ("norm.state_mean", [S]), ("norm.state_std", [S]),
+               ("norm.action_scale", [A])]
+    tensors = []
+    for k, (name, shape) in enumerate(shapes):
+        n = 1
+        for d in shape:
+            n *= d
+        vals = [1.0 if name.startswith("norm.state_std") or name.startswith("norm.action_scale")
+                else ((i * 7 + k * 3) % 11 - 5) / 50.0 for i in range(n)]
+        tensors.append((name, "F32", shape, f32(*vals)))
+    write("safetensors", "valid_tiny_model.safetensors", safetensors(tensors, meta))
+    # Regressions (fuzz_safetensors, 2026-12-13): a header-only file whose config claims a huge
+    # model made Weights::from_file allocate from the config before reading any tensor.
+    write("safetensors", "regress_config_d_model_2e40.safetensors",
+          safetensors([], {"config": json.dumps(dict(cfg, d_model=2**40))}))
+    write("safetensors", "regress_config_max_timestep_2e33.safetensors",
+          safetensors([], {"config": json.dumps(dict(cfg, max_timestep=2**33))}))
 
 
 def json_seeds():

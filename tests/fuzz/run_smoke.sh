@@ -39,6 +39,17 @@ targets=("$@")
 if ((${#targets[@]} == 0)); then
   for src in "$here"/fuzz_*.cpp; do t="$(basename "$src" .cpp)"; targets+=("${t#fuzz_}"); done
 fi
+# A target may list the headers it needs on a "// fuzz-requires: path..." line (paths relative
+# to the repository root); while one is missing (a reader not yet in the tree) it is skipped.
+kept=()
+for t in "${targets[@]}"; do
+  missing=""
+  for req in $(sed -n 's|^// fuzz-requires:||p' "$here/fuzz_$t.cpp"); do
+    [[ -f "$root/$req" ]] || missing+=" $req"
+  done
+  if [[ -n "$missing" ]]; then echo "== fuzz_$t skipped, missing:$missing"; else kept+=("$t"); fi
+done
+targets=("${kept[@]}")
 
 flags=(-std=c++20 -g -O1 -fno-omit-frame-pointer -fsanitize=fuzzer,address,undefined
        -fno-sanitize-recover=undefined -DGRIDSHIELD_ENABLE_ASSERTS=1
