@@ -635,16 +635,20 @@ class ShieldedController<P, Policy, Fallback, Verifiers...> {
   template <std::size_t... I>
   void run_chain(std::index_sequence<I...>, const Observation& obs, Reason& why, bool& intervene,
                  bool& repaired) noexcept {
-    // `&&` short-circuits: stages after the first reject are not evaluated.
-    (void)(run_stage<I>(obs, why, intervene, repaired) && ... && true);
+    // `&&` short-circuits: stages after the first reject are not evaluated. One clock read per
+    // stage: a stage's end is the next stage's start (the bookkeeping between is a few ns).
+    std::int64_t t = now_ns();
+    (void)(run_stage<I>(obs, why, intervene, repaired, t) && ... && true);
   }
 
   template <std::size_t I>
-  bool run_stage(const Observation& obs, Reason& why, bool& intervene, bool& repaired) noexcept {
+  bool run_stage(const Observation& obs, Reason& why, bool& intervene, bool& repaired,
+                 std::int64_t& t) noexcept {
     Record& r = record_;
-    const std::int64_t t0 = now_ns();
     const Verdict v = std::get<I>(verifiers_).check(*plant_, obs, r.final_action);
-    r.verifier_ns[I] = now_ns() - t0;
+    const std::int64_t t_end = now_ns();
+    r.verifier_ns[I] = t_end - t;
+    t = t_end;
     r.verdicts[I] = v;
     r.stages_run = static_cast<std::uint32_t>(I + 1);
     StageCounters& c = counters_.stages[I];
