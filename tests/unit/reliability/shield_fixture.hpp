@@ -69,11 +69,21 @@ struct GridToy {
   Eigen::VectorXd flow0, rating, p, flows, dp;
 };
 
+/// The GridToy under a plant (itself, or the plant a telemetry::FaultyPlant wraps).
+inline const GridToy& toy_grid(const GridToy& g) noexcept { return g; }
+template <class Wrapped>
+  requires requires(const Wrapped& w) { w.inner(); }
+const GridToy& toy_grid(const Wrapped& w) noexcept {
+  return toy_grid(w.inner());
+}
+
 /// Stage 1 (the CVU's first job): clip each unit to its ramp budget and capacity; a repair
 /// names the binding unit and the limit.
 struct RampCapacityClip {
   static constexpr const char* name = "ramp_capacity";
-  Verdict check(const GridToy& g, const Eigen::VectorXd& /*obs*/, Eigen::VectorXd& a) noexcept {
+  template <class PlantT>
+  Verdict check(const PlantT& plant, const Eigen::VectorXd& /*obs*/, Eigen::VectorXd& a) noexcept {
+    const GridToy& g = toy_grid(plant);
     Reason why = Reason::none;
     std::int32_t element = -1;
     double worst = 0.0;
@@ -97,7 +107,9 @@ struct RampCapacityClip {
 struct FlowScreen {
   static constexpr const char* name = "flow_screen";
   explicit FlowScreen(Index lines = GridToy::kLines) : pred(lines), delta(GridToy::kUnits) {}
-  Verdict check(const GridToy& g, const Eigen::VectorXd& obs, Eigen::VectorXd& a) noexcept {
+  template <class PlantT>
+  Verdict check(const PlantT& plant, const Eigen::VectorXd& obs, Eigen::VectorXd& a) noexcept {
+    const GridToy& g = toy_grid(plant);
     delta = a - obs.head(GridToy::kUnits);
     pred.noalias() = g.H * delta;
     pred += obs.tail(GridToy::kLines);
@@ -121,11 +133,14 @@ struct FlowScreen {
 struct ChaosStage {
   static constexpr const char* name = "chaos";
   static constexpr Reason kReason = static_cast<Reason>(static_cast<int>(Reason::user_first) + 1);
-  explicit ChaosStage(std::uint64_t seed) : rng(seed) {}
-  Verdict check(const GridToy&, const Eigen::VectorXd&, Eigen::VectorXd&) noexcept {
+  explicit ChaosStage(std::uint64_t seed) : rng(seed), seed0(seed) {}
+  void reset() noexcept { rng.reseed(seed0); }
+  template <class PlantT>
+  Verdict check(const PlantT&, const Eigen::VectorXd&, Eigen::VectorXd&) noexcept {
     return rng.uniform() < 0.03 ? Verdict::rejected(kReason, -1.0) : Verdict::pass_with(1.0);
   }
   telemetry::detail::Rng rng;
+  std::uint64_t seed0;
 };
 
 /// What an adversarial policy does at a step.
@@ -174,6 +189,7 @@ struct AdversarialPolicy {
   void reset() noexcept {
     rng.reseed(seed0);
     flip = 0;
+    stuck = grid->p0;
   }
   const GridToy* grid;
   telemetry::detail::Rng rng;
