@@ -47,11 +47,13 @@ inline constexpr std::int32_t kNoStage = -1;
 ///  * `stages_run` verifiers were evaluated, in chain order; stage `i < stages_run` has
 ///    `verdicts[i]` and `verifier_ns[i]`; later stages were skipped (the chain stops at the
 ///    first reject, or was never entered) and hold a default `Verdict` and 0 ns.
-///  * `actor == fallback` exactly when `fallback_reason != Reason::none`. The reason is the
-///    rejecting stage's reason, or `non_finite` / `wrong_size` for a bad observation or
-///    proposal, `policy_failure` for a non-OK `ActStatus`, `deadline` for an overrun.
+///  * `actor == fallback` exactly when `fallback_reason != Reason::none` (provided verifiers
+///    give a reason when they reject, as they should). The reason is the rejecting stage's
+///    reason, or `non_finite` / `wrong_size` for a bad observation or proposal,
+///    `policy_failure` for a non-OK `ActStatus`, `deadline` for an overrun.
 ///  * `fallback_status` and `fallback_ns` are filled every step, because the fallback runs
-///    every step (bumpless transfer), whether or not its action is used.
+///    every step with a usable observation (bumpless transfer), whether or not its action is
+///    used.
 template <class Action, std::size_t NumVerifiers>
 struct DecisionRecord {
   static constexpr std::size_t num_verifiers = NumVerifiers;
@@ -86,7 +88,9 @@ struct DecisionRecord {
   Reason fallback_reason = Reason::none;
   /// Index of the stage that rejected, or `kNoStage` (policy failure, bad input, no reject).
   std::int32_t rejecting_stage = kNoStage;
-  /// What the fallback's `act` returned this step (it is called every step).
+  /// What the fallback's `act` returned this step (it is called on every step with a usable
+  /// observation); `invalid_observation` when it was not called because the observation was
+  /// non-finite or of the wrong size.
   ActStatus fallback_status = ActStatus::ok;
   /// True when the fallback was needed but its own output was unusable (non-OK status or
   /// non-finite), so the controller held the last applied action (clamped) instead.
