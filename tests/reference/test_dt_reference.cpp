@@ -134,3 +134,23 @@ TEST_CASE("dt::forward golden test fails on a perturbed weight (the test can fai
                                                             actions.data(), ts.data(), K});
   CHECK((after - before).cwiseAbs().maxCoeff() > 1e-4);
 }
+
+TEST_CASE("dt::forward_decision equals the last row of dt::forward, for every context length") {
+  for (const std::string act : {"gelu_tanh", "gelu_erf"}) {
+    const auto w = gridshield::dt::Weights::load(data("dt_" + act + "_model.safetensors"));
+    const auto win = io::SafetensorsFile::read(data("dt_" + act + "_window.safetensors"));
+    const auto rtg = win.to_vector<float>("returns_to_go");
+    const auto states = win.to_vector<float>("states");
+    const auto actions = win.to_vector<float>("actions");
+    const auto ts = win.to_vector<std::int64_t>("timesteps");
+    const auto K = static_cast<Eigen::Index>(ts.size());
+    gridshield::dt::Workspace ws(w, K), ws2(w, K);
+    for (Eigen::Index k = 1; k <= K; ++k) {
+      const gridshield::dt::Window wk{rtg.data(), states.data(), actions.data(), ts.data(), k};
+      const RowMatrixXf full = gridshield::dt::forward(w, ws, wk);
+      const Eigen::VectorXf last = gridshield::dt::forward_decision(w, ws2, wk);
+      check_near(last.data(), full.row(k - 1).data(), 1, w.config().act_dim, 1e-6,
+                 act + " decision K=" + std::to_string(k));
+    }
+  }
+}

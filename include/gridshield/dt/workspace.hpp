@@ -9,6 +9,7 @@
 #include "gridshield/core/error.hpp"
 #include "gridshield/core/types.hpp"
 #include "gridshield/dt/config.hpp"
+#include "gridshield/dt/ops/attention.hpp"
 #include "gridshield/dt/weights.hpp"
 
 namespace gridshield::dt {
@@ -18,7 +19,7 @@ namespace gridshield::dt {
 ///
 /// Shapes, with T = 3·max_context tokens, C = d_model, A = act_dim:
 ///   x (T, C) residual stream · xn (T, C) LayerNorm output · qkv (T, 3C) · att (T, C)
-///   h (T, 4C) MLP hidden · kt (C/NH, T) one head's keys · p (T) one query's probabilities
+///   h (T, 4C) MLP hidden · kt (2, C/NH, T) one head's keys per thread · p (2, T) one query's probabilities per thread
 ///   actions (max_context, A) the head's output at every state token.
 /// With `record_layers`, `layers[0]` holds the embed_ln output, `layers[1+l]` block l's
 /// output and `layers[n_layer+1]` the ln_f output (T, C each): for the reference tests.
@@ -38,8 +39,8 @@ class Workspace {
     qkv.setZero(T, 3 * C);
     att.setZero(T, C);
     h.setZero(T, 4 * C);
-    kt.setZero(cfg.head_size() * T);
-    p.setZero(T);
+    kt.setZero(2 * cfg.head_size() * ops::attention_kt_stride(T));  // one slice per thread
+    p.setZero(2 * ops::attention_kt_stride(T));
     actions.setZero(max_context_, cfg.act_dim);
     if (record_layers) layers.assign(static_cast<std::size_t>(cfg.n_layer + 2), RowMatrixXf::Zero(T, C));
   }
