@@ -132,18 +132,18 @@ void from_json(const nlohmann::json& j, DecisionRecord<Action, N>& r) {
   static constexpr VerdictKind kKinds[] = {VerdictKind::pass, VerdictKind::repair,
                                            VerdictKind::reject};
   try {
-    r.step = json_field(j, "step").get<std::int64_t>();
-    r.start_ns = json_field(j, "start_ns").get<std::int64_t>();
-    r.actor = detail::enum_from_string(json_field(j, "actor").get<std::string>(), kActors,
+    r.step = json_field(j, "step").template get<std::int64_t>();
+    r.start_ns = json_field(j, "start_ns").template get<std::int64_t>();
+    r.actor = detail::enum_from_string(json_field(j, "actor").template get<std::string>(), kActors,
                                        "actor");
     r.policy_status = detail::enum_from_string(
-        json_field(j, "policy_status").get<std::string>(), kStatuses, "policy_status");
+        json_field(j, "policy_status").template get<std::string>(), kStatuses, "policy_status");
     r.fallback_status = detail::enum_from_string(
-        json_field(j, "fallback_status").get<std::string>(), kStatuses, "fallback_status");
-    r.fallback_reason = static_cast<Reason>(json_field(j, "fallback_reason_code").get<int>());
-    r.rejecting_stage = json_field(j, "rejecting_stage").get<std::int32_t>();
-    r.held_last_action = json_field(j, "held_last_action").get<bool>();
-    r.stages_run = json_field(j, "stages_run").get<std::uint32_t>();
+        json_field(j, "fallback_status").template get<std::string>(), kStatuses, "fallback_status");
+    r.fallback_reason = static_cast<Reason>(json_field(j, "fallback_reason_code").template get<int>());
+    r.rejecting_stage = json_field(j, "rejecting_stage").template get<std::int32_t>();
+    r.held_last_action = json_field(j, "held_last_action").template get<bool>();
+    r.stages_run = json_field(j, "stages_run").template get<std::uint32_t>();
     detail::vector_from_json(json_field(j, "proposal"), r.proposal, "proposal");
     detail::vector_from_json(json_field(j, "final_action"), r.final_action, "final_action");
     const auto& stages = json_field(j, "stages");
@@ -155,18 +155,18 @@ void from_json(const nlohmann::json& j, DecisionRecord<Action, N>& r) {
     for (std::size_t i = 0; i < N; ++i) {
       const auto& s = stages[i];
       Verdict& v = r.verdicts[i];
-      v.kind = detail::enum_from_string(json_field(s, "verdict").get<std::string>(), kKinds,
+      v.kind = detail::enum_from_string(json_field(s, "verdict").template get<std::string>(), kKinds,
                                         "stages[].verdict");
-      v.reason = static_cast<Reason>(json_field(s, "reason_code").get<int>());
+      v.reason = static_cast<Reason>(json_field(s, "reason_code").template get<int>());
       v.margin = json_field(s, "margin").is_null() ? std::numeric_limits<double>::quiet_NaN()
-                                                   : json_field(s, "margin").get<double>();
-      v.element = json_field(s, "element").get<std::int32_t>();
-      r.verifier_ns[i] = json_field(s, "ns").get<std::int64_t>();
+                                                   : json_field(s, "margin").template get<double>();
+      v.element = json_field(s, "element").template get<std::int32_t>();
+      r.verifier_ns[i] = json_field(s, "ns").template get<std::int64_t>();
     }
     const auto& ns = json_field(j, "ns");
-    r.policy_ns = json_field(ns, "policy").get<std::int64_t>();
-    r.fallback_ns = json_field(ns, "fallback").get<std::int64_t>();
-    r.total_ns = json_field(ns, "total").get<std::int64_t>();
+    r.policy_ns = json_field(ns, "policy").template get<std::int64_t>();
+    r.fallback_ns = json_field(ns, "fallback").template get<std::int64_t>();
+    r.total_ns = json_field(ns, "total").template get<std::int64_t>();
   } catch (const nlohmann::json::exception& e) {
     throw LoadError(std::string("decision record: ") + e.what());
   }
