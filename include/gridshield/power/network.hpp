@@ -1,0 +1,382 @@
+// SPDX-License-Identifier: MIT
+// power::Network, the immutable power-system model (buses, branches, generators, areas).
+//
+// Data model (everything a power flow, a PTDF or a dynamic simulation reads):
+//  * Buses in raw-file order, index 0..n_bus-1. Each keeps its raw number (bus_index(number)
+//    maps back), name, area, base kV, raw type (PQ/PV/slack/isolated) and the raw-file solved
+//    voltage (vm_pu, va_deg). Loads are aggregated per bus (in-service load records only), split
+//    into constant power (load_p_mw, load_q_mvar), constant current (MW/Mvar at 1 p.u.) and
+//    constant admittance (MW/Mvar at 1 p.u.) parts. Fixed and switched shunts are aggregated per
+//    bus into shunt_g_mw / shunt_b_mvar (at 1 p.u. voltage; b > 0 capacitive).
+//  * Branches: all non-transformer branches in raw order, then all two-winding transformers in
+//    raw order (for the NPCC case 206 + 27 = 233). Each is a pi model on the system base:
+//    series r_pu + j x_pu, total line charging b_pu, end shunts (g/b_from, g/b_to), and an ideal
+//    transformer of ratio tap∠shift on the FROM side (tap = 1, shift = 0 for lines), exactly
+//    the MATPOWER branch model. Out-of-service branches are kept (in_service = false) so indices
+//    never move. rating_mw is the thermal limit used by the CVU (0 = unrated).
+//  * Generators in raw order (48 for NPCC) with bus index, machine id, raw dispatch (p_mw,
+//    q_mvar), reactive limits, voltage setpoint, MBASE, status, and the planning data the raw
+//    file lacks (p_max_mw, p_min_mw, quadratic cost) set by a rule (see npcc140_rules.hpp).
+//  * Areas in raw order with number and name.
+//
+// A Network is a Model in the house-style sense: built once (make_network may throw), then only
+// read. Operating-point changes (dispatch, load, outages) live in PowerFlowData, not here.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "gridshield/core/error.hpp"
+#include "gridshield/core/types.hpp"
+#include "gridshield/power/io/psse_raw.hpp"
+
+namespace gridshield::power {
+
+/// Bus type as PSS/E codes it (IDE).
+enum class BusType : std::uint8_t { pq = 1, pv = 2, slack = 3, isolated = 4 };
+
+/// @brief One bus. Loads and shunts are per-bus aggregates.
+struct Bus {
+  int number = 0;            ///< raw bus number
+  std::string name;          ///< raw name, trailing blanks removed
+  int area = 1;              ///< raw area number
+  int zone = 1;
+  double base_kv = 0.0;      ///< kV
+  BusType type = BusType::pq;  ///< raw type (the power flow derives its own effective type)
+  double vm_pu = 1.0;        ///< raw solved voltage magnitude, p.u.
+  double va_deg = 0.0;       ///< raw solved voltage angle, degrees
+  double load_p_mw = 0.0;    ///< constant-power active load, MW
+  double load_q_mvar = 0.0;  ///< constant-power reactive load, Mvar
+  double load_ip_mw = 0.0;   ///< constant-current active load, MW at 1 p.u.
+  double load_iq_mvar = 0.0; ///< constant-current reactive load, Mvar at 1 p.u.
+  double load_yp_mw = 0.0;   ///< constant-admittance active load, MW at 1 p.u.
+  double load_yq_mvar = 0.0; ///< constant-admittance reactive, Mvar at 1 p.u. (PSS/E sign: < 0 inductive)
+  double shunt_g_mw = 0.0;   ///< shunt conductance, MW at 1 p.u.
+  double shunt_b_mvar = 0.0; ///< shunt susceptance, Mvar at 1 p.u. (> 0 capacitive)
+};
+
+/// @brief One branch: MATPOWER pi model, ideal transformer tap∠shift at the from end.
+struct Branch {
+  Index from = 0;            ///< bus index of the from end (raw I)
+  Index to = 0;              ///< bus index of the to end (raw J)
+  int from_number = 0;       ///< raw bus numbers
+  int to_number = 0;
+  std::string ckt;           ///< circuit id
+  bool is_transformer = false;
+  double r_pu = 0.0;         ///< series resistance, system base
+  double x_pu = 0.0;         ///< series reactance, system base
+  double b_pu = 0.0;         ///< total line charging, system base
+  double g_from_pu = 0.0, b_from_pu = 0.0;  ///< shunt at the from end (line GI/BI, transformer magnetising)
+  double g_to_pu = 0.0, b_to_pu = 0.0;      ///< shunt at the to end
+  double tap = 1.0;          ///< off-nominal turns ratio (from side), p.u.
+  double shift_deg = 0.0;    ///< phase shift, degrees
+  bool in_service = true;
+  double rating_mw = 0.0;    ///< thermal rating for screening, MW (0 = unrated)
+  int raw_line = 0;          ///< source line of the record
+};
+
+/// @brief One generating unit.
+struct Generator {
+  Index bus = 0;             ///< bus index
+  int bus_number = 0;        ///< raw bus number
+  std::string id;            ///< machine id (e.g. "1")
+  double p_mw = 0.0;         ///< raw dispatch, MW
+  double q_mvar = 0.0;       ///< raw reactive output, Mvar
+  double q_max_mvar = 9999.0;
+  double q_min_mvar = -9999.0;
+  double v_set_pu = 1.0;     ///< voltage setpoint, p.u.
+  int reg_bus_number = 0;    ///< raw IREG (0 = own bus); control is applied at the own bus
+  double mbase_mva = 100.0;  ///< machine base, MVA
+  bool in_service = true;
+  double p_max_mw = 0.0;     ///< capacity, MW (rule-based for NPCC; raw PT otherwise)
+  double p_min_mw = 0.0;     ///< minimum stable output, MW
+  double cost_alpha = 0.0;   ///< cost C(P) = alpha + beta P + gamma P^2: $/h
+  double cost_beta = 0.0;    ///< $/MWh
+  double cost_gamma = 0.0;   ///< $/MW^2h
+  int raw_line = 0;
+};
+
+/// @brief One control area.
+struct Area {
+  int number = 0;
+  std::string name;
+  int swing_bus_number = 0;
+  double p_des_mw = 0.0;     ///< scheduled net export, MW
+};
+
+/// @brief The power-system model. Immutable by convention once built; see the file comment.
+struct Network {
+  std::string source;             ///< where it came from (file name or "embedded:npcc140")
+  std::string title;              ///< the raw file's first title line
+  double base_mva = 100.0;        ///< system base, MVA
+  double base_freq_hz = 60.0;
+  std::vector<Bus> buses;
+  std::vector<Branch> branches;   ///< lines first, then transformers
+  std::vector<Generator> generators;
+  std::vector<Area> areas;
+  Index n_lines = 0;              ///< branches[0..n_lines) are non-transformer branches
+  std::vector<std::string> notes; ///< reader and builder notes (skipped sections, assumptions)
+
+  [[nodiscard]] Index n_bus() const noexcept { return static_cast<Index>(buses.size()); }
+  [[nodiscard]] Index n_branch() const noexcept { return static_cast<Index>(branches.size()); }
+  [[nodiscard]] Index n_gen() const noexcept { return static_cast<Index>(generators.size()); }
+
+  /// @brief Bus index of a raw bus number, or -1 when there is no such bus.
+  [[nodiscard]] Index bus_index(int number) const noexcept {
+    const auto it = index_of_.find(number);
+    return it == index_of_.end() ? Index{-1} : it->second;
+  }
+  /// @brief Area position (0-based) of an area number, or -1.
+  [[nodiscard]] Index area_index(int number) const noexcept {
+    for (std::size_t k = 0; k < areas.size(); ++k)
+      if (areas[k].number == number) return static_cast<Index>(k);
+    return -1;
+  }
+  /// @brief Index of the first in-service branch between two raw bus numbers (either
+  ///        direction) with circuit id ckt ("" = any), or -1.
+  [[nodiscard]] Index find_branch(int bus_a, int bus_b, const std::string& ckt = "") const noexcept {
+    for (std::size_t k = 0; k < branches.size(); ++k) {
+      const Branch& b = branches[k];
+      const bool ends = (b.from_number == bus_a && b.to_number == bus_b) ||
+                        (b.from_number == bus_b && b.to_number == bus_a);
+      if (ends && (ckt.empty() || b.ckt == ckt)) return static_cast<Index>(k);
+    }
+    return -1;
+  }
+
+  /// @brief Rebuilds the number->index map; call after filling `buses` by hand.
+  void reindex() {
+    index_of_.clear();
+    for (std::size_t i = 0; i < buses.size(); ++i) {
+      if (!index_of_.emplace(buses[i].number, static_cast<Index>(i)).second)
+        throw LoadError(source + ": duplicate bus number " + std::to_string(buses[i].number));
+    }
+  }
+
+ private:
+  std::unordered_map<int, Index> index_of_;
+};
+
+/// Minimum series impedance, p.u.: PSS/E treats smaller branches as zero-impedance jumpers
+/// (its default threshold ZTHRES = 0.0001); we model them as x = 1e-4 so Ybus stays finite.
+inline constexpr double kMinBranchImpedancePu = 1.0e-4;
+
+/// @brief Builds a Network from parsed RAW records.
+/// @param[in] rc parsed case (parse_raw / read_raw)
+/// @return the model; ratings from RATEA (MVA taken as MW), capacities from PT/PB where the
+///         file gives them (|PT| < 9999), else MBASE; no costs. Use npcc140_rules.hpp for NPCC.
+/// @throws LoadError naming the source line when a record references an unknown bus, or when
+///         bus numbers repeat
+inline Network make_network(const RawCase& rc) {
+  Network net;
+  net.source = rc.source;
+  net.title = rc.title1;
+  net.base_mva = rc.sbase_mva;
+  net.base_freq_hz = rc.base_freq_hz;
+  net.notes = rc.notes;
+  const std::string& src = rc.source;
+  auto where = [&src](int line) { return src + ":" + std::to_string(line); };
+
+  net.buses.reserve(rc.buses.size());
+  for (const RawBus& rb : rc.buses) {
+    Bus b;
+    b.number = rb.number;
+    b.name = rb.name;
+    b.area = rb.area;
+    b.zone = rb.zone;
+    b.base_kv = rb.base_kv;
+    b.type = static_cast<BusType>(rb.type);
+    b.vm_pu = rb.vm_pu;
+    b.va_deg = rb.va_deg;
+    net.buses.push_back(std::move(b));
+  }
+  {
+    // duplicate check with the offending line
+    std::unordered_map<int, int> seen;
+    for (const RawBus& rb : rc.buses) {
+      auto [it, fresh] = seen.emplace(rb.number, rb.line);
+      if (!fresh)
+        throw LoadError(where(rb.line) + ": bus record, field 1 (I): bus number " +
+                        std::to_string(rb.number) + " already defined at line " +
+                        std::to_string(it->second));
+    }
+  }
+  net.reindex();
+  auto bus_of = [&](int number, int line, const char* section, const char* field) {
+    const Index i = net.bus_index(number);
+    if (i < 0)
+      throw LoadError(where(line) + ": " + section + " record, field " + field + ": bus " +
+                      std::to_string(number) + " is not in the bus data");
+    return i;
+  };
+
+  for (const RawLoad& l : rc.loads) {
+    const Index i = bus_of(l.bus, l.line, "load", "1 (I)");
+    if (l.status == 0) continue;
+    Bus& b = net.buses[static_cast<std::size_t>(i)];
+    b.load_p_mw += l.pl_mw;
+    b.load_q_mvar += l.ql_mvar;
+    b.load_ip_mw += l.ip_mw;
+    b.load_iq_mvar += l.iq_mvar;
+    b.load_yp_mw += l.yp_mw;
+    b.load_yq_mvar += l.yq_mvar;
+  }
+  for (const RawFixedShunt& s : rc.fixed_shunts) {
+    const Index i = bus_of(s.bus, s.line, "fixed shunt", "1 (I)");
+    if (s.status == 0) continue;
+    net.buses[static_cast<std::size_t>(i)].shunt_g_mw += s.gl_mw;
+    net.buses[static_cast<std::size_t>(i)].shunt_b_mvar += s.bl_mvar;
+  }
+  for (const RawSwitchedShunt& s : rc.switched_shunts) {
+    const Index i = bus_of(s.bus, s.line, "switched shunt", "1 (I)");
+    if (s.status == 0) continue;
+    net.buses[static_cast<std::size_t>(i)].shunt_b_mvar += s.binit_mvar;
+  }
+
+  for (const RawGenerator& rg : rc.generators) {
+    Generator g;
+    g.bus = bus_of(rg.bus, rg.line, "generator", "1 (I)");
+    g.bus_number = rg.bus;
+    g.id = rg.id;
+    g.p_mw = rg.pg_mw;
+    g.q_mvar = rg.qg_mvar;
+    g.q_max_mvar = rg.qt_mvar;
+    g.q_min_mvar = rg.qb_mvar;
+    g.v_set_pu = rg.vs_pu;
+    g.reg_bus_number = rg.ireg;
+    if (rg.ireg != 0 && rg.ireg != rg.bus) {
+      (void)bus_of(rg.ireg, rg.line, "generator", "8 (IREG)");
+      net.notes.push_back(where(rg.line) + ": generator at bus " + std::to_string(rg.bus) +
+                          " regulates remote bus " + std::to_string(rg.ireg) +
+                          "; the power flow regulates its own bus instead");
+    }
+    g.mbase_mva = rg.mbase_mva;
+    g.in_service = rg.status != 0;
+    const bool pt_given = std::fabs(rg.pt_mw) < 9999.0 && rg.pt_mw > 0.0;
+    g.p_max_mw = pt_given ? rg.pt_mw : rg.mbase_mva;
+    g.p_min_mw = std::fabs(rg.pb_mw) < 9999.0 ? rg.pb_mw : 0.0;
+    g.raw_line = rg.line;
+    net.generators.push_back(std::move(g));
+  }
+
+  for (const RawBranch& rb : rc.branches) {
+    Branch b;
+    b.from = bus_of(rb.from, rb.line, "branch", "1 (I)");
+    b.to = bus_of(rb.to, rb.line, "branch", "2 (J)");
+    b.from_number = rb.from;
+    b.to_number = rb.to;
+    b.ckt = rb.ckt;
+    b.r_pu = rb.r_pu;
+    b.x_pu = rb.x_pu;
+    b.b_pu = rb.b_pu;
+    b.g_from_pu = rb.gi_pu;
+    b.b_from_pu = rb.bi_pu;
+    b.g_to_pu = rb.gj_pu;
+    b.b_to_pu = rb.bj_pu;
+    b.in_service = rb.status != 0;
+    b.rating_mw = rb.rate_a_mva;
+    b.raw_line = rb.line;
+    net.branches.push_back(std::move(b));
+  }
+  net.n_lines = static_cast<Index>(net.branches.size());
+
+  for (const RawTransformer& t : rc.transformers) {
+    Branch b;
+    b.from = bus_of(t.from, t.line, "transformer", "1 (I)");
+    b.to = bus_of(t.to, t.line, "transformer", "2 (J)");
+    b.from_number = t.from;
+    b.to_number = t.to;
+    b.ckt = t.ckt;
+    b.is_transformer = true;
+    b.in_service = t.status != 0;
+    b.raw_line = t.line;
+    b.rating_mw = t.rata1_mva;
+    const double kv_i = net.buses[static_cast<std::size_t>(b.from)].base_kv;
+    const double kv_j = net.buses[static_cast<std::size_t>(b.to)].base_kv;
+    // Turns ratio in p.u. of the bus base voltages (CW codes of PSS/E).
+    double t1 = t.windv1, t2 = t.windv2;
+    if (t.cw == 2 || t.cw == 3) {
+      if (!(kv_i > 0.0) || !(kv_j > 0.0))
+        throw LoadError(where(t.line) + ": transformer record, field 5 (CW): code " +
+                        std::to_string(t.cw) + " needs positive base kV at both buses");
+      if (t.cw == 2) {
+        t1 = t.windv1 / kv_i;
+        t2 = t.windv2 / kv_j;
+      } else {
+        t1 = t.windv1 * (t.nomv1_kv > 0.0 ? t.nomv1_kv : kv_i) / kv_i;
+        t2 = t.windv2 * (t.nomv2_kv > 0.0 ? t.nomv2_kv : kv_j) / kv_j;
+      }
+    }
+    if (!(t1 > 0.0) || !(t2 > 0.0))
+      throw LoadError(where(t.line) + ": transformer record, line 3 (WINDV1/WINDV2): winding "
+                      "voltages must be positive");
+    b.tap = t1 / t2;
+    b.shift_deg = t.ang1_deg;
+    // Impedance on the system base (CZ codes).
+    double r = t.r12, x = t.x12;
+    if (t.cz == 2 || t.cz == 3) {
+      if (t.cz == 3) {
+        // R1-2 is the load loss in W, X1-2 the impedance magnitude in p.u. of the winding base.
+        const double r_w = (t.r12 / 1.0e6) / t.sbase12_mva;
+        const double z = t.x12;
+        r = r_w;
+        x = std::sqrt(std::max(z * z - r_w * r_w, 0.0));
+      }
+      const double k = net.base_mva / t.sbase12_mva;
+      r *= k;
+      x *= k;
+    }
+    b.r_pu = r;
+    b.x_pu = x;
+    // Magnetising admittance at the winding-1 bus (CM codes).
+    if (t.cm == 1) {
+      b.g_from_pu = t.mag1;
+      b.b_from_pu = t.mag2;
+    } else {
+      const double g = (t.mag1 / 1.0e6) / net.base_mva;
+      const double y = t.mag2 * t.sbase12_mva / net.base_mva;
+      b.g_from_pu = g;
+      b.b_from_pu = -std::sqrt(std::max(y * y - g * g, 0.0));
+    }
+    net.branches.push_back(std::move(b));
+  }
+
+  int jumpers = 0;
+  for (Branch& b : net.branches) {
+    if (std::hypot(b.r_pu, b.x_pu) < kMinBranchImpedancePu) {
+      b.x_pu = kMinBranchImpedancePu;
+      ++jumpers;
+    }
+  }
+  if (jumpers > 0)
+    net.notes.push_back(std::to_string(jumpers) + " branch(es) below the zero-impedance threshold "
+                        "modelled with x = 1e-4 p.u.");
+
+  for (const RawArea& ra : rc.areas) {
+    Area a;
+    a.number = ra.number;
+    a.name = ra.name;
+    a.swing_bus_number = ra.swing_bus;
+    a.p_des_mw = ra.pdes_mw;
+    net.areas.push_back(std::move(a));
+  }
+  // Areas used by buses but missing from the area data get a record, so area_index works.
+  for (const Bus& b : net.buses) {
+    if (net.area_index(b.area) < 0) {
+      Area a;
+      a.number = b.area;
+      a.name = "AREA " + std::to_string(b.area);
+      net.areas.push_back(std::move(a));
+    }
+  }
+  return net;
+}
+
+/// @brief Reads a RAW file and builds its Network (make_network(read_raw(path))).
+inline Network load_network(const std::string& raw_path) { return make_network(read_raw(raw_path)); }
+
+}  // namespace gridshield::power

@@ -1,0 +1,686 @@
+// SPDX-License-Identifier: MIT
+// AC power flow: damped Newton-Raphson in polar form on a sparse Jacobian of fixed pattern.
+//
+// Formulation. The unknowns are all bus angles and magnitudes, x = [theta (n); V (n)], and the
+// equations are 2n rows: for each bus, the P row and the Q row. Rows of fixed quantities are
+// replaced by identity rows (slack: theta = theta_ref and V = V_set; PV: V = V_set; dropped
+// bus: theta = 0 and V = 0). So bus-type changes (PV->PQ on reactive limits), outages and
+// islanding change values, never the sparsity pattern: the pattern is that of the Ybus of the
+// full network, analysed once (SparseLU::analyzePattern) when PowerFlowData is built.
+//
+// Robustness: backtracking line search on ||F||_2 (Armijo), a flat-start retry when the warm
+// start fails, islands detected before every solve (each island with a generator gets a slack,
+// the rest is dropped). Continuation for load-ability limits lives in contingency.hpp.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <complex>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <numbers>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/SparseCore>
+#include <Eigen/SparseLU>
+
+#include "gridshield/core/config.hpp"
+#include "gridshield/core/types.hpp"
+#include "gridshield/power/islands.hpp"
+#include "gridshield/power/network.hpp"
+#include "gridshield/power/ybus.hpp"
+
+namespace gridshield::power {
+
+/// @brief Owns the sparse LU of the power-flow Jacobian so that PowerFlowData stays copyable
+///        and movable (Eigen's solvers are neither). A copy starts unanalysed and analyses the
+///        (fixed) pattern again on first use.
+struct JacobianLu {
+  using Solver = Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>>;
+  std::unique_ptr<Solver> solver = std::make_unique<Solver>();
+  bool analyzed = false;
+  JacobianLu() = default;
+  JacobianLu(const JacobianLu&) : solver(std::make_unique<Solver>()) {}
+  JacobianLu& operator=(const JacobianLu& o) {
+    if (this != &o) {
+      solver = std::make_unique<Solver>();
+      analyzed = false;
+    }
+    return *this;
+  }
+  JacobianLu(JacobianLu&&) noexcept = default;
+  JacobianLu& operator=(JacobianLu&&) noexcept = default;
+  /// Factorises `jac` (analysing its pattern the first time); true on success.
+  bool factorize(const Eigen::SparseMatrix<double>& jac) noexcept {
+    if (!analyzed) {
+      solver->analyzePattern(jac);
+      analyzed = true;
+    }
+    solver->factorize(jac);
+    return solver->info() == Eigen::Success;
+  }
+};
+
+/// @brief Settings of one power-flow solve.
+struct PowerFlowOptions {
+  double tolerance_pu = 1e-10;      ///< max |mismatch| over all equations, p.u. on base MVA
+  int max_iterations = 25;          ///< Newton iterations per attempt
+  bool enforce_q_limits = false;    ///< PV->PQ when a PV bus's generators exceed Qmax/Qmin
+  int max_q_limit_rounds = 10;      ///< outer rounds of type switching
+  bool line_search = true;          ///< backtracking on ||F||_2
+  bool flat_start = false;          ///< start from V = V_set / 1, theta = theta_ref (else warm)
+  bool flat_start_retry = true;     ///< retry from a flat start when the first attempt fails
+};
+
+/// @brief How a solve ended.
+enum class PowerFlowOutcome : std::uint8_t {
+  converged,        ///< mismatch below tolerance
+  max_iterations,   ///< no convergence within the iteration limit (after any retry)
+  singular,         ///< the Jacobian could not be factorised
+  non_finite,       ///< NaN/Inf in the state or the inputs
+  no_live_island,   ///< no island has a generator: nothing to solve
+};
+
+/// @brief Name of an outcome, for logs and tables.
+constexpr std::string_view to_string(PowerFlowOutcome o) noexcept {
+  switch (o) {
+    case PowerFlowOutcome::converged: return "converged";
+    case PowerFlowOutcome::max_iterations: return "max_iterations";
+    case PowerFlowOutcome::singular: return "singular_jacobian";
+    case PowerFlowOutcome::non_finite: return "non_finite";
+    case PowerFlowOutcome::no_live_island: return "no_live_island";
+  }
+  return "unknown";
+}
+
+/// @brief Summary of the last solve.
+struct PowerFlowResult {
+  PowerFlowOutcome outcome = PowerFlowOutcome::max_iterations;
+  bool converged = false;
+  int iterations = 0;            ///< Newton iterations of the successful (or last) attempt
+  int total_iterations = 0;      ///< all iterations, all attempts and Q-limit rounds
+  double max_mismatch_pu = 0.0;  ///< final inf-norm of the mismatch
+  bool used_flat_start = false;  ///< the flat-start retry was needed
+  int q_limited_gens = 0;        ///< PV buses switched to PQ
+  int n_islands = 0;             ///< islands found
+  int n_live_islands = 0;        ///< islands solved
+  Index n_dead_buses = 0;        ///< buses dropped (no generator in their island, or isolated)
+  double lost_load_mw = 0.0;     ///< constant-power load on dropped buses, MW
+};
+
+/// @brief Power-flow workspace (the Data of the Network Model) and its operating point.
+///
+/// Inputs you may change between solves (sizes fixed): branch_in_service, gen_in_service,
+/// gen_p_set_mw, gen_v_set_pu, load_p_mw, load_q_mvar, load_scale. Outputs are written by
+/// solve_power_flow. The voltages start at the raw file's solved values (a warm start).
+class PowerFlowData {
+ public:
+  PowerFlowData() = default;
+  /// @brief Sizes every buffer and analyses the Jacobian pattern (allocates; may be slow-ish).
+  explicit PowerFlowData(const Network& net);
+
+  // ---- operating point (inputs) ----
+  std::vector<std::uint8_t> branch_in_service;  ///< n_branch, 1 = in service
+  std::vector<std::uint8_t> gen_in_service;     ///< n_gen
+  VecX gen_p_set_mw;   ///< n_gen; active setpoint (slack units: output computed instead)
+  VecX gen_v_set_pu;   ///< n_gen; voltage setpoint of the unit's bus
+  VecX load_p_mw;      ///< n_bus; constant-power active load (network value at construction)
+  VecX load_q_mvar;    ///< n_bus; constant-power reactive load
+  double load_scale = 1.0;  ///< multiplies every load component (P, Q, ZIP parts)
+
+  // ---- solution (outputs) ----
+  VecX vm_pu;                ///< n_bus, voltage magnitude (0 on dropped buses)
+  VecX va_rad;               ///< n_bus, voltage angle, rad
+  Eigen::VectorXcd v;        ///< n_bus, complex voltage, p.u.
+  VecX gen_p_mw;             ///< n_gen, active output (0 when out of service or dropped)
+  VecX gen_q_mvar;           ///< n_gen, reactive output
+  VecX p_from_mw, q_from_mvar, p_to_mw, q_to_mvar;  ///< n_branch, flows into the branch at each end
+  double losses_mw = 0.0;    ///< sum over branches of p_from + p_to, MW
+  std::vector<double> mismatch_history;  ///< inf-norm per iteration of the last solve, p.u.
+  PowerFlowResult result;
+  Islands islands;           ///< islands of the last solve
+  std::vector<BusType> bus_type;  ///< effective type in the last solve (isolated = dropped)
+  std::vector<std::uint8_t> q_limited;  ///< n_bus, 1 where a PV bus was switched to PQ
+  VecX theta_ref_rad;        ///< n_bus, reference angle used when the bus is a slack
+  VecX q_fixed_bus_mvar;     ///< n_bus, generator Q held at a limit where q_limited
+
+  // ---- internals (read-only for users; PTDF uses them) ----
+  Eigen::SparseMatrix<double> ybus_g, ybus_b;  ///< Ybus real/imag parts, full-network pattern
+  std::vector<Index> diag_pos;                 ///< n_bus, position of Y_ii in the value arrays
+  std::vector<std::array<Index, 4>> branch_pos;  ///< n_branch, positions of ff, ft, tf, tt
+  std::vector<BranchAdmittance> branch_y;      ///< n_branch, pi-model admittances
+  Eigen::SparseMatrix<double> jac;             ///< 2n x 2n, fixed pattern
+  std::vector<std::array<Index, 4>> jac_pos;   ///< per Ybus nonzero: (Pθ, PV, Qθ, QV) positions
+  std::vector<Index> ybus_row, ybus_col;       ///< per Ybus nonzero: row, column
+  JacobianLu lu;                               ///< factorisation of jac
+  VecX f, dx, x_trial_va, x_trial_vm, p_calc, q_calc, p_spec, q_spec, v_set_bus;
+  VecX f_trial;
+  bool factor_ok = false;   ///< lu holds a factorisation of jac at the current solution
+  Index n = 0;              ///< buses
+};
+
+namespace detail {
+
+/// Loads at voltage v (p.u.): returns P (MW) and Q (Mvar), and their derivatives d/dV.
+inline void load_at(const Network& net, const PowerFlowData& d, std::size_t i, double vm,
+                    double& p, double& q, double& dp, double& dq) noexcept {
+  const Bus& b = net.buses[i];
+  const double s = d.load_scale;
+  p = s * (d.load_p_mw[static_cast<Index>(i)] + b.load_ip_mw * vm + b.load_yp_mw * vm * vm);
+  q = s * (d.load_q_mvar[static_cast<Index>(i)] + b.load_iq_mvar * vm - b.load_yq_mvar * vm * vm);
+  dp = s * (b.load_ip_mw + 2.0 * b.load_yp_mw * vm);
+  dq = s * (b.load_iq_mvar - 2.0 * b.load_yq_mvar * vm);
+}
+
+/// Writes Ybus values for the current branch status (pattern untouched).
+inline void pf_fill_ybus(const Network& net, PowerFlowData& d) noexcept {
+  double* g = d.ybus_g.valuePtr();
+  double* b = d.ybus_b.valuePtr();
+  std::fill(g, g + d.ybus_g.nonZeros(), 0.0);
+  std::fill(b, b + d.ybus_b.nonZeros(), 0.0);
+  for (std::size_t i = 0; i < net.buses.size(); ++i) {
+    g[d.diag_pos[i]] += net.buses[i].shunt_g_mw / net.base_mva;
+    b[d.diag_pos[i]] += net.buses[i].shunt_b_mvar / net.base_mva;
+  }
+  for (std::size_t k = 0; k < net.branches.size(); ++k) {
+    if (!branch_conducts(net, d.branch_in_service, k)) continue;
+    const BranchAdmittance& a = d.branch_y[k];
+    const auto& p = d.branch_pos[k];
+    g[p[0]] += a.yff.real(); b[p[0]] += a.yff.imag();
+    g[p[1]] += a.yft.real(); b[p[1]] += a.yft.imag();
+    g[p[2]] += a.ytf.real(); b[p[2]] += a.ytf.imag();
+    g[p[3]] += a.ytt.real(); b[p[3]] += a.ytt.imag();
+  }
+}
+
+/// Decides effective bus types, setpoints and reference angles from islands and statuses.
+inline void pf_classify(const Network& net, PowerFlowData& d) noexcept {
+  const std::size_t n = net.buses.size();
+  find_islands(net, d.branch_in_service, d.gen_in_service, d.islands);
+  for (std::size_t i = 0; i < n; ++i) d.v_set_bus[static_cast<Index>(i)] = 0.0;
+  // a bus regulates when it has an in-service unit and is raw PV/slack
+  std::vector<BusType>& t = d.bus_type;
+  for (std::size_t i = 0; i < n; ++i) t[i] = BusType::pq;
+  for (std::size_t g = 0; g < net.generators.size(); ++g) {
+    const Generator& gen = net.generators[g];
+    const auto i = static_cast<std::size_t>(gen.bus);
+    const BusType rt = net.buses[i].type;
+    if (!d.gen_in_service[g] || (rt != BusType::pv && rt != BusType::slack)) continue;
+    if (t[i] == BusType::pq) d.v_set_bus[static_cast<Index>(i)] = d.gen_v_set_pu[static_cast<Index>(g)];
+    t[i] = BusType::pv;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!d.islands.live[i]) {
+      t[i] = BusType::isolated;
+      continue;
+    }
+    if (t[i] == BusType::pv && d.q_limited[i]) t[i] = BusType::pq;
+  }
+  for (int k = 0; k < d.islands.n_islands; ++k) {
+    const Index s = d.islands.slack_of_island[static_cast<std::size_t>(k)];
+    if (s >= 0) t[static_cast<std::size_t>(s)] = BusType::slack;
+  }
+}
+
+/// Computes P_calc, Q_calc (p.u.) from the current V, theta; v is updated.
+inline void pf_injections(PowerFlowData& d, const VecX& va, const VecX& vm) noexcept {
+  const Index n = d.n;
+  for (Index i = 0; i < n; ++i) d.v[i] = std::polar(vm[i], va[i]);
+  d.p_calc.setZero();
+  d.q_calc.setZero();
+  // I = Y V, S = V conj(I), accumulated column by column
+  for (Index j = 0; j < n; ++j) {
+    const Complex vj = d.v[j];
+    for (Eigen::SparseMatrix<double>::InnerIterator itg(d.ybus_g, j), itb(d.ybus_b, j); itg;
+         ++itg, ++itb) {
+      const Index i = itg.row();
+      const Complex yij(itg.value(), itb.value());
+      const Complex s = d.v[i] * std::conj(yij * vj);
+      d.p_calc[i] += s.real();
+      d.q_calc[i] += s.imag();
+    }
+  }
+}
+
+/// Mismatch F for state (va, vm); returns its inf-norm. Needs pf_injections first.
+inline double pf_mismatch(const Network& net, PowerFlowData& d, const VecX& va, const VecX& vm,
+                          VecX& f) noexcept {
+  const Index n = d.n;
+  const double base = net.base_mva;
+  d.p_spec.setZero();
+  d.q_spec.setZero();
+  for (std::size_t g = 0; g < net.generators.size(); ++g) {
+    if (!d.gen_in_service[g]) continue;
+    const auto i = net.generators[g].bus;
+    d.p_spec[i] += d.gen_p_set_mw[static_cast<Index>(g)];
+    d.q_spec[i] += net.generators[g].q_mvar;  // used only where the bus is PQ (raw PQ gen bus)
+  }
+  double worst = 0.0;
+  for (Index i = 0; i < n; ++i) {
+    const auto ui = static_cast<std::size_t>(i);
+    const BusType t = d.bus_type[ui];
+    double pl, ql, dpl, dql;
+    load_at(net, d, ui, vm[i], pl, ql, dpl, dql);
+    switch (t) {
+      case BusType::isolated:
+        f[i] = va[i];
+        f[n + i] = vm[i];
+        break;
+      case BusType::slack:
+        f[i] = va[i] - d.theta_ref_rad[i];
+        f[n + i] = vm[i] - d.v_set_bus[i];
+        break;
+      case BusType::pv:
+        f[i] = d.p_calc[i] - (d.p_spec[i] - pl) / base;
+        f[n + i] = vm[i] - d.v_set_bus[i];
+        break;
+      case BusType::pq: {
+        const double qg = d.q_limited[ui] ? d.q_fixed_bus_mvar[i] : d.q_spec[i];
+        f[i] = d.p_calc[i] - (d.p_spec[i] - pl) / base;
+        f[n + i] = d.q_calc[i] - (qg - ql) / base;
+        break;
+      }
+    }
+    worst = std::max({worst, std::fabs(f[i]), std::fabs(f[n + i])});
+  }
+  if (!std::isfinite(worst)) return std::numeric_limits<double>::infinity();
+  return worst;
+}
+
+/// Fills the Jacobian values for state (va, vm); needs pf_injections at that state first.
+inline void pf_jacobian(const Network& net, PowerFlowData& d, const VecX& vm) noexcept {
+  const Index n = d.n;
+  const double base = net.base_mva;
+  double* J = d.jac.valuePtr();
+  std::fill(J, J + d.jac.nonZeros(), 0.0);
+  const double* gv = d.ybus_g.valuePtr();
+  const double* bv = d.ybus_b.valuePtr();
+  const Index nnz = d.ybus_g.nonZeros();
+  for (Index k = 0; k < nnz; ++k) {
+    const Index i = d.ybus_row[static_cast<std::size_t>(k)];
+    const Index j = d.ybus_col[static_cast<std::size_t>(k)];
+    const BusType ti = d.bus_type[static_cast<std::size_t>(i)];
+    const bool prow = ti == BusType::pv || ti == BusType::pq;
+    const bool qrow = ti == BusType::pq;
+    if (!prow) continue;
+    const auto& pos = d.jac_pos[static_cast<std::size_t>(k)];
+    const double G = gv[k], B = bv[k];
+    double dp_dth, dp_dv, dq_dth, dq_dv;
+    if (i == j) {
+      const double vi = std::max(vm[i], 1e-6);
+      const double P = d.p_calc[i], Q = d.q_calc[i];
+      double pl, ql, dpl, dql;
+      load_at(net, d, static_cast<std::size_t>(i), vm[i], pl, ql, dpl, dql);
+      dp_dth = -Q - B * vi * vi;
+      dp_dv = P / vi + G * vi + dpl / base;
+      dq_dth = P - G * vi * vi;
+      dq_dv = Q / vi - B * vi + dql / base;
+    } else {
+      const Complex vi = d.v[i], vj = d.v[j];
+      // θij via the complex product avoids two trig calls
+      const Complex e = vi * std::conj(vj);  // Vi Vj e^{jθij}
+      const double c = e.real(), s = e.imag();  // Vi Vj cos, Vi Vj sin
+      const double vjm = std::max(vm[j], 1e-6);
+      dp_dth = G * s - B * c;
+      dp_dv = (G * c + B * s) / vjm;
+      dq_dth = -(G * c + B * s);
+      dq_dv = (G * s - B * c) / vjm;
+    }
+    J[pos[0]] = dp_dth;
+    J[pos[1]] = dp_dv;
+    if (qrow) {
+      J[pos[2]] = dq_dth;
+      J[pos[3]] = dq_dv;
+    }
+  }
+  for (Index i = 0; i < n; ++i) {
+    const BusType ti = d.bus_type[static_cast<std::size_t>(i)];
+    const auto& pos = d.jac_pos[static_cast<std::size_t>(d.diag_pos[static_cast<std::size_t>(i)])];
+    if (!(ti == BusType::pv || ti == BusType::pq)) J[pos[0]] = 1.0;
+    if (ti != BusType::pq) J[pos[3]] = 1.0;
+  }
+}
+
+/// Position of entry (row, col) in the value array of a compressed column-major matrix.
+template <class Sp>
+inline Index sparse_pos(const Sp& m, Index row, Index col) noexcept {
+  const auto* outer = m.outerIndexPtr();
+  const auto* inner = m.innerIndexPtr();
+  const auto* b = inner + outer[col];
+  const auto* e = inner + outer[col + 1];
+  const auto* it = std::lower_bound(b, e, static_cast<typename Sp::StorageIndex>(row));
+  GRIDSHIELD_ASSERT(it != e && *it == row);
+  return static_cast<Index>(it - inner);
+}
+
+/// Sets the start state of an attempt: flat or warm; dead buses at zero.
+inline void pf_start(PowerFlowData& d, bool flat) noexcept {
+  for (Index i = 0; i < d.n; ++i) {
+    const auto ui = static_cast<std::size_t>(i);
+    const BusType t = d.bus_type[ui];
+    if (t == BusType::isolated) {
+      d.va_rad[i] = 0.0;
+      d.vm_pu[i] = 0.0;
+      continue;
+    }
+    const Index s = d.islands.slack_of_island[static_cast<std::size_t>(d.islands.island_of_bus[ui])];
+    const bool bad = !std::isfinite(d.vm_pu[i]) || !std::isfinite(d.va_rad[i]) || d.vm_pu[i] < 0.3 ||
+                     d.vm_pu[i] > 2.0;
+    if (flat || bad) {
+      d.va_rad[i] = d.theta_ref_rad[s];
+      d.vm_pu[i] = 1.0;
+    }
+    if (t == BusType::pv || t == BusType::slack) d.vm_pu[i] = d.v_set_bus[i];
+    if (t == BusType::slack) d.va_rad[i] = d.theta_ref_rad[i];
+  }
+}
+
+/// One Newton attempt from the current state; returns the outcome.
+inline PowerFlowOutcome pf_newton(const Network& net, PowerFlowData& d, const PowerFlowOptions& opt,
+                                  int& iters) noexcept {
+  const Index n = d.n;
+  iters = 0;
+  pf_injections(d, d.va_rad, d.vm_pu);
+  double norm = pf_mismatch(net, d, d.va_rad, d.vm_pu, d.f);
+  for (int it = 0;; ++it) {
+    if (d.mismatch_history.size() < d.mismatch_history.capacity()) d.mismatch_history.push_back(norm);
+    d.result.max_mismatch_pu = norm;
+    if (!std::isfinite(norm)) return PowerFlowOutcome::non_finite;
+    if (norm < opt.tolerance_pu) return PowerFlowOutcome::converged;
+    if (it >= opt.max_iterations) return PowerFlowOutcome::max_iterations;
+    pf_jacobian(net, d, d.vm_pu);
+    d.factor_ok = false;
+    if (!d.lu.factorize(d.jac)) return PowerFlowOutcome::singular;
+    d.dx = d.lu.solver->solve(d.f);
+    if (!d.dx.allFinite()) return PowerFlowOutcome::singular;
+    ++iters;
+    ++d.result.total_iterations;
+    const double f2 = d.f.norm();
+    double alpha = 1.0;
+    double best_alpha = 1.0, best_norm2 = std::numeric_limits<double>::infinity();
+    const int max_halvings = opt.line_search ? 12 : 0;
+    bool accepted = false;
+    for (int h = 0; h <= max_halvings; ++h, alpha *= 0.5) {
+      d.x_trial_va = d.va_rad - alpha * d.dx.head(n);
+      d.x_trial_vm = d.vm_pu - alpha * d.dx.tail(n);
+      bool ok = true;
+      for (Index i = 0; i < n; ++i)
+        if (d.bus_type[static_cast<std::size_t>(i)] != BusType::isolated && !(d.x_trial_vm[i] > 0.0)) ok = false;
+      if (!ok) continue;
+      pf_injections(d, d.x_trial_va, d.x_trial_vm);
+      (void)pf_mismatch(net, d, d.x_trial_va, d.x_trial_vm, d.f_trial);
+      const double n2 = d.f_trial.norm();
+      if (n2 < best_norm2) {
+        best_norm2 = n2;
+        best_alpha = alpha;
+      }
+      if (!opt.line_search || n2 <= (1.0 - 1e-4 * alpha) * f2) {
+        accepted = true;
+        break;
+      }
+    }
+    // Without an Armijo step, take the best trial step: progress beats stalling.
+    const double step = accepted ? alpha : best_alpha;
+    d.va_rad -= step * d.dx.head(n);
+    d.vm_pu -= step * d.dx.tail(n);
+    pf_injections(d, d.va_rad, d.vm_pu);
+    norm = pf_mismatch(net, d, d.va_rad, d.vm_pu, d.f);
+  }
+}
+
+/// Generator outputs, branch flows and losses from the solved state.
+inline void pf_outputs(const Network& net, PowerFlowData& d) noexcept {
+  const double base = net.base_mva;
+  pf_injections(d, d.va_rad, d.vm_pu);
+  // per-bus share denominators (MBASE of in-service regulating units)
+  d.x_trial_va.setZero();  // reused: sum of MBASE per bus
+  for (std::size_t g = 0; g < net.generators.size(); ++g)
+    if (d.gen_in_service[g]) d.x_trial_va[net.generators[g].bus] += net.generators[g].mbase_mva;
+  d.x_trial_vm.setZero();  // reused: sum of q_max at limited buses (for limit shares)
+  for (std::size_t g = 0; g < net.generators.size(); ++g) {
+    const Generator& gen = net.generators[g];
+    const auto i = static_cast<std::size_t>(gen.bus);
+    const auto ig = static_cast<Index>(g);
+    const BusType t = d.bus_type[i];
+    if (!d.gen_in_service[g] || t == BusType::isolated) {
+      d.gen_p_mw[ig] = 0.0;
+      d.gen_q_mvar[ig] = 0.0;
+      continue;
+    }
+    double pl, ql, dpl, dql;
+    load_at(net, d, i, d.vm_pu[gen.bus], pl, ql, dpl, dql);
+    const double share = gen.mbase_mva / d.x_trial_va[gen.bus];
+    if (t == BusType::slack)
+      d.gen_p_mw[ig] = share * (d.p_calc[gen.bus] * base + pl);
+    else
+      d.gen_p_mw[ig] = d.gen_p_set_mw[ig];
+    if (t == BusType::slack || t == BusType::pv) {
+      d.gen_q_mvar[ig] = share * (d.q_calc[gen.bus] * base + ql);
+    } else if (d.q_limited[i]) {
+      const bool at_max = d.q_fixed_bus_mvar[gen.bus] >= 0.0;
+      d.gen_q_mvar[ig] = at_max ? gen.q_max_mvar : gen.q_min_mvar;
+    } else {
+      d.gen_q_mvar[ig] = gen.q_mvar;
+    }
+  }
+  d.losses_mw = 0.0;
+  for (std::size_t k = 0; k < net.branches.size(); ++k) {
+    const Branch& br = net.branches[k];
+    const auto ik = static_cast<Index>(k);
+    const bool on = branch_conducts(net, d.branch_in_service, k) &&
+                    d.bus_type[static_cast<std::size_t>(br.from)] != BusType::isolated;
+    if (!on) {
+      d.p_from_mw[ik] = d.q_from_mvar[ik] = d.p_to_mw[ik] = d.q_to_mvar[ik] = 0.0;
+      continue;
+    }
+    const BranchAdmittance& a = d.branch_y[k];
+    const Complex vf = d.v[br.from], vt = d.v[br.to];
+    const Complex sf = vf * std::conj(a.yff * vf + a.yft * vt) * base;
+    const Complex st = vt * std::conj(a.ytf * vf + a.ytt * vt) * base;
+    d.p_from_mw[ik] = sf.real();
+    d.q_from_mvar[ik] = sf.imag();
+    d.p_to_mw[ik] = st.real();
+    d.q_to_mvar[ik] = st.imag();
+    d.losses_mw += sf.real() + st.real();
+  }
+}
+
+/// Switches PV buses whose units exceed their reactive limits to PQ; returns how many.
+inline int pf_apply_q_limits(const Network& net, PowerFlowData& d) noexcept {
+  const double base = net.base_mva;
+  int switched = 0;
+  for (Index i = 0; i < d.n; ++i) {
+    const auto ui = static_cast<std::size_t>(i);
+    if (d.bus_type[ui] != BusType::pv) continue;
+    double qmax = 0.0, qmin = 0.0;
+    for (std::size_t g = 0; g < net.generators.size(); ++g) {
+      if (net.generators[g].bus != i || !d.gen_in_service[g]) continue;
+      qmax += net.generators[g].q_max_mvar;
+      qmin += net.generators[g].q_min_mvar;
+    }
+    double pl, ql, dpl, dql;
+    load_at(net, d, ui, d.vm_pu[i], pl, ql, dpl, dql);
+    const double qg = d.q_calc[i] * base + ql;
+    if (qg > qmax + 1e-6 || qg < qmin - 1e-6) {
+      d.q_limited[ui] = 1;
+      d.q_fixed_bus_mvar[i] = qg > qmax ? qmax : qmin;
+      ++switched;
+    }
+  }
+  return switched;
+}
+
+}  // namespace detail
+
+inline PowerFlowData::PowerFlowData(const Network& net) {
+  n = net.n_bus();
+  const auto un = static_cast<std::size_t>(n);
+  const Index nb = net.n_branch(), ng = net.n_gen();
+  if (n == 0) throw ConfigError(net.source + ": power flow needs at least one bus");
+  branch_in_service = branch_status_mask(net);
+  gen_in_service.resize(static_cast<std::size_t>(ng));
+  gen_p_set_mw.resize(ng);
+  gen_v_set_pu.resize(ng);
+  for (Index g = 0; g < ng; ++g) {
+    const Generator& gen = net.generators[static_cast<std::size_t>(g)];
+    gen_in_service[static_cast<std::size_t>(g)] = gen.in_service ? 1 : 0;
+    gen_p_set_mw[g] = gen.p_mw;
+    gen_v_set_pu[g] = gen.v_set_pu;
+  }
+  load_p_mw.resize(n);
+  load_q_mvar.resize(n);
+  vm_pu.resize(n);
+  va_rad.resize(n);
+  theta_ref_rad.resize(n);
+  for (Index i = 0; i < n; ++i) {
+    const Bus& b = net.buses[static_cast<std::size_t>(i)];
+    load_p_mw[i] = b.load_p_mw;
+    load_q_mvar[i] = b.load_q_mvar;
+    vm_pu[i] = b.vm_pu;
+    va_rad[i] = b.va_deg * std::numbers::pi / 180.0;
+    theta_ref_rad[i] = va_rad[i];
+  }
+  v.resize(n);
+  gen_p_mw = VecX::Zero(ng);
+  gen_q_mvar = VecX::Zero(ng);
+  p_from_mw = VecX::Zero(nb);
+  q_from_mvar = VecX::Zero(nb);
+  p_to_mw = VecX::Zero(nb);
+  q_to_mvar = VecX::Zero(nb);
+  mismatch_history.reserve(1024);
+  islands = Islands(net);
+  bus_type.assign(un, BusType::pq);
+  q_limited.assign(un, 0);
+  q_fixed_bus_mvar = VecX::Zero(n);
+  f.resize(2 * n);
+  f_trial.resize(2 * n);
+  dx.resize(2 * n);
+  x_trial_va.resize(n);
+  x_trial_vm.resize(n);
+  p_calc.resize(n);
+  q_calc.resize(n);
+  p_spec.resize(n);
+  q_spec.resize(n);
+  v_set_bus = VecX::Zero(n);
+
+  // Ybus pattern of the full network (all branches, any status) plus every diagonal.
+  std::vector<Eigen::Triplet<double>> trip;
+  trip.reserve(un + 4 * static_cast<std::size_t>(nb));
+  for (Index i = 0; i < n; ++i) trip.emplace_back(i, i, 1.0);
+  for (const Branch& b : net.branches) {
+    trip.emplace_back(b.from, b.to, 1.0);
+    trip.emplace_back(b.to, b.from, 1.0);
+  }
+  ybus_g.resize(n, n);
+  ybus_g.setFromTriplets(trip.begin(), trip.end());
+  ybus_g.makeCompressed();
+  ybus_b = ybus_g;
+  diag_pos.resize(un);
+  for (Index i = 0; i < n; ++i) diag_pos[static_cast<std::size_t>(i)] = detail::sparse_pos(ybus_g, i, i);
+  branch_pos.resize(static_cast<std::size_t>(nb));
+  branch_y.resize(static_cast<std::size_t>(nb));
+  for (std::size_t k = 0; k < net.branches.size(); ++k) {
+    const Branch& b = net.branches[k];
+    branch_pos[k] = {detail::sparse_pos(ybus_g, b.from, b.from), detail::sparse_pos(ybus_g, b.from, b.to),
+                     detail::sparse_pos(ybus_g, b.to, b.from), detail::sparse_pos(ybus_g, b.to, b.to)};
+    branch_y[k] = branch_admittance(b);
+  }
+  const Index nnz = ybus_g.nonZeros();
+  ybus_row.resize(static_cast<std::size_t>(nnz));
+  ybus_col.resize(static_cast<std::size_t>(nnz));
+  for (Index j = 0; j < n; ++j)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(ybus_g, j); it; ++it) {
+      const auto k = static_cast<std::size_t>(&it.value() - ybus_g.valuePtr());
+      ybus_row[k] = it.row();
+      ybus_col[k] = j;
+    }
+  std::vector<Eigen::Triplet<double>> jt;
+  jt.reserve(4 * static_cast<std::size_t>(nnz));
+  for (Index k = 0; k < nnz; ++k) {
+    const Index i = ybus_row[static_cast<std::size_t>(k)], j = ybus_col[static_cast<std::size_t>(k)];
+    jt.emplace_back(i, j, 1.0);
+    jt.emplace_back(i, n + j, 1.0);
+    jt.emplace_back(n + i, j, 1.0);
+    jt.emplace_back(n + i, n + j, 1.0);
+  }
+  jac.resize(2 * n, 2 * n);
+  jac.setFromTriplets(jt.begin(), jt.end());
+  jac.makeCompressed();
+  jac_pos.resize(static_cast<std::size_t>(nnz));
+  for (Index k = 0; k < nnz; ++k) {
+    const Index i = ybus_row[static_cast<std::size_t>(k)], j = ybus_col[static_cast<std::size_t>(k)];
+    jac_pos[static_cast<std::size_t>(k)] = {detail::sparse_pos(jac, i, j), detail::sparse_pos(jac, i, n + j),
+                                            detail::sparse_pos(jac, n + i, j),
+                                            detail::sparse_pos(jac, n + i, n + j)};
+  }
+  lu.solver->analyzePattern(jac);
+  lu.analyzed = true;
+}
+
+/// @brief True when `data` was built for `net` (sizes match).
+inline bool is_compatible(const Network& net, const PowerFlowData& data) noexcept {
+  return data.n == net.n_bus() && data.branch_in_service.size() == net.branches.size() &&
+         data.gen_in_service.size() == net.generators.size() && data.vm_pu.size() == net.n_bus();
+}
+
+/// @brief Solves the AC power flow for the operating point held in `data`.
+/// @param[in] net   the network (Model)
+/// @param[in,out] data  workspace with the operating point; receives V, θ, unit outputs, flows
+/// @param[in] opt   tolerances and strategy
+/// @return data.result (also stored there)
+/// @note noexcept; Eigen's SparseLU allocates inside factorize, so a solve is allocation-light,
+///       not allocation-free.
+inline const PowerFlowResult& solve_power_flow(const Network& net, PowerFlowData& data,
+                                               const PowerFlowOptions& opt = {}) noexcept {
+  GRIDSHIELD_ASSERT(is_compatible(net, data));
+  PowerFlowResult& r = data.result;
+  r = PowerFlowResult{};
+  data.mismatch_history.clear();
+  data.factor_ok = false;
+  std::fill(data.q_limited.begin(), data.q_limited.end(), 0);
+  if (!data.gen_p_set_mw.allFinite() || !data.gen_v_set_pu.allFinite() || !data.load_p_mw.allFinite() ||
+      !data.load_q_mvar.allFinite() || !std::isfinite(data.load_scale)) {
+    r.outcome = PowerFlowOutcome::non_finite;
+    return r;
+  }
+  detail::pf_fill_ybus(net, data);
+  detail::pf_classify(net, data);
+  r.n_islands = data.islands.n_islands;
+  r.n_live_islands = data.islands.n_live;
+  r.n_dead_buses = data.islands.n_dead_buses;
+  for (Index i = 0; i < data.n; ++i)
+    if (data.bus_type[static_cast<std::size_t>(i)] == BusType::isolated)
+      r.lost_load_mw += data.load_scale * data.load_p_mw[i];
+  if (data.islands.n_live == 0) {
+    r.outcome = PowerFlowOutcome::no_live_island;
+    return r;
+  }
+  int it = 0;
+  for (int round = 0;; ++round) {
+    detail::pf_start(data, opt.flat_start);
+    PowerFlowOutcome o = detail::pf_newton(net, data, opt, it);
+    if (o != PowerFlowOutcome::converged && opt.flat_start_retry && !opt.flat_start) {
+      detail::pf_start(data, true);
+      o = detail::pf_newton(net, data, opt, it);
+      r.used_flat_start = true;
+    }
+    r.outcome = o;
+    r.iterations = it;
+    if (o != PowerFlowOutcome::converged) break;
+    if (!opt.enforce_q_limits || round >= opt.max_q_limit_rounds) break;
+    detail::pf_injections(data, data.va_rad, data.vm_pu);
+    const int sw = detail::pf_apply_q_limits(net, data);
+    if (sw == 0) break;
+    r.q_limited_gens += sw;
+    detail::pf_classify(net, data);
+  }
+  r.converged = r.outcome == PowerFlowOutcome::converged;
+  if (r.converged) detail::pf_outputs(net, data);
+  return r;
+}
+
+}  // namespace gridshield::power
