@@ -51,17 +51,12 @@ void attention_forward(S* out, S* att, const S* qkv, const std::uint8_t* keep, S
       SquareMap<S> am(a, T, T);
       am.noalias() = q * k.transpose();
       for (Index i = 0; i < T; ++i) {
-        S* row = a + i * T;
-        S mx = row[0] * scale;
-        for (Index j = 1; j <= i; ++j) mx = std::max(mx, row[j] * scale);
-        S sum = 0;
-        for (Index j = 0; j <= i; ++j) {
-          row[j] = std::exp(row[j] * scale - mx);
-          sum += row[j];
-        }
-        const S inv = S(1) / sum;
-        for (Index j = 0; j <= i; ++j) row[j] *= inv;
-        for (Index j = i + 1; j < T; ++j) row[j] = S(0);
+        // causal softmax of row i over j ≤ i (vectorised exp; max-subtracted for range)
+        Eigen::Map<Eigen::Array<S, 1, Eigen::Dynamic>> row(a + i * T, i + 1);
+        const S mx = row.maxCoeff() * scale;
+        row = (row * scale - mx).exp();
+        row *= S(1) / row.sum();
+        for (Index j = i + 1; j < T; ++j) a[i * T + j] = S(0);
       }
       StridedRowMap<S> o(out + b * T * c + h * hs, T, hs, Eigen::OuterStride<>(c));
       if (keep != nullptr) {

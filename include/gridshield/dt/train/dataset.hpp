@@ -1,0 +1,317 @@
+// SPDX-License-Identifier: MIT
+// Offline dataset (D4RL layout) → normalised DT training windows: episodes, splits, batches.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numeric>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "gridshield/core/error.hpp"
+#include "gridshield/core/types.hpp"
+#include "gridshield/dt/train/model.hpp"
+#include "gridshield/io/safetensors.hpp"
+
+namespace gridshield::dt::train {
+
+/// @brief A D4RL-layout offline dataset held in memory (SPEC §6): N steps, row-major.
+struct OfflineDataset {
+  Index steps = 0;                       ///< N
+  Index state_dim = 0;                   ///< S
+  Index act_dim = 0;                     ///< A
+  std::vector<float> observations;       ///< (N, S) raw observations s_t
+  std::vector<float> actions;            ///< (N, A) applied absolute setpoints a_t, MW
+  std::vector<float> rewards;            ///< (N) r_t
+  std::vector<std::uint8_t> terminals;   ///< (N) 1 = episode ended in a terminal state
+  std::vector<std::uint8_t> timeouts;    ///< (N) 1 = episode truncated after this step
+  std::string source;                    ///< file it came from (for messages and model cards)
+
+  /// @throws LoadError on inconsistent sizes or non-finite values (naming the tensor and index).
+  void validate() const {
+    auto need = [&](const char* name, std::size_t got, Index want) {
+      if (got != static_cast<std::size_t>(want))
+        throw LoadError(source + ": tensor '" + name + "' has " + std::to_string(got) +
+                        " values, expected " + std::to_string(want));
+    };
+    if (steps < 1 || state_dim < 1 || act_dim < 1)
+      throw LoadError(source + ": empty dataset (steps, state or action dimension is 0)");
+    need("observations", observations.size(), steps * state_dim);
+    need("actions", actions.size(), steps * act_dim);
+    need("rewards", rewards.size(), steps);
+    need("terminals", terminals.size(), steps);
+    need("timeouts", timeouts.size(), steps);
+    auto finite = [&](const char* name, const std::vector<float>& v) {
+      for (std::size_t i = 0; i < v.size(); ++i)
+        if (!std::isfinite(v[i]))
+          throw LoadError(source + ": tensor '" + name + "' has a non-finite value at flat index " +
+                          std::to_string(i));
+    };
+    finite("observations", observations);
+    finite("actions", actions);
+    finite("rewards", rewards);
+  }
+};
+
+namespace detail {
+inline std::vector<std::uint8_t> flags_from(const io::SafetensorsFile& f, const std::string& name) {
+  const auto& info = f.info(name);
+  std::vector<std::uint8_t> out(static_cast<std::size_t>(info.numel()));
+  const auto b = f.bytes(name);
+  switch (info.dtype) {
+    case io::DType::U8:
+    case io::DType::BOOL:
+    case io::DType::I8:
+      for (std::size_t i = 0; i < out.size(); ++i) out[i] = static_cast<std::uint8_t>(b[i]) != 0;
+      break;
+    case io::DType::F32: {
+      const auto v = f.to_vector<float>(name);
+      for (std::size_t i = 0; i < out.size(); ++i) out[i] = v[i] != 0.0f;
+      break;
+    }
+    case io::DType::I64: {
+      const auto v = f.to_vector<std::int64_t>(name);
+      for (std::size_t i = 0; i < out.size(); ++i) out[i] = v[i] != 0;
+      break;
+    }
+    default:
+      throw LoadError(f.path() + ": tensor '" + name + "' has dtype " +
+                      std::string(io::to_string(info.dtype)) + ", expected BOOL, U8, I8, I64 or F32");
+  }
+  return out;
+}
+inline std::vector<float> floats_from(const io::SafetensorsFile& f, const std::string& name) {
+  if (f.info(name).dtype == io::DType::F64) {
+    const auto v = f.to_vector<double>(name);
+    return std::vector<float>(v.begin(), v.end());
+  }
+  return f.to_vector<float>(name);
+}
+}  // namespace detail
+
+/// @brief Reads the safetensors form of the dataset: tensors `observations` (N, S),
+///        `actions` (N, A), `rewards` (N) or (N, 1) in F32/F64, `terminals` and `timeouts` (N)
+///        in BOOL/U8/I8/I64/F32 — the D4RL keys, so the HDF5 and safetensors forms match.
+/// @throws LoadError naming the file and tensor.
+inline OfflineDataset load_dataset_safetensors(const std::string& path) {
+  const auto f = io::SafetensorsFile::read(path);
+  OfflineDataset d;
+  d.source = path;
+  const auto& obs = f.info("observations");
+  const auto& act = f.info("actions");
+  if (obs.shape.size() != 2)
+    throw LoadError(path + ": tensor 'observations' has shape " + io::shape_string(obs.shape) +
+                    ", expected [N, S]");
+  if (act.shape.size() != 2 || act.shape[0] != obs.shape[0])
+    throw LoadError(path + ": tensor 'actions' has shape " + io::shape_string(act.shape) +
+                    ", expected [" + std::to_string(obs.shape[0]) + ", A]");
+  d.steps = obs.shape[0];
+  d.state_dim = obs.shape[1];
+  d.act_dim = act.shape[1];
+  d.observations = detail::floats_from(f, "observations");
+  d.actions = detail::floats_from(f, "actions");
+  d.rewards = detail::floats_from(f, "rewards");
+  d.terminals = detail::flags_from(f, "terminals");
+  d.timeouts = detail::flags_from(f, "timeouts");
+  d.validate();
+  return d;
+}
+
+/// @brief Steps [begin, end) of one episode.
+struct Episode {
+  Index begin = 0, end = 0;
+  Index length() const noexcept { return end - begin; }
+};
+
+/// @brief Episodes end after a step with terminals or timeouts set (and at the last step).
+inline std::vector<Episode> split_episodes(const OfflineDataset& d) {
+  std::vector<Episode> eps;
+  Index b = 0;
+  for (Index t = 0; t < d.steps; ++t)
+    if (d.terminals[t] || d.timeouts[t] || t + 1 == d.steps) {
+      eps.push_back({b, t + 1});
+      b = t + 1;
+    }
+  return eps;
+}
+
+/// @brief Episode indices of the train / validation / test parts (SPEC §6: 80/10/10 by episode).
+struct EpisodeSplit {
+  std::vector<Index> train, val, test;
+};
+
+/// @brief Shuffles the episode indices with `seed` and cuts them 80/10/10 (at least one
+///        validation episode when there are two or more episodes).
+inline EpisodeSplit split_80_10_10(Index n_episodes, std::uint64_t seed) {
+  std::vector<Index> idx(static_cast<std::size_t>(n_episodes));
+  std::iota(idx.begin(), idx.end(), Index(0));
+  std::mt19937_64 rng(seed);
+  std::shuffle(idx.begin(), idx.end(), rng);
+  Index n_val = n_episodes / 10, n_test = n_episodes / 10;
+  if (n_val == 0 && n_episodes >= 2) n_val = 1;
+  const Index n_train = n_episodes - n_val - n_test;
+  EpisodeSplit s;
+  s.train.assign(idx.begin(), idx.begin() + n_train);
+  s.val.assign(idx.begin() + n_train, idx.begin() + n_train + n_val);
+  s.test.assign(idx.begin() + n_train + n_val, idx.end());
+  return s;
+}
+
+/// @brief The normalisation fitted on the training episodes (saved with the model).
+///
+///   state:   s_n = (s − state_mean) / state_std           (per feature; std < 1e-6 → 1)
+///   action:  Δa_n = (a_t − a_{t−1}) / action_scale        (per generator: the standard
+///            deviation of the raw deltas; < 1e-6 → 1). The first step of an episode has no
+///            previous action: its delta is 0.
+///   return:  R̂_t = (Σ_{t' ≥ t in the episode} r_t') / rtg_scale, rtg_scale = the largest
+///            |episode return| among training episodes (so R̂ ∈ [−1, 1]).
+///   target_return = best training-episode return + 10 % of its magnitude (the "stitching"
+///            prompt above the best return, SPEC §5), reward units.
+struct Normalisation {
+  Eigen::VectorXf state_mean, state_std, action_scale;
+  double rtg_scale = 1.0;
+  double best_return = 0.0;
+  double target_return = 0.0;
+};
+
+inline Normalisation fit_normalisation(const OfflineDataset& d, const std::vector<Episode>& eps,
+                                       const std::vector<Index>& train) {
+  const Index S = d.state_dim, A = d.act_dim;
+  Eigen::VectorXd sum = Eigen::VectorXd::Zero(S), sq = Eigen::VectorXd::Zero(S);
+  Eigen::VectorXd dsum = Eigen::VectorXd::Zero(A), dsq = Eigen::VectorXd::Zero(A);
+  double n = 0, nd = 0, max_abs_ret = 0, best = -std::numeric_limits<double>::infinity();
+  for (Index e : train) {
+    const auto& ep = eps[static_cast<std::size_t>(e)];
+    double ret = 0;
+    for (Index t = ep.begin; t < ep.end; ++t) {
+      Eigen::Map<const Eigen::VectorXf> s(&d.observations[t * S], S);
+      sum += s.cast<double>();
+      sq += s.cast<double>().cwiseAbs2();
+      n += 1;
+      if (t > ep.begin) {
+        Eigen::Map<const Eigen::VectorXf> a1(&d.actions[t * A], A), a0(&d.actions[(t - 1) * A], A);
+        const Eigen::VectorXd da = (a1 - a0).cast<double>();
+        dsum += da;
+        dsq += da.cwiseAbs2();
+        nd += 1;
+      }
+      ret += d.rewards[t];
+    }
+    max_abs_ret = std::max(max_abs_ret, std::abs(ret));
+    best = std::max(best, ret);
+  }
+  if (n < 1) throw ConfigError(d.source + ": the training split has no steps");
+  Normalisation z;
+  const Eigen::VectorXd mean = sum / n;
+  const Eigen::VectorXd var = (sq / n - mean.cwiseAbs2()).cwiseMax(0.0);
+  z.state_mean = mean.cast<float>();
+  z.state_std = var.cwiseSqrt().unaryExpr([](double v) { return v < 1e-6 ? 1.0 : v; }).cast<float>();
+  if (nd >= 1) {
+    const Eigen::VectorXd dm = dsum / nd;
+    const Eigen::VectorXd dv = (dsq / nd - dm.cwiseAbs2()).cwiseMax(0.0);
+    z.action_scale = dv.cwiseSqrt().unaryExpr([](double v) { return v < 1e-6 ? 1.0 : v; }).cast<float>();
+  } else {
+    z.action_scale = Eigen::VectorXf::Ones(A);
+  }
+  z.rtg_scale = max_abs_ret > 0 ? max_abs_ret : 1.0;
+  z.best_return = best;
+  z.target_return = best + 0.1 * std::abs(best);
+  return z;
+}
+
+/// @brief An owning batch of B windows (the storage behind a BatchView).
+template <class S>
+struct Batch {
+  std::vector<S> rtg, states, actions, targets;
+  std::vector<std::int64_t> timesteps;
+  Index count = 0;
+  Batch() = default;
+  Batch(const NetDims& d, Index capacity)
+      : rtg(capacity * d.context), states(capacity * d.context * d.state_dim),
+        actions(capacity * d.context * d.act_dim), targets(capacity * d.context * d.act_dim),
+        timesteps(capacity * d.context) {}
+  BatchView<S> view() const {
+    return {rtg.data(), states.data(), actions.data(), timesteps.data(), targets.data(), count};
+  }
+};
+
+/// @brief The dataset normalised once, plus the window starts of each split.
+///
+/// A window is K consecutive steps inside one episode (episodes shorter than K contribute
+/// none). Tokens of window step k: R̂_k, the normalised state, and as action token the
+/// normalised delta Δa_k (teacher forcing: state token k sees Δa_0..Δa_{k−1}); the target of
+/// state token k is Δa_k. Timestep = step index within the episode, clamped to max_timestep−1.
+class WindowData {
+ public:
+  WindowData(const OfflineDataset& d, const NetDims& dims, const Normalisation& z,
+             const std::vector<Episode>& eps)
+      : dims_(dims), steps_(d.steps) {
+    if (d.state_dim != dims.state_dim || d.act_dim != dims.act_dim)
+      throw ConfigError(d.source + ": dataset has state/action dims " +
+                        std::to_string(d.state_dim) + "/" + std::to_string(d.act_dim) +
+                        ", the model " + std::to_string(dims.state_dim) + "/" +
+                        std::to_string(dims.act_dim));
+    const Index S = d.state_dim, A = d.act_dim;
+    states_.resize(d.observations.size());
+    deltas_.assign(d.actions.size(), 0.0f);
+    rtg_.resize(static_cast<std::size_t>(d.steps));
+    tstep_.resize(static_cast<std::size_t>(d.steps));
+    for (Index t = 0; t < d.steps; ++t)
+      for (Index j = 0; j < S; ++j)
+        states_[t * S + j] = (d.observations[t * S + j] - z.state_mean[j]) / z.state_std[j];
+    for (const auto& ep : eps) {
+      double acc = 0;
+      for (Index t = ep.end - 1; t >= ep.begin; --t) {
+        acc += d.rewards[t];
+        rtg_[t] = static_cast<float>(acc / z.rtg_scale);
+        tstep_[t] = std::min<std::int64_t>(t - ep.begin, dims.max_timestep - 1);
+        if (t > ep.begin)
+          for (Index j = 0; j < A; ++j)
+            deltas_[t * A + j] = (d.actions[t * A + j] - d.actions[(t - 1) * A + j]) /
+                                 z.action_scale[j];
+      }
+    }
+  }
+
+  /// Window starts of the given episodes.
+  std::vector<Index> windows(const std::vector<Episode>& eps,
+                             const std::vector<Index>& which) const {
+    std::vector<Index> w;
+    for (Index e : which) {
+      const auto& ep = eps[static_cast<std::size_t>(e)];
+      for (Index s = ep.begin; s + dims_.context <= ep.end; ++s) w.push_back(s);
+    }
+    return w;
+  }
+
+  /// Fills `b` with the windows starting at starts[0..n).
+  template <class S>
+  void fill(Batch<S>& b, const Index* starts, Index n) const {
+    const Index K = dims_.context, Sd = dims_.state_dim, A = dims_.act_dim;
+    b.count = n;
+    for (Index i = 0; i < n; ++i) {
+      const Index s0 = starts[i];
+      for (Index k = 0; k < K; ++k) {
+        const Index t = s0 + k, r = i * K + k;
+        b.rtg[r] = static_cast<S>(rtg_[t]);
+        b.timesteps[r] = tstep_[t];
+        std::copy_n(&states_[t * Sd], Sd, &b.states[r * Sd]);
+        std::copy_n(&deltas_[t * A], A, &b.actions[r * A]);
+        std::copy_n(&deltas_[t * A], A, &b.targets[r * A]);
+      }
+    }
+  }
+
+ private:
+  NetDims dims_;
+  Index steps_;
+  std::vector<float> states_, deltas_, rtg_;
+  std::vector<std::int64_t> tstep_;
+};
+
+}  // namespace gridshield::dt::train
