@@ -1,0 +1,187 @@
+// SPDX-License-Identifier: MIT
+// Tests of control::PidAgc on a two-area swing model written here, and of its limits.
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+#include "gridshield/concepts/policy.hpp"
+#include "gridshield/control/pid_agc.hpp"
+
+using gridshield::ActStatus;
+using gridshield::ConfigError;
+using gridshield::Index;
+using gridshield::VecX;
+using gridshield::control::PidAgc;
+using gridshield::control::PidAgcModel;
+
+namespace {
+
+/// Two areas, two units each, linear swing model in MW and Hz:
+///   M_a dΔf_a/dt = ΔPm_a − ΔPL_a − ΔPtie_a − D_a Δf_a,   M_a = 2 H S_a / f0 (MW·s/Hz)
+///   dΔPtie_12/dt = T (Δf_1 − Δf_2)   (T in MW/(Hz·s): 2π × synchronising coefficient)
+///   T_g dPm_i/dt = (P_set,i − R_i⁻¹ Δf_a(i)) − Pm_i              (droop R_i, MW/Hz)
+/// Observation: [f_coi, ACE_1, ACE_2, P_gen_1..4]; ACE_a = ΔPtie_a − 10 B Δf_a, B = −10.
+struct TwoAreaPlant {
+  using Observation = VecX;
+  using Action = VecX;
+  static constexpr double f0 = 60.0, h = 5.0, d_mw_per_hz = 50.0, t_sync = 400.0,
+                          t_gov = 0.5, droop_mw_per_hz = 300.0;
+  double s_area[2] = {900.0, 1000.0};
+  double df[2] = {0, 0}, ptie = 0, load[2] = {0, 0};
+  double pm[4] = {400, 200, 300, 300}, pset[4] = {400, 200, 300, 300};
+  static constexpr int area_of[4] = {0, 0, 1, 1};
+  void observe(Observation& o) const noexcept {
+    o.resize(7);
+    const double m0 = s_area[0], m1 = s_area[1];
+    o[0] = f0 + (m0 * df[0] + m1 * df[1]) / (m0 + m1);
+    o[1] = ptie + 100.0 * df[0];
+    o[2] = -ptie + 100.0 * df[1];
+    for (int i = 0; i < 4; ++i) o[3 + i] = pm[i];
+  }
+  gridshield::StepStatus step(const Action& a) noexcept {
+    for (int i = 0; i < 4; ++i) pset[i] = a[i];
+    const double dt = 0.001;
+    for (int k = 0; k < 100; ++k) {
+      double dpm[2] = {0, 0};
+      for (int i = 0; i < 4; ++i) {
+        const double target = pset[i] - droop_mw_per_hz / 2 * df[area_of[i]];
+        pm[i] += dt * (target - pm[i]) / t_gov;
+      }
+      dpm[0] = pm[0] + pm[1] - 600.0;
+      dpm[1] = pm[2] + pm[3] - 600.0;
+      const double tie_dot = t_sync * (df[0] - df[1]);
+      for (int ar = 0; ar < 2; ++ar) {
+        const double m = 2.0 * h * s_area[ar] / f0;
+        const double acc = dpm[ar] - load[ar] - (ar == 0 ? ptie : -ptie) - d_mw_per_hz * df[ar];
+        df[ar] += dt * acc / m;
+      }
+      ptie += dt * tie_dot;
+    }
+    return gridshield::StepStatus::ok;
+  }
+  Index action_dim() const noexcept { return 4; }
+  Index observation_dim() const noexcept { return 7; }
+  void clamp_action(Action&) const noexcept {}
+};
+
+PidAgcModel toy_model() {
+  PidAgcModel m;
+  m.unit_area = {0, 0, 1, 1};
+  m.rating_mva = VecX(4);
+  m.rating_mva << 600, 300, 500, 500;
+  m.p_min_mw = VecX::Constant(4, 0.0);
+  m.p_max_mw = VecX::Constant(4, 1000.0);
+  m.n_areas = 2;
+  m.ace_offset = 1;
+  m.p_gen_offset = 3;
+  return m;
+}
+}  // namespace
+
+static_assert(gridshield::FallbackFor<PidAgc, TwoAreaPlant>);
+
+TEST_CASE("control::PidAgc removes the ACE of a load step and splits by rating") {
+  TwoAreaPlant plant;
+  PidAgc pid(toy_model());
+  VecX obs, act(4);
+  plant.observe(obs);
+  plant.load[0] = 90.0;  // +90 MW of load in area 0
+  double worst_f = 60.0;
+  for (int k = 0; k < 6000; ++k) {  // 600 s: ki = 0.1 against a stiff droop is slow
+    plant.observe(obs);
+    worst_f = std::min(worst_f, obs[0]);
+    REQUIRE(pid.act(obs, act) == ActStatus::ok);
+    pid.on_applied(act);
+    (void)plant.step(act);
+  }
+  plant.observe(obs);
+  INFO("ACE = " << obs[1] << ", " << obs[2] << "; f = " << obs[0] << "; nadir " << worst_f);
+  CHECK(worst_f < 59.99);  // the step really disturbed the frequency
+  CHECK(std::abs(obs[1]) < 0.05);
+  CHECK(std::abs(obs[2]) < 0.05);
+  CHECK(std::abs(obs[0] - 60.0) < 1e-4);
+  // Area 0 picks up the 90 MW, 2:1 by rating (600 : 300); area 1 returns to its schedule.
+  CHECK(act[0] - 400.0 == doctest::Approx(60.0).epsilon(1e-3));
+  CHECK(act[1] - 200.0 == doctest::Approx(30.0).epsilon(1e-3));
+  CHECK(std::abs(act[2] - 300.0) < 0.05);
+  CHECK(std::abs(act[3] - 300.0) < 0.05);
+  CHECK(pid.model().participation[0] == doctest::Approx(2.0 / 3.0));
+  CHECK(pid.model().participation[2] == doctest::Approx(0.5));
+}
+
+TEST_CASE("control::PidAgc output is the documented PID law, deterministic") {
+  PidAgc a(toy_model()), b(toy_model());
+  VecX obs(7), out_a(4), out_b(4);
+  obs << 60.0, 10.0, -4.0, 400, 200, 300, 300;
+  REQUIRE(a.act(obs, out_a) == ActStatus::ok);
+  // first step: I = ACE dt, no derivative kick
+  const double d0 = -(0.5 * 10.0 + 0.1 * 10.0 * 0.1);
+  CHECK(out_a[0] == doctest::Approx(400.0 + d0 * 2.0 / 3.0));
+  CHECK(out_a[1] == doctest::Approx(200.0 + d0 / 3.0));
+  obs[1] = 12.0;
+  REQUIRE(a.act(obs, out_a) == ActStatus::ok);
+  const double d1 = -(0.5 * 12.0 + 0.1 * (1.0 + 1.2) + 0.05 * (12.0 - 10.0) / 0.1);
+  CHECK(out_a[0] == doctest::Approx(400.0 + d1 * 2.0 / 3.0));
+  const double d1b = -(0.5 * -4.0 + 0.1 * (-0.8));
+  CHECK(out_a[2] == doctest::Approx(300.0 + d1b * 0.5));
+  // same inputs, same outputs
+  obs[1] = 10.0;
+  (void)b.act(obs, out_b);
+  obs[1] = 12.0;
+  (void)b.act(obs, out_b);
+  CHECK(out_a == out_b);
+  // reset restarts cleanly
+  a.reset();
+  obs[1] = 10.0;
+  (void)a.act(obs, out_a);
+  CHECK(out_a[0] == doctest::Approx(400.0 + d0 * 2.0 / 3.0));
+}
+
+TEST_CASE("control::PidAgc respects capacity and ramp limits") {
+  PidAgcModel m = toy_model();
+  m.p_max_mw[1] = 210.0;  // unit 1 has 10 MW of headroom
+  PidAgc pid(m);
+  VecX obs(7), out(4);
+  obs << 60.0, -2000.0, 3000.0, 400, 200, 300, 300;  // huge ACE: demand ±kp·ACE ≫ ramp
+  REQUIRE(pid.act(obs, out) == ActStatus::ok);
+  CHECK(out[0] == doctest::Approx(700.0));  // +300 ramp cap
+  CHECK(out[1] == doctest::Approx(210.0));  // capacity cap
+  CHECK(out[2] == doctest::Approx(0.0));    // −300 ramp cap
+  CHECK(out[3] == doctest::Approx(0.0));
+  for (int k = 0; k < 20; ++k) {
+    VecX prev = out;
+    REQUIRE(pid.act(obs, out) == ActStatus::ok);
+    for (int i = 0; i < 4; ++i) {
+      CHECK(std::abs(out[i] - prev[i]) <= 300.0 + 1e-9);
+      CHECK(out[i] >= m.p_min_mw[i] - 1e-9);
+      CHECK(out[i] <= m.p_max_mw[i] + 1e-9);
+    }
+  }
+  CHECK(out[0] == doctest::Approx(1000.0));
+  // the integrator is bounded (anti-windup): area 0 span is 1000 + 210 MW
+  CHECK(std::abs(pid.data().integral_mw_s[0]) <= (1000.0 + 210.0) / 0.1 + 1e-9);
+  // NaN observation: invalid, previous output kept
+  obs[2] = std::nan("");
+  VecX keep = out;
+  CHECK(pid.act(obs, out) == ActStatus::invalid_observation);
+  CHECK(out == keep);
+}
+
+TEST_CASE("control::make_pid_agc_model rejects bad configuration") {
+  PidAgcModel m = toy_model();
+  m.unit_area[3] = 5;
+  CHECK_THROWS_WITH_AS(PidAgc{m}, doctest::Contains("unit_area[3] = 5 is out of range"),
+                       ConfigError);
+  m = toy_model();
+  m.unit_area = {0, 0, 0, 0};
+  CHECK_THROWS_WITH_AS(PidAgc{m}, doctest::Contains("area 1 has no units"), ConfigError);
+  m = toy_model();
+  m.rating_mva.resize(3);
+  CHECK_THROWS_WITH_AS(PidAgc{m}, doctest::Contains("must have 4 entries"), ConfigError);
+  m = toy_model();
+  m.p_min_mw[0] = std::nan("");
+  CHECK_THROWS_WITH_AS(PidAgc{m}, doctest::Contains("non-finite"), ConfigError);
+  m = toy_model();
+  m.kp = -1;
+  CHECK_THROWS_AS(PidAgc{m}, ConfigError);
+}
