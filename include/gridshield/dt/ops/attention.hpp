@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Core>
 
@@ -33,7 +34,19 @@ inline void attention_head_forward(float* __restrict y, Eigen::Index ldy,
   const float* q = qkv + h * hs;
   const float* k = qkv + C + h * hs;
   const float* v = qkv + 2 * C + h * hs;
-  for (Eigen::Index j = 0; j < T; ++j)  // kt: (hs, Tp); columns >= T are never used
+  // kt: (hs, Tp), keys transposed; columns >= T are never used.
+  Eigen::Index j0 = 0;
+#if defined(__AVX512F__)
+  if (16 * ld < (Eigen::Index{1} << 31)) {
+    const __m512i rows = _mm512_mullo_epi32(
+        _mm512_set_epi32(15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0),
+        _mm512_set1_epi32(static_cast<int>(ld)));
+    for (; j0 + 16 <= T; j0 += 16)
+      for (Eigen::Index d = 0; d < hs; ++d)
+        _mm512_store_ps(kt + d * Tp + j0, _mm512_i32gather_ps(rows, k + j0 * ld + d, 4));
+  }
+#endif
+  for (Eigen::Index j = j0; j < T; ++j)
     for (Eigen::Index d = 0; d < hs; ++d) kt[d * Tp + j] = k[j * ld + d];
   for (Eigen::Index i = i0; i < i1; ++i) {
     const Eigen::Index n = i + 1;  // causal: keys 0..i
@@ -41,8 +54,11 @@ inline void attention_head_forward(float* __restrict y, Eigen::Index ldy,
     float* yi = y + i * ldy + h * hs;
 #if defined(__AVX512F__)
     // Scores 64 keys at a time, p[j..j+63] = Σ_d q[d]·kt[d][j..j+63]: four independent
-    // FMA chains, so the loop is not bound by the FMA latency.
+    // FMA chains, so the loop is not bound by the FMA latency. The running max is kept in
+    // a register (lanes j >= n masked out) so softmax needs no separate max pass.
     const __m512 vscale = _mm512_set1_ps(scale);
+    __m512 vmax = _mm512_set1_ps(-std::numeric_limits<float>::infinity());
+    const __m512i lane = _mm512_set_epi32(15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0);
     for (Eigen::Index j = 0; j < n; j += 64) {
       __m512 a0 = _mm512_setzero_ps(), a1 = a0, a2 = a0, a3 = a0;
       const float* kj = kt + j;
@@ -53,11 +69,17 @@ inline void attention_head_forward(float* __restrict y, Eigen::Index ldy,
         a2 = _mm512_fmadd_ps(qd, _mm512_load_ps(kj + d * Tp + 32), a2);
         a3 = _mm512_fmadd_ps(qd, _mm512_load_ps(kj + d * Tp + 48), a3);
       }
-      _mm512_store_ps(p + j, _mm512_mul_ps(a0, vscale));
-      _mm512_store_ps(p + j + 16, _mm512_mul_ps(a1, vscale));
-      _mm512_store_ps(p + j + 32, _mm512_mul_ps(a2, vscale));
-      _mm512_store_ps(p + j + 48, _mm512_mul_ps(a3, vscale));
+      const __m512 acc[4] = {a0, a1, a2, a3};
+      for (int c = 0; c < 4; ++c) {
+        const __m512 sc = _mm512_mul_ps(acc[c], vscale);
+        _mm512_store_ps(p + j + 16 * c, sc);
+        const __mmask16 valid = _mm512_cmplt_epi32_mask(
+            _mm512_add_epi32(lane, _mm512_set1_epi32(static_cast<int>(j + 16 * c))),
+            _mm512_set1_epi32(static_cast<int>(n)));
+        vmax = _mm512_mask_max_ps(vmax, valid, vmax, sc);
+      }
     }
+    const float m = _mm512_reduce_max_ps(vmax);
 #else
     for (Eigen::Index j = 0; j < n; ++j) p[j] = 0.0f;
     for (Eigen::Index d = 0; d < hs; ++d) {
@@ -66,9 +88,9 @@ inline void attention_head_forward(float* __restrict y, Eigen::Index ldy,
       for (Eigen::Index j = 0; j < n; ++j) p[j] += qd * kd[j];
     }
     for (Eigen::Index j = 0; j < n; ++j) p[j] *= scale;
+    const float m = Eigen::Map<Eigen::ArrayXf>(p, n).maxCoeff();
 #endif
     Eigen::Map<Eigen::ArrayXf> pa(p, n);
-    const float m = pa.maxCoeff();
     pa = (pa - m).exp();
     const float inv = 1.0f / pa.sum();
 #if defined(__AVX512F__)
