@@ -1,0 +1,49 @@
+// SPDX-License-Identifier: MIT
+// eval::make_protocol: the SPEC §7 schedule on the built-in NPCC case.
+#include <doctest/doctest.h>
+
+#include "gridshield/eval/protocol.hpp"
+#include "gridshield/power/npcc140_case.hpp"
+
+using namespace gridshield;
+
+TEST_CASE("eval::make_protocol builds 20 random and 2 stress episodes deterministically") {
+  const power::Network net = power::npcc140_network();
+  const auto a = eval::make_protocol(net);
+  const auto b = eval::make_protocol(net);
+  REQUIRE(a.size() == 22);
+  CHECK(eval::describe(net, a) == eval::describe(net, b));
+  int stress = 0;
+  for (const auto& ep : a) {
+    CHECK(ep.steps == 400);
+    REQUIRE_FALSE(ep.events.empty());
+    for (std::size_t j = 1; j < ep.events.size(); ++j)
+      CHECK(ep.events[j - 1].t_s <= ep.events[j].t_s);
+    stress += ep.stress;
+    if (!ep.stress) {
+      CHECK(ep.events.size() <= 3);
+      for (const auto& e : ep.events) {
+        CHECK(std::abs(e.p_mw) >= 50.0);
+        CHECK(std::abs(e.p_mw) <= 300.0);
+        CHECK(e.t_s >= 2.0);
+        CHECK(e.t_s <= 30.0);
+        CHECK(net.buses[static_cast<std::size_t>(e.index)].load_p_mw > 0.0);
+      }
+    }
+  }
+  CHECK(stress == 2);
+  // The tie trip hits the 29-37 branch and the pulses alternate +-260 MW about the base load.
+  const auto& tie = a[20];
+  CHECK(tie.name == "tie-trip");
+  const auto& br = net.branches[static_cast<std::size_t>(tie.events[0].index)];
+  CHECK(((br.from_number == 29 && br.to_number == 37) || (br.from_number == 37 && br.to_number == 29)));
+  double level = 0.0;
+  for (std::size_t j = 1; j < tie.events.size(); ++j) {
+    level += tie.events[j].p_mw;
+    CHECK(std::abs(std::abs(level) - 260.0) < 1e-9);
+  }
+  // A different seed gives a different draw.
+  eval::ProtocolConfig other;
+  other.seed = 1;
+  CHECK(eval::describe(net, eval::make_protocol(net, other)) != eval::describe(net, a));
+}
