@@ -41,6 +41,16 @@ inline const nlohmann::json& json_field(const nlohmann::json& j, const char* key
   return j.at(key);
 }
 
+/// An integer field: refuses a float (1e300 would be an undefined conversion) or another type.
+template <class T>
+T integer_field(const nlohmann::json& j, const char* key) {
+  const auto& v = json_field(j, key);
+  if (!v.is_number_integer()) {
+    throw LoadError("decision record: field '" + std::string(key) + "' is not an integer");
+  }
+  return v.template get<T>();
+}
+
 template <class Action>
 nlohmann::json vector_to_json(const Action& a) {
   nlohmann::json arr = nlohmann::json::array();
@@ -132,18 +142,18 @@ void from_json(const nlohmann::json& j, DecisionRecord<Action, N>& r) {
   static constexpr VerdictKind kKinds[] = {VerdictKind::pass, VerdictKind::repair,
                                            VerdictKind::reject};
   try {
-    r.step = json_field(j, "step").template get<std::int64_t>();
-    r.start_ns = json_field(j, "start_ns").template get<std::int64_t>();
+    r.step = detail::integer_field<std::int64_t>(j, "step");
+    r.start_ns = detail::integer_field<std::int64_t>(j, "start_ns");
     r.actor = detail::enum_from_string(json_field(j, "actor").template get<std::string>(), kActors,
                                        "actor");
     r.policy_status = detail::enum_from_string(
         json_field(j, "policy_status").template get<std::string>(), kStatuses, "policy_status");
     r.fallback_status = detail::enum_from_string(
         json_field(j, "fallback_status").template get<std::string>(), kStatuses, "fallback_status");
-    r.fallback_reason = static_cast<Reason>(json_field(j, "fallback_reason_code").template get<int>());
-    r.rejecting_stage = json_field(j, "rejecting_stage").template get<std::int32_t>();
+    r.fallback_reason = static_cast<Reason>(detail::integer_field<int>(j, "fallback_reason_code"));
+    r.rejecting_stage = detail::integer_field<std::int32_t>(j, "rejecting_stage");
     r.held_last_action = json_field(j, "held_last_action").template get<bool>();
-    r.stages_run = json_field(j, "stages_run").template get<std::uint32_t>();
+    r.stages_run = detail::integer_field<std::uint32_t>(j, "stages_run");
     detail::vector_from_json(json_field(j, "proposal"), r.proposal, "proposal");
     detail::vector_from_json(json_field(j, "final_action"), r.final_action, "final_action");
     const auto& stages = json_field(j, "stages");
@@ -157,16 +167,16 @@ void from_json(const nlohmann::json& j, DecisionRecord<Action, N>& r) {
       Verdict& v = r.verdicts[i];
       v.kind = detail::enum_from_string(json_field(s, "verdict").template get<std::string>(), kKinds,
                                         "stages[].verdict");
-      v.reason = static_cast<Reason>(json_field(s, "reason_code").template get<int>());
+      v.reason = static_cast<Reason>(detail::integer_field<int>(s, "reason_code"));
       v.margin = json_field(s, "margin").is_null() ? std::numeric_limits<double>::quiet_NaN()
                                                    : json_field(s, "margin").template get<double>();
-      v.element = json_field(s, "element").template get<std::int32_t>();
-      r.verifier_ns[i] = json_field(s, "ns").template get<std::int64_t>();
+      v.element = detail::integer_field<std::int32_t>(s, "element");
+      r.verifier_ns[i] = detail::integer_field<std::int64_t>(s, "ns");
     }
     const auto& ns = json_field(j, "ns");
-    r.policy_ns = json_field(ns, "policy").template get<std::int64_t>();
-    r.fallback_ns = json_field(ns, "fallback").template get<std::int64_t>();
-    r.total_ns = json_field(ns, "total").template get<std::int64_t>();
+    r.policy_ns = detail::integer_field<std::int64_t>(ns, "policy");
+    r.fallback_ns = detail::integer_field<std::int64_t>(ns, "fallback");
+    r.total_ns = detail::integer_field<std::int64_t>(ns, "total");
   } catch (const nlohmann::json::exception& e) {
     throw LoadError(std::string("decision record: ") + e.what());
   }
