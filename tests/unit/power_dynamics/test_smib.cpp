@@ -168,10 +168,13 @@ TEST_CASE("IEEEX1 bypasses zero TR/TB and its non-windup limiter holds VR") {
   double x[3] = {1.0, 1.5, 1.5};
   double f[3];
   ieeex1_f(p, c, x, 0.5, 1.0, f);  // large positive error, VR at VRMAX: held
+  CHECK(limiter_holds(x[c.i_vr], f[c.i_vr], c.vrmin, c.vrmax));
+  ieeex1_f(p, c, x, 0.5, 1.0, f, true);
   CHECK(f[c.i_vr] == 0.0);
   x[0] = 0.5;
   ieeex1_f(p, c, x, 0.5, 1.0, f);
   CHECK(f[c.i_vr] > 0.0);
+  CHECK(!limiter_holds(x[c.i_vr], f[c.i_vr], c.vrmin, c.vrmax));
   // negative KE: exciter self-excitation term has the sign of the data
   CHECK(f[c.i_efd] == doctest::Approx((0.5 - (p.ke + c.se(1.5)) * 1.5) / p.te_s));
 }
@@ -182,7 +185,7 @@ TEST_CASE("TGOV1 valve limit and lead-lag") {
   Tgov1Const c(p);
   double x[2] = {1.0, 0.8}, f[2];
   tgov1_f(p, c, x, 1.2, 0.0, f);
-  CHECK(f[0] == 0.0);  // at VMAX and pushed up
+  CHECK(limiter_holds(x[0], f[0], c.vmin, c.vmax));  // at VMAX and pushed up
   tgov1_f(p, c, x, 1.2, 0.02, f);  // speed high: valve closes
   CHECK(f[0] < 0.0);
   CHECK(tgov1_pm(p, c, x, 0.0) == doctest::Approx(2.0 / 6.0 * 1.0 + (1 - 2.0 / 6.0) * 0.8));

@@ -70,6 +70,7 @@ struct Unit {
   double h_data_s = 0.0;  ///< inertia from the DYR file
   double d_data_pu = 0.0; ///< damping from the DYR file
   bool in_service = true;
+  std::uint8_t hold = 0;  ///< limiter holds this step: bit 0 exciter VR, bit 1 governor valve
   // operating-point constants set at initialisation
   double e_mag = 0.0;     ///< GENCLS |E'|
   double efd_const = 0.0; ///< Efd of a GENROU without exciter
@@ -182,7 +183,7 @@ class DaeSystem {
     if (un.exciter >= 0) {
       const auto& p = ieeex1_[static_cast<std::size_t>(un.exciter)];
       const auto& c = ieeex1c_[static_cast<std::size_t>(un.exciter)];
-      ieeex1_f(p, c, xu + un.off_exc, std::abs(v), un.vref, fu + un.off_exc);
+      ieeex1_f(p, c, xu + un.off_exc, std::abs(v), un.vref, fu + un.off_exc, (un.hold & 1) != 0);
       efd = xu[un.off_exc + c.i_efd];
     }
     // governor / lag
@@ -190,7 +191,7 @@ class DaeSystem {
     if (un.governor >= 0) {
       const auto& p = tgov1_[static_cast<std::size_t>(un.governor)];
       const auto& c = tgov1c_[static_cast<std::size_t>(un.governor)];
-      tgov1_f(p, c, xu + un.off_gov, un.p_ref, xu[1], fu + un.off_gov);
+      tgov1_f(p, c, xu + un.off_gov, un.p_ref, xu[1], fu + un.off_gov, (un.hold & 2) != 0);
       pm = tgov1_pm(p, c, xu + un.off_gov, xu[1]);
     } else {
       fu[un.off_gov] = (un.p_ref - xu[un.off_gov]) / kUngovernedLagS;
@@ -249,6 +250,34 @@ class DaeSystem {
                                         x.data() + un.off)
                           : gencls_e(un.e_mag, x.data() + un.off);
     i_mach = (e - v) / un.z_mach;
+  }
+
+  /// @brief Decide which non-windup limiters hold during the next step (at a limit and driven
+  /// outward at (x, y)). @return true when any decision changed (the Jacobian must follow).
+  bool update_limit_holds(const VecX& x, const VecX& y) noexcept {
+    bool changed = false;
+    double fu[kMaxUnitStates];
+    for (Unit& un : units_) {
+      const std::uint8_t before = un.hold;
+      un.hold = 0;
+      if (!un.in_service || (un.exciter < 0 && un.governor < 0)) continue;
+      Complex a, b;
+      const double* xu = x.data() + un.off;
+      unit_eval(un, xu, vg(y, un.gbus), fu, a, b);
+      std::uint8_t h = 0;
+      if (un.exciter >= 0) {
+        const auto& c = ieeex1c_[static_cast<std::size_t>(un.exciter)];
+        const int k = un.off_exc + c.i_vr;
+        if (limiter_holds(xu[k], fu[k], c.vrmin, c.vrmax)) h |= 1;
+      }
+      if (un.governor >= 0) {
+        const auto& c = tgov1c_[static_cast<std::size_t>(un.governor)];
+        if (limiter_holds(xu[un.off_gov], fu[un.off_gov], c.vmin, c.vmax)) h |= 2;
+      }
+      un.hold = h;
+      changed |= h != before;
+    }
+    return changed;
   }
 
   /// Clamp limited states (non-windup limiters) after an accepted step; true if any moved.

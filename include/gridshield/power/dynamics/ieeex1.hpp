@@ -41,9 +41,17 @@ struct Ieeex1Const {
   }
 };
 
-/// @brief IEEEX1 derivatives. @param vt terminal voltage magnitude (p.u.); @param vref reference.
+/// @brief True when a non-windup limited state sits at a limit and is driven outward: it is
+/// then held (derivative 0). @param d the unlimited derivative.
+inline bool limiter_holds(double x, double d, double lo, double hi) noexcept {
+  return (x >= hi && d > 0.0) || (x <= lo && d < 0.0);
+}
+
+/// @brief IEEEX1 derivatives. @param vt terminal voltage magnitude (p.u.); @param vref reference;
+/// @param hold_vr the non-windup limiter holds VR this step (decided by the solver at the step
+/// start with limiter_holds(), so the Newton residual stays smooth within a step).
 inline void ieeex1_f(const Ieeex1Params& p, const Ieeex1Const& c, const double* x, double vt,
-                     double vref, double* f) noexcept {
+                     double vref, double* f, bool hold_vr = false) noexcept {
   const double vm = c.has_tr ? x[c.i_vm] : vt;
   const double efd = x[c.i_efd];
   const double vf = p.kf / p.tf_s * (efd - x[c.i_xf]);
@@ -55,10 +63,8 @@ inline void ieeex1_f(const Ieeex1Params& p, const Ieeex1Const& c, const double* 
   }
   if (c.has_tr) f[c.i_vm] = (vt - x[c.i_vm]) / p.tr_s;
   const double vr = x[c.i_vr];
-  double dvr = (p.ka * y - vr) / p.ta_s;
   // Non-windup limiter: the state stops at its limit while driven outward.
-  if ((vr >= c.vrmax && dvr > 0.0) || (vr <= c.vrmin && dvr < 0.0)) dvr = 0.0;
-  f[c.i_vr] = dvr;
+  f[c.i_vr] = hold_vr ? 0.0 : (p.ka * y - vr) / p.ta_s;
   f[c.i_efd] = (vr - (p.ke + c.se(efd)) * efd) / p.te_s;
   f[c.i_xf] = (efd - x[c.i_xf]) / p.tf_s;
 }

@@ -33,11 +33,10 @@ inline double tgov1_pm(const Tgov1Params& p, const Tgov1Const& c, const double* 
 }
 
 /// @brief TGOV1 derivatives. @param p_ref reference (p.u. MBASE); @param dw speed deviation.
+/// @param hold_valve the non-windup valve limiter holds the valve this step (see ieeex1_f).
 inline void tgov1_f(const Tgov1Params& p, const Tgov1Const& c, const double* x, double p_ref,
-                    double dw, double* f) noexcept {
-  double dv = (p_ref - dw / p.r_pu - x[0]) / p.t1_s;
-  if ((x[0] >= c.vmax && dv > 0.0) || (x[0] <= c.vmin && dv < 0.0)) dv = 0.0;
-  f[0] = dv;
+                    double dw, double* f, bool hold_valve = false) noexcept {
+  f[0] = hold_valve ? 0.0 : (p_ref - dw / p.r_pu - x[0]) / p.t1_s;
   if (c.has_t3) f[1] = (x[0] - x[1]) / p.t3_s;
 }
 

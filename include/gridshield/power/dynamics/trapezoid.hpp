@@ -29,9 +29,9 @@ enum class TrapStatus : std::uint8_t { ok = 0, not_converged };
 
 /// Newton options of the trapezoidal solver.
 struct TrapOptions {
-  double tol = 1e-9;                ///< max |update| of x and y at convergence
+  double tol = 1e-8;                ///< max |update| of x and y at convergence
   int max_iter = 12;                ///< iterations before giving up (then refresh + retry)
-  int max_iter_before_refresh = 4;  ///< a step that needs more refreshes the Jacobian
+  int max_iter_before_refresh = 5;  ///< a step that needs more refreshes the Jacobian
 };
 
 /// Counters for tests and benchmarks.
@@ -85,9 +85,22 @@ class TrapezoidSolver {
     valid_ = false;
   }
 
-  /// @brief Advance by h (s). On failure the state is left at the start of the step.
-  TrapStatus step(double h) noexcept {
+  /// @brief Advance by h (s). A step whose Newton fails even with a fresh Jacobian is retried
+  /// as two half steps (down to h/8). On failure the state is left where the last successful
+  /// sub-step ended.
+  TrapStatus step(double h) noexcept { return step_split(h, 0); }
+
+  [[nodiscard]] const TrapStats& stats() const noexcept { return stats_; }
+  /// Derivatives at the current point (valid after a step or restart()).
+  [[nodiscard]] const VecX& f_now() const noexcept { return f0_; }
+
+ private:
+  TrapStatus step_split(double h, int depth) noexcept {
     DaeSystem& s = *sys_;
+    if (s.update_limit_holds(s.x(), s.y())) {
+      s.eval_f(s.x(), s.y(), f0_, inj_);  // f0 with the limiter decisions of this step
+      valid_ = false;
+    }
     if (!valid_ || h != h_ || topo_ != s.topology_version() || par_ != s.parameter_version()) {
       h_ = h;
       refresh(s.x(), s.y());
@@ -96,10 +109,14 @@ class TrapezoidSolver {
     if (st != TrapStatus::ok) {
       refresh(s.x(), s.y());  // honest Jacobian at the start point, then retry once
       st = attempt();
-      if (st != TrapStatus::ok) {
+    }
+    if (st != TrapStatus::ok) {
+      if (depth >= 3) {
         ++stats_.failures;
         return st;
       }
+      if (step_split(0.5 * h, depth + 1) != TrapStatus::ok) return TrapStatus::not_converged;
+      return step_split(0.5 * h, depth + 1);
     }
     s.x_mut() = x1_;
     s.y_mut() = y1_;
@@ -112,18 +129,13 @@ class TrapezoidSolver {
     return TrapStatus::ok;
   }
 
-  [[nodiscard]] const TrapStats& stats() const noexcept { return stats_; }
-  /// Derivatives at the current point (valid after a step or restart()).
-  [[nodiscard]] const VecX& f_now() const noexcept { return f0_; }
-
- private:
   TrapStatus attempt() noexcept {
     DaeSystem& s = *sys_;
     const double hh = 0.5 * h_;
     x1_ = s.x();
     y1_ = s.y();
-    // predictor: explicit Euler on x keeps the iteration count low on smooth trajectories
-    x1_.noalias() += h_ * f0_;
+    // No explicit predictor: the subtransient time constants (T''do = 0.03 s) are shorter
+    // than h, so an Euler predictor overshoots right after events; x0 is the safer start.
     for (int it = 0; it < opt_.max_iter; ++it) {
       s.eval_f(x1_, y1_, f1_, inj_);
       s.eval_g(y1_, inj_, rg_);
