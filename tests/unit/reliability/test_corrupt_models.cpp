@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "gridshield/core/error.hpp"
+#include "gridshield/dt/policy.hpp"
 #include "gridshield/dt/weights.hpp"
 #include "gridshield/io/safetensors.hpp"
 
@@ -219,4 +220,25 @@ TEST_CASE("a model whose config does not fit its tensors is refused before alloc
     CHECK(load_error(join(s.header, s.data)).find("'config' is not valid JSON") !=
           std::string::npos);
   }
+}
+
+TEST_CASE("a finite model that overflows on a window loads, and DtPolicy::act reports it") {
+  // Issue 9 item 7 asks that such a model be refused at load on a probe window; the DT
+  // loader does not probe (yet). What holds today, and is checked here: every weight is
+  // finite, so the file loads, and the policy reports non_finite_output on its first window
+  // instead of proposing NaN, so the shield's fallback acts.
+  Split s = split(read_all(kModel));
+  const std::string name = "embed_state.weight";
+  const auto begin = s.header[name]["data_offsets"][0].get<std::size_t>();
+  const auto end = s.header[name]["data_offsets"][1].get<std::size_t>();
+  Bytes d = s.data;
+  for (std::size_t off = begin; off < end; off += 4) {
+    const float big = 3.0e38f;  // finite; products and sums with it overflow to Inf
+    std::memcpy(d.data() + off, &big, 4);
+  }
+  Weights w = load(join(s.header, d));
+  const auto S = w.config().state_dim, A = w.config().act_dim;
+  gridshield::dt::DtPolicy policy(std::move(w), gridshield::dt::DtPolicy::Options{});
+  Eigen::VectorXd obs = Eigen::VectorXd::Ones(S), out = Eigen::VectorXd::Zero(A);
+  CHECK(policy.act(obs, out) == gridshield::ActStatus::non_finite_output);
 }
