@@ -59,13 +59,13 @@ class AdamW {
 
   long steps() const noexcept { return t_; }
   const AdamWConfig& config() const noexcept { return cfg_; }
-  const std::vector<S>& m() const noexcept { return m_; }
-  const std::vector<S>& v() const noexcept { return v_; }
+  const AlignedVector<S>& m() const noexcept { return m_; }
+  const AlignedVector<S>& v() const noexcept { return v_; }
 
  private:
   const ParamLayout* layout_ = nullptr;
   AdamWConfig cfg_;
-  std::vector<S> m_, v_;
+  AlignedVector<S> m_, v_;
   long t_ = 0;
 };
 

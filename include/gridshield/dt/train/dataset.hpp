@@ -227,8 +227,8 @@ inline Normalisation fit_normalisation(const OfflineDataset& d, const std::vecto
 /// @brief An owning batch of B windows (the storage behind a BatchView).
 template <class S>
 struct Batch {
-  std::vector<S> rtg, states, actions, targets;
-  std::vector<std::int64_t> timesteps;
+  AlignedVector<S> rtg, states, actions, targets;
+  AlignedVector<std::int64_t> timesteps;
   Index count = 0;
   Batch() = default;
   Batch(const NetDims& d, Index capacity)

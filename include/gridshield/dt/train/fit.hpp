@@ -146,7 +146,7 @@ FitResult fit(Trainer<float>& tr, const WindowData& data, std::vector<Index> tra
     if (best) {
       res.best_epoch = epoch;
       res.best_val = r.val_loss;
-      res.best_params = tr.params();
+      res.best_params.assign(tr.params().begin(), tr.params().end());
       bad = 0;
     } else {
       ++bad;

@@ -62,17 +62,17 @@ struct Activations {
   bool dropout_on = false;
   double p = 0;
   // (B·K, C) embeddings, (B·T, C) stacked tokens, LN caches (B·T)
-  std::vector<S> h_r, h_s, h_a, tokens, emb_mean, emb_rstd, x0;
+  AlignedVector<S> h_r, h_s, h_a, tokens, emb_mean, emb_rstd, x0;
   std::vector<std::uint8_t> emb_keep;  // (B·T·C)
   struct Layer {
-    std::vector<S> ln1, ln1_mean, ln1_rstd, qkv, att, atty, res1, ln2, ln2_mean, ln2_rstd, fch,
+    AlignedVector<S> ln1, ln1_mean, ln1_rstd, qkv, att, atty, res1, ln2, ln2_mean, ln2_rstd, fch,
         fch_gelu, res2;
     std::vector<std::uint8_t> att_keep, proj_keep, fc_keep;
   };
   std::vector<Layer> layers;
-  std::vector<S> xs, lnf, lnf_mean, lnf_rstd, pred;  // state tokens (B·K, C), head (B·K, A)
+  AlignedVector<S> xs, lnf, lnf_mean, lnf_rstd, pred;  // state tokens (B·K, C), head (B·K, A)
   // backward scratch
-  std::vector<S> dres, dln, dqkv, datty, dfch, dfch_gelu, dproj, dtok, dh_r, dh_s, dh_a, dxs,
+  AlignedVector<S> dres, dln, dqkv, datty, dfch, dfch_gelu, dproj, dtok, dh_r, dh_s, dh_a, dxs,
       dlnf, dpred, dhead, att_scratch;
 
   Activations() = default;
@@ -136,7 +136,7 @@ struct Activations {
 
 namespace detail {
 template <class S>
-void zero(std::vector<S>& v, Index n) noexcept {
+void zero(AlignedVector<S>& v, Index n) noexcept {
   std::fill(v.begin(), v.begin() + n, S(0));
 }
 /// Draws one dropout mask per sequence for a (B, per_seq) tensor.

@@ -6,11 +6,21 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "gridshield/core/error.hpp"
 #include "gridshield/core/types.hpp"
 #include "gridshield/dt/train/ops/gelu.hpp"
 
 namespace gridshield::dt::train {
+
+/// @brief std::vector on 64-byte (EIGEN_MAX_ALIGN_BYTES) aligned storage.
+///
+/// Every training buffer uses it: Eigen's vectorised reductions peel a different number of
+/// leading scalars depending on the address, so equal alignment is what makes two runs with
+/// the same thread count agree bit for bit.
+template <class S>
+using AlignedVector = std::vector<S, Eigen::aligned_allocator<S>>;
 
 /// @brief Network dimensions and switches needed by the training kernels (SPEC §5 config).
 struct NetDims {

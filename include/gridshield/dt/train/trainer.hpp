@@ -36,8 +36,8 @@ struct TrainerConfig {
 template <class S>
 class Trainer {
  public:
-  Trainer(const NetDims& dims, TrainerConfig cfg, Index batch_capacity, std::vector<S> params)
-      : dims_(dims), cfg_(cfg), layout_(dims), params_(std::move(params)) {
+  Trainer(const NetDims& dims, TrainerConfig cfg, Index batch_capacity, const std::vector<S>& params)
+      : dims_(dims), cfg_(cfg), layout_(dims), params_(params.begin(), params.end()) {
     if (static_cast<Index>(params_.size()) != layout_.size())
       throw ConfigError("dt::train::Trainer: got " + std::to_string(params_.size()) +
                         " parameters, layout needs " + std::to_string(layout_.size()));
@@ -83,10 +83,10 @@ class Trainer {
   const NetDims& dims() const noexcept { return dims_; }
   const TrainerConfig& config() const noexcept { return cfg_; }
   const ParamLayout& layout() const noexcept { return layout_; }
-  const std::vector<S>& params() const noexcept { return params_; }
-  std::vector<S>& params_mut() noexcept { return params_; }
+  const AlignedVector<S>& params() const noexcept { return params_; }
+  AlignedVector<S>& params_mut() noexcept { return params_; }
   /// Gradient of the last compute_gradients/step (after clipping, for step).
-  const std::vector<S>& grads() const noexcept { return grads_[0]; }
+  const AlignedVector<S>& grads() const noexcept { return grads_[0]; }
   double last_grad_norm() const noexcept { return grad_norm_; }
   long steps() const noexcept { return opt_.steps(); }
   const AdamW<S>& optimiser() const noexcept { return opt_; }
@@ -134,10 +134,10 @@ class Trainer {
   NetDims dims_;
   TrainerConfig cfg_;
   ParamLayout layout_;
-  std::vector<S> params_;
+  AlignedVector<S> params_;
   Index capacity_ = 0;
   std::vector<Activations<S>> acts_;
-  std::vector<std::vector<S>> grads_;
+  std::vector<AlignedVector<S>> grads_;
   AdamW<S> opt_;
   double grad_norm_ = 0;
 };
