@@ -204,7 +204,7 @@ int main(int argc, char** argv) {
     std::ofstream curve(fs::path(a.out) / "loss_curve.csv");
     curve << "epoch,steps,train_loss,train_mse,train_ramp,val_loss,val_mse,wall_s\n";
     nlohmann::ordered_json training;
-    auto save = [&](const std::vector<float>& params, const nlohmann::ordered_json& info) {
+    auto save = [&](const dtt::AlignedVector<float>& params, const nlohmann::ordered_json& info) {
       auto w = dtt::weights_from_params(cfg, layout, params.data());
       w.set_normalisation(norm.state_mean, norm.state_std, norm.action_scale);
       w.save(model_path, {{"training", info.dump()}});
