@@ -2,6 +2,7 @@
 // AdamW with PyTorch's semantics and gradient clipping by global norm, over the flat layout.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -34,7 +35,16 @@ class AdamW {
 
   /// Applies one update to params from grads (both layout.size()). @note allocation-free.
   void step(S* params, const S* grads, double lr) noexcept {
-    ++t_;
+    begin_step();
+    update_range(params, grads, lr, 0, layout_->size());
+  }
+  void step(S* params, const S* grads) noexcept { step(params, grads, cfg_.lr); }
+
+  /// Split form of step() for several threads: begin_step() once, then update_range() over
+  /// disjoint element ranges [begin, end) (elementwise, so the result does not depend on
+  /// the split).
+  void begin_step() noexcept { ++t_; }
+  void update_range(S* params, const S* grads, double lr, Index begin, Index end) noexcept {
     const double bc1 = 1.0 - std::pow(cfg_.beta1, static_cast<double>(t_));
     const double bc2 = 1.0 - std::pow(cfg_.beta2, static_cast<double>(t_));
     const S step_size = static_cast<S>(lr / bc1);
@@ -42,20 +52,20 @@ class AdamW {
     const S b1 = static_cast<S>(cfg_.beta1), b2 = static_cast<S>(cfg_.beta2);
     const S eps = static_cast<S>(cfg_.eps);
     for (const auto& slot : layout_->slots()) {
+      const Index lo = std::max(begin, slot.offset), hi = std::min(end, slot.offset + slot.numel);
+      if (lo >= hi) continue;
       const S decay = slot.decay ? static_cast<S>(1.0 - lr * cfg_.weight_decay) : S(1);
-      S* p = params + slot.offset;
-      const S* g = grads + slot.offset;
-      S* m = m_.data() + slot.offset;
-      S* v = v_.data() + slot.offset;
-      for (Index i = 0; i < slot.numel; ++i) {
-        p[i] *= decay;
-        m[i] = b1 * m[i] + (S(1) - b1) * g[i];
-        v[i] = b2 * v[i] + (S(1) - b2) * g[i] * g[i];
-        p[i] -= step_size * m[i] / (std::sqrt(v[i]) / bc2_sqrt + eps);
+      for (Index i = lo; i < hi; ++i) {
+        S p = params[i] * decay;
+        const S g = grads[i];
+        const S m = b1 * m_[i] + (S(1) - b1) * g;
+        const S v = b2 * v_[i] + (S(1) - b2) * g * g;
+        m_[i] = m;
+        v_[i] = v;
+        params[i] = p - step_size * m / (std::sqrt(v) / bc2_sqrt + eps);
       }
     }
   }
-  void step(S* params, const S* grads) noexcept { step(params, grads, cfg_.lr); }
 
   long steps() const noexcept { return t_; }
   const AdamWConfig& config() const noexcept { return cfg_; }

@@ -71,12 +71,34 @@ class Trainer {
   /// @return the loss of the batch before the update.
   LossParts step(const BatchView<S>& batch) {
     const LossParts l = run(batch, true, true);
-    grad_norm_ = clip_grad_norm(grads_[0].data(), layout_.size(), cfg_.grad_clip);
     double lr = cfg_.adamw.lr;
     if (cfg_.warmup_steps > 0)
       lr *= std::min(1.0, static_cast<double>(opt_.steps() + 1) /
                               static_cast<double>(cfg_.warmup_steps));
-    opt_.step(params_.data(), grads_[0].data(), lr);
+    // clip + AdamW over element ranges in parallel; the squared-norm partials are added in
+    // range order, so the result depends on the thread count only.
+    const int nt = cfg_.threads;
+    const Index P = layout_.size();
+    std::vector<double> sq(static_cast<std::size_t>(nt), 0.0);
+    parallel(nt, [&](int t) {
+      const Index lo = P * t / nt, hi = P * (t + 1) / nt;
+      double s = 0;
+      const S* g = grads_[0].data();
+      for (Index i = lo; i < hi; ++i) s += static_cast<double>(g[i]) * static_cast<double>(g[i]);
+      sq[static_cast<std::size_t>(t)] = s;
+    });
+    double total = 0;
+    for (double s : sq) total += s;
+    grad_norm_ = std::sqrt(total);
+    const double coef = cfg_.grad_clip > 0 ? cfg_.grad_clip / (grad_norm_ + 1e-6) : 1.0;
+    const S c = static_cast<S>(coef);
+    opt_.begin_step();
+    parallel(nt, [&](int t) {
+      const Index lo = P * t / nt, hi = P * (t + 1) / nt;
+      if (coef < 1.0)  // torch.nn.utils.clip_grad_norm_
+        for (Index i = lo; i < hi; ++i) grads_[0][i] *= c;
+      opt_.update_range(params_.data(), grads_[0].data(), lr, lo, hi);
+    });
     return l;
   }
 
@@ -115,13 +137,16 @@ class Trainer {
         train_backward(dims_, w, acts_[t], sub, g, count, cfg_.lambda_ramp);
       }
     };
-    std::vector<std::thread> pool;
-    for (int t = 1; t < nt; ++t) pool.emplace_back(work, t);
-    work(0);
-    for (auto& th : pool) th.join();
-    if (backward)
-      for (int t = 1; t < nt; ++t)  // fixed reduction order: deterministic for a thread count
-        for (Index i = 0; i < layout_.size(); ++i) grads_[0][i] += grads_[t][i];
+    parallel(nt, work);
+    if (backward && nt > 1) {
+      // g0 += g1 + … in a fixed order per element; elements split over the threads
+      const Index P = layout_.size();
+      parallel(nt, [&](int t) {
+        const Index lo = P * t / nt, hi = P * (t + 1) / nt;
+        for (int u = 1; u < nt; ++u)
+          for (Index i = lo; i < hi; ++i) grads_[0][i] += grads_[u][i];
+      });
+    }
     LossParts sum;
     for (const auto& p : parts) {
       sum.mse += p.mse;
@@ -129,6 +154,15 @@ class Trainer {
       sum.total += p.total;
     }
     return sum;
+  }
+
+  /// Runs fn(0..n−1), fn(0) on the calling thread.
+  template <class F>
+  static void parallel(int n, F&& fn) {
+    std::vector<std::thread> pool;
+    for (int t = 1; t < n; ++t) pool.emplace_back(fn, t);
+    fn(0);
+    for (auto& th : pool) th.join();
   }
 
   NetDims dims_;
