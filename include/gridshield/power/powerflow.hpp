@@ -30,38 +30,69 @@
 
 #include "gridshield/core/config.hpp"
 #include "gridshield/core/types.hpp"
+#include "gridshield/power/detail/fixed_pattern_lu.hpp"
 #include "gridshield/power/islands.hpp"
 #include "gridshield/power/network.hpp"
 #include "gridshield/power/ybus.hpp"
 
 namespace gridshield::power {
 
-/// @brief Owns the sparse LU of the power-flow Jacobian so that PowerFlowData stays copyable
-///        and movable (Eigen's solvers are neither). A copy starts unanalysed and analyses the
-///        (fixed) pattern again on first use.
+/// @brief Factorisation of the power-flow Jacobian: a no-pivoting LU on the fixed pattern
+///        (detail::FixedPatternLu, symbolic step once) with Eigen's pivoting SparseLU as the
+///        fallback when a pivot is tiny. Copyable and movable (Eigen's solvers are neither: a
+///        copy starts a fresh SparseLU and analyses on first use).
 struct JacobianLu {
   using Solver = Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>>;
+  detail::FixedPatternLu fixed;
   std::unique_ptr<Solver> solver = std::make_unique<Solver>();
-  bool analyzed = false;
+  bool analyzed = false;       ///< SparseLU pattern analysed
+  bool use_fallback = false;   ///< the last factorisation is SparseLU's
+  int fallbacks = 0;           ///< how often the fallback was needed (diagnostics)
   JacobianLu() = default;
-  JacobianLu(const JacobianLu&) : solver(std::make_unique<Solver>()) {}
+  JacobianLu(const JacobianLu& o) : fixed(o.fixed), solver(std::make_unique<Solver>()), fallbacks(o.fallbacks) {}
   JacobianLu& operator=(const JacobianLu& o) {
     if (this != &o) {
+      fixed = o.fixed;
       solver = std::make_unique<Solver>();
       analyzed = false;
+      use_fallback = false;
+      fallbacks = o.fallbacks;
     }
     return *this;
   }
   JacobianLu(JacobianLu&&) noexcept = default;
   JacobianLu& operator=(JacobianLu&&) noexcept = default;
-  /// Factorises `jac` (analysing its pattern the first time); true on success.
+  /// Symbolic analysis of the fixed pattern (allocates; done by PowerFlowData's constructor).
+  void analyze(const Eigen::SparseMatrix<double>& jac) { fixed.analyze(jac); }
+  /// Factorises `jac`; true on success. The no-pivot path is allocation-free.
   bool factorize(const Eigen::SparseMatrix<double>& jac) noexcept {
+    if (fixed.analyzed() && fixed.factorize(jac)) {
+      use_fallback = false;
+      return true;
+    }
+    use_fallback = true;
+    ++fallbacks;
     if (!analyzed) {
       solver->analyzePattern(jac);
       analyzed = true;
     }
     solver->factorize(jac);
     return solver->info() == Eigen::Success;
+  }
+  /// Solves J x = b in place (x holds b on entry).
+  void solve(VecX& x) noexcept {
+    if (!use_fallback)
+      fixed.solve_in_place(x.data());
+    else
+      x = solver->solve(x).eval();
+  }
+  /// Solves J X = B column by column in place.
+  void solve_columns(MatX& x) noexcept {
+    if (!use_fallback) {
+      for (Index c = 0; c < x.cols(); ++c) fixed.solve_in_place(x.col(c).data());
+    } else {
+      x = solver->solve(x).eval();
+    }
   }
 };
 
@@ -395,7 +426,8 @@ inline PowerFlowOutcome pf_newton(const Network& net, PowerFlowData& d, const Po
     pf_jacobian(net, d, d.vm_pu);
     d.factor_ok = false;
     if (!d.lu.factorize(d.jac)) return PowerFlowOutcome::singular;
-    d.dx = d.lu.solver->solve(d.f);
+    d.dx = d.f;
+    d.lu.solve(d.dx);
     if (!d.dx.allFinite()) return PowerFlowOutcome::singular;
     ++iters;
     ++d.result.total_iterations;
@@ -617,8 +649,7 @@ inline PowerFlowData::PowerFlowData(const Network& net) {
                                             detail::sparse_pos(jac, n + i, j),
                                             detail::sparse_pos(jac, n + i, n + j)};
   }
-  lu.solver->analyzePattern(jac);
-  lu.analyzed = true;
+  lu.analyze(jac);
 }
 
 /// @brief True when `data` was built for `net` (sizes match).

@@ -71,7 +71,7 @@ struct PtdfData {
     bdc.resize(n, n);
     bdc.setFromTriplets(t.begin(), t.end());
     bdc.makeCompressed();
-    bdc_lu.analyzePattern(bdc);
+    bdc_lu.analyze(bdc);
   }
 
   Islands islands;   ///< islands of the last build
@@ -91,7 +91,7 @@ struct PtdfData {
 
   // scratch
   Eigen::SparseMatrix<double> bdc;  ///< DC B' with identity rows at slack / dropped buses
-  Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> bdc_lu;
+  JacobianLu bdc_lu;  ///< no-pivot LU on the fixed B' pattern (SparseLU fallback)
   MatX rhs, sol;   ///< (2 n_bus) x n_bus, AC right-hand sides and solutions
   MatX rhs_dc, sol_dc;  ///< n_bus x n_bus, DC right-hand sides and solutions
   VecX hw;         ///< n_branch
@@ -186,13 +186,12 @@ inline bool compute_dc_ptdf(const Network& net, std::span<const std::uint8_t> br
   for (Index j = 0; j < n; ++j)
     for (Eigen::SparseMatrix<double>::InnerIterator it(p.bdc, j); it; ++it)
       if (is_ref(it.row()) && it.row() != j) it.valueRef() = 0.0;
-  p.bdc_lu.factorize(p.bdc);
-  if (p.bdc_lu.info() != Eigen::Success) return false;
-  // (separate n x n buffers: SparseLU::solve wants contiguous right-hand sides)
+  if (!p.bdc_lu.factorize(p.bdc)) return false;
   p.rhs_dc.setZero();
   for (Index i = 0; i < n; ++i)
     if (!is_ref(i)) p.rhs_dc(i, i) = 1.0;
-  p.sol_dc = p.bdc_lu.solve(p.rhs_dc);  // theta per unit injection
+  p.sol_dc = p.rhs_dc;
+  p.bdc_lu.solve_columns(p.sol_dc);  // theta per unit injection
   for (std::size_t k = 0; k < net.branches.size(); ++k) {
     const auto ik = static_cast<Index>(k);
     if (!branch_conducts(net, branch_on, k) || !isl.live[static_cast<std::size_t>(net.branches[k].from)]) {
@@ -235,7 +234,8 @@ inline bool compute_ac_ptdf(const Network& net, PowerFlowData& pf, PtdfData& p) 
     const BusType t = pf.bus_type[static_cast<std::size_t>(i)];
     if (t == BusType::pv || t == BusType::pq) p.rhs(i, i) = 1.0 / net.base_mva;
   }
-  p.sol = pf.lu.solver->solve(p.rhs);
+  p.sol = p.rhs;
+  pf.lu.solve_columns(p.sol);
   const double base = net.base_mva;
   for (std::size_t k = 0; k < net.branches.size(); ++k) {
     const auto ik = static_cast<Index>(k);
