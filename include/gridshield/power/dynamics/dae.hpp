@@ -65,6 +65,7 @@ struct Unit {
   double mbase_mva = 100.0;
   Complex z_mach;         ///< Ra + jX'' (GENROU) or ZSORCE (GENCLS), p.u. MBASE
   Complex y_sys;          ///< Norton admittance on the system base
+  Complex y_mach;         ///< 1 / z_mach
   double h_s = 0.0;       ///< inertia in use (after scaling), s on MBASE
   double d_pu = 0.0;      ///< damping in use, p.u. on MBASE
   double h_data_s = 0.0;  ///< inertia from the DYR file
@@ -176,7 +177,7 @@ class DaeSystem {
       e = genrou_e_pp(grc_[static_cast<std::size_t>(un.machine)], xu);
     else
       e = gencls_e(un.e_mag, xu);
-    i_mach = (e - v) / un.z_mach;
+    i_mach = (e - v) * un.y_mach;
     i_norton = e * un.y_sys;
     // exciter
     double efd = un.efd_const;
@@ -220,11 +221,10 @@ class DaeSystem {
 
   /// @brief g(x, y) = Y_red V_g - I_N(x) (real, 2 n_gen_bus) given the injections `inj`.
   void eval_g(const VecX& y, const VecC& inj, VecX& g) const noexcept {
+    g.noalias() = yred_real_ * y;
     for (Index i = 0; i < ng_; ++i) {
-      Complex s = -inj[i];
-      for (Index j = 0; j < ng_; ++j) s += yred_(i, j) * Complex(y[2 * j], y[2 * j + 1]);
-      g[2 * i] = s.real();
-      g[2 * i + 1] = s.imag();
+      g[2 * i] -= inj[i].real();
+      g[2 * i + 1] -= inj[i].imag();
     }
   }
 
@@ -249,7 +249,7 @@ class DaeSystem {
                           ? genrou_e_pp(grc_[static_cast<std::size_t>(un.machine)],
                                         x.data() + un.off)
                           : gencls_e(un.e_mag, x.data() + un.off);
-    i_mach = (e - v) / un.z_mach;
+    i_mach = (e - v) * un.y_mach;
   }
 
   /// @brief Decide which non-windup limiters hold during the next step (at a limit and driven
@@ -531,6 +531,7 @@ class DaeSystem {
       un.h_s = un.h_data_s;
       un.d_pu = un.d_data_pu;
       un.y_sys = (un.mbase_mva / grid_.base_mva) / un.z_mach;
+      un.y_mach = 1.0 / un.z_mach;
       tag += std::to_string(gens[g].bus_number) + "_" + gens[g].id;
       std::vector<std::string> local;
       if (un.kind == MachineKind::genrou)

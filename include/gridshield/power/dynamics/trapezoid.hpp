@@ -10,7 +10,9 @@
 //     [     g_x          g_y   ]
 // is block-diagonal over units in F_x (unit blocks <= 16 states, numerical derivatives), F_y
 // couples a unit to its bus voltage, and g_y = Y_red; it is solved through the Schur
-// complement onto y, S = Y_red - h/2 N_x A^{-1} F_y (dense, 2 n_genbus). All matrices live in
+// complement onto y, S = g_y + h/2 g_x A^{-1} F_y (dense, 2 n_genbus). At each refresh the
+// unit blocks A and S are inverted explicitly (sizes <= 16 and 2 n_genbus = 92 for NPCC), so
+// an iteration is a handful of small dense mat-vecs. All matrices live in
 // this object: step() allocates nothing.
 #pragma once
 
@@ -62,6 +64,9 @@ class TrapezoidSolver {
     inj_ = DaeSystem::VecC::Zero(ng);
     s_ = MatX::Zero(2 * ng, 2 * ng);
     slu_ = Eigen::PartialPivLU<MatX>(2 * ng);
+    sinv_ = MatX::Zero(2 * ng, 2 * ng);
+    ident_ = MatX::Identity(2 * ng, 2 * ng);
+    ainv_.resize(static_cast<std::size_t>(nu));
     ablk_.resize(static_cast<std::size_t>(nu));
     alu_.resize(static_cast<std::size_t>(nu));
     fy_.resize(static_cast<std::size_t>(nu));
@@ -71,6 +76,7 @@ class TrapezoidSolver {
       const int n = sys.units()[static_cast<std::size_t>(u)].n;
       ablk_[static_cast<std::size_t>(u)] = DaeSystem::MatU::Zero(n, n);
       alu_[static_cast<std::size_t>(u)] = Eigen::PartialPivLU<DaeSystem::MatU>(n);
+      ainv_[static_cast<std::size_t>(u)] = DaeSystem::MatU::Zero(n, n);
       fy_[static_cast<std::size_t>(u)] = DaeSystem::MatU2::Zero(n, 2);
       nxb_[static_cast<std::size_t>(u)] = DaeSystem::Mat2U::Zero(2, n);
       m_[static_cast<std::size_t>(u)] = DaeSystem::MatU2::Zero(n, 2);
@@ -146,10 +152,10 @@ class TrapezoidSolver {
       for (std::size_t u = 0; u < s.units_.size(); ++u) {
         const Unit& un = s.units_[u];
         auto zu = z_.segment(un.off, un.n);
-        zu = alu_[u].solve(rx_.segment(un.off, un.n));
+        zu.noalias() = ainv_[u] * rx_.segment(un.off, un.n);
         rhs_.segment<2>(2 * un.gbus).noalias() += nxb_[u] * zu;
       }
-      dy_ = slu_.solve(rhs_);
+      dy_.noalias() = sinv_ * rhs_;
       double dmax = dy_.cwiseAbs().maxCoeff();
       y1_ += dy_;
       for (std::size_t u = 0; u < s.units_.size(); ++u) {
@@ -206,11 +212,14 @@ class TrapezoidSolver {
         for (int m = 0; m < n; ++m) fy(m, c) = (fp[m] - fb[m]) / d;
       }
       alu_[u].compute(a);
-      m_[u] = alu_[u].solve(fy);
+      // explicit inverses: small dense mat-vecs beat triangular solves at these sizes
+      ainv_[u] = alu_[u].inverse();
+      m_[u].noalias() = ainv_[u] * fy;
       // Schur complement: S = g_y + (h/2) g_x A^{-1} F_y (a 2x2 block per unit at its bus)
       s_.block<2, 2>(2 * un.gbus, 2 * un.gbus).noalias() += hh * (nx * m_[u]);
     }
     slu_.compute(s_);
+    sinv_ = slu_.solve(ident_);
     valid_ = true;
     topo_ = s.topology_version();
     par_ = s.parameter_version();
@@ -224,9 +233,9 @@ class TrapezoidSolver {
   long topo_ = -1, par_ = -1;
   VecX f0_, f1_, rx_, z_, x1_, y1_, rg_, rhs_, dy_;
   DaeSystem::VecC inj_;
-  MatX s_;
+  MatX s_, sinv_, ident_;
   Eigen::PartialPivLU<MatX> slu_;
-  std::vector<DaeSystem::MatU> ablk_;
+  std::vector<DaeSystem::MatU> ablk_, ainv_;
   std::vector<Eigen::PartialPivLU<DaeSystem::MatU>> alu_;
   std::vector<DaeSystem::MatU2> fy_, m_;
   std::vector<DaeSystem::Mat2U> nxb_;
