@@ -164,10 +164,10 @@ std::string cpu_model() {
 
 BENCHMARK(BM_dt_decision)->ArgNames({"K", "threads"})
     ->Args({8, 1})->Args({16, 1})->Args({32, 1})->Args({64, 1})->Args({32, 2})
-    ->Unit(benchmark::kMillisecond)->MinTime(2.0);
+    ->Unit(benchmark::kMillisecond)->MinTime(0.5);
 BENCHMARK(BM_dt_forward_full)->ArgNames({"K", "threads"})
     ->Args({8, 1})->Args({16, 1})->Args({32, 1})->Args({64, 1})->Args({32, 2})
-    ->Unit(benchmark::kMillisecond)->MinTime(2.0);
+    ->Unit(benchmark::kMillisecond)->MinTime(0.5);
 BENCHMARK(BM_dt_kernel_gemm)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_eigen_sgemm)->Arg(512)->Unit(benchmark::kMillisecond);
 

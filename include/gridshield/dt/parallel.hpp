@@ -77,7 +77,12 @@ class ParallelForward {
       self->gen_.fetch_add(1);
       if (self->sleeping_.load()) self->gen_.notify_one();
       f(0, 2);
-      while (!self->done_.load(std::memory_order_acquire)) GRIDSHIELD_DT_PAUSE();
+      // Spin briefly, then yield: on an oversubscribed machine the helper may be descheduled,
+      // and a pure spin would burn the time slice it needs.
+      for (int spin = 0; !self->done_.load(std::memory_order_acquire); ++spin) {
+        if (spin < 4000) GRIDSHIELD_DT_PAUSE();
+        else std::this_thread::yield();
+      }
     }
   };
 
