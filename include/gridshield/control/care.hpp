@@ -9,6 +9,7 @@
 #include <Eigen/QR>
 #include <cmath>
 #include <complex>
+#include <limits>
 #include <sstream>
 #include <string>
 
@@ -103,6 +104,36 @@ inline void check_pbh(const MatX& a, const MatX& bc, bool controllable, const Ca
   }
 }
 
+
+/// Osborne / Parlett–Reinsch balancing: powers of two d (exact in floating point) such that
+/// D⁻¹ M D, D = diag(d), has comparable row and column 1-norms (off-diagonal part).
+inline VecX balance_diagonal(const MatX& m) {
+  const Index n = m.rows();
+  VecX d = VecX::Ones(n);
+  MatX w = m.cwiseAbs();
+  w.diagonal().setZero();
+  for (int sweep = 0; sweep < 50; ++sweep) {
+    bool done = true;
+    for (Index i = 0; i < n; ++i) {
+      const double c = w.col(i).sum(), r = w.row(i).sum();
+      if (c == 0.0 || r == 0.0) continue;
+      double f = 1.0;
+      const double s = c + r;
+      double cc = c, rr = r;
+      while (cc < rr / 2.0) { cc *= 2.0; rr /= 2.0; f *= 2.0; }
+      while (cc >= rr * 2.0) { cc /= 2.0; rr *= 2.0; f /= 2.0; }
+      if ((cc + rr) < 0.95 * s) {
+        done = false;
+        d[i] *= f;
+        w.row(i) /= f;
+        w.col(i) *= f;
+      }
+    }
+    if (done) break;
+  }
+  return d;
+}
+
 }  // namespace detail
 
 /// @brief Solves AᵀP + PA − P B R⁻¹ Bᵀ P + Q = 0 for the stabilising solution P.
@@ -167,15 +198,25 @@ inline CareSolution solve_care(const Eigen::Ref<const MatX>& a, const Eigen::Ref
                       q_es.eigenvectors().transpose();
   detail::check_pbh(a, q_half, false, opt);
 
-  const MatX g = b * r_llt.solve(b.transpose());  // n×n, B R⁻¹ Bᵀ
+  const MatX g_orig = b * r_llt.solve(b.transpose());  // n×n, B R⁻¹ Bᵀ
+
+  // State scaling x = T x̃, T = diag(t) from balancing |A| + |G| + |Q|: physical units make
+  // A, G and Q differ by many orders of magnitude (MW·s next to p.u. speed), which stalls the
+  // sign iteration and the Lyapunov solves. Ã = T⁻¹AT, G̃ = T⁻¹GT⁻¹, Q̃ = TQT, P = T⁻¹P̃T⁻¹.
+  const VecX t = detail::balance_diagonal(a.cwiseAbs() + g_orig.cwiseAbs() + q.cwiseAbs());
+  const VecX ti = t.cwiseInverse();
+  const MatX as = ti.asDiagonal() * a * t.asDiagonal();
+  const MatX g = ti.asDiagonal() * g_orig * ti.asDiagonal();
+  const MatX qs = t.asDiagonal() * q * t.asDiagonal();
 
   // Hamiltonian and its matrix sign.
   MatX z(2 * n, 2 * n);
-  z << a, -g, -q, -a.transpose();
+  z << as, -g, -qs, -as.transpose();
   MatX z_next(2 * n, 2 * n);
   int it = 0;
   bool converged = false;
   bool scale = true;
+  double prev_change = std::numeric_limits<double>::infinity();
   for (; it < opt.max_sign_iterations; ++it) {
     Eigen::PartialPivLU<MatX> lu(z);
     double log_abs_det = 0.0;
@@ -191,11 +232,14 @@ inline CareSolution solve_care(const Eigen::Ref<const MatX>& a, const Eigen::Ref
     const double change = (z_next - z).lpNorm<1>();
     const double size = z_next.lpNorm<1>();
     z.swap(z_next);
-    if (change <= opt.sign_tol * size) {
+    // Converged; or stagnating at round-off level (the change stops decreasing), which the
+    // Newton refinement below then polishes.
+    if (change <= opt.sign_tol * size || (change <= 1e-7 * size && change >= prev_change)) {
       converged = true;
       ++it;
       break;
     }
+    prev_change = change;
     // Scaling only helps far from convergence; near it, it can stall the quadratic phase.
     if (change <= 1e-2 * size) scale = false;
   }
@@ -208,28 +252,37 @@ inline CareSolution solve_care(const Eigen::Ref<const MatX>& a, const Eigen::Ref
   MatX rhs(2 * n, n);
   lhs << z.topRightCorner(n, n), z.bottomRightCorner(n, n) + MatX::Identity(n, n);
   rhs << z.topLeftCorner(n, n) + MatX::Identity(n, n), z.bottomLeftCorner(n, n);
-  MatX p = lhs.colPivHouseholderQr().solve(-rhs);
-  p = 0.5 * (p + p.transpose());
+  MatX ps = lhs.colPivHouseholderQr().solve(-rhs);
+  ps = 0.5 * (ps + ps.transpose());
 
-  double res = detail::care_residual(a, g, q, p);
+  // Newton–Kleinman refinement in the scaled coordinates; the residual that decides is the
+  // one of the original equation.
+  auto unscale = [&](const MatX& x) -> MatX {
+    return ti.asDiagonal() * x * ti.asDiagonal();
+  };
+  MatX p = unscale(ps);
+  double res = detail::care_residual(a, g_orig, q, p);
   int newton = 0;
   for (; newton < opt.max_newton_iterations && std::isfinite(res); ++newton) {
     if (res < 1e-15) break;
-    const MatX acl = a - g * p;
-    const MatX r_p = a.transpose() * p + p * a - p * g * p + q;
+    const MatX acl = as - g * ps;
+    const MatX r_p = as.transpose() * ps + ps * as - ps * g * ps + qs;
     MatX dp;
     try {
       dp = solve_lyapunov(acl, r_p);
     } catch (const ConfigError&) {
       break;  // closed loop not Hurwitz yet: keep the sign solution, checked below
     }
-    const MatX p_new = p + dp;
-    const double res_new = detail::care_residual(a, g, q, p_new);
+    const MatX ps_new = ps + dp;
+    const MatX p_new = unscale(ps_new);
+    const double res_new = detail::care_residual(a, g_orig, q, p_new);
     if (!(res_new < res)) break;
+    ps = ps_new;
     p = p_new;
     res = res_new;
   }
-  Eigen::EigenSolver<MatX> cl(a - g * p, false);
+  const MatX& g_check = g_orig;
+  Eigen::EigenSolver<MatX> cl(a - g_check * p, false);
   const double max_re = cl.eigenvalues().real().maxCoeff();
   if (!(max_re < 0.0)) {
     throw ConvergenceError("solve_care: the solution is not stabilising (max Re λ(A − BK) = " +
