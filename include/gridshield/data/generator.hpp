@@ -1,0 +1,522 @@
+// SPDX-License-Identifier: MIT
+// data::generate: the SPEC §6 offline dataset — PID + OU behaviour on power::Npcc140Plant in
+// episodes with random load steps and per-episode domain randomisation, D4RL layout.
+//
+// Episodes. The requested steps are cut into episodes of `episode_steps` (400 = 40 s by
+// default; the last episode takes the remainder). Episode e draws everything from its own
+// std::mt19937_64 seeded with splitmix64(seed ^ splitmix64(e + 1)), in this order:
+//   load scale U[0.85, 1.15]; target H_sys U[3, 8] s; damping scale U[0.5, 1.5];
+//   kp U[0.3, 0.9], ki U[0.03, 0.2], kd U[0.01, 0.08]; the OU seed (one 64-bit draw);
+//   1..3 load steps (uniform count), each at a bus drawn uniformly from the buses with a
+//   positive constant-power load, at a time uniform in [1 s, 0.8 T] rounded to 0.1 s (T the
+//   episode length), of ±(50..300) MW (sign and size uniform) with the bus's power factor.
+// Inertia: the plant is built with the load scale (and the variant), its H_sys over all
+// machines H0 = inertia_after().h_sys_all_s is read, and every H is scaled by
+// inertia_scale = H_target / H0 (H_sys is linear in a common scale), so H_sys = H_target
+// exactly; damping is scaled by the damping scale (Npcc140Plant::set_inertia_damping_scale).
+// Uniform draws use our own 53-bit mapping (not std::uniform_real_distribution) so the draw is
+// the same with every standard library.
+//
+// Step t of an episode records s_t (the observation the behaviour acted on), a_t (the setpoints
+// the plant applied: the behaviour's output after Npcc140Plant::clamp_action), r_t =
+// reward(s_t, a_t) (data/reward.hpp); timeouts = 1 on the last step of an episode that ran its
+// length, terminals = 1 on the step after which the plant failed (not converged / non-finite),
+// which ends the episode early. Episodes run in parallel on `threads` std::threads, each into
+// its own slot of the output arrays, so the result is bit-identical for any thread count.
+// Split: dt::train::split_80_10_10(n_episodes, seed) (the same function train_dt uses; with
+// train_dt --seed equal to the data seed it reproduces the stored split).
+#pragma once
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cmath>
+#include <cstdint>
+#include <exception>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <span>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "gridshield/control/pid_agc.hpp"
+#include "gridshield/core/error.hpp"
+#include "gridshield/core/types.hpp"
+#include "gridshield/data/behaviour.hpp"
+#include "gridshield/data/reward.hpp"
+#include "gridshield/dt/train/dataset.hpp"
+#include "gridshield/io/safetensors.hpp"
+#include "gridshield/power/dynamics/events.hpp"
+#include "gridshield/power/npcc140_case.hpp"
+#include "gridshield/power/npcc140_plant.hpp"
+
+namespace gridshield::data {
+
+/// A closed range [lo, hi].
+struct Range {
+  double lo = 0, hi = 0;
+};
+
+/// Settings of the generator (SPEC §6 defaults).
+struct GeneratorConfig {
+  std::uint64_t seed = 42;           ///< data seed (the evaluation protocol uses 31415)
+  Index total_steps = 432000;        ///< 12 h at 0.1 s
+  int episode_steps = 400;           ///< 40 s per episode
+  double low_inertia_level = 0.30;   ///< plant variant (SPEC §3): 0, 0.15, 0.30, 0.50
+  bool physical_equivalents = false; ///< physical-inertia equivalents variant
+  Range load_scale{0.85, 1.15};
+  Range h_sys_s{3.0, 8.0};           ///< target H_sys over all machines, s
+  Range damping_scale{0.5, 1.5};
+  Range kp{0.3, 0.9}, ki{0.03, 0.2}, kd{0.01, 0.08};
+  int min_load_steps = 1, max_load_steps = 3;
+  Range load_step_mw{50.0, 300.0};   ///< |ΔP| of one load step
+  double first_event_s = 1.0;        ///< earliest load step
+  double last_event_fraction = 0.8;  ///< latest load step, fraction of the episode length
+  OuConfig ou{};                     ///< theta, sigma, kappa (seed: per episode)
+  RewardWeights reward{};
+};
+
+/// What one episode draws (and the inertia scale found when it ran).
+struct EpisodeParams {
+  Index index = 0;
+  std::uint64_t seed = 0, ou_seed = 0;
+  Index begin = 0;   ///< first row in the output (before compaction of early ends)
+  int steps = 0;
+  double load_scale = 1, h_sys_target_s = 0, damping_scale = 1, kp = 0, ki = 0, kd = 0;
+  std::vector<power::dynamics::Event> events;
+  // filled when run
+  double h_sys_base_s = 0;   ///< H_sys of the plant before the inertia scale, s
+  double inertia_scale = 1;  ///< H_target / H_sys_base
+  double h_sys_s = 0;        ///< H_sys after the scale (= target), s
+  int steps_done = 0;        ///< < steps when the plant failed (terminal)
+  bool terminal = false;
+};
+
+/// The dataset in memory (D4RL layout, row-major) plus per-step infos and per-episode tables.
+struct Dataset {
+  Index steps = 0, state_dim = 0, act_dim = 0;
+  std::vector<float> observations, actions, rewards;  ///< (N, S), (N, A) MW, (N)
+  std::vector<std::uint8_t> terminals, timeouts;      ///< (N)
+  std::vector<std::int32_t> episode_id, step_in_episode;  ///< infos, (N)
+  std::vector<std::uint8_t> split;                    ///< infos, (N): 0 train, 1 val, 2 test
+  std::vector<float> f_coi_hz;                        ///< infos, (N): f_coi of s_t
+  std::vector<float> reward_freq, reward_ace, reward_cost, reward_psi;  ///< infos, (N) terms
+  std::vector<EpisodeParams> episodes;                ///< in episode order
+  std::vector<std::uint8_t> episode_split;            ///< (E)
+  double wall_s = 0;
+};
+
+namespace detail {
+inline std::uint64_t splitmix64(std::uint64_t x) noexcept {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+inline double u01(std::mt19937_64& r) noexcept {
+  return static_cast<double>(r() >> 11) * (1.0 / 9007199254740992.0);
+}
+inline double uniform(std::mt19937_64& r, Range g) noexcept { return g.lo + (g.hi - g.lo) * u01(r); }
+inline int uniform_int(std::mt19937_64& r, int lo, int hi) noexcept {  // [lo, hi]
+  const auto n = static_cast<std::uint64_t>(hi - lo + 1);
+  return lo + static_cast<int>(r() % n);  // bias < n / 2^64, negligible
+}
+inline void check_range(const char* name, Range g) {
+  if (!(std::isfinite(g.lo) && std::isfinite(g.hi) && g.lo <= g.hi))
+    throw ConfigError(std::string("data::GeneratorConfig.") + name + " must be a finite [lo, hi]");
+}
+}  // namespace detail
+
+/// Per-episode seed derived from the data seed.
+inline std::uint64_t episode_seed(std::uint64_t data_seed, Index e) noexcept {
+  return detail::splitmix64(data_seed ^ detail::splitmix64(static_cast<std::uint64_t>(e) + 1));
+}
+
+/// @brief The plant configuration of the generator's variant with `load_scale`.
+inline power::Npcc140PlantConfig plant_config(const GeneratorConfig& g, double load_scale) {
+  power::Npcc140PlantConfig c;
+  c.low_inertia_level = g.low_inertia_level;
+  c.physical_equivalents = g.physical_equivalents;
+  c.load_scale = load_scale;
+  return c;
+}
+
+/// @brief Validates `g` and draws every episode (no simulation). See the file comment.
+/// @throws ConfigError naming the field.
+inline std::vector<EpisodeParams> plan_episodes(const GeneratorConfig& g, const power::Network& net) {
+  if (g.total_steps < 1) throw ConfigError("data::GeneratorConfig.total_steps must be >= 1");
+  if (g.episode_steps < 1) throw ConfigError("data::GeneratorConfig.episode_steps must be >= 1");
+  detail::check_range("load_scale", g.load_scale);
+  detail::check_range("h_sys_s", g.h_sys_s);
+  detail::check_range("damping_scale", g.damping_scale);
+  detail::check_range("kp", g.kp);
+  detail::check_range("ki", g.ki);
+  detail::check_range("kd", g.kd);
+  detail::check_range("load_step_mw", g.load_step_mw);
+  if (!(g.load_scale.lo > 0 && g.h_sys_s.lo > 0 && g.damping_scale.lo >= 0 && g.kp.lo >= 0 &&
+        g.ki.lo >= 0 && g.kd.lo >= 0))
+    throw ConfigError("data::GeneratorConfig: scales, H_sys and gains must be positive");
+  if (g.min_load_steps < 0 || g.max_load_steps < g.min_load_steps)
+    throw ConfigError("data::GeneratorConfig: need 0 <= min_load_steps <= max_load_steps");
+  std::vector<Index> load_buses;
+  for (std::size_t i = 0; i < net.buses.size(); ++i)
+    if (net.buses[i].load_p_mw > 0.0) load_buses.push_back(static_cast<Index>(i));
+  if (load_buses.empty()) throw ConfigError("data::plan_episodes: the network has no loads");
+  const Index n_ep = (g.total_steps + g.episode_steps - 1) / g.episode_steps;
+  std::vector<EpisodeParams> out;
+  out.reserve(static_cast<std::size_t>(n_ep));
+  for (Index e = 0; e < n_ep; ++e) {
+    EpisodeParams p;
+    p.index = e;
+    p.seed = episode_seed(g.seed, e);
+    p.begin = e * g.episode_steps;
+    p.steps = static_cast<int>(std::min<Index>(g.episode_steps, g.total_steps - p.begin));
+    std::mt19937_64 r(p.seed);
+    p.load_scale = detail::uniform(r, g.load_scale);
+    p.h_sys_target_s = detail::uniform(r, g.h_sys_s);
+    p.damping_scale = detail::uniform(r, g.damping_scale);
+    p.kp = detail::uniform(r, g.kp);
+    p.ki = detail::uniform(r, g.ki);
+    p.kd = detail::uniform(r, g.kd);
+    p.ou_seed = r();
+    const double t_end = p.steps * 0.1;
+    const Range when{std::min(g.first_event_s, 0.5 * t_end),
+                     std::max(std::min(g.first_event_s, 0.5 * t_end), g.last_event_fraction * t_end)};
+    const int n = detail::uniform_int(r, g.min_load_steps, g.max_load_steps);
+    for (int j = 0; j < n; ++j) {
+      const Index bus = load_buses[static_cast<std::size_t>(
+          detail::uniform_int(r, 0, static_cast<int>(load_buses.size()) - 1))];
+      const double t = std::round(detail::uniform(r, when) * 10.0) / 10.0;
+      const double sign = (r() & 1u) ? 1.0 : -1.0;
+      const double pmw = sign * detail::uniform(r, g.load_step_mw) * p.load_scale;
+      const auto& b = net.buses[static_cast<std::size_t>(bus)];
+      power::dynamics::Event ev;
+      ev.t_s = t;
+      ev.kind = power::dynamics::EventKind::load_step;
+      ev.index = bus;
+      ev.p_mw = pmw;
+      ev.q_mvar = pmw * b.load_q_mvar / b.load_p_mw;
+      p.events.push_back(ev);
+    }
+    std::sort(p.events.begin(), p.events.end(),
+              [](const auto& a, const auto& b) { return a.t_s < b.t_s; });
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+/// @brief The reward model of the generator: the network's ratings and costs, cost normalised
+/// by the base-case dispatch (load scale 1) of the variant.
+inline RewardModel reward_model_for(const GeneratorConfig& g) {
+  const power::Npcc140Plant base(plant_config(g, 1.0));
+  return make_reward_model(base.network(), base.setpoints(), g.reward);
+}
+
+/// @brief Simulates episode `p` into rows [p.begin, p.begin + p.steps) of `d` (sized by the
+/// caller); fills p's run results. Returns the number of rows written.
+inline int run_generator_episode(const GeneratorConfig& g, const RewardModel& rm,
+                                 EpisodeParams& p, Dataset& d) {
+  using Plant = power::Npcc140Plant;
+  Plant plant(plant_config(g, p.load_scale));
+  p.h_sys_base_s = plant.inertia_after().h_sys_all_s;
+  p.inertia_scale = p.h_sys_target_s / p.h_sys_base_s;
+  p.h_sys_s = p.inertia_scale * p.h_sys_base_s;
+  plant.set_inertia_damping_scale(p.inertia_scale, p.damping_scale);
+  for (const auto& ev : p.events) plant.schedule(ev);
+  OuConfig ou = g.ou;
+  ou.seed = p.ou_seed;
+  OuPidBehaviour beh(control::pid_agc_model_from_plant(plant, p.kp, p.ki, p.kd),
+                     plant.unit_rating_mva(), ou);
+  beh.reset();
+  const Index S = Plant::kObservationDim, A = Plant::kUnits;
+  VecX obs(S), a(A);
+  plant.observe(obs);
+  int t = 0;
+  for (; t < p.steps; ++t) {
+    if (beh.act(obs, a) != ActStatus::ok) a = plant.setpoints();
+    plant.clamp_action(a);
+    const RewardTerms rt = reward_terms(rm, obs, a);
+    const Index row = p.begin + t;
+    for (Index j = 0; j < S; ++j) d.observations[row * S + j] = static_cast<float>(obs[j]);
+    for (Index j = 0; j < A; ++j) d.actions[row * A + j] = static_cast<float>(a[j]);
+    d.rewards[row] = static_cast<float>(rt.reward);
+    d.reward_freq[row] = static_cast<float>(rt.freq);
+    d.reward_ace[row] = static_cast<float>(rt.ace);
+    d.reward_cost[row] = static_cast<float>(rt.cost);
+    d.reward_psi[row] = static_cast<float>(rt.psi);
+    d.f_coi_hz[row] = static_cast<float>(obs[rm.f_offset]);
+    d.episode_id[row] = static_cast<std::int32_t>(p.index);
+    d.step_in_episode[row] = t;
+    d.terminals[row] = 0;
+    d.timeouts[row] = 0;
+    const StepStatus st = plant.step(a);
+    beh.on_applied(plant.setpoints());
+    plant.observe(obs);
+    if (st == StepStatus::not_converged || st == StepStatus::invalid_action || !obs.allFinite()) {
+      d.terminals[row] = 1;
+      p.terminal = true;
+      ++t;
+      break;
+    }
+  }
+  p.steps_done = t;
+  if (!p.terminal && t > 0) d.timeouts[p.begin + t - 1] = 1;
+  return t;
+}
+
+/// Progress report: steps done, steps total, seconds elapsed.
+using ProgressFn = std::function<void(Index done, Index total, double elapsed_s)>;
+
+/// @brief Generates the whole dataset with `threads` workers (1 or more); bit-identical for
+/// any thread count. `progress` (optional) is called about once a second from this thread.
+/// @throws ConfigError / ConvergenceError from the configuration or a plant construction.
+inline Dataset generate(const GeneratorConfig& g, int threads = 1, const ProgressFn& progress = {}) {
+  using Plant = power::Npcc140Plant;
+  const auto t0 = std::chrono::steady_clock::now();
+  const RewardModel rm = reward_model_for(g);
+  Dataset d;
+  d.episodes = plan_episodes(g, power::npcc140_network());
+  d.state_dim = Plant::kObservationDim;
+  d.act_dim = Plant::kUnits;
+  const auto N = static_cast<std::size_t>(g.total_steps);
+  d.observations.resize(N * static_cast<std::size_t>(d.state_dim));
+  d.actions.resize(N * static_cast<std::size_t>(d.act_dim));
+  d.rewards.resize(N);
+  d.terminals.resize(N);
+  d.timeouts.resize(N);
+  d.episode_id.resize(N);
+  d.step_in_episode.resize(N);
+  d.f_coi_hz.resize(N);
+  d.reward_freq.resize(N);
+  d.reward_ace.resize(N);
+  d.reward_cost.resize(N);
+  d.reward_psi.resize(N);
+  std::atomic<std::size_t> next{0};
+  std::atomic<Index> done{0};
+  std::atomic<bool> stop{false};
+  std::exception_ptr err;
+  std::mutex err_mu;
+  auto worker = [&] {
+    for (;;) {
+      const std::size_t e = next.fetch_add(1);
+      if (e >= d.episodes.size() || stop.load()) return;
+      try {
+        run_generator_episode(g, rm, d.episodes[e], d);
+        done.fetch_add(d.episodes[e].steps);
+      } catch (...) {
+        std::lock_guard<std::mutex> lk(err_mu);
+        if (!err) err = std::current_exception();
+        stop = true;
+        return;
+      }
+    }
+  };
+  const int nt = std::max(1, threads);
+  std::vector<std::thread> pool;
+  for (int i = 0; i < nt; ++i) pool.emplace_back(worker);
+  auto elapsed = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  if (progress) {
+    double last = -1;
+    while (done.load() < g.total_steps && !stop.load()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      const double el = elapsed();
+      if (el - last >= 1.0) {
+        progress(done.load(), g.total_steps, el);
+        last = el;
+      }
+    }
+  }
+  for (auto& th : pool) th.join();
+  if (err) std::rethrow_exception(err);
+  // compact episodes that ended early (in episode order: deterministic)
+  const Index S = d.state_dim, A = d.act_dim;
+  Index w = 0;
+  for (auto& p : d.episodes) {
+    if (p.begin != w) {
+      auto mv = [&](auto& v, Index width) {
+        std::copy_n(v.begin() + p.begin * width, p.steps_done * width, v.begin() + w * width);
+      };
+      mv(d.observations, S);
+      mv(d.actions, A);
+      mv(d.rewards, 1);
+      mv(d.terminals, 1);
+      mv(d.timeouts, 1);
+      mv(d.episode_id, 1);
+      mv(d.step_in_episode, 1);
+      mv(d.f_coi_hz, 1);
+      mv(d.reward_freq, 1);
+      mv(d.reward_ace, 1);
+      mv(d.reward_cost, 1);
+      mv(d.reward_psi, 1);
+    }
+    p.begin = w;
+    w += p.steps_done;
+  }
+  d.steps = w;
+  auto shrink = [&](auto& v, Index width) { v.resize(static_cast<std::size_t>(w * width)); };
+  shrink(d.observations, S);
+  shrink(d.actions, A);
+  for (auto* v : {&d.rewards, &d.f_coi_hz, &d.reward_freq, &d.reward_ace, &d.reward_cost,
+                  &d.reward_psi})
+    shrink(*v, 1);
+  shrink(d.terminals, 1);
+  shrink(d.timeouts, 1);
+  shrink(d.episode_id, 1);
+  shrink(d.step_in_episode, 1);
+  // episode-level split, recorded per episode and per step
+  const auto sp = dt::train::split_80_10_10(static_cast<Index>(d.episodes.size()), g.seed);
+  d.episode_split.assign(d.episodes.size(), 0);
+  for (Index e : sp.val) d.episode_split[static_cast<std::size_t>(e)] = 1;
+  for (Index e : sp.test) d.episode_split[static_cast<std::size_t>(e)] = 2;
+  d.split.resize(static_cast<std::size_t>(w));
+  for (Index t = 0; t < w; ++t)
+    d.split[static_cast<std::size_t>(t)] =
+        d.episode_split[static_cast<std::size_t>(d.episode_id[static_cast<std::size_t>(t)])];
+  if (progress) progress(d.steps, g.total_steps, elapsed());
+  d.wall_s = elapsed();
+  return d;
+}
+
+/// One array of the file: name (HDF5 path), element type, shape, contiguous data.
+struct ArrayView {
+  std::string name;
+  io::DType dtype;
+  std::vector<std::int64_t> shape;
+  std::span<const std::byte> bytes;
+};
+
+/// Per-episode columns of the file (`episodes/*`, E entries each).
+struct EpisodeColumns {
+  std::vector<std::int64_t> begin, length, n_load_steps;
+  std::vector<std::uint8_t> terminal, split;
+  std::vector<double> load_scale, h_sys_target_s, h_sys_base_s, inertia_scale, damping_scale,
+      kp, ki, kd;
+  std::vector<std::uint64_t> ou_seed;
+};
+inline EpisodeColumns episode_columns(const Dataset& d) {
+  EpisodeColumns c;
+  for (std::size_t e = 0; e < d.episodes.size(); ++e) {
+    const auto& p = d.episodes[e];
+    c.begin.push_back(p.begin);
+    c.length.push_back(p.steps_done);
+    c.n_load_steps.push_back(static_cast<std::int64_t>(p.events.size()));
+    c.terminal.push_back(p.terminal ? 1 : 0);
+    c.split.push_back(d.episode_split[e]);
+    c.load_scale.push_back(p.load_scale);
+    c.h_sys_target_s.push_back(p.h_sys_target_s);
+    c.h_sys_base_s.push_back(p.h_sys_base_s);
+    c.inertia_scale.push_back(p.inertia_scale);
+    c.damping_scale.push_back(p.damping_scale);
+    c.kp.push_back(p.kp);
+    c.ki.push_back(p.ki);
+    c.kd.push_back(p.kd);
+    c.ou_seed.push_back(p.ou_seed);
+  }
+  return c;
+}
+
+/// @brief Every array of the file, in a fixed order: the D4RL keys at the root, per-step
+/// `infos/*` (N) and per-episode `episodes/*` (E, from `c`, which must outlive the views).
+inline std::vector<ArrayView> array_views(const Dataset& d, const EpisodeColumns& c) {
+  std::vector<ArrayView> v;
+  const std::int64_t N = d.steps, E = static_cast<std::int64_t>(d.episodes.size());
+  auto add = [&](std::string name, io::DType dt, std::vector<std::int64_t> shape, const auto& vec) {
+    v.push_back({std::move(name), dt, std::move(shape), std::as_bytes(std::span(vec))});
+  };
+  add("observations", io::DType::F32, {N, d.state_dim}, d.observations);
+  add("actions", io::DType::F32, {N, d.act_dim}, d.actions);
+  add("rewards", io::DType::F32, {N}, d.rewards);
+  add("terminals", io::DType::U8, {N}, d.terminals);
+  add("timeouts", io::DType::U8, {N}, d.timeouts);
+  add("infos/episode_id", io::DType::I32, {N}, d.episode_id);
+  add("infos/step_in_episode", io::DType::I32, {N}, d.step_in_episode);
+  add("infos/split", io::DType::U8, {N}, d.split);
+  add("infos/f_coi_hz", io::DType::F32, {N}, d.f_coi_hz);
+  add("infos/reward_freq", io::DType::F32, {N}, d.reward_freq);
+  add("infos/reward_ace", io::DType::F32, {N}, d.reward_ace);
+  add("infos/reward_cost", io::DType::F32, {N}, d.reward_cost);
+  add("infos/reward_psi", io::DType::F32, {N}, d.reward_psi);
+  add("episodes/begin", io::DType::I64, {E}, c.begin);
+  add("episodes/length", io::DType::I64, {E}, c.length);
+  add("episodes/n_load_steps", io::DType::I64, {E}, c.n_load_steps);
+  add("episodes/terminal", io::DType::U8, {E}, c.terminal);
+  add("episodes/split", io::DType::U8, {E}, c.split);
+  add("episodes/load_scale", io::DType::F64, {E}, c.load_scale);
+  add("episodes/h_sys_target_s", io::DType::F64, {E}, c.h_sys_target_s);
+  add("episodes/h_sys_base_s", io::DType::F64, {E}, c.h_sys_base_s);
+  add("episodes/inertia_scale", io::DType::F64, {E}, c.inertia_scale);
+  add("episodes/damping_scale", io::DType::F64, {E}, c.damping_scale);
+  add("episodes/kp", io::DType::F64, {E}, c.kp);
+  add("episodes/ki", io::DType::F64, {E}, c.ki);
+  add("episodes/kd", io::DType::F64, {E}, c.kd);
+  add("episodes/ou_seed", io::DType::U64, {E}, c.ou_seed);
+  return v;
+}
+
+/// @brief Provenance attributes of the file (strings): seed, variant, settings, reward
+/// normalisation; the caller adds git commit and command line.
+inline std::map<std::string, std::string> provenance(const GeneratorConfig& g) {
+  auto num = [](double x) {
+    char b[64];
+    for (int prec = 1; prec <= 17; ++prec) {  // shortest text that reads back exactly
+      std::snprintf(b, sizeof b, "%.*g", prec, x);
+      if (std::strtod(b, nullptr) == x) break;
+    }
+    return std::string(b);
+  };
+  auto rng = [&](Range r) { return "[" + num(r.lo) + ", " + num(r.hi) + "]"; };
+  std::map<std::string, std::string> m;
+  m["format"] = "D4RL (observations, actions, rewards, terminals, timeouts, infos/*, episodes/*)";
+  m["generator"] = "gridshield gen_dataset (data/generator.hpp)";
+  m["seed"] = std::to_string(g.seed);
+  m["total_steps_requested"] = std::to_string(g.total_steps);
+  m["episode_steps"] = std::to_string(g.episode_steps);
+  m["control_period_s"] = "0.1";
+  m["plant"] = "power::Npcc140Plant (NPCC 140-bus, models/npcc140)";
+  m["plant.low_inertia_level"] = num(g.low_inertia_level);
+  m["plant.physical_equivalents"] = g.physical_equivalents ? "true" : "false";
+  m["randomisation.load_scale"] = rng(g.load_scale);
+  m["randomisation.h_sys_s"] = rng(g.h_sys_s);
+  m["randomisation.damping_scale"] = rng(g.damping_scale);
+  m["randomisation.kp"] = rng(g.kp);
+  m["randomisation.ki"] = rng(g.ki);
+  m["randomisation.kd"] = rng(g.kd);
+  m["load_steps.count"] = "[" + std::to_string(g.min_load_steps) + ", " +
+                          std::to_string(g.max_load_steps) + "]";
+  m["load_steps.size_mw"] = rng(g.load_step_mw) + " times the load scale, sign uniform";
+  m["behaviour"] = "PID/AGC (SPEC 4) + OU noise x' = (1-theta) x + sigma N(0,1), a += kappa S_i x";
+  m["behaviour.ou_theta"] = num(g.ou.theta);
+  m["behaviour.ou_sigma"] = num(g.ou.sigma);
+  m["behaviour.ou_kappa_mw_per_mva"] = num(g.ou.kappa);
+  const auto& w = g.reward;
+  m["reward"] = "r = -(lf |df|/" + num(w.f_unit_hz) + " Hz + lace sum|ACE|/" + num(w.ace_unit_mw) +
+                " MW + lc C_op(a)/C_op(a_base) + lv Psi), Psi = sum max(0,|P_l|-R_l)/" +
+                num(w.overload_unit_mw) + " MW + sum max(0,|V-1|-" + num(w.delta_v_pu) + ")/" +
+                num(w.v_unit_pu) + " pu";
+  m["reward.lambda"] = "(" + num(w.lambda_f) + ", " + num(w.lambda_ace) + ", " +
+                       num(w.lambda_c) + ", " + num(w.lambda_v) + ")";
+  m["split"] = "episode-level 80/10/10: dt::train::split_80_10_10(n_episodes, seed); "
+               "infos/split and episodes/split: 0 train, 1 val, 2 test";
+  return m;
+}
+
+/// @brief Writes `d` as one safetensors file (the same keys as the HDF5 file; attributes go to
+/// the metadata). Readable by dt::train::load_dataset_safetensors.
+inline void write_dataset_safetensors(const Dataset& d, const std::string& path,
+                                      const std::map<std::string, std::string>& attrs) {
+  const EpisodeColumns c = episode_columns(d);
+  io::SafetensorsWriter w;
+  for (const auto& a : array_views(d, c)) w.add(a.name, a.dtype, a.shape, a.bytes);
+  for (const auto& [k, v] : attrs) w.set_metadata(k, v);
+  w.write(path);
+}
+
+}  // namespace gridshield::data

@@ -1,0 +1,192 @@
+// SPDX-License-Identifier: MIT
+// data/generator.hpp: randomisation ranges honoured, H_sys hit through the plant's own
+// inertia summary, 1 thread == 2 threads bit for bit, rewards consistent with reward(),
+// safetensors and HDF5 round trips through the train engineer's readers.
+#include <doctest/doctest.h>
+
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "gridshield/data/generator.hpp"
+#include "gridshield/dt/train/dataset.hpp"
+#ifdef GRIDSHIELD_HAVE_HDF5
+#include "gridshield/io/hdf5_dataset_writer.hpp"
+#endif
+
+using namespace gridshield;
+
+namespace {
+data::GeneratorConfig small_cfg() {
+  data::GeneratorConfig g;
+  g.total_steps = 150;
+  g.episode_steps = 50;  // 3 episodes of 5 s
+  return g;
+}
+const data::Dataset& small1() {
+  static const data::Dataset d = data::generate(small_cfg(), 1);
+  return d;
+}
+std::string tmp(const char* name) {
+  return std::string(GRIDSHIELD_BINARY_DIR) + "/" + name;
+}
+template <class T>
+bool same_bytes(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
+}
+}  // namespace
+
+TEST_CASE("plan: every draw inside its SPEC §6 range, and the ranges are used") {
+  data::GeneratorConfig g;
+  g.total_steps = 400 * 300;
+  const auto& net = power::npcc140_network();
+  const auto eps = data::plan_episodes(g, net);
+  REQUIRE(eps.size() == 300);
+  auto in = [](double x, data::Range r) { return x >= r.lo && x <= r.hi; };
+  double lo[6] = {1e9, 1e9, 1e9, 1e9, 1e9, 1e9}, hi[6] = {-1e9, -1e9, -1e9, -1e9, -1e9, -1e9};
+  for (const auto& p : eps) {
+    const double v[6] = {p.load_scale, p.h_sys_target_s, p.damping_scale, p.kp, p.ki, p.kd};
+    const data::Range r[6] = {g.load_scale, g.h_sys_s, g.damping_scale, g.kp, g.ki, g.kd};
+    for (int k = 0; k < 6; ++k) {
+      CHECK(in(v[k], r[k]));
+      lo[k] = std::min(lo[k], (v[k] - r[k].lo) / (r[k].hi - r[k].lo));
+      hi[k] = std::max(hi[k], (v[k] - r[k].lo) / (r[k].hi - r[k].lo));
+    }
+    CHECK(p.steps == 400);
+    CHECK(p.events.size() >= 1);
+    CHECK(p.events.size() <= 3);
+    for (const auto& e : p.events) {
+      CHECK(e.kind == power::dynamics::EventKind::load_step);
+      CHECK(std::abs(e.p_mw) >= 50.0 * p.load_scale - 1e-9);
+      CHECK(std::abs(e.p_mw) <= 300.0 * p.load_scale + 1e-9);
+      CHECK(e.t_s >= 1.0);
+      CHECK(e.t_s <= 32.0);
+      CHECK(net.buses[static_cast<std::size_t>(e.index)].load_p_mw > 0.0);
+    }
+  }
+  for (int k = 0; k < 6; ++k) {  // 300 uniform draws reach within 2 % of both ends
+    CHECK(lo[k] < 0.02);
+    CHECK(hi[k] > 0.98);
+  }
+  // the draw depends on the seed only, not on the total length
+  data::GeneratorConfig g2 = g;
+  g2.total_steps = 1000;
+  const auto eps2 = data::plan_episodes(g2, net);
+  REQUIRE(eps2.size() == 3);
+  CHECK(eps2[2].steps == 200);
+  CHECK(eps2[1].kp == eps[1].kp);
+  CHECK(eps2[1].ou_seed == eps[1].ou_seed);
+  g2.seed = 31415;
+  CHECK(data::plan_episodes(g2, net)[1].kp != eps[1].kp);
+  data::GeneratorConfig bad = g;
+  bad.kp = {0.9, 0.3};
+  CHECK_THROWS_AS(data::plan_episodes(bad, net), ConfigError);
+  bad = g;
+  bad.total_steps = 0;
+  CHECK_THROWS_AS(data::plan_episodes(bad, net), ConfigError);
+}
+
+TEST_CASE("generate: H_sys equals the drawn target (checked by the plant's own summary)") {
+  const auto& d = small1();
+  REQUIRE(d.episodes.size() == 3);
+  const auto& p = d.episodes[1];
+  CHECK(p.h_sys_s == doctest::Approx(p.h_sys_target_s).epsilon(1e-12));
+  auto cfg = data::plant_config(small_cfg(), p.load_scale);
+  cfg.inertia_scale = p.inertia_scale;  // the configured route must give the same H_sys
+  const power::Npcc140Plant plant(cfg);
+  CHECK(plant.inertia_after().h_sys_all_s == doctest::Approx(p.h_sys_target_s).epsilon(1e-9));
+  CHECK(p.h_sys_target_s >= 3.0);
+  CHECK(p.h_sys_target_s <= 8.0);
+}
+
+TEST_CASE("generate: layout, flags, split and rewards consistent with reward()") {
+  const auto& d = small1();
+  REQUIRE(d.steps == 150);
+  CHECK(d.state_dim == 708);
+  CHECK(d.act_dim == 48);
+  for (Index t = 0; t < d.steps; ++t) {
+    CHECK(d.terminals[t] == 0);
+    CHECK(d.timeouts[t] == ((t % 50) == 49 ? 1 : 0));
+    CHECK(d.episode_id[t] == t / 50);
+    CHECK(d.step_in_episode[t] == t % 50);
+    CHECK(d.split[t] == d.episode_split[static_cast<std::size_t>(t / 50)]);
+  }
+  // 3 episodes: split_80_10_10 gives 2 train, 1 validation, 0 test
+  int n[3] = {0, 0, 0};
+  for (auto s : d.episode_split) ++n[s];
+  CHECK(n[0] == 2);
+  CHECK(n[1] == 1);
+  CHECK(n[2] == 0);
+  // the stored reward is reward(s_t, a_t) of the stored (double) values, to float precision
+  const auto rm = data::reward_model_for(small_cfg());
+  for (Index t : {0, 37, 149}) {
+    const VecX o = Eigen::Map<const Eigen::VectorXf>(&d.observations[t * 708], 708).cast<double>();
+    const VecX a = Eigen::Map<const Eigen::VectorXf>(&d.actions[t * 48], 48).cast<double>();
+    CHECK(d.rewards[t] == doctest::Approx(data::reward(rm, o, a)).epsilon(1e-4));
+    CHECK(d.f_coi_hz[t] == doctest::Approx(o[280]));
+  }
+  // the data move: load steps and noise give a non-zero frequency excursion and differing actions
+  float fdev = 0;
+  for (float f : d.f_coi_hz) fdev = std::max(fdev, std::abs(f - 60.0f));
+  CHECK(fdev > 1e-4f);
+  CHECK(d.actions[10 * 48] != d.actions[11 * 48]);
+  for (float r : d.rewards) CHECK(r < 0.0f);
+}
+
+TEST_CASE("generate: 1 thread and 2 threads give bit-identical arrays") {
+  const auto& a = small1();
+  const data::Dataset b = data::generate(small_cfg(), 2);
+  CHECK(same_bytes(a.observations, b.observations));
+  CHECK(same_bytes(a.actions, b.actions));
+  CHECK(same_bytes(a.rewards, b.rewards));
+  CHECK(same_bytes(a.terminals, b.terminals));
+  CHECK(same_bytes(a.timeouts, b.timeouts));
+  CHECK(same_bytes(a.split, b.split));
+}
+
+TEST_CASE("safetensors round trip through dt::train::load_dataset_safetensors") {
+  const auto& d = small1();
+  const std::string path = tmp("test_data_roundtrip.safetensors");
+  data::write_dataset_safetensors(d, path, data::provenance(small_cfg()));
+  const auto r = dt::train::load_dataset_safetensors(path);
+  CHECK(r.steps == d.steps);
+  CHECK(r.state_dim == 708);
+  CHECK(r.act_dim == 48);
+  CHECK(same_bytes(r.observations, d.observations));
+  CHECK(same_bytes(r.actions, d.actions));
+  CHECK(same_bytes(r.rewards, d.rewards));
+  CHECK(same_bytes(r.terminals, d.terminals));
+  CHECK(same_bytes(r.timeouts, d.timeouts));
+  CHECK(dt::train::split_episodes(r).size() == 3);
+  const auto f = io::SafetensorsFile::read(path);
+  CHECK(f.to_vector<std::int32_t>("infos/episode_id")[120] == 2);
+  CHECK(f.info("episodes/kp").shape == std::vector<std::int64_t>{3});
+  std::remove(path.c_str());
+}
+
+#ifdef GRIDSHIELD_HAVE_HDF5
+TEST_CASE("HDF5 round trip through io::load_dataset_hdf5, with provenance attributes") {
+  const auto& d = small1();
+  const std::string path = tmp("test_data_roundtrip.h5");
+  auto attrs = data::provenance(small_cfg());
+  attrs["git_commit"] = "test";
+  for (int gz : {0, 1}) {
+    io::write_dataset_hdf5(d, path, attrs, gz);
+    const auto r = io::load_dataset_hdf5(path);
+    CHECK(r.steps == d.steps);
+    CHECK(r.state_dim == 708);
+    CHECK(same_bytes(r.observations, d.observations));
+    CHECK(same_bytes(r.actions, d.actions));
+    CHECK(same_bytes(r.rewards, d.rewards));
+    CHECK(same_bytes(r.terminals, d.terminals));
+    CHECK(same_bytes(r.timeouts, d.timeouts));
+    CHECK(dt::train::split_episodes(r).size() == 3);
+    CHECK(io::read_hdf5_string_attribute(path, "seed") == "42");
+    CHECK(io::read_hdf5_string_attribute(path, "git_commit") == "test");
+    CHECK(io::read_hdf5_string_attribute(path, "plant.low_inertia_level") == "0.3");
+    CHECK(io::read_hdf5_string_attribute(path, "absent").empty());
+  }
+  CHECK_THROWS_AS(io::write_dataset_hdf5(d, "/nonexistent-dir/x.h5", attrs), LoadError);
+  std::remove(path.c_str());
+}
+#endif
