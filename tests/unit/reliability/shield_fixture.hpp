@@ -56,6 +56,8 @@ struct GridToy {
   }
   Index action_dim() const noexcept { return kUnits; }
   Index observation_dim() const noexcept { return kUnits + kLines; }
+  /// Setpoints in force, MW (what verify::Cvu reads as its ramp reference).
+  const Eigen::VectorXd& setpoints() const noexcept { return p; }
   void clamp_action(Action& a) const noexcept {
     for (Index i = 0; i < kUnits; ++i) a[i] = clip(i, std::isfinite(a[i]) ? a[i] : p[i]);
   }
