@@ -51,7 +51,12 @@ set(GRIDSHIELD_FAST_FLAGS -O3)
 if(GRIDSHIELD_NATIVE)
   list(APPEND GRIDSHIELD_FAST_FLAGS -march=native)
 endif()
+# -Wno-maybe-uninitialized: GCC 12 warns inside its own AVX-512 intrinsics as Eigen inlines them
+# under -march=native (false positives that bury real warnings).
 set(GRIDSHIELD_WARNINGS -Wall -Wextra -Wno-unused-parameter)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  list(APPEND GRIDSHIELD_WARNINGS -Wno-maybe-uninitialized)
+endif()
 
 set(GRIDSHIELD_MODELS_DIR "${CMAKE_CURRENT_SOURCE_DIR}/models")
 set(GRIDSHIELD_TEST_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/tests/data")

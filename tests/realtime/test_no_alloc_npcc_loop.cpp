@@ -1,0 +1,56 @@
+// SPDX-License-Identifier: MIT
+// The shield's step on the real plant, with a Decision Transformer policy and the PID/AGC
+// fallback, performs no heap allocation after warm-up (the plant's own step is measured in
+// test_no_alloc_plant.cpp).
+#include <doctest/doctest.h>
+
+#include <memory>
+
+#include "gridshield/control/pid_agc.hpp"
+#include "gridshield/core/no_alloc.hpp"
+#include "gridshield/dt/policy.hpp"
+#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/shield/shielded_controller.hpp"
+
+GRIDSHIELD_DEFINE_COUNTING_NEW
+
+using namespace gridshield;
+
+TEST_CASE("ShieldedController<Npcc140Plant, DtPolicy, PidAgc>::step allocates nothing") {
+  power::Npcc140Plant plant;
+  dt::Config cfg;
+  cfg.n_layer = 2;
+  cfg.n_head = 4;
+  cfg.d_model = 64;
+  cfg.context = 16;
+  cfg.max_timestep = 512;
+  dt::DtPolicy::Options opt;
+  opt.initial_action = plant.setpoints();
+  opt.ramp_limit = Eigen::VectorXd::Constant(48, 300.0);
+  control::PidAgc pid(control::pid_agc_model_from_plant(plant));
+  ShieldedController shield(
+      plant, dt::DtPolicy(std::make_shared<const dt::Weights>(dt::Weights::random(cfg, 3)), opt),
+      std::move(pid));
+  Eigen::VectorXd obs(708), act(48);
+  for (int k = 0; k < 20; ++k) {  // warm-up, fills the DT context
+    plant.observe(obs);
+    (void)shield.step(obs, act);
+    REQUIRE(plant.step(act) == StepStatus::ok);
+  }
+  long long during = 0;
+  for (int k = 0; k < 30; ++k) {
+    plant.observe(obs);
+    {
+      NoAllocGuard guard;
+      (void)shield.step(obs, act);
+      during += guard.count();
+    }
+    REQUIRE(plant.step(act) == StepStatus::ok);
+  }
+  CHECK(during == 0);
+  // The counter does count: a control allocation is seen.
+  NoAllocGuard control_guard;
+  auto* p = new int(1);
+  CHECK(control_guard.count() >= 1);
+  delete p;
+}

@@ -1,0 +1,74 @@
+// SPDX-License-Identifier: MIT
+// The pieces composed on the real plant: a Decision Transformer policy shielded by the PID/AGC
+// fallback on Npcc140Plant, run through the evaluation runner.
+#include <doctest/doctest.h>
+
+#include <memory>
+
+#include "gridshield/control/pid_agc.hpp"
+#include "gridshield/dt/policy.hpp"
+#include "gridshield/eval/runner.hpp"
+#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/shield/shielded_controller.hpp"
+
+using namespace gridshield;
+
+static_assert(PolicyFor<dt::DtPolicy, power::Npcc140Plant>);
+static_assert(FallbackFor<control::PidAgc, power::Npcc140Plant>);
+
+namespace {
+/// A small DT over the real observation (708) and action (48) dimensions, random weights.
+std::shared_ptr<const dt::Weights> small_npcc_dt() {
+  dt::Config cfg;
+  cfg.n_layer = 1;
+  cfg.n_head = 2;
+  cfg.d_model = 32;
+  cfg.context = 8;
+  cfg.max_timestep = 512;
+  return std::make_shared<const dt::Weights>(dt::Weights::random(cfg, 7));
+}
+}  // namespace
+
+TEST_CASE("ShieldedController<Npcc140Plant, DtPolicy, PidAgc> runs an evaluation episode") {
+  power::Npcc140Plant plant;
+  dt::DtPolicy::Options opt;
+  opt.initial_action = plant.setpoints();
+  opt.ramp_limit = Eigen::VectorXd::Constant(48, plant.ramp_mw_per_step());
+  control::PidAgc pid(control::pid_agc_model_from_plant(plant));
+  ShieldedController shield(plant, dt::DtPolicy(small_npcc_dt(), opt), std::move(pid));
+
+  const auto eps = eval::make_protocol(plant.network());
+  eval::EpisodeSpec ep = eps[2];  // one load step at 11.7 s
+  ep.steps = 150;
+  const auto tr = eval::run_episode(plant, shield, ep);
+  CHECK(tr.steps == 150);
+  CHECK(tr.plant_failures == 0);
+  CHECK(tr.policy_failures == 0);
+  const auto& c = shield.counters();
+  CHECK(c.steps == 150);
+  // The executed dispatch respects capacity and the ramp budget at every step.
+  for (int k = 0; k < tr.steps; ++k) {
+    for (Index i = 0; i < 48; ++i) {
+      CHECK(tr.dispatch_mw(k, i) >= plant.p_min_mw()[i] - 1e-9);
+      CHECK(tr.dispatch_mw(k, i) <= plant.p_max_mw()[i] + 1e-9);
+      if (k > 0) CHECK(std::abs(tr.dispatch_mw(k, i) - tr.dispatch_mw(k - 1, i)) <= 300.0 + 1e-9);
+    }
+  }
+  // The frequency stays near nominal for a 109 MW step on this stiff system.
+  for (double f : tr.f_coi_hz) CHECK(std::abs(f - 60.0) < 0.05);
+}
+
+TEST_CASE("DtPolicy on Npcc140Plant refuses a NaN observation and the shield falls back") {
+  power::Npcc140Plant plant;
+  dt::DtPolicy::Options opt;
+  opt.initial_action = plant.setpoints();
+  control::PidAgc pid(control::pid_agc_model_from_plant(plant));
+  ShieldedController shield(plant, dt::DtPolicy(small_npcc_dt(), opt), std::move(pid));
+  Eigen::VectorXd obs(708), act(48);
+  plant.observe(obs);
+  obs[300] = std::numeric_limits<double>::quiet_NaN();  // one branch flow
+  const auto& rec = shield.step(obs, act);
+  CHECK(rec.actor == Actor::fallback);
+  CHECK(rec.fallback_reason == Reason::non_finite);
+  CHECK(act.allFinite());
+}
