@@ -1,0 +1,162 @@
+// SPDX-License-Identifier: MIT
+// Per-call latency (median, p99) of the CVU check, the swing-twin check and the PID/AGC act.
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <random>
+#include <vector>
+
+#include "gridshield/control/pid_agc.hpp"
+#include "gridshield/core/clock.hpp"
+#include "gridshield/verify/cvu.hpp"
+#include "gridshield/verify/swing_twin.hpp"
+
+using namespace gridshield;
+
+namespace {
+constexpr Index kU = 48, kL = 233, kB = 140, kA = 6, kObs = 708;
+constexpr Index kPg = 2 * kB + 1 + kL, kAce = kPg + kU + kB;
+
+struct BenchPlant {
+  using Observation = VecX;
+  using Action = VecX;
+  VecX sp;
+  const VecX& setpoints() const noexcept { return sp; }
+  void observe(Observation&) const noexcept {}
+  StepStatus step(const Action&) noexcept { return StepStatus::ok; }
+  Index action_dim() const noexcept { return kU; }
+  Index observation_dim() const noexcept { return kObs; }
+  void clamp_action(Action&) const noexcept {}
+};
+
+/// Realistic random data: PTDF-like H·A entries in ±0.3, flows ±600 MW against ratings of
+/// 600–1400 MW, voltages 0.97–1.03 p.u. with ∂V/∂P ~ 1e-5 p.u./MW, proposals within ±150 MW.
+struct Scenario {
+  verify::CvuModel cvu;
+  BenchPlant plant;
+  std::vector<VecX> obs, prop;
+  explicit Scenario(int n_cases) {
+    std::mt19937_64 rng(2026);
+    std::uniform_real_distribution<double> u(-1.0, 1.0), r01(0.0, 1.0);
+    cvu.ha = MatX::NullaryExpr(kL, kU, [&] { return 0.3 * u(rng) * (r01(rng) < 0.5 ? 1 : 0.1); });
+    cvu.rating_mw = VecX::NullaryExpr(kL, [&] { return 600.0 + 800.0 * r01(rng); });
+    cvu.margin_mw = 10.24;
+    cvu.p_min_mw = VecX::Constant(kU, 50.0);
+    cvu.p_max_mw = VecX::Constant(kU, 1500.0);
+    cvu.dv_dp = MatX::NullaryExpr(kB, kU, [&] { return 1e-5 * u(rng); });
+    cvu.p_branch_offset = 2 * kB + 1;
+    cvu.p_gen_offset = kPg;
+    plant.sp = VecX::NullaryExpr(kU, [&] { return 300.0 + 700.0 * r01(rng); });
+    for (int c = 0; c < n_cases; ++c) {
+      VecX o(kObs);
+      o.head(kB) = VecX::NullaryExpr(kB, [&] { return 1.0 + 0.03 * u(rng); });
+      o.segment(kB, kB) = VecX::NullaryExpr(kB, [&] { return 0.5 * u(rng); });
+      o[2 * kB] = 60.0 + 0.05 * u(rng);
+      o.segment(2 * kB + 1, kL) = cvu.rating_mw.cwiseProduct(
+          VecX::NullaryExpr(kL, [&] { return 0.5 * u(rng); }));
+      o.segment(kPg, kU) = plant.sp;
+      o.segment(kPg + kU, kB) = VecX::NullaryExpr(kB, [&] { return 200.0 * r01(rng); });
+      o.segment(kAce, kA) = VecX::NullaryExpr(kA, [&] { return 20.0 * u(rng); });
+      obs.push_back(o);
+      prop.push_back(plant.sp + VecX::NullaryExpr(kU, [&] { return 150.0 * u(rng); }));
+    }
+  }
+};
+
+/// Records every call's duration (ns) into a preallocated array; reports median and p99.
+class Timings {
+ public:
+  explicit Timings(std::size_t cap) : ns_(cap) {}
+  void add(std::int64_t v) noexcept {
+    if (n_ < ns_.size()) ns_[n_++] = v;
+  }
+  void report(benchmark::State& st) {
+    if (n_ == 0) return;
+    std::sort(ns_.begin(), ns_.begin() + static_cast<std::ptrdiff_t>(n_));
+    st.counters["median_ns"] = static_cast<double>(ns_[n_ / 2]);
+    st.counters["p99_ns"] = static_cast<double>(ns_[std::min(n_ - 1, n_ * 99 / 100)]);
+    st.counters["max_ns"] = static_cast<double>(ns_[n_ - 1]);
+    st.counters["calls"] = static_cast<double>(n_);
+  }
+
+ private:
+  std::vector<std::int64_t> ns_;
+  std::size_t n_ = 0;
+};
+
+constexpr int kCases = 256;
+constexpr std::size_t kCap = 1u << 21;
+
+void BM_cvu_check(benchmark::State& st) {
+  Scenario sc(kCases);
+  verify::Cvu cvu(sc.cvu);
+  VecX a(kU);
+  Timings t(kCap);
+  std::size_t c = 0;
+  for (auto _ : st) {
+    a = sc.prop[c % kCases];
+    const auto t0 = now_ns();
+    Verdict v = cvu.check(sc.plant, sc.obs[c % kCases], a);
+    const auto t1 = now_ns();
+    benchmark::DoNotOptimize(v);
+    t.add(t1 - t0);
+    ++c;
+  }
+  t.report(st);
+}
+BENCHMARK(BM_cvu_check)->Unit(benchmark::kMicrosecond);
+
+void BM_twin_check(benchmark::State& st) {
+  Scenario sc(kCases);
+  verify::SwingModel m;
+  m.h_sys_s = 4.0;
+  m.d_sys_pu = 1.0;
+  m.gov_gain_pu = 15.0;
+  m.s_sys_mva = 40000.0;
+  m.f_offset = 2 * kB;
+  verify::SwingTwin twin(m);
+  VecX a(kU);
+  Timings t(kCap);
+  std::size_t c = 0;
+  for (auto _ : st) {
+    a = sc.prop[c % kCases];
+    const auto t0 = now_ns();
+    Verdict v = twin.check(sc.plant, sc.obs[c % kCases], a);
+    const auto t1 = now_ns();
+    benchmark::DoNotOptimize(v);
+    t.add(t1 - t0);
+    ++c;
+  }
+  t.report(st);
+}
+BENCHMARK(BM_twin_check)->Unit(benchmark::kMicrosecond);
+
+void BM_pid_agc_act(benchmark::State& st) {
+  Scenario sc(kCases);
+  control::PidAgcModel pm;
+  for (Index i = 0; i < kU; ++i) pm.unit_area.push_back(i % kA);
+  pm.rating_mva = VecX::Constant(kU, 600.0);
+  pm.p_min_mw = sc.cvu.p_min_mw;
+  pm.p_max_mw = sc.cvu.p_max_mw;
+  pm.n_areas = kA;
+  pm.ace_offset = kAce;
+  pm.p_gen_offset = kPg;
+  control::PidAgc pid(pm);
+  VecX out(kU);
+  Timings t(kCap);
+  std::size_t c = 0;
+  for (auto _ : st) {
+    const auto t0 = now_ns();
+    ActStatus s = pid.act(sc.obs[c % kCases], out);
+    const auto t1 = now_ns();
+    benchmark::DoNotOptimize(s);
+    benchmark::DoNotOptimize(out.data());
+    t.add(t1 - t0);
+    ++c;
+  }
+  t.report(st);
+}
+BENCHMARK(BM_pid_agc_act)->Unit(benchmark::kMicrosecond);
+}  // namespace
+
+BENCHMARK_MAIN();
