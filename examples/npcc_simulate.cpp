@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -116,6 +117,7 @@ int main(int argc, char** argv) {
     record();
     const long n_steps = std::lround(duration / cfg.h_s);
     const auto ts0 = std::chrono::steady_clock::now();
+    const std::clock_t c0 = std::clock();
     int islanded = 0, failed = 0;
     for (long k = 0; k < n_steps; ++k) {
       const StepStatus st = plant.advance_one_step();
@@ -126,6 +128,7 @@ int main(int argc, char** argv) {
         std::cerr << "\r  t = " << plant.time_s() << " s / " << duration << " s" << std::flush;
     }
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts0).count();
+    const double cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
     std::cerr << "\n";
     // CSV at 0.01 s
     std::filesystem::create_directories(out_dir);
@@ -170,8 +173,9 @@ int main(int argc, char** argv) {
                 t_nadir, peak, fs.back());
     std::printf("unit speeds: min %.8f p.u., max %.8f p.u.; min selected-bus voltage %.5f p.u.\n",
                 wmin, wmax, vmin);
-    std::printf("integration wall time %.3f s for %.1f s simulated (%.0fx real time); total %.3f s\n",
-                wall, duration, duration / wall, total);
+    std::printf("integration: wall %.3f s, CPU %.3f s for %.1f s simulated (%.0fx real time by "
+                "wall, %.0fx by CPU); total %.3f s\n",
+                wall, cpu, duration, duration / wall, duration / cpu, total);
     std::cout << "wrote " << csv << "\n";
     // plot
     if (std::system("command -v gnuplot > /dev/null 2>&1") == 0) {
