@@ -71,6 +71,7 @@ struct Activations {
   };
   std::vector<Layer> layers;
   AlignedVector<S> xs, lnf, lnf_mean, lnf_rstd, pred;  // state tokens (B·K, C), head (B·K, A)
+  AlignedVector<S> atty_s;  // (B·K, C) last block: attention output at the state tokens
   // backward scratch
   AlignedVector<S> dres, dln, dqkv, datty, dfch, dfch_gelu, dproj, dtok, dh_r, dh_s, dh_a, dxs,
       dlnf, dpred, dhead, att_scratch;
@@ -111,6 +112,7 @@ struct Activations {
       L.fc_keep.assign(with_dropout ? N * C : 0, 1);
     }
     xs.assign(NK * C, 0);
+    atty_s.assign(NK * C, 0);
     lnf.assign(NK * C, 0);
     lnf_mean.assign(NK, 0);
     lnf_rstd.assign(NK, 0);
@@ -147,6 +149,17 @@ inline void draw_masks(std::uint8_t* keep, Index b_count, Index per_seq, const D
                    static_cast<std::uint64_t>(ctx.first_sequence + b));
     dropout_mask(keep + b * per_seq, per_seq, ctx.p, rng);
   }
+}
+/// dropout_backward over R rows of C; state_rows: row n of the gradient uses mask row 3n+1.
+template <class S>
+void dropout_rows_backward(S* din, const S* dout, const std::uint8_t* keep, Index rows, Index c,
+                           S p, bool state_rows) noexcept {
+  if (!state_rows) {
+    dropout_backward(din, dout, keep, rows * c, p);
+    return;
+  }
+  for (Index n = 0; n < rows; ++n)
+    dropout_backward(din + n * c, dout + n * c, keep + (3 * n + 1) * c, c, p);
 }
 /// Residual add with optional dropout on the branch: out = x + drop(branch).
 template <class S>
@@ -205,6 +218,38 @@ LossParts train_forward(const NetDims& d, const Tensors<const S>& w, Activations
     linear_forward(L.qkv.data(), L.ln1.data(), bw.attn_w, bw.attn_b, N, C, 3 * C);
     attention_forward(L.atty.data(), L.att.data(), L.qkv.data(),
                       drop ? L.att_keep.data() : nullptr, p, a.att_scratch.data(), B, T, C, NH);
+    if (l + 1 == d.n_layer) {
+      // Last block: only the state tokens 3k+1 reach the head, so after attention (which
+      // needs every token's k and v) the block runs on those B·K rows only; L.res1, L.ln2,
+      // L.fch, L.fch_gelu and L.res2 then hold B·K rows.
+      for (Index n = 0; n < NK; ++n)
+        std::memcpy(&a.atty_s[n * C], &L.atty[(3 * n + 1) * C], sizeof(S) * C);
+      linear_forward(a.dproj.data(), a.atty_s.data(), bw.proj_w, bw.proj_b, NK, C, C);
+      const S scale = drop ? S(1) / (S(1) - p) : S(1);
+      for (Index n = 0; n < NK; ++n) {
+        const S* xr = x + (3 * n + 1) * C;
+        const S* br = a.dproj.data() + n * C;
+        S* o = L.res1.data() + n * C;
+        if (drop) {
+          // masks stay indexed by token row (3k+1) so they match the per-sequence streams
+          const std::uint8_t* kr = L.proj_keep.data() + (3 * n + 1) * C;
+          for (Index j = 0; j < C; ++j) o[j] = xr[j] + (kr[j] ? br[j] * scale : S(0));
+        } else {
+          for (Index j = 0; j < C; ++j) o[j] = xr[j] + br[j];
+        }
+      }
+      layernorm_forward(L.ln2.data(), L.ln2_mean.data(), L.ln2_rstd.data(), L.res1.data(),
+                        bw.ln2_w, bw.ln2_b, NK, C, eps);
+      linear_forward(L.fch.data(), L.ln2.data(), bw.fc_w, bw.fc_b, NK, C, 4 * C);
+      gelu_forward(L.fch_gelu.data(), L.fch.data(), NK * 4 * C, d.gelu);
+      linear_forward(a.dproj.data(), L.fch_gelu.data(), bw.fcproj_w, bw.fcproj_b, NK, 4 * C, C);
+      for (Index n = 0; n < NK; ++n)
+        detail::residual_dropout(L.res2.data() + n * C, L.res1.data() + n * C,
+                                 a.dproj.data() + n * C,
+                                 drop ? L.fc_keep.data() + (3 * n + 1) * C : nullptr, p, C);
+      x = L.res2.data();
+      break;
+    }
     // the c_proj output is only needed for the residual: reuse the dproj scratch for it
     linear_forward(a.dproj.data(), L.atty.data(), bw.proj_w, bw.proj_b, N, C, C);
     detail::residual_dropout(L.res1.data(), x, a.dproj.data(),
@@ -219,7 +264,7 @@ LossParts train_forward(const NetDims& d, const Tensors<const S>& w, Activations
     x = L.res2.data();
   }
   // ln_f is per token and only the state tokens 3k+1 are read: normalise just those.
-  for (Index n = 0; n < NK; ++n) std::memcpy(&a.xs[n * C], x + (3 * n + 1) * C, sizeof(S) * C);
+  std::memcpy(a.xs.data(), x, sizeof(S) * NK * C);  // x = the last block's B·K state rows
   layernorm_forward(a.lnf.data(), a.lnf_mean.data(), a.lnf_rstd.data(), a.xs.data(), w.ln_f_w,
                     w.ln_f_b, NK, C, eps);
   linear_forward(a.pred.data(), a.lnf.data(), w.head_w, w.head_b, NK, C, A);
@@ -252,42 +297,56 @@ void train_backward(const NetDims& d, const Tensors<const S>& w, Activations<S>&
   detail::zero(a.dxs, NK * C);
   layernorm_backward(a.dxs.data(), g.ln_f_w, g.ln_f_b, a.dlnf.data(), a.xs.data(), w.ln_f_w,
                      a.lnf_mean.data(), a.lnf_rstd.data(), NK, C);
-  detail::zero(a.dres, N * C);
-  for (Index n = 0; n < NK; ++n)
-    std::memcpy(&a.dres[(3 * n + 1) * C], &a.dxs[n * C], sizeof(S) * C);
-
   for (Index l = d.n_layer - 1; l >= 0; --l) {
     auto& L = a.layers[l];
     const auto& bw = w.blocks[l];
     auto& gb = g.blocks[l];
     const S* xin = l == 0 ? a.x0.data() : a.layers[l - 1].res2.data();
+    const bool last = l + 1 == d.n_layer;
+    const Index R = last ? NK : N;  // rows of the MLP half (state rows only in the last block)
+    if (last) std::copy(a.dxs.begin(), a.dxs.begin() + NK * C, a.dres.begin());
     // res2 = res1 + drop(c_proj(gelu(c_fc(ln_2(res1)))))
     if (drop) {
-      detail::zero(a.dproj, N * C);
-      dropout_backward(a.dproj.data(), a.dres.data(), L.fc_keep.data(), N * C, p);
+      detail::zero(a.dproj, R * C);
+      detail::dropout_rows_backward(a.dproj.data(), a.dres.data(), L.fc_keep.data(), R, C, p, last);
     } else {
-      std::copy(a.dres.begin(), a.dres.begin() + N * C, a.dproj.begin());
+      std::copy(a.dres.begin(), a.dres.begin() + R * C, a.dproj.begin());
     }
-    detail::zero(a.dfch_gelu, N * 4 * C);
+    detail::zero(a.dfch_gelu, R * 4 * C);
     linear_backward(a.dfch_gelu.data(), gb.fcproj_w, gb.fcproj_b, a.dproj.data(),
-                    L.fch_gelu.data(), bw.fcproj_w, N, 4 * C, C);
-    detail::zero(a.dfch, N * 4 * C);
-    gelu_backward(a.dfch.data(), a.dfch_gelu.data(), L.fch.data(), N * 4 * C, d.gelu);
-    detail::zero(a.dln, N * C);
-    linear_backward(a.dln.data(), gb.fc_w, gb.fc_b, a.dfch.data(), L.ln2.data(), bw.fc_w, N, C,
+                    L.fch_gelu.data(), bw.fcproj_w, R, 4 * C, C);
+    detail::zero(a.dfch, R * 4 * C);
+    gelu_backward(a.dfch.data(), a.dfch_gelu.data(), L.fch.data(), R * 4 * C, d.gelu);
+    detail::zero(a.dln, R * C);
+    linear_backward(a.dln.data(), gb.fc_w, gb.fc_b, a.dfch.data(), L.ln2.data(), bw.fc_w, R, C,
                     4 * C);
     layernorm_backward(a.dres.data(), gb.ln2_w, gb.ln2_b, a.dln.data(), L.res1.data(), bw.ln2_w,
-                       L.ln2_mean.data(), L.ln2_rstd.data(), N, C);
+                       L.ln2_mean.data(), L.ln2_rstd.data(), R, C);
     // res1 = x + drop(c_proj(attn(c_attn(ln_1(x)))))
     if (drop) {
-      detail::zero(a.dproj, N * C);
-      dropout_backward(a.dproj.data(), a.dres.data(), L.proj_keep.data(), N * C, p);
+      detail::zero(a.dproj, R * C);
+      detail::dropout_rows_backward(a.dproj.data(), a.dres.data(), L.proj_keep.data(), R, C, p,
+                                    last);
     } else {
-      std::copy(a.dres.begin(), a.dres.begin() + N * C, a.dproj.begin());
+      std::copy(a.dres.begin(), a.dres.begin() + R * C, a.dproj.begin());
     }
     detail::zero(a.datty, N * C);
-    linear_backward(a.datty.data(), gb.proj_w, gb.proj_b, a.dproj.data(), L.atty.data(),
-                    bw.proj_w, N, C, C);
+    if (last) {
+      // c_proj ran on the state rows: its input gradient goes back to rows 3k+1
+      detail::zero(a.dlnf, NK * C);
+      linear_backward(a.dlnf.data(), gb.proj_w, gb.proj_b, a.dproj.data(), a.atty_s.data(),
+                      bw.proj_w, NK, C, C);
+      for (Index n = 0; n < NK; ++n)
+        std::memcpy(&a.datty[(3 * n + 1) * C], &a.dlnf[n * C], sizeof(S) * C);
+      // the residual gradient of the block input: d(res1) at the state rows, 0 elsewhere
+      std::copy(a.dres.begin(), a.dres.begin() + NK * C, a.dxs.begin());
+      detail::zero(a.dres, N * C);
+      for (Index n = 0; n < NK; ++n)
+        std::memcpy(&a.dres[(3 * n + 1) * C], &a.dxs[n * C], sizeof(S) * C);
+    } else {
+      linear_backward(a.datty.data(), gb.proj_w, gb.proj_b, a.dproj.data(), L.atty.data(),
+                      bw.proj_w, N, C, C);
+    }
     detail::zero(a.dqkv, N * 3 * C);
     attention_backward(a.dqkv.data(), a.datty.data(), L.qkv.data(), L.att.data(),
                        drop ? L.att_keep.data() : nullptr, p, a.att_scratch.data(), B, T, C, NH);
