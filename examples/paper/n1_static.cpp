@@ -85,6 +85,10 @@ int main(int argc, char** argv) {
   md += "Base case: AC power flow of the embedded case, NPCC rules for ratings. Worst loading = max |P| / rating over in-service branches. ";
   md += opt.redistribute_lost_generation ? "A tripped unit's output is shared by the remaining units pro rata p_max_mw.\n\n"
                                          : "A tripped unit's output is taken by the slack bus 78.\n\n";
+  md += "Where no AC solution exists at base load (Newton with line search, warm start and flat-start retry all fail), "
+        "load and non-slack dispatch are scaled down together and continuation finds the largest solvable scale; "
+        "the loading and voltage columns of such rows are those at that limit. A branch outage that islands a unit "
+        "leaves the unit's island with its own slack and the main island's slack (bus 78) takes the lost output.\n\n";
   md += "| # | outage | base MW | converged | iter | islands | lost load MW | worst loading | V min..max p.u. | verdict |\n";
   md += "|---|---|---|---|---|---|---|---|---|---|\n";
   int n_ok = 0, n_island = 0, n_infeasible = 0, n_over = 0;
