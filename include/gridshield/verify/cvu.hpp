@@ -28,6 +28,10 @@ struct CvuModel {
   double ramp_mw_per_step = 300.0;
   MatX dv_dp;              ///< ∂|V|/∂P_gen, N×n (p.u./MW); empty (0×n) disables voltage screening
   double v_min_pu = 0.95, v_max_pu = 1.05;
+  /// A branch or bus already outside its limit in the measurement (the real NPCC base case
+  /// has buses outside 0.95–1.05 p.u.) is rejected only if the proposal makes it worse:
+  /// its limit becomes the measured value. false: screen strictly against the limits.
+  bool tolerate_existing_violations = true;
   Index v_offset = 0;         ///< observation index of |V| of bus 0 (N consecutive)
   Index p_branch_offset = 0;  ///< observation index of P_branch of branch 0 (L consecutive)
   Index p_gen_offset = 0;     ///< observation index of P_gen of unit 0 (n consecutive)
@@ -89,9 +93,11 @@ inline bool is_compatible(const CvuModel& m, const CvuData& d) noexcept {
 ///  1. non-finite / wrong size → reject (non_finite / wrong_size);
 ///  2. repair: a_i ← clamp(a_i, Pmin_i, Pmax_i), then clamp(a_i, sp_i ± ramp); Δa = a − sp;
 ///  3. P_line_new = P_line_meas + H·A Δa; reject line_overload at the branch with the least
-///     headroom rating − margin − |P_new| if it is < 0 (margin = headroom, MW);
+///     headroom rating − margin − |P_new| if it is < 0 (margin = headroom, MW); with
+///     `tolerate_existing_violations` the allowed flow is max(rating − margin, |P_line_meas|);
 ///  4. V_new = V_meas + ∂V/∂P Δa; reject voltage_low / voltage_high at the worst bus
-///     (margin = distance to the limit, p.u., negative);
+///     (margin = distance to the limit, p.u., negative); with `tolerate_existing_violations`
+///     the band is widened to include V_meas (a violation may not get worse);
 ///  5. otherwise repair (ramp_limit or capacity_limit, margin = largest clip MW, element = the
 ///     unit) if anything was clipped, else pass (margin = least line headroom MW, element =
 ///     binding branch).
@@ -133,7 +139,10 @@ inline Verdict cvu_check(const CvuModel& m, CvuData& d, const Eigen::Ref<const V
   if (!d.flow_mw.allFinite()) return Verdict::rejected(Reason::non_finite);
   double best = std::numeric_limits<double>::infinity();
   for (Index k = 0; k < l; ++k) {
-    const double head = m.rating_mw[k] - m.margin_mw - std::abs(d.flow_mw[k]);
+    double allowed = m.rating_mw[k] - m.margin_mw;
+    if (m.tolerate_existing_violations)
+      allowed = std::max(allowed, std::abs(obs[m.p_branch_offset + k]));
+    const double head = allowed - std::abs(d.flow_mw[k]);
     if (head < best) {
       best = head;
       d.binding_branch = k;
@@ -149,7 +158,12 @@ inline Verdict cvu_check(const CvuModel& m, CvuData& d, const Eigen::Ref<const V
     d.v_pu.noalias() = m.dv_dp * d.delta_mw;
     d.v_pu += obs.segment(m.v_offset, nb);
     for (Index b = 0; b < nb; ++b) {
-      const double lo = d.v_pu[b] - m.v_min_pu, hi = m.v_max_pu - d.v_pu[b];
+      double vlo = m.v_min_pu, vhi = m.v_max_pu;
+      if (m.tolerate_existing_violations) {
+        vlo = std::min(vlo, obs[m.v_offset + b]);
+        vhi = std::max(vhi, obs[m.v_offset + b]);
+      }
+      const double lo = d.v_pu[b] - vlo, hi = vhi - d.v_pu[b];
       const double mg = std::min(lo, hi);
       if (!(mg >= d.voltage_margin_pu)) {
         d.voltage_margin_pu = mg;

@@ -98,11 +98,24 @@ TEST_CASE("verify::Cvu rejects a line overload with the binding branch and its m
   a[2] += 300.0;  // branch 0: +30 → 380, headroom 10; branch 1: −100 + 30 − 120 = −190
   CHECK(cvu.check(plant, obs, a).kind == VerdictKind::pass);
   obs[2] = 250.0;  // measured flow higher: 430 > 390
-  const auto v = cvu.check(plant, obs, a);
+  auto v = cvu.check(plant, obs, a);
   CHECK(v.kind == VerdictKind::reject);
   CHECK(v.reason == Reason::line_overload);
   CHECK(v.element == 0);
   CHECK(v.margin == doctest::Approx(390.0 - 430.0));
+  // a branch already overloaded in the measurement may not get worse, but may stay
+  obs[2] = 395.0;
+  a = plant.sp;
+  CHECK(cvu.check(plant, obs, a).kind == VerdictKind::pass);
+  a[0] += 10.0;  // +5 MW on branch 0
+  v = cvu.check(plant, obs, a);
+  CHECK(v.reason == Reason::line_overload);
+  CHECK(v.margin == doctest::Approx(-5.0));
+  CvuModel strict = toy();
+  strict.tolerate_existing_violations = false;
+  Cvu cvu_strict(strict);
+  a = plant.sp;
+  CHECK(cvu_strict.check(plant, obs, a).reason == Reason::line_overload);
 }
 
 TEST_CASE("verify::Cvu rejects predicted voltages outside 0.95-1.05 p.u.") {
@@ -124,6 +137,12 @@ TEST_CASE("verify::Cvu rejects predicted voltages outside 0.95-1.05 p.u.") {
   CHECK(v.reason == Reason::voltage_high);
   CHECK(v.element == 0);
   CHECK(v.margin == doctest::Approx(1.05 - 1.06));
+  // measured 1.07: no change passes, a further rise is rejected
+  obs[0] = 1.07;
+  a = plant.sp;
+  CHECK(cvu.check(plant, obs, a).accepted());
+  a[0] += 100.0;
+  CHECK(cvu.check(plant, obs, a).reason == Reason::voltage_high);
 }
 
 TEST_CASE("verify::Cvu refresh, bad input and configuration errors") {
