@@ -32,12 +32,14 @@ usage: gen_dataset [options]
   --threads T          worker threads (default 2); the data do not depend on T
   --low-inertia L      plant variant: 0, 0.15, 0.30 (default) or 0.50
   --physical           physical-inertia equivalents variant (default: the data as given)
+  --h-sys-all          H_sys target over all 48 machines (default: GENROU machines; the
+                       GENCLS equivalents with H = 1000 s dominate the all-machine figure)
   --gzip L             HDF5 deflate level 0..9 (default 0 = uncompressed)
   --csv PATH           per-episode table (parameters, return, steps) as CSV
   --quiet              no progress line
   --help               this text
 
-Episodes of --episode-steps draw load scale U[0.85,1.15], a target H_sys U[3,8] s (hit
+Episodes of --episode-steps draw load scale U[0.85,1.15], a target H_sys U[3,8] s over GENROU (hit
 exactly by a common inertia scale), damping scale U[0.5,1.5], kp U[0.3,0.9], ki U[0.03,0.2],
 kd U[0.01,0.08] and 1-3 load steps of +-(50..300) MW; rewards per data/reward.hpp.
 )";
@@ -100,6 +102,7 @@ int main(int argc, char** argv) {
       else if (k == "--threads") threads = std::stoi(need(i));
       else if (k == "--low-inertia") g.low_inertia_level = std::stod(need(i));
       else if (k == "--physical") g.physical_equivalents = true;
+      else if (k == "--h-sys-all") g.h_sys_over_all_machines = true;
       else if (k == "--gzip") gzip = std::stoi(need(i));
       else if (k == "--csv") csv = need(i);
       else if (k == "--quiet") quiet = true;

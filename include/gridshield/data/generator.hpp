@@ -10,10 +10,14 @@
 //   1..3 load steps (uniform count), each at a bus drawn uniformly from the buses with a
 //   positive constant-power load, at a time uniform in [1 s, 0.8 T] rounded to 0.1 s (T the
 //   episode length), of ±(50..300) MW (sign and size uniform) with the bus's power factor.
-// Inertia: the plant is built with the load scale (and the variant), its H_sys over all
-// machines H0 = inertia_after().h_sys_all_s is read, and every H is scaled by
-// inertia_scale = H_target / H0 (H_sys is linear in a common scale), so H_sys = H_target
-// exactly; damping is scaled by the damping scale (Npcc140Plant::set_inertia_damping_scale).
+// Inertia: the plant is built with the load scale (and the variant), its H_sys over the GENROU
+// machines H0 = inertia_after().h_sys_genrou_s is read (by default; `h_sys_over_all_machines`
+// uses h_sys_all_s instead), and every H is scaled by inertia_scale = H_target / H0 (H_sys is
+// linear in a common scale), so H_sys = H_target exactly; damping is scaled by the damping
+// scale (Npcc140Plant::set_inertia_damping_scale). Why GENROU: in the data as given four
+// GENCLS equivalents have H = 1000 s, so H_sys over all machines is 25.3 s for the 30 %
+// variant and a [3, 8] s target would cut every real machine's H by 3-8x; over GENROU the
+// 30 % variant sits inside the range (the paper's 5.2 -> 3.1 s concerns the real fleet).
 // Uniform draws use our own 53-bit mapping (not std::uniform_real_distribution) so the draw is
 // the same with every standard library.
 //
@@ -71,7 +75,8 @@ struct GeneratorConfig {
   double low_inertia_level = 0.30;   ///< plant variant (SPEC §3): 0, 0.15, 0.30, 0.50
   bool physical_equivalents = false; ///< physical-inertia equivalents variant
   Range load_scale{0.85, 1.15};
-  Range h_sys_s{3.0, 8.0};           ///< target H_sys over all machines, s
+  Range h_sys_s{3.0, 8.0};           ///< target H_sys (GENROU machines by default), s
+  bool h_sys_over_all_machines = false;  ///< target H_sys over all 48 machines instead
   Range damping_scale{0.5, 1.5};
   Range kp{0.3, 0.9}, ki{0.03, 0.2}, kd{0.01, 0.08};
   int min_load_steps = 1, max_load_steps = 3;
@@ -224,7 +229,8 @@ inline int run_generator_episode(const GeneratorConfig& g, const RewardModel& rm
                                  EpisodeParams& p, Dataset& d) {
   using Plant = power::Npcc140Plant;
   Plant plant(plant_config(g, p.load_scale));
-  p.h_sys_base_s = plant.inertia_after().h_sys_all_s;
+  p.h_sys_base_s = g.h_sys_over_all_machines ? plant.inertia_after().h_sys_all_s
+                                             : plant.inertia_after().h_sys_genrou_s;
   p.inertia_scale = p.h_sys_target_s / p.h_sys_base_s;
   p.h_sys_s = p.inertia_scale * p.h_sys_base_s;
   plant.set_inertia_damping_scale(p.inertia_scale, p.damping_scale);
@@ -484,7 +490,9 @@ inline std::map<std::string, std::string> provenance(const GeneratorConfig& g) {
   m["plant.low_inertia_level"] = num(g.low_inertia_level);
   m["plant.physical_equivalents"] = g.physical_equivalents ? "true" : "false";
   m["randomisation.load_scale"] = rng(g.load_scale);
-  m["randomisation.h_sys_s"] = rng(g.h_sys_s);
+  m["randomisation.h_sys_s"] = rng(g.h_sys_s) + (g.h_sys_over_all_machines
+                                                     ? " over all machines"
+                                                     : " over GENROU machines");
   m["randomisation.damping_scale"] = rng(g.damping_scale);
   m["randomisation.kp"] = rng(g.kp);
   m["randomisation.ki"] = rng(g.ki);
