@@ -38,9 +38,9 @@ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release \
   -DGRIDSHIELD_BUILD_BENCHMARKS=OFF -DGRIDSHIELD_BUILD_EXAMPLES=ON >/dev/null
 
 if [[ $mode == main ]]; then
-  target="$(cat .quickstart-main 2>/dev/null || echo 01_hello_shield)"
-  cmake --build "$build" -j "$jobs" --target "${target%% *}"
-  exec "$build/bin/${target%% *}" ${target#* }
+  # The main job: the SPEC 7.1 results table on the built-in NPCC plant (both data variants).
+  cmake --build "$build" -j "$jobs" --target paper_results_table
+  exec "$build/bin/paper/results_table" --out results/results_table "${@:2}"
 else
   cmake --build "$build" -j "$jobs"
   cd "$build"

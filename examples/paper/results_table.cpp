@@ -191,7 +191,7 @@ int main(int argc, char** argv) {
       const Col cols[] = {{"Freq. nadir (Hz)", "%.4f", &Row::nadir_hz},
                           {"ACE integral (MW·s)", "%.0f", &Row::ace_mw_s},
                           {"Spectral energy 0.1-2 Hz (Hz²·s)", "%.2e", &Row::energy_hz2_s},
-                          {"Max |ROCOF| (Hz/s)", "%.4f", &Row::rocof_hz_s},
+                          {"Max ROCOF, absolute (Hz/s)", "%.4f", &Row::rocof_hz_s},
                           {"Dispatch cost ($)", "%.4g", &Row::cost_usd},
                           {"Intervention rate", "%.4f", &Row::intervention},
                           {"CVU reject rate", "%.4f", &Row::cvu},
