@@ -55,7 +55,9 @@ endif()
 # under -march=native (false positives that bury real warnings).
 set(GRIDSHIELD_WARNINGS -Wall -Wextra -Wno-unused-parameter)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  list(APPEND GRIDSHIELD_WARNINGS -Wno-maybe-uninitialized)
+  # -Wno-mismatched-new-delete: the counting operator new of core/no_alloc.hpp is malloc-backed
+  # and its delete calls free, which GCC cannot see are a pair.
+  list(APPEND GRIDSHIELD_WARNINGS -Wno-maybe-uninitialized -Wno-mismatched-new-delete)
 endif()
 
 set(GRIDSHIELD_MODELS_DIR "${CMAKE_CURRENT_SOURCE_DIR}/models")

@@ -19,8 +19,13 @@ if(GRIDSHIELD_SANITIZE)
   list(APPEND GRIDSHIELD_TEST_LINK_FLAGS -fsanitize=address,undefined)
 endif()
 
+# doctest's main is compiled once and shared by every test executable.
+add_library(gridshield_test_main OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+target_link_libraries(gridshield_test_main PRIVATE doctest::doctest)
+target_compile_options(gridshield_test_main PRIVATE ${GRIDSHIELD_TEST_FLAGS})
+
 function(gridshield_add_test_exe name label)
-  add_executable(${name} ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp ${ARGN})
+  add_executable(${name} $<TARGET_OBJECTS:gridshield_test_main> ${ARGN})
   target_link_libraries(${name} PRIVATE gridshield::gridshield doctest::doctest)
   if(TARGET gridshield::hdf5)
     target_link_libraries(${name} PRIVATE gridshield::hdf5)
