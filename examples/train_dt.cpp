@@ -46,7 +46,15 @@ usage: train_dt --data FILE --out DIR [options]
   --lr X              AdamW learning rate (default 3e-4)
   --weight-decay X    AdamW decoupled weight decay on Linear weights (default 0.01)
   --dropout X         dropout probability (default 0.1)
-  --lambda-ramp X     ramp penalty weight on mean(pred_delta^2) (default 0.01)
+  --lambda-ramp X     ramp penalty weight on mean(pred_delta^2) (default 0.01; 0 with
+                      --action-mode absolute)
+  --action-mode M     delta (default: normalised setpoint changes) or absolute (normalised
+                      setpoints, the safety-stack variant of SPEC 7.2)
+  --rtg-quantile Q    quantile of |episode return| used as rtg_scale (default 0.99)
+  --keep-terminal     also train on episodes that ended terminal (solver failure); by default
+                      they are left out of the training split and the normalisation
+  --max-minutes X     wall-clock budget; the epoch running when it ends is validated and the
+                      best checkpoint kept (default 0 = none)
   --grad-clip X       global gradient-norm clip (default 0.25; 0 = off)
   --warmup N          linear learning-rate warm-up steps (default 0)
   --layers N --heads N --d-model N --context K --max-timestep N
@@ -58,13 +66,14 @@ usage: train_dt --data FILE --out DIR [options]
 )";
 
 struct Args {
-  std::string data, out, init, activation = "gelu_tanh";
+  std::string data, out, init, activation = "gelu_tanh", action_mode = "delta";
   int epochs = 50, patience = 5, threads = 2;
   long batch = 64, max_steps = 0, val_max = 8192, layers = 6, heads = 8, d_model = 256,
        context = 32, max_timestep = 4096, warmup = 0;
   std::uint64_t seed = 0;
-  double fraction = 1.0, lr = 3e-4, wd = 0.01, dropout = 0.1, lambda = 0.01, clip = 0.25;
-  bool action_tanh = true;
+  double fraction = 1.0, lr = 3e-4, wd = 0.01, dropout = 0.1, lambda = -1, clip = 0.25;
+  double rtg_quantile = 0.99, max_minutes = 0;
+  bool action_tanh = true, keep_terminal = false;
 };
 
 Args parse(int argc, char** argv) {
@@ -102,9 +111,16 @@ Args parse(int argc, char** argv) {
     else if (k == "--max-timestep") a.max_timestep = std::stol(need(i));
     else if (k == "--activation") a.activation = need(i);
     else if (k == "--no-action-tanh") a.action_tanh = false;
+    else if (k == "--action-mode") a.action_mode = need(i);
+    else if (k == "--rtg-quantile") a.rtg_quantile = std::stod(need(i));
+    else if (k == "--keep-terminal") a.keep_terminal = true;
+    else if (k == "--max-minutes") a.max_minutes = std::stod(need(i));
     else throw std::runtime_error("unknown option " + k + " (see --help)");
   }
   if (a.data.empty() || a.out.empty()) throw std::runtime_error("--data and --out are required");
+  if (a.action_mode != "delta" && a.action_mode != "absolute")
+    throw std::runtime_error("--action-mode must be delta or absolute");
+  if (a.lambda < 0) a.lambda = a.action_mode == "absolute" ? 0.0 : 0.01;
   if (a.batch < 1 || a.threads < 1 || a.epochs < 1 || a.patience < 1)
     throw std::runtime_error("--batch, --threads, --epochs and --patience must be >= 1");
   return a;
@@ -141,11 +157,21 @@ int main(int argc, char** argv) {
                                        ? gridshield::io::load_dataset_hdf5(a.data)
                                        : dtt::load_dataset_safetensors(a.data);
     const auto eps = dtt::split_episodes(ds);
-    const auto split = dtt::split_80_10_10(static_cast<gridshield::Index>(eps.size()), a.seed);
-    std::printf("  %ld steps, S=%ld, A=%ld, %zu episodes (train %zu / val %zu / test %zu)\n",
+    auto split = dtt::split_80_10_10(static_cast<gridshield::Index>(eps.size()), a.seed);
+    const std::size_t n_train_all = split.train.size();
+    if (!a.keep_terminal) split.train = dtt::non_terminal(ds, eps, split.train);
+    std::printf("  %ld steps, S=%ld, A=%ld, %zu episodes (train %zu / val %zu / test %zu)%s\n",
                 ds.steps, ds.state_dim, ds.act_dim, eps.size(), split.train.size(),
-                split.val.size(), split.test.size());
-    const auto norm = dtt::fit_normalisation(ds, eps, split.train);
+                split.val.size(), split.test.size(),
+                split.train.size() < n_train_all
+                    ? (", " + std::to_string(n_train_all - split.train.size()) +
+                       " terminal training episodes left out").c_str()
+                    : "");
+    const bool absolute = a.action_mode == "absolute";
+    dtt::NormalisationOptions nopt;
+    nopt.mode = absolute ? gridshield::dt::ActionMode::absolute : gridshield::dt::ActionMode::delta;
+    nopt.rtg_quantile = a.rtg_quantile;
+    const auto norm = dtt::fit_normalisation(ds, eps, split.train, nopt);
 
     gridshield::dt::Config cfg;
     if (!a.init.empty()) {
@@ -165,6 +191,7 @@ int main(int argc, char** argv) {
     }
     cfg.rtg_scale = norm.rtg_scale;
     cfg.target_return = norm.target_return;
+    cfg.action_mode = nopt.mode;
     cfg.validate("train_dt");
     const auto dims = dtt::dims_from_config(cfg);
     const dtt::ParamLayout layout(dims);
@@ -197,6 +224,7 @@ int main(int argc, char** argv) {
     fc.val_max = a.val_max;
     fc.max_steps_per_epoch = a.max_steps;
     fc.seed = a.seed;
+    fc.max_wall_s = 60.0 * a.max_minutes;
 
     const std::string model_path = (fs::path(a.out) / "model.safetensors").string();
     std::ofstream steps_csv(fs::path(a.out) / "steps.csv");
@@ -207,6 +235,7 @@ int main(int argc, char** argv) {
     auto save = [&](const dtt::AlignedVector<float>& params, const nlohmann::ordered_json& info) {
       auto w = dtt::weights_from_params(cfg, layout, params.data());
       w.set_normalisation(norm.state_mean, norm.state_std, norm.action_scale);
+      if (absolute) w.set_action_mean(norm.action_mean);
       w.save(model_path, {{"training", info.dump()}});
     };
     auto on_step = [&](const dtt::StepProgress& p) {
@@ -255,7 +284,11 @@ int main(int argc, char** argv) {
                         {"dropout", a.dropout}, {"lambda_ramp", a.lambda}, {"grad_clip", a.clip},
                         {"warmup_steps", a.warmup}, {"patience", a.patience},
                         {"epochs_run", res.epochs.size()}, {"best_epoch", res.best_epoch},
-                        {"stopped_early", res.stopped_early}, {"steps", tr.steps()},
+                        {"stopped_early", res.stopped_early},
+                        {"stopped_by_budget", res.stopped_by_budget},
+                        {"max_minutes", a.max_minutes}, {"action_mode", a.action_mode},
+                        {"rtg_quantile", a.rtg_quantile}, {"keep_terminal", a.keep_terminal},
+                        {"steps", tr.steps()},
                         {"wall_time_s", wall}};
     nlohmann::ordered_json losses = nlohmann::json::array();
     for (const auto& r : res.epochs)
@@ -266,7 +299,9 @@ int main(int argc, char** argv) {
                              {"target_return", norm.target_return}};
     std::ofstream(fs::path(a.out) / "model_card.json") << card.dump(2) << "\n";
     std::printf("train_dt: %zu epochs (%s), best val %.5f at epoch %d, wall %s\n",
-                res.epochs.size(), res.stopped_early ? "early stop" : "epoch limit", res.best_val,
+                res.epochs.size(),
+                res.stopped_early ? "early stop" : (res.stopped_by_budget ? "time budget" : "epoch limit"),
+                res.best_val,
                 res.best_epoch, fmt_time(wall).c_str());
     std::printf("  wrote %s, %s, %s/steps.csv, %s/model_card.json%s\n", model_path.c_str(),
                 csv.c_str(), a.out.c_str(), a.out.c_str(),

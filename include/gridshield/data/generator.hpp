@@ -217,10 +217,15 @@ inline std::vector<EpisodeParams> plan_episodes(const GeneratorConfig& g, const 
 }
 
 /// @brief The reward model of the generator: the network's ratings and costs, cost normalised
-/// by the base-case dispatch (load scale 1) of the variant.
+/// by the base-case dispatch (load scale 1) of the variant, and the base case's own voltage and
+/// line violations tolerated (data::tolerate_base_case; the CVU's rule).
 inline RewardModel reward_model_for(const GeneratorConfig& g) {
   const power::Npcc140Plant base(plant_config(g, 1.0));
-  return make_reward_model(base.network(), base.setpoints(), g.reward);
+  RewardModel m = make_reward_model(base.network(), base.setpoints(), g.reward);
+  VecX obs;
+  base.observe(obs);
+  tolerate_base_case(m, obs);
+  return m;
 }
 
 /// @brief Simulates episode `p` into rows [p.begin, p.begin + p.steps) of `d` (sized by the

@@ -14,6 +14,11 @@
 //         unrated branches, R_l = 0, are skipped)
 //       + sum_b max(0, |V_b - 1| - delta_v) / 0.01 p.u.,  delta_v = 0.05
 //         (each 0.01 p.u. beyond the band = 1, like 100 MW of overload).
+// Pre-existing violations: the NPCC base case already has buses outside 0.95-1.05 p.u. that
+// no dispatch can fix (their term alone was ~6 per step, x lambda_v = 60, drowning F and A).
+// tolerate_base_case() raises each hinge to the base-case value (per bus: max(delta_v,
+// |V_b,base - 1|); per line: max(R_l, |P_l,base|)), the same rule the CVU applies: a
+// violation that exists before control may stay but not worsen.
 // The observation is in the SPEC §3 order (V 140, theta 140, f_coi, P_branch 233, P_gen 48,
 // P_load 140, ACE 6); the offsets are parameters so other plants can use the same model.
 #pragma once
@@ -48,6 +53,10 @@ struct RewardModel {
   Index n_bus = 0, n_branch = 0, n_unit = 0, n_area = 0;
   Index v_offset = 0, f_offset = 0, branch_offset = 0, ace_offset = 0;
   VecX rating_mw;                      ///< per branch, MW (0 = unrated)
+  /// Per-branch hinge of Psi_line, MW: rating_mw, raised by tolerate_base_case() (0 = unrated).
+  VecX line_limit_mw;
+  /// Per-bus half-width of the voltage band, p.u.: delta_v, raised by tolerate_base_case().
+  VecX v_band_pu;
   VecX cost_alpha, cost_beta, cost_gamma;  ///< per unit: $/h, $/MWh, $/MW^2h
   double base_cost_per_h = 1.0;        ///< C_op(a_base), $/h, > 0
 };
@@ -91,6 +100,8 @@ inline RewardModel make_reward_model(const power::Network& net, const VecX& base
   m.rating_mw.resize(m.n_branch);
   for (Index l = 0; l < m.n_branch; ++l)
     m.rating_mw[l] = net.branches[static_cast<std::size_t>(l)].rating_mw;
+  m.line_limit_mw = m.rating_mw;
+  m.v_band_pu = VecX::Constant(m.n_bus, w.delta_v_pu);
   m.cost_alpha.resize(m.n_unit);
   m.cost_beta.resize(m.n_unit);
   m.cost_gamma.resize(m.n_unit);
@@ -107,6 +118,33 @@ inline RewardModel make_reward_model(const power::Network& net, const VecX& base
                       std::to_string(c0) + " $/h must be positive (network '" + net.source + "')");
   m.base_cost_per_h = c0;
   return m;
+}
+
+/// @brief Raises the Psi hinges to the violations already present in `base_obs` (an observation
+///        of the uncontrolled base case, SPEC §3 order): per bus max(delta_v, |V - 1|), per rated
+///        line max(R, |P|). Returns the number of buses and lines whose hinge was raised.
+/// @throws ConfigError if base_obs is too short or not finite.
+inline Index tolerate_base_case(RewardModel& m, const Eigen::Ref<const VecX>& base_obs) {
+  if (base_obs.size() < m.ace_offset + m.n_area || !base_obs.allFinite())
+    throw ConfigError("data::tolerate_base_case: base observation must have " +
+                      std::to_string(m.ace_offset + m.n_area) + " finite entries, got " +
+                      std::to_string(base_obs.size()));
+  Index raised = 0;
+  for (Index b = 0; b < m.n_bus; ++b) {
+    const double dev = std::abs(base_obs[m.v_offset + b] - 1.0);
+    if (dev > m.v_band_pu[b]) {
+      m.v_band_pu[b] = dev;
+      ++raised;
+    }
+  }
+  for (Index l = 0; l < m.n_branch; ++l) {
+    const double p = std::abs(base_obs[m.branch_offset + l]);
+    if (m.line_limit_mw[l] > 0 && p > m.line_limit_mw[l]) {
+      m.line_limit_mw[l] = p;
+      ++raised;
+    }
+  }
+  return raised;
 }
 
 /// @brief All terms of r(s, a). `obs` in the SPEC §3 order (size ≥ ace_offset + n_area),
@@ -127,10 +165,11 @@ inline RewardTerms reward_terms(const RewardModel& m, const Eigen::Ref<const Vec
   t.cost = operating_cost_per_h(m, a_mw) / m.base_cost_per_h;
   double line = 0;
   for (Index l = 0; l < m.n_branch; ++l)
-    if (m.rating_mw[l] > 0) line += std::max(0.0, std::abs(obs[m.branch_offset + l]) - m.rating_mw[l]);
+    if (m.line_limit_mw[l] > 0)
+      line += std::max(0.0, std::abs(obs[m.branch_offset + l]) - m.line_limit_mw[l]);
   double volt = 0;
   for (Index b = 0; b < m.n_bus; ++b)
-    volt += std::max(0.0, std::abs(obs[m.v_offset + b] - 1.0) - w.delta_v_pu);
+    volt += std::max(0.0, std::abs(obs[m.v_offset + b] - 1.0) - m.v_band_pu[b]);
   t.psi_line = line / w.overload_unit_mw;
   t.psi_volt = volt / w.v_unit_pu;
   t.psi = t.psi_line + t.psi_volt;

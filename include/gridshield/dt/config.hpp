@@ -15,6 +15,13 @@ namespace gridshield::dt {
 /// @brief GELU variant of the MLP (SPEC §5): GPT-2's tanh approximation or the exact erf form.
 enum class Activation { gelu_tanh, gelu_erf };
 
+/// @brief What the action tokens and the head mean (SPEC §5, §7.2).
+///  - delta: normalised setpoint changes Δa / action_scale (the default, trained with the ramp
+///    penalty); the policy adds the delta to the last applied dispatch.
+///  - absolute: normalised setpoints (a − action_mean) / action_scale (the safety-stack
+///    comparison's variant, no ramp penalty); the policy proposes the setpoints directly.
+enum class ActionMode { delta, absolute };
+
 /// @brief Hyper-parameters of the network. Stored as a JSON string under
 /// `__metadata__["config"]` of the weights file, with exactly these keys.
 struct Config {
@@ -30,6 +37,7 @@ struct Config {
   double layernorm_eps = 1e-5;  ///< every LayerNorm's epsilon
   double rtg_scale = 1.0;       ///< return-to-go input = remaining return / rtg_scale
   double target_return = 0.0;   ///< default prompt (episode return to ask for), reward units
+  ActionMode action_mode = ActionMode::delta;  ///< key `action_mode`, optional (default delta)
 
   Index head_size() const noexcept { return d_model / n_head; }
   /// Tokens in a window of k timesteps.
@@ -90,11 +98,12 @@ struct Config {
     j["layernorm_eps"] = layernorm_eps;
     j["rtg_scale"] = rtg_scale;
     j["target_return"] = target_return;
+    j["action_mode"] = action_mode == ActionMode::delta ? "delta" : "absolute";
     return j.dump();
   }
 
-  /// Parses the `config` JSON string. Every key of SPEC §5 except rtg_scale and
-  /// target_return is required; unknown keys are ignored (forward compatibility).
+  /// Parses the `config` JSON string. Every key of SPEC §5 except rtg_scale,
+  /// target_return and action_mode is required; unknown keys are ignored (forward compatibility).
   /// @throws LoadError (bad JSON, missing or mistyped key) or ConfigError (bad value), both
   ///         naming `source` (the file) and the key.
   static Config from_json(const std::string& text, const std::string& source = "config") {
@@ -141,6 +150,16 @@ struct Config {
     number("layernorm_eps", c.layernorm_eps, true);
     number("rtg_scale", c.rtg_scale, false);
     number("target_return", c.target_return, false);
+    if (j.contains("action_mode")) {
+      const auto& m = j["action_mode"];
+      if (!m.is_string()) throw LoadError(source + ": config key 'action_mode' is not a string");
+      const auto v = m.get<std::string>();
+      if (v == "delta") c.action_mode = ActionMode::delta;
+      else if (v == "absolute") c.action_mode = ActionMode::absolute;
+      else
+        throw ConfigError(source + ": config field 'action_mode' is '" + v +
+                          "', expected delta or absolute");
+    }
     c.validate(source);
     return c;
   }

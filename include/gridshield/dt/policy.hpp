@@ -36,6 +36,9 @@ using RewardFn = double (*)(const Eigen::VectorXd& observation, const Eigen::Vec
 ///  3. Δa = norm.action_scale ⊙ Δâ (denormalise), then EMA smoothing
 ///     d_t = α Δa + (1-α) d_{t-1}, then the ramp clip |d_t| ≤ ramp_limit (per unit);
 ///  4. the proposal is a_t = a_applied + d_t, the last applied dispatch plus the delta.
+/// With Config::action_mode = absolute the head gives normalised setpoints instead: step 3
+/// starts from Δa = norm.action_mean + norm.action_scale ⊙ â − a_applied (so smoothing and the
+/// ramp clip still act on the change), and the action token is (a − action_mean) / action_scale.
 /// After the shield's decision, on_applied(a) records what the plant really got: the action
 /// token of step t becomes (a - a_applied) / action_scale, the EMA state becomes that applied
 /// delta, r_t = reward(s_t, a) is subtracted from the prompt, and a_applied = a. If on_applied
@@ -157,6 +160,8 @@ class DtPolicy {
 
     // 3. Denormalise, smooth, clip; 4. integrate.
     delta_ = (dhat.cast<double>().array() * w_->action_scale().cast<double>().array()).matrix();
+    if (c.action_mode == ActionMode::absolute)  // the head gives setpoints, not changes
+      delta_ += w_->action_mean().cast<double>() - applied_;
     delta_ = opt_.ema_alpha * delta_ + (1.0 - opt_.ema_alpha) * ema_;
     if (opt_.ramp_limit.size() != 0)
       delta_ = delta_.cwiseMax(-opt_.ramp_limit).cwiseMin(opt_.ramp_limit);
@@ -178,7 +183,10 @@ class DtPolicy {
     const Config& c = w_->config();
     const Index A = c.act_dim;
     delta_ = a - applied_;
-    token_ = (delta_.cast<float>().array() / w_->action_scale().array()).matrix();
+    if (c.action_mode == ActionMode::absolute)
+      token_ = ((a.cast<float>() - w_->action_mean()).array() / w_->action_scale().array()).matrix();
+    else
+      token_ = (delta_.cast<float>().array() / w_->action_scale().array()).matrix();
     for (const Index slot : {head_, head_ + K_})
       Eigen::Map<Eigen::VectorXf>(actions_.data() + slot * A, A) = token_;
     ema_ = delta_;

@@ -132,6 +132,8 @@ struct Layout {
 inline constexpr const char* kStateMeanName = "norm.state_mean";
 inline constexpr const char* kStateStdName = "norm.state_std";
 inline constexpr const char* kActionScaleName = "norm.action_scale";
+/// Offset of absolute action tokens (ActionMode::absolute); absent means zeros.
+inline constexpr const char* kActionMeanName = "norm.action_mean";
 
 /// @brief The DT's constants: Config, flat parameters, normalisation, packed inference copy.
 class Weights {
@@ -146,6 +148,7 @@ class Weights {
     state_mean_ = Eigen::VectorXf::Zero(cfg.state_dim);
     state_std_ = Eigen::VectorXf::Ones(cfg.state_dim);
     action_scale_ = Eigen::VectorXf::Ones(cfg.act_dim);
+    action_mean_ = Eigen::VectorXf::Zero(cfg.act_dim);
     repack();
   }
 
@@ -216,6 +219,7 @@ class Weights {
     w.has_norm_[0] = opt(kStateMeanName, cfg.state_dim, w.state_mean_);
     w.has_norm_[1] = opt(kStateStdName, cfg.state_dim, w.state_std_);
     w.has_norm_[2] = opt(kActionScaleName, cfg.act_dim, w.action_scale_);
+    w.has_norm_[3] = opt(kActionMeanName, cfg.act_dim, w.action_mean_);
     for (Index i = 0; i < cfg.state_dim; ++i)
       if (!(w.state_std_[i] > 0.0f))
         throw LoadError(f.path() + ": tensor '" + std::string(kStateStdName) + "' has value " +
@@ -243,6 +247,7 @@ class Weights {
     opt(0, kStateMeanName, state_mean_);
     opt(1, kStateStdName, state_std_);
     opt(2, kActionScaleName, action_scale_);
+    opt(3, kActionMeanName, action_mean_);
     for (const auto& [k, v] : extra_metadata) wr.set_metadata(k, v);
     wr.set_metadata("config", cfg_.to_json());
     wr.write(path);
@@ -323,6 +328,8 @@ class Weights {
   const Eigen::VectorXf& action_scale() const noexcept { return action_scale_; }
   bool has_state_norm() const noexcept { return has_norm_[0] || has_norm_[1]; }
   bool has_action_scale() const noexcept { return has_norm_[2]; }
+  /// Offset of absolute action tokens (zeros unless loaded or set).
+  const Eigen::VectorXf& action_mean() const noexcept { return action_mean_; }
   /// Sets the normalisation tensors (they are then saved). @throws ConfigError on size/sign.
   void set_normalisation(const Eigen::VectorXf& mean, const Eigen::VectorXf& stdev,
                          const Eigen::VectorXf& action_scale) {
@@ -338,6 +345,15 @@ class Weights {
     state_std_ = stdev;
     action_scale_ = action_scale;
     has_norm_[0] = has_norm_[1] = has_norm_[2] = true;
+  }
+  /// Sets the absolute-action offset norm.action_mean (ActionMode::absolute; saved).
+  /// @throws ConfigError on size or a non-finite value.
+  void set_action_mean(const Eigen::VectorXf& mean) {
+    if (mean.size() != cfg_.act_dim || !mean.allFinite())
+      throw ConfigError("dt::Weights::set_action_mean: need " + std::to_string(cfg_.act_dim) +
+                        " finite entries, got " + std::to_string(mean.size()));
+    action_mean_ = mean;
+    has_norm_[3] = true;
   }
 
   /// Packed inference copy (detail): per-linear descriptors in the order embed_state,
@@ -365,8 +381,8 @@ class Weights {
   Config cfg_;
   Layout layout_;
   std::vector<float> params_;
-  Eigen::VectorXf state_mean_, state_std_, action_scale_;
-  bool has_norm_[3] = {false, false, false};
+  Eigen::VectorXf state_mean_, state_std_, action_scale_, action_mean_;
+  bool has_norm_[4] = {false, false, false, false};
   std::vector<detail::PackedLinear> packs_;
   std::vector<float, Eigen::aligned_allocator<float>> packed_;
   bool stale_ = false;

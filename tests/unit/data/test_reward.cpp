@@ -91,7 +91,7 @@ TEST_CASE("reward: line-overload hinge on |P| above the rating, 100 MW units, we
   CHECK(data::reward_terms(f.m, o, f.plant.setpoints()).psi_line == doctest::Approx(0.5));
   // an unrated branch is never penalised
   data::RewardModel m2 = f.m;
-  m2.rating_mw[l] = 0.0;
+  m2.line_limit_mw[l] = 0.0;
   o[281 + l] = 1e4;
   CHECK(data::reward_terms(m2, o, f.plant.setpoints()).psi == 0.0);
 }
@@ -138,4 +138,32 @@ TEST_CASE("reward: DtPolicy adapter and bad sizes") {
   CHECK(std::isnan(data::reward(f.m, o.head(100), a)));
   CHECK(std::isnan(data::reward(f.m, o, a.head(3))));
   CHECK_THROWS_AS(data::make_reward_model(f.plant.network(), a.head(3)), ConfigError);
+}
+
+TEST_CASE("reward: tolerate_base_case removes the base case's own violations, not new ones") {
+  const auto& f = fx();
+  VecX base;
+  f.plant.observe(base);
+  data::RewardModel m = f.m;
+  // The NPCC base case has buses outside 0.95-1.05 p.u.: Psi is positive before.
+  const auto before = data::reward_terms(m, base, f.plant.setpoints());
+  REQUIRE(before.psi_volt > 0.0);
+  const Index raised = data::tolerate_base_case(m, base);
+  CHECK(raised > 0);
+  const auto after = data::reward_terms(m, base, f.plant.setpoints());
+  CHECK(after.psi == 0.0);
+  // A bus pushed 0.02 p.u. further from 1 than its base value is charged 0.02 / 0.01 = 2.
+  Index worst = 0;
+  for (Index b = 0; b < 140; ++b)
+    if (std::abs(base[b] - 1.0) > std::abs(base[worst] - 1.0)) worst = b;
+  VecX worse = base;
+  worse[worst] += (base[worst] >= 1.0 ? 0.02 : -0.02);
+  CHECK(data::reward_terms(m, worse, f.plant.setpoints()).psi_volt == doctest::Approx(2.0));
+  // A bus inside the band that leaves it is charged as before (hinge at delta_v).
+  Index inside = 0;
+  while (std::abs(base[inside] - 1.0) > 0.04) ++inside;
+  VecX out = base;
+  out[inside] = 1.07;
+  CHECK(data::reward_terms(m, out, f.plant.setpoints()).psi_volt == doctest::Approx(2.0));
+  CHECK_THROWS_AS(data::tolerate_base_case(m, base.head(10)), ConfigError);
 }

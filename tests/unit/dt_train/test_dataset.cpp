@@ -159,6 +159,47 @@ TEST_CASE("dt::train::fit_normalisation and WindowData follow the documented for
   CHECK(b.states[1] == doctest::Approx((0.0 - z.state_mean[1]) / z.state_std[1]));
 }
 
+
+TEST_CASE("dt::train: absolute action mode, the return quantile and terminal episodes") {
+  Toy toy;
+  const auto path = tmp_path("toy3.safetensors");
+  toy.write(path);
+  const auto d = dtt::load_dataset_safetensors(path);
+  const auto eps = dtt::split_episodes(d);
+  // episode 0 ends terminal (its last step has terminals = 1), 1 and 2 end on a timeout
+  CHECK(dtt::non_terminal(d, eps, {0, 1, 2}) == std::vector<gridshield::Index>{1, 2});
+  dtt::NormalisationOptions o;
+  o.mode = gridshield::dt::ActionMode::absolute;
+  const std::vector<gridshield::Index> train = {1, 2};
+  const auto z = dtt::fit_normalisation(d, eps, train, o);
+  // actions t² for t = 0..6 and 0..3: mean 105 / 11, largest deviation at 36
+  const double mean = (0 + 1 + 4 + 9 + 16 + 25 + 36 + 0 + 1 + 4 + 9) / 11.0;
+  CHECK(z.action_mean[0] == doctest::Approx(mean));
+  CHECK(z.action_scale[0] == doctest::Approx(1.1 * (36.0 - mean)));
+  CHECK(z.mode == gridshield::dt::ActionMode::absolute);
+  dtt::NetDims dims;
+  dims.state_dim = 2;
+  dims.act_dim = 1;
+  dims.context = 4;
+  const dtt::WindowData w(d, dims, z, eps);
+  dtt::Batch<double> b(dims, 1);
+  const gridshield::Index pick[1] = {w.windows(eps, {1})[3]};  // episode 1, t = 3..6
+  w.fill(b, pick, 1);
+  for (int k = 0; k < 4; ++k) {
+    const double a = (3.0 + k) * (3.0 + k);
+    CHECK(b.targets[k] == doctest::Approx((a - mean) / z.action_scale[0]));
+    CHECK(b.actions[k] == b.targets[k]);
+    CHECK(std::abs(b.targets[k]) < 1.0);  // inside the tanh head
+  }
+  // returns −7 and −4: the 0.5 quantile (nearest rank) is 4, the default 0.99 takes 7
+  o.rtg_quantile = 0.5;
+  CHECK(dtt::fit_normalisation(d, eps, train, o).rtg_scale == doctest::Approx(4.0));
+  o.rtg_quantile = 0.99;
+  CHECK(dtt::fit_normalisation(d, eps, train, o).rtg_scale == doctest::Approx(7.0));
+  o.rtg_quantile = 0.0;
+  CHECK_THROWS_AS(dtt::fit_normalisation(d, eps, train, o), gridshield::ConfigError);
+}
+
 #if defined(GRIDSHIELD_HAVE_HDF5)
 TEST_CASE("io::load_dataset_hdf5 reads the same dataset as the safetensors form") {
   Toy toy;

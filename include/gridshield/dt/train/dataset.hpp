@@ -15,6 +15,7 @@
 
 #include "gridshield/core/error.hpp"
 #include "gridshield/core/types.hpp"
+#include "gridshield/dt/config.hpp"
 #include "gridshield/dt/train/model.hpp"
 #include "gridshield/io/safetensors.hpp"
 
@@ -165,26 +166,56 @@ inline EpisodeSplit split_80_10_10(Index n_episodes, std::uint64_t seed) {
 /// @brief The normalisation fitted on the training episodes (saved with the model).
 ///
 ///   state:   s_n = (s − state_mean) / state_std           (per feature; std < 1e-6 → 1)
-///   action:  Δa_n = (a_t − a_{t−1}) / action_scale        (per generator: the standard
+///   action (ActionMode::delta):
+///            Δa_n = (a_t − a_{t−1}) / action_scale        (per generator: the standard
 ///            deviation of the raw deltas; < 1e-6 → 1). The first step of an episode has no
-///            previous action: its delta is 0.
-///   return:  R̂_t = (Σ_{t' ≥ t in the episode} r_t') / rtg_scale, rtg_scale = the largest
-///            |episode return| among training episodes (so R̂ ∈ [−1, 1]).
+///            previous action: its delta is 0. action_mean = 0.
+///   action (ActionMode::absolute):
+///            a_n = (a_t − action_mean) / action_scale     (action_mean = the mean setpoint,
+///            action_scale = 1.1 × the largest |a_t − action_mean| per generator, so every
+///            training target lies inside the tanh head's (−1, 1); < 1e-6 → 1).
+///   return:  R̂_t = (Σ_{t' ≥ t in the episode} r_t') / rtg_scale, rtg_scale = the
+///            `rtg_quantile` quantile of |episode return| over the training episodes (default
+///            0.99: a few diverging episodes with returns 100× the median must not squeeze
+///            every other prompt into a sliver near 0; R̂ of those few lies below −1).
 ///   target_return = best training-episode return + 10 % of its magnitude (the "stitching"
 ///            prompt above the best return, SPEC §5), reward units.
 struct Normalisation {
-  Eigen::VectorXf state_mean, state_std, action_scale;
+  Eigen::VectorXf state_mean, state_std, action_scale, action_mean;
+  ActionMode mode = ActionMode::delta;
   double rtg_scale = 1.0;
   double best_return = 0.0;
   double target_return = 0.0;
 };
 
+/// How fit_normalisation() treats actions and returns.
+struct NormalisationOptions {
+  ActionMode mode = ActionMode::delta;
+  double rtg_quantile = 0.99;  ///< in (0, 1]; 1 = the largest |episode return|
+};
+
+/// @brief Episodes of `which` whose last step is not flagged terminal (SPEC §6: a terminal
+///        episode ended because the plant's solver failed; its tail is not behaviour to imitate).
+inline std::vector<Index> non_terminal(const OfflineDataset& d, const std::vector<Episode>& eps,
+                                       const std::vector<Index>& which) {
+  std::vector<Index> out;
+  for (Index e : which)
+    if (!d.terminals[eps[static_cast<std::size_t>(e)].end - 1]) out.push_back(e);
+  return out;
+}
+
 inline Normalisation fit_normalisation(const OfflineDataset& d, const std::vector<Episode>& eps,
-                                       const std::vector<Index>& train) {
+                                       const std::vector<Index>& train,
+                                       const NormalisationOptions& opt = {}) {
+  if (!(opt.rtg_quantile > 0.0 && opt.rtg_quantile <= 1.0))
+    throw ConfigError("dt::train::fit_normalisation: rtg_quantile must be in (0, 1]");
   const Index S = d.state_dim, A = d.act_dim;
+  const bool absolute = opt.mode == ActionMode::absolute;
   Eigen::VectorXd sum = Eigen::VectorXd::Zero(S), sq = Eigen::VectorXd::Zero(S);
   Eigen::VectorXd dsum = Eigen::VectorXd::Zero(A), dsq = Eigen::VectorXd::Zero(A);
-  double n = 0, nd = 0, max_abs_ret = 0, best = -std::numeric_limits<double>::infinity();
+  Eigen::VectorXd asum = Eigen::VectorXd::Zero(A);
+  double n = 0, nd = 0, best = -std::numeric_limits<double>::infinity();
+  std::vector<double> abs_ret;
   for (Index e : train) {
     const auto& ep = eps[static_cast<std::size_t>(e)];
     double ret = 0;
@@ -192,6 +223,7 @@ inline Normalisation fit_normalisation(const OfflineDataset& d, const std::vecto
       Eigen::Map<const Eigen::VectorXf> s(&d.observations[t * S], S);
       sum += s.cast<double>();
       sq += s.cast<double>().cwiseAbs2();
+      asum += Eigen::Map<const Eigen::VectorXf>(&d.actions[t * A], A).cast<double>();
       n += 1;
       if (t > ep.begin) {
         Eigen::Map<const Eigen::VectorXf> a1(&d.actions[t * A], A), a0(&d.actions[(t - 1) * A], A);
@@ -202,23 +234,43 @@ inline Normalisation fit_normalisation(const OfflineDataset& d, const std::vecto
       }
       ret += d.rewards[t];
     }
-    max_abs_ret = std::max(max_abs_ret, std::abs(ret));
+    abs_ret.push_back(std::abs(ret));
     best = std::max(best, ret);
   }
   if (n < 1) throw ConfigError(d.source + ": the training split has no steps");
   Normalisation z;
+  z.mode = opt.mode;
   const Eigen::VectorXd mean = sum / n;
   const Eigen::VectorXd var = (sq / n - mean.cwiseAbs2()).cwiseMax(0.0);
   z.state_mean = mean.cast<float>();
   z.state_std = var.cwiseSqrt().unaryExpr([](double v) { return v < 1e-6 ? 1.0 : v; }).cast<float>();
-  if (nd >= 1) {
+  auto floor1 = [](double v) { return v < 1e-6 ? 1.0 : v; };
+  if (absolute) {
+    const Eigen::VectorXd am = asum / n;
+    Eigen::VectorXd amax = Eigen::VectorXd::Zero(A);
+    for (Index e : train) {
+      const auto& ep = eps[static_cast<std::size_t>(e)];
+      for (Index t = ep.begin; t < ep.end; ++t)
+        amax = amax.cwiseMax(
+            (Eigen::Map<const Eigen::VectorXf>(&d.actions[t * A], A).cast<double>() - am).cwiseAbs());
+    }
+    z.action_mean = am.cast<float>();
+    z.action_scale = (1.1 * amax).unaryExpr(floor1).cast<float>();
+  } else if (nd >= 1) {
     const Eigen::VectorXd dm = dsum / nd;
     const Eigen::VectorXd dv = (dsq / nd - dm.cwiseAbs2()).cwiseMax(0.0);
-    z.action_scale = dv.cwiseSqrt().unaryExpr([](double v) { return v < 1e-6 ? 1.0 : v; }).cast<float>();
+    z.action_scale = dv.cwiseSqrt().unaryExpr(floor1).cast<float>();
+    z.action_mean = Eigen::VectorXf::Zero(A);
   } else {
     z.action_scale = Eigen::VectorXf::Ones(A);
+    z.action_mean = Eigen::VectorXf::Zero(A);
   }
-  z.rtg_scale = max_abs_ret > 0 ? max_abs_ret : 1.0;
+  std::sort(abs_ret.begin(), abs_ret.end());
+  // Nearest-rank quantile: the smallest value with at least q of the episodes at or below it.
+  const auto rank = static_cast<std::size_t>(
+      std::ceil(opt.rtg_quantile * static_cast<double>(abs_ret.size())));
+  const double q = abs_ret[std::min(abs_ret.size(), std::max<std::size_t>(rank, 1)) - 1];
+  z.rtg_scale = q > 0 ? q : 1.0;
   z.best_return = best;
   z.target_return = best + 0.1 * std::abs(best);
   return z;
@@ -244,7 +296,7 @@ struct Batch {
 ///
 /// A window is K consecutive steps inside one episode (episodes shorter than K contribute
 /// none). Tokens of window step k: R̂_k, the normalised state, and as action token the
-/// normalised delta Δa_k (teacher forcing: state token k sees Δa_0..Δa_{k−1}); the target of
+/// normalised delta Δa_k (or, in ActionMode::absolute, the normalised setpoint) (teacher forcing: state token k sees Δa_0..Δa_{k−1}); the target of
 /// state token k is Δa_k. Timestep = step index within the episode, clamped to max_timestep−1.
 class WindowData {
  public:
@@ -270,7 +322,10 @@ class WindowData {
         acc += d.rewards[t];
         rtg_[t] = static_cast<float>(acc / z.rtg_scale);
         tstep_[t] = std::min<std::int64_t>(t - ep.begin, dims.max_timestep - 1);
-        if (t > ep.begin)
+        if (z.mode == ActionMode::absolute)
+          for (Index j = 0; j < A; ++j)
+            deltas_[t * A + j] = (d.actions[t * A + j] - z.action_mean[j]) / z.action_scale[j];
+        else if (t > ep.begin)
           for (Index j = 0; j < A; ++j)
             deltas_[t * A + j] = (d.actions[t * A + j] - d.actions[(t - 1) * A + j]) /
                                  z.action_scale[j];

@@ -24,6 +24,9 @@ struct FitConfig {
   Index val_max = 8192;      ///< validation windows evaluated per epoch (fixed subset); 0 = all
   Index max_steps_per_epoch = 0;  ///< 0 = a full pass over the (fractional) training windows
   std::uint64_t seed = 0;    ///< window subset and per-epoch shuffles
+  /// Wall-clock budget, s (0 = none): when it runs out the current epoch ends early, is
+  /// validated and recorded, and fit() returns with FitResult::stopped_by_budget.
+  double max_wall_s = 0;
 };
 
 /// One line of the loss curve.
@@ -51,6 +54,7 @@ struct FitResult {
   double best_val = 0;
   std::vector<float> best_params;  ///< parameters at the best validation loss
   bool stopped_early = false;
+  bool stopped_by_budget = false;
   double wall_s = 0;
   Index train_windows = 0, val_windows = 0;
 };
@@ -111,7 +115,13 @@ FitResult fit(Trainer<float>& tr, const WindowData& data, std::vector<Index> tra
     std::shuffle(train_windows.begin(), train_windows.end(), erng);
     LossParts acc;
     const auto te = clock::now();
+    long done = 0;
     for (long s = 0; s < steps_per_epoch; ++s) {
+      if (cfg.max_wall_s > 0 &&
+          std::chrono::duration<double>(clock::now() - t0).count() > cfg.max_wall_s) {
+        res.stopped_by_budget = true;
+        break;
+      }
       const std::size_t off = (static_cast<std::size_t>(s) * static_cast<std::size_t>(cfg.batch)) % train_windows.size();
       const Index n = std::min<Index>(cfg.batch, static_cast<Index>(train_windows.size() - off));
       data.fill(b, train_windows.data() + off, n);
@@ -119,6 +129,7 @@ FitResult fit(Trainer<float>& tr, const WindowData& data, std::vector<Index> tra
       acc.total += l.total;
       acc.mse += l.mse;
       acc.ramp += l.ramp;
+      ++done;
       StepProgress p;
       p.epoch = epoch;
       p.step_in_epoch = s + 1;
@@ -131,12 +142,13 @@ FitResult fit(Trainer<float>& tr, const WindowData& data, std::vector<Index> tra
       p.epoch_eta_s = el / static_cast<double>(s + 1) * static_cast<double>(steps_per_epoch - s - 1);
       on_step(p);
     }
+    if (done == 0) break;  // the budget ran out before this epoch began
     EpochRecord r;
     r.epoch = epoch;
     r.steps = tr.steps();
-    r.train_loss = acc.total / static_cast<double>(steps_per_epoch);
-    r.train_mse = acc.mse / static_cast<double>(steps_per_epoch);
-    r.train_ramp = acc.ramp / static_cast<double>(steps_per_epoch);
+    r.train_loss = acc.total / static_cast<double>(done);
+    r.train_mse = acc.mse / static_cast<double>(done);
+    r.train_ramp = acc.ramp / static_cast<double>(done);
     const auto v = evaluate_windows(tr, data, val_windows, cfg.batch);
     r.val_loss = v.total;
     r.val_mse = v.mse;
@@ -152,6 +164,7 @@ FitResult fit(Trainer<float>& tr, const WindowData& data, std::vector<Index> tra
       ++bad;
     }
     on_epoch(r, best);
+    if (res.stopped_by_budget) break;
     if (bad >= cfg.patience) {
       res.stopped_early = true;
       break;
