@@ -6,13 +6,13 @@
 #include <algorithm>
 #include <ctime>
 #include <cstdio>
-#include <fstream>
 #include <random>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "fixtures.hpp"
 #include "gridshield/core/clock.hpp"
 #include "gridshield/dt/forward.hpp"
 #include "gridshield/dt/parallel.hpp"
@@ -45,16 +45,13 @@ struct WindowData {
   dt::Window view() const { return {rtg.data(), s.data(), a.data(), t.data(), static_cast<Index>(t.size())}; }
 };
 
-/// Median and p99 of per-iteration wall times, as counters (Google Benchmark itself reports
-/// means only).
-void latency_counters(benchmark::State& st, std::vector<double>& ms, double flops) {
-  if (ms.empty()) return;
-  std::sort(ms.begin(), ms.end());
-  const double med = ms[ms.size() / 2];
-  st.counters["median_ms"] = med;
-  st.counters["p99_ms"] = ms[std::min(ms.size() - 1, ms.size() * 99 / 100)];
-  st.counters["min_ms"] = ms.front();
-  st.counters["GFLOPs_median"] = flops * 1e-6 / med;
+/// Median and p99 of per-iteration wall times as counters (Google Benchmark itself reports
+/// means only), and the GFLOP/s at the median.
+void latency_counters(benchmark::State& st, const gridshield::bench::LatencySamples& ns,
+                      double flops) {
+  const auto s = ns.report(st, gridshield::bench::TimeUnit::ms);
+  if (s.n == 0) return;
+  st.counters["GFLOPs_median"] = flops / s.median;
   st.counters["GFLOP"] = flops * 1e-9;
 }
 
@@ -69,21 +66,19 @@ void BM_dt_forward(benchmark::State& st) {
   dt::ParallelForward par(threads);
   const WindowData data(K);
   const auto win = data.view();
-  std::vector<double> ms, cpu_ms;
-  ms.reserve(100000);
-  cpu_ms.reserve(100000);
+  gridshield::bench::LatencySamples wall(100000), cpu(100000);  // preallocated
   for (auto _ : st) {
     const double c0 = thread_cpu_s();
     const auto t0 = gridshield::now_ns();
     if constexpr (Decision) benchmark::DoNotOptimize(par.forward_decision(w, ws, win).data());
     else benchmark::DoNotOptimize(par.forward(w, ws, win).data());
     benchmark::ClobberMemory();
-    ms.push_back(static_cast<double>(gridshield::now_ns() - t0) * 1e-6);
-    cpu_ms.push_back((thread_cpu_s() - c0) * 1e3);
+    wall.add(gridshield::now_ns() - t0);
+    cpu.add(static_cast<std::int64_t>((thread_cpu_s() - c0) * 1e9));
   }
-  latency_counters(st, ms, dt::forward_flops(w.config(), K));
-  std::sort(cpu_ms.begin(), cpu_ms.end());
-  if (!cpu_ms.empty()) st.counters["cpu_median_ms"] = cpu_ms[cpu_ms.size() / 2];
+  latency_counters(st, wall, dt::forward_flops(w.config(), K));
+  const auto c = cpu.summary();
+  if (c.n > 0) st.counters["cpu_median_ms"] = c.median * 1e-6;
   st.SetItemsProcessed(st.iterations());
 }
 
@@ -153,13 +148,6 @@ double fma_peak_gflops() {
 #endif
 }
 
-std::string cpu_model() {
-  std::ifstream f("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(f, line))
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-  return "unknown";
-}
 }  // namespace
 
 BENCHMARK(BM_dt_decision)->ArgNames({"K", "threads"})
@@ -176,7 +164,8 @@ int main(int argc, char** argv) {
   const double peak = fma_peak_gflops();
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.1f", peak);
-  benchmark::AddCustomContext("cpu_model", cpu_model());
+  benchmark::AddCustomContext("cpu_model", gridshield::bench::cpu_model());
+  benchmark::AddCustomContext("load_average", gridshield::bench::load_average());
   benchmark::AddCustomContext("fp32_fma_peak_gflops_1core", buf);
   benchmark::AddCustomContext("dt_model", "random weights, paper size: 6 layers, 8 heads, d 256, S 708, A 48");
   benchmark::AddCustomContext("build", "Release -O3 -march=native, single-threaded unless threads=2");

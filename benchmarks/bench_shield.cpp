@@ -7,7 +7,6 @@
 // clock-read overhead, measured the same way around nothing, is reported beside them.
 #include <benchmark/benchmark.h>
 
-#include <algorithm>
 #include <cstdint>
 #include <fstream>
 #include <string>
@@ -15,6 +14,7 @@
 
 #include <Eigen/Core>
 
+#include "fixtures.hpp"
 #include "gridshield/shield.hpp"
 
 namespace {
@@ -55,14 +55,6 @@ struct PassVerifier {
 template <class... Vs>
 using Shield = gridshield::ShieldedController<TrivialPlant, TrivialPolicy, TrivialFallback, Vs...>;
 
-std::string cpu_model() {
-  std::ifstream in("/proc/cpuinfo");
-  for (std::string line; std::getline(in, line);) {
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-  }
-  return "unknown";
-}
-
 template <class... Vs>
 void BM_shield_step(benchmark::State& state) {
   TrivialPlant plant;
@@ -78,13 +70,6 @@ void BM_shield_step(benchmark::State& state) {
   state.counters["verifiers"] = static_cast<double>(sizeof...(Vs));
 }
 
-// Percentile of a sorted sample (nearest rank).
-double percentile(const std::vector<std::int64_t>& sorted, double q) {
-  if (sorted.empty()) return 0.0;
-  const auto k = static_cast<std::size_t>(q * static_cast<double>(sorted.size() - 1) + 0.5);
-  return static_cast<double>(sorted[std::min(k, sorted.size() - 1)]);
-}
-
 template <class... Vs>
 void BM_shield_step_latency(benchmark::State& state) {
   TrivialPlant plant;
@@ -92,8 +77,7 @@ void BM_shield_step_latency(benchmark::State& state) {
   Shield<Vs...> shield(plant, TrivialPolicy{}, TrivialFallback{}, Vs{}...);
   Vec obs = Vec::Ones(plant.n), out = Vec::Zero(plant.n);
   constexpr std::size_t kCap = 1 << 20;
-  std::vector<std::int64_t> ns(kCap), overhead(kCap);  // preallocated; filled in the loop
-  std::size_t n = 0;
+  gridshield::bench::LatencySamples step(kCap), clock(kCap);  // preallocated
   for (auto _ : state) {
     const std::int64_t t0 = gridshield::now_ns();
     const auto& r = shield.step(obs, out);
@@ -101,20 +85,12 @@ void BM_shield_step_latency(benchmark::State& state) {
     benchmark::DoNotOptimize(&r);
     const std::int64_t t2 = gridshield::now_ns();
     const std::int64_t t3 = gridshield::now_ns();
-    ns[n % kCap] = t1 - t0;
-    overhead[n % kCap] = t3 - t2;
-    ++n;
+    step.add(t1 - t0);
+    clock.add(t3 - t2);
   }
-  const std::size_t m = std::min(n, kCap);
-  ns.resize(m);
-  overhead.resize(m);
-  std::sort(ns.begin(), ns.end());
-  std::sort(overhead.begin(), overhead.end());
-  state.counters["median_ns"] = percentile(ns, 0.5);
-  state.counters["p99_ns"] = percentile(ns, 0.99);
-  state.counters["max_ns"] = ns.empty() ? 0.0 : static_cast<double>(ns.back());
-  state.counters["clock_median_ns"] = percentile(overhead, 0.5);
-  state.counters["samples"] = static_cast<double>(m);
+  step.report(state);
+  const auto c = clock.summary();
+  if (c.n > 0) state.counters["clock_median_ns"] = c.median;
   state.counters["verifiers"] = static_cast<double>(sizeof...(Vs));
 }
 
@@ -153,7 +129,8 @@ BENCHMARK(BM_audit_log_push);
 
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
-  benchmark::AddCustomContext("cpu_model", cpu_model());
+  benchmark::AddCustomContext("cpu_model", gridshield::bench::cpu_model());
+  benchmark::AddCustomContext("load_average", gridshield::bench::load_average());
 #ifdef NDEBUG
   benchmark::AddCustomContext("build", "release (NDEBUG, -O3)");
 #else

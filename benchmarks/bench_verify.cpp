@@ -2,10 +2,10 @@
 // Per-call latency (median, p99) of the CVU check, the swing-twin check and the PID/AGC act.
 #include <benchmark/benchmark.h>
 
-#include <algorithm>
 #include <random>
 #include <vector>
 
+#include "fixtures.hpp"
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/core/clock.hpp"
 #include "gridshield/verify/cvu.hpp"
@@ -63,27 +63,6 @@ struct Scenario {
   }
 };
 
-/// Records every call's duration (ns) into a preallocated array; reports median and p99.
-class Timings {
- public:
-  explicit Timings(std::size_t cap) : ns_(cap) {}
-  void add(std::int64_t v) noexcept {
-    if (n_ < ns_.size()) ns_[n_++] = v;
-  }
-  void report(benchmark::State& st) {
-    if (n_ == 0) return;
-    std::sort(ns_.begin(), ns_.begin() + static_cast<std::ptrdiff_t>(n_));
-    st.counters["median_ns"] = static_cast<double>(ns_[n_ / 2]);
-    st.counters["p99_ns"] = static_cast<double>(ns_[std::min(n_ - 1, n_ * 99 / 100)]);
-    st.counters["max_ns"] = static_cast<double>(ns_[n_ - 1]);
-    st.counters["calls"] = static_cast<double>(n_);
-  }
-
- private:
-  std::vector<std::int64_t> ns_;
-  std::size_t n_ = 0;
-};
-
 constexpr int kCases = 256;
 constexpr std::size_t kCap = 1u << 21;
 
@@ -91,7 +70,7 @@ void BM_cvu_check(benchmark::State& st) {
   Scenario sc(kCases);
   verify::Cvu cvu(sc.cvu);
   VecX a(kU);
-  Timings t(kCap);
+  bench::LatencySamples t(kCap);
   std::size_t c = 0;
   for (auto _ : st) {
     a = sc.prop[c % kCases];
@@ -116,7 +95,7 @@ void BM_twin_check(benchmark::State& st) {
   m.f_offset = 2 * kB;
   verify::SwingTwin twin(m);
   VecX a(kU);
-  Timings t(kCap);
+  bench::LatencySamples t(kCap);
   std::size_t c = 0;
   for (auto _ : st) {
     a = sc.prop[c % kCases];
@@ -143,7 +122,7 @@ void BM_pid_agc_act(benchmark::State& st) {
   pm.p_gen_offset = kPg;
   control::PidAgc pid(pm);
   VecX out(kU);
-  Timings t(kCap);
+  bench::LatencySamples t(kCap);
   std::size_t c = 0;
   for (auto _ : st) {
     const auto t0 = now_ns();
@@ -159,4 +138,11 @@ void BM_pid_agc_act(benchmark::State& st) {
 BENCHMARK(BM_pid_agc_act)->Unit(benchmark::kMicrosecond);
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  benchmark::AddCustomContext("cpu_model", bench::cpu_model());
+  benchmark::AddCustomContext("load_average", bench::load_average());
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -1,0 +1,91 @@
+// SPDX-License-Identifier: MIT
+// Shared per-call timing harness of the benchmarks: steady-clock samples, median/p99 counters.
+//
+// Google Benchmark reports means; a real-time budget is about the tail. Each benchmark that
+// wants the tail times every call on its own (two `gridshield::now_ns()` reads around it) into
+// a `LatencySamples` buffer sized before the loop, so the timed loop never allocates, and
+// `report` turns the samples into counters. Quantiles are eval::quantile_sorted's (linear
+// interpolation between order statistics, numpy's default), the same definition the paper
+// programs use for their latency tables.
+#pragma once
+
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <fstream>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "gridshield/eval/statistics.hpp"
+
+namespace gridshield::bench {
+
+/// Unit of the reported counters (the samples are always ns).
+enum class TimeUnit { ns, us, ms };
+
+/// @brief Per-call durations (ns) in a buffer preallocated to `capacity`; calls beyond it are
+/// counted in `dropped()` but not stored.
+class LatencySamples {
+ public:
+  explicit LatencySamples(std::size_t capacity) : ns_(capacity) {}
+
+  /// Records one duration, ns. noexcept, no allocation.
+  void add(std::int64_t ns) noexcept {
+    if (n_ < ns_.size()) ns_[n_++] = ns;
+    else ++dropped_;
+  }
+  [[nodiscard]] std::size_t size() const noexcept { return n_; }
+  [[nodiscard]] std::size_t dropped() const noexcept { return dropped_; }
+
+  /// Median, p99, min, max and mean of the recorded samples, ns (n = 0 when none).
+  [[nodiscard]] eval::QuantileSummary summary() const {
+    return eval::summarize(std::span<const std::int64_t>(ns_.data(), n_));
+  }
+
+  /// @brief Sets `<prefix>median_<u>`, `<prefix>p99_<u>`, `<prefix>min_<u>`,
+  /// `<prefix>max_<u>` and `<prefix>calls` on `st` (u = ns, us or ms); nothing when empty.
+  /// @return the summary in ns, for derived counters (e.g. GFLOP/s at the median).
+  eval::QuantileSummary report(benchmark::State& st, TimeUnit unit = TimeUnit::ns,
+                               const std::string& prefix = "") const {
+    const auto s = summary();
+    if (s.n == 0) return s;
+    const char* u = unit == TimeUnit::ns ? "ns" : unit == TimeUnit::us ? "us" : "ms";
+    const double k = unit == TimeUnit::ns ? 1.0 : unit == TimeUnit::us ? 1e-3 : 1e-6;
+    st.counters[prefix + "median_" + u] = s.median * k;
+    st.counters[prefix + "p99_" + u] = s.p99 * k;
+    st.counters[prefix + "min_" + u] = s.min * k;
+    st.counters[prefix + "max_" + u] = s.max * k;
+    st.counters[prefix + "calls"] = static_cast<double>(s.n);
+    return s;
+  }
+
+ private:
+  std::vector<std::int64_t> ns_;
+  std::size_t n_ = 0;
+  std::size_t dropped_ = 0;
+};
+
+/// The CPU's model name from /proc/cpuinfo ("unknown" elsewhere), for benchmark context.
+inline std::string cpu_model() {
+  std::ifstream in("/proc/cpuinfo");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+  return "unknown";
+}
+
+/// The 1/5/15-minute load averages from /proc/loadavg ("unknown" elsewhere): timings taken
+/// on a loaded machine are inflated, so the benchmarks record it beside their numbers.
+inline std::string load_average() {
+  std::ifstream in("/proc/loadavg");
+  double a = 0, b = 0, c = 0;
+  if (!(in >> a >> b >> c)) return "unknown";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.2f %.2f %.2f", a, b, c);
+  return buf;
+}
+
+}  // namespace gridshield::bench
