@@ -50,7 +50,7 @@ usage: train_dt --data FILE --out DIR [options]
                       --action-mode absolute)
   --action-mode M     delta (default: normalised setpoint changes) or absolute (normalised
                       setpoints, the safety-stack variant of SPEC 7.2)
-  --rtg-quantile Q    quantile of |episode return| used as rtg_scale (default 0.99)
+  --rtg-quantile Q    quantile of |episode return| used as rtg_scale (default 0.5, the median)
   --keep-terminal     also train on episodes that ended terminal (solver failure); by default
                       they are left out of the training split and the normalisation
   --max-minutes X     wall-clock budget; the epoch running when it ends is validated and the
@@ -72,7 +72,7 @@ struct Args {
        context = 32, max_timestep = 4096, warmup = 0;
   std::uint64_t seed = 0;
   double fraction = 1.0, lr = 3e-4, wd = 0.01, dropout = 0.1, lambda = -1, clip = 0.25;
-  double rtg_quantile = 0.99, max_minutes = 0;
+  double rtg_quantile = 0.5, max_minutes = 0;
   bool action_tanh = true, keep_terminal = false;
 };
 

@@ -217,15 +217,13 @@ inline std::vector<EpisodeParams> plan_episodes(const GeneratorConfig& g, const 
 }
 
 /// @brief The reward model of the generator: the network's ratings and costs, cost normalised
-/// by the base-case dispatch (load scale 1) of the variant, and the base case's own voltage and
-/// line violations tolerated (data::tolerate_base_case; the CVU's rule).
+/// by the base-case dispatch (load scale 1) of the variant. Each episode then tolerates the
+/// voltage and line violations of its own initial operating point (run_generator_episode;
+/// data::tolerate_base_case, the CVU's rule): a load level the dispatch cannot change must
+/// not dominate the reward.
 inline RewardModel reward_model_for(const GeneratorConfig& g) {
   const power::Npcc140Plant base(plant_config(g, 1.0));
-  RewardModel m = make_reward_model(base.network(), base.setpoints(), g.reward);
-  VecX obs;
-  base.observe(obs);
-  tolerate_base_case(m, obs);
-  return m;
+  return make_reward_model(base.network(), base.setpoints(), g.reward);
 }
 
 /// @brief Simulates episode `p` into rows [p.begin, p.begin + p.steps) of `d` (sized by the
@@ -248,11 +246,13 @@ inline int run_generator_episode(const GeneratorConfig& g, const RewardModel& rm
   const Index S = Plant::kObservationDim, A = Plant::kUnits;
   VecX obs(S), a(A);
   plant.observe(obs);
+  RewardModel erm = rm;  // this episode's initial violations tolerated
+  tolerate_base_case(erm, obs);
   int t = 0;
   for (; t < p.steps; ++t) {
     if (beh.act(obs, a) != ActStatus::ok) a = plant.setpoints();
     plant.clamp_action(a);
-    const RewardTerms rt = reward_terms(rm, obs, a);
+    const RewardTerms rt = reward_terms(erm, obs, a);
     const Index row = p.begin + t;
     for (Index j = 0; j < S; ++j) d.observations[row * S + j] = static_cast<float>(obs[j]);
     for (Index j = 0; j < A; ++j) d.actions[row * A + j] = static_cast<float>(a[j]);

@@ -118,12 +118,19 @@ TEST_CASE("generate: layout, flags, split and rewards consistent with reward()")
   CHECK(n[0] == 2);
   CHECK(n[1] == 1);
   CHECK(n[2] == 0);
-  // the stored reward is reward(s_t, a_t) of the stored (double) values, to float precision
+  // the stored reward is reward(s_t, a_t) of the stored (double) values, to float precision,
+  // with the violations of the episode's first observation tolerated
   const auto rm = data::reward_model_for(small_cfg());
   for (Index t : {0, 37, 149}) {
     const VecX o = Eigen::Map<const Eigen::VectorXf>(&d.observations[t * 708], 708).cast<double>();
     const VecX a = Eigen::Map<const Eigen::VectorXf>(&d.actions[t * 48], 48).cast<double>();
-    CHECK(d.rewards[t] == doctest::Approx(data::reward(rm, o, a)).epsilon(1e-4));
+    const VecX o0 =
+        Eigen::Map<const Eigen::VectorXf>(&d.observations[(t / 50) * 50 * 708], 708).cast<double>();
+    data::RewardModel erm = rm;
+    data::tolerate_base_case(erm, o0);
+    CHECK(d.rewards[t] == doctest::Approx(data::reward(erm, o, a)).epsilon(1e-4));
+    // without the tolerance the base case's own voltage violations would dominate
+    CHECK(data::reward(rm, o, a) < d.rewards[t]);
     CHECK(d.f_coi_hz[t] == doctest::Approx(o[280]));
   }
   // the data move: load steps and noise give a non-zero frequency excursion and differing actions

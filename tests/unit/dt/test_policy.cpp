@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <memory>
 
@@ -215,4 +216,46 @@ TEST_CASE("dt::DtPolicy on two threads gives bit-identical actions") {
     CHECK(a1 == a2);
     (void)plant.step(a1);
   }
+}
+
+TEST_CASE("dt::DtPolicy absolute action mode: setpoints from the head, absolute action tokens") {
+  // The same network read as delta and as absolute: on the first step the windows are equal
+  // (zero action token), so the proposals differ by exactly action_mean - initial dispatch.
+  const auto wd = toy_weights();
+  dt::Config ca = wd->config();
+  ca.action_mode = dt::ActionMode::absolute;
+  dt::Weights wa(ca);
+  std::copy(wd->params().begin(), wd->params().end(), wa.params_mut().begin());
+  wa.repack();
+  wa.set_normalisation(wd->state_mean(), wd->state_std(), wd->action_scale());
+  const Eigen::Vector3f mean(10.0f, -20.0f, 30.0f);
+  wa.set_action_mean(mean);
+  const auto wap = std::make_shared<const dt::Weights>(std::move(wa));
+  dt::DtPolicy::Options o;
+  o.initial_action = Eigen::Vector3d(1.0, 2.0, 3.0);
+  dt::DtPolicy pd(wd, o), pa(wap, o);
+  ToyPlant plant;
+  Eigen::VectorXd obs(kS), od(kA), oa(kA);
+  plant.observe(obs);
+  REQUIRE(pd.act(obs, od) == ActStatus::ok);
+  REQUIRE(pa.act(obs, oa) == ActStatus::ok);
+  const Eigen::VectorXd want = mean.cast<double>() - o.initial_action;
+  for (Index j = 0; j < kA; ++j) CHECK(oa[j] - od[j] == doctest::Approx(want[j]).epsilon(1e-5));
+  // The applied action becomes the token (a - action_mean) / action_scale.
+  const Eigen::Vector3d applied(4.0, 5.0, 6.0);
+  pa.on_applied(applied);
+  const auto win = pa.window();
+  for (Index j = 0; j < kA; ++j)
+    CHECK(win.actions[j] == doctest::Approx((applied[j] - mean[j]) / wap->action_scale()[j]));
+  // Saved and loaded: the mode and the offset survive the file.
+  const auto path = (std::filesystem::temp_directory_path() / "gridshield_dt_absolute.safetensors").string();
+  wap->save(path);
+  const auto back = dt::Weights::load(path);
+  CHECK(back.config().action_mode == dt::ActionMode::absolute);
+  CHECK(back.action_mean() == mean);
+  // An unknown mode is refused with the field named.
+  CHECK_THROWS_WITH_AS(dt::Config::from_json(R"({"state_dim":5,"act_dim":3,"n_layer":1,"n_head":1,
+    "d_model":4,"context":2,"max_timestep":8,"activation":"gelu_tanh","action_tanh":true,
+    "layernorm_eps":1e-5,"action_mode":"sideways"})", "f.safetensors"),
+                       doctest::Contains("action_mode"), gridshield::ConfigError);
 }

@@ -124,17 +124,10 @@ TEST_CASE("dt::train::fit_normalisation and WindowData follow the documented for
   const double m0 = 7.0 / 12.0;
   CHECK(z.state_mean[0] == doctest::Approx(m0));
   CHECK(z.state_std[0] == doctest::Approx(std::sqrt(m0 - m0 * m0)));
-  // deltas 2t−1 for t = 1..4 and t = 1..6
-  std::vector<double> del;
-  for (int t = 1; t < 5; ++t) del.push_back(2 * t - 1);
-  for (int t = 1; t < 7; ++t) del.push_back(2 * t - 1);
-  double dm = 0, dq = 0;
-  for (double x : del) dm += x;
-  dm /= static_cast<double>(del.size());
-  for (double x : del) dq += (x - dm) * (x - dm);
-  const double dstd = std::sqrt(dq / static_cast<double>(del.size()));
+  // deltas 2t−1 for t = 1..4 and t = 1..6: the largest is 11, the scale 1.1 × 11
+  const double dstd = 1.1 * 11.0;
   CHECK(z.action_scale[0] == doctest::Approx(dstd));
-  CHECK(z.rtg_scale == doctest::Approx(7.0));       // largest |episode return|
+  CHECK(z.rtg_scale == doctest::Approx(5.0));       // median |episode return| (nearest rank)
   CHECK(z.best_return == doctest::Approx(-5.0));
   CHECK(z.target_return == doctest::Approx(-4.5));  // above the best return
 
@@ -150,8 +143,8 @@ TEST_CASE("dt::train::fit_normalisation and WindowData follow the documented for
   const gridshield::Index pick[2] = {starts[2], starts[6]};  // episode 1 at t=0; episode 2 at t=0
   w.fill(b, pick, 2);
   CHECK(b.count == 2);
-  CHECK(b.rtg[0] == doctest::Approx(-7.0 / 7.0));  // 7 rewards of −1 remain
-  CHECK(b.rtg[1] == doctest::Approx(-6.0 / 7.0));
+  CHECK(b.rtg[0] == doctest::Approx(-7.0 / 5.0));  // 7 rewards of −1 remain, scale 5
+  CHECK(b.rtg[1] == doctest::Approx(-6.0 / 5.0));
   CHECK(b.timesteps[3] == 2);                       // t = 3 clamped to max_timestep − 1
   CHECK(b.targets[0] == 0.0);                       // first step of an episode: no delta
   CHECK(b.targets[1] == doctest::Approx(1.0 / dstd));
@@ -191,7 +184,8 @@ TEST_CASE("dt::train: absolute action mode, the return quantile and terminal epi
     CHECK(b.actions[k] == b.targets[k]);
     CHECK(std::abs(b.targets[k]) < 1.0);  // inside the tanh head
   }
-  // returns −7 and −4: the 0.5 quantile (nearest rank) is 4, the default 0.99 takes 7
+  // returns −7 and −4: the 0.5 quantile (nearest rank, the default) is 4, 0.99 takes 7
+  CHECK(z.rtg_scale == doctest::Approx(4.0));
   o.rtg_quantile = 0.5;
   CHECK(dtt::fit_normalisation(d, eps, train, o).rtg_scale == doctest::Approx(4.0));
   o.rtg_quantile = 0.99;

@@ -167,17 +167,21 @@ inline EpisodeSplit split_80_10_10(Index n_episodes, std::uint64_t seed) {
 ///
 ///   state:   s_n = (s − state_mean) / state_std           (per feature; std < 1e-6 → 1)
 ///   action (ActionMode::delta):
-///            Δa_n = (a_t − a_{t−1}) / action_scale        (per generator: the standard
-///            deviation of the raw deltas; < 1e-6 → 1). The first step of an episode has no
-///            previous action: its delta is 0. action_mean = 0.
+///            Δa_n = (a_t − a_{t−1}) / action_scale        (per generator: 1.1 × the largest
+///            |raw delta|; < 1e-6 → 1). The first step of an episode has no previous action:
+///            its delta is 0. action_mean = 0. Why the largest and not the standard deviation:
+///            the head ends in tanh, so |Δa| can never exceed action_scale; scaled by one
+///            standard deviation of the mostly-noise deltas (≈ 11 MW on the NPCC data) the
+///            policy could not follow a 300 MW load step as fast as the PID it learns from.
 ///   action (ActionMode::absolute):
 ///            a_n = (a_t − action_mean) / action_scale     (action_mean = the mean setpoint,
 ///            action_scale = 1.1 × the largest |a_t − action_mean| per generator, so every
 ///            training target lies inside the tanh head's (−1, 1); < 1e-6 → 1).
 ///   return:  R̂_t = (Σ_{t' ≥ t in the episode} r_t') / rtg_scale, rtg_scale = the
 ///            `rtg_quantile` quantile of |episode return| over the training episodes (default
-///            0.99: a few diverging episodes with returns 100× the median must not squeeze
-///            every other prompt into a sliver near 0; R̂ of those few lies below −1).
+///            0.5, the median: the NPCC data's worst episodes have returns 100-300x the median
+///            (load steps that overload lines), and scaling by them would squeeze every other
+///            prompt into a sliver near 0; typical R̂ lie in [−1, 0], those few far below −1).
 ///   target_return = best training-episode return + 10 % of its magnitude (the "stitching"
 ///            prompt above the best return, SPEC §5), reward units.
 struct Normalisation {
@@ -191,7 +195,7 @@ struct Normalisation {
 /// How fit_normalisation() treats actions and returns.
 struct NormalisationOptions {
   ActionMode mode = ActionMode::delta;
-  double rtg_quantile = 0.99;  ///< in (0, 1]; 1 = the largest |episode return|
+  double rtg_quantile = 0.5;  ///< in (0, 1]; 1 = the largest |episode return|
 };
 
 /// @brief Episodes of `which` whose last step is not flagged terminal (SPEC §6: a terminal
@@ -212,7 +216,6 @@ inline Normalisation fit_normalisation(const OfflineDataset& d, const std::vecto
   const Index S = d.state_dim, A = d.act_dim;
   const bool absolute = opt.mode == ActionMode::absolute;
   Eigen::VectorXd sum = Eigen::VectorXd::Zero(S), sq = Eigen::VectorXd::Zero(S);
-  Eigen::VectorXd dsum = Eigen::VectorXd::Zero(A), dsq = Eigen::VectorXd::Zero(A);
   Eigen::VectorXd asum = Eigen::VectorXd::Zero(A);
   double n = 0, nd = 0, best = -std::numeric_limits<double>::infinity();
   std::vector<double> abs_ret;
@@ -225,13 +228,7 @@ inline Normalisation fit_normalisation(const OfflineDataset& d, const std::vecto
       sq += s.cast<double>().cwiseAbs2();
       asum += Eigen::Map<const Eigen::VectorXf>(&d.actions[t * A], A).cast<double>();
       n += 1;
-      if (t > ep.begin) {
-        Eigen::Map<const Eigen::VectorXf> a1(&d.actions[t * A], A), a0(&d.actions[(t - 1) * A], A);
-        const Eigen::VectorXd da = (a1 - a0).cast<double>();
-        dsum += da;
-        dsq += da.cwiseAbs2();
-        nd += 1;
-      }
+      if (t > ep.begin) nd += 1;
       ret += d.rewards[t];
     }
     abs_ret.push_back(std::abs(ret));
@@ -257,9 +254,16 @@ inline Normalisation fit_normalisation(const OfflineDataset& d, const std::vecto
     z.action_mean = am.cast<float>();
     z.action_scale = (1.1 * amax).unaryExpr(floor1).cast<float>();
   } else if (nd >= 1) {
-    const Eigen::VectorXd dm = dsum / nd;
-    const Eigen::VectorXd dv = (dsq / nd - dm.cwiseAbs2()).cwiseMax(0.0);
-    z.action_scale = dv.cwiseSqrt().unaryExpr(floor1).cast<float>();
+    Eigen::VectorXd dmax = Eigen::VectorXd::Zero(A);
+    for (Index e : train) {
+      const auto& ep = eps[static_cast<std::size_t>(e)];
+      for (Index t = ep.begin + 1; t < ep.end; ++t)
+        dmax = dmax.cwiseMax((Eigen::Map<const Eigen::VectorXf>(&d.actions[t * A], A) -
+                              Eigen::Map<const Eigen::VectorXf>(&d.actions[(t - 1) * A], A))
+                                 .cast<double>()
+                                 .cwiseAbs());
+    }
+    z.action_scale = (1.1 * dmax).unaryExpr(floor1).cast<float>();
     z.action_mean = Eigen::VectorXf::Zero(A);
   } else {
     z.action_scale = Eigen::VectorXf::Ones(A);

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# Reproduces the shipped Decision Transformers of models/dt/ from nothing: the 10 % dataset
+# (1.2 h of the SPEC §6 behaviour data, seed 42) and both variants, paper size (6 layers,
+# 8 heads, d = 256, K = 32). The exact commands and budgets of the committed checkpoints are in
+# each model_card.json ("training.command"); this script runs the same ones.
+#
+#   models/dt/train.sh [OUT_DIR]      (default: out/dt; copy OUT_DIR/<variant>/ over
+#                                      models/dt/<variant>/ to ship)
+# Needs the examples built with HDF5: cmake --build build --target gen_dataset train_dt
+# Time on the 2-core development machine: dataset ~20 s; each variant runs to its
+# --max-minutes budget (the committed ones were trained while other builds shared the cores).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+out="${1:-out/dt}"
+bin="${GRIDSHIELD_BUILD_DIR:-build}/bin"
+mkdir -p "$out"
+data="$out/npcc_10pct.h5"
+[[ -f $data ]] || "$bin/gen_dataset" --hours 1.2 --seed 42 --out "$data" --csv "$out/npcc_10pct_episodes.csv"
+"$bin/train_dt" --data "$data" --out "$out/delta" --threads 2 --batch 64 --max-steps 100 \
+  --val-max 1024 --warmup 50 --max-minutes 65 --seed 1
+"$bin/train_dt" --data "$data" --out "$out/absolute" --action-mode absolute --threads 1 \
+  --batch 64 --max-steps 50 --val-max 512 --warmup 50 --max-minutes 80 --seed 2
+echo "trained into $out/{delta,absolute}; copy model.safetensors, model_card.json, loss_curve.* to models/dt/<variant>/"
