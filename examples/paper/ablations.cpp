@@ -1,0 +1,400 @@
+// SPDX-License-Identifier: MIT
+// paper/ablations: the SPEC §7.5 ablations (inertia level, load level, context K, control step
+// Δt, data fraction) for PID, the DT alone and the shielded DT on the NPCC plant.
+//
+// Every study runs episodes of the SPEC §7 protocol (eval/protocol.hpp, seed 31415) on both data
+// variants (as given, physical inertia). The context study evaluates the shipped K = 32 model
+// with a shorter (or longer) window through DtPolicy::Options::context: no retraining. The Δt
+// study evaluates one checkpoint at control periods 0.05..1.0 s (the paper's protocol: one
+// checkpoint, swept step); the data-fraction study needs one retrained checkpoint per fraction:
+// --full prints the exact gen_dataset / train_dt commands and evaluates any checkpoint already
+// trained at the printed path; otherwise the rows say "not run".
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "paper_eval.hpp"
+
+using namespace gridshield;
+
+namespace {
+
+struct Args {
+  std::string out = "results/ablations";
+  std::string model;
+  int episodes = 22;
+  bool full = false;
+  bool quick = false;
+  double low_inertia = 0.30;
+  std::string studies = "inertia,load,context,dt,fraction";
+  std::string variants = "as-given,physical-inertia";
+};
+
+void usage() {
+  std::puts(
+      "usage: ablations [--out DIR] [--model FILE] [--quick | --full] [--episodes N]\n"
+      "                 [--studies LIST] [--variants LIST] [--low-inertia L]\n"
+      "  SPEC 7.5 ablations on the NPCC plant, PID / DT alone / shielded DT, SPEC 7 protocol (seed 31415):\n"
+      "    inertia  low-inertia level 0, 15, 30, 50 % (H_sys reported per level)\n"
+      "    load     load scale 0.8, 0.9, 1.0, 1.1, 1.2 of base (30 % low inertia)\n"
+      "    context  the trained K = 32 model evaluated with K = 8, 16, 32 (and 64 with --full);\n"
+      "             DtPolicy::Options::context, no retraining\n"
+      "    dt       control step 0.05, 0.1, 0.2, 0.5, 1.0 s with one checkpoint (--full only)\n"
+      "    fraction data fraction 10, 25, 50, 75, 100 %: needs retraining; --full prints the\n"
+      "             train_dt commands (DIR/retrain_commands.sh) and evaluates checkpoints found there\n"
+      "  --model FILE     DT checkpoint (default: the shipped models/dt/delta/model.safetensors)\n"
+      "  --quick          1 episode (random-00); dt and fraction rows 'not run'\n"
+      "  --full           22 episodes, K = 64 too, the dt sweep, retraining commands\n"
+      "  --episodes N     1: random-00; 2: + tie-trip; N >= 3: N-2 random + both stress episodes\n"
+      "  --studies LIST   comma-separated subset of inertia,load,context,dt,fraction\n"
+      "  --variants LIST  comma-separated subset of as-given,physical-inertia\n"
+      "  Writes DIR/ablations.md, DIR/ablations.csv (study,variant,level,controller,metric,mean,std,n,note),\n"
+      "  DIR/ablations_inertia.png, DIR/ablations_load.png (gnuplot) and DIR/retrain_commands.sh.");
+}
+
+bool has(const std::string& list, const std::string& item) { return paper::has_item(list, item); }
+
+std::string fmt(const char* f, double v) {
+  if (std::isnan(v)) return "n/a";
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+std::string pm(const eval::MeanStd& s, const char* f) {
+  if (s.n == 0) return "n/a";
+  return fmt(f, s.mean) + " ± " + fmt(f, s.std);
+}
+
+/// Collects CSV rows and Markdown tables.
+struct Out {
+  std::ofstream csv;
+  std::string md;
+  void row(const std::string& study, const std::string& variant, const std::string& level,
+           const std::string& ctl, const std::string& metric, double mean, double std, Index n,
+           const std::string& note = "") {
+    char b[64], c[64];
+    std::snprintf(b, sizeof b, "%.9g", mean);
+    std::snprintf(c, sizeof c, "%.9g", std);
+    csv << study << "," << variant << "," << level << "," << ctl << ",\"" << metric << "\","
+        << (std::isnan(mean) ? "" : b) << "," << (std::isnan(std) ? "" : c) << "," << n << ",\""
+        << note << "\"\n";
+  }
+};
+
+/// One level of one study: metrics of each controller, written as CSV rows and a Markdown row.
+struct LevelResult {
+  std::string level;
+  std::map<paper::Controller, std::vector<paper::Metrics>> by;
+  std::string note;
+};
+
+void emit(Out& o, const std::string& study, const std::string& variant,
+          const std::vector<LevelResult>& levels, const std::vector<paper::Controller>& ctls,
+          const std::string& level_head) {
+  std::string head = "| " + level_head;
+  std::string sep = "|---";
+  for (auto c : ctls) {
+    const std::string n = paper::controller_name(c);
+    head += " | " + n + " nadir (Hz) | " + n + " ACE integral (MW·s)";
+    sep += "|---|---";
+    if (c == paper::Controller::dt_shield) {
+      head += " | " + n + " intervention (%)";
+      sep += "|---";
+    }
+  }
+  o.md += head + " |\n" + sep + "|\n";
+  for (const auto& L : levels) {
+    std::string line = "| " + L.level;
+    for (auto c : ctls) {
+      const auto it = L.by.find(c);
+      const std::string cn = paper::controller_name(c);
+      if (it == L.by.end() || it->second.empty()) {
+        line += " | " + (L.note.empty() ? std::string("not run") : L.note) + " | –";
+        if (c == paper::Controller::dt_shield) line += " | –";
+        o.row(study, variant, L.level, cn, "ACE integral (MW·s)", NAN, NAN, 0,
+              L.note.empty() ? "not run" : L.note);
+        continue;
+      }
+      const auto& v = it->second;
+      const auto nad = paper::over(v, [](const auto& m) { return m.nadir_hz; });
+      const auto ace = paper::over(v, [](const auto& m) { return m.ace_mw_s; });
+      const auto iv = paper::over(v, [](const auto& m) { return 100.0 * m.intervention; });
+      const auto cvu = paper::over(v, [](const auto& m) { return 100.0 * m.cvu; });
+      const auto twin = paper::over(v, [](const auto& m) { return 100.0 * m.twin; });
+      const auto en = paper::over(v, [](const auto& m) { return m.energy_hz2_s; });
+      const auto rocof = paper::over(v, [](const auto& m) { return m.rocof_hz_s; });
+      int fails = 0;
+      for (const auto& m : v) fails += m.plant_failures;
+      line += " | " + pm(nad, "%.4f") + " | " + pm(ace, "%.0f");
+      if (c == paper::Controller::dt_shield) line += " | " + pm(iv, "%.2f");
+      o.row(study, variant, L.level, cn, "Freq. nadir (Hz)", nad.mean, nad.std, nad.n, L.note);
+      o.row(study, variant, L.level, cn, "ACE integral (MW·s)", ace.mean, ace.std, ace.n, L.note);
+      o.row(study, variant, L.level, cn, "Spectral energy 0.1-2 Hz (Hz²·s)", en.mean, en.std, en.n, L.note);
+      o.row(study, variant, L.level, cn, "Max ROCOF, absolute (Hz/s)", rocof.mean, rocof.std, rocof.n, L.note);
+      o.row(study, variant, L.level, cn, "Plant solver failures (steps)", fails, 0, static_cast<Index>(v.size()), L.note);
+      if (c == paper::Controller::dt_shield) {
+        o.row(study, variant, L.level, cn, "Intervention rate (%)", iv.mean, iv.std, iv.n, L.note);
+        o.row(study, variant, L.level, cn, "CVU reject rate (%)", cvu.mean, cvu.std, cvu.n, L.note);
+        o.row(study, variant, L.level, cn, "Twin reject rate (%)", twin.mean, twin.std, twin.n, L.note);
+      }
+    }
+    o.md += line + " |\n";
+  }
+  o.md += "\n";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args a;
+  bool episodes_given = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string s = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "ablations: %s needs a value\n", s.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (s == "--help" || s == "-h") { usage(); return 0; }
+    else if (s == "--out") a.out = next();
+    else if (s == "--model") a.model = next();
+    else if (s == "--quick") a.quick = true;
+    else if (s == "--full") a.full = true;
+    else if (s == "--episodes") { a.episodes = std::stoi(next()); episodes_given = true; }
+    else if (s == "--studies") a.studies = next();
+    else if (s == "--variants") a.variants = next();
+    else if (s == "--low-inertia") a.low_inertia = std::stod(next());
+    else { std::fprintf(stderr, "ablations: unknown argument '%s' (see --help)\n", s.c_str()); return 2; }
+  }
+  if (a.quick && a.full) { std::fprintf(stderr, "ablations: --quick and --full exclude each other\n"); return 2; }
+  if (a.quick && !episodes_given) a.episodes = 1;
+  if (a.episodes < 1 || a.episodes > 22) { std::fprintf(stderr, "ablations: --episodes must be in [1, 22]\n"); return 2; }
+  if (a.model.empty()) a.model = npcc::default_dt_model_path("delta");
+
+  try {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+    const auto weights = npcc::load_dt_weights(a.model);
+    const Index trained_k = weights->config().context;
+    std::filesystem::create_directories(a.out);
+    Out o;
+    o.csv.open(a.out + "/ablations.csv");
+    o.csv << "study,variant,level,controller,metric,mean,std,n,note\n";
+    o.md = "# Ablations (SPEC §7.5)\n\n";
+    {
+      char b[512];
+      std::snprintf(b, sizeof b,
+                    "Model `%s` (trained context K = %ld). %d episode(s) of the SPEC §7 protocol per cell "
+                    "(seed 31415; 1 = random-00, 2 = random-00 + tie-trip, N >= 3 = N-2 random + both stress "
+                    "episodes), 400 steps of 0.1 s unless the study changes the step. Mean ± std over episodes. "
+                    "Intervention = share of steps where the PID fallback acted.\n\n",
+                    a.model.c_str(), static_cast<long>(trained_k), a.episodes);
+      o.md += b;
+    }
+    using C = paper::Controller;
+    const std::vector<C> all3 = {C::pid, C::dt, C::dt_shield};
+    const npcc::DtSettings dts{};
+    int cells = 0;
+    auto progress = [&](const std::string& what) {
+      ++cells;
+      std::fprintf(stderr, "\r  [%4.0f s] %-60s", elapsed(), what.c_str());
+    };
+    auto run_level = [&](const power::Npcc140PlantConfig& cfg, const std::vector<eval::EpisodeSpec>& eps,
+                         const std::vector<C>& ctls, const npcc::DtSettings& s, LevelResult& L,
+                         const std::string& tag, double dt_s = 0.1) {
+      for (const auto& ep : eps)
+        for (C c : ctls) {
+          progress(tag + " " + ep.name + " " + paper::controller_name(c));
+          L.by[c].push_back(paper::run_controller(cfg, ep, c, weights, s, dt_s));
+        }
+    };
+
+    for (const bool physical : {false, true}) {
+      const std::string variant = physical ? "physical-inertia" : "as-given";
+      if (!has(a.variants, variant)) continue;
+      power::Npcc140PlantConfig base;
+      base.physical_equivalents = physical;
+      base.low_inertia_level = a.low_inertia;
+      o.md += "## " + variant + " data\n\n";
+
+      if (has(a.studies, "inertia")) {
+        o.md += "### Inertia level (share of the 48 machines, largest rating first, with H <- max(0.1 H, 0.05 s))\n\n";
+        std::vector<LevelResult> levels;
+        std::string hs = "| level | H_sys all machines (s) | H_sys GENROU (s) |\n|---|---|---|\n";
+        for (const double lvl : {0.0, 0.15, 0.30, 0.50}) {
+          power::Npcc140PlantConfig cfg = base;
+          cfg.low_inertia_level = lvl;
+          LevelResult L;
+          char name[16];
+          std::snprintf(name, sizeof name, "%.0f%%", 100 * lvl);
+          L.level = name;
+          power::Npcc140Plant probe(cfg);
+          const auto& in = probe.inertia_after();
+          o.row("inertia", variant, L.level, "-", "H_sys all (s)", in.h_sys_all_s, 0, 1);
+          o.row("inertia", variant, L.level, "-", "H_sys GENROU (s)", in.h_sys_genrou_s, 0, 1);
+          hs += "| " + L.level + " | " + fmt("%.2f", in.h_sys_all_s) + " | " + fmt("%.2f", in.h_sys_genrou_s) + " |\n";
+          run_level(cfg, paper::protocol_subset(probe.network(), a.episodes), all3, dts, L,
+                    variant + " inertia " + L.level);
+          levels.push_back(std::move(L));
+        }
+        o.md += hs + "\n";
+        emit(o, "inertia", variant, levels, all3, "inertia reduction");
+      }
+
+      if (has(a.studies, "load")) {
+        o.md += "### Load level (every load and dispatch scaled before the power flow)\n\n";
+        std::vector<LevelResult> levels;
+        for (const double ls : {0.8, 0.9, 1.0, 1.1, 1.2}) {
+          power::Npcc140PlantConfig cfg = base;
+          cfg.load_scale = ls;
+          LevelResult L;
+          L.level = fmt("%.1fx", ls);
+          try {
+            power::Npcc140Plant probe(cfg);
+            run_level(cfg, paper::protocol_subset(probe.network(), a.episodes), all3, dts, L,
+                      variant + " load " + L.level);
+          } catch (const std::exception& e) {
+            L.by.clear();
+            L.note = std::string("plant set-up failed: ") + e.what();
+          }
+          levels.push_back(std::move(L));
+        }
+        emit(o, "load", variant, levels, all3, "load scale");
+      }
+
+      if (has(a.studies, "context")) {
+        o.md += "### Context K (the K = " + std::to_string(trained_k) +
+                " model evaluated with a shorter/longer window; no retraining)\n\n";
+        std::vector<LevelResult> levels;
+        std::vector<Index> ks = {8, 16, 32};
+        if (a.full) ks.push_back(64);
+        power::Npcc140Plant probe(base);
+        const auto eps = paper::protocol_subset(probe.network(), a.episodes);
+        for (const Index k : ks) {
+          LevelResult L;
+          L.level = std::to_string(k);
+          npcc::DtSettings s = dts;
+          s.context = k;
+          run_level(base, eps, {C::dt, C::dt_shield}, s, L, variant + " K " + L.level);
+          levels.push_back(std::move(L));
+        }
+        if (!a.full) {
+          LevelResult L;
+          L.level = "64";
+          L.note = "not run (--full)";
+          levels.push_back(std::move(L));
+        }
+        emit(o, "context", variant, levels, {C::dt, C::dt_shield}, "K");
+      }
+
+      if (has(a.studies, "dt")) {
+        o.md += "### Control step Δt (one checkpoint, trained at 0.1 s, evaluated at each step; "
+                "40 s episodes; ramp budget 300 MW per step)\n\n";
+        std::vector<LevelResult> levels;
+        for (const double step : {0.05, 0.1, 0.2, 0.5, 1.0}) {
+          LevelResult L;
+          L.level = fmt("%.2f s", step);
+          if (!a.full) {
+            L.note = "not run (--full)";
+          } else {
+            power::Npcc140PlantConfig cfg = base;
+            cfg.control_period_s = step;
+            power::Npcc140Plant probe(cfg);
+            auto eps = paper::protocol_subset(probe.network(), a.episodes);
+            for (auto& ep : eps) ep.steps = static_cast<int>(std::lround(40.0 / step));
+            run_level(cfg, eps, {C::pid, C::dt_shield}, dts, L, variant + " dt " + L.level, step);
+          }
+          levels.push_back(std::move(L));
+        }
+        emit(o, "dt", variant, levels, {C::pid, C::dt_shield}, "Δt");
+      }
+
+      if (has(a.studies, "fraction")) {
+        o.md += "### Data fraction (one DT retrained per fraction)\n\n";
+        std::vector<LevelResult> levels;
+        for (const int pct : {10, 25, 50, 75, 100}) {
+          LevelResult L;
+          L.level = std::to_string(pct) + "%";
+          const std::string ckpt = a.out + "/retrain/fraction_" + std::to_string(pct) + "/model.safetensors";
+          if (!std::filesystem::exists(ckpt)) {
+            L.note = "not run (needs retraining: " + a.out + "/retrain_commands.sh)";
+          } else {
+            const auto w = npcc::load_dt_weights(ckpt);
+            power::Npcc140Plant probe(base);
+            for (const auto& ep : paper::protocol_subset(probe.network(), a.episodes)) {
+              progress(variant + " fraction " + L.level + " " + ep.name);
+              L.by[C::dt_shield].push_back(paper::run_controller(base, ep, C::dt_shield, w, dts));
+            }
+            L.note = "checkpoint " + ckpt;
+          }
+          levels.push_back(std::move(L));
+        }
+        emit(o, "fraction", variant, levels, {C::dt_shield}, "data fraction");
+      }
+    }
+    std::fprintf(stderr, "\n");
+
+    // The retraining the fraction study needs (and the paper's separately trained Δt checkpoint).
+    const std::string data = "${GRIDSHIELD_DATASET:-results/ablations/retrain/npcc_12h.h5}";
+    std::string sh =
+        "#!/usr/bin/env bash\n# Retraining for the SPEC 7.5 data-fraction ablation (written by paper/ablations).\n"
+        "# Hours of CPU per checkpoint on this machine; run from the repository root.\nset -euo pipefail\n"
+        "B=${GRIDSHIELD_BUILD_DIR:-build}\nD=" + data + "\n"
+        "[ -f \"$D\" ] || $B/bin/gen_dataset --out \"$D\" --seed 42 --low-inertia 0.30\n";
+    for (const int pct : {10, 25, 50, 75, 100}) {
+      char b[64];
+      std::snprintf(b, sizeof b, "%.2f", pct / 100.0);
+      sh += "$B/bin/train_dt --data \"$D\" --out " + a.out + "/retrain/fraction_" + std::to_string(pct) +
+            " --fraction " + b + " --patience 5 --seed 0\n";
+    }
+    sh += "# The paper's Δt sweep used one independently retrained checkpoint (batch 256, 20 epochs):\n"
+          "$B/bin/train_dt --data \"$D\" --out " + a.out + "/retrain/dt_sweep --batch 256 --epochs 20 --patience 5 --seed 1\n";
+    std::ofstream(a.out + "/retrain_commands.sh") << sh;
+    std::filesystem::permissions(a.out + "/retrain_commands.sh", std::filesystem::perms::owner_exec,
+                                 std::filesystem::perm_options::add);
+    if (a.full) std::printf("Retraining commands (not run by this program):\n%s\n", sh.c_str());
+    o.md += "Retraining commands for the data-fraction study: `" + a.out + "/retrain_commands.sh`" +
+            (a.full ? " (printed above by --full)" : "") + ".\n";
+    char tb[96];
+    std::snprintf(tb, sizeof tb, "\nWall time %.0f s.\n", elapsed());
+    o.md += tb;
+
+    // Figures: ACE integral vs level (inertia, load), one line per controller and variant.
+    for (const char* study : {"inertia", "load"}) {
+      if (!has(a.studies, study)) continue;
+      const std::string png = a.out + "/ablations_" + study + ".png";
+      std::string gp = "set terminal pngcairo size 1000,600\nset output '" + png + "'\n"
+                       "set datafile separator ','\nset title 'Ablation: " + std::string(study) +
+                       " level (mean ACE integral over episodes)'\nset ylabel 'ACE integral (MW s)'\n"
+                       "set style data histograms\nset style histogram cluster gap 1\nset style fill solid 0.8\n"
+                       "set key outside\nset grid y\n";
+      const std::string csv = a.out + "/ablations.csv";
+      gp += "plot ";
+      bool first = true;
+      for (const char* v : {"as-given", "physical-inertia"})
+        for (const char* c : {"PID", "DT", "DT + shield"}) {
+          if (!has(a.variants, v)) continue;
+          gp += std::string(first ? "" : ", ") + "'< grep \"^" + study + "," + v + ",.*," + c +
+                ",.ACE integral\" " + csv + "' using 6:xtic(3) title '" + v + " " + c + "'";
+          first = false;
+        }
+      gp += "\n";
+      if (paper::gnuplot(a.out + "/ablations_" + study + ".gp", gp)) o.md += "\n![" + std::string(study) + "](ablations_" + study + ".png)\n";
+    }
+    std::ofstream(a.out + "/ablations.md") << o.md;
+    std::fputs(o.md.c_str(), stdout);
+    std::printf("wrote %s/{ablations.md, ablations.csv, retrain_commands.sh}\n", a.out.c_str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "\nablations: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
