@@ -29,6 +29,8 @@ usage: gen_dataset [options]
   --hours H            total length in hours (alternative to --steps)
   --episode-steps N    steps per episode (default 400 = 40 s)
   --seed S             data seed (default 42; the evaluation protocol uses 31415)
+  --ou-sigma X         OU increment std per step in normalised action units (default 0.2)
+  --ou-kappa K         normalised action unit, MW per MVA of rating (default 0.05 = 5 %)
   --threads T          worker threads (default 2); the data do not depend on T
   --low-inertia L      plant variant: 0, 0.15, 0.30 (default) or 0.50
   --physical           physical-inertia equivalents variant (default: the data as given)
@@ -99,6 +101,8 @@ int main(int argc, char** argv) {
       else if (k == "--hours") g.total_steps = std::llround(std::stod(need(i)) * 36000.0);
       else if (k == "--episode-steps") g.episode_steps = std::stoi(need(i));
       else if (k == "--seed") g.seed = std::stoull(need(i));
+      else if (k == "--ou-sigma") g.ou.sigma = std::stod(need(i));
+      else if (k == "--ou-kappa") g.ou.kappa = std::stod(need(i));
       else if (k == "--threads") threads = std::stoi(need(i));
       else if (k == "--low-inertia") g.low_inertia_level = std::stod(need(i));
       else if (k == "--physical") g.physical_equivalents = true;

@@ -16,9 +16,13 @@ out="${1:-out/dt}"
 bin="${GRIDSHIELD_BUILD_DIR:-build}/bin"
 mkdir -p "$out"
 data="$out/npcc_10pct.h5"
-[[ -f $data ]] || "$bin/gen_dataset" --hours 1.2 --seed 42 --out "$data" --csv "$out/npcc_10pct_episodes.csv"
+# OU noise of 0.5 % of rating per normalised unit (--ou-kappa 0.005), not the generator's 5 %
+# default: at 5 % the per-step deltas are ~92 % unpredictable OU innovation and a paper-size DT
+# trained for an hour predicted no better than "no change" (see models/dt/README.md).
+[[ -f $data ]] || "$bin/gen_dataset" --hours 1.2 --seed 42 --ou-kappa 0.005 --out "$data" \
+  --csv "$out/npcc_10pct_episodes.csv"
 "$bin/train_dt" --data "$data" --out "$out/delta" --threads 2 --batch 64 --max-steps 100 \
-  --val-max 1024 --warmup 50 --max-minutes 65 --seed 1
+  --val-max 1024 --warmup 50 --max-minutes 44 --patience 8 --seed 1
 "$bin/train_dt" --data "$data" --out "$out/absolute" --action-mode absolute --threads 1 \
-  --batch 64 --max-steps 50 --val-max 512 --warmup 50 --max-minutes 80 --seed 2
+  --batch 64 --max-steps 50 --val-max 512 --warmup 50 --max-minutes 42 --patience 8 --seed 2
 echo "trained into $out/{delta,absolute}; copy model.safetensors, model_card.json, loss_curve.* to models/dt/<variant>/"
