@@ -211,6 +211,10 @@ int main(int argc, char** argv) {
     const dtt::WindowData wd(ds, dims, norm, eps);
     const auto train_w = wd.windows(eps, split.train);
     const auto val_w = wd.windows(eps, split.val);
+    const double zero_train = dtt::zero_predictor_mse(wd, dims, train_w);
+    const double zero_val = dtt::zero_predictor_mse(wd, dims, val_w);
+    std::printf("  baseline: the constant-0 predictor (%s) has MSE %.5f on train, %.5f on val\n",
+                absolute ? "mean setpoint" : "no change", zero_train, zero_val);
     std::printf("  model: %ld layers, %ld heads, d=%ld, K=%ld, %ld parameters; %zu train / %zu "
                 "val windows, fraction %.3g, batch %ld, %d threads\n",
                 cfg.n_layer, cfg.n_head, cfg.d_model, cfg.context, layout.size(), train_w.size(),
@@ -295,6 +299,7 @@ int main(int argc, char** argv) {
       losses.push_back({{"epoch", r.epoch}, {"train_loss", r.train_loss}, {"val_loss", r.val_loss}});
     card["losses"] = losses;
     card["best_val_loss"] = res.best_val;
+    card["baseline_zero_predictor_mse"] = {{"train", zero_train}, {"val", zero_val}};
     card["normalisation"] = {{"rtg_scale", norm.rtg_scale}, {"best_return", norm.best_return},
                              {"target_return", norm.target_return}};
     std::ofstream(fs::path(a.out) / "model_card.json") << card.dump(2) << "\n";

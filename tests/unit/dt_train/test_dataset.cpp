@@ -234,3 +234,23 @@ TEST_CASE("io::load_dataset_hdf5 reads the same dataset as the safetensors form"
                        doctest::Contains("cannot open as HDF5"), gridshield::LoadError);
 }
 #endif
+
+TEST_CASE("dt::train::zero_predictor_mse is the mean squared normalised target") {
+  Toy toy;
+  const auto path = tmp_path("toy4.safetensors");
+  toy.write(path);
+  const auto d = dtt::load_dataset_safetensors(path);
+  const auto eps = dtt::split_episodes(d);
+  const auto z = dtt::fit_normalisation(d, eps, {0, 1, 2});
+  dtt::NetDims dims;
+  dims.state_dim = 2;
+  dims.act_dim = 1;
+  dims.context = 4;
+  const dtt::WindowData w(d, dims, z, eps);
+  // episode 2 (t = 0..3, deltas 0, 1, 3, 5) is exactly one window
+  const auto win = w.windows(eps, {2});
+  REQUIRE(win.size() == 1);
+  const double s = z.action_scale[0];
+  CHECK(dtt::zero_predictor_mse(w, dims, win) ==
+        doctest::Approx((0.0 + 1.0 + 9.0 + 25.0) / (4.0 * s * s)));
+}

@@ -373,4 +373,19 @@ class WindowData {
   std::vector<std::int64_t> tstep_;
 };
 
+/// @brief The MSE of the constant predictor 0 on `windows` (the mean squared normalised target):
+///        the floor a trained model must beat. For delta actions 0 means "no change", the
+///        trivial hold-the-dispatch policy; for absolute actions it means "the mean setpoint".
+inline double zero_predictor_mse(const WindowData& data, const NetDims& dims,
+                                 const std::vector<Index>& windows) {
+  Batch<float> b(dims, 1);
+  double s = 0;
+  const Index n = dims.context * dims.act_dim;
+  for (Index w : windows) {
+    data.fill(b, &w, 1);
+    for (Index k = 0; k < n; ++k) s += static_cast<double>(b.targets[k]) * b.targets[k];
+  }
+  return windows.empty() ? 0.0 : s / static_cast<double>(n * static_cast<Index>(windows.size()));
+}
+
 }  // namespace gridshield::dt::train
