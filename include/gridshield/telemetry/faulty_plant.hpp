@@ -68,6 +68,16 @@ class FaultyPlant {
   Index action_dim() const noexcept { return inner().action_dim(); }
   Index observation_dim() const noexcept { return inner().observation_dim(); }
   void clamp_action(Action& action) const noexcept { inner().clamp_action(action); }
+  /// The inner plant's dispatch in force (MW, one per unit), when it has one. It is the
+  /// controller's own last command, not a measurement, so no fault applies; forwarding it lets
+  /// setpoint-reading verifiers (verify::Cvu, verify::SwingTwin) screen a faulted plant. The
+  /// twin's optional ROCOF reading is deliberately not forwarded: it is a measurement, and
+  /// passing it through would bypass the faults (the twin then assumes a steady frequency).
+  decltype(auto) setpoints() const noexcept
+    requires requires(const Inner& p) { p.setpoints(); }
+  {
+    return inner().setpoints();
+  }
 
   /// Restart the faults (seeds, histories, step counter 0) and re-measure: call after
   /// resetting the inner plant for a new episode.
