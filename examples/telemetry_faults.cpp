@@ -127,7 +127,7 @@ void summarise(const Row& row) {
   const auto itv = stat([](const EpisodeResult& e) { return e.intervention; });
   int nc = 0;
   for (const auto& e : row.eps) nc += e.not_converged;
-  std::printf("%-11s %-8s ACE integral %11.1f +- %9.1f MW.s   nadir %9.5f +- %7.5f Hz   "
+  std::printf("%-11s %-10s ACE integral %11.1f +- %9.1f MW.s   nadir %9.5f +- %7.5f Hz   "
               "intervention %6.3f +- %5.3f   not_converged %d\n",
               row.fault.c_str(), row.mode.c_str(), ace.first, ace.second, nad.first, nad.second,
               itv.first, itv.second, nc);
@@ -284,7 +284,7 @@ int main(int argc, char** argv) {
               << r.nadir_hz << ',' << r.intervention << ',' << r.not_converged << '\n';
           row.eps.push_back(r);
           const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-          std::fprintf(stderr, "\r  %-11s %-8s episode %2zu/%zu  (%.0f s)", name.c_str(), mode.c_str(),
+          std::fprintf(stderr, "\r  %-11s %-10s episode %2zu/%zu  (%.0f s)", name.c_str(), mode.c_str(),
                        e + 1, protocol.size(), el);
         }
         std::fprintf(stderr, "\n");
@@ -300,7 +300,7 @@ int main(int argc, char** argv) {
     sweep("stale_feed", [n] { (void)n; return std::tuple{telemetry::Stale(100, 20)}; });  // 10-12 s
     sweep("nan_ace", [] { return std::tuple{telemetry::NanBurst(30, 10, 100, kAceRange)}; });
 
-    std::printf("\nfault       mode     (mean +- std over %zu episodes)\n", protocol.size());
+    std::printf("\nfault       mode       (mean +- std over %zu episodes)\n", protocol.size());
     for (const auto& r : rows) summarise(r);
     std::printf("wrote %s\n", o.out.c_str());
   } catch (const Error& e) {
