@@ -69,12 +69,8 @@ auto make_shield(const power::Npcc140Plant& plant, Policy policy, const ShieldSe
 template <class Shield>
 void refresh_cvu(Shield& shield, const power::Npcc140Plant& plant) {
   const power::PtdfData p = ptdf_at_operating_point(plant);
-  VecX rating(static_cast<Index>(plant.network().branches.size()));
-  for (std::size_t k = 0; k < plant.network().branches.size(); ++k) {
-    const double r = plant.network().branches[k].rating_mw;
-    rating[static_cast<Index>(k)] = r > 0 ? r : 1e12;
-  }
-  shield.template verifier<0>().refresh_sensitivities(p.ha_ac, p.dv_dp_gen, rating);
+  shield.template verifier<0>().refresh_sensitivities(p.ha_ac, p.dv_dp_gen,
+                                                      verify::screening_ratings_mw(plant.network()));
 }
 
 }  // namespace gridshield::npcc

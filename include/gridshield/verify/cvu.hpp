@@ -234,11 +234,27 @@ class Cvu {
 
 namespace gridshield::verify {
 
+/// Rating given to an unrated branch (rating 0 in the data), MW: large enough never to bind,
+/// so such a branch is not screened.
+inline constexpr double kUnratedBranchMw = 1e12;
+
+/// @brief Screening ratings of every branch of `net` (MW, branch order): the data's
+/// `rating_mw`, or kUnratedBranchMw where it is 0 (unrated). Shared by the CVU builder and
+/// its refresh after a topology change.
+template <class Net>
+VecX screening_ratings_mw(const Net& net) {
+  const auto& br = net.branches;
+  VecX r(static_cast<Index>(br.size()));
+  for (std::size_t k = 0; k < br.size(); ++k)
+    r[static_cast<Index>(k)] = br[k].rating_mw > 0 ? br[k].rating_mw : kUnratedBranchMw;
+  return r;
+}
+
 /// @brief CvuModel of a plant shaped like power::Npcc140Plant with a PTDF workspace shaped
 /// like power::PtdfData (computed by the caller at the current operating point):
 /// H·A = `ptdf.ha_ac` (AC sensitivities, L×n), ∂V/∂P = `ptdf.dv_dp_gen` (N×n), ratings =
-/// `plant.network().branches[k].rating_mw` (an unrated branch, 0, is not screened: rating set
-/// to 1e12 MW), capacity and ramp from the plant, offsets of the SPEC §3 observation
+/// `plant.network().branches[k].rating_mw` (an unrated branch, 0, is not screened: see
+/// screening_ratings_mw), capacity and ramp from the plant, offsets of the SPEC §3 observation
 /// (|V| at 0, P_branch at 2·140 + 1, P_gen at 2·140 + 1 + 233).
 /// @throws ConfigError as `validate`.
 template <class P, class Ptdf>
@@ -246,10 +262,7 @@ CvuModel cvu_model_from_plant(const P& plant, const Ptdf& ptdf, double margin_mw
   CvuModel m;
   m.ha = ptdf.ha_ac;
   m.dv_dp = ptdf.dv_dp_gen;
-  const auto& br = plant.network().branches;
-  m.rating_mw.resize(static_cast<Index>(br.size()));
-  for (std::size_t k = 0; k < br.size(); ++k)
-    m.rating_mw[static_cast<Index>(k)] = br[k].rating_mw > 0 ? br[k].rating_mw : 1e12;
+  m.rating_mw = screening_ratings_mw(plant.network());
   m.margin_mw = margin_mw;
   m.p_min_mw = plant.p_min_mw();
   m.p_max_mw = plant.p_max_mw();
