@@ -14,6 +14,7 @@
 
 #include "gridshield/core/error.hpp"
 #include "gridshield/dt/policy.hpp"
+#include "gridshield/dt/probe.hpp"
 #include "gridshield/dt/weights.hpp"
 #include "gridshield/io/safetensors.hpp"
 
@@ -224,11 +225,11 @@ TEST_CASE("a model whose config does not fit its tensors is refused before alloc
   }
 }
 
-TEST_CASE("a finite model that overflows on a window loads, and DtPolicy::act reports it") {
-  // Issue 9 item 7 asks that such a model be refused at load on a probe window; the DT
-  // loader does not probe (yet). What holds today, and is checked here: every weight is
-  // finite, so the file loads, and the policy reports non_finite_output on its first window
-  // instead of proposing NaN, so the shield's fallback acts.
+TEST_CASE("a finite model that overflows on a window loads, the load probe refuses it, and "
+          "DtPolicy::act reports it") {
+  // Every weight is finite, so Weights::load accepts the file; dt::probe_outputs (issue 9
+  // item 7, dt/probe.hpp) refuses it, naming the source; and a policy built from it anyway
+  // reports non_finite_output on its first window instead of proposing NaN.
   Split s = split(read_all(kModel));
   const std::string name = "embed_state.weight";
   const auto begin = s.header[name]["data_offsets"][0].get<std::size_t>();
@@ -239,6 +240,17 @@ TEST_CASE("a finite model that overflows on a window loads, and DtPolicy::act re
     std::memcpy(d.data() + off, &big, 4);
   }
   Weights w = load(join(s.header, d));
+  // The mean-state window feeds zeros to embed_state (finite there); the zero-observation
+  // and random windows do not.
+  std::string msg;
+  try {
+    gridshield::dt::probe_outputs(w, "overflow.safetensors");
+  } catch (const LoadError& e) {
+    msg = e.what();
+  }
+  CHECK(msg.find("overflow.safetensors") != std::string::npos);
+  CHECK(msg.find("not finite") != std::string::npos);
+  CHECK(msg.find("window 'mean state'") == std::string::npos);
   const auto S = w.config().state_dim, A = w.config().act_dim;
   gridshield::dt::DtPolicy policy(std::move(w), gridshield::dt::DtPolicy::Options{});
   Eigen::VectorXd obs = Eigen::VectorXd::Ones(S), out = Eigen::VectorXd::Zero(A);
