@@ -440,7 +440,12 @@ int main(int argc, char** argv) {
           if (why.empty()) why = "(no reason recorded)";
           ++n_differ;
         }
-        if (any_value && any_missing) why += " (some columns missing: " + missing_text + ")";
+        if (any_value && any_missing) {
+          std::string labels;
+          for (std::size_t ci = 0; ci < rc.size(); ++ci)
+            if (!rc[ci].ours.value) labels += (labels.empty() ? "" : ", ") + cols[ci].value("label", std::string("ours"));
+          why += " (no value for " + labels + ")";
+        }
         body += " | " + md_escape(why) + " |\n";
         ++ri;
       }
@@ -489,8 +494,11 @@ int main(int argc, char** argv) {
       for (const auto& [prog, tabs] : to_run) {
         std::string list;
         for (const auto& t : tabs) list += (list.empty() ? "" : ", ") + t;
-        md << "- no output of `" << prog << "` (tables: " << list << "): run `build/bin/paper/" << prog
-           << " --out " << results.string() << "/" << prog << "` (or `./reproduce`)\n";
+        md << "- no output of `" << prog << "` (tables: " << list << ")";
+        if (prog.find(' ') == std::string::npos)  // a program of ours, not a note such as "train_dt (model card)"
+          md << ": run `build/bin/" << (prog == "npcc_eigen" ? "" : "paper/") << prog << " --out "
+             << results.string() << "/" << prog << "` (or `./reproduce`)";
+        md << "\n";
       }
       md << "\n";
     }
