@@ -29,6 +29,7 @@ struct Args {
   std::string out = "results/ablations";
   std::string model;
   int episodes = 22;
+  int steps = 400;
   bool full = false;
   bool quick = false;
   double low_inertia = 0.30;
@@ -49,9 +50,10 @@ void usage() {
       "    fraction data fraction 10, 25, 50, 75, 100 %: needs retraining; --full prints the\n"
       "             train_dt commands (DIR/retrain_commands.sh) and evaluates checkpoints found there\n"
       "  --model FILE     DT checkpoint (default: the shipped models/dt/delta/model.safetensors)\n"
-      "  --quick          1 episode (random-00); dt and fraction rows 'not run'\n"
+      "  --quick          1 episode (random-00) of 200 steps; dt and fraction rows 'not run'\n"
       "  --full           22 episodes, K = 64 too, the dt sweep, retraining commands\n"
       "  --episodes N     1: random-00; 2: + tie-trip; N >= 3: N-2 random + both stress episodes\n"
+      "  --steps N        control steps of 0.1 s per episode (default 400; --quick 200)\n"
       "  --studies LIST   comma-separated subset of inertia,load,context,dt,fraction\n"
       "  --variants LIST  comma-separated subset of as-given,physical-inertia\n"
       "  Writes DIR/ablations.md, DIR/ablations.csv (study,variant,level,controller,metric,mean,std,n,note),\n"
@@ -153,7 +155,7 @@ void emit(Out& o, const std::string& study, const std::string& variant,
 
 int main(int argc, char** argv) {
   Args a;
-  bool episodes_given = false;
+  bool episodes_given = false, steps_given = false;
   for (int i = 1; i < argc; ++i) {
     const std::string s = argv[i];
     auto next = [&]() -> std::string {
@@ -169,6 +171,7 @@ int main(int argc, char** argv) {
     else if (s == "--quick") a.quick = true;
     else if (s == "--full") a.full = true;
     else if (s == "--episodes") { a.episodes = std::stoi(next()); episodes_given = true; }
+    else if (s == "--steps") { a.steps = std::stoi(next()); steps_given = true; }
     else if (s == "--studies") a.studies = next();
     else if (s == "--variants") a.variants = next();
     else if (s == "--low-inertia") a.low_inertia = std::stod(next());
@@ -176,6 +179,8 @@ int main(int argc, char** argv) {
   }
   if (a.quick && a.full) { std::fprintf(stderr, "ablations: --quick and --full exclude each other\n"); return 2; }
   if (a.quick && !episodes_given) a.episodes = 1;
+  if (a.quick && !steps_given) a.steps = 200;
+  if (a.steps < 10) { std::fprintf(stderr, "ablations: --steps must be >= 10\n"); return 2; }
   if (a.episodes < 1 || a.episodes > 22) { std::fprintf(stderr, "ablations: --episodes must be in [1, 22]\n"); return 2; }
   if (a.model.empty()) a.model = npcc::default_dt_model_path("delta");
 
@@ -194,11 +199,21 @@ int main(int argc, char** argv) {
       std::snprintf(b, sizeof b,
                     "Model `%s` (trained context K = %ld). %d episode(s) of the SPEC §7 protocol per cell "
                     "(seed 31415; 1 = random-00, 2 = random-00 + tie-trip, N >= 3 = N-2 random + both stress "
-                    "episodes), 400 steps of 0.1 s unless the study changes the step. Mean ± std over episodes. "
+                    "episodes), %d steps of 0.1 s (the Δt study: the same duration). Mean ± std over episodes. "
                     "Intervention = share of steps where the PID fallback acted.\n\n",
-                    a.model.c_str(), static_cast<long>(trained_k), a.episodes);
+                    a.model.c_str(), static_cast<long>(trained_k), a.episodes, a.steps);
       o.md += b;
     }
+    {
+      power::Npcc140Plant probe0{power::Npcc140PlantConfig{}};
+      o.md += "Episodes (eval::describe):\n\n```\n" +
+              eval::describe(probe0.network(), paper::protocol_subset(probe0.network(), a.episodes)) + "```\n\n";
+    }
+    auto subset = [&](const power::Network& net) {
+      auto eps = paper::protocol_subset(net, a.episodes);
+      for (auto& ep : eps) ep.steps = a.steps;
+      return eps;
+    };
     using C = paper::Controller;
     const std::vector<C> all3 = {C::pid, C::dt, C::dt_shield};
     const npcc::DtSettings dts{};
@@ -241,7 +256,7 @@ int main(int argc, char** argv) {
           o.row("inertia", variant, L.level, "-", "H_sys all (s)", in.h_sys_all_s, 0, 1);
           o.row("inertia", variant, L.level, "-", "H_sys GENROU (s)", in.h_sys_genrou_s, 0, 1);
           hs += "| " + L.level + " | " + fmt("%.2f", in.h_sys_all_s) + " | " + fmt("%.2f", in.h_sys_genrou_s) + " |\n";
-          run_level(cfg, paper::protocol_subset(probe.network(), a.episodes), all3, dts, L,
+          run_level(cfg, subset(probe.network()), all3, dts, L,
                     variant + " inertia " + L.level);
           levels.push_back(std::move(L));
         }
@@ -259,7 +274,7 @@ int main(int argc, char** argv) {
           L.level = fmt("%.1fx", ls);
           try {
             power::Npcc140Plant probe(cfg);
-            run_level(cfg, paper::protocol_subset(probe.network(), a.episodes), all3, dts, L,
+            run_level(cfg, subset(probe.network()), all3, dts, L,
                       variant + " load " + L.level);
           } catch (const std::exception& e) {
             L.by.clear();
@@ -277,7 +292,7 @@ int main(int argc, char** argv) {
         std::vector<Index> ks = {8, 16, 32};
         if (a.full) ks.push_back(64);
         power::Npcc140Plant probe(base);
-        const auto eps = paper::protocol_subset(probe.network(), a.episodes);
+        const auto eps = subset(probe.network());
         for (const Index k : ks) {
           LevelResult L;
           L.level = std::to_string(k);
@@ -297,7 +312,7 @@ int main(int argc, char** argv) {
 
       if (has(a.studies, "dt")) {
         o.md += "### Control step Δt (one checkpoint, trained at 0.1 s, evaluated at each step; "
-                "40 s episodes; ramp budget 300 MW per step)\n\n";
+                "ramp budget 300 MW per step)\n\n";
         std::vector<LevelResult> levels;
         for (const double step : {0.05, 0.1, 0.2, 0.5, 1.0}) {
           LevelResult L;
@@ -308,8 +323,8 @@ int main(int argc, char** argv) {
             power::Npcc140PlantConfig cfg = base;
             cfg.control_period_s = step;
             power::Npcc140Plant probe(cfg);
-            auto eps = paper::protocol_subset(probe.network(), a.episodes);
-            for (auto& ep : eps) ep.steps = static_cast<int>(std::lround(40.0 / step));
+            auto eps = subset(probe.network());
+            for (auto& ep : eps) ep.steps = static_cast<int>(std::lround(a.steps * 0.1 / step));
             run_level(cfg, eps, {C::pid, C::dt_shield}, dts, L, variant + " dt " + L.level, step);
           }
           levels.push_back(std::move(L));
@@ -329,7 +344,7 @@ int main(int argc, char** argv) {
           } else {
             const auto w = npcc::load_dt_weights(ckpt);
             power::Npcc140Plant probe(base);
-            for (const auto& ep : paper::protocol_subset(probe.network(), a.episodes)) {
+            for (const auto& ep : subset(probe.network())) {
               progress(variant + " fraction " + L.level + " " + ep.name);
               L.by[C::dt_shield].push_back(paper::run_controller(base, ep, C::dt_shield, w, dts));
             }
