@@ -1,0 +1,289 @@
+// SPDX-License-Identifier: MIT
+// paper/computation: the SPEC §7 computation table: training time and per-stage latency.
+//
+// Training: the DT's wall time, epochs and steps from each shipped model's model_card.json
+// (written by examples/train_dt.cpp: training.wall_time_s, training.epochs_run, ...), and the
+// LQR's "training", the CARE solve for the live plant, timed here.
+// Latency: the shielded delta DT (npcc::make_dt_policy + npcc::make_shield) on the NPCC plant
+// over protocol episodes; per control step the shield's DecisionRecord gives steady-clock
+// times of the policy (DtPolicy::act: normalisation, DT forward, denormalisation), the CVU,
+// the twin (steps where it ran), the fallback (PID/AGC act, run every step) and the whole
+// shield step; the time between decisions (plant simulation + runner) is shown beside them.
+// Median and p99 are eval::quantile_sorted's. Timings depend on the machine's load, which the
+// output records (/proc/loadavg at the start and the end).
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "gridshield/control/lqr.hpp"
+#include "gridshield/eval/runner.hpp"
+#include "gridshield/eval/statistics.hpp"
+#include "gridshield/npcc/dt_policy.hpp"
+#include "gridshield/npcc/shield_loop.hpp"
+#include "stage_probe.hpp"
+
+using namespace gridshield;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Args {
+  std::string out = "results/computation";
+  std::string models;  // empty: GRIDSHIELD_MODELS_DIR
+  int episodes = 1;
+  int steps = 400;
+  int threads = 1;
+  double low_inertia = 0.30;
+  bool physical = false;
+};
+
+void usage() {
+  std::puts(
+      "usage: computation [--out DIR] [--quick] [--episodes N] [--steps N] [--threads T]\n"
+      "                   [--models DIR] [--low-inertia L] [--physical]\n"
+      "  SPEC 7 computation table: DT training time and epochs from models/dt/<variant>/\n"
+      "  model_card.json, the LQR's CARE solve time, and the shielded delta DT's per-stage\n"
+      "  latency on the NPCC plant (policy, CVU, twin, fallback, whole step: median, p99).\n"
+      "  --out DIR        computation.md / .csv / steps.csv / .png (default results/computation)\n"
+      "  --quick          1 episode of 100 steps\n"
+      "  --episodes N     the first N protocol episodes (1..22, default 1 = random-00)\n"
+      "  --steps N        control steps per episode (default 400)\n"
+      "  --threads T      DT forward threads, 1 or 2 (default 1)\n"
+      "  --models DIR     folder holding dt/<variant>/ (default: the repo's models/)\n"
+      "  --low-inertia L  SPEC 3 low-inertia level (default 0.30)\n"
+      "  --physical       physical-inertia variant of the equivalents");
+}
+
+std::string fmt(const char* f, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+std::string hms(double s) {
+  char b[64];
+  if (s >= 3600) std::snprintf(b, sizeof b, "%.2f h", s / 3600);
+  else if (s >= 60) std::snprintf(b, sizeof b, "%.1f min", s / 60);
+  else std::snprintf(b, sizeof b, "%.1f s", s);
+  return b;
+}
+
+std::string cpu_model() {
+  std::ifstream in("/proc/cpuinfo");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+  return "unknown";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args args;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "computation: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--help" || a == "-h") { usage(); return 0; }
+    else if (a == "--out") args.out = next();
+    else if (a == "--quick") { args.episodes = 1; args.steps = 100; }
+    else if (a == "--episodes") args.episodes = std::stoi(next());
+    else if (a == "--steps") args.steps = std::stoi(next());
+    else if (a == "--threads") args.threads = std::stoi(next());
+    else if (a == "--models") args.models = next();
+    else if (a == "--low-inertia") args.low_inertia = std::stod(next());
+    else if (a == "--physical") args.physical = true;
+    else { std::fprintf(stderr, "computation: unknown argument '%s' (see --help)\n", a.c_str()); return 2; }
+  }
+  if (args.episodes < 1 || args.episodes > 22 || args.steps < 1 || args.steps > 400 ||
+      (args.threads != 1 && args.threads != 2)) {
+    std::fprintf(stderr, "computation: --episodes in [1, 22], --steps in [1, 400], --threads 1 or 2\n");
+    return 2;
+  }
+  try {
+    fs::create_directories(args.out);
+    const std::string load_start = paper::load_average();
+    std::string md;
+    std::ofstream csv(args.out + "/computation.csv");
+    csv << "item,quantity,value,unit\n";
+
+    // ---- Training -------------------------------------------------------------------
+    md += "### Training (SPEC 7 computation table)\n\n"
+          "| Model | Training wall time | Epochs run (best) | Optimiser steps | Threads | Dataset steps (fraction) | Best val. loss | Stopped early |\n"
+          "|---|---|---|---|---|---|---|---|\n";
+    std::string missing;
+    for (const std::string v : {"delta", "absolute"}) {
+      const fs::path card_path =
+          fs::path(npcc::default_dt_model_path(v, args.models)).parent_path() / "model_card.json";
+      if (!fs::exists(card_path)) {
+        md += "| DT (" + v + ") | no " + card_path.string() + " | | | | | | |\n";
+        missing += " " + card_path.string();
+        continue;
+      }
+      nlohmann::json card;
+      try {
+        std::ifstream in(card_path);
+        in >> card;
+      } catch (const std::exception& e) {
+        throw LoadError(card_path.string() + ": not valid JSON (" + e.what() + ")");
+      }
+      auto num = [&](const nlohmann::json& j, const char* key) -> double {
+        if (!j.contains(key) || !j[key].is_number())
+          throw LoadError(card_path.string() + ": missing number '" + key + "'");
+        return j[key].get<double>();
+      };
+      if (!card.contains("training") || !card.contains("dataset"))
+        throw LoadError(card_path.string() + ": missing 'training' or 'dataset'");
+      const auto& t = card["training"];
+      const auto& d = card["dataset"];
+      const double wall = num(t, "wall_time_s");
+      const double epochs = num(t, "epochs_run"), best = num(t, "best_epoch");
+      const double steps = num(t, "steps"), threads = num(t, "threads");
+      const double ds_steps = num(d, "steps"), frac = num(d, "fraction");
+      const double best_val = num(card, "best_val_loss");
+      const bool early = t.contains("stopped_early") && t["stopped_early"].is_boolean() &&
+                         t["stopped_early"].get<bool>();
+      char row[512];
+      std::snprintf(row, sizeof row, "| DT (%s) | %s | %.0f (%.0f) | %.0f | %.0f | %.0f (%.2f) | %.5f | %s |\n",
+                    v.c_str(), hms(wall).c_str(), epochs, best, steps, threads, ds_steps, frac,
+                    best_val, early ? "yes" : "no");
+      md += row;
+      csv << "dt_" << v << ",training_wall_time," << wall << ",s\n"
+          << "dt_" << v << ",epochs_run," << epochs << ",\n"
+          << "dt_" << v << ",best_epoch," << best << ",\n"
+          << "dt_" << v << ",optimiser_steps," << steps << ",\n"
+          << "dt_" << v << ",training_threads," << threads << ",\n"
+          << "dt_" << v << ",best_val_loss," << best_val << ",\n";
+    }
+
+    power::Npcc140PlantConfig cfg;
+    cfg.low_inertia_level = args.low_inertia;
+    cfg.physical_equivalents = args.physical;
+    power::Npcc140Plant probe_plant(cfg);
+    double care_s = 0;
+    {
+      const auto t0 = std::chrono::steady_clock::now();
+      const auto lqr_model = control::make_lqr_plant_model(control::lqr_params_from_plant(probe_plant));
+      control::CareOptions care;
+      care.accept_residual = 1e-4;  // as paper/results_table (stiff data)
+      const auto sol = control::lqr(lqr_model.a, lqr_model.b, lqr_model.q, lqr_model.r, care);
+      care_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      md += "| LQR (CARE, " + std::to_string(lqr_model.a.rows()) + " states) | " +
+            hms(care_s) + " (model + Riccati solve, this run; residual " +
+            fmt("%.1e", sol.relative_residual) + ") | | | 1 | | | |\n";
+      csv << "lqr,care_solve_time," << care_s << ",s\n";
+    }
+    md += "| PID/AGC | none (fixed gains) | | | | | | |\n";
+
+    // ---- Latency ----------------------------------------------------------------------
+    const std::string model_path = npcc::default_dt_model_path("delta", args.models);
+    const auto weights = npcc::load_dt_weights(model_path);
+    const auto all = eval::make_protocol(probe_plant.network());
+    std::vector<paper::StepSample> log;
+    log.reserve(static_cast<std::size_t>(args.episodes * args.steps) + 8);
+    const auto t_run = std::chrono::steady_clock::now();
+    int plant_failures = 0;
+    for (int e = 0; e < args.episodes; ++e) {
+      eval::EpisodeSpec ep = all[static_cast<std::size_t>(e)];
+      ep.steps = args.steps;
+      power::Npcc140Plant plant(cfg);
+      const auto reward = npcc::make_reward_model(plant);
+      npcc::DtSettings ds;
+      ds.threads = args.threads;
+      auto shield = npcc::make_shield(plant, npcc::make_dt_policy(plant, weights, reward, ds));
+      paper::Screens screens(plant, npcc::ShieldSettings{}.cvu_margin_mw);
+      paper::StageProbe probe(plant, shield, screens, log);
+      std::fprintf(stderr, "  episode %d/%d (%s, %d steps)...\n", e + 1, args.episodes,
+                   ep.name.c_str(), ep.steps);
+      const auto tr = eval::run_episode(plant, probe, ep);
+      plant_failures += tr.plant_failures;
+    }
+    const double run_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_run).count();
+    const std::string load_end = paper::load_average();
+
+    struct Stage { const char* name; std::vector<std::int64_t> ns; };
+    std::vector<Stage> stages = {{"policy (DtPolicy::act: DT forward + normalisation)", {}},
+                                 {"stage 1: CVU", {}},
+                                 {"stage 2: twin (steps it ran)", {}},
+                                 {"fallback (PID/AGC act, every step)", {}},
+                                 {"whole shield step", {}},
+                                 {"plant simulation + runner (between decisions)", {}}};
+    std::ofstream steps_csv(args.out + "/steps.csv");
+    steps_csv << "step,policy_ns,cvu_ns,twin_ns,fallback_ns,total_ns,between_ns,fallback\n";
+    for (std::size_t k = 0; k < log.size(); ++k) {
+      const auto& s = log[k];
+      stages[0].ns.push_back(s.policy_ns);
+      stages[1].ns.push_back(s.cvu_ns);
+      if (s.twin_run) stages[2].ns.push_back(s.twin_ns);
+      stages[3].ns.push_back(s.fallback_ns);
+      stages[4].ns.push_back(s.total_ns);
+      if (s.since_last_ns > 0) stages[5].ns.push_back(s.since_last_ns - s.total_ns);
+      steps_csv << k << "," << s.policy_ns << "," << s.cvu_ns << "," << s.twin_ns << ","
+                << s.fallback_ns << "," << s.total_ns << "," << s.since_last_ns << ","
+                << s.fallback << "\n";
+    }
+    char head[1024];
+    std::snprintf(head, sizeof head,
+                  "\n### Latency per stage: shielded delta DT on the NPCC plant (%s data, %.0f %% "
+                  "low inertia), %zu decisions over %d episode(s), DT forward threads %d\n\n"
+                  "Model %s (%ld layers, d %ld, K %ld). Machine: %s, %u hardware threads; load "
+                  "average (1/5/15 min) %s at the start, %s at the end: timings on a loaded "
+                  "machine are inflated.\n\n"
+                  "| Stage | median (ms) | p99 (ms) | max (ms) | samples |\n|---|---|---|---|---|\n",
+                  args.physical ? "physical-inertia" : "as-given", 100 * args.low_inertia,
+                  log.size(), args.episodes, args.threads, model_path.c_str(),
+                  static_cast<long>(weights->config().n_layer),
+                  static_cast<long>(weights->config().d_model),
+                  static_cast<long>(weights->config().context), cpu_model().c_str(),
+                  std::thread::hardware_concurrency(), load_start.c_str(), load_end.c_str());
+    md += head;
+    std::ofstream dat(args.out + "/computation_latency.dat");
+    dat << "# stage median_ms p99_ms\n";
+    const char* short_names[] = {"policy", "CVU", "twin", "fallback", "whole step", "plant+runner"};
+    for (std::size_t i = 0; i < stages.size(); ++i) {
+      const auto s = eval::summarize(std::span<const std::int64_t>(stages[i].ns));
+      if (s.n == 0) {
+        md += std::string("| ") + stages[i].name + " | – | – | – | 0 |\n";
+        continue;
+      }
+      md += std::string("| ") + stages[i].name + " | " + fmt("%.4f", s.median * 1e-6) + " | " +
+            fmt("%.4f", s.p99 * 1e-6) + " | " + fmt("%.4f", s.max * 1e-6) + " | " +
+            std::to_string(s.n) + " |\n";
+      csv << short_names[i] << ",latency_median," << s.median * 1e-6 << ",ms\n"
+          << short_names[i] << ",latency_p99," << s.p99 * 1e-6 << ",ms\n"
+          << short_names[i] << ",latency_max," << s.max * 1e-6 << ",ms\n";
+      dat << "\"" << short_names[i] << "\" " << s.median * 1e-6 << " " << s.p99 * 1e-6 << "\n";
+    }
+    dat.close();
+    md += "\nEpisode run time " + hms(run_s) + "; plant solver failures " +
+          std::to_string(plant_failures) + ".\n";
+    if (!missing.empty()) md += "\nMissing model cards:" + missing + "\n";
+    csv << "machine,load_average_start," << '"' << load_start << '"' << ",\n"
+        << "machine,load_average_end," << '"' << load_end << '"' << ",\n";
+    std::fputs(md.c_str(), stdout);
+    std::ofstream(args.out + "/computation.md") << md;
+    paper::gnuplot(args.out, "computation",
+                   "set terminal pngcairo size 900,550\nset output '" + args.out +
+                       "/computation.png'\nset style data histograms\n"
+                       "set style histogram clustered gap 1\nset style fill solid 0.8 border -1\n"
+                       "set logscale y\nset ylabel 'latency per step (ms)'\nset grid ytics\n"
+                       "set title 'Shielded DT on NPCC: latency per stage (load " + load_end +
+                       ")'\nplot '" + args.out +
+                       "/computation_latency.dat' using 2:xtic(1) title 'median', '' using 3 title 'p99'\n");
+    std::printf("\nwrote %s/{computation.md, computation.csv, steps.csv}\n", args.out.c_str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "computation: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
