@@ -113,10 +113,14 @@ TEST_CASE("sampled plant Gamma and C agree with the nonlinear simulator over one
   const auto& lp = base_linear();
   const auto& sp = base_sampled();
   for (const Index unit : {Index{0}, Index{20}, Index{47}}) {
-    power::Npcc140Plant plant;
-    const VecX x0 = plant.dae().x();
-    const double f0 = plant.f_coi_hz();
-    const VecX tie0 = plant.tie_flow_mw();
+    // Differences against an undisturbed twin over the same 0.1 s: the base case is not an
+    // exact equilibrium of the DYR data (one slow real mode, see npcc_eigen), and its own drift
+    // is not the setpoint's response.
+    power::Npcc140Plant plant, still;
+    REQUIRE(still.step(still.setpoints()) == StepStatus::ok);
+    const VecX x0 = still.dae().x();
+    const double f0 = still.f_coi_hz();
+    const VecX tie0 = still.tie_flow_mw();
     VecX a = plant.setpoints();
     const double a0 = a[unit];
     // 50 MW: small against the system, large against the solver's tolerances; downwards when
