@@ -134,8 +134,8 @@ TEST_CASE("sampled plant Gamma and C agree with the nonlinear simulator over one
     INFO("unit " << unit);
     // The whole state (353 entries, fast exciter states included) agrees to 15 %: the plant
     // integrates with the trapezoidal rule at its own step h, which does not follow the fastest
-    // exciter transients over 0.1 s the way the exact ZOH map does (measured: 4.7-9 % on these
-    // three units). A wrong column, sign or unit would miss by 100 % or more. The outputs the
+    // exciter transients over 0.1 s the way the exact ZOH map does (measured on these
+    // three units: 7.6-9.3 %). A wrong column, sign or unit would miss by 100 % or more. The outputs the
     // damping table uses (f_coi, tie flows) are held to 2 % below.
     CHECK((dx - pred).norm() < 0.15 * pred.norm());
     const double df = plant.f_coi_hz() - f0;
