@@ -113,9 +113,9 @@ TEST_CASE("sampled plant Gamma and C agree with the nonlinear simulator over one
   const auto& lp = base_linear();
   const auto& sp = base_sampled();
   for (const Index unit : {Index{0}, Index{20}, Index{47}}) {
-    // Differences against an undisturbed twin over the same 0.1 s: the base case is not an
-    // exact equilibrium of the DYR data (one slow real mode, see npcc_eigen), and its own drift
-    // is not the setpoint's response.
+    // Differences against an undisturbed twin over the same 0.1 s, so any drift of the base
+    // case (the DYR data has one slow unstable real mode, see npcc_eigen) is not counted as the
+    // setpoint's response.
     power::Npcc140Plant plant, still;
     REQUIRE(still.step(still.setpoints()) == StepStatus::ok);
     const VecX x0 = still.dae().x();
