@@ -5,8 +5,11 @@
 #   tests/realtime/*.cpp      -> one executable per file (each replaces operator new)
 find_package(doctest REQUIRED)
 
-# Every public header must compile on its own (stdexec/CMake's header-set check).
-set_target_properties(gridshield PROPERTIES VERIFY_INTERFACE_HEADER_SETS ON)
+# Every public header must compile on its own (stdexec/CMake's header-set check). Not in the
+# sanitizer build: it compiles no test code, and the plain build already checks it.
+if(NOT GRIDSHIELD_SANITIZE)
+  set_target_properties(gridshield PROPERTIES VERIFY_INTERFACE_HEADER_SETS ON)
+endif()
 
 set(GRIDSHIELD_TEST_FLAGS -O2 ${GRIDSHIELD_WARNINGS})
 if(GRIDSHIELD_NATIVE)
@@ -14,7 +17,9 @@ if(GRIDSHIELD_NATIVE)
 endif()
 set(GRIDSHIELD_TEST_LINK_FLAGS "")
 if(GRIDSHIELD_SANITIZE)
-  list(APPEND GRIDSHIELD_TEST_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer
+  # -O1 (it overrides the -O2 above): ASan's advice, and at -O2 the instrumented Eigen-heavy
+  # tests took over 5 minutes each to compile on the 2-core CI machine.
+  list(APPEND GRIDSHIELD_TEST_FLAGS -O1 -fsanitize=address,undefined -fno-omit-frame-pointer
        -fno-sanitize-recover=undefined)
   list(APPEND GRIDSHIELD_TEST_LINK_FLAGS -fsanitize=address,undefined)
 endif()
@@ -74,12 +79,19 @@ endforeach()
 
 # Compiling every public header alone is part of the default build.
 # (the verify target is created at generate time, so it cannot be tested for here)
-add_custom_target(gridshield_header_check ALL)
-add_dependencies(gridshield_header_check gridshield_verify_interface_header_sets)
+if(NOT GRIDSHIELD_SANITIZE)
+  add_custom_target(gridshield_header_check ALL)
+  add_dependencies(gridshield_header_check gridshield_verify_interface_header_sets)
+endif()
 
 # Further test folders (cmake consumer tests, compile-fail tests, fuzz smoke runs) add
-# themselves through a CMakeLists.txt of their own.
-foreach(sub cmake compile_fail fuzz)
+# themselves through a CMakeLists.txt of their own. The sanitizer build leaves them out: they
+# build nothing of ours with its flags (the fuzz targets carry their own sanitizers).
+set(GRIDSHIELD_TEST_SUBDIRS cmake compile_fail fuzz)
+if(GRIDSHIELD_SANITIZE)
+  set(GRIDSHIELD_TEST_SUBDIRS "")
+endif()
+foreach(sub ${GRIDSHIELD_TEST_SUBDIRS})
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt")
     add_subdirectory(${sub})
   endif()

@@ -6,9 +6,11 @@
 // variants (as given, physical inertia). The context study evaluates the shipped K = 32 model
 // with a shorter (or longer) window through DtPolicy::Options::context: no retraining. The Δt
 // study evaluates one checkpoint at control periods 0.05..1.0 s (the paper's protocol: one
-// checkpoint, swept step); the data-fraction study needs one retrained checkpoint per fraction:
-// --full prints the exact gen_dataset / train_dt commands and evaluates any checkpoint already
-// trained at the printed path; otherwise the rows say "not run".
+// independently retrained checkpoint, swept step; the shipped model until that one is trained);
+// the data-fraction study needs one retrained checkpoint per fraction. Both retrainings are
+// written to DIR/retrain_commands.sh (gen_dataset / train_dt, equal budget per checkpoint);
+// checkpoints found at its paths are evaluated, otherwise the rows say "not run". The cells
+// (episode × controller) of each level run on --jobs threads.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -32,6 +34,7 @@ struct Args {
   int steps = 400;
   bool full = false;
   bool quick = false;
+  int jobs = paper::default_jobs();
   double low_inertia = 0.30;
   std::string studies = "inertia,load,context,dt,fraction";
   std::string variants = "as-given,physical-inertia";
@@ -39,22 +42,24 @@ struct Args {
 
 void usage() {
   std::puts(
-      "usage: ablations [--out DIR] [--model FILE] [--quick | --full] [--episodes N]\n"
+      "usage: ablations [--out DIR] [--model FILE] [--quick | --full] [--episodes N] [--jobs N]\n"
       "                 [--studies LIST] [--variants LIST] [--low-inertia L]\n"
       "  SPEC 7.5 ablations on the NPCC plant, PID / DT alone / shielded DT, SPEC 7 protocol (seed 31415):\n"
       "    inertia  low-inertia level 0, 15, 30, 50 % (H_sys reported per level)\n"
       "    load     load scale 0.8, 0.9, 1.0, 1.1, 1.2 of base (30 % low inertia)\n"
       "    context  the trained K = 32 model evaluated with K = 8, 16, 32 (and 64 with --full);\n"
       "             DtPolicy::Options::context, no retraining\n"
-      "    dt       control step 0.05, 0.1, 0.2, 0.5, 1.0 s with one checkpoint (--full only)\n"
+      "    dt       control step 0.05, 0.1, 0.2, 0.5, 1.0 s with one checkpoint (--full only):\n"
+      "             DIR/retrain/dt_sweep when trained (as the paper), else the shipped model\n"
       "    fraction data fraction 10, 25, 50, 75, 100 %: needs retraining; --full prints the\n"
       "             train_dt commands (DIR/retrain_commands.sh) and evaluates checkpoints found there\n"
       "  --model FILE     DT checkpoint (default: the shipped models/dt/delta/model.safetensors)\n"
       "  --quick          1 episode (random-00) of 200 steps; dt and fraction rows 'not run'\n"
       "  --full           22 episodes, K = 64 too, the dt sweep, retraining commands\n"
-      "  --episodes N     1: random-00; 2: + tie-trip; N >= 3: N-2 random + both stress episodes\n"
+      "  --episodes N     1: random-00; N >= 2: the first N-2 random + both stress episodes\n"
       "  --steps N        control steps of 0.1 s per episode (default 400; --quick 200)\n"
       "  --studies LIST   comma-separated subset of inertia,load,context,dt,fraction\n"
+      "  --jobs N         episodes run in parallel (default: hardware threads); results do not depend on N\n"
       "  --variants LIST  comma-separated subset of as-given,physical-inertia\n"
       "  Writes DIR/ablations.md, DIR/ablations.csv (study,variant,level,controller,metric,mean,std,n,note),\n"
       "  DIR/ablations_inertia.png, DIR/ablations_load.png (gnuplot) and DIR/retrain_commands.sh.");
@@ -171,6 +176,7 @@ int main(int argc, char** argv) {
     else if (s == "--quick") a.quick = true;
     else if (s == "--full") a.full = true;
     else if (s == "--episodes") { a.episodes = std::stoi(next()); episodes_given = true; }
+    else if (s == "--jobs") a.jobs = std::stoi(next());
     else if (s == "--steps") { a.steps = std::stoi(next()); steps_given = true; }
     else if (s == "--studies") a.studies = next();
     else if (s == "--variants") a.variants = next();
@@ -181,6 +187,7 @@ int main(int argc, char** argv) {
   if (a.quick && !episodes_given) a.episodes = 1;
   if (a.quick && !steps_given) a.steps = 200;
   if (a.steps < 10) { std::fprintf(stderr, "ablations: --steps must be >= 10\n"); return 2; }
+  if (a.jobs < 1) { std::fprintf(stderr, "ablations: --jobs must be >= 1\n"); return 2; }
   if (a.episodes < 1 || a.episodes > 22) { std::fprintf(stderr, "ablations: --episodes must be in [1, 22]\n"); return 2; }
   if (a.model.empty()) a.model = npcc::default_dt_model_path("delta");
 
@@ -198,7 +205,7 @@ int main(int argc, char** argv) {
       char b[512];
       std::snprintf(b, sizeof b,
                     "Model `%s` (trained context K = %ld). %d episode(s) of the SPEC §7 protocol per cell "
-                    "(seed 31415; 1 = random-00, 2 = random-00 + tie-trip, N >= 3 = N-2 random + both stress "
+                    "(seed 31415; 1 = random-00, N >= 2 = the first N-2 random + both stress "
                     "episodes), %d steps of 0.1 s (the Δt study: the same duration). Mean ± std over episodes. "
                     "Intervention = share of steps where the PID fallback acted.\n\n",
                     a.model.c_str(), static_cast<long>(trained_k), a.episodes, a.steps);
@@ -217,19 +224,22 @@ int main(int argc, char** argv) {
     using C = paper::Controller;
     const std::vector<C> all3 = {C::pid, C::dt, C::dt_shield};
     const npcc::DtSettings dts{};
-    int cells = 0;
-    auto progress = [&](const std::string& what) {
-      ++cells;
-      std::fprintf(stderr, "\r  [%4.0f s] %-60s", elapsed(), what.c_str());
+    auto progress = [&](std::size_t done, std::size_t total, const std::string& what) {
+      std::fprintf(stderr, "\r  [%5.0f s] %3zu/%-3zu %-60s", elapsed(), done, total, what.c_str());
     };
+    // Every (episode, controller) of one level, run on a.jobs threads; the order of L.by's
+    // vectors is the episode order whatever a.jobs is.
     auto run_level = [&](const power::Npcc140PlantConfig& cfg, const std::vector<eval::EpisodeSpec>& eps,
                          const std::vector<C>& ctls, const npcc::DtSettings& s, LevelResult& L,
-                         const std::string& tag, double dt_s = 0.1) {
+                         const std::string& tag, double dt_s = 0.1,
+                         const std::shared_ptr<const dt::Weights>& w = nullptr) {
+      std::vector<paper::Cell> cells;
       for (const auto& ep : eps)
-        for (C c : ctls) {
-          progress(tag + " " + ep.name + " " + paper::controller_name(c));
-          L.by[c].push_back(paper::run_controller(cfg, ep, c, weights, s, dt_s));
-        }
+        for (C c : ctls)
+          cells.push_back({cfg, ep, c, w ? w : weights, s, dt_s,
+                           tag + " " + ep.name + " " + paper::controller_name(c)});
+      const auto m = paper::run_cells(cells, a.jobs, progress);
+      for (std::size_t i = 0; i < cells.size(); ++i) L.by[cells[i].controller].push_back(m[i]);
     };
 
     for (const bool physical : {false, true}) {
@@ -314,6 +324,13 @@ int main(int argc, char** argv) {
         o.md += "### Control step Δt (one checkpoint, trained at 0.1 s, evaluated at each step; "
                 "ramp budget 300 MW per step)\n\n";
         std::vector<LevelResult> levels;
+        // The paper swept Δt with an independently retrained checkpoint; ours when trained
+        // (retrain_commands.sh), else the shipped model.
+        const std::string sweep_ckpt = a.out + "/retrain/dt_sweep/model.safetensors";
+        const auto sweep_w = std::filesystem::exists(sweep_ckpt) ? npcc::load_dt_weights(sweep_ckpt) : weights;
+        o.md += std::string("Checkpoint: ") +
+                (sweep_w == weights ? "the shipped model (no `" + sweep_ckpt + "` yet)" : "`" + sweep_ckpt + "`") +
+                ".\n\n";
         for (const double step : {0.05, 0.1, 0.2, 0.5, 1.0}) {
           LevelResult L;
           L.level = fmt("%.2f s", step);
@@ -325,7 +342,7 @@ int main(int argc, char** argv) {
             power::Npcc140Plant probe(cfg);
             auto eps = subset(probe.network());
             for (auto& ep : eps) ep.steps = static_cast<int>(std::lround(a.steps * 0.1 / step));
-            run_level(cfg, eps, {C::pid, C::dt_shield}, dts, L, variant + " dt " + L.level, step);
+            run_level(cfg, eps, {C::pid, C::dt_shield}, dts, L, variant + " dt " + L.level, step, sweep_w);
           }
           levels.push_back(std::move(L));
         }
@@ -344,10 +361,8 @@ int main(int argc, char** argv) {
           } else {
             const auto w = npcc::load_dt_weights(ckpt);
             power::Npcc140Plant probe(base);
-            for (const auto& ep : subset(probe.network())) {
-              progress(variant + " fraction " + L.level + " " + ep.name);
-              L.by[C::dt_shield].push_back(paper::run_controller(base, ep, C::dt_shield, w, dts));
-            }
+            run_level(base, subset(probe.network()), {C::dt_shield}, dts, L,
+                      variant + " fraction " + L.level, 0.1, w);
             L.note = "checkpoint " + ckpt;
           }
           levels.push_back(std::move(L));
@@ -358,20 +373,31 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "\n");
 
     // The retraining the fraction study needs (and the paper's separately trained Δt checkpoint).
-    const std::string data = "${GRIDSHIELD_DATASET:-results/ablations/retrain/npcc_12h.h5}";
+    // The 12 h set of SPEC §6 with the shipped model's OU noise (models/dt/train.sh: --ou-kappa
+    // 0.005), and the shipped delta model's optimiser settings. Every checkpoint gets the same
+    // wall-clock budget, so the fractions differ in data, not in training time.
+    const std::string data = "${GRIDSHIELD_RETRAIN_DATASET:-" + a.out + "/retrain/npcc_12h_k0.005.h5}";
+    const std::string common =
+        " --threads 2 --batch 64 --max-steps 100 --val-max 1024 --warmup 50 --max-minutes \"$M\" --patience 5";
     std::string sh =
-        "#!/usr/bin/env bash\n# Retraining for the SPEC 7.5 data-fraction ablation (written by paper/ablations).\n"
-        "# Hours of CPU per checkpoint on this machine; run from the repository root.\nset -euo pipefail\n"
-        "B=${GRIDSHIELD_BUILD_DIR:-build}\nD=" + data + "\n"
-        "[ -f \"$D\" ] || $B/bin/gen_dataset --out \"$D\" --seed 42 --low-inertia 0.30\n";
+        "#!/usr/bin/env bash\n# Retraining for the SPEC 7.5 data-fraction and control-step ablations (written by\n"
+        "# paper/ablations; run from the repository root). Each checkpoint trains for at most $M minutes\n"
+        "# (GRIDSHIELD_RETRAIN_MINUTES, default 44 as the shipped model): about 4.5 h on 2 cores in all.\n"
+        "# A checkpoint already trained is kept; delete its folder to retrain it.\nset -euo pipefail\n"
+        "B=${GRIDSHIELD_BUILD_DIR:-build}\nD=" + data + "\nM=${GRIDSHIELD_RETRAIN_MINUTES:-44}\n"
+        "mkdir -p \"$(dirname \"$D\")\"\n"
+        "[ -f \"$D\" ] || $B/bin/gen_dataset --hours 12 --seed 42 --ou-kappa 0.005 --out \"$D\"\n";
     for (const int pct : {10, 25, 50, 75, 100}) {
       char b[64];
       std::snprintf(b, sizeof b, "%.2f", pct / 100.0);
-      sh += "$B/bin/train_dt --data \"$D\" --out " + a.out + "/retrain/fraction_" + std::to_string(pct) +
-            " --fraction " + b + " --patience 5 --seed 0\n";
+      const std::string dir = a.out + "/retrain/fraction_" + std::to_string(pct);
+      sh += "[ -f " + dir + "/model.safetensors ] || $B/bin/train_dt --data \"$D\" --out " + dir +
+            " --fraction " + b + common + " --seed 1\n";
     }
-    sh += "# The paper's Δt sweep used one independently retrained checkpoint (batch 256, 20 epochs):\n"
-          "$B/bin/train_dt --data \"$D\" --out " + a.out + "/retrain/dt_sweep --batch 256 --epochs 20 --patience 5 --seed 1\n";
+    sh += "# The paper's Δt sweep used one independently retrained checkpoint (batch 256, early stopping):\n"
+          "[ -f " + a.out + "/retrain/dt_sweep/model.safetensors ] || $B/bin/train_dt --data \"$D\" --out " +
+          a.out + "/retrain/dt_sweep --threads 2 --batch 256 --max-steps 25 --val-max 1024 --warmup 12 "
+          "--max-minutes \"$M\" --patience 5 --seed 3\n";
     std::ofstream(a.out + "/retrain_commands.sh") << sh;
     std::filesystem::permissions(a.out + "/retrain_commands.sh", std::filesystem::perms::owner_exec,
                                  std::filesystem::perm_options::add);
@@ -402,7 +428,7 @@ int main(int argc, char** argv) {
           first = false;
         }
       gp += "\n";
-      if (paper::gnuplot(a.out + "/ablations_" + study + ".gp", gp)) o.md += "\n![" + std::string(study) + "](ablations_" + study + ".png)\n";
+      if (paper::gnuplot(a.out, "ablations_" + std::string(study), gp)) o.md += "\n![" + std::string(study) + "](ablations_" + study + ".png)\n";
     }
     std::ofstream(a.out + "/ablations.md") << o.md;
     std::fputs(o.md.c_str(), stdout);

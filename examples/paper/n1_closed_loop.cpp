@@ -34,7 +34,7 @@ namespace {
 void usage() {
   std::puts(
       "usage: n1_closed_loop [--out DIR] [--model FILE] [--quick] [--top N] [--steps N] [--t-out S]\n"
-      "                      [--variants LIST]\n"
+      "                      [--variants LIST] [--jobs N]\n"
       "  Closed-loop N-1 of the NPCC plant: the N (default 20) most loaded branches and the N largest\n"
       "  units (as paper/n1_static), each tripped at t = S (default 10 s) of an episode of --steps\n"
       "  (default 400) control steps of 0.1 s with no other disturbance; shielded DT and PID/AGC.\n"
@@ -42,6 +42,7 @@ void usage() {
       "  --model FILE     DT checkpoint (default: the shipped models/dt/delta/model.safetensors)\n"
       "  --quick          --top 2 --steps 150\n"
       "  --variants LIST  comma-separated subset of as-given,physical-inertia (default both)\n"
+      "  --jobs N         outages run in parallel (default: hardware threads); results do not depend on N\n"
       "  Writes DIR/n1_closed_loop.md, DIR/n1_closed_loop.csv, DIR/n1_closed_loop.png (gnuplot).");
 }
 
@@ -129,6 +130,7 @@ int main(int argc, char** argv) {
   int top = 20, steps = 400;
   double t_out = 10.0;
   bool quick = false;
+  int jobs = paper::default_jobs();
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -146,14 +148,15 @@ int main(int argc, char** argv) {
     else if (a == "--steps") steps = std::stoi(next());
     else if (a == "--t-out") t_out = std::stod(next());
     else if (a == "--variants") variants = next();
+    else if (a == "--jobs") jobs = std::stoi(next());
     else { std::fprintf(stderr, "n1_closed_loop: unknown argument '%s' (see --help)\n", a.c_str()); return 2; }
   }
   if (quick) {
     top = std::min(top, 2);
     steps = std::min(steps, 150);
   }
-  if (top < 1 || steps < 1 || !(t_out >= 0.0 && t_out < steps * 0.1)) {
-    std::fprintf(stderr, "n1_closed_loop: need --top >= 1, --steps >= 1 and 0 <= --t-out < steps * 0.1 s\n");
+  if (top < 1 || steps < 1 || jobs < 1 || !(t_out >= 0.0 && t_out < steps * 0.1)) {
+    std::fprintf(stderr, "n1_closed_loop: need --top >= 1, --steps >= 1, --jobs >= 1 and 0 <= --t-out < steps * 0.1 s\n");
     return 2;
   }
   if (model.empty()) model = npcc::default_dt_model_path("delta");
@@ -220,11 +223,10 @@ int main(int argc, char** argv) {
         base_mw.push_back(base.gen_p_mw[c.index]);
       }
 
-      std::vector<Row> rows;
-      for (std::size_t i = 0; i < list.size(); ++i) {
+      // One outage per index, on `jobs` threads (each its own plants); rows keep the list order.
+      std::vector<Row> rows(list.size());
+      paper::parallel_for(list.size(), jobs, [&](std::size_t i) {
         const auto& c = list[i];
-        std::fprintf(stderr, "\r  [%4.0f s] %s %zu/%zu %-32s", elapsed(), variant.c_str(), i + 1, list.size(),
-                     c.label.c_str());
         eval::EpisodeSpec spec;
         spec.name = c.label;
         spec.steps = steps;
@@ -249,8 +251,11 @@ int main(int argc, char** argv) {
           r.dts = paper::measure(eval::run_episode(plant, ctl, spec), plant, true);
           r.refreshed = ctl.refreshed();
         }
-        rows.push_back(r);
-      }
+        rows[i] = r;
+      }, [&](std::size_t done, std::size_t i) {
+        std::fprintf(stderr, "\r  [%4.0f s] %s %zu/%zu %-32s", elapsed(), variant.c_str(), done, list.size(),
+                     list[i].label.c_str());
+      });
       std::fprintf(stderr, "\n");
 
       md += "## " + variant + " data\n\n";
@@ -308,7 +313,7 @@ int main(int argc, char** argv) {
           "plot '" + out + "/n1_closed_loop.dat' using 2:xtic(1) title 'PID', '' using 3 title 'DT + shield'\n"
           "set title 'Shielded DT intervention rate per outage'\nset ylabel 'intervention (%)'\n"
           "plot '" + out + "/n1_closed_loop.dat' using 4:xtic(1) title 'DT + shield' lc 2\nunset multiplot\n";
-      if (paper::gnuplot(out + "/n1_closed_loop.gp", gp)) md += "![N-1 closed loop](n1_closed_loop.png)\n\n";
+      if (paper::gnuplot(out, "n1_closed_loop", gp)) md += "![N-1 closed loop](n1_closed_loop.png)\n\n";
     }
     std::snprintf(buf, sizeof buf, "Wall time %.0f s.\n", elapsed());
     md += buf;

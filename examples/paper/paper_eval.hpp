@@ -3,22 +3,30 @@
 // NPCC plant through eval::run_episode, and the SPEC §7 metrics of one trace.
 #pragma once
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
+#include <functional>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "gridshield/dt/weights.hpp"
+#include "gridshield/eval/cost_curves.hpp"
 #include "gridshield/eval/metrics.hpp"
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/eval/runner.hpp"
 #include "gridshield/npcc/dt_policy.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
+#include "paper_common.hpp"
 
 namespace paper {
 
@@ -42,21 +50,6 @@ struct Metrics {
   int steps = 0, plant_failures = 0, policy_failures = 0;
 };
 
-inline eval::CostCurves cost_curves(const power::Npcc140Plant& plant) {
-  eval::CostCurves cc;
-  const auto& g = plant.network().generators;
-  const Index n = static_cast<Index>(g.size());
-  cc.alpha.resize(n);
-  cc.beta.resize(n);
-  cc.gamma.resize(n);
-  for (Index i = 0; i < n; ++i) {
-    cc.alpha[i] = g[static_cast<std::size_t>(i)].cost_alpha;
-    cc.beta[i] = g[static_cast<std::size_t>(i)].cost_beta;
-    cc.gamma[i] = g[static_cast<std::size_t>(i)].cost_gamma;
-  }
-  return cc;
-}
-
 /// @brief The metrics of `tr`; `shielded` tells that stage 0 is the CVU and stage 1 the twin.
 inline Metrics measure(const eval::EpisodeTrace& tr, const power::Npcc140Plant& plant,
                        bool shielded) {
@@ -73,7 +66,7 @@ inline Metrics measure(const eval::EpisodeTrace& tr, const power::Npcc140Plant& 
   m.ace_mw_s = eval::ace_integral_mw_s(tr.ace_mw.bottomRows(tr.steps), tr.dt_s);
   m.energy_hz2_s = eval::spectral_energy_hz2_s(f, tr.dt_s);
   m.rocof_hz_s = eval::max_abs_rocof_hz_per_s(f, tr.dt_s);
-  m.cost_usd = eval::dispatch_cost_usd(tr.dispatch_mw, cost_curves(plant), tr.dt_s);
+  m.cost_usd = eval::dispatch_cost_usd(tr.dispatch_mw, eval::cost_curves(plant.network()), tr.dt_s);
   m.intervention = iv.rate();
   m.cvu = iv.cvu_rate();
   m.twin = iv.twin_rate();
@@ -107,19 +100,6 @@ class UnshieldedDt {
   bool started_ = false;
 };
 
-/// @brief Episodes of the SPEC §7 protocol for `net`: n = 1 gives random-00, n = 2 random-00 and
-/// the tie trip, n >= 3 the first n - 2 random episodes and both stress episodes (n <= 22).
-inline std::vector<eval::EpisodeSpec> protocol_subset(const power::Network& net, int n) {
-  const auto all = eval::make_protocol(net);
-  std::vector<eval::EpisodeSpec> eps;
-  if (n <= 1) return {all[0]};
-  if (n == 2) return {all[0], all[20]};
-  for (int e = 0; e < n - 2 && e < 20; ++e) eps.push_back(all[static_cast<std::size_t>(e)]);
-  eps.push_back(all[20]);
-  eps.push_back(all[21]);
-  return eps;
-}
-
 /// @brief Runs `spec` with controller `c` on a fresh plant built from `cfg` (`weights` and
 /// `dts` are used by the DT controllers only), control period `dt_s`.
 /// @throws whatever the plant or the policy's construction throws (ConfigError, LoadError,
@@ -142,6 +122,71 @@ inline Metrics run_controller(const power::Npcc140PlantConfig& cfg, const eval::
   return measure(eval::run_episode(plant, shield, spec, dt_s), plant, true);
 }
 
+/// @brief Calls fn(i) for i in [0, n) on `jobs` threads (the caller's among them), each index
+/// once. `after(done, i)` is called under a lock when fn(i) returns or throws.
+/// @throws the exception of the lowest failing index, after every thread has joined.
+inline void parallel_for(std::size_t n, int jobs, const std::function<void(std::size_t)>& fn,
+                         const std::function<void(std::size_t, std::size_t)>& after = {}) {
+  std::vector<std::exception_ptr> err(n);
+  std::atomic<std::size_t> next{0};
+  std::size_t done = 0;
+  std::mutex m;
+  auto worker = [&] {
+    for (std::size_t i; (i = next.fetch_add(1)) < n;) {
+      try {
+        fn(i);
+      } catch (...) {
+        err[i] = std::current_exception();
+      }
+      const std::lock_guard<std::mutex> lock(m);
+      ++done;
+      if (after) after(done, i);
+    }
+  };
+  const std::size_t t_n = std::min<std::size_t>(static_cast<std::size_t>(std::max(1, jobs)), n);
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < t_n; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  for (const auto& e : err)
+    if (e) std::rethrow_exception(e);
+}
+
+/// One run_controller() call: the plant, the episode, the controller and its settings.
+struct Cell {
+  power::Npcc140PlantConfig cfg;
+  eval::EpisodeSpec spec;
+  Controller controller = Controller::pid;
+  std::shared_ptr<const dt::Weights> weights;
+  npcc::DtSettings dts;
+  double dt_s = 0.1;
+  std::string label;  ///< for the progress line
+};
+
+/// @brief Runs every cell with run_controller() on `jobs` threads and returns the metrics in
+/// the cells' order. Each cell builds its own plant and policy and only reads the shared weights,
+/// so the results are the same for any `jobs` (the 2-core full ablation run halves its time).
+/// `progress(done, total, label)` is called under a lock after each cell.
+/// @throws as parallel_for().
+inline std::vector<Metrics> run_cells(
+    const std::vector<Cell>& cells, int jobs,
+    const std::function<void(std::size_t, std::size_t, const std::string&)>& progress = {}) {
+  std::vector<Metrics> out(cells.size());
+  parallel_for(
+      cells.size(), jobs,
+      [&](std::size_t i) {
+        const Cell& c = cells[i];
+        out[i] = run_controller(c.cfg, c.spec, c.controller, c.weights, c.dts, c.dt_s);
+      },
+      [&](std::size_t done, std::size_t i) {
+        if (progress) progress(done, cells.size(), cells[i].label);
+      });
+  return out;
+}
+
+/// Default worker count of parallel_for() / run_cells(): the machine's hardware threads (at least 1).
+inline int default_jobs() { return std::max(1, static_cast<int>(std::thread::hardware_concurrency())); }
+
 /// Mean and std of one field over episodes ("" when there are none).
 template <class F>
 eval::MeanStd over(const std::vector<Metrics>& v, F field) {
@@ -161,18 +206,6 @@ inline bool has_item(const std::string& list, const std::string& item) {
     s = e + 1;
   }
   return false;
-}
-
-/// Writes a gnuplot script and runs it when gnuplot is installed; returns true if the PNG was made.
-inline bool gnuplot(const std::string& script_path, const std::string& script) {
-  if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) return false;
-  if (std::FILE* f = std::fopen(script_path.c_str(), "w")) {
-    std::fputs(script.c_str(), f);
-    std::fclose(f);
-  } else {
-    return false;
-  }
-  return std::system(("gnuplot '" + script_path + "' 2>/dev/null").c_str()) == 0;
 }
 
 }  // namespace paper

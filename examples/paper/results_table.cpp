@@ -22,12 +22,14 @@
 #include <fstream>
 #include <functional>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <type_traits>
 #include <vector>
 
 #include "gridshield/control/lqr.hpp"
 #include "gridshield/control/pid_agc.hpp"
+#include "gridshield/eval/cost_curves.hpp"
 #include "gridshield/eval/metrics.hpp"
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/eval/runner.hpp"
@@ -36,6 +38,7 @@
 #include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/power/observation_layout.hpp"
+#include "paper_common.hpp"
 
 using namespace gridshield;
 
@@ -79,16 +82,7 @@ struct Row {
 Row measure(const eval::EpisodeTrace& tr, const power::Npcc140Plant& plant, int cvu_stage,
             int twin_stage) {
   const Eigen::Map<const VecX> f(tr.f_coi_hz.data(), static_cast<Index>(tr.f_coi_hz.size()));
-  eval::CostCurves cc;
-  const auto& g = plant.network().generators;
-  cc.alpha.resize(48);
-  cc.beta.resize(48);
-  cc.gamma.resize(48);
-  for (Index i = 0; i < 48; ++i) {
-    cc.alpha[i] = g[static_cast<std::size_t>(i)].cost_alpha;
-    cc.beta[i] = g[static_cast<std::size_t>(i)].cost_beta;
-    cc.gamma[i] = g[static_cast<std::size_t>(i)].cost_gamma;
-  }
+  const eval::CostCurves cc = eval::cost_curves(plant.network());
   std::vector<std::uint8_t> cvu(tr.reject_stage.size()), twin(tr.reject_stage.size());
   for (std::size_t k = 0; k < cvu.size(); ++k) {
     cvu[k] = tr.reject_stage[k] == cvu_stage && cvu_stage >= 0;
@@ -235,10 +229,7 @@ int main(int argc, char** argv) {
       const char* variant = physical ? "physical-inertia" : "as-given";
       power::Npcc140Plant probe(cfg);
       const auto layout = power::observation_layout(probe.network());
-      auto all = eval::make_protocol(probe.network());
-      std::vector<eval::EpisodeSpec> eps(all.begin(), all.begin() + (args.episodes - 2));
-      eps.push_back(all[20]);
-      eps.push_back(all[21]);
+      const auto eps = paper::protocol_subset(probe.network(), args.episodes);
       // The LQR gain for this variant (SPEC §4 50-state model of the live plant).
       const auto lqr_model = control::make_lqr_plant_model(control::lqr_params_from_plant(probe));
       control::CareOptions care;
@@ -320,7 +311,8 @@ int main(int argc, char** argv) {
               << r.cps1_min_pct << "," << r.baal_samples << "," << r.plant_failures << "\n";
         }
         if (eps[e].stress) {  // trajectories of every controller, wide CSV + PNG
-          const std::string stem = args.out + "/trajectories_" + variant + "_" + eps[e].name;
+          const std::string stem_name = std::string("trajectories_") + variant + "_" + eps[e].name;
+          const std::string stem = args.out + "/" + stem_name;
           std::ofstream tf(stem + ".csv");
           tf.precision(10);
           tf << "t_s";
@@ -340,8 +332,8 @@ int main(int argc, char** argv) {
             tf << "\n";
           }
           tf.close();
-          if (std::system("command -v gnuplot > /dev/null 2>&1") == 0) {
-            std::ofstream g(stem + ".gp");
+          {
+            std::ostringstream g;
             g << "set terminal pngcairo size 1100,1200\nset output '" << stem << ".png'\n"
               << "set datafile separator ','\nset datafile missing 'nan'\nset grid\nset key outside right\n"
               << "set multiplot layout 3,1 title '" << variant << " data, " << eps[e].name << "'\n";
@@ -355,9 +347,7 @@ int main(int argc, char** argv) {
               g << "\n";
             }
             g << "unset multiplot\n";
-            g.close();
-            if (std::system(("gnuplot '" + stem + ".gp' 2>/dev/null").c_str()) != 0)
-              std::fprintf(stderr, "\n  gnuplot failed on %s.gp; no PNG\n", stem.c_str());
+            paper::gnuplot(args.out, stem_name, g.str());
           }
         }
         const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
@@ -393,7 +383,8 @@ int main(int argc, char** argv) {
           for (const Row& r : rows[static_cast<std::size_t>(c)]) v.push_back(r.*col.field);
           table += " | " + pm(v, col.fmt);
           const auto s = eval::mean_std(v);
-          csv << variant << "," << names[static_cast<std::size_t>(c)] << "," << col.name << "," << s.mean
+          // Quoted: a metric name may hold a comma ("Max ROCOF, absolute").
+          csv << variant << "," << names[static_cast<std::size_t>(c)] << ",\"" << col.name << "\"," << s.mean
               << "," << s.std << "\n";
         }
         table += " |\n";

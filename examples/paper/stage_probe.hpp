@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Shared by paper/safety_stack, paper/computation and paper/figures: a controller wrapper that
-// logs what each stage of the safety stack did (or would have done) per step, and small output
-// helpers (gnuplot, load average, the protocol subset).
+// logs what each stage of the safety stack did (or would have done) per step (the output
+// helpers it once held are in paper_common.hpp).
 //
 // StageProbe<Inner> wraps either a ShieldedController (it then reads the controller's
 // DecisionRecord: the raw proposal, each stage's verdict and time, who acted) or a bare policy
@@ -28,6 +28,7 @@
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
+#include "paper_common.hpp"
 
 namespace paper {
 
@@ -227,50 +228,5 @@ class StageProbe {
   VecX sp_, applied_;
   std::int64_t last_ns_ = 0;
 };
-
-/// The first `episodes - 2` random episodes of the SPEC §7 protocol and its 2 stress episodes
-/// (all 22 for episodes = 22); `episodes` in [2, 22].
-inline std::vector<gridshield::eval::EpisodeSpec> protocol_subset(
-    const gridshield::power::Network& net, int episodes) {
-  auto all = gridshield::eval::make_protocol(net);
-  std::vector<gridshield::eval::EpisodeSpec> eps(all.begin(), all.begin() + (episodes - 2));
-  eps.push_back(all[20]);
-  eps.push_back(all[21]);
-  return eps;
-}
-
-/// The 1/5/15-minute load averages ("unknown" without /proc/loadavg).
-inline std::string load_average() {
-  std::ifstream in("/proc/loadavg");
-  double a = 0, b = 0, c = 0;
-  if (!(in >> a >> b >> c)) return "unknown";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.2f %.2f %.2f", a, b, c);
-  return buf;
-}
-
-/// @brief Writes `script` to DIR/STEM.gp and runs gnuplot on it. Never fails the program:
-/// a missing gnuplot or a failed plot is reported on stderr and returns false.
-inline bool gnuplot(const std::string& dir, const std::string& stem, const std::string& script) {
-  const std::string gp = dir + "/" + stem + ".gp";
-  {
-    std::ofstream f(gp);
-    f << script;
-    if (!f) {
-      std::fprintf(stderr, "note: cannot write %s; no plot\n", gp.c_str());
-      return false;
-    }
-  }
-  if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) {
-    std::fprintf(stderr, "note: gnuplot not found; %s not plotted (script kept)\n", gp.c_str());
-    return false;
-  }
-  if (std::system(("gnuplot '" + gp + "' 2> '" + dir + "/" + stem + ".gp.log'").c_str()) != 0) {
-    std::fprintf(stderr, "note: gnuplot failed on %s (see %s.gp.log)\n", gp.c_str(), stem.c_str());
-    return false;
-  }
-  std::fprintf(stderr, "wrote %s/%s.png\n", dir.c_str(), stem.c_str());
-  return true;
-}
 
 }  // namespace paper

@@ -12,6 +12,7 @@
 #include "gridshield/core/error.hpp"
 #include "gridshield/core/status.hpp"
 #include "gridshield/core/types.hpp"
+#include "gridshield/power/observation_layout.hpp"
 
 namespace gridshield::control {
 
@@ -189,8 +190,8 @@ class PidAgc {
 
 /// @brief PidAgcModel of a plant shaped like power::Npcc140Plant (SPEC §3 observation):
 /// `unit_area()`, `unit_rating_mva()`, `p_min_mw()`, `p_max_mw()`, `ramp_mw_per_step()`,
-/// `config().control_period_s`, `P::kBuses/kBranches/kUnits/kAreas`. Observation offsets:
-/// ACE at 2·140 + 1 + 233 + 48 + 140 = 702, P_gen at 2·140 + 1 + 233 = 514.
+/// `config().control_period_s`, `P::kBuses/kBranches/kUnits/kAreas`. Observation offsets from
+/// power::observation_layout (NPCC: ACE at 702, P_gen at 514).
 template <class P>
 PidAgcModel pid_agc_model_from_plant(const P& plant, double kp = 0.5, double ki = 0.1,
                                      double kd = 0.05) {
@@ -205,8 +206,9 @@ PidAgcModel pid_agc_model_from_plant(const P& plant, double kp = 0.5, double ki 
   m.kd = kd;
   m.dt_s = plant.config().control_period_s;
   m.n_areas = P::kAreas;
-  m.p_gen_offset = 2 * P::kBuses + 1 + P::kBranches;
-  m.ace_offset = m.p_gen_offset + P::kUnits + P::kBuses;
+  constexpr auto layout = power::observation_layout(P::kBuses, P::kBranches, P::kUnits, P::kAreas);
+  m.p_gen_offset = layout.p_gen;
+  m.ace_offset = layout.ace;
   return make_pid_agc_model(std::move(m));
 }
 

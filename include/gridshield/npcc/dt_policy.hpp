@@ -17,6 +17,7 @@
 #include "gridshield/core/error.hpp"
 #include "gridshield/data/reward.hpp"
 #include "gridshield/dt/policy.hpp"
+#include "gridshield/dt/probe.hpp"
 #include "gridshield/dt/weights.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
 
@@ -52,19 +53,25 @@ inline std::string default_dt_model_path(const std::string& variant = "delta",
   return (std::filesystem::path(models_dir) / "dt" / variant / "model.safetensors").string();
 }
 
-/// @brief Loads a DT for the NPCC plant and checks it fits: state_dim 708, act_dim 48.
-/// @throws LoadError (missing or corrupt file, naming it) or ConfigError (wrong dimensions).
+/// @brief Loads a DT for the NPCC plant, checks it fits (state_dim 708, act_dim 48) and probes
+///        it (dt::probe_outputs): a model whose outputs are NaN/Inf on the probe windows is
+///        refused here rather than leaving the shield on its fallback for every step.
+/// @throws LoadError (missing or corrupt file, non-finite outputs; naming the file) or
+///         ConfigError (wrong dimensions).
+/// @note Allocates and runs the network a few times (≈ 5 forward passes): load time only.
 inline std::shared_ptr<const dt::Weights> load_dt_weights(const std::string& path) {
   if (!std::filesystem::exists(path))
     throw LoadError(path + ": no such model file (train one with build/bin/train_dt, see "
                            "models/dt/README.md)");
   auto w = std::make_shared<const dt::Weights>(dt::Weights::load(path));
   const auto& c = w->config();
+  // Dimensions first: probing a model of the wrong size would only say less.
   if (c.state_dim != power::Npcc140Plant::kObservationDim || c.act_dim != power::Npcc140Plant::kUnits)
     throw ConfigError(path + ": model has state_dim " + std::to_string(c.state_dim) +
                       " and act_dim " + std::to_string(c.act_dim) + ", the NPCC plant needs " +
                       std::to_string(power::Npcc140Plant::kObservationDim) + " and " +
                       std::to_string(power::Npcc140Plant::kUnits));
+  dt::probe_outputs(*w, path);
   return w;
 }
 

@@ -637,7 +637,7 @@ class ShieldedController<P, Policy, Fallback, Verifiers...> {
                  bool& repaired) noexcept {
     // `&&` short-circuits: stages after the first reject are not evaluated. One clock read per
     // stage: a stage's end is the next stage's start (the bookkeeping between is a few ns).
-    std::int64_t t = now_ns();
+    [[maybe_unused]] std::int64_t t = now_ns();  // unused when the chain is empty
     (void)(run_stage<I>(obs, why, intervene, repaired, t) && ... && true);
   }
 

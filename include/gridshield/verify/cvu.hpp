@@ -14,6 +14,7 @@
 #include "gridshield/core/error.hpp"
 #include "gridshield/core/status.hpp"
 #include "gridshield/core/types.hpp"
+#include "gridshield/power/observation_layout.hpp"
 
 namespace gridshield::verify {
 
@@ -267,9 +268,10 @@ CvuModel cvu_model_from_plant(const P& plant, const Ptdf& ptdf, double margin_mw
   m.p_min_mw = plant.p_min_mw();
   m.p_max_mw = plant.p_max_mw();
   m.ramp_mw_per_step = plant.ramp_mw_per_step();
-  m.v_offset = 0;
-  m.p_branch_offset = 2 * P::kBuses + 1;
-  m.p_gen_offset = m.p_branch_offset + P::kBranches;
+  constexpr auto layout = power::observation_layout(P::kBuses, P::kBranches, P::kUnits, P::kAreas);
+  m.v_offset = layout.v;
+  m.p_branch_offset = layout.p_branch;
+  m.p_gen_offset = layout.p_gen;
   validate(m);
   return m;
 }

@@ -14,6 +14,7 @@
 #include "gridshield/core/error.hpp"
 #include "gridshield/core/status.hpp"
 #include "gridshield/core/types.hpp"
+#include "gridshield/power/observation_layout.hpp"
 
 namespace gridshield::verify {
 
@@ -205,7 +206,7 @@ SwingModel swing_model_from_plant(const P& plant) {
   m.s_sys_mva = s;
   m.gov_gain_pu = k / s;
   m.t_gov_s = k > 0 ? kt / k : 0.5;
-  m.f_offset = 2 * P::kBuses;
+  m.f_offset = power::observation_layout(P::kBuses, P::kBranches, P::kUnits, P::kAreas).f_coi;
   return make_swing_model(m);
 }
 

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// The load-time probe refuses models with finite parameters but non-finite outputs.
+// The load-time probe refuses models with finite parameters but non-finite outputs, directly
+// (dt::load_checked) and through npcc::load_dt_weights, the loader every program uses.
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -14,6 +15,8 @@
 #include "gridshield/dt/probe.hpp"
 #include "gridshield/dt/weights.hpp"
 #include "gridshield/dt/workspace.hpp"
+#include "gridshield/npcc/dt_policy.hpp"
+#include "gridshield/power/npcc140_plant.hpp"
 
 using gridshield::ConfigError;
 using gridshield::LoadError;
@@ -136,4 +139,33 @@ TEST_CASE("probe: bad options and stale weights are configuration errors") {
   longer.context = 12;  // beyond the trained context, as the context ablation runs
   CHECK(gridshield::dt::probe_outputs(w, "m", longer).outputs_checked == 5 * 12 * 3);
   CHECK_THROWS_AS(gridshield::dt::load_checked(tmp("does_not_exist.safetensors")), LoadError);
+}
+
+TEST_CASE("probe: npcc::load_dt_weights, the programs' loader, refuses an overflowing NPCC-size model") {
+  // NPCC dimensions (708 observations, 48 units) on a small network, head overflowing as above:
+  // the dimension check passes, so the refusal can only come from the probe.
+  Config c = small_cfg();
+  c.state_dim = gridshield::power::Npcc140Plant::kObservationDim;
+  c.act_dim = gridshield::power::Npcc140Plant::kUnits;
+  c.action_tanh = false;
+  Weights w = Weights::random(c, 9);
+  const std::string ok = tmp("npcc_ok.safetensors");
+  w.save(ok);
+  CHECK(gridshield::npcc::load_dt_weights(ok)->config().act_dim == 48);
+
+  const auto& head = w.layout().predict_action;
+  auto p = w.params_mut();
+  for (gridshield::Index i = 0; i < head.out * head.in; ++i)
+    p[head.weight + static_cast<std::size_t>(i)] = 3e38f;
+  w.repack();
+  const std::string bad = tmp("npcc_head.safetensors");
+  w.save(bad);
+  std::string msg;
+  try {
+    (void)gridshield::npcc::load_dt_weights(bad);
+  } catch (const LoadError& e) {
+    msg = e.what();
+  }
+  CHECK(msg.find(bad) != std::string::npos);
+  CHECK(msg.find("not finite") != std::string::npos);
 }

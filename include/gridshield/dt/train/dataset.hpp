@@ -226,7 +226,7 @@ inline Normalisation fit_normalisation(const OfflineDataset& d, const std::vecto
       Eigen::Map<const Eigen::VectorXf> s(&d.observations[t * S], S);
       sum += s.cast<double>();
       sq += s.cast<double>().cwiseAbs2();
-      asum += Eigen::Map<const Eigen::VectorXf>(&d.actions[t * A], A).cast<double>();
+      if (absolute) asum += Eigen::Map<const Eigen::VectorXf>(&d.actions[t * A], A).cast<double>();
       n += 1;
       if (t > ep.begin) nd += 1;
       ret += d.rewards[t];
@@ -240,29 +240,29 @@ inline Normalisation fit_normalisation(const OfflineDataset& d, const std::vecto
   const Eigen::VectorXd mean = sum / n;
   const Eigen::VectorXd var = (sq / n - mean.cwiseAbs2()).cwiseMax(0.0);
   z.state_mean = mean.cast<float>();
-  z.state_std = var.cwiseSqrt().unaryExpr([](double v) { return v < 1e-6 ? 1.0 : v; }).cast<float>();
-  auto floor1 = [](double v) { return v < 1e-6 ? 1.0 : v; };
-  if (absolute) {
-    const Eigen::VectorXd am = asum / n;
-    Eigen::VectorXd amax = Eigen::VectorXd::Zero(A);
+  auto floor1 = [](double v) { return v < 1e-6 ? 1.0 : v; };  // a constant channel keeps scale 1
+  z.state_std = var.cwiseSqrt().unaryExpr(floor1).cast<float>();
+  // Largest |x(t)| per unit over the training steps t in [ep.begin + skip, ep.end).
+  auto max_abs = [&](Index skip, auto x) {
+    Eigen::VectorXd m = Eigen::VectorXd::Zero(A);
     for (Index e : train) {
       const auto& ep = eps[static_cast<std::size_t>(e)];
-      for (Index t = ep.begin; t < ep.end; ++t)
-        amax = amax.cwiseMax(
-            (Eigen::Map<const Eigen::VectorXf>(&d.actions[t * A], A).cast<double>() - am).cwiseAbs());
+      for (Index t = ep.begin + skip; t < ep.end; ++t) m = m.cwiseMax(x(t).cwiseAbs());
     }
+    return m;
+  };
+  auto action = [&](Index t) { return Eigen::Map<const Eigen::VectorXf>(&d.actions[t * A], A); };
+  if (absolute) {
+    const Eigen::VectorXd am = asum / n;
+    const Eigen::VectorXd amax =
+        max_abs(0, [&](Index t) { return Eigen::VectorXd(action(t).cast<double>() - am); });
     z.action_mean = am.cast<float>();
     z.action_scale = (1.1 * amax).unaryExpr(floor1).cast<float>();
   } else if (nd >= 1) {
-    Eigen::VectorXd dmax = Eigen::VectorXd::Zero(A);
-    for (Index e : train) {
-      const auto& ep = eps[static_cast<std::size_t>(e)];
-      for (Index t = ep.begin + 1; t < ep.end; ++t)
-        dmax = dmax.cwiseMax((Eigen::Map<const Eigen::VectorXf>(&d.actions[t * A], A) -
-                              Eigen::Map<const Eigen::VectorXf>(&d.actions[(t - 1) * A], A))
-                                 .cast<double>()
-                                 .cwiseAbs());
-    }
+    const Eigen::VectorXd dmax =
+        max_abs(1, [&](Index t) {
+          return Eigen::VectorXd((action(t) - action(t - 1)).cast<double>());
+        });
     z.action_scale = (1.1 * dmax).unaryExpr(floor1).cast<float>();
     z.action_mean = Eigen::VectorXf::Zero(A);
   } else {

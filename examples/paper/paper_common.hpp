@@ -1,0 +1,65 @@
+// SPDX-License-Identifier: MIT
+// Shared by every paper program: the protocol subset a reduced run evaluates, the machine's
+// load average (printed beside timings), and the gnuplot runner.
+#pragma once
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "gridshield/eval/protocol.hpp"
+#include "gridshield/power/network.hpp"
+
+namespace paper {
+
+/// @brief Episodes of the SPEC §7 protocol for `net`: n = 1 gives random-00; n in [2, 22] the
+/// first n - 2 random episodes and both stress episodes (tie trip, extreme step); 22 = all.
+inline std::vector<gridshield::eval::EpisodeSpec> protocol_subset(const gridshield::power::Network& net,
+                                                                  int n) {
+  const auto all = gridshield::eval::make_protocol(net);
+  if (n <= 1) return {all[0]};
+  std::vector<gridshield::eval::EpisodeSpec> eps;
+  for (int e = 0; e < n - 2 && e < 20; ++e) eps.push_back(all[static_cast<std::size_t>(e)]);
+  eps.push_back(all[20]);
+  eps.push_back(all[21]);
+  return eps;
+}
+
+/// The 1/5/15-minute load averages ("unknown" without /proc/loadavg).
+inline std::string load_average() {
+  std::ifstream in("/proc/loadavg");
+  double a = 0, b = 0, c = 0;
+  if (!(in >> a >> b >> c)) return "unknown";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.2f %.2f %.2f", a, b, c);
+  return buf;
+}
+
+/// @brief Writes `script` to DIR/STEM.gp and runs gnuplot on it (the script is expected to set
+/// its output to DIR/STEM.png). Never fails the program: a missing gnuplot or a failed plot is
+/// reported on stderr and returns false.
+inline bool gnuplot(const std::string& dir, const std::string& stem, const std::string& script) {
+  const std::string gp = dir + "/" + stem + ".gp";
+  {
+    std::ofstream f(gp);
+    f << script;
+    if (!f) {
+      std::fprintf(stderr, "note: cannot write %s; no plot\n", gp.c_str());
+      return false;
+    }
+  }
+  if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) {
+    std::fprintf(stderr, "note: gnuplot not found; %s not plotted (script kept)\n", gp.c_str());
+    return false;
+  }
+  if (std::system(("gnuplot '" + gp + "' 2> '" + dir + "/" + stem + ".gp.log'").c_str()) != 0) {
+    std::fprintf(stderr, "note: gnuplot failed on %s (see %s.gp.log)\n", gp.c_str(), stem.c_str());
+    return false;
+  }
+  std::fprintf(stderr, "wrote %s/%s.png\n", dir.c_str(), stem.c_str());
+  return true;
+}
+
+}  // namespace paper
