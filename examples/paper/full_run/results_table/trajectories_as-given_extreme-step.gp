@@ -1,0 +1,17 @@
+set terminal pngcairo size 1100,1200
+set output 'results/results_table/trajectories_as-given_extreme-step.png'
+set datafile separator ','
+set datafile missing 'nan'
+set grid
+set key outside right
+set multiplot layout 3,1 title 'as-given data, extreme-step'
+set ylabel 'f_{coi} (Hz)'
+unset xlabel
+plot 'results/results_table/trajectories_as-given_extreme-step.csv' every ::1 using 1:2 with lines lw 1.5 title 'PID', 'results/results_table/trajectories_as-given_extreme-step.csv' every ::1 using 1:5 with lines lw 1.5 title 'LQR', 'results/results_table/trajectories_as-given_extreme-step.csv' every ::1 using 1:8 with lines lw 1.5 title 'LQR + shield', 'results/results_table/trajectories_as-given_extreme-step.csv' every ::1 using 1:11 with lines lw 1.5 title 'DT alone', 'results/results_table/trajectories_as-given_extreme-step.csv' every ::1 using 1:14 with lines lw 1.5 title 'DT + shield'
+set ylabel 'f_{NYISO} - f_{NEPOOL} (Hz)'
+unset xlabel
+plot 'results/results_table/trajectories_as-given_extreme-step.csv' every ::1 using 1:3 with lines lw 1.5 title 'PID', 'results/results_table/trajectories_as-given_extreme-step.csv' every ::1 using 1:6 with lines lw 1.5 title 'LQR', 'results/results_table/trajectories_as-given_extreme-step.csv' every ::1 using 1:9 with lines lw 1.5 title 'LQR + shield', 'results/results_table/trajectories_as-given_extreme-step.csv' every ::1 using 1:12 with lines lw 1.5 title 'DT alone', 'results/results_table/trajectories_as-given_extreme-step.csv' every ::1 using 1:15 with lines lw 1.5 title 'DT + shield'
+set ylabel 'NYISO -> NEPOOL (MW)'
+set xlabel 't (s)'
+plot 'results/results_table/trajectories_as-given_extreme-step.csv' every ::1 using 1:4 with lines lw 1.5 title 'PID', 'results/results_table/trajectories_as-given_extreme-step.csv' every ::1 using 1:7 with lines lw 1.5 title 'LQR', 'results/results_table/trajectories_as-given_extreme-step.csv' every ::1 using 1:10 with lines lw 1.5 title 'LQR + shield', 'results/results_table/trajectories_as-given_extreme-step.csv' every ::1 using 1:13 with lines lw 1.5 title 'DT alone', 'results/results_table/trajectories_as-given_extreme-step.csv' every ::1 using 1:16 with lines lw 1.5 title 'DT + shield'
+unset multiplot
