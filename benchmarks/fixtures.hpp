@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "gridshield/eval/host.hpp"
 #include "gridshield/eval/statistics.hpp"
 
 namespace gridshield::bench {
@@ -69,23 +70,8 @@ class LatencySamples {
   std::size_t dropped_ = 0;
 };
 
-/// The CPU's model name from /proc/cpuinfo ("unknown" elsewhere), for benchmark context.
-inline std::string cpu_model() {
-  std::ifstream in("/proc/cpuinfo");
-  for (std::string line; std::getline(in, line);)
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-  return "unknown";
-}
-
-/// The 1/5/15-minute load averages from /proc/loadavg ("unknown" elsewhere): timings taken
-/// on a loaded machine are inflated, so the benchmarks record it beside their numbers.
-inline std::string load_average() {
-  std::ifstream in("/proc/loadavg");
-  double a = 0, b = 0, c = 0;
-  if (!(in >> a >> b >> c)) return "unknown";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.2f %.2f %.2f", a, b, c);
-  return buf;
-}
+// Host context printed beside the numbers (timings on a loaded machine are inflated).
+using eval::cpu_model;
+using eval::load_average;
 
 }  // namespace gridshield::bench

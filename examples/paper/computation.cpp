@@ -74,13 +74,6 @@ std::string hms(double s) {
   return b;
 }
 
-std::string cpu_model() {
-  std::ifstream in("/proc/cpuinfo");
-  for (std::string line; std::getline(in, line);)
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-  return "unknown";
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -244,7 +237,7 @@ int main(int argc, char** argv) {
                   log.size(), args.episodes, args.threads, model_path.c_str(),
                   static_cast<long>(weights->config().n_layer),
                   static_cast<long>(weights->config().d_model),
-                  static_cast<long>(weights->config().context), cpu_model().c_str(),
+                  static_cast<long>(weights->config().context), eval::cpu_model().c_str(),
                   std::thread::hardware_concurrency(), load_start.c_str(), load_end.c_str());
     md += head;
     std::ofstream dat(args.out + "/computation_latency.dat");

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
-// Shared by every paper program: the protocol subset a reduced run evaluates, the machine's
-// load average (printed beside timings), and the gnuplot runner.
+// Shared by every paper program: the protocol subset a reduced run evaluates and the gnuplot
+// runner (and eval::load_average, printed beside timings).
 #pragma once
 
 #include <cstdio>
@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "gridshield/eval/host.hpp"
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/power/network.hpp"
 
@@ -27,15 +28,7 @@ inline std::vector<gridshield::eval::EpisodeSpec> protocol_subset(const gridshie
   return eps;
 }
 
-/// The 1/5/15-minute load averages ("unknown" without /proc/loadavg).
-inline std::string load_average() {
-  std::ifstream in("/proc/loadavg");
-  double a = 0, b = 0, c = 0;
-  if (!(in >> a >> b >> c)) return "unknown";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.2f %.2f %.2f", a, b, c);
-  return buf;
-}
+using gridshield::eval::load_average;  // printed beside timings
 
 /// @brief Writes `script` to DIR/STEM.gp and runs gnuplot on it (the script is expected to set
 /// its output to DIR/STEM.png). Never fails the program: a missing gnuplot or a failed plot is

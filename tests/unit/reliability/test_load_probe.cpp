@@ -39,6 +39,16 @@ Config small_cfg() {
   return c;
 }
 
+// Sets every weight of the action head to 3e38: finite, but any non-zero input overflows the
+// head's products to Inf (and, with no tanh, the output too).
+void overflow_head(Weights& w) {
+  const auto& head = w.layout().predict_action;
+  auto p = w.params_mut();
+  for (gridshield::Index i = 0; i < head.out * head.in; ++i)
+    p[head.weight + static_cast<std::size_t>(i)] = 3e38f;
+  w.repack();
+}
+
 // The message of the LoadError load_checked(path) throws ("" if it does not throw).
 std::string refusal(const std::string& path) {
   try {
@@ -104,11 +114,7 @@ TEST_CASE("probe: head weights that overflow to Inf (no tanh) are refused, namin
   Config c = small_cfg();
   c.action_tanh = false;
   Weights w = Weights::random(c, 5);
-  const auto& head = w.layout().predict_action;
-  auto p = w.params_mut();
-  for (gridshield::Index i = 0; i < head.out * head.in; ++i)
-    p[head.weight + static_cast<std::size_t>(i)] = 3e38f;
-  w.repack();
+  overflow_head(w);
   const std::string path = tmp("head.safetensors");
   w.save(path);
   CHECK_NOTHROW(Weights::load(path));
@@ -153,11 +159,7 @@ TEST_CASE("probe: npcc::load_dt_weights, the programs' loader, refuses an overfl
   w.save(ok);
   CHECK(gridshield::npcc::load_dt_weights(ok)->config().act_dim == 48);
 
-  const auto& head = w.layout().predict_action;
-  auto p = w.params_mut();
-  for (gridshield::Index i = 0; i < head.out * head.in; ++i)
-    p[head.weight + static_cast<std::size_t>(i)] = 3e38f;
-  w.repack();
+  overflow_head(w);
   const std::string bad = tmp("npcc_head.safetensors");
   w.save(bad);
   std::string msg;
