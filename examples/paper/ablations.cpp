@@ -326,11 +326,13 @@ int main(int argc, char** argv) {
         std::vector<LevelResult> levels;
         // The paper swept Δt with an independently retrained checkpoint; ours when trained
         // (retrain_commands.sh), else the shipped model.
+        // Loaded (and probed) only when the sweep runs (--full).
         const std::string sweep_ckpt = a.out + "/retrain/dt_sweep/model.safetensors";
-        const auto sweep_w = std::filesystem::exists(sweep_ckpt) ? npcc::load_dt_weights(sweep_ckpt) : weights;
-        o.md += std::string("Checkpoint: ") +
-                (sweep_w == weights ? "the shipped model (no `" + sweep_ckpt + "` yet)" : "`" + sweep_ckpt + "`") +
-                ".\n\n";
+        const auto sweep_w = a.full && std::filesystem::exists(sweep_ckpt) ? npcc::load_dt_weights(sweep_ckpt) : weights;
+        if (a.full)
+          o.md += std::string("Checkpoint: ") +
+                  (sweep_w == weights ? "the shipped model (no `" + sweep_ckpt + "` yet)" : "`" + sweep_ckpt + "`") +
+                  ".\n\n";
         for (const double step : {0.05, 0.1, 0.2, 0.5, 1.0}) {
           LevelResult L;
           L.level = fmt("%.2f s", step);
