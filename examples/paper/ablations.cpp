@@ -11,6 +11,7 @@
 // written to DIR/retrain_commands.sh (gen_dataset / train_dt, equal budget per checkpoint);
 // checkpoints found at its paths are evaluated, otherwise the rows say "not run". The cells
 // (episode × controller) of each level run on --jobs threads.
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -20,6 +21,8 @@
 #include <map>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "paper_eval.hpp"
 
@@ -78,6 +81,29 @@ std::string pm(const eval::MeanStd& s, const char* f) {
   return fmt(f, s.mean) + " ± " + fmt(f, s.std);
 }
 
+/// One line on a retrained checkpoint from the model_card.json beside it (train_dt writes it):
+/// how much data and training it got. Empty when there is no card.
+std::string checkpoint_summary(const std::string& model_path) {
+  const auto card_path = std::filesystem::path(model_path).parent_path() / "model_card.json";
+  std::ifstream in(card_path);
+  if (!in) return "";
+  try {
+    const auto c = nlohmann::json::parse(in);
+    const auto& t = c.at("training");
+    const auto& d = c.at("dataset");
+    return std::to_string(d.at("train_windows_used").get<long long>()) + " training windows (fraction " +
+           fmt("%.2f", d.at("fraction").get<double>()) + " of " + d.at("file").get<std::string>() + "), " +
+           std::to_string(t.at("steps").get<long long>()) + " optimiser steps (batch " +
+           std::to_string(t.at("batch").get<int>()) + ") in " +
+           fmt("%.1f", t.at("wall_time_s").get<double>() / 60.0) + " min, best validation loss " +
+           fmt("%.5f", c.at("best_val_loss").get<double>()) + " at epoch " +
+           std::to_string(t.at("best_epoch").get<int>()) + " of " +
+           std::to_string(t.at("epochs_run").get<int>());
+  } catch (const std::exception& e) {
+    return std::string("unreadable model card ") + card_path.string() + ": " + e.what();
+  }
+}
+
 /// Collects CSV rows and Markdown tables.
 struct Out {
   std::ofstream csv;
@@ -100,6 +126,37 @@ struct LevelResult {
   std::map<paper::Controller, std::vector<paper::Metrics>> by;
   std::string note;
 };
+
+/// The shielded DT's fallback steps by the verdict's reason (% of all steps of the level), as
+/// CSV rows "Fallback: <reason> (%)" and one Markdown line per level: which check rejects.
+void emit_reasons(Out& o, const std::string& study, const std::string& variant,
+                  const std::vector<LevelResult>& levels) {
+  std::string md;
+  for (const auto& L : levels) {
+    const auto it = L.by.find(paper::Controller::dt_shield);
+    if (it == L.by.end() || it->second.empty()) continue;
+    std::array<std::uint64_t, kReasonCount> n{};
+    std::uint64_t steps = 0;
+    for (const auto& m : it->second) {
+      steps += static_cast<std::uint64_t>(m.steps);
+      for (std::size_t r = 0; r < kReasonCount; ++r) n[r] += m.fallback_by_reason[r];
+    }
+    if (steps == 0) continue;
+    std::string list;
+    for (std::size_t r = 0; r < kReasonCount; ++r) {
+      if (n[r] == 0) continue;
+      const std::string rn(to_string(static_cast<Reason>(r)));
+      const double pct = 100.0 * static_cast<double>(n[r]) / static_cast<double>(steps);
+      o.row(study, variant, L.level, paper::controller_name(paper::Controller::dt_shield),
+            "Fallback: " + rn + " (%)", pct, NAN, static_cast<Index>(it->second.size()), L.note);
+      list += (list.empty() ? "" : ", ") + rn + " " + fmt("%.2f", pct) + " %";
+    }
+    md += "| " + L.level + " | " + (list.empty() ? std::string("none") : list) + " |\n";
+  }
+  if (md.empty()) return;
+  o.md += "DT + shield fallback steps by reason (% of all steps):\n\n| level | reasons |\n|---|---|\n" +
+          md + "\n";
+}
 
 void emit(Out& o, const std::string& study, const std::string& variant,
           const std::vector<LevelResult>& levels, const std::vector<paper::Controller>& ctls,
@@ -154,6 +211,7 @@ void emit(Out& o, const std::string& study, const std::string& variant,
     o.md += line + " |\n";
   }
   o.md += "\n";
+  emit_reasons(o, study, variant, levels);
 }
 
 }  // namespace
@@ -331,7 +389,8 @@ int main(int argc, char** argv) {
         const auto sweep_w = a.full && std::filesystem::exists(sweep_ckpt) ? npcc::load_dt_weights(sweep_ckpt) : weights;
         if (a.full)
           o.md += std::string("Checkpoint: ") +
-                  (sweep_w == weights ? "the shipped model (no `" + sweep_ckpt + "` yet)" : "`" + sweep_ckpt + "`") +
+                  (sweep_w == weights ? "the shipped model (no `" + sweep_ckpt + "` yet)"
+                                      : "`" + sweep_ckpt + "`: " + checkpoint_summary(sweep_ckpt)) +
                   ".\n\n";
         for (const double step : {0.05, 0.1, 0.2, 0.5, 1.0}) {
           LevelResult L;
@@ -354,6 +413,7 @@ int main(int argc, char** argv) {
       if (has(a.studies, "fraction")) {
         o.md += "### Data fraction (one DT retrained per fraction)\n\n";
         std::vector<LevelResult> levels;
+        std::string cards;
         for (const int pct : {10, 25, 50, 75, 100}) {
           LevelResult L;
           L.level = std::to_string(pct) + "%";
@@ -366,9 +426,13 @@ int main(int argc, char** argv) {
             run_level(base, subset(probe.network()), {C::dt_shield}, dts, L,
                       variant + " fraction " + L.level, 0.1, w);
             L.note = "checkpoint " + ckpt;
+            cards += "| " + L.level + " | " + checkpoint_summary(ckpt) + " |\n";
           }
           levels.push_back(std::move(L));
         }
+        if (!cards.empty())
+          o.md += "Checkpoints (equal wall-clock budget each):\n\n| data fraction | training |\n|---|---|\n" +
+                  cards + "\n";
         emit(o, "fraction", variant, levels, {C::dt_shield}, "data fraction");
       }
     }

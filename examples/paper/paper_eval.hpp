@@ -4,6 +4,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <exception>
@@ -44,6 +45,8 @@ struct Metrics {
   double nadir_hz = 0, peak_hz = 0, ace_mw_s = 0, energy_hz2_s = 0, rocof_hz_s = 0, cost_usd = 0;
   double intervention = 0, cvu = 0, twin = 0;
   int steps = 0, plant_failures = 0, policy_failures = 0;
+  /// Shielded runs: fallback steps by the verdict's reason (ShieldCounters::fallback_by_reason).
+  std::array<std::uint64_t, kReasonCount> fallback_by_reason{};
 };
 
 /// @brief The metrics of `tr`; `shielded` tells that stage 0 is the CVU and stage 1 the twin.
@@ -115,7 +118,9 @@ inline Metrics run_controller(const power::Npcc140PlantConfig& cfg, const eval::
     return measure(eval::run_episode(plant, ctl, spec, dt_s), plant, false);
   }
   auto shield = npcc::make_shield(plant, std::move(policy));
-  return measure(eval::run_episode(plant, shield, spec, dt_s), plant, true);
+  Metrics m = measure(eval::run_episode(plant, shield, spec, dt_s), plant, true);
+  m.fallback_by_reason = shield.counters().fallback_by_reason;
+  return m;
 }
 
 /// @brief Calls fn(i) for i in [0, n) on `jobs` threads (the caller's among them), each index
