@@ -143,10 +143,8 @@ void emit_reasons(Out& o, const std::string& study, const std::string& variant,
     }
     if (steps == 0) continue;
     std::string list;
-    for (std::size_t r = 0; r < kReasonCount; ++r) {
-      if (n[r] == 0) continue;
-      const std::string rn(to_string(static_cast<Reason>(r)));
-      const double pct = 100.0 * static_cast<double>(n[r]) / static_cast<double>(steps);
+    for (const auto& [rn, k] : paper::nonzero_reasons(n)) {
+      const double pct = 100.0 * static_cast<double>(k) / static_cast<double>(steps);
       o.row(study, variant, L.level, paper::controller_name(paper::Controller::dt_shield),
             "Fallback: " + rn + " (%)", pct, NAN, static_cast<Index>(it->second.size()), L.note);
       list += (list.empty() ? "" : ", ") + rn + " " + fmt("%.2f", pct) + " %";

@@ -1,14 +1,19 @@
 // SPDX-License-Identifier: MIT
-// Shared by every paper program: the protocol subset a reduced run evaluates and the gnuplot
-// runner (and eval::load_average, printed beside timings).
+// Shared by every paper program: the protocol subset a reduced run evaluates, the gnuplot
+// runner, the named non-zero entries of a per-reason count (and eval::load_average, printed
+// beside timings).
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "gridshield/core/status.hpp"
 #include "gridshield/eval/host.hpp"
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/power/network.hpp"
@@ -53,6 +58,17 @@ inline bool gnuplot(const std::string& dir, const std::string& stem, const std::
   }
   std::fprintf(stderr, "wrote %s/%s.png\n", dir.c_str(), stem.c_str());
   return true;
+}
+
+/// @brief The reasons whose count is non-zero, in Reason order, with their names (the
+/// per-reason tables of results_table and ablations).
+inline std::vector<std::pair<std::string, std::uint64_t>> nonzero_reasons(
+    const std::array<std::uint64_t, gridshield::kReasonCount>& counts) {
+  std::vector<std::pair<std::string, std::uint64_t>> out;
+  for (std::size_t r = 0; r < gridshield::kReasonCount; ++r)
+    if (counts[r] != 0)
+      out.emplace_back(std::string(gridshield::to_string(static_cast<gridshield::Reason>(r))), counts[r]);
+  return out;
 }
 
 }  // namespace paper

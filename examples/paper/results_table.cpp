@@ -412,12 +412,10 @@ int main(int argc, char** argv) {
         const ReasonCounts& rc = reasons[static_cast<std::size_t>(c)];
         auto list = [&](const std::array<std::uint64_t, kReasonCount>& a, const char* kind) {
           std::string s;
-          for (std::size_t r = 0; r < kReasonCount; ++r) {
-            if (a[r] == 0) continue;
-            const std::string rn(to_string(static_cast<Reason>(r)));
-            s += (s.empty() ? "" : ", ") + rn + " " + std::to_string(a[r]);
+          for (const auto& [rn, k] : paper::nonzero_reasons(a)) {
+            s += (s.empty() ? "" : ", ") + rn + " " + std::to_string(k);
             ivs << variant << "," << names[static_cast<std::size_t>(c)] << "," << kind << "," << rn << ","
-                << a[r] << "," << rc.steps << "\n";
+                << k << "," << rc.steps << "\n";
           }
           return s.empty() ? std::string("none") : s;
         };
