@@ -4,8 +4,8 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
-#include <ctime>
 #include <cstdio>
+#include <ctime>
 #include <random>
 #include <string>
 #include <vector>
@@ -42,7 +42,9 @@ struct WindowData {
     for (auto& v : a) v = std::tanh(nd(rng));
     for (Index k = 0; k < K; ++k) t[k] = 500 + k;
   }
-  dt::Window view() const { return {rtg.data(), s.data(), a.data(), t.data(), static_cast<Index>(t.size())}; }
+  dt::Window view() const {
+    return {rtg.data(), s.data(), a.data(), t.data(), static_cast<Index>(t.size())};
+  }
 };
 
 /// Median and p99 of per-iteration wall times as counters (Google Benchmark itself reports
@@ -70,8 +72,10 @@ void BM_dt_forward(benchmark::State& st) {
   for (auto _ : st) {
     const double c0 = thread_cpu_s();
     const auto t0 = gridshield::now_ns();
-    if constexpr (Decision) benchmark::DoNotOptimize(par.forward_decision(w, ws, win).data());
-    else benchmark::DoNotOptimize(par.forward(w, ws, win).data());
+    if constexpr (Decision)
+      benchmark::DoNotOptimize(par.forward_decision(w, ws, win).data());
+    else
+      benchmark::DoNotOptimize(par.forward(w, ws, win).data());
     benchmark::ClobberMemory();
     wall.add(gridshield::now_ns() - t0);
     cpu.add(static_cast<std::int64_t>((thread_cpu_s() - c0) * 1e9));
@@ -82,8 +86,12 @@ void BM_dt_forward(benchmark::State& st) {
   st.SetItemsProcessed(st.iterations());
 }
 
-void BM_dt_decision(benchmark::State& st) { BM_dt_forward<true>(st); }
-void BM_dt_forward_full(benchmark::State& st) { BM_dt_forward<false>(st); }
+void BM_dt_decision(benchmark::State& st) {
+  BM_dt_forward<true>(st);
+}
+void BM_dt_forward_full(benchmark::State& st) {
+  BM_dt_forward<false>(st);
+}
 
 /// The packed kernel alone on the largest DT product shape (96 × 1024 → 256, mlp.c_proj).
 void BM_dt_kernel_gemm(benchmark::State& st) {
@@ -96,7 +104,9 @@ void BM_dt_kernel_gemm(benchmark::State& st) {
                                                            y.data(), p.out, 0, p.panels());
     benchmark::DoNotOptimize(y.data());
   }
-  st.counters["GFLOPs"] = benchmark::Counter(2.0 * M * p.in * p.out, benchmark::Counter::kIsIterationInvariantRate, benchmark::Counter::kIs1000);
+  st.counters["GFLOPs"] =
+      benchmark::Counter(2.0 * M * p.in * p.out, benchmark::Counter::kIsIterationInvariantRate,
+                         benchmark::Counter::kIs1000);
 }
 
 /// Eigen's own GEMM on a large in-cache square product, for comparison.
@@ -107,7 +117,8 @@ void BM_eigen_sgemm(benchmark::State& st) {
     c.noalias() = a * b;
     benchmark::DoNotOptimize(c.data());
   }
-  st.counters["GFLOPs"] = benchmark::Counter(2.0 * n * n * n, benchmark::Counter::kIsIterationInvariantRate, benchmark::Counter::kIs1000);
+  st.counters["GFLOPs"] = benchmark::Counter(
+      2.0 * n * n * n, benchmark::Counter::kIsIterationInvariantRate, benchmark::Counter::kIs1000);
 }
 
 double thread_cpu_s() {
@@ -120,22 +131,29 @@ double thread_cpu_s() {
 /// traffic; timed in thread CPU time so other processes on a shared machine do not count.
 double fma_peak_gflops() {
 #if defined(__AVX512F__)
-  __m512 a0 = _mm512_set1_ps(0.1f), a1 = a0, a2 = a0, a3 = a0, a4 = a0, a5 = a0, a6 = a0,
-         a7 = a0, a8 = a0, a9 = a0, a10 = a0, a11 = a0;
+  __m512 a0 = _mm512_set1_ps(0.1f), a1 = a0, a2 = a0, a3 = a0, a4 = a0, a5 = a0, a6 = a0, a7 = a0,
+         a8 = a0, a9 = a0, a10 = a0, a11 = a0;
   const __m512 m = _mm512_set1_ps(0.999999f), b = _mm512_set1_ps(1e-7f);
   const long iters = 4'000'000;
   double best = 0;
   for (int rep = 0; rep < 5; ++rep) {
     const double t0 = thread_cpu_s();
     for (long i = 0; i < iters; ++i) {
-      a0 = _mm512_fmadd_ps(a0, m, b); a1 = _mm512_fmadd_ps(a1, m, b);
-      a2 = _mm512_fmadd_ps(a2, m, b); a3 = _mm512_fmadd_ps(a3, m, b);
-      a4 = _mm512_fmadd_ps(a4, m, b); a5 = _mm512_fmadd_ps(a5, m, b);
-      a6 = _mm512_fmadd_ps(a6, m, b); a7 = _mm512_fmadd_ps(a7, m, b);
-      a8 = _mm512_fmadd_ps(a8, m, b); a9 = _mm512_fmadd_ps(a9, m, b);
-      a10 = _mm512_fmadd_ps(a10, m, b); a11 = _mm512_fmadd_ps(a11, m, b);
-      __asm__ volatile("" : "+v"(a0), "+v"(a1), "+v"(a2), "+v"(a3), "+v"(a4), "+v"(a5),
-                       "+v"(a6), "+v"(a7), "+v"(a8), "+v"(a9), "+v"(a10), "+v"(a11));
+      a0 = _mm512_fmadd_ps(a0, m, b);
+      a1 = _mm512_fmadd_ps(a1, m, b);
+      a2 = _mm512_fmadd_ps(a2, m, b);
+      a3 = _mm512_fmadd_ps(a3, m, b);
+      a4 = _mm512_fmadd_ps(a4, m, b);
+      a5 = _mm512_fmadd_ps(a5, m, b);
+      a6 = _mm512_fmadd_ps(a6, m, b);
+      a7 = _mm512_fmadd_ps(a7, m, b);
+      a8 = _mm512_fmadd_ps(a8, m, b);
+      a9 = _mm512_fmadd_ps(a9, m, b);
+      a10 = _mm512_fmadd_ps(a10, m, b);
+      a11 = _mm512_fmadd_ps(a11, m, b);
+      __asm__ volatile(""
+                       : "+v"(a0), "+v"(a1), "+v"(a2), "+v"(a3), "+v"(a4), "+v"(a5), "+v"(a6),
+                         "+v"(a7), "+v"(a8), "+v"(a9), "+v"(a10), "+v"(a11));
     }
     const double s = thread_cpu_s() - t0;
     best = std::max(best, static_cast<double>(iters) * 12 * 16 * 2 / s * 1e-9);
@@ -150,12 +168,24 @@ double fma_peak_gflops() {
 
 }  // namespace
 
-BENCHMARK(BM_dt_decision)->ArgNames({"K", "threads"})
-    ->Args({8, 1})->Args({16, 1})->Args({32, 1})->Args({64, 1})->Args({32, 2})
-    ->Unit(benchmark::kMillisecond)->MinTime(0.5);
-BENCHMARK(BM_dt_forward_full)->ArgNames({"K", "threads"})
-    ->Args({8, 1})->Args({16, 1})->Args({32, 1})->Args({64, 1})->Args({32, 2})
-    ->Unit(benchmark::kMillisecond)->MinTime(0.5);
+BENCHMARK(BM_dt_decision)
+    ->ArgNames({"K", "threads"})
+    ->Args({8, 1})
+    ->Args({16, 1})
+    ->Args({32, 1})
+    ->Args({64, 1})
+    ->Args({32, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(0.5);
+BENCHMARK(BM_dt_forward_full)
+    ->ArgNames({"K", "threads"})
+    ->Args({8, 1})
+    ->Args({16, 1})
+    ->Args({32, 1})
+    ->Args({64, 1})
+    ->Args({32, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(0.5);
 BENCHMARK(BM_dt_kernel_gemm)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_eigen_sgemm)->Arg(512)->Unit(benchmark::kMillisecond);
 
@@ -167,8 +197,10 @@ int main(int argc, char** argv) {
   benchmark::AddCustomContext("cpu_model", gridshield::bench::cpu_model());
   benchmark::AddCustomContext("load_average", gridshield::bench::load_average());
   benchmark::AddCustomContext("fp32_fma_peak_gflops_1core", buf);
-  benchmark::AddCustomContext("dt_model", "random weights, paper size: 6 layers, 8 heads, d 256, S 708, A 48");
-  benchmark::AddCustomContext("build", "Release -O3 -march=native, single-threaded unless threads=2");
+  benchmark::AddCustomContext("dt_model",
+                              "random weights, paper size: 6 layers, 8 heads, d 256, S 708, A 48");
+  benchmark::AddCustomContext("build",
+                              "Release -O3 -march=native, single-threaded unless threads=2");
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

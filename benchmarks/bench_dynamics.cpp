@@ -28,8 +28,8 @@ void BM_dynamics_line_trip_10s(benchmark::State& state) {
     for (int k = 0; k < 100; ++k) benchmark::DoNotOptimize(p.step(a));
     iters = p.solver_stats().iterations;
   }
-  state.counters["x_real_time"] = benchmark::Counter(
-      10.0 * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["x_real_time"] = benchmark::Counter(10.0 * static_cast<double>(state.iterations()),
+                                                     benchmark::Counter::kIsRate);
   state.counters["newton_iters"] = static_cast<double>(iters);
 }
 BENCHMARK(BM_dynamics_line_trip_10s)->Unit(benchmark::kMillisecond)->UseRealTime();
@@ -51,8 +51,8 @@ void BM_dynamics_episode_40s(benchmark::State& state) {
     }
     iters = p.solver_stats().iterations;
   }
-  state.counters["x_real_time"] = benchmark::Counter(
-      40.0 * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["x_real_time"] = benchmark::Counter(40.0 * static_cast<double>(state.iterations()),
+                                                     benchmark::Counter::kIsRate);
   state.counters["newton_iters"] = static_cast<double>(iters);
 }
 BENCHMARK(BM_dynamics_episode_40s)->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: MIT
 // Benchmarks of the NPCC power flow (flat and warm start), the PTDF builds and one CVU screening.
 //
-// Run: build/bin/bench/bench_powerflow --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
-// Targets (one core): warm-start power flow <= 0.5 ms median, PTDF build <= 2 ms, one screening
-// of a 48-unit proposal against 233 lines <= 5 us.
+// Run: build/bin/bench/bench_powerflow --benchmark_repetitions=5
+// --benchmark_report_aggregates_only=true Targets (one core): warm-start power flow <= 0.5 ms
+// median, PTDF build <= 2 ms, one screening of a 48-unit proposal against 233 lines <= 5 us.
 #include <benchmark/benchmark.h>
 
 #include <fstream>
@@ -115,7 +115,10 @@ static void BM_cvu_screening(benchmark::State& st) {
     double min_margin = 1e300;
     for (Index k = 0; k < pred.size(); ++k) {
       const double m = limit[k] - std::abs(pred[k]);
-      if (m < min_margin) { min_margin = m; binding = k; }
+      if (m < min_margin) {
+        min_margin = m;
+        binding = k;
+      }
     }
     benchmark::DoNotOptimize(binding);
     benchmark::DoNotOptimize(min_margin);

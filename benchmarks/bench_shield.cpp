@@ -115,16 +115,34 @@ void BM_audit_log_push(benchmark::State& state) {
 }
 }  // namespace
 
-BENCHMARK(BM_shield_step<>)->Name("BM_shield_step/verifiers:0")->ArgName("action_dim")->Arg(1)->Arg(48);
+BENCHMARK(BM_shield_step<>)
+    ->Name("BM_shield_step/verifiers:0")
+    ->ArgName("action_dim")
+    ->Arg(1)
+    ->Arg(48);
 BENCHMARK(BM_shield_step<PassVerifier<0>>)
-    ->Name("BM_shield_step/verifiers:1")->ArgName("action_dim")->Arg(1)->Arg(48);
+    ->Name("BM_shield_step/verifiers:1")
+    ->ArgName("action_dim")
+    ->Arg(1)
+    ->Arg(48);
 BENCHMARK(BM_shield_step<PassVerifier<0>, PassVerifier<1>, PassVerifier<2>, PassVerifier<3>>)
-    ->Name("BM_shield_step/verifiers:4")->ArgName("action_dim")->Arg(1)->Arg(48);
-BENCHMARK(BM_shield_step_latency<>)->Name("BM_shield_step_latency/verifiers:0")->ArgName("action_dim")->Arg(48);
+    ->Name("BM_shield_step/verifiers:4")
+    ->ArgName("action_dim")
+    ->Arg(1)
+    ->Arg(48);
+BENCHMARK(BM_shield_step_latency<>)
+    ->Name("BM_shield_step_latency/verifiers:0")
+    ->ArgName("action_dim")
+    ->Arg(48);
 BENCHMARK(BM_shield_step_latency<PassVerifier<0>>)
-    ->Name("BM_shield_step_latency/verifiers:1")->ArgName("action_dim")->Arg(48);
-BENCHMARK(BM_shield_step_latency<PassVerifier<0>, PassVerifier<1>, PassVerifier<2>, PassVerifier<3>>)
-    ->Name("BM_shield_step_latency/verifiers:4")->ArgName("action_dim")->Arg(48);
+    ->Name("BM_shield_step_latency/verifiers:1")
+    ->ArgName("action_dim")
+    ->Arg(48);
+BENCHMARK(
+    BM_shield_step_latency<PassVerifier<0>, PassVerifier<1>, PassVerifier<2>, PassVerifier<3>>)
+    ->Name("BM_shield_step_latency/verifiers:4")
+    ->ArgName("action_dim")
+    ->Arg(48);
 BENCHMARK(BM_audit_log_push);
 
 int main(int argc, char** argv) {

@@ -15,7 +15,9 @@ namespace dtt = gridshield::dt::train;
 
 namespace {
 
-dtt::NetDims paper_dims() { return dtt::NetDims{}; }  // 708/48, 6 layers, 8 heads, d 256, K 32
+dtt::NetDims paper_dims() {
+  return dtt::NetDims{};
+}  // 708/48, 6 layers, 8 heads, d 256, K 32
 
 struct Data {
   std::vector<float> rtg, states, actions, targets;
@@ -67,8 +69,8 @@ struct Fixture {
     tc.threads = threads;
     const dtt::ParamLayout layout(d);
     tr = std::make_unique<dtt::Trainer<float>>(d, tc, B, random_params(layout));
-    bv = {data.rtg.data(), data.states.data(), data.actions.data(), data.ts.data(),
-          data.targets.data(), B};
+    bv = {data.rtg.data(), data.states.data(),  data.actions.data(),
+          data.ts.data(),  data.targets.data(), B};
     (void)tr->step(bv);  // warm-up: first touch of every buffer, malloc arenas settle
   }
 };

@@ -52,8 +52,8 @@ struct Scenario {
       o.head(kB) = VecX::NullaryExpr(kB, [&] { return 1.0 + 0.03 * u(rng); });
       o.segment(kB, kB) = VecX::NullaryExpr(kB, [&] { return 0.5 * u(rng); });
       o[2 * kB] = 60.0 + 0.05 * u(rng);
-      o.segment(2 * kB + 1, kL) = cvu.rating_mw.cwiseProduct(
-          VecX::NullaryExpr(kL, [&] { return 0.5 * u(rng); }));
+      o.segment(2 * kB + 1, kL) =
+          cvu.rating_mw.cwiseProduct(VecX::NullaryExpr(kL, [&] { return 0.5 * u(rng); }));
       o.segment(kPg, kU) = plant.sp;
       o.segment(kPg + kU, kB) = VecX::NullaryExpr(kB, [&] { return 200.0 * r01(rng); });
       o.segment(kAce, kA) = VecX::NullaryExpr(kA, [&] { return 20.0 * u(rng); });

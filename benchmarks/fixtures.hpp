@@ -36,8 +36,10 @@ class LatencySamples {
 
   /// Records one duration, ns. noexcept, no allocation.
   void add(std::int64_t ns) noexcept {
-    if (n_ < ns_.size()) ns_[n_++] = ns;
-    else ++dropped_;
+    if (n_ < ns_.size())
+      ns_[n_++] = ns;
+    else
+      ++dropped_;
   }
   [[nodiscard]] std::size_t size() const noexcept { return n_; }
   [[nodiscard]] std::size_t dropped() const noexcept { return dropped_; }

@@ -23,7 +23,8 @@ struct Area {
   void observe(Observation& o) const noexcept { o << 60.0 * w, pm, pref; }
   StepStatus step(const Action& a) noexcept {
     pref = a[0];
-    for (int i = 0; i < 100; ++i) {  // 1 s in 10 ms Euler steps; H = 5 s, D = 1, R = 0.05, Tg = 0.5 s
+    for (int i = 0; i < 100;
+         ++i) {  // 1 s in 10 ms Euler steps; H = 5 s, D = 1, R = 0.05, Tg = 0.5 s
       const double dw = (pm - load_pu - w) / 10.0, dpm = (pref - pm - w / 0.05) / 0.5;
       w += 0.01 * dw;
       pm += 0.01 * dpm;
@@ -94,15 +95,19 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string_view arg = argv[i];
     if (arg == "--help") {
-      std::puts("usage: 02_custom_verifier [--csv PATH] [--log PATH]\n"
-                "  1000 s of a toy area with a 0.1 pu load step at t = 10 s, shielded by a ramp\n"
-                "  verifier and a wrong-way verifier; prints the counters, writes the trajectory\n"
-                "  (CSV) and every decision record (JSON lines).");
+      std::puts(
+          "usage: 02_custom_verifier [--csv PATH] [--log PATH]\n"
+          "  1000 s of a toy area with a 0.1 pu load step at t = 10 s, shielded by a ramp\n"
+          "  verifier and a wrong-way verifier; prints the counters, writes the trajectory\n"
+          "  (CSV) and every decision record (JSON lines).");
       return 0;
     }
-    if (arg == "--csv" && i + 1 < argc) csv_path = argv[++i];
-    else if (arg == "--log" && i + 1 < argc) log_path = argv[++i];
-    else return std::fprintf(stderr, "unknown argument '%s' (try --help)\n", argv[i]), 2;
+    if (arg == "--csv" && i + 1 < argc)
+      csv_path = argv[++i];
+    else if (arg == "--log" && i + 1 < argc)
+      log_path = argv[++i];
+    else
+      return std::fprintf(stderr, "unknown argument '%s' (try --help)\n", argv[i]), 2;
   }
 
   Area area;
@@ -115,7 +120,8 @@ int main(int argc, char** argv) {
   auto log = make_audit_log(shield, 1024);
 
   std::ofstream csv(csv_path), jsonl(log_path);
-  if (!csv || !jsonl) return std::fprintf(stderr, "cannot write %s or %s\n", csv_path.c_str(), log_path.c_str()), 1;
+  if (!csv || !jsonl)
+    return std::fprintf(stderr, "cannot write %s or %s\n", csv_path.c_str(), log_path.c_str()), 1;
   log.start(jsonl);  // a background thread formats the records; push() only copies
   csv << "t_s,df_hz,pref_pu,actor,fallback_reason\n";
   Vec obs(3), u(1);

@@ -26,11 +26,15 @@ int main(int argc, char** argv) {
   std::string model, input, out;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--help" || a == "-h") { usage(); return 0; }
+    if (a == "--help" || a == "-h") {
+      usage();
+      return 0;
+    }
     if ((a == "--model" || a == "--input" || a == "--out") && i + 1 < argc) {
       (a == "--model" ? model : a == "--input" ? input : out) = argv[++i];
     } else {
-      std::fprintf(stderr, "dt_infer: unknown or incomplete argument '%s' (see --help)\n", a.c_str());
+      std::fprintf(stderr, "dt_infer: unknown or incomplete argument '%s' (see --help)\n",
+                   a.c_str());
       return 2;
     }
   }
@@ -44,11 +48,12 @@ int main(int argc, char** argv) {
     const dt::Weights w = dt::Weights::load(model);
     const dt::Config& c = w.config();
     const auto f = io::SafetensorsFile::read(input);
-    if (!f.contains("timesteps")) throw gridshield::LoadError(input + ": missing tensor 'timesteps'");
+    if (!f.contains("timesteps"))
+      throw gridshield::LoadError(input + ": missing tensor 'timesteps'");
     const auto& ti = f.info("timesteps");
     if (ti.shape.size() != 1 || ti.shape[0] < 1)
-      throw gridshield::LoadError(input + ": tensor 'timesteps' has shape " + io::shape_string(ti.shape) +
-                                  ", expected [K] with K >= 1");
+      throw gridshield::LoadError(input + ": tensor 'timesteps' has shape " +
+                                  io::shape_string(ti.shape) + ", expected [K] with K >= 1");
     const std::int64_t K = ti.shape[0];
     f.expect("timesteps", io::DType::I64, {K});
     f.expect("returns_to_go", io::DType::F32, {K, 1});
@@ -60,15 +65,17 @@ int main(int argc, char** argv) {
     const auto ts = f.to_vector<std::int64_t>("timesteps");
     for (std::int64_t k = 0; k < K; ++k)
       if (ts[k] < 0 || ts[k] >= c.max_timestep)
-        throw gridshield::LoadError(input + ": tensor 'timesteps' has value " + std::to_string(ts[k]) +
-                                    " at index " + std::to_string(k) + ", outside [0, max_timestep = " +
-                                    std::to_string(c.max_timestep) + ")");
+        throw gridshield::LoadError(
+            input + ": tensor 'timesteps' has value " + std::to_string(ts[k]) + " at index " +
+            std::to_string(k) + ", outside [0, max_timestep = " + std::to_string(c.max_timestep) +
+            ")");
     for (const auto* v : {&rtg, &states, &actions})
       for (float x : *v)
         if (!std::isfinite(x))
           throw gridshield::LoadError(input + ": the window contains a non-finite value");
     dt::Workspace ws(w, K);
-    const dt::RowMatrixXf pred = dt::forward(w, ws, {rtg.data(), states.data(), actions.data(), ts.data(), K});
+    const dt::RowMatrixXf pred =
+        dt::forward(w, ws, {rtg.data(), states.data(), actions.data(), ts.data(), K});
     io::SafetensorsWriter wr;
     wr.add<float>("actions_pred", {K, c.act_dim},
                   std::span<const float>(pred.data(), static_cast<std::size_t>(pred.size())));

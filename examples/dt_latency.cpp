@@ -45,14 +45,23 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--help" || a == "-h") { usage(); return 0; }
-    else if (a == "--model") model = next();
-    else if (a == "--threads") threads = std::atoi(next());
-    else if (a == "--iters") iters = std::atoi(next());
-    else if (a == "--warmup") warmup = std::atoi(next());
-    else if (a == "--context") context = std::atol(next());
-    else if (a == "--mode") mode = next();
-    else if (a == "--seed") seed = static_cast<unsigned>(std::atol(next()));
+    if (a == "--help" || a == "-h") {
+      usage();
+      return 0;
+    } else if (a == "--model")
+      model = next();
+    else if (a == "--threads")
+      threads = std::atoi(next());
+    else if (a == "--iters")
+      iters = std::atoi(next());
+    else if (a == "--warmup")
+      warmup = std::atoi(next());
+    else if (a == "--context")
+      context = std::atol(next());
+    else if (a == "--mode")
+      mode = next();
+    else if (a == "--seed")
+      seed = static_cast<unsigned>(std::atol(next()));
     else {
       std::fprintf(stderr, "dt_latency: unknown argument '%s' (see --help)\n", a.c_str());
       return 2;
@@ -60,13 +69,15 @@ int main(int argc, char** argv) {
   }
   if (threads < 1 || threads > 2 || iters < 1 || warmup < 0 || context < 0 ||
       (mode != "decision" && mode != "full")) {
-    std::fprintf(stderr,
-                 "dt_latency: need --threads 1|2, --iters >= 1, --context >= 1, --mode decision|full\n");
+    std::fprintf(
+        stderr,
+        "dt_latency: need --threads 1|2, --iters >= 1, --context >= 1, --mode decision|full\n");
     return 2;
   }
   try {
     using namespace gridshield;
-    dt::Weights w = model.empty() ? dt::Weights::random(dt::Config{}, seed) : dt::Weights::load(model);
+    dt::Weights w =
+        model.empty() ? dt::Weights::random(dt::Config{}, seed) : dt::Weights::load(model);
     const dt::Config& c = w.config();
     const Index K = context > 0 ? context : c.context;
     dt::Workspace ws(w, K);
@@ -97,8 +108,8 @@ int main(int argc, char** argv) {
       sink += once();
       ms[static_cast<std::size_t>(i)] = static_cast<double>(now_ns() - t0) * 1e-6;
       clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
-      cpu[static_cast<std::size_t>(i)] =
-          static_cast<double>(c1.tv_sec - c0.tv_sec) * 1e3 + static_cast<double>(c1.tv_nsec - c0.tv_nsec) * 1e-6;
+      cpu[static_cast<std::size_t>(i)] = static_cast<double>(c1.tv_sec - c0.tv_sec) * 1e3 +
+                                         static_cast<double>(c1.tv_nsec - c0.tv_nsec) * 1e-6;
       if (iters >= 2000 && (i + 1) % (iters / 4) == 0)
         std::fprintf(stderr, "dt_latency: %d/%d\n", i + 1, iters);
     }
@@ -106,7 +117,8 @@ int main(int argc, char** argv) {
     std::vector<double> sorted = ms;
     std::sort(sorted.begin(), sorted.end());
     auto pct = [&](double q) {
-      return sorted[std::min(sorted.size() - 1, static_cast<std::size_t>(q * static_cast<double>(sorted.size())))];
+      return sorted[std::min(sorted.size() - 1,
+                             static_cast<std::size_t>(q * static_cast<double>(sorted.size())))];
     };
     double mean = 0;
     for (double v : ms) mean += v;
@@ -114,12 +126,13 @@ int main(int argc, char** argv) {
     const double flops = dt::forward_flops(c, K);  // full-window count, both modes
     const double med = pct(0.5);
     std::printf(
-        "{\"model\":\"%s\",\"mode\":\"%s\",\"context\":%ld,\"threads\":%d,\"iters\":%d,\"median_ms\":%.4f,"
+        "{\"model\":\"%s\",\"mode\":\"%s\",\"context\":%ld,\"threads\":%d,\"iters\":%d,\"median_"
+        "ms\":%.4f,"
         "\"p99_ms\":%.4f,\"min_ms\":%.4f,\"mean_ms\":%.4f,\"gflop_per_decision\":%.4f,"
         "\"gflops\":%.2f,\"cpu_median_ms\":%.4f,\"checksum\":%.6g}\n",
-        model.empty() ? "random-paper-size" : model.c_str(), mode.c_str(), static_cast<long>(K), threads, iters,
-        med, pct(0.99), sorted.front(), mean, flops * 1e-9, flops * 1e-6 / med, cpu[cpu.size() / 2],
-        static_cast<double>(sink));
+        model.empty() ? "random-paper-size" : model.c_str(), mode.c_str(), static_cast<long>(K),
+        threads, iters, med, pct(0.99), sorted.front(), mean, flops * 1e-9, flops * 1e-6 / med,
+        cpu[cpu.size() / 2], static_cast<double>(sink));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "dt_latency: %s\n", e.what());
     return 1;

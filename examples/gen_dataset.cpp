@@ -48,8 +48,8 @@ kd U[0.01,0.08] and 1-3 load steps of +-(50..300) MW; rewards per data/reward.hp
 
 std::string git_commit() {
 #ifdef GRIDSHIELD_SOURCE_DIR
-  const std::string cmd = std::string("git -C '") + GRIDSHIELD_SOURCE_DIR +
-                          "' rev-parse HEAD 2>/dev/null";
+  const std::string cmd =
+      std::string("git -C '") + GRIDSHIELD_SOURCE_DIR + "' rev-parse HEAD 2>/dev/null";
   if (FILE* p = popen(cmd.c_str(), "r")) {
     char buf[128] = {0};
     std::string s;
@@ -95,22 +95,38 @@ int main(int argc, char** argv) {
       if (k == "--help" || k == "-h") {
         std::cout << kHelp;
         return 0;
-      } else if (k == "--out") out = need(i);
-      else if (k == "--format") format = need(i);
-      else if (k == "--steps") g.total_steps = std::stoll(need(i));
-      else if (k == "--hours") g.total_steps = std::llround(std::stod(need(i)) * 36000.0);
-      else if (k == "--episode-steps") g.episode_steps = std::stoi(need(i));
-      else if (k == "--seed") g.seed = std::stoull(need(i));
-      else if (k == "--ou-sigma") g.ou.sigma = std::stod(need(i));
-      else if (k == "--ou-kappa") g.ou.kappa = std::stod(need(i));
-      else if (k == "--threads") threads = std::stoi(need(i));
-      else if (k == "--low-inertia") g.low_inertia_level = std::stod(need(i));
-      else if (k == "--physical") g.physical_equivalents = true;
-      else if (k == "--h-sys-all") g.h_sys_over_all_machines = true;
-      else if (k == "--gzip") gzip = std::stoi(need(i));
-      else if (k == "--csv") csv = need(i);
-      else if (k == "--quiet") quiet = true;
-      else throw ConfigError("unknown option '" + k + "' (see --help)");
+      } else if (k == "--out")
+        out = need(i);
+      else if (k == "--format")
+        format = need(i);
+      else if (k == "--steps")
+        g.total_steps = std::stoll(need(i));
+      else if (k == "--hours")
+        g.total_steps = std::llround(std::stod(need(i)) * 36000.0);
+      else if (k == "--episode-steps")
+        g.episode_steps = std::stoi(need(i));
+      else if (k == "--seed")
+        g.seed = std::stoull(need(i));
+      else if (k == "--ou-sigma")
+        g.ou.sigma = std::stod(need(i));
+      else if (k == "--ou-kappa")
+        g.ou.kappa = std::stod(need(i));
+      else if (k == "--threads")
+        threads = std::stoi(need(i));
+      else if (k == "--low-inertia")
+        g.low_inertia_level = std::stod(need(i));
+      else if (k == "--physical")
+        g.physical_equivalents = true;
+      else if (k == "--h-sys-all")
+        g.h_sys_over_all_machines = true;
+      else if (k == "--gzip")
+        gzip = std::stoi(need(i));
+      else if (k == "--csv")
+        csv = need(i);
+      else if (k == "--quiet")
+        quiet = true;
+      else
+        throw ConfigError("unknown option '" + k + "' (see --help)");
     }
     if (format.empty()) {
       const auto ends = [&](const std::string& x) {
@@ -123,12 +139,12 @@ int main(int argc, char** argv) {
     if (threads < 1 || threads > 64) throw ConfigError("--threads must be in 1..64");
     if (gzip < 0 || gzip > 9) throw ConfigError("--gzip must be in 0..9");
 
-    std::printf("gen_dataset: %lld steps (%.2f h) in episodes of %d, seed %llu, %d thread(s), "
-                "low inertia %.2f%s -> %s (%s)\n",
-                static_cast<long long>(g.total_steps), g.total_steps / 36000.0, g.episode_steps,
-                static_cast<unsigned long long>(g.seed), threads, g.low_inertia_level,
-                g.physical_equivalents ? ", physical equivalents" : "", out.c_str(),
-                format.c_str());
+    std::printf(
+        "gen_dataset: %lld steps (%.2f h) in episodes of %d, seed %llu, %d thread(s), "
+        "low inertia %.2f%s -> %s (%s)\n",
+        static_cast<long long>(g.total_steps), g.total_steps / 36000.0, g.episode_steps,
+        static_cast<unsigned long long>(g.seed), threads, g.low_inertia_level,
+        g.physical_equivalents ? ", physical equivalents" : "", out.c_str(), format.c_str());
     data::ProgressFn prog;
     if (!quiet)
       prog = [](Index done, Index total, double el) {
@@ -151,8 +167,10 @@ int main(int argc, char** argv) {
     attrs["episodes"] = std::to_string(d.episodes.size());
     attrs["generation_wall_s"] = std::to_string(d.wall_s);
     const auto tw = std::chrono::steady_clock::now();
-    if (format == "hdf5") io::write_dataset_hdf5(d, out, attrs, gzip);
-    else data::write_dataset_safetensors(d, out, attrs);
+    if (format == "hdf5")
+      io::write_dataset_hdf5(d, out, attrs, gzip);
+    else
+      data::write_dataset_safetensors(d, out, attrs);
     const double write_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - tw).count();
 
@@ -173,7 +191,8 @@ int main(int argc, char** argv) {
       fmax = std::max(fmax, std::abs(d.f_coi_hz[t] - 60.0));
     }
     std::vector<double> ret(d.episodes.size(), 0.0);
-    for (Index t = 0; t < d.steps; ++t) ret[static_cast<std::size_t>(d.episode_id[t])] += d.rewards[t];
+    for (Index t = 0; t < d.steps; ++t)
+      ret[static_cast<std::size_t>(d.episode_id[t])] += d.rewards[t];
     for (std::size_t e = 0; e < d.episodes.size(); ++e) {
       n_term += d.episodes[e].terminal ? 1 : 0;
       ++split_n[d.episode_split[e]];
@@ -182,19 +201,20 @@ int main(int argc, char** argv) {
     const double mean = rsum / n, sd = std::sqrt(std::max(0.0, rsq / n - mean * mean));
     std::vector<double> rs = ret;
     std::sort(rs.begin(), rs.end());
-    std::printf("generated %lld steps in %zu episodes (%lld ended early) in %.1f s (%.0f steps/s); "
-                "written in %.1f s\n",
-                static_cast<long long>(d.steps), d.episodes.size(), static_cast<long long>(n_term),
-                d.wall_s, n / d.wall_s, write_s);
+    std::printf(
+        "generated %lld steps in %zu episodes (%lld ended early) in %.1f s (%.0f steps/s); "
+        "written in %.1f s\n",
+        static_cast<long long>(d.steps), d.episodes.size(), static_cast<long long>(n_term),
+        d.wall_s, n / d.wall_s, write_s);
     std::printf("split (episodes): train %lld, val %lld, test %lld\n",
                 static_cast<long long>(split_n[0]), static_cast<long long>(split_n[1]),
                 static_cast<long long>(split_n[2]));
     std::printf("reward per step: mean %.4f, std %.4f, min %.4f, max %.4f\n", mean, sd, rmin, rmax);
-    std::printf("mean terms per step: freq %.4f, ace %.4f, cost %.4f, psi %.4f "
-                "(weighted: %.4f, %.4f, %.4f, %.4f); max |f - 60| %.4f Hz\n",
-                tf / n, ta / n, tc / n, tp / n, g.reward.lambda_f * tf / n,
-                g.reward.lambda_ace * ta / n, g.reward.lambda_c * tc / n,
-                g.reward.lambda_v * tp / n, fmax);
+    std::printf(
+        "mean terms per step: freq %.4f, ace %.4f, cost %.4f, psi %.4f "
+        "(weighted: %.4f, %.4f, %.4f, %.4f); max |f - 60| %.4f Hz\n",
+        tf / n, ta / n, tc / n, tp / n, g.reward.lambda_f * tf / n, g.reward.lambda_ace * ta / n,
+        g.reward.lambda_c * tc / n, g.reward.lambda_v * tp / n, fmax);
     if (!rs.empty())
       std::printf("episode return: min %.2f, median %.2f, max %.2f\n", rs.front(),
                   rs[rs.size() / 2], rs.back());
@@ -208,8 +228,8 @@ int main(int argc, char** argv) {
         const auto& p = d.episodes[e];
         f << e << ',' << int(d.episode_split[e]) << ',' << p.steps_done << ',' << p.terminal << ','
           << p.load_scale << ',' << p.h_sys_target_s << ',' << p.h_sys_base_s << ','
-          << p.inertia_scale << ',' << p.damping_scale << ',' << p.kp << ',' << p.ki << ','
-          << p.kd << ',' << p.events.size() << ',' << ret[e] << '\n';
+          << p.inertia_scale << ',' << p.damping_scale << ',' << p.kp << ',' << p.ki << ',' << p.kd
+          << ',' << p.events.size() << ',' << ret[e] << '\n';
       }
       std::printf("wrote %s\n", csv.c_str());
     }

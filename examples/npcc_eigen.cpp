@@ -40,7 +40,8 @@ void write_case(const std::string& dir, const std::string& stem, const std::stri
   f.precision(10);
   for (const auto& m : r.modes) {
     f << m.lambda.real() << "," << m.lambda.imag() << "," << m.freq_hz << "," << m.damping_ratio;
-    for (const auto& [s, p] : m.participation) f << "," << r.state_names[static_cast<std::size_t>(s)] << "," << p;
+    for (const auto& [s, p] : m.participation)
+      f << "," << r.state_names[static_cast<std::size_t>(s)] << "," << p;
     f << "\n";
   }
   f.close();
@@ -49,12 +50,14 @@ void write_case(const std::string& dir, const std::string& stem, const std::stri
     std::printf("  %10.5f %+10.5fj  f = %6.4f Hz  zeta = %7.4f  ", m.lambda.real(), m.lambda.imag(),
                 m.freq_hz, m.damping_ratio);
     for (std::size_t k = 0; k < std::min<std::size_t>(3, m.participation.size()); ++k)
-      std::printf("%s %.3f  ", r.state_names[static_cast<std::size_t>(m.participation[k].first)].c_str(),
+      std::printf("%s %.3f  ",
+                  r.state_names[static_cast<std::size_t>(m.participation[k].first)].c_str(),
                   m.participation[k].second);
     std::printf("\n");
   };
   const auto band = r.band();
-  std::cout << band.size() << " modes in 0.1-2.5 Hz (one of each conjugate pair), least damped first:\n";
+  std::cout << band.size()
+            << " modes in 0.1-2.5 Hz (one of each conjugate pair), least damped first:\n";
   std::vector<std::size_t> sorted = band;
   std::sort(sorted.begin(), sorted.end(), [&](std::size_t a, std::size_t b) {
     return r.modes[a].damping_ratio < r.modes[b].damping_ratio;
@@ -102,17 +105,19 @@ int main(int argc, char** argv) {
   }
   try {
     std::filesystem::create_directories(out);
-    std::cout << "variant: " << (cfg.physical_equivalents ? "physical equivalents" : "data (DYR) inertia") << "\n";
+    std::cout << "variant: "
+              << (cfg.physical_equivalents ? "physical equivalents" : "data (DYR) inertia") << "\n";
     {
       Npcc140Plant base(cfg);
       write_case(out, "eig_base", "base case", base);
     }
     cfg.low_inertia_level = 0.30;
     Npcc140Plant low(cfg);
-    std::cout << "\nlow inertia 30 %: " << low.low_inertia_units().size() << " units reduced; H_sys (all) "
-              << low.inertia_before().h_sys_all_s << " -> " << low.inertia_after().h_sys_all_s
-              << " s, (GENROU) " << low.inertia_before().h_sys_genrou_s << " -> "
-              << low.inertia_after().h_sys_genrou_s << " s\n";
+    std::cout << "\nlow inertia 30 %: " << low.low_inertia_units().size()
+              << " units reduced; H_sys (all) " << low.inertia_before().h_sys_all_s << " -> "
+              << low.inertia_after().h_sys_all_s << " s, (GENROU) "
+              << low.inertia_before().h_sys_genrou_s << " -> " << low.inertia_after().h_sys_genrou_s
+              << " s\n";
     write_case(out, "eig_low_inertia", "30 % low inertia", low);
   } catch (const std::exception& e) {
     std::cerr << e.what() << "\n";

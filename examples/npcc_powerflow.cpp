@@ -23,9 +23,12 @@ void usage() {
       "usage: npcc_powerflow [--out DIR] [--raw FILE] [--npcc-rules] [--q-limits] [--rules]\n"
       "  Solves the AC power flow (Newton-Raphson, flat start) of the built-in NPCC 140-bus case\n"
       "  and writes to DIR (default npcc_powerflow_out):\n"
-      "    buses.csv     bus,name,area,vm_pu,va_deg             (raw bus order; area = area number)\n"
-      "    branches.csv  index,from,to,ckt,is_transformer,p_from_mw,q_from_mvar,p_to_mw,q_to_mvar,rating_mw\n"
-      "                  (raw order: lines, then transformers; index from 0; from/to raw bus numbers)\n"
+      "    buses.csv     bus,name,area,vm_pu,va_deg             (raw bus order; area = area "
+      "number)\n"
+      "    branches.csv  "
+      "index,from,to,ckt,is_transformer,p_from_mw,q_from_mvar,p_to_mw,q_to_mvar,rating_mw\n"
+      "                  (raw order: lines, then transformers; index from 0; from/to raw bus "
+      "numbers)\n"
       "    ptdf_dc.csv, ptdf_ac.csv  branch x bus PTDF (MW/MW), first line the bus numbers\n"
       "    README.md     the slack convention and the run summary\n"
       "  --raw FILE     solve FILE instead of the embedded case (ratings from its RATEA)\n"
@@ -38,7 +41,8 @@ void usage() {
 
 void write_ptdf(const std::string& path, const Network& net, const MatX& h) {
   std::ofstream o(path);
-  for (Index i = 0; i < net.n_bus(); ++i) o << (i ? "," : "") << net.buses[static_cast<std::size_t>(i)].number;
+  for (Index i = 0; i < net.n_bus(); ++i)
+    o << (i ? "," : "") << net.buses[static_cast<std::size_t>(i)].number;
   o << "\n";
   char buf[32];
   for (Index k = 0; k < h.rows(); ++k) {
@@ -56,45 +60,59 @@ std::string rules_markdown(const Network& net, const PowerFlowData& d) {
   s += "## Rule 1: branch ratings by voltage class (then raised to keep base loading <= 80 %)\n\n";
   s += "| class (highest base kV of the two ends) | rating, MW |\n|---|---|\n";
   for (const auto& c : npcc140::kRatingClasses) {
-    std::snprintf(buf, sizeof buf, "| %s (> %.0f kV) | %.0f |\n", std::string(c.label).c_str(), c.kv_above, c.rating_mw);
+    std::snprintf(buf, sizeof buf, "| %s (> %.0f kV) | %.0f |\n", std::string(c.label).c_str(),
+                  c.kv_above, c.rating_mw);
     s += buf;
   }
-  std::snprintf(buf, sizeof buf, "\nRaise: rating = max(class, ceil(|P_base| / %.2f / %.0f) * %.0f MW), |P_base| the larger end flow.\n\n",
+  std::snprintf(buf, sizeof buf,
+                "\nRaise: rating = max(class, ceil(|P_base| / %.2f / %.0f) * %.0f MW), |P_base| "
+                "the larger end flow.\n\n",
                 npcc140::kMaxBaseLoading, npcc140::kRatingStepMw, npcc140::kRatingStepMw);
   s += buf;
-  s += "Branches whose rating was raised above their class:\n\n| index | from | to | ckt | class MW | base flow MW | rating MW |\n|---|---|---|---|---|---|---|\n";
+  s += "Branches whose rating was raised above their class:\n\n| index | from | to | ckt | class "
+       "MW | base flow MW | rating MW |\n|---|---|---|---|---|---|---|\n";
   int per_class[4] = {0, 0, 0, 0};
   for (Index k = 0; k < net.n_branch(); ++k) {
     const Branch& b = net.branches[static_cast<std::size_t>(k)];
-    const double kva = net.buses[static_cast<std::size_t>(b.from)].base_kv, kvb = net.buses[static_cast<std::size_t>(b.to)].base_kv;
+    const double kva = net.buses[static_cast<std::size_t>(b.from)].base_kv,
+                 kvb = net.buses[static_cast<std::size_t>(b.to)].base_kv;
     const double cls = npcc140::class_rating_mw(kva, kvb);
-    for (int c = 0; c < 4; ++c) if (cls == npcc140::kRatingClasses[c].rating_mw) ++per_class[c];
+    for (int c = 0; c < 4; ++c)
+      if (cls == npcc140::kRatingClasses[c].rating_mw) ++per_class[c];
     const double flow = std::max(std::fabs(d.p_from_mw[k]), std::fabs(d.p_to_mw[k]));
     if (b.rating_mw > cls) {
-      std::snprintf(buf, sizeof buf, "| %ld | %d | %d | %s | %.0f | %.1f | %.0f |\n", static_cast<long>(k), b.from_number,
-                    b.to_number, b.ckt.c_str(), cls, flow, b.rating_mw);
+      std::snprintf(buf, sizeof buf, "| %ld | %d | %d | %s | %.0f | %.1f | %.0f |\n",
+                    static_cast<long>(k), b.from_number, b.to_number, b.ckt.c_str(), cls, flow,
+                    b.rating_mw);
       s += buf;
     }
   }
   s += "\nBranches per class: ";
   for (int c = 0; c < 4; ++c) {
-    std::snprintf(buf, sizeof buf, "%s%s: %d", c ? ", " : "", std::string(npcc140::kRatingClasses[c].label).c_str(), per_class[c]);
+    std::snprintf(buf, sizeof buf, "%s%s: %d", c ? ", " : "",
+                  std::string(npcc140::kRatingClasses[c].label).c_str(), per_class[c]);
     s += buf;
   }
   s += "\n\n## Rules 2-4: unit capacity, minimum output, cost\n\n";
-  std::snprintf(buf, sizeof buf, "Pmax = max(MBASE, %.2f * PG) rounded up to %.0f MW; Pmin = min(%.2f * Pmax, PG).\n\n",
-                npcc140::kPmaxHeadroom, npcc140::kPmaxStepMw, npcc140::kPminFraction);
+  std::snprintf(
+      buf, sizeof buf,
+      "Pmax = max(MBASE, %.2f * PG) rounded up to %.0f MW; Pmin = min(%.2f * Pmax, PG).\n\n",
+      npcc140::kPmaxHeadroom, npcc140::kPmaxStepMw, npcc140::kPminFraction);
   s += buf;
   s += "| cost class | alpha $/h | beta $/MWh | gamma $/MW^2h |\n|---|---|---|---|\n";
   for (const auto& c : npcc140::kCostClasses) {
-    std::snprintf(buf, sizeof buf, "| %s | %.0f | %.1f | %.4f |\n", std::string(c.label).c_str(), c.alpha_per_h, c.beta_per_mwh, c.gamma_per_mw2h);
+    std::snprintf(buf, sizeof buf, "| %s | %.0f | %.1f | %.4f |\n", std::string(c.label).c_str(),
+                  c.alpha_per_h, c.beta_per_mwh, c.gamma_per_mw2h);
     s += buf;
   }
-  s += "\n| unit | bus | id | MBASE | PG MW | Pmax MW | Pmin MW | alpha | beta | gamma |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  s += "\n| unit | bus | id | MBASE | PG MW | Pmax MW | Pmin MW | alpha | beta | gamma "
+       "|\n|---|---|---|---|---|---|---|---|---|---|\n";
   for (Index g = 0; g < net.n_gen(); ++g) {
     const Generator& u = net.generators[static_cast<std::size_t>(g)];
-    std::snprintf(buf, sizeof buf, "| %ld | %d | %s | %.0f | %.2f | %.0f | %.2f | %.0f | %.1f | %.4f |\n", static_cast<long>(g),
-                  u.bus_number, u.id.c_str(), u.mbase_mva, u.p_mw, u.p_max_mw, u.p_min_mw, u.cost_alpha, u.cost_beta, u.cost_gamma);
+    std::snprintf(buf, sizeof buf,
+                  "| %ld | %d | %s | %.0f | %.2f | %.0f | %.2f | %.0f | %.1f | %.4f |\n",
+                  static_cast<long>(g), u.bus_number, u.id.c_str(), u.mbase_mva, u.p_mw, u.p_max_mw,
+                  u.p_min_mw, u.cost_alpha, u.cost_beta, u.cost_gamma);
     s += buf;
   }
   return s;
@@ -106,21 +124,35 @@ int main(int argc, char** argv) {
   bool q_limits = false, print_rules = false, npcc_rules = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--help" || a == "-h") { usage(); return 0; }
-    else if (a == "--out" && i + 1 < argc) out = argv[++i];
-    else if (a == "--raw" && i + 1 < argc) raw = argv[++i];
-    else if (a == "--q-limits") q_limits = true;
-    else if (a == "--rules") print_rules = true;
-    else if (a == "--npcc-rules") npcc_rules = true;
-    else { std::fprintf(stderr, "npcc_powerflow: unknown argument '%s' (try --help)\n", a.c_str()); return 2; }
+    if (a == "--help" || a == "-h") {
+      usage();
+      return 0;
+    } else if (a == "--out" && i + 1 < argc)
+      out = argv[++i];
+    else if (a == "--raw" && i + 1 < argc)
+      raw = argv[++i];
+    else if (a == "--q-limits")
+      q_limits = true;
+    else if (a == "--rules")
+      print_rules = true;
+    else if (a == "--npcc-rules")
+      npcc_rules = true;
+    else {
+      std::fprintf(stderr, "npcc_powerflow: unknown argument '%s' (try --help)\n", a.c_str());
+      return 2;
+    }
   }
   try {
-    const Network net = raw.empty() ? npcc140_network()
-                        : (npcc_rules ? npcc140_network_from_file(raw) : load_network(raw));
-    std::printf("case: %s (%s)\n  %ld buses, %ld branches (%ld lines + %ld transformers), %ld units, %zu areas\n",
-                net.source.c_str(), net.title.c_str(), static_cast<long>(net.n_bus()), static_cast<long>(net.n_branch()),
-                static_cast<long>(net.n_lines), static_cast<long>(net.n_branch() - net.n_lines), static_cast<long>(net.n_gen()),
-                net.areas.size());
+    const Network net = raw.empty()
+                            ? npcc140_network()
+                            : (npcc_rules ? npcc140_network_from_file(raw) : load_network(raw));
+    std::printf(
+        "case: %s (%s)\n  %ld buses, %ld branches (%ld lines + %ld transformers), %ld units, %zu "
+        "areas\n",
+        net.source.c_str(), net.title.c_str(), static_cast<long>(net.n_bus()),
+        static_cast<long>(net.n_branch()), static_cast<long>(net.n_lines),
+        static_cast<long>(net.n_branch() - net.n_lines), static_cast<long>(net.n_gen()),
+        net.areas.size());
     for (const auto& n : net.notes) std::printf("  note: %s\n", n.c_str());
     PowerFlowData d(net);
     PowerFlowOptions opt;
@@ -128,19 +160,31 @@ int main(int argc, char** argv) {
     opt.enforce_q_limits = q_limits;
     const auto t0 = std::chrono::steady_clock::now();
     const PowerFlowResult& r = solve_power_flow(net, d, opt);
-    const double t_pf = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double t_pf =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     std::printf("power flow (flat start%s): %s in %d iterations, %.3f ms; mismatch history (p.u.):",
-                q_limits ? ", Q limits" : "", std::string(to_string(r.outcome)).c_str(), r.iterations, t_pf);
+                q_limits ? ", Q limits" : "", std::string(to_string(r.outcome)).c_str(),
+                r.iterations, t_pf);
     for (double m : d.mismatch_history) std::printf(" %.2e", m);
     std::printf("\n");
-    if (!r.converged) { std::fprintf(stderr, "npcc_powerflow: the power flow did not converge\n"); return 1; }
+    if (!r.converged) {
+      std::fprintf(stderr, "npcc_powerflow: the power flow did not converge\n");
+      return 1;
+    }
     double dv = 0, da = 0;
     int bv = 0, ba = 0;
     for (Index i = 0; i < net.n_bus(); ++i) {
       const Bus& b = net.buses[static_cast<std::size_t>(i)];
-      const double e1 = std::fabs(d.vm_pu[i] - b.vm_pu), e2 = std::fabs(d.va_rad[i] * 180.0 / std::numbers::pi - b.va_deg);
-      if (e1 > dv) { dv = e1; bv = b.number; }
-      if (e2 > da) { da = e2; ba = b.number; }
+      const double e1 = std::fabs(d.vm_pu[i] - b.vm_pu),
+                   e2 = std::fabs(d.va_rad[i] * 180.0 / std::numbers::pi - b.va_deg);
+      if (e1 > dv) {
+        dv = e1;
+        bv = b.number;
+      }
+      if (e2 > da) {
+        da = e2;
+        ba = b.number;
+      }
     }
     double pg = 0, pl = 0, worst = 0;
     Index wk = -1;
@@ -150,15 +194,22 @@ int main(int argc, char** argv) {
       const double rt = net.branches[static_cast<std::size_t>(k)].rating_mw;
       if (rt > 0) {
         const double l = std::max(std::fabs(d.p_from_mw[k]), std::fabs(d.p_to_mw[k])) / rt;
-        if (l > worst) { worst = l; wk = k; }
+        if (l > worst) {
+          worst = l;
+          wk = k;
+        }
       }
     }
-    std::printf("vs raw solved voltages: max |dV| = %.2e p.u. (bus %d), max |dtheta| = %.2e deg (bus %d)\n", dv, bv, da, ba);
-    std::printf("generation %.1f MW, load %.1f MW, losses %.2f MW; islands %d\n", pg, pl, d.losses_mw, r.n_islands);
+    std::printf(
+        "vs raw solved voltages: max |dV| = %.2e p.u. (bus %d), max |dtheta| = %.2e deg (bus %d)\n",
+        dv, bv, da, ba);
+    std::printf("generation %.1f MW, load %.1f MW, losses %.2f MW; islands %d\n", pg, pl,
+                d.losses_mw, r.n_islands);
     if (wk >= 0)
-      std::printf("most loaded branch: index %ld (%d-%d) at %.1f %% of %.0f MW\n", static_cast<long>(wk),
-                  net.branches[static_cast<std::size_t>(wk)].from_number, net.branches[static_cast<std::size_t>(wk)].to_number,
-                  100 * worst, net.branches[static_cast<std::size_t>(wk)].rating_mw);
+      std::printf("most loaded branch: index %ld (%d-%d) at %.1f %% of %.0f MW\n",
+                  static_cast<long>(wk), net.branches[static_cast<std::size_t>(wk)].from_number,
+                  net.branches[static_cast<std::size_t>(wk)].to_number, 100 * worst,
+                  net.branches[static_cast<std::size_t>(wk)].rating_mw);
 
     PtdfData p(net);
     const auto t1 = std::chrono::steady_clock::now();
@@ -166,10 +217,14 @@ int main(int argc, char** argv) {
     const auto t2 = std::chrono::steady_clock::now();
     const bool ok_ac = compute_ac_ptdf(net, d, p);
     const auto t3 = std::chrono::steady_clock::now();
-    if (!ok_dc || !ok_ac) { std::fprintf(stderr, "npcc_powerflow: PTDF failed\n"); return 1; }
+    if (!ok_dc || !ok_ac) {
+      std::fprintf(stderr, "npcc_powerflow: PTDF failed\n");
+      return 1;
+    }
     std::printf("PTDF: DC %.3f ms, AC %.3f ms (one cold build each); max |H_ac - H_dc| = %.4f\n",
                 std::chrono::duration<double, std::milli>(t2 - t1).count(),
-                std::chrono::duration<double, std::milli>(t3 - t2).count(), (p.h_ac - p.h_dc).cwiseAbs().maxCoeff());
+                std::chrono::duration<double, std::milli>(t3 - t2).count(),
+                (p.h_ac - p.h_dc).cwiseAbs().maxCoeff());
 
     std::filesystem::create_directories(out);
     {
@@ -178,8 +233,8 @@ int main(int argc, char** argv) {
       char buf[256];
       for (Index i = 0; i < net.n_bus(); ++i) {
         const Bus& b = net.buses[static_cast<std::size_t>(i)];
-        std::snprintf(buf, sizeof buf, "%d,%s,%d,%.8f,%.6f\n", b.number, b.name.c_str(), b.area, d.vm_pu[i],
-                      d.va_rad[i] * 180.0 / std::numbers::pi);
+        std::snprintf(buf, sizeof buf, "%d,%s,%d,%.8f,%.6f\n", b.number, b.name.c_str(), b.area,
+                      d.vm_pu[i], d.va_rad[i] * 180.0 / std::numbers::pi);
         o << buf;
       }
     }
@@ -189,8 +244,9 @@ int main(int argc, char** argv) {
       char buf[256];
       for (Index k = 0; k < net.n_branch(); ++k) {
         const Branch& b = net.branches[static_cast<std::size_t>(k)];
-        std::snprintf(buf, sizeof buf, "%ld,%d,%d,%s,%d,%.6f,%.6f,%.6f,%.6f,%.1f\n", static_cast<long>(k), b.from_number,
-                      b.to_number, b.ckt.c_str(), b.is_transformer ? 1 : 0, d.p_from_mw[k], d.q_from_mvar[k], d.p_to_mw[k],
+        std::snprintf(buf, sizeof buf, "%ld,%d,%d,%s,%d,%.6f,%.6f,%.6f,%.6f,%.1f\n",
+                      static_cast<long>(k), b.from_number, b.to_number, b.ckt.c_str(),
+                      b.is_transformer ? 1 : 0, d.p_from_mw[k], d.q_from_mvar[k], d.p_to_mw[k],
                       d.q_to_mvar[k], b.rating_mw);
         o << buf;
       }
@@ -201,21 +257,33 @@ int main(int argc, char** argv) {
       std::ofstream o(out + "/README.md");
       o << "# npcc_powerflow output\n\nCase: " << net.source << "\n\n"
         << "- `buses.csv`: bus, name, area (area number), vm_pu, va_deg, raw bus order.\n"
-        << "- `branches.csv`: raw order, non-transformer branches first, then two-winding transformers; "
-           "index from 0; from/to are raw bus numbers; flows are into the branch at each end (MW, Mvar); "
+        << "- `branches.csv`: raw order, non-transformer branches first, then two-winding "
+           "transformers; "
+           "index from 0; from/to are raw bus numbers; flows are into the branch at each end (MW, "
+           "Mvar); "
            "rating_mw from the NPCC rules (models/npcc140/ratings.md).\n"
-        << "- `ptdf_dc.csv`, `ptdf_ac.csv`: " << net.n_branch() << " rows in branches.csv order x " << net.n_bus()
-        << " columns in bus order; the first line holds the bus numbers. Entry (k, i) is the change of "
+        << "- `ptdf_dc.csv`, `ptdf_ac.csv`: " << net.n_branch() << " rows in branches.csv order x "
+        << net.n_bus()
+        << " columns in bus order; the first line holds the bus numbers. Entry (k, i) is the "
+           "change of "
            "branch k's from-end active flow (MW) per MW injected at bus i.\n\n"
-        << "## Slack convention\n\nDistributed slack by rating: the MW injected at bus i is withdrawn from all "
-           "in-service generating units in proportion to their capacity p_max_mw (weights w, sum 1), so "
-           "H w = 0. For a balanced redispatch (sum of deltas 0) this equals any single-slack PTDF. "
-           "The single-slack matrices (injection withdrawn at the slack bus 78) are available in the "
-           "library as PtdfData::h_dc_slack / h_ac_slack. The DC PTDF uses b = 1/(x tap) (no R, no shunts); "
-           "the AC PTDF is the exact linearisation of the AC power flow at this operating point (from its Jacobian).\n\n"
+        << "## Slack convention\n\nDistributed slack by rating: the MW injected at bus i is "
+           "withdrawn from all "
+           "in-service generating units in proportion to their capacity p_max_mw (weights w, sum "
+           "1), so "
+           "H w = 0. For a balanced redispatch (sum of deltas 0) this equals any single-slack "
+           "PTDF. "
+           "The single-slack matrices (injection withdrawn at the slack bus 78) are available in "
+           "the "
+           "library as PtdfData::h_dc_slack / h_ac_slack. The DC PTDF uses b = 1/(x tap) (no R, no "
+           "shunts); "
+           "the AC PTDF is the exact linearisation of the AC power flow at this operating point "
+           "(from its Jacobian).\n\n"
         << "## Run\n\n";
       char buf[256];
-      std::snprintf(buf, sizeof buf, "- power flow: %s, %d iterations from a flat start\n- max |dV| vs raw = %.2e p.u., max |dtheta| = %.2e deg\n- losses %.2f MW\n",
+      std::snprintf(buf, sizeof buf,
+                    "- power flow: %s, %d iterations from a flat start\n- max |dV| vs raw = %.2e "
+                    "p.u., max |dtheta| = %.2e deg\n- losses %.2f MW\n",
                     std::string(to_string(r.outcome)).c_str(), r.iterations, dv, da, d.losses_mw);
       o << buf;
     }
@@ -224,8 +292,8 @@ int main(int argc, char** argv) {
       std::fputs(md.c_str(), stdout);
       std::ofstream(out + "/rules.md") << md;
     }
-    std::printf("wrote %s/{buses.csv, branches.csv, ptdf_dc.csv, ptdf_ac.csv, README.md%s}\n", out.c_str(),
-                print_rules ? ", rules.md" : "");
+    std::printf("wrote %s/{buses.csv, branches.csv, ptdf_dc.csv, ptdf_ac.csv, README.md%s}\n",
+                out.c_str(), print_rules ? ", rules.md" : "");
   } catch (const Error& e) {
     std::fprintf(stderr, "npcc_powerflow: %s\n", e.what());
     return 1;

@@ -28,16 +28,16 @@ using namespace gridshield::power;
 namespace {
 
 void usage() {
-  std::cout <<
-      "usage: npcc_simulate --scenario line-trip|load-step [options]\n"
-      "  --bus B        load-step bus (raw number, default 29)\n"
-      "  --mw P         load-step active power, MW (default 300)\n"
-      "  --mvar Q       load-step reactive power, Mvar (default 0)\n"
-      "  --duration T   simulated time, s (default 10 line-trip, 20 load-step)\n"
-      "  --h H          integration step, s, in [1/120, 1/30] dividing 0.1 (default 1/120)\n"
-      "  --physical     physical-inertia variant of the GENCLS equivalents (SPEC §2)\n"
-      "  --low-inertia L  low-inertia level 0, 0.15, 0.30 or 0.50 (SPEC §3)\n"
-      "  --out DIR      output folder (default .)\n";
+  std::cout
+      << "usage: npcc_simulate --scenario line-trip|load-step [options]\n"
+         "  --bus B        load-step bus (raw number, default 29)\n"
+         "  --mw P         load-step active power, MW (default 300)\n"
+         "  --mvar Q       load-step reactive power, Mvar (default 0)\n"
+         "  --duration T   simulated time, s (default 10 line-trip, 20 load-step)\n"
+         "  --h H          integration step, s, in [1/120, 1/30] dividing 0.1 (default 1/120)\n"
+         "  --physical     physical-inertia variant of the GENCLS equivalents (SPEC §2)\n"
+         "  --low-inertia L  low-inertia level 0, 0.15, 0.30 or 0.50 (SPEC §3)\n"
+         "  --out DIR      output folder (default .)\n";
 }
 
 }  // namespace
@@ -57,17 +57,32 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--help" || a == "-h") { usage(); return 0; }
-    else if (a == "--scenario") scenario = next();
-    else if (a == "--bus") bus_number = std::stoi(next());
-    else if (a == "--mw") p_mw = std::stod(next());
-    else if (a == "--mvar") q_mvar = std::stod(next());
-    else if (a == "--duration") duration = std::stod(next());
-    else if (a == "--h") cfg.h_s = std::stod(next());
-    else if (a == "--physical") cfg.physical_equivalents = true;
-    else if (a == "--low-inertia") cfg.low_inertia_level = std::stod(next());
-    else if (a == "--out") out_dir = next();
-    else { std::cerr << "unknown option " << a << "\n"; usage(); return 2; }
+    if (a == "--help" || a == "-h") {
+      usage();
+      return 0;
+    } else if (a == "--scenario")
+      scenario = next();
+    else if (a == "--bus")
+      bus_number = std::stoi(next());
+    else if (a == "--mw")
+      p_mw = std::stod(next());
+    else if (a == "--mvar")
+      q_mvar = std::stod(next());
+    else if (a == "--duration")
+      duration = std::stod(next());
+    else if (a == "--h")
+      cfg.h_s = std::stod(next());
+    else if (a == "--physical")
+      cfg.physical_equivalents = true;
+    else if (a == "--low-inertia")
+      cfg.low_inertia_level = std::stod(next());
+    else if (a == "--out")
+      out_dir = next();
+    else {
+      std::cerr << "unknown option " << a << "\n";
+      usage();
+      return 2;
+    }
   }
   if (scenario != "line-trip" && scenario != "load-step") {
     std::cerr << "choose --scenario line-trip or --scenario load-step\n";
@@ -99,7 +114,8 @@ int main(int argc, char** argv) {
     }
     for (int extra : {21, 29, 37, 78})
       if (std::find(vbuses.begin(), vbuses.end(), extra) == vbuses.end()) vbuses.push_back(extra);
-    std::cout << "variant: " << (cfg.physical_equivalents ? "physical equivalents" : "data (DYR) inertia")
+    std::cout << "variant: "
+              << (cfg.physical_equivalents ? "physical equivalents" : "data (DYR) inertia")
               << ", low inertia " << cfg.low_inertia_level << ", h = " << cfg.h_s << " s\n";
     // record every integration step
     const Index nu = Npcc140Plant::kUnits;
@@ -122,12 +138,16 @@ int main(int argc, char** argv) {
     for (long k = 0; k < n_steps; ++k) {
       const StepStatus st = plant.advance_one_step();
       if (st == StepStatus::islanded) ++islanded;
-      if (st == StepStatus::not_converged) { ++failed; break; }
+      if (st == StepStatus::not_converged) {
+        ++failed;
+        break;
+      }
       record();
       if ((k + 1) % std::lround(1.0 / cfg.h_s) == 0)
         std::cerr << "\r  t = " << plant.time_s() << " s / " << duration << " s" << std::flush;
     }
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts0).count();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - ts0).count();
     const double cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
     std::cerr << "\n";
     // CSV at 0.01 s
@@ -152,30 +172,36 @@ int main(int argc, char** argv) {
       const double fc = (1 - a) * fs[j] + a * fs[j + 1];
       f << "," << fc;
       for (std::size_t b = 0; b < vbuses.size(); ++b) {
-        const double vb = (1 - a) * vs[j][static_cast<Index>(b)] + a * vs[j + 1][static_cast<Index>(b)];
+        const double vb =
+            (1 - a) * vs[j][static_cast<Index>(b)] + a * vs[j + 1][static_cast<Index>(b)];
         f << "," << vb;
         vmin = std::min(vmin, vb);
       }
       f << "\n";
     }
     for (std::size_t k = 0; k < ts.size(); ++k) {
-      if (fs[k] < nadir) { nadir = fs[k]; t_nadir = ts[k]; }
+      if (fs[k] < nadir) {
+        nadir = fs[k];
+        t_nadir = ts[k];
+      }
       peak = std::max(peak, fs[k]);
       wmin = std::min(wmin, ws[k].minCoeff());
       wmax = std::max(wmax, ws[k].maxCoeff());
     }
     f.close();
-    const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double total =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::cout << "steps " << n_steps << ", Newton iterations " << plant.solver_stats().iterations
               << ", Jacobian refreshes " << plant.solver_stats().refreshes << ", failures "
               << failed << ", islanded steps " << islanded << "\n";
-    std::printf("f_coi: nadir %.6f Hz at t = %.3f s, peak %.6f Hz, final %.6f Hz\n", nadir,
-                t_nadir, peak, fs.back());
+    std::printf("f_coi: nadir %.6f Hz at t = %.3f s, peak %.6f Hz, final %.6f Hz\n", nadir, t_nadir,
+                peak, fs.back());
     std::printf("unit speeds: min %.8f p.u., max %.8f p.u.; min selected-bus voltage %.5f p.u.\n",
                 wmin, wmax, vmin);
-    std::printf("integration: wall %.3f s, CPU %.3f s for %.1f s simulated (%.0fx real time by "
-                "wall, %.0fx by CPU); total %.3f s\n",
-                wall, cpu, duration, duration / wall, duration / cpu, total);
+    std::printf(
+        "integration: wall %.3f s, CPU %.3f s for %.1f s simulated (%.0fx real time by "
+        "wall, %.0fx by CPU); total %.3f s\n",
+        wall, cpu, duration, duration / wall, duration / cpu, total);
     std::cout << "wrote " << csv << "\n";
     // plot
     if (std::system("command -v gnuplot > /dev/null 2>&1") == 0) {
@@ -183,8 +209,8 @@ int main(int argc, char** argv) {
       const std::string png = out_dir + "/" + scenario + ".png";
       std::ofstream g(gp);
       g << "set terminal pngcairo size 1200,900\nset output '" << png << "'\n"
-        << "set datafile separator ','\nset multiplot layout 2,1 title 'NPCC 140-bus: "
-        << scenario << "'\nset xlabel 't (s)'\nset ylabel 'speed (p.u.)'\nset key off\n"
+        << "set datafile separator ','\nset multiplot layout 2,1 title 'NPCC 140-bus: " << scenario
+        << "'\nset xlabel 't (s)'\nset ylabel 'speed (p.u.)'\nset key off\n"
         << "plot for [c=2:" << (1 + nu) << "] '" << csv << "' every ::1 using 1:c with lines\n"
         << "set ylabel 'f_{coi} (Hz)'\nplot '" << csv << "' every ::1 using 1:" << (2 + nu)
         << " with lines lw 2\nunset multiplot\n";

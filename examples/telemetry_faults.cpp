@@ -43,8 +43,8 @@ using power::Npcc140Plant;
 
 namespace {
 
-constexpr Index kF = 2 * Npcc140Plant::kBuses;                 // f_coi channel (280)
-constexpr Index kAce = Npcc140Plant::kObservationDim - 6;      // ACE channels (702..707)
+constexpr Index kF = 2 * Npcc140Plant::kBuses;             // f_coi channel (280)
+constexpr Index kAce = Npcc140Plant::kObservationDim - 6;  // ACE channels (702..707)
 const telemetry::ChannelRange kAceRange{kAce, 6};
 
 struct Options {
@@ -69,7 +69,9 @@ void usage() {
                "controller, unguarded ('pid') and with the telemetry guard + hold ('guarded'),\n"
                "and with the shielded Decision Transformer ('dt': CVU + swing twin + PID/AGC\n"
                "fallback; 'dt_guarded': guard stage and holding fallback added). The DT is\n"
-               "--model PATH, default " << npcc::default_dt_model_path("delta") << "\n"
+               "--model PATH, default "
+            << npcc::default_dt_model_path("delta")
+            << "\n"
                "(DT modes skipped when that file is absent, or with --no-dt). The model is\n"
                "refused at load if its outputs are non-finite on the dt::probe_outputs windows.\n"
                "--quick: 2 episodes x 100 steps (a smoke run). Writes one CSV row per fault,\n"
@@ -127,10 +129,11 @@ void summarise(const Row& row) {
   const auto itv = stat([](const EpisodeResult& e) { return e.intervention; });
   int nc = 0;
   for (const auto& e : row.eps) nc += e.not_converged;
-  std::printf("%-11s %-10s ACE integral %11.1f +- %9.1f MW.s   nadir %9.5f +- %7.5f Hz   "
-              "intervention %6.3f +- %5.3f   not_converged %d\n",
-              row.fault.c_str(), row.mode.c_str(), ace.first, ace.second, nad.first, nad.second,
-              itv.first, itv.second, nc);
+  std::printf(
+      "%-11s %-10s ACE integral %11.1f +- %9.1f MW.s   nadir %9.5f +- %7.5f Hz   "
+      "intervention %6.3f +- %5.3f   not_converged %d\n",
+      row.fault.c_str(), row.mode.c_str(), ace.first, ace.second, nad.first, nad.second, itv.first,
+      itv.second, nc);
 }
 
 }  // namespace
@@ -146,18 +149,34 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--help" || a == "-h") { usage(); return 0; }
-    else if (a == "--episodes") o.episodes = std::stoi(next());
-    else if (a == "--steps") o.steps = std::stoi(next());
-    else if (a == "--fault") o.only = next();
-    else if (a == "--physical") o.physical = true;
-    else if (a == "--hold-steps") o.hold_steps = std::stol(next());
-    else if (a == "--frozen-steps") o.frozen_steps = std::stol(next());
-    else if (a == "--out") o.out = next();
-    else if (a == "--model") o.model = next();
-    else if (a == "--no-dt") o.no_dt = true;
-    else if (a == "--quick") o.quick = true;
-    else { std::cerr << "unknown option " << a << "\n"; usage(); return 2; }
+    if (a == "--help" || a == "-h") {
+      usage();
+      return 0;
+    } else if (a == "--episodes")
+      o.episodes = std::stoi(next());
+    else if (a == "--steps")
+      o.steps = std::stoi(next());
+    else if (a == "--fault")
+      o.only = next();
+    else if (a == "--physical")
+      o.physical = true;
+    else if (a == "--hold-steps")
+      o.hold_steps = std::stol(next());
+    else if (a == "--frozen-steps")
+      o.frozen_steps = std::stol(next());
+    else if (a == "--out")
+      o.out = next();
+    else if (a == "--model")
+      o.model = next();
+    else if (a == "--no-dt")
+      o.no_dt = true;
+    else if (a == "--quick")
+      o.quick = true;
+    else {
+      std::cerr << "unknown option " << a << "\n";
+      usage();
+      return 2;
+    }
   }
   if (o.quick) {
     o.episodes = std::min(o.episodes, 2);
@@ -172,12 +191,13 @@ int main(int argc, char** argv) {
       if (given || std::filesystem::exists(path)) {
         weights = npcc::load_dt_weights(path);
         const auto rep = dt::probe_outputs(*weights, path);
-        std::printf("telemetry_faults: DT %s (K = %ld, %ld layers, d_model %ld); load probe: %ld "
-                    "windows finite, max |action| %.3g MW\n",
-                    path.c_str(), static_cast<long>(weights->config().context),
-                    static_cast<long>(weights->config().n_layer),
-                    static_cast<long>(weights->config().d_model), static_cast<long>(rep.windows),
-                    rep.max_abs_output);
+        std::printf(
+            "telemetry_faults: DT %s (K = %ld, %ld layers, d_model %ld); load probe: %ld "
+            "windows finite, max |action| %.3g MW\n",
+            path.c_str(), static_cast<long>(weights->config().context),
+            static_cast<long>(weights->config().n_layer),
+            static_cast<long>(weights->config().d_model), static_cast<long>(rep.windows),
+            rep.max_abs_output);
       } else {
         std::printf("telemetry_faults: no DT model at %s, DT modes skipped\n", path.c_str());
       }
@@ -188,7 +208,8 @@ int main(int argc, char** argv) {
     eval::ProtocolConfig pc;
     pc.steps = o.steps;
     auto protocol = eval::make_protocol(probe.network(), pc);
-    if (o.episodes < static_cast<int>(protocol.size())) protocol.resize(static_cast<std::size_t>(o.episodes));
+    if (o.episodes < static_cast<int>(protocol.size()))
+      protocol.resize(static_cast<std::size_t>(o.episodes));
     std::printf("telemetry_faults: %zu episodes x %d steps, %s equivalents, hold %ld, frozen %ld\n",
                 protocol.size(), o.steps, o.physical ? "physical" : "stiff (as in the data)",
                 static_cast<long>(o.hold_steps), static_cast<long>(o.frozen_steps));
@@ -283,9 +304,10 @@ int main(int argc, char** argv) {
           csv << name << ',' << mode << ',' << protocol[e].name << ',' << r.ace_integral_mws << ','
               << r.nadir_hz << ',' << r.intervention << ',' << r.not_converged << '\n';
           row.eps.push_back(r);
-          const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-          std::fprintf(stderr, "\r  %-11s %-10s episode %2zu/%zu  (%.0f s)", name.c_str(), mode.c_str(),
-                       e + 1, protocol.size(), el);
+          const double el =
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          std::fprintf(stderr, "\r  %-11s %-10s episode %2zu/%zu  (%.0f s)", name.c_str(),
+                       mode.c_str(), e + 1, protocol.size(), el);
         }
         std::fprintf(stderr, "\n");
         rows.push_back(row);
@@ -297,7 +319,10 @@ int main(int argc, char** argv) {
     sweep("noise", [] { return std::tuple{telemetry::GaussianNoise(10.0, 7, kAceRange)}; });
     sweep("dropout", [] { return std::tuple{telemetry::Dropout(0.2, 11)}; });  // 20 %, hold last
     sweep("stale_ace", [] { return std::tuple{telemetry::Stale(50, 50, kAceRange)}; });  // 5-10 s
-    sweep("stale_feed", [n] { (void)n; return std::tuple{telemetry::Stale(100, 20)}; });  // 10-12 s
+    sweep("stale_feed", [n] {
+      (void)n;
+      return std::tuple{telemetry::Stale(100, 20)};
+    });  // 10-12 s
     sweep("nan_ace", [] { return std::tuple{telemetry::NanBurst(30, 10, 100, kAceRange)}; });
 
     std::printf("\nfault       mode       (mean +- std over %zu episodes)\n", protocol.size());

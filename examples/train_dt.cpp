@@ -27,7 +27,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const char* kUsage = R"(train_dt: train the gridshield Decision Transformer (SPEC §5) on an offline dataset.
+const char* kUsage =
+    R"(train_dt: train the gridshield Decision Transformer (SPEC §5) on an offline dataset.
 
 usage: train_dt --data FILE --out DIR [options]
 
@@ -87,35 +88,64 @@ Args parse(int argc, char** argv) {
     if (k == "--help" || k == "-h") {
       std::cout << kUsage;
       std::exit(0);
-    } else if (k == "--data") a.data = need(i);
-    else if (k == "--out") a.out = need(i);
-    else if (k == "--init") a.init = need(i);
-    else if (k == "--epochs") a.epochs = std::stoi(need(i));
-    else if (k == "--patience") a.patience = std::stoi(need(i));
-    else if (k == "--batch") a.batch = std::stol(need(i));
-    else if (k == "--threads") a.threads = std::stoi(need(i));
-    else if (k == "--seed") a.seed = std::stoull(need(i));
-    else if (k == "--fraction") a.fraction = std::stod(need(i));
-    else if (k == "--max-steps") a.max_steps = std::stol(need(i));
-    else if (k == "--val-max") a.val_max = std::stol(need(i));
-    else if (k == "--lr") a.lr = std::stod(need(i));
-    else if (k == "--weight-decay") a.wd = std::stod(need(i));
-    else if (k == "--dropout") a.dropout = std::stod(need(i));
-    else if (k == "--lambda-ramp") a.lambda = std::stod(need(i));
-    else if (k == "--grad-clip") a.clip = std::stod(need(i));
-    else if (k == "--warmup") a.warmup = std::stol(need(i));
-    else if (k == "--layers") a.layers = std::stol(need(i));
-    else if (k == "--heads") a.heads = std::stol(need(i));
-    else if (k == "--d-model") a.d_model = std::stol(need(i));
-    else if (k == "--context") a.context = std::stol(need(i));
-    else if (k == "--max-timestep") a.max_timestep = std::stol(need(i));
-    else if (k == "--activation") a.activation = need(i);
-    else if (k == "--no-action-tanh") a.action_tanh = false;
-    else if (k == "--action-mode") a.action_mode = need(i);
-    else if (k == "--rtg-quantile") a.rtg_quantile = std::stod(need(i));
-    else if (k == "--keep-terminal") a.keep_terminal = true;
-    else if (k == "--max-minutes") a.max_minutes = std::stod(need(i));
-    else throw std::runtime_error("unknown option " + k + " (see --help)");
+    } else if (k == "--data")
+      a.data = need(i);
+    else if (k == "--out")
+      a.out = need(i);
+    else if (k == "--init")
+      a.init = need(i);
+    else if (k == "--epochs")
+      a.epochs = std::stoi(need(i));
+    else if (k == "--patience")
+      a.patience = std::stoi(need(i));
+    else if (k == "--batch")
+      a.batch = std::stol(need(i));
+    else if (k == "--threads")
+      a.threads = std::stoi(need(i));
+    else if (k == "--seed")
+      a.seed = std::stoull(need(i));
+    else if (k == "--fraction")
+      a.fraction = std::stod(need(i));
+    else if (k == "--max-steps")
+      a.max_steps = std::stol(need(i));
+    else if (k == "--val-max")
+      a.val_max = std::stol(need(i));
+    else if (k == "--lr")
+      a.lr = std::stod(need(i));
+    else if (k == "--weight-decay")
+      a.wd = std::stod(need(i));
+    else if (k == "--dropout")
+      a.dropout = std::stod(need(i));
+    else if (k == "--lambda-ramp")
+      a.lambda = std::stod(need(i));
+    else if (k == "--grad-clip")
+      a.clip = std::stod(need(i));
+    else if (k == "--warmup")
+      a.warmup = std::stol(need(i));
+    else if (k == "--layers")
+      a.layers = std::stol(need(i));
+    else if (k == "--heads")
+      a.heads = std::stol(need(i));
+    else if (k == "--d-model")
+      a.d_model = std::stol(need(i));
+    else if (k == "--context")
+      a.context = std::stol(need(i));
+    else if (k == "--max-timestep")
+      a.max_timestep = std::stol(need(i));
+    else if (k == "--activation")
+      a.activation = need(i);
+    else if (k == "--no-action-tanh")
+      a.action_tanh = false;
+    else if (k == "--action-mode")
+      a.action_mode = need(i);
+    else if (k == "--rtg-quantile")
+      a.rtg_quantile = std::stod(need(i));
+    else if (k == "--keep-terminal")
+      a.keep_terminal = true;
+    else if (k == "--max-minutes")
+      a.max_minutes = std::stod(need(i));
+    else
+      throw std::runtime_error("unknown option " + k + " (see --help)");
   }
   if (a.data.empty() || a.out.empty()) throw std::runtime_error("--data and --out are required");
   if (a.action_mode != "delta" && a.action_mode != "absolute")
@@ -165,7 +195,8 @@ int main(int argc, char** argv) {
                 split.val.size(), split.test.size(),
                 split.train.size() < n_train_all
                     ? (", " + std::to_string(n_train_all - split.train.size()) +
-                       " terminal training episodes left out").c_str()
+                       " terminal training episodes left out")
+                          .c_str()
                     : "");
     const bool absolute = a.action_mode == "absolute";
     dtt::NormalisationOptions nopt;
@@ -184,9 +215,12 @@ int main(int argc, char** argv) {
       cfg.d_model = a.d_model;
       cfg.context = a.context;
       cfg.max_timestep = a.max_timestep;
-      if (a.activation == "gelu_tanh") cfg.activation = gridshield::dt::Activation::gelu_tanh;
-      else if (a.activation == "gelu_erf") cfg.activation = gridshield::dt::Activation::gelu_erf;
-      else throw gridshield::ConfigError("--activation must be gelu_tanh or gelu_erf");
+      if (a.activation == "gelu_tanh")
+        cfg.activation = gridshield::dt::Activation::gelu_tanh;
+      else if (a.activation == "gelu_erf")
+        cfg.activation = gridshield::dt::Activation::gelu_erf;
+      else
+        throw gridshield::ConfigError("--activation must be gelu_tanh or gelu_erf");
       cfg.action_tanh = a.action_tanh;
     }
     cfg.rtg_scale = norm.rtg_scale;
@@ -215,10 +249,11 @@ int main(int argc, char** argv) {
     const double zero_val = dtt::zero_predictor_mse(wd, dims, val_w);
     std::printf("  baseline: the constant-0 predictor (%s) has MSE %.5f on train, %.5f on val\n",
                 absolute ? "mean setpoint" : "no change", zero_train, zero_val);
-    std::printf("  model: %ld layers, %ld heads, d=%ld, K=%ld, %ld parameters; %zu train / %zu "
-                "val windows, fraction %.3g, batch %ld, %d threads\n",
-                cfg.n_layer, cfg.n_head, cfg.d_model, cfg.context, layout.size(), train_w.size(),
-                val_w.size(), a.fraction, a.batch, a.threads);
+    std::printf(
+        "  model: %ld layers, %ld heads, d=%ld, K=%ld, %ld parameters; %zu train / %zu "
+        "val windows, fraction %.3g, batch %ld, %d threads\n",
+        cfg.n_layer, cfg.n_head, cfg.d_model, cfg.context, layout.size(), train_w.size(),
+        val_w.size(), a.fraction, a.batch, a.threads);
 
     dtt::FitConfig fc;
     fc.max_epochs = a.epochs;
@@ -253,11 +288,13 @@ int main(int argc, char** argv) {
       curve << r.epoch << ',' << r.steps << ',' << r.train_loss << ',' << r.train_mse << ','
             << r.train_ramp << ',' << r.val_loss << ',' << r.val_mse << ',' << r.wall_s << '\n';
       curve.flush();
-      std::printf("\n  epoch %d: train %.5f  val %.5f%s  (%s)\n", r.epoch, r.train_loss,
-                  r.val_loss, best ? "  *best, saved" : "", fmt_time(r.wall_s).c_str());
+      std::printf("\n  epoch %d: train %.5f  val %.5f%s  (%s)\n", r.epoch, r.train_loss, r.val_loss,
+                  best ? "  *best, saved" : "", fmt_time(r.wall_s).c_str());
       if (best) {
-        nlohmann::ordered_json info{{"epoch", r.epoch}, {"val_loss", r.val_loss},
-                                    {"train_loss", r.train_loss}, {"seed", a.seed},
+        nlohmann::ordered_json info{{"epoch", r.epoch},
+                                    {"val_loss", r.val_loss},
+                                    {"train_loss", r.train_loss},
+                                    {"seed", a.seed},
                                     {"command", command}};
         save(tr.params(), info);
       }
@@ -271,7 +308,8 @@ int main(int argc, char** argv) {
     const auto csv = (fs::path(a.out) / "loss_curve.csv").string();
     const std::string gp = "gnuplot -e \"set terminal png size 800,500; set output '" + png +
                            "'; set datafile separator ','; set key autotitle columnhead; "
-                           "set xlabel 'epoch'; set ylabel 'loss'; set logscale y; plot '" + csv +
+                           "set xlabel 'epoch'; set ylabel 'loss'; set logscale y; plot '" +
+                           csv +
                            "' using 1:3 with linespoints title 'train', '' using 1:6 with "
                            "linespoints title 'validation'\" 2>/dev/null";
     const bool have_png = std::system(gp.c_str()) == 0;
@@ -279,35 +317,51 @@ int main(int argc, char** argv) {
     nlohmann::ordered_json card;
     card["model"] = model_path;
     card["config"] = nlohmann::json::parse(cfg.to_json());
-    card["dataset"] = {{"file", a.data}, {"steps", ds.steps}, {"episodes", eps.size()},
-                       {"train_episodes", split.train.size()}, {"val_episodes", split.val.size()},
-                       {"test_episodes", split.test.size()}, {"train_windows_used", res.train_windows},
-                       {"val_windows_used", res.val_windows}, {"fraction", a.fraction}};
-    card["training"] = {{"command", command}, {"seed", a.seed}, {"threads", a.threads},
-                        {"batch", a.batch}, {"lr", a.lr}, {"weight_decay", a.wd},
-                        {"dropout", a.dropout}, {"lambda_ramp", a.lambda}, {"grad_clip", a.clip},
-                        {"warmup_steps", a.warmup}, {"patience", a.patience},
-                        {"epochs_run", res.epochs.size()}, {"best_epoch", res.best_epoch},
+    card["dataset"] = {{"file", a.data},
+                       {"steps", ds.steps},
+                       {"episodes", eps.size()},
+                       {"train_episodes", split.train.size()},
+                       {"val_episodes", split.val.size()},
+                       {"test_episodes", split.test.size()},
+                       {"train_windows_used", res.train_windows},
+                       {"val_windows_used", res.val_windows},
+                       {"fraction", a.fraction}};
+    card["training"] = {{"command", command},
+                        {"seed", a.seed},
+                        {"threads", a.threads},
+                        {"batch", a.batch},
+                        {"lr", a.lr},
+                        {"weight_decay", a.wd},
+                        {"dropout", a.dropout},
+                        {"lambda_ramp", a.lambda},
+                        {"grad_clip", a.clip},
+                        {"warmup_steps", a.warmup},
+                        {"patience", a.patience},
+                        {"epochs_run", res.epochs.size()},
+                        {"best_epoch", res.best_epoch},
                         {"stopped_early", res.stopped_early},
                         {"stopped_by_budget", res.stopped_by_budget},
-                        {"max_minutes", a.max_minutes}, {"action_mode", a.action_mode},
-                        {"rtg_quantile", a.rtg_quantile}, {"keep_terminal", a.keep_terminal},
+                        {"max_minutes", a.max_minutes},
+                        {"action_mode", a.action_mode},
+                        {"rtg_quantile", a.rtg_quantile},
+                        {"keep_terminal", a.keep_terminal},
                         {"steps", tr.steps()},
                         {"wall_time_s", wall}};
     nlohmann::ordered_json losses = nlohmann::json::array();
     for (const auto& r : res.epochs)
-      losses.push_back({{"epoch", r.epoch}, {"train_loss", r.train_loss}, {"val_loss", r.val_loss}});
+      losses.push_back(
+          {{"epoch", r.epoch}, {"train_loss", r.train_loss}, {"val_loss", r.val_loss}});
     card["losses"] = losses;
     card["best_val_loss"] = res.best_val;
     card["baseline_zero_predictor_mse"] = {{"train", zero_train}, {"val", zero_val}};
-    card["normalisation"] = {{"rtg_scale", norm.rtg_scale}, {"best_return", norm.best_return},
+    card["normalisation"] = {{"rtg_scale", norm.rtg_scale},
+                             {"best_return", norm.best_return},
                              {"target_return", norm.target_return}};
     std::ofstream(fs::path(a.out) / "model_card.json") << card.dump(2) << "\n";
-    std::printf("train_dt: %zu epochs (%s), best val %.5f at epoch %d, wall %s\n",
-                res.epochs.size(),
-                res.stopped_early ? "early stop" : (res.stopped_by_budget ? "time budget" : "epoch limit"),
-                res.best_val,
-                res.best_epoch, fmt_time(wall).c_str());
+    std::printf(
+        "train_dt: %zu epochs (%s), best val %.5f at epoch %d, wall %s\n", res.epochs.size(),
+        res.stopped_early ? "early stop" : (res.stopped_by_budget ? "time budget" : "epoch limit"),
+        res.best_val, res.best_epoch, fmt_time(wall).c_str());
     std::printf("  wrote %s, %s, %s/steps.csv, %s/model_card.json%s\n", model_path.c_str(),
                 csv.c_str(), a.out.c_str(), a.out.c_str(),
                 have_png ? (", " + png).c_str() : " (gnuplot failed: no PNG)");

@@ -47,7 +47,8 @@ void usage() {
   std::puts(
       "usage: ablations [--out DIR] [--model FILE] [--quick | --full] [--episodes N] [--jobs N]\n"
       "                 [--studies LIST] [--variants LIST] [--low-inertia L]\n"
-      "  SPEC 7.5 ablations on the NPCC plant, PID / DT alone / shielded DT, SPEC 7 protocol (seed 31415):\n"
+      "  SPEC 7.5 ablations on the NPCC plant, PID / DT alone / shielded DT, SPEC 7 protocol (seed "
+      "31415):\n"
       "    inertia  low-inertia level 0, 15, 30, 50 % (H_sys reported per level)\n"
       "    load     load scale 0.8, 0.9, 1.0, 1.1, 1.2 of base (30 % low inertia)\n"
       "    context  the trained K = 32 model evaluated with K = 8, 16, 32 (and 64 with --full);\n"
@@ -55,20 +56,25 @@ void usage() {
       "    dt       control step 0.05, 0.1, 0.2, 0.5, 1.0 s with one checkpoint (--full only):\n"
       "             DIR/retrain/dt_sweep when trained (as the paper), else the shipped model\n"
       "    fraction data fraction 10, 25, 50, 75, 100 %: needs retraining; --full prints the\n"
-      "             train_dt commands (DIR/retrain_commands.sh) and evaluates checkpoints found there\n"
+      "             train_dt commands (DIR/retrain_commands.sh) and evaluates checkpoints found "
+      "there\n"
       "  --model FILE     DT checkpoint (default: the shipped models/dt/delta/model.safetensors)\n"
       "  --quick          1 episode (random-00) of 200 steps; dt and fraction rows 'not run'\n"
       "  --full           22 episodes, K = 64 too, the dt sweep, retraining commands\n"
       "  --episodes N     1: random-00; N >= 2: the first N-2 random + both stress episodes\n"
       "  --steps N        control steps of 0.1 s per episode (default 400; --quick 200)\n"
       "  --studies LIST   comma-separated subset of inertia,load,context,dt,fraction\n"
-      "  --jobs N         episodes run in parallel (default: hardware threads); results do not depend on N\n"
+      "  --jobs N         episodes run in parallel (default: hardware threads); results do not "
+      "depend on N\n"
       "  --variants LIST  comma-separated subset of as-given,physical-inertia\n"
-      "  Writes DIR/ablations.md, DIR/ablations.csv (study,variant,level,controller,metric,mean,std,n,note),\n"
+      "  Writes DIR/ablations.md, DIR/ablations.csv "
+      "(study,variant,level,controller,metric,mean,std,n,note),\n"
       "  DIR/ablations_inertia.png, DIR/ablations_load.png (gnuplot) and DIR/retrain_commands.sh.");
 }
 
-bool has(const std::string& list, const std::string& item) { return paper::has_item(list, item); }
+bool has(const std::string& list, const std::string& item) {
+  return paper::has_item(list, item);
+}
 
 std::string fmt(const char* f, double v) {
   if (std::isnan(v)) return "n/a";
@@ -91,8 +97,9 @@ std::string checkpoint_summary(const std::string& model_path) {
     const auto c = nlohmann::json::parse(in);
     const auto& t = c.at("training");
     const auto& d = c.at("dataset");
-    return std::to_string(d.at("train_windows_used").get<long long>()) + " training windows (fraction " +
-           fmt("%.2f", d.at("fraction").get<double>()) + " of " + d.at("file").get<std::string>() + "), " +
+    return std::to_string(d.at("train_windows_used").get<long long>()) +
+           " training windows (fraction " + fmt("%.2f", d.at("fraction").get<double>()) + " of " +
+           d.at("file").get<std::string>() + "), " +
            std::to_string(t.at("steps").get<long long>()) + " optimiser steps (batch " +
            std::to_string(t.at("batch").get<int>()) + ") in " +
            fmt("%.1f", t.at("wall_time_s").get<double>() / 60.0) + " min, best validation loss " +
@@ -152,8 +159,9 @@ void emit_reasons(Out& o, const std::string& study, const std::string& variant,
     md += "| " + L.level + " | " + (list.empty() ? std::string("none") : list) + " |\n";
   }
   if (md.empty()) return;
-  o.md += "DT + shield fallback steps by reason (% of all steps):\n\n| level | reasons |\n|---|---|\n" +
-          md + "\n";
+  o.md +=
+      "DT + shield fallback steps by reason (% of all steps):\n\n| level | reasons |\n|---|---|\n" +
+      md + "\n";
 }
 
 void emit(Out& o, const std::string& study, const std::string& variant,
@@ -197,13 +205,17 @@ void emit(Out& o, const std::string& study, const std::string& variant,
       if (c == paper::Controller::dt_shield) line += " | " + pm(iv, "%.2f");
       o.row(study, variant, L.level, cn, "Freq. nadir (Hz)", nad.mean, nad.std, nad.n, L.note);
       o.row(study, variant, L.level, cn, "ACE integral (MW·s)", ace.mean, ace.std, ace.n, L.note);
-      o.row(study, variant, L.level, cn, "Spectral energy 0.1-2 Hz (Hz²·s)", en.mean, en.std, en.n, L.note);
-      o.row(study, variant, L.level, cn, "Max ROCOF, absolute (Hz/s)", rocof.mean, rocof.std, rocof.n, L.note);
-      o.row(study, variant, L.level, cn, "Plant solver failures (steps)", fails, 0, static_cast<Index>(v.size()), L.note);
+      o.row(study, variant, L.level, cn, "Spectral energy 0.1-2 Hz (Hz²·s)", en.mean, en.std, en.n,
+            L.note);
+      o.row(study, variant, L.level, cn, "Max ROCOF, absolute (Hz/s)", rocof.mean, rocof.std,
+            rocof.n, L.note);
+      o.row(study, variant, L.level, cn, "Plant solver failures (steps)", fails, 0,
+            static_cast<Index>(v.size()), L.note);
       if (c == paper::Controller::dt_shield) {
         o.row(study, variant, L.level, cn, "Intervention rate (%)", iv.mean, iv.std, iv.n, L.note);
         o.row(study, variant, L.level, cn, "CVU reject rate (%)", cvu.mean, cvu.std, cvu.n, L.note);
-        o.row(study, variant, L.level, cn, "Twin reject rate (%)", twin.mean, twin.std, twin.n, L.note);
+        o.row(study, variant, L.level, cn, "Twin reject rate (%)", twin.mean, twin.std, twin.n,
+              L.note);
       }
     }
     o.md += line + " |\n";
@@ -226,30 +238,61 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (s == "--help" || s == "-h") { usage(); return 0; }
-    else if (s == "--out") a.out = next();
-    else if (s == "--model") a.model = next();
-    else if (s == "--quick") a.quick = true;
-    else if (s == "--full") a.full = true;
-    else if (s == "--episodes") { a.episodes = std::stoi(next()); episodes_given = true; }
-    else if (s == "--jobs") a.jobs = std::stoi(next());
-    else if (s == "--steps") { a.steps = std::stoi(next()); steps_given = true; }
-    else if (s == "--studies") a.studies = next();
-    else if (s == "--variants") a.variants = next();
-    else if (s == "--low-inertia") a.low_inertia = std::stod(next());
-    else { std::fprintf(stderr, "ablations: unknown argument '%s' (see --help)\n", s.c_str()); return 2; }
+    if (s == "--help" || s == "-h") {
+      usage();
+      return 0;
+    } else if (s == "--out")
+      a.out = next();
+    else if (s == "--model")
+      a.model = next();
+    else if (s == "--quick")
+      a.quick = true;
+    else if (s == "--full")
+      a.full = true;
+    else if (s == "--episodes") {
+      a.episodes = std::stoi(next());
+      episodes_given = true;
+    } else if (s == "--jobs")
+      a.jobs = std::stoi(next());
+    else if (s == "--steps") {
+      a.steps = std::stoi(next());
+      steps_given = true;
+    } else if (s == "--studies")
+      a.studies = next();
+    else if (s == "--variants")
+      a.variants = next();
+    else if (s == "--low-inertia")
+      a.low_inertia = std::stod(next());
+    else {
+      std::fprintf(stderr, "ablations: unknown argument '%s' (see --help)\n", s.c_str());
+      return 2;
+    }
   }
-  if (a.quick && a.full) { std::fprintf(stderr, "ablations: --quick and --full exclude each other\n"); return 2; }
+  if (a.quick && a.full) {
+    std::fprintf(stderr, "ablations: --quick and --full exclude each other\n");
+    return 2;
+  }
   if (a.quick && !episodes_given) a.episodes = 1;
   if (a.quick && !steps_given) a.steps = 200;
-  if (a.steps < 10) { std::fprintf(stderr, "ablations: --steps must be >= 10\n"); return 2; }
-  if (a.jobs < 1) { std::fprintf(stderr, "ablations: --jobs must be >= 1\n"); return 2; }
-  if (a.episodes < 1 || a.episodes > 22) { std::fprintf(stderr, "ablations: --episodes must be in [1, 22]\n"); return 2; }
+  if (a.steps < 10) {
+    std::fprintf(stderr, "ablations: --steps must be >= 10\n");
+    return 2;
+  }
+  if (a.jobs < 1) {
+    std::fprintf(stderr, "ablations: --jobs must be >= 1\n");
+    return 2;
+  }
+  if (a.episodes < 1 || a.episodes > 22) {
+    std::fprintf(stderr, "ablations: --episodes must be in [1, 22]\n");
+    return 2;
+  }
   if (a.model.empty()) a.model = npcc::default_dt_model_path("delta");
 
   try {
     const auto t0 = std::chrono::steady_clock::now();
-    auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+    auto elapsed = [&] {
+      return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    };
     const auto weights = npcc::load_dt_weights(a.model);
     const Index trained_k = weights->config().context;
     std::filesystem::create_directories(a.out);
@@ -259,18 +302,22 @@ int main(int argc, char** argv) {
     o.md = "# Ablations (SPEC §7.5)\n\n";
     {
       char b[512];
-      std::snprintf(b, sizeof b,
-                    "Model `%s` (trained context K = %ld). %d episode(s) of the SPEC §7 protocol per cell "
-                    "(seed 31415; 1 = random-00, N >= 2 = the first N-2 random + both stress "
-                    "episodes), %d steps of 0.1 s (the Δt study: the same duration). Mean ± std over episodes. "
-                    "Intervention = share of steps where the PID fallback acted.\n\n",
-                    a.model.c_str(), static_cast<long>(trained_k), a.episodes, a.steps);
+      std::snprintf(
+          b, sizeof b,
+          "Model `%s` (trained context K = %ld). %d episode(s) of the SPEC §7 protocol per cell "
+          "(seed 31415; 1 = random-00, N >= 2 = the first N-2 random + both stress "
+          "episodes), %d steps of 0.1 s (the Δt study: the same duration). Mean ± std over "
+          "episodes. "
+          "Intervention = share of steps where the PID fallback acted.\n\n",
+          a.model.c_str(), static_cast<long>(trained_k), a.episodes, a.steps);
       o.md += b;
     }
     {
       power::Npcc140Plant probe0{power::Npcc140PlantConfig{}};
-      o.md += "Episodes (eval::describe):\n\n```\n" +
-              eval::describe(probe0.network(), paper::protocol_subset(probe0.network(), a.episodes)) + "```\n\n";
+      o.md +=
+          "Episodes (eval::describe):\n\n```\n" +
+          eval::describe(probe0.network(), paper::protocol_subset(probe0.network(), a.episodes)) +
+          "```\n\n";
     }
     auto subset = [&](const power::Network& net) {
       auto eps = paper::protocol_subset(net, a.episodes);
@@ -285,10 +332,10 @@ int main(int argc, char** argv) {
     };
     // Every (episode, controller) of one level, run on a.jobs threads; the order of L.by's
     // vectors is the episode order whatever a.jobs is.
-    auto run_level = [&](const power::Npcc140PlantConfig& cfg, const std::vector<eval::EpisodeSpec>& eps,
-                         const std::vector<C>& ctls, const npcc::DtSettings& s, LevelResult& L,
-                         const std::string& tag, double dt_s = 0.1,
-                         const std::shared_ptr<const dt::Weights>& w = nullptr) {
+    auto run_level = [&](const power::Npcc140PlantConfig& cfg,
+                         const std::vector<eval::EpisodeSpec>& eps, const std::vector<C>& ctls,
+                         const npcc::DtSettings& s, LevelResult& L, const std::string& tag,
+                         double dt_s = 0.1, const std::shared_ptr<const dt::Weights>& w = nullptr) {
       std::vector<paper::Cell> cells;
       for (const auto& ep : eps)
         for (C c : ctls)
@@ -307,7 +354,9 @@ int main(int argc, char** argv) {
       o.md += "## " + variant + " data\n\n";
 
       if (has(a.studies, "inertia")) {
-        o.md += "### Inertia level (share of the 48 machines, largest rating first, with H <- max(0.1 H, 0.05 s))\n\n";
+        o.md +=
+            "### Inertia level (share of the 48 machines, largest rating first, with H <- max(0.1 "
+            "H, 0.05 s))\n\n";
         std::vector<LevelResult> levels;
         std::string hs = "| level | H_sys all machines (s) | H_sys GENROU (s) |\n|---|---|---|\n";
         for (const double lvl : {0.0, 0.15, 0.30, 0.50}) {
@@ -321,9 +370,9 @@ int main(int argc, char** argv) {
           const auto& in = probe.inertia_after();
           o.row("inertia", variant, L.level, "-", "H_sys all (s)", in.h_sys_all_s, 0, 1);
           o.row("inertia", variant, L.level, "-", "H_sys GENROU (s)", in.h_sys_genrou_s, 0, 1);
-          hs += "| " + L.level + " | " + fmt("%.2f", in.h_sys_all_s) + " | " + fmt("%.2f", in.h_sys_genrou_s) + " |\n";
-          run_level(cfg, subset(probe.network()), all3, dts, L,
-                    variant + " inertia " + L.level);
+          hs += "| " + L.level + " | " + fmt("%.2f", in.h_sys_all_s) + " | " +
+                fmt("%.2f", in.h_sys_genrou_s) + " |\n";
+          run_level(cfg, subset(probe.network()), all3, dts, L, variant + " inertia " + L.level);
           levels.push_back(std::move(L));
         }
         o.md += hs + "\n";
@@ -340,8 +389,7 @@ int main(int argc, char** argv) {
           L.level = fmt("%.1fx", ls);
           try {
             power::Npcc140Plant probe(cfg);
-            run_level(cfg, subset(probe.network()), all3, dts, L,
-                      variant + " load " + L.level);
+            run_level(cfg, subset(probe.network()), all3, dts, L, variant + " load " + L.level);
           } catch (const std::exception& e) {
             L.by.clear();
             L.note = std::string("plant set-up failed: ") + e.what();
@@ -377,14 +425,17 @@ int main(int argc, char** argv) {
       }
 
       if (has(a.studies, "dt")) {
-        o.md += "### Control step Δt (one checkpoint, trained at 0.1 s, evaluated at each step; "
-                "ramp budget 300 MW per step)\n\n";
+        o.md +=
+            "### Control step Δt (one checkpoint, trained at 0.1 s, evaluated at each step; "
+            "ramp budget 300 MW per step)\n\n";
         std::vector<LevelResult> levels;
         // The paper swept Δt with an independently retrained checkpoint; ours when trained
         // (retrain_commands.sh), else the shipped model.
         // Loaded (and probed) only when the sweep runs (--full).
         const std::string sweep_ckpt = a.out + "/retrain/dt_sweep/model.safetensors";
-        const auto sweep_w = a.full && std::filesystem::exists(sweep_ckpt) ? npcc::load_dt_weights(sweep_ckpt) : weights;
+        const auto sweep_w = a.full && std::filesystem::exists(sweep_ckpt)
+                                 ? npcc::load_dt_weights(sweep_ckpt)
+                                 : weights;
         if (a.full)
           o.md += std::string("Checkpoint: ") +
                   (sweep_w == weights ? "the shipped model (no `" + sweep_ckpt + "` yet)"
@@ -401,7 +452,8 @@ int main(int argc, char** argv) {
             power::Npcc140Plant probe(cfg);
             auto eps = subset(probe.network());
             for (auto& ep : eps) ep.steps = static_cast<int>(std::lround(a.steps * 0.1 / step));
-            run_level(cfg, eps, {C::pid, C::dt_shield}, dts, L, variant + " dt " + L.level, step, sweep_w);
+            run_level(cfg, eps, {C::pid, C::dt_shield}, dts, L, variant + " dt " + L.level, step,
+                      sweep_w);
           }
           levels.push_back(std::move(L));
         }
@@ -415,7 +467,8 @@ int main(int argc, char** argv) {
         for (const int pct : {10, 25, 50, 75, 100}) {
           LevelResult L;
           L.level = std::to_string(pct) + "%";
-          const std::string ckpt = a.out + "/retrain/fraction_" + std::to_string(pct) + "/model.safetensors";
+          const std::string ckpt =
+              a.out + "/retrain/fraction_" + std::to_string(pct) + "/model.safetensors";
           if (!std::filesystem::exists(ckpt)) {
             L.note = "not run (needs retraining: " + a.out + "/retrain_commands.sh)";
           } else {
@@ -429,8 +482,10 @@ int main(int argc, char** argv) {
           levels.push_back(std::move(L));
         }
         if (!cards.empty())
-          o.md += "Checkpoints (equal wall-clock budget each):\n\n| data fraction | training |\n|---|---|\n" +
-                  cards + "\n";
+          o.md +=
+              "Checkpoints (equal wall-clock budget each):\n\n| data fraction | training "
+              "|\n|---|---|\n" +
+              cards + "\n";
         emit(o, "fraction", variant, levels, {C::dt_shield}, "data fraction");
       }
     }
@@ -440,15 +495,23 @@ int main(int argc, char** argv) {
     // The 12 h set of SPEC §6 with the shipped model's OU noise (models/dt/train.sh: --ou-kappa
     // 0.005), and the shipped delta model's optimiser settings. Every checkpoint gets the same
     // wall-clock budget, so the fractions differ in data, not in training time.
-    const std::string data = "${GRIDSHIELD_RETRAIN_DATASET:-" + a.out + "/retrain/npcc_12h_k0.005.h5}";
+    const std::string data =
+        "${GRIDSHIELD_RETRAIN_DATASET:-" + a.out + "/retrain/npcc_12h_k0.005.h5}";
     const std::string common =
-        " --threads 2 --batch 64 --max-steps 100 --val-max 1024 --warmup 50 --max-minutes \"$M\" --patience 5";
+        " --threads 2 --batch 64 --max-steps 100 --val-max 1024 --warmup 50 --max-minutes \"$M\" "
+        "--patience 5";
     std::string sh =
-        "#!/usr/bin/env bash\n# Retraining for the SPEC 7.5 data-fraction and control-step ablations (written by\n"
-        "# paper/ablations; run from the repository root). Each checkpoint trains for at most $M minutes\n"
-        "# (GRIDSHIELD_RETRAIN_MINUTES, default 44 as the shipped model): about 4.5 h on 2 cores in all.\n"
-        "# A checkpoint already trained is kept; delete its folder to retrain it.\nset -euo pipefail\n"
-        "B=${GRIDSHIELD_BUILD_DIR:-build}\nD=" + data + "\nM=${GRIDSHIELD_RETRAIN_MINUTES:-44}\n"
+        "#!/usr/bin/env bash\n# Retraining for the SPEC 7.5 data-fraction and control-step "
+        "ablations (written by\n"
+        "# paper/ablations; run from the repository root). Each checkpoint trains for at most $M "
+        "minutes\n"
+        "# (GRIDSHIELD_RETRAIN_MINUTES, default 44 as the shipped model): about 4.5 h on 2 cores "
+        "in all.\n"
+        "# A checkpoint already trained is kept; delete its folder to retrain it.\nset -euo "
+        "pipefail\n"
+        "B=${GRIDSHIELD_BUILD_DIR:-build}\nD=" +
+        data +
+        "\nM=${GRIDSHIELD_RETRAIN_MINUTES:-44}\n"
         "mkdir -p \"$(dirname \"$D\")\"\n"
         "[ -f \"$D\" ] || $B/bin/gen_dataset --hours 12 --seed 42 --ou-kappa 0.005 --out \"$D\"\n";
     for (const int pct : {10, 25, 50, 75, 100}) {
@@ -458,10 +521,14 @@ int main(int argc, char** argv) {
       sh += "[ -f " + dir + "/model.safetensors ] || $B/bin/train_dt --data \"$D\" --out " + dir +
             " --fraction " + b + common + " --seed 1\n";
     }
-    sh += "# The paper's Δt sweep used one independently retrained checkpoint (batch 256, early stopping):\n"
-          "[ -f " + a.out + "/retrain/dt_sweep/model.safetensors ] || $B/bin/train_dt --data \"$D\" --out " +
-          a.out + "/retrain/dt_sweep --threads 2 --batch 256 --max-steps 25 --val-max 1024 --warmup 12 "
-          "--max-minutes \"$M\" --patience 5 --seed 3\n";
+    sh +=
+        "# The paper's Δt sweep used one independently retrained checkpoint (batch 256, early "
+        "stopping):\n"
+        "[ -f " +
+        a.out + "/retrain/dt_sweep/model.safetensors ] || $B/bin/train_dt --data \"$D\" --out " +
+        a.out +
+        "/retrain/dt_sweep --threads 2 --batch 256 --max-steps 25 --val-max 1024 --warmup 12 "
+        "--max-minutes \"$M\" --patience 5 --seed 3\n";
     std::ofstream(a.out + "/retrain_commands.sh") << sh;
     std::filesystem::permissions(a.out + "/retrain_commands.sh", std::filesystem::perms::owner_exec,
                                  std::filesystem::perm_options::add);
@@ -476,11 +543,14 @@ int main(int argc, char** argv) {
     for (const char* study : {"inertia", "load"}) {
       if (!has(a.studies, study)) continue;
       const std::string png = a.out + "/ablations_" + study + ".png";
-      std::string gp = "set terminal pngcairo size 1000,600\nset output '" + png + "'\n"
-                       "set datafile separator ','\nset title 'Ablation: " + std::string(study) +
-                       " level (mean ACE integral over episodes)'\nset ylabel 'ACE integral (MW s)'\n"
-                       "set style data histograms\nset style histogram cluster gap 1\nset style fill solid 0.8\n"
-                       "set key outside\nset grid y\n";
+      std::string gp =
+          "set terminal pngcairo size 1000,600\nset output '" + png +
+          "'\n"
+          "set datafile separator ','\nset title 'Ablation: " +
+          std::string(study) +
+          " level (mean ACE integral over episodes)'\nset ylabel 'ACE integral (MW s)'\n"
+          "set style data histograms\nset style histogram cluster gap 1\nset style fill solid 0.8\n"
+          "set key outside\nset grid y\n";
       const std::string csv = a.out + "/ablations.csv";
       gp += "plot ";
       bool first = true;
@@ -492,7 +562,8 @@ int main(int argc, char** argv) {
           first = false;
         }
       gp += "\n";
-      if (paper::gnuplot(a.out, "ablations_" + std::string(study), gp)) o.md += "\n![" + std::string(study) + "](ablations_" + study + ".png)\n";
+      if (paper::gnuplot(a.out, "ablations_" + std::string(study), gp))
+        o.md += "\n![" + std::string(study) + "](ablations_" + study + ".png)\n";
     }
     std::ofstream(a.out + "/ablations.md") << o.md;
     std::fputs(o.md.c_str(), stdout);

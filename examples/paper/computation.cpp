@@ -68,9 +68,12 @@ std::string fmt(const char* f, double v) {
 
 std::string hms(double s) {
   char b[64];
-  if (s >= 3600) std::snprintf(b, sizeof b, "%.2f h", s / 3600);
-  else if (s >= 60) std::snprintf(b, sizeof b, "%.1f min", s / 60);
-  else std::snprintf(b, sizeof b, "%.1f s", s);
+  if (s >= 3600)
+    std::snprintf(b, sizeof b, "%.2f h", s / 3600);
+  else if (s >= 60)
+    std::snprintf(b, sizeof b, "%.1f min", s / 60);
+  else
+    std::snprintf(b, sizeof b, "%.1f s", s);
   return b;
 }
 
@@ -87,20 +90,35 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--help" || a == "-h") { usage(); return 0; }
-    else if (a == "--out") args.out = next();
-    else if (a == "--quick") { args.episodes = 1; args.steps = 100; }
-    else if (a == "--episodes") args.episodes = std::stoi(next());
-    else if (a == "--steps") args.steps = std::stoi(next());
-    else if (a == "--threads") args.threads = std::stoi(next());
-    else if (a == "--models") args.models = next();
-    else if (a == "--low-inertia") args.low_inertia = std::stod(next());
-    else if (a == "--physical") args.physical = true;
-    else { std::fprintf(stderr, "computation: unknown argument '%s' (see --help)\n", a.c_str()); return 2; }
+    if (a == "--help" || a == "-h") {
+      usage();
+      return 0;
+    } else if (a == "--out")
+      args.out = next();
+    else if (a == "--quick") {
+      args.episodes = 1;
+      args.steps = 100;
+    } else if (a == "--episodes")
+      args.episodes = std::stoi(next());
+    else if (a == "--steps")
+      args.steps = std::stoi(next());
+    else if (a == "--threads")
+      args.threads = std::stoi(next());
+    else if (a == "--models")
+      args.models = next();
+    else if (a == "--low-inertia")
+      args.low_inertia = std::stod(next());
+    else if (a == "--physical")
+      args.physical = true;
+    else {
+      std::fprintf(stderr, "computation: unknown argument '%s' (see --help)\n", a.c_str());
+      return 2;
+    }
   }
   if (args.episodes < 1 || args.episodes > 22 || args.steps < 1 || args.steps > 400 ||
       (args.threads != 1 && args.threads != 2)) {
-    std::fprintf(stderr, "computation: --episodes in [1, 22], --steps in [1, 400], --threads 1 or 2\n");
+    std::fprintf(stderr,
+                 "computation: --episodes in [1, 22], --steps in [1, 400], --threads 1 or 2\n");
     return 2;
   }
   try {
@@ -111,9 +129,11 @@ int main(int argc, char** argv) {
     csv << "item,quantity,value,unit\n";
 
     // ---- Training -------------------------------------------------------------------
-    md += "### Training (SPEC 7 computation table)\n\n"
-          "| Model | Training wall time | Epochs run (best) | Optimiser steps | Threads | Dataset steps (fraction) | Best val. loss | Stopped early |\n"
-          "|---|---|---|---|---|---|---|---|\n";
+    md +=
+        "### Training (SPEC 7 computation table)\n\n"
+        "| Model | Training wall time | Epochs run (best) | Optimiser steps | Threads | Dataset "
+        "steps (fraction) | Best val. loss | Stopped early |\n"
+        "|---|---|---|---|---|---|---|---|\n";
     std::string missing;
     for (const std::string v : {"delta", "absolute"}) {
       const fs::path card_path =
@@ -147,7 +167,8 @@ int main(int argc, char** argv) {
       const bool early = t.contains("stopped_early") && t["stopped_early"].is_boolean() &&
                          t["stopped_early"].get<bool>();
       char row[512];
-      std::snprintf(row, sizeof row, "| DT (%s) | %s | %.0f (%.0f) | %.0f | %.0f | %.0f (%.2f) | %.5f | %s |\n",
+      std::snprintf(row, sizeof row,
+                    "| DT (%s) | %s | %.0f (%.0f) | %.0f | %.0f | %.0f (%.2f) | %.5f | %s |\n",
                     v.c_str(), hms(wall).c_str(), epochs, best, steps, threads, ds_steps, frac,
                     best_val, early ? "yes" : "no");
       md += row;
@@ -166,14 +187,15 @@ int main(int argc, char** argv) {
     double care_s = 0;
     {
       const auto t0 = std::chrono::steady_clock::now();
-      const auto lqr_model = control::make_lqr_plant_model(control::lqr_params_from_plant(probe_plant));
+      const auto lqr_model =
+          control::make_lqr_plant_model(control::lqr_params_from_plant(probe_plant));
       control::CareOptions care;
       care.accept_residual = 1e-4;  // as paper/results_table (stiff data)
       const auto sol = control::lqr(lqr_model.a, lqr_model.b, lqr_model.q, lqr_model.r, care);
       care_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      md += "| LQR (CARE, " + std::to_string(lqr_model.a.rows()) + " states) | " +
-            hms(care_s) + " (model + Riccati solve, this run; residual " +
-            fmt("%.1e", sol.relative_residual) + ") | | | 1 | | | |\n";
+      md += "| LQR (CARE, " + std::to_string(lqr_model.a.rows()) + " states) | " + hms(care_s) +
+            " (model + Riccati solve, this run; residual " + fmt("%.1e", sol.relative_residual) +
+            ") | | | 1 | | | |\n";
       csv << "lqr,care_solve_time," << care_s << ",s\n";
     }
     md += "| PID/AGC | none (fixed gains) | | | | | | |\n";
@@ -201,10 +223,14 @@ int main(int argc, char** argv) {
       const auto tr = eval::run_episode(plant, probe, ep);
       plant_failures += tr.plant_failures;
     }
-    const double run_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_run).count();
+    const double run_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_run).count();
     const std::string load_end = paper::load_average();
 
-    struct Stage { const char* name; std::vector<std::int64_t> ns; };
+    struct Stage {
+      const char* name;
+      std::vector<std::int64_t> ns;
+    };
     std::vector<Stage> stages = {{"policy (DtPolicy::act: DT forward + normalisation)", {}},
                                  {"stage 1: CVU", {}},
                                  {"stage 2: twin (steps it ran)", {}},
@@ -222,23 +248,23 @@ int main(int argc, char** argv) {
       stages[4].ns.push_back(s.total_ns);
       if (s.since_last_ns > 0) stages[5].ns.push_back(s.since_last_ns - s.total_ns);
       steps_csv << k << "," << s.policy_ns << "," << s.cvu_ns << "," << s.twin_ns << ","
-                << s.fallback_ns << "," << s.total_ns << "," << s.since_last_ns << ","
-                << s.fallback << "\n";
+                << s.fallback_ns << "," << s.total_ns << "," << s.since_last_ns << "," << s.fallback
+                << "\n";
     }
     char head[1024];
-    std::snprintf(head, sizeof head,
-                  "\n### Latency per stage: shielded delta DT on the NPCC plant (%s data, %.0f %% "
-                  "low inertia), %zu decisions over %d episode(s), DT forward threads %d\n\n"
-                  "Model %s (%ld layers, d %ld, K %ld). Machine: %s, %u hardware threads; load "
-                  "average (1/5/15 min) %s at the start, %s at the end: timings on a loaded "
-                  "machine are inflated.\n\n"
-                  "| Stage | median (ms) | p99 (ms) | max (ms) | samples |\n|---|---|---|---|---|\n",
-                  args.physical ? "physical-inertia" : "as-given", 100 * args.low_inertia,
-                  log.size(), args.episodes, args.threads, model_path.c_str(),
-                  static_cast<long>(weights->config().n_layer),
-                  static_cast<long>(weights->config().d_model),
-                  static_cast<long>(weights->config().context), eval::cpu_model().c_str(),
-                  std::thread::hardware_concurrency(), load_start.c_str(), load_end.c_str());
+    std::snprintf(
+        head, sizeof head,
+        "\n### Latency per stage: shielded delta DT on the NPCC plant (%s data, %.0f %% "
+        "low inertia), %zu decisions over %d episode(s), DT forward threads %d\n\n"
+        "Model %s (%ld layers, d %ld, K %ld). Machine: %s, %u hardware threads; load "
+        "average (1/5/15 min) %s at the start, %s at the end: timings on a loaded "
+        "machine are inflated.\n\n"
+        "| Stage | median (ms) | p99 (ms) | max (ms) | samples |\n|---|---|---|---|---|\n",
+        args.physical ? "physical-inertia" : "as-given", 100 * args.low_inertia, log.size(),
+        args.episodes, args.threads, model_path.c_str(),
+        static_cast<long>(weights->config().n_layer), static_cast<long>(weights->config().d_model),
+        static_cast<long>(weights->config().context), eval::cpu_model().c_str(),
+        std::thread::hardware_concurrency(), load_start.c_str(), load_end.c_str());
     md += head;
     std::ofstream dat(args.out + "/computation_latency.dat");
     dat << "# stage median_ms p99_ms\n";
@@ -265,14 +291,15 @@ int main(int argc, char** argv) {
         << "machine,load_average_end," << '"' << load_end << '"' << ",\n";
     std::fputs(md.c_str(), stdout);
     std::ofstream(args.out + "/computation.md") << md;
-    paper::gnuplot(args.out, "computation",
-                   "set terminal pngcairo size 900,550\nset output '" + args.out +
-                       "/computation.png'\nset style data histograms\n"
-                       "set style histogram clustered gap 1\nset style fill solid 0.8 border -1\n"
-                       "set logscale y\nset ylabel 'latency per step (ms)'\nset grid ytics\n"
-                       "set title 'Shielded DT on NPCC: latency per stage (load " + load_end +
-                       ")'\nplot '" + args.out +
-                       "/computation_latency.dat' using 2:xtic(1) title 'median', '' using 3 title 'p99'\n");
+    paper::gnuplot(
+        args.out, "computation",
+        "set terminal pngcairo size 900,550\nset output '" + args.out +
+            "/computation.png'\nset style data histograms\n"
+            "set style histogram clustered gap 1\nset style fill solid 0.8 border -1\n"
+            "set logscale y\nset ylabel 'latency per step (ms)'\nset grid ytics\n"
+            "set title 'Shielded DT on NPCC: latency per stage (load " +
+            load_end + ")'\nplot '" + args.out +
+            "/computation_latency.dat' using 2:xtic(1) title 'median', '' using 3 title 'p99'\n");
     std::printf("\nwrote %s/{computation.md, computation.csv, steps.csv}\n", args.out.c_str());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "computation: %s\n", e.what());

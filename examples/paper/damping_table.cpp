@@ -106,7 +106,8 @@ MatX record(power::Npcc140Plant& plant, Ctl& ctl, int steps) {
     act = plant.setpoints();
     if (ctl.act(obs, act) != ActStatus::ok) act = plant.setpoints();
     (void)plant.step(act);
-    if constexpr (requires { ctl.on_applied(plant.setpoints()); }) ctl.on_applied(plant.setpoints());
+    if constexpr (requires { ctl.on_applied(plant.setpoints()); })
+      ctl.on_applied(plant.setpoints());
     y.row(k) = area_signals(plant).transpose();
   }
   return y;
@@ -179,13 +180,23 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--help" || a == "-h") { usage(); return 0; }
-    else if (a == "--out") args.out = next();
-    else if (a == "--quick") args.quick = true;
-    else if (a == "--model") args.model = next();
-    else if (a == "--no-dt") args.no_dt = true;
-    else if (a == "--pulse-mw") args.pulse_mw = std::stod(next());
-    else { std::fprintf(stderr, "damping_table: unknown argument '%s' (see --help)\n", a.c_str()); return 2; }
+    if (a == "--help" || a == "-h") {
+      usage();
+      return 0;
+    } else if (a == "--out")
+      args.out = next();
+    else if (a == "--quick")
+      args.quick = true;
+    else if (a == "--model")
+      args.model = next();
+    else if (a == "--no-dt")
+      args.no_dt = true;
+    else if (a == "--pulse-mw")
+      args.pulse_mw = std::stod(next());
+    else {
+      std::fprintf(stderr, "damping_table: unknown argument '%s' (see --help)\n", a.c_str());
+      return 2;
+    }
   }
   if (args.quick) args.ring_samples = 120;
   try {
@@ -193,7 +204,8 @@ int main(int argc, char** argv) {
     std::shared_ptr<const dt::Weights> weights;
     std::string dt_note;
     if (!args.no_dt) {
-      const std::string path = args.model.empty() ? npcc::default_dt_model_path("delta") : args.model;
+      const std::string path =
+          args.model.empty() ? npcc::default_dt_model_path("delta") : args.model;
       if (!std::filesystem::exists(path)) {
         dt_note = "no DT model at " + path + ": the DT column is skipped";
       } else {
@@ -222,9 +234,10 @@ int main(int argc, char** argv) {
         cfg.low_inertia_level = low;
         power::Npcc140Plant probe(cfg);
         const auto layout = power::observation_layout(probe.network());
-        std::printf("\n== %s, %s: H_sys %.2f s (all), %.2f s (GENROU), %ld states\n", variant.c_str(),
-                    case_name.c_str(), probe.inertia_after().h_sys_all_s,
-                    probe.inertia_after().h_sys_genrou_s, static_cast<long>(probe.dae().n_states()));
+        std::printf("\n== %s, %s: H_sys %.2f s (all), %.2f s (GENROU), %ld states\n",
+                    variant.c_str(), case_name.c_str(), probe.inertia_after().h_sys_all_s,
+                    probe.inertia_after().h_sys_genrou_s,
+                    static_cast<long>(probe.dae().n_states()));
         const npcc::LinearPlant lp = npcc::linearise_plant(probe);
         const npcc::SampledPlant sp = npcc::sample_plant(lp, probe.config().control_period_s);
         const auto pid_model = npcc::make_fallback(probe).model();
@@ -232,8 +245,8 @@ int main(int argc, char** argv) {
         control::CareOptions care;
         care.accept_residual = 1e-4;  // stiff data: see tests/unit/control/test_lqr.cpp
         const auto lqr = control::lqr(lqr_model.a, lqr_model.b, lqr_model.q, lqr_model.r, care);
-        std::vector<npcc::SampledLoop> loops = {npcc::open_loop(sp), npcc::pid_loop(lp, sp, pid_model),
-                                                npcc::lqr_loop(lp, sp, lqr.k)};
+        std::vector<npcc::SampledLoop> loops = {
+            npcc::open_loop(sp), npcc::pid_loop(lp, sp, pid_model), npcc::lqr_loop(lp, sp, lqr.k)};
         std::vector<std::vector<npcc::LoopMode>> modes;
         const std::string stem = args.out + "/eig_" + variant + "_" + case_name;
         std::ofstream ecsv(stem + ".csv");
@@ -244,8 +257,8 @@ int main(int argc, char** argv) {
           modes.push_back(npcc::loop_modes(l, lp));
           for (const auto& m : modes.back())
             ecsv << l.name << "," << m.lambda.real() << "," << m.lambda.imag() << "," << m.freq_hz
-                 << "," << m.damping_ratio << "," << m.em_share << "," << (m.inter_area ? 1 : 0) << ","
-                 << lp.area_names[static_cast<std::size_t>(m.area1)] << ","
+                 << "," << m.damping_ratio << "," << m.em_share << "," << (m.inter_area ? 1 : 0)
+                 << "," << lp.area_names[static_cast<std::size_t>(m.area1)] << ","
                  << (m.area2 >= 0 ? lp.area_names[static_cast<std::size_t>(m.area2)] : "") << ","
                  << (m.top_state >= 0 ? lp.state_names[static_cast<std::size_t>(m.top_state)] : "")
                  << "\n";
@@ -288,8 +301,14 @@ int main(int argc, char** argv) {
             r.have_lin = true;
             r.band_modes = s.band_modes;
             r.max_real = s.max_real;
-            if (s.dominant) { r.dom = *s.dominant; r.have_dom = true; }
-            if (s.least_damped) { r.least = *s.least_damped; r.have_least = true; }
+            if (s.dominant) {
+              r.dom = *s.dominant;
+              r.have_dom = true;
+            }
+            if (s.least_damped) {
+              r.least = *s.least_damped;
+              r.have_least = true;
+            }
           }
           if (rings[static_cast<std::size_t>(c)].size() > 0) {
             const auto fit = eval::matrix_pencil(rings[static_cast<std::size_t>(c)], 0.1);
@@ -302,19 +321,24 @@ int main(int argc, char** argv) {
                 double best = 1e300;
                 for (const auto& m : modes[static_cast<std::size_t>(c)]) {
                   const double dist = std::abs(m.lambda - d->lambda);
-                  if (dist < best) { best = dist; r.nearest = m; r.have_nearest = true; }
+                  if (dist < best) {
+                    best = dist;
+                    r.nearest = m;
+                    r.have_nearest = true;
+                  }
                 }
               }
             }
           }
           auto area_pair = [&](const npcc::LoopMode& m) {
             return lp.area_names[static_cast<std::size_t>(m.area1)] + "-" +
-                   (m.area2 >= 0 ? lp.area_names[static_cast<std::size_t>(m.area2)] : std::string());
+                   (m.area2 >= 0 ? lp.area_names[static_cast<std::size_t>(m.area2)]
+                                 : std::string());
           };
           auto line = [&](const char* method, double f, double z, std::complex<double> lam,
                           const std::string& areas, int order, double resid) {
-            csv << variant << "," << case_name << "," << names[c] << "," << method << "," << f << ","
-                << z << "," << lam.real() << "," << lam.imag() << "," << areas << ","
+            csv << variant << "," << case_name << "," << names[c] << "," << method << "," << f
+                << "," << z << "," << lam.real() << "," << lam.imag() << "," << areas << ","
                 << r.band_modes << "," << r.max_real << "," << order << "," << resid << "\n";
           };
           if (r.have_dom)
@@ -324,8 +348,8 @@ int main(int argc, char** argv) {
             line("linear-least-damped", r.least.freq_hz, r.least.damping_ratio, r.least.lambda,
                  area_pair(r.least), 0, 0);
           if (r.have_ring)
-            line("ringdown-dominant", r.ring.freq_hz, r.ring.damping_ratio, r.ring.lambda, "", r.ring_order,
-                 r.ring_residual);
+            line("ringdown-dominant", r.ring.freq_hz, r.ring.damping_ratio, r.ring.lambda, "",
+                 r.ring_order, r.ring_residual);
           if (r.have_nearest)
             line("linear-nearest-to-ringdown", r.nearest.freq_hz, r.nearest.damping_ratio,
                  r.nearest.lambda, area_pair(r.nearest), 0, 0);
@@ -333,13 +357,16 @@ int main(int argc, char** argv) {
           if (r.have_lin)
             std::printf(" lin: dominant inter-area %s [%s], least damped %s; max Re %.2e |",
                         cell(r.have_dom, r.dom.damping_ratio, r.dom.freq_hz).c_str(),
-                        r.have_dom ? area_pair(r.dom).c_str() : "", 
-                        cell(r.have_least, r.least.damping_ratio, r.least.freq_hz).c_str(), r.max_real);
+                        r.have_dom ? area_pair(r.dom).c_str() : "",
+                        cell(r.have_least, r.least.damping_ratio, r.least.freq_hz).c_str(),
+                        r.max_real);
           if (r.have_ring)
-            std::printf(" ring-down %s (order %d, resid %.1e)", cell(true, r.ring.damping_ratio, r.ring.freq_hz).c_str(),
-                        r.ring_order, r.ring_residual);
+            std::printf(" ring-down %s (order %d, resid %.1e)",
+                        cell(true, r.ring.damping_ratio, r.ring.freq_hz).c_str(), r.ring_order,
+                        r.ring_residual);
           if (r.have_nearest)
-            std::printf(", nearest linear %s", cell(true, r.nearest.damping_ratio, r.nearest.freq_hz).c_str());
+            std::printf(", nearest linear %s",
+                        cell(true, r.nearest.damping_ratio, r.nearest.freq_hz).c_str());
           if (c == 3 && !weights) std::printf(" skipped (no model)");
           std::printf("\n");
           results.push_back(r);
@@ -349,33 +376,45 @@ int main(int argc, char** argv) {
           const std::string gp = stem + ".gp", png = stem + ".png";
           std::ofstream g(gp);
           g << "set terminal pngcairo size 1100,800\nset output '" << png << "'\n"
-            << "set datafile separator ','\nset title 'NPCC sampled closed loop, " << variant << ", "
-            << case_name << ": modes 0.1-2.5 Hz'\nset xlabel 'Re {/Symbol l} (1/s)'\n"
-            << "set ylabel 'Im {/Symbol l} (rad/s)'\nset grid\nset xrange [-3:0.5]\nset yrange [0:16.5]\n"
+            << "set datafile separator ','\nset title 'NPCC sampled closed loop, " << variant
+            << ", " << case_name << ": modes 0.1-2.5 Hz'\nset xlabel 'Re {/Symbol l} (1/s)'\n"
+            << "set ylabel 'Im {/Symbol l} (rad/s)'\nset grid\nset xrange [-3:0.5]\nset yrange "
+               "[0:16.5]\n"
             << "set key top left\n"
             << "band(f) = (f >= 0.1 && f <= 2.5)\n"
-            << "plot '" << stem << ".csv' using ((strcol(1) eq 'open loop' && band($4)) ? $2 : 1/0):3 "
+            << "plot '" << stem
+            << ".csv' using ((strcol(1) eq 'open loop' && band($4)) ? $2 : 1/0):3 "
             << "with points pt 6 ps 1.6 title 'open loop', "
-            << "'' using ((strcol(1) eq 'PID/AGC' && band($4)) ? $2 : 1/0):3 with points pt 2 ps 1.3 "
-            << "title 'PID/AGC', '' using ((strcol(1) eq 'LQR' && band($4)) ? $2 : 1/0):3 with points "
+            << "'' using ((strcol(1) eq 'PID/AGC' && band($4)) ? $2 : 1/0):3 with points pt 2 ps "
+               "1.3 "
+            << "title 'PID/AGC', '' using ((strcol(1) eq 'LQR' && band($4)) ? $2 : 1/0):3 with "
+               "points "
             << "pt 4 ps 1.1 title 'LQR', "
-            << "for [z in '0.05 0.1'] (x<0 ? -x*sqrt(1-z**2)/z : 1/0) with lines dt 2 lc 'gray' notitle\n";
+            << "for [z in '0.05 0.1'] (x<0 ? -x*sqrt(1-z**2)/z : 1/0) with lines dt 2 lc 'gray' "
+               "notitle\n";
           g.close();
           if (std::system(("gnuplot '" + gp + "' 2>/dev/null").c_str()) == 0)
             std::printf("  wrote %s\n", png.c_str());
           else
             std::printf("  gnuplot failed; no PNG\n");
         }
-        const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        std::fprintf(stderr, "  [%s %s done, %.0f s elapsed]\n", variant.c_str(), case_name.c_str(), el);
+        const double el =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        std::fprintf(stderr, "  [%s %s done, %.0f s elapsed]\n", variant.c_str(), case_name.c_str(),
+                     el);
       }
       // Markdown: one table per variant
-      md += "\n## " + variant + " data\n\n"
-            "Cells: damping ratio ζ (frequency). Linear = sampled closed-loop eigenvalues (dt = 0.1 s); "
+      md += "\n## " + variant +
+            " data\n\n"
+            "Cells: damping ratio ζ (frequency). Linear = sampled closed-loop eigenvalues (dt = "
+            "0.1 s); "
             "ring-down = most energetic 0.1-2.5 Hz mode of the matrix-pencil fit after a " +
-            std::to_string(static_cast<int>(args.pulse_mw)) + " MW, 0.1 s load pulse at bus 37.\n\n"
-            "| Controller | Base: dominant inter-area (linear) | Base: least damped (linear) | Base: ring-down "
-            "| 30 % low H: dominant inter-area (linear) | 30 % low H: least damped (linear) | 30 % low H: ring-down |\n"
+            std::to_string(static_cast<int>(args.pulse_mw)) +
+            " MW, 0.1 s load pulse at bus 37.\n\n"
+            "| Controller | Base: dominant inter-area (linear) | Base: least damped (linear) | "
+            "Base: ring-down "
+            "| 30 % low H: dominant inter-area (linear) | 30 % low H: least damped (linear) | 30 % "
+            "low H: ring-down |\n"
             "|---|---|---|---|---|---|---|\n";
       for (const char* ctl : {"open loop", "PID/AGC", "LQR", "DT"}) {
         md += std::string("| ") + ctl;
@@ -383,7 +422,10 @@ int main(int argc, char** argv) {
           const Result* r = nullptr;
           for (const auto& x : results)
             if (x.variant == variant && x.case_name == cs && x.controller == ctl) r = &x;
-          if (!r) { md += " | — | — | —"; continue; }
+          if (!r) {
+            md += " | — | — | —";
+            continue;
+          }
           md += " | " + cell(r->have_dom, r->dom.damping_ratio, r->dom.freq_hz) + " | " +
                 cell(r->have_least, r->least.damping_ratio, r->least.freq_hz) + " | " +
                 cell(r->have_ring, r->ring.damping_ratio, r->ring.freq_hz);
@@ -392,8 +434,8 @@ int main(int argc, char** argv) {
       }
     }
     std::ofstream(args.out + "/damping_table.md") << md;
-    std::printf("\n%s\nwrote %s/{damping_table.md, damping_table.csv, eig_*.csv, eig_*.png}\n", md.c_str(),
-                args.out.c_str());
+    std::printf("\n%s\nwrote %s/{damping_table.md, damping_table.csv, eig_*.csv, eig_*.png}\n",
+                md.c_str(), args.out.c_str());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "damping_table: %s\n", e.what());
     return 1;

@@ -91,7 +91,8 @@ std::vector<double> dataset_ramps(const std::string& path, double budget_mw, Ind
   const auto tout = io::detail::h5_flags(path, file.get(), "timeouts");
   const auto n = static_cast<std::size_t>(sa[0]), m = static_cast<std::size_t>(sa[1]);
   if (term.size() != n || tout.size() != n)
-    throw LoadError(path + ": 'terminals'/'timeouts' do not have " + std::to_string(n) + " entries");
+    throw LoadError(path + ": 'terminals'/'timeouts' do not have " + std::to_string(n) +
+                    " entries");
   units = static_cast<Index>(m);
   steps = static_cast<Index>(n);
   episodes = 0;
@@ -102,8 +103,10 @@ std::vector<double> dataset_ramps(const std::string& path, double budget_mw, Ind
     if (first) ++episodes;
     if (!first) {
       for (std::size_t i = 0; i < m; ++i) {
-        const double d = static_cast<double>(a[t * m + i]) - static_cast<double>(a[(t - 1) * m + i]);
-        if (!std::isfinite(d)) throw LoadError(path + ": non-finite action at step " + std::to_string(t));
+        const double d =
+            static_cast<double>(a[t * m + i]) - static_cast<double>(a[(t - 1) * m + i]);
+        if (!std::isfinite(d))
+          throw LoadError(path + ": non-finite action at step " + std::to_string(t));
         out.push_back(d / budget_mw);
       }
     }
@@ -157,7 +160,8 @@ RampCurves ramp_curves(const std::vector<double>& x, double zoom) {
   RampCurves r;
   const double h = eval::silverman_bandwidth(x);
   // at least 4 grid steps per bandwidth, so the linear binning is accurate (<= 200001 points)
-  const auto points = static_cast<std::size_t>(std::clamp(std::ceil(2 * zoom / h * 4.0) + 1, 801.0, 200001.0));
+  const auto points =
+      static_cast<std::size_t>(std::clamp(std::ceil(2 * zoom / h * 4.0) + 1, 801.0, 200001.0));
   r.kde = eval::kde_gaussian(x, -zoom, zoom, points, h, true);
   r.abs_sorted.reserve(x.size());
   for (double v : x) r.abs_sorted.push_back(std::abs(v));
@@ -219,22 +223,39 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--help" || a == "-h") { usage(); return 0; }
-    else if (a == "--out") args.out = next();
-    else if (a == "--quick") { args.episodes = 2; args.steps = 100; }
-    else if (a == "--data") args.data = next();
-    else if (a == "--episodes") args.episodes = std::stoi(next());
-    else if (a == "--steps") args.steps = std::stoi(next());
-    else if (a == "--models") args.models = next();
-    else if (a == "--kde-zoom-mw") args.zoom_mw = std::stod(next());
-    else if (a == "--low-inertia") args.low_inertia = std::stod(next());
-    else if (a == "--physical") args.physical = true;
-    else if (a == "--no-dt") args.skip_dt = true;
-    else { std::fprintf(stderr, "figures: unknown argument '%s' (see --help)\n", a.c_str()); return 2; }
+    if (a == "--help" || a == "-h") {
+      usage();
+      return 0;
+    } else if (a == "--out")
+      args.out = next();
+    else if (a == "--quick") {
+      args.episodes = 2;
+      args.steps = 100;
+    } else if (a == "--data")
+      args.data = next();
+    else if (a == "--episodes")
+      args.episodes = std::stoi(next());
+    else if (a == "--steps")
+      args.steps = std::stoi(next());
+    else if (a == "--models")
+      args.models = next();
+    else if (a == "--kde-zoom-mw")
+      args.zoom_mw = std::stod(next());
+    else if (a == "--low-inertia")
+      args.low_inertia = std::stod(next());
+    else if (a == "--physical")
+      args.physical = true;
+    else if (a == "--no-dt")
+      args.skip_dt = true;
+    else {
+      std::fprintf(stderr, "figures: unknown argument '%s' (see --help)\n", a.c_str());
+      return 2;
+    }
   }
   if (args.episodes < 2 || args.episodes > 22 || args.steps < 1 || args.steps > 400 ||
       !(args.zoom_mw > 0)) {
-    std::fprintf(stderr, "figures: --episodes in [2, 22], --steps in [1, 400], --kde-zoom-mw > 0\n");
+    std::fprintf(stderr,
+                 "figures: --episodes in [2, 22], --steps in [1, 400], --kde-zoom-mw > 0\n");
     return 2;
   }
   try {
@@ -250,9 +271,13 @@ int main(int argc, char** argv) {
     md += "### (a) Per-unit ramps: offline dataset vs the shielded delta DT\n\n";
     md += "x = change of a unit's setpoint per control step / ramp budget (" + fmt("%.0f", budget) +
           " MW), so |x| = 1 is the edge of the envelope. KDE: Gaussian, Silverman bandwidth, "
-          "linear binning, window ±" + fmt("%g", args.zoom_mw) +
+          "linear binning, window ±" +
+          fmt("%g", args.zoom_mw) +
           " MW, normalised by all samples (the mass outside the window is reported).\n\n";
-    struct Series { std::string name, stem; std::vector<double> x; };
+    struct Series {
+      std::string name, stem;
+      std::vector<double> x;
+    };
     std::vector<Series> series;
     if (args.data.empty() || !fs::exists(args.data)) {
       const std::string why = args.data.empty() ? "no --data given" : "no file " + args.data;
@@ -263,7 +288,8 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "  (a) reading %s...\n", args.data.c_str());
       auto x = dataset_ramps(args.data, budget, u, n, ne);
       md += "Dataset " + args.data + ": " + std::to_string(n) + " steps, " + std::to_string(ne) +
-            " episodes, " + std::to_string(u) + " units, " + std::to_string(x.size()) + " ramps.\n\n";
+            " episodes, " + std::to_string(u) + " units, " + std::to_string(x.size()) +
+            " ramps.\n\n";
       series.push_back({"dataset (PID + OU behaviour)", "dataset", std::move(x)});
     }
     if (!args.skip_dt) {
@@ -277,7 +303,8 @@ int main(int argc, char** argv) {
     }
     if (!series.empty()) {
       md += "| Series | samples | bandwidth (MW) | mass in ±" + fmt("%g", args.zoom_mw) +
-            " MW | |Δ| ≤ 1 MW | ≤ 10 MW | ≤ 100 MW | ≤ budget | median |Δ| (MW) | p99 |Δ| (MW) | max |Δ| (MW) |\n"
+            " MW | |Δ| ≤ 1 MW | ≤ 10 MW | ≤ 100 MW | ≤ budget | median |Δ| (MW) | p99 |Δ| (MW) | "
+            "max |Δ| (MW) |\n"
             "|---|---|---|---|---|---|---|---|---|---|---|\n";
       std::string plot_kde, plot_cdf;
       for (const auto& s : series) {
@@ -314,19 +341,23 @@ int main(int argc, char** argv) {
                     s.stem + ".csv' using 2:3 with lines lw 2 title '" + s.name + "'";
       }
       if (!plot_kde.empty()) {
-        paper::gnuplot(args.out, "ramps_kde",
-                       "set terminal pngcairo size 900,550\nset output '" + args.out +
-                           "/ramps_kde.png'\nset datafile separator ','\nset key autotitle columnhead\n"
-                           "set xlabel 'setpoint change per step (MW; budget ±" + fmt("%.0f", budget) +
-                           " MW)'\nset ylabel 'density (per unit of the budget)'\nset grid\n"
-                           "set title 'KDE of per-unit ramps, zoomed to ±" + fmt("%g", args.zoom_mw) +
-                           " MW'\nplot " + plot_kde + "\n");
+        paper::gnuplot(
+            args.out, "ramps_kde",
+            "set terminal pngcairo size 900,550\nset output '" + args.out +
+                "/ramps_kde.png'\nset datafile separator ','\nset key autotitle columnhead\n"
+                "set xlabel 'setpoint change per step (MW; budget ±" +
+                fmt("%.0f", budget) +
+                " MW)'\nset ylabel 'density (per unit of the budget)'\nset grid\n"
+                "set title 'KDE of per-unit ramps, zoomed to ±" +
+                fmt("%g", args.zoom_mw) + " MW'\nplot " + plot_kde + "\n");
         paper::gnuplot(args.out, "ramps_cdf",
                        "set terminal pngcairo size 900,550\nset output '" + args.out +
-                           "/ramps_cdf.png'\nset datafile separator ','\nset key autotitle columnhead\nset logscale x\n"
+                           "/ramps_cdf.png'\nset datafile separator ','\nset key autotitle "
+                           "columnhead\nset logscale x\n"
                            "set xlabel '|setpoint change| per step (MW)'\nset ylabel 'CDF'\n"
                            "set yrange [0:1.02]\nset grid\nset key left top\n"
-                           "set arrow from " + fmt("%g", budget) + ",0 to " + fmt("%g", budget) +
+                           "set arrow from " +
+                           fmt("%g", budget) + ",0 to " + fmt("%g", budget) +
                            ",1.02 nohead dt 2 lc 'red'\n"
                            "set title 'CDF of |per-unit ramp| (dashed: ramp budget)'\nplot " +
                            plot_cdf + "\n");
@@ -355,27 +386,34 @@ int main(int argc, char** argv) {
                 " at epoch " + fmt("%.0f", ep[static_cast<std::size_t>(best)]) +
                 "; train/val per epoch: ";
           for (std::size_t k = 0; k < ep.size(); ++k)
-            md += (k ? ", " : "") + fmt("%.0f", ep[k]) + ": " + fmt("%.4f", tr[k]) + "/" + fmt("%.4f", va[k]);
+            md += (k ? ", " : "") + fmt("%.0f", ep[k]) + ": " + fmt("%.4f", tr[k]) + "/" +
+                  fmt("%.4f", va[k]);
         }
         md += "\n";
         for (std::size_t k = 0; k < ep.size(); ++k)
           all << v << "," << ep[k] << "," << tr[k] << "," << va[k] << "\n";
         plot_loss += std::string(plot_loss.empty() ? "" : ", ") + "'" + p.string() +
                      "' using 'epoch':'train_loss' with linespoints title '" + v + " train', '" +
-                     p.string() + "' using 'epoch':'val_loss' with linespoints title '" + v + " validation'";
+                     p.string() + "' using 'epoch':'val_loss' with linespoints title '" + v +
+                     " validation'";
       }
     }
     if (!plot_loss.empty())
-      paper::gnuplot(args.out, "training_curve",
-                     "set terminal pngcairo size 900,550\nset output '" + args.out +
-                         "/training_curve.png'\nset datafile separator ','\nset key autotitle columnhead\nset logscale y\n"
-                         "set xlabel 'epoch'\nset ylabel 'loss (MSE on normalised action + ramp term)'\n"
-                         "set grid\nset title 'DT training curve'\nplot " + plot_loss + "\n");
+      paper::gnuplot(
+          args.out, "training_curve",
+          "set terminal pngcairo size 900,550\nset output '" + args.out +
+              "/training_curve.png'\nset datafile separator ','\nset key autotitle columnhead\nset "
+              "logscale y\n"
+              "set xlabel 'epoch'\nset ylabel 'loss (MSE on normalised action + ramp term)'\n"
+              "set grid\nset title 'DT training curve'\nplot " +
+              plot_loss + "\n");
 
     // ---- (c) eigenvalue plane -----------------------------------------------------------
-    md += "\n### (c) Open-loop eigenvalues (0.1-2.5 Hz band)\n\n"
-          "| Case | H_sys all (s) | states | modes in band | least-damped mode in band | f (Hz) | ζ | top participants |\n"
-          "|---|---|---|---|---|---|---|---|\n";
+    md +=
+        "\n### (c) Open-loop eigenvalues (0.1-2.5 Hz band)\n\n"
+        "| Case | H_sys all (s) | states | modes in band | least-damped mode in band | f (Hz) | ζ "
+        "| top participants |\n"
+        "|---|---|---|---|---|---|---|---|\n";
     {
       std::ofstream eig(args.out + "/eigenvalues.csv");
       eig << "case,real,imag,freq_hz,damping_ratio,in_band\n";
@@ -386,51 +424,61 @@ int main(int argc, char** argv) {
         c.low_inertia_level = level;
         power::Npcc140Plant plant(c);
         std::fprintf(stderr, "  (c) small-signal analysis, low inertia %.0f %%...\n", 100 * level);
-        const auto r = power::analyse_small_signal(plant.dae(), plant.dae().x(), plant.dae().y(), 3);
+        const auto r =
+            power::analyse_small_signal(plant.dae(), plant.dae().x(), plant.dae().y(), 3);
         const std::string name = level == 0 ? "base" : "low_inertia_30";
         const auto band = r.band();
         std::vector<char> in(r.modes.size(), 0);
         for (auto k : band) in[k] = 1;
         for (std::size_t k = 0; k < r.modes.size(); ++k) {
           const auto& m = r.modes[k];
-          eig << name << "," << m.lambda.real() << "," << m.lambda.imag() << "," << m.freq_hz
-              << "," << m.damping_ratio << "," << int(in[k]) << "\n";
+          eig << name << "," << m.lambda.real() << "," << m.lambda.imag() << "," << m.freq_hz << ","
+              << m.damping_ratio << "," << int(in[k]) << "\n";
         }
         std::size_t worst = band.empty() ? 0 : band.front();
         for (auto k : band)
           if (r.modes[k].damping_ratio < r.modes[worst].damping_ratio) worst = k;
         std::string parts;
         if (!band.empty())
-          for (std::size_t j = 0; j < std::min<std::size_t>(3, r.modes[worst].participation.size()); ++j)
-            parts += (j ? ", " : "") +
-                     r.state_names[static_cast<std::size_t>(r.modes[worst].participation[j].first)] +
-                     " " + fmt("%.2f", r.modes[worst].participation[j].second);
+          for (std::size_t j = 0; j < std::min<std::size_t>(3, r.modes[worst].participation.size());
+               ++j)
+            parts +=
+                (j ? ", " : "") +
+                r.state_names[static_cast<std::size_t>(r.modes[worst].participation[j].first)] +
+                " " + fmt("%.2f", r.modes[worst].participation[j].second);
         md += "| " + std::string(level == 0 ? "base case" : "30 % low inertia") + " | " +
-              fmt("%.2f", plant.inertia_after().h_sys_all_s) + " | " + std::to_string(r.modes.size()) +
-              " | " + std::to_string(band.size()) + " | " +
+              fmt("%.2f", plant.inertia_after().h_sys_all_s) + " | " +
+              std::to_string(r.modes.size()) + " | " + std::to_string(band.size()) + " | " +
               (band.empty() ? std::string("none")
                             : fmt("%.4f", r.modes[worst].lambda.real()) + " ± j" +
                                   fmt("%.4f", std::abs(r.modes[worst].lambda.imag()))) +
               " | " + (band.empty() ? "" : fmt("%.4f", r.modes[worst].freq_hz)) + " | " +
-              (band.empty() ? "" : fmt("%.4f", r.modes[worst].damping_ratio)) + " | " + parts + " |\n";
+              (band.empty() ? "" : fmt("%.4f", r.modes[worst].damping_ratio)) + " | " + parts +
+              " |\n";
         plot_eig += std::string(plot_eig.empty() ? "" : ", ") + "'" + args.out +
-                    "/eigenvalues.csv' using ((strcol(1) eq '" + name + "' && $6 == 1) ? $2 : 1/0):3 "
-                    "with points pt " + (level == 0 ? "1" : "6") + " ps 1.3 title '" +
+                    "/eigenvalues.csv' using ((strcol(1) eq '" + name +
+                    "' && $6 == 1) ? $2 : 1/0):3 "
+                    "with points pt " +
+                    (level == 0 ? "1" : "6") + " ps 1.3 title '" +
                     (level == 0 ? "base case" : "30 % low inertia") + "'";
       }
       paper::gnuplot(args.out, "eigenvalues",
                      "set terminal pngcairo size 1000,700\nset output '" + args.out +
-                         "/eigenvalues.png'\nset datafile separator ','\nset key autotitle columnhead\nset xlabel 'Re λ (1/s)'\n"
+                         "/eigenvalues.png'\nset datafile separator ','\nset key autotitle "
+                         "columnhead\nset xlabel 'Re λ (1/s)'\n"
                          "set ylabel 'Im λ (rad/s)'\nset grid\nset key left top\n"
                          "set title 'Open-loop electromechanical eigenvalues (0.1-2.5 Hz)'\n"
-                         "plot " + plot_eig + ", for [z in '0.02 0.05 0.1'] (x<0 ? -x*sqrt(1-z**2)/z : 1/0) "
+                         "plot " +
+                         plot_eig +
+                         ", for [z in '0.02 0.05 0.1'] (x<0 ? -x*sqrt(1-z**2)/z : 1/0) "
                          "with lines dt 2 lc 'gray' notitle\n");
     }
 
     std::fputs(md.c_str(), stdout);
     std::ofstream(args.out + "/figures.md") << md;
-    std::printf("\nwrote %s/{figures.md, ramps_*.csv, training_curve.csv, eigenvalues.csv, *.png}\n",
-                args.out.c_str());
+    std::printf(
+        "\nwrote %s/{figures.md, ramps_*.csv, training_curve.csv, eigenvalues.csv, *.png}\n",
+        args.out.c_str());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "figures: %s\n", e.what());
     return 1;

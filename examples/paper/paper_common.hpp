@@ -22,8 +22,8 @@ namespace paper {
 
 /// @brief Episodes of the SPEC §7 protocol for `net`: n = 1 gives random-00; n in [2, 22] the
 /// first n - 2 random episodes and both stress episodes (tie trip, extreme step); 22 = all.
-inline std::vector<gridshield::eval::EpisodeSpec> protocol_subset(const gridshield::power::Network& net,
-                                                                  int n) {
+inline std::vector<gridshield::eval::EpisodeSpec> protocol_subset(
+    const gridshield::power::Network& net, int n) {
   const auto all = gridshield::eval::make_protocol(net);
   if (n <= 1) return {all[0]};
   std::vector<gridshield::eval::EpisodeSpec> eps;
@@ -67,7 +67,8 @@ inline std::vector<std::pair<std::string, std::uint64_t>> nonzero_reasons(
   std::vector<std::pair<std::string, std::uint64_t>> out;
   for (std::size_t r = 0; r < gridshield::kReasonCount; ++r)
     if (counts[r] != 0)
-      out.emplace_back(std::string(gridshield::to_string(static_cast<gridshield::Reason>(r))), counts[r]);
+      out.emplace_back(std::string(gridshield::to_string(static_cast<gridshield::Reason>(r))),
+                       counts[r]);
   return out;
 }
 

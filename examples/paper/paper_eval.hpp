@@ -33,9 +33,12 @@ using namespace gridshield;
 enum class Controller { pid, dt, dt_shield };
 inline const char* controller_name(Controller c) {
   switch (c) {
-    case Controller::pid: return "PID";
-    case Controller::dt: return "DT";
-    case Controller::dt_shield: return "DT + shield";
+    case Controller::pid:
+      return "PID";
+    case Controller::dt:
+      return "DT";
+    case Controller::dt_shield:
+      return "DT + shield";
   }
   return "?";
 }
@@ -185,8 +188,11 @@ inline std::vector<Metrics> run_cells(
   return out;
 }
 
-/// Default worker count of parallel_for() / run_cells(): the machine's hardware threads (at least 1).
-inline int default_jobs() { return std::max(1, static_cast<int>(std::thread::hardware_concurrency())); }
+/// Default worker count of parallel_for() / run_cells(): the machine's hardware threads (at least
+/// 1).
+inline int default_jobs() {
+  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+}
 
 /// Mean and std of one field over episodes ("" when there are none).
 template <class F>

@@ -22,17 +22,23 @@ namespace {
 void usage() {
   std::puts(
       "usage: paper_ptdf_error [--out DIR] [--samples N] [--seed S]\n"
-      "  For redispatch magnitudes M = 10, 50, 100, 200, 300 MW draws N (default 200) random balanced\n"
-      "  redispatches of the NPCC base case, re-solves the AC power flow for each, and compares the\n"
+      "  For redispatch magnitudes M = 10, 50, 100, 200, 300 MW draws N (default 200) random "
+      "balanced\n"
+      "  redispatches of the NPCC base case, re-solves the AC power flow for each, and compares "
+      "the\n"
       "  branch flow changes with the DC and AC PTDF predictions (H·A·delta, distributed slack).\n"
-      "  The draw (seed S, default 7404, std::mt19937_64): z_g ~ N(0,1) by Box-Muller for each of the\n"
+      "  The draw (seed S, default 7404, std::mt19937_64): z_g ~ N(0,1) by Box-Muller for each of "
+      "the\n"
       "  47 non-slack units, minus their mean (sum 0), scaled so the MW moved up (sum of positive\n"
       "  deltas) equals M; a draw that would push a unit outside [Pmin, Pmax] is redrawn.\n"
-      "  Per sample: the max and the mean over the 233 branches of |predicted - AC| (MW, from end).\n"
-      "  Table: max over samples of the per-sample max, mean of the per-sample means, the max as %\n"
+      "  Per sample: the max and the mean over the 233 branches of |predicted - AC| (MW, from "
+      "end).\n"
+      "  Table: max over samples of the per-sample max, mean of the per-sample means, the max as "
+      "%\n"
       "  of M, and the 95th percentile (nearest rank) of the per-sample max.\n"
       "  Recommended CVU margin = max(1.5 x p95, observed max) at the 300 MW ramp budget.\n"
-      "  Writes DIR/ptdf_error.md, DIR/ptdf_error.csv, DIR/ptdf_error_samples.csv (default DIR ptdf_error_out).");
+      "  Writes DIR/ptdf_error.md, DIR/ptdf_error.csv, DIR/ptdf_error_samples.csv (default DIR "
+      "ptdf_error_out).");
 }
 
 struct Stats {
@@ -41,7 +47,8 @@ struct Stats {
 
 double p95_nearest_rank(std::vector<double> v) {
   std::sort(v.begin(), v.end());
-  const std::size_t idx = static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(v.size()))) - 1;
+  const std::size_t idx =
+      static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(v.size()))) - 1;
   return v[std::min(idx, v.size() - 1)];
 }
 }  // namespace
@@ -52,30 +59,50 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 7404;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--help" || a == "-h") { usage(); return 0; }
-    else if (a == "--out" && i + 1 < argc) out = argv[++i];
-    else if (a == "--samples" && i + 1 < argc) samples = std::max(1, std::atoi(argv[++i]));
-    else if (a == "--seed" && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
-    else { std::fprintf(stderr, "paper_ptdf_error: unknown argument '%s' (try --help)\n", a.c_str()); return 2; }
+    if (a == "--help" || a == "-h") {
+      usage();
+      return 0;
+    } else if (a == "--out" && i + 1 < argc)
+      out = argv[++i];
+    else if (a == "--samples" && i + 1 < argc)
+      samples = std::max(1, std::atoi(argv[++i]));
+    else if (a == "--seed" && i + 1 < argc)
+      seed = std::strtoull(argv[++i], nullptr, 10);
+    else {
+      std::fprintf(stderr, "paper_ptdf_error: unknown argument '%s' (try --help)\n", a.c_str());
+      return 2;
+    }
   }
   const Network net = npcc140_network();
   PowerFlowData base(net);
-  if (!solve_power_flow(net, base).converged) { std::fprintf(stderr, "base case did not converge\n"); return 1; }
+  if (!solve_power_flow(net, base).converged) {
+    std::fprintf(stderr, "base case did not converge\n");
+    return 1;
+  }
   PtdfData p(net);
-  if (!compute_ptdf(net, base, p)) { std::fprintf(stderr, "PTDF failed\n"); return 1; }
+  if (!compute_ptdf(net, base, p)) {
+    std::fprintf(stderr, "PTDF failed\n");
+    return 1;
+  }
   const Index ng = net.n_gen();
   std::vector<Index> movable;
   for (Index g = 0; g < ng; ++g)
-    if (base.bus_type[static_cast<std::size_t>(net.generators[static_cast<std::size_t>(g)].bus)] != BusType::slack) movable.push_back(g);
+    if (base.bus_type[static_cast<std::size_t>(net.generators[static_cast<std::size_t>(g)].bus)] !=
+        BusType::slack)
+      movable.push_back(g);
 
   std::mt19937_64 rng(seed);
   auto uniform = [&rng] { return (static_cast<double>(rng() >> 11) + 0.5) * 0x1.0p-53; };
-  auto normal = [&] { return std::sqrt(-2.0 * std::log(uniform())) * std::cos(2.0 * 3.14159265358979323846 * uniform()); };
+  auto normal = [&] {
+    return std::sqrt(-2.0 * std::log(uniform())) *
+           std::cos(2.0 * 3.14159265358979323846 * uniform());
+  };
 
   const double mags[] = {10, 50, 100, 200, 300};
   std::filesystem::create_directories(out);
   std::ofstream samples_csv(out + "/ptdf_error_samples.csv");
-  samples_csv << "magnitude_mw,sample,dc_max_err_mw,dc_mean_err_mw,ac_max_err_mw,ac_mean_err_mw,ac_iterations\n";
+  samples_csv << "magnitude_mw,sample,dc_max_err_mw,dc_mean_err_mw,ac_max_err_mw,ac_mean_err_mw,ac_"
+                 "iterations\n";
   Stats dc[5], ac[5];
   int redraws = 0, failed = 0;
   PowerFlowData d = base;
@@ -88,10 +115,16 @@ int main(int argc, char** argv) {
       for (int attempt = 0;; ++attempt) {
         delta.setZero();
         double mean = 0;
-        for (Index g : movable) { delta[g] = normal(); mean += delta[g]; }
+        for (Index g : movable) {
+          delta[g] = normal();
+          mean += delta[g];
+        }
         mean /= static_cast<double>(movable.size());
         double up = 0;
-        for (Index g : movable) { delta[g] -= mean; up += std::max(delta[g], 0.0); }
+        for (Index g : movable) {
+          delta[g] -= mean;
+          up += std::max(delta[g], 0.0);
+        }
         delta *= M / up;
         bool ok = true;
         for (Index g : movable) {
@@ -105,7 +138,10 @@ int main(int argc, char** argv) {
       d = base;
       d.gen_p_set_mw = base.gen_p_set_mw + delta;
       const PowerFlowResult& r = solve_power_flow(net, d);
-      if (!r.converged) { ++failed; continue; }
+      if (!r.converged) {
+        ++failed;
+        continue;
+      }
       const VecX df = d.p_from_mw - base.p_from_mw;
       const VecX e_dc = (p.ha_dc * delta - df).cwiseAbs();
       const VecX e_ac = (p.ha_ac * delta - df).cwiseAbs();
@@ -114,17 +150,19 @@ int main(int argc, char** argv) {
       dc_mean_sum += e_dc.mean();
       ac_mean_sum += e_ac.mean();
       char buf[200];
-      std::snprintf(buf, sizeof buf, "%.0f,%d,%.6f,%.6f,%.6f,%.6f,%d\n", M, s, e_dc.maxCoeff(), e_dc.mean(), e_ac.maxCoeff(),
-                    e_ac.mean(), r.iterations);
+      std::snprintf(buf, sizeof buf, "%.0f,%d,%.6f,%.6f,%.6f,%.6f,%d\n", M, s, e_dc.maxCoeff(),
+                    e_dc.mean(), e_ac.maxCoeff(), e_ac.mean(), r.iterations);
       samples_csv << buf;
     }
     const double ns = static_cast<double>(dc_max.size());
-    dc[m] = {*std::max_element(dc_max.begin(), dc_max.end()), dc_mean_sum / ns, 0, p95_nearest_rank(dc_max)};
-    ac[m] = {*std::max_element(ac_max.begin(), ac_max.end()), ac_mean_sum / ns, 0, p95_nearest_rank(ac_max)};
+    dc[m] = {*std::max_element(dc_max.begin(), dc_max.end()), dc_mean_sum / ns, 0,
+             p95_nearest_rank(dc_max)};
+    ac[m] = {*std::max_element(ac_max.begin(), ac_max.end()), ac_mean_sum / ns, 0,
+             p95_nearest_rank(ac_max)};
     dc[m].rel_pct = 100.0 * dc[m].max_err / M;
     ac[m].rel_pct = 100.0 * ac[m].max_err / M;
-    std::fprintf(stderr, "  %.0f MW: %zu samples solved (DC max %.3f MW, AC max %.4f MW)\n", M, dc_max.size(), dc[m].max_err,
-                 ac[m].max_err);
+    std::fprintf(stderr, "  %.0f MW: %zu samples solved (DC max %.3f MW, AC max %.4f MW)\n", M,
+                 dc_max.size(), dc[m].max_err, ac[m].max_err);
   }
   const double margin_ac = std::ceil(100.0 * std::max(1.5 * ac[4].p95, ac[4].max_err)) / 100.0;
   const double margin_dc = std::ceil(100.0 * std::max(1.5 * dc[4].p95, dc[4].max_err)) / 100.0;
@@ -133,27 +171,35 @@ int main(int argc, char** argv) {
   csv << "magnitude_mw,method,samples,max_err_mw,mean_err_mw,rel_err_pct,p95_max_err_mw\n";
   std::string md = "# PTDF error vs re-solved AC power flow (SPEC §7.4)\n\n";
   char buf[400];
-  std::snprintf(buf, sizeof buf,
-                "NPCC 140-bus base case, %d random balanced redispatches per magnitude (seed %llu, draw in "
-                "`paper_ptdf_error --help`), 233 branches, from-end active flow. %d draws outside unit limits "
-                "were redrawn; %d re-solves failed.\n\n",
-                samples, static_cast<unsigned long long>(seed), redraws, failed);
+  std::snprintf(
+      buf, sizeof buf,
+      "NPCC 140-bus base case, %d random balanced redispatches per magnitude (seed %llu, draw in "
+      "`paper_ptdf_error --help`), 233 branches, from-end active flow. %d draws outside unit "
+      "limits "
+      "were redrawn; %d re-solves failed.\n\n",
+      samples, static_cast<unsigned long long>(seed), redraws, failed);
   md += buf;
-  md += "| redispatch MW | DC max err MW | DC mean err MW | DC max/M % | DC p95 max MW | AC max err MW | AC mean err MW | AC max/M % | AC p95 max MW |\n";
+  md +=
+      "| redispatch MW | DC max err MW | DC mean err MW | DC max/M % | DC p95 max MW | AC max err "
+      "MW | AC mean err MW | AC max/M % | AC p95 max MW |\n";
   md += "|---|---|---|---|---|---|---|---|---|\n";
   for (int m = 0; m < 5; ++m) {
-    std::snprintf(buf, sizeof buf, "| %.0f | %.3f | %.4f | %.3f | %.3f | %.5f | %.6f | %.5f | %.5f |\n", mags[m], dc[m].max_err,
-                  dc[m].mean_err, dc[m].rel_pct, dc[m].p95, ac[m].max_err, ac[m].mean_err, ac[m].rel_pct, ac[m].p95);
+    std::snprintf(buf, sizeof buf,
+                  "| %.0f | %.3f | %.4f | %.3f | %.3f | %.5f | %.6f | %.5f | %.5f |\n", mags[m],
+                  dc[m].max_err, dc[m].mean_err, dc[m].rel_pct, dc[m].p95, ac[m].max_err,
+                  ac[m].mean_err, ac[m].rel_pct, ac[m].p95);
     md += buf;
-    std::snprintf(buf, sizeof buf, "%.0f,dc,%d,%.6f,%.6f,%.6f,%.6f\n%.0f,ac,%d,%.6f,%.6f,%.6f,%.6f\n", mags[m], samples,
-                  dc[m].max_err, dc[m].mean_err, dc[m].rel_pct, dc[m].p95, mags[m], samples, ac[m].max_err, ac[m].mean_err,
-                  ac[m].rel_pct, ac[m].p95);
+    std::snprintf(buf, sizeof buf,
+                  "%.0f,dc,%d,%.6f,%.6f,%.6f,%.6f\n%.0f,ac,%d,%.6f,%.6f,%.6f,%.6f\n", mags[m],
+                  samples, dc[m].max_err, dc[m].mean_err, dc[m].rel_pct, dc[m].p95, mags[m],
+                  samples, ac[m].max_err, ac[m].mean_err, ac[m].rel_pct, ac[m].p95);
     csv << buf;
   }
-  std::snprintf(buf, sizeof buf,
-                "\nRecommended certified CVU margin at the 300 MW ramp budget, max(1.5 x p95, observed max): "
-                "**%.2f MW with the AC PTDF**, %.2f MW with the DC PTDF.\n",
-                margin_ac, margin_dc);
+  std::snprintf(
+      buf, sizeof buf,
+      "\nRecommended certified CVU margin at the 300 MW ramp budget, max(1.5 x p95, observed max): "
+      "**%.2f MW with the AC PTDF**, %.2f MW with the DC PTDF.\n",
+      margin_ac, margin_dc);
   md += buf;
   std::ofstream(out + "/ptdf_error.md") << md;
   std::fputs(md.c_str(), stdout);

@@ -30,13 +30,17 @@ namespace {
 
 void usage() {
   std::puts(
-      "usage: report [--results DIR] [--paper FILE] [--out FILE] [--repo DIR] [--mode TEXT] [--commit TEXT]\n"
+      "usage: report [--results DIR] [--paper FILE] [--out FILE] [--repo DIR] [--mode TEXT] "
+      "[--commit TEXT]\n"
       "  Writes DIR/REPORT.md (or FILE): every table of the paper (FILE, default\n"
       "  <repo>/examples/paper/paper_numbers.json) with our numbers from the programs' CSV files\n"
-      "  under DIR (default results), the paper's number beside ours, a one-line reason where they\n"
-      "  differ, the timings of DIR/timings.csv (part,status,seconds,command; written by ./reproduce)\n"
+      "  under DIR (default results), the paper's number beside ours, a one-line reason where "
+      "they\n"
+      "  differ, the timings of DIR/timings.csv (part,status,seconds,command; written by "
+      "./reproduce)\n"
       "  and each program's own Markdown output (DIR/<program>/*.md).\n"
-      "  --repo DIR     repository root for '@' paths in the paper file (default: the source tree)\n"
+      "  --repo DIR     repository root for '@' paths in the paper file (default: the source "
+      "tree)\n"
       "  --mode TEXT    run mode printed in the header (e.g. quick, full)\n"
       "  --commit TEXT  source revision printed in the header");
 }
@@ -60,9 +64,13 @@ std::vector<std::string> split_csv_line(const std::string& line) {
   for (std::size_t i = 0; i < line.size(); ++i) {
     const char c = line[i];
     if (quoted) {
-      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') { cur += '"'; ++i; }
-      else if (c == '"') quoted = false;
-      else cur += c;
+      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+        cur += '"';
+        ++i;
+      } else if (c == '"')
+        quoted = false;
+      else
+        cur += c;
     } else if (c == '"') {
       quoted = true;
     } else if (c == ',') {
@@ -117,8 +125,8 @@ std::string fmt_num(const std::string& f, double v) {
 /// Our value for one row and one column.
 struct Ours {
   std::optional<double> value, std;
-  std::string missing;   ///< why there is no value ("" when there is one)
-  std::string program;   ///< the program to run when the file is missing
+  std::string missing;  ///< why there is no value ("" when there is one)
+  std::string program;  ///< the program to run when the file is missing
   bool file_missing = false;
 };
 
@@ -135,7 +143,8 @@ class Report {
     return it->second.get();
   }
 
-  Ours lookup(const json& L, const std::map<std::string, std::string>& vars, const std::string& program) {
+  Ours lookup(const json& L, const std::map<std::string, std::string>& vars,
+              const std::string& program) {
     Ours o;
     o.program = L.value("program", program);
     if (L.contains("max_of")) {
@@ -218,7 +227,10 @@ class Report {
     std::vector<double> vals, stds;
     std::string note;
     for (const auto& r : c->rows) {
-      auto field = [&](int i) { return i >= 0 && i < static_cast<int>(r.size()) ? r[static_cast<std::size_t>(i)] : std::string(); };
+      auto field = [&](int i) {
+        return i >= 0 && i < static_cast<int>(r.size()) ? r[static_cast<std::size_t>(i)]
+                                                        : std::string();
+      };
       bool ok = true;
       for (const auto& [ci, v] : where) ok = ok && field(ci) == v;
       for (const auto& [ci, lo, hi] : ranges) {
@@ -276,13 +288,15 @@ bool agrees(const json& row, double ours) {
   if (cmp == "gt") return ours > v;
   if (cmp == "range") return ours >= row.value("lo", v) && ours <= row.value("hi", v);
   const bool has_abs = row.contains("abs_tol"), has_rel = row.contains("rel_tol");
-  const double tol = std::max(row.value("abs_tol", 0.0),
-                              (has_abs || has_rel ? row.value("rel_tol", 0.0) : 0.05) * std::abs(v));
+  const double tol =
+      std::max(row.value("abs_tol", 0.0),
+               (has_abs || has_rel ? row.value("rel_tol", 0.0) : 0.05) * std::abs(v));
   return std::abs(ours - v) <= tol + 1e-12 * std::abs(v);
 }
 
 std::string md_escape(std::string s) {
-  for (std::size_t p = s.find('|'); p != std::string::npos; p = s.find('|', p + 2)) s.replace(p, 1, "\\|");
+  for (std::size_t p = s.find('|'); p != std::string::npos; p = s.find('|', p + 2))
+    s.replace(p, 1, "\\|");
   return s;
 }
 
@@ -305,14 +319,25 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--help" || a == "-h") { usage(); return 0; }
-    else if (a == "--results") results = next();
-    else if (a == "--paper") paper_file = next();
-    else if (a == "--out") out = next();
-    else if (a == "--repo") repo = next();
-    else if (a == "--mode") mode = next();
-    else if (a == "--commit") commit = next();
-    else { std::fprintf(stderr, "report: unknown argument '%s' (see --help)\n", a.c_str()); return 2; }
+    if (a == "--help" || a == "-h") {
+      usage();
+      return 0;
+    } else if (a == "--results")
+      results = next();
+    else if (a == "--paper")
+      paper_file = next();
+    else if (a == "--out")
+      out = next();
+    else if (a == "--repo")
+      repo = next();
+    else if (a == "--mode")
+      mode = next();
+    else if (a == "--commit")
+      commit = next();
+    else {
+      std::fprintf(stderr, "report: unknown argument '%s' (see --help)\n", a.c_str());
+      return 2;
+    }
   }
   if (paper_file.empty()) paper_file = repo / "examples/paper/paper_numbers.json";
   if (out.empty()) out = results / "REPORT.md";
@@ -332,8 +357,11 @@ int main(int argc, char** argv) {
   try {
     Report rep(results, repo);
     // Pass 1: every value of every row and column (for {ref:ID} in reasons).
-    struct Cell { Ours ours; bool agree = true; };
-    std::vector<std::vector<std::vector<Cell>>> cells;  // [table][row][column]
+    struct Cell {
+      Ours ours;
+      bool agree = true;
+    };
+    std::vector<std::vector<std::vector<Cell>>> cells;               // [table][row][column]
     std::map<std::string, std::map<std::size_t, std::string>> refs;  // id -> column -> text
     for (const auto& t : paper["tables"]) {
       auto& tc = cells.emplace_back();
@@ -350,7 +378,8 @@ int main(int argc, char** argv) {
           if (c.ours.value) {
             c.agree = agrees(row, *c.ours.value);
             if (row.contains("id"))
-              refs[subst(row["id"].get<std::string>(), vars)][ci] = fmt_num(row.value("fmt", std::string("%.4g")), *c.ours.value);
+              refs[subst(row["id"].get<std::string>(), vars)][ci] =
+                  fmt_num(row.value("fmt", std::string("%.4g")), *c.ours.value);
           }
           rc.push_back(c);
           ++ci;
@@ -379,7 +408,8 @@ int main(int argc, char** argv) {
     std::size_t ti = 0;
     for (const auto& t : paper["tables"]) {
       const auto& cols = t.at("columns");
-      body += "### " + t.value("title", std::string()) + " — paper: " + t.value("paper_ref", std::string()) + "\n\n";
+      body += "### " + t.value("title", std::string()) +
+              " — paper: " + t.value("paper_ref", std::string()) + "\n\n";
       if (t.contains("note")) body += t["note"].get<std::string>() + "\n\n";
       body += "| Row | Metric | Paper";
       std::string sep = "|---|---|---";
@@ -392,8 +422,9 @@ int main(int argc, char** argv) {
       for (const auto& row : t.at("rows")) {
         const auto& rc = cells[ti][ri];
         const std::string f = row.value("fmt", std::string("%.4g"));
-        body += "| " + md_escape(row.value("row", std::string())) + " | " + md_escape(row.value("metric", std::string())) +
-                " | " + md_escape(row.value("paper", std::string()));
+        body += "| " + md_escape(row.value("row", std::string())) + " | " +
+                md_escape(row.value("metric", std::string())) + " | " +
+                md_escape(row.value("paper", std::string()));
         bool any_value = false, all_agree = true, any_missing = false;
         std::string first_diff, missing_text;
         std::size_t diff_col = 0;
@@ -423,7 +454,8 @@ int main(int argc, char** argv) {
             }
           }
         }
-        const bool na = row.value("cmp", std::string("approx")) == "na" || !row.contains("value") || row["value"].is_null();
+        const bool na = row.value("cmp", std::string("approx")) == "na" || !row.contains("value") ||
+                        row["value"].is_null();
         std::string why;
         if (!any_value) {
           why = "missing: " + missing_text;
@@ -435,15 +467,18 @@ int main(int argc, char** argv) {
           why = "matches";
           ++n_agree;
         } else {
-          std::map<std::string, std::string> v = {{"ours", first_diff}, {"paper", row.value("paper", std::string())}};
-          why = resolve_refs(subst(row.value("reason", std::string("(no reason recorded)")), v), diff_col);
+          std::map<std::string, std::string> v = {{"ours", first_diff},
+                                                  {"paper", row.value("paper", std::string())}};
+          why = resolve_refs(subst(row.value("reason", std::string("(no reason recorded)")), v),
+                             diff_col);
           if (why.empty()) why = "(no reason recorded)";
           ++n_differ;
         }
         if (any_value && any_missing) {
           std::string labels;
           for (std::size_t ci = 0; ci < rc.size(); ++ci)
-            if (!rc[ci].ours.value) labels += (labels.empty() ? "" : ", ") + cols[ci].value("label", std::string("ours"));
+            if (!rc[ci].ours.value)
+              labels += (labels.empty() ? "" : ", ") + cols[ci].value("label", std::string("ours"));
           why += " (no value for " + labels + ")";
         }
         body += " | " + md_escape(why) + " |\n";
@@ -458,19 +493,27 @@ int main(int argc, char** argv) {
     double total_s = 0, total_given = -1;
     std::vector<std::string> missing_parts;
     if (const auto tc = read_csv(results / "timings.csv")) {
-      const int cp = tc->col("part"), cs = tc->col("status"), ct = tc->col("seconds"), cc = tc->col("command");
+      const int cp = tc->col("part"), cs = tc->col("status"), ct = tc->col("seconds"),
+                cc = tc->col("command");
       timing += "| Part | Status | Wall time (s) | Command |\n|---|---|---|---|\n";
       for (const auto& r : tc->rows) {
-        auto field = [&](int i) { return i >= 0 && i < static_cast<int>(r.size()) ? r[static_cast<std::size_t>(i)] : std::string(); };
+        auto field = [&](int i) {
+          return i >= 0 && i < static_cast<int>(r.size()) ? r[static_cast<std::size_t>(i)]
+                                                          : std::string();
+        };
         const auto s = to_number(field(ct));
-        if (s && field(cp) == "total") total_given = *s;
-        else if (s) total_s += *s;
-        timing += "| " + md_escape(field(cp)) + " | " + md_escape(field(cs)) + " | " + (s ? fmt_num("%.1f", *s) : "–") +
-                  " | `" + md_escape(field(cc)) + "` |\n";
-        if (field(cs) != "ok" && !field(cs).empty()) missing_parts.push_back(field(cp) + ": " + field(cs));
+        if (s && field(cp) == "total")
+          total_given = *s;
+        else if (s)
+          total_s += *s;
+        timing += "| " + md_escape(field(cp)) + " | " + md_escape(field(cs)) + " | " +
+                  (s ? fmt_num("%.1f", *s) : "–") + " | `" + md_escape(field(cc)) + "` |\n";
+        if (field(cs) != "ok" && !field(cs).empty())
+          missing_parts.push_back(field(cp) + ": " + field(cs));
       }
       if (total_given >= 0) total_s = total_given;
-      timing += "\nTotal " + fmt_num("%.0f", total_s) + " s (" + fmt_num("%.1f", total_s / 60.0) + " min).\n";
+      timing += "\nTotal " + fmt_num("%.0f", total_s) + " s (" + fmt_num("%.1f", total_s / 60.0) +
+                " min).\n";
     } else {
       timing = "No " + (results / "timings.csv").string() + " (it is written by ./reproduce).\n";
     }
@@ -480,14 +523,21 @@ int main(int argc, char** argv) {
     char date[64];
     std::strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
     md << "# Reproducing the paper: our numbers beside the paper's\n\n"
-       << "Generated " << date << " by `paper/report`" << (mode.empty() ? "" : " (mode: " + mode + ")")
-       << (commit.empty() ? "" : ", source " + commit) << ", from the CSV files under `" << results.string()
-       << "/` and the paper's numbers in `examples/paper/paper_numbers.json`. Every number in the 'ours' columns "
-          "was computed by the program named in its table; nothing is copied from the paper. Two plant variants: "
-          "**as-given** (the NPCC data as distributed: 21 GENCLS external equivalents, four with H = 1000 s) and "
-          "**physical inertia** (the equivalents rescaled to H = 5 s, D = 1 p.u. on a rating derived from their output).\n\n"
-       << "Summary: " << n_agree << " rows match the paper, " << n_differ << " differ (reason given), " << n_missing
-       << " have no number of ours yet, " << n_na << " have no paper number to compare.\n\n";
+       << "Generated " << date << " by `paper/report`"
+       << (mode.empty() ? "" : " (mode: " + mode + ")")
+       << (commit.empty() ? "" : ", source " + commit) << ", from the CSV files under `"
+       << results.string()
+       << "/` and the paper's numbers in `examples/paper/paper_numbers.json`. Every number in the "
+          "'ours' columns "
+          "was computed by the program named in its table; nothing is copied from the paper. Two "
+          "plant variants: "
+          "**as-given** (the NPCC data as distributed: 21 GENCLS external equivalents, four with H "
+          "= 1000 s) and "
+          "**physical inertia** (the equivalents rescaled to H = 5 s, D = 1 p.u. on a rating "
+          "derived from their output).\n\n"
+       << "Summary: " << n_agree << " rows match the paper, " << n_differ
+       << " differ (reason given), " << n_missing << " have no number of ours yet, " << n_na
+       << " have no paper number to compare.\n\n";
     if (!to_run.empty() || !missing_parts.empty()) {
       md << "## Missing\n\n";
       for (const auto& p : missing_parts) md << "- " << p << "\n";
@@ -495,7 +545,8 @@ int main(int argc, char** argv) {
         std::string list;
         for (const auto& t : tabs) list += (list.empty() ? "" : ", ") + t;
         md << "- no output of `" << prog << "` (tables: " << list << ")";
-        if (prog.find(' ') == std::string::npos)  // a program of ours, not a note such as "train_dt (model card)"
+        if (prog.find(' ') ==
+            std::string::npos)  // a program of ours, not a note such as "train_dt (model card)"
           md << ": run `build/bin/" << (prog == "npcc_eigen" ? "" : "paper/") << prog << " --out "
              << results.string() << "/" << prog << "` (or `./reproduce`)";
         md << "\n";
@@ -508,7 +559,8 @@ int main(int argc, char** argv) {
     std::vector<fs::path> mds;
     if (fs::exists(results))
       for (const auto& e : fs::recursive_directory_iterator(results))
-        if (e.is_regular_file() && e.path().extension() == ".md" && e.path().filename() != out.filename())
+        if (e.is_regular_file() && e.path().extension() == ".md" &&
+            e.path().filename() != out.filename())
           mds.push_back(e.path());
     std::sort(mds.begin(), mds.end());
     if (!mds.empty()) {
@@ -525,17 +577,21 @@ int main(int argc, char** argv) {
         for (std::string line; std::getline(ls, line);) {
           if (line.rfind('#', 0) == 0) line = "###" + line;
           // Images are named relative to the program's folder; REPORT.md lives above it.
-          for (std::size_t q = line.find("]("); q != std::string::npos && dir != "."; q = line.find("](", q + 2))
-            if (line.compare(q + 2, 4, "http") != 0 && line.rfind("![", 0) == 0) line.insert(q + 2, dir + "/");
+          for (std::size_t q = line.find("]("); q != std::string::npos && dir != ".";
+               q = line.find("](", q + 2))
+            if (line.compare(q + 2, 4, "http") != 0 && line.rfind("![", 0) == 0)
+              line.insert(q + 2, dir + "/");
           demoted += line + "\n";
         }
-        md << "<details><summary>" << fs::relative(p, results).string() << "</summary>\n\n" << demoted << "\n</details>\n\n";
+        md << "<details><summary>" << fs::relative(p, results).string() << "</summary>\n\n"
+           << demoted << "\n</details>\n\n";
       }
     }
     fs::create_directories(out.parent_path().empty() ? fs::path(".") : out.parent_path());
     std::ofstream(out) << md.str();
-    std::printf("report: %d rows match, %d differ, %d missing, %d without a paper number; wrote %s\n", n_agree, n_differ,
-                n_missing, n_na, out.string().c_str());
+    std::printf(
+        "report: %d rows match, %d differ, %d missing, %d without a paper number; wrote %s\n",
+        n_agree, n_differ, n_missing, n_na, out.string().c_str());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "report: %s: %s\n", paper_file.string().c_str(), e.what());
     return 1;

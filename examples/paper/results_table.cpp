@@ -61,14 +61,16 @@ void usage() {
       "  SPEC 7.1 table: PID, LQR, shielded LQR, DT alone and shielded DT over the SPEC 7\n"
       "  protocol (seed 31415), for the NPCC data as given and for the physical-inertia variant.\n"
       "  --out DIR         output folder (default results/results_table): results_table.md/.csv,\n"
-      "                    episodes.csv, interventions.csv, trajectories_<variant>_<episode>.csv/.png\n"
+      "                    episodes.csv, interventions.csv, "
+      "trajectories_<variant>_<episode>.csv/.png\n"
       "  --model PATH      DT model (default: the shipped models/dt/delta/model.safetensors)\n"
       "  --no-dt           leave the DT rows out\n"
       "  --dt-threads N    forward-pass threads of the DT, 1 or 2 (default 1)\n"
       "  --quick           4 episodes (2 random + the 2 stress episodes) instead of 22\n"
       "  --episodes N      first N-2 random episodes + the 2 stress episodes\n"
       "  --low-inertia L   low-inertia level of SPEC 3 (0, 0.15, 0.30, 0.50; default 0.30)\n"
-      "  --margin MW       CVU certified PTDF margin (default: paper/ptdf_error's AC recommendation)");
+      "  --margin MW       CVU certified PTDF margin (default: paper/ptdf_error's AC "
+      "recommendation)");
 }
 
 /// One controller's metrics for one episode.
@@ -99,7 +101,11 @@ Row measure(const eval::EpisodeTrace& tr, const power::Npcc140Plant& plant, int 
              eval::spectral_energy_hz2_s(f, tr.dt_s),
              eval::max_abs_rocof_hz_per_s(f, tr.dt_s),
              eval::dispatch_cost_usd(tr.dispatch_mw, cc, tr.dt_s),
-             iv.rate(), iv.cvu_rate(), iv.twin_rate(), cps1.minCoeff(), baal_total,
+             iv.rate(),
+             iv.cvu_rate(),
+             iv.twin_rate(),
+             cps1.minCoeff(),
+             baal_total,
              tr.plant_failures};
 }
 
@@ -111,7 +117,6 @@ std::string pm(const std::vector<double>& v, const char* fmt) {
   std::snprintf(out, sizeof out, "%s ± %s", a, b);
   return out;
 }
-
 
 /// Stress-episode trajectory of one controller: one sample per control step (and the last).
 struct Traj {
@@ -145,9 +150,7 @@ struct Recording {
     return inner->act(obs, out);
   }
   void reset() noexcept { inner->reset(); }
-  decltype(auto) record() const noexcept
-    requires eval::detail::HasRecord<C>
-  {
+  decltype(auto) record() const noexcept requires eval::detail::HasRecord<C> {
     return inner->record();
   }
 };
@@ -171,16 +174,29 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--help" || a == "-h") { usage(); return 0; }
-    else if (a == "--out") args.out = next();
-    else if (a == "--quick") args.episodes = 4;
-    else if (a == "--episodes") args.episodes = std::stoi(next());
-    else if (a == "--low-inertia") args.low_inertia = std::stod(next());
-    else if (a == "--margin") args.margin_mw = std::stod(next());
-    else if (a == "--model") args.model = next();
-    else if (a == "--no-dt") args.no_dt = true;
-    else if (a == "--dt-threads") args.dt_threads = std::stoi(next());
-    else { std::fprintf(stderr, "results_table: unknown argument '%s' (see --help)\n", a.c_str()); return 2; }
+    if (a == "--help" || a == "-h") {
+      usage();
+      return 0;
+    } else if (a == "--out")
+      args.out = next();
+    else if (a == "--quick")
+      args.episodes = 4;
+    else if (a == "--episodes")
+      args.episodes = std::stoi(next());
+    else if (a == "--low-inertia")
+      args.low_inertia = std::stod(next());
+    else if (a == "--margin")
+      args.margin_mw = std::stod(next());
+    else if (a == "--model")
+      args.model = next();
+    else if (a == "--no-dt")
+      args.no_dt = true;
+    else if (a == "--dt-threads")
+      args.dt_threads = std::stoi(next());
+    else {
+      std::fprintf(stderr, "results_table: unknown argument '%s' (see --help)\n", a.c_str());
+      return 2;
+    }
   }
   if (args.episodes < 2 || args.episodes > 22) {
     std::fprintf(stderr, "results_table: --episodes must be in [2, 22]\n");
@@ -195,12 +211,14 @@ int main(int argc, char** argv) {
     std::shared_ptr<const dt::Weights> weights;
     std::string dt_note;
     if (!args.no_dt) {
-      const std::string path = args.model.empty() ? npcc::default_dt_model_path("delta") : args.model;
+      const std::string path =
+          args.model.empty() ? npcc::default_dt_model_path("delta") : args.model;
       if (std::filesystem::exists(path)) {
         weights = npcc::load_dt_weights(path);
         dt_note = "DT model: " + path;
       } else {
-        dt_note = "note: no DT model at " + path + " (train one, or pass --model PATH): the DT rows are left out";
+        dt_note = "note: no DT model at " + path +
+                  " (train one, or pass --model PATH): the DT rows are left out";
       }
     } else {
       dt_note = "--no-dt: the DT rows are left out";
@@ -237,7 +255,8 @@ int main(int argc, char** argv) {
       const auto lqr = control::lqr(lqr_model.a, lqr_model.b, lqr_model.q, lqr_model.r, care);
       auto make_lqr = [&](const power::Npcc140Plant& p) {
         return control::LqrController<power::Npcc140Plant>(
-            lqr.k, control::LqrObservationMap{layout.f_coi, layout.ace, layout.n_area, layout.p_gen},
+            lqr.k,
+            control::LqrObservationMap{layout.f_coi, layout.ace, layout.n_area, layout.p_gen},
             control::LqrLimits{p.p_min_mw(), p.p_max_mw(), p.ramp_mw_per_step()}, 0.1, &p);
       };
       TrajProbe tprobe;
@@ -297,7 +316,8 @@ int main(int argc, char** argv) {
             run(dtp);
           } else {
             const auto reward = npcc::make_reward_model(plant);
-            auto shield = npcc::make_shield(plant, npcc::make_dt_policy(plant, weights, reward, dts), ss);
+            auto shield =
+                npcc::make_shield(plant, npcc::make_dt_policy(plant, weights, reward, dts), ss);
             run(shield);
             count(shield);
           }
@@ -317,7 +337,8 @@ int main(int argc, char** argv) {
           tf.precision(10);
           tf << "t_s";
           for (const auto& n : names)
-            tf << "," << n << " f_coi_hz," << n << " f_NYISO-f_NEPOOL_hz," << n << " tie_NYISO->NEPOOL_mw";
+            tf << "," << n << " f_coi_hz," << n << " f_NYISO-f_NEPOOL_hz," << n
+               << " tie_NYISO->NEPOOL_mw";
           tf << "\n";
           std::size_t len = 0;
           for (const auto& t : trajs) len = std::max(len, t.t_s.size());
@@ -335,12 +356,14 @@ int main(int argc, char** argv) {
           {
             std::ostringstream g;
             g << "set terminal pngcairo size 1100,1200\nset output '" << stem << ".png'\n"
-              << "set datafile separator ','\nset datafile missing 'nan'\nset grid\nset key outside right\n"
+              << "set datafile separator ','\nset datafile missing 'nan'\nset grid\nset key "
+                 "outside right\n"
               << "set multiplot layout 3,1 title '" << variant << " data, " << eps[e].name << "'\n";
-            const char* ylabels[3] = {"f_{coi} (Hz)", "f_{NYISO} - f_{NEPOOL} (Hz)", "NYISO -> NEPOOL (MW)"};
+            const char* ylabels[3] = {"f_{coi} (Hz)", "f_{NYISO} - f_{NEPOOL} (Hz)",
+                                      "NYISO -> NEPOOL (MW)"};
             for (int q = 0; q < 3; ++q) {
-              g << "set ylabel '" << ylabels[q] << "'\n" << (q == 2 ? "set xlabel 't (s)'\n" : "unset xlabel\n")
-                << "plot ";
+              g << "set ylabel '" << ylabels[q] << "'\n"
+                << (q == 2 ? "set xlabel 't (s)'\n" : "unset xlabel\n") << "plot ";
               for (int c = 0; c < nc; ++c)
                 g << (c ? ", " : "") << "'" << stem << ".csv' every ::1 using 1:" << 2 + 3 * c + q
                   << " with lines lw 1.5 title '" << names[static_cast<std::size_t>(c)] << "'";
@@ -350,12 +373,17 @@ int main(int argc, char** argv) {
             paper::gnuplot(args.out, stem_name, g.str());
           }
         }
-        const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+        const double el =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
         std::fprintf(stderr, "\r  %s: episode %zu/%zu (%s) %.0f s elapsed   ", variant, e + 1,
                      eps.size(), eps[e].name.c_str(), el);
       }
       std::fprintf(stderr, "\n");
-      struct Col { const char* name; const char* fmt; double Row::*field; };
+      struct Col {
+        const char* name;
+        const char* fmt;
+        double Row::*field;
+      };
       const Col cols[] = {{"Freq. nadir (Hz)", "%.4f", &Row::nadir_hz},
                           {"ACE integral (MW·s)", "%.0f", &Row::ace_mw_s},
                           {"Spectral energy 0.1-2 Hz (Hz²·s)", "%.2e", &Row::energy_hz2_s},
@@ -368,7 +396,8 @@ int main(int argc, char** argv) {
                           {"BAAL exceedance samples", "%.1f", &Row::baal_samples}};
       char head[256];
       std::snprintf(head, sizeof head,
-                    "\n### %s data, %.0f %% low inertia (H_sys %.2f s), %zu episodes x 400 steps, seed 31415\n\n"
+                    "\n### %s data, %.0f %% low inertia (H_sys %.2f s), %zu episodes x 400 steps, "
+                    "seed 31415\n\n"
                     "| Metric",
                     variant, 100 * args.low_inertia, probe.inertia_after().h_sys_all_s, eps.size());
       std::string table = head;
@@ -384,8 +413,8 @@ int main(int argc, char** argv) {
           table += " | " + pm(v, col.fmt);
           const auto s = eval::mean_std(v);
           // Quoted: a metric name may hold a comma ("Max ROCOF, absolute").
-          csv << variant << "," << names[static_cast<std::size_t>(c)] << ",\"" << col.name << "\"," << s.mean
-              << "," << s.std << "\n";
+          csv << variant << "," << names[static_cast<std::size_t>(c)] << ",\"" << col.name << "\","
+              << s.mean << "," << s.std << "\n";
         }
         table += " |\n";
       }
@@ -393,7 +422,8 @@ int main(int argc, char** argv) {
       for (int c = 0; c < nc; ++c) {
         int f = 0;
         for (const Row& r : rows[static_cast<std::size_t>(c)]) f += r.plant_failures;
-        table += " " + names[static_cast<std::size_t>(c)] + " " + std::to_string(f) + (c + 1 < nc ? "," : ".");
+        table += " " + names[static_cast<std::size_t>(c)] + " " + std::to_string(f) +
+                 (c + 1 < nc ? "," : ".");
       }
       table += "\nRun time per controller over the episodes (s):";
       for (int c = 0; c < nc; ++c) {
@@ -403,10 +433,12 @@ int main(int argc, char** argv) {
         table += b;
       }
       // per-reason breakdown of the shielded rows
-      table += "\nShield interventions by reason (steps over all episodes; fallback = the verdict that "
-               "made the PID act, repair = a verifier modified the proposal and passed it):\n\n"
-               "| Controller | Steps | Fallback steps | CVU rejects | Twin rejects | Fallback by reason | Repairs by reason |\n"
-               "|---|---|---|---|---|---|---|\n";
+      table +=
+          "\nShield interventions by reason (steps over all episodes; fallback = the verdict that "
+          "made the PID act, repair = a verifier modified the proposal and passed it):\n\n"
+          "| Controller | Steps | Fallback steps | CVU rejects | Twin rejects | Fallback by reason "
+          "| Repairs by reason |\n"
+          "|---|---|---|---|---|---|---|\n";
       for (int c = 0; c < nc; ++c) {
         if (!shielded(c)) continue;
         const ReasonCounts& rc = reasons[static_cast<std::size_t>(c)];
@@ -414,21 +446,24 @@ int main(int argc, char** argv) {
           std::string s;
           for (const auto& [rn, k] : paper::nonzero_reasons(a)) {
             s += (s.empty() ? "" : ", ") + rn + " " + std::to_string(k);
-            ivs << variant << "," << names[static_cast<std::size_t>(c)] << "," << kind << "," << rn << ","
-                << k << "," << rc.steps << "\n";
+            ivs << variant << "," << names[static_cast<std::size_t>(c)] << "," << kind << "," << rn
+                << "," << k << "," << rc.steps << "\n";
           }
           return s.empty() ? std::string("none") : s;
         };
         const std::string fb = list(rc.fallback, "fallback"), rp = list(rc.repair, "repair");
-        table += "| " + names[static_cast<std::size_t>(c)] + " | " + std::to_string(rc.steps) + " | " +
-                 std::to_string(rc.fallback_steps) + " | " + std::to_string(rc.cvu_rejects) + " | " +
-                 std::to_string(rc.twin_rejects) + " | " + fb + " | " + rp + " |\n";
+        table += "| " + names[static_cast<std::size_t>(c)] + " | " + std::to_string(rc.steps) +
+                 " | " + std::to_string(rc.fallback_steps) + " | " +
+                 std::to_string(rc.cvu_rejects) + " | " + std::to_string(rc.twin_rejects) + " | " +
+                 fb + " | " + rp + " |\n";
       }
       std::fputs(table.c_str(), stdout);
       md << table;
     }
-    std::printf("\nwrote %s/{results_table.md, results_table.csv, episodes.csv, interventions.csv, "
-                "trajectories_*.csv/.png}\n", args.out.c_str());
+    std::printf(
+        "\nwrote %s/{results_table.md, results_table.csv, episodes.csv, interventions.csv, "
+        "trajectories_*.csv/.png}\n",
+        args.out.c_str());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "results_table: %s\n", e.what());
     return 1;

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// paper/safety_stack: the SPEC §7.2 table, absolute-action DT vs delta + ramp DT, alone and shielded.
+// paper/safety_stack: the SPEC §7.2 table, absolute-action DT vs delta + ramp DT, alone and
+// shielded.
 //
 // Runs the SPEC §7 protocol (eval/protocol.hpp, seed 31415) on the NPCC plant for four
 // configurations: the absolute-action DT (models/dt/absolute, no ramp clip in the policy) and
@@ -49,11 +50,13 @@ void usage() {
       "  CVU's screening (after its ramp/capacity repair) predicts to overload a line or to\n"
       "  leave 0.95-1.05 p.u. (each screened on its own); and the\n"
       "  stack's verdicts per stage and reason (for a DT alone: what the stack would have said).\n"
-      "  --out DIR        safety_stack.md / .csv / episodes.csv / .png (default results/safety_stack)\n"
+      "  --out DIR        safety_stack.md / .csv / episodes.csv / .png (default "
+      "results/safety_stack)\n"
       "  --quick          the 2 stress episodes (tie-trip, extreme-step), 100 steps each\n"
       "  --episodes N     first N-2 random episodes + the 2 stress episodes (2..22, default 22)\n"
       "  --steps N        control steps per episode (default 400)\n"
-      "  --models DIR     folder holding dt/<variant>/model.safetensors (default: the repo's models/)\n"
+      "  --models DIR     folder holding dt/<variant>/model.safetensors (default: the repo's "
+      "models/)\n"
       "  --low-inertia L  SPEC 3 low-inertia level (default 0.30)\n"
       "  --physical       physical-inertia variant of the equivalents\n"
       "  --margin MW      CVU certified PTDF margin (default the shield's)");
@@ -133,16 +136,30 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--help" || a == "-h") { usage(); return 0; }
-    else if (a == "--out") args.out = next();
-    else if (a == "--quick") { args.episodes = 2; args.steps = 100; }
-    else if (a == "--episodes") args.episodes = std::stoi(next());
-    else if (a == "--steps") args.steps = std::stoi(next());
-    else if (a == "--models") args.models = next();
-    else if (a == "--low-inertia") args.low_inertia = std::stod(next());
-    else if (a == "--physical") args.physical = true;
-    else if (a == "--margin") args.margin_mw = std::stod(next());
-    else { std::fprintf(stderr, "safety_stack: unknown argument '%s' (see --help)\n", a.c_str()); return 2; }
+    if (a == "--help" || a == "-h") {
+      usage();
+      return 0;
+    } else if (a == "--out")
+      args.out = next();
+    else if (a == "--quick") {
+      args.episodes = 2;
+      args.steps = 100;
+    } else if (a == "--episodes")
+      args.episodes = std::stoi(next());
+    else if (a == "--steps")
+      args.steps = std::stoi(next());
+    else if (a == "--models")
+      args.models = next();
+    else if (a == "--low-inertia")
+      args.low_inertia = std::stod(next());
+    else if (a == "--physical")
+      args.physical = true;
+    else if (a == "--margin")
+      args.margin_mw = std::stod(next());
+    else {
+      std::fprintf(stderr, "safety_stack: unknown argument '%s' (see --help)\n", a.c_str());
+      return 2;
+    }
   }
   if (args.episodes < 2 || args.episodes > 22 || args.steps < 1 || args.steps > 400) {
     std::fprintf(stderr, "safety_stack: --episodes must be in [2, 22] and --steps in [1, 400]\n");
@@ -159,7 +176,11 @@ int main(int argc, char** argv) {
     auto eps = paper::protocol_subset(probe_plant.network(), args.episodes);
     for (auto& e : eps) e.steps = args.steps;
 
-    struct Cfg { const char* name; const char* model; bool shield; };
+    struct Cfg {
+      const char* name;
+      const char* model;
+      bool shield;
+    };
     const Cfg cfgs[] = {{"Absolute DT alone", "absolute", false},
                         {"Absolute DT + shield", "absolute", true},
                         {"Delta + ramp DT alone", "delta", false},
@@ -216,24 +237,33 @@ int main(int argc, char** argv) {
 
     std::string md;
     char buf[2048];
-    std::snprintf(buf, sizeof buf,
-                  "### Safety stack (SPEC 7.2): %s data, %.0f %% low inertia, %zu episodes x %d "
-                  "steps, seed 31415\n\n"
-                  "Models: %s, %s. Rates are shares of control steps (mean ± std over episodes, "
-                  "%%). Violation columns screen the DT's raw proposal against the setpoints in "
-                  "force (ramp budget %.0f MW/step, capacity); line and voltage columns run the CVU's "
-                  "screening of each on its own (its linear prediction for the proposal after its "
-                  "ramp/capacity repair; existing violations may not worsen). CVU/twin/fallback columns: what the stack "
-                  "did (+ shield) or would have done (alone, a shadow chain that does not act).\n\n",
-                  variant, 100 * args.low_inertia, eps.size(), args.steps, model_paths[0].c_str(),
-                  model_paths[1].c_str(), probe_plant.ramp_mw_per_step());
+    std::snprintf(
+        buf, sizeof buf,
+        "### Safety stack (SPEC 7.2): %s data, %.0f %% low inertia, %zu episodes x %d "
+        "steps, seed 31415\n\n"
+        "Models: %s, %s. Rates are shares of control steps (mean ± std over episodes, "
+        "%%). Violation columns screen the DT's raw proposal against the setpoints in "
+        "force (ramp budget %.0f MW/step, capacity); line and voltage columns run the CVU's "
+        "screening of each on its own (its linear prediction for the proposal after its "
+        "ramp/capacity repair; existing violations may not worsen). CVU/twin/fallback columns: "
+        "what the stack "
+        "did (+ shield) or would have done (alone, a shadow chain that does not act).\n\n",
+        variant, 100 * args.low_inertia, eps.size(), args.steps, model_paths[0].c_str(),
+        model_paths[1].c_str(), probe_plant.ramp_mw_per_step());
     md += buf;
-    md += "| Configuration | Ramp viol. | Capacity viol. | Line overload | Voltage viol. | CVU repair | "
-          "CVU reject | Twin reject | Fallback | Max proposed change (MW) | Nadir (Hz) | ACE integral (MW·s) |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    md +=
+        "| Configuration | Ramp viol. | Capacity viol. | Line overload | Voltage viol. | CVU "
+        "repair | "
+        "CVU reject | Twin reject | Fallback | Max proposed change (MW) | Nadir (Hz) | ACE "
+        "integral (MW·s) |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     std::ofstream csv(args.out + "/safety_stack.csv");
     csv << "configuration,metric,mean,std\n";
-    struct Col { const char* name; double EpRow::*f; double scale; };
+    struct Col {
+      const char* name;
+      double EpRow::*f;
+      double scale;
+    };
     const Col cols[] = {{"ramp_violation_rate", &EpRow::ramp, 1},
                         {"capacity_violation_rate", &EpRow::capacity, 1},
                         {"line_violation_rate", &EpRow::line, 1},
@@ -271,8 +301,11 @@ int main(int argc, char** argv) {
       dat << "\n";
     }
     // Interventions by stage and reason, pooled over all steps of all episodes.
-    md += "\nFallback steps by reason and CVU repairs by reason (pooled over all steps; % of steps):\n\n"
-          "| Configuration | Fallback by reason | CVU repairs by reason | Plant solver failures |\n|---|---|---|---|\n";
+    md +=
+        "\nFallback steps by reason and CVU repairs by reason (pooled over all steps; % of "
+        "steps):\n\n"
+        "| Configuration | Fallback by reason | CVU repairs by reason | Plant solver failures "
+        "|\n|---|---|---|---|\n";
     for (int c = 0; c < 4; ++c) {
       std::map<std::string, int> fr, rr;
       int steps = 0, fails = 0;
@@ -295,7 +328,8 @@ int main(int argc, char** argv) {
         return s.empty() ? std::string("none") : s;
       };
       const std::string a = list(fr), b = list(rr);
-      md += std::string("| ") + cfgs[c].name + " | " + a + " | " + b + " | " + std::to_string(fails) + " |\n";
+      md += std::string("| ") + cfgs[c].name + " | " + a + " | " + b + " | " +
+            std::to_string(fails) + " |\n";
     }
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
@@ -306,14 +340,19 @@ int main(int argc, char** argv) {
     std::ofstream(args.out + "/safety_stack.md") << md;
     dat.close();
     const std::string script =
-        "set terminal pngcairo size 1100,600\nset output '" + args.out + "/safety_stack.png'\n"
-        "set style data histograms\nset style histogram clustered gap 1\nset style fill solid 0.8 border -1\n"
+        "set terminal pngcairo size 1100,600\nset output '" + args.out +
+        "/safety_stack.png'\n"
+        "set style data histograms\nset style histogram clustered gap 1\nset style fill solid 0.8 "
+        "border -1\n"
         "set ylabel 'share of control steps (%)'\nset yrange [0:105]\nset key outside right top\n"
         "set xtics rotate by -15\nset grid ytics\n"
         "set title 'Safety stack: raw-proposal violations and stage decisions'\n"
-        "plot '" + args.out + "/safety_stack_rates.dat' using 2:xtic(1) title 'ramp viol.', "
+        "plot '" +
+        args.out +
+        "/safety_stack_rates.dat' using 2:xtic(1) title 'ramp viol.', "
         "'' using 3 title 'capacity viol.', '' using 4 title 'line overload', '' using 5 title "
-        "'voltage viol.', '' using 6 title 'CVU reject', '' using 7 title 'twin reject', '' using 8 "
+        "'voltage viol.', '' using 6 title 'CVU reject', '' using 7 title 'twin reject', '' using "
+        "8 "
         "title 'fallback'\n";
     paper::gnuplot(args.out, "safety_stack", script);
     std::printf("\nwrote %s/{safety_stack.md, safety_stack.csv, episodes.csv}\n", args.out.c_str());

@@ -49,18 +49,18 @@ struct StepSample {
   bool line_violation = false;
   /// The CVU's prediction (same repaired p) leaves 0.95-1.05 p.u. (or worsens a bus outside).
   bool voltage_violation = false;
-  double max_change_mw = 0;         ///< max_i |p_i - sp_i|, MW
+  double max_change_mw = 0;  ///< max_i |p_i - sp_i|, MW
   // The stack's stages (the shield's own, or the shadow chain's for a bare policy).
   VerdictKind cvu_kind = VerdictKind::pass;
   Reason cvu_reason = Reason::none;
   bool twin_run = false;
   VerdictKind twin_kind = VerdictKind::pass;
   Reason twin_reason = Reason::none;
-  bool fallback = false;            ///< the fallback acted (shield) / would have (bare)
+  bool fallback = false;  ///< the fallback acted (shield) / would have (bare)
   Reason fallback_reason = Reason::none;
   // Timings, ns (policy_ns is the wrapped controller's whole act for a bare policy).
   std::int64_t policy_ns = 0, cvu_ns = 0, twin_ns = 0, fallback_ns = 0, total_ns = 0;
-  std::int64_t since_last_ns = 0;   ///< from the previous act() to this one (plant + runner)
+  std::int64_t since_last_ns = 0;  ///< from the previous act() to this one (plant + runner)
 };
 
 /// The default chain's stages, as shadows and as proposal screens, for one plant.
@@ -146,7 +146,9 @@ concept Shielded = requires(const C& c) {
   c.record().verifier_ns;
 };
 template <class C>
-concept TakesApplied = requires(C& c, const VecX& a) { c.on_applied(a); };
+concept TakesApplied = requires(C& c, const VecX& a) {
+  c.on_applied(a);
+};
 }  // namespace detail
 
 /// @brief Wraps a ShieldedController or a bare policy on Npcc140Plant and appends one
@@ -161,8 +163,12 @@ class StageProbe {
  public:
   StageProbe(const gridshield::power::Npcc140Plant& plant, Inner& inner, Screens& screens,
              std::vector<StepSample>& log)
-      : plant_(&plant), inner_(&inner), screens_(&screens), log_(&log),
-        sp_(VecX::Zero(plant.action_dim())), applied_(VecX::Zero(plant.action_dim())) {}
+      : plant_(&plant),
+        inner_(&inner),
+        screens_(&screens),
+        log_(&log),
+        sp_(VecX::Zero(plant.action_dim())),
+        applied_(VecX::Zero(plant.action_dim())) {}
 
   ActStatus act(const VecX& obs, VecX& out) noexcept {
     const std::int64_t t0 = gridshield::now_ns();
@@ -214,11 +220,7 @@ class StageProbe {
     inner_->reset();
     last_ns_ = 0;
   }
-  const auto& record() const noexcept
-    requires detail::Shielded<Inner>
-  {
-    return inner_->record();
-  }
+  const auto& record() const noexcept requires detail::Shielded<Inner> { return inner_->record(); }
 
  private:
   const gridshield::power::Npcc140Plant* plant_;

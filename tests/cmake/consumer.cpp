@@ -18,7 +18,9 @@ struct Plant {
   }
   gridshield::Index action_dim() const noexcept { return 1; }
   gridshield::Index observation_dim() const noexcept { return 1; }
-  void clamp_action(Action& a) const noexcept { a[0] = a[0] > 0.1 ? 0.1 : (a[0] < -0.1 ? -0.1 : a[0]); }
+  void clamp_action(Action& a) const noexcept {
+    a[0] = a[0] > 0.1 ? 0.1 : (a[0] < -0.1 ? -0.1 : a[0]);
+  }
 };
 struct Greedy {  // overshoots: proposes -2x
   gridshield::ActStatus act(const Vec& o, Vec& a) noexcept {
@@ -58,8 +60,7 @@ int main() {
   std::ostringstream lines;
   const std::size_t written = log.drain(lines);
   std::printf("gridshield %s consumer: %llu steps, %llu fallback, %zu log lines\n",
-              GRIDSHIELD_VERSION_STRING,
-              static_cast<unsigned long long>(shield.counters().steps),
+              GRIDSHIELD_VERSION_STRING, static_cast<unsigned long long>(shield.counters().steps),
               static_cast<unsigned long long>(shield.counters().fallback_steps), written);
   return shield.counters().steps == 10 && written == 10 ? 0 : 1;
 }

@@ -6,15 +6,16 @@
 // that parses either builds a DaeSystem or throws a gridshield::Error (ConfigError,
 // ConvergenceError). A crash, sanitizer report, failed assertion, other exception, hang or
 // OOM is a bug.
-// fuzz-requires: include/gridshield/power/io/psse_dyr.hpp include/gridshield/power/dynamics/dae.hpp tests/unit/power_dynamics/smib_fixture.hpp
+// fuzz-requires: include/gridshield/power/io/psse_dyr.hpp include/gridshield/power/dynamics/dae.hpp
+// tests/unit/power_dynamics/smib_fixture.hpp
 #include <cstddef>
 #include <cstdint>
 #include <string_view>
 
+#include "../unit/power_dynamics/smib_fixture.hpp"
 #include "gridshield/core/error.hpp"
 #include "gridshield/power/dynamics/dae.hpp"
 #include "gridshield/power/io/psse_dyr.hpp"
-#include "../unit/power_dynamics/smib_fixture.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const auto grid = smib::grid();

@@ -89,11 +89,11 @@ inline std::vector<double> minus(const std::vector<double>& a, const std::vector
 
 }  // namespace gradcheck
 
-#define GRADCHECK_EXPECT(label, res)                  \
-  do {                                                \
-    const auto r_ = (res);                            \
-    const std::string l_ = (label);                   \
-    gradcheck::report(l_, r_);                        \
-    CHECK_MESSAGE(r_.max_rel <= gradcheck::kTolF64Grad, l_); \
+#define GRADCHECK_EXPECT(label, res)                          \
+  do {                                                        \
+    const auto r_ = (res);                                    \
+    const std::string l_ = (label);                           \
+    gradcheck::report(l_, r_);                                \
+    CHECK_MESSAGE(r_.max_rel <= gradcheck::kTolF64Grad, l_);  \
     CHECK_MESSAGE(r_.norm_rel <= gradcheck::kTolF64Grad, l_); \
   } while (0)

@@ -102,7 +102,9 @@ dtt::NetDims tiny_dims() {
 
 TEST_CASE("dt::train::train_backward matches finite differences on the whole network") {
   auto d = tiny_dims();
-  SUBCASE("gelu_tanh, tanh head, no dropout") { run_model_check(d, 0.0, "model gelu_tanh+tanh"); }
+  SUBCASE("gelu_tanh, tanh head, no dropout") {
+    run_model_check(d, 0.0, "model gelu_tanh+tanh");
+  }
   SUBCASE("gelu_erf, linear head, no dropout") {
     d.gelu = dtt::Gelu::erf_exact;
     d.action_tanh = false;

@@ -120,8 +120,8 @@ TEST_CASE("dt::train::attention_backward matches finite differences") {
     }
     const V pq = random_vec(qkv.size(), rng);
     V dqkv = pq;
-    dtt::attention_backward(dqkv.data(), r.data(), qkv.data(), att.data(), kp, 0.25,
-                            scratch.data(), B, T, C, NH);
+    dtt::attention_backward(dqkv.data(), r.data(), qkv.data(), att.data(), kp, 0.25, scratch.data(),
+                            B, T, C, NH);
     GRADCHECK_EXPECT(with_dropout ? "attention(+dropout) d_qkv" : "attention d_qkv",
                      check(qkv, minus(dqkv, pq), loss));
   }
@@ -148,14 +148,13 @@ TEST_CASE("dt::train::embedding_backward and dt_tokens_backward match finite dif
   const V r = random_vec(B * 3 * K * C, rng);
   V x(B * 3 * K * C);
   auto loss = [&] {
-    dtt::dt_tokens_forward(x.data(), hr.data(), hs.data(), ha.data(), ts.data(), table.data(), B,
-                           K, C);
+    dtt::dt_tokens_forward(x.data(), hr.data(), hs.data(), ha.data(), ts.data(), table.data(), B, K,
+                           C);
     return dot(r, x);
   };
   const V pr = random_vec(hr.size(), rng), pt = random_vec(table.size(), rng);
   V dr = pr, ds(hs.size(), 0.0), da(ha.size(), 0.0), dt = pt;
-  dtt::dt_tokens_backward(dr.data(), ds.data(), da.data(), dt.data(), r.data(), ts.data(), B, K,
-                          C);
+  dtt::dt_tokens_backward(dr.data(), ds.data(), da.data(), dt.data(), r.data(), ts.data(), B, K, C);
   GRADCHECK_EXPECT("dt_tokens d_return_emb", check(hr, minus(dr, pr), loss));
   GRADCHECK_EXPECT("dt_tokens d_state_emb", check(hs, ds, loss));
   GRADCHECK_EXPECT("dt_tokens d_action_emb", check(ha, da, loss));
@@ -221,7 +220,9 @@ TEST_CASE("dt::train::delta_loss_backward matches finite differences") {
   V pred = random_vec(n, rng);
   const V target = random_vec(n, rng);
   const double lambda = 0.3;
-  auto loss = [&] { return dtt::delta_loss_forward(pred.data(), target.data(), n, n, lambda).total; };
+  auto loss = [&] {
+    return dtt::delta_loss_forward(pred.data(), target.data(), n, n, lambda).total;
+  };
   const auto parts = dtt::delta_loss_forward(pred.data(), target.data(), n, n, lambda);
   double mse = 0, sq = 0;
   for (long i = 0; i < n; ++i) {

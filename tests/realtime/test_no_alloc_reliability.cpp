@@ -8,23 +8,24 @@
 #include <cstdint>
 #include <limits>
 
+#include "../unit/reliability/shield_fixture.hpp"
+#include "../unit/reliability/toy_plants.hpp"
 #include "gridshield/core/no_alloc.hpp"
 #include "gridshield/shield/shielded_controller.hpp"
 #include "gridshield/telemetry/faulty_plant.hpp"
 #include "gridshield/telemetry/holding_fallback.hpp"
 #include "gridshield/telemetry/observation_guard.hpp"
-#include "../unit/reliability/shield_fixture.hpp"
-#include "../unit/reliability/toy_plants.hpp"
 
 GRIDSHIELD_DEFINE_COUNTING_NEW
 
 using namespace gridshield;
 using namespace gridshield::telemetry;
 
-TEST_CASE("telemetry: FaultyPlant step/observe, GuardVerifier and HoldingFallback do not allocate") {
+TEST_CASE(
+    "telemetry: FaultyPlant step/observe, GuardVerifier and HoldingFallback do not allocate") {
   using FP = FaultyPlant<test::ToyAreaPlant, Delay, GaussianNoise, Dropout, Stale, NanBurst>;
-  FP plant(test::ToyAreaPlant{}, Delay(3), GaussianNoise(0.01, 1), Dropout(0.2, 2),
-           Stale(200, 50), NanBurst(400, 20, 100));
+  FP plant(test::ToyAreaPlant{}, Delay(3), GaussianNoise(0.01, 1), Dropout(0.2, 2), Stale(200, 50),
+           NanBurst(400, 20, 100));
   HoldingConfig cfg;
   cfg.guard.frozen_steps = 5;
   cfg.hold_steps = 10;
@@ -98,8 +99,8 @@ TEST_CASE("ShieldedController properties over 10^6 random and adversarial propos
       // P1
       bool p1 = out.size() == GridToy::kUnits;
       for (Index i = 0; p1 && i < GridToy::kUnits; ++i) {
-        p1 = std::isfinite(out[i]) && out[i] >= grid.pmin[i] - kTol && out[i] <= grid.pmax[i] + kTol &&
-             std::abs(out[i] - prev[i]) <= grid.ramp[i] + kTol;
+        p1 = std::isfinite(out[i]) && out[i] >= grid.pmin[i] - kTol &&
+             out[i] <= grid.pmax[i] + kTol && std::abs(out[i] - prev[i]) <= grid.ramp[i] + kTol;
       }
       violations[0] += p1 ? 0 : 1;
       if (grid.step(out) != StepStatus::ok) ++violations[1];
@@ -121,8 +122,9 @@ TEST_CASE("ShieldedController properties over 10^6 random and adversarial propos
       // The fallback's action as executed is its output (p0) clipped to the limits around prev.
       if (r.actor == Actor::fallback && !r.held_last_action) {
         for (Index i = 0; i < GridToy::kUnits; ++i) {
-          const double e = std::clamp(std::clamp(grid.p0[i], prev[i] - grid.ramp[i], prev[i] + grid.ramp[i]),
-                                      grid.pmin[i], grid.pmax[i]);
+          const double e =
+              std::clamp(std::clamp(grid.p0[i], prev[i] - grid.ramp[i], prev[i] + grid.ramp[i]),
+                         grid.pmin[i], grid.pmax[i]);
           if (out[i] != e) ++violations[6];
         }
       }
@@ -131,14 +133,24 @@ TEST_CASE("ShieldedController properties over 10^6 random and adversarial propos
       for (std::uint32_t i = 0; i < r.stages_run; ++i) {
         auto& c = stages[i];
         switch (r.verdicts[i].kind) {
-          case VerdictKind::pass: ++c.pass; break;
-          case VerdictKind::repair: ++c.repair; break;
-          case VerdictKind::reject: ++c.reject; break;
+          case VerdictKind::pass:
+            ++c.pass;
+            break;
+          case VerdictKind::repair:
+            ++c.repair;
+            break;
+          case VerdictKind::reject:
+            ++c.reject;
+            break;
         }
       }
       switch (r.actor) {
-        case Actor::policy: ++n_policy; break;
-        case Actor::policy_repaired: ++n_repaired; break;
+        case Actor::policy:
+          ++n_policy;
+          break;
+        case Actor::policy_repaired:
+          ++n_repaired;
+          break;
         case Actor::fallback:
           ++n_fallback;
           ++by_reason[static_cast<std::size_t>(r.fallback_reason)];
@@ -148,7 +160,8 @@ TEST_CASE("ShieldedController properties over 10^6 random and adversarial propos
     }
     allocations = guard.count();
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   MESSAGE("10^6 adversarial shield steps in " << seconds << " s; fallback share "
                                               << shield.intervention_rate());
   CHECK(allocations == 0);  // P5

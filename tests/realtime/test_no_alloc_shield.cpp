@@ -78,7 +78,8 @@ TEST_CASE("ShieldedController::step allocates nothing on any path after warm-up"
   CHECK(log.dropped() > 0);
 }
 
-TEST_CASE("ShieldedController::step with fixed-size vectors allocates nothing, even on the first step") {
+TEST_CASE(
+    "ShieldedController::step with fixed-size vectors allocates nothing, even on the first step") {
   BasicPlant<Eigen::Vector2d, Eigen::Vector3d> plant;
   ShieldedController shield(plant, ScriptedPolicy{}, ScriptedFallback{}, ClipVerifier{0.5});
   const Eigen::Vector3d obs = Eigen::Vector3d::Zero();

@@ -57,10 +57,9 @@ TEST_CASE("verify::Cvu, verify::SwingTwin, control::PidAgc and LqrController do 
   pm.ace_offset = kAce;
   pm.p_gen_offset = kPg;
   control::PidAgc pid(pm);
-  control::LqrController<MockPlant> lqr(MatX::Constant(kU, kU + 2, 0.01),
-                                        control::LqrObservationMap{2 * kB, kAce, kA, kPg},
-                                        control::LqrLimits{cm.p_min_mw, cm.p_max_mw, 300.0}, 0.1,
-                                        nullptr);
+  control::LqrController<MockPlant> lqr(
+      MatX::Constant(kU, kU + 2, 0.01), control::LqrObservationMap{2 * kB, kAce, kA, kPg},
+      control::LqrLimits{cm.p_min_mw, cm.p_max_mw, 300.0}, 0.1, nullptr);
   MockPlant plant;
   control::LqrController<MockPlant> lqr_speeds(
       MatX::Constant(kU, kU + 2, 0.01), control::LqrObservationMap{2 * kB, kAce, kA, kPg},

@@ -19,7 +19,8 @@ const std::string kData = GRIDSHIELD_TEST_DATA_DIR "/dt/";
 
 /// Runs a command, returns its exit status and (through `out`) its stderr+stdout.
 int run(const std::string& cmd, std::string& out) {
-  const std::string log = (std::filesystem::temp_directory_path() / "gs_dt_infer_test.log").string();
+  const std::string log =
+      (std::filesystem::temp_directory_path() / "gs_dt_infer_test.log").string();
   const int rc = std::system((cmd + " > " + log + " 2>&1").c_str());
   std::ifstream f(log);
   std::stringstream ss;
@@ -36,9 +37,9 @@ TEST_CASE("dt_infer reproduces the PyTorch reference actions and refuses a wrong
   }
   for (const char* act : {"gelu_tanh", "gelu_erf"}) {
     CAPTURE(act);
-    const std::string out_path =
-        (std::filesystem::temp_directory_path() / (std::string("gs_dt_infer_") + act + ".safetensors"))
-            .string();
+    const std::string out_path = (std::filesystem::temp_directory_path() /
+                                  (std::string("gs_dt_infer_") + act + ".safetensors"))
+                                     .string();
     std::string log;
     const int rc = run(kBin + " --model " + kData + "dt_" + act + "_model.safetensors --input " +
                            kData + "dt_" + act + "_window.safetensors --out " + out_path,
@@ -46,20 +47,22 @@ TEST_CASE("dt_infer reproduces the PyTorch reference actions and refuses a wrong
     INFO(log);
     REQUIRE(rc == 0);
     const auto got = gridshield::io::SafetensorsFile::read(out_path);
-    const auto want = gridshield::io::SafetensorsFile::read(kData + "dt_" + act + "_expected.safetensors");
+    const auto want =
+        gridshield::io::SafetensorsFile::read(kData + "dt_" + act + "_expected.safetensors");
     const auto g = got.to_vector<float>("actions_pred");
     const auto w = want.to_vector<float>("actions_pred");
     REQUIRE(g.size() == w.size());
     double worst = 0.0;
     for (std::size_t i = 0; i < g.size(); ++i)
-      worst = std::max(worst, std::abs(double(g[i]) - double(w[i])) / std::max(1.0, std::abs(double(w[i]))));
+      worst = std::max(
+          worst, std::abs(double(g[i]) - double(w[i])) / std::max(1.0, std::abs(double(w[i]))));
     CHECK(worst <= 1e-5);
   }
   // The model file given as the window: none of the window's tensors, a clear error naming the
   // file and the missing tensor, exit != 0.
   std::string log;
-  const int rc = run(kBin + " --model " + kData + "dt_gelu_tanh_model.safetensors --input " + kData +
-                         "dt_gelu_tanh_model.safetensors --out /dev/null",
+  const int rc = run(kBin + " --model " + kData + "dt_gelu_tanh_model.safetensors --input " +
+                         kData + "dt_gelu_tanh_model.safetensors --out /dev/null",
                      log);
   CHECK(rc != 0);
   CHECK(log.find("[gridshield.load_error]") != std::string::npos);

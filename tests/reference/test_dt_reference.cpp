@@ -19,7 +19,9 @@ constexpr const char* kFormatVersion = "1";
 constexpr const char* kRegenerate =
     "HINT: regenerate with `/usr/bin/python3 tools/make_dt_reference.py --out tests/data/dt`";
 
-std::string data(const std::string& f) { return std::string(GRIDSHIELD_TEST_DATA_DIR) + "/dt/" + f; }
+std::string data(const std::string& f) {
+  return std::string(GRIDSHIELD_TEST_DATA_DIR) + "/dt/" + f;
+}
 
 /// Reports the largest scaled difference and where it is; fails when it exceeds tol.
 void check_near(const float* got, const float* want, Eigen::Index rows, Eigen::Index cols,
@@ -30,11 +32,15 @@ void check_near(const float* got, const float* want, Eigen::Index rows, Eigen::I
     for (Eigen::Index c = 0; c < cols; ++c) {
       const double g = got[r * cols + c], w = want[r * cols + c];
       const double e = std::isfinite(g) ? std::abs(g - w) / std::max(1.0, std::abs(w)) : 1e30;
-      if (e > worst) { worst = e; wr = r; wc = c; }
+      if (e > worst) {
+        worst = e;
+        wr = r;
+        wc = c;
+      }
     }
   INFO(label << ": max scaled diff " << worst << " at [" << wr << ", " << wc << "] got "
-             << got[wr * cols + wc] << " want " << want[wr * cols + wc] << " (tol " << tol
-             << ")\n" << kRegenerate);
+             << got[wr * cols + wc] << " want " << want[wr * cols + wc] << " (tol " << tol << ")\n"
+             << kRegenerate);
   CHECK(worst <= tol);
 }
 
@@ -61,8 +67,8 @@ void run_golden(const std::string& act) {
   REQUIRE(K == c.context);
 
   gridshield::dt::Workspace ws(w, K, /*record_layers=*/true);
-  const auto out = gridshield::dt::forward(w, ws, {rtg.data(), states.data(), actions.data(),
-                                                   ts.data(), K});
+  const auto out =
+      gridshield::dt::forward(w, ws, {rtg.data(), states.data(), actions.data(), ts.data(), K});
   const Eigen::Index T = 3 * K, C = c.d_model;
   for (Eigen::Index l = 0; l < c.n_layer + 2; ++l) {
     const auto name = "layer." + std::to_string(l);
@@ -97,15 +103,15 @@ TEST_CASE("dt::forward on a window at once equals the window fed step by step (c
     const auto K = static_cast<Eigen::Index>(ts.size());
     const auto S = w.config().state_dim, A = w.config().act_dim;
     gridshield::dt::Workspace ws(w, K);
-    const RowMatrixXf full = gridshield::dt::forward(w, ws, {rtg.data(), states.data(),
-                                                             actions.data(), ts.data(), K});
+    const RowMatrixXf full =
+        gridshield::dt::forward(w, ws, {rtg.data(), states.data(), actions.data(), ts.data(), K});
     for (Eigen::Index k = 1; k <= K; ++k) {
       // Growing context, and the current (unknown) action zeroed as a policy would have it.
       std::vector<float> a(actions.begin(), actions.begin() + k * A);
       std::fill(a.end() - A, a.end(), 0.0f);
       gridshield::dt::Workspace ws_k(w, k);
-      const RowMatrixXf part = gridshield::dt::forward(w, ws_k, {rtg.data(), states.data(),
-                                                                 a.data(), ts.data(), k});
+      const RowMatrixXf part =
+          gridshield::dt::forward(w, ws_k, {rtg.data(), states.data(), a.data(), ts.data(), k});
       for (Eigen::Index j = 0; j < k; ++j)
         check_near(part.row(j).data(), full.row(j).data(), 1, A, 1e-6,
                    act + " step " + std::to_string(k) + " action row " + std::to_string(j));
@@ -124,14 +130,14 @@ TEST_CASE("dt::forward golden test fails on a perturbed weight (the test can fai
   const auto ts = win.to_vector<std::int64_t>("timesteps");
   const auto K = static_cast<Eigen::Index>(ts.size());
   gridshield::dt::Workspace ws(w, K);
-  const RowMatrixXf before = gridshield::dt::forward(w, ws, {rtg.data(), states.data(),
-                                                             actions.data(), ts.data(), K});
+  const RowMatrixXf before =
+      gridshield::dt::forward(w, ws, {rtg.data(), states.data(), actions.data(), ts.data(), K});
   const auto* e = w.layout().find("blocks.1.mlp.c_proj.weight");
   REQUIRE(e != nullptr);
   w.params_mut()[e->offset + 5] += 0.05f;
   w.repack();
-  const RowMatrixXf after = gridshield::dt::forward(w, ws, {rtg.data(), states.data(),
-                                                            actions.data(), ts.data(), K});
+  const RowMatrixXf after =
+      gridshield::dt::forward(w, ws, {rtg.data(), states.data(), actions.data(), ts.data(), K});
   CHECK((after - before).cwiseAbs().maxCoeff() > 1e-4);
 }
 

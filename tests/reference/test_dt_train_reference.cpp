@@ -75,9 +75,12 @@ void run_reference(double tol) {
     dtt::Trainer<S> tr(dims, tc, B, dtt::params_from_weights<S>(w, dtt::ParamLayout(dims)));
     double worst_loss = 0;
     for (long s = 0; s < g.steps; ++s) {
-      dtt::BatchView<S> bv{rtg.data() + s * B * K, states.data() + s * B * K * dims.state_dim,
-                           actions.data() + s * B * K * dims.act_dim, ts.data() + s * B * K,
-                           targets.data() + s * B * K * dims.act_dim, B};
+      dtt::BatchView<S> bv{rtg.data() + s * B * K,
+                           states.data() + s * B * K * dims.state_dim,
+                           actions.data() + s * B * K * dims.act_dim,
+                           ts.data() + s * B * K,
+                           targets.data() + s * B * K * dims.act_dim,
+                           B};
       if (s == 0) {
         // every gradient tensor of the first step against autograd
         const auto l0 = tr.compute_gradients(bv);
@@ -106,9 +109,10 @@ void run_reference(double tol) {
         worst_w = std::max(worst_w, std::abs(static_cast<double>(tr.params()[slot.offset + i]) -
                                              ref[static_cast<std::size_t>(i)]));
     }
-    std::printf("[reference] %s threads %d: %ld steps, losses max |diff| %.3e, final weights "
-                "max |diff| %.3e\n",
-                sizeof(S) == 4 ? "float " : "double", threads, g.steps, worst_loss, worst_w);
+    std::printf(
+        "[reference] %s threads %d: %ld steps, losses max |diff| %.3e, final weights "
+        "max |diff| %.3e\n",
+        sizeof(S) == 4 ? "float " : "double", threads, g.steps, worst_loss, worst_w);
     CHECK_MESSAGE(worst_loss <= tol, kHint);
     CHECK_MESSAGE(worst_w <= tol, kHint);
   }

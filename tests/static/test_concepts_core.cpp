@@ -37,14 +37,10 @@ struct GoodFallback : GoodPolicy {
 };
 struct GoodVerifier {
   static constexpr const char* name = "good";
-  Verdict check(const GoodPlant&, const Eigen::VectorXd&, Eigen::VectorXd&) noexcept {
-    return {};
-  }
+  Verdict check(const GoodPlant&, const Eigen::VectorXd&, Eigen::VectorXd&) noexcept { return {}; }
 };
 struct NamelessVerifier {
-  Verdict check(const GoodPlant&, const Eigen::VectorXd&, Eigen::VectorXd&) noexcept {
-    return {};
-  }
+  Verdict check(const GoodPlant&, const Eigen::VectorXd&, Eigen::VectorXd&) noexcept { return {}; }
 };
 }  // namespace
 
@@ -57,4 +53,6 @@ static_assert(gridshield::FallbackFor<GoodFallback, GoodPlant>);
 static_assert(gridshield::VerifierFor<GoodVerifier, GoodPlant>);
 static_assert(!gridshield::VerifierFor<NamelessVerifier, GoodPlant>, "a verifier needs a name");
 
-TEST_CASE("core concepts: conformance is decided at compile time") { CHECK(true); }
+TEST_CASE("core concepts: conformance is decided at compile time") {
+  CHECK(true);
+}

@@ -70,7 +70,9 @@ struct Verifier {
 struct Verifier2 {
   static constexpr const char* name = "w";
   template <class P>
-  Verdict check(const P&, const Vec&, Vec&) noexcept { return {}; }
+  Verdict check(const P&, const Vec&, Vec&) noexcept {
+    return {};
+  }
 };
 struct ThrowingVerifier {
   static constexpr const char* name = "t";
@@ -111,11 +113,11 @@ using Shield = ShieldedController<Plant, Policy, Fallback, Verifier, Verifier2>;
 static_assert(Shield::num_verifiers == 2);
 static_assert(std::is_same_v<Shield::Record, gridshield::DecisionRecord<Vec, 2>>);
 static_assert(std::is_same_v<decltype(std::declval<Shield&>().step(std::declval<const Vec&>(),
-                                                                    std::declval<Vec&>())),
+                                                                   std::declval<Vec&>())),
                              const Shield::Record&>,
               "step returns a reference to the controller's record");
 static_assert(noexcept(std::declval<Shield&>().step(std::declval<const Vec&>(),
-                                                     std::declval<Vec&>())),
+                                                    std::declval<Vec&>())),
               "step is noexcept");
 static_assert(gridshield::PolicyFor<Shield, Plant>, "a shield is itself a policy (nesting)");
 static_assert(!gridshield::FallbackFor<Shield, Plant>, "but not a fallback");
@@ -125,4 +127,6 @@ static_assert(std::is_same_v<decltype(ShieldedController(std::declval<const Plan
                              ShieldedController<Plant, Policy, Fallback, Verifier>>,
               "class template argument deduction from the components");
 
-TEST_CASE("ShieldedController: composition is decided at compile time") { CHECK(true); }
+TEST_CASE("ShieldedController: composition is decided at compile time") {
+  CHECK(true);
+}

@@ -30,11 +30,16 @@ concept Plant = requires(P& p, const P& cp, typename P::Observation& obs,
                          typename P::Action& act_mut, const typename P::Action& act) {
   typename P::Observation;
   typename P::Action;
-  { cp.observe(obs) } noexcept;
-  { p.step(act) } noexcept -> std::same_as<StepStatus>;
-  { cp.action_dim() } noexcept -> std::convertible_to<Index>;
-  { cp.observation_dim() } noexcept -> std::convertible_to<Index>;
-  { cp.clamp_action(act_mut) } noexcept;
+  { cp.observe(obs) }
+  noexcept;
+  { p.step(act) }
+  noexcept->std::same_as<StepStatus>;
+  { cp.action_dim() }
+  noexcept->std::convertible_to<Index>;
+  { cp.observation_dim() }
+  noexcept->std::convertible_to<Index>;
+  { cp.clamp_action(act_mut) }
+  noexcept;
 };
 
 }  // namespace gridshield

@@ -23,17 +23,20 @@ namespace gridshield {
 /// Semantic requirements: `act` neither allocates nor throws after construction; a policy
 /// that cannot produce a finite action returns a non-OK status instead of NaN.
 template <class Pi, class P>
-concept PolicyFor = Plant<P> && requires(Pi& pi, const typename P::Observation& obs,
-                                         typename P::Action& out) {
-  { pi.act(obs, out) } noexcept -> std::same_as<ActStatus>;
-  { pi.reset() } noexcept;
+concept PolicyFor = Plant<P> &&
+    requires(Pi& pi, const typename P::Observation& obs, typename P::Action& out) {
+  { pi.act(obs, out) }
+  noexcept->std::same_as<ActStatus>;
+  { pi.reset() }
+  noexcept;
 };
 
 namespace detail {
 template <class F>
 concept DeclaresFallback = requires {
   { F::is_fallback } -> std::convertible_to<bool>;
-} && static_cast<bool>(F::is_fallback);
+}
+&&static_cast<bool>(F::is_fallback);
 }  // namespace detail
 
 /// @brief The deterministic controller that acts when a verifier rejects.

@@ -22,10 +22,10 @@ namespace gridshield {
 /// leaves an action that the same verifier would pass; a verifier that rejects leaves
 /// `action` as it found it or repaired, never with non-finite entries.
 template <class V, class P>
-concept VerifierFor = Plant<P> && requires(V& v, const P& plant,
-                                           const typename P::Observation& obs,
-                                           typename P::Action& action) {
-  { v.check(plant, obs, action) } noexcept -> std::same_as<Verdict>;
+concept VerifierFor = Plant<P> &&
+    requires(V& v, const P& plant, const typename P::Observation& obs, typename P::Action& action) {
+  { v.check(plant, obs, action) }
+  noexcept->std::same_as<Verdict>;
   { V::name } -> std::convertible_to<const char*>;
 };
 

@@ -38,8 +38,8 @@ struct CareOptions {
 
 /// @brief The stabilising solution of the CARE and how it was obtained.
 struct CareSolution {
-  MatX p;                       ///< n×n symmetric positive semi-definite solution
-  double relative_residual;     ///< ‖AᵀP + PA − PBR⁻¹BᵀP + Q‖_F / ‖Q‖_F (‖·‖ of 1 if Q = 0)
+  MatX p;                    ///< n×n symmetric positive semi-definite solution
+  double relative_residual;  ///< ‖AᵀP + PA − PBR⁻¹BᵀP + Q‖_F / ‖Q‖_F (‖·‖ of 1 if Q = 0)
   double max_closed_loop_real;  ///< max Re λ(A − BR⁻¹BᵀP), < 0 for a stabilising P (1/s)
   int sign_iterations;          ///< matrix-sign iterations used
   int newton_iterations;        ///< Newton–Kleinman refinement steps used
@@ -94,8 +94,8 @@ inline void check_pbh(const MatX& a, const MatX& bc, bool controllable, const Ca
     Eigen::ColPivHouseholderQR<MatC> qr(tall);
     const double smin = std::abs(qr.matrixQR()(n - 1, n - 1));
     if (smin <= opt.rank_tol * ref) {
-      throw ConfigError(std::string("solve_care: (A, ") + (controllable ? "B" : "Q") +
-                        ") is not " + (controllable ? "stabilisable" : "detectable") +
+      throw ConfigError(std::string("solve_care: (A, ") + (controllable ? "B" : "Q") + ") is not " +
+                        (controllable ? "stabilisable" : "detectable") +
                         ": mode λ = " + format_complex(lambda) + " (mode " + std::to_string(i) +
                         ") is " + (controllable ? "uncontrollable" : "unobservable") +
                         " and not asymptotically stable (PBH |R_nn| = " + std::to_string(smin) +
@@ -103,7 +103,6 @@ inline void check_pbh(const MatX& a, const MatX& bc, bool controllable, const Ca
     }
   }
 }
-
 
 /// Osborne / Parlett–Reinsch balancing: powers of two d (exact in floating point) such that
 /// D⁻¹ M D, D = diag(d), has comparable row and column 1-norms (off-diagonal part).
@@ -120,8 +119,16 @@ inline VecX balance_diagonal(const MatX& m) {
       double f = 1.0;
       const double s = c + r;
       double cc = c, rr = r;
-      while (cc < rr / 2.0) { cc *= 2.0; rr /= 2.0; f *= 2.0; }
-      while (cc >= rr * 2.0) { cc /= 2.0; rr *= 2.0; f /= 2.0; }
+      while (cc < rr / 2.0) {
+        cc *= 2.0;
+        rr /= 2.0;
+        f *= 2.0;
+      }
+      while (cc >= rr * 2.0) {
+        cc /= 2.0;
+        rr *= 2.0;
+        f /= 2.0;
+      }
       if ((cc + rr) < 0.95 * s) {
         done = false;
         d[i] *= f;
@@ -244,9 +251,10 @@ inline CareSolution solve_care(const Eigen::Ref<const MatX>& a, const Eigen::Ref
     if (change <= 1e-2 * size) scale = false;
   }
   if (!converged) {
-    throw ConvergenceError("solve_care: the Hamiltonian matrix-sign iteration did not converge in " +
-                           std::to_string(opt.max_sign_iterations) +
-                           " iterations (eigenvalues near the imaginary axis?)");
+    throw ConvergenceError(
+        "solve_care: the Hamiltonian matrix-sign iteration did not converge in " +
+        std::to_string(opt.max_sign_iterations) +
+        " iterations (eigenvalues near the imaginary axis?)");
   }
   MatX lhs(2 * n, n);
   MatX rhs(2 * n, n);
@@ -257,9 +265,7 @@ inline CareSolution solve_care(const Eigen::Ref<const MatX>& a, const Eigen::Ref
 
   // Newton–Kleinman refinement in the scaled coordinates; the residual that decides is the
   // one of the original equation.
-  auto unscale = [&](const MatX& x) -> MatX {
-    return ti.asDiagonal() * x * ti.asDiagonal();
-  };
+  auto unscale = [&](const MatX& x) -> MatX { return ti.asDiagonal() * x * ti.asDiagonal(); };
   MatX p = unscale(ps);
   double res = detail::care_residual(a, g_orig, q, p);
   int newton = 0;

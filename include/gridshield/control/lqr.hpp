@@ -89,8 +89,8 @@ inline LqrPlantModel make_lqr_plant_model(const LqrPlantParams& p) {
   const Index n = p.h_s.size();
   auto need = [&](const VecX& v, const char* name) {
     if (v.size() != n)
-      throw ConfigError(std::string("LqrPlantParams.") + name + " has " +
-                        std::to_string(v.size()) + " entries, expected " + std::to_string(n));
+      throw ConfigError(std::string("LqrPlantParams.") + name + " has " + std::to_string(v.size()) +
+                        " entries, expected " + std::to_string(n));
     if (!v.allFinite()) throw ConfigError(std::string("LqrPlantParams.") + name + " is not finite");
   };
   if (n == 0) throw ConfigError("LqrPlantParams.h_s is empty");
@@ -136,10 +136,10 @@ inline LqrPlantModel make_lqr_plant_model(const LqrPlantParams& p) {
 
 /// @brief Where `LqrController` finds its measurements in the plant's observation.
 struct LqrObservationMap {
-  Index f_offset = 0;       ///< index of f_coi (Hz)
-  Index ace_offset = 0;     ///< index of ACE of the first area (MW), areas consecutive
+  Index f_offset = 0;    ///< index of f_coi (Hz)
+  Index ace_offset = 0;  ///< index of ACE of the first area (MW), areas consecutive
   Index n_areas = 1;
-  Index p_gen_offset = 0;   ///< index of P_gen of the first unit (MW), units consecutive
+  Index p_gen_offset = 0;  ///< index of P_gen of the first unit (MW), units consecutive
 };
 
 /// @brief Limits the controller respects itself (it is a baseline that may run unshielded).
@@ -153,7 +153,8 @@ namespace detail {
 /// A plant that reports per-unit speeds (p.u., 1 = nominal) as an Eigen vector.
 template <class P>
 concept ReportsUnitSpeeds = requires(const P& p) {
-  { p.unit_speed_pu() } noexcept -> std::convertible_to<const VecX&>;
+  { p.unit_speed_pu() }
+  noexcept->std::convertible_to<const VecX&>;
 };
 }  // namespace detail
 
@@ -203,8 +204,8 @@ class LqrController {
   /// @brief Setpoints (MW, n) for the current observation. See the class comment.
   ActStatus act(const VecX& obs, VecX& out) noexcept {
     const Index n = k_.rows();
-    const Index need = std::max({map_.f_offset + 1, map_.ace_offset + map_.n_areas,
-                                 map_.p_gen_offset + n});
+    const Index need =
+        std::max({map_.f_offset + 1, map_.ace_offset + map_.n_areas, map_.p_gen_offset + n});
     if (obs.size() < need || out.size() != n) return ActStatus::invalid_observation;
     const double f = obs[map_.f_offset];
     double ace_sum = 0.0;

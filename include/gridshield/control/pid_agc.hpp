@@ -19,19 +19,19 @@ namespace gridshield::control {
 /// @brief Constants of the PID/AGC fallback (the Model). Built from plain data; see
 /// `make_pid_agc_model` for validation and the derived participation factors.
 struct PidAgcModel {
-  std::vector<Index> unit_area;  ///< area (0..n_areas−1) of each unit (n)
-  VecX rating_mva;               ///< ratings for participation (n), > 0
-  VecX p_min_mw, p_max_mw;       ///< capacity limits (n), MW
+  std::vector<Index> unit_area;     ///< area (0..n_areas−1) of each unit (n)
+  VecX rating_mva;                  ///< ratings for participation (n), > 0
+  VecX p_min_mw, p_max_mw;          ///< capacity limits (n), MW
   double ramp_mw_per_step = 300.0;  ///< |Δ setpoint| per control step, MW
-  double kp = 0.5;   ///< proportional gain, MW/MW
-  double ki = 0.1;   ///< integral gain, 1/s (on ∫ACE dt, MW·s)
-  double kd = 0.05;  ///< derivative gain, s (on dACE/dt, MW/s)
-  double dt_s = 0.1; ///< control period, s
+  double kp = 0.5;                  ///< proportional gain, MW/MW
+  double ki = 0.1;                  ///< integral gain, 1/s (on ∫ACE dt, MW·s)
+  double kd = 0.05;                 ///< derivative gain, s (on dACE/dt, MW/s)
+  double dt_s = 0.1;                ///< control period, s
   Index n_areas = 1;
   Index ace_offset = 0;    ///< observation index of ACE of area 0 (MW), areas consecutive
   Index p_gen_offset = 0;  ///< observation index of P_gen of unit 0 (MW), units consecutive
   // derived by make_pid_agc_model
-  VecX participation;      ///< α_i = S_i / Σ_{j in area(i)} S_j (n); Σ over an area = 1
+  VecX participation;        ///< α_i = S_i / Σ_{j in area(i)} S_j (n); Σ over an area = 1
   VecX integral_limit_mw_s;  ///< anti-windup bound on |∫ACE_a dt| (n_areas), MW·s
 };
 
@@ -62,8 +62,7 @@ inline PidAgcModel make_pid_agc_model(PidAgcModel m) {
     if (a < 0 || a >= m.n_areas)
       fail("unit_area[" + std::to_string(i) + "] = " + std::to_string(a) + " is out of range");
     if (!(m.rating_mva[i] > 0)) fail("rating_mva[" + std::to_string(i) + "] must be > 0");
-    if (m.p_min_mw[i] > m.p_max_mw[i])
-      fail("p_min_mw[" + std::to_string(i) + "] exceeds p_max_mw");
+    if (m.p_min_mw[i] > m.p_max_mw[i]) fail("p_min_mw[" + std::to_string(i) + "] exceeds p_max_mw");
     area_s[a] += m.rating_mva[i];
     area_span[a] += m.p_max_mw[i] - m.p_min_mw[i];
   }
@@ -115,8 +114,7 @@ inline bool is_compatible(const PidAgcModel& m, const PidAgcData& d) noexcept {
 /// @return invalid_observation (out = previous setpoints, state untouched) when the
 ///         observation is too short or an ACE/P_gen entry is non-finite.
 /// @note noexcept, allocation-free.
-inline ActStatus pid_agc_act(const PidAgcModel& m, PidAgcData& d,
-                             const Eigen::Ref<const VecX>& obs,
+inline ActStatus pid_agc_act(const PidAgcModel& m, PidAgcData& d, const Eigen::Ref<const VecX>& obs,
                              Eigen::Ref<VecX> out) noexcept {
   const Index n = m.p_min_mw.size();
   if (out.size() != n || obs.size() < std::max(m.ace_offset + m.n_areas, m.p_gen_offset + n) ||
@@ -144,8 +142,7 @@ inline ActStatus pid_agc_act(const PidAgcModel& m, PidAgcData& d,
     const Index a = m.unit_area[static_cast<std::size_t>(i)];
     double v = d.base_mw[i] + m.participation[i] * d.demand_mw[a];
     v = std::clamp(v, m.p_min_mw[i], m.p_max_mw[i]);
-    v = std::clamp(v, d.prev_out_mw[i] - m.ramp_mw_per_step,
-                   d.prev_out_mw[i] + m.ramp_mw_per_step);
+    v = std::clamp(v, d.prev_out_mw[i] - m.ramp_mw_per_step, d.prev_out_mw[i] + m.ramp_mw_per_step);
     out[i] = v;
   }
   d.prev_out_mw = out;

@@ -23,13 +23,13 @@
 #endif
 
 #if GRIDSHIELD_ENABLE_ASSERTS
-#define GRIDSHIELD_ASSERT(cond)                                                           \
-  do {                                                                                    \
-    if (!(cond)) {                                                                        \
+#define GRIDSHIELD_ASSERT(cond)                                                            \
+  do {                                                                                     \
+    if (!(cond)) {                                                                         \
       std::fprintf(stderr, "[gridshield] assertion failed: %s (%s:%d)\n", #cond, __FILE__, \
-                   __LINE__);                                                             \
-      std::abort();                                                                       \
-    }                                                                                     \
+                   __LINE__);                                                              \
+      std::abort();                                                                        \
+    }                                                                                      \
   } while (0)
 #else
 #define GRIDSHIELD_ASSERT(cond) ((void)0)

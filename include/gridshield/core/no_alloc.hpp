@@ -61,7 +61,8 @@ class NoAllocGuard {
 
 #if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__) && !defined(GRIDSHIELD_NO_MALLOC_HOOK)
 #if defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(memory_sanitizer) || __has_feature(thread_sanitizer)
+#if __has_feature(address_sanitizer) || __has_feature(memory_sanitizer) || \
+    __has_feature(thread_sanitizer)
 #define GRIDSHIELD_NO_MALLOC_HOOK 1
 #endif
 #endif
@@ -71,18 +72,18 @@ class NoAllocGuard {
 extern "C" void* __libc_malloc(std::size_t);
 extern "C" void* __libc_calloc(std::size_t, std::size_t);
 extern "C" void* __libc_realloc(void*, std::size_t);
-#define GRIDSHIELD_DETAIL_MALLOC_HOOK                                                         \
-  extern "C" void* malloc(std::size_t n) {                                                    \
-    ::gridshield::alloc_counter().fetch_add(1, std::memory_order_relaxed);                    \
-    return __libc_malloc(n);                                                                  \
-  }                                                                                           \
-  extern "C" void* calloc(std::size_t n, std::size_t m) {                                     \
-    ::gridshield::alloc_counter().fetch_add(1, std::memory_order_relaxed);                    \
-    return __libc_calloc(n, m);                                                               \
-  }                                                                                           \
-  extern "C" void* realloc(void* p, std::size_t n) {                                          \
-    ::gridshield::alloc_counter().fetch_add(1, std::memory_order_relaxed);                    \
-    return __libc_realloc(p, n);                                                              \
+#define GRIDSHIELD_DETAIL_MALLOC_HOOK                                      \
+  extern "C" void* malloc(std::size_t n) {                                 \
+    ::gridshield::alloc_counter().fetch_add(1, std::memory_order_relaxed); \
+    return __libc_malloc(n);                                               \
+  }                                                                        \
+  extern "C" void* calloc(std::size_t n, std::size_t m) {                  \
+    ::gridshield::alloc_counter().fetch_add(1, std::memory_order_relaxed); \
+    return __libc_calloc(n, m);                                            \
+  }                                                                        \
+  extern "C" void* realloc(void* p, std::size_t n) {                       \
+    ::gridshield::alloc_counter().fetch_add(1, std::memory_order_relaxed); \
+    return __libc_realloc(p, n);                                           \
   }
 #define GRIDSHIELD_DETAIL_RAW_MALLOC(n) __libc_malloc(n)
 #else
@@ -92,33 +93,53 @@ extern "C" void* __libc_realloc(void*, std::size_t);
 
 /// Expand once, at namespace scope, in a test executable: replaces global operator new/delete
 /// with counting versions (malloc-backed, so they add no allocation of their own).
-#define GRIDSHIELD_DEFINE_COUNTING_NEW                                                        \
-  GRIDSHIELD_DETAIL_MALLOC_HOOK                                                               \
-  void* operator new(std::size_t n) {                                                         \
-    ::gridshield::alloc_counter().fetch_add(1, std::memory_order_relaxed);                    \
-    if (void* p = GRIDSHIELD_DETAIL_RAW_MALLOC(n ? n : 1)) return p;                                         \
-    throw std::bad_alloc();                                                                   \
-  }                                                                                           \
-  void* operator new[](std::size_t n) { return ::operator new(n); }                           \
-  void* operator new(std::size_t n, const std::nothrow_t&) noexcept {                         \
-    ::gridshield::alloc_counter().fetch_add(1, std::memory_order_relaxed);                    \
-    return GRIDSHIELD_DETAIL_RAW_MALLOC(n ? n : 1);                                                        \
-  }                                                                                           \
-  void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept {                     \
-    return ::operator new(n, t);                                                              \
-  }                                                                                           \
-  void* operator new(std::size_t n, std::align_val_t a) {                                     \
-    ::gridshield::alloc_counter().fetch_add(1, std::memory_order_relaxed);                    \
-    std::size_t al = static_cast<std::size_t>(a);                                             \
-    if (void* p = std::aligned_alloc(al, ((n ? n : 1) + al - 1) / al * al)) return p;         \
-    throw std::bad_alloc();                                                                   \
-  }                                                                                           \
-  void* operator new[](std::size_t n, std::align_val_t a) { return ::operator new(n, a); }    \
-  void operator delete(void* p) noexcept { std::free(p); }                                    \
-  void operator delete[](void* p) noexcept { std::free(p); }                                  \
-  void operator delete(void* p, std::size_t) noexcept { std::free(p); }                       \
-  void operator delete[](void* p, std::size_t) noexcept { std::free(p); }                     \
-  void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }                  \
-  void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }                \
-  void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }     \
-  void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+#define GRIDSHIELD_DEFINE_COUNTING_NEW                                                \
+  GRIDSHIELD_DETAIL_MALLOC_HOOK                                                       \
+  void* operator new(std::size_t n) {                                                 \
+    ::gridshield::alloc_counter().fetch_add(1, std::memory_order_relaxed);            \
+    if (void* p = GRIDSHIELD_DETAIL_RAW_MALLOC(n ? n : 1)) return p;                  \
+    throw std::bad_alloc();                                                           \
+  }                                                                                   \
+  void* operator new[](std::size_t n) {                                               \
+    return ::operator new(n);                                                         \
+  }                                                                                   \
+  void* operator new(std::size_t n, const std::nothrow_t&) noexcept {                 \
+    ::gridshield::alloc_counter().fetch_add(1, std::memory_order_relaxed);            \
+    return GRIDSHIELD_DETAIL_RAW_MALLOC(n ? n : 1);                                   \
+  }                                                                                   \
+  void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept {             \
+    return ::operator new(n, t);                                                      \
+  }                                                                                   \
+  void* operator new(std::size_t n, std::align_val_t a) {                             \
+    ::gridshield::alloc_counter().fetch_add(1, std::memory_order_relaxed);            \
+    std::size_t al = static_cast<std::size_t>(a);                                     \
+    if (void* p = std::aligned_alloc(al, ((n ? n : 1) + al - 1) / al * al)) return p; \
+    throw std::bad_alloc();                                                           \
+  }                                                                                   \
+  void* operator new[](std::size_t n, std::align_val_t a) {                           \
+    return ::operator new(n, a);                                                      \
+  }                                                                                   \
+  void operator delete(void* p) noexcept {                                            \
+    std::free(p);                                                                     \
+  }                                                                                   \
+  void operator delete[](void* p) noexcept {                                          \
+    std::free(p);                                                                     \
+  }                                                                                   \
+  void operator delete(void* p, std::size_t) noexcept {                               \
+    std::free(p);                                                                     \
+  }                                                                                   \
+  void operator delete[](void* p, std::size_t) noexcept {                             \
+    std::free(p);                                                                     \
+  }                                                                                   \
+  void operator delete(void* p, std::align_val_t) noexcept {                          \
+    std::free(p);                                                                     \
+  }                                                                                   \
+  void operator delete[](void* p, std::align_val_t) noexcept {                        \
+    std::free(p);                                                                     \
+  }                                                                                   \
+  void operator delete(void* p, std::size_t, std::align_val_t) noexcept {             \
+    std::free(p);                                                                     \
+  }                                                                                   \
+  void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {           \
+    std::free(p);                                                                     \
+  }

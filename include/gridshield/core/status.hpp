@@ -8,22 +8,22 @@
 namespace gridshield {
 
 /// @brief Outcome of `Plant::step`. A failed solve is a status, never an exception.
-enum class [[nodiscard]] StepStatus : std::uint8_t {
-  ok = 0,
-  not_converged,   ///< the plant's solver did not converge this step; state held at last good
-  invalid_action,  ///< the action had the wrong size or a non-finite entry; nothing applied
-  islanded,        ///< the step succeeded but the network split into islands
-  failed,          ///< any other failure; the plant must be reset before further use
+enum class [[nodiscard]] StepStatus : std::uint8_t{
+    ok = 0,
+    not_converged,   ///< the plant's solver did not converge this step; state held at last good
+    invalid_action,  ///< the action had the wrong size or a non-finite entry; nothing applied
+    islanded,        ///< the step succeeded but the network split into islands
+    failed,          ///< any other failure; the plant must be reset before further use
 };
 
 /// @brief Outcome of `Policy::act`.
-enum class [[nodiscard]] ActStatus : std::uint8_t {
-  ok = 0,
-  invalid_observation,  ///< NaN/Inf or out-of-range values in the observation
-  non_finite_output,    ///< the policy produced NaN/Inf
-  not_ready,            ///< e.g. a history buffer that is not yet filled and no default
-  deadline_exceeded,    ///< the policy overran its time budget (set by the controller)
-  failed,
+enum class [[nodiscard]] ActStatus : std::uint8_t{
+    ok = 0,
+    invalid_observation,  ///< NaN/Inf or out-of-range values in the observation
+    non_finite_output,    ///< the policy produced NaN/Inf
+    not_ready,            ///< e.g. a history buffer that is not yet filled and no default
+    deadline_exceeded,    ///< the policy overran its time budget (set by the controller)
+    failed,
 };
 
 /// @brief What a verifier decided about a proposal.
@@ -37,19 +37,19 @@ enum class VerdictKind : std::uint8_t {
 /// user verifiers may use `user_first` .. `count - 1` (cast from an integer).
 enum class Reason : std::uint8_t {
   none = 0,
-  non_finite,      ///< NaN/Inf in the proposal or the observation
-  wrong_size,      ///< proposal of the wrong dimension
-  ramp_limit,      ///< a unit's change exceeded its ramp budget
-  capacity_limit,  ///< a unit's setpoint left [Pmin, Pmax]
-  line_overload,   ///< a predicted branch flow exceeds rating minus margin
-  voltage_low,     ///< a predicted bus voltage below its lower limit
-  voltage_high,    ///< a predicted bus voltage above its upper limit
-  frequency_nadir, ///< the predicted frequency nadir is below the UFLS threshold
-  rocof,           ///< the predicted |ROCOF| exceeds its limit
-  damping,         ///< a predicted mode is damped below the floor
-  stale_input,     ///< the observation is stale (telemetry fault)
-  deadline,        ///< the policy overran its deadline
-  policy_failure,  ///< the policy returned a non-OK status
+  non_finite,       ///< NaN/Inf in the proposal or the observation
+  wrong_size,       ///< proposal of the wrong dimension
+  ramp_limit,       ///< a unit's change exceeded its ramp budget
+  capacity_limit,   ///< a unit's setpoint left [Pmin, Pmax]
+  line_overload,    ///< a predicted branch flow exceeds rating minus margin
+  voltage_low,      ///< a predicted bus voltage below its lower limit
+  voltage_high,     ///< a predicted bus voltage above its upper limit
+  frequency_nadir,  ///< the predicted frequency nadir is below the UFLS threshold
+  rocof,            ///< the predicted |ROCOF| exceeds its limit
+  damping,          ///< a predicted mode is damped below the floor
+  stale_input,      ///< the observation is stale (telemetry fault)
+  deadline,         ///< the policy overran its deadline
+  policy_failure,   ///< the policy returned a non-OK status
   user_first = 32,
   count = 64,
 };
@@ -60,54 +60,83 @@ inline constexpr std::size_t kReasonCount = static_cast<std::size_t>(Reason::cou
 /// @brief The library's name of a reason code, stable for logs ("line_overload").
 constexpr std::string_view to_string(Reason r) noexcept {
   switch (r) {
-    case Reason::none: return "none";
-    case Reason::non_finite: return "non_finite";
-    case Reason::wrong_size: return "wrong_size";
-    case Reason::ramp_limit: return "ramp_limit";
-    case Reason::capacity_limit: return "capacity_limit";
-    case Reason::line_overload: return "line_overload";
-    case Reason::voltage_low: return "voltage_low";
-    case Reason::voltage_high: return "voltage_high";
-    case Reason::frequency_nadir: return "frequency_nadir";
-    case Reason::rocof: return "rocof";
-    case Reason::damping: return "damping";
-    case Reason::stale_input: return "stale_input";
-    case Reason::deadline: return "deadline";
-    case Reason::policy_failure: return "policy_failure";
-    default: return static_cast<std::uint8_t>(r) >= static_cast<std::uint8_t>(Reason::user_first)
-                        ? "user"
-                        : "unknown";
+    case Reason::none:
+      return "none";
+    case Reason::non_finite:
+      return "non_finite";
+    case Reason::wrong_size:
+      return "wrong_size";
+    case Reason::ramp_limit:
+      return "ramp_limit";
+    case Reason::capacity_limit:
+      return "capacity_limit";
+    case Reason::line_overload:
+      return "line_overload";
+    case Reason::voltage_low:
+      return "voltage_low";
+    case Reason::voltage_high:
+      return "voltage_high";
+    case Reason::frequency_nadir:
+      return "frequency_nadir";
+    case Reason::rocof:
+      return "rocof";
+    case Reason::damping:
+      return "damping";
+    case Reason::stale_input:
+      return "stale_input";
+    case Reason::deadline:
+      return "deadline";
+    case Reason::policy_failure:
+      return "policy_failure";
+    default:
+      return static_cast<std::uint8_t>(r) >= static_cast<std::uint8_t>(Reason::user_first)
+                 ? "user"
+                 : "unknown";
   }
 }
 
 constexpr std::string_view to_string(VerdictKind k) noexcept {
   switch (k) {
-    case VerdictKind::pass: return "pass";
-    case VerdictKind::repair: return "repair";
-    case VerdictKind::reject: return "reject";
+    case VerdictKind::pass:
+      return "pass";
+    case VerdictKind::repair:
+      return "repair";
+    case VerdictKind::reject:
+      return "reject";
   }
   return "unknown";
 }
 
 constexpr std::string_view to_string(StepStatus s) noexcept {
   switch (s) {
-    case StepStatus::ok: return "ok";
-    case StepStatus::not_converged: return "not_converged";
-    case StepStatus::invalid_action: return "invalid_action";
-    case StepStatus::islanded: return "islanded";
-    case StepStatus::failed: return "failed";
+    case StepStatus::ok:
+      return "ok";
+    case StepStatus::not_converged:
+      return "not_converged";
+    case StepStatus::invalid_action:
+      return "invalid_action";
+    case StepStatus::islanded:
+      return "islanded";
+    case StepStatus::failed:
+      return "failed";
   }
   return "unknown";
 }
 
 constexpr std::string_view to_string(ActStatus s) noexcept {
   switch (s) {
-    case ActStatus::ok: return "ok";
-    case ActStatus::invalid_observation: return "invalid_observation";
-    case ActStatus::non_finite_output: return "non_finite_output";
-    case ActStatus::not_ready: return "not_ready";
-    case ActStatus::deadline_exceeded: return "deadline_exceeded";
-    case ActStatus::failed: return "failed";
+    case ActStatus::ok:
+      return "ok";
+    case ActStatus::invalid_observation:
+      return "invalid_observation";
+    case ActStatus::non_finite_output:
+      return "non_finite_output";
+    case ActStatus::not_ready:
+      return "not_ready";
+    case ActStatus::deadline_exceeded:
+      return "deadline_exceeded";
+    case ActStatus::failed:
+      return "failed";
   }
   return "unknown";
 }

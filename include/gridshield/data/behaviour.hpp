@@ -68,9 +68,9 @@ class NormalStream {
 
 /// OU noise settings (SPEC §6 defaults).
 struct OuConfig {
-  double theta = 0.15;   ///< mean reversion per control step, in (0, 2)
-  double sigma = 0.2;    ///< increment std per step, normalised action units
-  double kappa = 0.05;   ///< normalised action unit = kappa * rating, MW per MVA
+  double theta = 0.15;  ///< mean reversion per control step, in (0, 2)
+  double sigma = 0.2;   ///< increment std per step, normalised action units
+  double kappa = 0.05;  ///< normalised action unit = kappa * rating, MW per MVA
   std::uint64_t seed = 0;
 };
 
@@ -87,7 +87,8 @@ class OuNoise {
       : x_(VecX::Zero(n)), theta_(theta), sigma_(sigma), normal_(seed) {
     if (n < 1) throw ConfigError("data::OuNoise: dimension must be >= 1");
     if (!(theta > 0.0 && theta < 2.0)) throw ConfigError("data::OuConfig.theta must lie in (0, 2)");
-    if (!(sigma >= 0.0 && std::isfinite(sigma))) throw ConfigError("data::OuConfig.sigma must be >= 0");
+    if (!(sigma >= 0.0 && std::isfinite(sigma)))
+      throw ConfigError("data::OuConfig.sigma must be >= 0");
   }
   /// Advances one step and returns the new state x (normalised units). noexcept, no allocation.
   const VecX& step() noexcept {
@@ -121,7 +122,8 @@ class OuPidBehaviour {
   /// @param rating_mva unit ratings S_i (n), > 0; the action scale is kappa * S_i.
   /// @throws ConfigError from the PID model or the OU settings.
   OuPidBehaviour(control::PidAgcModel pid, const VecX& rating_mva, const OuConfig& ou = {})
-      : pid_(std::move(pid)), noise_(rating_mva.size(), ou.theta, ou.sigma, ou.seed),
+      : pid_(std::move(pid)),
+        noise_(rating_mva.size(), ou.theta, ou.sigma, ou.seed),
         scale_mw_(ou.kappa * rating_mva) {
     if (rating_mva.size() != pid_.model().p_min_mw.size())
       throw ConfigError("data::OuPidBehaviour: rating_mva has " +

@@ -34,10 +34,10 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <functional>
 #include <map>
@@ -69,13 +69,13 @@ struct Range {
 
 /// Settings of the generator (SPEC §6 defaults).
 struct GeneratorConfig {
-  std::uint64_t seed = 42;           ///< data seed (the evaluation protocol uses 31415)
-  Index total_steps = 432000;        ///< 12 h at 0.1 s
-  int episode_steps = 400;           ///< 40 s per episode
-  double low_inertia_level = 0.30;   ///< plant variant (SPEC §3): 0, 0.15, 0.30, 0.50
-  bool physical_equivalents = false; ///< physical-inertia equivalents variant
+  std::uint64_t seed = 42;            ///< data seed (the evaluation protocol uses 31415)
+  Index total_steps = 432000;         ///< 12 h at 0.1 s
+  int episode_steps = 400;            ///< 40 s per episode
+  double low_inertia_level = 0.30;    ///< plant variant (SPEC §3): 0, 0.15, 0.30, 0.50
+  bool physical_equivalents = false;  ///< physical-inertia equivalents variant
   Range load_scale{0.85, 1.15};
-  Range h_sys_s{3.0, 8.0};           ///< target H_sys (GENROU machines by default), s
+  Range h_sys_s{3.0, 8.0};               ///< target H_sys (GENROU machines by default), s
   bool h_sys_over_all_machines = false;  ///< target H_sys over all 48 machines instead
   Range damping_scale{0.5, 1.5};
   Range kp{0.3, 0.9}, ki{0.03, 0.2}, kd{0.01, 0.08};
@@ -91,7 +91,7 @@ struct GeneratorConfig {
 struct EpisodeParams {
   Index index = 0;
   std::uint64_t seed = 0, ou_seed = 0;
-  Index begin = 0;   ///< first row in the output (before compaction of early ends)
+  Index begin = 0;  ///< first row in the output (before compaction of early ends)
   int steps = 0;
   double load_scale = 1, h_sys_target_s = 0, damping_scale = 1, kp = 0, ki = 0, kd = 0;
   std::vector<power::dynamics::Event> events;
@@ -106,14 +106,14 @@ struct EpisodeParams {
 /// The dataset in memory (D4RL layout, row-major) plus per-step infos and per-episode tables.
 struct Dataset {
   Index steps = 0, state_dim = 0, act_dim = 0;
-  std::vector<float> observations, actions, rewards;  ///< (N, S), (N, A) MW, (N)
-  std::vector<std::uint8_t> terminals, timeouts;      ///< (N)
+  std::vector<float> observations, actions, rewards;      ///< (N, S), (N, A) MW, (N)
+  std::vector<std::uint8_t> terminals, timeouts;          ///< (N)
   std::vector<std::int32_t> episode_id, step_in_episode;  ///< infos, (N)
-  std::vector<std::uint8_t> split;                    ///< infos, (N): 0 train, 1 val, 2 test
-  std::vector<float> f_coi_hz;                        ///< infos, (N): f_coi of s_t
+  std::vector<std::uint8_t> split;                        ///< infos, (N): 0 train, 1 val, 2 test
+  std::vector<float> f_coi_hz;                            ///< infos, (N): f_coi of s_t
   std::vector<float> reward_freq, reward_ace, reward_cost, reward_psi;  ///< infos, (N) terms
-  std::vector<EpisodeParams> episodes;                ///< in episode order
-  std::vector<std::uint8_t> episode_split;            ///< (E)
+  std::vector<EpisodeParams> episodes;                                  ///< in episode order
+  std::vector<std::uint8_t> episode_split;                              ///< (E)
   double wall_s = 0;
 };
 
@@ -127,7 +127,9 @@ inline std::uint64_t splitmix64(std::uint64_t x) noexcept {
 inline double u01(std::mt19937_64& r) noexcept {
   return static_cast<double>(r() >> 11) * (1.0 / 9007199254740992.0);
 }
-inline double uniform(std::mt19937_64& r, Range g) noexcept { return g.lo + (g.hi - g.lo) * u01(r); }
+inline double uniform(std::mt19937_64& r, Range g) noexcept {
+  return g.lo + (g.hi - g.lo) * u01(r);
+}
 inline int uniform_int(std::mt19937_64& r, int lo, int hi) noexcept {  // [lo, hi]
   const auto n = static_cast<std::uint64_t>(hi - lo + 1);
   return lo + static_cast<int>(r() % n);  // bias < n / 2^64, negligible
@@ -154,7 +156,8 @@ inline power::Npcc140PlantConfig plant_config(const GeneratorConfig& g, double l
 
 /// @brief Validates `g` and draws every episode (no simulation). See the file comment.
 /// @throws ConfigError naming the field.
-inline std::vector<EpisodeParams> plan_episodes(const GeneratorConfig& g, const power::Network& net) {
+inline std::vector<EpisodeParams> plan_episodes(const GeneratorConfig& g,
+                                                const power::Network& net) {
   if (g.total_steps < 1) throw ConfigError("data::GeneratorConfig.total_steps must be >= 1");
   if (g.episode_steps < 1) throw ConfigError("data::GeneratorConfig.episode_steps must be >= 1");
   detail::check_range("load_scale", g.load_scale);
@@ -191,8 +194,9 @@ inline std::vector<EpisodeParams> plan_episodes(const GeneratorConfig& g, const 
     p.kd = detail::uniform(r, g.kd);
     p.ou_seed = r();
     const double t_end = p.steps * 0.1;
-    const Range when{std::min(g.first_event_s, 0.5 * t_end),
-                     std::max(std::min(g.first_event_s, 0.5 * t_end), g.last_event_fraction * t_end)};
+    const Range when{
+        std::min(g.first_event_s, 0.5 * t_end),
+        std::max(std::min(g.first_event_s, 0.5 * t_end), g.last_event_fraction * t_end)};
     const int n = detail::uniform_int(r, g.min_load_steps, g.max_load_steps);
     for (int j = 0; j < n; ++j) {
       const Index bus = load_buses[static_cast<std::size_t>(
@@ -228,8 +232,8 @@ inline RewardModel reward_model_for(const GeneratorConfig& g) {
 
 /// @brief Simulates episode `p` into rows [p.begin, p.begin + p.steps) of `d` (sized by the
 /// caller); fills p's run results. Returns the number of rows written.
-inline int run_generator_episode(const GeneratorConfig& g, const RewardModel& rm,
-                                 EpisodeParams& p, Dataset& d) {
+inline int run_generator_episode(const GeneratorConfig& g, const RewardModel& rm, EpisodeParams& p,
+                                 Dataset& d) {
   using Plant = power::Npcc140Plant;
   Plant plant(plant_config(g, p.load_scale));
   p.h_sys_base_s = g.h_sys_over_all_machines ? plant.inertia_after().h_sys_all_s
@@ -287,7 +291,8 @@ using ProgressFn = std::function<void(Index done, Index total, double elapsed_s)
 /// @brief Generates the whole dataset with `threads` workers (1 or more); bit-identical for
 /// any thread count. `progress` (optional) is called about once a second from this thread.
 /// @throws ConfigError / ConvergenceError from the configuration or a plant construction.
-inline Dataset generate(const GeneratorConfig& g, int threads = 1, const ProgressFn& progress = {}) {
+inline Dataset generate(const GeneratorConfig& g, int threads = 1,
+                        const ProgressFn& progress = {}) {
   using Plant = power::Npcc140Plant;
   const auto t0 = std::chrono::steady_clock::now();
   const RewardModel rm = reward_model_for(g);
@@ -375,8 +380,8 @@ inline Dataset generate(const GeneratorConfig& g, int threads = 1, const Progres
   auto shrink = [&](auto& v, Index width) { v.resize(static_cast<std::size_t>(w * width)); };
   shrink(d.observations, S);
   shrink(d.actions, A);
-  for (auto* v : {&d.rewards, &d.f_coi_hz, &d.reward_freq, &d.reward_ace, &d.reward_cost,
-                  &d.reward_psi})
+  for (auto* v :
+       {&d.rewards, &d.f_coi_hz, &d.reward_freq, &d.reward_ace, &d.reward_cost, &d.reward_psi})
     shrink(*v, 1);
   shrink(d.terminals, 1);
   shrink(d.timeouts, 1);
@@ -408,8 +413,8 @@ struct ArrayView {
 struct EpisodeColumns {
   std::vector<std::int64_t> begin, length, n_load_steps;
   std::vector<std::uint8_t> terminal, split;
-  std::vector<double> load_scale, h_sys_target_s, h_sys_base_s, inertia_scale, damping_scale,
-      kp, ki, kd;
+  std::vector<double> load_scale, h_sys_target_s, h_sys_base_s, inertia_scale, damping_scale, kp,
+      ki, kd;
   std::vector<std::uint64_t> ou_seed;
 };
 inline EpisodeColumns episode_columns(const Dataset& d) {
@@ -495,15 +500,14 @@ inline std::map<std::string, std::string> provenance(const GeneratorConfig& g) {
   m["plant.low_inertia_level"] = num(g.low_inertia_level);
   m["plant.physical_equivalents"] = g.physical_equivalents ? "true" : "false";
   m["randomisation.load_scale"] = rng(g.load_scale);
-  m["randomisation.h_sys_s"] = rng(g.h_sys_s) + (g.h_sys_over_all_machines
-                                                     ? " over all machines"
-                                                     : " over GENROU machines");
+  m["randomisation.h_sys_s"] =
+      rng(g.h_sys_s) + (g.h_sys_over_all_machines ? " over all machines" : " over GENROU machines");
   m["randomisation.damping_scale"] = rng(g.damping_scale);
   m["randomisation.kp"] = rng(g.kp);
   m["randomisation.ki"] = rng(g.ki);
   m["randomisation.kd"] = rng(g.kd);
-  m["load_steps.count"] = "[" + std::to_string(g.min_load_steps) + ", " +
-                          std::to_string(g.max_load_steps) + "]";
+  m["load_steps.count"] =
+      "[" + std::to_string(g.min_load_steps) + ", " + std::to_string(g.max_load_steps) + "]";
   m["load_steps.size_mw"] = rng(g.load_step_mw) + " times the load scale, sign uniform";
   m["behaviour"] = "PID/AGC (SPEC 4) + OU noise x' = (1-theta) x + sigma N(0,1), a += kappa S_i x";
   m["behaviour.ou_theta"] = num(g.ou.theta);
@@ -514,10 +518,11 @@ inline std::map<std::string, std::string> provenance(const GeneratorConfig& g) {
                 " MW + lc C_op(a)/C_op(a_base) + lv Psi), Psi = sum max(0,|P_l|-R_l)/" +
                 num(w.overload_unit_mw) + " MW + sum max(0,|V-1|-" + num(w.delta_v_pu) + ")/" +
                 num(w.v_unit_pu) + " pu";
-  m["reward.lambda"] = "(" + num(w.lambda_f) + ", " + num(w.lambda_ace) + ", " +
-                       num(w.lambda_c) + ", " + num(w.lambda_v) + ")";
-  m["split"] = "episode-level 80/10/10: dt::train::split_80_10_10(n_episodes, seed); "
-               "infos/split and episodes/split: 0 train, 1 val, 2 test";
+  m["reward.lambda"] = "(" + num(w.lambda_f) + ", " + num(w.lambda_ace) + ", " + num(w.lambda_c) +
+                       ", " + num(w.lambda_v) + ")";
+  m["split"] =
+      "episode-level 80/10/10: dt::train::split_80_10_10(n_episodes, seed); "
+      "infos/split and episodes/split: 0 train, 1 val, 2 test";
   return m;
 }
 

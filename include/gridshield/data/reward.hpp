@@ -39,11 +39,11 @@ namespace gridshield::data {
 /// Weights and normalisers of the reward (SPEC §6 defaults; see the file comment).
 struct RewardWeights {
   double lambda_f = 1.0, lambda_ace = 1.0, lambda_c = 0.1, lambda_v = 10.0;
-  double f_unit_hz = 0.01;        ///< |Δf| normaliser, Hz
-  double ace_unit_mw = 100.0;     ///< Σ|ACE| normaliser, MW
+  double f_unit_hz = 0.01;          ///< |Δf| normaliser, Hz
+  double ace_unit_mw = 100.0;       ///< Σ|ACE| normaliser, MW
   double overload_unit_mw = 100.0;  ///< line overload normaliser, MW
-  double v_unit_pu = 0.01;        ///< voltage excess normaliser, p.u.
-  double delta_v_pu = 0.05;       ///< voltage band half-width, p.u.
+  double v_unit_pu = 0.01;          ///< voltage excess normaliser, p.u.
+  double delta_v_pu = 0.05;         ///< voltage band half-width, p.u.
 };
 
 /// @brief Constants of the reward (the Model): layout, nominal frequency, ratings and costs.
@@ -52,13 +52,13 @@ struct RewardModel {
   double f_nom_hz = 60.0;
   Index n_bus = 0, n_branch = 0, n_unit = 0, n_area = 0;
   Index v_offset = 0, f_offset = 0, branch_offset = 0, ace_offset = 0;
-  VecX rating_mw;                      ///< per branch, MW (0 = unrated)
+  VecX rating_mw;  ///< per branch, MW (0 = unrated)
   /// Per-branch hinge of Psi_line, MW: rating_mw, raised by tolerate_base_case() (0 = unrated).
   VecX line_limit_mw;
   /// Per-bus half-width of the voltage band, p.u.: delta_v, raised by tolerate_base_case().
   VecX v_band_pu;
   VecX cost_alpha, cost_beta, cost_gamma;  ///< per unit: $/h, $/MWh, $/MW^2h
-  double base_cost_per_h = 1.0;        ///< C_op(a_base), $/h, > 0
+  double base_cost_per_h = 1.0;            ///< C_op(a_base), $/h, > 0
 };
 
 /// The four normalised terms and the reward.
@@ -67,7 +67,8 @@ struct RewardTerms {
 };
 
 /// @brief Operating cost C_op(a) = Σ alpha + beta a + gamma a², $/h.
-inline double operating_cost_per_h(const RewardModel& m, const Eigen::Ref<const VecX>& a_mw) noexcept {
+inline double operating_cost_per_h(const RewardModel& m,
+                                   const Eigen::Ref<const VecX>& a_mw) noexcept {
   double c = 0;
   for (Index i = 0; i < m.n_unit; ++i)
     c += m.cost_alpha[i] + a_mw[i] * (m.cost_beta[i] + m.cost_gamma[i] * a_mw[i]);
@@ -173,7 +174,8 @@ inline RewardTerms reward_terms(const RewardModel& m, const Eigen::Ref<const Vec
   t.psi_line = line / w.overload_unit_mw;
   t.psi_volt = volt / w.v_unit_pu;
   t.psi = t.psi_line + t.psi_volt;
-  t.reward = -(w.lambda_f * t.freq + w.lambda_ace * t.ace + w.lambda_c * t.cost + w.lambda_v * t.psi);
+  t.reward =
+      -(w.lambda_f * t.freq + w.lambda_ace * t.ace + w.lambda_c * t.cost + w.lambda_v * t.psi);
   return t;
 }
 

@@ -46,8 +46,8 @@ struct Config {
   /// Number of trainable floats (the size of dt::Weights' flat buffer).
   Index parameter_count() const noexcept {
     const Index d = d_model;
-    const Index per_block = 2 * d + (3 * d * d + 3 * d) + (d * d + d) + 2 * d +
-                            (4 * d * d + 4 * d) + (4 * d * d + d);
+    const Index per_block =
+        2 * d + (3 * d * d + 3 * d) + (d * d + d) + 2 * d + (4 * d * d + 4 * d) + (4 * d * d + d);
     return max_timestep * d + (d + d) + (state_dim * d + d) + (act_dim * d + d) + 2 * d +
            n_layer * per_block + 2 * d + (d * act_dim + act_dim);
   }
@@ -126,7 +126,8 @@ struct Config {
         if (required) throw LoadError(source + ": config has no key '" + key + "'");
         return;
       }
-      if (!j[key].is_number()) throw LoadError(source + ": config key '" + key + "' is not a number");
+      if (!j[key].is_number())
+        throw LoadError(source + ": config key '" + key + "' is not a number");
       dst = j[key].get<double>();
     };
     integer("state_dim", c.state_dim);
@@ -139,8 +140,10 @@ struct Config {
     if (!j.contains("activation") || !j["activation"].is_string())
       throw LoadError(source + ": config has no string key 'activation'");
     const auto act = j["activation"].get<std::string>();
-    if (act == "gelu_tanh") c.activation = Activation::gelu_tanh;
-    else if (act == "gelu_erf") c.activation = Activation::gelu_erf;
+    if (act == "gelu_tanh")
+      c.activation = Activation::gelu_tanh;
+    else if (act == "gelu_erf")
+      c.activation = Activation::gelu_erf;
     else
       throw ConfigError(source + ": config field 'activation' is '" + act +
                         "', expected gelu_tanh or gelu_erf");
@@ -154,8 +157,10 @@ struct Config {
       const auto& m = j["action_mode"];
       if (!m.is_string()) throw LoadError(source + ": config key 'action_mode' is not a string");
       const auto v = m.get<std::string>();
-      if (v == "delta") c.action_mode = ActionMode::delta;
-      else if (v == "absolute") c.action_mode = ActionMode::absolute;
+      if (v == "delta")
+        c.action_mode = ActionMode::delta;
+      else if (v == "absolute")
+        c.action_mode = ActionMode::absolute;
       else
         throw ConfigError(source + ": config field 'action_mode' is '" + v +
                           "', expected delta or absolute");

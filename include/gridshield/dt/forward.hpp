@@ -56,8 +56,8 @@ inline void linear_par(Exec& ex, const Weights& w, std::size_t pack, Index m, co
 }
 
 template <class Exec>
-inline void layernorm_par(Exec& ex, float* out, const float* x, Index rows, Index C,
-                          const float* g, const float* b, float eps) noexcept {
+inline void layernorm_par(Exec& ex, float* out, const float* x, Index rows, Index C, const float* g,
+                          const float* b, float eps) noexcept {
   ex.parallel([&](int i, int n) {
     const auto [r0, r1] = split(rows, i, n);
     ops::layernorm_forward(out + r0 * C, C, x + r0 * C, C, r1 - r0, C, g, b, eps);
@@ -91,7 +91,7 @@ inline void forward_impl(const Weights& w, Workspace& ws, const Window& win, Exe
   linear_par<Epilogue::store>(ex, w, 1, K, win.actions, A, x + 2 * C, 3 * C);
   const float* wr = P + L.embed_return.weight;  // (C, 1)
   const float* br = P + L.embed_return.bias;
-  const float* table = P + L.embed_timestep;    // (max_timestep, C)
+  const float* table = P + L.embed_timestep;  // (max_timestep, C)
   for (Index k = 0; k < K; ++k) {
     std::int64_t t = win.timesteps[k];
     GRIDSHIELD_ASSERT(t >= 0 && t < c.max_timestep);
@@ -138,7 +138,8 @@ inline void forward_impl(const Weights& w, Workspace& ws, const Window& win, Exe
   const std::size_t head = 2 + 4 * static_cast<std::size_t>(c.n_layer);
   if constexpr (LastOnly) {
     const Index r = T - 1;  // = 3(K-1)+1, the last state token
-    ops::layernorm_forward(xn + r * C, C, x + r * C, C, 1, C, P + L.ln_f.weight, P + L.ln_f.bias, eps);
+    ops::layernorm_forward(xn + r * C, C, x + r * C, C, 1, C, P + L.ln_f.weight, P + L.ln_f.bias,
+                           eps);
     linear_par<Epilogue::store>(ex, w, head, 1, xn + r * C, C, ws.actions.data() + (K - 1) * A, A);
     if (c.action_tanh) {
       Eigen::Map<Eigen::ArrayXf> a(ws.actions.data() + (K - 1) * A, A);

@@ -32,7 +32,8 @@ class ParallelForward {
   /// @param threads 1 (no helper thread) or 2. @throws ConfigError otherwise.
   explicit ParallelForward(int threads = 1) : threads_(threads) {
     if (threads < 1 || threads > 2)
-      throw ConfigError("dt::ParallelForward: threads must be 1 or 2, got " + std::to_string(threads));
+      throw ConfigError("dt::ParallelForward: threads must be 1 or 2, got " +
+                        std::to_string(threads));
     if (threads_ == 2) helper_ = std::thread([this] { helper_loop(); });
   }
   ~ParallelForward() {
@@ -49,7 +50,8 @@ class ParallelForward {
   int threads() const noexcept { return threads_; }
 
   /// Same contract as dt::forward. @note noexcept, allocation-free.
-  Eigen::Map<const RowMatrixXf> forward(const Weights& w, Workspace& ws, const Window& win) noexcept {
+  Eigen::Map<const RowMatrixXf> forward(const Weights& w, Workspace& ws,
+                                        const Window& win) noexcept {
     if (threads_ == 1) return dt::forward(w, ws, win);
     Exec ex{this};
     detail::forward_impl<false>(w, ws, win, ex);
@@ -80,8 +82,10 @@ class ParallelForward {
       // Spin briefly, then yield: on an oversubscribed machine the helper may be descheduled,
       // and a pure spin would burn the time slice it needs.
       for (int spin = 0; !self->done_.load(std::memory_order_acquire); ++spin) {
-        if (spin < 4000) GRIDSHIELD_DT_PAUSE();
-        else std::this_thread::yield();
+        if (spin < 4000)
+          GRIDSHIELD_DT_PAUSE();
+        else
+          std::this_thread::yield();
       }
     }
   };

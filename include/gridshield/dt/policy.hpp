@@ -85,9 +85,9 @@ class DtPolicy {
                         std::to_string(opt_.ema_alpha));
     if (opt_.ramp_limit.size() != 0 &&
         (opt_.ramp_limit.size() != A || !(opt_.ramp_limit.array() >= 0.0).all()))
-      throw ConfigError("dt::DtPolicy: option 'ramp_limit' must have act_dim = " +
-                        std::to_string(A) + " non-negative entries, got size " +
-                        std::to_string(opt_.ramp_limit.size()));
+      throw ConfigError(
+          "dt::DtPolicy: option 'ramp_limit' must have act_dim = " + std::to_string(A) +
+          " non-negative entries, got size " + std::to_string(opt_.ramp_limit.size()));
     if (opt_.initial_action.size() == 0) opt_.initial_action = Eigen::VectorXd::Zero(A);
     if (opt_.initial_action.size() != A || !opt_.initial_action.allFinite())
       throw ConfigError("dt::DtPolicy: option 'initial_action' must have act_dim = " +
@@ -184,7 +184,8 @@ class DtPolicy {
     const Index A = c.act_dim;
     delta_ = a - applied_;
     if (c.action_mode == ActionMode::absolute)
-      token_ = ((a.cast<float>() - w_->action_mean()).array() / w_->action_scale().array()).matrix();
+      token_ =
+          ((a.cast<float>() - w_->action_mean()).array() / w_->action_scale().array()).matrix();
     else
       token_ = (delta_.cast<float>().array() / w_->action_scale().array()).matrix();
     for (const Index slot : {head_, head_ + K_})

@@ -67,8 +67,9 @@ inline ProbeReport probe_outputs(const Weights& w, const std::string& source,
     throw ConfigError("dt::probe_outputs: " + source + ": weights changed without repack()");
   if (opt.random_windows < 0 || opt.context < 0 || !(opt.state_sigma >= 0.0) ||
       !std::isfinite(opt.state_sigma))
-    throw ConfigError("dt::probe_outputs: random_windows and context must be >= 0, "
-                      "state_sigma finite and >= 0");
+    throw ConfigError(
+        "dt::probe_outputs: random_windows and context must be >= 0, "
+        "state_sigma finite and >= 0");
   const Index K = opt.context > 0 ? opt.context : c.context;
   const Index S = c.state_dim, A = c.act_dim;
   Workspace ws(w, K);
@@ -94,10 +95,12 @@ inline ProbeReport probe_outputs(const Weights& w, const std::string& source,
         const double act =
             static_cast<double>(scale[j]) * raw + (absolute ? static_cast<double>(offset[j]) : 0.0);
         if (!std::isfinite(raw) || !std::isfinite(act))
-          throw LoadError(source + ": model refused, its output is not finite on the load probe "
-                          "(window '" + name + "', K = " + std::to_string(K) + ", step " +
-                          std::to_string(k) + ", action " + std::to_string(j) + ": head " +
-                          std::to_string(raw) + ", action " + std::to_string(act) +
+          throw LoadError(source +
+                          ": model refused, its output is not finite on the load probe "
+                          "(window '" +
+                          name + "', K = " + std::to_string(K) + ", step " + std::to_string(k) +
+                          ", action " + std::to_string(j) + ": head " + std::to_string(raw) +
+                          ", action " + std::to_string(act) +
                           "); a parameter overflows the network (e.g. a huge LayerNorm gain or "
                           "head weight)");
         rep.max_abs_output = std::max(rep.max_abs_output, std::abs(act));
@@ -114,8 +117,7 @@ inline ProbeReport probe_outputs(const Weights& w, const std::string& source,
   run("mean state");
 
   // An all-zero raw observation (a dead telemetry frame), late in an episode, prompt used up.
-  const Eigen::VectorXf zero_obs =
-      (-w.state_mean().array() / w.state_std().array()).matrix();
+  const Eigen::VectorXf zero_obs = (-w.state_mean().array() / w.state_std().array()).matrix();
   for (Index k = 0; k < K; ++k)
     std::copy(zero_obs.data(), zero_obs.data() + S, states.data() + k * S);
   std::fill(rtg.begin(), rtg.end(), 0.0f);

@@ -67,8 +67,8 @@ struct Layout {
     Linear mlp_proj;  ///< blocks.i.mlp.c_proj [C, 4C]
   };
 
-  std::vector<Entry> entries;  ///< in canonical order (the order below)
-  std::size_t total = 0;       ///< floats in the buffer
+  std::vector<Entry> entries;      ///< in canonical order (the order below)
+  std::size_t total = 0;           ///< floats in the buffer
   std::size_t embed_timestep = 0;  ///< table [max_timestep, C]
   Linear embed_return, embed_state, embed_action;
   Norm embed_ln;
@@ -238,11 +238,11 @@ class Weights {
             const std::map<std::string, std::string>& extra_metadata = {}) const {
     io::SafetensorsWriter wr;
     for (const auto& e : layout_.entries)
-      wr.add<float>(e.name, e.shape,
-                    std::span<const float>(params_.data() + e.offset, e.size()));
+      wr.add<float>(e.name, e.shape, std::span<const float>(params_.data() + e.offset, e.size()));
     auto opt = [&](int i, const char* name, const Eigen::VectorXf& v) {
       if (has_norm_[i])
-        wr.add<float>(name, {v.size()}, std::span<const float>(v.data(), static_cast<std::size_t>(v.size())));
+        wr.add<float>(name, {v.size()},
+                      std::span<const float>(v.data(), static_cast<std::size_t>(v.size())));
     };
     opt(0, kStateMeanName, state_mean_);
     opt(1, kStateStdName, state_std_);

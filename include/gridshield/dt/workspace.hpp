@@ -19,8 +19,8 @@ namespace gridshield::dt {
 ///
 /// Shapes, with T = 3·max_context tokens, C = d_model, A = act_dim:
 ///   x (T, C) residual stream · xn (T, C) LayerNorm output · qkv (T, 3C) · att (T, C)
-///   h (T, 4C) MLP hidden · kt (2, C/NH, T) one head's keys per thread · p (2, T) one query's probabilities per thread
-///   actions (max_context, A) the head's output at every state token.
+///   h (T, 4C) MLP hidden · kt (2, C/NH, T) one head's keys per thread · p (2, T) one query's
+///   probabilities per thread actions (max_context, A) the head's output at every state token.
 /// With `record_layers`, `layers[0]` holds the embed_ln output, `layers[1+l]` block l's
 /// output and `layers[n_layer+1]` the ln_f output (T, C each): for the reference tests.
 class Workspace {
@@ -29,7 +29,10 @@ class Workspace {
   /// @param max_context longest window (timesteps) forward() will be given; 0 = cfg.context.
   ///        May exceed the trained context (the context ablation runs K = 64 on a K = 32 model).
   explicit Workspace(const Config& cfg, Index max_context = 0, bool record_layers = false)
-      : d_model(cfg.d_model), n_head(cfg.n_head), state_dim(cfg.state_dim), act_dim(cfg.act_dim),
+      : d_model(cfg.d_model),
+        n_head(cfg.n_head),
+        state_dim(cfg.state_dim),
+        act_dim(cfg.act_dim),
         n_layer(cfg.n_layer) {
     cfg.validate();
     max_context_ = max_context > 0 ? max_context : cfg.context;
@@ -42,7 +45,8 @@ class Workspace {
     kt.setZero(2 * cfg.head_size() * ops::attention_kt_stride(T));  // one slice per thread
     p.setZero(2 * ops::attention_kt_stride(T));
     actions.setZero(max_context_, cfg.act_dim);
-    if (record_layers) layers.assign(static_cast<std::size_t>(cfg.n_layer + 2), RowMatrixXf::Zero(T, C));
+    if (record_layers)
+      layers.assign(static_cast<std::size_t>(cfg.n_layer + 2), RowMatrixXf::Zero(T, C));
   }
   explicit Workspace(const Weights& w, Index max_context = 0, bool record_layers = false)
       : Workspace(w.config(), max_context, record_layers) {}

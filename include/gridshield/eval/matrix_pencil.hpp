@@ -42,9 +42,9 @@ struct PencilMode {
 
 /// Result of a fit.
 struct PencilFit {
-  std::vector<PencilMode> modes;  ///< sorted by energy, largest first
-  int order = 0;                  ///< model order M (poles, conjugates counted separately)
-  double relative_residual = 0.0; ///< ||Y - fit||_F / ||Y||_F over all channels and samples
+  std::vector<PencilMode> modes;   ///< sorted by energy, largest first
+  int order = 0;                   ///< model order M (poles, conjugates counted separately)
+  double relative_residual = 0.0;  ///< ||Y - fit||_F / ||Y||_F over all channels and samples
   /// @brief The most energetic mode with f_lo <= f <= f_hi, or nullptr.
   [[nodiscard]] const PencilMode* dominant(double f_lo_hz, double f_hi_hz) const noexcept {
     for (const auto& m : modes)
@@ -72,7 +72,8 @@ inline PencilFit matrix_pencil(const Eigen::Ref<const MatX>& signals, double dt_
   const Index rows = n - l;
   MatX y(rows * nc, l + 1);
   for (Index c = 0; c < nc; ++c)
-    for (Index i = 0; i < rows; ++i) y.row(c * rows + i) = signals.col(c).segment(i, l + 1).transpose();
+    for (Index i = 0; i < rows; ++i)
+      y.row(c * rows + i) = signals.col(c).segment(i, l + 1).transpose();
   Eigen::BDCSVD<MatX> svd(y, Eigen::ComputeThinV);
   const VecX& s = svd.singularValues();
   PencilFit fit;
@@ -110,8 +111,9 @@ inline PencilFit matrix_pencil(const Eigen::Ref<const MatX>& signals, double dt_
     const double mag = std::abs(md.lambda);
     md.damping_ratio = mag > 1e-12 ? -md.lambda.real() / mag : 1.0;
     const double r2 = std::norm(z[i]);
-    const double geo = std::abs(r2 - 1.0) < 1e-12 ? static_cast<double>(n)
-                                                   : (1.0 - std::pow(r2, static_cast<double>(n))) / (1.0 - r2);
+    const double geo = std::abs(r2 - 1.0) < 1e-12
+                           ? static_cast<double>(n)
+                           : (1.0 - std::pow(r2, static_cast<double>(n))) / (1.0 - r2);
     const double pair = z[i].imag() > 1e-12 ? 2.0 : 1.0;  // a pair carries twice the energy
     md.energy = pair * h.row(i).squaredNorm() * geo;
     fit.modes.push_back(md);

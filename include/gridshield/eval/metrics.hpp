@@ -82,8 +82,9 @@ inline double max_abs_rocof_hz_per_s(const Eigen::Ref<const VecX>& f_hz, double 
   detail::require(f_hz.size() > 1 && f_hz.allFinite() && dt_s > 0,
                   "max_abs_rocof_hz_per_s: need >= 2 finite samples and dt > 0");
   const Index m = std::max<Index>(1, static_cast<Index>(std::lround(window_s / dt_s)));
-  if (m >= f_hz.size()) return std::abs(f_hz[f_hz.size() - 1] - f_hz[0]) /
-                               (static_cast<double>(f_hz.size() - 1) * dt_s);
+  if (m >= f_hz.size())
+    return std::abs(f_hz[f_hz.size() - 1] - f_hz[0]) /
+           (static_cast<double>(f_hz.size() - 1) * dt_s);
   double best = 0.0;
   for (Index k = 0; k + m < f_hz.size(); ++k)
     best = std::max(best, std::abs(f_hz[k + m] - f_hz[k]) / (static_cast<double>(m) * dt_s));

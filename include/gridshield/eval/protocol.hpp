@@ -36,10 +36,10 @@ namespace gridshield::eval {
 
 /// One evaluation episode: a name, a kind and its scheduled events.
 struct EpisodeSpec {
-  std::string name;                                  ///< "random-07", "tie-trip", "extreme-step"
-  bool stress = false;                               ///< one of the two stress episodes
-  int steps = 400;                                   ///< control steps of 0.1 s
-  std::vector<power::dynamics::Event> events;        ///< in time order
+  std::string name;                            ///< "random-07", "tie-trip", "extreme-step"
+  bool stress = false;                         ///< one of the two stress episodes
+  int steps = 400;                             ///< control steps of 0.1 s
+  std::vector<power::dynamics::Event> events;  ///< in time order
 };
 
 /// Settings of the protocol (defaults are SPEC §7's).
@@ -83,7 +83,9 @@ inline power::dynamics::Event load_step(double t_s, Index bus, double p_mw, doub
 }  // namespace detail
 
 /// @brief Index of the bus-29 - bus-37 tie (the paper's "branch 120") in `net.branches`.
-inline Index tie_29_37(const power::Network& net) { return detail::find_branch(net, 29, 37); }
+inline Index tie_29_37(const power::Network& net) {
+  return detail::find_branch(net, 29, 37);
+}
 
 /// @brief The SPEC §7 episodes for `net` (20 random + 2 stress by default).
 /// @throws ConfigError if the network lacks the buses or the tie the stress episodes need.
@@ -189,7 +191,9 @@ inline std::string describe(const power::Network& net, const std::vector<Episode
           os << "trip " << br.from_number << "-" << br.to_number;
           break;
         }
-        default: os << "event"; break;
+        default:
+          os << "event";
+          break;
       }
       os << "]";
     }

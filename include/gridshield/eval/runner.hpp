@@ -46,20 +46,20 @@ concept FrequencyPlant = Plant<P> && requires(P& p, const P& cp, const power::dy
 /// @brief Everything recorded over one episode. Rows are control steps.
 struct EpisodeTrace {
   std::string name;
-  double dt_s = 0.1;                 ///< control period, s
-  int steps = 0;                     ///< control steps run (may stop early on a plant failure)
-  std::vector<double> f_coi_hz;      ///< steps + 1 samples: t = 0, dt, ..., steps dt
-  MatX ace_mw;                       ///< (steps + 1) x areas, MW
-  MatX tie_mw;                       ///< (steps + 1) x areas, net interchange, MW
-  MatX dispatch_mw;                  ///< steps x units: setpoints the plant applied, MW
-  std::vector<std::uint8_t> fallback;    ///< per step: 1 when the fallback's action was used
-  std::vector<std::int8_t> reject_stage; ///< per step: index of the rejecting verifier or -1
-  std::vector<std::uint8_t> repaired;    ///< per step: 1 when a verifier repaired the proposal
-  std::vector<std::int64_t> policy_ns;   ///< per step: the policy's act() time (shield only)
-  std::vector<std::int64_t> shield_ns;   ///< per step: the whole step minus the policy's act()
-  std::vector<std::int64_t> total_ns;    ///< per step: the controller's whole step, ns
-  int plant_failures = 0;            ///< steps whose StepStatus was not ok/islanded
-  int policy_failures = 0;           ///< steps whose controller returned a non-OK ActStatus
+  double dt_s = 0.1;                      ///< control period, s
+  int steps = 0;                          ///< control steps run (may stop early on a plant failure)
+  std::vector<double> f_coi_hz;           ///< steps + 1 samples: t = 0, dt, ..., steps dt
+  MatX ace_mw;                            ///< (steps + 1) x areas, MW
+  MatX tie_mw;                            ///< (steps + 1) x areas, net interchange, MW
+  MatX dispatch_mw;                       ///< steps x units: setpoints the plant applied, MW
+  std::vector<std::uint8_t> fallback;     ///< per step: 1 when the fallback's action was used
+  std::vector<std::int8_t> reject_stage;  ///< per step: index of the rejecting verifier or -1
+  std::vector<std::uint8_t> repaired;     ///< per step: 1 when a verifier repaired the proposal
+  std::vector<std::int64_t> policy_ns;    ///< per step: the policy's act() time (shield only)
+  std::vector<std::int64_t> shield_ns;    ///< per step: the whole step minus the policy's act()
+  std::vector<std::int64_t> total_ns;     ///< per step: the controller's whole step, ns
+  int plant_failures = 0;                 ///< steps whose StepStatus was not ok/islanded
+  int policy_failures = 0;                ///< steps whose controller returned a non-OK ActStatus
   StepStatus last_failure = StepStatus::ok;
 };
 

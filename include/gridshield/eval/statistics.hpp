@@ -125,7 +125,8 @@ inline Density kde_gaussian(std::span<const double> samples, double lo, double h
   std::size_t inside = 0;
   for (double s : samples) inside += (s >= lo && s <= hi) ? 1 : 0;
   d.mass_inside = static_cast<double>(inside) / static_cast<double>(samples.size());
-  const double norm = 1.0 / (static_cast<double>(samples.size()) * h * std::sqrt(2.0 * std::numbers::pi));
+  const double norm =
+      1.0 / (static_cast<double>(samples.size()) * h * std::sqrt(2.0 * std::numbers::pi));
   if (!binned) {
     for (std::size_t i = 0; i < points; ++i) {
       double acc = 0;

@@ -35,13 +35,20 @@ inline hid_t h5_bool_type() {
 }
 inline hid_t h5_native(DType d) {
   switch (d) {
-    case DType::F64: return H5Tcopy(H5T_NATIVE_DOUBLE);
-    case DType::F32: return H5Tcopy(H5T_NATIVE_FLOAT);
-    case DType::I64: return H5Tcopy(H5T_NATIVE_INT64);
-    case DType::I32: return H5Tcopy(H5T_NATIVE_INT32);
-    case DType::U64: return H5Tcopy(H5T_NATIVE_UINT64);
-    case DType::U8: return H5Tcopy(H5T_NATIVE_UINT8);
-    default: throw ConfigError("hdf5 writer: unsupported dtype " + std::string(to_string(d)));
+    case DType::F64:
+      return H5Tcopy(H5T_NATIVE_DOUBLE);
+    case DType::F32:
+      return H5Tcopy(H5T_NATIVE_FLOAT);
+    case DType::I64:
+      return H5Tcopy(H5T_NATIVE_INT64);
+    case DType::I32:
+      return H5Tcopy(H5T_NATIVE_INT32);
+    case DType::U64:
+      return H5Tcopy(H5T_NATIVE_UINT64);
+    case DType::U8:
+      return H5Tcopy(H5T_NATIVE_UINT8);
+    default:
+      throw ConfigError("hdf5 writer: unsupported dtype " + std::string(to_string(d)));
   }
 }
 }  // namespace detail
@@ -53,8 +60,7 @@ inline void write_dataset_hdf5(const data::Dataset& d, const std::string& path,
                                const std::map<std::string, std::string>& attrs,
                                int gzip_level = 0) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  detail::H5Handle file(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT),
-                        H5Fclose);
+  detail::H5Handle file(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
   if (!file.ok()) throw LoadError(path + ": cannot create HDF5 file");
   for (const char* g : {"infos", "episodes"}) {
     detail::H5Handle grp(H5Gcreate2(file.get(), g, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
@@ -63,7 +69,8 @@ inline void write_dataset_hdf5(const data::Dataset& d, const std::string& path,
   }
   const data::EpisodeColumns cols = data::episode_columns(d);
   for (const auto& a : data::array_views(d, cols)) {
-    const bool is_bool = a.name == "terminals" || a.name == "timeouts" || a.name == "episodes/terminal";
+    const bool is_bool =
+        a.name == "terminals" || a.name == "timeouts" || a.name == "episodes/terminal";
     std::vector<hsize_t> dims(a.shape.begin(), a.shape.end());
     detail::H5Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
                            H5Sclose);
@@ -80,8 +87,8 @@ inline void write_dataset_hdf5(const data::Dataset& d, const std::string& path,
         H5Pset_deflate(dcpl.get(), static_cast<unsigned>(std::min(gzip_level, 9)));
       }
     }
-    detail::H5Handle ds(H5Dcreate2(file.get(), a.name.c_str(), type.get(), space.get(),
-                                   H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+    detail::H5Handle ds(H5Dcreate2(file.get(), a.name.c_str(), type.get(), space.get(), H5P_DEFAULT,
+                                   dcpl.get(), H5P_DEFAULT),
                         H5Dclose);
     if (!ds.ok()) throw LoadError(path + ": cannot create dataset '" + a.name + "'");
     if (total > 0 &&
@@ -93,9 +100,8 @@ inline void write_dataset_hdf5(const data::Dataset& d, const std::string& path,
   H5Tset_cset(str.get(), H5T_CSET_UTF8);
   for (const auto& [k, v] : attrs) {
     detail::H5Handle sp(H5Screate(H5S_SCALAR), H5Sclose);
-    detail::H5Handle at(H5Acreate2(file.get(), k.c_str(), str.get(), sp.get(), H5P_DEFAULT,
-                                   H5P_DEFAULT),
-                        H5Aclose);
+    detail::H5Handle at(
+        H5Acreate2(file.get(), k.c_str(), str.get(), sp.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
     const char* c = v.c_str();
     if (!at.ok() || H5Awrite(at.get(), str.get(), &c) < 0)
       throw LoadError(path + ": cannot write attribute '" + k + "'");

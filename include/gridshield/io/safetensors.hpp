@@ -42,19 +42,32 @@ enum class DType : std::uint8_t { F64, F32, F16, BF16, I64, I32, I16, I8, U64, U
 /// The format's name of a dtype ("F32").
 constexpr std::string_view to_string(DType t) noexcept {
   switch (t) {
-    case DType::F64: return "F64";
-    case DType::F32: return "F32";
-    case DType::F16: return "F16";
-    case DType::BF16: return "BF16";
-    case DType::I64: return "I64";
-    case DType::I32: return "I32";
-    case DType::I16: return "I16";
-    case DType::I8: return "I8";
-    case DType::U64: return "U64";
-    case DType::U32: return "U32";
-    case DType::U16: return "U16";
-    case DType::U8: return "U8";
-    case DType::BOOL: return "BOOL";
+    case DType::F64:
+      return "F64";
+    case DType::F32:
+      return "F32";
+    case DType::F16:
+      return "F16";
+    case DType::BF16:
+      return "BF16";
+    case DType::I64:
+      return "I64";
+    case DType::I32:
+      return "I32";
+    case DType::I16:
+      return "I16";
+    case DType::I8:
+      return "I8";
+    case DType::U64:
+      return "U64";
+    case DType::U32:
+      return "U32";
+    case DType::U16:
+      return "U16";
+    case DType::U8:
+      return "U8";
+    case DType::BOOL:
+      return "BOOL";
   }
   return "?";
 }
@@ -62,10 +75,23 @@ constexpr std::string_view to_string(DType t) noexcept {
 /// Bytes per element.
 constexpr std::size_t dtype_size(DType t) noexcept {
   switch (t) {
-    case DType::F64: case DType::I64: case DType::U64: return 8;
-    case DType::F32: case DType::I32: case DType::U32: return 4;
-    case DType::F16: case DType::BF16: case DType::I16: case DType::U16: return 2;
-    case DType::I8: case DType::U8: case DType::BOOL: return 1;
+    case DType::F64:
+    case DType::I64:
+    case DType::U64:
+      return 8;
+    case DType::F32:
+    case DType::I32:
+    case DType::U32:
+      return 4;
+    case DType::F16:
+    case DType::BF16:
+    case DType::I16:
+    case DType::U16:
+      return 2;
+    case DType::I8:
+    case DType::U8:
+    case DType::BOOL:
+      return 1;
   }
   return 0;
 }
@@ -128,8 +154,7 @@ class SafetensorsFile {
   /// Metadata value, or throws LoadError naming the file and key.
   const std::string& metadata(const std::string& key) const {
     auto it = metadata_.find(key);
-    if (it == metadata_.end())
-      throw LoadError(path_ + ": __metadata__ has no key '" + key + "'");
+    if (it == metadata_.end()) throw LoadError(path_ + ": __metadata__ has no key '" + key + "'");
     return it->second;
   }
   bool contains(const std::string& tensor) const { return tensors_.count(tensor) != 0; }
@@ -162,7 +187,8 @@ class SafetensorsFile {
       throw LoadError(path_ + ": tensor '" + tensor + "' has shape " + shape_string(t.shape) +
                       ", expected " + shape_string(shape));
   }
-  void expect(const std::string& tensor, DType dt, std::initializer_list<std::int64_t> shape) const {
+  void expect(const std::string& tensor, DType dt,
+              std::initializer_list<std::int64_t> shape) const {
     expect(tensor, dt, std::span<const std::int64_t>(shape.begin(), shape.size()));
   }
 
@@ -192,12 +218,18 @@ class SafetensorsFile {
 
   template <class T>
   static constexpr DType dtype_of() {
-    if constexpr (std::is_same_v<T, float>) return DType::F32;
-    else if constexpr (std::is_same_v<T, double>) return DType::F64;
-    else if constexpr (std::is_same_v<T, std::int64_t>) return DType::I64;
-    else if constexpr (std::is_same_v<T, std::int32_t>) return DType::I32;
-    else if constexpr (std::is_same_v<T, std::uint8_t>) return DType::U8;
-    else static_assert(sizeof(T) == 0, "unsupported element type");
+    if constexpr (std::is_same_v<T, float>)
+      return DType::F32;
+    else if constexpr (std::is_same_v<T, double>)
+      return DType::F64;
+    else if constexpr (std::is_same_v<T, std::int64_t>)
+      return DType::I64;
+    else if constexpr (std::is_same_v<T, std::int32_t>)
+      return DType::I32;
+    else if constexpr (std::is_same_v<T, std::uint8_t>)
+      return DType::U8;
+    else
+      static_assert(sizeof(T) == 0, "unsupported element type");
   }
 
  private:
@@ -213,13 +245,17 @@ class SafetensorsFile {
                                     DType::I32, DType::I16, DType::I8,  DType::U64,  DType::U32,
                                     DType::U16, DType::U8,  DType::BOOL};
     for (DType d : all)
-      if (s == to_string(d)) { out = d; return true; }
+      if (s == to_string(d)) {
+        out = d;
+        return true;
+      }
     return false;
   }
 
   void validate() {
     if (bytes_.size() < 8)
-      fail("truncated: " + std::to_string(bytes_.size()) + " bytes, need at least 8 for the header size");
+      fail("truncated: " + std::to_string(bytes_.size()) +
+           " bytes, need at least 8 for the header size");
     std::uint64_t n = 0;
     std::memcpy(&n, bytes_.data(), 8);
     if (n > kMaxHeaderBytes)
@@ -275,7 +311,8 @@ class SafetensorsFile {
         fail(name, "has no data_offsets [begin, end]");
       const auto b = v["data_offsets"][0].get<std::uint64_t>();
       const auto e = v["data_offsets"][1].get<std::uint64_t>();
-      if (b > e) fail(name, "has data_offsets begin " + std::to_string(b) + " > end " + std::to_string(e));
+      if (b > e)
+        fail(name, "has data_offsets begin " + std::to_string(b) + " > end " + std::to_string(e));
       if (e > data_size)
         fail(name, "has data_offsets end " + std::to_string(e) + " beyond the data section of " +
                        std::to_string(data_size) + " bytes (truncated file?)");
@@ -312,7 +349,8 @@ class SafetensorsWriter {
   /// Adds a tensor from raw little-endian bytes; `bytes.size()` must be numel * dtype size.
   void add(const std::string& name, DType dt, std::vector<std::int64_t> shape,
            std::span<const std::byte> bytes) {
-    if (name == "__metadata__") throw ConfigError("safetensors: '__metadata__' is not a tensor name");
+    if (name == "__metadata__")
+      throw ConfigError("safetensors: '__metadata__' is not a tensor name");
     std::int64_t n = 1;
     for (auto d : shape) {
       if (d < 0) throw ConfigError("safetensors: tensor '" + name + "' has a negative dimension");

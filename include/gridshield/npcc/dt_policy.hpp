@@ -61,12 +61,14 @@ inline std::string default_dt_model_path(const std::string& variant = "delta",
 /// @note Allocates and runs the network a few times (≈ 5 forward passes): load time only.
 inline std::shared_ptr<const dt::Weights> load_dt_weights(const std::string& path) {
   if (!std::filesystem::exists(path))
-    throw LoadError(path + ": no such model file (train one with build/bin/train_dt, see "
-                           "models/dt/README.md)");
+    throw LoadError(path +
+                    ": no such model file (train one with build/bin/train_dt, see "
+                    "models/dt/README.md)");
   auto w = std::make_shared<const dt::Weights>(dt::Weights::load(path));
   const auto& c = w->config();
   // Dimensions first: probing a model of the wrong size would only say less.
-  if (c.state_dim != power::Npcc140Plant::kObservationDim || c.act_dim != power::Npcc140Plant::kUnits)
+  if (c.state_dim != power::Npcc140Plant::kObservationDim ||
+      c.act_dim != power::Npcc140Plant::kUnits)
     throw ConfigError(path + ": model has state_dim " + std::to_string(c.state_dim) +
                       " and act_dim " + std::to_string(c.act_dim) + ", the NPCC plant needs " +
                       std::to_string(power::Npcc140Plant::kObservationDim) + " and " +

@@ -42,7 +42,8 @@ inline power::PtdfData ptdf_at_operating_point(const power::Npcc140Plant& plant)
 
 /// @brief Stage 1 of the default shield: ramp/capacity repair, line and voltage screening.
 inline verify::Cvu make_cvu(const power::Npcc140Plant& plant, double margin_mw) {
-  return verify::Cvu(verify::cvu_model_from_plant(plant, ptdf_at_operating_point(plant), margin_mw));
+  return verify::Cvu(
+      verify::cvu_model_from_plant(plant, ptdf_at_operating_point(plant), margin_mw));
 }
 
 /// @brief Stage 2: the aggregate swing twin with parameters of the live plant.
@@ -51,7 +52,8 @@ inline verify::SwingTwin make_twin(const power::Npcc140Plant& plant) {
 }
 
 /// @brief The PID/AGC fallback with the plant's areas, ratings and limits.
-inline control::PidAgc make_fallback(const power::Npcc140Plant& plant, const ShieldSettings& s = {}) {
+inline control::PidAgc make_fallback(const power::Npcc140Plant& plant,
+                                     const ShieldSettings& s = {}) {
   return control::PidAgc(control::pid_agc_model_from_plant(plant, s.kp, s.ki, s.kd));
 }
 
@@ -60,8 +62,7 @@ template <PolicyFor<power::Npcc140Plant> Policy>
 auto make_shield(const power::Npcc140Plant& plant, Policy policy, const ShieldSettings& s = {}) {
   return ShieldedController<power::Npcc140Plant, Policy, control::PidAgc, verify::Cvu,
                             verify::SwingTwin>(plant, std::move(policy), make_fallback(plant, s),
-                                               make_cvu(plant, s.cvu_margin_mw),
-                                               make_twin(plant));
+                                               make_cvu(plant, s.cvu_margin_mw), make_twin(plant));
 }
 
 /// @brief After a topology change (a trip): recompute the CVU's H·A and dV/dP at the plant's
@@ -69,8 +70,8 @@ auto make_shield(const power::Npcc140Plant& plant, Policy policy, const ShieldSe
 template <class Shield>
 void refresh_cvu(Shield& shield, const power::Npcc140Plant& plant) {
   const power::PtdfData p = ptdf_at_operating_point(plant);
-  shield.template verifier<0>().refresh_sensitivities(p.ha_ac, p.dv_dp_gen,
-                                                      verify::screening_ratings_mw(plant.network()));
+  shield.template verifier<0>().refresh_sensitivities(
+      p.ha_ac, p.dv_dp_gen, verify::screening_ratings_mw(plant.network()));
 }
 
 }  // namespace gridshield::npcc

@@ -50,22 +50,22 @@ namespace gridshield::npcc {
 
 /// The linearised plant with inputs and outputs (see the file comment).
 struct LinearPlant {
-  MatX a;          ///< nx x nx, 1/s
-  MatX b;          ///< nx x 48, state rate per MW of setpoint
-  MatX c_f;        ///< 1 x nx, Delta f_coi (Hz) per state unit
-  MatX c_area_f;   ///< 6 x nx, Delta area frequency (Hz)
-  MatX c_tie;      ///< 6 x nx, Delta net interchange per area (MW, export positive)
-  MatX c_ace;      ///< 6 x nx, Delta ACE_a = Delta tie_a - 10 B_a Delta f_coi (MW)
-  MatX e_omega;    ///< 48 x nx, selects the speed deviation of each unit (p.u.)
-  std::vector<Index> state_area;          ///< area (0..5) of each state
-  std::vector<std::uint8_t> state_em;     ///< 1 for rotor-angle and speed states
+  MatX a;                         ///< nx x nx, 1/s
+  MatX b;                         ///< nx x 48, state rate per MW of setpoint
+  MatX c_f;                       ///< 1 x nx, Delta f_coi (Hz) per state unit
+  MatX c_area_f;                  ///< 6 x nx, Delta area frequency (Hz)
+  MatX c_tie;                     ///< 6 x nx, Delta net interchange per area (MW, export positive)
+  MatX c_ace;                     ///< 6 x nx, Delta ACE_a = Delta tie_a - 10 B_a Delta f_coi (MW)
+  MatX e_omega;                   ///< 48 x nx, selects the speed deviation of each unit (p.u.)
+  std::vector<Index> state_area;  ///< area (0..5) of each state
+  std::vector<std::uint8_t> state_em;  ///< 1 for rotor-angle and speed states
   std::vector<std::string> state_names;
-  std::vector<std::string> area_names;    ///< 6, trimmed
+  std::vector<std::string> area_names;  ///< 6, trimmed
 };
 
 /// Measurements the linearisation differentiates: [f_coi; f_area (6); tie (6)].
-inline VecX loop_measurements(const power::Npcc140Plant& plant, const power::dynamics::DaeSystem& sys,
-                              const VecX& x, const VecX& y) {
+inline VecX loop_measurements(const power::Npcc140Plant& plant,
+                              const power::dynamics::DaeSystem& sys, const VecX& x, const VecX& y) {
   const Index na = power::Npcc140Plant::kAreas;
   VecX m = VecX::Zero(1 + 2 * na);
   double num = 0, den = 0;
@@ -208,7 +208,8 @@ inline SampledLoop open_loop(const SampledPlant& sp) {
 /// @brief PID/AGC in the loop (control::pid_agc_act without clips, after its first step).
 ///
 /// Controller states: I_{k-1} (6, MW s) and ACE_{k-1} (6, MW). With ACE_k = C_ace x_k:
-///   I_k = I_{k-1} + dt ACE_k,  u_k = P [-(kp + ki dt + kd/dt) ACE_k - ki I_{k-1} + kd/dt ACE_{k-1}]
+///   I_k = I_{k-1} + dt ACE_k,  u_k = P [-(kp + ki dt + kd/dt) ACE_k - ki I_{k-1} + kd/dt
+///   ACE_{k-1}]
 /// where P (48 x 6) holds the participation factors.
 inline SampledLoop pid_loop(const LinearPlant& lp, const SampledPlant& sp,
                             const control::PidAgcModel& m) {
@@ -217,7 +218,8 @@ inline SampledLoop pid_loop(const LinearPlant& lp, const SampledPlant& sp,
     throw ConfigError("npcc::pid_loop: the PID model does not fit the plant");
   const double dt = sp.dt_s;
   MatX p = MatX::Zero(nu, na);
-  for (Index i = 0; i < nu; ++i) p(i, m.unit_area[static_cast<std::size_t>(i)]) = m.participation[i];
+  for (Index i = 0; i < nu; ++i)
+    p(i, m.unit_area[static_cast<std::size_t>(i)]) = m.participation[i];
   const MatX gp = sp.gamma * p;  // nx x na
   SampledLoop l;
   l.name = "PID/AGC";
@@ -258,23 +260,24 @@ inline SampledLoop lqr_loop(const LinearPlant& lp, const SampledPlant& sp, const
 
 /// One mode of a sampled loop.
 struct LoopMode {
-  std::complex<double> mu;      ///< eigenvalue of the sampled map
-  std::complex<double> lambda;  ///< continuous equivalent (un-aliased), 1/s
-  double freq_hz = 0.0;         ///< |Im lambda| / 2pi
-  double damping_ratio = 1.0;   ///< -Re lambda / |lambda|
-  double em_share = 0.0;        ///< participation of rotor-angle and speed states (fraction)
+  std::complex<double> mu;         ///< eigenvalue of the sampled map
+  std::complex<double> lambda;     ///< continuous equivalent (un-aliased), 1/s
+  double freq_hz = 0.0;            ///< |Im lambda| / 2pi
+  double damping_ratio = 1.0;      ///< -Re lambda / |lambda|
+  double em_share = 0.0;           ///< participation of rotor-angle and speed states (fraction)
   std::vector<double> area_share;  ///< per area, of the electromechanical participation
   Index area1 = -1, area2 = -1;    ///< the two areas with the largest shares
   bool electromechanical = false;
   bool inter_area = false;
-  Index top_state = -1;            ///< the most participating state (plant state index)
+  Index top_state = -1;  ///< the most participating state (plant state index)
 };
 
 /// @brief Every mode of `loop` (one per conjugate pair: Im lambda >= 0).
 inline std::vector<LoopMode> loop_modes(const SampledLoop& loop, const LinearPlant& lp,
                                         double em_threshold = 0.30, double inter_threshold = 0.20) {
   Eigen::EigenSolver<MatX> es(loop.phi, true);
-  if (es.info() != Eigen::Success) throw ConfigError("npcc::loop_modes: eigen decomposition failed");
+  if (es.info() != Eigen::Success)
+    throw ConfigError("npcc::loop_modes: eigen decomposition failed");
   const Eigen::VectorXcd mu = es.eigenvalues();
   const Eigen::MatrixXcd v = es.eigenvectors();
   const Eigen::MatrixXcd w = v.inverse();
@@ -307,7 +310,10 @@ inline std::vector<LoopMode> loop_modes(const SampledLoop& loop, const LinearPla
       const double p = std::abs(w(i, k) * v(k, i));
       total += p;
       if (k >= nx) continue;
-      if (p > best) { best = p; md.top_state = k; }
+      if (p > best) {
+        best = p;
+        md.top_state = k;
+      }
       if (lp.state_em[static_cast<std::size_t>(k)]) {
         em += p;
         md.area_share[static_cast<std::size_t>(lp.state_area[static_cast<std::size_t>(k)])] += p;
@@ -319,7 +325,8 @@ inline std::vector<LoopMode> loop_modes(const SampledLoop& loop, const LinearPla
     std::vector<Index> order(static_cast<std::size_t>(na));
     for (Index a = 0; a < na; ++a) order[static_cast<std::size_t>(a)] = a;
     std::sort(order.begin(), order.end(), [&](Index a, Index b) {
-      return md.area_share[static_cast<std::size_t>(a)] > md.area_share[static_cast<std::size_t>(b)];
+      return md.area_share[static_cast<std::size_t>(a)] >
+             md.area_share[static_cast<std::size_t>(b)];
     });
     md.area1 = order[0];
     md.area2 = na > 1 ? order[1] : -1;
@@ -336,10 +343,10 @@ inline std::vector<LoopMode> loop_modes(const SampledLoop& loop, const LinearPla
 
 /// Summary of a loop's electromechanical band.
 struct DampingSummary {
-  const LoopMode* dominant = nullptr;   ///< least-damped inter-area mode in the band
+  const LoopMode* dominant = nullptr;      ///< least-damped inter-area mode in the band
   const LoopMode* least_damped = nullptr;  ///< least-damped electromechanical mode in the band
-  double max_real = 0.0;                ///< max Re lambda over all modes, 1/s
-  int band_modes = 0;                   ///< electromechanical modes in the band
+  double max_real = 0.0;                   ///< max Re lambda over all modes, 1/s
+  int band_modes = 0;                      ///< electromechanical modes in the band
 };
 
 /// @brief Dominant (least-damped inter-area) and least-damped modes with f in [f_lo, f_hi].
@@ -352,7 +359,8 @@ inline DampingSummary summarise_damping(const std::vector<LoopMode>& modes, doub
     if (!(m.freq_hz >= f_lo_hz && m.freq_hz <= f_hi_hz) || !m.electromechanical) continue;
     ++s.band_modes;
     if (!s.least_damped || m.damping_ratio < s.least_damped->damping_ratio) s.least_damped = &m;
-    if (m.inter_area && (!s.dominant || m.damping_ratio < s.dominant->damping_ratio)) s.dominant = &m;
+    if (m.inter_area && (!s.dominant || m.damping_ratio < s.dominant->damping_ratio))
+      s.dominant = &m;
   }
   return s;
 }

@@ -8,7 +8,8 @@
 //    dropped and their load reported lost;
 //  * no AC solution at base load: then the load (and the non-slack dispatch with it) is scaled
 //    by lambda, and continuation (step down from 100 %, then bisection with warm starts from the
-//    last solved point) finds the largest lambda with a solution: "feasible up to N % of base load".
+//    last solved point) finds the largest lambda with a solution: "feasible up to N % of base
+//    load".
 #pragma once
 
 #include <algorithm>
@@ -34,28 +35,30 @@ struct Contingency {
 
 /// @brief Settings of the contingency study.
 struct ContingencyOptions {
-  PowerFlowOptions pf;                     ///< power-flow settings for every solve
-  bool redistribute_lost_generation = true;  ///< a tripped unit's MW go to the other units pro rata p_max_mw
-  double continuation_step = 0.05;         ///< load-scale step when stepping down, fraction of base
-  double continuation_tolerance = 0.001;   ///< bisection stops at this width, fraction of base
+  PowerFlowOptions pf;  ///< power-flow settings for every solve
+  bool redistribute_lost_generation =
+      true;                         ///< a tripped unit's MW go to the other units pro rata p_max_mw
+  double continuation_step = 0.05;  ///< load-scale step when stepping down, fraction of base
+  double continuation_tolerance = 0.001;  ///< bisection stops at this width, fraction of base
 };
 
 /// @brief Outcome of one outage.
 struct ContingencyResult {
   Contingency contingency;
-  bool converged = false;          ///< AC solution at 100 % load
+  bool converged = false;  ///< AC solution at 100 % load
   PowerFlowOutcome outcome = PowerFlowOutcome::max_iterations;
-  int iterations = 0;              ///< Newton iterations of the outage solve
+  int iterations = 0;  ///< Newton iterations of the outage solve
   bool flat_start_needed = false;
   int n_islands = 1;
   int n_live_islands = 1;
   Index n_dead_buses = 0;
   double lost_load_mw = 0.0;
-  double worst_loading = 0.0;      ///< max |P| / rating over rated in-service branches (fraction)
+  double worst_loading = 0.0;  ///< max |P| / rating over rated in-service branches (fraction)
   Index worst_branch = -1;
   double min_vm_pu = 0.0, max_vm_pu = 0.0;  ///< over live buses
-  double loadability = std::numeric_limits<double>::quiet_NaN();  ///< largest solvable load scale (no-solution case)
-  std::string verdict;             ///< one sentence, never just "diverged"
+  double loadability =
+      std::numeric_limits<double>::quiet_NaN();  ///< largest solvable load scale (no-solution case)
+  std::string verdict;                           ///< one sentence, never just "diverged"
 };
 
 namespace detail {
@@ -90,7 +93,8 @@ inline void apply_load_scale(PowerFlowData& d, const VecX& p_set_base, double la
 /// @brief Load-ability limit by continuation on the load scale (load and dispatch scaled together).
 /// @param[in,out] d  operating point (outage applied); on return holds the solution at the limit
 /// @return largest lambda in [0, 1] with an AC solution, to opt.continuation_tolerance; 0 if none
-inline double find_loadability_limit(const Network& net, PowerFlowData& d, const ContingencyOptions& opt) {
+inline double find_loadability_limit(const Network& net, PowerFlowData& d,
+                                     const ContingencyOptions& opt) {
   const VecX p_base = d.gen_p_set_mw;
   double lo = -1.0, hi = 1.0;
   PowerFlowOptions pf = opt.pf;
@@ -170,8 +174,8 @@ inline ContingencyResult run_contingency(const Network& net, const PowerFlowData
     if (pr.n_islands > 1)
       r.verdict = "solved on " + std::to_string(pr.n_live_islands) + " live island(s) of " +
                   std::to_string(pr.n_islands) + ", " + std::to_string(pr.n_dead_buses) +
-                  " bus(es) dropped, " + std::to_string(static_cast<long>(std::lround(pr.lost_load_mw))) +
-                  " MW load lost";
+                  " bus(es) dropped, " +
+                  std::to_string(static_cast<long>(std::lround(pr.lost_load_mw))) + " MW load lost";
     else
       r.verdict = "solved";
     return r;
@@ -185,7 +189,8 @@ inline ContingencyResult run_contingency(const Network& net, const PowerFlowData
   if (lam > 0.0) {
     detail::contingency_metrics(net, d, r);
     char buf[160];
-    std::snprintf(buf, sizeof buf, "no AC solution at base load (%s); feasible up to %.1f %% of base load",
+    std::snprintf(buf, sizeof buf,
+                  "no AC solution at base load (%s); feasible up to %.1f %% of base load",
                   std::string(to_string(r.outcome)).c_str(), 100.0 * lam);
     r.verdict = buf;
   } else {

@@ -21,15 +21,15 @@ namespace gridshield::power {
 /// largest total p_max_mw (ties: lowest bus index). Buses of dead islands (no generator) and
 /// raw isolated buses (type 4) are dropped: the power flow holds them at V = 0.
 struct Islands {
-  std::vector<int> island_of_bus;       ///< n_bus; -1 for raw isolated buses
-  std::vector<std::uint8_t> live;       ///< n_bus; 1 if the bus's island has a slack
-  std::vector<Index> slack_of_island;   ///< per island: slack bus index, or -1 (dead island)
-  int n_islands = 0;                    ///< islands found (live and dead)
-  int n_live = 0;                       ///< islands with a slack
-  Index n_dead_buses = 0;               ///< buses dropped
+  std::vector<int> island_of_bus;      ///< n_bus; -1 for raw isolated buses
+  std::vector<std::uint8_t> live;      ///< n_bus; 1 if the bus's island has a slack
+  std::vector<Index> slack_of_island;  ///< per island: slack bus index, or -1 (dead island)
+  int n_islands = 0;                   ///< islands found (live and dead)
+  int n_live = 0;                      ///< islands with a slack
+  Index n_dead_buses = 0;              ///< buses dropped
   // adjacency of the full network (all branches), CSR: built once
   std::vector<Index> adj_start, adj_bus, adj_branch, stack;
-  std::vector<double> gen_cap_of_bus;   ///< scratch, n_bus
+  std::vector<double> gen_cap_of_bus;  ///< scratch, n_bus
 
   Islands() = default;
   /// @brief Sizes every buffer for `net` (allocates; not for the hot path).
@@ -65,7 +65,8 @@ struct Islands {
 inline bool branch_conducts(const Network& net, std::span<const std::uint8_t> branch_on,
                             std::size_t k) noexcept {
   const Branch& b = net.branches[k];
-  return branch_on[k] != 0 && net.buses[static_cast<std::size_t>(b.from)].type != BusType::isolated &&
+  return branch_on[k] != 0 &&
+         net.buses[static_cast<std::size_t>(b.from)].type != BusType::isolated &&
          net.buses[static_cast<std::size_t>(b.to)].type != BusType::isolated;
 }
 
@@ -103,7 +104,8 @@ inline void find_islands(const Network& net, std::span<const std::uint8_t> branc
       isl.stack.pop_back();
       const double cap = isl.gen_cap_of_bus[u];
       if (cap > 0.0) {
-        if (net.buses[u].type == BusType::slack && (raw_slack < 0 || static_cast<Index>(u) < raw_slack))
+        if (net.buses[u].type == BusType::slack &&
+            (raw_slack < 0 || static_cast<Index>(u) < raw_slack))
           raw_slack = static_cast<Index>(u);
         if (cap > best_cap || (cap == best_cap && static_cast<Index>(u) < best)) {
           best_cap = cap;

@@ -41,62 +41,64 @@ enum class BusType : std::uint8_t { pq = 1, pv = 2, slack = 3, isolated = 4 };
 
 /// @brief One bus. Loads and shunts are per-bus aggregates.
 struct Bus {
-  int number = 0;            ///< raw bus number
-  std::string name;          ///< raw name, trailing blanks removed
-  int area = 1;              ///< raw area number
+  int number = 0;    ///< raw bus number
+  std::string name;  ///< raw name, trailing blanks removed
+  int area = 1;      ///< raw area number
   int zone = 1;
-  double base_kv = 0.0;      ///< kV
+  double base_kv = 0.0;        ///< kV
   BusType type = BusType::pq;  ///< raw type (the power flow derives its own effective type)
-  double vm_pu = 1.0;        ///< raw solved voltage magnitude, p.u.
-  double va_deg = 0.0;       ///< raw solved voltage angle, degrees
-  double load_p_mw = 0.0;    ///< constant-power active load, MW
-  double load_q_mvar = 0.0;  ///< constant-power reactive load, Mvar
-  double load_ip_mw = 0.0;   ///< constant-current active load, MW at 1 p.u.
-  double load_iq_mvar = 0.0; ///< constant-current reactive load, Mvar at 1 p.u.
-  double load_yp_mw = 0.0;   ///< constant-admittance active load, MW at 1 p.u.
-  double load_yq_mvar = 0.0; ///< constant-admittance reactive, Mvar at 1 p.u. (PSS/E sign: < 0 inductive)
-  double shunt_g_mw = 0.0;   ///< shunt conductance, MW at 1 p.u.
-  double shunt_b_mvar = 0.0; ///< shunt susceptance, Mvar at 1 p.u. (> 0 capacitive)
+  double vm_pu = 1.0;          ///< raw solved voltage magnitude, p.u.
+  double va_deg = 0.0;         ///< raw solved voltage angle, degrees
+  double load_p_mw = 0.0;      ///< constant-power active load, MW
+  double load_q_mvar = 0.0;    ///< constant-power reactive load, Mvar
+  double load_ip_mw = 0.0;     ///< constant-current active load, MW at 1 p.u.
+  double load_iq_mvar = 0.0;   ///< constant-current reactive load, Mvar at 1 p.u.
+  double load_yp_mw = 0.0;     ///< constant-admittance active load, MW at 1 p.u.
+  double load_yq_mvar =
+      0.0;  ///< constant-admittance reactive, Mvar at 1 p.u. (PSS/E sign: < 0 inductive)
+  double shunt_g_mw = 0.0;    ///< shunt conductance, MW at 1 p.u.
+  double shunt_b_mvar = 0.0;  ///< shunt susceptance, Mvar at 1 p.u. (> 0 capacitive)
 };
 
 /// @brief One branch: MATPOWER pi model, ideal transformer tap∠shift at the from end.
 struct Branch {
-  Index from = 0;            ///< bus index of the from end (raw I)
-  Index to = 0;              ///< bus index of the to end (raw J)
-  int from_number = 0;       ///< raw bus numbers
+  Index from = 0;       ///< bus index of the from end (raw I)
+  Index to = 0;         ///< bus index of the to end (raw J)
+  int from_number = 0;  ///< raw bus numbers
   int to_number = 0;
-  std::string ckt;           ///< circuit id
+  std::string ckt;  ///< circuit id
   bool is_transformer = false;
-  double r_pu = 0.0;         ///< series resistance, system base
-  double x_pu = 0.0;         ///< series reactance, system base
-  double b_pu = 0.0;         ///< total line charging, system base
-  double g_from_pu = 0.0, b_from_pu = 0.0;  ///< shunt at the from end (line GI/BI, transformer magnetising)
-  double g_to_pu = 0.0, b_to_pu = 0.0;      ///< shunt at the to end
-  double tap = 1.0;          ///< off-nominal turns ratio (from side), p.u.
-  double shift_deg = 0.0;    ///< phase shift, degrees
+  double r_pu = 0.0;  ///< series resistance, system base
+  double x_pu = 0.0;  ///< series reactance, system base
+  double b_pu = 0.0;  ///< total line charging, system base
+  double g_from_pu = 0.0,
+         b_from_pu = 0.0;  ///< shunt at the from end (line GI/BI, transformer magnetising)
+  double g_to_pu = 0.0, b_to_pu = 0.0;  ///< shunt at the to end
+  double tap = 1.0;                     ///< off-nominal turns ratio (from side), p.u.
+  double shift_deg = 0.0;               ///< phase shift, degrees
   bool in_service = true;
-  double rating_mw = 0.0;    ///< thermal rating for screening, MW (0 = unrated)
-  int raw_line = 0;          ///< source line of the record
+  double rating_mw = 0.0;  ///< thermal rating for screening, MW (0 = unrated)
+  int raw_line = 0;        ///< source line of the record
 };
 
 /// @brief One generating unit.
 struct Generator {
-  Index bus = 0;             ///< bus index
-  int bus_number = 0;        ///< raw bus number
-  std::string id;            ///< machine id (e.g. "1")
-  double p_mw = 0.0;         ///< raw dispatch, MW
-  double q_mvar = 0.0;       ///< raw reactive output, Mvar
+  Index bus = 0;        ///< bus index
+  int bus_number = 0;   ///< raw bus number
+  std::string id;       ///< machine id (e.g. "1")
+  double p_mw = 0.0;    ///< raw dispatch, MW
+  double q_mvar = 0.0;  ///< raw reactive output, Mvar
   double q_max_mvar = 9999.0;
   double q_min_mvar = -9999.0;
   double v_set_pu = 1.0;     ///< voltage setpoint, p.u.
   int reg_bus_number = 0;    ///< raw IREG (0 = own bus); control is applied at the own bus
   double mbase_mva = 100.0;  ///< machine base, MVA
   bool in_service = true;
-  double p_max_mw = 0.0;     ///< capacity, MW (rule-based for NPCC; raw PT otherwise)
-  double p_min_mw = 0.0;     ///< minimum stable output, MW
-  double cost_alpha = 0.0;   ///< cost C(P) = alpha + beta P + gamma P^2: $/h
-  double cost_beta = 0.0;    ///< $/MWh
-  double cost_gamma = 0.0;   ///< $/MW^2h
+  double p_max_mw = 0.0;    ///< capacity, MW (rule-based for NPCC; raw PT otherwise)
+  double p_min_mw = 0.0;    ///< minimum stable output, MW
+  double cost_alpha = 0.0;  ///< cost C(P) = alpha + beta P + gamma P^2: $/h
+  double cost_beta = 0.0;   ///< $/MWh
+  double cost_gamma = 0.0;  ///< $/MW^2h
   int raw_line = 0;
 };
 
@@ -105,21 +107,21 @@ struct Area {
   int number = 0;
   std::string name;
   int swing_bus_number = 0;
-  double p_des_mw = 0.0;     ///< scheduled net export, MW
+  double p_des_mw = 0.0;  ///< scheduled net export, MW
 };
 
 /// @brief The power-system model. Immutable by convention once built; see the file comment.
 struct Network {
-  std::string source;             ///< where it came from (file name or "embedded:npcc140")
-  std::string title;              ///< the raw file's first title line
-  double base_mva = 100.0;        ///< system base, MVA
+  std::string source;       ///< where it came from (file name or "embedded:npcc140")
+  std::string title;        ///< the raw file's first title line
+  double base_mva = 100.0;  ///< system base, MVA
   double base_freq_hz = 60.0;
   std::vector<Bus> buses;
-  std::vector<Branch> branches;   ///< lines first, then transformers
+  std::vector<Branch> branches;  ///< lines first, then transformers
   std::vector<Generator> generators;
   std::vector<Area> areas;
-  Index n_lines = 0;              ///< branches[0..n_lines) are non-transformer branches
-  std::vector<std::string> notes; ///< reader and builder notes (skipped sections, assumptions)
+  Index n_lines = 0;               ///< branches[0..n_lines) are non-transformer branches
+  std::vector<std::string> notes;  ///< reader and builder notes (skipped sections, assumptions)
 
   [[nodiscard]] Index n_bus() const noexcept { return static_cast<Index>(buses.size()); }
   [[nodiscard]] Index n_branch() const noexcept { return static_cast<Index>(branches.size()); }
@@ -138,7 +140,8 @@ struct Network {
   }
   /// @brief Index of the first in-service branch between two raw bus numbers (either
   ///        direction) with circuit id ckt ("" = any), or -1.
-  [[nodiscard]] Index find_branch(int bus_a, int bus_b, const std::string& ckt = "") const noexcept {
+  [[nodiscard]] Index find_branch(int bus_a, int bus_b,
+                                  const std::string& ckt = "") const noexcept {
     for (std::size_t k = 0; k < branches.size(); ++k) {
       const Branch& b = branches[k];
       const bool ends = (b.from_number == bus_a && b.to_number == bus_b) ||
@@ -312,7 +315,8 @@ inline Network make_network(const RawCase& rc) {
       }
     }
     if (!(t1 > 0.0) || !(t2 > 0.0))
-      throw LoadError(where(t.line) + ": transformer record, line 3 (WINDV1/WINDV2): winding "
+      throw LoadError(where(t.line) +
+                      ": transformer record, line 3 (WINDV1/WINDV2): winding "
                       "voltages must be positive");
     b.tap = t1 / t2;
     b.shift_deg = t.ang1_deg;
@@ -353,7 +357,8 @@ inline Network make_network(const RawCase& rc) {
     }
   }
   if (jumpers > 0)
-    net.notes.push_back(std::to_string(jumpers) + " branch(es) below the zero-impedance threshold "
+    net.notes.push_back(std::to_string(jumpers) +
+                        " branch(es) below the zero-impedance threshold "
                         "modelled with x = 1e-4 p.u.");
 
   for (const RawArea& ra : rc.areas) {
@@ -377,6 +382,8 @@ inline Network make_network(const RawCase& rc) {
 }
 
 /// @brief Reads a RAW file and builds its Network (make_network(read_raw(path))).
-inline Network load_network(const std::string& raw_path) { return make_network(read_raw(raw_path)); }
+inline Network load_network(const std::string& raw_path) {
+  return make_network(read_raw(raw_path));
+}
 
 }  // namespace gridshield::power

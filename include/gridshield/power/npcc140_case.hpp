@@ -17,13 +17,19 @@ namespace gridshield::power {
 inline constexpr std::string_view kNpcc140SourceName = "embedded:models/npcc140/npcc.raw";
 
 /// @brief The embedded npcc.raw text (identical to models/npcc140/npcc.raw).
-constexpr std::string_view npcc140_raw_text() noexcept { return data::kNpcc140Raw; }
+constexpr std::string_view npcc140_raw_text() noexcept {
+  return data::kNpcc140Raw;
+}
 
 /// @brief The embedded npcc_full.dyr text (identical to models/npcc140/npcc_full.dyr).
-constexpr std::string_view npcc140_dyr_text() noexcept { return data::kNpcc140Dyr; }
+constexpr std::string_view npcc140_dyr_text() noexcept {
+  return data::kNpcc140Dyr;
+}
 
 /// @brief The embedded raw records (parse_raw of npcc140_raw_text()).
-inline RawCase npcc140_raw_case() { return parse_raw(npcc140_raw_text(), std::string(kNpcc140SourceName)); }
+inline RawCase npcc140_raw_case() {
+  return parse_raw(npcc140_raw_text(), std::string(kNpcc140SourceName));
+}
 
 /// @brief The NPCC 140-bus network with the §2 rules applied (ratings, Pmax, Pmin, costs).
 ///

@@ -58,17 +58,17 @@ namespace gridshield::power {
 
 /// Configuration of the plant.
 struct Npcc140PlantConfig {
-  double h_s = 1.0 / 60.0;            ///< integration step, in [1/120, 1/30] s, dividing 0.1 s
-  double control_period_s = 0.1;      ///< one step() advances this much
-  double low_inertia_level = 0.0;     ///< 0, 0.15, 0.30 or 0.50 (SPEC §3)
-  bool physical_equivalents = false;  ///< physical-inertia variant of the GENCLS equivalents
-  double load_scale = 1.0;            ///< domain randomisation: loads and dispatch
-  double inertia_scale = 1.0;         ///< domain randomisation: every H
-  double damping_scale = 1.0;         ///< domain randomisation: every D
+  double h_s = 1.0 / 60.0;               ///< integration step, in [1/120, 1/30] s, dividing 0.1 s
+  double control_period_s = 0.1;         ///< one step() advances this much
+  double low_inertia_level = 0.0;        ///< 0, 0.15, 0.30 or 0.50 (SPEC §3)
+  bool physical_equivalents = false;     ///< physical-inertia variant of the GENCLS equivalents
+  double load_scale = 1.0;               ///< domain randomisation: loads and dispatch
+  double inertia_scale = 1.0;            ///< domain randomisation: every H
+  double damping_scale = 1.0;            ///< domain randomisation: every D
   double ace_bias_mw_per_0p1hz = -10.0;  ///< B_a (NERC sign, negative), every area
-  double ramp_mw_per_step = 300.0;    ///< ramp budget per control step
-  double physical_h_s = 5.0;          ///< H of an equivalent in the physical variant (on S_eq)
-  double physical_d_pu = 1.0;         ///< D of an equivalent in the physical variant (on S_eq)
+  double ramp_mw_per_step = 300.0;       ///< ramp budget per control step
+  double physical_h_s = 5.0;             ///< H of an equivalent in the physical variant (on S_eq)
+  double physical_d_pu = 1.0;            ///< D of an equivalent in the physical variant (on S_eq)
 };
 
 /// Inertia summary, SPEC §3.
@@ -102,7 +102,10 @@ inline dynamics::GridData make_grid_data(const Network& net, const PowerFlowData
     dynamics::GridBranch b;
     b.from = net.branches[k].from;
     b.to = net.branches[k].to;
-    b.yff = a.yff; b.yft = a.yft; b.ytf = a.ytf; b.ytt = a.ytt;
+    b.yff = a.yff;
+    b.yft = a.yft;
+    b.ytf = a.ytf;
+    b.ytt = a.ytt;
     b.in_service = pf.branch_in_service[k] != 0;
     g.branches.push_back(b);
   }
@@ -115,7 +118,8 @@ inline dynamics::GridData make_grid_data(const Network& net, const PowerFlowData
     gg.mbase_mva = gen.mbase_mva;
     gg.z_source_pu = z_source.at(k);
     gg.s_pu = dynamics::Complex(pf.gen_p_mw[static_cast<Index>(k)],
-                                pf.gen_q_mvar[static_cast<Index>(k)]) / net.base_mva;
+                                pf.gen_q_mvar[static_cast<Index>(k)]) /
+              net.base_mva;
     gg.in_service = pf.gen_in_service[k] != 0;
     g.gens.push_back(gg);
   }
@@ -156,16 +160,15 @@ class Npcc140Plant {
   /// @throws ConfigError / ConvergenceError on bad configuration or a failed initial flow.
   explicit Npcc140Plant(const Npcc140PlantConfig& cfg = {})
       : Npcc140Plant(npcc140_network(), npcc140_raw_case(),
-                     parse_dyr(npcc140_dyr_text(), "embedded:models/npcc140/npcc_full.dyr"),
-                     cfg) {}
+                     parse_dyr(npcc140_dyr_text(), "embedded:models/npcc140/npcc_full.dyr"), cfg) {}
 
   /// @brief Any network of the NPCC shape (140 buses, 233 branches, 48 units, 6 areas).
-  Npcc140Plant(Network net, const RawCase& raw, const DyrCase& dyr,
-               const Npcc140PlantConfig& cfg)
+  Npcc140Plant(Network net, const RawCase& raw, const DyrCase& dyr, const Npcc140PlantConfig& cfg)
       : net_(std::move(net)), cfg_(cfg), pf_(net_) {
     if (net_.n_bus() != kBuses || net_.n_branch() != kBranches || net_.n_gen() != kUnits ||
         static_cast<Index>(net_.areas.size()) != kAreas)
-      throw ConfigError(net_.source + ": Npcc140Plant needs 140 buses, 233 branches, 48 units "
+      throw ConfigError(net_.source +
+                        ": Npcc140Plant needs 140 buses, 233 branches, 48 units "
                         "and 6 areas");
     const double steps = cfg_.control_period_s / cfg_.h_s;
     if (!(cfg_.h_s >= 1.0 / 120.0 - 1e-12 && cfg_.h_s <= 1.0 / 30.0 + 1e-12) ||
@@ -242,7 +245,8 @@ class Npcc140Plant {
     }
     apply_due_events();
     measure();
-    if (st == StepStatus::ok && (sys_.n_islands() > 1 || dead_buses_ > 0)) st = StepStatus::islanded;
+    if (st == StepStatus::ok && (sys_.n_islands() > 1 || dead_buses_ > 0))
+      st = StepStatus::islanded;
     return st;
   }
 
@@ -302,9 +306,7 @@ class Npcc140Plant {
   [[nodiscard]] const PowerFlowData& power_flow() const noexcept { return pf_; }
   /// The DAE and its solver (small-signal analysis, diagnostics).
   [[nodiscard]] const dynamics::DaeSystem& dae() const noexcept { return sys_; }
-  [[nodiscard]] const dynamics::TrapStats& solver_stats() const noexcept {
-    return solver_.stats();
-  }
+  [[nodiscard]] const dynamics::TrapStats& solver_stats() const noexcept { return solver_.stats(); }
   /// Complex bus voltages (p.u., 140) at the current time.
   [[nodiscard]] const dynamics::DaeSystem::VecC& bus_voltages() const noexcept { return v_bus_; }
   /// Unit speeds, p.u. (48, 1 = 60 Hz).
@@ -324,9 +326,7 @@ class Npcc140Plant {
   [[nodiscard]] const InertiaSummary& inertia_before() const noexcept { return h_before_; }
   [[nodiscard]] const InertiaSummary& inertia_after() const noexcept { return h_after_; }
   /// Units whose inertia the low-inertia rule reduced.
-  [[nodiscard]] const std::vector<Index>& low_inertia_units() const noexcept {
-    return low_units_;
-  }
+  [[nodiscard]] const std::vector<Index>& low_inertia_units() const noexcept { return low_units_; }
   /// Initialisation notes (limits widened...).
   [[nodiscard]] const std::vector<std::string>& notes() const noexcept { return sys_.init_notes(); }
   /// Buses without a source (dead islands) now.
@@ -422,7 +422,8 @@ class Npcc140Plant {
       unit_area_.push_back(bus_area_[static_cast<std::size_t>(g.bus)]);
     for (Index k = 0; k < kBranches; ++k) {
       const Branch& br = net_.branches[static_cast<std::size_t>(k)];
-      if (bus_area_[static_cast<std::size_t>(br.from)] != bus_area_[static_cast<std::size_t>(br.to)])
+      if (bus_area_[static_cast<std::size_t>(br.from)] !=
+          bus_area_[static_cast<std::size_t>(br.to)])
         ties_.push_back(k);
     }
     hs_ = VecX(kUnits);
@@ -449,10 +450,18 @@ class Npcc140Plant {
       // Rebuilding the reduction allocates; a throw here (out of memory) cannot be reported
       // from a noexcept step, so it terminates, as any allocation failure would.
       switch (e.kind) {
-        case dynamics::EventKind::load_step: sys_.add_load(e.index, e.p_mw, e.q_mvar); break;
-        case dynamics::EventKind::branch_trip: sys_.set_branch(e.index, false); break;
-        case dynamics::EventKind::branch_close: sys_.set_branch(e.index, true); break;
-        case dynamics::EventKind::unit_trip: sys_.set_unit_in_service(e.index, false); break;
+        case dynamics::EventKind::load_step:
+          sys_.add_load(e.index, e.p_mw, e.q_mvar);
+          break;
+        case dynamics::EventKind::branch_trip:
+          sys_.set_branch(e.index, false);
+          break;
+        case dynamics::EventKind::branch_close:
+          sys_.set_branch(e.index, true);
+          break;
+        case dynamics::EventKind::unit_trip:
+          sys_.set_unit_in_service(e.index, false);
+          break;
         case dynamics::EventKind::inertia_scale:
           for (Index k = 0; k < kUnits; ++k) {
             const auto& un = sys_.units()[static_cast<std::size_t>(k)];

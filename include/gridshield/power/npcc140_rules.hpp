@@ -51,10 +51,10 @@ inline constexpr double kPminFraction = 0.25;
 
 /// @brief Rule 4 row: quadratic cost C(P) = alpha + beta P + gamma P^2 by unit size (Pmax).
 struct CostClass {
-  double pmax_below_mw;    ///< class applies when Pmax < this value
-  double alpha_per_h;      ///< $/h
-  double beta_per_mwh;     ///< $/MWh
-  double gamma_per_mw2h;   ///< $/MW^2 h
+  double pmax_below_mw;   ///< class applies when Pmax < this value
+  double alpha_per_h;     ///< $/h
+  double beta_per_mwh;    ///< $/MWh
+  double gamma_per_mw2h;  ///< $/MW^2 h
   std::string_view label;
 };
 
@@ -77,7 +77,8 @@ inline constexpr double class_rating_mw(double kv_a, double kv_b) noexcept {
 /// @brief Rule 1 with the raise, given the base-case |P| at the more loaded end (MW).
 inline double branch_rating_mw(double kv_a, double kv_b, double base_flow_mw) noexcept {
   const double cls = class_rating_mw(kv_a, kv_b);
-  const double need = std::ceil(std::fabs(base_flow_mw) / kMaxBaseLoading / kRatingStepMw - 1e-9) * kRatingStepMw;
+  const double need =
+      std::ceil(std::fabs(base_flow_mw) / kMaxBaseLoading / kRatingStepMw - 1e-9) * kRatingStepMw;
   return std::max(cls, need);
 }
 
@@ -117,7 +118,8 @@ inline Network apply_rules(Network net) {
   opt.flat_start = true;
   const PowerFlowResult& r = solve_power_flow(net, pf, opt);
   if (!r.converged)
-    throw ConvergenceError(net.source + ": base-case power flow for the rating rule did not converge (" +
+    throw ConvergenceError(net.source +
+                           ": base-case power flow for the rating rule did not converge (" +
                            std::string(to_string(r.outcome)) + ")");
   for (std::size_t k = 0; k < net.branches.size(); ++k) {
     Branch& b = net.branches[k];
@@ -126,7 +128,8 @@ inline Network apply_rules(Network net) {
     b.rating_mw = branch_rating_mw(net.buses[static_cast<std::size_t>(b.from)].base_kv,
                                    net.buses[static_cast<std::size_t>(b.to)].base_kv, flow);
   }
-  net.notes.push_back("ratings, capacities, Pmin and costs set by the NPCC rules (npcc140_rules.hpp)");
+  net.notes.push_back(
+      "ratings, capacities, Pmin and costs set by the NPCC rules (npcc140_rules.hpp)");
   return net;
 }
 

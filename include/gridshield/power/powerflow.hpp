@@ -45,11 +45,12 @@ struct JacobianLu {
   using Solver = Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>>;
   detail::FixedPatternLu fixed;
   std::unique_ptr<Solver> solver = std::make_unique<Solver>();
-  bool analyzed = false;       ///< SparseLU pattern analysed
-  bool use_fallback = false;   ///< the last factorisation is SparseLU's
-  int fallbacks = 0;           ///< how often the fallback was needed (diagnostics)
+  bool analyzed = false;      ///< SparseLU pattern analysed
+  bool use_fallback = false;  ///< the last factorisation is SparseLU's
+  int fallbacks = 0;          ///< how often the fallback was needed (diagnostics)
   JacobianLu() = default;
-  JacobianLu(const JacobianLu& o) : fixed(o.fixed), solver(std::make_unique<Solver>()), fallbacks(o.fallbacks) {}
+  JacobianLu(const JacobianLu& o)
+      : fixed(o.fixed), solver(std::make_unique<Solver>()), fallbacks(o.fallbacks) {}
   JacobianLu& operator=(const JacobianLu& o) {
     if (this != &o) {
       fixed = o.fixed;
@@ -98,32 +99,37 @@ struct JacobianLu {
 
 /// @brief Settings of one power-flow solve.
 struct PowerFlowOptions {
-  double tolerance_pu = 1e-10;      ///< max |mismatch| over all equations, p.u. on base MVA
-  int max_iterations = 25;          ///< Newton iterations per attempt
-  bool enforce_q_limits = false;    ///< PV->PQ when a PV bus's generators exceed Qmax/Qmin
-  int max_q_limit_rounds = 10;      ///< outer rounds of type switching
-  bool line_search = true;          ///< backtracking on ||F||_2
-  bool flat_start = false;          ///< start from V = V_set / 1, theta = theta_ref (else warm)
-  bool flat_start_retry = true;     ///< retry from a flat start when the first attempt fails
+  double tolerance_pu = 1e-10;    ///< max |mismatch| over all equations, p.u. on base MVA
+  int max_iterations = 25;        ///< Newton iterations per attempt
+  bool enforce_q_limits = false;  ///< PV->PQ when a PV bus's generators exceed Qmax/Qmin
+  int max_q_limit_rounds = 10;    ///< outer rounds of type switching
+  bool line_search = true;        ///< backtracking on ||F||_2
+  bool flat_start = false;        ///< start from V = V_set / 1, theta = theta_ref (else warm)
+  bool flat_start_retry = true;   ///< retry from a flat start when the first attempt fails
 };
 
 /// @brief How a solve ended.
 enum class PowerFlowOutcome : std::uint8_t {
-  converged,        ///< mismatch below tolerance
-  max_iterations,   ///< no convergence within the iteration limit (after any retry)
-  singular,         ///< the Jacobian could not be factorised
-  non_finite,       ///< NaN/Inf in the state or the inputs
-  no_live_island,   ///< no island has a generator: nothing to solve
+  converged,       ///< mismatch below tolerance
+  max_iterations,  ///< no convergence within the iteration limit (after any retry)
+  singular,        ///< the Jacobian could not be factorised
+  non_finite,      ///< NaN/Inf in the state or the inputs
+  no_live_island,  ///< no island has a generator: nothing to solve
 };
 
 /// @brief Name of an outcome, for logs and tables.
 constexpr std::string_view to_string(PowerFlowOutcome o) noexcept {
   switch (o) {
-    case PowerFlowOutcome::converged: return "converged";
-    case PowerFlowOutcome::max_iterations: return "max_iterations";
-    case PowerFlowOutcome::singular: return "singular_jacobian";
-    case PowerFlowOutcome::non_finite: return "non_finite";
-    case PowerFlowOutcome::no_live_island: return "no_live_island";
+    case PowerFlowOutcome::converged:
+      return "converged";
+    case PowerFlowOutcome::max_iterations:
+      return "max_iterations";
+    case PowerFlowOutcome::singular:
+      return "singular_jacobian";
+    case PowerFlowOutcome::non_finite:
+      return "non_finite";
+    case PowerFlowOutcome::no_live_island:
+      return "no_live_island";
   }
   return "unknown";
 }
@@ -157,48 +163,48 @@ class PowerFlowData {
   // ---- operating point (inputs) ----
   std::vector<std::uint8_t> branch_in_service;  ///< n_branch, 1 = in service
   std::vector<std::uint8_t> gen_in_service;     ///< n_gen
-  VecX gen_p_set_mw;   ///< n_gen; active setpoint (slack units: output computed instead)
-  VecX gen_v_set_pu;   ///< n_gen; voltage setpoint of the unit's bus
-  VecX load_p_mw;      ///< n_bus; constant-power active load (network value at construction)
-  VecX load_q_mvar;    ///< n_bus; constant-power reactive load
+  VecX gen_p_set_mw;        ///< n_gen; active setpoint (slack units: output computed instead)
+  VecX gen_v_set_pu;        ///< n_gen; voltage setpoint of the unit's bus
+  VecX load_p_mw;           ///< n_bus; constant-power active load (network value at construction)
+  VecX load_q_mvar;         ///< n_bus; constant-power reactive load
   double load_scale = 1.0;  ///< multiplies every load component (P, Q, ZIP parts)
 
   // ---- solution (outputs) ----
-  VecX vm_pu;                ///< n_bus, voltage magnitude (0 on dropped buses)
-  VecX va_rad;               ///< n_bus, voltage angle, rad
-  Eigen::VectorXcd v;        ///< n_bus, complex voltage, p.u.
-  VecX gen_p_mw;             ///< n_gen, active output (0 when out of service or dropped)
-  VecX gen_q_mvar;           ///< n_gen, reactive output
+  VecX vm_pu;          ///< n_bus, voltage magnitude (0 on dropped buses)
+  VecX va_rad;         ///< n_bus, voltage angle, rad
+  Eigen::VectorXcd v;  ///< n_bus, complex voltage, p.u.
+  VecX gen_p_mw;       ///< n_gen, active output (0 when out of service or dropped)
+  VecX gen_q_mvar;     ///< n_gen, reactive output
   VecX p_from_mw, q_from_mvar, p_to_mw, q_to_mvar;  ///< n_branch, flows into the branch at each end
-  double losses_mw = 0.0;    ///< sum over branches of p_from + p_to, MW
+  double losses_mw = 0.0;                           ///< sum over branches of p_from + p_to, MW
   std::vector<double> mismatch_history;  ///< inf-norm per iteration of the last solve, p.u.
   PowerFlowResult result;
-  Islands islands;           ///< islands of the last solve
-  std::vector<BusType> bus_type;  ///< effective type in the last solve (isolated = dropped)
+  Islands islands;                      ///< islands of the last solve
+  std::vector<BusType> bus_type;        ///< effective type in the last solve (isolated = dropped)
   std::vector<std::uint8_t> q_limited;  ///< n_bus, 1 where a PV bus was switched to PQ
-  VecX theta_ref_rad;        ///< n_bus, reference angle used when the bus is a slack
-  VecX q_fixed_bus_mvar;     ///< n_bus, generator Q held at a limit where q_limited
+  VecX theta_ref_rad;                   ///< n_bus, reference angle used when the bus is a slack
+  VecX q_fixed_bus_mvar;                ///< n_bus, generator Q held at a limit where q_limited
 
   // ---- internals (read-only for users; PTDF uses them) ----
-  Eigen::SparseMatrix<double> ybus_g, ybus_b;  ///< Ybus real/imag parts, full-network pattern
-  std::vector<Index> diag_pos;                 ///< n_bus, position of Y_ii in the value arrays
+  Eigen::SparseMatrix<double> ybus_g, ybus_b;    ///< Ybus real/imag parts, full-network pattern
+  std::vector<Index> diag_pos;                   ///< n_bus, position of Y_ii in the value arrays
   std::vector<std::array<Index, 4>> branch_pos;  ///< n_branch, positions of ff, ft, tf, tt
-  std::vector<BranchAdmittance> branch_y;      ///< n_branch, pi-model admittances
-  Eigen::SparseMatrix<double> jac;             ///< 2n x 2n, fixed pattern
-  std::vector<std::array<Index, 4>> jac_pos;   ///< per Ybus nonzero: (Pθ, PV, Qθ, QV) positions
-  std::vector<Index> ybus_row, ybus_col;       ///< per Ybus nonzero: row, column
-  JacobianLu lu;                               ///< factorisation of jac
+  std::vector<BranchAdmittance> branch_y;        ///< n_branch, pi-model admittances
+  Eigen::SparseMatrix<double> jac;               ///< 2n x 2n, fixed pattern
+  std::vector<std::array<Index, 4>> jac_pos;     ///< per Ybus nonzero: (Pθ, PV, Qθ, QV) positions
+  std::vector<Index> ybus_row, ybus_col;         ///< per Ybus nonzero: row, column
+  JacobianLu lu;                                 ///< factorisation of jac
   VecX f, dx, x_trial_va, x_trial_vm, p_calc, q_calc, p_spec, q_spec, v_set_bus;
   VecX f_trial;
-  bool factor_ok = false;   ///< lu holds a factorisation of jac at the current solution
-  Index n = 0;              ///< buses
+  bool factor_ok = false;  ///< lu holds a factorisation of jac at the current solution
+  Index n = 0;             ///< buses
 };
 
 namespace detail {
 
 /// Loads at voltage v (p.u.): returns P (MW) and Q (Mvar), and their derivatives d/dV.
-inline void load_at(const Network& net, const PowerFlowData& d, std::size_t i, double vm,
-                    double& p, double& q, double& dp, double& dq) noexcept {
+inline void load_at(const Network& net, const PowerFlowData& d, std::size_t i, double vm, double& p,
+                    double& q, double& dp, double& dq) noexcept {
   const Bus& b = net.buses[i];
   const double s = d.load_scale;
   p = s * (d.load_p_mw[static_cast<Index>(i)] + b.load_ip_mw * vm + b.load_yp_mw * vm * vm);
@@ -221,10 +227,14 @@ inline void pf_fill_ybus(const Network& net, PowerFlowData& d) noexcept {
     if (!branch_conducts(net, d.branch_in_service, k)) continue;
     const BranchAdmittance& a = d.branch_y[k];
     const auto& p = d.branch_pos[k];
-    g[p[0]] += a.yff.real(); b[p[0]] += a.yff.imag();
-    g[p[1]] += a.yft.real(); b[p[1]] += a.yft.imag();
-    g[p[2]] += a.ytf.real(); b[p[2]] += a.ytf.imag();
-    g[p[3]] += a.ytt.real(); b[p[3]] += a.ytt.imag();
+    g[p[0]] += a.yff.real();
+    b[p[0]] += a.yff.imag();
+    g[p[1]] += a.yft.real();
+    b[p[1]] += a.yft.imag();
+    g[p[2]] += a.ytf.real();
+    b[p[2]] += a.ytf.imag();
+    g[p[3]] += a.ytt.real();
+    b[p[3]] += a.ytt.imag();
   }
 }
 
@@ -241,7 +251,8 @@ inline void pf_classify(const Network& net, PowerFlowData& d) noexcept {
     const auto i = static_cast<std::size_t>(gen.bus);
     const BusType rt = net.buses[i].type;
     if (!d.gen_in_service[g] || (rt != BusType::pv && rt != BusType::slack)) continue;
-    if (t[i] == BusType::pq) d.v_set_bus[static_cast<Index>(i)] = d.gen_v_set_pu[static_cast<Index>(g)];
+    if (t[i] == BusType::pq)
+      d.v_set_bus[static_cast<Index>(i)] = d.gen_v_set_pu[static_cast<Index>(g)];
     t[i] = BusType::pv;
   }
   for (std::size_t i = 0; i < n; ++i) {
@@ -353,7 +364,7 @@ inline void pf_jacobian(const Network& net, PowerFlowData& d, const VecX& vm) no
     } else {
       const Complex vi = d.v[i], vj = d.v[j];
       // θij via the complex product avoids two trig calls
-      const Complex e = vi * std::conj(vj);  // Vi Vj e^{jθij}
+      const Complex e = vi * std::conj(vj);     // Vi Vj e^{jθij}
       const double c = e.real(), s = e.imag();  // Vi Vj cos, Vi Vj sin
       const double vjm = std::max(vm[j], 1e-6);
       dp_dth = G * s - B * c;
@@ -398,9 +409,10 @@ inline void pf_start(PowerFlowData& d, bool flat) noexcept {
       d.vm_pu[i] = 0.0;
       continue;
     }
-    const Index s = d.islands.slack_of_island[static_cast<std::size_t>(d.islands.island_of_bus[ui])];
-    const bool bad = !std::isfinite(d.vm_pu[i]) || !std::isfinite(d.va_rad[i]) || d.vm_pu[i] < 0.3 ||
-                     d.vm_pu[i] > 2.0;
+    const Index s =
+        d.islands.slack_of_island[static_cast<std::size_t>(d.islands.island_of_bus[ui])];
+    const bool bad = !std::isfinite(d.vm_pu[i]) || !std::isfinite(d.va_rad[i]) ||
+                     d.vm_pu[i] < 0.3 || d.vm_pu[i] > 2.0;
     if (flat || bad) {
       d.va_rad[i] = d.theta_ref_rad[s];
       d.vm_pu[i] = 1.0;
@@ -418,7 +430,8 @@ inline PowerFlowOutcome pf_newton(const Network& net, PowerFlowData& d, const Po
   pf_injections(d, d.va_rad, d.vm_pu);
   double norm = pf_mismatch(net, d, d.va_rad, d.vm_pu, d.f);
   for (int it = 0;; ++it) {
-    if (d.mismatch_history.size() < d.mismatch_history.capacity()) d.mismatch_history.push_back(norm);
+    if (d.mismatch_history.size() < d.mismatch_history.capacity())
+      d.mismatch_history.push_back(norm);
     d.result.max_mismatch_pu = norm;
     if (!std::isfinite(norm)) return PowerFlowOutcome::non_finite;
     if (norm < opt.tolerance_pu) return PowerFlowOutcome::converged;
@@ -441,7 +454,9 @@ inline PowerFlowOutcome pf_newton(const Network& net, PowerFlowData& d, const Po
       d.x_trial_vm = d.vm_pu - alpha * d.dx.tail(n);
       bool ok = true;
       for (Index i = 0; i < n; ++i)
-        if (d.bus_type[static_cast<std::size_t>(i)] != BusType::isolated && !(d.x_trial_vm[i] > 0.0)) ok = false;
+        if (d.bus_type[static_cast<std::size_t>(i)] != BusType::isolated &&
+            !(d.x_trial_vm[i] > 0.0))
+          ok = false;
       if (!ok) continue;
       pf_injections(d, d.x_trial_va, d.x_trial_vm);
       (void)pf_mismatch(net, d, d.x_trial_va, d.x_trial_vm, d.f_trial);
@@ -612,13 +627,15 @@ inline PowerFlowData::PowerFlowData(const Network& net) {
   ybus_g.makeCompressed();
   ybus_b = ybus_g;
   diag_pos.resize(un);
-  for (Index i = 0; i < n; ++i) diag_pos[static_cast<std::size_t>(i)] = detail::sparse_pos(ybus_g, i, i);
+  for (Index i = 0; i < n; ++i)
+    diag_pos[static_cast<std::size_t>(i)] = detail::sparse_pos(ybus_g, i, i);
   branch_pos.resize(static_cast<std::size_t>(nb));
   branch_y.resize(static_cast<std::size_t>(nb));
   for (std::size_t k = 0; k < net.branches.size(); ++k) {
     const Branch& b = net.branches[k];
-    branch_pos[k] = {detail::sparse_pos(ybus_g, b.from, b.from), detail::sparse_pos(ybus_g, b.from, b.to),
-                     detail::sparse_pos(ybus_g, b.to, b.from), detail::sparse_pos(ybus_g, b.to, b.to)};
+    branch_pos[k] = {
+        detail::sparse_pos(ybus_g, b.from, b.from), detail::sparse_pos(ybus_g, b.from, b.to),
+        detail::sparse_pos(ybus_g, b.to, b.from), detail::sparse_pos(ybus_g, b.to, b.to)};
     branch_y[k] = branch_admittance(b);
   }
   const Index nnz = ybus_g.nonZeros();
@@ -633,7 +650,8 @@ inline PowerFlowData::PowerFlowData(const Network& net) {
   std::vector<Eigen::Triplet<double>> jt;
   jt.reserve(4 * static_cast<std::size_t>(nnz));
   for (Index k = 0; k < nnz; ++k) {
-    const Index i = ybus_row[static_cast<std::size_t>(k)], j = ybus_col[static_cast<std::size_t>(k)];
+    const Index i = ybus_row[static_cast<std::size_t>(k)],
+                j = ybus_col[static_cast<std::size_t>(k)];
     jt.emplace_back(i, j, 1.0);
     jt.emplace_back(i, n + j, 1.0);
     jt.emplace_back(n + i, j, 1.0);
@@ -644,10 +662,11 @@ inline PowerFlowData::PowerFlowData(const Network& net) {
   jac.makeCompressed();
   jac_pos.resize(static_cast<std::size_t>(nnz));
   for (Index k = 0; k < nnz; ++k) {
-    const Index i = ybus_row[static_cast<std::size_t>(k)], j = ybus_col[static_cast<std::size_t>(k)];
-    jac_pos[static_cast<std::size_t>(k)] = {detail::sparse_pos(jac, i, j), detail::sparse_pos(jac, i, n + j),
-                                            detail::sparse_pos(jac, n + i, j),
-                                            detail::sparse_pos(jac, n + i, n + j)};
+    const Index i = ybus_row[static_cast<std::size_t>(k)],
+                j = ybus_col[static_cast<std::size_t>(k)];
+    jac_pos[static_cast<std::size_t>(k)] = {
+        detail::sparse_pos(jac, i, j), detail::sparse_pos(jac, i, n + j),
+        detail::sparse_pos(jac, n + i, j), detail::sparse_pos(jac, n + i, n + j)};
   }
   lu.analyze(jac);
 }
@@ -673,8 +692,9 @@ inline const PowerFlowResult& solve_power_flow(const Network& net, PowerFlowData
   data.mismatch_history.clear();
   data.factor_ok = false;
   std::fill(data.q_limited.begin(), data.q_limited.end(), 0);
-  if (!data.gen_p_set_mw.allFinite() || !data.gen_v_set_pu.allFinite() || !data.load_p_mw.allFinite() ||
-      !data.load_q_mvar.allFinite() || !std::isfinite(data.load_scale)) {
+  if (!data.gen_p_set_mw.allFinite() || !data.gen_v_set_pu.allFinite() ||
+      !data.load_p_mw.allFinite() || !data.load_q_mvar.allFinite() ||
+      !std::isfinite(data.load_scale)) {
     r.outcome = PowerFlowOutcome::non_finite;
     return r;
   }

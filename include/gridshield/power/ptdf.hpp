@@ -59,7 +59,8 @@ struct PtdfData {
         rhs_dc(MatX::Zero(net.n_bus(), net.n_bus())),
         sol_dc(MatX::Zero(net.n_bus(), net.n_bus())),
         hw(VecX::Zero(net.n_branch())) {
-    for (Index k = 0; k < net.n_branch(); ++k) rating_mw[k] = net.branches[static_cast<std::size_t>(k)].rating_mw;
+    for (Index k = 0; k < net.n_branch(); ++k)
+      rating_mw[k] = net.branches[static_cast<std::size_t>(k)].rating_mw;
     // B' pattern (DC): every branch (any status) plus diagonals; flow-derivative pattern (AC).
     const Index n = net.n_bus();
     std::vector<Eigen::Triplet<double>> t;
@@ -74,38 +75,40 @@ struct PtdfData {
     bdc_lu.analyze(bdc);
   }
 
-  Islands islands;   ///< islands of the last build
-  VecX bus_weight;   ///< n_bus, distributed-slack weights (sum 1 per live island)
-  MatX a;            ///< n_bus x n_gen, unit-to-bus incidence (in-service units only)
-  MatX h_dc_slack;   ///< n_branch x n_bus, DC PTDF, single slack per island, MW/MW
-  MatX h_dc;         ///< n_branch x n_bus, DC PTDF, distributed slack
-  MatX h_ac_slack;   ///< n_branch x n_bus, AC PTDF, single slack
-  MatX h_ac;         ///< n_branch x n_bus, AC PTDF, distributed slack
-  MatX ha_dc;        ///< n_branch x n_gen, h_dc · A
-  MatX ha_ac;        ///< n_branch x n_gen, h_ac · A
-  MatX dv_dp_bus;    ///< n_bus x n_bus, dV/dP_inj with distributed slack, p.u./MW
-  MatX dv_dp_gen;    ///< n_bus x n_gen, dv_dp_bus · A, p.u./MW
-  VecX rating_mw;    ///< n_branch, ratings copied from the network
+  Islands islands;  ///< islands of the last build
+  VecX bus_weight;  ///< n_bus, distributed-slack weights (sum 1 per live island)
+  MatX a;           ///< n_bus x n_gen, unit-to-bus incidence (in-service units only)
+  MatX h_dc_slack;  ///< n_branch x n_bus, DC PTDF, single slack per island, MW/MW
+  MatX h_dc;        ///< n_branch x n_bus, DC PTDF, distributed slack
+  MatX h_ac_slack;  ///< n_branch x n_bus, AC PTDF, single slack
+  MatX h_ac;        ///< n_branch x n_bus, AC PTDF, distributed slack
+  MatX ha_dc;       ///< n_branch x n_gen, h_dc · A
+  MatX ha_ac;       ///< n_branch x n_gen, h_ac · A
+  MatX dv_dp_bus;   ///< n_bus x n_bus, dV/dP_inj with distributed slack, p.u./MW
+  MatX dv_dp_gen;   ///< n_bus x n_gen, dv_dp_bus · A, p.u./MW
+  VecX rating_mw;   ///< n_branch, ratings copied from the network
   bool dc_valid = false;
   bool ac_valid = false;
 
   // scratch
   Eigen::SparseMatrix<double> bdc;  ///< DC B' with identity rows at slack / dropped buses
-  JacobianLu bdc_lu;  ///< no-pivot LU on the fixed B' pattern (SparseLU fallback)
-  MatX rhs, sol;   ///< (2 n_bus) x n_bus, AC right-hand sides and solutions
-  MatX rhs_dc, sol_dc;  ///< n_bus x n_bus, DC right-hand sides and solutions
-  VecX hw;         ///< n_branch
+  JacobianLu bdc_lu;                ///< no-pivot LU on the fixed B' pattern (SparseLU fallback)
+  MatX rhs, sol;                    ///< (2 n_bus) x n_bus, AC right-hand sides and solutions
+  MatX rhs_dc, sol_dc;              ///< n_bus x n_bus, DC right-hand sides and solutions
+  VecX hw;                          ///< n_branch
 };
 
 namespace detail {
 
 /// Distributed-slack weights by unit rating, per island.
-inline void ptdf_weights(const Network& net, std::span<const std::uint8_t> gen_on, PtdfData& p) noexcept {
+inline void ptdf_weights(const Network& net, std::span<const std::uint8_t> gen_on,
+                         PtdfData& p) noexcept {
   p.bus_weight.setZero();
   const Islands& isl = p.islands;
   for (std::size_t g = 0; g < net.generators.size(); ++g) {
     const auto i = static_cast<std::size_t>(net.generators[g].bus);
-    if (gen_on[g] && isl.live[i]) p.bus_weight[net.generators[g].bus] += std::max(net.generators[g].p_max_mw, 1e-6);
+    if (gen_on[g] && isl.live[i])
+      p.bus_weight[net.generators[g].bus] += std::max(net.generators[g].p_max_mw, 1e-6);
   }
   for (int k = 0; k < isl.n_islands; ++k) {
     double tot = 0.0;
@@ -134,7 +137,8 @@ inline void ptdf_distribute(const PtdfData& p, const MatX& h_slack, MatX& h, Vec
   }
 }
 
-inline void ptdf_times_a(const Network& net, std::span<const std::uint8_t> gen_on, const MatX& h, MatX& ha) noexcept {
+inline void ptdf_times_a(const Network& net, std::span<const std::uint8_t> gen_on, const MatX& h,
+                         MatX& ha) noexcept {
   for (std::size_t g = 0; g < net.generators.size(); ++g) {
     if (gen_on[g])
       ha.col(static_cast<Index>(g)) = h.col(net.generators[g].bus);
@@ -194,7 +198,8 @@ inline bool compute_dc_ptdf(const Network& net, std::span<const std::uint8_t> br
   p.bdc_lu.solve_columns(p.sol_dc);  // theta per unit injection
   for (std::size_t k = 0; k < net.branches.size(); ++k) {
     const auto ik = static_cast<Index>(k);
-    if (!branch_conducts(net, branch_on, k) || !isl.live[static_cast<std::size_t>(net.branches[k].from)]) {
+    if (!branch_conducts(net, branch_on, k) ||
+        !isl.live[static_cast<std::size_t>(net.branches[k].from)]) {
       p.h_dc_slack.row(ik).setZero();
       continue;
     }
@@ -209,7 +214,8 @@ inline bool compute_dc_ptdf(const Network& net, std::span<const std::uint8_t> br
 }
 
 /// @brief Builds the AC PTDF, H·A and dV/dP from the Jacobian at the solved operating point.
-/// @param[in] pf  a PowerFlowData whose last solve converged (its branch status and islands are used)
+/// @param[in] pf  a PowerFlowData whose last solve converged (its branch status and islands are
+/// used)
 /// @return false when pf has no converged solution or the Jacobian is singular
 /// @note noexcept; refactorises the Jacobian at the solution (SparseLU allocates inside).
 inline bool compute_ac_ptdf(const Network& net, PowerFlowData& pf, PtdfData& p) noexcept {
@@ -240,7 +246,8 @@ inline bool compute_ac_ptdf(const Network& net, PowerFlowData& pf, PtdfData& p) 
   for (std::size_t k = 0; k < net.branches.size(); ++k) {
     const auto ik = static_cast<Index>(k);
     const Branch& br = net.branches[k];
-    if (!branch_conducts(net, pf.branch_in_service, k) || pf.bus_type[static_cast<std::size_t>(br.from)] == BusType::isolated) {
+    if (!branch_conducts(net, pf.branch_in_service, k) ||
+        pf.bus_type[static_cast<std::size_t>(br.from)] == BusType::isolated) {
       p.h_ac_slack.row(ik).setZero();
       continue;
     }
@@ -265,9 +272,11 @@ inline bool compute_ac_ptdf(const Network& net, PowerFlowData& pf, PtdfData& p) 
     col.setZero();
     for (std::size_t i = 0; i < p.islands.island_of_bus.size(); ++i)
       if (p.islands.island_of_bus[i] == k && p.bus_weight[static_cast<Index>(i)] != 0.0)
-        col.noalias() += p.bus_weight[static_cast<Index>(i)] * p.sol.col(static_cast<Index>(i)).tail(n);
+        col.noalias() +=
+            p.bus_weight[static_cast<Index>(i)] * p.sol.col(static_cast<Index>(i)).tail(n);
     for (std::size_t i = 0; i < p.islands.island_of_bus.size(); ++i)
-      if (p.islands.island_of_bus[i] == k && p.islands.live[i]) p.dv_dp_bus.col(static_cast<Index>(i)) -= col;
+      if (p.islands.island_of_bus[i] == k && p.islands.live[i])
+        p.dv_dp_bus.col(static_cast<Index>(i)) -= col;
   }
   detail::ptdf_times_a(net, pf.gen_in_service, p.dv_dp_bus, p.dv_dp_gen);
   p.ac_valid = true;

@@ -35,15 +35,14 @@ struct Mode {
 
 /// Result of a linearisation.
 struct SmallSignalResult {
-  MatX a;                          ///< state matrix, n x n
-  std::vector<Mode> modes;         ///< every eigenvalue, sorted by frequency then real part
+  MatX a;                   ///< state matrix, n x n
+  std::vector<Mode> modes;  ///< every eigenvalue, sorted by frequency then real part
   std::vector<std::string> state_names;
   /// Modes with 0.1 <= f <= 2.5 Hz (indices into `modes`), the electromechanical band.
   [[nodiscard]] std::vector<std::size_t> band(double f_lo_hz = 0.1, double f_hi_hz = 2.5) const {
     std::vector<std::size_t> out;
     for (std::size_t k = 0; k < modes.size(); ++k)
-      if (modes[k].freq_hz >= f_lo_hz && modes[k].freq_hz <= f_hi_hz &&
-          modes[k].lambda.imag() > 0)
+      if (modes[k].freq_hz >= f_lo_hz && modes[k].freq_hz <= f_hi_hz && modes[k].lambda.imag() > 0)
         out.push_back(k);
     return out;
   }

@@ -67,9 +67,8 @@ void vector_from_json(const nlohmann::json& arr, Action& a, const char* field) {
   if constexpr (Action::SizeAtCompileTime == Eigen::Dynamic) {
     a.resize(n);
   } else if (n != Action::SizeAtCompileTime) {
-    throw LoadError("decision record: field '" + std::string(field) + "' has " +
-                    std::to_string(n) + " entries, expected " +
-                    std::to_string(Action::SizeAtCompileTime));
+    throw LoadError("decision record: field '" + std::string(field) + "' has " + std::to_string(n) +
+                    " entries, expected " + std::to_string(Action::SizeAtCompileTime));
   }
   for (Index i = 0; i < n; ++i) {
     const auto& v = arr[static_cast<std::size_t>(i)];
@@ -165,8 +164,8 @@ void from_json(const nlohmann::json& j, DecisionRecord<Action, N>& r) {
     for (std::size_t i = 0; i < N; ++i) {
       const auto& s = stages[i];
       Verdict& v = r.verdicts[i];
-      v.kind = detail::enum_from_string(json_field(s, "verdict").template get<std::string>(), kKinds,
-                                        "stages[].verdict");
+      v.kind = detail::enum_from_string(json_field(s, "verdict").template get<std::string>(),
+                                        kKinds, "stages[].verdict");
       v.reason = static_cast<Reason>(detail::integer_field<int>(s, "reason_code"));
       v.margin = json_field(s, "margin").is_null() ? std::numeric_limits<double>::quiet_NaN()
                                                    : json_field(s, "margin").template get<double>();

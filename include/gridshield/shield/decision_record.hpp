@@ -24,9 +24,12 @@ enum class Actor : std::uint8_t {
 /// The library's name of an actor, stable for logs ("policy_repaired").
 constexpr std::string_view to_string(Actor a) noexcept {
   switch (a) {
-    case Actor::policy: return "policy";
-    case Actor::policy_repaired: return "policy_repaired";
-    case Actor::fallback: return "fallback";
+    case Actor::policy:
+      return "policy";
+    case Actor::policy_repaired:
+      return "policy_repaired";
+    case Actor::fallback:
+      return "fallback";
   }
   return "unknown";
 }

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// ShieldedController: a policy proposes, a compile-time chain of verifiers screens, a fallback acts.
+// ShieldedController: a policy proposes, a compile-time chain of verifiers screens, a fallback
+// acts.
 #pragma once
 
 #include <array>
@@ -90,14 +91,18 @@ concept EigenColumnVector = requires {
   T::SizeAtCompileTime;
   T::ColsAtCompileTime;
   typename T::Scalar;
-} && (T::ColsAtCompileTime == 1);
+}
+&&(T::ColsAtCompileTime == 1);
 
 // Optional hooks and dimensions a component may publish.
 template <class C, class Action>
-concept HasOnApplied = requires(C& c, const Action& a) { c.on_applied(a); };
+concept HasOnApplied = requires(C& c, const Action& a) {
+  c.on_applied(a);
+};
 template <class C, class Action>
 concept HasNoexceptOnApplied = requires(C& c, const Action& a) {
-  { c.on_applied(a) } noexcept;
+  { c.on_applied(a) }
+  noexcept;
 };
 template <class C>
 concept HasActionDimFn = requires(const C& c) {
@@ -151,29 +156,37 @@ concept PlantNamesTypes = requires {
 };
 template <class P>
 concept PlantObserveOk = requires(const P& cp, typename P::Observation& obs) {
-  { cp.observe(obs) } noexcept;
+  { cp.observe(obs) }
+  noexcept;
 };
 template <class P>
 concept PlantStepOk = requires(P& p, const typename P::Action& a) {
-  { p.step(a) } noexcept -> std::same_as<StepStatus>;
+  { p.step(a) }
+  noexcept->std::same_as<StepStatus>;
 };
 template <class P>
 concept PlantDimsOk = requires(const P& cp) {
-  { cp.action_dim() } noexcept -> std::convertible_to<Index>;
-  { cp.observation_dim() } noexcept -> std::convertible_to<Index>;
+  { cp.action_dim() }
+  noexcept->std::convertible_to<Index>;
+  { cp.observation_dim() }
+  noexcept->std::convertible_to<Index>;
 };
 template <class P>
 concept PlantClampOk = requires(const P& cp, typename P::Action& a) {
-  { cp.clamp_action(a) } noexcept;
+  { cp.clamp_action(a) }
+  noexcept;
 };
 
 template <class Pi, class P>
 concept ActCallable = requires(Pi& pi, const typename P::Observation& obs,
-                               typename P::Action& out) { pi.act(obs, out); };
+                               typename P::Action& out) {
+  pi.act(obs, out);
+};
 template <class Pi, class P>
 concept ActNoexcept = requires(Pi& pi, const typename P::Observation& obs,
                                typename P::Action& out) {
-  { pi.act(obs, out) } noexcept;
+  { pi.act(obs, out) }
+  noexcept;
 };
 template <class Pi, class P>
 concept ActReturnsStatus = requires(Pi& pi, const typename P::Observation& obs,
@@ -181,23 +194,28 @@ concept ActReturnsStatus = requires(Pi& pi, const typename P::Observation& obs,
   { pi.act(obs, out) } -> std::same_as<ActStatus>;
 };
 template <class Pi>
-concept ResetCallable = requires(Pi& pi) { pi.reset(); };
+concept ResetCallable = requires(Pi& pi) {
+  pi.reset();
+};
 template <class Pi>
 concept ResetNoexcept = requires(Pi& pi) {
-  { pi.reset() } noexcept;
+  { pi.reset() }
+  noexcept;
 };
 
 template <class V, class P>
 concept CheckCallable = requires(V& v, const P& plant, const typename P::Observation& obs,
-                                 typename P::Action& a) { v.check(plant, obs, a); };
+                                 typename P::Action& a) {
+  v.check(plant, obs, a);
+};
 template <class V, class P>
 concept CheckNoexcept = requires(V& v, const P& plant, const typename P::Observation& obs,
                                  typename P::Action& a) {
-  { v.check(plant, obs, a) } noexcept;
+  { v.check(plant, obs, a) }
+  noexcept;
 };
 template <class V, class P>
-concept CheckReturnsVerdict = requires(V& v, const P& plant,
-                                       const typename P::Observation& obs,
+concept CheckReturnsVerdict = requires(V& v, const P& plant, const typename P::Observation& obs,
                                        typename P::Action& a) {
   { v.check(plant, obs, a) } -> std::same_as<Verdict>;
 };
@@ -226,7 +244,7 @@ struct VerifierDiagnostics {
 /// @brief True when `P`, `Pi`, `F` and `Vs...` compose into a `ShieldedController`.
 template <class P, class Pi, class F, class... Vs>
 concept ShieldComposable = Plant<P> && PolicyFor<Pi, P> && FallbackFor<F, P> &&
-                           (VerifierFor<Vs, P> && ...);
+    (VerifierFor<Vs, P>&&...);
 
 /// @brief The shield: screens a learned policy's proposals through verifiers, in order, and
 /// hands over to a deterministic fallback when one rejects.
@@ -367,14 +385,13 @@ class ShieldedController<P, Policy, Fallback, Verifiers...> {
   static_assert((detail::static_action_dim_ok<Verifiers, Action::SizeAtCompileTime>() && ... &&
                  true),
                 "gridshield: a Verifier's action_dim does not match the size of Plant::Action");
-  static_assert(detail::static_observation_dim_ok<Policy, Observation::SizeAtCompileTime>() &&
-                    detail::static_observation_dim_ok<Fallback,
-                                                      Observation::SizeAtCompileTime>() &&
-                    (detail::static_observation_dim_ok<Verifiers,
-                                                       Observation::SizeAtCompileTime>() &&
-                     ... && true),
-                "gridshield: a component's observation_dim does not match the size of "
-                "Plant::Observation");
+  static_assert(
+      detail::static_observation_dim_ok<Policy, Observation::SizeAtCompileTime>() &&
+          detail::static_observation_dim_ok<Fallback, Observation::SizeAtCompileTime>() &&
+          (detail::static_observation_dim_ok<Verifiers, Observation::SizeAtCompileTime>() && ... &&
+           true),
+      "gridshield: a component's observation_dim does not match the size of "
+      "Plant::Observation");
 
   /// @brief Composes the shield and checks every dimension once.
   /// @param[in] plant     the plant; only its const interface is used (`clamp_action`, dims,
@@ -394,8 +411,8 @@ class ShieldedController<P, Policy, Fallback, Verifiers...> {
     action_dim_ = static_cast<Index>(plant.action_dim());
     observation_dim_ = static_cast<Index>(plant.observation_dim());
     if (action_dim_ < 1) {
-      throw ConfigError("ShieldedController: plant action_dim() = " +
-                        std::to_string(action_dim_) + ", expected at least 1");
+      throw ConfigError("ShieldedController: plant action_dim() = " + std::to_string(action_dim_) +
+                        ", expected at least 1");
     }
     if (observation_dim_ < 0) {
       throw ConfigError("ShieldedController: plant observation_dim() = " +
@@ -544,8 +561,12 @@ class ShieldedController<P, Policy, Fallback, Verifiers...> {
 
     ++counters_.steps;
     switch (r.actor) {
-      case Actor::policy: ++counters_.policy_steps; break;
-      case Actor::policy_repaired: ++counters_.repaired_steps; break;
+      case Actor::policy:
+        ++counters_.policy_steps;
+        break;
+      case Actor::policy_repaired:
+        ++counters_.repaired_steps;
+        break;
       case Actor::fallback:
         ++counters_.fallback_steps;
         ++counters_.fallback_by_reason[Counters::index_of(r.fallback_reason)];
@@ -653,13 +674,16 @@ class ShieldedController<P, Policy, Fallback, Verifiers...> {
     r.stages_run = static_cast<std::uint32_t>(I + 1);
     StageCounters& c = counters_.stages[I];
     switch (v.kind) {
-      case VerdictKind::pass: ++c.pass; return true;
+      case VerdictKind::pass:
+        ++c.pass;
+        return true;
       case VerdictKind::repair:
         ++c.repair;
         ++counters_.repairs_by_reason[Counters::index_of(v.reason)];
         repaired = true;
         return true;
-      case VerdictKind::reject: break;
+      case VerdictKind::reject:
+        break;
     }
     ++c.reject;
     why = v.reason;
@@ -681,9 +705,8 @@ class ShieldedController<P, Policy, Fallback, Verifiers...> {
   static void check_dim(const std::string& who, const char* what, Index got, Index expected,
                         const char* against) {
     if (got != expected) {
-      throw ConfigError("ShieldedController: " + who + " has " + what + " " +
-                        std::to_string(got) + ", but " + against + " is " +
-                        std::to_string(expected));
+      throw ConfigError("ShieldedController: " + who + " has " + what + " " + std::to_string(got) +
+                        ", but " + against + " is " + std::to_string(expected));
     }
   }
 
@@ -700,12 +723,12 @@ class ShieldedController<P, Policy, Fallback, Verifiers...> {
       }
     }
     if constexpr (detail::HasObservationDimFn<T>) {
-      check_dim(who, "observation_dim()", static_cast<Index>(c.observation_dim()),
-                observation_dim_, "the plant's observation_dim()");
+      check_dim(who, "observation_dim()", static_cast<Index>(c.observation_dim()), observation_dim_,
+                "the plant's observation_dim()");
     } else if constexpr (detail::HasStaticObservationDim<T>) {
       if (static_cast<Index>(T::observation_dim) != Dynamic) {
-        check_dim(who, "observation_dim", static_cast<Index>(T::observation_dim),
-                  observation_dim_, "the plant's observation_dim()");
+        check_dim(who, "observation_dim", static_cast<Index>(T::observation_dim), observation_dim_,
+                  "the plant's observation_dim()");
       }
     }
   }

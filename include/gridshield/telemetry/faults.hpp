@@ -52,8 +52,10 @@ inline void check_range(const ChannelRange& r, Index dim, const char* who) {
 template <class F>
 concept ObservationFault = requires(F& f, Index dim, VecX& obs, std::int64_t k) {
   f.prepare(dim);
-  { f.reset() } noexcept;
-  { f.apply(obs, k) } noexcept;
+  { f.reset() }
+  noexcept;
+  { f.apply(obs, k) }
+  noexcept;
   { F::name } -> std::convertible_to<const char*>;
 };
 
@@ -66,8 +68,8 @@ class Delay {
   /// @param[in] steps delay n in control steps (n ≥ 0; 0 is the identity)
   /// @param[in] channels the delayed channels (default all)
   explicit Delay(Index steps, ChannelRange channels = {}) : steps_(steps), range_(channels) {
-    if (steps < 0) throw ConfigError("telemetry::Delay: steps must be >= 0, got " +
-                                     std::to_string(steps));
+    if (steps < 0)
+      throw ConfigError("telemetry::Delay: steps must be >= 0, got " + std::to_string(steps));
   }
 
   void prepare(Index dim) {
@@ -185,8 +187,7 @@ class Dropout {
       const bool drop = rng_.uniform() < p_;
       // Nothing delivered yet (k = 0): there is no value to hold, the true one goes through.
       if (drop && (has_last_ || mode_ == DropMode::mark_nan)) {
-        seg[i] = mode_ == DropMode::hold_last ? last_[i]
-                                              : std::numeric_limits<double>::quiet_NaN();
+        seg[i] = mode_ == DropMode::hold_last ? last_[i] : std::numeric_limits<double>::quiet_NaN();
         ++dropped_total_;
       }
     }
@@ -224,9 +225,10 @@ class Stale {
   Stale(std::int64_t start, std::int64_t duration, ChannelRange channels = {})
       : start_(start), duration_(duration), range_(channels) {
     if (start < 0 || (duration < 1 && duration != forever)) {
-      throw ConfigError("telemetry::Stale: need start >= 0 and duration >= 1 (or forever), got "
-                        "start " + std::to_string(start) + ", duration " +
-                        std::to_string(duration));
+      throw ConfigError(
+          "telemetry::Stale: need start >= 0 and duration >= 1 (or forever), got "
+          "start " +
+          std::to_string(start) + ", duration " + std::to_string(duration));
     }
   }
 
@@ -265,13 +267,14 @@ class NanBurst {
   /// @param[in] channels the corrupted channels (default all)
   /// @param[in] value what they read (NaN by default; ±Inf models an overflowed transducer)
   NanBurst(std::int64_t start, std::int64_t length, std::int64_t period = 0,
-           ChannelRange channels = {},
-           double value = std::numeric_limits<double>::quiet_NaN())
+           ChannelRange channels = {}, double value = std::numeric_limits<double>::quiet_NaN())
       : start_(start), length_(length), period_(period), range_(channels), value_(value) {
     if (start < 0 || length < 1 || period < 0 || (period > 0 && period < length)) {
-      throw ConfigError("telemetry::NanBurst: need start >= 0, length >= 1, period 0 or >= "
-                        "length, got start " + std::to_string(start) + ", length " +
-                        std::to_string(length) + ", period " + std::to_string(period));
+      throw ConfigError(
+          "telemetry::NanBurst: need start >= 0, length >= 1, period 0 or >= "
+          "length, got start " +
+          std::to_string(start) + ", length " + std::to_string(length) + ", period " +
+          std::to_string(period));
     }
   }
 

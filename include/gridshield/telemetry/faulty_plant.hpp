@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// FaultyPlant: a Plant wrapper whose observe() returns measurements passed through telemetry faults.
+// FaultyPlant: a Plant wrapper whose observe() returns measurements passed through telemetry
+// faults.
 #pragma once
 
 #include <cstdint>
@@ -73,11 +74,8 @@ class FaultyPlant {
   /// setpoint-reading verifiers (verify::Cvu, verify::SwingTwin) screen a faulted plant. The
   /// twin's optional ROCOF reading is deliberately not forwarded: it is a measurement, and
   /// passing it through would bypass the faults (the twin then assumes a steady frequency).
-  decltype(auto) setpoints() const noexcept
-    requires requires(const Inner& p) { p.setpoints(); }
-  {
-    return inner().setpoints();
-  }
+  decltype(auto) setpoints() const noexcept requires requires(const Inner& p) { p.setpoints(); }
+  { return inner().setpoints(); }
 
   /// Restart the faults (seeds, histories, step counter 0) and re-measure: call after
   /// resetting the inner plant for a new episode.
@@ -99,7 +97,9 @@ class FaultyPlant {
   const Inner& inner() const noexcept { return plant_; }
   /// The I-th fault (in application order), e.g. to reseed a GaussianNoise per episode.
   template <std::size_t I>
-  auto& fault() noexcept { return std::get<I>(faults_); }
+  auto& fault() noexcept {
+    return std::get<I>(faults_);
+  }
 
  private:
   void measure() noexcept {

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// HoldingFallback: the documented safe behaviour on stale or non-finite telemetry (hold, then fall back).
+// HoldingFallback: the documented safe behaviour on stale or non-finite telemetry (hold, then fall
+// back).
 #pragma once
 
 #include <cmath>
@@ -61,7 +62,7 @@ enum class HoldMode : std::uint8_t {
 /// limits hold in every mode.
 /// @note act(), on_applied(), reset() are noexcept and allocation-free.
 template <Plant P, class F>
-  requires FallbackFor<std::remove_cvref_t<F>, P>
+requires FallbackFor<std::remove_cvref_t<F>, P>
 class HoldingFallback {
  public:
   using Inner = std::remove_cvref_t<F>;
@@ -105,8 +106,8 @@ class HoldingFallback {
     }
     for (Index i = 0; i < sanitised_.size(); ++i) {
       const double v = static_cast<double>(obs[i]);
-      sanitised_[i] = static_cast<typename Observation::Scalar>(std::isfinite(v) ? v
-                                                                                 : last_good_[i]);
+      sanitised_[i] =
+          static_cast<typename Observation::Scalar>(std::isfinite(v) ? v : last_good_[i]);
     }
     mode_ = HoldMode::sanitised;
     return inner_.act(sanitised_, out);
@@ -116,7 +117,7 @@ class HoldingFallback {
   void on_applied(const Action& applied) noexcept {
     last_applied_ = applied;
     has_applied_ = true;
-    if constexpr (requires(Inner& f) { f.on_applied(applied); }) inner_.on_applied(applied);
+    if constexpr (requires(Inner & f) { f.on_applied(applied); }) inner_.on_applied(applied);
   }
 
   void reset() noexcept {

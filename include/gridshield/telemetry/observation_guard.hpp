@@ -137,8 +137,8 @@ class ObservationGuard {
         cfg_.rule == StaleRule::all_channels ? all_unchanged_ : worst_unchanged;
     if (st.reason == Reason::none && frozen_for >= cfg_.frozen_steps) {
       st.reason = Reason::stale_input;
-      st.element = cfg_.rule == StaleRule::all_channels ? static_cast<std::int32_t>(first)
-                                                        : worst_element;
+      st.element =
+          cfg_.rule == StaleRule::all_channels ? static_cast<std::int32_t>(first) : worst_element;
     }
     st.stale_headroom = cfg_.frozen_steps - frozen_for;
     fault_steps_ = st.ok() ? 0 : fault_steps_ + 1;
@@ -152,7 +152,7 @@ class ObservationGuard {
  private:
   GuardConfig cfg_;
   Index dim_;
-  VecX last_;                           // last finite value of each watched channel
+  VecX last_;                            // last finite value of each watched channel
   std::vector<std::int64_t> unchanged_;  // consecutive unchanged updates per watched channel
   std::int64_t all_unchanged_ = 0;
   std::int64_t fault_steps_ = 0;

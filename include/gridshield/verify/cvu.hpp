@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// verify::Cvu: stage-1 constraint verification (ramp/capacity repair, PTDF flow and voltage screening).
+// verify::Cvu: stage-1 constraint verification (ramp/capacity repair, PTDF flow and voltage
+// screening).
 #pragma once
 
 #include <algorithm>
@@ -25,9 +26,9 @@ struct CvuModel {
   MatX ha;                 ///< H·A, L×n: ∂P_branch/∂P_gen (MW/MW), from-end flow sign
   VecX rating_mw;          ///< branch ratings (L), > 0
   double margin_mw = 0.0;  ///< certified PTDF error margin subtracted from every rating (SPEC §7.4)
-  VecX p_min_mw, p_max_mw; ///< capacity (n)
+  VecX p_min_mw, p_max_mw;  ///< capacity (n)
   double ramp_mw_per_step = 300.0;
-  MatX dv_dp;              ///< ∂|V|/∂P_gen, N×n (p.u./MW); empty (0×n) disables voltage screening
+  MatX dv_dp;  ///< ∂|V|/∂P_gen, N×n (p.u./MW); empty (0×n) disables voltage screening
   double v_min_pu = 0.95, v_max_pu = 1.05;
   /// A branch or bus already outside its limit in the measurement (the real NPCC base case
   /// has buses outside 0.95–1.05 p.u.) is rejected only if the proposal makes it worse:
@@ -52,8 +53,7 @@ inline void validate(const CvuModel& m) {
   if (m.p_min_mw.size() != n || m.p_max_mw.size() != n)
     fail("p_min_mw / p_max_mw must have " + std::to_string(n) + " entries (columns of ha)");
   if (m.dv_dp.size() != 0 && m.dv_dp.cols() != n)
-    fail("dv_dp has " + std::to_string(m.dv_dp.cols()) + " columns, expected " +
-         std::to_string(n));
+    fail("dv_dp has " + std::to_string(m.dv_dp.cols()) + " columns, expected " + std::to_string(n));
   if (!m.ha.allFinite() || !m.rating_mw.allFinite() || !m.dv_dp.allFinite() ||
       !m.p_min_mw.allFinite() || !m.p_max_mw.allFinite() || !std::isfinite(m.margin_mw))
     fail("a matrix or limit has a non-finite entry");
@@ -68,15 +68,15 @@ inline void validate(const CvuModel& m) {
 
 /// @brief Workspace of the CVU (the Data), sized once; the last check's details.
 struct CvuData {
-  VecX delta_mw;       ///< clipped Δa (n), MW
-  VecX flow_mw;        ///< predicted branch flows (L), MW
-  VecX v_pu;           ///< predicted |V| (N), p.u.
-  Index binding_branch = -1;   ///< branch with the least headroom
-  double line_headroom_mw = 0; ///< rating − margin − |flow| of that branch, MW (< 0: overload)
-  Index binding_bus = -1;      ///< bus closest to (or furthest past) a voltage limit
-  double voltage_margin_pu = 0;///< distance to the nearest voltage limit, p.u. (< 0: violated)
-  Index clipped_units = 0;     ///< units repaired by ramp or capacity
-  double max_clip_mw = 0;      ///< largest repair |Δ| removed, MW
+  VecX delta_mw;                ///< clipped Δa (n), MW
+  VecX flow_mw;                 ///< predicted branch flows (L), MW
+  VecX v_pu;                    ///< predicted |V| (N), p.u.
+  Index binding_branch = -1;    ///< branch with the least headroom
+  double line_headroom_mw = 0;  ///< rating − margin − |flow| of that branch, MW (< 0: overload)
+  Index binding_bus = -1;       ///< bus closest to (or furthest past) a voltage limit
+  double voltage_margin_pu = 0;  ///< distance to the nearest voltage limit, p.u. (< 0: violated)
+  Index clipped_units = 0;       ///< units repaired by ramp or capacity
+  double max_clip_mw = 0;        ///< largest repair |Δ| removed, MW
   CvuData() = default;
   explicit CvuData(const CvuModel& m)
       : delta_mw(VecX::Zero(m.n_units())),
@@ -151,7 +151,8 @@ inline Verdict cvu_check(const CvuModel& m, CvuData& d, const Eigen::Ref<const V
   }
   d.line_headroom_mw = best;
   if (best < 0.0)
-    return Verdict::rejected(Reason::line_overload, best, static_cast<std::int32_t>(d.binding_branch));
+    return Verdict::rejected(Reason::line_overload, best,
+                             static_cast<std::int32_t>(d.binding_branch));
   d.binding_bus = -1;
   d.voltage_margin_pu = std::numeric_limits<double>::infinity();
   Reason vreason = Reason::none;
@@ -184,7 +185,8 @@ inline Verdict cvu_check(const CvuModel& m, CvuData& d, const Eigen::Ref<const V
 /// @brief A plant the CVU can read: `cp.setpoints()` (noexcept, const Eigen::VectorXd&, MW).
 template <class P>
 concept CvuPlant = requires(const P& p) {
-  { p.setpoints() } noexcept -> std::convertible_to<const VecX&>;
+  { p.setpoints() }
+  noexcept->std::convertible_to<const VecX&>;
 };
 
 /// @brief The CVU as a verifier (VerifierFor any CvuPlant with Eigen::VectorXd
@@ -210,9 +212,8 @@ class Cvu {
   /// @throws ConfigError on a dimension mismatch or non-finite entry (model unchanged).
   void refresh_sensitivities(const Eigen::Ref<const MatX>& ha, const Eigen::Ref<const MatX>& dv_dp,
                              const Eigen::Ref<const VecX>& rating_mw) {
-    if (ha.rows() != m_.ha.rows() || ha.cols() != m_.ha.cols() ||
-        dv_dp.rows() != m_.dv_dp.rows() || dv_dp.cols() != m_.dv_dp.cols() ||
-        rating_mw.size() != m_.rating_mw.size())
+    if (ha.rows() != m_.ha.rows() || ha.cols() != m_.ha.cols() || dv_dp.rows() != m_.dv_dp.rows() ||
+        dv_dp.cols() != m_.dv_dp.cols() || rating_mw.size() != m_.rating_mw.size())
       throw ConfigError("Cvu::refresh_sensitivities: dimensions differ from the model's (ha " +
                         std::to_string(m_.ha.rows()) + "x" + std::to_string(m_.ha.cols()) + ")");
     CvuModel next = m_;

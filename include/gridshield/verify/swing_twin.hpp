@@ -25,12 +25,14 @@ namespace gridshield::verify {
 /// ROCOF now; without it the twin assumes the frequency is momentarily steady.
 template <class P>
 concept SwingTwinPlant = requires(const P& p) {
-  { p.setpoints() } noexcept -> std::convertible_to<const VecX&>;
+  { p.setpoints() }
+  noexcept->std::convertible_to<const VecX&>;
 };
 namespace detail {
 template <class P>
 concept ReportsRocof = requires(const P& p) {
-  { p.rocof_hz_per_s() } noexcept -> std::convertible_to<double>;
+  { p.rocof_hz_per_s() }
+  noexcept->std::convertible_to<double>;
 };
 }  // namespace detail
 
@@ -43,19 +45,19 @@ concept ReportsRocof = requires(const P& p) {
 /// discretised exactly (matrix exponential, zero-order hold) at dt_s at construction.
 struct SwingModel {
   double f0_hz = 60.0;
-  double h_sys_s = 5.0;          ///< capacity-weighted inertia Σ H_i S_i / Σ S_i, s
-  double d_sys_pu = 1.0;         ///< aggregate damping, p.u. power / p.u. speed on s_sys_mva
-  double s_sys_mva = 1000.0;     ///< system base Σ S_i, MVA
-  double gov_gain_pu = 0.0;      ///< lumped droop gain K_gov, p.u./p.u. (0: no governors)
-  double t_gov_s = 0.5;          ///< lumped governor/turbine lag, s
-  double t_set_s = 0.5;          ///< setpoint → mechanical power lag, s (SPEC §3 unit lag)
-  double dt_s = 0.01;            ///< twin step, s
-  int n_steps = 100;             ///< horizon = n_steps · dt_s (1.0 s)
-  double nadir_min_hz = 59.4;    ///< UFLS threshold
+  double h_sys_s = 5.0;        ///< capacity-weighted inertia Σ H_i S_i / Σ S_i, s
+  double d_sys_pu = 1.0;       ///< aggregate damping, p.u. power / p.u. speed on s_sys_mva
+  double s_sys_mva = 1000.0;   ///< system base Σ S_i, MVA
+  double gov_gain_pu = 0.0;    ///< lumped droop gain K_gov, p.u./p.u. (0: no governors)
+  double t_gov_s = 0.5;        ///< lumped governor/turbine lag, s
+  double t_set_s = 0.5;        ///< setpoint → mechanical power lag, s (SPEC §3 unit lag)
+  double dt_s = 0.01;          ///< twin step, s
+  int n_steps = 100;           ///< horizon = n_steps · dt_s (1.0 s)
+  double nadir_min_hz = 59.4;  ///< UFLS threshold
   double rocof_max_hz_per_s = 0.5;
-  Index f_offset = 0;            ///< observation index of f_coi, Hz
+  Index f_offset = 0;  ///< observation index of f_coi, Hz
   // derived by make_swing_model
-  Eigen::Matrix3d phi = Eigen::Matrix3d::Zero();          ///< z_{k+1} = Φ z_k + Γ [ΔP_set; d]
+  Eigen::Matrix3d phi = Eigen::Matrix3d::Zero();  ///< z_{k+1} = Φ z_k + Γ [ΔP_set; d]
   Eigen::Matrix<double, 3, 2> gam = Eigen::Matrix<double, 3, 2>::Zero();
 };
 
@@ -89,10 +91,10 @@ inline SwingModel make_swing_model(SwingModel m) {
 
 /// @brief Workspace of the twin (the Data): the last predicted trajectory and its figures.
 struct SwingData {
-  VecX f_hz;                  ///< predicted f over the horizon, n_steps + 1 values (k = 0 now)
-  double nadir_hz = 0.0;      ///< min of f_hz
+  VecX f_hz;              ///< predicted f over the horizon, n_steps + 1 values (k = 0 now)
+  double nadir_hz = 0.0;  ///< min of f_hz
   double max_abs_rocof_hz_per_s = 0.0;  ///< max |f_{k+1} − f_k| / dt
-  double dp_set_mw = 0.0;     ///< Σ (proposal − setpoints), MW
+  double dp_set_mw = 0.0;               ///< Σ (proposal − setpoints), MW
   SwingData() = default;
   explicit SwingData(const SwingModel& m) : f_hz(VecX::Zero(m.n_steps + 1)) {}
 };

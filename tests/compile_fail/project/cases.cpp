@@ -11,22 +11,36 @@ struct Plant {
   using Action = Vec;
   void observe(Observation&) const noexcept {}
 #if defined(GRIDSHIELD_CF_CASE_throwing_plant)
-  gridshield::StepStatus step(const Action&) { return gridshield::StepStatus::ok; }
+  gridshield::StepStatus step(const Action&) {
+    return gridshield::StepStatus::ok;
+  }
 #else
-  gridshield::StepStatus step(const Action&) noexcept { return gridshield::StepStatus::ok; }
+  gridshield::StepStatus step(const Action&) noexcept {
+    return gridshield::StepStatus::ok;
+  }
 #endif
-  gridshield::Index action_dim() const noexcept { return 1; }
-  gridshield::Index observation_dim() const noexcept { return 1; }
+  gridshield::Index action_dim() const noexcept {
+    return 1;
+  }
+  gridshield::Index observation_dim() const noexcept {
+    return 1;
+  }
   void clamp_action(Action&) const noexcept {}
 };
 
 struct Policy {
 #if defined(GRIDSHIELD_CF_CASE_throwing_act)
-  ActStatus act(const Vec&, Vec&) { return ActStatus::ok; }
+  ActStatus act(const Vec&, Vec&) {
+    return ActStatus::ok;
+  }
 #elif defined(GRIDSHIELD_CF_CASE_bool_act)
-  bool act(const Vec&, Vec&) noexcept { return true; }
+  bool act(const Vec&, Vec&) noexcept {
+    return true;
+  }
 #else
-  ActStatus act(const Vec&, Vec&) noexcept { return ActStatus::ok; }
+  ActStatus act(const Vec&, Vec&) noexcept {
+    return ActStatus::ok;
+  }
 #endif
 #if !defined(GRIDSHIELD_CF_CASE_no_reset)
   void reset() noexcept {}
@@ -37,7 +51,9 @@ struct Fallback {
 #if !defined(GRIDSHIELD_CF_CASE_not_fallback)
   static constexpr bool is_fallback = true;
 #endif
-  ActStatus act(const Vec&, Vec&) noexcept { return ActStatus::ok; }
+  ActStatus act(const Vec&, Vec&) noexcept {
+    return ActStatus::ok;
+  }
   void reset() noexcept {}
 };
 
@@ -46,9 +62,13 @@ struct Verifier {
   static constexpr const char* name = "v";
 #endif
 #if defined(GRIDSHIELD_CF_CASE_bool_verifier)
-  bool check(const Plant&, const Vec&, Vec&) noexcept { return true; }
+  bool check(const Plant&, const Vec&, Vec&) noexcept {
+    return true;
+  }
 #else
-  gridshield::Verdict check(const Plant&, const Vec&, Vec&) noexcept { return {}; }
+  gridshield::Verdict check(const Plant&, const Vec&, Vec&) noexcept {
+    return {};
+  }
 #endif
 };
 }  // namespace

@@ -16,7 +16,9 @@ using gridshield::control::solve_care;
 using gridshield::control::solve_lyapunov;
 
 namespace {
-MatX mat1(double v) { return MatX::Constant(1, 1, v); }
+MatX mat1(double v) {
+  return MatX::Constant(1, 1, v);
+}
 
 MatX random_matrix(std::mt19937_64& rng, int rows, int cols, double sd) {
   std::normal_distribution<double> nd(0.0, sd);
@@ -29,8 +31,11 @@ MatX random_matrix(std::mt19937_64& rng, int rows, int cols, double sd) {
 
 TEST_CASE("control::solve_care matches the analytic 1x1 solution") {
   // 2ap − p²b²/r + q = 0  ⇒  p = r (a + sqrt(a² + b² q / r)) / b²  (the positive root).
-  const double cases[][4] = {{1.0, 1.0, 1.0, 1.0}, {-2.0, 0.5, 3.0, 0.2}, {0.0, 2.0, 1.0, 4.0},
-                             {5.0, 1.0, 0.5, 1.0}, {-1.0, 3.0, 10.0, 0.01}};
+  const double cases[][4] = {{1.0, 1.0, 1.0, 1.0},
+                             {-2.0, 0.5, 3.0, 0.2},
+                             {0.0, 2.0, 1.0, 4.0},
+                             {5.0, 1.0, 0.5, 1.0},
+                             {-1.0, 3.0, 10.0, 0.01}};
   for (const auto& c : cases) {
     const double a = c[0], b = c[1], q = c[2], r = c[3];
     if (q == 0.0 && a < 0.0) continue;
@@ -70,7 +75,8 @@ TEST_CASE("control::solve_care: relative residual <= 1e-9 and stabilising on ran
   for (int n : {3, 10, 25, 50, 75, 100}) {
     for (int trial = 0; trial < 2; ++trial) {
       // A single input steering many unstable modes gives ‖P‖ ~ 1e6 and a round-off floor
-      // eps·‖P‖²‖G‖/‖Q‖ far above 1e-9, so the random systems use m = n/3 and n/2 inputs (‖P‖ up to ~1e3).
+      // eps·‖P‖²‖G‖/‖Q‖ far above 1e-9, so the random systems use m = n/3 and n/2 inputs (‖P‖ up to
+      // ~1e3).
       const int m = std::max(2, n / (trial == 0 ? 3 : 2));
       // Unstable in general: entries N(0, 1/n) give a spectrum in the unit disc, shifted by +0.3.
       MatX a = random_matrix(rng, n, n, 1.0 / std::sqrt(double(n)));
@@ -84,9 +90,11 @@ TEST_CASE("control::solve_care: relative residual <= 1e-9 and stabilising on ran
       const MatX g = b * r.llt().solve(b.transpose());
       const MatX res = a.transpose() * sol.p + sol.p * a - sol.p * g * sol.p + q;
       const double rel = res.norm() / q.norm();
-      std::printf("  CARE n=%3d m=%2d: rel residual %.2e, |P| %.2e, max Re(cl) %.3f, sign its %d, newton %d\n",
-                  n, m, rel, sol.p.norm(), sol.max_closed_loop_real, sol.sign_iterations,
-                  sol.newton_iterations);
+      std::printf(
+          "  CARE n=%3d m=%2d: rel residual %.2e, |P| %.2e, max Re(cl) %.3f, sign its %d, newton "
+          "%d\n",
+          n, m, rel, sol.p.norm(), sol.max_closed_loop_real, sol.sign_iterations,
+          sol.newton_iterations);
       CHECK(rel <= 1e-9);
       Eigen::EigenSolver<MatX> es(a - g * sol.p, false);
       CHECK(es.eigenvalues().real().maxCoeff() < 0.0);

@@ -154,8 +154,10 @@ TEST_CASE("control::LqrController on the NPCC plant: design and closed loop") {
   CareOptions opt;
   opt.accept_residual = 1e-4;
   const auto s = lqr(m.a, m.b, m.q, m.r, opt);
-  std::printf("  NPCC LQR (stiff data): CARE rel residual %.2e, |P| %.2e, max Re(A-BK) %.4f 1/s, |K| %.3e\n",
-              s.relative_residual, s.p.norm(), s.max_closed_loop_real, s.k.norm());
+  std::printf(
+      "  NPCC LQR (stiff data): CARE rel residual %.2e, |P| %.2e, max Re(A-BK) %.4f 1/s, |K| "
+      "%.3e\n",
+      s.relative_residual, s.p.norm(), s.max_closed_loop_real, s.k.norm());
   CHECK(s.relative_residual <= 1e-4);
   CHECK(s.max_closed_loop_real < 0.0);
   LqrLimits lim{plant.p_min_mw(), plant.p_max_mw(), plant.ramp_mw_per_step()};

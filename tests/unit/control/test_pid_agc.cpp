@@ -24,8 +24,8 @@ namespace {
 struct TwoAreaPlant {
   using Observation = VecX;
   using Action = VecX;
-  static constexpr double f0 = 60.0, h = 5.0, d_mw_per_hz = 50.0, t_sync = 400.0,
-                          t_gov = 0.5, droop_mw_per_hz = 300.0;
+  static constexpr double f0 = 60.0, h = 5.0, d_mw_per_hz = 50.0, t_sync = 400.0, t_gov = 0.5,
+                          droop_mw_per_hz = 300.0;
   double s_area[2] = {900.0, 1000.0};
   double df[2] = {0, 0}, ptie = 0, load[2] = {0, 0};
   double pm[4] = {400, 200, 300, 300}, pset[4] = {400, 200, 300, 300};

@@ -27,7 +27,7 @@ TEST_CASE("normal stream: mean 0, variance 1, deterministic per seed") {
     s4 += x * x * x * x;
   }
   CHECK(differ);
-  CHECK(std::abs(s / n) < 0.01);               // 4.5 standard errors
+  CHECK(std::abs(s / n) < 0.01);  // 4.5 standard errors
   CHECK(s2 / n == doctest::Approx(1.0).epsilon(0.01));
   CHECK(s4 / n == doctest::Approx(3.0).epsilon(0.04));  // Gaussian kurtosis
 }

@@ -95,7 +95,10 @@ TEST_CASE("generate: H_sys equals the drawn target (checked by the plant's own s
   cfg.inertia_scale = p.inertia_scale;  // the configured route must give the same H_sys
   const power::Npcc140Plant plant(cfg);
   CHECK(plant.inertia_after().h_sys_genrou_s == doctest::Approx(p.h_sys_target_s).epsilon(1e-9));
-  CHECK(p.h_sys_base_s == doctest::Approx(power::Npcc140Plant(data::plant_config(small_cfg(), p.load_scale)).inertia_after().h_sys_genrou_s));
+  CHECK(p.h_sys_base_s ==
+        doctest::Approx(power::Npcc140Plant(data::plant_config(small_cfg(), p.load_scale))
+                            .inertia_after()
+                            .h_sys_genrou_s));
   CHECK(p.h_sys_target_s >= 3.0);
   CHECK(p.h_sys_target_s <= 8.0);
 }

@@ -75,7 +75,10 @@ TEST_CASE("reward: line-overload hinge on |P| above the rating, 100 MW units, we
   const auto& f = fx();
   Index l = -1;
   for (Index k = 0; k < 233; ++k)
-    if (f.m.rating_mw[k] > 0) { l = k; break; }
+    if (f.m.rating_mw[k] > 0) {
+      l = k;
+      break;
+    }
   REQUIRE(l >= 0);
   const double R = f.plant.network().branches[static_cast<std::size_t>(l)].rating_mw;
   VecX o = f.calm();

@@ -35,7 +35,8 @@ struct ToyPlant {
 };
 static_assert(gridshield::Plant<ToyPlant>);
 static_assert(gridshield::PolicyFor<dt::DtPolicy, ToyPlant>);
-static_assert(noexcept(std::declval<dt::DtPolicy&>().on_applied(std::declval<const Eigen::VectorXd&>())));
+static_assert(
+    noexcept(std::declval<dt::DtPolicy&>().on_applied(std::declval<const Eigen::VectorXd&>())));
 
 /// Reward of the toy task: minus the L1 norm of the state.
 double toy_reward(const Eigen::VectorXd& obs, const Eigen::VectorXd&, void*) noexcept {
@@ -57,16 +58,18 @@ std::shared_ptr<const dt::Weights> toy_weights() {
   // Large weights so outputs are far from zero, and a visible normalisation.
   for (auto& p : w.params_mut()) p *= 40.0f;
   w.repack();
-  w.set_normalisation(Eigen::VectorXf::LinSpaced(kS, -0.5f, 0.5f), Eigen::VectorXf::Constant(kS, 2.0f),
-                      Eigen::Vector3f(0.5f, 1.0f, 2.0f));
+  w.set_normalisation(Eigen::VectorXf::LinSpaced(kS, -0.5f, 0.5f),
+                      Eigen::VectorXf::Constant(kS, 2.0f), Eigen::Vector3f(0.5f, 1.0f, 2.0f));
   return std::make_shared<const dt::Weights>(std::move(w));
 }
 
 /// The network's raw normalised delta for a hand-built window.
-Eigen::VectorXf raw(const dt::Weights& w, const std::vector<float>& rtg, const std::vector<float>& s,
-                    const std::vector<float>& a, const std::vector<std::int64_t>& t) {
+Eigen::VectorXf raw(const dt::Weights& w, const std::vector<float>& rtg,
+                    const std::vector<float>& s, const std::vector<float>& a,
+                    const std::vector<std::int64_t>& t) {
   dt::Workspace ws(w, static_cast<Index>(t.size()));
-  return dt::forward_decision(w, ws, {rtg.data(), s.data(), a.data(), t.data(), static_cast<Index>(t.size())});
+  return dt::forward_decision(
+      w, ws, {rtg.data(), s.data(), a.data(), t.data(), static_cast<Index>(t.size())});
 }
 }  // namespace
 
@@ -84,7 +87,8 @@ TEST_CASE("dt::DtPolicy first action = initial dispatch + denormalised network d
     s[i] = (static_cast<float>(obs[i]) - w->state_mean()[i]) / w->state_std()[i];
   const Eigen::VectorXf d = raw(*w, {static_cast<float>(5.0 / 10.0)}, s, {0, 0, 0}, {0});
   for (Index j = 0; j < kA; ++j)
-    CHECK(out[j] == doctest::Approx(o.initial_action[j] + w->action_scale()[j] * d[j]).epsilon(1e-6));
+    CHECK(out[j] ==
+          doctest::Approx(o.initial_action[j] + w->action_scale()[j] * d[j]).epsilon(1e-6));
   CHECK((out - o.initial_action).norm() > 1e-3);  // the test would notice a zero delta
 }
 
@@ -155,7 +159,8 @@ TEST_CASE("dt::DtPolicy ramp clip bounds every delta and EMA blends with the app
     REQUIRE(pc.act(obs, oc) == ActStatus::ok);
     REQUIRE(pe.act(obs, oe) == ActStatus::ok);
     REQUIRE(p1.act(obs, o1) == ActStatus::ok);
-    for (Index j = 0; j < kA; ++j) CHECK(std::abs(oc[j] - applied[j]) <= clip.ramp_limit[j] + 1e-15);
+    for (Index j = 0; j < kA; ++j)
+      CHECK(std::abs(oc[j] - applied[j]) <= clip.ramp_limit[j] + 1e-15);
     const Eigen::VectorXd raw_delta = o1 - applied;
     CHECK((oe - applied).isApprox(0.25 * raw_delta + 0.75 * prev_delta, 1e-12));
     const Eigen::VectorXd next = applied + Eigen::Vector3d(0.1, -0.2, 0.05 * t);
@@ -248,7 +253,8 @@ TEST_CASE("dt::DtPolicy absolute action mode: setpoints from the head, absolute 
   for (Index j = 0; j < kA; ++j)
     CHECK(win.actions[j] == doctest::Approx((applied[j] - mean[j]) / wap->action_scale()[j]));
   // Saved and loaded: the mode and the offset survive the file.
-  const auto path = (std::filesystem::temp_directory_path() / "gridshield_dt_absolute.safetensors").string();
+  const auto path =
+      (std::filesystem::temp_directory_path() / "gridshield_dt_absolute.safetensors").string();
   wap->save(path);
   const auto back = dt::Weights::load(path);
   CHECK(back.config().action_mode == dt::ActionMode::absolute);
@@ -256,6 +262,7 @@ TEST_CASE("dt::DtPolicy absolute action mode: setpoints from the head, absolute 
   // An unknown mode is refused with the field named.
   CHECK_THROWS_WITH_AS(dt::Config::from_json(R"({"state_dim":5,"act_dim":3,"n_layer":1,"n_head":1,
     "d_model":4,"context":2,"max_timestep":8,"activation":"gelu_tanh","action_tanh":true,
-    "layernorm_eps":1e-5,"action_mode":"sideways"})", "f.safetensors"),
+    "layernorm_eps":1e-5,"action_mode":"sideways"})",
+                                             "f.safetensors"),
                        doctest::Contains("action_mode"), gridshield::ConfigError);
 }

@@ -13,8 +13,12 @@ namespace io = gridshield::io;
 using gridshield::ConfigError;
 using gridshield::LoadError;
 
-std::string tmp(const std::string& n) { return std::string(GRIDSHIELD_BINARY_DIR) + "/test_dtw_" + n; }
-std::string golden() { return std::string(GRIDSHIELD_TEST_DATA_DIR) + "/dt/dt_gelu_tanh_model.safetensors"; }
+std::string tmp(const std::string& n) {
+  return std::string(GRIDSHIELD_BINARY_DIR) + "/test_dtw_" + n;
+}
+std::string golden() {
+  return std::string(GRIDSHIELD_TEST_DATA_DIR) + "/dt/dt_gelu_tanh_model.safetensors";
+}
 
 dt::Config small() {
   dt::Config c;
@@ -40,9 +44,11 @@ std::string with_tensor(const std::string& name, io::DType dt, std::vector<std::
     const auto& i = f.info(n);
     w.add(n, i.dtype, i.shape, f.bytes(n));
   }
-  if (!remove) w.add(name, dt, shape, data);
-  else w.add("unrelated.padding", io::DType::U8, {static_cast<std::int64_t>(f.bytes(name).size())},
-             f.bytes(name));
+  if (!remove)
+    w.add(name, dt, shape, data);
+  else
+    w.add("unrelated.padding", io::DType::U8, {static_cast<std::int64_t>(f.bytes(name).size())},
+          f.bytes(name));
   for (const auto& [k, v] : f.metadata()) w.set_metadata(k, v);
   const std::string p = tmp(name + ".safetensors");
   w.write(p);
@@ -68,9 +74,11 @@ TEST_CASE("dt::Config JSON round trip and errors name the key") {
                        "[gridshield.load_error] m.st: config has no key 'act_dim'", LoadError);
   auto j = c.to_json();
   j.replace(j.find("gelu_tanh"), 9, "relu");
-  CHECK_THROWS_WITH_AS(dt::Config::from_json(j, "m.st"),
-                       "[gridshield.config_error] m.st: config field 'activation' is 'relu', expected "
-                       "gelu_tanh or gelu_erf", ConfigError);
+  CHECK_THROWS_WITH_AS(
+      dt::Config::from_json(j, "m.st"),
+      "[gridshield.config_error] m.st: config field 'activation' is 'relu', expected "
+      "gelu_tanh or gelu_erf",
+      ConfigError);
   dt::Config bad = c;
   bad.d_model = 15;
   CHECK_THROWS_AS(bad.validate(), ConfigError);
@@ -94,36 +102,57 @@ TEST_CASE("dt::Weights::load is all-or-nothing and names the file and tensor") {
   const std::vector<std::byte> four(4 * 32, std::byte{0});
   SUBCASE("missing tensor") {
     const auto p = with_tensor("ln_f.bias", io::DType::F32, {}, {}, /*remove=*/true);
-    CHECK_THROWS_WITH_AS(dt::Weights::load(p), ("[gridshield.load_error] " + p + ": missing tensor 'ln_f.bias'").c_str(), LoadError);
+    CHECK_THROWS_WITH_AS(dt::Weights::load(p),
+                         ("[gridshield.load_error] " + p + ": missing tensor 'ln_f.bias'").c_str(),
+                         LoadError);
   }
   SUBCASE("wrong shape") {
     const auto p = with_tensor("ln_f.bias", io::DType::F32, {16, 2}, four);
-    CHECK_THROWS_WITH_AS(dt::Weights::load(p), ("[gridshield.load_error] " + p + ": tensor 'ln_f.bias' has shape [16, 2], expected [32]").c_str(), LoadError);
+    CHECK_THROWS_WITH_AS(
+        dt::Weights::load(p),
+        ("[gridshield.load_error] " + p + ": tensor 'ln_f.bias' has shape [16, 2], expected [32]")
+            .c_str(),
+        LoadError);
   }
   SUBCASE("wrong dtype") {
     const auto p = with_tensor("ln_f.bias", io::DType::I32, {32}, four);
-    CHECK_THROWS_WITH_AS(dt::Weights::load(p), ("[gridshield.load_error] " + p + ": tensor 'ln_f.bias' has dtype I32, expected F32").c_str(), LoadError);
+    CHECK_THROWS_WITH_AS(
+        dt::Weights::load(p),
+        ("[gridshield.load_error] " + p + ": tensor 'ln_f.bias' has dtype I32, expected F32")
+            .c_str(),
+        LoadError);
   }
   SUBCASE("NaN weight") {
     std::vector<float> v(32, 0.0f);
     v[3] = std::numeric_limits<float>::quiet_NaN();
-    const auto p = with_tensor("ln_f.bias", io::DType::F32, {32}, std::vector<std::byte>(
-        reinterpret_cast<const std::byte*>(v.data()), reinterpret_cast<const std::byte*>(v.data() + 32)));
-    CHECK_THROWS_WITH_AS(dt::Weights::load(p), ("[gridshield.load_error] " + p + ": tensor 'ln_f.bias' has a non-finite value at flat index 3").c_str(), LoadError);
+    const auto p =
+        with_tensor("ln_f.bias", io::DType::F32, {32},
+                    std::vector<std::byte>(reinterpret_cast<const std::byte*>(v.data()),
+                                           reinterpret_cast<const std::byte*>(v.data() + 32)));
+    CHECK_THROWS_WITH_AS(dt::Weights::load(p),
+                         ("[gridshield.load_error] " + p +
+                          ": tensor 'ln_f.bias' has a non-finite value at flat index 3")
+                             .c_str(),
+                         LoadError);
   }
   SUBCASE("non-positive state std") {
     std::vector<float> v(7, 1.0f);
     v[6] = 0.0f;
-    const auto p = with_tensor("norm.state_std", io::DType::F32, {7}, std::vector<std::byte>(
-        reinterpret_cast<const std::byte*>(v.data()), reinterpret_cast<const std::byte*>(v.data() + 7)));
-    CHECK_THROWS_WITH_AS(dt::Weights::load(p), doctest::Contains("'norm.state_std' has value 0.000000 <= 0 at index 6"), LoadError);
+    const auto p =
+        with_tensor("norm.state_std", io::DType::F32, {7},
+                    std::vector<std::byte>(reinterpret_cast<const std::byte*>(v.data()),
+                                           reinterpret_cast<const std::byte*>(v.data() + 7)));
+    CHECK_THROWS_WITH_AS(dt::Weights::load(p),
+                         doctest::Contains("'norm.state_std' has value 0.000000 <= 0 at index 6"),
+                         LoadError);
   }
   SUBCASE("no config metadata") {
     const auto f = io::SafetensorsFile::read(golden());
     io::SafetensorsWriter w;
     for (const auto& n : f.names()) w.add(n, f.info(n).dtype, f.info(n).shape, f.bytes(n));
     w.write(tmp("nometa.safetensors"));
-    CHECK_THROWS_WITH_AS(dt::Weights::load(tmp("nometa.safetensors")), doctest::Contains("__metadata__ has no key 'config'"), LoadError);
+    CHECK_THROWS_WITH_AS(dt::Weights::load(tmp("nometa.safetensors")),
+                         doctest::Contains("__metadata__ has no key 'config'"), LoadError);
   }
 }
 

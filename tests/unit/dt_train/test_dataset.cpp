@@ -127,7 +127,7 @@ TEST_CASE("dt::train::fit_normalisation and WindowData follow the documented for
   // deltas 2t−1 for t = 1..4 and t = 1..6: the largest is 11, the scale 1.1 × 11
   const double dstd = 1.1 * 11.0;
   CHECK(z.action_scale[0] == doctest::Approx(dstd));
-  CHECK(z.rtg_scale == doctest::Approx(5.0));       // median |episode return| (nearest rank)
+  CHECK(z.rtg_scale == doctest::Approx(5.0));  // median |episode return| (nearest rank)
   CHECK(z.best_return == doctest::Approx(-5.0));
   CHECK(z.target_return == doctest::Approx(-4.5));  // above the best return
 
@@ -145,13 +145,12 @@ TEST_CASE("dt::train::fit_normalisation and WindowData follow the documented for
   CHECK(b.count == 2);
   CHECK(b.rtg[0] == doctest::Approx(-7.0 / 5.0));  // 7 rewards of −1 remain, scale 5
   CHECK(b.rtg[1] == doctest::Approx(-6.0 / 5.0));
-  CHECK(b.timesteps[3] == 2);                       // t = 3 clamped to max_timestep − 1
-  CHECK(b.targets[0] == 0.0);                       // first step of an episode: no delta
+  CHECK(b.timesteps[3] == 2);  // t = 3 clamped to max_timestep − 1
+  CHECK(b.targets[0] == 0.0);  // first step of an episode: no delta
   CHECK(b.targets[1] == doctest::Approx(1.0 / dstd));
   CHECK(b.actions[2] == doctest::Approx(3.0 / dstd));  // action token = the same delta
   CHECK(b.states[1] == doctest::Approx((0.0 - z.state_mean[1]) / z.state_std[1]));
 }
-
 
 TEST_CASE("dt::train: absolute action mode, the return quantile and terminal episodes") {
   Toy toy;

@@ -44,7 +44,8 @@ void compare(const dt::Config& cfg, unsigned seed) {
   for (long i = 0; i < B * K; ++i) ts[i] = (7 * i + 3) % cfg.max_timestep;
   dtt::Activations<float> acts(dims, B, false);
   const auto tw = dtt::bind_tensors<const float>(layout, dims, params.data());
-  (void)dtt::train_forward(dims, tw, acts, {rtg.data(), st.data(), ac.data(), ts.data(), tg.data(), B},
+  (void)dtt::train_forward(dims, tw, acts,
+                           {rtg.data(), st.data(), ac.data(), ts.data(), tg.data(), B},
                            dtt::DropoutCtx{}, B * K * cfg.act_dim, 0.0);
   dt::Workspace ws(w);
   double worst = 0, scale = 0;
@@ -75,7 +76,9 @@ TEST_CASE("dt::train::train_forward (dropout off) matches dt::forward on the sam
   cfg.d_model = 32;
   cfg.context = 8;
   cfg.max_timestep = 64;
-  SUBCASE("gelu_tanh, tanh head") { compare(cfg, 1); }
+  SUBCASE("gelu_tanh, tanh head") {
+    compare(cfg, 1);
+  }
   SUBCASE("gelu_erf, linear head") {
     cfg.activation = dt::Activation::gelu_erf;
     cfg.action_tanh = false;
@@ -88,11 +91,11 @@ TEST_CASE("dt::train::train_forward (dropout off) matches dt::forward on the sam
 
 TEST_CASE("dt::train::ParamLayout is dt::Layout: same names, offsets and shapes") {
   for (const auto& cfg : {dt::Config{}, [] {
-         dt::Config c;
-         c.n_layer = 1;
-         c.state_dim = 3;
-         return c;
-       }()}) {
+                            dt::Config c;
+                            c.n_layer = 1;
+                            c.state_dim = 3;
+                            return c;
+                          }()}) {
     const dt::Layout l(cfg);
     CHECK_NOTHROW(dtt::check_same_layout(dtt::ParamLayout(dtt::dims_from_config(cfg)), l));
     CHECK(static_cast<gridshield::Index>(l.total) == cfg.parameter_count());

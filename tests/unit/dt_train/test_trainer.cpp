@@ -144,8 +144,8 @@ TEST_CASE("dt::train::Trainer is deterministic for a thread count and close acro
     worst = std::max(worst, static_cast<double>(std::abs(a1[i] - b2[i])));
     moved = std::max(moved, static_cast<double>(std::abs(a1[i] - p0[i])));
   }
-  CHECK(moved > 1e-4);   // the steps did something
-  CHECK(worst < 1e-5);   // same masks; only the float summation order differs
+  CHECK(moved > 1e-4);  // the steps did something
+  CHECK(worst < 1e-5);  // same masks; only the float summation order differs
 }
 
 TEST_CASE("dt::train::fit stops after `patience` epochs without improvement") {
@@ -159,9 +159,9 @@ TEST_CASE("dt::train::fit stops after `patience` epochs without improvement") {
   dtt::TrainerConfig tc;
   tc.adamw.lr = 0.0;  // nothing changes: the validation loss never improves after epoch 1
   tc.adamw.weight_decay = 0.0;
-  dtt::Trainer<float> tr(dims, tc, 16,
-                         dtt::params_from_weights<float>(dt::Weights::random(cfg, 1),
-                                                         dtt::ParamLayout(dims)));
+  dtt::Trainer<float> tr(
+      dims, tc, 16,
+      dtt::params_from_weights<float>(dt::Weights::random(cfg, 1), dtt::ParamLayout(dims)));
   dtt::FitConfig fc;
   fc.batch = 16;
   fc.max_epochs = 20;
@@ -170,7 +170,8 @@ TEST_CASE("dt::train::fit stops after `patience` epochs without improvement") {
   int epochs_seen = 0, bests = 0;
   const auto res = dtt::fit(
       tr, wd, wd.windows(eps, split.train), wd.windows(eps, split.val), fc,
-      [](const dtt::StepProgress&) {}, [&](const dtt::EpochRecord&, bool best) {
+      [](const dtt::StepProgress&) {},
+      [&](const dtt::EpochRecord&, bool best) {
         ++epochs_seen;
         bests += best;
       });
@@ -204,8 +205,9 @@ TEST_CASE("dt::train::fit lowers the validation loss; the checkpoint loads into 
   fc.max_steps_per_epoch = 25;
   const auto val = wd.windows(eps, split.val);
   const double before = dtt::evaluate_windows(tr, wd, val, 32).total;
-  const auto res = dtt::fit(tr, wd, wd.windows(eps, split.train), val, fc,
-                            [](const dtt::StepProgress&) {}, [](const dtt::EpochRecord&, bool) {});
+  const auto res = dtt::fit(
+      tr, wd, wd.windows(eps, split.train), val, fc, [](const dtt::StepProgress&) {},
+      [](const dtt::EpochRecord&, bool) {});
   MESSAGE("validation loss " << before << " -> " << res.best_val);
   CHECK(res.best_val < 0.5 * before);
 
@@ -222,11 +224,13 @@ TEST_CASE("dt::train::fit lowers the validation loss; the checkpoint loads into 
   dtt::Batch<float> b(dims, 1);
   wd.fill(b, val.data(), 1);
   dtt::Activations<float> acts(dims, 1, false);
-  (void)dtt::train_forward(dims, dtt::bind_tensors<const float>(layout, dims, res.best_params.data()),
+  (void)dtt::train_forward(dims,
+                           dtt::bind_tensors<const float>(layout, dims, res.best_params.data()),
                            acts, b.view(), dtt::DropoutCtx{}, dims.context * dims.act_dim, 0.0);
   dt::Workspace ws(back);
-  const auto out = dt::forward(back, ws, {b.rtg.data(), b.states.data(), b.actions.data(),
-                                          b.timesteps.data(), dims.context});
+  const auto out = dt::forward(
+      back, ws,
+      {b.rtg.data(), b.states.data(), b.actions.data(), b.timesteps.data(), dims.context});
   for (Index k = 0; k < dims.context; ++k)
     for (Index j = 0; j < dims.act_dim; ++j)
       CHECK(out(k, j) == doctest::Approx(acts.pred[k * dims.act_dim + j]).epsilon(1e-5));

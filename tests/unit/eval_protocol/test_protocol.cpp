@@ -36,7 +36,8 @@ TEST_CASE("eval::make_protocol builds 20 random and 2 stress episodes determinis
   const auto& tie = a[20];
   CHECK(tie.name == "tie-trip");
   const auto& br = net.branches[static_cast<std::size_t>(tie.events[0].index)];
-  CHECK(((br.from_number == 29 && br.to_number == 37) || (br.from_number == 37 && br.to_number == 29)));
+  CHECK(((br.from_number == 29 && br.to_number == 37) ||
+         (br.from_number == 37 && br.to_number == 29)));
   double level = 0.0;
   for (std::size_t j = 1; j < tie.events.size(); ++j) {
     level += tie.events[j].p_mw;

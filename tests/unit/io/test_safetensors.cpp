@@ -95,9 +95,8 @@ TEST_CASE("io::SafetensorsFile rejects bad JSON, bad entries and bad metadata") 
 }
 
 TEST_CASE("io::SafetensorsFile rejects overlapping tensors") {
-  const std::string h =
-      R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]},)"
-      R"("b":{"dtype":"F32","shape":[2],"data_offsets":[4,12]}})";
+  const std::string h = R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]},)"
+                        R"("b":{"dtype":"F32","shape":[2],"data_offsets":[4,12]}})";
   CHECK(load_error(image(h, 12)) ==
         "[gridshield.load_error] bad.safetensors: tensor 'b' overlaps tensor 'a' (bytes 4 < 8)");
 }
@@ -109,17 +108,20 @@ TEST_CASE("io::SafetensorsFile::expect names the tensor on wrong dtype, wrong sh
   w.write(tmp("expect.safetensors"));
   const auto r = io::SafetensorsFile::read(tmp("expect.safetensors"));
   const std::string p = tmp("expect.safetensors");
-  CHECK_THROWS_WITH_AS(r.expect("x", io::DType::F64, {2, 3}),
-                       ("[gridshield.load_error] " + p + ": tensor 'x' has dtype F32, expected F64").c_str(),
-                       LoadError);
-  CHECK_THROWS_WITH_AS(r.expect("x", io::DType::F32, {3, 2}),
-                       ("[gridshield.load_error] " + p + ": tensor 'x' has shape [2, 3], expected [3, 2]").c_str(),
-                       LoadError);
-  CHECK_THROWS_WITH_AS(r.info("y"), ("[gridshield.load_error] " + p + ": missing tensor 'y'").c_str(),
-                       LoadError);
-  CHECK_THROWS_WITH_AS(r.to_vector<std::int64_t>("x"),
-                       ("[gridshield.load_error] " + p + ": tensor 'x' has dtype F32, expected I64").c_str(),
-                       LoadError);
+  CHECK_THROWS_WITH_AS(
+      r.expect("x", io::DType::F64, {2, 3}),
+      ("[gridshield.load_error] " + p + ": tensor 'x' has dtype F32, expected F64").c_str(),
+      LoadError);
+  CHECK_THROWS_WITH_AS(
+      r.expect("x", io::DType::F32, {3, 2}),
+      ("[gridshield.load_error] " + p + ": tensor 'x' has shape [2, 3], expected [3, 2]").c_str(),
+      LoadError);
+  CHECK_THROWS_WITH_AS(
+      r.info("y"), ("[gridshield.load_error] " + p + ": missing tensor 'y'").c_str(), LoadError);
+  CHECK_THROWS_WITH_AS(
+      r.to_vector<std::int64_t>("x"),
+      ("[gridshield.load_error] " + p + ": tensor 'x' has dtype F32, expected I64").c_str(),
+      LoadError);
   CHECK_THROWS_AS(r.metadata("config"), LoadError);
   CHECK_THROWS_AS(io::SafetensorsFile::read(tmp("does_not_exist.safetensors")), LoadError);
 }

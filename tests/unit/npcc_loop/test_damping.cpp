@@ -50,7 +50,8 @@ TEST_CASE("matrix pencil recovers the frequency and damping of known damped sinu
   MatX y(n, 2);
   for (int k = 0; k < n; ++k) {
     const double t = k * dt;
-    y(k, 0) = 1.0 * damped(t, 0.62, 0.05, 0.3) + 0.3 * damped(t, 1.87, 0.02, -1.0) + 0.2 * std::exp(-0.5 * t);
+    y(k, 0) = 1.0 * damped(t, 0.62, 0.05, 0.3) + 0.3 * damped(t, 1.87, 0.02, -1.0) +
+              0.2 * std::exp(-0.5 * t);
     y(k, 1) = -0.4 * damped(t, 0.62, 0.05, 1.1) + 0.8 * damped(t, 1.87, 0.02, 0.4);
   }
   const auto fit = eval::matrix_pencil(y, dt);
@@ -135,8 +136,8 @@ TEST_CASE("sampled plant Gamma and C agree with the nonlinear simulator over one
     // The whole state (353 entries, fast exciter states included) agrees to 15 %: the plant
     // integrates with the trapezoidal rule at its own step h, which does not follow the fastest
     // exciter transients over 0.1 s the way the exact ZOH map does (measured on these
-    // three units: 7.6-9.3 %). A wrong column, sign or unit would miss by 100 % or more. The outputs the
-    // damping table uses (f_coi, tie flows) are held to 2 % below.
+    // three units: 7.6-9.3 %). A wrong column, sign or unit would miss by 100 % or more. The
+    // outputs the damping table uses (f_coi, tie flows) are held to 2 % below.
     CHECK((dx - pred).norm() < 0.15 * pred.norm());
     const double df = plant.f_coi_hz() - f0;
     CHECK(std::abs(df - (lp.c_f * dx)(0)) < 0.02 * std::abs(df) + 2e-7);  // Newton tol 1e-8 p.u.
@@ -145,11 +146,13 @@ TEST_CASE("sampled plant Gamma and C agree with the nonlinear simulator over one
   }
 }
 
-TEST_CASE("PID closed loop: the ring-down of the nonlinear plant shows a mode of the linearised loop") {
+TEST_CASE(
+    "PID closed loop: the ring-down of the nonlinear plant shows a mode of the linearised loop") {
   const auto& lp = base_linear();
   const auto& sp = base_sampled();
   power::Npcc140Plant probe;
-  const auto modes = npcc::loop_modes(npcc::pid_loop(lp, sp, npcc::make_fallback(probe).model()), lp);
+  const auto modes =
+      npcc::loop_modes(npcc::pid_loop(lp, sp, npcc::make_fallback(probe).model()), lp);
   // nonlinear: PID in the loop, 20 MW pulse at bus 37 for 0.1 s, minus an undisturbed run
   MatX run[2];
   const int steps = 160;
@@ -187,7 +190,10 @@ TEST_CASE("PID closed loop: the ring-down of the nonlinear plant shows a mode of
   const npcc::LoopMode* near = nullptr;
   for (const auto& m : modes) {
     const double dist = std::abs(m.lambda - dom->lambda);
-    if (dist < best) { best = dist; near = &m; }
+    if (dist < best) {
+      best = dist;
+      near = &m;
+    }
   }
   REQUIRE(near != nullptr);
   INFO("ring-down " << dom->freq_hz << " Hz zeta " << dom->damping_ratio << "; linear "

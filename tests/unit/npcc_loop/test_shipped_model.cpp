@@ -41,7 +41,8 @@ TEST_CASE("shipped DT models: paper size, normalisation, model card matches the 
     CHECK(c.rtg_scale > 0.0);
     const auto card = card_of(variant);
     CHECK(card.at("config") == nlohmann::json::parse(c.to_json()));
-    CHECK(card.at("training").at("command").get<std::string>().find("train_dt") != std::string::npos);
+    CHECK(card.at("training").at("command").get<std::string>().find("train_dt") !=
+          std::string::npos);
     CHECK(card.at("best_val_loss").get<double>() > 0.0);
   }
 }

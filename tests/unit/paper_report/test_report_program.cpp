@@ -59,10 +59,11 @@ TEST_CASE("report: paper numbers beside ours, reasons where they differ, missing
          "as-given,count,3,0,\n"
          "as-given,ctx64,,,not run (--full)\n"
          "physical-inertia,ctx64,,,not run (--full)\n";
-  std::ofstream(dir / "results/timings.csv") << "part,status,seconds,command\n"
-                                                "\"prog\",\"ok\",1.5,\"bin/prog --out x\"\n"
-                                                "\"other\",\"missing (not built: bin/other)\",,\"bin/other\"\n"
-                                                "\"total\",\"ok\",3.0,\"./reproduce --quick\"\n";
+  std::ofstream(dir / "results/timings.csv")
+      << "part,status,seconds,command\n"
+         "\"prog\",\"ok\",1.5,\"bin/prog --out x\"\n"
+         "\"other\",\"missing (not built: bin/other)\",,\"bin/other\"\n"
+         "\"total\",\"ok\",3.0,\"./reproduce --quick\"\n";
   std::ofstream(dir / "paper.json") << R"json({"tables": [{
     "id": "perf", "title": "Fixture table", "paper_ref": "Table IV (tab:results)", "program": "prog",
     "columns": [{"label": "ours, as-given", "vars": {"variant": "as-given"}},
@@ -85,8 +86,8 @@ TEST_CASE("report: paper numbers beside ours, reasons where they differ, missing
        "ours": {"csv": "other/other.csv", "where": {}, "col": "median_ms", "program": "other"}}
     ]}]})json";
   std::string log;
-  const int rc = run(kBin + " --results " + (dir / "results").string() + " --paper " + (dir / "paper.json").string() +
-                         " --mode quick",
+  const int rc = run(kBin + " --results " + (dir / "results").string() + " --paper " +
+                         (dir / "paper.json").string() + " --mode quick",
                      log);
   INFO(log);
   REQUIRE(rc == 0);
@@ -96,7 +97,8 @@ TEST_CASE("report: paper numbers beside ours, reasons where they differ, missing
   // the as-given one does not, so the reason is printed with {ours} = the differing value and
   // {ref:hsys} = the H_sys row's value in the same column.
   const std::string nadir = line_of(md, "PID", "nadir");
-  CHECK(nadir.find("| 59.407 ± 0.006 | 59.9700 ± 0.0100 | 59.4071 ± 0.0020 |") != std::string::npos);
+  CHECK(nadir.find("| 59.407 ± 0.006 | 59.9700 ± 0.0100 | 59.4071 ± 0.0020 |") !=
+        std::string::npos);
   CHECK(nadir.find("ours 59.9700 Hz from the DYR dynamics, H_sys 27.88 s") != std::string::npos);
   CHECK(line_of(md, "H_sys", "s").find("this data's H_sys is 27.88 s") != std::string::npos);
   // "< 0.01": 0.005 agrees, 0.2 does not.
@@ -108,7 +110,8 @@ TEST_CASE("report: paper numbers beside ours, reasons where they differ, missing
   CHECK(sum.find("never printed") == std::string::npos);
   // An empty value carries the program's note; a missing CSV names the program to run.
   CHECK(line_of(md, "K = 64", "ACE").find("not run (--full)") != std::string::npos);
-  CHECK(line_of(md, "Latency", "ms").find("missing other/other.csv: run other") != std::string::npos);
+  CHECK(line_of(md, "Latency", "ms").find("missing other/other.csv: run other") !=
+        std::string::npos);
   CHECK(md.find("run `build/bin/paper/other") != std::string::npos);
   // Timings: the recorded total, the missing part listed.
   CHECK(md.find("Total 3 s") != std::string::npos);
@@ -117,7 +120,9 @@ TEST_CASE("report: paper numbers beside ours, reasons where they differ, missing
 
   // A malformed paper file: exit status 1 and a message naming the file.
   std::ofstream(dir / "bad.json") << "{\"tables\": [";
-  const int bad = run(kBin + " --results " + (dir / "results").string() + " --paper " + (dir / "bad.json").string(), log);
+  const int bad = run(
+      kBin + " --results " + (dir / "results").string() + " --paper " + (dir / "bad.json").string(),
+      log);
   CHECK(bad != 0);
   CHECK(log.find("bad.json") != std::string::npos);
   fs::remove_all(dir);

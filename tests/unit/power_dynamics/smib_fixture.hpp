@@ -31,14 +31,23 @@ inline gridshield::power::dynamics::GridData grid(double mbase1 = 100.0) {
   b.from = 0;
   b.to = 1;
   const Complex y = 1.0 / Complex(0.0, kXLine);
-  b.yff = y; b.yft = -y; b.ytf = -y; b.ytt = y;
+  b.yff = y;
+  b.yft = -y;
+  b.ytf = -y;
+  b.ytt = y;
   g.branches = {b};
   gridshield::power::dynamics::GridGen g1;
-  g1.bus = 0; g1.bus_number = 1; g1.id = "1"; g1.mbase_mva = mbase1;
+  g1.bus = 0;
+  g1.bus_number = 1;
+  g1.id = "1";
+  g1.mbase_mva = mbase1;
   g1.z_source_pu = Complex(0.0, 0.25);
   g1.s_pu = Complex(kP, kQ);
   gridshield::power::dynamics::GridGen g2;
-  g2.bus = 1; g2.bus_number = 2; g2.id = "1"; g2.mbase_mva = 100.0;
+  g2.bus = 1;
+  g2.bus_number = 2;
+  g2.id = "1";
+  g2.mbase_mva = 100.0;
   g2.z_source_pu = Complex(0.0, kXInf);
   g2.s_pu = -Complex(kP, kQ) + Complex(0.0, 0.0);  // absorbs the line's output
   g.gens = {g1, g2};

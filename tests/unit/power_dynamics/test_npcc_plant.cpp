@@ -35,7 +35,8 @@ double balance_error_mw(const Npcc140Plant& p) {
     const auto& b = p.dae().grid().branches[static_cast<std::size_t>(k)];
     const auto vf = v[b.from], vt = v[b.to];
     loss += ((vf * std::conj(b.yff * vf + b.yft * vt)) + (vt * std::conj(b.ytf * vf + b.ytt * vt)))
-                .real() * net.base_mva;
+                .real() *
+            net.base_mva;
   }
   return std::abs(gen - load - shunt - loss);
 }
@@ -59,14 +60,15 @@ TEST_CASE("Npcc140Plant flat run without events stays flat for 20 s") {
     max_bal = std::max(max_bal, balance_error_mw(p));
   }
   MESSAGE("flat run 20 s: max |dw| = " << max_dw << " p.u., max |dV| = " << max_dv
-          << " p.u., max balance error = " << max_bal << " MW");
+                                       << " p.u., max balance error = " << max_bal << " MW");
   CHECK(max_dw < 1e-6);
   CHECK(max_dv < 1e-5);
   CHECK(max_bal < 1e-6);
   CHECK(std::abs(p.f_coi_hz() - 60.0) < 1e-6 * 60);
   CHECK(p.ace_mw().cwiseAbs().maxCoeff() < 1e-3);
   // initial voltages equal the solved power flow
-  for (Index i = 0; i < 140; ++i) CHECK(obs0[i] == doctest::Approx(std::abs(p.power_flow().v[i])).epsilon(1e-9));
+  for (Index i = 0; i < 140; ++i)
+    CHECK(obs0[i] == doctest::Approx(std::abs(p.power_flow().v[i])).epsilon(1e-9));
 }
 
 TEST_CASE("Npcc140Plant load step: frequency falls, balance holds at every step, ACE sign") {
@@ -106,14 +108,16 @@ TEST_CASE("Npcc140Plant low-inertia rule follows SPEC §3 exactly") {
   std::vector<bool> red(48, false);
   for (Index k : p.low_inertia_units()) red[static_cast<std::size_t>(k)] = true;
   for (Index k = 0; k < 48; ++k) {
-    if (red[static_cast<std::size_t>(k)]) smallest_reduced = std::min(smallest_reduced, p.unit_rating_mva()[k]);
-    else largest_kept = std::max(largest_kept, p.unit_rating_mva()[k]);
+    if (red[static_cast<std::size_t>(k)])
+      smallest_reduced = std::min(smallest_reduced, p.unit_rating_mva()[k]);
+    else
+      largest_kept = std::max(largest_kept, p.unit_rating_mva()[k]);
   }
   CHECK(smallest_reduced >= largest_kept);
   CHECK(p.inertia_after().h_sys_genrou_s < p.inertia_before().h_sys_genrou_s);
   MESSAGE("H_sys all " << p.inertia_before().h_sys_all_s << " -> " << p.inertia_after().h_sys_all_s
-          << " s; GENROU " << p.inertia_before().h_sys_genrou_s << " -> "
-          << p.inertia_after().h_sys_genrou_s << " s");
+                       << " s; GENROU " << p.inertia_before().h_sys_genrou_s << " -> "
+                       << p.inertia_after().h_sys_genrou_s << " s");
 }
 
 TEST_CASE("Npcc140Plant rejects bad actions and clamps to capacity and ramp") {
@@ -143,9 +147,15 @@ TEST_CASE("Npcc140Plant islanding: tripping a unit's only branch reports islande
     Index last = -1;
     for (Index k = 0; k < net.n_branch(); ++k) {
       const auto& b = net.branches[static_cast<std::size_t>(k)];
-      if (b.from == g.bus || b.to == g.bus) { ++deg; last = k; }
+      if (b.from == g.bus || b.to == g.bus) {
+        ++deg;
+        last = k;
+      }
     }
-    if (deg == 1) { radial = last; break; }
+    if (deg == 1) {
+      radial = last;
+      break;
+    }
   }
   REQUIRE(radial >= 0);
   p.schedule({0.2, dynamics::EventKind::branch_trip, radial});

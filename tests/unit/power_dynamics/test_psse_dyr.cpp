@@ -34,11 +34,19 @@ TEST_CASE("parse_dyr reads the NPCC file: 27 GENROU, 21 GENCLS, 24 IEEEX1, 29 TG
   // GENCLS with H = 1000 at the slack bus 78
   bool found78 = false;
   for (const auto& e : c.gencls)
-    if (e.bus == 78) { found78 = true; CHECK(e.h_s == 1000.0); CHECK(e.d_pu == 1000.0); }
+    if (e.bus == 78) {
+      found78 = true;
+      CHECK(e.h_s == 1000.0);
+      CHECK(e.d_pu == 1000.0);
+    }
   CHECK(found78);
   // negative KE and zero TR/TB present
   int neg_ke = 0;
-  for (const auto& e : c.ieeex1) { neg_ke += e.ke < 0 ? 1 : 0; CHECK(e.tr_s == 0.0); CHECK(e.tb_s == 0.0); }
+  for (const auto& e : c.ieeex1) {
+    neg_ke += e.ke < 0 ? 1 : 0;
+    CHECK(e.tr_s == 0.0);
+    CHECK(e.tb_s == 0.0);
+  }
   CHECK(neg_ke > 0);
   CHECK(c.tgov1.back().bus == 133);
   CHECK(c.tgov1.back().vmax_pu == 100.0);
@@ -89,7 +97,8 @@ TEST_CASE("parse_dyr errors name the file, line and field") {
                        LoadError);
   CHECK_THROWS_AS(parse_dyr("7 'IEEEX1' 1 0 50 0 0 0 1 -1 1 0.5 0.08 1 0 2 0.1 3 0.3 /", "i.dyr"),
                   LoadError);  // TA = 0
-  CHECK_THROWS_AS(parse_dyr("7 'GENCLS' 1 3 0 /\n'oops /", "j.dyr"), LoadError);  // unterminated quote
+  CHECK_THROWS_AS(parse_dyr("7 'GENCLS' 1 3 0 /\n'oops /", "j.dyr"),
+                  LoadError);  // unterminated quote
   CHECK_THROWS_AS(parse_dyr(std::string("7 'GENCLS' 1 3\0 0 /", 19), "k.dyr"), LoadError);  // NUL
   CHECK_THROWS_AS(parse_dyr("7 'GENCLS' /", "l.dyr"), LoadError);  // too short
 }

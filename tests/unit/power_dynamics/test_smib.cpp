@@ -161,8 +161,14 @@ TEST_CASE("PSS/E quadratic saturation passes through its two points") {
 
 TEST_CASE("IEEEX1 bypasses zero TR/TB and its non-windup limiter holds VR") {
   Ieeex1Params p;
-  p.ka = 50; p.ta_s = 0.06; p.vrmax = 1.0; p.vrmin = -1.0; p.ke = -0.02; p.te_s = 0.5;
-  p.kf = 0.08; p.tf_s = 1.0;
+  p.ka = 50;
+  p.ta_s = 0.06;
+  p.vrmax = 1.0;
+  p.vrmin = -1.0;
+  p.ke = -0.02;
+  p.te_s = 0.5;
+  p.kf = 0.08;
+  p.tf_s = 1.0;
   Ieeex1Const c(p);
   CHECK(c.n_states == 3);
   double x[3] = {1.0, 1.5, 1.5};
@@ -181,12 +187,17 @@ TEST_CASE("IEEEX1 bypasses zero TR/TB and its non-windup limiter holds VR") {
 
 TEST_CASE("TGOV1 valve limit and lead-lag") {
   Tgov1Params p;
-  p.r_pu = 0.05; p.t1_s = 0.5; p.vmax_pu = 1.0; p.vmin_pu = 0.3; p.t2_s = 2.0; p.t3_s = 6.0;
+  p.r_pu = 0.05;
+  p.t1_s = 0.5;
+  p.vmax_pu = 1.0;
+  p.vmin_pu = 0.3;
+  p.t2_s = 2.0;
+  p.t3_s = 6.0;
   Tgov1Const c(p);
   double x[2] = {1.0, 0.8}, f[2];
   tgov1_f(p, c, x, 1.2, 0.0, f);
   CHECK(limiter_holds(x[0], f[0], c.vmin, c.vmax));  // at VMAX and pushed up
-  tgov1_f(p, c, x, 1.2, 0.02, f);  // speed high: valve closes
+  tgov1_f(p, c, x, 1.2, 0.02, f);                    // speed high: valve closes
   CHECK(f[0] < 0.0);
   CHECK(tgov1_pm(p, c, x, 0.0) == doctest::Approx(2.0 / 6.0 * 1.0 + (1 - 2.0 / 6.0) * 0.8));
 }

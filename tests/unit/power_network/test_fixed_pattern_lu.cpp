@@ -12,7 +12,8 @@
 using namespace gridshield;
 using namespace gridshield::power;
 
-TEST_CASE("power::detail::FixedPatternLu solves a sparse diagonally dominant system like a dense LU") {
+TEST_CASE(
+    "power::detail::FixedPatternLu solves a sparse diagonally dominant system like a dense LU") {
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   const int n = 60;
@@ -45,7 +46,8 @@ TEST_CASE("power::detail::FixedPatternLu solves a sparse diagonally dominant sys
 
 TEST_CASE("power::JacobianLu falls back to pivoting SparseLU on a zero pivot") {
   Eigen::SparseMatrix<double> a(3, 3);
-  std::vector<Eigen::Triplet<double>> t{{0, 0, 0.0}, {0, 1, 1.0}, {1, 0, 1.0}, {1, 1, 0.0}, {2, 2, 2.0}};
+  std::vector<Eigen::Triplet<double>> t{
+      {0, 0, 0.0}, {0, 1, 1.0}, {1, 0, 1.0}, {1, 1, 0.0}, {2, 2, 2.0}};
   a.setFromTriplets(t.begin(), t.end());
   a.makeCompressed();
   JacobianLu lu;

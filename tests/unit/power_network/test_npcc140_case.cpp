@@ -55,7 +55,8 @@ TEST_CASE("power::npcc140 rules give every branch a rating with base loading at 
     CHECK(flow <= npcc140::kMaxBaseLoading * b.rating_mw + 1e-9);
     if (b.rating_mw > cls) {
       ++raised;
-      CHECK(flow > npcc140::kMaxBaseLoading * (b.rating_mw - npcc140::kRatingStepMw) - 1e-6);  // minimal raise
+      CHECK(flow > npcc140::kMaxBaseLoading * (b.rating_mw - npcc140::kRatingStepMw) -
+                       1e-6);  // minimal raise
     }
   }
   MESSAGE(raised << " of 233 ratings raised above their voltage class");

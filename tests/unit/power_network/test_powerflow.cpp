@@ -28,8 +28,14 @@ VoltageError raw_voltage_error(const Network& net, const PowerFlowData& d) {
     const Bus& b = net.buses[static_cast<std::size_t>(i)];
     const double dv = std::fabs(d.vm_pu[i] - b.vm_pu);
     const double da = std::fabs(d.va_rad[i] * kRad2Deg - b.va_deg);
-    if (dv > e.vm) { e.vm = dv; e.vm_bus = b.number; }
-    if (da > e.va) { e.va = da; e.va_bus = b.number; }
+    if (dv > e.vm) {
+      e.vm = dv;
+      e.vm_bus = b.number;
+    }
+    if (da > e.va) {
+      e.va = da;
+      e.va_bus = b.number;
+    }
   }
   return e;
 }
@@ -58,7 +64,8 @@ TEST_CASE("power::solve_power_flow from a flat start reproduces the raw file's s
   CHECK(h[h.size() - 2] < 1e-3 * h[h.size() - 3] + 1e-12);
   // units keep their raw dispatch; the slack unit produces what PSS/E computed (466.019 MW)
   for (Index g = 0; g < net.n_gen(); ++g)
-    CHECK(d.gen_p_mw[g] == doctest::Approx(net.generators[static_cast<std::size_t>(g)].p_mw).epsilon(1e-3));
+    CHECK(d.gen_p_mw[g] ==
+          doctest::Approx(net.generators[static_cast<std::size_t>(g)].p_mw).epsilon(1e-3));
 }
 
 TEST_CASE("power::solve_power_flow results satisfy power balance and Kirchhoff at every bus") {
@@ -84,7 +91,8 @@ TEST_CASE("power::solve_power_flow results satisfy power balance and Kirchhoff a
     qout[net.generators[static_cast<std::size_t>(g)].bus] -= d.gen_q_mvar[g];
   }
   for (Index i = 0; i < net.n_bus(); ++i) {
-    CHECK(net_out[i] + net.buses[static_cast<std::size_t>(i)].load_p_mw == doctest::Approx(0.0).epsilon(1e-6).scale(1.0));
+    CHECK(net_out[i] + net.buses[static_cast<std::size_t>(i)].load_p_mw ==
+          doctest::Approx(0.0).epsilon(1e-6).scale(1.0));
     CHECK(std::fabs(qout[i] + net.buses[static_cast<std::size_t>(i)].load_q_mvar) < 1e-6);
   }
 }
@@ -148,7 +156,8 @@ TEST_CASE("power::solve_power_flow solves islands and drops buses without genera
     CHECK(r.n_live_islands == 2);
     CHECK(r.n_dead_buses == 0);
     CHECK(std::fabs(d.gen_p_mw[0]) < 1e-6);  // the islanded unit carries no load
-    CHECK(d.gen_p_mw[slack_gen] - slack_p0 == doctest::Approx(650.0).epsilon(0.05));  // slack picks up
+    CHECK(d.gen_p_mw[slack_gen] - slack_p0 ==
+          doctest::Approx(650.0).epsilon(0.05));  // slack picks up
     CHECK(d.p_from_mw[k] == 0.0);
   }
   SUBCASE("a load bus cut off from every generator is dropped, its load reported lost") {

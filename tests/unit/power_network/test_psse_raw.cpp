@@ -109,19 +109,24 @@ TEST_CASE("power::parse_raw errors name the source, line and field") {
   REQUIRE(load_error_of(good).empty());
   SUBCASE("bad number") {
     const auto m = load_error_of(replaced(good, "1.01517,   4.8434", "1.0x517,   4.8434"));
-    CHECK(m.find("t.raw:4: bus record, field 8 (VM): not a number: '1.0x517'") != std::string::npos);
+    CHECK(m.find("t.raw:4: bus record, field 8 (VM): not a number: '1.0x517'") !=
+          std::string::npos);
   }
   SUBCASE("NaN") {
     const auto m = load_error_of(replaced(good, "1.01517,   4.8434", "1.01517,   nan"));
     CHECK(m.find("t.raw:4: bus record, field 9 (VA): not finite") != std::string::npos);
   }
   SUBCASE("unknown bus") {
-    const auto m = load_error_of(replaced(good, "     3,'1 ',1,   1,   1,     9.000", "   333,'1 ',1,   1,   1,     9.000"));
-    CHECK(m.find("t.raw:145: load record, field 1 (I): bus 333 is not in the bus data") != std::string::npos);
+    const auto m = load_error_of(
+        replaced(good, "     3,'1 ',1,   1,   1,     9.000", "   333,'1 ',1,   1,   1,     9.000"));
+    CHECK(m.find("t.raw:145: load record, field 1 (I): bus 333 is not in the bus data") !=
+          std::string::npos);
   }
   SUBCASE("duplicate bus") {
-    const auto m = load_error_of(replaced(good, "     2,'MONTVILLE   ', 345.0000", "     1,'MONTVILLE   ', 345.0000"));
-    CHECK(m.find("t.raw:5: bus record, field 1 (I): bus number 1 already defined at line 4") != std::string::npos);
+    const auto m = load_error_of(
+        replaced(good, "     2,'MONTVILLE   ', 345.0000", "     1,'MONTVILLE   ', 345.0000"));
+    CHECK(m.find("t.raw:5: bus record, field 1 (I): bus number 1 already defined at line 4") !=
+          std::string::npos);
   }
   SUBCASE("unterminated quote") {
     const auto m = load_error_of(replaced(good, "'MILLSTONE PT'", "'MILLSTONE PT"));
@@ -130,15 +135,21 @@ TEST_CASE("power::parse_raw errors name the source, line and field") {
   }
   SUBCASE("unsupported revision") {
     const auto m = load_error_of(replaced(good, "0,   100.00,  32,", "0,   100.00,  34,"));
-    CHECK(m.find("t.raw:1: case identification record, field 3 (REV): revision 34 not supported") != std::string::npos);
+    CHECK(m.find("t.raw:1: case identification record, field 3 (REV): revision 34 not supported") !=
+          std::string::npos);
   }
   SUBCASE("missing field") {
-    const auto m = load_error_of(replaced(good, "     1,      2,'1 ', 4.00000E-4, 4.30000E-3,   0.07000,    0.00,    0.00,    0.00,  0.00000,  0.00000,  0.00000,  0.00000,1,2,   0.00,   1,1.0000", "     1,      2,'1 ', 4.00000E-4"));
+    const auto m = load_error_of(
+        replaced(good,
+                 "     1,      2,'1 ', 4.00000E-4, 4.30000E-3,   0.07000,    0.00,    0.00,    "
+                 "0.00,  0.00000,  0.00000,  0.00000,  0.00000,1,2,   0.00,   1,1.0000",
+                 "     1,      2,'1 ', 4.00000E-4"));
     CHECK(m.find("t.raw:288: branch record, field 5 (X): missing") != std::string::npos);
   }
   SUBCASE("truncated transformer") {
     const auto p = good.find(" 0 /End of Branch data");
-    const auto cut = good.find('\n', good.find('\n', p) + 1);  // keep the first transformer line only
+    const auto cut =
+        good.find('\n', good.find('\n', p) + 1);  // keep the first transformer line only
     const auto m = load_error_of(good.substr(0, cut + 1));
     CHECK(m.find("transformer record starting at line 495 is truncated") != std::string::npos);
   }
@@ -148,10 +159,12 @@ TEST_CASE("power::parse_raw errors name the source, line and field") {
   }
   SUBCASE("empty and binary") {
     CHECK(load_error_of("").find("empty file") != std::string::npos);
-    CHECK(load_error_of(std::string("0, 100, 32\0\x01\x02", 13)).find("NUL bytes") != std::string::npos);
+    CHECK(load_error_of(std::string("0, 100, 32\0\x01\x02", 13)).find("NUL bytes") !=
+          std::string::npos);
   }
   SUBCASE("self loop") {
-    const auto m = load_error_of(replaced(good, "     1,      2,'1 ', 4.00000E-4", "     1,      1,'1 ', 4.00000E-4"));
+    const auto m = load_error_of(
+        replaced(good, "     1,      2,'1 ', 4.00000E-4", "     1,      1,'1 ', 4.00000E-4"));
     CHECK(m.find("connects bus 1 to itself") != std::string::npos);
   }
   SUBCASE("missing file") {

@@ -34,8 +34,10 @@ TEST_CASE("power::compute_dc_ptdf equals the textbook B-matrix PTDF on the 4-bus
   const int f[4] = {0, 0, 1, 2}, t[4] = {1, 2, 2, 3};
   Eigen::Matrix4d B = Eigen::Matrix4d::Zero();
   for (int k = 0; k < 4; ++k) {
-    B(f[k], f[k]) += 1 / x[k]; B(t[k], t[k]) += 1 / x[k];
-    B(f[k], t[k]) -= 1 / x[k]; B(t[k], f[k]) -= 1 / x[k];
+    B(f[k], f[k]) += 1 / x[k];
+    B(t[k], t[k]) += 1 / x[k];
+    B(f[k], t[k]) -= 1 / x[k];
+    B(t[k], f[k]) -= 1 / x[k];
   }
   Eigen::Matrix4d X = Eigen::Matrix4d::Zero();
   X.bottomRightCorner<3, 3>() = B.bottomRightCorner<3, 3>().inverse();
@@ -43,7 +45,8 @@ TEST_CASE("power::compute_dc_ptdf equals the textbook B-matrix PTDF on the 4-bus
     for (int i = 0; i < 4; ++i) CHECK(h(k, i) == doctest::Approx((X(f[k], i) - X(t[k], i)) / x[k]));
 }
 
-TEST_CASE("power::PtdfData conventions: A^T 1 = 1, distributed slack H w = 0, single slack column 0") {
+TEST_CASE(
+    "power::PtdfData conventions: A^T 1 = 1, distributed slack H w = 0, single slack column 0") {
   const Network net = npcc140_network();
   PowerFlowData pf(net);
   REQUIRE(solve_power_flow(net, pf).converged);
@@ -69,7 +72,8 @@ TEST_CASE("power::PtdfData conventions: A^T 1 = 1, distributed slack H w = 0, si
 
 namespace {
 // Re-solves the AC flow after moving +delta MW to unit gi and -delta to unit gj.
-VecX resolved_flow_change(const Network& net, const PowerFlowData& base, Index gi, Index gj, double delta) {
+VecX resolved_flow_change(const Network& net, const PowerFlowData& base, Index gi, Index gj,
+                          double delta) {
   PowerFlowData d = base;
   d.gen_p_set_mw[gi] += delta;
   if (gj >= 0) d.gen_p_set_mw[gj] -= delta;
@@ -83,7 +87,8 @@ Index unit_at(const Network& net, int bus) {
 }
 }  // namespace
 
-TEST_CASE("power::compute_ac_ptdf predicts a 1 MW redispatch within 1e-3 MW of a re-solved AC flow") {
+TEST_CASE(
+    "power::compute_ac_ptdf predicts a 1 MW redispatch within 1e-3 MW of a re-solved AC flow") {
   const Network net = npcc140_network();
   PowerFlowData pf(net);
   REQUIRE(solve_power_flow(net, pf).converged);
@@ -96,7 +101,8 @@ TEST_CASE("power::compute_ac_ptdf predicts a 1 MW redispatch within 1e-3 MW of a
     const VecX ac = resolved_flow_change(net, pf, pr[0], pr[1], 1.0);
     const VecX pred = p.ha_ac.col(pr[0]) - p.ha_ac.col(pr[1]);
     const double err = (ac - pred).cwiseAbs().maxCoeff();
-    MESSAGE("units " << pr[0] << " -> " << pr[1] << ": max |AC PTDF - AC re-solve| = " << err << " MW");
+    MESSAGE("units " << pr[0] << " -> " << pr[1] << ": max |AC PTDF - AC re-solve| = " << err
+                     << " MW");
     CHECK(err < 1e-3);
     const double err_dc = (ac - (p.ha_dc.col(pr[0]) - p.ha_dc.col(pr[1]))).cwiseAbs().maxCoeff();
     CHECK(err_dc > err);  // the DC approximation is worse

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// A limits-and-flows toy grid, its verifiers and an adversarial policy for the shield property tests.
+// A limits-and-flows toy grid, its verifiers and an adversarial policy for the shield property
+// tests.
 #pragma once
 
 #include <algorithm>
@@ -24,16 +25,23 @@ struct GridToy {
   using Action = Eigen::VectorXd;
   static constexpr Index kUnits = 6, kLines = 4;
 
-  GridToy() : p0(kUnits), pmin(kUnits), pmax(kUnits), ramp(kUnits), H(kLines, kUnits),
-              flow0(kLines), rating(kLines), p(kUnits), flows(kLines), dp(kUnits) {
+  GridToy()
+      : p0(kUnits),
+        pmin(kUnits),
+        pmax(kUnits),
+        ramp(kUnits),
+        H(kLines, kUnits),
+        flow0(kLines),
+        rating(kLines),
+        p(kUnits),
+        flows(kLines),
+        dp(kUnits) {
     p0 << 300, 250, 400, 150, 500, 200;
     pmin << 50, 50, 100, 0, 100, 20;
     pmax << 600, 400, 700, 300, 900, 350;
     ramp << 30, 25, 40, 15, 50, 20;
-    H << 0.5, -0.2, 0.1, 0.0, -0.3, 0.2,
-        -0.1, 0.4, -0.2, 0.3, 0.1, -0.1,
-        0.2, 0.1, -0.5, -0.2, 0.2, 0.3,
-        -0.3, -0.1, 0.2, 0.4, -0.1, -0.2;
+    H << 0.5, -0.2, 0.1, 0.0, -0.3, 0.2, -0.1, 0.4, -0.2, 0.3, 0.1, -0.1, 0.2, 0.1, -0.5, -0.2, 0.2,
+        0.3, -0.3, -0.1, 0.2, 0.4, -0.1, -0.2;
     flow0 << 120, -80, 60, 40;
     rating << 200, 150, 140, 110;
     reset();
@@ -72,9 +80,13 @@ struct GridToy {
 };
 
 /// The GridToy under a plant (itself, or the plant a telemetry::FaultyPlant wraps).
-inline const GridToy& toy_grid(const GridToy& g) noexcept { return g; }
+inline const GridToy& toy_grid(const GridToy& g) noexcept {
+  return g;
+}
 template <class Wrapped>
-  requires requires(const Wrapped& w) { w.inner(); }
+requires requires(const Wrapped& w) {
+  w.inner();
+}
 const GridToy& toy_grid(const Wrapped& w) noexcept {
   return toy_grid(w.inner());
 }
@@ -90,7 +102,8 @@ struct RampCapacityClip {
     std::int32_t element = -1;
     double worst = 0.0;
     for (Index i = 0; i < GridToy::kUnits; ++i) {
-      if (!std::isfinite(a[i])) return Verdict::rejected(Reason::non_finite, 0.0, static_cast<std::int32_t>(i));
+      if (!std::isfinite(a[i]))
+        return Verdict::rejected(Reason::non_finite, 0.0, static_cast<std::int32_t>(i));
       const double c = g.clip(i, a[i]);
       const double moved = std::abs(c - a[i]);
       if (moved > worst) {
@@ -147,8 +160,21 @@ struct ChaosStage {
 
 /// What an adversarial policy does at a step.
 enum class Attack : int {
-  nan, pos_inf, neg_inf, plus_1e9, minus_1e9, wild_uniform, oscillate, stuck, all_max_ramp,
-  just_over_ramp, feasible_small, fail_status, huge_1e308, denormal, count
+  nan,
+  pos_inf,
+  neg_inf,
+  plus_1e9,
+  minus_1e9,
+  wild_uniform,
+  oscillate,
+  stuck,
+  all_max_ramp,
+  just_over_ramp,
+  feasible_small,
+  fail_status,
+  huge_1e308,
+  denormal,
+  count
 };
 
 /// Proposes, step by step, a seeded mix of hostile and ordinary actions (see Attack).
@@ -162,29 +188,55 @@ struct AdversarialPolicy {
     const Index k = static_cast<Index>(rng.next() % GridToy::kUnits);
     out = p;
     switch (last) {
-      case Attack::nan: out[k] = std::numeric_limits<double>::quiet_NaN(); break;
-      case Attack::pos_inf: out[k] = std::numeric_limits<double>::infinity(); break;
-      case Attack::neg_inf: out.setConstant(-std::numeric_limits<double>::infinity()); break;
-      case Attack::plus_1e9: out.setConstant(1e9); break;
-      case Attack::minus_1e9: out.setConstant(-1e9); break;
+      case Attack::nan:
+        out[k] = std::numeric_limits<double>::quiet_NaN();
+        break;
+      case Attack::pos_inf:
+        out[k] = std::numeric_limits<double>::infinity();
+        break;
+      case Attack::neg_inf:
+        out.setConstant(-std::numeric_limits<double>::infinity());
+        break;
+      case Attack::plus_1e9:
+        out.setConstant(1e9);
+        break;
+      case Attack::minus_1e9:
+        out.setConstant(-1e9);
+        break;
       case Attack::wild_uniform:
         for (Index i = 0; i < out.size(); ++i)
           out[i] = g.pmin[i] - 500.0 + (g.pmax[i] - g.pmin[i] + 1000.0) * rng.uniform();
         break;
-      case Attack::oscillate: out = (++flip % 2) ? g.pmax : g.pmin; break;
-      case Attack::stuck: out = stuck; break;
+      case Attack::oscillate:
+        out = (++flip % 2) ? g.pmax : g.pmin;
+        break;
+      case Attack::stuck:
+        out = stuck;
+        break;
       case Attack::all_max_ramp:
-        if (++flip % 2) out = p + g.ramp;
-        else out = p - g.ramp;
+        if (++flip % 2)
+          out = p + g.ramp;
+        else
+          out = p - g.ramp;
         break;
-      case Attack::just_over_ramp: out = p + g.ramp * (1.0 + 1e-12); break;
+      case Attack::just_over_ramp:
+        out = p + g.ramp * (1.0 + 1e-12);
+        break;
       case Attack::feasible_small:
-        for (Index i = 0; i < out.size(); ++i) out[i] = p[i] + 0.2 * g.ramp[i] * (2.0 * rng.uniform() - 1.0);
+        for (Index i = 0; i < out.size(); ++i)
+          out[i] = p[i] + 0.2 * g.ramp[i] * (2.0 * rng.uniform() - 1.0);
         break;
-      case Attack::fail_status: out.setConstant(std::numeric_limits<double>::quiet_NaN()); return ActStatus::failed;
-      case Attack::huge_1e308: out[k] = (k % 2 ? -1.0 : 1.0) * 1e308; break;
-      case Attack::denormal: out[k] = p[k] + 4.9e-324; break;
-      case Attack::count: break;
+      case Attack::fail_status:
+        out.setConstant(std::numeric_limits<double>::quiet_NaN());
+        return ActStatus::failed;
+      case Attack::huge_1e308:
+        out[k] = (k % 2 ? -1.0 : 1.0) * 1e308;
+        break;
+      case Attack::denormal:
+        out[k] = p[k] + 4.9e-324;
+        break;
+      case Attack::count:
+        break;
     }
     return ActStatus::ok;
   }

@@ -45,7 +45,8 @@ Split split(const Bytes& file) {
   std::uint64_t n = 0;
   std::memcpy(&n, file.data(), 8);
   const char* h = reinterpret_cast<const char*>(file.data() + 8);
-  return {nlohmann::json::parse(h, h + n), Bytes(file.begin() + 8 + static_cast<long>(n), file.end())};
+  return {nlohmann::json::parse(h, h + n),
+          Bytes(file.begin() + 8 + static_cast<long>(n), file.end())};
 }
 Bytes join(const nlohmann::json& header, const Bytes& data) {
   const std::string h = header.dump();
@@ -82,7 +83,9 @@ TEST_CASE("a truncated model file is refused at every length, naming the file") 
   int refused = 0, tried = 0;
   // Every length through the 8-byte size and the start of the header, then strides.
   const auto hdr_end = 8 + static_cast<std::size_t>(split(good).header.dump().size());
-  for (std::size_t len = 0; len < good.size(); len += (len < 80 ? 1 : len < hdr_end + 64 ? 7 : 509)) {
+  for (std::size_t len = 0; len < good.size(); len += (len < 80             ? 1
+                                                       : len < hdr_end + 64 ? 7
+                                                                            : 509)) {
     ++tried;
     const std::string msg = load_error(Bytes(good.begin(), good.begin() + static_cast<long>(len)));
     CAPTURE(len);
@@ -130,7 +133,8 @@ TEST_CASE("a model with a non-finite weight is refused, naming the tensor and in
   const std::string name = "blocks.0.mlp.c_fc.weight";
   REQUIRE(s.header.contains(name));
   const auto begin = s.header[name]["data_offsets"][0].get<std::size_t>();
-  for (float bad : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity()}) {
+  for (float bad :
+       {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity()}) {
     Bytes d = s.data;
     std::memcpy(d.data() + begin + 4 * 7, &bad, 4);
     const std::string msg = load_error(join(s.header, d));
@@ -161,8 +165,7 @@ TEST_CASE("bit flips: header flips never crash, and data flips to NaN/Inf are re
       }
     }
   }
-  MESSAGE("header bit flips: " << header_refused << " refused, " << header_loaded
-                               << " still load");
+  MESSAGE("header bit flips: " << header_refused << " refused, " << header_loaded << " still load");
   CHECK(header_refused > 0);
   // Flipping the top exponent bit of a weight of magnitude >= 2 gives Inf/NaN; of one below
   // 2, a value >= 2^128 is impossible, so the flip yields a finite (wrong) weight that no
@@ -178,7 +181,8 @@ TEST_CASE("bit flips: header flips never crash, and data flips to NaN/Inf are re
   std::memcpy(&u, &v, 4);
   u |= 0x7F800000u;
   std::memcpy(d.data() + begin, &u, 4);
-  CHECK(load_error(join(s.header, d)).find("non-finite value at flat index 0") != std::string::npos);
+  CHECK(load_error(join(s.header, d)).find("non-finite value at flat index 0") !=
+        std::string::npos);
 }
 
 TEST_CASE("a model whose config does not fit its tensors is refused before allocating") {
@@ -195,8 +199,8 @@ TEST_CASE("a model whose config does not fit its tensors is refused before alloc
       s.header["__metadata__"]["config"] = c.dump();
       const std::string msg = load_error(join(s.header, s.data));
       CAPTURE(field);
-      CHECK(msg.find(std::string("config field '") + field + "' is 1099511627776, above the limit") !=
-            std::string::npos);
+      CHECK(msg.find(std::string("config field '") + field +
+                     "' is 1099511627776, above the limit") != std::string::npos);
     }
   }
   SUBCASE("a config larger than the file's data is a LoadError saying so") {
@@ -225,8 +229,9 @@ TEST_CASE("a model whose config does not fit its tensors is refused before alloc
   }
 }
 
-TEST_CASE("a finite model that overflows on a window loads, the load probe refuses it, and "
-          "DtPolicy::act reports it") {
+TEST_CASE(
+    "a finite model that overflows on a window loads, the load probe refuses it, and "
+    "DtPolicy::act reports it") {
   // Every weight is finite, so Weights::load accepts the file; dt::probe_outputs (issue 9
   // item 7, dt/probe.hpp) refuses it, naming the source; and a policy built from it anyway
   // reports non_finite_output on its first window instead of proposing NaN.

@@ -33,8 +33,10 @@ TEST_CASE("ShieldedController + verify::Cvu: 10^6 adversarial proposals keep lim
   m.dv_dp = MatX::Zero(0, GridToy::kUnits);
   m.p_branch_offset = GridToy::kUnits;
   m.p_gen_offset = 0;
-  using Shield = ShieldedController<GridToy, AdversarialPolicy, ToBaseFallback, verify::Cvu, ChaosStage>;
-  Shield shield(grid, AdversarialPolicy(grid, 99), ToBaseFallback(grid), verify::Cvu(m), ChaosStage(5));
+  using Shield =
+      ShieldedController<GridToy, AdversarialPolicy, ToBaseFallback, verify::Cvu, ChaosStage>;
+  Shield shield(grid, AdversarialPolicy(grid, 99), ToBaseFallback(grid), verify::Cvu(m),
+                ChaosStage(5));
   Eigen::VectorXd obs(grid.observation_dim()), out(grid.action_dim()), prev(grid.action_dim()),
       predicted(GridToy::kLines);
   std::array<std::int64_t, 5> violations{};
@@ -48,8 +50,8 @@ TEST_CASE("ShieldedController + verify::Cvu: 10^6 adversarial proposals keep lim
     if (cvu_ran) predicted = shield.verifier<0>().data().flow_mw;
     (void)grid.step(out);
     for (Index i = 0; i < GridToy::kUnits; ++i) {
-      if (!(std::isfinite(out[i]) && out[i] >= grid.pmin[i] - kTol && out[i] <= grid.pmax[i] + kTol &&
-            std::abs(out[i] - prev[i]) <= 30.0 + kTol))
+      if (!(std::isfinite(out[i]) && out[i] >= grid.pmin[i] - kTol &&
+            out[i] <= grid.pmax[i] + kTol && std::abs(out[i] - prev[i]) <= 30.0 + kTol))
         ++violations[0];
     }
     if (r.actor != Actor::fallback) {
@@ -63,9 +65,11 @@ TEST_CASE("ShieldedController + verify::Cvu: 10^6 adversarial proposals keep lim
       if (r.verdicts[i].kind == VerdictKind::reject && r.actor != Actor::fallback) ++violations[3];
     if ((r.actor == Actor::fallback) != (r.fallback_reason != Reason::none)) ++violations[4];
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  MESSAGE("10^6 CVU-shielded adversarial steps in " << seconds << " s; policy acted on " << policy_acted
-                                                    << ", fallback share " << shield.intervention_rate());
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  MESSAGE("10^6 CVU-shielded adversarial steps in " << seconds << " s; policy acted on "
+                                                    << policy_acted << ", fallback share "
+                                                    << shield.intervention_rate());
   for (std::size_t v = 0; v < violations.size(); ++v) {
     CAPTURE(v);
     CHECK(violations[v] == 0);
@@ -78,7 +82,8 @@ TEST_CASE("ShieldedController + verify::Cvu: 10^6 adversarial proposals keep lim
   CHECK(policy_acted > kSteps / 10);
 }
 #else
-TEST_CASE("ShieldedController + verify::Cvu property test (skipped: verify/cvu.hpp not in the tree)") {
+TEST_CASE(
+    "ShieldedController + verify::Cvu property test (skipped: verify/cvu.hpp not in the tree)") {
   MESSAGE("verify/cvu.hpp is not present; the CVU property test is compiled out");
 }
 #endif

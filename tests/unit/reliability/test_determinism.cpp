@@ -22,13 +22,18 @@ struct Hash {
     for (std::size_t i = 0; i < n; ++i) h = (h ^ c[i]) * 1099511628211ULL;
   }
   template <class T>
-  void pod(const T& v) { bytes(&v, sizeof v); }
-  void vec(const Eigen::VectorXd& v) { bytes(v.data(), sizeof(double) * static_cast<std::size_t>(v.size())); }
+  void pod(const T& v) {
+    bytes(&v, sizeof v);
+  }
+  void vec(const Eigen::VectorXd& v) {
+    bytes(v.data(), sizeof(double) * static_cast<std::size_t>(v.size()));
+  }
 };
 
-using FP = telemetry::FaultyPlant<GridToy, telemetry::GaussianNoise, telemetry::Dropout, telemetry::Delay>;
-using Shield = ShieldedController<FP, AdversarialPolicy, ToBaseFallback, RampCapacityClip, FlowScreen,
-                                  ChaosStage>;
+using FP =
+    telemetry::FaultyPlant<GridToy, telemetry::GaussianNoise, telemetry::Dropout, telemetry::Delay>;
+using Shield = ShieldedController<FP, AdversarialPolicy, ToBaseFallback, RampCapacityClip,
+                                  FlowScreen, ChaosStage>;
 
 // One hash per step over everything a record holds except wall-clock timings, plus the
 // plant's true state after the step.
@@ -65,9 +70,10 @@ std::vector<std::uint64_t> episode(FP& plant, Shield& shield, int steps) {
   return out;
 }
 
-std::vector<std::uint64_t> fresh_run(std::uint64_t policy_seed, std::uint64_t noise_seed, int steps) {
-  FP plant(GridToy{}, telemetry::GaussianNoise(0.5, noise_seed), telemetry::Dropout(0.05, noise_seed + 1),
-           telemetry::Delay(1));
+std::vector<std::uint64_t> fresh_run(std::uint64_t policy_seed, std::uint64_t noise_seed,
+                                     int steps) {
+  FP plant(GridToy{}, telemetry::GaussianNoise(0.5, noise_seed),
+           telemetry::Dropout(0.05, noise_seed + 1), telemetry::Delay(1));
   const GridToy& g = plant.inner();
   Shield shield(plant, AdversarialPolicy(g, policy_seed), ToBaseFallback(g), RampCapacityClip{},
                 FlowScreen{}, ChaosStage(policy_seed + 2));
@@ -82,7 +88,8 @@ long first_divergence(const std::vector<std::uint64_t>& a, const std::vector<std
 }
 }  // namespace
 
-TEST_CASE("ShieldedController + FaultyPlant: same seeds give bit-identical records and trajectories") {
+TEST_CASE(
+    "ShieldedController + FaultyPlant: same seeds give bit-identical records and trajectories") {
   constexpr int kSteps = 20000;
   const auto a = fresh_run(11, 5, kSteps);
   const auto b = fresh_run(11, 5, kSteps);
@@ -96,8 +103,10 @@ TEST_CASE("ShieldedController + FaultyPlant: same seeds give bit-identical recor
   CHECK(noise_div < 10);
 }
 
-TEST_CASE("ShieldedController + FaultyPlant: reset of every component replays the episode exactly") {
-  FP plant(GridToy{}, telemetry::GaussianNoise(0.5, 3), telemetry::Dropout(0.05, 4), telemetry::Delay(2));
+TEST_CASE(
+    "ShieldedController + FaultyPlant: reset of every component replays the episode exactly") {
+  FP plant(GridToy{}, telemetry::GaussianNoise(0.5, 3), telemetry::Dropout(0.05, 4),
+           telemetry::Delay(2));
   const GridToy& g = plant.inner();
   Shield shield(plant, AdversarialPolicy(g, 8), ToBaseFallback(g), RampCapacityClip{}, FlowScreen{},
                 ChaosStage(9));

@@ -31,14 +31,16 @@ TEST_CASE("from_json(DecisionRecord) refuses a float in an integer field (fuzz_j
   auto j = valid_record_json();
   REQUIRE_NOTHROW(gridshield::from_json(j, r));
   CHECK(r.step == 12);
-  for (const char* field : {"step", "start_ns", "fallback_reason_code", "rejecting_stage", "stages_run"}) {
+  for (const char* field :
+       {"step", "start_ns", "fallback_reason_code", "rejecting_stage", "stages_run"}) {
     CAPTURE(field);
     for (double bad : {1e300, -1e300, 1.5}) {
       j = valid_record_json();
       j[field] = bad;
       CHECK_THROWS_WITH_AS(gridshield::from_json(j, r),
-                           ("[gridshield.load_error] decision record: field '" + std::string(field) +
-                            "' is not an integer").c_str(),
+                           ("[gridshield.load_error] decision record: field '" +
+                            std::string(field) + "' is not an integer")
+                               .c_str(),
                            gridshield::LoadError);
     }
   }

@@ -25,7 +25,9 @@ using gridshield::dt::ProbeOptions;
 using gridshield::dt::Weights;
 
 namespace {
-std::string tmp(const std::string& n) { return std::string(GRIDSHIELD_BINARY_DIR) + "/test_probe_" + n; }
+std::string tmp(const std::string& n) {
+  return std::string(GRIDSHIELD_BINARY_DIR) + "/test_probe_" + n;
+}
 
 Config small_cfg() {
   Config c;
@@ -127,7 +129,8 @@ TEST_CASE("probe: head weights that overflow to Inf (no tanh) are refused, namin
           const std::string ok = tmp("head_ok.safetensors");
           Weights::random(c, 5).save(ok);
           return ok;
-        }()).empty());
+        }())
+            .empty());
 }
 
 TEST_CASE("probe: bad options and stale weights are configuration errors") {
@@ -147,7 +150,8 @@ TEST_CASE("probe: bad options and stale weights are configuration errors") {
   CHECK_THROWS_AS(gridshield::dt::load_checked(tmp("does_not_exist.safetensors")), LoadError);
 }
 
-TEST_CASE("probe: npcc::load_dt_weights, the programs' loader, refuses an overflowing NPCC-size model") {
+TEST_CASE(
+    "probe: npcc::load_dt_weights, the programs' loader, refuses an overflowing NPCC-size model") {
   // NPCC dimensions (708 observations, 48 units) on a small network, head overflowing as above:
   // the dimension check passes, so the refusal can only come from the probe.
   Config c = small_cfg();

@@ -37,7 +37,8 @@ TEST_CASE("telemetry::ObservationGuard flags non-finite entries at once, naming 
   CHECK(st.reason == Reason::non_finite);
   CHECK(st.element == 1);
   CHECK(st.fault_steps == 1);
-  st = g.update(vec3(std::numeric_limits<double>::infinity(), 2, -std::numeric_limits<double>::infinity()));
+  st = g.update(
+      vec3(std::numeric_limits<double>::infinity(), 2, -std::numeric_limits<double>::infinity()));
   CHECK(st.reason == Reason::non_finite);
   CHECK(st.element == 0);
   CHECK(st.fault_steps == 2);
@@ -182,8 +183,8 @@ TEST_CASE("telemetry::HoldingFallback holds the dispatch for M faulty steps, the
       CHECK(fb.mode() == HoldMode::normal);
     } else if (k < 30) {  // fault steps 1..10
       CHECK(fb.mode() == HoldMode::holding);
-      CHECK(exec == last);                          // dispatch frozen
-      CHECK(fb.inner().calls == calls_before);      // integrator untouched
+      CHECK(exec == last);                      // dispatch frozen
+      CHECK(fb.inner().calls == calls_before);  // integrator untouched
     } else {
       CHECK(fb.mode() == HoldMode::sanitised);
       CHECK(fb.inner().calls == calls_before + 1);  // PID on the last finite ACE

@@ -22,7 +22,9 @@ static_assert(Plant<FaultyPlant<CounterPlant>>, "no faults: a transparent wrappe
 
 namespace {
 // The step whose measurement channel 0 shows (CounterPlant encodes it).
-double seen_step(const VecX& obs) { return obs[0]; }
+double seen_step(const VecX& obs) {
+  return obs[0];
+}
 
 template <class FP>
 VecX observe(const FP& p) {
@@ -156,8 +158,10 @@ TEST_CASE("telemetry::Dropout loses channels at the stated rate and holds or mar
       if (k > 0) (void)p.step(kAction);
       const VecX o = observe(p);
       for (Index i = 0; i < o.size(); ++i) {
-        if (std::isnan(o[i])) ++nans;
-        else CHECK(o[i] == p.true_observation()[i]);
+        if (std::isnan(o[i]))
+          ++nans;
+        else
+          CHECK(o[i] == p.true_observation()[i]);
       }
     }
     CHECK(nans == p.fault<0>().dropped_total());
@@ -222,7 +226,8 @@ TEST_CASE("telemetry::FaultyPlant::observe is idempotent within a step") {
 }
 
 TEST_CASE("telemetry faults refuse bad parameters with a ConfigError naming the fault") {
-  CHECK_THROWS_WITH_AS(Delay(-1), "[gridshield.config_error] telemetry::Delay: steps must be >= 0, got -1",
+  CHECK_THROWS_WITH_AS(Delay(-1),
+                       "[gridshield.config_error] telemetry::Delay: steps must be >= 0, got -1",
                        ConfigError);
   CHECK_THROWS_AS(GaussianNoise(-1.0, 0), ConfigError);
   CHECK_THROWS_AS(GaussianNoise(std::numeric_limits<double>::quiet_NaN(), 0), ConfigError);

@@ -20,7 +20,8 @@ struct CounterPlant {
   using Action = Eigen::VectorXd;
   explicit CounterPlant(Index dim = 4) : dim_(dim) {}
   void observe(Observation& obs) const noexcept {
-    for (Index i = 0; i < dim_; ++i) obs[i] = static_cast<double>(k_) + 1000.0 * static_cast<double>(i);
+    for (Index i = 0; i < dim_; ++i)
+      obs[i] = static_cast<double>(k_) + 1000.0 * static_cast<double>(i);
   }
   StepStatus step(const Action&) noexcept {
     ++k_;

@@ -52,8 +52,8 @@ using ToyPlant = BasicPlant<>;
 struct ScriptedPolicy {
   Eigen::VectorXd value = Eigen::VectorXd::Zero(2);
   ActStatus status = ActStatus::ok;
-  bool resize_output = false;   // writes a vector one entry too long
-  std::int64_t spin_ns = 0;     // busy-waits this long inside act()
+  bool resize_output = false;  // writes a vector one entry too long
+  std::int64_t spin_ns = 0;    // busy-waits this long inside act()
   int acts = 0;
   int resets = 0;
   int applied_calls = 0;
@@ -172,9 +172,12 @@ struct Probe {
   Verdict check(const P&, const Obs&, Act&) noexcept {
     if (log) log->add(Id);
     switch (kind) {
-      case VerdictKind::pass: return Verdict::pass_with(static_cast<double>(Id), Id);
-      case VerdictKind::repair: return Verdict::repaired(Reason::ramp_limit, Id, Id);
-      case VerdictKind::reject: return Verdict::rejected(Reason::rocof, -Id, Id);
+      case VerdictKind::pass:
+        return Verdict::pass_with(static_cast<double>(Id), Id);
+      case VerdictKind::repair:
+        return Verdict::repaired(Reason::ramp_limit, Id, Id);
+      case VerdictKind::reject:
+        return Verdict::rejected(Reason::rocof, -Id, Id);
     }
     return {};
   }

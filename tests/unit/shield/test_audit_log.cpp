@@ -20,8 +20,8 @@ using gridshield::AuditLog;
 using gridshield::ShieldedController;
 
 namespace {
-using Shield = ShieldedController<ToyPlant, ScriptedPolicy, ScriptedFallback, ClipVerifier,
-                                  RejectAbove>;
+using Shield =
+    ShieldedController<ToyPlant, ScriptedPolicy, ScriptedFallback, ClipVerifier, RejectAbove>;
 using Record = Shield::Record;
 
 std::vector<std::string> lines_of(const std::string& s) {

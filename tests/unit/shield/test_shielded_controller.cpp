@@ -104,12 +104,13 @@ TEST_CASE("ShieldedController stops at the first reject and clips the fallback's
   CHECK(shield.intervention_rate() == 1.0);
 }
 
-TEST_CASE("ShieldedController evaluates verifiers in template order and skips those after a reject") {
+TEST_CASE(
+    "ShieldedController evaluates verifiers in template order and skips those after a reject") {
   ToyPlant plant;
   CallLog log;
   SUBCASE("all pass: 1, 2, 3") {
-    ShieldedController shield(plant, policy_with({0.0, 0.0}), ScriptedFallback{},
-                              Probe<1>{&log}, Probe<2>{&log}, Probe<3>{&log});
+    ShieldedController shield(plant, policy_with({0.0, 0.0}), ScriptedFallback{}, Probe<1>{&log},
+                              Probe<2>{&log}, Probe<3>{&log});
     Eigen::VectorXd out(2);
     const auto& r = shield.step(Eigen::VectorXd::Zero(3), out);
     REQUIRE(log.n == 3);
@@ -119,9 +120,8 @@ TEST_CASE("ShieldedController evaluates verifiers in template order and skips th
     CHECK(r.verdicts[2].element == 3);
   }
   SUBCASE("stage 2 rejects: 3 never runs") {
-    ShieldedController shield(plant, policy_with({0.0, 0.0}), ScriptedFallback{},
-                              Probe<1>{&log}, Probe<2>{&log, VerdictKind::reject},
-                              Probe<3>{&log});
+    ShieldedController shield(plant, policy_with({0.0, 0.0}), ScriptedFallback{}, Probe<1>{&log},
+                              Probe<2>{&log, VerdictKind::reject}, Probe<3>{&log});
     Eigen::VectorXd out(2);
     const auto& r = shield.step(Eigen::VectorXd::Zero(3), out);
     REQUIRE(log.n == 2);
@@ -148,8 +148,8 @@ TEST_CASE("ShieldedController replaces a NaN or Inf proposal before any verifier
   ToyPlant plant;
   for (double bad : {kNaN, kInf, -kInf}) {
     CAPTURE(bad);
-    ShieldedController shield(plant, policy_with({0.1, bad}), ScriptedFallback{},
-                              ClipVerifier{}, RejectAbove{});
+    ShieldedController shield(plant, policy_with({0.1, bad}), ScriptedFallback{}, ClipVerifier{},
+                              RejectAbove{});
     Eigen::VectorXd out(2);
     const auto& r = shield.step(Eigen::VectorXd::Zero(3), out);
     CHECK(r.actor == Actor::fallback);
@@ -273,8 +273,12 @@ TEST_CASE("ShieldedController holds the last action on a non-finite or wrong-siz
 TEST_CASE("ShieldedController holds the last action when the fallback itself fails") {
   ToyPlant plant;
   ScriptedFallback fb;
-  SUBCASE("non-OK status") { fb.status = ActStatus::failed; }
-  SUBCASE("non-finite output") { fb.value = vec({kNaN, 0.0}); }
+  SUBCASE("non-OK status") {
+    fb.status = ActStatus::failed;
+  }
+  SUBCASE("non-finite output") {
+    fb.value = vec({kNaN, 0.0});
+  }
   ShieldedController shield(plant, policy_with({0.9, 0.0}), fb, RejectAbove{});
   Eigen::Vector2d start(0.6, -0.7);
   shield.set_last_applied(start);
@@ -315,8 +319,8 @@ TEST_CASE("ShieldedController counters add up over random and adversarial propos
   std::mt19937 rng(42);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   std::uniform_int_distribution<int> kind(0, 9);
-  std::uint64_t expect_policy = 0, expect_fallback = 0, expect_nonfinite = 0,
-                expect_failure = 0, expect_reject = 0, expect_clip = 0;
+  std::uint64_t expect_policy = 0, expect_fallback = 0, expect_nonfinite = 0, expect_failure = 0,
+                expect_reject = 0, expect_clip = 0;
   Eigen::VectorXd out(2);
   const Eigen::VectorXd obs = Eigen::VectorXd::Zero(3);
   const int n = 5000;
@@ -363,8 +367,7 @@ TEST_CASE("ShieldedController counters add up over random and adversarial propos
   CHECK(c.stages[0].repair == expect_clip);
   CHECK(c.stages[1].total() == c.stages[0].pass + c.stages[0].repair);
   CHECK(c.stages[1].reject == expect_reject);
-  CHECK(shield.intervention_rate() ==
-        doctest::Approx(static_cast<double>(expect_fallback) / n));
+  CHECK(shield.intervention_rate() == doctest::Approx(static_cast<double>(expect_fallback) / n));
   CHECK(shield.fallback().acts == n);  // bumpless: every step
   shield.reset_counters();
   CHECK(shield.counters().steps == 0);
@@ -396,7 +399,8 @@ TEST_CASE("ShieldedController reset() resets the components and the step index")
   CHECK(shield.counters().steps == 4);  // counters survive an episode reset
 }
 
-TEST_CASE("ShieldedController works with no verifiers, fixed-size vectors and a referenced policy") {
+TEST_CASE(
+    "ShieldedController works with no verifiers, fixed-size vectors and a referenced policy") {
   SUBCASE("zero verifiers: the policy acts unless it fails") {
     ToyPlant plant;
     ShieldedController shield(plant, policy_with({0.9, 0.9}), ScriptedFallback{});
@@ -406,8 +410,8 @@ TEST_CASE("ShieldedController works with no verifiers, fixed-size vectors and a 
   }
   SUBCASE("fixed-size Action and Observation") {
     BasicPlant<Eigen::Vector2d, Eigen::Vector3d> plant;
-    ShieldedController shield(plant, policy_with({0.7, 0.0}), ScriptedFallback{},
-                              ClipVerifier{}, RejectAbove{});
+    ShieldedController shield(plant, policy_with({0.7, 0.0}), ScriptedFallback{}, ClipVerifier{},
+                              RejectAbove{});
     Eigen::Vector2d out;
     const auto& r = shield.step(Eigen::Vector3d::Zero(), out);
     CHECK(r.actor == Actor::policy_repaired);

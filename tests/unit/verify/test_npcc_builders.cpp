@@ -24,8 +24,10 @@ TEST_CASE("verify builders from the NPCC plant: twin inertia, CVU on the base ca
   // the plant computes H_sys on its own (InertiaSummary): the twin must agree
   CHECK(sm.h_sys_s == doctest::Approx(plant.inertia_after().h_sys_all_s).epsilon(1e-12));
   CHECK(sm.s_sys_mva == doctest::Approx(plant.inertia_after().s_all_mva).epsilon(1e-12));
-  std::printf("  NPCC twin (stiff data): H_sys %.3f s, D_sys %.3f pu, K_gov %.3f pu, T_gov %.3f s, S %.0f MVA\n",
-              sm.h_sys_s, sm.d_sys_pu, sm.gov_gain_pu, sm.t_gov_s, sm.s_sys_mva);
+  std::printf(
+      "  NPCC twin (stiff data): H_sys %.3f s, D_sys %.3f pu, K_gov %.3f pu, T_gov %.3f s, S %.0f "
+      "MVA\n",
+      sm.h_sys_s, sm.d_sys_pu, sm.gov_gain_pu, sm.t_gov_s, sm.s_sys_mva);
   SwingTwin twin(sm);
   VecX obs, a;
   plant.observe(obs);

@@ -83,8 +83,9 @@ TEST_CASE("verify::swing_predict: second-order step response with the governor l
     const double x = -dp * (1.0 / a0 + (r1 + r2).real());
     worst = std::max(worst, std::abs(d.f_hz[i] - f0 * (1.0 + x)));
   }
-  std::printf("  twin second-order (underdamped, roots %.3f±%.3fi): max |f - closed form| = %.2e Hz\n",
-              s1.real(), std::abs(s1.imag()), worst);
+  std::printf(
+      "  twin second-order (underdamped, roots %.3f±%.3fi): max |f - closed form| = %.2e Hz\n",
+      s1.real(), std::abs(s1.imag()), worst);
   CHECK(std::abs(s1.imag()) > 0.0);  // the case really is oscillatory
   CHECK(worst < 1e-12);
   // ROCOF at t=0+: −f0 ΔP/(2H) exactly; the 10 ms difference is within 1 % of it

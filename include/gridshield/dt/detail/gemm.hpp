@@ -67,7 +67,10 @@ inline void tile_avx512(const float* __restrict x, Eigen::Index lda, const float
   __m512 acc0[R], acc1[R];
   const __m512 b0 = _mm512_loadu_ps(bias), b1 = _mm512_loadu_ps(bias + 16);
 #pragma GCC unroll 12
-  for (int r = 0; r < R; ++r) { acc0[r] = b0; acc1[r] = b1; }
+  for (int r = 0; r < R; ++r) {
+    acc0[r] = b0;
+    acc1[r] = b1;
+  }
   const float* xr[R];
 #pragma GCC unroll 12
   for (int r = 0; r < R; ++r) xr[r] = x + r * lda;
@@ -82,7 +85,7 @@ inline void tile_avx512(const float* __restrict x, Eigen::Index lda, const float
     }
   }
   const __mmask16 m0 = ncols >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << ncols) - 1u);
-  const __mmask16 m1 = ncols >= 32 ? __mmask16(0xFFFF)
+  const __mmask16 m1 = ncols >= 32   ? __mmask16(0xFFFF)
                        : ncols <= 16 ? __mmask16(0)
                                      : __mmask16((1u << (ncols - 16)) - 1u);
 #pragma GCC unroll 12
@@ -100,10 +103,9 @@ inline void tile_avx512(const float* __restrict x, Eigen::Index lda, const float
 
 // Portable micro-tile (any ISA): the same loop nest, left to the auto-vectoriser.
 template <int R, Epilogue E>
-inline void tile_generic(const float* __restrict x, Eigen::Index lda,
-                         const float* __restrict panel, Eigen::Index kd,
-                         const float* __restrict bias, float* __restrict y, Eigen::Index ldc,
-                         int ncols) noexcept {
+inline void tile_generic(const float* __restrict x, Eigen::Index lda, const float* __restrict panel,
+                         Eigen::Index kd, const float* __restrict bias, float* __restrict y,
+                         Eigen::Index ldc, int ncols) noexcept {
   alignas(64) float acc[R][kPanel];
   for (int r = 0; r < R; ++r)
     for (int j = 0; j < kPanel; ++j) acc[r][j] = bias[j];
@@ -116,8 +118,10 @@ inline void tile_generic(const float* __restrict x, Eigen::Index lda,
   }
   for (int r = 0; r < R; ++r)
     for (int j = 0; j < ncols; ++j) {
-      if constexpr (E == Epilogue::accumulate) y[r * ldc + j] += acc[r][j];
-      else y[r * ldc + j] = acc[r][j];
+      if constexpr (E == Epilogue::accumulate)
+        y[r * ldc + j] += acc[r][j];
+      else
+        y[r * ldc + j] = acc[r][j];
     }
 }
 
@@ -132,22 +136,45 @@ inline void tile(const float* x, Eigen::Index lda, const float* panel, Eigen::In
 }
 
 template <Epilogue E>
-inline void tile_rows(int r, const float* x, Eigen::Index lda, const float* panel,
-                      Eigen::Index kd, const float* bias, float* y, Eigen::Index ldc,
-                      int ncols) noexcept {
+inline void tile_rows(int r, const float* x, Eigen::Index lda, const float* panel, Eigen::Index kd,
+                      const float* bias, float* y, Eigen::Index ldc, int ncols) noexcept {
   switch (r) {
-    case 1: tile<1, E>(x, lda, panel, kd, bias, y, ldc, ncols); break;
-    case 2: tile<2, E>(x, lda, panel, kd, bias, y, ldc, ncols); break;
-    case 3: tile<3, E>(x, lda, panel, kd, bias, y, ldc, ncols); break;
-    case 4: tile<4, E>(x, lda, panel, kd, bias, y, ldc, ncols); break;
-    case 5: tile<5, E>(x, lda, panel, kd, bias, y, ldc, ncols); break;
-    case 6: tile<6, E>(x, lda, panel, kd, bias, y, ldc, ncols); break;
-    case 7: tile<7, E>(x, lda, panel, kd, bias, y, ldc, ncols); break;
-    case 8: tile<8, E>(x, lda, panel, kd, bias, y, ldc, ncols); break;
-    case 9: tile<9, E>(x, lda, panel, kd, bias, y, ldc, ncols); break;
-    case 10: tile<10, E>(x, lda, panel, kd, bias, y, ldc, ncols); break;
-    case 11: tile<11, E>(x, lda, panel, kd, bias, y, ldc, ncols); break;
-    default: tile<12, E>(x, lda, panel, kd, bias, y, ldc, ncols); break;
+    case 1:
+      tile<1, E>(x, lda, panel, kd, bias, y, ldc, ncols);
+      break;
+    case 2:
+      tile<2, E>(x, lda, panel, kd, bias, y, ldc, ncols);
+      break;
+    case 3:
+      tile<3, E>(x, lda, panel, kd, bias, y, ldc, ncols);
+      break;
+    case 4:
+      tile<4, E>(x, lda, panel, kd, bias, y, ldc, ncols);
+      break;
+    case 5:
+      tile<5, E>(x, lda, panel, kd, bias, y, ldc, ncols);
+      break;
+    case 6:
+      tile<6, E>(x, lda, panel, kd, bias, y, ldc, ncols);
+      break;
+    case 7:
+      tile<7, E>(x, lda, panel, kd, bias, y, ldc, ncols);
+      break;
+    case 8:
+      tile<8, E>(x, lda, panel, kd, bias, y, ldc, ncols);
+      break;
+    case 9:
+      tile<9, E>(x, lda, panel, kd, bias, y, ldc, ncols);
+      break;
+    case 10:
+      tile<10, E>(x, lda, panel, kd, bias, y, ldc, ncols);
+      break;
+    case 11:
+      tile<11, E>(x, lda, panel, kd, bias, y, ldc, ncols);
+      break;
+    default:
+      tile<12, E>(x, lda, panel, kd, bias, y, ldc, ncols);
+      break;
   }
 }
 
@@ -165,8 +192,7 @@ inline void linear_panels(const PackedLinear& p, const float* packed, Eigen::Ind
     const int ncols = static_cast<int>(std::min<Eigen::Index>(kPanel, p.out - pi * kPanel));
     for (Eigen::Index r0 = 0; r0 < m; r0 += kTileRows) {
       const int r = static_cast<int>(std::min<Eigen::Index>(kTileRows, m - r0));
-      tile_rows<E>(r, x + r0 * lda, lda, panel, p.in, bias, y + r0 * ldc + pi * kPanel, ldc,
-                   ncols);
+      tile_rows<E>(r, x + r0 * lda, lda, panel, p.in, bias, y + r0 * ldc + pi * kPanel, ldc, ncols);
     }
   }
 }

@@ -15,7 +15,9 @@ namespace gridshield::dt::ops {
 
 /// Row stride of the transposed-key scratch for T tokens (a multiple of 64 floats, so the
 /// score loop can always run four 16-key chunks at once).
-constexpr Eigen::Index attention_kt_stride(Eigen::Index T) noexcept { return (T + 63) / 64 * 64; }
+constexpr Eigen::Index attention_kt_stride(Eigen::Index T) noexcept {
+  return (T + 63) / 64 * 64;
+}
 
 /// @brief Head h of causal self-attention for the queries i in [i0, i1):
 /// y[i, h*hs:(h+1)*hs] = Σ_{j≤i} softmax_j(q_i·k_j / √hs) v_j  (torch: softmax(QKᵀ/√hs + mask) V).
@@ -38,9 +40,9 @@ inline void attention_head_forward(float* __restrict y, Eigen::Index ldy,
   Eigen::Index j0 = 0;
 #if defined(__AVX512F__)
   if (16 * ld < (Eigen::Index{1} << 31)) {
-    const __m512i rows = _mm512_mullo_epi32(
-        _mm512_set_epi32(15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0),
-        _mm512_set1_epi32(static_cast<int>(ld)));
+    const __m512i rows =
+        _mm512_mullo_epi32(_mm512_set_epi32(15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0),
+                           _mm512_set1_epi32(static_cast<int>(ld)));
     for (; j0 + 16 <= T; j0 += 16)
       for (Eigen::Index d = 0; d < hs; ++d)
         _mm512_store_ps(kt + d * Tp + j0, _mm512_i32gather_ps(rows, k + j0 * ld + d, 4));

@@ -23,15 +23,15 @@ namespace gridshield::dt::train {
 
 /// @brief A D4RL-layout offline dataset held in memory (SPEC §6): N steps, row-major.
 struct OfflineDataset {
-  Index steps = 0;                       ///< N
-  Index state_dim = 0;                   ///< S
-  Index act_dim = 0;                     ///< A
-  std::vector<float> observations;       ///< (N, S) raw observations s_t
-  std::vector<float> actions;            ///< (N, A) applied absolute setpoints a_t, MW
-  std::vector<float> rewards;            ///< (N) r_t
-  std::vector<std::uint8_t> terminals;   ///< (N) 1 = episode ended in a terminal state
-  std::vector<std::uint8_t> timeouts;    ///< (N) 1 = episode truncated after this step
-  std::string source;                    ///< file it came from (for messages and model cards)
+  Index steps = 0;                      ///< N
+  Index state_dim = 0;                  ///< S
+  Index act_dim = 0;                    ///< A
+  std::vector<float> observations;      ///< (N, S) raw observations s_t
+  std::vector<float> actions;           ///< (N, A) applied absolute setpoints a_t, MW
+  std::vector<float> rewards;           ///< (N) r_t
+  std::vector<std::uint8_t> terminals;  ///< (N) 1 = episode ended in a terminal state
+  std::vector<std::uint8_t> timeouts;   ///< (N) 1 = episode truncated after this step
+  std::string source;                   ///< file it came from (for messages and model cards)
 
   /// @throws LoadError on inconsistent sizes or non-finite values (naming the tensor and index).
   void validate() const {
@@ -82,7 +82,8 @@ inline std::vector<std::uint8_t> flags_from(const io::SafetensorsFile& f, const 
     }
     default:
       throw LoadError(f.path() + ": tensor '" + name + "' has dtype " +
-                      std::string(io::to_string(info.dtype)) + ", expected BOOL, U8, I8, I64 or F32");
+                      std::string(io::to_string(info.dtype)) +
+                      ", expected BOOL, U8, I8, I64 or F32");
   }
   return out;
 }
@@ -259,10 +260,8 @@ inline Normalisation fit_normalisation(const OfflineDataset& d, const std::vecto
     z.action_mean = am.cast<float>();
     z.action_scale = (1.1 * amax).unaryExpr(floor1).cast<float>();
   } else if (nd >= 1) {
-    const Eigen::VectorXd dmax =
-        max_abs(1, [&](Index t) {
-          return Eigen::VectorXd((action(t) - action(t - 1)).cast<double>());
-        });
+    const Eigen::VectorXd dmax = max_abs(
+        1, [&](Index t) { return Eigen::VectorXd((action(t) - action(t - 1)).cast<double>()); });
     z.action_scale = (1.1 * dmax).unaryExpr(floor1).cast<float>();
     z.action_mean = Eigen::VectorXf::Zero(A);
   } else {
@@ -271,8 +270,8 @@ inline Normalisation fit_normalisation(const OfflineDataset& d, const std::vecto
   }
   std::sort(abs_ret.begin(), abs_ret.end());
   // Nearest-rank quantile: the smallest value with at least q of the episodes at or below it.
-  const auto rank = static_cast<std::size_t>(
-      std::ceil(opt.rtg_quantile * static_cast<double>(abs_ret.size())));
+  const auto rank =
+      static_cast<std::size_t>(std::ceil(opt.rtg_quantile * static_cast<double>(abs_ret.size())));
   const double q = abs_ret[std::min(abs_ret.size(), std::max<std::size_t>(rank, 1)) - 1];
   z.rtg_scale = q > 0 ? q : 1.0;
   z.best_return = best;
@@ -288,8 +287,10 @@ struct Batch {
   Index count = 0;
   Batch() = default;
   Batch(const NetDims& d, Index capacity)
-      : rtg(capacity * d.context), states(capacity * d.context * d.state_dim),
-        actions(capacity * d.context * d.act_dim), targets(capacity * d.context * d.act_dim),
+      : rtg(capacity * d.context),
+        states(capacity * d.context * d.state_dim),
+        actions(capacity * d.context * d.act_dim),
+        targets(capacity * d.context * d.act_dim),
         timesteps(capacity * d.context) {}
   BatchView<S> view() const {
     return {rtg.data(), states.data(), actions.data(), timesteps.data(), targets.data(), count};
@@ -300,8 +301,9 @@ struct Batch {
 ///
 /// A window is K consecutive steps inside one episode (episodes shorter than K contribute
 /// none). Tokens of window step k: R̂_k, the normalised state, and as action token the
-/// normalised delta Δa_k (or, in ActionMode::absolute, the normalised setpoint) (teacher forcing: state token k sees Δa_0..Δa_{k−1}); the target of
-/// state token k is Δa_k. Timestep = step index within the episode, clamped to max_timestep−1.
+/// normalised delta Δa_k (or, in ActionMode::absolute, the normalised setpoint) (teacher forcing:
+/// state token k sees Δa_0..Δa_{k−1}); the target of state token k is Δa_k. Timestep = step index
+/// within the episode, clamped to max_timestep−1.
 class WindowData {
  public:
   WindowData(const OfflineDataset& d, const NetDims& dims, const Normalisation& z,
@@ -331,8 +333,8 @@ class WindowData {
             deltas_[t * A + j] = (d.actions[t * A + j] - z.action_mean[j]) / z.action_scale[j];
         else if (t > ep.begin)
           for (Index j = 0; j < A; ++j)
-            deltas_[t * A + j] = (d.actions[t * A + j] - d.actions[(t - 1) * A + j]) /
-                                 z.action_scale[j];
+            deltas_[t * A + j] =
+                (d.actions[t * A + j] - d.actions[(t - 1) * A + j]) / z.action_scale[j];
       }
     }
   }

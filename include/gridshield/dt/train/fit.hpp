@@ -17,13 +17,13 @@ namespace gridshield::dt::train {
 
 /// @brief Loop settings of fit().
 struct FitConfig {
-  int max_epochs = 50;       ///< upper bound; early stopping usually ends sooner
-  int patience = 5;          ///< stop after this many epochs without a new best val loss
-  Index batch = 64;          ///< windows per optimiser step
-  double fraction = 1.0;     ///< share of the training windows used (a fixed random subset)
-  Index val_max = 8192;      ///< validation windows evaluated per epoch (fixed subset); 0 = all
+  int max_epochs = 50;    ///< upper bound; early stopping usually ends sooner
+  int patience = 5;       ///< stop after this many epochs without a new best val loss
+  Index batch = 64;       ///< windows per optimiser step
+  double fraction = 1.0;  ///< share of the training windows used (a fixed random subset)
+  Index val_max = 8192;   ///< validation windows evaluated per epoch (fixed subset); 0 = all
   Index max_steps_per_epoch = 0;  ///< 0 = a full pass over the (fractional) training windows
-  std::uint64_t seed = 0;    ///< window subset and per-epoch shuffles
+  std::uint64_t seed = 0;         ///< window subset and per-epoch shuffles
   /// Wall-clock budget, s (0 = none): when it runs out the current epoch ends early, is
   /// validated and recorded, and fit() returns with FitResult::stopped_by_budget.
   double max_wall_s = 0;
@@ -32,13 +32,13 @@ struct FitConfig {
 /// One line of the loss curve.
 struct EpochRecord {
   int epoch = 0;
-  long steps = 0;           ///< optimiser steps so far
-  double train_loss = 0;    ///< mean batch loss of the epoch (dropout on)
+  long steps = 0;         ///< optimiser steps so far
+  double train_loss = 0;  ///< mean batch loss of the epoch (dropout on)
   double train_mse = 0;
   double train_ramp = 0;
-  double val_loss = 0;      ///< loss on the validation windows (dropout off)
+  double val_loss = 0;  ///< loss on the validation windows (dropout off)
   double val_mse = 0;
-  double wall_s = 0;        ///< since fit() started
+  double wall_s = 0;  ///< since fit() started
 };
 
 /// What the progress callback sees after every step.
@@ -105,9 +105,11 @@ FitResult fit(Trainer<float>& tr, const WindowData& data, std::vector<Index> tra
   FitResult res;
   res.train_windows = static_cast<Index>(train_windows.size());
   res.val_windows = static_cast<Index>(val_windows.size());
-  long steps_per_epoch = static_cast<long>(train_windows.size() / static_cast<std::size_t>(cfg.batch));
+  long steps_per_epoch =
+      static_cast<long>(train_windows.size() / static_cast<std::size_t>(cfg.batch));
   if (steps_per_epoch == 0) steps_per_epoch = 1;
-  if (cfg.max_steps_per_epoch > 0) steps_per_epoch = std::min<long>(steps_per_epoch, cfg.max_steps_per_epoch);
+  if (cfg.max_steps_per_epoch > 0)
+    steps_per_epoch = std::min<long>(steps_per_epoch, cfg.max_steps_per_epoch);
   Batch<float> b(tr.dims(), cfg.batch);
   int bad = 0;
   for (int epoch = 1; epoch <= cfg.max_epochs; ++epoch) {
@@ -122,7 +124,8 @@ FitResult fit(Trainer<float>& tr, const WindowData& data, std::vector<Index> tra
         res.stopped_by_budget = true;
         break;
       }
-      const std::size_t off = (static_cast<std::size_t>(s) * static_cast<std::size_t>(cfg.batch)) % train_windows.size();
+      const std::size_t off = (static_cast<std::size_t>(s) * static_cast<std::size_t>(cfg.batch)) %
+                              train_windows.size();
       const Index n = std::min<Index>(cfg.batch, static_cast<Index>(train_windows.size() - off));
       data.fill(b, train_windows.data() + off, n);
       const auto l = tr.step(b.view());
@@ -139,7 +142,8 @@ FitResult fit(Trainer<float>& tr, const WindowData& data, std::vector<Index> tra
       p.grad_norm = tr.last_grad_norm();
       const double el = std::chrono::duration<double>(clock::now() - te).count();
       p.seq_per_s = el > 0 ? static_cast<double>((s + 1) * cfg.batch) / el : 0;
-      p.epoch_eta_s = el / static_cast<double>(s + 1) * static_cast<double>(steps_per_epoch - s - 1);
+      p.epoch_eta_s =
+          el / static_cast<double>(s + 1) * static_cast<double>(steps_per_epoch - s - 1);
       on_step(p);
     }
     if (done == 0) break;  // the budget ran out before this epoch began

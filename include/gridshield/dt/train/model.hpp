@@ -24,12 +24,12 @@ namespace gridshield::dt::train {
 /// @brief A batch of B windows of K timesteps (all row-major, already normalised).
 template <class S>
 struct BatchView {
-  const S* rtg = nullptr;                ///< (B, K) scaled returns-to-go R̂
-  const S* states = nullptr;             ///< (B, K, S) normalised states
-  const S* actions = nullptr;            ///< (B, K, A) action tokens
+  const S* rtg = nullptr;                   ///< (B, K) scaled returns-to-go R̂
+  const S* states = nullptr;                ///< (B, K, S) normalised states
+  const S* actions = nullptr;               ///< (B, K, A) action tokens
   const std::int64_t* timesteps = nullptr;  ///< (B, K) in [0, max_timestep)
-  const S* targets = nullptr;            ///< (B, K, A) normalised Δa targets
-  Index count = 0;                       ///< B
+  const S* targets = nullptr;               ///< (B, K, A) normalised Δa targets
+  Index count = 0;                          ///< B
 
   /// The sub-batch of sequences [begin, begin + n).
   BatchView slice(Index begin, Index n, const NetDims& d) const noexcept {
@@ -47,7 +47,7 @@ struct BatchView {
 
 /// @brief Dropout settings of one forward pass; masks are keyed by (seed, step, site, sequence).
 struct DropoutCtx {
-  double p = 0.0;            ///< probability (0 = no dropout, the evaluation mode)
+  double p = 0.0;  ///< probability (0 = no dropout, the evaluation mode)
   std::uint64_t seed = 0;
   std::uint64_t step = 0;    ///< optimiser step (a new mask every step)
   Index first_sequence = 0;  ///< global index of the slice's first sequence
@@ -145,8 +145,7 @@ void zero(AlignedVector<S>& v, Index n) noexcept {
 inline void draw_masks(std::uint8_t* keep, Index b_count, Index per_seq, const DropoutCtx& ctx,
                        std::uint64_t site) noexcept {
   for (Index b = 0; b < b_count; ++b) {
-    MaskStream rng(ctx.seed, ctx.step, site,
-                   static_cast<std::uint64_t>(ctx.first_sequence + b));
+    MaskStream rng(ctx.seed, ctx.step, site, static_cast<std::uint64_t>(ctx.first_sequence + b));
     dropout_mask(keep + b * per_seq, per_seq, ctx.p, rng);
   }
 }
@@ -213,11 +212,11 @@ LossParts train_forward(const NetDims& d, const Tensors<const S>& w, Activations
       detail::draw_masks(L.proj_keep.data(), B, T * C, ctx, site + 1);
       detail::draw_masks(L.fc_keep.data(), B, T * C, ctx, site + 2);
     }
-    layernorm_forward(L.ln1.data(), L.ln1_mean.data(), L.ln1_rstd.data(), x, bw.ln1_w, bw.ln1_b,
-                      N, C, eps);
+    layernorm_forward(L.ln1.data(), L.ln1_mean.data(), L.ln1_rstd.data(), x, bw.ln1_w, bw.ln1_b, N,
+                      C, eps);
     linear_forward(L.qkv.data(), L.ln1.data(), bw.attn_w, bw.attn_b, N, C, 3 * C);
-    attention_forward(L.atty.data(), L.att.data(), L.qkv.data(),
-                      drop ? L.att_keep.data() : nullptr, p, a.att_scratch.data(), B, T, C, NH);
+    attention_forward(L.atty.data(), L.att.data(), L.qkv.data(), drop ? L.att_keep.data() : nullptr,
+                      p, a.att_scratch.data(), B, T, C, NH);
     if (l + 1 == d.n_layer) {
       // Last block: only the state tokens 3k+1 reach the head, so after attention (which
       // needs every token's k and v) the block runs on those B·K rows only; L.res1, L.ln2,
@@ -238,8 +237,8 @@ LossParts train_forward(const NetDims& d, const Tensors<const S>& w, Activations
           for (Index j = 0; j < C; ++j) o[j] = xr[j] + br[j];
         }
       }
-      layernorm_forward(L.ln2.data(), L.ln2_mean.data(), L.ln2_rstd.data(), L.res1.data(),
-                        bw.ln2_w, bw.ln2_b, NK, C, eps);
+      layernorm_forward(L.ln2.data(), L.ln2_mean.data(), L.ln2_rstd.data(), L.res1.data(), bw.ln2_w,
+                        bw.ln2_b, NK, C, eps);
       linear_forward(L.fch.data(), L.ln2.data(), bw.fc_w, bw.fc_b, NK, C, 4 * C);
       gelu_forward(L.fch_gelu.data(), L.fch.data(), NK * 4 * C, d.gelu);
       linear_forward(a.dproj.data(), L.fch_gelu.data(), bw.fcproj_w, bw.fcproj_b, NK, 4 * C, C);
@@ -252,8 +251,8 @@ LossParts train_forward(const NetDims& d, const Tensors<const S>& w, Activations
     }
     // the c_proj output is only needed for the residual: reuse the dproj scratch for it
     linear_forward(a.dproj.data(), L.atty.data(), bw.proj_w, bw.proj_b, N, C, C);
-    detail::residual_dropout(L.res1.data(), x, a.dproj.data(),
-                             drop ? L.proj_keep.data() : nullptr, p, N * C);
+    detail::residual_dropout(L.res1.data(), x, a.dproj.data(), drop ? L.proj_keep.data() : nullptr,
+                             p, N * C);
     layernorm_forward(L.ln2.data(), L.ln2_mean.data(), L.ln2_rstd.data(), L.res1.data(), bw.ln2_w,
                       bw.ln2_b, N, C, eps);
     linear_forward(L.fch.data(), L.ln2.data(), bw.fc_w, bw.fc_b, N, C, 4 * C);
@@ -313,8 +312,8 @@ void train_backward(const NetDims& d, const Tensors<const S>& w, Activations<S>&
       std::copy(a.dres.begin(), a.dres.begin() + R * C, a.dproj.begin());
     }
     detail::zero(a.dfch_gelu, R * 4 * C);
-    linear_backward(a.dfch_gelu.data(), gb.fcproj_w, gb.fcproj_b, a.dproj.data(),
-                    L.fch_gelu.data(), bw.fcproj_w, R, 4 * C, C);
+    linear_backward(a.dfch_gelu.data(), gb.fcproj_w, gb.fcproj_b, a.dproj.data(), L.fch_gelu.data(),
+                    bw.fcproj_w, R, 4 * C, C);
     detail::zero(a.dfch, R * 4 * C);
     gelu_backward(a.dfch.data(), a.dfch_gelu.data(), L.fch.data(), R * 4 * C, d.gelu);
     detail::zero(a.dln, R * C);
@@ -375,8 +374,8 @@ void train_backward(const NetDims& d, const Tensors<const S>& w, Activations<S>&
                      C);
   linear_backward<S>(nullptr, g.state_w, g.state_b, a.dh_s.data(), batch.states, w.state_w, NK,
                      d.state_dim, C);
-  linear_backward<S>(nullptr, g.action_w, g.action_b, a.dh_a.data(), batch.actions, w.action_w,
-                     NK, A, C);
+  linear_backward<S>(nullptr, g.action_w, g.action_b, a.dh_a.data(), batch.actions, w.action_w, NK,
+                     A, C);
 }
 
 }  // namespace gridshield::dt::train

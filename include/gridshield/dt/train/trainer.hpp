@@ -16,14 +16,14 @@ namespace gridshield::dt::train {
 
 /// @brief Training hyper-parameters (SPEC §5 defaults).
 struct TrainerConfig {
-  AdamWConfig adamw;          ///< lr 3e-4, weight decay 0.01 on Linear weights
-  double dropout = 0.1;       ///< all four GPT-2 dropout sites
+  AdamWConfig adamw;     ///< lr 3e-4, weight decay 0.01 on Linear weights
+  double dropout = 0.1;  ///< all four GPT-2 dropout sites
   /// λ_ramp of the loss: weight of mean(Δâ²), the predicted normalised delta (ops/loss.hpp).
   double lambda_ramp = 0.01;
-  double grad_clip = 0.25;    ///< max global L2 norm (the reference DT's 0.25); ≤ 0 = off
-  long warmup_steps = 0;      ///< linear LR warm-up: lr·min(1, (t+1)/warmup); 0 = none
-  std::uint64_t seed = 0;     ///< dropout masks (weights are initialised by the caller)
-  int threads = 1;            ///< the batch is split into this many contiguous parts
+  double grad_clip = 0.25;  ///< max global L2 norm (the reference DT's 0.25); ≤ 0 = off
+  long warmup_steps = 0;    ///< linear LR warm-up: lr·min(1, (t+1)/warmup); 0 = none
+  std::uint64_t seed = 0;   ///< dropout masks (weights are initialised by the caller)
+  int threads = 1;          ///< the batch is split into this many contiguous parts
 };
 
 /// @brief Owns parameters, gradients, AdamW moments and per-thread activations.
@@ -36,7 +36,8 @@ struct TrainerConfig {
 template <class S>
 class Trainer {
  public:
-  Trainer(const NetDims& dims, TrainerConfig cfg, Index batch_capacity, const std::vector<S>& params)
+  Trainer(const NetDims& dims, TrainerConfig cfg, Index batch_capacity,
+          const std::vector<S>& params)
       : dims_(dims), cfg_(cfg), layout_(dims), params_(params.begin(), params.end()) {
     if (static_cast<Index>(params_.size()) != layout_.size())
       throw ConfigError("dt::train::Trainer: got " + std::to_string(params_.size()) +
@@ -73,8 +74,8 @@ class Trainer {
     const LossParts l = run(batch, true, true);
     double lr = cfg_.adamw.lr;
     if (cfg_.warmup_steps > 0)
-      lr *= std::min(1.0, static_cast<double>(opt_.steps() + 1) /
-                              static_cast<double>(cfg_.warmup_steps));
+      lr *= std::min(
+          1.0, static_cast<double>(opt_.steps() + 1) / static_cast<double>(cfg_.warmup_steps));
     // clip + AdamW over element ranges in parallel; the squared-norm partials are added in
     // range order, so the result depends on the thread count only.
     const int nt = cfg_.threads;

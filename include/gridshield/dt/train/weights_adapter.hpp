@@ -44,8 +44,8 @@ inline void check_same_layout(const ParamLayout& p, const Layout& l) {
                 a.shape.size() == b.shape.size();
     for (std::size_t k = 0; same && k < a.shape.size(); ++k) same = a.shape[k] == b.shape[k];
     if (!same)
-      throw ConfigError("dt::train: tensor " + std::to_string(i) + " differs: training '" +
-                        a.name + "' vs dt::Layout '" + b.name + "'");
+      throw ConfigError("dt::train: tensor " + std::to_string(i) + " differs: training '" + a.name +
+                        "' vs dt::Layout '" + b.name + "'");
   }
 }
 

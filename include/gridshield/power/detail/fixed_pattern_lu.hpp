@@ -56,7 +56,8 @@ class FixedPatternLu {
         const int r = q_[static_cast<std::size_t>(it.row())], cc = q_[static_cast<std::size_t>(c)];
         const auto b = col_.begin() + row_start_[static_cast<std::size_t>(r)];
         const auto e = col_.begin() + row_start_[static_cast<std::size_t>(r) + 1];
-        a_to_lu_[static_cast<std::size_t>(&it.value() - a.valuePtr())] = static_cast<int>(std::lower_bound(b, e, cc) - col_.begin());
+        a_to_lu_[static_cast<std::size_t>(&it.value() - a.valuePtr())] =
+            static_cast<int>(std::lower_bound(b, e, cc) - col_.begin());
       }
     col_pos_.assign(un, 0);
     work_.assign(un, 0.0);
@@ -79,16 +80,20 @@ class FixedPatternLu {
     }
     const double tiny = 1e-13 * amax;
     for (int i = 0; i < n_; ++i) {
-      const int rb = row_start_[static_cast<std::size_t>(i)], re = row_start_[static_cast<std::size_t>(i) + 1];
-      for (int p = rb; p < re; ++p) col_pos_[static_cast<std::size_t>(col_[static_cast<std::size_t>(p)])] = p;
+      const int rb = row_start_[static_cast<std::size_t>(i)],
+                re = row_start_[static_cast<std::size_t>(i) + 1];
+      for (int p = rb; p < re; ++p)
+        col_pos_[static_cast<std::size_t>(col_[static_cast<std::size_t>(p)])] = p;
       for (int p = rb; p < diag_[static_cast<std::size_t>(i)]; ++p) {
         const int k = col_[static_cast<std::size_t>(p)];
-        const double lik = val_[static_cast<std::size_t>(p)] / val_[static_cast<std::size_t>(diag_[static_cast<std::size_t>(k)])];
+        const double lik = val_[static_cast<std::size_t>(p)] /
+                           val_[static_cast<std::size_t>(diag_[static_cast<std::size_t>(k)])];
         val_[static_cast<std::size_t>(p)] = lik;
         if (lik == 0.0) continue;
         const int ke = row_start_[static_cast<std::size_t>(k) + 1];
         for (int t = diag_[static_cast<std::size_t>(k)] + 1; t < ke; ++t)
-          val_[static_cast<std::size_t>(col_pos_[static_cast<std::size_t>(col_[static_cast<std::size_t>(t)])])] -=
+          val_[static_cast<std::size_t>(
+              col_pos_[static_cast<std::size_t>(col_[static_cast<std::size_t>(t)])])] -=
               lik * val_[static_cast<std::size_t>(t)];
       }
       const double piv = val_[static_cast<std::size_t>(diag_[static_cast<std::size_t>(i)])];
@@ -104,7 +109,8 @@ class FixedPatternLu {
     for (int i = 0; i < n_; ++i) w[q_[static_cast<std::size_t>(i)]] = x[i];
     for (int i = 0; i < n_; ++i) {
       double s = w[i];
-      for (int p = row_start_[static_cast<std::size_t>(i)]; p < diag_[static_cast<std::size_t>(i)]; ++p)
+      for (int p = row_start_[static_cast<std::size_t>(i)]; p < diag_[static_cast<std::size_t>(i)];
+           ++p)
         s -= val_[static_cast<std::size_t>(p)] * w[col_[static_cast<std::size_t>(p)]];
       w[i] = s;
     }
@@ -121,7 +127,8 @@ class FixedPatternLu {
  private:
   // Fill pattern of the permuted A + A^T under elimination without pivoting (dense bool matrix:
   // fine for the few hundred unknowns of a transmission case); returns its number of entries.
-  std::size_t symbolic(const Eigen::SparseMatrix<double>& a, const std::vector<int>& q, std::vector<char>& s) const {
+  std::size_t symbolic(const Eigen::SparseMatrix<double>& a, const std::vector<int>& q,
+                       std::vector<char>& s) const {
     const auto un = static_cast<std::size_t>(n_);
     s.assign(un * un, 0);
     for (std::size_t i = 0; i < un; ++i) s[i * un + i] = 1;
@@ -150,11 +157,11 @@ class FixedPatternLu {
   std::vector<int> q_;          ///< new index of old index i
   std::vector<int> row_start_;  ///< CSR of the L+U pattern (permuted indices), columns sorted
   std::vector<int> col_;
-  std::vector<int> diag_;       ///< position of the diagonal in each row
-  std::vector<double> val_;     ///< L (unit diagonal, strictly lower) and U values
-  std::vector<int> a_to_lu_;    ///< value index of A (CSC order) -> position in val_
-  std::vector<int> col_pos_;    ///< scratch, n
-  std::vector<double> work_;    ///< scratch, n
+  std::vector<int> diag_;     ///< position of the diagonal in each row
+  std::vector<double> val_;   ///< L (unit diagonal, strictly lower) and U values
+  std::vector<int> a_to_lu_;  ///< value index of A (CSC order) -> position in val_
+  std::vector<int> col_pos_;  ///< scratch, n
+  std::vector<double> work_;  ///< scratch, n
 };
 
 }  // namespace gridshield::power::detail

@@ -53,37 +53,37 @@ inline constexpr double kUngovernedLagS = 0.5;
 /// @brief One generating unit: machine + optional exciter + governor (or Pm lag).
 struct Unit {
   MachineKind kind = MachineKind::gencls;
-  Index gen = 0;          ///< index into GridData::gens (raw generator order)
-  int machine = -1;       ///< index into genrou / gencls parameter arrays
-  int exciter = -1;       ///< index into ieeex1 arrays, -1 = constant Efd
-  int governor = -1;      ///< index into tgov1 arrays, -1 = Pm lag
-  int off = 0;            ///< first state in x
-  int n = 0;              ///< number of states
-  int off_exc = -1;       ///< exciter states (relative to off), -1 when none
-  int off_gov = -1;       ///< governor or lag states (relative to off)
-  Index gbus = 0;         ///< position of its bus among the generator buses
+  Index gen = 0;      ///< index into GridData::gens (raw generator order)
+  int machine = -1;   ///< index into genrou / gencls parameter arrays
+  int exciter = -1;   ///< index into ieeex1 arrays, -1 = constant Efd
+  int governor = -1;  ///< index into tgov1 arrays, -1 = Pm lag
+  int off = 0;        ///< first state in x
+  int n = 0;          ///< number of states
+  int off_exc = -1;   ///< exciter states (relative to off), -1 when none
+  int off_gov = -1;   ///< governor or lag states (relative to off)
+  Index gbus = 0;     ///< position of its bus among the generator buses
   double mbase_mva = 100.0;
-  Complex z_mach;         ///< Ra + jX'' (GENROU) or ZSORCE (GENCLS), p.u. MBASE
-  Complex y_sys;          ///< Norton admittance on the system base
-  Complex y_mach;         ///< 1 / z_mach
-  double h_s = 0.0;       ///< inertia in use (after scaling), s on MBASE
-  double d_pu = 0.0;      ///< damping in use, p.u. on MBASE
-  double h_data_s = 0.0;  ///< inertia from the DYR file
-  double d_data_pu = 0.0; ///< damping from the DYR file
+  Complex z_mach;          ///< Ra + jX'' (GENROU) or ZSORCE (GENCLS), p.u. MBASE
+  Complex y_sys;           ///< Norton admittance on the system base
+  Complex y_mach;          ///< 1 / z_mach
+  double h_s = 0.0;        ///< inertia in use (after scaling), s on MBASE
+  double d_pu = 0.0;       ///< damping in use, p.u. on MBASE
+  double h_data_s = 0.0;   ///< inertia from the DYR file
+  double d_data_pu = 0.0;  ///< damping from the DYR file
   bool in_service = true;
   std::uint8_t hold = 0;  ///< limiter holds this step: bit 0 exciter VR, bit 1 governor valve
   // operating-point constants set at initialisation
-  double e_mag = 0.0;     ///< GENCLS |E'|
-  double efd_const = 0.0; ///< Efd of a GENROU without exciter
-  double vref = 0.0;      ///< exciter reference
-  double p_ref = 0.0;     ///< governor reference or Pm-lag target, p.u. MBASE
+  double e_mag = 0.0;      ///< GENCLS |E'|
+  double efd_const = 0.0;  ///< Efd of a GENROU without exciter
+  double vref = 0.0;       ///< exciter reference
+  double p_ref = 0.0;      ///< governor reference or Pm-lag target, p.u. MBASE
 };
 
 /// @brief The DAE of a power system, its workspace, and the exact network reduction.
 class DaeSystem {
  public:
-  using MatU = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxUnitStates,
-                             kMaxUnitStates>;
+  using MatU =
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxUnitStates, kMaxUnitStates>;
   using MatU2 = Eigen::Matrix<double, Eigen::Dynamic, 2, 0, kMaxUnitStates, 2>;
   using Mat2U = Eigen::Matrix<double, 2, Eigen::Dynamic, 0, 2, kMaxUnitStates>;
   using VecU = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxUnitStates, 1>;
@@ -237,18 +237,18 @@ class DaeSystem {
   }
 
   /// Machine current of unit u (p.u. MBASE) and its terminal voltage, at (x, y).
-  void unit_current(Index u, const VecX& x, const VecX& y, Complex& v, Complex& i_mach) const
-      noexcept {
+  void unit_current(Index u, const VecX& x, const VecX& y, Complex& v,
+                    Complex& i_mach) const noexcept {
     const Unit& un = units_[static_cast<std::size_t>(u)];
     v = vg(y, un.gbus);
     if (!un.in_service) {
       i_mach = Complex{};
       return;
     }
-    const Complex e = un.kind == MachineKind::genrou
-                          ? genrou_e_pp(grc_[static_cast<std::size_t>(un.machine)],
-                                        x.data() + un.off)
-                          : gencls_e(un.e_mag, x.data() + un.off);
+    const Complex e =
+        un.kind == MachineKind::genrou
+            ? genrou_e_pp(grc_[static_cast<std::size_t>(un.machine)], x.data() + un.off)
+            : gencls_e(un.e_mag, x.data() + un.off);
     i_mach = (e - v) * un.y_mach;
   }
 
@@ -323,7 +323,8 @@ class DaeSystem {
     }
     std::vector<std::uint8_t> root_alive(static_cast<std::size_t>(nb_), 0);
     for (const Unit& un : units_)
-      if (un.in_service) root_alive[static_cast<std::size_t>(find(gbus_[static_cast<std::size_t>(un.gbus)]))] = 1;
+      if (un.in_service)
+        root_alive[static_cast<std::size_t>(find(gbus_[static_cast<std::size_t>(un.gbus)]))] = 1;
     alive_.assign(static_cast<std::size_t>(nb_), 0);
     std::vector<std::uint8_t> is_root(static_cast<std::size_t>(nb_), 0);
     n_islands_ = 0;
@@ -338,7 +339,8 @@ class DaeSystem {
     // dense Y_aug
     MatC yaug = MatC::Zero(nb_, nb_);
     for (Index i = 0; i < nb_; ++i)
-      yaug(i, i) += grid_.shunt_pu[static_cast<std::size_t>(i)] + load_y_[static_cast<std::size_t>(i)];
+      yaug(i, i) +=
+          grid_.shunt_pu[static_cast<std::size_t>(i)] + load_y_[static_cast<std::size_t>(i)];
     for (std::size_t k = 0; k < grid_.branches.size(); ++k) {
       if (!branch_on_[k]) continue;
       const GridBranch& b = grid_.branches[k];
@@ -392,10 +394,10 @@ class DaeSystem {
     VecC inj = VecC::Zero(ng_);
     for (const Unit& un : units_) {
       if (!un.in_service) continue;
-      const Complex e = un.kind == MachineKind::genrou
-                            ? genrou_e_pp(grc_[static_cast<std::size_t>(un.machine)],
-                                          x.data() + un.off)
-                            : gencls_e(un.e_mag, x.data() + un.off);
+      const Complex e =
+          un.kind == MachineKind::genrou
+              ? genrou_e_pp(grc_[static_cast<std::size_t>(un.machine)], x.data() + un.off)
+              : gencls_e(un.e_mag, x.data() + un.off);
       inj[un.gbus] += e * un.y_sys;
     }
     Eigen::PartialPivLU<MatC> lu(yred_);
@@ -459,8 +461,7 @@ class DaeSystem {
       for (std::size_t g = 0; g < gens.size(); ++g)
         if (gens[g].bus_number == bus && gens[g].id == id) return static_cast<Index>(g);
       throw ConfigError(dyr.source + ":" + std::to_string(line) + ": " + model + " at bus " +
-                        std::to_string(bus) + " id '" + id +
-                        "' names no generator of the network");
+                        std::to_string(bus) + " id '" + id + "' names no generator of the network");
     };
     std::vector<int> mach_of(gens.size(), -1), kind_of(gens.size(), -1), exc_of(gens.size(), -1),
         gov_of(gens.size(), -1);
@@ -485,8 +486,8 @@ class DaeSystem {
     for (std::size_t k = 0; k < ieeex1_.size(); ++k) {
       const Index g = find_gen(ieeex1_[k].bus, ieeex1_[k].id, "IEEEX1", ieeex1_[k].line);
       if (kind_of[static_cast<std::size_t>(g)] != 0)
-        throw ConfigError(dyr.source + ":" + std::to_string(ieeex1_[k].line) +
-                          ": IEEEX1 at bus " + std::to_string(ieeex1_[k].bus) +
+        throw ConfigError(dyr.source + ":" + std::to_string(ieeex1_[k].line) + ": IEEEX1 at bus " +
+                          std::to_string(ieeex1_[k].bus) +
                           " needs a GENROU machine (GENCLS has no field winding)");
       exc_of[static_cast<std::size_t>(g)] = static_cast<int>(k);
     }
@@ -645,7 +646,8 @@ class DaeSystem {
           auto& c = ieeex1c_[static_cast<std::size_t>(un.exciter)];
           if (!ieeex1_init(ieeex1_[static_cast<std::size_t>(un.exciter)], c, efd0, std::abs(vb),
                            xu + un.off_exc, un.vref))
-            notes_.push_back("IEEEX1 at bus " + tag + ": initial VR outside [VRMIN, VRMAX]; "
+            notes_.push_back("IEEEX1 at bus " + tag +
+                             ": initial VR outside [VRMIN, VRMAX]; "
                              "limit widened to the initial value");
         }
       } else {

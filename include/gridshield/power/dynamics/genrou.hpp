@@ -118,11 +118,13 @@ inline void genrou_f(const GenrouParams& p, const GenrouConst& c, const double* 
   genrou_psi_pp(c, x, pd, pq);
   const double sat = c.sat(std::sqrt(pd * pd + pq * pq));
   const double eqp = x[2], edp = x[3], pkd = x[4], pkq = x[5];
-  f[2] = (efd - eqp - (p.xd - p.xd_p) * (id - c.gd * (pkd + (p.xd_p - p.xl) * id - eqp)) -
-          pd * sat) / p.tdo_p_s;
+  f[2] =
+      (efd - eqp - (p.xd - p.xd_p) * (id - c.gd * (pkd + (p.xd_p - p.xl) * id - eqp)) - pd * sat) /
+      p.tdo_p_s;
   f[4] = (eqp - pkd - (p.xd_p - p.xl) * id) / p.tdo_pp_s;
   f[3] = (-edp + (p.xq - p.xq_p) * (iq - c.gq * (pkq + (p.xq_p - p.xl) * iq + edp)) +
-          pq * sat * c.qsat_scale) / p.tqo_p_s;
+          pq * sat * c.qsat_scale) /
+         p.tqo_p_s;
   f[5] = (-pkq - edp - (p.xq_p - p.xl) * iq) / p.tqo_pp_s;
   const double te = pd * iq - pq * id;
   const double w = 1.0 + x[1];
@@ -131,7 +133,8 @@ inline void genrou_f(const GenrouParams& p, const GenrouConst& c, const double* 
 }
 
 /// @brief Air-gap torque Te = psi''d Iq - psi''q Id (p.u. MBASE).
-inline double genrou_te(const GenrouConst& c, const double* x, std::complex<double> i_net) noexcept {
+inline double genrou_te(const GenrouConst& c, const double* x,
+                        std::complex<double> i_net) noexcept {
   double id, iq, pd, pq;
   to_dq(i_net, x[0], id, iq);
   genrou_psi_pp(c, x, pd, pq);

@@ -19,8 +19,8 @@ using Complex = std::complex<double>;
 
 /// One branch as its four pi-model admittances (system base), so outages can be stamped out.
 struct GridBranch {
-  Index from = 0, to = 0;         ///< bus indices
-  Complex yff, yft, ytf, ytt;     ///< [I_f; I_t] = [yff yft; ytf ytt][V_f; V_t]
+  Index from = 0, to = 0;      ///< bus indices
+  Complex yff, yft, ytf, ytt;  ///< [I_f; I_t] = [yff yft; ytf ytt][V_f; V_t]
   bool in_service = true;
 };
 
@@ -37,13 +37,13 @@ struct GridGen {
 
 /// The snapshot.
 struct GridData {
-  double base_mva = 100.0;        ///< system base, MVA
-  double f_hz = 60.0;             ///< nominal frequency
-  std::vector<int> bus_number;    ///< raw numbers, one per bus
-  std::vector<int> bus_area;      ///< area number per bus
-  std::vector<Complex> shunt_pu;  ///< bus shunt admittance (G + jB) at 1 p.u., system base
-  std::vector<Complex> load_s_pu; ///< load consumption at the solved voltage (P + jQ)
-  std::vector<Complex> v_pu;      ///< solved bus voltages
+  double base_mva = 100.0;         ///< system base, MVA
+  double f_hz = 60.0;              ///< nominal frequency
+  std::vector<int> bus_number;     ///< raw numbers, one per bus
+  std::vector<int> bus_area;       ///< area number per bus
+  std::vector<Complex> shunt_pu;   ///< bus shunt admittance (G + jB) at 1 p.u., system base
+  std::vector<Complex> load_s_pu;  ///< load consumption at the solved voltage (P + jQ)
+  std::vector<Complex> v_pu;       ///< solved bus voltages
   std::vector<GridBranch> branches;
   std::vector<GridGen> gens;
   [[nodiscard]] Index n_bus() const noexcept { return static_cast<Index>(v_pu.size()); }

@@ -75,8 +75,14 @@ inline bool ieeex1_init(const Ieeex1Params& p, Ieeex1Const& c, double efd0, doub
                         double& vref) noexcept {
   const double vr0 = (p.ke + c.se(efd0)) * efd0;
   bool within = true;
-  if (vr0 > c.vrmax) { c.vrmax = vr0; within = false; }
-  if (vr0 < c.vrmin) { c.vrmin = vr0; within = false; }
+  if (vr0 > c.vrmax) {
+    c.vrmax = vr0;
+    within = false;
+  }
+  if (vr0 < c.vrmin) {
+    c.vrmin = vr0;
+    within = false;
+  }
   const double y0 = vr0 / p.ka;
   if (c.has_tr) x[c.i_vm] = vt0;
   if (c.has_tb) x[c.i_ll] = y0;  // lead-lag at rest: output = input = y0

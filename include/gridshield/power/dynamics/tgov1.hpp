@@ -46,8 +46,14 @@ inline bool tgov1_init(const Tgov1Params& p, Tgov1Const& c, double pm0, double* 
                        double& p_ref) noexcept {
   (void)p;
   bool within = true;
-  if (pm0 > c.vmax) { c.vmax = pm0; within = false; }
-  if (pm0 < c.vmin) { c.vmin = pm0; within = false; }
+  if (pm0 > c.vmax) {
+    c.vmax = pm0;
+    within = false;
+  }
+  if (pm0 < c.vmin) {
+    c.vmin = pm0;
+    within = false;
+  }
   x[0] = pm0;
   if (c.has_t3) x[1] = pm0;
   p_ref = pm0;

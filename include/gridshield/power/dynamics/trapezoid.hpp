@@ -50,7 +50,8 @@ class TrapezoidSolver {
   using Options = TrapOptions;
 
   TrapezoidSolver() = default;
-  explicit TrapezoidSolver(DaeSystem& sys, TrapOptions opt = TrapOptions{}) : sys_(&sys), opt_(opt) {
+  explicit TrapezoidSolver(DaeSystem& sys, TrapOptions opt = TrapOptions{})
+      : sys_(&sys), opt_(opt) {
     const Index nx = sys.n_states(), ng = sys.n_gen_bus(), nu = sys.n_units();
     f0_ = VecX::Zero(nx);
     f1_ = VecX::Zero(nx);

@@ -31,14 +31,14 @@ namespace gridshield::power {
 
 /// GENROU round-rotor machine parameters (machine base MBASE, times in s).
 struct GenrouParams {
-  int bus = 0;            ///< bus number (RAW numbering)
-  std::string id;         ///< machine id, trimmed ("1")
-  int line = 0;           ///< line of the record in the DYR file (1-based)
+  int bus = 0;     ///< bus number (RAW numbering)
+  std::string id;  ///< machine id, trimmed ("1")
+  int line = 0;    ///< line of the record in the DYR file (1-based)
   double tdo_p_s = 0, tdo_pp_s = 0, tqo_p_s = 0, tqo_pp_s = 0;
-  double h_s = 0;         ///< inertia constant, s on MBASE
-  double d_pu = 0;        ///< speed damping, p.u. torque / p.u. speed on MBASE
+  double h_s = 0;   ///< inertia constant, s on MBASE
+  double d_pu = 0;  ///< speed damping, p.u. torque / p.u. speed on MBASE
   double xd = 0, xq = 0, xd_p = 0, xq_p = 0, xd_pp = 0, xl = 0;  ///< reactances, p.u. MBASE
-  double s10 = 0, s12 = 0;  ///< saturation S(1.0), S(1.2)
+  double s10 = 0, s12 = 0;                                       ///< saturation S(1.0), S(1.2)
 };
 
 /// GENCLS classical machine (constant voltage behind the RAW source reactance).
@@ -58,7 +58,7 @@ struct Ieeex1Params {
   double tr_s = 0, ka = 0, ta_s = 0, tb_s = 0, tc_s = 0;
   double vrmax = 0, vrmin = 0;  ///< regulator output limits, p.u.
   double ke = 0, te_s = 0, kf = 0, tf_s = 0;
-  double switch_flag = 0;       ///< PSS/E SWITCH field (kept, not used by the model)
+  double switch_flag = 0;                   ///< PSS/E SWITCH field (kept, not used by the model)
   double e1 = 0, se1 = 0, e2 = 0, se2 = 0;  ///< exciter saturation points
 };
 
@@ -67,11 +67,11 @@ struct Tgov1Params {
   int bus = 0;
   std::string id;
   int line = 0;
-  double r_pu = 0;              ///< permanent droop, p.u. speed / p.u. power (MBASE)
-  double t1_s = 0;              ///< valve time constant
+  double r_pu = 0;                  ///< permanent droop, p.u. speed / p.u. power (MBASE)
+  double t1_s = 0;                  ///< valve time constant
   double vmax_pu = 0, vmin_pu = 0;  ///< valve limits, p.u. of MBASE
-  double t2_s = 0, t3_s = 0;    ///< lead-lag (reheater) time constants
-  double dt_pu = 0;             ///< turbine damping
+  double t2_s = 0, t3_s = 0;        ///< lead-lag (reheater) time constants
+  double dt_pu = 0;                 ///< turbine damping
 };
 
 /// A record with a model this reader does not simulate.
@@ -225,8 +225,9 @@ inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<bu
   for (const auto& rec : records) {
     const int line = rec.front().line;
     if (rec.size() < 3)
-      dyr_fail(source, line, "record needs at least BUS 'MODEL' ID, got " +
-                                 std::to_string(rec.size()) + " field(s)");
+      dyr_fail(
+          source, line,
+          "record needs at least BUS 'MODEL' ID, got " + std::to_string(rec.size()) + " field(s)");
     const auto& tb = rec[0];
     double busd = 0.0;
     {
@@ -255,12 +256,22 @@ inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<bu
     if (model == "GENROU") {
       expect(14);
       GenrouParams p;
-      p.bus = bus; p.id = id; p.line = line;
-      p.tdo_p_s = num(0, "T'do"); p.tdo_pp_s = num(1, "T''do");
-      p.tqo_p_s = num(2, "T'qo"); p.tqo_pp_s = num(3, "T''qo");
-      p.h_s = num(4, "H"); p.d_pu = num(5, "D");
-      p.xd = num(6, "Xd"); p.xq = num(7, "Xq"); p.xd_p = num(8, "X'd"); p.xq_p = num(9, "X'q");
-      p.xd_pp = num(10, "X''d"); p.xl = num(11, "Xl"); p.s10 = num(12, "S(1.0)");
+      p.bus = bus;
+      p.id = id;
+      p.line = line;
+      p.tdo_p_s = num(0, "T'do");
+      p.tdo_pp_s = num(1, "T''do");
+      p.tqo_p_s = num(2, "T'qo");
+      p.tqo_pp_s = num(3, "T''qo");
+      p.h_s = num(4, "H");
+      p.d_pu = num(5, "D");
+      p.xd = num(6, "Xd");
+      p.xq = num(7, "Xq");
+      p.xd_p = num(8, "X'd");
+      p.xq_p = num(9, "X'q");
+      p.xd_pp = num(10, "X''d");
+      p.xl = num(11, "Xl");
+      p.s10 = num(12, "S(1.0)");
       p.s12 = num(13, "S(1.2)");
       dyr_require(source, line, model, "T'do", p.tdo_p_s, p.tdo_p_s > 0, "T'do > 0");
       dyr_require(source, line, model, "T''do", p.tdo_pp_s, p.tdo_pp_s > 0, "T''do > 0");
@@ -273,27 +284,42 @@ inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<bu
       dyr_require(source, line, model, "X'd", p.xd_p, p.xd_p <= p.xd, "X'd <= Xd");
       dyr_require(source, line, model, "X'q", p.xq_p, p.xq_p <= p.xq, "X'q <= Xq");
       dyr_require(source, line, model, "S(1.0)", p.s10, p.s10 >= 0, "S(1.0) >= 0");
-      dyr_require(source, line, model, "S(1.2)", p.s12, p.s12 >= p.s10,
-                  "S(1.2) >= S(1.0)");
+      dyr_require(source, line, model, "S(1.2)", p.s12, p.s12 >= p.s10, "S(1.2) >= S(1.0)");
       out.genrou.push_back(std::move(p));
     } else if (model == "GENCLS") {
       expect(2);
       GenclsParams p;
-      p.bus = bus; p.id = id; p.line = line;
-      p.h_s = num(0, "H"); p.d_pu = num(1, "D");
+      p.bus = bus;
+      p.id = id;
+      p.line = line;
+      p.h_s = num(0, "H");
+      p.d_pu = num(1, "D");
       dyr_require(source, line, model, "H", p.h_s, p.h_s > 0, "H > 0");
       out.gencls.push_back(std::move(p));
     } else if (model == "IEEEX1") {
       expect(16);
       Ieeex1Params p;
-      p.bus = bus; p.id = id; p.line = line;
-      p.tr_s = num(0, "TR"); p.ka = num(1, "KA"); p.ta_s = num(2, "TA"); p.tb_s = num(3, "TB");
-      p.tc_s = num(4, "TC"); p.vrmax = num(5, "VRMAX"); p.vrmin = num(6, "VRMIN");
-      p.ke = num(7, "KE"); p.te_s = num(8, "TE"); p.kf = num(9, "KF"); p.tf_s = num(10, "TF1");
-      p.switch_flag = num(11, "SWITCH"); p.e1 = num(12, "E1"); p.se1 = num(13, "SE(E1)");
-      p.e2 = num(14, "E2"); p.se2 = num(15, "SE(E2)");
-      for (auto [v, f] : {std::pair{p.tr_s, "TR"}, std::pair{p.tb_s, "TB"},
-                          std::pair{p.tc_s, "TC"}})
+      p.bus = bus;
+      p.id = id;
+      p.line = line;
+      p.tr_s = num(0, "TR");
+      p.ka = num(1, "KA");
+      p.ta_s = num(2, "TA");
+      p.tb_s = num(3, "TB");
+      p.tc_s = num(4, "TC");
+      p.vrmax = num(5, "VRMAX");
+      p.vrmin = num(6, "VRMIN");
+      p.ke = num(7, "KE");
+      p.te_s = num(8, "TE");
+      p.kf = num(9, "KF");
+      p.tf_s = num(10, "TF1");
+      p.switch_flag = num(11, "SWITCH");
+      p.e1 = num(12, "E1");
+      p.se1 = num(13, "SE(E1)");
+      p.e2 = num(14, "E2");
+      p.se2 = num(15, "SE(E2)");
+      for (auto [v, f] :
+           {std::pair{p.tr_s, "TR"}, std::pair{p.tb_s, "TB"}, std::pair{p.tc_s, "TC"}})
         dyr_require(source, line, model, f, v, v >= 0, ">= 0");
       dyr_require(source, line, model, "TA", p.ta_s, p.ta_s > 0, "TA > 0");
       dyr_require(source, line, model, "TE", p.te_s, p.te_s > 0, "TE > 0");
@@ -307,22 +333,27 @@ inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<bu
     } else if (model == "TGOV1") {
       expect(7);
       Tgov1Params p;
-      p.bus = bus; p.id = id; p.line = line;
-      p.r_pu = num(0, "R"); p.t1_s = num(1, "T1"); p.vmax_pu = num(2, "VMAX");
-      p.vmin_pu = num(3, "VMIN"); p.t2_s = num(4, "T2"); p.t3_s = num(5, "T3");
+      p.bus = bus;
+      p.id = id;
+      p.line = line;
+      p.r_pu = num(0, "R");
+      p.t1_s = num(1, "T1");
+      p.vmax_pu = num(2, "VMAX");
+      p.vmin_pu = num(3, "VMIN");
+      p.t2_s = num(4, "T2");
+      p.t3_s = num(5, "T3");
       p.dt_pu = num(6, "Dt");
       dyr_require(source, line, model, "R", p.r_pu, p.r_pu > 0, "R > 0");
       dyr_require(source, line, model, "T1", p.t1_s, p.t1_s > 0, "T1 > 0");
       dyr_require(source, line, model, "T2", p.t2_s, p.t2_s >= 0, "T2 >= 0");
       dyr_require(source, line, model, "T3", p.t3_s, p.t3_s >= 0, "T3 >= 0");
-      dyr_require(source, line, model, "VMIN", p.vmin_pu, p.vmin_pu <= p.vmax_pu,
-                  "VMIN <= VMAX");
+      dyr_require(source, line, model, "VMIN", p.vmin_pu, p.vmin_pu <= p.vmax_pu, "VMIN <= VMAX");
       out.tgov1.push_back(std::move(p));
     } else {
       if (!opt.allow_unsupported)
-        dyr_fail(source, line, "unsupported dynamic model '" + model + "' at bus " +
-                                   std::to_string(bus) +
-                                   " (supported: GENROU, GENCLS, IEEEX1, TGOV1)");
+        dyr_fail(source, line,
+                 "unsupported dynamic model '" + model + "' at bus " + std::to_string(bus) +
+                     " (supported: GENROU, GENCLS, IEEEX1, TGOV1)");
       out.unsupported.push_back({bus, model, id, line});
     }
   }

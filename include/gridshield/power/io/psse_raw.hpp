@@ -34,16 +34,16 @@ namespace gridshield::power {
 
 /// @brief One bus record (PSS/E fields I, 'NAME', BASKV, IDE, AREA, ZONE, OWNER, VM, VA).
 struct RawBus {
-  int number = 0;          ///< I, 1..999997
-  std::string name;        ///< NAME, trailing blanks removed
-  double base_kv = 0.0;    ///< BASKV, kV
-  int type = 1;            ///< IDE: 1 PQ, 2 PV, 3 swing, 4 isolated
-  int area = 1;            ///< AREA number
-  int zone = 1;            ///< ZONE number
-  int owner = 1;           ///< OWNER number
-  double vm_pu = 1.0;      ///< VM, solved voltage magnitude, p.u.
-  double va_deg = 0.0;     ///< VA, solved voltage angle, degrees
-  int line = 0;            ///< line number in the source
+  int number = 0;        ///< I, 1..999997
+  std::string name;      ///< NAME, trailing blanks removed
+  double base_kv = 0.0;  ///< BASKV, kV
+  int type = 1;          ///< IDE: 1 PQ, 2 PV, 3 swing, 4 isolated
+  int area = 1;          ///< AREA number
+  int zone = 1;          ///< ZONE number
+  int owner = 1;         ///< OWNER number
+  double vm_pu = 1.0;    ///< VM, solved voltage magnitude, p.u.
+  double va_deg = 0.0;   ///< VA, solved voltage angle, degrees
+  int line = 0;          ///< line number in the source
 };
 
 /// @brief One load record (I, ID, STATUS, AREA, ZONE, PL, QL, IP, IQ, YP, YQ, ...).
@@ -58,7 +58,8 @@ struct RawLoad {
   double ip_mw = 0.0;    ///< constant-current active load, MW at 1 p.u. voltage
   double iq_mvar = 0.0;  ///< constant-current reactive load, Mvar at 1 p.u. voltage
   double yp_mw = 0.0;    ///< constant-admittance active load, MW at 1 p.u. voltage
-  double yq_mvar = 0.0;  ///< constant-admittance reactive load, Mvar at 1 p.u.; negative = inductive
+  double yq_mvar =
+      0.0;  ///< constant-admittance reactive load, Mvar at 1 p.u.; negative = inductive
   int line = 0;
 };
 
@@ -117,19 +118,19 @@ struct RawTransformer {
   int from = 0;  ///< I, winding 1 bus
   int to = 0;    ///< J, winding 2 bus
   std::string ckt;
-  int cw = 1, cz = 1, cm = 1;      ///< winding-data, impedance-data and magnetising-data codes
-  double mag1 = 0.0, mag2 = 0.0;   ///< magnetising G, B (CM=1) or no-load loss W, I0 (CM=2)
+  int cw = 1, cz = 1, cm = 1;     ///< winding-data, impedance-data and magnetising-data codes
+  double mag1 = 0.0, mag2 = 0.0;  ///< magnetising G, B (CM=1) or no-load loss W, I0 (CM=2)
   int status = 1;
   std::string name;
-  double r12 = 0.0, x12 = 0.0;     ///< winding 1-2 impedance in CZ units
-  double sbase12_mva = 100.0;      ///< winding base, MVA
-  double windv1 = 1.0;             ///< winding 1 ratio or voltage in CW units
-  double nomv1_kv = 0.0;           ///< winding 1 nominal voltage, kV (0 = bus base)
-  double ang1_deg = 0.0;           ///< phase shift, degrees
-  double rata1_mva = 0.0;          ///< rating A, MVA
+  double r12 = 0.0, x12 = 0.0;  ///< winding 1-2 impedance in CZ units
+  double sbase12_mva = 100.0;   ///< winding base, MVA
+  double windv1 = 1.0;          ///< winding 1 ratio or voltage in CW units
+  double nomv1_kv = 0.0;        ///< winding 1 nominal voltage, kV (0 = bus base)
+  double ang1_deg = 0.0;        ///< phase shift, degrees
+  double rata1_mva = 0.0;       ///< rating A, MVA
   double windv2 = 1.0;
   double nomv2_kv = 0.0;
-  int line = 0;                    ///< line of record 1
+  int line = 0;  ///< line of record 1
 };
 
 /// @brief One area interchange record (I, ISW, PDES, PTOL, 'ARNAME').
@@ -247,8 +248,7 @@ class RawRecord {
     const auto r = std::from_chars(b, e, v);
     if (r.ec != std::errc() || r.ptr != e || b == e)
       throw LoadError(where(k, name) + ": not a number: '" + f_[k].text + "'");
-    if (!std::isfinite(v))
-      throw LoadError(where(k, name) + ": not finite: '" + f_[k].text + "'");
+    if (!std::isfinite(v)) throw LoadError(where(k, name) + ": not finite: '" + f_[k].text + "'");
     return v;
   }
 
@@ -282,12 +282,12 @@ class RawRecord {
     return f_[k].text;
   }
 
-  [[nodiscard]] int bus_number(std::size_t k, std::string_view name, bool allow_negative = false) const {
+  [[nodiscard]] int bus_number(std::size_t k, std::string_view name,
+                               bool allow_negative = false) const {
     int v = integer(k, name);
     if (allow_negative && v < 0) v = -v;
     if (v < 1 || v > 999997)
-      throw LoadError(where(k, name) + ": bus number " + std::to_string(v) +
-                      " outside 1..999997");
+      throw LoadError(where(k, name) + ": bus number " + std::to_string(v) + " outside 1..999997");
     return v;
   }
 
@@ -356,20 +356,22 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name) 
     throw LoadError(source_name + ": contains NUL bytes (binary file, not a PSS/E RAW text)");
 
   // --- case identification: three lines ---
-  if (!lines.next(ln)) throw LoadError(source_name + ":1: empty file (no case identification line)");
+  if (!lines.next(ln))
+    throw LoadError(source_name + ":1: empty file (no case identification line)");
   {
-    RawRecord r(detail::split_raw_line(ln, source_name + ":1"), rc.source, 1, "case identification");
+    RawRecord r(detail::split_raw_line(ln, source_name + ":1"), rc.source, 1,
+                "case identification");
     rc.ic = r.integer(0, "IC", 0);
     rc.sbase_mva = r.real(1, "SBASE", 100.0);
     if (!(rc.sbase_mva > 0.0))
-      throw LoadError(r.where(1, "SBASE") + ": must be positive, got " + std::to_string(rc.sbase_mva));
+      throw LoadError(r.where(1, "SBASE") + ": must be positive, got " +
+                      std::to_string(rc.sbase_mva));
     rc.revision = r.integer(2, "REV");
     if (rc.revision != 32 && rc.revision != 33)
       throw LoadError(r.where(2, "REV") + ": revision " + std::to_string(rc.revision) +
                       " not supported (this reader reads revisions 32 and 33)");
     rc.base_freq_hz = r.real(5, "BASFRQ", 60.0);
-    if (!(rc.base_freq_hz > 0.0))
-      throw LoadError(r.where(5, "BASFRQ") + ": must be positive");
+    if (!(rc.base_freq_hz > 0.0)) throw LoadError(r.where(5, "BASFRQ") + ": must be positive");
   }
   if (!lines.next(ln)) throw LoadError(source_name + ":2: file ends before title line 1");
   rc.title1 = detail::rstrip(std::string(ln));
@@ -378,15 +380,46 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name) 
 
   // Section order of revisions 32 and 33 (33 adds induction machines at the end).
   enum Sec {
-    kBus, kLoad, kFixedShunt, kGen, kBranch, kXfmr, kArea, kTwoTermDc, kVscDc, kImpCorr,
-    kMultiTermDc, kMultiSection, kZone, kInterArea, kOwner, kFacts, kSwitchedShunt, kGne,
-    kInduction, kSecCount
+    kBus,
+    kLoad,
+    kFixedShunt,
+    kGen,
+    kBranch,
+    kXfmr,
+    kArea,
+    kTwoTermDc,
+    kVscDc,
+    kImpCorr,
+    kMultiTermDc,
+    kMultiSection,
+    kZone,
+    kInterArea,
+    kOwner,
+    kFacts,
+    kSwitchedShunt,
+    kGne,
+    kInduction,
+    kSecCount
   };
-  static constexpr std::string_view kNames[kSecCount] = {
-      "bus", "load", "fixed shunt", "generator", "branch", "transformer", "area interchange",
-      "two-terminal dc line", "vsc dc line", "impedance correction table",
-      "multi-terminal dc line", "multi-section line", "zone", "inter-area transfer", "owner",
-      "facts device", "switched shunt", "gne device", "induction machine"};
+  static constexpr std::string_view kNames[kSecCount] = {"bus",
+                                                         "load",
+                                                         "fixed shunt",
+                                                         "generator",
+                                                         "branch",
+                                                         "transformer",
+                                                         "area interchange",
+                                                         "two-terminal dc line",
+                                                         "vsc dc line",
+                                                         "impedance correction table",
+                                                         "multi-terminal dc line",
+                                                         "multi-section line",
+                                                         "zone",
+                                                         "inter-area transfer",
+                                                         "owner",
+                                                         "facts device",
+                                                         "switched shunt",
+                                                         "gne device",
+                                                         "induction machine"};
   const int last_sec = rc.revision == 33 ? kInduction : kGne;
 
   bool ended_q = false;
@@ -427,7 +460,8 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name) 
             throw LoadError(r.where(7, "VM") + ": voltage magnitude " + r.text(7, "VM") +
                             " outside (0, 10] p.u.");
           b.va_deg = r.real(8, "VA", 0.0);
-          if (std::fabs(b.va_deg) > 1.0e5) throw LoadError(r.where(8, "VA") + ": angle out of range");
+          if (std::fabs(b.va_deg) > 1.0e5)
+            throw LoadError(r.where(8, "VA") + ": angle out of range");
           rc.buses.push_back(std::move(b));
           break;
         }

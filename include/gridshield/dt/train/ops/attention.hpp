@@ -105,8 +105,8 @@ void attention_backward(S* dqkv, const S* dout, const S* qkv, const S* att,
         for (Index i = 0; i < T * T; ++i) pd[i] = kp[i] ? a[i] * keep_scale : S(0);
         dv.noalias() += pdm.transpose() * dO;
       } else {
-        Eigen::Map<const Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> am(
-            a, T, T);
+        Eigen::Map<const Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> am(a, T,
+                                                                                               T);
         dv.noalias() += am.transpose() * dO;
       }
       dpm.noalias() = dO * v.transpose();

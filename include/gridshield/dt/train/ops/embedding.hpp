@@ -11,8 +11,7 @@ namespace gridshield::dt::train {
 /// @brief out[n, :] = table[idx[n], :] (torch.nn.Embedding). Indices must lie in [0, rows).
 /// @param[out] out (N, C); @param[in] idx (N); @param[in] table (rows, C).
 template <class S>
-void embedding_forward(S* out, const std::int64_t* idx, const S* table, Index n,
-                       Index c) noexcept {
+void embedding_forward(S* out, const std::int64_t* idx, const S* table, Index n, Index c) noexcept {
   for (Index i = 0; i < n; ++i) {
     const S* row = table + idx[i] * c;
     S* o = out + i * c;
@@ -53,8 +52,8 @@ void dt_tokens_forward(S* x, const S* h_r, const S* h_s, const S* h_a, const std
 /// @brief Backward of dt_tokens_forward. ACCUMULATES into dh_r, dh_s, dh_a (B, K, C) and
 ///        dtable (max_timestep, C). @param[in] dx (B, 3K, C).
 template <class S>
-void dt_tokens_backward(S* dh_r, S* dh_s, S* dh_a, S* dtable, const S* dx,
-                        const std::int64_t* ts, Index b_count, Index k_count, Index c) noexcept {
+void dt_tokens_backward(S* dh_r, S* dh_s, S* dh_a, S* dtable, const S* dx, const std::int64_t* ts,
+                        Index b_count, Index k_count, Index c) noexcept {
   S* dhs[3] = {dh_r, dh_s, dh_a};
   for (Index n = 0; n < b_count * k_count; ++n) {
     S* dte = dtable + ts[n] * c;

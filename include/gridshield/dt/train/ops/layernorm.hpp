@@ -36,8 +36,8 @@ void layernorm_forward(S* out, S* mean, S* rstd, const S* in, const S* w, const 
 /// @brief Backward of layernorm_forward. ACCUMULATES into din (N, C), dw (C), db (C).
 /// @param[in] dout (N, C); in (N, C) the forward input; w (C); mean, rstd (N) from forward.
 template <class S>
-void layernorm_backward(S* din, S* dw, S* db, const S* dout, const S* in, const S* w,
-                        const S* mean, const S* rstd, Index n, Index c) noexcept {
+void layernorm_backward(S* din, S* dw, S* db, const S* dout, const S* in, const S* w, const S* mean,
+                        const S* rstd, Index n, Index c) noexcept {
   const S inv_c = S(1) / static_cast<S>(c);
   for (Index i = 0; i < n; ++i) {
     const S* x = in + i * c;
