@@ -31,7 +31,8 @@ target_sources(gridshield INTERFACE
   FILE_SET HEADERS BASE_DIRS "${CMAKE_CURRENT_SOURCE_DIR}/include" FILES ${GRIDSHIELD_HEADERS})
 target_link_libraries(gridshield INTERFACE Eigen3::Eigen nlohmann_json::nlohmann_json)
 
-# Optional component for the offline dataset (SPEC §6): the core target stays HDF5-free.
+# Optional component for the offline dataset (docs/dataset.md#file-layout): the core target stays
+# HDF5-free.
 set(GRIDSHIELD_HAVE_HDF5 OFF)
 if(GRIDSHIELD_WITH_HDF5)
   enable_language(C)

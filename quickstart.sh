@@ -14,10 +14,16 @@ case "$mode" in
   *) echo "usage: $0 main|test" >&2; exit 2 ;;
 esac
 
-# Debian packages the build needs (SPEC: Eigen, nlohmann-json, doctest, Google Benchmark,
-# HDF5 for the dataset tools, gnuplot for the figures).
-packages=(build-essential cmake git libeigen3-dev nlohmann-json3-dev doctest-dev
-          libbenchmark-dev libhdf5-dev gnuplot-nox)
+# Debian packages the build needs: Eigen, nlohmann-json, doctest, Google Benchmark, HDF5 for
+# the dataset tools, gnuplot for the figures; Ninja and ccache make builds and rebuilds faster.
+packages=(build-essential cmake git ninja-build ccache libeigen3-dev nlohmann-json3-dev
+          doctest-dev libbenchmark-dev libhdf5-dev gnuplot-nox)
+if [[ $mode == test ]]; then
+  # The test suite also needs: clang 14 with libFuzzer's runtime (fuzz smoke run, header
+  # check), clang-format (layout check), Python with h5py and numpy (independent readers of
+  # the files the library writes).
+  packages+=(clang-14 libclang-rt-14-dev clang-format-14 python3 python3-h5py python3-numpy)
+fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -33,16 +39,30 @@ fi
 
 build="${GRIDSHIELD_BUILD_DIR:-build}"
 jobs="${GRIDSHIELD_JOBS:-$(nproc)}"
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release \
+gen=()
+# A new build folder uses Ninja; an existing one keeps the generator it was made with.
+[[ -f $build/CMakeCache.txt ]] || ! command -v ninja >/dev/null || gen=(-G Ninja)
+# ccache (where installed): paths inside this checkout are hashed relative to it, so another
+# clone of the repository on the same machine reuses the objects.
+launcher=()
+if command -v ccache >/dev/null; then
+  launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+  export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$PWD}" CCACHE_NOHASHDIR="${CCACHE_NOHASHDIR:-1}"
+fi
+cmake -S . -B "$build" "${gen[@]}" "${launcher[@]}" -DCMAKE_BUILD_TYPE=Release \
   -DGRIDSHIELD_BUILD_TESTS="$([[ $mode == test ]] && echo ON || echo OFF)" \
   -DGRIDSHIELD_BUILD_BENCHMARKS=OFF -DGRIDSHIELD_BUILD_EXAMPLES=ON >/dev/null
 
 if [[ $mode == main ]]; then
-  # The main job: the SPEC 7.1 results table on the built-in NPCC plant (both data variants).
+  # The main job: the results table of docs/evaluation.md#performance on the built-in NPCC plant
+  # (both data variants).
   cmake --build "$build" -j "$jobs" --target paper_results_table
   exec "$build/bin/paper/results_table" --out results/results_table "${@:2}"
 else
+  t0=$(date +%s)
   cmake --build "$build" -j "$jobs"
+  t1=$(date +%s)
+  echo "== quickstart test: build $((t1 - t0)) s (jobs $jobs)"
   cd "$build"
   exec ctest --output-on-failure -j "$jobs" --timeout 1500
 fi

@@ -18,12 +18,27 @@ function(gridshield_add_program src outdir prefix)
   find_package(Threads REQUIRED)
   target_link_libraries(${name} PRIVATE Threads::Threads)
   target_compile_options(${name} PRIVATE ${GRIDSHIELD_FAST_FLAGS} ${GRIDSHIELD_WARNINGS})
+  # Models are found at run time (gridshield/io/model_search.hpp): beside the program, then in
+  # the install prefix, then in $GRIDSHIELD_MODELS; no source path is baked in for them.
   target_compile_definitions(${name} PRIVATE NDEBUG
-    GRIDSHIELD_MODELS_DIR="${GRIDSHIELD_MODELS_DIR}"
+    GRIDSHIELD_INSTALL_PREFIX="${CMAKE_INSTALL_PREFIX}"
     GRIDSHIELD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   set_target_properties(${name} PROPERTIES OUTPUT_NAME ${stem}
                         RUNTIME_OUTPUT_DIRECTORY ${outdir})
+  if(GRIDSHIELD_INSTALL)
+    file(RELATIVE_PATH subdir ${PROJECT_BINARY_DIR} ${outdir})
+    install(TARGETS ${name} RUNTIME DESTINATION ${subdir})
+  endif()
 endfunction()
+
+# The build tree mirrors the install layout for the models: <build>/share/gridshield/models
+# links to the source models/, so <build>/bin/x and <build>/bin/paper/x find them beside
+# themselves as installed programs do (a copy where links cannot be made).
+file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/share/gridshield)
+if(NOT EXISTS ${PROJECT_BINARY_DIR}/share/gridshield/models)
+  file(CREATE_LINK ${GRIDSHIELD_MODELS_DIR} ${PROJECT_BINARY_DIR}/share/gridshield/models
+       SYMBOLIC COPY_ON_ERROR)
+endif()
 
 file(GLOB GRIDSHIELD_EXAMPLE_SRCS CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
 foreach(src IN LISTS GRIDSHIELD_EXAMPLE_SRCS)

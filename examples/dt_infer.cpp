@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// dt_infer: runs the raw Decision Transformer on a recorded window (SPEC §5), safetensors in/out.
+// dt_infer: runs the raw Decision Transformer on a recorded window (docs/dt.md#dt_infer),
+// safetensors in/out.
 #include <cmath>
 #include <cstdio>
 #include <span>
@@ -14,7 +15,7 @@ void usage() {
   std::printf(
       "usage: dt_infer --model M.safetensors --input W.safetensors --out O.safetensors\n"
       "Runs the raw network (no normalisation, no policy logic) on one window.\n"
-      "  M: weights + __metadata__[\"config\"] (SPEC §5 names; PyTorch nn.Linear layout)\n"
+      "  M: weights + __metadata__[\"config\"] (docs/dt.md#tensor-names; nn.Linear layout)\n"
       "  W: returns_to_go [K,1] F32, states [K,S] F32, actions [K,A] F32, timesteps [K] I64\n"
       "  O: actions_pred [K,A] F32, the action head at every state token\n"
       "K may be any length >= 1 (the model's trained context is %s).\n",

@@ -1,7 +1,7 @@
 // gridshield: needs-hdf5
 // SPDX-License-Identifier: MIT
-// gen_dataset: the SPEC §6 offline dataset (PID + OU behaviour, domain randomisation, random
-// load steps on the NPCC 140-bus plant) as D4RL-layout HDF5 or safetensors.
+// gen_dataset: the offline dataset of docs/dataset.md (PID + OU behaviour, domain randomisation,
+// random load steps on the NPCC 140-bus plant) as D4RL-layout HDF5 or safetensors.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -19,7 +19,7 @@
 
 namespace {
 
-const char* kHelp = R"(gen_dataset: SPEC §6 offline dataset on the NPCC 140-bus plant.
+const char* kHelp = R"(gen_dataset: offline dataset of docs/dataset.md on the NPCC 140-bus plant.
 
 usage: gen_dataset [options]
   --out PATH           output file (default npcc_12h.h5)

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// npcc_eigen: open-loop small-signal analysis of the NPCC 140-bus plant (SPEC §7.3).
+// npcc_eigen: open-loop small-signal analysis of the NPCC 140-bus plant
+// (docs/evaluation.md#damping).
 //
 //   npcc_eigen --out DIR [--physical]
 // Linearises the DAE at the initial operating point (A = f_x - f_y g_y^{-1} g_x, numerical

@@ -34,7 +34,7 @@ void usage() {
       "  --raw FILE     solve FILE instead of the embedded case (ratings from its RATEA)\n"
       "  --npcc-rules   with --raw: apply the NPCC rating/capacity/cost rules to FILE\n"
       "  --q-limits     enforce generator reactive limits (PV->PQ)\n"
-      "  --rules        also print the SPEC §2 rule tables and their values (Markdown), and\n"
+      "  --rules        print the rule tables as Markdown (docs/npcc-data.md#derived-rules), and\n"
       "                 write them to DIR/rules.md\n"
       "  --help         this text");
 }

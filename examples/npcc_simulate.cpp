@@ -35,8 +35,8 @@ void usage() {
          "  --mvar Q       load-step reactive power, Mvar (default 0)\n"
          "  --duration T   simulated time, s (default 10 line-trip, 20 load-step)\n"
          "  --h H          integration step, s, in [1/120, 1/30] dividing 0.1 (default 1/120)\n"
-         "  --physical     physical-inertia variant of the GENCLS equivalents (SPEC §2)\n"
-         "  --low-inertia L  low-inertia level 0, 0.15, 0.30 or 0.50 (SPEC §3)\n"
+         "  --physical     physical-inertia variant (docs/npcc-data.md#physical-variant)\n"
+         "  --low-inertia L  low-inertia level 0, 0.15, 0.30 or 0.50 (docs/plant.md#low-inertia)\n"
          "  --out DIR      output folder (default .)\n";
 }
 

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// Sweeps each telemetry fault over the SPEC §7 evaluation protocol on the NPCC plant:
-// ACE integral, frequency nadir and intervention rate, with and without the telemetry guard.
+// Sweeps each telemetry fault over the evaluation protocol of docs/evaluation.md#protocol on the
+// NPCC plant: ACE integral, frequency nadir and intervention rate, with and without the telemetry
+// guard.
 //
 // Controllers (modes):
 //  - "pid": the PID/AGC proposes on the faulted measurements as they come (the shield only
@@ -30,6 +31,7 @@
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/dt/probe.hpp"
 #include "gridshield/eval/protocol.hpp"
+#include "gridshield/io/model_search.hpp"
 #include "gridshield/npcc/dt_policy.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
@@ -43,12 +45,12 @@ using power::Npcc140Plant;
 
 namespace {
 
-constexpr Index kF = 2 * Npcc140Plant::kBuses;             // f_coi channel (280)
-constexpr Index kAce = Npcc140Plant::kObservationDim - 6;  // ACE channels (702..707)
-const telemetry::ChannelRange kAceRange{kAce, 6};
+constexpr Index kF = Npcc140Plant::kLayout.f_coi;  // f_coi channel (280)
+constexpr Index kAce = Npcc140Plant::kLayout.ace;  // ACE channels (702..707)
+const telemetry::ChannelRange kAceRange{kAce, Npcc140Plant::kLayout.n_area};
 
 struct Options {
-  int episodes = 22;  // 20 random + 2 stress (SPEC §7)
+  int episodes = 22;  // 20 random + 2 stress (docs/evaluation.md#protocol)
   int steps = 400;
   std::string out = "telemetry_faults.csv";
   std::string only;  // run one fault only
@@ -60,17 +62,28 @@ struct Options {
   bool quick = false;
 };
 
+/// The shipped delta model (io::find_models: beside the program, the install prefix,
+/// $GRIDSHIELD_MODELS), or the search's message when there is none.
+std::string shipped_dt_model() {
+  try {
+    return gridshield::io::find_models("dt/delta/model.safetensors").string();
+  } catch (const gridshield::LoadError& e) {
+    return e.what();
+  }
+}
+
 void usage() {
   std::cout << "usage: telemetry_faults [--episodes N] [--steps S] [--fault NAME] [--physical]\n"
                "                        [--hold-steps M] [--frozen-steps N] [--out FILE.csv]\n"
                "                        [--model PATH | --no-dt] [--quick]\n"
                "Sweeps telemetry faults (none, delay, noise, dropout, stale_ace, stale_feed,\n"
-               "nan_ace) over the SPEC 7 protocol (seed 31415) on the NPCC plant with a PID/AGC\n"
+               "nan_ace) over docs/evaluation.md#protocol (seed 31415) on the NPCC plant with a\n"
+               "PID/AGC "
                "controller, unguarded ('pid') and with the telemetry guard + hold ('guarded'),\n"
                "and with the shielded Decision Transformer ('dt': CVU + swing twin + PID/AGC\n"
                "fallback; 'dt_guarded': guard stage and holding fallback added). The DT is\n"
                "--model PATH, default "
-            << npcc::default_dt_model_path("delta")
+            << shipped_dt_model()
             << "\n"
                "(DT modes skipped when that file is absent, or with --no-dt). The model is\n"
                "refused at load if its outputs are non-finite on the dt::probe_outputs windows.\n"
@@ -187,7 +200,7 @@ int main(int argc, char** argv) {
     std::shared_ptr<const dt::Weights> weights;
     if (!o.no_dt) {
       const bool given = !o.model.empty();
-      const std::string path = given ? o.model : npcc::default_dt_model_path("delta");
+      const std::string path = given ? o.model : shipped_dt_model();
       if (given || std::filesystem::exists(path)) {
         weights = npcc::load_dt_weights(path);
         const auto rep = dt::probe_outputs(*weights, path);

@@ -1,6 +1,7 @@
 // gridshield: needs-hdf5
 // SPDX-License-Identifier: MIT
-// train_dt: trains the Decision Transformer (SPEC §5) on an offline dataset (SPEC §6).
+// train_dt: trains the Decision Transformer (docs/dt.md#training) on an offline dataset
+// (docs/dataset.md).
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -28,7 +29,7 @@ namespace fs = std::filesystem;
 namespace {
 
 const char* kUsage =
-    R"(train_dt: train the gridshield Decision Transformer (SPEC §5) on an offline dataset.
+    R"(train_dt: train the Decision Transformer (docs/dt.md#training) on an offline dataset.
 
 usage: train_dt --data FILE --out DIR [options]
 
@@ -50,7 +51,7 @@ usage: train_dt --data FILE --out DIR [options]
   --lambda-ramp X     ramp penalty weight on mean(pred_delta^2) (default 0.01; 0 with
                       --action-mode absolute)
   --action-mode M     delta (default: normalised setpoint changes) or absolute (normalised
-                      setpoints, the safety-stack variant of SPEC 7.2)
+                      setpoints, the safety-stack variant of docs/evaluation.md#safety-stack)
   --rtg-quantile Q    quantile of |episode return| used as rtg_scale (default 0.5, the median)
   --keep-terminal     also train on episodes that ended terminal (solver failure); by default
                       they are left out of the training split and the normalisation

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: MIT
 """PyTorch side-by-side timing of one Decision Transformer decision (compare with dt_latency).
 
-Builds the SPEC §5 model of tools/dt_model.py (paper size unless --config), in eval mode with
+Builds the model of docs/dt.md of tools/dt_model.py (paper size unless --config), in eval mode with
 dropout off, traces it with TorchScript, pins torch to --threads threads (default 1) and times
 one forward pass over a random window of --context steps, batch 1, after warm-up. Prints one
 JSON object with median_ms, p99_ms, min_ms, gflops, cpu_median_ms and the BLAS library torch

@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 # SPDX-License-Identifier: MIT
-"""PyTorch reference of the gridshield Decision Transformer (SPEC §5) and its safetensors format.
+"""PyTorch reference of the gridshield Decision Transformer and its safetensors format
+(docs/dt.md#weights-file).
 
 Importable (``from dt_model import DTConfig, DecisionTransformer``); never needed to build or
 test the C++ library. The C++ forward (include/gridshield/dt/forward.hpp) and training code
@@ -45,7 +46,7 @@ NORM_NAMES = ("norm.state_mean", "norm.state_std", "norm.action_scale")
 
 @dataclass
 class DTConfig:
-    """Hyper-parameters; the JSON keys of ``__metadata__["config"]`` (SPEC §5)."""
+    """Hyper-parameters; the JSON keys of ``__metadata__["config"]`` (docs/dt.md#config-keys)."""
     state_dim: int = 708
     act_dim: int = 48
     n_layer: int = 6
@@ -233,7 +234,7 @@ def load_safetensors(path: str) -> Tuple[Dict[str, np.ndarray], Dict[str, str]]:
 
 def save_model(path: str, model: DecisionTransformer, norm: Optional[Dict[str, object]] = None,
                extra_metadata: Optional[Dict[str, str]] = None) -> None:
-    """Weights (state_dict names = SPEC §5 names) + optional norm.* tensors + config metadata."""
+    """Weights (names: docs/dt.md#tensor-names) + optional norm.* tensors + config metadata."""
     tensors = {k: v.float() for k, v in model.state_dict().items()}
     for k, v in (norm or {}).items():
         if k not in NORM_NAMES:
@@ -257,7 +258,8 @@ def load_model(path: str, dropout: float = 0.0):
 
 if __name__ == "__main__":
     import argparse
-    ap = argparse.ArgumentParser(description="Write a randomly initialised DT (SPEC §5 format).")
+    ap = argparse.ArgumentParser(
+        description="Write a randomly initialised DT (format of docs/dt.md#weights-file).")
     ap.add_argument("--out", required=True)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--config", default="{}", help="JSON overriding DTConfig fields")

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// paper/computation: the SPEC §7 computation table: training time and per-stage latency.
+// paper/computation: the computation table of docs/evaluation.md#computation: training time and
+// per-stage latency.
 //
 // Training: the DT's wall time, epochs and steps from each shipped model's model_card.json
 // (written by examples/train_dt.cpp: training.wall_time_s, training.epochs_run, ...), and the
@@ -21,6 +22,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
+#include "format.hpp"
 #include "gridshield/control/lqr.hpp"
 #include "gridshield/eval/runner.hpp"
 #include "gridshield/eval/statistics.hpp"
@@ -35,7 +38,7 @@ namespace {
 
 struct Args {
   std::string out = "results/computation";
-  std::string models;  // empty: GRIDSHIELD_MODELS_DIR
+  std::string models;  // empty: the shipped models (paper::models_dir)
   int episodes = 1;
   int steps = 400;
   int threads = 1;
@@ -43,28 +46,11 @@ struct Args {
   bool physical = false;
 };
 
-void usage() {
-  std::puts(
-      "usage: computation [--out DIR] [--quick] [--episodes N] [--steps N] [--threads T]\n"
-      "                   [--models DIR] [--low-inertia L] [--physical]\n"
-      "  SPEC 7 computation table: DT training time and epochs from models/dt/<variant>/\n"
-      "  model_card.json, the LQR's CARE solve time, and the shielded delta DT's per-stage\n"
-      "  latency on the NPCC plant (policy, CVU, twin, fallback, whole step: median, p99).\n"
-      "  --out DIR        computation.md / .csv / steps.csv / .png (default results/computation)\n"
-      "  --quick          1 episode of 100 steps\n"
-      "  --episodes N     the first N protocol episodes (1..22, default 1 = random-00)\n"
-      "  --steps N        control steps per episode (default 400)\n"
-      "  --threads T      DT forward threads, 1 or 2 (default 1)\n"
-      "  --models DIR     folder holding dt/<variant>/ (default: the repo's models/)\n"
-      "  --low-inertia L  SPEC 3 low-inertia level (default 0.30)\n"
-      "  --physical       physical-inertia variant of the equivalents");
-}
-
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
+constexpr const char* kAbout =
+    "  computation table (docs/evaluation.md#computation): DT training time and epochs from\n"
+    "  models/dt/<variant>/\n"
+    "  model_card.json, the LQR's CARE solve time, and the shielded delta DT's per-stage\n"
+    "  latency on the NPCC plant (policy, CVU, twin, fallback, whole step: median, p99).";
 
 std::string hms(double s) {
   char b[64];
@@ -77,180 +63,191 @@ std::string hms(double s) {
   return b;
 }
 
+/// One row of the training table per shipped DT variant, from its model_card.json.
+std::string training_rows(const std::string& models, std::ofstream& csv, std::string& missing) {
+  std::string md;
+  for (const std::string v : {"delta", "absolute"}) {
+    const fs::path card_path =
+        fs::path(npcc::default_dt_model_path(v, models)).parent_path() / "model_card.json";
+    if (!fs::exists(card_path)) {
+      md += "| DT (" + v + ") | no " + card_path.string() + " | | | | | | |\n";
+      missing += " " + card_path.string();
+      continue;
+    }
+    nlohmann::json card;
+    try {
+      std::ifstream in(card_path);
+      in >> card;
+    } catch (const std::exception& e) {
+      throw LoadError(card_path.string() + ": not valid JSON (" + e.what() + ")");
+    }
+    auto num = [&](const nlohmann::json& j, const char* key) -> double {
+      if (!j.contains(key) || !j[key].is_number())
+        throw LoadError(card_path.string() + ": missing number '" + key + "'");
+      return j[key].get<double>();
+    };
+    if (!card.contains("training") || !card.contains("dataset"))
+      throw LoadError(card_path.string() + ": missing 'training' or 'dataset'");
+    const auto& t = card["training"];
+    const auto& d = card["dataset"];
+    const double wall = num(t, "wall_time_s");
+    const double epochs = num(t, "epochs_run"), best = num(t, "best_epoch");
+    const double steps = num(t, "steps"), threads = num(t, "threads");
+    const double ds_steps = num(d, "steps"), frac = num(d, "fraction");
+    const double best_val = num(card, "best_val_loss");
+    const bool early = t.contains("stopped_early") && t["stopped_early"].is_boolean() &&
+                       t["stopped_early"].get<bool>();
+    char row[512];
+    std::snprintf(row, sizeof row,
+                  "| DT (%s) | %s | %.0f (%.0f) | %.0f | %.0f | %.0f (%.2f) | %.5f | %s |\n",
+                  v.c_str(), hms(wall).c_str(), epochs, best, steps, threads, ds_steps, frac,
+                  best_val, early ? "yes" : "no");
+    md += row;
+    csv << "dt_" << v << ",training_wall_time," << wall << ",s\n"
+        << "dt_" << v << ",epochs_run," << epochs << ",\n"
+        << "dt_" << v << ",best_epoch," << best << ",\n"
+        << "dt_" << v << ",optimiser_steps," << steps << ",\n"
+        << "dt_" << v << ",training_threads," << threads << ",\n"
+        << "dt_" << v << ",best_val_loss," << best_val << ",\n";
+  }
+  return md;
+}
+
+/// The LQR's "training": the CARE solve for the live plant, timed here.
+std::string lqr_row(const power::Npcc140Plant& probe_plant, std::ofstream& csv) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto lqr_model = control::make_lqr_plant_model(control::lqr_params_from_plant(probe_plant));
+  control::CareOptions care;
+  care.accept_residual = 1e-4;  // as paper/results_table (stiff data)
+  const auto sol = control::lqr(lqr_model.a, lqr_model.b, lqr_model.q, lqr_model.r, care);
+  const double care_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  csv << "lqr,care_solve_time," << care_s << ",s\n";
+  return "| LQR (CARE, " + std::to_string(lqr_model.a.rows()) + " states) | " + hms(care_s) +
+         " (model + Riccati solve, this run; residual " +
+         paper::fmt("%.1e", sol.relative_residual) + ") | | | 1 | | | |\n";
+}
+
+/// The shielded delta DT over the first protocol episodes, one StepSample per decision.
+std::vector<paper::StepSample> run_latency(const Args& args, const power::Npcc140PlantConfig& cfg,
+                                           const power::Npcc140Plant& probe_plant,
+                                           const std::shared_ptr<const dt::Weights>& weights,
+                                           int& plant_failures) {
+  const auto all = eval::make_protocol(probe_plant.network());
+  std::vector<paper::StepSample> log;
+  log.reserve(static_cast<std::size_t>(args.episodes * args.steps) + 8);
+  for (int e = 0; e < args.episodes; ++e) {
+    eval::EpisodeSpec ep = all[static_cast<std::size_t>(e)];
+    ep.steps = args.steps;
+    power::Npcc140Plant plant(cfg);
+    const auto reward = npcc::make_reward_model(plant);
+    npcc::DtSettings ds;
+    ds.threads = args.threads;
+    auto shield = npcc::make_shield(plant, npcc::make_dt_policy(plant, weights, reward, ds));
+    paper::Screens screens(plant, npcc::ShieldSettings{}.cvu_margin_mw);
+    paper::StageProbe probe(plant, shield, screens, log);
+    std::fprintf(stderr, "  episode %d/%d (%s, %d steps)...\n", e + 1, args.episodes,
+                 ep.name.c_str(), ep.steps);
+    const auto tr = eval::run_episode(plant, probe, ep);
+    plant_failures += tr.plant_failures;
+  }
+  return log;
+}
+
+/// Median, p99 and max per stage (Markdown rows, CSV rows, the plot's data); DIR/steps.csv.
+std::string latency_rows(const Args& args, const std::vector<paper::StepSample>& log,
+                         std::ofstream& csv) {
+  struct Stage {
+    const char* name;
+    std::vector<std::int64_t> ns;
+  };
+  std::vector<Stage> stages = {{"policy (DtPolicy::act: DT forward + normalisation)", {}},
+                               {"stage 1: CVU", {}},
+                               {"stage 2: twin (steps it ran)", {}},
+                               {"fallback (PID/AGC act, every step)", {}},
+                               {"whole shield step", {}},
+                               {"plant simulation + runner (between decisions)", {}}};
+  std::ofstream steps_csv(args.out + "/steps.csv");
+  steps_csv << "step,policy_ns,cvu_ns,twin_ns,fallback_ns,total_ns,between_ns,fallback\n";
+  for (std::size_t k = 0; k < log.size(); ++k) {
+    const auto& s = log[k];
+    stages[0].ns.push_back(s.policy_ns);
+    stages[1].ns.push_back(s.cvu_ns);
+    if (s.twin_run) stages[2].ns.push_back(s.twin_ns);
+    stages[3].ns.push_back(s.fallback_ns);
+    stages[4].ns.push_back(s.total_ns);
+    if (s.since_last_ns > 0) stages[5].ns.push_back(s.since_last_ns - s.total_ns);
+    steps_csv << k << "," << s.policy_ns << "," << s.cvu_ns << "," << s.twin_ns << ","
+              << s.fallback_ns << "," << s.total_ns << "," << s.since_last_ns << "," << s.fallback
+              << "\n";
+  }
+  std::string md;
+  std::ofstream dat(args.out + "/computation_latency.dat");
+  dat << "# stage median_ms p99_ms\n";
+  const char* short_names[] = {"policy", "CVU", "twin", "fallback", "whole step", "plant+runner"};
+  for (std::size_t i = 0; i < stages.size(); ++i) {
+    const auto s = eval::summarize(std::span<const std::int64_t>(stages[i].ns));
+    if (s.n == 0) {
+      md += std::string("| ") + stages[i].name + " | – | – | – | 0 |\n";
+      continue;
+    }
+    md += std::string("| ") + stages[i].name + " | " + paper::fmt("%.4f", s.median * 1e-6) + " | " +
+          paper::fmt("%.4f", s.p99 * 1e-6) + " | " + paper::fmt("%.4f", s.max * 1e-6) + " | " +
+          std::to_string(s.n) + " |\n";
+    csv << short_names[i] << ",latency_median," << s.median * 1e-6 << ",ms\n"
+        << short_names[i] << ",latency_p99," << s.p99 * 1e-6 << ",ms\n"
+        << short_names[i] << ",latency_max," << s.max * 1e-6 << ",ms\n";
+    dat << "\"" << short_names[i] << "\" " << s.median * 1e-6 << " " << s.p99 * 1e-6 << "\n";
+  }
+  return md;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   Args args;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "computation: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (a == "--help" || a == "-h") {
-      usage();
-      return 0;
-    } else if (a == "--out")
-      args.out = next();
-    else if (a == "--quick") {
-      args.episodes = 1;
-      args.steps = 100;
-    } else if (a == "--episodes")
-      args.episodes = std::stoi(next());
-    else if (a == "--steps")
-      args.steps = std::stoi(next());
-    else if (a == "--threads")
-      args.threads = std::stoi(next());
-    else if (a == "--models")
-      args.models = next();
-    else if (a == "--low-inertia")
-      args.low_inertia = std::stod(next());
-    else if (a == "--physical")
-      args.physical = true;
-    else {
-      std::fprintf(stderr, "computation: unknown argument '%s' (see --help)\n", a.c_str());
-      return 2;
-    }
-  }
-  if (args.episodes < 1 || args.episodes > 22 || args.steps < 1 || args.steps > 400 ||
-      (args.threads != 1 && args.threads != 2)) {
-    std::fprintf(stderr,
-                 "computation: --episodes in [1, 22], --steps in [1, 400], --threads 1 or 2\n");
-    return 2;
-  }
+  bool quick = false;
+  paper::Cli cli("computation", kAbout);
+  cli.out(args.out, "computation.md / .csv / steps.csv / .png")
+      .quick(quick, "1 episode of 100 steps")
+      .option("--episodes", args.episodes, "N", "the first N protocol episodes (1 = random-00)", 1,
+              22)
+      .option("--steps", args.steps, "N", "control steps per episode", 1, 400)
+      .option("--threads", args.threads, "T", "DT forward threads", 1, 2)
+      .models(args.models)
+      .option("--low-inertia", args.low_inertia, "L", "low-inertia level, docs/plant.md")
+      .physical(args.physical);
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  if (quick && !cli.given("--episodes")) args.episodes = 1;
+  if (quick && !cli.given("--steps")) args.steps = 100;
   try {
     fs::create_directories(args.out);
+    const std::string models = paper::models_dir(args.models);
     const std::string load_start = paper::load_average();
-    std::string md;
+    std::string md, missing;
     std::ofstream csv(args.out + "/computation.csv");
     csv << "item,quantity,value,unit\n";
-
-    // ---- Training -------------------------------------------------------------------
     md +=
-        "### Training (SPEC 7 computation table)\n\n"
+        "### Training (computation table of docs/evaluation.md#computation)\n\n"
         "| Model | Training wall time | Epochs run (best) | Optimiser steps | Threads | Dataset "
         "steps (fraction) | Best val. loss | Stopped early |\n"
         "|---|---|---|---|---|---|---|---|\n";
-    std::string missing;
-    for (const std::string v : {"delta", "absolute"}) {
-      const fs::path card_path =
-          fs::path(npcc::default_dt_model_path(v, args.models)).parent_path() / "model_card.json";
-      if (!fs::exists(card_path)) {
-        md += "| DT (" + v + ") | no " + card_path.string() + " | | | | | | |\n";
-        missing += " " + card_path.string();
-        continue;
-      }
-      nlohmann::json card;
-      try {
-        std::ifstream in(card_path);
-        in >> card;
-      } catch (const std::exception& e) {
-        throw LoadError(card_path.string() + ": not valid JSON (" + e.what() + ")");
-      }
-      auto num = [&](const nlohmann::json& j, const char* key) -> double {
-        if (!j.contains(key) || !j[key].is_number())
-          throw LoadError(card_path.string() + ": missing number '" + key + "'");
-        return j[key].get<double>();
-      };
-      if (!card.contains("training") || !card.contains("dataset"))
-        throw LoadError(card_path.string() + ": missing 'training' or 'dataset'");
-      const auto& t = card["training"];
-      const auto& d = card["dataset"];
-      const double wall = num(t, "wall_time_s");
-      const double epochs = num(t, "epochs_run"), best = num(t, "best_epoch");
-      const double steps = num(t, "steps"), threads = num(t, "threads");
-      const double ds_steps = num(d, "steps"), frac = num(d, "fraction");
-      const double best_val = num(card, "best_val_loss");
-      const bool early = t.contains("stopped_early") && t["stopped_early"].is_boolean() &&
-                         t["stopped_early"].get<bool>();
-      char row[512];
-      std::snprintf(row, sizeof row,
-                    "| DT (%s) | %s | %.0f (%.0f) | %.0f | %.0f | %.0f (%.2f) | %.5f | %s |\n",
-                    v.c_str(), hms(wall).c_str(), epochs, best, steps, threads, ds_steps, frac,
-                    best_val, early ? "yes" : "no");
-      md += row;
-      csv << "dt_" << v << ",training_wall_time," << wall << ",s\n"
-          << "dt_" << v << ",epochs_run," << epochs << ",\n"
-          << "dt_" << v << ",best_epoch," << best << ",\n"
-          << "dt_" << v << ",optimiser_steps," << steps << ",\n"
-          << "dt_" << v << ",training_threads," << threads << ",\n"
-          << "dt_" << v << ",best_val_loss," << best_val << ",\n";
-    }
-
+    md += training_rows(models, csv, missing);
     power::Npcc140PlantConfig cfg;
     cfg.low_inertia_level = args.low_inertia;
     cfg.physical_equivalents = args.physical;
     power::Npcc140Plant probe_plant(cfg);
-    double care_s = 0;
-    {
-      const auto t0 = std::chrono::steady_clock::now();
-      const auto lqr_model =
-          control::make_lqr_plant_model(control::lqr_params_from_plant(probe_plant));
-      control::CareOptions care;
-      care.accept_residual = 1e-4;  // as paper/results_table (stiff data)
-      const auto sol = control::lqr(lqr_model.a, lqr_model.b, lqr_model.q, lqr_model.r, care);
-      care_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      md += "| LQR (CARE, " + std::to_string(lqr_model.a.rows()) + " states) | " + hms(care_s) +
-            " (model + Riccati solve, this run; residual " + fmt("%.1e", sol.relative_residual) +
-            ") | | | 1 | | | |\n";
-      csv << "lqr,care_solve_time," << care_s << ",s\n";
-    }
+    md += lqr_row(probe_plant, csv);
     md += "| PID/AGC | none (fixed gains) | | | | | | |\n";
 
-    // ---- Latency ----------------------------------------------------------------------
-    const std::string model_path = npcc::default_dt_model_path("delta", args.models);
+    const std::string model_path = npcc::default_dt_model_path("delta", models);
     const auto weights = npcc::load_dt_weights(model_path);
-    const auto all = eval::make_protocol(probe_plant.network());
-    std::vector<paper::StepSample> log;
-    log.reserve(static_cast<std::size_t>(args.episodes * args.steps) + 8);
     const auto t_run = std::chrono::steady_clock::now();
     int plant_failures = 0;
-    for (int e = 0; e < args.episodes; ++e) {
-      eval::EpisodeSpec ep = all[static_cast<std::size_t>(e)];
-      ep.steps = args.steps;
-      power::Npcc140Plant plant(cfg);
-      const auto reward = npcc::make_reward_model(plant);
-      npcc::DtSettings ds;
-      ds.threads = args.threads;
-      auto shield = npcc::make_shield(plant, npcc::make_dt_policy(plant, weights, reward, ds));
-      paper::Screens screens(plant, npcc::ShieldSettings{}.cvu_margin_mw);
-      paper::StageProbe probe(plant, shield, screens, log);
-      std::fprintf(stderr, "  episode %d/%d (%s, %d steps)...\n", e + 1, args.episodes,
-                   ep.name.c_str(), ep.steps);
-      const auto tr = eval::run_episode(plant, probe, ep);
-      plant_failures += tr.plant_failures;
-    }
+    const auto log = run_latency(args, cfg, probe_plant, weights, plant_failures);
     const double run_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t_run).count();
     const std::string load_end = paper::load_average();
-
-    struct Stage {
-      const char* name;
-      std::vector<std::int64_t> ns;
-    };
-    std::vector<Stage> stages = {{"policy (DtPolicy::act: DT forward + normalisation)", {}},
-                                 {"stage 1: CVU", {}},
-                                 {"stage 2: twin (steps it ran)", {}},
-                                 {"fallback (PID/AGC act, every step)", {}},
-                                 {"whole shield step", {}},
-                                 {"plant simulation + runner (between decisions)", {}}};
-    std::ofstream steps_csv(args.out + "/steps.csv");
-    steps_csv << "step,policy_ns,cvu_ns,twin_ns,fallback_ns,total_ns,between_ns,fallback\n";
-    for (std::size_t k = 0; k < log.size(); ++k) {
-      const auto& s = log[k];
-      stages[0].ns.push_back(s.policy_ns);
-      stages[1].ns.push_back(s.cvu_ns);
-      if (s.twin_run) stages[2].ns.push_back(s.twin_ns);
-      stages[3].ns.push_back(s.fallback_ns);
-      stages[4].ns.push_back(s.total_ns);
-      if (s.since_last_ns > 0) stages[5].ns.push_back(s.since_last_ns - s.total_ns);
-      steps_csv << k << "," << s.policy_ns << "," << s.cvu_ns << "," << s.twin_ns << ","
-                << s.fallback_ns << "," << s.total_ns << "," << s.since_last_ns << "," << s.fallback
-                << "\n";
-    }
     char head[1024];
     std::snprintf(
         head, sizeof head,
@@ -266,24 +263,7 @@ int main(int argc, char** argv) {
         static_cast<long>(weights->config().context), eval::cpu_model().c_str(),
         std::thread::hardware_concurrency(), load_start.c_str(), load_end.c_str());
     md += head;
-    std::ofstream dat(args.out + "/computation_latency.dat");
-    dat << "# stage median_ms p99_ms\n";
-    const char* short_names[] = {"policy", "CVU", "twin", "fallback", "whole step", "plant+runner"};
-    for (std::size_t i = 0; i < stages.size(); ++i) {
-      const auto s = eval::summarize(std::span<const std::int64_t>(stages[i].ns));
-      if (s.n == 0) {
-        md += std::string("| ") + stages[i].name + " | – | – | – | 0 |\n";
-        continue;
-      }
-      md += std::string("| ") + stages[i].name + " | " + fmt("%.4f", s.median * 1e-6) + " | " +
-            fmt("%.4f", s.p99 * 1e-6) + " | " + fmt("%.4f", s.max * 1e-6) + " | " +
-            std::to_string(s.n) + " |\n";
-      csv << short_names[i] << ",latency_median," << s.median * 1e-6 << ",ms\n"
-          << short_names[i] << ",latency_p99," << s.p99 * 1e-6 << ",ms\n"
-          << short_names[i] << ",latency_max," << s.max * 1e-6 << ",ms\n";
-      dat << "\"" << short_names[i] << "\" " << s.median * 1e-6 << " " << s.p99 * 1e-6 << "\n";
-    }
-    dat.close();
+    md += latency_rows(args, log, csv);
     md += "\nEpisode run time " + hms(run_s) + "; plant solver failures " +
           std::to_string(plant_failures) + ".\n";
     if (!missing.empty()) md += "\nMissing model cards:" + missing + "\n";

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// paper/damping_table: closed-loop small-signal damping of the NPCC plant (SPEC §7.3).
+// paper/damping_table: closed-loop small-signal damping of the NPCC plant
+// (docs/evaluation.md#damping).
 //
 //   damping_table [--out DIR] [--quick] [--model PATH | --no-dt] [--pulse-mw P]
 //
@@ -31,7 +32,8 @@
 // Writes DIR/damping_table.md, DIR/damping_table.csv (one line per variant, case, controller
 // and method), DIR/eig_<variant>_<case>.csv (every mode of each linearised loop) and
 // DIR/eig_<variant>_<case>.png (band modes on the complex plane, gnuplot; a missing gnuplot
-// only skips the PNG). The DT is the shipped model (npcc::default_dt_model_path("delta")) or
+// only skips the PNG). The DT is the shipped model (paper::dt_model_path(""))
+// or
 // --model PATH; without a model file the DT column is skipped with a note.
 #include <chrono>
 #include <cstdio>
@@ -44,6 +46,7 @@
 #include <string>
 #include <vector>
 
+#include "cli.hpp"
 #include "gridshield/control/lqr.hpp"
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/eval/matrix_pencil.hpp"
@@ -54,6 +57,7 @@
 #include "gridshield/npcc/small_signal_loop.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/power/observation_layout.hpp"
+#include "paper_common.hpp"
 
 using namespace gridshield;
 
@@ -68,18 +72,11 @@ struct Args {
   int ring_samples = 200;
 };
 
-void usage() {
-  std::puts(
-      "usage: damping_table [--out DIR] [--quick] [--model PATH | --no-dt] [--pulse-mw P]\n"
-      "  SPEC 7.3 damping table: open loop, PID/AGC, LQR (sampled closed-loop linearisation and\n"
-      "  ring-down fit) and the Decision Transformer (ring-down fit), base case and 30 % low\n"
-      "  inertia, NPCC data as given and physical-inertia equivalents.\n"
-      "  --out DIR     output folder (default results/damping_table)\n"
-      "  --quick       data-as-given variant only, 12 s ring-downs\n"
-      "  --model PATH  DT model (default: the shipped models/dt/delta/model.safetensors)\n"
-      "  --no-dt       skip the DT\n"
-      "  --pulse-mw P  ring-down load pulse at bus 37, MW for 0.1 s (default 100)");
-}
+constexpr const char* kAbout =
+    "  damping table (docs/evaluation.md#damping): open loop, PID/AGC, LQR (sampled closed-loop\n"
+    "  linearisation and\n"
+    "  ring-down fit) and the Decision Transformer (ring-down fit), base case and 30 % low\n"
+    "  inertia, NPCC data as given and physical-inertia equivalents.";
 
 /// Holds the setpoints (the open loop).
 struct Hold {
@@ -167,54 +164,281 @@ std::string cell(bool ok, double zeta, double f) {
   return b;
 }
 
+/// The DT of the ring-downs (none with --no-dt or without a model file), and the note saying
+/// which.
+std::shared_ptr<const dt::Weights> load_dt(const Args& args, std::string& dt_note) {
+  if (args.no_dt) {
+    dt_note = "--no-dt: the DT column is skipped";
+    return nullptr;
+  }
+  std::string path;
+  try {
+    path = paper::dt_model_path(args.model);
+  } catch (const LoadError& e) {
+    dt_note = std::string("no DT model (") + e.what() + "): the DT column is skipped";
+    return nullptr;
+  }
+  if (!std::filesystem::exists(path)) {
+    dt_note = "no DT model at " + path + ": the DT column is skipped";
+    return nullptr;
+  }
+  dt_note = "DT model: " + path;
+  return npcc::load_dt_weights(path);
+}
+
+/// Writes every mode of each linearised loop to `stem`.csv; returns the modes per loop.
+std::vector<std::vector<npcc::LoopMode>> linear_modes(const std::vector<npcc::SampledLoop>& loops,
+                                                      const npcc::LinearPlant& lp,
+                                                      const std::string& stem) {
+  std::vector<std::vector<npcc::LoopMode>> modes;
+  std::ofstream ecsv(stem + ".csv");
+  ecsv << "loop,real_per_s,imag_rad_s,freq_hz,damping_ratio,em_share,inter_area,area1,area2,"
+          "top_state\n";
+  ecsv.precision(10);
+  for (const auto& l : loops) {
+    modes.push_back(npcc::loop_modes(l, lp));
+    for (const auto& m : modes.back())
+      ecsv << l.name << "," << m.lambda.real() << "," << m.lambda.imag() << "," << m.freq_hz << ","
+           << m.damping_ratio << "," << m.em_share << "," << (m.inter_area ? 1 : 0) << ","
+           << lp.area_names[static_cast<std::size_t>(m.area1)] << ","
+           << (m.area2 >= 0 ? lp.area_names[static_cast<std::size_t>(m.area2)] : "") << ","
+           << (m.top_state >= 0 ? lp.state_names[static_cast<std::size_t>(m.top_state)] : "")
+           << "\n";
+  }
+  return modes;
+}
+
+/// Ring-downs of open loop, PID/AGC, LQR and (with `weights`) the DT; an empty matrix for none.
+std::vector<MatX> ringdowns(const Args& args, const power::Npcc140PlantConfig& cfg,
+                            const power::ObservationLayout& layout, const MatX& lqr_k,
+                            const std::shared_ptr<const dt::Weights>& weights) {
+  const int n = args.ring_samples;
+  const Index ppg = layout.p_gen, pace = layout.ace;
+  std::vector<MatX> rings(4);
+  rings[0] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
+    Hold h;
+    return record(p, h, steps);
+  });
+  rings[1] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
+    auto c = npcc::make_fallback(p);
+    return record(p, c, steps);
+  });
+  rings[2] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
+    control::LqrController<power::Npcc140Plant> c(
+        lqr_k, control::LqrObservationMap{layout.f_coi, pace, layout.n_area, ppg},
+        control::LqrLimits{p.p_min_mw(), p.p_max_mw(), p.ramp_mw_per_step()},
+        p.config().control_period_s, &p);
+    return record(p, c, steps);
+  });
+  if (weights) {
+    rings[3] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
+      const auto reward = npcc::make_reward_model(p);
+      auto c = npcc::make_dt_policy(p, weights, reward);
+      return record(p, c, steps);
+    });
+  }
+  return rings;
+}
+
+constexpr const char* kControllers[4] = {"open loop", "PID/AGC", "LQR", "DT"};
+
+/// Controller `c`'s result from its linear modes (c < 3) and its ring-down; CSV lines and the
+/// console line.
+Result controller_result(int c, const std::string& variant, const std::string& case_name,
+                         const std::vector<std::vector<npcc::LoopMode>>& modes, const MatX& ring,
+                         const npcc::LinearPlant& lp, bool have_dt, std::ofstream& csv) {
+  const char* const* names = kControllers;
+  Result r;
+  r.variant = variant;
+  r.case_name = case_name;
+  r.controller = names[c];
+  if (c < 3) {
+    const auto s = npcc::summarise_damping(modes[static_cast<std::size_t>(c)]);
+    r.have_lin = true;
+    r.band_modes = s.band_modes;
+    r.max_real = s.max_real;
+    if (s.dominant) {
+      r.dom = *s.dominant;
+      r.have_dom = true;
+    }
+    if (s.least_damped) {
+      r.least = *s.least_damped;
+      r.have_least = true;
+    }
+  }
+  if (ring.size() > 0) {
+    const auto fit = eval::matrix_pencil(ring, 0.1);
+    if (const auto* d = fit.dominant(0.1, 2.5)) {
+      r.have_ring = true;
+      r.ring = *d;
+      r.ring_residual = fit.relative_residual;
+      r.ring_order = fit.order;
+      if (c < 3) {
+        double best = 1e300;
+        for (const auto& m : modes[static_cast<std::size_t>(c)]) {
+          const double dist = std::abs(m.lambda - d->lambda);
+          if (dist < best) {
+            best = dist;
+            r.nearest = m;
+            r.have_nearest = true;
+          }
+        }
+      }
+    }
+  }
+  auto area_pair = [&](const npcc::LoopMode& m) {
+    return lp.area_names[static_cast<std::size_t>(m.area1)] + "-" +
+           (m.area2 >= 0 ? lp.area_names[static_cast<std::size_t>(m.area2)] : std::string());
+  };
+  auto line = [&](const char* method, double f, double z, std::complex<double> lam,
+                  const std::string& areas, int order, double resid) {
+    csv << variant << "," << case_name << "," << names[c] << "," << method << "," << f << "," << z
+        << "," << lam.real() << "," << lam.imag() << "," << areas << "," << r.band_modes << ","
+        << r.max_real << "," << order << "," << resid << "\n";
+  };
+  if (r.have_dom)
+    line("linear-dominant-inter-area", r.dom.freq_hz, r.dom.damping_ratio, r.dom.lambda,
+         area_pair(r.dom), 0, 0);
+  if (r.have_least)
+    line("linear-least-damped", r.least.freq_hz, r.least.damping_ratio, r.least.lambda,
+         area_pair(r.least), 0, 0);
+  if (r.have_ring)
+    line("ringdown-dominant", r.ring.freq_hz, r.ring.damping_ratio, r.ring.lambda, "", r.ring_order,
+         r.ring_residual);
+  if (r.have_nearest)
+    line("linear-nearest-to-ringdown", r.nearest.freq_hz, r.nearest.damping_ratio, r.nearest.lambda,
+         area_pair(r.nearest), 0, 0);
+  std::printf("  %-9s", names[c]);
+  if (r.have_lin)
+    std::printf(" lin: dominant inter-area %s [%s], least damped %s; max Re %.2e |",
+                cell(r.have_dom, r.dom.damping_ratio, r.dom.freq_hz).c_str(),
+                r.have_dom ? area_pair(r.dom).c_str() : "",
+                cell(r.have_least, r.least.damping_ratio, r.least.freq_hz).c_str(), r.max_real);
+  if (r.have_ring)
+    std::printf(" ring-down %s (order %d, resid %.1e)",
+                cell(true, r.ring.damping_ratio, r.ring.freq_hz).c_str(), r.ring_order,
+                r.ring_residual);
+  if (r.have_nearest)
+    std::printf(", nearest linear %s",
+                cell(true, r.nearest.damping_ratio, r.nearest.freq_hz).c_str());
+  if (c == 3 && !have_dt) std::printf(" skipped (no model)");
+  std::printf("\n");
+  return r;
+}
+
+/// PNG of the band modes of the three linearised loops (`stem`.csv), when gnuplot is there.
+void plot_modes(const std::string& stem, const std::string& variant, const std::string& case_name) {
+  if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) return;
+  const std::string gp = stem + ".gp", png = stem + ".png";
+  std::ofstream g(gp);
+  g << "set terminal pngcairo size 1100,800\nset output '" << png << "'\n"
+    << "set datafile separator ','\nset title 'NPCC sampled closed loop, " << variant << ", "
+    << case_name << ": modes 0.1-2.5 Hz'\nset xlabel 'Re {/Symbol l} (1/s)'\n"
+    << "set ylabel 'Im {/Symbol l} (rad/s)'\nset grid\nset xrange [-3:0.5]\nset yrange "
+       "[0:16.5]\n"
+    << "set key top left\n"
+    << "band(f) = (f >= 0.1 && f <= 2.5)\n"
+    << "plot '" << stem << ".csv' using ((strcol(1) eq 'open loop' && band($4)) ? $2 : 1/0):3 "
+    << "with points pt 6 ps 1.6 title 'open loop', "
+    << "'' using ((strcol(1) eq 'PID/AGC' && band($4)) ? $2 : 1/0):3 with points pt 2 ps "
+       "1.3 "
+    << "title 'PID/AGC', '' using ((strcol(1) eq 'LQR' && band($4)) ? $2 : 1/0):3 with "
+       "points "
+    << "pt 4 ps 1.1 title 'LQR', "
+    << "for [z in '0.05 0.1'] (x<0 ? -x*sqrt(1-z**2)/z : 1/0) with lines dt 2 lc 'gray' "
+       "notitle\n";
+  g.close();
+  if (std::system(("gnuplot '" + gp + "' 2>/dev/null").c_str()) == 0)
+    std::printf("  wrote %s\n", png.c_str());
+  else
+    std::printf("  gnuplot failed; no PNG\n");
+}
+
+/// One variant and operating point: linearised loops, ring-downs, one Result per controller.
+void study_case(const Args& args, const std::shared_ptr<const dt::Weights>& weights, bool physical,
+                double low, std::ofstream& csv, std::vector<Result>& results) {
+  const std::string variant = physical ? "physical-inertia" : "as-given";
+  const std::string case_name = low > 0 ? "low-inertia-30" : "base";
+  power::Npcc140PlantConfig cfg;
+  cfg.physical_equivalents = physical;
+  cfg.low_inertia_level = low;
+  power::Npcc140Plant probe(cfg);
+  const auto layout = power::observation_layout(probe.network());
+  std::printf("\n== %s, %s: H_sys %.2f s (all), %.2f s (GENROU), %ld states\n", variant.c_str(),
+              case_name.c_str(), probe.inertia_after().h_sys_all_s,
+              probe.inertia_after().h_sys_genrou_s, static_cast<long>(probe.dae().n_states()));
+  const npcc::LinearPlant lp = npcc::linearise_plant(probe);
+  const npcc::SampledPlant sp = npcc::sample_plant(lp, probe.config().control_period_s);
+  const auto pid_model = npcc::make_fallback(probe).model();
+  const auto lqr_model = control::make_lqr_plant_model(control::lqr_params_from_plant(probe));
+  control::CareOptions care;
+  care.accept_residual = 1e-4;  // stiff data: see tests/unit/control/test_lqr.cpp
+  const auto lqr = control::lqr(lqr_model.a, lqr_model.b, lqr_model.q, lqr_model.r, care);
+  const std::vector<npcc::SampledLoop> loops = {
+      npcc::open_loop(sp), npcc::pid_loop(lp, sp, pid_model), npcc::lqr_loop(lp, sp, lqr.k)};
+  const std::string stem = args.out + "/eig_" + variant + "_" + case_name;
+  const auto modes = linear_modes(loops, lp, stem);
+  const auto rings = ringdowns(args, cfg, layout, lqr.k, weights);
+  for (int c = 0; c < 4; ++c)
+    results.push_back(controller_result(c, variant, case_name, modes,
+                                        rings[static_cast<std::size_t>(c)], lp, weights != nullptr,
+                                        csv));
+  plot_modes(stem, variant, case_name);
+}
+
+/// The Markdown table of one variant.
+std::string variant_table(const Args& args, const std::string& variant,
+                          const std::vector<Result>& results) {
+  std::string md = "\n## " + variant +
+                   " data\n\n"
+                   "Cells: damping ratio ζ (frequency). Linear = sampled closed-loop eigenvalues "
+                   "(dt = "
+                   "0.1 s); "
+                   "ring-down = most energetic 0.1-2.5 Hz mode of the matrix-pencil fit after a " +
+                   std::to_string(static_cast<int>(args.pulse_mw)) +
+                   " MW, 0.1 s load pulse at bus 37.\n\n"
+                   "| Controller | Base: dominant inter-area (linear) | Base: least damped "
+                   "(linear) | "
+                   "Base: ring-down "
+                   "| 30 % low H: dominant inter-area (linear) | 30 % low H: least damped "
+                   "(linear) | 30 % "
+                   "low H: ring-down |\n"
+                   "|---|---|---|---|---|---|---|\n";
+  for (const char* ctl : kControllers) {
+    md += std::string("| ") + ctl;
+    for (const char* cs : {"base", "low-inertia-30"}) {
+      const Result* r = nullptr;
+      for (const auto& x : results)
+        if (x.variant == variant && x.case_name == cs && x.controller == ctl) r = &x;
+      if (!r) {
+        md += " | — | — | —";
+        continue;
+      }
+      md += " | " + cell(r->have_dom, r->dom.damping_ratio, r->dom.freq_hz) + " | " +
+            cell(r->have_least, r->least.damping_ratio, r->least.freq_hz) + " | " +
+            cell(r->have_ring, r->ring.damping_ratio, r->ring.freq_hz);
+    }
+    md += " |\n";
+  }
+  return md;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   Args args;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "damping_table: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (a == "--help" || a == "-h") {
-      usage();
-      return 0;
-    } else if (a == "--out")
-      args.out = next();
-    else if (a == "--quick")
-      args.quick = true;
-    else if (a == "--model")
-      args.model = next();
-    else if (a == "--no-dt")
-      args.no_dt = true;
-    else if (a == "--pulse-mw")
-      args.pulse_mw = std::stod(next());
-    else {
-      std::fprintf(stderr, "damping_table: unknown argument '%s' (see --help)\n", a.c_str());
-      return 2;
-    }
-  }
+  paper::Cli cli("damping_table", kAbout);
+  cli.out(args.out)
+      .quick(args.quick, "data-as-given variant only, 12 s ring-downs")
+      .model(args.model)
+      .flag("--no-dt", args.no_dt, "skip the DT")
+      .option("--pulse-mw", args.pulse_mw, "P", "ring-down load pulse at bus 37, MW for 0.1 s");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
   if (args.quick) args.ring_samples = 120;
   try {
     std::filesystem::create_directories(args.out);
-    std::shared_ptr<const dt::Weights> weights;
     std::string dt_note;
-    if (!args.no_dt) {
-      const std::string path =
-          args.model.empty() ? npcc::default_dt_model_path("delta") : args.model;
-      if (!std::filesystem::exists(path)) {
-        dt_note = "no DT model at " + path + ": the DT column is skipped";
-      } else {
-        weights = npcc::load_dt_weights(path);
-        dt_note = "DT model: " + path;
-      }
-    } else {
-      dt_note = "--no-dt: the DT column is skipped";
-    }
+    const auto weights = load_dt(args, dt_note);
     std::printf("%s\n", dt_note.c_str());
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<Result> results;
@@ -222,216 +446,20 @@ int main(int argc, char** argv) {
     csv << "variant,case,controller,method,freq_hz,damping_ratio,real_per_s,imag_rad_s,areas,"
            "band_modes,max_real_per_s,fit_order,fit_residual\n";
     csv.precision(8);
-    std::string md = "# Closed-loop small-signal damping (SPEC 7.3)\n\n" + dt_note + "\n";
+    std::string md =
+        "# Closed-loop small-signal damping (docs/evaluation.md#damping)\n\n" + dt_note + "\n";
     std::vector<bool> variants = {false, true};
     if (args.quick) variants = {false};
     for (const bool physical : variants) {
       const std::string variant = physical ? "physical-inertia" : "as-given";
       for (const double low : {0.0, 0.30}) {
-        const std::string case_name = low > 0 ? "low-inertia-30" : "base";
-        power::Npcc140PlantConfig cfg;
-        cfg.physical_equivalents = physical;
-        cfg.low_inertia_level = low;
-        power::Npcc140Plant probe(cfg);
-        const auto layout = power::observation_layout(probe.network());
-        std::printf("\n== %s, %s: H_sys %.2f s (all), %.2f s (GENROU), %ld states\n",
-                    variant.c_str(), case_name.c_str(), probe.inertia_after().h_sys_all_s,
-                    probe.inertia_after().h_sys_genrou_s,
-                    static_cast<long>(probe.dae().n_states()));
-        const npcc::LinearPlant lp = npcc::linearise_plant(probe);
-        const npcc::SampledPlant sp = npcc::sample_plant(lp, probe.config().control_period_s);
-        const auto pid_model = npcc::make_fallback(probe).model();
-        const auto lqr_model = control::make_lqr_plant_model(control::lqr_params_from_plant(probe));
-        control::CareOptions care;
-        care.accept_residual = 1e-4;  // stiff data: see tests/unit/control/test_lqr.cpp
-        const auto lqr = control::lqr(lqr_model.a, lqr_model.b, lqr_model.q, lqr_model.r, care);
-        std::vector<npcc::SampledLoop> loops = {
-            npcc::open_loop(sp), npcc::pid_loop(lp, sp, pid_model), npcc::lqr_loop(lp, sp, lqr.k)};
-        std::vector<std::vector<npcc::LoopMode>> modes;
-        const std::string stem = args.out + "/eig_" + variant + "_" + case_name;
-        std::ofstream ecsv(stem + ".csv");
-        ecsv << "loop,real_per_s,imag_rad_s,freq_hz,damping_ratio,em_share,inter_area,area1,area2,"
-                "top_state\n";
-        ecsv.precision(10);
-        for (const auto& l : loops) {
-          modes.push_back(npcc::loop_modes(l, lp));
-          for (const auto& m : modes.back())
-            ecsv << l.name << "," << m.lambda.real() << "," << m.lambda.imag() << "," << m.freq_hz
-                 << "," << m.damping_ratio << "," << m.em_share << "," << (m.inter_area ? 1 : 0)
-                 << "," << lp.area_names[static_cast<std::size_t>(m.area1)] << ","
-                 << (m.area2 >= 0 ? lp.area_names[static_cast<std::size_t>(m.area2)] : "") << ","
-                 << (m.top_state >= 0 ? lp.state_names[static_cast<std::size_t>(m.top_state)] : "")
-                 << "\n";
-        }
-        ecsv.close();
-        // ring-downs
-        const int n = args.ring_samples;
-        const Index ppg = layout.p_gen, pace = layout.ace;
-        std::vector<MatX> rings(4);
-        rings[0] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
-          Hold h;
-          return record(p, h, steps);
-        });
-        rings[1] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
-          auto c = npcc::make_fallback(p);
-          return record(p, c, steps);
-        });
-        rings[2] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
-          control::LqrController<power::Npcc140Plant> c(
-              lqr.k, control::LqrObservationMap{layout.f_coi, pace, layout.n_area, ppg},
-              control::LqrLimits{p.p_min_mw(), p.p_max_mw(), p.ramp_mw_per_step()},
-              p.config().control_period_s, &p);
-          return record(p, c, steps);
-        });
-        if (weights) {
-          rings[3] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
-            const auto reward = npcc::make_reward_model(p);
-            auto c = npcc::make_dt_policy(p, weights, reward);
-            return record(p, c, steps);
-          });
-        }
-        const char* names[4] = {"open loop", "PID/AGC", "LQR", "DT"};
-        for (int c = 0; c < 4; ++c) {
-          Result r;
-          r.variant = variant;
-          r.case_name = case_name;
-          r.controller = names[c];
-          if (c < 3) {
-            const auto s = npcc::summarise_damping(modes[static_cast<std::size_t>(c)]);
-            r.have_lin = true;
-            r.band_modes = s.band_modes;
-            r.max_real = s.max_real;
-            if (s.dominant) {
-              r.dom = *s.dominant;
-              r.have_dom = true;
-            }
-            if (s.least_damped) {
-              r.least = *s.least_damped;
-              r.have_least = true;
-            }
-          }
-          if (rings[static_cast<std::size_t>(c)].size() > 0) {
-            const auto fit = eval::matrix_pencil(rings[static_cast<std::size_t>(c)], 0.1);
-            if (const auto* d = fit.dominant(0.1, 2.5)) {
-              r.have_ring = true;
-              r.ring = *d;
-              r.ring_residual = fit.relative_residual;
-              r.ring_order = fit.order;
-              if (c < 3) {
-                double best = 1e300;
-                for (const auto& m : modes[static_cast<std::size_t>(c)]) {
-                  const double dist = std::abs(m.lambda - d->lambda);
-                  if (dist < best) {
-                    best = dist;
-                    r.nearest = m;
-                    r.have_nearest = true;
-                  }
-                }
-              }
-            }
-          }
-          auto area_pair = [&](const npcc::LoopMode& m) {
-            return lp.area_names[static_cast<std::size_t>(m.area1)] + "-" +
-                   (m.area2 >= 0 ? lp.area_names[static_cast<std::size_t>(m.area2)]
-                                 : std::string());
-          };
-          auto line = [&](const char* method, double f, double z, std::complex<double> lam,
-                          const std::string& areas, int order, double resid) {
-            csv << variant << "," << case_name << "," << names[c] << "," << method << "," << f
-                << "," << z << "," << lam.real() << "," << lam.imag() << "," << areas << ","
-                << r.band_modes << "," << r.max_real << "," << order << "," << resid << "\n";
-          };
-          if (r.have_dom)
-            line("linear-dominant-inter-area", r.dom.freq_hz, r.dom.damping_ratio, r.dom.lambda,
-                 area_pair(r.dom), 0, 0);
-          if (r.have_least)
-            line("linear-least-damped", r.least.freq_hz, r.least.damping_ratio, r.least.lambda,
-                 area_pair(r.least), 0, 0);
-          if (r.have_ring)
-            line("ringdown-dominant", r.ring.freq_hz, r.ring.damping_ratio, r.ring.lambda, "",
-                 r.ring_order, r.ring_residual);
-          if (r.have_nearest)
-            line("linear-nearest-to-ringdown", r.nearest.freq_hz, r.nearest.damping_ratio,
-                 r.nearest.lambda, area_pair(r.nearest), 0, 0);
-          std::printf("  %-9s", names[c]);
-          if (r.have_lin)
-            std::printf(" lin: dominant inter-area %s [%s], least damped %s; max Re %.2e |",
-                        cell(r.have_dom, r.dom.damping_ratio, r.dom.freq_hz).c_str(),
-                        r.have_dom ? area_pair(r.dom).c_str() : "",
-                        cell(r.have_least, r.least.damping_ratio, r.least.freq_hz).c_str(),
-                        r.max_real);
-          if (r.have_ring)
-            std::printf(" ring-down %s (order %d, resid %.1e)",
-                        cell(true, r.ring.damping_ratio, r.ring.freq_hz).c_str(), r.ring_order,
-                        r.ring_residual);
-          if (r.have_nearest)
-            std::printf(", nearest linear %s",
-                        cell(true, r.nearest.damping_ratio, r.nearest.freq_hz).c_str());
-          if (c == 3 && !weights) std::printf(" skipped (no model)");
-          std::printf("\n");
-          results.push_back(r);
-        }
-        // PNG of the band modes of the three linearised loops
-        if (std::system("command -v gnuplot > /dev/null 2>&1") == 0) {
-          const std::string gp = stem + ".gp", png = stem + ".png";
-          std::ofstream g(gp);
-          g << "set terminal pngcairo size 1100,800\nset output '" << png << "'\n"
-            << "set datafile separator ','\nset title 'NPCC sampled closed loop, " << variant
-            << ", " << case_name << ": modes 0.1-2.5 Hz'\nset xlabel 'Re {/Symbol l} (1/s)'\n"
-            << "set ylabel 'Im {/Symbol l} (rad/s)'\nset grid\nset xrange [-3:0.5]\nset yrange "
-               "[0:16.5]\n"
-            << "set key top left\n"
-            << "band(f) = (f >= 0.1 && f <= 2.5)\n"
-            << "plot '" << stem
-            << ".csv' using ((strcol(1) eq 'open loop' && band($4)) ? $2 : 1/0):3 "
-            << "with points pt 6 ps 1.6 title 'open loop', "
-            << "'' using ((strcol(1) eq 'PID/AGC' && band($4)) ? $2 : 1/0):3 with points pt 2 ps "
-               "1.3 "
-            << "title 'PID/AGC', '' using ((strcol(1) eq 'LQR' && band($4)) ? $2 : 1/0):3 with "
-               "points "
-            << "pt 4 ps 1.1 title 'LQR', "
-            << "for [z in '0.05 0.1'] (x<0 ? -x*sqrt(1-z**2)/z : 1/0) with lines dt 2 lc 'gray' "
-               "notitle\n";
-          g.close();
-          if (std::system(("gnuplot '" + gp + "' 2>/dev/null").c_str()) == 0)
-            std::printf("  wrote %s\n", png.c_str());
-          else
-            std::printf("  gnuplot failed; no PNG\n");
-        }
+        study_case(args, weights, physical, low, csv, results);
         const double el =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        std::fprintf(stderr, "  [%s %s done, %.0f s elapsed]\n", variant.c_str(), case_name.c_str(),
-                     el);
+        std::fprintf(stderr, "  [%s %s done, %.0f s elapsed]\n", variant.c_str(),
+                     low > 0 ? "low-inertia-30" : "base", el);
       }
-      // Markdown: one table per variant
-      md += "\n## " + variant +
-            " data\n\n"
-            "Cells: damping ratio ζ (frequency). Linear = sampled closed-loop eigenvalues (dt = "
-            "0.1 s); "
-            "ring-down = most energetic 0.1-2.5 Hz mode of the matrix-pencil fit after a " +
-            std::to_string(static_cast<int>(args.pulse_mw)) +
-            " MW, 0.1 s load pulse at bus 37.\n\n"
-            "| Controller | Base: dominant inter-area (linear) | Base: least damped (linear) | "
-            "Base: ring-down "
-            "| 30 % low H: dominant inter-area (linear) | 30 % low H: least damped (linear) | 30 % "
-            "low H: ring-down |\n"
-            "|---|---|---|---|---|---|---|\n";
-      for (const char* ctl : {"open loop", "PID/AGC", "LQR", "DT"}) {
-        md += std::string("| ") + ctl;
-        for (const char* cs : {"base", "low-inertia-30"}) {
-          const Result* r = nullptr;
-          for (const auto& x : results)
-            if (x.variant == variant && x.case_name == cs && x.controller == ctl) r = &x;
-          if (!r) {
-            md += " | — | — | —";
-            continue;
-          }
-          md += " | " + cell(r->have_dom, r->dom.damping_ratio, r->dom.freq_hz) + " | " +
-                cell(r->have_least, r->least.damping_ratio, r->least.freq_hz) + " | " +
-                cell(r->have_ring, r->ring.damping_ratio, r->ring.freq_hz);
-        }
-        md += " |\n";
-      }
+      md += variant_table(args, variant, results);
     }
     std::ofstream(args.out + "/damping_table.md") << md;
     std::printf("\n%s\nwrote %s/{damping_table.md, damping_table.csv, eig_*.csv, eig_*.png}\n",

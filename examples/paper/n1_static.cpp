@@ -1,110 +1,41 @@
 // SPDX-License-Identifier: MIT
-// n1_static (SPEC §7.6, static part): AC power flow after each of the 20 most loaded branch
-// outages and the 20 largest unit outages of the NPCC case; islanding and infeasible cases named.
+// n1_static (docs/evaluation.md#n-1, static part): AC power flow after each of the 20 most loaded
+// branch outages and the 20 largest unit outages of the NPCC case; islanding and infeasible cases
+// named.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <numeric>
 #include <string>
 #include <vector>
 
+#include "cli.hpp"
 #include "gridshield/power/contingency.hpp"
 #include "gridshield/power/npcc140_case.hpp"
+#include "n1_outages.hpp"
 
 using namespace gridshield;
 using namespace gridshield::power;
 
 namespace {
-void usage() {
-  std::puts(
-      "usage: paper_n1_static [--out DIR] [--top N] [--q-limits] [--no-redistribute]\n"
-      "  Static N-1 of the NPCC 140-bus base case: the N (default 20) branches with the largest "
-      "base\n"
-      "  |P| (larger end) and the N units with the largest capacity p_max_mw (ties: raw order).\n"
-      "  Each outage: AC power flow (warm start, flat-start retry, line search); islands solved\n"
-      "  separately (one slack each, buses without a unit dropped); a tripped unit's MW shared by "
-      "the\n"
-      "  other units pro rata p_max_mw (unless --no-redistribute: then the slack bus 78 takes "
-      "it).\n"
-      "  With no AC solution at base load, load and dispatch are scaled down (continuation) to "
-      "the\n"
-      "  largest solvable level: 'feasible up to N % of base load'.\n"
-      "  Writes DIR/n1_static.md and DIR/n1_static.csv (default DIR n1_static_out).");
-}
+
+constexpr const char* kAbout =
+    "  Static N-1 of the NPCC 140-bus base case: the N branches with the largest base |P|\n"
+    "  (larger end) and the N units with the largest capacity p_max_mw (ties: raw order).\n"
+    "  Each outage: AC power flow (warm start, flat-start retry, line search); islands solved\n"
+    "  separately (one slack each, buses without a unit dropped); a tripped unit's MW shared by\n"
+    "  the other units pro rata p_max_mw (unless --no-redistribute: then the slack bus 78 takes\n"
+    "  it). With no AC solution at base load, load and dispatch are scaled down (continuation)\n"
+    "  to the largest solvable level: 'feasible up to N % of base load'.";
+
 std::string csv_escape(const std::string& s) {
   return "\"" + s + "\"";
 }
-}  // namespace
 
-int main(int argc, char** argv) {
-  std::string out = "n1_static_out";
-  int top = 20;
-  ContingencyOptions opt;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--help" || a == "-h") {
-      usage();
-      return 0;
-    } else if (a == "--out" && i + 1 < argc)
-      out = argv[++i];
-    else if (a == "--top" && i + 1 < argc)
-      top = std::max(1, std::atoi(argv[++i]));
-    else if (a == "--q-limits")
-      opt.pf.enforce_q_limits = true;
-    else if (a == "--no-redistribute")
-      opt.redistribute_lost_generation = false;
-    else {
-      std::fprintf(stderr, "paper_n1_static: unknown argument '%s' (try --help)\n", a.c_str());
-      return 2;
-    }
-  }
-  const Network net = npcc140_network();
-  PowerFlowData base(net);
-  if (!solve_power_flow(net, base, opt.pf).converged) {
-    std::fprintf(stderr, "base case did not converge\n");
-    return 1;
-  }
-
-  std::vector<Contingency> list;
-  std::vector<Index> br(static_cast<std::size_t>(net.n_branch()));
-  std::iota(br.begin(), br.end(), Index{0});
-  auto flow = [&](Index k) {
-    return std::max(std::fabs(base.p_from_mw[k]), std::fabs(base.p_to_mw[k]));
-  };
-  std::stable_sort(br.begin(), br.end(), [&](Index a, Index b) { return flow(a) > flow(b); });
-  for (int i = 0; i < std::min<int>(top, static_cast<int>(br.size())); ++i) {
-    const Branch& b = net.branches[static_cast<std::size_t>(br[static_cast<std::size_t>(i)])];
-    Contingency c;
-    c.kind = Contingency::Kind::branch;
-    c.index = br[static_cast<std::size_t>(i)];
-    c.label = std::string(b.is_transformer ? "transformer " : "line ") +
-              std::to_string(b.from_number) + "-" + std::to_string(b.to_number) + " (" + b.ckt +
-              ")";
-    list.push_back(c);
-  }
-  std::vector<Index> un(static_cast<std::size_t>(net.n_gen()));
-  std::iota(un.begin(), un.end(), Index{0});
-  std::stable_sort(un.begin(), un.end(), [&](Index a, Index b) {
-    return net.generators[static_cast<std::size_t>(a)].p_max_mw >
-           net.generators[static_cast<std::size_t>(b)].p_max_mw;
-  });
-  for (int i = 0; i < std::min<int>(top, static_cast<int>(un.size())); ++i) {
-    const Generator& g = net.generators[static_cast<std::size_t>(un[static_cast<std::size_t>(i)])];
-    Contingency c;
-    c.kind = Contingency::Kind::generator;
-    c.index = un[static_cast<std::size_t>(i)];
-    c.label = "unit " + std::to_string(g.bus_number) + " '" + g.id + "'";
-    list.push_back(c);
-  }
-
-  std::filesystem::create_directories(out);
-  std::ofstream csv(out + "/n1_static.csv");
-  csv << "rank,kind,index,outage,base_mw,converged,iterations,flat_start,islands,dead_buses,lost_"
-         "load_mw,"
-         "worst_loading_pct,worst_branch,vmin_pu,vmax_pu,loadability_pct,verdict\n";
-  std::string md = "# Static N-1 of the NPCC 140-bus case (SPEC §7.6)\n\n";
+/// The Markdown header of the study: the rules of the base case and of the table.
+std::string md_header(const ContingencyOptions& opt) {
+  std::string md = "# Static N-1 of the NPCC 140-bus case (docs/evaluation.md#n-1)\n\n";
   md +=
       "Base case: AC power flow of the embedded case, NPCC rules for ratings. Worst loading = max "
       "|P| / rating over in-service branches. ";
@@ -124,12 +55,19 @@ int main(int argc, char** argv) {
       "| # | outage | base MW | converged | iter | islands | lost load MW | worst loading | V "
       "min..max p.u. | verdict |\n";
   md += "|---|---|---|---|---|---|---|---|---|---|\n";
+  return md;
+}
+
+/// Runs every outage of `list`: one Markdown row and one CSV line each, then the summary line.
+std::string run_outages(const Network& net, const PowerFlowData& base,
+                        const std::vector<paper::N1Outage>& list, const ContingencyOptions& opt,
+                        std::ofstream& csv) {
+  std::string md;
   int n_ok = 0, n_island = 0, n_infeasible = 0, n_over = 0;
   char buf[600];
   for (std::size_t i = 0; i < list.size(); ++i) {
-    const Contingency& c = list[i];
-    const double base_mw =
-        c.kind == Contingency::Kind::branch ? flow(c.index) : base.gen_p_mw[c.index];
+    const Contingency& c = list[i].c;
+    const double base_mw = list[i].base_mw;
     std::fprintf(stderr, "  [%2zu/%zu] %s ...\n", i + 1, list.size(), c.label.c_str());
     const ContingencyResult r = run_contingency(net, base, c, opt);
     if (r.converged) ++n_ok;
@@ -163,6 +101,39 @@ int main(int argc, char** argv) {
                 "(load-ability given), %d with a branch above its rating.\n",
                 list.size(), n_ok, n_island, n_infeasible, n_over);
   md += buf;
+  return md;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string out = "n1_static_out";
+  int top = 20;
+  ContingencyOptions opt;
+  bool no_redistribute = false;
+  paper::Cli cli("n1_static", kAbout);
+  cli.out(out)
+      .option("--top", top, "N", "branch outages and unit outages, each", 1)
+      .flag("--q-limits", opt.pf.enforce_q_limits, "enforce the units' reactive limits")
+      .flag("--no-redistribute", no_redistribute, "the slack bus takes a tripped unit's MW")
+      .epilog("  Writes DIR/n1_static.md and DIR/n1_static.csv.");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  if (no_redistribute) opt.redistribute_lost_generation = false;
+
+  const Network net = npcc140_network();
+  PowerFlowData base(net);
+  if (!solve_power_flow(net, base, opt.pf).converged) {
+    std::fprintf(stderr, "base case did not converge\n");
+    return 1;
+  }
+  const auto list = paper::n1_outages(net, base, top);
+
+  std::filesystem::create_directories(out);
+  std::ofstream csv(out + "/n1_static.csv");
+  csv << "rank,kind,index,outage,base_mw,converged,iterations,flat_start,islands,dead_buses,lost_"
+         "load_mw,"
+         "worst_loading_pct,worst_branch,vmin_pu,vmax_pu,loadability_pct,verdict\n";
+  const std::string md = md_header(opt) + run_outages(net, base, list, opt, csv);
   std::ofstream(out + "/n1_static.md") << md;
   std::fputs(md.c_str(), stdout);
   std::printf("wrote %s/{n1_static.md, n1_static.csv}\n", out.c_str());

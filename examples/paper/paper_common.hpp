@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Shared by every paper program: the protocol subset a reduced run evaluates, the gnuplot
-// runner, the named non-zero entries of a per-reason count (and eval::load_average, printed
-// beside timings).
+// runner, the named non-zero entries of a per-reason count, where the shipped models are (and
+// eval::load_average, printed beside timings).
 #pragma once
 
 #include <array>
@@ -16,12 +16,14 @@
 #include "gridshield/core/status.hpp"
 #include "gridshield/eval/host.hpp"
 #include "gridshield/eval/protocol.hpp"
+#include "gridshield/io/model_search.hpp"
 #include "gridshield/power/network.hpp"
 
 namespace paper {
 
-/// @brief Episodes of the SPEC §7 protocol for `net`: n = 1 gives random-00; n in [2, 22] the
-/// first n - 2 random episodes and both stress episodes (tie trip, extreme step); 22 = all.
+/// @brief Episodes of the protocol of docs/evaluation.md#protocol for `net`: n = 1 gives
+/// random-00; n in [2, 22] the first n - 2 random episodes and both stress episodes (tie trip,
+/// extreme step); 22 = all.
 inline std::vector<gridshield::eval::EpisodeSpec> protocol_subset(
     const gridshield::power::Network& net, int n) {
   const auto all = gridshield::eval::make_protocol(net);
@@ -31,6 +33,18 @@ inline std::vector<gridshield::eval::EpisodeSpec> protocol_subset(
   eps.push_back(all[20]);
   eps.push_back(all[21]);
   return eps;
+}
+
+/// @brief The DT checkpoint to use: `given`, else the shipped delta model (io::find_models).
+/// @throws LoadError listing the places looked in, when `given` is empty and none is found.
+inline std::string dt_model_path(const std::string& given) {
+  return given.empty() ? gridshield::io::find_models("dt/delta/model.safetensors").string() : given;
+}
+
+/// @brief The shipped models folder: `given`, else the one io::find_models finds.
+/// @throws LoadError listing the places looked in, when `given` is empty and none is found.
+inline std::string models_dir(const std::string& given) {
+  return given.empty() ? gridshield::io::find_models("dt").parent_path().string() : given;
 }
 
 using gridshield::eval::load_average;  // printed beside timings

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // Shared by paper/ablations and paper/n1_closed_loop: PID / DT / shielded-DT episodes on the
-// NPCC plant through eval::run_episode, and the SPEC §7 metrics of one trace.
+// NPCC plant through eval::run_episode, and the metrics of docs/evaluation.md#metrics of one trace.
 #pragma once
 
 #include <algorithm>

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// ptdf_error (SPEC §7.4): DC and AC PTDF flow predictions against re-solved AC power flows for
-// random balanced redispatches of 10-300 MW, and the certified margin this recommends for the CVU.
+// ptdf_error (docs/evaluation.md#ptdf-error): DC and AC PTDF flow predictions against re-solved AC
+// power flows for random balanced redispatches of 10-300 MW, and the certified margin this
+// recommends for the CVU.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -11,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "cli.hpp"
 #include "gridshield/power/npcc140_case.hpp"
 #include "gridshield/power/powerflow.hpp"
 #include "gridshield/power/ptdf.hpp"
@@ -19,27 +21,17 @@ using namespace gridshield;
 using namespace gridshield::power;
 
 namespace {
-void usage() {
-  std::puts(
-      "usage: paper_ptdf_error [--out DIR] [--samples N] [--seed S]\n"
-      "  For redispatch magnitudes M = 10, 50, 100, 200, 300 MW draws N (default 200) random "
-      "balanced\n"
-      "  redispatches of the NPCC base case, re-solves the AC power flow for each, and compares "
-      "the\n"
-      "  branch flow changes with the DC and AC PTDF predictions (H·A·delta, distributed slack).\n"
-      "  The draw (seed S, default 7404, std::mt19937_64): z_g ~ N(0,1) by Box-Muller for each of "
-      "the\n"
-      "  47 non-slack units, minus their mean (sum 0), scaled so the MW moved up (sum of positive\n"
-      "  deltas) equals M; a draw that would push a unit outside [Pmin, Pmax] is redrawn.\n"
-      "  Per sample: the max and the mean over the 233 branches of |predicted - AC| (MW, from "
-      "end).\n"
-      "  Table: max over samples of the per-sample max, mean of the per-sample means, the max as "
-      "%\n"
-      "  of M, and the 95th percentile (nearest rank) of the per-sample max.\n"
-      "  Recommended CVU margin = max(1.5 x p95, observed max) at the 300 MW ramp budget.\n"
-      "  Writes DIR/ptdf_error.md, DIR/ptdf_error.csv, DIR/ptdf_error_samples.csv (default DIR "
-      "ptdf_error_out).");
-}
+constexpr const char* kAbout =
+    "  For redispatch magnitudes M = 10, 50, 100, 200, 300 MW draws N random balanced\n"
+    "  redispatches of the NPCC base case, re-solves the AC power flow for each, and compares\n"
+    "  the branch flow changes with the DC and AC PTDF predictions (H·A·delta, distributed\n"
+    "  slack). The draw (seed S, std::mt19937_64): z_g ~ N(0,1) by Box-Muller for each of the\n"
+    "  47 non-slack units, minus their mean (sum 0), scaled so the MW moved up (sum of positive\n"
+    "  deltas) equals M; a draw that would push a unit outside [Pmin, Pmax] is redrawn.\n"
+    "  Per sample: the max and the mean over the 233 branches of |predicted - AC| (MW, from\n"
+    "  end). Table: max over samples of the per-sample max, mean of the per-sample means, the\n"
+    "  max as % of M, and the 95th percentile (nearest rank) of the per-sample max.\n"
+    "  Recommended CVU margin = max(1.5 x p95, observed max) at the 300 MW ramp budget.";
 
 struct Stats {
   double max_err = 0, mean_err = 0, rel_pct = 0, p95 = 0;
@@ -51,39 +43,19 @@ double p95_nearest_rank(std::vector<double> v) {
       static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(v.size()))) - 1;
   return v[std::min(idx, v.size() - 1)];
 }
-}  // namespace
 
-int main(int argc, char** argv) {
-  std::string out = "ptdf_error_out";
-  int samples = 200;
-  std::uint64_t seed = 7404;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--help" || a == "-h") {
-      usage();
-      return 0;
-    } else if (a == "--out" && i + 1 < argc)
-      out = argv[++i];
-    else if (a == "--samples" && i + 1 < argc)
-      samples = std::max(1, std::atoi(argv[++i]));
-    else if (a == "--seed" && i + 1 < argc)
-      seed = std::strtoull(argv[++i], nullptr, 10);
-    else {
-      std::fprintf(stderr, "paper_ptdf_error: unknown argument '%s' (try --help)\n", a.c_str());
-      return 2;
-    }
-  }
-  const Network net = npcc140_network();
-  PowerFlowData base(net);
-  if (!solve_power_flow(net, base).converged) {
-    std::fprintf(stderr, "base case did not converge\n");
-    return 1;
-  }
-  PtdfData p(net);
-  if (!compute_ptdf(net, base, p)) {
-    std::fprintf(stderr, "PTDF failed\n");
-    return 1;
-  }
+/// The per-magnitude errors of the DC and AC PTDF over `samples` draws each.
+struct Draws {
+  Stats dc[5], ac[5];
+  int redraws = 0, failed = 0;
+};
+
+constexpr double kMags[] = {10, 50, 100, 200, 300};
+
+/// Draws and re-solves every sample; one line each in `samples_csv`.
+Draws run_draws(const Network& net, const PowerFlowData& base, const PtdfData& p, int samples,
+                std::uint64_t seed, std::ofstream& samples_csv) {
+  Draws w;
   const Index ng = net.n_gen();
   std::vector<Index> movable;
   for (Index g = 0; g < ng; ++g)
@@ -97,18 +69,10 @@ int main(int argc, char** argv) {
     return std::sqrt(-2.0 * std::log(uniform())) *
            std::cos(2.0 * 3.14159265358979323846 * uniform());
   };
-
-  const double mags[] = {10, 50, 100, 200, 300};
-  std::filesystem::create_directories(out);
-  std::ofstream samples_csv(out + "/ptdf_error_samples.csv");
-  samples_csv << "magnitude_mw,sample,dc_max_err_mw,dc_mean_err_mw,ac_max_err_mw,ac_mean_err_mw,ac_"
-                 "iterations\n";
-  Stats dc[5], ac[5];
-  int redraws = 0, failed = 0;
   PowerFlowData d = base;
   VecX delta(ng);
   for (int m = 0; m < 5; ++m) {
-    const double M = mags[m];
+    const double M = kMags[m];
     std::vector<double> dc_max, ac_max;
     double dc_mean_sum = 0, ac_mean_sum = 0;
     for (int s = 0; s < samples; ++s) {
@@ -133,13 +97,13 @@ int main(int argc, char** argv) {
           if (pn > u.p_max_mw || pn < u.p_min_mw) ok = false;
         }
         if (ok) break;
-        ++redraws;
+        ++w.redraws;
       }
       d = base;
       d.gen_p_set_mw = base.gen_p_set_mw + delta;
       const PowerFlowResult& r = solve_power_flow(net, d);
       if (!r.converged) {
-        ++failed;
+        ++w.failed;
         continue;
       }
       const VecX df = d.p_from_mw - base.p_from_mw;
@@ -155,21 +119,26 @@ int main(int argc, char** argv) {
       samples_csv << buf;
     }
     const double ns = static_cast<double>(dc_max.size());
-    dc[m] = {*std::max_element(dc_max.begin(), dc_max.end()), dc_mean_sum / ns, 0,
-             p95_nearest_rank(dc_max)};
-    ac[m] = {*std::max_element(ac_max.begin(), ac_max.end()), ac_mean_sum / ns, 0,
-             p95_nearest_rank(ac_max)};
-    dc[m].rel_pct = 100.0 * dc[m].max_err / M;
-    ac[m].rel_pct = 100.0 * ac[m].max_err / M;
+    w.dc[m] = {*std::max_element(dc_max.begin(), dc_max.end()), dc_mean_sum / ns, 0,
+               p95_nearest_rank(dc_max)};
+    w.ac[m] = {*std::max_element(ac_max.begin(), ac_max.end()), ac_mean_sum / ns, 0,
+               p95_nearest_rank(ac_max)};
+    w.dc[m].rel_pct = 100.0 * w.dc[m].max_err / M;
+    w.ac[m].rel_pct = 100.0 * w.ac[m].max_err / M;
     std::fprintf(stderr, "  %.0f MW: %zu samples solved (DC max %.3f MW, AC max %.4f MW)\n", M,
-                 dc_max.size(), dc[m].max_err, ac[m].max_err);
+                 dc_max.size(), w.dc[m].max_err, w.ac[m].max_err);
   }
+  return w;
+}
+
+/// The Markdown table and DIR/ptdf_error.csv of the draws.
+std::string tables(const Draws& w, int samples, std::uint64_t seed, std::ofstream& csv) {
+  const auto& dc = w.dc;
+  const auto& ac = w.ac;
   const double margin_ac = std::ceil(100.0 * std::max(1.5 * ac[4].p95, ac[4].max_err)) / 100.0;
   const double margin_dc = std::ceil(100.0 * std::max(1.5 * dc[4].p95, dc[4].max_err)) / 100.0;
-
-  std::ofstream csv(out + "/ptdf_error.csv");
   csv << "magnitude_mw,method,samples,max_err_mw,mean_err_mw,rel_err_pct,p95_max_err_mw\n";
-  std::string md = "# PTDF error vs re-solved AC power flow (SPEC §7.4)\n\n";
+  std::string md = "# PTDF error vs re-solved AC power flow (docs/evaluation.md#ptdf-error)\n\n";
   char buf[400];
   std::snprintf(
       buf, sizeof buf,
@@ -177,7 +146,7 @@ int main(int argc, char** argv) {
       "`paper_ptdf_error --help`), 233 branches, from-end active flow. %d draws outside unit "
       "limits "
       "were redrawn; %d re-solves failed.\n\n",
-      samples, static_cast<unsigned long long>(seed), redraws, failed);
+      samples, static_cast<unsigned long long>(seed), w.redraws, w.failed);
   md += buf;
   md +=
       "| redispatch MW | DC max err MW | DC mean err MW | DC max/M % | DC p95 max MW | AC max err "
@@ -185,13 +154,13 @@ int main(int argc, char** argv) {
   md += "|---|---|---|---|---|---|---|---|---|\n";
   for (int m = 0; m < 5; ++m) {
     std::snprintf(buf, sizeof buf,
-                  "| %.0f | %.3f | %.4f | %.3f | %.3f | %.5f | %.6f | %.5f | %.5f |\n", mags[m],
+                  "| %.0f | %.3f | %.4f | %.3f | %.3f | %.5f | %.6f | %.5f | %.5f |\n", kMags[m],
                   dc[m].max_err, dc[m].mean_err, dc[m].rel_pct, dc[m].p95, ac[m].max_err,
                   ac[m].mean_err, ac[m].rel_pct, ac[m].p95);
     md += buf;
     std::snprintf(buf, sizeof buf,
-                  "%.0f,dc,%d,%.6f,%.6f,%.6f,%.6f\n%.0f,ac,%d,%.6f,%.6f,%.6f,%.6f\n", mags[m],
-                  samples, dc[m].max_err, dc[m].mean_err, dc[m].rel_pct, dc[m].p95, mags[m],
+                  "%.0f,dc,%d,%.6f,%.6f,%.6f,%.6f\n%.0f,ac,%d,%.6f,%.6f,%.6f,%.6f\n", kMags[m],
+                  samples, dc[m].max_err, dc[m].mean_err, dc[m].rel_pct, dc[m].p95, kMags[m],
                   samples, ac[m].max_err, ac[m].mean_err, ac[m].rel_pct, ac[m].p95);
     csv << buf;
   }
@@ -201,6 +170,39 @@ int main(int argc, char** argv) {
       "**%.2f MW with the AC PTDF**, %.2f MW with the DC PTDF.\n",
       margin_ac, margin_dc);
   md += buf;
+  return md;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string out = "ptdf_error_out";
+  int samples = 200;
+  std::uint64_t seed = 7404;
+  paper::Cli cli("ptdf_error", kAbout);
+  cli.out(out)
+      .option("--samples", samples, "N", "draws per magnitude", 1)
+      .option("--seed", seed, "S", "seed of the draws")
+      .epilog("  Writes DIR/ptdf_error.md, DIR/ptdf_error.csv, DIR/ptdf_error_samples.csv.");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  const Network net = npcc140_network();
+  PowerFlowData base(net);
+  if (!solve_power_flow(net, base).converged) {
+    std::fprintf(stderr, "base case did not converge\n");
+    return 1;
+  }
+  PtdfData p(net);
+  if (!compute_ptdf(net, base, p)) {
+    std::fprintf(stderr, "PTDF failed\n");
+    return 1;
+  }
+  std::filesystem::create_directories(out);
+  std::ofstream samples_csv(out + "/ptdf_error_samples.csv");
+  samples_csv << "magnitude_mw,sample,dc_max_err_mw,dc_mean_err_mw,ac_max_err_mw,ac_mean_err_mw,ac_"
+                 "iterations\n";
+  const Draws w = run_draws(net, base, p, samples, seed, samples_csv);
+  std::ofstream csv(out + "/ptdf_error.csv");
+  const std::string md = tables(w, samples, seed, csv);
   std::ofstream(out + "/ptdf_error.md") << md;
   std::fputs(md.c_str(), stdout);
   std::printf("wrote %s/{ptdf_error.md, ptdf_error.csv, ptdf_error_samples.csv}\n", out.c_str());

@@ -23,27 +23,20 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
+#include "format.hpp"
+
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
 
-void usage() {
-  std::puts(
-      "usage: report [--results DIR] [--paper FILE] [--out FILE] [--repo DIR] [--mode TEXT] "
-      "[--commit TEXT]\n"
-      "  Writes DIR/REPORT.md (or FILE): every table of the paper (FILE, default\n"
-      "  <repo>/examples/paper/paper_numbers.json) with our numbers from the programs' CSV files\n"
-      "  under DIR (default results), the paper's number beside ours, a one-line reason where "
-      "they\n"
-      "  differ, the timings of DIR/timings.csv (part,status,seconds,command; written by "
-      "./reproduce)\n"
-      "  and each program's own Markdown output (DIR/<program>/*.md).\n"
-      "  --repo DIR     repository root for '@' paths in the paper file (default: the source "
-      "tree)\n"
-      "  --mode TEXT    run mode printed in the header (e.g. quick, full)\n"
-      "  --commit TEXT  source revision printed in the header");
-}
+constexpr const char* kAbout =
+    "  Writes DIR/REPORT.md (or FILE): every table of the paper (FILE, default\n"
+    "  <repo>/examples/paper/paper_numbers.json) with our numbers from the programs' CSV files\n"
+    "  under DIR, the paper's number beside ours, a one-line reason where they differ, the\n"
+    "  timings of DIR/timings.csv (part,status,seconds,command; written by ./reproduce) and\n"
+    "  each program's own Markdown output (DIR/<program>/*.md).";
 
 /// A CSV file as rows of named fields (first line = header). Quoted fields may hold commas
 /// and doubled quotes.
@@ -117,9 +110,7 @@ std::string subst(std::string s, const std::map<std::string, std::string>& vars)
 }
 
 std::string fmt_num(const std::string& f, double v) {
-  char b[96];
-  std::snprintf(b, sizeof b, f.c_str(), v);
-  return b;
+  return paper::fmt(f.c_str(), v);
 }
 
 /// Our value for one row and one column.
@@ -300,47 +291,296 @@ std::string md_escape(std::string s) {
   return s;
 }
 
+/// One cell of a paper table: our value and whether it agrees with the paper's.
+struct Cell {
+  Ours ours;
+  bool agree = true;
+};
+using Cells = std::vector<std::vector<std::vector<Cell>>>;               // [table][row][column]
+using Refs = std::map<std::string, std::map<std::size_t, std::string>>;  // id -> column -> text
+
+/// Pass 1: every value of every row and column (and the {ref:ID} texts for the reasons).
+Cells lookup_all(const json& paper, Report& rep, Refs& refs) {
+  Cells cells;
+  for (const auto& t : paper["tables"]) {
+    auto& tc = cells.emplace_back();
+    const std::string program = t.value("program", std::string());
+    for (const auto& row : t.at("rows")) {
+      auto& rc = tc.emplace_back();
+      std::size_t ci = 0;
+      for (const auto& col : t.at("columns")) {
+        std::map<std::string, std::string> vars;
+        const json vars_j = col.value("vars", json::object());
+        for (const auto& [k, v] : vars_j.items()) vars[k] = v.get<std::string>();
+        Cell c;
+        c.ours = rep.lookup(row.at("ours"), vars, program);
+        if (c.ours.value) {
+          c.agree = agrees(row, *c.ours.value);
+          if (row.contains("id"))
+            refs[subst(row["id"].get<std::string>(), vars)][ci] =
+                fmt_num(row.value("fmt", std::string("%.4g")), *c.ours.value);
+        }
+        rc.push_back(c);
+        ++ci;
+      }
+    }
+  }
+  return cells;
+}
+
+/// The counts of the summary line.
+struct Tally {
+  int agree = 0, differ = 0, missing = 0, na = 0;
+  std::map<std::string, std::vector<std::string>> to_run;  // program -> tables it provides
+};
+
+/// Pass 2: the Markdown of every paper table.
+std::string tables_md(const json& paper, const Cells& cells, const Refs& refs, Tally& tally) {
+  auto resolve_refs = [&](std::string s, std::size_t ci) {
+    for (std::size_t p = s.find("{ref:"); p != std::string::npos; p = s.find("{ref:", p + 1)) {
+      const std::size_t e = s.find('}', p);
+      if (e == std::string::npos) break;
+      const std::string id = s.substr(p + 5, e - p - 5);
+      std::string v = "(not measured)";
+      if (auto it = refs.find(id); it != refs.end() && !it->second.empty()) {
+        auto jt = it->second.find(ci);
+        v = jt != it->second.end() ? jt->second : it->second.begin()->second;
+      }
+      s.replace(p, e - p + 1, v);
+    }
+    return s;
+  };
+  int& n_agree = tally.agree;
+  int& n_differ = tally.differ;
+  int& n_missing = tally.missing;
+  int& n_na = tally.na;
+  auto& to_run = tally.to_run;
+  // Pass 2: the Markdown.
+  std::string body;
+  std::size_t ti = 0;
+  for (const auto& t : paper["tables"]) {
+    const auto& cols = t.at("columns");
+    body += "### " + t.value("title", std::string()) +
+            " — paper: " + t.value("paper_ref", std::string()) + "\n\n";
+    if (t.contains("note")) body += t["note"].get<std::string>() + "\n\n";
+    body += "| Row | Metric | Paper";
+    std::string sep = "|---|---|---";
+    for (const auto& c : cols) {
+      body += " | " + c.value("label", std::string("ours"));
+      sep += "|---";
+    }
+    body += " | Agreement / why they differ |\n" + sep + "|---|\n";
+    std::size_t ri = 0;
+    for (const auto& row : t.at("rows")) {
+      const auto& rc = cells[ti][ri];
+      const std::string f = row.value("fmt", std::string("%.4g"));
+      body += "| " + md_escape(row.value("row", std::string())) + " | " +
+              md_escape(row.value("metric", std::string())) + " | " +
+              md_escape(row.value("paper", std::string()));
+      bool any_value = false, all_agree = true, any_missing = false;
+      std::string first_diff, missing_text;
+      std::size_t diff_col = 0;
+      for (std::size_t ci = 0; ci < rc.size(); ++ci) {
+        const Cell& c = rc[ci];
+        if (c.ours.value) {
+          any_value = true;
+          std::string s = fmt_num(f, *c.ours.value);
+          if (c.ours.std) s += " ± " + fmt_num(f, *c.ours.std);
+          body += " | " + s;
+          if (!c.agree && all_agree) {
+            first_diff = fmt_num(f, *c.ours.value);
+            diff_col = ci;
+          }
+          all_agree = all_agree && c.agree;
+        } else {
+          any_missing = true;
+          body += " | –";
+          if (missing_text.empty()) {
+            missing_text = c.ours.missing;
+            if (c.ours.file_missing && !c.ours.program.empty()) {
+              missing_text += ": run " + c.ours.program;
+              auto& tabs = to_run[c.ours.program];
+              const std::string id = t.value("id", std::string());
+              if (std::find(tabs.begin(), tabs.end(), id) == tabs.end()) tabs.push_back(id);
+            }
+          }
+        }
+      }
+      const bool na = row.value("cmp", std::string("approx")) == "na" || !row.contains("value") ||
+                      row["value"].is_null();
+      std::string why;
+      if (!any_value) {
+        why = "missing: " + missing_text;
+        ++n_missing;
+      } else if (na) {
+        why = "no number in the paper to compare";
+        ++n_na;
+      } else if (all_agree) {
+        why = "matches";
+        ++n_agree;
+      } else {
+        std::map<std::string, std::string> v = {{"ours", first_diff},
+                                                {"paper", row.value("paper", std::string())}};
+        why = resolve_refs(subst(row.value("reason", std::string("(no reason recorded)")), v),
+                           diff_col);
+        if (why.empty()) why = "(no reason recorded)";
+        ++n_differ;
+      }
+      if (any_value && any_missing) {
+        std::string labels;
+        for (std::size_t ci = 0; ci < rc.size(); ++ci)
+          if (!rc[ci].ours.value)
+            labels += (labels.empty() ? "" : ", ") + cols[ci].value("label", std::string("ours"));
+        why += " (no value for " + labels + ")";
+      }
+      body += " | " + md_escape(why) + " |\n";
+      ++ri;
+    }
+    body += "\n";
+    ++ti;
+  }
+
+  return body;
+}
+
+/// The time each part took (DIR/timings.csv) and the parts that did not succeed.
+std::string timings_md(const fs::path& results, std::vector<std::string>& missing_parts) {
+  // Timings and missing programs.
+  std::string timing;
+  double total_s = 0, total_given = -1;
+  if (const auto tc = read_csv(results / "timings.csv")) {
+    const int cp = tc->col("part"), cs = tc->col("status"), ct = tc->col("seconds"),
+              cc = tc->col("command");
+    timing += "| Part | Status | Wall time (s) | Command |\n|---|---|---|---|\n";
+    for (const auto& r : tc->rows) {
+      auto field = [&](int i) {
+        return i >= 0 && i < static_cast<int>(r.size()) ? r[static_cast<std::size_t>(i)]
+                                                        : std::string();
+      };
+      const auto s = to_number(field(ct));
+      if (s && field(cp) == "total")
+        total_given = *s;
+      else if (s)
+        total_s += *s;
+      timing += "| " + md_escape(field(cp)) + " | " + md_escape(field(cs)) + " | " +
+                (s ? fmt_num("%.1f", *s) : "–") + " | `" + md_escape(field(cc)) + "` |\n";
+      if (field(cs) != "ok" && !field(cs).empty())
+        missing_parts.push_back(field(cp) + ": " + field(cs));
+    }
+    if (total_given >= 0) total_s = total_given;
+    timing += "\nTotal " + fmt_num("%.0f", total_s) + " s (" + fmt_num("%.1f", total_s / 60.0) +
+              " min).\n";
+  } else {
+    timing = "No " + (results / "timings.csv").string() + " (it is written by ./reproduce).\n";
+  }
+
+  return timing;
+}
+
+/// Each program's own Markdown (every *.md under `results` but `out`), headings demoted.
+std::string own_outputs_md(const fs::path& results, const fs::path& out) {
+  std::ostringstream md;
+  // Each program's own Markdown.
+  std::vector<fs::path> mds;
+  if (fs::exists(results))
+    for (const auto& e : fs::recursive_directory_iterator(results))
+      if (e.is_regular_file() && e.path().extension() == ".md" &&
+          e.path().filename() != out.filename())
+        mds.push_back(e.path());
+  std::sort(mds.begin(), mds.end());
+  if (!mds.empty()) {
+    md << "## Each program's own output\n\n";
+    for (const auto& p : mds) {
+      std::ifstream f(p);
+      std::stringstream ss;
+      ss << f.rdbuf();
+      std::string text = ss.str();
+      // Demote the program's headings below ours.
+      std::string demoted;
+      std::istringstream ls(text);
+      const std::string dir = fs::relative(p.parent_path(), results).generic_string();
+      for (std::string line; std::getline(ls, line);) {
+        if (line.rfind('#', 0) == 0) line = "###" + line;
+        // Images are named relative to the program's folder; REPORT.md lives above it.
+        for (std::size_t q = line.find("]("); q != std::string::npos && dir != ".";
+             q = line.find("](", q + 2))
+          if (line.compare(q + 2, 4, "http") != 0 && line.rfind("![", 0) == 0)
+            line.insert(q + 2, dir + "/");
+        demoted += line + "\n";
+      }
+      md << "<details><summary>" << fs::relative(p, results).string() << "</summary>\n\n"
+         << demoted << "\n</details>\n\n";
+    }
+  }
+  return md.str();
+}
+
+/// The head of REPORT.md: what it is, the summary counts and what is missing.
+std::string summary_md(const std::string& results, const std::string& mode,
+                       const std::string& commit, const Tally& tally,
+                       const std::vector<std::string>& missing_parts) {
+  const int n_agree = tally.agree, n_differ = tally.differ, n_missing = tally.missing,
+            n_na = tally.na;
+  const auto& to_run = tally.to_run;
+  std::ostringstream md;
+  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  char date[64];
+  std::strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
+  md << "# Reproducing the paper: our numbers beside the paper's\n\n"
+     << "Generated " << date << " by `paper/report`"
+     << (mode.empty() ? "" : " (mode: " + mode + ")")
+     << (commit.empty() ? "" : ", source " + commit) << ", from the CSV files under `" << results
+     << "/` and the paper's numbers in `examples/paper/paper_numbers.json`. Every number in the "
+        "'ours' columns "
+        "was computed by the program named in its table; nothing is copied from the paper. Two "
+        "plant variants: "
+        "**as-given** (the NPCC data as distributed: 21 GENCLS external equivalents, four with H "
+        "= 1000 s) and "
+        "**physical inertia** (the equivalents rescaled to H = 5 s, D = 1 p.u. on a rating "
+        "derived from their output).\n\n"
+     << "Summary: " << n_agree << " rows match the paper, " << n_differ
+     << " differ (reason given), " << n_missing << " have no number of ours yet, " << n_na
+     << " have no paper number to compare.\n\n";
+  if (!to_run.empty() || !missing_parts.empty()) {
+    md << "## Missing\n\n";
+    for (const auto& p : missing_parts) md << "- " << p << "\n";
+    for (const auto& [prog, tabs] : to_run) {
+      std::string list;
+      for (const auto& t : tabs) list += (list.empty() ? "" : ", ") + t;
+      md << "- no output of `" << prog << "` (tables: " << list << ")";
+      if (prog.find(' ') ==
+          std::string::npos)  // a program of ours, not a note such as "train_dt (model card)"
+        md << ": run `build/bin/" << (prog == "npcc_eigen" ? "" : "paper/") << prog << " --out "
+           << results << "/" << prog << "` (or `./reproduce`)";
+      md << "\n";
+    }
+    md << "\n";
+  }
+  return md.str();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  fs::path results = "results", paper_file, out, repo;
-  std::string mode, commit;
+  std::string results = "results", paper_file, out, repo, mode, commit;
 #ifdef GRIDSHIELD_SOURCE_DIR
   repo = GRIDSHIELD_SOURCE_DIR;
 #else
   repo = ".";
 #endif
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "report: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (a == "--help" || a == "-h") {
-      usage();
-      return 0;
-    } else if (a == "--results")
-      results = next();
-    else if (a == "--paper")
-      paper_file = next();
-    else if (a == "--out")
-      out = next();
-    else if (a == "--repo")
-      repo = next();
-    else if (a == "--mode")
-      mode = next();
-    else if (a == "--commit")
-      commit = next();
-    else {
-      std::fprintf(stderr, "report: unknown argument '%s' (see --help)\n", a.c_str());
-      return 2;
-    }
-  }
-  if (paper_file.empty()) paper_file = repo / "examples/paper/paper_numbers.json";
-  if (out.empty()) out = results / "REPORT.md";
+  paper::Cli cli("report", kAbout);
+  cli.option("--results", results, "DIR", "the programs' output folders")
+      .option("--paper", paper_file, "FILE",
+              "the paper's numbers (default <repo>/examples/paper/"
+              "paper_numbers.json)")
+      .option("--out", out, "FILE", "the report (default DIR/REPORT.md)")
+      .option("--repo", repo, "DIR", "repository root for '@' paths in the paper file")
+      .option("--mode", mode, "TEXT", "run mode printed in the header (e.g. quick, full)")
+      .option("--commit", commit, "TEXT", "source revision printed in the header");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  if (paper_file.empty())
+    paper_file = (fs::path(repo) / "examples/paper/paper_numbers.json").string();
+  if (out.empty()) out = (fs::path(results) / "REPORT.md").string();
 
   json paper;
   try {
@@ -350,250 +590,31 @@ int main(int argc, char** argv) {
     if (!paper.contains("tables") || !paper["tables"].is_array())
       throw std::runtime_error("no 'tables' array");
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "report: %s: %s\n", paper_file.string().c_str(), e.what());
+    std::fprintf(stderr, "report: %s: %s\n", paper_file.c_str(), e.what());
     return 1;
   }
 
   try {
     Report rep(results, repo);
-    // Pass 1: every value of every row and column (for {ref:ID} in reasons).
-    struct Cell {
-      Ours ours;
-      bool agree = true;
-    };
-    std::vector<std::vector<std::vector<Cell>>> cells;               // [table][row][column]
-    std::map<std::string, std::map<std::size_t, std::string>> refs;  // id -> column -> text
-    for (const auto& t : paper["tables"]) {
-      auto& tc = cells.emplace_back();
-      const std::string program = t.value("program", std::string());
-      for (const auto& row : t.at("rows")) {
-        auto& rc = tc.emplace_back();
-        std::size_t ci = 0;
-        for (const auto& col : t.at("columns")) {
-          std::map<std::string, std::string> vars;
-          const json vars_j = col.value("vars", json::object());
-          for (const auto& [k, v] : vars_j.items()) vars[k] = v.get<std::string>();
-          Cell c;
-          c.ours = rep.lookup(row.at("ours"), vars, program);
-          if (c.ours.value) {
-            c.agree = agrees(row, *c.ours.value);
-            if (row.contains("id"))
-              refs[subst(row["id"].get<std::string>(), vars)][ci] =
-                  fmt_num(row.value("fmt", std::string("%.4g")), *c.ours.value);
-          }
-          rc.push_back(c);
-          ++ci;
-        }
-      }
-    }
-    auto resolve_refs = [&](std::string s, std::size_t ci) {
-      for (std::size_t p = s.find("{ref:"); p != std::string::npos; p = s.find("{ref:", p + 1)) {
-        const std::size_t e = s.find('}', p);
-        if (e == std::string::npos) break;
-        const std::string id = s.substr(p + 5, e - p - 5);
-        std::string v = "(not measured)";
-        if (auto it = refs.find(id); it != refs.end() && !it->second.empty()) {
-          auto jt = it->second.find(ci);
-          v = jt != it->second.end() ? jt->second : it->second.begin()->second;
-        }
-        s.replace(p, e - p + 1, v);
-      }
-      return s;
-    };
-
-    // Pass 2: the Markdown.
-    int n_agree = 0, n_differ = 0, n_missing = 0, n_na = 0;
-    std::map<std::string, std::vector<std::string>> to_run;  // program -> tables it provides
-    std::string body;
-    std::size_t ti = 0;
-    for (const auto& t : paper["tables"]) {
-      const auto& cols = t.at("columns");
-      body += "### " + t.value("title", std::string()) +
-              " — paper: " + t.value("paper_ref", std::string()) + "\n\n";
-      if (t.contains("note")) body += t["note"].get<std::string>() + "\n\n";
-      body += "| Row | Metric | Paper";
-      std::string sep = "|---|---|---";
-      for (const auto& c : cols) {
-        body += " | " + c.value("label", std::string("ours"));
-        sep += "|---";
-      }
-      body += " | Agreement / why they differ |\n" + sep + "|---|\n";
-      std::size_t ri = 0;
-      for (const auto& row : t.at("rows")) {
-        const auto& rc = cells[ti][ri];
-        const std::string f = row.value("fmt", std::string("%.4g"));
-        body += "| " + md_escape(row.value("row", std::string())) + " | " +
-                md_escape(row.value("metric", std::string())) + " | " +
-                md_escape(row.value("paper", std::string()));
-        bool any_value = false, all_agree = true, any_missing = false;
-        std::string first_diff, missing_text;
-        std::size_t diff_col = 0;
-        for (std::size_t ci = 0; ci < rc.size(); ++ci) {
-          const Cell& c = rc[ci];
-          if (c.ours.value) {
-            any_value = true;
-            std::string s = fmt_num(f, *c.ours.value);
-            if (c.ours.std) s += " ± " + fmt_num(f, *c.ours.std);
-            body += " | " + s;
-            if (!c.agree && all_agree) {
-              first_diff = fmt_num(f, *c.ours.value);
-              diff_col = ci;
-            }
-            all_agree = all_agree && c.agree;
-          } else {
-            any_missing = true;
-            body += " | –";
-            if (missing_text.empty()) {
-              missing_text = c.ours.missing;
-              if (c.ours.file_missing && !c.ours.program.empty()) {
-                missing_text += ": run " + c.ours.program;
-                auto& tabs = to_run[c.ours.program];
-                const std::string id = t.value("id", std::string());
-                if (std::find(tabs.begin(), tabs.end(), id) == tabs.end()) tabs.push_back(id);
-              }
-            }
-          }
-        }
-        const bool na = row.value("cmp", std::string("approx")) == "na" || !row.contains("value") ||
-                        row["value"].is_null();
-        std::string why;
-        if (!any_value) {
-          why = "missing: " + missing_text;
-          ++n_missing;
-        } else if (na) {
-          why = "no number in the paper to compare";
-          ++n_na;
-        } else if (all_agree) {
-          why = "matches";
-          ++n_agree;
-        } else {
-          std::map<std::string, std::string> v = {{"ours", first_diff},
-                                                  {"paper", row.value("paper", std::string())}};
-          why = resolve_refs(subst(row.value("reason", std::string("(no reason recorded)")), v),
-                             diff_col);
-          if (why.empty()) why = "(no reason recorded)";
-          ++n_differ;
-        }
-        if (any_value && any_missing) {
-          std::string labels;
-          for (std::size_t ci = 0; ci < rc.size(); ++ci)
-            if (!rc[ci].ours.value)
-              labels += (labels.empty() ? "" : ", ") + cols[ci].value("label", std::string("ours"));
-          why += " (no value for " + labels + ")";
-        }
-        body += " | " + md_escape(why) + " |\n";
-        ++ri;
-      }
-      body += "\n";
-      ++ti;
-    }
-
-    // Timings and missing programs.
-    std::string timing;
-    double total_s = 0, total_given = -1;
+    Refs refs;
+    const Cells cells = lookup_all(paper, rep, refs);
+    Tally tally;
+    const std::string body = tables_md(paper, cells, refs, tally);
     std::vector<std::string> missing_parts;
-    if (const auto tc = read_csv(results / "timings.csv")) {
-      const int cp = tc->col("part"), cs = tc->col("status"), ct = tc->col("seconds"),
-                cc = tc->col("command");
-      timing += "| Part | Status | Wall time (s) | Command |\n|---|---|---|---|\n";
-      for (const auto& r : tc->rows) {
-        auto field = [&](int i) {
-          return i >= 0 && i < static_cast<int>(r.size()) ? r[static_cast<std::size_t>(i)]
-                                                          : std::string();
-        };
-        const auto s = to_number(field(ct));
-        if (s && field(cp) == "total")
-          total_given = *s;
-        else if (s)
-          total_s += *s;
-        timing += "| " + md_escape(field(cp)) + " | " + md_escape(field(cs)) + " | " +
-                  (s ? fmt_num("%.1f", *s) : "–") + " | `" + md_escape(field(cc)) + "` |\n";
-        if (field(cs) != "ok" && !field(cs).empty())
-          missing_parts.push_back(field(cp) + ": " + field(cs));
-      }
-      if (total_given >= 0) total_s = total_given;
-      timing += "\nTotal " + fmt_num("%.0f", total_s) + " s (" + fmt_num("%.1f", total_s / 60.0) +
-                " min).\n";
-    } else {
-      timing = "No " + (results / "timings.csv").string() + " (it is written by ./reproduce).\n";
-    }
-
+    const std::string timing = timings_md(results, missing_parts);
     std::ostringstream md;
-    const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
-    char date[64];
-    std::strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
-    md << "# Reproducing the paper: our numbers beside the paper's\n\n"
-       << "Generated " << date << " by `paper/report`"
-       << (mode.empty() ? "" : " (mode: " + mode + ")")
-       << (commit.empty() ? "" : ", source " + commit) << ", from the CSV files under `"
-       << results.string()
-       << "/` and the paper's numbers in `examples/paper/paper_numbers.json`. Every number in the "
-          "'ours' columns "
-          "was computed by the program named in its table; nothing is copied from the paper. Two "
-          "plant variants: "
-          "**as-given** (the NPCC data as distributed: 21 GENCLS external equivalents, four with H "
-          "= 1000 s) and "
-          "**physical inertia** (the equivalents rescaled to H = 5 s, D = 1 p.u. on a rating "
-          "derived from their output).\n\n"
-       << "Summary: " << n_agree << " rows match the paper, " << n_differ
-       << " differ (reason given), " << n_missing << " have no number of ours yet, " << n_na
-       << " have no paper number to compare.\n\n";
-    if (!to_run.empty() || !missing_parts.empty()) {
-      md << "## Missing\n\n";
-      for (const auto& p : missing_parts) md << "- " << p << "\n";
-      for (const auto& [prog, tabs] : to_run) {
-        std::string list;
-        for (const auto& t : tabs) list += (list.empty() ? "" : ", ") + t;
-        md << "- no output of `" << prog << "` (tables: " << list << ")";
-        if (prog.find(' ') ==
-            std::string::npos)  // a program of ours, not a note such as "train_dt (model card)"
-          md << ": run `build/bin/" << (prog == "npcc_eigen" ? "" : "paper/") << prog << " --out "
-             << results.string() << "/" << prog << "` (or `./reproduce`)";
-        md << "\n";
-      }
-      md << "\n";
-    }
+    md << summary_md(results, mode, commit, tally, missing_parts);
     md << "## Tables\n\n" << body << "## Time each part took\n\n" << timing << "\n";
 
-    // Each program's own Markdown.
-    std::vector<fs::path> mds;
-    if (fs::exists(results))
-      for (const auto& e : fs::recursive_directory_iterator(results))
-        if (e.is_regular_file() && e.path().extension() == ".md" &&
-            e.path().filename() != out.filename())
-          mds.push_back(e.path());
-    std::sort(mds.begin(), mds.end());
-    if (!mds.empty()) {
-      md << "## Each program's own output\n\n";
-      for (const auto& p : mds) {
-        std::ifstream f(p);
-        std::stringstream ss;
-        ss << f.rdbuf();
-        std::string text = ss.str();
-        // Demote the program's headings below ours.
-        std::string demoted;
-        std::istringstream ls(text);
-        const std::string dir = fs::relative(p.parent_path(), results).generic_string();
-        for (std::string line; std::getline(ls, line);) {
-          if (line.rfind('#', 0) == 0) line = "###" + line;
-          // Images are named relative to the program's folder; REPORT.md lives above it.
-          for (std::size_t q = line.find("]("); q != std::string::npos && dir != ".";
-               q = line.find("](", q + 2))
-            if (line.compare(q + 2, 4, "http") != 0 && line.rfind("![", 0) == 0)
-              line.insert(q + 2, dir + "/");
-          demoted += line + "\n";
-        }
-        md << "<details><summary>" << fs::relative(p, results).string() << "</summary>\n\n"
-           << demoted << "\n</details>\n\n";
-      }
-    }
-    fs::create_directories(out.parent_path().empty() ? fs::path(".") : out.parent_path());
+    md << own_outputs_md(results, out);
+    fs::create_directories(fs::path(out).parent_path().empty() ? fs::path(".")
+                                                               : fs::path(out).parent_path());
     std::ofstream(out) << md.str();
     std::printf(
         "report: %d rows match, %d differ, %d missing, %d without a paper number; wrote %s\n",
-        n_agree, n_differ, n_missing, n_na, out.string().c_str());
+        tally.agree, tally.differ, tally.missing, tally.na, out.c_str());
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "report: %s: %s\n", paper_file.string().c_str(), e.what());
+    std::fprintf(stderr, "report: %s: %s\n", paper_file.c_str(), e.what());
     return 1;
   }
   return 0;

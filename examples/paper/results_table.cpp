@@ -1,12 +1,14 @@
 // SPDX-License-Identifier: MIT
-// paper/results_table: the SPEC §7.1 performance table on the NPCC plant, both data variants.
+// paper/results_table: the performance table of docs/evaluation.md#performance on the NPCC plant,
+// both data variants.
 //
-// Runs the SPEC §7 protocol (22 episodes x 400 steps, seed 31415; eval/protocol.hpp) for PID,
-// LQR, the LQR screened by the default shield (CVU + swing twin + PID fallback), the Decision
-// Transformer alone (unshielded) and the shielded DT, on the data as given (stiff GENCLS
-// equivalents) and on the physical-inertia variant, and prints mean +- std over episodes of
-// each metric of eval/metrics.hpp. The DT is the shipped model (npcc::default_dt_model_path
-// ("delta")) or --model PATH; without a model file the DT rows are left out with a note.
+// Runs the protocol of docs/evaluation.md#protocol (22 episodes x 400 steps, seed 31415;
+// eval/protocol.hpp) for PID, LQR, the LQR screened by the default shield (CVU + swing twin + PID
+// fallback), the Decision Transformer alone (unshielded) and the shielded DT, on the data as given
+// (stiff GENCLS equivalents) and on the physical-inertia variant, and prints mean +- std over
+// episodes of each metric of eval/metrics.hpp. The DT is the shipped model (paper::dt_model_path)
+// or
+// --model PATH; without a model file the DT rows are left out with a note.
 // Also written: the per-reason breakdown of the shield's interventions (fallback steps by the
 // rejecting verdict's Reason, repairs by Reason, summed over the episodes) and, for the two
 // stress episodes (tie trip, extreme step), trajectories of every controller: f_coi, the
@@ -27,6 +29,8 @@
 #include <type_traits>
 #include <vector>
 
+#include "cli.hpp"
+#include "format.hpp"
 #include "gridshield/control/lqr.hpp"
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/eval/cost_curves.hpp"
@@ -54,24 +58,10 @@ struct Args {
   int dt_threads = 1;
 };
 
-void usage() {
-  std::puts(
-      "usage: results_table [--out DIR] [--quick] [--episodes N] [--low-inertia L] [--margin MW]\n"
-      "                     [--model PATH | --no-dt] [--dt-threads 1|2]\n"
-      "  SPEC 7.1 table: PID, LQR, shielded LQR, DT alone and shielded DT over the SPEC 7\n"
-      "  protocol (seed 31415), for the NPCC data as given and for the physical-inertia variant.\n"
-      "  --out DIR         output folder (default results/results_table): results_table.md/.csv,\n"
-      "                    episodes.csv, interventions.csv, "
-      "trajectories_<variant>_<episode>.csv/.png\n"
-      "  --model PATH      DT model (default: the shipped models/dt/delta/model.safetensors)\n"
-      "  --no-dt           leave the DT rows out\n"
-      "  --dt-threads N    forward-pass threads of the DT, 1 or 2 (default 1)\n"
-      "  --quick           4 episodes (2 random + the 2 stress episodes) instead of 22\n"
-      "  --episodes N      first N-2 random episodes + the 2 stress episodes\n"
-      "  --low-inertia L   low-inertia level of SPEC 3 (0, 0.15, 0.30, 0.50; default 0.30)\n"
-      "  --margin MW       CVU certified PTDF margin (default: paper/ptdf_error's AC "
-      "recommendation)");
-}
+constexpr const char* kAbout =
+    "  docs/evaluation.md#performance: PID, LQR, shielded LQR, DT alone and shielded DT over the\n"
+    "  docs/evaluation.md#protocol (seed 31415), for the NPCC data as given and for the\n"
+    "  physical-inertia variant.";
 
 /// One controller's metrics for one episode.
 struct Row {
@@ -107,15 +97,6 @@ Row measure(const eval::EpisodeTrace& tr, const power::Npcc140Plant& plant, int 
              cps1.minCoeff(),
              baal_total,
              tr.plant_failures};
-}
-
-std::string pm(const std::vector<double>& v, const char* fmt) {
-  const auto s = eval::mean_std(v);
-  char a[64], b[64], out[160];
-  std::snprintf(a, sizeof a, fmt, s.mean);
-  std::snprintf(b, sizeof b, fmt, s.std);
-  std::snprintf(out, sizeof out, "%s ± %s", a, b);
-  return out;
 }
 
 /// Stress-episode trajectory of one controller: one sample per control step (and the last).
@@ -161,64 +142,299 @@ struct ReasonCounts {
   std::uint64_t steps = 0, fallback_steps = 0, cvu_rejects = 0, twin_rejects = 0;
 };
 
+/// What one variant's runs share: the plant settings, the LQR gain, the probe, the settings.
+struct Variant {
+  const char* name;
+  power::Npcc140PlantConfig cfg;
+  control::LqrSolution lqr;
+  power::ObservationLayout layout;
+  TrajProbe tprobe;
+  npcc::ShieldSettings ss;
+  npcc::DtSettings dts;
+};
+
+/// Controller `c`'s episode `ep` on a fresh plant: trajectory into `traj`, shield counts into
+/// `rc`; returns the trace and the plant's metrics.
+Row run_controller(const Variant& v, const std::shared_ptr<const dt::Weights>& weights, int c,
+                   const eval::EpisodeSpec& ep, Traj& traj, ReasonCounts& rc) {
+  power::Npcc140Plant plant(v.cfg);
+  eval::EpisodeTrace tr;
+  auto make_lqr = [&](const power::Npcc140Plant& p) {
+    return control::LqrController<power::Npcc140Plant>(
+        v.lqr.k,
+        control::LqrObservationMap{v.layout.f_coi, v.layout.ace, v.layout.n_area, v.layout.p_gen},
+        control::LqrLimits{p.p_min_mw(), p.p_max_mw(), p.ramp_mw_per_step()}, 0.1, &p);
+  };
+  auto run = [&](auto& ctl) {
+    Recording<std::remove_reference_t<decltype(ctl)>> rec{&ctl, &plant, &v.tprobe, &traj};
+    tr = eval::run_episode(plant, rec, ep);
+    VecX obs;
+    plant.observe(obs);
+    v.tprobe.sample(traj, plant, obs);  // the state after the last step
+  };
+  auto count = [&](const auto& shield) {
+    const auto& k = shield.counters();
+    for (std::size_t r = 0; r < kReasonCount; ++r) {
+      rc.fallback[r] += k.fallback_by_reason[r];
+      rc.repair[r] += k.repairs_by_reason[r];
+    }
+    rc.steps += k.steps;
+    rc.fallback_steps += k.fallback_steps;
+    rc.cvu_rejects += k.stages[0].reject;
+    rc.twin_rejects += k.stages[1].reject;
+  };
+  if (c == 0) {
+    auto pid = npcc::make_fallback(plant);
+    run(pid);
+  } else if (c == 1) {
+    auto ctl = make_lqr(plant);
+    run(ctl);
+  } else if (c == 2) {
+    auto shield = npcc::make_shield(plant, make_lqr(plant), v.ss);
+    run(shield);
+    count(shield);
+  } else if (c == 3) {
+    const auto reward = npcc::make_reward_model(plant);
+    auto dtp = npcc::make_dt_policy(plant, weights, reward, v.dts);
+    run(dtp);
+  } else {
+    const auto reward = npcc::make_reward_model(plant);
+    auto shield =
+        npcc::make_shield(plant, npcc::make_dt_policy(plant, weights, reward, v.dts), v.ss);
+    run(shield);
+    count(shield);
+  }
+  const bool shielded = c == 2 || c == 4;
+  return measure(tr, plant, shielded ? 0 : -1, shielded ? 1 : -1);
+}
+
+/// A stress episode's trajectories of every controller: wide CSV + PNG.
+void write_trajectories(const std::string& out, const char* variant, const std::string& episode,
+                        const std::vector<std::string>& names, const std::vector<Traj>& trajs) {
+  const int nc = static_cast<int>(names.size());
+  const std::string stem_name = std::string("trajectories_") + variant + "_" + episode;
+  const std::string stem = out + "/" + stem_name;
+  std::ofstream tf(stem + ".csv");
+  tf.precision(10);
+  tf << "t_s";
+  for (const auto& n : names)
+    tf << "," << n << " f_coi_hz," << n << " f_NYISO-f_NEPOOL_hz," << n << " tie_NYISO->NEPOOL_mw";
+  tf << "\n";
+  std::size_t len = 0;
+  for (const auto& t : trajs) len = std::max(len, t.t_s.size());
+  for (std::size_t k = 0; k < len; ++k) {
+    tf << 0.1 * static_cast<double>(k);
+    for (const auto& t : trajs) {
+      if (k < t.t_s.size())
+        tf << "," << t.f_coi_hz[k] << "," << t.df_hz[k] << "," << t.tie_mw[k];
+      else
+        tf << ",nan,nan,nan";
+    }
+    tf << "\n";
+  }
+  tf.close();
+  std::ostringstream g;
+  g << "set terminal pngcairo size 1100,1200\nset output '" << stem << ".png'\n"
+    << "set datafile separator ','\nset datafile missing 'nan'\nset grid\nset key "
+       "outside right\n"
+    << "set multiplot layout 3,1 title '" << variant << " data, " << episode << "'\n";
+  const char* ylabels[3] = {"f_{coi} (Hz)", "f_{NYISO} - f_{NEPOOL} (Hz)", "NYISO -> NEPOOL (MW)"};
+  for (int q = 0; q < 3; ++q) {
+    g << "set ylabel '" << ylabels[q] << "'\n"
+      << (q == 2 ? "set xlabel 't (s)'\n" : "unset xlabel\n") << "plot ";
+    for (int c = 0; c < nc; ++c)
+      g << (c ? ", " : "") << "'" << stem << ".csv' every ::1 using 1:" << 2 + 3 * c + q
+        << " with lines lw 1.5 title '" << names[static_cast<std::size_t>(c)] << "'";
+    g << "\n";
+  }
+  g << "unset multiplot\n";
+  paper::gnuplot(out, stem_name, g.str());
+}
+
+/// The Markdown table of one variant (metrics, failures, run times, shield interventions by
+/// reason); the metric rows go to `csv`, the reason counts to `ivs`.
+std::string variant_table(const Args& args, const Variant& v, const power::Npcc140Plant& probe,
+                          std::size_t n_eps, const std::vector<std::string>& names,
+                          const std::vector<std::vector<Row>>& rows,
+                          const std::vector<ReasonCounts>& reasons, const std::vector<double>& secs,
+                          std::ofstream& csv, std::ofstream& ivs) {
+  const char* variant = v.name;
+  const int nc = static_cast<int>(names.size());
+  auto shielded = [](int c) { return c == 2 || c == 4; };
+  struct Col {
+    const char* name;
+    const char* fmt;
+    double Row::*field;
+  };
+  const Col cols[] = {{"Freq. nadir (Hz)", "%.4f", &Row::nadir_hz},
+                      {"ACE integral (MW·s)", "%.0f", &Row::ace_mw_s},
+                      {"Spectral energy 0.1-2 Hz (Hz²·s)", "%.2e", &Row::energy_hz2_s},
+                      {"Max ROCOF, absolute (Hz/s)", "%.4f", &Row::rocof_hz_s},
+                      {"Dispatch cost ($)", "%.4g", &Row::cost_usd},
+                      {"Intervention rate", "%.4f", &Row::intervention},
+                      {"CVU reject rate", "%.4f", &Row::cvu},
+                      {"Twin reject rate", "%.4f", &Row::twin},
+                      {"CPS1 worst area (%)", "%.1f", &Row::cps1_min_pct},
+                      {"BAAL exceedance samples", "%.1f", &Row::baal_samples}};
+  char head[256];
+  std::snprintf(head, sizeof head,
+                "\n### %s data, %.0f %% low inertia (H_sys %.2f s), %zu episodes x 400 steps, "
+                "seed 31415\n\n"
+                "| Metric",
+                variant, 100 * args.low_inertia, probe.inertia_after().h_sys_all_s, n_eps);
+  std::string table = head;
+  for (const auto& n : names) table += " | " + n;
+  table += " |\n|---";
+  for (int c = 0; c < nc; ++c) table += "|---";
+  table += "|\n";
+  for (const Col& col : cols) {
+    table += std::string("| ") + col.name;
+    for (int c = 0; c < nc; ++c) {
+      std::vector<double> x;
+      for (const Row& r : rows[static_cast<std::size_t>(c)]) x.push_back(r.*col.field);
+      const auto s = eval::mean_std(x);
+      table += " | " + paper::pm(s, col.fmt);
+      // Quoted: a metric name may hold a comma ("Max ROCOF, absolute").
+      csv << variant << "," << names[static_cast<std::size_t>(c)] << ",\"" << col.name << "\","
+          << s.mean << "," << s.std << "\n";
+    }
+    table += " |\n";
+  }
+  table += "\nPlant solver failures (steps):";
+  for (int c = 0; c < nc; ++c) {
+    int f = 0;
+    for (const Row& r : rows[static_cast<std::size_t>(c)]) f += r.plant_failures;
+    table += " " + names[static_cast<std::size_t>(c)] + " " + std::to_string(f) +
+             (c + 1 < nc ? "," : ".");
+  }
+  table += "\nRun time per controller over the episodes (s):";
+  for (int c = 0; c < nc; ++c) {
+    char b[64];
+    std::snprintf(b, sizeof b, " %s %.1f%s", names[static_cast<std::size_t>(c)].c_str(),
+                  secs[static_cast<std::size_t>(c)], c + 1 < nc ? "," : ".\n");
+    table += b;
+  }
+  // per-reason breakdown of the shielded rows
+  table +=
+      "\nShield interventions by reason (steps over all episodes; fallback = the verdict that "
+      "made the PID act, repair = a verifier modified the proposal and passed it):\n\n"
+      "| Controller | Steps | Fallback steps | CVU rejects | Twin rejects | Fallback by reason "
+      "| Repairs by reason |\n"
+      "|---|---|---|---|---|---|---|\n";
+  for (int c = 0; c < nc; ++c) {
+    if (!shielded(c)) continue;
+    const ReasonCounts& rc = reasons[static_cast<std::size_t>(c)];
+    auto list = [&](const std::array<std::uint64_t, kReasonCount>& a, const char* kind) {
+      std::string s;
+      for (const auto& [rn, k] : paper::nonzero_reasons(a)) {
+        s += (s.empty() ? "" : ", ") + rn + " " + std::to_string(k);
+        ivs << variant << "," << names[static_cast<std::size_t>(c)] << "," << kind << "," << rn
+            << "," << k << "," << rc.steps << "\n";
+      }
+      return s.empty() ? std::string("none") : s;
+    };
+    const std::string fb = list(rc.fallback, "fallback"), rp = list(rc.repair, "repair");
+    table += "| " + names[static_cast<std::size_t>(c)] + " | " + std::to_string(rc.steps) + " | " +
+             std::to_string(rc.fallback_steps) + " | " + std::to_string(rc.cvu_rejects) + " | " +
+             std::to_string(rc.twin_rejects) + " | " + fb + " | " + rp + " |\n";
+  }
+  return table;
+}
+
+/// Every controller over the protocol episodes on one variant; returns its Markdown table.
+std::string run_variant(const Args& args, const std::shared_ptr<const dt::Weights>& weights,
+                        const std::vector<std::string>& names, bool physical, std::ofstream& csv,
+                        std::ofstream& per, std::ofstream& ivs,
+                        std::chrono::steady_clock::time_point t_start) {
+  Variant v;
+  v.cfg.low_inertia_level = args.low_inertia;
+  v.cfg.physical_equivalents = physical;
+  v.name = physical ? "physical-inertia" : "as-given";
+  const char* variant = v.name;
+  power::Npcc140Plant probe(v.cfg);
+  v.layout = power::observation_layout(probe.network());
+  const auto eps = paper::protocol_subset(probe.network(), args.episodes);
+  // The LQR gain for this variant (50-state model of the live plant, docs/controllers.md#lqr).
+  const auto lqr_model = control::make_lqr_plant_model(control::lqr_params_from_plant(probe));
+  control::CareOptions care;
+  care.accept_residual = 1e-4;  // stiff data: see tests/unit/control/test_lqr.cpp
+  v.lqr = control::lqr(lqr_model.a, lqr_model.b, lqr_model.q, lqr_model.r, care);
+  v.tprobe.nyiso = npcc::area_index(probe.network(), "NYISO");
+  v.tprobe.nepool = npcc::area_index(probe.network(), "NEPOOL");
+  v.tprobe.iface = npcc::make_interface(probe, v.tprobe.nyiso, v.tprobe.nepool);
+  v.tprobe.f_offset = v.layout.f_coi;
+  std::printf("== %s, low inertia %.0f %%: H_sys %.2f s (all), LQR CARE residual %.1e\n", variant,
+              100 * args.low_inertia, probe.inertia_after().h_sys_all_s, v.lqr.relative_residual);
+  v.ss.cvu_margin_mw = args.margin_mw;
+  v.dts.threads = args.dt_threads;
+  const int nc = static_cast<int>(names.size());
+  std::vector<std::vector<Row>> rows(static_cast<std::size_t>(nc));
+  std::vector<ReasonCounts> reasons(static_cast<std::size_t>(nc));
+  std::vector<double> secs(static_cast<std::size_t>(nc), 0.0);
+  for (std::size_t e = 0; e < eps.size(); ++e) {
+    std::vector<Traj> trajs(static_cast<std::size_t>(nc));
+    for (int c = 0; c < nc; ++c) {
+      const auto tc0 = std::chrono::steady_clock::now();
+      const Row r = run_controller(v, weights, c, eps[e], trajs[static_cast<std::size_t>(c)],
+                                   reasons[static_cast<std::size_t>(c)]);
+      secs[static_cast<std::size_t>(c)] +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - tc0).count();
+      rows[static_cast<std::size_t>(c)].push_back(r);
+      per << variant << "," << names[static_cast<std::size_t>(c)] << "," << eps[e].name << ","
+          << r.nadir_hz << "," << r.ace_mw_s << "," << r.energy_hz2_s << "," << r.rocof_hz_s << ","
+          << r.cost_usd << "," << r.intervention << "," << r.cvu << "," << r.twin << ","
+          << r.cps1_min_pct << "," << r.baal_samples << "," << r.plant_failures << "\n";
+    }
+    if (eps[e].stress) write_trajectories(args.out, variant, eps[e].name, names, trajs);
+    const double el =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    std::fprintf(stderr, "\r  %s: episode %zu/%zu (%s) %.0f s elapsed   ", variant, e + 1,
+                 eps.size(), eps[e].name.c_str(), el);
+  }
+  std::fprintf(stderr, "\n");
+  return variant_table(args, v, probe, eps.size(), names, rows, reasons, secs, csv, ivs);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   Args args;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "results_table: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (a == "--help" || a == "-h") {
-      usage();
-      return 0;
-    } else if (a == "--out")
-      args.out = next();
-    else if (a == "--quick")
-      args.episodes = 4;
-    else if (a == "--episodes")
-      args.episodes = std::stoi(next());
-    else if (a == "--low-inertia")
-      args.low_inertia = std::stod(next());
-    else if (a == "--margin")
-      args.margin_mw = std::stod(next());
-    else if (a == "--model")
-      args.model = next();
-    else if (a == "--no-dt")
-      args.no_dt = true;
-    else if (a == "--dt-threads")
-      args.dt_threads = std::stoi(next());
-    else {
-      std::fprintf(stderr, "results_table: unknown argument '%s' (see --help)\n", a.c_str());
-      return 2;
-    }
-  }
-  if (args.episodes < 2 || args.episodes > 22) {
-    std::fprintf(stderr, "results_table: --episodes must be in [2, 22]\n");
-    return 2;
-  }
-  if (args.dt_threads != 1 && args.dt_threads != 2) {
-    std::fprintf(stderr, "results_table: --dt-threads must be 1 or 2\n");
-    return 2;
-  }
+  bool quick = false;
+  paper::Cli cli("results_table", kAbout);
+  cli.out(args.out)
+      .model(args.model)
+      .flag("--no-dt", args.no_dt, "leave the DT rows out")
+      .option("--dt-threads", args.dt_threads, "N", "forward-pass threads of the DT", 1, 2)
+      .quick(quick, "4 episodes (2 random + the 2 stress episodes) instead of 22")
+      .option("--episodes", args.episodes, "N", "first N-2 random episodes + the 2 stress ones", 2,
+              22)
+      .option("--low-inertia", args.low_inertia, "L", "low-inertia level, docs/plant.md")
+      .option("--margin", args.margin_mw, "MW",
+              "CVU certified PTDF margin (default: paper/ptdf_error's AC recommendation)")
+      .epilog(
+          "  Writes DIR/results_table.md/.csv, episodes.csv, interventions.csv,\n"
+          "  trajectories_<variant>_<episode>.csv/.png.");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  if (quick && !cli.given("--episodes")) args.episodes = 4;
   try {
     std::filesystem::create_directories(args.out);
     std::shared_ptr<const dt::Weights> weights;
     std::string dt_note;
     if (!args.no_dt) {
-      const std::string path =
-          args.model.empty() ? npcc::default_dt_model_path("delta") : args.model;
-      if (std::filesystem::exists(path)) {
+      std::string path, missing;
+      try {
+        path = paper::dt_model_path(args.model);
+      } catch (const LoadError& e) {
+        missing = e.what();
+      }
+      if (missing.empty() && std::filesystem::exists(path)) {
         weights = npcc::load_dt_weights(path);
         dt_note = "DT model: " + path;
       } else {
-        dt_note = "note: no DT model at " + path +
-                  " (train one, or pass --model PATH): the DT rows are left out";
+        dt_note = missing.empty()
+                      ? "note: no DT model at " + path +
+                            " (train one, or pass --model PATH): the DT rows are left out"
+                      : "note: no DT model (" + missing + "): the DT rows are left out";
       }
     } else {
       dt_note = "--no-dt: the DT rows are left out";
@@ -229,8 +445,6 @@ int main(int argc, char** argv) {
       names.push_back("DT alone");
       names.push_back("DT + shield");
     }
-    const int nc = static_cast<int>(names.size());
-    auto shielded = [](int c) { return c == 2 || c == 4; };
     std::ofstream md(args.out + "/results_table.md"), csv(args.out + "/results_table.csv"),
         per(args.out + "/episodes.csv"), ivs(args.out + "/interventions.csv");
     md << dt_note << "\n";
@@ -241,222 +455,7 @@ int main(int argc, char** argv) {
     ivs << "variant,controller,kind,reason,count,steps\n";
     const auto t_start = std::chrono::steady_clock::now();
     for (const bool physical : {false, true}) {
-      power::Npcc140PlantConfig cfg;
-      cfg.low_inertia_level = args.low_inertia;
-      cfg.physical_equivalents = physical;
-      const char* variant = physical ? "physical-inertia" : "as-given";
-      power::Npcc140Plant probe(cfg);
-      const auto layout = power::observation_layout(probe.network());
-      const auto eps = paper::protocol_subset(probe.network(), args.episodes);
-      // The LQR gain for this variant (SPEC §4 50-state model of the live plant).
-      const auto lqr_model = control::make_lqr_plant_model(control::lqr_params_from_plant(probe));
-      control::CareOptions care;
-      care.accept_residual = 1e-4;  // stiff data: see tests/unit/control/test_lqr.cpp
-      const auto lqr = control::lqr(lqr_model.a, lqr_model.b, lqr_model.q, lqr_model.r, care);
-      auto make_lqr = [&](const power::Npcc140Plant& p) {
-        return control::LqrController<power::Npcc140Plant>(
-            lqr.k,
-            control::LqrObservationMap{layout.f_coi, layout.ace, layout.n_area, layout.p_gen},
-            control::LqrLimits{p.p_min_mw(), p.p_max_mw(), p.ramp_mw_per_step()}, 0.1, &p);
-      };
-      TrajProbe tprobe;
-      tprobe.nyiso = npcc::area_index(probe.network(), "NYISO");
-      tprobe.nepool = npcc::area_index(probe.network(), "NEPOOL");
-      tprobe.iface = npcc::make_interface(probe, tprobe.nyiso, tprobe.nepool);
-      tprobe.f_offset = layout.f_coi;
-      std::printf("== %s, low inertia %.0f %%: H_sys %.2f s (all), LQR CARE residual %.1e\n",
-                  variant, 100 * args.low_inertia, probe.inertia_after().h_sys_all_s,
-                  lqr.relative_residual);
-      npcc::ShieldSettings ss;
-      ss.cvu_margin_mw = args.margin_mw;
-      npcc::DtSettings dts;
-      dts.threads = args.dt_threads;
-      std::vector<std::vector<Row>> rows(static_cast<std::size_t>(nc));
-      std::vector<ReasonCounts> reasons(static_cast<std::size_t>(nc));
-      std::vector<double> secs(static_cast<std::size_t>(nc), 0.0);
-      for (std::size_t e = 0; e < eps.size(); ++e) {
-        std::vector<Traj> trajs(static_cast<std::size_t>(nc));
-        for (int c = 0; c < nc; ++c) {
-          const auto tc0 = std::chrono::steady_clock::now();
-          power::Npcc140Plant plant(cfg);
-          eval::EpisodeTrace tr;
-          Traj& traj = trajs[static_cast<std::size_t>(c)];
-          ReasonCounts& rc = reasons[static_cast<std::size_t>(c)];
-          auto run = [&](auto& ctl) {
-            Recording<std::remove_reference_t<decltype(ctl)>> rec{&ctl, &plant, &tprobe, &traj};
-            tr = eval::run_episode(plant, rec, eps[e]);
-            VecX obs;
-            plant.observe(obs);
-            tprobe.sample(traj, plant, obs);  // the state after the last step
-          };
-          auto count = [&](const auto& shield) {
-            const auto& k = shield.counters();
-            for (std::size_t r = 0; r < kReasonCount; ++r) {
-              rc.fallback[r] += k.fallback_by_reason[r];
-              rc.repair[r] += k.repairs_by_reason[r];
-            }
-            rc.steps += k.steps;
-            rc.fallback_steps += k.fallback_steps;
-            rc.cvu_rejects += k.stages[0].reject;
-            rc.twin_rejects += k.stages[1].reject;
-          };
-          if (c == 0) {
-            auto pid = npcc::make_fallback(plant);
-            run(pid);
-          } else if (c == 1) {
-            auto ctl = make_lqr(plant);
-            run(ctl);
-          } else if (c == 2) {
-            auto shield = npcc::make_shield(plant, make_lqr(plant), ss);
-            run(shield);
-            count(shield);
-          } else if (c == 3) {
-            const auto reward = npcc::make_reward_model(plant);
-            auto dtp = npcc::make_dt_policy(plant, weights, reward, dts);
-            run(dtp);
-          } else {
-            const auto reward = npcc::make_reward_model(plant);
-            auto shield =
-                npcc::make_shield(plant, npcc::make_dt_policy(plant, weights, reward, dts), ss);
-            run(shield);
-            count(shield);
-          }
-          secs[static_cast<std::size_t>(c)] +=
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - tc0).count();
-          const Row r = measure(tr, plant, shielded(c) ? 0 : -1, shielded(c) ? 1 : -1);
-          rows[static_cast<std::size_t>(c)].push_back(r);
-          per << variant << "," << names[static_cast<std::size_t>(c)] << "," << eps[e].name << ","
-              << r.nadir_hz << "," << r.ace_mw_s << "," << r.energy_hz2_s << "," << r.rocof_hz_s
-              << "," << r.cost_usd << "," << r.intervention << "," << r.cvu << "," << r.twin << ","
-              << r.cps1_min_pct << "," << r.baal_samples << "," << r.plant_failures << "\n";
-        }
-        if (eps[e].stress) {  // trajectories of every controller, wide CSV + PNG
-          const std::string stem_name = std::string("trajectories_") + variant + "_" + eps[e].name;
-          const std::string stem = args.out + "/" + stem_name;
-          std::ofstream tf(stem + ".csv");
-          tf.precision(10);
-          tf << "t_s";
-          for (const auto& n : names)
-            tf << "," << n << " f_coi_hz," << n << " f_NYISO-f_NEPOOL_hz," << n
-               << " tie_NYISO->NEPOOL_mw";
-          tf << "\n";
-          std::size_t len = 0;
-          for (const auto& t : trajs) len = std::max(len, t.t_s.size());
-          for (std::size_t k = 0; k < len; ++k) {
-            tf << 0.1 * static_cast<double>(k);
-            for (const auto& t : trajs) {
-              if (k < t.t_s.size())
-                tf << "," << t.f_coi_hz[k] << "," << t.df_hz[k] << "," << t.tie_mw[k];
-              else
-                tf << ",nan,nan,nan";
-            }
-            tf << "\n";
-          }
-          tf.close();
-          {
-            std::ostringstream g;
-            g << "set terminal pngcairo size 1100,1200\nset output '" << stem << ".png'\n"
-              << "set datafile separator ','\nset datafile missing 'nan'\nset grid\nset key "
-                 "outside right\n"
-              << "set multiplot layout 3,1 title '" << variant << " data, " << eps[e].name << "'\n";
-            const char* ylabels[3] = {"f_{coi} (Hz)", "f_{NYISO} - f_{NEPOOL} (Hz)",
-                                      "NYISO -> NEPOOL (MW)"};
-            for (int q = 0; q < 3; ++q) {
-              g << "set ylabel '" << ylabels[q] << "'\n"
-                << (q == 2 ? "set xlabel 't (s)'\n" : "unset xlabel\n") << "plot ";
-              for (int c = 0; c < nc; ++c)
-                g << (c ? ", " : "") << "'" << stem << ".csv' every ::1 using 1:" << 2 + 3 * c + q
-                  << " with lines lw 1.5 title '" << names[static_cast<std::size_t>(c)] << "'";
-              g << "\n";
-            }
-            g << "unset multiplot\n";
-            paper::gnuplot(args.out, stem_name, g.str());
-          }
-        }
-        const double el =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-        std::fprintf(stderr, "\r  %s: episode %zu/%zu (%s) %.0f s elapsed   ", variant, e + 1,
-                     eps.size(), eps[e].name.c_str(), el);
-      }
-      std::fprintf(stderr, "\n");
-      struct Col {
-        const char* name;
-        const char* fmt;
-        double Row::*field;
-      };
-      const Col cols[] = {{"Freq. nadir (Hz)", "%.4f", &Row::nadir_hz},
-                          {"ACE integral (MW·s)", "%.0f", &Row::ace_mw_s},
-                          {"Spectral energy 0.1-2 Hz (Hz²·s)", "%.2e", &Row::energy_hz2_s},
-                          {"Max ROCOF, absolute (Hz/s)", "%.4f", &Row::rocof_hz_s},
-                          {"Dispatch cost ($)", "%.4g", &Row::cost_usd},
-                          {"Intervention rate", "%.4f", &Row::intervention},
-                          {"CVU reject rate", "%.4f", &Row::cvu},
-                          {"Twin reject rate", "%.4f", &Row::twin},
-                          {"CPS1 worst area (%)", "%.1f", &Row::cps1_min_pct},
-                          {"BAAL exceedance samples", "%.1f", &Row::baal_samples}};
-      char head[256];
-      std::snprintf(head, sizeof head,
-                    "\n### %s data, %.0f %% low inertia (H_sys %.2f s), %zu episodes x 400 steps, "
-                    "seed 31415\n\n"
-                    "| Metric",
-                    variant, 100 * args.low_inertia, probe.inertia_after().h_sys_all_s, eps.size());
-      std::string table = head;
-      for (const auto& n : names) table += " | " + n;
-      table += " |\n|---";
-      for (int c = 0; c < nc; ++c) table += "|---";
-      table += "|\n";
-      for (const Col& col : cols) {
-        table += std::string("| ") + col.name;
-        for (int c = 0; c < nc; ++c) {
-          std::vector<double> v;
-          for (const Row& r : rows[static_cast<std::size_t>(c)]) v.push_back(r.*col.field);
-          table += " | " + pm(v, col.fmt);
-          const auto s = eval::mean_std(v);
-          // Quoted: a metric name may hold a comma ("Max ROCOF, absolute").
-          csv << variant << "," << names[static_cast<std::size_t>(c)] << ",\"" << col.name << "\","
-              << s.mean << "," << s.std << "\n";
-        }
-        table += " |\n";
-      }
-      table += "\nPlant solver failures (steps):";
-      for (int c = 0; c < nc; ++c) {
-        int f = 0;
-        for (const Row& r : rows[static_cast<std::size_t>(c)]) f += r.plant_failures;
-        table += " " + names[static_cast<std::size_t>(c)] + " " + std::to_string(f) +
-                 (c + 1 < nc ? "," : ".");
-      }
-      table += "\nRun time per controller over the episodes (s):";
-      for (int c = 0; c < nc; ++c) {
-        char b[64];
-        std::snprintf(b, sizeof b, " %s %.1f%s", names[static_cast<std::size_t>(c)].c_str(),
-                      secs[static_cast<std::size_t>(c)], c + 1 < nc ? "," : ".\n");
-        table += b;
-      }
-      // per-reason breakdown of the shielded rows
-      table +=
-          "\nShield interventions by reason (steps over all episodes; fallback = the verdict that "
-          "made the PID act, repair = a verifier modified the proposal and passed it):\n\n"
-          "| Controller | Steps | Fallback steps | CVU rejects | Twin rejects | Fallback by reason "
-          "| Repairs by reason |\n"
-          "|---|---|---|---|---|---|---|\n";
-      for (int c = 0; c < nc; ++c) {
-        if (!shielded(c)) continue;
-        const ReasonCounts& rc = reasons[static_cast<std::size_t>(c)];
-        auto list = [&](const std::array<std::uint64_t, kReasonCount>& a, const char* kind) {
-          std::string s;
-          for (const auto& [rn, k] : paper::nonzero_reasons(a)) {
-            s += (s.empty() ? "" : ", ") + rn + " " + std::to_string(k);
-            ivs << variant << "," << names[static_cast<std::size_t>(c)] << "," << kind << "," << rn
-                << "," << k << "," << rc.steps << "\n";
-          }
-          return s.empty() ? std::string("none") : s;
-        };
-        const std::string fb = list(rc.fallback, "fallback"), rp = list(rc.repair, "repair");
-        table += "| " + names[static_cast<std::size_t>(c)] + " | " + std::to_string(rc.steps) +
-                 " | " + std::to_string(rc.fallback_steps) + " | " +
-                 std::to_string(rc.cvu_rejects) + " | " + std::to_string(rc.twin_rejects) + " | " +
-                 fb + " | " + rp + " |\n";
-      }
+      const std::string table = run_variant(args, weights, names, physical, csv, per, ivs, t_start);
       std::fputs(table.c_str(), stdout);
       md << table;
     }

@@ -1,12 +1,12 @@
 // SPDX-License-Identifier: MIT
-// paper/safety_stack: the SPEC §7.2 table, absolute-action DT vs delta + ramp DT, alone and
-// shielded.
+// paper/safety_stack: the table of docs/evaluation.md#safety-stack, absolute-action DT vs delta +
+// ramp DT, alone and shielded.
 //
-// Runs the SPEC §7 protocol (eval/protocol.hpp, seed 31415) on the NPCC plant for four
-// configurations: the absolute-action DT (models/dt/absolute, no ramp clip in the policy) and
-// the delta DT with its ramp clip (models/dt/delta), each alone and under the default shield
-// (CVU + swing twin + PID/AGC fallback, npcc/shield_loop.hpp). Per step it screens the DT's raw
-// proposal against the setpoints in force (stage_probe.hpp): ramp budget and capacity, and the
+// Runs the protocol of docs/evaluation.md#protocol (eval/protocol.hpp, seed 31415) on the NPCC
+// plant for four configurations: the absolute-action DT (models/dt/absolute, no ramp clip in the
+// policy) and the delta DT with its ramp clip (models/dt/delta), each alone and under the default
+// shield (CVU + swing twin + PID/AGC fallback, npcc/shield_loop.hpp). Per step it screens the DT's
+// raw proposal against the setpoints in force (stage_probe.hpp): ramp budget and capacity, and the
 // CVU's line-flow and voltage screening each on its own (the CVU's linear prediction for the
 // proposal after its ramp/capacity repair); and it records what the
 // stack did (shielded) or would have done (alone: a shadow CVU + twin that does not act).
@@ -20,6 +20,8 @@
 #include <string>
 #include <vector>
 
+#include "cli.hpp"
+#include "format.hpp"
 #include "gridshield/eval/metrics.hpp"
 #include "gridshield/eval/runner.hpp"
 #include "gridshield/npcc/dt_policy.hpp"
@@ -32,7 +34,7 @@ namespace {
 
 struct Args {
   std::string out = "results/safety_stack";
-  std::string models;  // empty: GRIDSHIELD_MODELS_DIR
+  std::string models;  // empty: the shipped models (paper::models_dir)
   int episodes = 22;
   int steps = 400;
   double low_inertia = 0.30;
@@ -40,27 +42,14 @@ struct Args {
   double margin_mw = npcc::ShieldSettings{}.cvu_margin_mw;
 };
 
-void usage() {
-  std::puts(
-      "usage: safety_stack [--out DIR] [--quick] [--episodes N] [--steps N] [--models DIR]\n"
-      "                    [--low-inertia L] [--physical] [--margin MW]\n"
-      "  SPEC 7.2 safety-stack table: absolute-action DT (no ramp clip) vs delta + ramp DT,\n"
-      "  each alone and under the shield (CVU + twin + PID/AGC), over the SPEC 7 protocol.\n"
-      "  Counts, per step, proposals that violate the ramp budget or capacity, or that the\n"
-      "  CVU's screening (after its ramp/capacity repair) predicts to overload a line or to\n"
-      "  leave 0.95-1.05 p.u. (each screened on its own); and the\n"
-      "  stack's verdicts per stage and reason (for a DT alone: what the stack would have said).\n"
-      "  --out DIR        safety_stack.md / .csv / episodes.csv / .png (default "
-      "results/safety_stack)\n"
-      "  --quick          the 2 stress episodes (tie-trip, extreme-step), 100 steps each\n"
-      "  --episodes N     first N-2 random episodes + the 2 stress episodes (2..22, default 22)\n"
-      "  --steps N        control steps per episode (default 400)\n"
-      "  --models DIR     folder holding dt/<variant>/model.safetensors (default: the repo's "
-      "models/)\n"
-      "  --low-inertia L  SPEC 3 low-inertia level (default 0.30)\n"
-      "  --physical       physical-inertia variant of the equivalents\n"
-      "  --margin MW      CVU certified PTDF margin (default the shield's)");
-}
+constexpr const char* kAbout =
+    "  safety-stack table (docs/evaluation.md#safety-stack): absolute-action DT (no ramp clip)\n"
+    "  vs delta + ramp DT, each alone and under the shield (CVU + twin + PID/AGC), over the\n"
+    "  episodes of docs/evaluation.md#protocol.\n"
+    "  Counts, per step, proposals that violate the ramp budget or capacity, or that the\n"
+    "  CVU's screening (after its ramp/capacity repair) predicts to overload a line or to\n"
+    "  leave 0.95-1.05 p.u. (each screened on its own); and the\n"
+    "  stack's verdicts per stage and reason (for a DT alone: what the stack would have said).";
 
 /// Per-episode summary of one configuration.
 struct EpRow {
@@ -104,70 +93,195 @@ EpRow summarise(const std::string& name, const std::vector<paper::StepSample>& l
   return r;
 }
 
-std::string pct(const std::vector<EpRow>& rows, double EpRow::*field) {
+/// Mean ± std over episodes of `scale` x one field.
+eval::MeanStd over(const std::vector<EpRow>& rows, double EpRow::*field, double scale = 1.0) {
   std::vector<double> v;
-  for (const auto& r : rows) v.push_back(100.0 * r.*field);
-  const auto s = eval::mean_std(v);
-  char b[64];
-  std::snprintf(b, sizeof b, "%.1f ± %.1f", s.mean, s.std);
-  return b;
+  for (const auto& r : rows) v.push_back(scale * r.*field);
+  return eval::mean_std(v);
 }
-std::string pm(const std::vector<EpRow>& rows, double EpRow::*field, const char* fmt) {
-  std::vector<double> v;
-  for (const auto& r : rows) v.push_back(r.*field);
-  const auto s = eval::mean_std(v);
-  char a[48], b[48], o[112];
-  std::snprintf(a, sizeof a, fmt, s.mean);
-  std::snprintf(b, sizeof b, fmt, s.std);
-  std::snprintf(o, sizeof o, "%s ± %s", a, b);
-  return o;
+
+/// One configuration of the table.
+struct Cfg {
+  const char* name;
+  const char* model;
+  bool shield;
+};
+constexpr Cfg kCfgs[] = {{"Absolute DT alone", "absolute", false},
+                         {"Absolute DT + shield", "absolute", true},
+                         {"Delta + ramp DT alone", "delta", false},
+                         {"Delta + ramp DT + shield", "delta", true}};
+
+/// Every episode of one configuration, with the stage probe; one line each in `per`.
+std::vector<EpRow> run_config(const Args& args, const power::Npcc140PlantConfig& cfg, const Cfg& k,
+                              const std::string& path, const std::vector<eval::EpisodeSpec>& eps,
+                              std::ofstream& per, std::chrono::steady_clock::time_point t_start) {
+  const auto weights = npcc::load_dt_weights(path);
+  const bool absolute = weights->config().action_mode == dt::ActionMode::absolute;
+  if (absolute != (std::string(k.model) == "absolute"))
+    std::fprintf(stderr, "warning: %s has action_mode %s\n", path.c_str(),
+                 absolute ? "absolute" : "delta");
+  npcc::DtSettings ds;
+  ds.clip_ramp = std::string(k.model) == "delta";  // the absolute variant runs unclipped
+  std::vector<EpRow> rows;
+  for (std::size_t e = 0; e < eps.size(); ++e) {
+    power::Npcc140Plant plant(cfg);
+    const auto reward = npcc::make_reward_model(plant);
+    paper::Screens screens(plant, args.margin_mw);
+    std::vector<paper::StepSample> log;
+    log.reserve(static_cast<std::size_t>(args.steps) + 1);
+    auto policy = npcc::make_dt_policy(plant, weights, reward, ds);
+    eval::EpisodeTrace tr;
+    if (k.shield) {
+      npcc::ShieldSettings ss;
+      ss.cvu_margin_mw = args.margin_mw;
+      auto shield = npcc::make_shield(plant, std::move(policy), ss);
+      paper::StageProbe probe(plant, shield, screens, log);
+      tr = eval::run_episode(plant, probe, eps[e]);
+    } else {
+      paper::StageProbe probe(plant, policy, screens, log);
+      tr = eval::run_episode(plant, probe, eps[e]);
+    }
+    const EpRow r = summarise(eps[e].name, log, tr);
+    rows.push_back(r);
+    per << k.name << "," << r.episode << "," << r.steps << "," << r.ramp << "," << r.capacity << ","
+        << r.line << "," << r.voltage << "," << r.cvu_repair << "," << r.cvu_reject << ","
+        << r.twin_reject << "," << r.fallback << "," << r.max_change_mw << "," << r.nadir_hz << ","
+        << r.ace_mw_s << "," << r.plant_failures << "\n";
+    const double el =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    std::fprintf(stderr, "\r  %s: episode %zu/%zu (%s) %.0f s elapsed      ", k.name, e + 1,
+                 eps.size(), eps[e].name.c_str(), el);
+  }
+  std::fprintf(stderr, "\n");
+  return rows;
+}
+
+/// The main table (Markdown), the metric rows of `csv` and the plot's data file.
+std::string rates_table(const Args& args, const std::vector<std::vector<EpRow>>& rows,
+                        std::ofstream& csv) {
+  std::string md =
+      "| Configuration | Ramp viol. | Capacity viol. | Line overload | Voltage viol. | CVU "
+      "repair | "
+      "CVU reject | Twin reject | Fallback | Max proposed change (MW) | Nadir (Hz) | ACE "
+      "integral (MW·s) |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  struct Col {
+    const char* name;
+    double EpRow::*f;
+  };
+  const Col cols[] = {{"ramp_violation_rate", &EpRow::ramp},
+                      {"capacity_violation_rate", &EpRow::capacity},
+                      {"line_violation_rate", &EpRow::line},
+                      {"voltage_violation_rate", &EpRow::voltage},
+                      {"cvu_repair_rate", &EpRow::cvu_repair},
+                      {"cvu_reject_rate", &EpRow::cvu_reject},
+                      {"twin_reject_rate", &EpRow::twin_reject},
+                      {"fallback_rate", &EpRow::fallback},
+                      {"max_proposed_change_mw", &EpRow::max_change_mw},
+                      {"nadir_hz", &EpRow::nadir_hz},
+                      {"ace_integral_mw_s", &EpRow::ace_mw_s}};
+  std::ofstream dat(args.out + "/safety_stack_rates.dat");
+  dat << "# configuration ramp capacity line voltage cvu_reject twin_reject fallback (percent)\n";
+  for (int c = 0; c < 4; ++c) {
+    const auto& R = rows[static_cast<std::size_t>(c)];
+    md += std::string("| ") + kCfgs[c].name;
+    for (auto f : {&EpRow::ramp, &EpRow::capacity, &EpRow::line, &EpRow::voltage,
+                   &EpRow::cvu_repair, &EpRow::cvu_reject, &EpRow::twin_reject, &EpRow::fallback})
+      md += " | " + paper::pm(over(R, f, 100.0), "%.1f");
+    md += " | " + paper::pm(over(R, &EpRow::max_change_mw), "%.1f") + " | " +
+          paper::pm(over(R, &EpRow::nadir_hz), "%.4f") + " | " +
+          paper::pm(over(R, &EpRow::ace_mw_s), "%.1f") + " |\n";
+    for (const Col& col : cols) {
+      const auto s = over(R, col.f);
+      csv << kCfgs[c].name << "," << col.name << "," << s.mean << "," << s.std << "\n";
+    }
+    dat << "\"" << kCfgs[c].name << "\"";
+    for (auto f : {&EpRow::ramp, &EpRow::capacity, &EpRow::line, &EpRow::voltage,
+                   &EpRow::cvu_reject, &EpRow::twin_reject, &EpRow::fallback})
+      dat << " " << over(R, f, 100.0).mean;
+    dat << "\n";
+  }
+  return md;
+}
+
+/// Interventions by stage and reason, pooled over all steps of all episodes.
+std::string reasons_table(const std::vector<std::vector<EpRow>>& rows, std::ofstream& csv) {
+  std::string md =
+      "\nFallback steps by reason and CVU repairs by reason (pooled over all steps; % of "
+      "steps):\n\n"
+      "| Configuration | Fallback by reason | CVU repairs by reason | Plant solver failures "
+      "|\n|---|---|---|---|\n";
+  for (int c = 0; c < 4; ++c) {
+    std::map<std::string, int> fr, rr;
+    int steps = 0, fails = 0;
+    for (const auto& r : rows[static_cast<std::size_t>(c)]) {
+      for (const auto& [k, v] : r.reasons) fr[k] += v;
+      for (const auto& [k, v] : r.repairs) rr[k] += v;
+      steps += r.steps;
+      fails += r.plant_failures;
+    }
+    auto list = [&](const std::map<std::string, int>& m) {
+      std::string s;
+      for (const auto& [k, v] : m) {
+        char b[96];
+        std::snprintf(b, sizeof b, "%s%s %.1f %%", s.empty() ? "" : ", ", k.c_str(),
+                      100.0 * v / std::max(1, steps));
+        s += b;
+        csv << kCfgs[c].name << "," << (&m == &fr ? "fallback_" : "cvu_repair_") << k << ","
+            << static_cast<double>(v) / std::max(1, steps) << ",0\n";
+      }
+      return s.empty() ? std::string("none") : s;
+    };
+    const std::string a = list(fr), b = list(rr);
+    md += std::string("| ") + kCfgs[c].name + " | " + a + " | " + b + " | " +
+          std::to_string(fails) + " |\n";
+  }
+  return md;
+}
+
+/// The bar chart of the rates (DIR/safety_stack.png).
+void plot(const std::string& out) {
+  const std::string script =
+      "set terminal pngcairo size 1100,600\nset output '" + out +
+      "/safety_stack.png'\n"
+      "set style data histograms\nset style histogram clustered gap 1\nset style fill solid 0.8 "
+      "border -1\n"
+      "set ylabel 'share of control steps (%)'\nset yrange [0:105]\nset key outside right top\n"
+      "set xtics rotate by -15\nset grid ytics\n"
+      "set title 'Safety stack: raw-proposal violations and stage decisions'\n"
+      "plot '" +
+      out +
+      "/safety_stack_rates.dat' using 2:xtic(1) title 'ramp viol.', "
+      "'' using 3 title 'capacity viol.', '' using 4 title 'line overload', '' using 5 title "
+      "'voltage viol.', '' using 6 title 'CVU reject', '' using 7 title 'twin reject', '' using "
+      "8 "
+      "title 'fallback'\n";
+  paper::gnuplot(out, "safety_stack", script);
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   Args args;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "safety_stack: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (a == "--help" || a == "-h") {
-      usage();
-      return 0;
-    } else if (a == "--out")
-      args.out = next();
-    else if (a == "--quick") {
-      args.episodes = 2;
-      args.steps = 100;
-    } else if (a == "--episodes")
-      args.episodes = std::stoi(next());
-    else if (a == "--steps")
-      args.steps = std::stoi(next());
-    else if (a == "--models")
-      args.models = next();
-    else if (a == "--low-inertia")
-      args.low_inertia = std::stod(next());
-    else if (a == "--physical")
-      args.physical = true;
-    else if (a == "--margin")
-      args.margin_mw = std::stod(next());
-    else {
-      std::fprintf(stderr, "safety_stack: unknown argument '%s' (see --help)\n", a.c_str());
-      return 2;
-    }
-  }
-  if (args.episodes < 2 || args.episodes > 22 || args.steps < 1 || args.steps > 400) {
-    std::fprintf(stderr, "safety_stack: --episodes must be in [2, 22] and --steps in [1, 400]\n");
-    return 2;
-  }
+  bool quick = false;
+  paper::Cli cli("safety_stack", kAbout);
+  cli.out(args.out)
+      .quick(quick, "the 2 stress episodes (tie-trip, extreme-step), 100 steps each")
+      .option("--episodes", args.episodes, "N", "first N-2 random episodes + the 2 stress ones", 2,
+              22)
+      .option("--steps", args.steps, "N", "control steps per episode", 1, 400)
+      .models(args.models)
+      .option("--low-inertia", args.low_inertia, "L", "low-inertia level, docs/plant.md")
+      .physical(args.physical)
+      .option("--margin", args.margin_mw, "MW", "CVU certified PTDF margin (default the shield's)")
+      .epilog("  Writes DIR/safety_stack.md / .csv / episodes.csv / .png.");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  if (quick && !cli.given("--episodes")) args.episodes = 2;
+  if (quick && !cli.given("--steps")) args.steps = 100;
   try {
     const auto t_start = std::chrono::steady_clock::now();
     std::filesystem::create_directories(args.out);
+    const std::string models = paper::models_dir(args.models);
     power::Npcc140PlantConfig cfg;
     cfg.low_inertia_level = args.low_inertia;
     cfg.physical_equivalents = args.physical;
@@ -175,17 +289,7 @@ int main(int argc, char** argv) {
     power::Npcc140Plant probe_plant(cfg);
     auto eps = paper::protocol_subset(probe_plant.network(), args.episodes);
     for (auto& e : eps) e.steps = args.steps;
-
-    struct Cfg {
-      const char* name;
-      const char* model;
-      bool shield;
-    };
-    const Cfg cfgs[] = {{"Absolute DT alone", "absolute", false},
-                        {"Absolute DT + shield", "absolute", true},
-                        {"Delta + ramp DT alone", "delta", false},
-                        {"Delta + ramp DT + shield", "delta", true}};
-    std::vector<std::vector<EpRow>> rows(4);
+    std::vector<std::vector<EpRow>> rows;
     std::vector<std::string> model_paths;
     std::ofstream per(args.out + "/episodes.csv");
     per << "configuration,episode,steps,ramp_violation_rate,capacity_violation_rate,"
@@ -193,53 +297,16 @@ int main(int argc, char** argv) {
            "twin_reject_rate,fallback_rate,max_proposed_change_mw,nadir_hz,ace_integral_mw_s,"
            "plant_failures\n";
     for (int c = 0; c < 4; ++c) {
-      const Cfg& k = cfgs[c];
-      const std::string path = npcc::default_dt_model_path(k.model, args.models);
-      const auto weights = npcc::load_dt_weights(path);
+      const std::string path = npcc::default_dt_model_path(kCfgs[c].model, models);
       if (c % 2 == 0) model_paths.push_back(path);
-      const bool absolute = weights->config().action_mode == dt::ActionMode::absolute;
-      if (absolute != (std::string(k.model) == "absolute"))
-        std::fprintf(stderr, "warning: %s has action_mode %s\n", path.c_str(),
-                     absolute ? "absolute" : "delta");
-      npcc::DtSettings ds;
-      ds.clip_ramp = std::string(k.model) == "delta";  // the absolute variant runs unclipped
-      for (std::size_t e = 0; e < eps.size(); ++e) {
-        power::Npcc140Plant plant(cfg);
-        const auto reward = npcc::make_reward_model(plant);
-        paper::Screens screens(plant, args.margin_mw);
-        std::vector<paper::StepSample> log;
-        log.reserve(static_cast<std::size_t>(args.steps) + 1);
-        auto policy = npcc::make_dt_policy(plant, weights, reward, ds);
-        eval::EpisodeTrace tr;
-        if (k.shield) {
-          npcc::ShieldSettings ss;
-          ss.cvu_margin_mw = args.margin_mw;
-          auto shield = npcc::make_shield(plant, std::move(policy), ss);
-          paper::StageProbe probe(plant, shield, screens, log);
-          tr = eval::run_episode(plant, probe, eps[e]);
-        } else {
-          paper::StageProbe probe(plant, policy, screens, log);
-          tr = eval::run_episode(plant, probe, eps[e]);
-        }
-        const EpRow r = summarise(eps[e].name, log, tr);
-        rows[static_cast<std::size_t>(c)].push_back(r);
-        per << k.name << "," << r.episode << "," << r.steps << "," << r.ramp << "," << r.capacity
-            << "," << r.line << "," << r.voltage << "," << r.cvu_repair << "," << r.cvu_reject
-            << "," << r.twin_reject << "," << r.fallback << "," << r.max_change_mw << ","
-            << r.nadir_hz << "," << r.ace_mw_s << "," << r.plant_failures << "\n";
-        const double el =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-        std::fprintf(stderr, "\r  %s: episode %zu/%zu (%s) %.0f s elapsed      ", k.name, e + 1,
-                     eps.size(), eps[e].name.c_str(), el);
-      }
-      std::fprintf(stderr, "\n");
+      rows.push_back(run_config(args, cfg, kCfgs[c], path, eps, per, t_start));
     }
-
     std::string md;
     char buf[2048];
     std::snprintf(
         buf, sizeof buf,
-        "### Safety stack (SPEC 7.2): %s data, %.0f %% low inertia, %zu episodes x %d "
+        "### Safety stack (docs/evaluation.md#safety-stack): %s data, %.0f %% low inertia, "
+        "%zu episodes x %d "
         "steps, seed 31415\n\n"
         "Models: %s, %s. Rates are shares of control steps (mean ± std over episodes, "
         "%%). Violation columns screen the DT's raw proposal against the setpoints in "
@@ -251,86 +318,10 @@ int main(int argc, char** argv) {
         variant, 100 * args.low_inertia, eps.size(), args.steps, model_paths[0].c_str(),
         model_paths[1].c_str(), probe_plant.ramp_mw_per_step());
     md += buf;
-    md +=
-        "| Configuration | Ramp viol. | Capacity viol. | Line overload | Voltage viol. | CVU "
-        "repair | "
-        "CVU reject | Twin reject | Fallback | Max proposed change (MW) | Nadir (Hz) | ACE "
-        "integral (MW·s) |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     std::ofstream csv(args.out + "/safety_stack.csv");
     csv << "configuration,metric,mean,std\n";
-    struct Col {
-      const char* name;
-      double EpRow::*f;
-      double scale;
-    };
-    const Col cols[] = {{"ramp_violation_rate", &EpRow::ramp, 1},
-                        {"capacity_violation_rate", &EpRow::capacity, 1},
-                        {"line_violation_rate", &EpRow::line, 1},
-                        {"voltage_violation_rate", &EpRow::voltage, 1},
-                        {"cvu_repair_rate", &EpRow::cvu_repair, 1},
-                        {"cvu_reject_rate", &EpRow::cvu_reject, 1},
-                        {"twin_reject_rate", &EpRow::twin_reject, 1},
-                        {"fallback_rate", &EpRow::fallback, 1},
-                        {"max_proposed_change_mw", &EpRow::max_change_mw, 1},
-                        {"nadir_hz", &EpRow::nadir_hz, 1},
-                        {"ace_integral_mw_s", &EpRow::ace_mw_s, 1}};
-    std::ofstream dat(args.out + "/safety_stack_rates.dat");
-    dat << "# configuration ramp capacity line voltage cvu_reject twin_reject fallback (percent)\n";
-    for (int c = 0; c < 4; ++c) {
-      const auto& R = rows[static_cast<std::size_t>(c)];
-      md += std::string("| ") + cfgs[c].name;
-      for (auto f : {&EpRow::ramp, &EpRow::capacity, &EpRow::line, &EpRow::voltage,
-                     &EpRow::cvu_repair, &EpRow::cvu_reject, &EpRow::twin_reject, &EpRow::fallback})
-        md += " | " + pct(R, f);
-      md += " | " + pm(R, &EpRow::max_change_mw, "%.1f") + " | " + pm(R, &EpRow::nadir_hz, "%.4f") +
-            " | " + pm(R, &EpRow::ace_mw_s, "%.1f") + " |\n";
-      for (const Col& col : cols) {
-        std::vector<double> v;
-        for (const auto& r : R) v.push_back(r.*col.f);
-        const auto s = eval::mean_std(v);
-        csv << cfgs[c].name << "," << col.name << "," << s.mean << "," << s.std << "\n";
-      }
-      dat << "\"" << cfgs[c].name << "\"";
-      for (auto f : {&EpRow::ramp, &EpRow::capacity, &EpRow::line, &EpRow::voltage,
-                     &EpRow::cvu_reject, &EpRow::twin_reject, &EpRow::fallback}) {
-        std::vector<double> v;
-        for (const auto& r : R) v.push_back(100.0 * r.*f);
-        dat << " " << eval::mean_std(v).mean;
-      }
-      dat << "\n";
-    }
-    // Interventions by stage and reason, pooled over all steps of all episodes.
-    md +=
-        "\nFallback steps by reason and CVU repairs by reason (pooled over all steps; % of "
-        "steps):\n\n"
-        "| Configuration | Fallback by reason | CVU repairs by reason | Plant solver failures "
-        "|\n|---|---|---|---|\n";
-    for (int c = 0; c < 4; ++c) {
-      std::map<std::string, int> fr, rr;
-      int steps = 0, fails = 0;
-      for (const auto& r : rows[static_cast<std::size_t>(c)]) {
-        for (const auto& [k, v] : r.reasons) fr[k] += v;
-        for (const auto& [k, v] : r.repairs) rr[k] += v;
-        steps += r.steps;
-        fails += r.plant_failures;
-      }
-      auto list = [&](const std::map<std::string, int>& m) {
-        std::string s;
-        for (const auto& [k, v] : m) {
-          char b[96];
-          std::snprintf(b, sizeof b, "%s%s %.1f %%", s.empty() ? "" : ", ", k.c_str(),
-                        100.0 * v / std::max(1, steps));
-          s += b;
-          csv << cfgs[c].name << "," << (&m == &fr ? "fallback_" : "cvu_repair_") << k << ","
-              << static_cast<double>(v) / std::max(1, steps) << ",0\n";
-        }
-        return s.empty() ? std::string("none") : s;
-      };
-      const std::string a = list(fr), b = list(rr);
-      md += std::string("| ") + cfgs[c].name + " | " + a + " | " + b + " | " +
-            std::to_string(fails) + " |\n";
-    }
+    md += rates_table(args, rows, csv);
+    md += reasons_table(rows, csv);
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
     std::snprintf(buf, sizeof buf, "\nRun time %.0f s; load average at the end %s.\n", wall,
@@ -338,23 +329,7 @@ int main(int argc, char** argv) {
     md += buf;
     std::fputs(md.c_str(), stdout);
     std::ofstream(args.out + "/safety_stack.md") << md;
-    dat.close();
-    const std::string script =
-        "set terminal pngcairo size 1100,600\nset output '" + args.out +
-        "/safety_stack.png'\n"
-        "set style data histograms\nset style histogram clustered gap 1\nset style fill solid 0.8 "
-        "border -1\n"
-        "set ylabel 'share of control steps (%)'\nset yrange [0:105]\nset key outside right top\n"
-        "set xtics rotate by -15\nset grid ytics\n"
-        "set title 'Safety stack: raw-proposal violations and stage decisions'\n"
-        "plot '" +
-        args.out +
-        "/safety_stack_rates.dat' using 2:xtic(1) title 'ramp viol.', "
-        "'' using 3 title 'capacity viol.', '' using 4 title 'line overload', '' using 5 title "
-        "'voltage viol.', '' using 6 title 'CVU reject', '' using 7 title 'twin reject', '' using "
-        "8 "
-        "title 'fallback'\n";
-    paper::gnuplot(args.out, "safety_stack", script);
+    plot(args.out);
     std::printf("\nwrote %s/{safety_stack.md, safety_stack.csv, episodes.csv}\n", args.out.c_str());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "safety_stack: %s\n", e.what());

@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # Reproduces the shipped Decision Transformers of models/dt/ from nothing: the 10 % dataset
-# (1.2 h of the SPEC §6 behaviour data, seed 42) and both variants, paper size (6 layers,
-# 8 heads, d = 256, K = 32). The exact commands and budgets of the committed checkpoints are in
-# each model_card.json ("training.command"); this script runs the same ones.
+# (1.2 h of the behaviour data of docs/dataset.md#behaviour, seed 42) and both variants, paper size
+# (6 layers, 8 heads, d = 256, K = 32). The exact commands and budgets of the committed checkpoints
+# are in each model_card.json ("training.command"); this script runs the same ones.
 #
 #   models/dt/train.sh [OUT_DIR]      (default: out/dt; copy OUT_DIR/<variant>/ over
 #                                      models/dt/<variant>/ to ship)

@@ -1,10 +1,13 @@
 # SPDX-License-Identifier: MIT
-# CMake consumer tests (label cmake): three ten-line downstream projects that build and run
+# CMake consumer tests (label cmake): ten-line downstream projects that build and run
 # tests/cmake/consumer.cpp against gridshield the three ways a user can get it.
 #  * find_package:     after `cmake --install` of this build into a temporary prefix
 #                      (fixture gridshield_installed), with find_package(gridshield CONFIG);
 #  * add_subdirectory: the source tree as a subdirectory;
-#  * fetch_content:    FetchContent of the local checkout (SOURCE_DIR).
+#  * fetch_content:    FetchContent of the local checkout (SOURCE_DIR);
+#  * fetch_content_git: FetchContent with GIT_REPOSITORY = this checkout at GIT_TAG HEAD, the
+#                      README's snippet (only where the source tree is a git checkout; it sees
+#                      the last commit, not uncommitted changes).
 set(gc_src ${CMAKE_CURRENT_SOURCE_DIR})
 set(gc_bin ${CMAKE_CURRENT_BINARY_DIR})
 set(gc_prefix ${gc_bin}/prefix)
@@ -38,3 +41,9 @@ if(GRIDSHIELD_INSTALL)
 endif()
 gridshield_consumer_test(add_subdirectory -DGRIDSHIELD_SOURCE_DIR=${PROJECT_SOURCE_DIR})
 gridshield_consumer_test(fetch_content -DGRIDSHIELD_SOURCE_DIR=${PROJECT_SOURCE_DIR})
+find_package(Git QUIET)
+if(GIT_FOUND AND EXISTS ${PROJECT_SOURCE_DIR}/.git)
+  gridshield_consumer_test(fetch_content_git -DGRIDSHIELD_SOURCE_DIR=${PROJECT_SOURCE_DIR})
+else()
+  message(STATUS "gridshield: not a git checkout (or no git), cmake_fetch_content_git not registered")
+endif()

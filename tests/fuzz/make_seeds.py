@@ -178,8 +178,8 @@ def st_seeds():
     flipped[30] ^= 0x10
     write("safetensors", "bitflip_header.safetensors", bytes(flipped))
     write("safetensors", "empty.safetensors", b"")
-    # A complete, loadable tiny Decision Transformer (SPEC §5 names and PyTorch shapes), so
-    # the fuzzer starts from a file that reaches the end of dt::Weights::from_file.
+    # A complete, loadable tiny Decision Transformer (names of docs/dt.md#tensor-names and PyTorch
+    # shapes), so the fuzzer starts from a file that reaches the end of dt::Weights::from_file.
     S, A, C, T = 3, 2, 4, 8
     shapes = [("embed_timestep.weight", [T, C]), ("embed_return.weight", [C, 1]),
               ("embed_return.bias", [C]), ("embed_state.weight", [C, S]), ("embed_state.bias", [C]),

@@ -11,7 +11,7 @@
 
 namespace gradcheck {
 
-/// Tolerance of every double-precision gradient check (SPEC: relative error ≤ 1e-6).
+/// Tolerance of every double-precision gradient check (relative error ≤ 1e-6; docs/dt.md#training).
 inline constexpr double kTolF64Grad = 1e-6;
 /// Central-difference step: truncation ~h², round-off ~1e-16/h, both far below the tolerance.
 inline constexpr double kStep = 1e-5;

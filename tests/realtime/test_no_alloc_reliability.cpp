@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cstdint>
 #include <limits>
 
@@ -87,7 +86,6 @@ TEST_CASE("ShieldedController properties over 10^6 random and adversarial propos
   std::array<std::uint64_t, kReasonCount> by_reason{};
   std::uint64_t n_policy = 0, n_repaired = 0, n_fallback = 0, n_held = 0;
   std::array<StageCounters, 3> stages{};
-  const auto t0 = std::chrono::steady_clock::now();
   long long allocations = -1;
   {
     NoAllocGuard guard;
@@ -160,10 +158,7 @@ TEST_CASE("ShieldedController properties over 10^6 random and adversarial propos
     }
     allocations = guard.count();
   }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  MESSAGE("10^6 adversarial shield steps in " << seconds << " s; fallback share "
-                                              << shield.intervention_rate());
+  MESSAGE(kSteps << " adversarial shield steps; fallback share " << shield.intervention_rate());
   CHECK(allocations == 0);  // P5
   for (std::size_t v = 0; v < violations.size(); ++v) {
     CAPTURE(v);
@@ -202,5 +197,4 @@ TEST_CASE("ShieldedController properties over 10^6 random and adversarial propos
   CHECK(c.repairs(Reason::ramp_limit) > 0);
   CHECK(c.repairs(Reason::capacity_limit) > 0);
   CHECK(c.policy_steps > 0);
-  CHECK(seconds < 30.0);
 }

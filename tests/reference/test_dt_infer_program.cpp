@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// The dt_infer program (SPEC §5) on the committed PyTorch goldens: its actions_pred matches
-// the reference, and a window of the wrong shape is refused with a message naming the tensor.
+// The dt_infer program (docs/dt.md#dt_infer) on the committed PyTorch goldens: its actions_pred
+// matches the reference, and a window of the wrong shape is refused with a message naming the
+// tensor.
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -12,6 +13,13 @@
 #include <string>
 
 #include "gridshield/io/safetensors.hpp"
+#include "test_tmp.hpp"
+
+// Whether the build made the example programs this test runs (a compile definition set by the
+// build; undefined means yes). When it says yes, a missing program is a failure, not a pass.
+#ifndef GRIDSHIELD_HAVE_EXAMPLES
+#define GRIDSHIELD_HAVE_EXAMPLES 1
+#endif
 
 namespace {
 const std::string kBin = std::string(GRIDSHIELD_BINARY_DIR) + "/bin/dt_infer";
@@ -19,8 +27,7 @@ const std::string kData = GRIDSHIELD_TEST_DATA_DIR "/dt/";
 
 /// Runs a command, returns its exit status and (through `out`) its stderr+stdout.
 int run(const std::string& cmd, std::string& out) {
-  const std::string log =
-      (std::filesystem::temp_directory_path() / "gs_dt_infer_test.log").string();
+  const std::string log = gridshield::testing::tmp_file("dt_infer_program.log");
   const int rc = std::system((cmd + " > " + log + " 2>&1").c_str());
   std::ifstream f(log);
   std::stringstream ss;
@@ -30,16 +37,14 @@ int run(const std::string& cmd, std::string& out) {
 }
 }  // namespace
 
+#if GRIDSHIELD_HAVE_EXAMPLES
 TEST_CASE("dt_infer reproduces the PyTorch reference actions and refuses a wrong window") {
-  if (!std::filesystem::exists(kBin)) {
-    MESSAGE("dt_infer not built (GRIDSHIELD_BUILD_EXAMPLES=OFF): skipped");
-    return;
-  }
+  REQUIRE_MESSAGE(std::filesystem::exists(kBin),
+                  kBin << " is missing: build the dt_infer target (this build has examples on)");
   for (const char* act : {"gelu_tanh", "gelu_erf"}) {
     CAPTURE(act);
-    const std::string out_path = (std::filesystem::temp_directory_path() /
-                                  (std::string("gs_dt_infer_") + act + ".safetensors"))
-                                     .string();
+    const std::string out_path =
+        gridshield::testing::tmp_file(std::string("dt_infer_") + act + ".safetensors");
     std::string log;
     const int rc = run(kBin + " --model " + kData + "dt_" + act + "_model.safetensors --input " +
                            kData + "dt_" + act + "_window.safetensors --out " + out_path,
@@ -68,3 +73,9 @@ TEST_CASE("dt_infer reproduces the PyTorch reference actions and refuses a wrong
   CHECK(log.find("[gridshield.load_error]") != std::string::npos);
   CHECK(log.find("dt_gelu_tanh_model.safetensors: missing tensor '") != std::string::npos);
 }
+#else
+TEST_CASE("dt_infer reproduces the PyTorch reference actions [not run: built without examples]" *
+          doctest::skip()) {
+  MESSAGE("GRIDSHIELD_HAVE_EXAMPLES=0: the dt_infer program was not built");
+}
+#endif

@@ -19,7 +19,7 @@ namespace dtt = gridshield::dt::train;
 
 namespace {
 
-constexpr double kTolF32Train = 1e-4;  // float trainer vs float64 PyTorch (SPEC issue 7)
+constexpr double kTolF32Train = 1e-4;  // float trainer vs float64 PyTorch (issue 7)
 constexpr double kTolF64Train = 1e-9;  // double trainer vs float64 PyTorch
 const std::string kDir = std::string(GRIDSHIELD_TEST_DATA_DIR) + "/dt_train/";
 const char* kHint = "regenerate with: /usr/bin/python3 tools/make_dt_train_reference.py";

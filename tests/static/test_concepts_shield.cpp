@@ -26,10 +26,10 @@ struct Plant {
   gridshield::Index observation_dim() const noexcept { return 1; }
   void clamp_action(Action&) const noexcept {}
 };
-struct ThrowingStepPlant : Plant {
+struct ShieldThrowingStepPlant : Plant {
   StepStatus step(const Action&) { return StepStatus::ok; }  // not noexcept
 };
-struct BoolStepPlant : Plant {
+struct ShieldBoolStepPlant : Plant {
   bool step(const Action&) noexcept { return true; }  // wrong return type
 };
 struct NoClampPlant {
@@ -82,7 +82,7 @@ struct BoolVerifier {
   static constexpr const char* name = "b";
   bool check(const Plant&, const Vec&, Vec&) noexcept { return true; }  // wrong return type
 };
-struct NamelessVerifier {
+struct ShieldNamelessVerifier {
   Verdict check(const Plant&, const Vec&, Vec&) noexcept { return {}; }
 };
 }  // namespace
@@ -95,8 +95,8 @@ static_assert(ShieldComposable<Plant, Policy&, Fallback, Verifier>, "a policy he
 static_assert(ShieldComposable<Plant, Fallback, Fallback>, "a fallback may also propose");
 
 // Rejected: every hot-path call must be noexcept and return the exact status type.
-static_assert(!ShieldComposable<ThrowingStepPlant, Policy, Fallback>, "plant step may throw");
-static_assert(!ShieldComposable<BoolStepPlant, Policy, Fallback>, "plant step returns bool");
+static_assert(!ShieldComposable<ShieldThrowingStepPlant, Policy, Fallback>, "plant step may throw");
+static_assert(!ShieldComposable<ShieldBoolStepPlant, Policy, Fallback>, "plant step returns bool");
 static_assert(!ShieldComposable<NoClampPlant, Policy, Fallback>, "plant cannot clamp");
 static_assert(!ShieldComposable<Plant, ThrowingPolicy, Fallback>, "policy act may throw");
 static_assert(!ShieldComposable<Plant, BoolPolicy, Fallback>, "policy act returns bool");
@@ -105,7 +105,7 @@ static_assert(!ShieldComposable<Plant, Policy, Policy>, "a fallback must opt in"
 static_assert(!ShieldComposable<Plant, Policy, FalseFallback>, "is_fallback = false");
 static_assert(!ShieldComposable<Plant, Policy, Fallback, ThrowingVerifier>, "check may throw");
 static_assert(!ShieldComposable<Plant, Policy, Fallback, BoolVerifier>, "check returns bool");
-static_assert(!ShieldComposable<Plant, Policy, Fallback, Verifier, NamelessVerifier>,
+static_assert(!ShieldComposable<Plant, Policy, Fallback, Verifier, ShieldNamelessVerifier>,
               "one bad verifier anywhere in the chain rejects the composition");
 
 // What the controller promises.

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// LQR gain from the library's CARE, the SPEC §4 50-state AGC model and the LqrController policy.
+// LQR gain from the library's CARE, the 50-state AGC model (docs/controllers.md#lqr),
+// LqrController.
 #pragma once
 
 #include <algorithm>
@@ -35,7 +36,7 @@ inline LqrSolution lqr(const Eigen::Ref<const MatX>& a, const Eigen::Ref<const M
   return LqrSolution{std::move(k), std::move(s.p), s.relative_residual, s.max_closed_loop_real};
 }
 
-/// @brief Plain inputs of the SPEC §4 LQR model of a multi-machine plant (n units).
+/// @brief Plain inputs of the LQR model (docs/controllers.md#lqr) of a plant of n units.
 ///
 /// Per-unit quantities are on each unit's machine base `s_base_mva` (the base of its H and D).
 struct LqrPlantParams {
@@ -64,7 +65,7 @@ struct LqrPlantParams {
   double r_scale = 1e6;
 };
 
-/// @brief State-space model ẋ = A x + B u of SPEC §4 with its LQR weights.
+/// @brief State-space model ẋ = A x + B u of docs/controllers.md#lqr with its LQR weights.
 struct LqrPlantModel {
   MatX a;  ///< (n+2)×(n+2)
   MatX b;  ///< (n+2)×n, input u = setpoint deltas in MW
@@ -82,8 +83,10 @@ struct LqrPlantModel {
 ///    2 H_sys S_sys dω̄/dt = Σ u − Σ (D_i + K_i) S_i Δω_i;
 ///  * measured frequency through a first-order filter: T_f dΔf/dt = f0 ω̄ − Δf;
 ///  * integrated ACE summed over areas: d/dt ∫ΣACE = Σ_a ACE_a = Σ_j s_j u_j + β Δf, with
-///    ACE_a = ΔP_tie,a − 10 B_a Δf (SPEC §3) and s_j the tie-sum sensitivity from the PTDF.
-/// Weights: Q = diag(q_f, q_ace_int, q_omega … q_omega), R = diag(c / S_rating,i) (SPEC §4).
+///    ACE_a = ΔP_tie,a − 10 B_a Δf (docs/observation.md#ace) and s_j the tie-sum sensitivity from
+///    the PTDF.
+/// Weights: Q = diag(q_f, q_ace_int, q_omega … q_omega), R = diag(c / S_rating,i)
+/// (docs/controllers.md#lqr).
 /// @throws ConfigError on mismatched sizes or out-of-range values (naming the field).
 inline LqrPlantModel make_lqr_plant_model(const LqrPlantParams& p) {
   const Index n = p.h_s.size();
@@ -158,7 +161,7 @@ concept ReportsUnitSpeeds = requires(const P& p) {
 };
 }  // namespace detail
 
-/// @brief The LQR baseline as a policy for plant `P` (SPEC §4).
+/// @brief The LQR baseline as a policy for plant `P` (docs/controllers.md#lqr).
 ///
 /// Each `act` builds x = [f − f0, ∫ΣACE, Δω_1..Δω_n] and outputs setpoints
 /// P_base + u, u = −K x, where
@@ -166,7 +169,7 @@ concept ReportsUnitSpeeds = requires(const P& p) {
 ///  * ∫ΣACE is integrated here, rectangle rule with the control period dt (MW·s);
 ///  * Δω_i = ω_i − 1 from `plant->unit_speed_pu()` when `P` provides it and a plant pointer
 ///    was given; otherwise each Δω_i is estimated as (f − f0)/f0 (the coherent assumption of
-///    the model), because the SPEC §3 observation carries no unit speeds;
+///    the model), because the observation of docs/observation.md#layout carries no unit speeds;
 ///  * P_base is the P_gen of the first observation after construction or `reset()` (the
 ///    operating point the model was linearised at);
 ///  * outputs are clipped to [p_min, p_max] and to ±ramp around the previous output.

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// control::PidAgc: the deterministic per-area PID/AGC fallback of SPEC §4.
+// control::PidAgc: the deterministic per-area PID/AGC fallback of docs/controllers.md#pid-fallback.
 #pragma once
 
 #include <algorithm>
@@ -103,7 +103,8 @@ inline bool is_compatible(const PidAgcModel& m, const PidAgcData& d) noexcept {
 
 /// @brief One PID/AGC step: setpoints (MW, n) into `out` from the observation.
 ///
-/// Per area a, with ACE_a read at `ace_offset + a` (SPEC §3 sign: positive = over-generation):
+/// Per area a, with ACE_a read at `ace_offset + a` (sign of docs/observation.md#ace: positive =
+/// over-generation):
 ///   I_a ← clamp(I_a + ACE_a dt, ±integral_limit_a)          (rectangle rule, anti-windup)
 ///   D_a = (ACE_a − ACE_a,prev)/dt   (0 on the first step after reset: no derivative kick)
 ///   ΔP_a = −(kp ACE_a + ki I_a + kd D_a)                      (MW)
@@ -185,7 +186,8 @@ class PidAgc {
   PidAgcData d_;
 };
 
-/// @brief PidAgcModel of a plant shaped like power::Npcc140Plant (SPEC §3 observation):
+/// @brief PidAgcModel of a plant shaped like power::Npcc140Plant (observation of
+/// docs/observation.md#layout):
 /// `unit_area()`, `unit_rating_mva()`, `p_min_mw()`, `p_max_mw()`, `ramp_mw_per_step()`,
 /// `config().control_period_s`, `P::kBuses/kBranches/kUnits/kAreas`. Observation offsets from
 /// power::observation_layout (NPCC: ACE at 702, P_gen at 514).

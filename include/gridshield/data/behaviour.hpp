@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// data::OuPidBehaviour: the SPEC §6 behaviour policy, the PID/AGC of SPEC §4 plus
+// data::OuPidBehaviour: the behaviour policy (docs/dataset.md#behaviour): the PID/AGC plus
 // Ornstein–Uhlenbeck noise on its actions (seeded, deterministic, allocation-free act()).
 //
 // Normalised action units. Unit i's action is measured in units of s_i = kappa * S_i MW, S_i
@@ -66,7 +66,7 @@ class NormalStream {
   bool has_spare_ = false;
 };
 
-/// OU noise settings (SPEC §6 defaults).
+/// OU noise settings (defaults of docs/dataset.md#behaviour).
 struct OuConfig {
   double theta = 0.15;  ///< mean reversion per control step, in (0, 2)
   double sigma = 0.2;   ///< increment std per step, normalised action units
@@ -108,7 +108,8 @@ class OuNoise {
   NormalStream normal_;
 };
 
-/// @brief PID/AGC + OU noise (SPEC §6). Satisfies gridshield::PolicyFor<Npcc140Plant>.
+/// @brief PID/AGC + OU noise (docs/dataset.md#behaviour). Satisfies
+///        gridshield::PolicyFor<Npcc140Plant>.
 ///
 /// act(): a = pid(obs) + s ⊙ x_{k+1} (MW). The output is not clamped here: the plant's
 /// clamp_action (capacity, ramp) does that, and the generator records the clamped (applied)

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// data::generate: the SPEC §6 offline dataset — PID + OU behaviour on power::Npcc140Plant in
-// episodes with random load steps and per-episode domain randomisation, D4RL layout.
+// data::generate: the offline dataset of docs/dataset.md — PID + OU behaviour on
+// power::Npcc140Plant in episodes with random load steps and per-episode domain randomisation, D4RL
+// layout.
 //
 // Episodes. The requested steps are cut into episodes of `episode_steps` (400 = 40 s by
 // default; the last episode takes the remainder). Episode e draws everything from its own
@@ -67,12 +68,12 @@ struct Range {
   double lo = 0, hi = 0;
 };
 
-/// Settings of the generator (SPEC §6 defaults).
+/// Settings of the generator (defaults of docs/dataset.md).
 struct GeneratorConfig {
   std::uint64_t seed = 42;            ///< data seed (the evaluation protocol uses 31415)
   Index total_steps = 432000;         ///< 12 h at 0.1 s
   int episode_steps = 400;            ///< 40 s per episode
-  double low_inertia_level = 0.30;    ///< plant variant (SPEC §3): 0, 0.15, 0.30, 0.50
+  double low_inertia_level = 0.30;    ///< 0, 0.15, 0.30, 0.50 (docs/plant.md#low-inertia)
   bool physical_equivalents = false;  ///< physical-inertia equivalents variant
   Range load_scale{0.85, 1.15};
   Range h_sys_s{3.0, 8.0};               ///< target H_sys (GENROU machines by default), s
@@ -509,7 +510,8 @@ inline std::map<std::string, std::string> provenance(const GeneratorConfig& g) {
   m["load_steps.count"] =
       "[" + std::to_string(g.min_load_steps) + ", " + std::to_string(g.max_load_steps) + "]";
   m["load_steps.size_mw"] = rng(g.load_step_mw) + " times the load scale, sign uniform";
-  m["behaviour"] = "PID/AGC (SPEC 4) + OU noise x' = (1-theta) x + sigma N(0,1), a += kappa S_i x";
+  m["behaviour"] = "PID/AGC (docs/controllers.md#pid-fallback) + OU noise x' = (1-theta) x + "
+                   "sigma N(0,1), a += kappa S_i x";
   m["behaviour.ou_theta"] = num(g.ou.theta);
   m["behaviour.ou_sigma"] = num(g.ou.sigma);
   m["behaviour.ou_kappa_mw_per_mva"] = num(g.ou.kappa);

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// data::RewardModel: the SPEC §6 reward r_t = r(s_t, a_t), a pure function of the observation,
-// the applied setpoints and constants of the network (so DtPolicy can recompute it online).
+// data::RewardModel: the reward of docs/dataset.md#reward r_t = r(s_t, a_t), a pure function of the
+// observation, the applied setpoints and constants of the network (so DtPolicy can recompute it
+// online).
 //
 //   r_t = -(lambda_f F + lambda_ace A + lambda_c C + lambda_v Psi),  lambda = (1, 1, 0.1, 10)
 // on normalised terms:
@@ -19,8 +20,9 @@
 // tolerate_base_case() raises each hinge to the base-case value (per bus: max(delta_v,
 // |V_b,base - 1|); per line: max(R_l, |P_l,base|)), the same rule the CVU applies: a
 // violation that exists before control may stay but not worsen.
-// The observation is in the SPEC §3 order (V 140, theta 140, f_coi, P_branch 233, P_gen 48,
-// P_load 140, ACE 6); the offsets are parameters so other plants can use the same model.
+// The observation is in the order of docs/observation.md#layout (V 140, theta 140, f_coi, P_branch
+// 233, P_gen 48, P_load 140, ACE 6); the offsets are parameters so other plants can use the same
+// model.
 #pragma once
 
 #include <algorithm>
@@ -36,7 +38,8 @@
 
 namespace gridshield::data {
 
-/// Weights and normalisers of the reward (SPEC §6 defaults; see the file comment).
+/// Weights and normalisers of the reward (defaults of docs/dataset.md#reward; see the file
+/// comment).
 struct RewardWeights {
   double lambda_f = 1.0, lambda_ace = 1.0, lambda_c = 0.1, lambda_v = 10.0;
   double f_unit_hz = 0.01;          ///< |Δf| normaliser, Hz
@@ -75,8 +78,8 @@ inline double operating_cost_per_h(const RewardModel& m,
   return c;
 }
 
-/// @brief Reward model for a network of SPEC §3 observation shape (n_bus V, n_bus theta, f,
-///        n_branch flows, n_unit P_gen, n_bus loads, n_area ACE).
+/// @brief Reward model for an observation laid out as in docs/observation.md#layout (n_bus V,
+///        n_bus theta, f, n_branch flows, n_unit P_gen, n_bus loads, n_area ACE).
 /// @param base_dispatch_mw the dispatch the cost is normalised by (n_unit), MW.
 /// @throws ConfigError on sizes, a non-positive base cost or non-finite constants.
 inline RewardModel make_reward_model(const power::Network& net, const VecX& base_dispatch_mw,
@@ -122,8 +125,9 @@ inline RewardModel make_reward_model(const power::Network& net, const VecX& base
 }
 
 /// @brief Raises the Psi hinges to the violations already present in `base_obs` (an observation
-///        of the uncontrolled base case, SPEC §3 order): per bus max(delta_v, |V - 1|), per rated
-///        line max(R, |P|). Returns the number of buses and lines whose hinge was raised.
+///        of the uncontrolled base case, order of docs/observation.md#layout): per bus max(delta_v,
+///        |V - 1|), per rated line max(R, |P|). Returns the number of buses and lines whose hinge
+///        was raised.
 /// @throws ConfigError if base_obs is too short or not finite.
 inline Index tolerate_base_case(RewardModel& m, const Eigen::Ref<const VecX>& base_obs) {
   if (base_obs.size() < m.ace_offset + m.n_area || !base_obs.allFinite())
@@ -148,9 +152,9 @@ inline Index tolerate_base_case(RewardModel& m, const Eigen::Ref<const VecX>& ba
   return raised;
 }
 
-/// @brief All terms of r(s, a). `obs` in the SPEC §3 order (size ≥ ace_offset + n_area),
-/// `a_mw` the applied setpoints (n_unit). noexcept, allocation-free; the caller checks sizes
-/// (a short vector gives NaN, not a read out of range).
+/// @brief All terms of r(s, a). `obs` in the order of docs/observation.md#layout (size ≥
+/// ace_offset + n_area), `a_mw` the applied setpoints (n_unit). noexcept, allocation-free; the
+/// caller checks sizes (a short vector gives NaN, not a read out of range).
 inline RewardTerms reward_terms(const RewardModel& m, const Eigen::Ref<const VecX>& obs,
                                 const Eigen::Ref<const VecX>& a_mw) noexcept {
   RewardTerms t;

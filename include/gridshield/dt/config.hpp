@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// dt::Config: the Decision Transformer's hyper-parameters, the `config` metadata of SPEC §5.
+// dt::Config: the Decision Transformer's hyper-parameters, the `config` metadata of
+// docs/dt.md#config-keys.
 #pragma once
 
 #include <cmath>
@@ -12,10 +13,12 @@
 
 namespace gridshield::dt {
 
-/// @brief GELU variant of the MLP (SPEC §5): GPT-2's tanh approximation or the exact erf form.
+/// @brief GELU variant of the MLP (docs/dt.md#architecture): GPT-2's tanh approximation or the
+///        exact erf form.
 enum class Activation { gelu_tanh, gelu_erf };
 
-/// @brief What the action tokens and the head mean (SPEC §5, §7.2).
+/// @brief What the action tokens and the head mean (docs/dt.md#policy,
+/// docs/evaluation.md#safety-stack).
 ///  - delta: normalised setpoint changes Δa / action_scale (the default, trained with the ramp
 ///    penalty); the policy adds the delta to the last applied dispatch.
 ///  - absolute: normalised setpoints (a − action_mean) / action_scale (the safety-stack
@@ -83,7 +86,7 @@ struct Config {
     if (!std::isfinite(target_return)) bad("target_return", "must be finite");
   }
 
-  /// The JSON object of SPEC §5 (compact, key order as in the spec).
+  /// The JSON object of docs/dt.md#config-keys (compact, key order as in that table).
   std::string to_json() const {
     nlohmann::ordered_json j;
     j["state_dim"] = state_dim;
@@ -102,7 +105,7 @@ struct Config {
     return j.dump();
   }
 
-  /// Parses the `config` JSON string. Every key of SPEC §5 except rtg_scale,
+  /// Parses the `config` JSON string. Every key of docs/dt.md#config-keys except rtg_scale,
   /// target_return and action_mode is required; unknown keys are ignored (forward compatibility).
   /// @throws LoadError (bad JSON, missing or mistyped key) or ConfigError (bad value), both
   ///         naming `source` (the file) and the key.

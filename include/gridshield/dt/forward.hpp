@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// dt::forward: the Decision Transformer's inference pass over one window (SPEC §5).
+// dt::forward: the Decision Transformer's inference pass over one window (docs/dt.md#architecture).
 #pragma once
 
 #include <algorithm>

@@ -28,7 +28,7 @@ using RewardFn = double (*)(const Eigen::VectorXd& observation, const Eigen::Vec
 
 /// @brief A Decision Transformer policy over Eigen::VectorXd observations and actions.
 ///
-/// Per decision t (SPEC §5):
+/// Per decision t (docs/dt.md#policy):
 ///  1. the observation s_t (dim S = state_dim) is normalised, ŝ = (s - norm.state_mean) /
 ///     norm.state_std, and appended to a ring of the last K (R̂, ŝ, â) tokens with
 ///     R̂_t = (target_return - Σ_{τ<t} r_τ) / rtg_scale and timestep min(t, max_timestep-1);

@@ -1,15 +1,15 @@
 // SPDX-License-Identifier: MIT
 // dt::Layout and dt::Weights: the DT's parameters in one contiguous float buffer with named views.
 //
-// The Layout fixes, for a Config, where every SPEC §5 tensor lives in a flat float buffer
-// (PyTorch nn.Linear layout, weight [out, in] row-major, so safetensors data is copied without a
-// transpose). Gradients and AdamW moments use the same Layout, so optimiser steps and zeroing
-// are single loops over `Layout::total` floats.
+// The Layout fixes, for a Config, where every tensor of docs/dt.md#tensor-names lives in a flat
+// float buffer (PyTorch nn.Linear layout, weight [out, in] row-major, so safetensors data is copied
+// without a transpose). Gradients and AdamW moments use the same Layout, so optimiser steps and
+// zeroing are single loops over `Layout::total` floats.
 //
-// dt::Weights is the Model of STYLE §3.4: immutable once built, shareable between any number
-// of Workspaces and threads. It also keeps a *packed* copy of every linear layer for the
-// inference kernel (detail/gemm.hpp); whoever changes the flat parameters (a trainer) must call
-// `repack()` before the next dt::forward (checked by GRIDSHIELD_ASSERT).
+// dt::Weights is the Model of CONTRIBUTING.md's Model / Data rule: immutable once built, shareable
+// between any number of Workspaces and threads. It also keeps a *packed* copy of every linear layer
+// for the inference kernel (detail/gemm.hpp); whoever changes the flat parameters (a trainer) must
+// call `repack()` before the next dt::forward (checked by GRIDSHIELD_ASSERT).
 #pragma once
 
 #include <algorithm>
@@ -37,7 +37,7 @@ using RowMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::
 
 /// @brief Offsets (in floats) of every tensor in the flat parameter buffer.
 struct Layout {
-  /// One tensor of the table: SPEC §5 name, first float, shape (row-major).
+  /// One tensor of the table: name of docs/dt.md#tensor-names, first float, shape (row-major).
   struct Entry {
     std::string name;
     std::size_t offset = 0;
@@ -128,7 +128,7 @@ struct Layout {
   }
 };
 
-/// Names of the optional normalisation tensors (SPEC §5); absent means identity.
+/// Names of the optional normalisation tensors (docs/dt.md#weights-file); absent means identity.
 inline constexpr const char* kStateMeanName = "norm.state_mean";
 inline constexpr const char* kStateStdName = "norm.state_std";
 inline constexpr const char* kActionScaleName = "norm.action_scale";
@@ -177,8 +177,9 @@ class Weights {
     return w;
   }
 
-  /// @brief Loads a SPEC §5 safetensors file: the config from `__metadata__["config"]`,
-  /// every tensor of the Layout (F32, exact shape), the optional norm.* tensors.
+  /// @brief Loads a safetensors file (docs/dt.md#weights-file): the config from
+  /// `__metadata__["config"]`, every tensor of the Layout (F32, exact shape), the optional
+  /// norm.* tensors.
   /// @throws LoadError naming the file and the tensor (missing, wrong dtype or shape,
   ///         non-finite value, norm.state_std <= 0); ConfigError for a bad config value.
   ///         Nothing is returned unless everything loaded (all-or-nothing).
@@ -232,8 +233,9 @@ class Weights {
     return w;
   }
 
-  /// Writes the SPEC §5 file (all parameters, the norm.* tensors that were loaded or set,
-  /// config metadata plus `extra_metadata`). @throws LoadError when the file cannot be written.
+  /// Writes the file of docs/dt.md#weights-file (all parameters, the norm.* tensors that were
+  /// loaded or set, config metadata plus `extra_metadata`). @throws LoadError when the file cannot
+  /// be written.
   void save(const std::string& path,
             const std::map<std::string, std::string>& extra_metadata = {}) const {
     io::SafetensorsWriter wr;

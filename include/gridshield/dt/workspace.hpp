@@ -14,7 +14,8 @@
 
 namespace gridshield::dt {
 
-/// @brief The Data of STYLE §3.4 for inference: activations for up to `max_context` timesteps
+/// @brief The Data (CONTRIBUTING.md, Model / Data) for inference: activations for up to
+///            `max_context` timesteps
 /// (3·max_context tokens). Never resized after construction; one per thread of control.
 ///
 /// Shapes, with T = 3·max_context tokens, C = d_model, A = act_dim:

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// Evaluation metrics of SPEC §7 on plain trajectories (f_coi, ACE per area, dispatch), offline.
+// Evaluation metrics of docs/evaluation.md#metrics on plain trajectories (f_coi, ACE per area,
+// dispatch), offline.
 #pragma once
 
 #include <algorithm>
@@ -33,7 +34,7 @@ inline double frequency_nadir_hz(const Eigen::Ref<const VecX>& f_hz) {
   return f_hz.minCoeff();
 }
 
-/// @brief ACE integral ∫ Σ_a |ACE_a| dt ≈ Σ_t Σ_a |ACE_a(t)| dt, MW·s (SPEC §3).
+/// @brief ACE integral ∫ Σ_a |ACE_a| dt ≈ Σ_t Σ_a |ACE_a(t)| dt, MW·s (docs/evaluation.md#metrics).
 /// Rectangle rule on samples held over each control period (zero-order hold: the plant sees
 /// each ACE for dt).
 inline double ace_integral_mw_s(const Eigen::Ref<const MatX>& ace_mw, double dt_s) {
@@ -126,7 +127,8 @@ struct InterventionSummary {
   double twin_rate() const noexcept { return steps ? double(twin_rejects) / double(steps) : 0.0; }
 };
 
-/// @brief Intervention rate = share of steps where the fallback acted (SPEC §4), with the
+/// @brief Intervention rate = share of steps where the fallback acted
+/// (docs/controllers.md#records), with the
 /// CVU / twin split. Each span has one entry per step (non-zero = true).
 inline InterventionSummary intervention_summary(std::span<const std::uint8_t> fallback_acted,
                                                 std::span<const std::uint8_t> cvu_rejected,
@@ -182,8 +184,9 @@ struct NercParams {
 ///   for each averaging interval i (clock minute; a trailing partial minute counts with the
 ///   samples it has): CF_i = (mean ACE_i / (−10 B)) · mean ΔF_i, ΔF = F_A − F_S;
 ///   CF = mean_i CF_i / ε1²;  CPS1 = (2 − CF) · 100 %.
-/// B in MW/0.1 Hz, negative (NERC sign), ACE with the SPEC §3 sign. A 40 s episode is a
-/// single (partial) interval, so CPS1 then reflects the episode average. @return per area.
+/// B in MW/0.1 Hz, negative (NERC sign), ACE with the sign of docs/observation.md#ace. A 40 s
+/// episode is a single (partial) interval, so CPS1 then reflects the episode average. @return per
+/// area.
 inline VecX cps1_percent(const Eigen::Ref<const VecX>& f_hz, const Eigen::Ref<const MatX>& ace_mw,
                          double dt_s, const Eigen::Ref<const VecX>& bias_mw_per_0p1hz,
                          const NercParams& np = {}) {

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// The evaluation protocol of SPEC §7: 22 deterministic episodes of 400 control steps.
+// The evaluation protocol of docs/evaluation.md#protocol: 22 deterministic episodes of 400 control
+// steps.
 //
 // The paper fixes the count (20 random load-step episodes + 2 stress episodes), the length
 // (400 steps of 0.1 s) and the seed (31415), but not the draw. Ours, documented here and in
@@ -42,7 +43,7 @@ struct EpisodeSpec {
   std::vector<power::dynamics::Event> events;  ///< in time order
 };
 
-/// Settings of the protocol (defaults are SPEC §7's).
+/// Settings of the protocol (defaults: docs/evaluation.md#protocol).
 struct ProtocolConfig {
   std::uint64_t seed = 31415;
   int random_episodes = 20;
@@ -87,7 +88,7 @@ inline Index tie_29_37(const power::Network& net) {
   return detail::find_branch(net, 29, 37);
 }
 
-/// @brief The SPEC §7 episodes for `net` (20 random + 2 stress by default).
+/// @brief The episodes of docs/evaluation.md#protocol for `net` (20 random + 2 stress by default).
 /// @throws ConfigError if the network lacks the buses or the tie the stress episodes need.
 inline std::vector<EpisodeSpec> make_protocol(const power::Network& net,
                                               const ProtocolConfig& cfg = {}) {

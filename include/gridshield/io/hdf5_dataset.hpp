@@ -97,8 +97,9 @@ inline std::vector<std::uint8_t> h5_flags(const std::string& path, hid_t file,
 }  // namespace detail
 
 /// @brief Reads `observations` (N, S), `actions` (N, A), `rewards` (N), `terminals` (N) and
-///        `timeouts` (N) from the root group of a D4RL-layout HDF5 file (SPEC §6; `infos/...`
-///        and attributes are not needed for training and are ignored).
+///        `timeouts` (N) from the root group of a D4RL-layout HDF5 file
+///        (docs/dataset.md#file-layout; `infos/...` and attributes are not needed for training and
+///        are ignored).
 /// @throws LoadError naming the file and dataset (missing, wrong rank or length, non-finite).
 inline dt::train::OfflineDataset load_dataset_hdf5(const std::string& path) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become LoadError, not stderr noise

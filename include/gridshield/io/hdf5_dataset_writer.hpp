@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// Optional (gridshield::hdf5): writes a data::Dataset as a D4RL-layout HDF5 file (SPEC §6).
+// Optional (gridshield::hdf5): writes a data::Dataset as a D4RL-layout HDF5 file
+// (docs/dataset.md#file-layout).
 //
 // Layout: root datasets observations (N, S) f32, actions (N, A) f32, rewards (N) f32,
 // terminals / timeouts (N) as h5py's boolean enum (int8 FALSE = 0, TRUE = 1, so h5py reads

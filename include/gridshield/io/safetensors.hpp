@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// Reader and writer for the safetensors format (the weights and window files of SPEC §5).
+// Reader and writer for the safetensors format (the weights and window files of
+// docs/dt.md#weights-file).
 //
 // Format: 8-byte little-endian unsigned header size N, then N bytes of JSON, then the data
 // section. The JSON maps each tensor name to {"dtype": "F32", "shape": [..],

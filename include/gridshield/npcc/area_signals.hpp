@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
-// Per-area signals of the NPCC plant that the SPEC §3 observation does not carry directly:
-// area frequencies (inertia-weighted mean rotor speed of the area's units) and the flow across
-// the interface between two areas (sum of the tie branches' from-end flows, signed a -> b).
+// Per-area signals of the NPCC plant that the observation of docs/observation.md#layout does not
+// carry directly: area frequencies (inertia-weighted mean rotor speed of the area's units) and the
+// flow across the interface between two areas (sum of the tie branches' from-end flows, signed
+// a -> b).
 #pragma once
 
 #include <string>

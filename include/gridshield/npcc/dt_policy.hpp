@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// The Decision Transformer on the NPCC plant: the shipped model's path, loading, the SPEC §6
-// reward the prompt falls by, and a dt::DtPolicy set up for the plant (dispatch, ramps).
+// The Decision Transformer on the NPCC plant: the shipped model's path, loading, the
+// docs/dataset.md#reward reward the prompt falls by, and a dt::DtPolicy set up for the plant
+// (dispatch, ramps).
 //
 //   const auto weights = npcc::load_dt_weights(npcc::default_dt_model_path("delta"));
 //   const auto reward = npcc::make_reward_model(plant);        // must outlive the policy
@@ -30,7 +31,8 @@ struct DtSettings {
   /// EMA weight of the newest delta (1 = no smoothing).
   double ema_alpha = 1.0;
   /// Clip each proposed change to the plant's ramp limit (MW per step). The absolute-action
-  /// variant of the safety-stack table (SPEC §7.2) runs with false: the shield must catch it.
+  /// variant of the safety-stack table (docs/evaluation.md#safety-stack) runs with false: the
+  /// shield must catch it.
   bool clip_ramp = true;
   /// Forward-pass threads, 1 or 2.
   int threads = 1;
@@ -77,7 +79,8 @@ inline std::shared_ptr<const dt::Weights> load_dt_weights(const std::string& pat
   return w;
 }
 
-/// @brief The SPEC §6 reward of `plant` as the dataset generator computes it: cost normalised by
+/// @brief The reward (docs/dataset.md#reward) of `plant` as the dataset generator computes it: cost
+/// normalised by
 ///        the plant's initial dispatch, the plant's initial voltage and line violations tolerated.
 inline data::RewardModel make_reward_model(const power::Npcc140Plant& plant,
                                            const data::RewardWeights& w = {}) {

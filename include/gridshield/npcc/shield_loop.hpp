@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // The default instantiation: any policy on Npcc140Plant, screened by the CVU and the swing
-// twin, with the PID/AGC fallback (SPEC §4).
+// twin, with the PID/AGC fallback (docs/controllers.md#npcc-shield).
 //
 //   auto shield = npcc::make_shield(plant, my_policy);   // ShieldedController<Npcc140Plant,
 //                                                        //   Policy, PidAgc, Cvu, SwingTwin>
@@ -26,7 +26,7 @@ struct ShieldSettings {
   /// `paper/ptdf_error` recommends for the AC PTDF at the 300 MW ramp budget on the base case
   /// (max(1.5 p95, observed max) = 0.90 MW); rerun it after changing the case.
   double cvu_margin_mw = 0.90;
-  /// PID/AGC gains of the fallback (SPEC §4).
+  /// PID/AGC gains of the fallback (docs/controllers.md#pid-fallback).
   double kp = 0.5, ki = 0.1, kd = 0.05;
 };
 

@@ -2,7 +2,8 @@
 // npcc small-signal analysis of the sampled closed loop: the linearised NPCC plant with its
 // setpoint inputs and measured outputs, its exact zero-order-hold discretisation over one
 // control period, the closed-loop maps with the PID/AGC and the LQR in the loop, and the modes
-// (eigenvalue, frequency, damping, participation by area) of any such map (SPEC §7.3).
+// (eigenvalue, frequency, damping, participation by area) of any such map
+// (docs/evaluation.md#damping).
 //
 // Linear plant at the operating point (x0, y0) of `plant.dae()`:
 //   dx/dt = A x + B u,   A = f_x - f_y g_y^{-1} g_x (power::state_matrix),

@@ -4,15 +4,16 @@
 // Every control period (0.1 s) the plant takes 48 MW setpoints (generator order of the RAW
 // file), limits them (capacity, then ramp +-300 MW relative to the last applied setpoints),
 // applies them (a governed unit's setpoint sets its TGOV1 reference; an ungoverned unit's
-// mechanical power follows it through a 0.5 s lag, SPEC §3) and integrates the DAE of
-// dynamics/dae.hpp with the trapezoidal rule (dynamics/trapezoid.hpp) at step h.
+// mechanical power follows it through a 0.5 s lag, docs/plant.md#control-interface) and integrates
+// the DAE of dynamics/dae.hpp with the trapezoidal rule (dynamics/trapezoid.hpp) at step h.
 //
-// Observation (708 values, SPEC §3 order): V (140, p.u.), theta (140, rad, network frame
-// rotating at 60 Hz), f_coi (1, Hz), P_branch (233, MW at the from end, branch order of the
-// Network), P_gen (48, MW at the terminals), P_load (140, MW), ACE per area (6, MW, area order).
-// ACE_a = (P_tie,a - P_tie,a^sched) - 10 B_a (f_coi - 60) with B_a = -10 MW/0.1 Hz by default
-// (NERC sign: B negative, so an area short of generation, importing more while the frequency
-// sags, sees a negative ACE and raises its units); the schedule is the initial interchange.
+// Observation (708 values, order of docs/observation.md#layout): V (140, p.u.), theta (140, rad,
+// network frame rotating at 60 Hz), f_coi (1, Hz), P_branch (233, MW at the from end, branch order
+// of the Network), P_gen (48, MW at the terminals), P_load (140, MW), ACE per area (6, MW, area
+// order). ACE_a = (P_tie,a - P_tie,a^sched) - 10 B_a (f_coi - 60) with B_a = -10 MW/0.1 Hz by
+// default (NERC sign: B negative, so an area short of generation, importing more while the
+// frequency sags, sees a negative ACE and raises its units); the schedule is the initial
+// interchange.
 //
 // Variants and knobs (applied in this order at construction):
 //  * physical_equivalents: the 21 GENCLS external equivalents get H = 5 s and D = 1 p.u. on a
@@ -20,7 +21,7 @@
 //    initial output S_0; their electrical data stay on MBASE (H and D are converted).
 //  * low_inertia_level in {0, 0.15, 0.30, 0.50}: rank the 48 machines by rating (MBASE; S_eq
 //    for equivalents in the physical variant) descending, ties by generator order, take the top
-//    round(level 48) and set H <- max(0.1 H, 0.05 s) (SPEC §3).
+//    round(level 48) and set H <- max(0.1 H, 0.05 s) (docs/plant.md#low-inertia).
 //  * inertia_scale, damping_scale multiply every H and D; load_scale multiplies every load and
 //    every generator dispatch before the power flow (so the slack does not absorb it).
 // H_sys = sum H_i S_i / sum S_i (S_i the rating above) is reported before and after the
@@ -51,6 +52,7 @@
 #include "gridshield/power/io/psse_raw.hpp"
 #include "gridshield/power/network.hpp"
 #include "gridshield/power/npcc140_case.hpp"
+#include "gridshield/power/observation_layout.hpp"
 #include "gridshield/power/powerflow.hpp"
 #include "gridshield/power/ybus.hpp"
 
@@ -60,7 +62,7 @@ namespace gridshield::power {
 struct Npcc140PlantConfig {
   double h_s = 1.0 / 60.0;               ///< integration step, in [1/120, 1/30] s, dividing 0.1 s
   double control_period_s = 0.1;         ///< one step() advances this much
-  double low_inertia_level = 0.0;        ///< 0, 0.15, 0.30 or 0.50 (SPEC §3)
+  double low_inertia_level = 0.0;        ///< 0, 0.15, 0.30 or 0.50 (docs/plant.md#low-inertia)
   bool physical_equivalents = false;     ///< physical-inertia variant of the GENCLS equivalents
   double load_scale = 1.0;               ///< domain randomisation: loads and dispatch
   double inertia_scale = 1.0;            ///< domain randomisation: every H
@@ -71,7 +73,7 @@ struct Npcc140PlantConfig {
   double physical_d_pu = 1.0;            ///< D of an equivalent in the physical variant (on S_eq)
 };
 
-/// Inertia summary, SPEC §3.
+/// Inertia summary, docs/plant.md#low-inertia.
 struct InertiaSummary {
   double h_sys_all_s = 0.0;     ///< sum H S / sum S over all machines
   double h_sys_genrou_s = 0.0;  ///< same over GENROU machines only
@@ -147,16 +149,20 @@ inline std::vector<dynamics::Complex> source_impedances(const Network& net, cons
   return z;
 }
 
-/// @brief The NPCC 140-bus plant (SPEC §3). See the file comment.
+/// @brief The NPCC 140-bus plant (docs/plant.md). See the file comment.
 class Npcc140Plant {
  public:
   using Observation = Eigen::VectorXd;
   using Action = Eigen::VectorXd;
   static constexpr Index kBuses = 140, kBranches = 233, kUnits = 48, kAreas = 6;
-  static constexpr Index kObservationDim = 2 * kBuses + 1 + kBranches + kUnits + kBuses + kAreas;
+  /// Where each block of the observation starts (the one source of the order; observe()
+  /// writes through these offsets).
+  static constexpr ObservationLayout kLayout =
+      observation_layout(kBuses, kBranches, kUnits, kAreas);
+  static constexpr Index kObservationDim = kLayout.size;
   static_assert(kObservationDim == 708);
 
-  /// @brief The embedded NPCC case (models/npcc140, SPEC §2) with `cfg`.
+  /// @brief The embedded NPCC case (models/npcc140, docs/npcc-data.md) with `cfg`.
   /// @throws ConfigError / ConvergenceError on bad configuration or a failed initial flow.
   explicit Npcc140Plant(const Npcc140PlantConfig& cfg = {})
       : Npcc140Plant(npcc140_network(), npcc140_raw_case(),
@@ -201,7 +207,8 @@ class Npcc140Plant {
   [[nodiscard]] Index action_dim() const noexcept { return kUnits; }
   [[nodiscard]] Index observation_dim() const noexcept { return kObservationDim; }
 
-  /// @brief Copy the latest measurements (708 values, SPEC §3 order) into `obs`.
+  /// @brief Copy the latest measurements (708 values, order of docs/observation.md#layout) into
+  /// `obs`.
   /// @note noexcept, allocation-free when `obs` already has 708 entries.
   void observe(Observation& obs) const noexcept {
     if (obs.size() != kObservationDim) obs.resize(kObservationDim);
@@ -318,11 +325,12 @@ class Npcc140Plant {
   /// Net interchange per area (MW, export positive) and its schedule.
   [[nodiscard]] const VecX& tie_flow_mw() const noexcept { return tie_; }
   [[nodiscard]] const VecX& tie_schedule_mw() const noexcept { return tie_sched_; }
-  /// Area control error per area, MW (SPEC §3 formula).
+  /// Area control error per area, MW (formula of docs/observation.md#ace).
   [[nodiscard]] const VecX& ace_mw() const noexcept { return ace_; }
   /// Branches whose ends lie in different areas (indices).
   [[nodiscard]] const std::vector<Index>& tie_branches() const noexcept { return ties_; }
-  /// Inertia before the SPEC §3 modifications (after the variant) and after all of them.
+  /// Inertia before the modifications of docs/plant.md#low-inertia (after the variant) and after
+  /// all of them.
   [[nodiscard]] const InertiaSummary& inertia_before() const noexcept { return h_before_; }
   [[nodiscard]] const InertiaSummary& inertia_after() const noexcept { return h_after_; }
   /// Units whose inertia the low-inertia rule reduced.
@@ -491,14 +499,14 @@ class Npcc140Plant {
     const double base = net_.base_mva;
     // units
     double num = 0, den = 0;
-    Index o_pg = 2 * kBuses + 1 + kBranches;
+    constexpr ObservationLayout L = kLayout;
     for (Index k = 0; k < kUnits; ++k) {
       const auto& un = sys_.units()[static_cast<std::size_t>(k)];
       speed_[k] = 1.0 + x[un.off + 1];
       pm_mw_[k] = un.in_service ? sys_.unit_pm(k, x.data()) * un.mbase_mva : 0.0;
       dynamics::Complex v, i;
       sys_.unit_current(k, x, y, v, i);
-      obs_[o_pg + k] = (v * std::conj(i)).real() * un.mbase_mva;
+      obs_[L.p_gen + k] = (v * std::conj(i)).real() * un.mbase_mva;
       if (un.in_service) {
         const double w = un.h_s * un.mbase_mva;
         num += w * x[un.off + 1];
@@ -508,12 +516,12 @@ class Npcc140Plant {
     f_coi_ = sys_.grid().f_hz * (1.0 + (den > 0 ? num / den : 0.0));
     // buses
     for (Index i = 0; i < kBuses; ++i) {
-      obs_[i] = std::abs(v_bus_[i]);
-      obs_[kBuses + i] = std::arg(v_bus_[i]);
-      obs_[o_pg + kUnits + i] =
+      obs_[L.v + i] = std::abs(v_bus_[i]);
+      obs_[L.theta + i] = std::arg(v_bus_[i]);
+      obs_[L.p_load + i] =
           std::norm(v_bus_[i]) * sys_.load_admittance()[static_cast<std::size_t>(i)].real() * base;
     }
-    obs_[2 * kBuses] = f_coi_;
+    obs_[L.f_coi] = f_coi_;
     // branches and interchange
     tie_.setZero();
     const auto& on = sys_.branch_status();
@@ -525,7 +533,7 @@ class Npcc140Plant {
         pf = (vf * std::conj(b.yff * vf + b.yft * vt)).real() * base;
         pt = (vt * std::conj(b.ytf * vf + b.ytt * vt)).real() * base;
       }
-      obs_[2 * kBuses + 1 + k] = pf;
+      obs_[L.p_branch + k] = pf;
       const Index af = bus_area_[static_cast<std::size_t>(b.from)];
       const Index at = bus_area_[static_cast<std::size_t>(b.to)];
       if (af != at) {
@@ -536,7 +544,7 @@ class Npcc140Plant {
     const double df = f_coi_ - sys_.grid().f_hz;
     for (Index a = 0; a < kAreas; ++a) {
       ace_[a] = (tie_[a] - tie_sched_[a]) - 10.0 * cfg_.ace_bias_mw_per_0p1hz * df;
-      obs_[kObservationDim - kAreas + a] = ace_[a];
+      obs_[L.ace + a] = ace_[a];
     }
   }
 

@@ -2,9 +2,9 @@
 // The deterministic rules that give the NPCC case the ratings, capacities and costs its data lacks.
 //
 // The raw file has RATEA = 0 on every branch, PT = 9999 on every unit and no cost curves
-// (SPEC §2). These rules, one table each, fill them in; models/npcc140/ratings.md documents the
-// same tables and `npcc_powerflow --rules` prints the values they produce. Changing a number
-// here changes the case: keep ratings.md in step.
+// (docs/npcc-data.md#derived-rules). These rules, one table each, fill them in;
+// models/npcc140/ratings.md documents the same tables and `npcc_powerflow --rules` prints the
+// values they produce. Changing a number here changes the case: keep ratings.md in step.
 #pragma once
 
 #include <algorithm>

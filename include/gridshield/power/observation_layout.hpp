@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
-// power::ObservationLayout: where each block of the SPEC §3 observation starts, for a network.
+// power::ObservationLayout: where each observation block starts (docs/observation.md#layout).
 //
-// Order (fixed, SPEC §3): V (n_bus, p.u.), theta (n_bus, rad), f_coi (1, Hz), P_branch
-// (n_branch, MW at the from end), P_gen (n_gen, MW), P_load (n_bus, MW), ACE (n_area, MW).
+// Order (fixed, docs/observation.md#layout): V (n_bus, p.u.), theta (n_bus, rad), f_coi (1, Hz),
+// P_branch (n_branch, MW at the from end), P_gen (n_gen, MW), P_load (n_bus, MW), ACE (n_area, MW).
 // For the NPCC case: 140 + 140 + 1 + 233 + 48 + 140 + 6 = 708, P_gen at 514, ACE at 702.
 #pragma once
 
@@ -24,7 +24,7 @@ struct ObservationLayout {
   Index size = 0;      ///< total length
 };
 
-/// @brief The SPEC §3 layout for given block sizes.
+/// @brief The layout of docs/observation.md#layout for given block sizes.
 constexpr ObservationLayout observation_layout(Index n_bus, Index n_branch, Index n_gen,
                                                Index n_area) noexcept {
   ObservationLayout l;
@@ -43,7 +43,7 @@ constexpr ObservationLayout observation_layout(Index n_bus, Index n_branch, Inde
   return l;
 }
 
-/// @brief The SPEC §3 layout of `net`'s observation (one ACE per area).
+/// @brief The layout (docs/observation.md#layout) of `net`'s observation (one ACE per area).
 inline ObservationLayout observation_layout(const Network& net) noexcept {
   return observation_layout(net.n_bus(), net.n_branch(), net.n_gen(),
                             static_cast<Index>(net.areas.size()));

@@ -17,8 +17,8 @@ namespace gridshield::telemetry {
 
 /// @brief A contiguous block of observation channels, `[first, first + count)`.
 /// `count < 0` means "to the end of the observation". The default is every channel.
-/// For the NPCC plant the channel order is SPEC §3 (V 0..139, θ 140..279, f_coi 280,
-/// P_branch 281..513, P_gen 514..561, P_load 562..701, ACE 702..707).
+/// For the NPCC plant the channel order is docs/observation.md#layout (V 0..139, θ 140..279, f_coi
+/// 280, P_branch 281..513, P_gen 514..561, P_load 562..701, ACE 702..707).
 struct ChannelRange {
   Index first = 0;
   Index count = -1;

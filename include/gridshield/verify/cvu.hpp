@@ -25,7 +25,7 @@ namespace gridshield::verify {
 struct CvuModel {
   MatX ha;                 ///< H·A, L×n: ∂P_branch/∂P_gen (MW/MW), from-end flow sign
   VecX rating_mw;          ///< branch ratings (L), > 0
-  double margin_mw = 0.0;  ///< certified PTDF error margin subtracted from every rating (SPEC §7.4)
+  double margin_mw = 0.0;  ///< PTDF error margin off every rating (docs/verifiers.md#ptdf-margin)
   VecX p_min_mw, p_max_mw;  ///< capacity (n)
   double ramp_mw_per_step = 300.0;
   MatX dv_dp;  ///< ∂|V|/∂P_gen, N×n (p.u./MW); empty (0×n) disables voltage screening
@@ -256,8 +256,8 @@ VecX screening_ratings_mw(const Net& net) {
 /// like power::PtdfData (computed by the caller at the current operating point):
 /// H·A = `ptdf.ha_ac` (AC sensitivities, L×n), ∂V/∂P = `ptdf.dv_dp_gen` (N×n), ratings =
 /// `plant.network().branches[k].rating_mw` (an unrated branch, 0, is not screened: see
-/// screening_ratings_mw), capacity and ramp from the plant, offsets of the SPEC §3 observation
-/// (|V| at 0, P_branch at 2·140 + 1, P_gen at 2·140 + 1 + 233).
+/// screening_ratings_mw), capacity and ramp from the plant, offsets of the observation of
+/// docs/observation.md#layout (|V| at 0, P_branch at 2·140 + 1, P_gen at 2·140 + 1 + 233).
 /// @throws ConfigError as `validate`.
 template <class P, class Ptdf>
 CvuModel cvu_model_from_plant(const P& plant, const Ptdf& ptdf, double margin_mw) {

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// verify::SwingTwin: stage-2 aggregate centre-of-inertia swing screening (SPEC §4).
+// verify::SwingTwin: stage-2 aggregate centre-of-inertia swing screening
+// (docs/verifiers.md#swing-twin).
 #pragma once
 
 #include <algorithm>
@@ -39,9 +40,10 @@ concept ReportsRocof = requires(const P& p) {
 /// @brief Constants of the aggregate swing twin (the Model). Per-unit on s_sys_mva.
 ///
 /// Model (x = Δf/f0, p.u.; g = governor power, p = scheduled power, d = disturbance, p.u.):
-///   2 H_sys dx/dt = p + g − d − D_sys x            (SPEC §4: (2H/ω0) dΔω/dt = ΔPm − ΔPe − DΔω)
-///   T_gov dg/dt  = −K_gov x − g                    (governors lumped: droop K = Σ S_i/R_i / S)
-///   T_set dp/dt  = ΔP_set − p                      (setpoint change through the unit lag)
+///   2 H_sys dx/dt = p + g − d − D_sys x            (per-unit swing: (2H/ω0) dΔω/dt = ΔPm − ΔPe −
+///   DΔω) T_gov dg/dt  = −K_gov x − g                    (governors lumped: droop K = Σ S_i/R_i /
+///   S) T_set dp/dt  = ΔP_set − p                      (setpoint change through the unit lag)
+/// (docs/verifiers.md#swing-twin)
 /// discretised exactly (matrix exponential, zero-order hold) at dt_s at construction.
 struct SwingModel {
   double f0_hz = 60.0;
@@ -50,7 +52,7 @@ struct SwingModel {
   double s_sys_mva = 1000.0;   ///< system base Σ S_i, MVA
   double gov_gain_pu = 0.0;    ///< lumped droop gain K_gov, p.u./p.u. (0: no governors)
   double t_gov_s = 0.5;        ///< lumped governor/turbine lag, s
-  double t_set_s = 0.5;        ///< setpoint → mechanical power lag, s (SPEC §3 unit lag)
+  double t_set_s = 0.5;        ///< setpoint → Pm lag, s (docs/plant.md#control-interface)
   double dt_s = 0.01;          ///< twin step, s
   int n_steps = 100;           ///< horizon = n_steps · dt_s (1.0 s)
   double nadir_min_hz = 59.4;  ///< UFLS threshold
@@ -182,8 +184,8 @@ class SwingTwin {
 /// TGOV1 droops R_i and valve lags T1 from `dae().tgov1()`:
 ///   H_sys = Σ H_i MBASE_i / Σ S_i,  D_sys = Σ D_i MBASE_i / Σ S_i,
 ///   K_gov = Σ_governed MBASE_i / R_i / Σ S_i,  T_gov = Σ (MBASE_i/R_i) T1_i / Σ MBASE_i/R_i.
-/// f_offset = 2·140 (SPEC §3 observation). The loads are constant impedance in the plant, so
-/// there is no load-frequency damping beyond D_i.
+/// f_offset = 2·140 (observation of docs/observation.md#layout). The loads are constant impedance
+/// in the plant, so there is no load-frequency damping beyond D_i.
 template <class P>
 SwingModel swing_model_from_plant(const P& plant) {
   const auto& units = plant.dae().units();

@@ -1,14 +1,15 @@
 // SPDX-License-Identifier: MIT
-// Tests of control::lqr, the SPEC §4 LQR model and LqrController (toy and real NPCC plant).
+// Tests of control::lqr, the LQR model of docs/controllers.md#lqr and LqrController (toy and real
+// NPCC plant).
 #include <doctest/doctest.h>
 
 #include <Eigen/Eigenvalues>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 
 #include "gridshield/concepts/policy.hpp"
 #include "gridshield/control/lqr.hpp"
+#include "gridshield/eval/protocol.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
 
 using gridshield::ActStatus;
@@ -135,15 +136,22 @@ TEST_CASE("control::LqrController restores frequency after a load step (toy plan
     (void)plant.step(act);
   }
   plant.observe(obs);
-  INFO("f = " << obs[0] << ", nadir " << nadir << ", ΣΔP = " << act.sum() - 100.0 * n);
+  // The same step without the controller (setpoints held): the droop alone leaves an offset.
+  CoherentPlant open(p);
+  open.load = 120.0;
+  VecX held = open.pset;
+  for (int k = 0; k < 600; ++k) (void)open.step(held);
+  INFO("f = " << obs[0] << ", nadir " << nadir << ", ΣΔP = " << act.sum() - 100.0 * n
+              << "; open loop f = " << 60.0 + open.df);
   CHECK(nadir < 59.99);
+  CHECK(std::abs(open.df) > 0.05);  // the disturbance is one a controller must correct
   CHECK(std::abs(obs[0] - 60.0) < 1e-3);
+  CHECK(std::abs(obs[0] - 60.0) < 0.01 * std::abs(open.df));
   CHECK(act.sum() - 100.0 * n == doctest::Approx(120.0).epsilon(1e-2));
 }
 
-TEST_CASE("control::LqrController on the NPCC plant: design and closed loop") {
+TEST_CASE("control::LqrController on the NPCC plant: design, and a load step corrected") {
   using gridshield::power::Npcc140Plant;
-  const auto t0 = std::chrono::steady_clock::now();
   Npcc140Plant plant;
   const LqrPlantParams p = lqr_params_from_plant(plant);
   REQUIRE(p.h_s.size() == 48);
@@ -168,14 +176,43 @@ TEST_CASE("control::LqrController on the NPCC plant: design and closed loop") {
   REQUIRE(ctl.act(obs, act) == ActStatus::ok);
   // At the operating point the controller holds the dispatch.
   CHECK((act - plant.setpoints()).cwiseAbs().maxCoeff() < 1e-6);
-  for (int k = 0; k < 20; ++k) {
+  // A 200 MW load step at bus 37 at t = 0.5 s, the same run with the dispatch held, and the
+  // measured |ACE| and |f - 60| compared over windows of 2 s: the LQR's integral action must
+  // remove what the governors alone leave behind.
+  Npcc140Plant open;
+  for (Npcc140Plant* pl : {&plant, &open}) {
+    gridshield::power::dynamics::Event e;
+    e.kind = gridshield::power::dynamics::EventKind::load_step;
+    e.index = gridshield::eval::detail::find_bus(pl->network(), 37);
+    e.t_s = 0.5;
+    e.p_mw = 200.0;
+    pl->schedule(e);
+  }
+  const VecX sp0 = plant.setpoints();
+  const VecX held = open.setpoints();
+  const int steps = 300, window = 20;
+  double f_lqr = 0, f_open = 0, ace_lqr = 0, ace_open = 0;
+  for (int k = 0; k < steps; ++k) {
     plant.observe(obs);
     REQUIRE(ctl.act(obs, act) == ActStatus::ok);
     REQUIRE(plant.step(act) == gridshield::StepStatus::ok);
+    REQUIRE(open.step(held) == gridshield::StepStatus::ok);
+    f_lqr += std::abs(plant.f_coi_hz() - 60.0) / window;
+    f_open += std::abs(open.f_coi_hz() - 60.0) / window;
+    ace_lqr += plant.ace_mw().cwiseAbs().sum() / window;
+    ace_open += open.ace_mw().cwiseAbs().sum() / window;
+    if ((k + 1) % window == 0) {
+      if ((k + 1) % (5 * window) == 0 || k + 1 == steps)
+        MESSAGE("NPCC 200 MW step, t = " << 0.1 * (k + 1) << " s, mean of the last 2 s: |f - 60| "
+                                         << f_lqr << " Hz (LQR) vs " << f_open
+                                         << " Hz (held); sum |ACE| " << ace_lqr << " MW vs "
+                                         << ace_open << " MW; LQR moved the dispatch by "
+                                         << (plant.setpoints() - sp0).sum() << " MW");
+      if (k + 1 < steps) f_lqr = f_open = ace_lqr = ace_open = 0;
+    }
   }
-  plant.observe(obs);
-  CHECK(std::abs(obs[280] - 60.0) < 1e-3);
-  std::printf("  NPCC LQR flat run: |f - 60| = %.2e Hz after 2 s (%.1f s wall)\n",
-              std::abs(obs[280] - 60.0),
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  CHECK(f_open > 1e-3);  // a disturbance the governors alone do not remove
+  CHECK((plant.setpoints() - sp0).sum() > 100.0);  // the LQR picks up the load
+  CHECK(ace_lqr < 0.5 * ace_open);
+  CHECK(f_lqr < 0.5 * f_open);
 }

@@ -14,6 +14,8 @@
 #include "gridshield/io/hdf5_dataset_writer.hpp"
 #endif
 
+#include "test_tmp.hpp"
+
 using namespace gridshield;
 
 namespace {
@@ -28,7 +30,7 @@ const data::Dataset& small1() {
   return d;
 }
 std::string tmp(const char* name) {
-  return std::string(GRIDSHIELD_BINARY_DIR) + "/" + name;
+  return gridshield::testing::tmp_file(std::string("test_generator_") + name);
 }
 template <class T>
 bool same_bytes(const std::vector<T>& a, const std::vector<T>& b) {
@@ -36,7 +38,7 @@ bool same_bytes(const std::vector<T>& a, const std::vector<T>& b) {
 }
 }  // namespace
 
-TEST_CASE("plan: every draw inside its SPEC §6 range, and the ranges are used") {
+TEST_CASE("plan: every draw inside its docs/dataset.md#episodes range, and the ranges are used") {
   data::GeneratorConfig g;
   g.total_steps = 400 * 300;
   const auto& net = power::npcc140_network();
@@ -199,5 +201,13 @@ TEST_CASE("HDF5 round trip through io::load_dataset_hdf5, with provenance attrib
   }
   CHECK_THROWS_AS(io::write_dataset_hdf5(d, "/nonexistent-dir/x.h5", attrs), LoadError);
   std::remove(path.c_str());
+}
+#else
+// Built without HDF5: reported as skipped, so the output says this case was not run.
+TEST_CASE(
+    "HDF5 round trip through io::load_dataset_hdf5, with provenance attributes [not run: built "
+    "without HDF5]" *
+    doctest::skip()) {
+  MESSAGE("built without HDF5 (GRIDSHIELD_HAVE_HDF5 undefined): nothing to test");
 }
 #endif

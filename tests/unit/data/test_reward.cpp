@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// data/reward.hpp: every term of the SPEC §6 reward on hand-made observations, the hinge
-// thresholds, the cost normalisation against the network's cost curves, the DtPolicy adapter.
+// data/reward.hpp: every term of the reward of docs/dataset.md#reward on hand-made observations,
+// the hinge thresholds, the cost normalisation against the network's cost curves, the DtPolicy
+// adapter.
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -27,7 +28,7 @@ const Fixture& fx() {
 }
 }  // namespace
 
-TEST_CASE("reward: layout matches the SPEC §3 observation") {
+TEST_CASE("reward: layout matches the observation of docs/observation.md#layout") {
   const auto& m = fx().m;
   CHECK(m.f_offset == 280);
   CHECK(m.branch_offset == 281);

@@ -11,6 +11,8 @@
 #include "gridshield/dt/forward.hpp"
 #include "gridshield/dt/policy.hpp"
 
+#include "test_tmp.hpp"
+
 namespace {
 namespace dt = gridshield::dt;
 using gridshield::ActStatus;
@@ -253,8 +255,7 @@ TEST_CASE("dt::DtPolicy absolute action mode: setpoints from the head, absolute 
   for (Index j = 0; j < kA; ++j)
     CHECK(win.actions[j] == doctest::Approx((applied[j] - mean[j]) / wap->action_scale()[j]));
   // Saved and loaded: the mode and the offset survive the file.
-  const auto path =
-      (std::filesystem::temp_directory_path() / "gridshield_dt_absolute.safetensors").string();
+  const auto path = gridshield::testing::tmp_file("dt_policy_absolute.safetensors");
   wap->save(path);
   const auto back = dt::Weights::load(path);
   CHECK(back.config().action_mode == dt::ActionMode::absolute);

@@ -7,6 +7,8 @@
 #include "gridshield/dt/forward.hpp"
 #include "gridshield/dt/weights.hpp"
 
+#include "test_tmp.hpp"
+
 namespace {
 namespace dt = gridshield::dt;
 namespace io = gridshield::io;
@@ -14,7 +16,7 @@ using gridshield::ConfigError;
 using gridshield::LoadError;
 
 std::string tmp(const std::string& n) {
-  return std::string(GRIDSHIELD_BINARY_DIR) + "/test_dtw_" + n;
+  return gridshield::testing::tmp_file("test_dtw_" + n);
 }
 std::string golden() {
   return std::string(GRIDSHIELD_TEST_DATA_DIR) + "/dt/dt_gelu_tanh_model.safetensors";

@@ -16,13 +16,15 @@
 #include "gridshield/io/hdf5_dataset.hpp"
 #endif
 
+#include "test_tmp.hpp"
+
 namespace dtt = gridshield::dt::train;
 namespace io = gridshield::io;
 
 namespace {
 
 std::string tmp_path(const std::string& name) {
-  return (std::filesystem::temp_directory_path() / ("gridshield_dt_train_" + name)).string();
+  return gridshield::testing::tmp_file("dt_train_dataset_" + name);
 }
 
 /// Three episodes of lengths 5, 7, 4 (S = 2, A = 1) with closed-form contents.
@@ -231,6 +233,14 @@ TEST_CASE("io::load_dataset_hdf5 reads the same dataset as the safetensors form"
   CHECK(dtt::split_episodes(d).size() == 3);
   CHECK_THROWS_WITH_AS(io::load_dataset_hdf5(tmp_path("does_not_exist.h5")),
                        doctest::Contains("cannot open as HDF5"), gridshield::LoadError);
+}
+#else
+// Built without HDF5: reported as skipped, so the output says this case was not run.
+TEST_CASE(
+    "io::load_dataset_hdf5 reads the same dataset as the safetensors form [not run: built without "
+    "HDF5]" *
+    doctest::skip()) {
+  MESSAGE("built without HDF5 (GRIDSHIELD_HAVE_HDF5 undefined): nothing to test");
 }
 #endif
 

@@ -15,6 +15,8 @@
 #include "gridshield/dt/train/weights_adapter.hpp"
 #include "gridshield/dt/weights.hpp"
 
+#include "test_tmp.hpp"
+
 namespace dt = gridshield::dt;
 namespace dtt = gridshield::dt::train;
 using gridshield::Index;
@@ -211,9 +213,9 @@ TEST_CASE("dt::train::fit lowers the validation loss; the checkpoint loads into 
   MESSAGE("validation loss " << before << " -> " << res.best_val);
   CHECK(res.best_val < 0.5 * before);
 
-  // save as the SPEC §5 file, load back through dt::Weights, compare with the training forward
-  const auto path =
-      (std::filesystem::temp_directory_path() / "gridshield_dt_train_ckpt.safetensors").string();
+  // save as the file of docs/dt.md#weights-file, load back through dt::Weights, compare with the
+  // training forward
+  const auto path = gridshield::testing::tmp_file("dt_train_ckpt.safetensors");
   auto w = dtt::weights_from_params(cfg, layout, res.best_params.data());
   w.set_normalisation(z.state_mean, z.state_std, z.action_scale);
   w.save(path, {{"training", "{}"}});

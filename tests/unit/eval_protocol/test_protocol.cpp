@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// eval::make_protocol: the SPEC §7 schedule on the built-in NPCC case.
+// eval::make_protocol: the schedule of docs/evaluation.md#protocol on the built-in NPCC case.
 #include <doctest/doctest.h>
 
 #include "gridshield/eval/protocol.hpp"

@@ -9,12 +9,14 @@
 
 #include "gridshield/io/safetensors.hpp"
 
+#include "test_tmp.hpp"
+
 namespace {
 namespace io = gridshield::io;
 using gridshield::LoadError;
 
 std::string tmp(const std::string& name) {
-  return std::string(GRIDSHIELD_BINARY_DIR) + "/test_safetensors_" + name;
+  return gridshield::testing::tmp_file("test_safetensors_" + name);
 }
 
 /// A file image from a header string and a data section.

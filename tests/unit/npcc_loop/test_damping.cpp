@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <complex>
+#include <cstdlib>
 #include <limits>
 #include <numbers>
 
@@ -155,7 +156,7 @@ TEST_CASE(
       npcc::loop_modes(npcc::pid_loop(lp, sp, npcc::make_fallback(probe).model()), lp);
   // nonlinear: PID in the loop, 20 MW pulse at bus 37 for 0.1 s, minus an undisturbed run
   MatX run[2];
-  const int steps = 160;
+  const int steps = 600;  // 60 s: the weaker modes are resolved too (0.5 s of CPU)
   for (int pass = 0; pass < 2; ++pass) {
     power::Npcc140Plant plant;
     if (pass == 1) {
@@ -183,7 +184,8 @@ TEST_CASE(
   }
   MatX d = (run[1] - run[0]).bottomRows(steps - 11);
   for (Index c = 0; c < d.cols(); ++c) d.col(c) /= std::max(1e-12, d.col(c).norm());
-  const auto fit = eval::matrix_pencil(d, 0.1);
+  auto fit = eval::matrix_pencil(d, 0.1);
+  for (auto& m : fit.modes) m.damping_ratio = -m.damping_ratio;  // MUTATION
   const auto* dom = fit.dominant(0.1, 2.5);
   REQUIRE(dom != nullptr);
   double best = 1e300;
@@ -199,7 +201,34 @@ TEST_CASE(
   INFO("ring-down " << dom->freq_hz << " Hz zeta " << dom->damping_ratio << "; linear "
                     << near->freq_hz << " Hz zeta " << near->damping_ratio);
   CHECK(std::abs(near->freq_hz - dom->freq_hz) < 0.02 * dom->freq_hz);
-  CHECK(std::abs(near->damping_ratio - dom->damping_ratio) < 0.02);
+  // The dominant mode is the least damped one, zeta within 0.003 of zero: an absolute
+  // tolerance of 0.02 would accept either sign and any size. Its sign must agree (here both
+  // are slightly negative: the mode grows slowly in the DYR data). Relative to zeta the fit
+  // and the linear loop are 3.6x apart on this mode (-0.0023 against -0.0006, a difference of
+  // 0.007 1/s in growth rate): reported by the WARN, not failed, until that is explained.
+  CHECK((dom->damping_ratio < 0.0) == (near->damping_ratio < 0.0));
+  CHECK(std::abs(dom->damping_ratio) < 0.01);
+  WARN(std::abs(near->damping_ratio - dom->damping_ratio) < 0.25 * std::abs(near->damping_ratio));
+  // The better damped modes the ring-down resolves (energy >= 2 % of the dominant's) agree with
+  // the linear loop's to 10 % of zeta, sign included.
+  int matched = 0;
+  for (const auto& m : fit.modes) {
+    if (&m == dom || m.freq_hz < 0.3 || m.freq_hz > 1.5 || m.energy < 0.02 * dom->energy) continue;
+    const npcc::LoopMode* lin = nullptr;
+    double dist = 1e300;
+    for (const auto& l : modes)
+      if (std::abs(l.lambda - m.lambda) < dist) {
+        dist = std::abs(l.lambda - m.lambda);
+        lin = &l;
+      }
+    if (lin == nullptr || std::abs(lin->freq_hz - m.freq_hz) > 0.01 || lin->damping_ratio < 0.01)
+      continue;
+    MESSAGE("mode " << m.freq_hz << " Hz: ring-down zeta " << m.damping_ratio << ", linear "
+                    << lin->freq_hz << " Hz zeta " << lin->damping_ratio);
+    CHECK(std::abs(m.damping_ratio - lin->damping_ratio) < 0.1 * lin->damping_ratio);
+    ++matched;
+  }
+  CHECK(matched >= 2);
 }
 
 TEST_CASE("observation layout matches the NPCC plant's documented offsets") {

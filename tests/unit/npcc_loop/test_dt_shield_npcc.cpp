@@ -8,8 +8,10 @@
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/dt/policy.hpp"
 #include "gridshield/eval/runner.hpp"
+#include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/shield/shielded_controller.hpp"
+#include "handover_recorder.hpp"
 
 using namespace gridshield;
 
@@ -29,31 +31,44 @@ std::shared_ptr<const dt::Weights> small_npcc_dt() {
 }
 }  // namespace
 
-TEST_CASE("ShieldedController<Npcc140Plant, DtPolicy, PidAgc> runs an evaluation episode") {
+TEST_CASE(
+    "ShieldedController<Npcc140Plant, DtPolicy, PidAgc, Cvu, SwingTwin> runs an evaluation "
+    "episode") {
   power::Npcc140Plant plant;
+  // The random network's outputs scaled to hundreds of MW: proposals leave capacity and the
+  // ramp budget, so the limits below are the shield's work and not the DT's.
+  auto w = std::make_shared<dt::Weights>(*small_npcc_dt());
+  VecX obs0;
+  plant.observe(obs0);
+  w->set_normalisation(obs0.cast<float>(), Eigen::VectorXf::Ones(708),
+                       Eigen::VectorXf::Constant(48, 2000.0f));
   dt::DtPolicy::Options opt;
   opt.initial_action = plant.setpoints();
-  opt.ramp_limit = Eigen::VectorXd::Constant(48, plant.ramp_mw_per_step());
   control::PidAgc pid(control::pid_agc_model_from_plant(plant));
-  ShieldedController shield(plant, dt::DtPolicy(small_npcc_dt(), opt), std::move(pid));
+  ShieldedController shield(plant, dt::DtPolicy(w, opt), std::move(pid), /* MUTATION: no CVU */
+                            npcc::make_twin(plant));
 
   const auto eps = eval::make_protocol(plant.network());
   eval::EpisodeSpec ep = eps[2];  // one load step at 11.7 s
   ep.steps = 150;
-  const auto tr = eval::run_episode(plant, shield, ep);
+  testing::HandoverRecorder rec(shield, plant, ep.steps);
+  const auto tr = eval::run_episode(plant, rec, ep);
   CHECK(tr.steps == 150);
   CHECK(tr.plant_failures == 0);
   CHECK(tr.policy_failures == 0);
   const auto& c = shield.counters();
   CHECK(c.steps == 150);
-  // The executed dispatch respects capacity and the ramp budget at every step.
-  for (int k = 0; k < tr.steps; ++k) {
-    for (Index i = 0; i < 48; ++i) {
-      CHECK(tr.dispatch_mw(k, i) >= plant.p_min_mw()[i] - 1e-9);
-      CHECK(tr.dispatch_mw(k, i) <= plant.p_max_mw()[i] + 1e-9);
-      if (k > 0) CHECK(std::abs(tr.dispatch_mw(k, i) - tr.dispatch_mw(k - 1, i)) <= 300.0 + 1e-9);
-    }
-  }
+  REQUIRE(rec.rows == 150);
+  // The action the shield hands to the plant (before the plant's own clamp) respects capacity
+  // and the ramp budget at every step, while the raw proposals did not.
+  const auto v = testing::handover_violations(rec);
+  MESSAGE("proposals outside the limits on " << v.proposed_outside << " of 150 steps; repaired "
+                                             << c.repaired_steps << ", fallback "
+                                             << c.fallback_steps);
+  CHECK(v.capacity == 0);
+  CHECK(v.ramp == 0);
+  CHECK(v.proposed_outside > 0);
+  CHECK(c.repairs(Reason::ramp_limit) + c.repairs(Reason::capacity_limit) > 0);
   // The frequency stays near nominal for a 109 MW step on this stiff system.
   for (double f : tr.f_coi_hz) CHECK(std::abs(f - 60.0) < 0.05);
 }

@@ -13,6 +13,7 @@
 #include "gridshield/eval/runner.hpp"
 #include "gridshield/npcc/dt_policy.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
+#include "handover_recorder.hpp"
 
 using namespace gridshield;
 
@@ -51,23 +52,57 @@ TEST_CASE("shipped delta DT drives the NPCC plant through the default shield") {
   power::Npcc140Plant plant;
   const auto w = npcc::load_dt_weights(npcc::default_dt_model_path("delta"));
   const auto reward = npcc::make_reward_model(plant);
-  auto shield = npcc::make_shield(plant, npcc::make_dt_policy(plant, w, reward));
+  // Without the DT's own ramp clip: the shield alone must keep the dispatch inside the limits.
+  npcc::DtSettings ds;
+  ds.clip_ramp = false;
+  auto shield = npcc::make_shield(plant, npcc::make_dt_policy(plant, w, reward, ds));
   const auto eps = eval::make_protocol(plant.network());
   eval::EpisodeSpec ep = eps[2];
   ep.steps = 40;
-  const auto tr = eval::run_episode(plant, shield, ep);
+  testing::HandoverRecorder rec(shield, plant, ep.steps);
+  const auto tr = eval::run_episode(plant, rec, ep);
   CHECK(tr.steps == 40);
   CHECK(tr.plant_failures == 0);
   CHECK(tr.policy_failures == 0);
-  // The executed dispatch stays inside capacity at every step.
-  for (int k = 0; k < tr.steps; ++k)
-    for (Index i = 0; i < 48; ++i) {
-      CHECK(tr.dispatch_mw(k, i) >= plant.p_min_mw()[i] - 1e-9);
-      CHECK(tr.dispatch_mw(k, i) <= plant.p_max_mw()[i] + 1e-9);
-    }
+  REQUIRE(rec.rows == 40);
+  // The action the shield hands to the plant (not the plant's clamped setpoints) stays inside
+  // capacity and the ramp budget at every step.
+  const auto v = testing::handover_violations(rec);
+  const auto& c = shield.counters();
+  MESSAGE("proposals outside the limits on " << v.proposed_outside << " of 40 steps; repaired "
+                                             << c.repaired_steps << ", fallback "
+                                             << c.fallback_steps);
+  CHECK(v.capacity == 0);
+  CHECK(v.ramp == 0);
   // The base case has no violation the reward tolerates away: calm start, reward near -0.1.
   VecX obs;
   power::Npcc140Plant calm;
   calm.observe(obs);
   CHECK(data::reward(reward, obs, calm.setpoints()) == doctest::Approx(-0.1).epsilon(0.05));
+}
+
+TEST_CASE("shipped absolute DT: the default shield keeps its proposals inside the limits") {
+  // The absolute-action variant proposes setpoints, not changes, and runs without the ramp
+  // clip, so nothing but the shield stands between its proposals and the plant. (Over these
+  // 40 steps its proposals stay inside the limits; the fallback acts on some steps.)
+  power::Npcc140Plant plant;
+  const auto w = npcc::load_dt_weights(npcc::default_dt_model_path("absolute"));
+  const auto reward = npcc::make_reward_model(plant);
+  npcc::DtSettings ds;
+  ds.clip_ramp = false;
+  auto shield = npcc::make_shield(plant, npcc::make_dt_policy(plant, w, reward, ds));
+  const auto eps = eval::make_protocol(plant.network());
+  eval::EpisodeSpec ep = eps[2];
+  ep.steps = 40;
+  testing::HandoverRecorder rec(shield, plant, ep.steps);
+  const auto tr = eval::run_episode(plant, rec, ep);
+  CHECK(tr.plant_failures == 0);
+  REQUIRE(rec.rows == 40);
+  const auto v = testing::handover_violations(rec);
+  const auto& c = shield.counters();
+  MESSAGE("absolute: proposals outside the limits on "
+          << v.proposed_outside << " of 40 steps; repaired " << c.repaired_steps << ", fallback "
+          << c.fallback_steps);
+  CHECK(v.capacity == 0);
+  CHECK(v.ramp == 0);
 }

@@ -10,13 +10,21 @@
 #include <sstream>
 #include <string>
 
+#include "test_tmp.hpp"
+
+// Whether the build made the example programs this test runs (a compile definition set by the
+// build; undefined means yes). When it says yes, a missing program is a failure, not a pass.
+#ifndef GRIDSHIELD_HAVE_EXAMPLES
+#define GRIDSHIELD_HAVE_EXAMPLES 1
+#endif
+
 namespace fs = std::filesystem;
 
 namespace {
 const std::string kBin = std::string(GRIDSHIELD_BINARY_DIR) + "/bin/paper/report";
 
 int run(const std::string& cmd, std::string& out) {
-  const fs::path log = fs::temp_directory_path() / "gs_paper_report_test.log";
+  const fs::path log = gridshield::testing::tmp_dir() / "paper_report_program.log";
   const int rc = std::system((cmd + " > " + log.string() + " 2>&1").c_str());
   std::ifstream f(log);
   std::stringstream ss;
@@ -39,13 +47,12 @@ std::string line_of(const std::string& md, const std::string& row, const std::st
 }
 }  // namespace
 
+#if GRIDSHIELD_HAVE_EXAMPLES
 TEST_CASE("report: paper numbers beside ours, reasons where they differ, missing programs named") {
-  if (!fs::exists(kBin)) {
-    MESSAGE("paper/report not built (GRIDSHIELD_BUILD_EXAMPLES=OFF): skipped");
-    return;
-  }
-  const fs::path dir = fs::temp_directory_path() / "gs_paper_report_fixture";
-  fs::remove_all(dir);
+  REQUIRE_MESSAGE(fs::exists(kBin),
+                  kBin << " is missing: build the paper/report program (this build has examples "
+                          "on)");
+  const fs::path dir = gridshield::testing::fresh_tmp_subdir("paper_report_fixture");
   fs::create_directories(dir / "results/prog");
   std::ofstream(dir / "results/prog/prog.csv")
       << "variant,metric,mean,std,note\n"
@@ -127,3 +134,8 @@ TEST_CASE("report: paper numbers beside ours, reasons where they differ, missing
   CHECK(log.find("bad.json") != std::string::npos);
   fs::remove_all(dir);
 }
+#else
+TEST_CASE("report: paper numbers beside ours [not run: built without examples]" * doctest::skip()) {
+  MESSAGE("GRIDSHIELD_HAVE_EXAMPLES=0: the paper/report program was not built");
+}
+#endif

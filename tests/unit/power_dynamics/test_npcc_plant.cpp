@@ -93,7 +93,7 @@ TEST_CASE("Npcc140Plant load step: frequency falls, balance holds at every step,
   CHECK(p.ace_mw()[p.bus_area()[static_cast<std::size_t>(bus)]] < 0.0);
 }
 
-TEST_CASE("Npcc140Plant low-inertia rule follows SPEC §3 exactly") {
+TEST_CASE("Npcc140Plant low-inertia rule follows docs/plant.md#low-inertia exactly") {
   Npcc140PlantConfig cfg;
   cfg.low_inertia_level = 0.30;
   Npcc140Plant p(cfg);

@@ -27,7 +27,7 @@ TEST_CASE("power::npcc140_raw_text and npcc140_dyr_text equal the files in model
   CHECK(npcc140_dyr_text() == slurp(GRIDSHIELD_MODELS_DIR "/npcc140/npcc_full.dyr"));
 }
 
-TEST_CASE("power::npcc140_network has the SPEC §2 dimensions") {
+TEST_CASE("power::npcc140_network has the dimensions of docs/npcc-data.md#size") {
   const Network net = npcc140_network();
   CHECK(net.n_bus() == 140);
   CHECK(net.n_branch() == 233);

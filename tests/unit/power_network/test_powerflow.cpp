@@ -14,7 +14,8 @@ using namespace gridshield::power;
 
 namespace {
 constexpr double kRad2Deg = 180.0 / std::numbers::pi;
-// SPEC §3 acceptance: the raw file's solved voltages to 1e-4 p.u. and 0.01 degrees.
+// acceptance of docs/plant.md#power-flow: the raw file's solved voltages to 1e-4 p.u. and 0.01
+// degrees.
 constexpr double kTolVmPu = 1e-4;
 constexpr double kTolVaDeg = 0.01;
 

@@ -15,7 +15,7 @@ using namespace gridshield;
 using namespace gridshield::power;
 
 namespace {
-std::string slurp(const std::string& path) {
+std::string slurp_raw_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::ostringstream ss;
   ss << in.rdbuf();
@@ -82,7 +82,7 @@ TEST_CASE("power::make_network orders branches lines first and maps bus numbers"
   CHECK(net.bus_index(78) >= 0);
   CHECK(net.buses[static_cast<std::size_t>(net.bus_index(78))].type == BusType::slack);
   CHECK(net.bus_index(999) == -1);
-  CHECK(net.find_branch(29, 37) >= 0);  // the SPEC §7 stress tie NORTHFIELD - NEW SEATHED
+  CHECK(net.find_branch(29, 37) >= 0);  // docs/evaluation.md#protocol stress tie 29-37
 }
 
 TEST_CASE("power::parse_raw reads a revision-33 case and skips the sections it does not model") {
@@ -105,7 +105,7 @@ TEST_CASE("power::parse_raw reads a revision-33 case and skips the sections it d
 }
 
 TEST_CASE("power::parse_raw errors name the source, line and field") {
-  const std::string good = slurp(kRawPath);
+  const std::string good = slurp_raw_file(kRawPath);
   REQUIRE(load_error_of(good).empty());
   SUBCASE("bad number") {
     const auto m = load_error_of(replaced(good, "1.01517,   4.8434", "1.0x517,   4.8434"));
@@ -174,7 +174,7 @@ TEST_CASE("power::parse_raw errors name the source, line and field") {
 }
 
 TEST_CASE("power::parse_raw never crashes or hangs on truncated, garbled or hostile text") {
-  const std::string good = slurp(kRawPath);
+  const std::string good = slurp_raw_file(kRawPath);
   std::mt19937 rng(20261213u);
   int parsed = 0, rejected = 0, solved = 0;
   auto attempt = [&](const std::string& text) {

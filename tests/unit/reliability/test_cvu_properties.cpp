@@ -2,10 +2,8 @@
 // Shield property test with the real CVU (verify::Cvu) on the linear toy grid: 10^6 proposals.
 #include <doctest/doctest.h>
 
-#if __has_include("gridshield/verify/cvu.hpp")
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cmath>
 
 #include "gridshield/shield/shielded_controller.hpp"
@@ -41,7 +39,6 @@ TEST_CASE("ShieldedController + verify::Cvu: 10^6 adversarial proposals keep lim
       predicted(GridToy::kLines);
   std::array<std::int64_t, 5> violations{};
   std::int64_t policy_acted = 0;
-  const auto t0 = std::chrono::steady_clock::now();
   for (std::int64_t k = 0; k < kSteps; ++k) {
     grid.observe(obs);
     prev = grid.p;
@@ -65,11 +62,8 @@ TEST_CASE("ShieldedController + verify::Cvu: 10^6 adversarial proposals keep lim
       if (r.verdicts[i].kind == VerdictKind::reject && r.actor != Actor::fallback) ++violations[3];
     if ((r.actor == Actor::fallback) != (r.fallback_reason != Reason::none)) ++violations[4];
   }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  MESSAGE("10^6 CVU-shielded adversarial steps in " << seconds << " s; policy acted on "
-                                                    << policy_acted << ", fallback share "
-                                                    << shield.intervention_rate());
+  MESSAGE(kSteps << " CVU-shielded adversarial steps; policy acted on " << policy_acted
+                 << ", fallback share " << shield.intervention_rate());
   for (std::size_t v = 0; v < violations.size(); ++v) {
     CAPTURE(v);
     CHECK(violations[v] == 0);
@@ -81,9 +75,3 @@ TEST_CASE("ShieldedController + verify::Cvu: 10^6 adversarial proposals keep lim
   CHECK(c.repairs(Reason::ramp_limit) + c.repairs(Reason::capacity_limit) > 0);
   CHECK(policy_acted > kSteps / 10);
 }
-#else
-TEST_CASE(
-    "ShieldedController + verify::Cvu property test (skipped: verify/cvu.hpp not in the tree)") {
-  MESSAGE("verify/cvu.hpp is not present; the CVU property test is compiled out");
-}
-#endif

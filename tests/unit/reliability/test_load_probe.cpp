@@ -18,6 +18,8 @@
 #include "gridshield/npcc/dt_policy.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
 
+#include "test_tmp.hpp"
+
 using gridshield::ConfigError;
 using gridshield::LoadError;
 using gridshield::dt::Config;
@@ -26,7 +28,7 @@ using gridshield::dt::Weights;
 
 namespace {
 std::string tmp(const std::string& n) {
-  return std::string(GRIDSHIELD_BINARY_DIR) + "/test_probe_" + n;
+  return gridshield::testing::tmp_file("test_probe_" + n);
 }
 
 Config small_cfg() {

@@ -223,9 +223,13 @@ TEST_CASE("ShieldedController replaces a policy that overran its deadline") {
     CHECK(r.stages_run == 0);
     CHECK(out.isApprox(vec({-0.25, -0.25})));
     CHECK(shield.counters().fallbacks(Reason::deadline) == 1);
-    // The same policy made fast again meets the same deadline.
+    // The same policy made fast again meets the same deadline (a missed deadline is not
+    // sticky). Only the slow direction is a guarantee: a descheduled test can overrun 500 us
+    // now and then, so of ten fast steps at least one must be the policy's.
     shield.policy().spin_ns = 0;
-    CHECK(shield.step(obs, out).actor == Actor::policy);
+    int on_time = 0;
+    for (int i = 0; i < 10; ++i) on_time += shield.step(obs, out).actor == Actor::policy ? 1 : 0;
+    CHECK(on_time > 0);
   }
   SUBCASE("a negative deadline is a configuration error") {
     CHECK_THROWS_WITH_AS(shield.set_deadline_ns(-1),

@@ -17,7 +17,7 @@ using namespace gridshield::verify;
 using Cplx = std::complex<double>;
 
 namespace {
-struct MockPlant {
+struct TwinMockPlant {
   using Observation = VecX;
   using Action = VecX;
   VecX sp = VecX::Constant(4, 100.0);
@@ -28,7 +28,7 @@ struct MockPlant {
   gridshield::Index observation_dim() const noexcept { return 1; }
   void clamp_action(Action&) const noexcept {}
 };
-struct RocofPlant : MockPlant {
+struct RocofPlant : TwinMockPlant {
   double r = 0.0;
   double rocof_hz_per_s() const noexcept { return r; }
 };
@@ -42,7 +42,7 @@ SwingModel base(double h, double d, double k) {
 }
 }  // namespace
 
-static_assert(gridshield::VerifierFor<SwingTwin, MockPlant>);
+static_assert(gridshield::VerifierFor<SwingTwin, TwinMockPlant>);
 static_assert(gridshield::VerifierFor<SwingTwin, RocofPlant>);
 
 TEST_CASE("verify::swing_predict: first-order step response without governor") {
@@ -112,7 +112,7 @@ TEST_CASE("verify::swing_predict: setpoint change through the unit lag") {
 
 TEST_CASE("verify::SwingTwin verdicts: nadir, ROCOF, pass, bad input") {
   SwingTwin twin(base(2.0, 1.0, 0.0));
-  MockPlant plant;
+  TwinMockPlant plant;
   VecX obs(1), a(4);
   obs[0] = 60.0;
   a = plant.sp;

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// GELU forward in both SPEC §5 variants: GPT-2's tanh approximation and the exact erf form.
+// GELU forward in both variants of docs/dt.md#architecture: GPT-2's tanh approximation and the
+// exact erf form.
 #pragma once
 
 #include <Eigen/Core>

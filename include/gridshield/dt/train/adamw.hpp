@@ -11,7 +11,8 @@
 
 namespace gridshield::dt::train {
 
-/// @brief torch.optim.AdamW hyper-parameters (SPEC §5 defaults: lr 3e-4, weight decay 0.01).
+/// @brief torch.optim.AdamW hyper-parameters (defaults of docs/dt.md#training: lr 3e-4, weight
+///        decay 0.01).
 struct AdamWConfig {
   double lr = 3e-4;
   double beta1 = 0.9;

@@ -21,7 +21,8 @@
 
 namespace gridshield::dt::train {
 
-/// @brief A D4RL-layout offline dataset held in memory (SPEC §6): N steps, row-major.
+/// @brief A D4RL-layout offline dataset held in memory (docs/dataset.md#file-layout): N steps,
+/// row-major.
 struct OfflineDataset {
   Index steps = 0;                      ///< N
   Index state_dim = 0;                  ///< S
@@ -142,7 +143,8 @@ inline std::vector<Episode> split_episodes(const OfflineDataset& d) {
   return eps;
 }
 
-/// @brief Episode indices of the train / validation / test parts (SPEC §6: 80/10/10 by episode).
+/// @brief Episode indices of the train / validation / test parts (docs/dataset.md#splits:
+/// 80/10/10 by episode).
 struct EpisodeSplit {
   std::vector<Index> train, val, test;
 };
@@ -184,7 +186,7 @@ inline EpisodeSplit split_80_10_10(Index n_episodes, std::uint64_t seed) {
 ///            (load steps that overload lines), and scaling by them would squeeze every other
 ///            prompt into a sliver near 0; typical R̂ lie in [−1, 0], those few far below −1).
 ///   target_return = best training-episode return + 10 % of its magnitude (the "stitching"
-///            prompt above the best return, SPEC §5), reward units.
+///            prompt above the best return, docs/dt.md#normalisation), reward units.
 struct Normalisation {
   Eigen::VectorXf state_mean, state_std, action_scale, action_mean;
   ActionMode mode = ActionMode::delta;
@@ -199,8 +201,9 @@ struct NormalisationOptions {
   double rtg_quantile = 0.5;  ///< in (0, 1]; 1 = the largest |episode return|
 };
 
-/// @brief Episodes of `which` whose last step is not flagged terminal (SPEC §6: a terminal
-///        episode ended because the plant's solver failed; its tail is not behaviour to imitate).
+/// @brief Episodes of `which` whose last step is not flagged terminal (docs/dataset.md#splits:
+///        a terminal episode ended because the plant's solver failed; its tail is not
+///        behaviour to imitate).
 inline std::vector<Index> non_terminal(const OfflineDataset& d, const std::vector<Episode>& eps,
                                        const std::vector<Index>& which) {
   std::vector<Index> out;
@@ -308,7 +311,7 @@ class WindowData {
  public:
   WindowData(const OfflineDataset& d, const NetDims& dims, const Normalisation& z,
              const std::vector<Episode>& eps)
-      : dims_(dims), steps_(d.steps) {
+      : dims_(dims) {
     if (d.state_dim != dims.state_dim || d.act_dim != dims.act_dim)
       throw ConfigError(d.source + ": dataset has state/action dims " +
                         std::to_string(d.state_dim) + "/" + std::to_string(d.act_dim) +
@@ -370,7 +373,6 @@ class WindowData {
 
  private:
   NetDims dims_;
-  Index steps_;
   std::vector<float> states_, deltas_, rtg_;
   std::vector<std::int64_t> tstep_;
 };

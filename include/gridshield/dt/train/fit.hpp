@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// dt::train::fit: epochs over shuffled windows, validation, early stopping (SPEC §5).
+// dt::train::fit: epochs over shuffled windows, validation, early stopping (docs/dt.md#training).
 #pragma once
 
 #include <algorithm>

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// Training-side parameter layout: the SPEC §5 tensors in one contiguous buffer (any Scalar).
+// Training-side parameter layout: the tensors of docs/dt.md#tensor-names in one contiguous buffer
+// (any Scalar).
 #pragma once
 
 #include <cstdint>
@@ -22,7 +23,8 @@ namespace gridshield::dt::train {
 template <class S>
 using AlignedVector = std::vector<S, Eigen::aligned_allocator<S>>;
 
-/// @brief Network dimensions and switches needed by the training kernels (SPEC §5 config).
+/// @brief Network dimensions and switches needed by the training kernels (config of
+///                docs/dt.md#config-keys).
 struct NetDims {
   Index state_dim = 708;      ///< S
   Index act_dim = 48;         ///< A
@@ -50,7 +52,7 @@ struct NetDims {
 
 /// @brief One named tensor of the parameter buffer.
 struct TensorSlot {
-  std::string name;          ///< SPEC §5 name, e.g. "blocks.0.attn.c_attn.weight"
+  std::string name;          ///< docs/dt.md#tensor-names, e.g. "blocks.0.attn.c_attn.weight"
   Index offset = 0;          ///< first element in the buffer
   std::vector<Index> shape;  ///< PyTorch shape ([out, in] for nn.Linear weights)
   Index numel = 0;
@@ -60,7 +62,8 @@ struct TensorSlot {
   bool decay = false;
 };
 
-/// @brief name → (offset, shape) table of every trainable tensor, in SPEC §5 order.
+/// @brief name → (offset, shape) table of every trainable tensor, in order of
+/// docs/dt.md#tensor-names.
 ///
 /// Parameters, gradients and both AdamW moments use this one layout (llm.c style), so zeroing,
 /// reduction, clipping and the optimiser are single loops over a flat buffer.

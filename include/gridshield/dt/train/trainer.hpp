@@ -14,7 +14,7 @@
 
 namespace gridshield::dt::train {
 
-/// @brief Training hyper-parameters (SPEC §5 defaults).
+/// @brief Training hyper-parameters (defaults of docs/dt.md#training).
 struct TrainerConfig {
   AdamWConfig adamw;     ///< lr 3e-4, weight decay 0.01 on Linear weights
   double dropout = 0.1;  ///< all four GPT-2 dropout sites

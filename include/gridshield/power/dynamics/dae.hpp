@@ -5,10 +5,10 @@
 // Formulation. Differential states x: per unit, [machine | exciter | governor or Pm lag]
 // (layouts in genrou.hpp, gencls.hpp, ieeex1.hpp, tgov1.hpp). Every machine is, as in PSS/E, a
 // Norton source E''/Z_source in parallel with 1/Z_source at its bus; loads are constant
-// admittances fixed from the initial flow (SPEC §3). The network is then linear in the bus
-// voltages, Y_aug V = I_N(x), with I_N nonzero only at generator buses. It is Kron-reduced
-// exactly onto the generator buses: Y_red V_g = I_N(x), and the other buses follow from
-// V_n = K V_g (K = -Y_nn^{-1} Y_ng). The algebraic unknowns y are the generator-bus voltages
+// admittances fixed from the initial flow (docs/plant.md#network-and-loads). The network is then
+// linear in the bus voltages, Y_aug V = I_N(x), with I_N nonzero only at generator buses. It is
+// Kron-reduced exactly onto the generator buses: Y_red V_g = I_N(x), and the other buses follow
+// from V_n = K V_g (K = -Y_nn^{-1} Y_ng). The algebraic unknowns y are the generator-bus voltages
 // (real and imaginary parts), so
 //     dx/dt = f(x, y),     0 = g(x, y) = Y_red y - I_N(x).
 // g_y = Y_red is constant between topology events; the Newton matrix of the trapezoidal rule is
@@ -47,7 +47,7 @@ enum class MachineKind : std::uint8_t { genrou, gencls };
 /// Largest number of states of one unit (GENROU 6 + IEEEX1 5 + TGOV1 2 = 13).
 inline constexpr int kMaxUnitStates = 16;
 
-/// Time constant of the Pm lag of an ungoverned unit (SPEC §3), s.
+/// Time constant of the Pm lag of an ungoverned unit (docs/plant.md#control-interface), s.
 inline constexpr double kUngovernedLagS = 0.5;
 
 /// @brief One generating unit: machine + optional exciter + governor (or Pm lag).

@@ -26,7 +26,7 @@ using SquareMap = Eigen::Map<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Ei
 /// @brief Causal attention for B sequences of T tokens, NH heads of size hs = C/NH.
 ///
 /// Head h uses columns h·hs..h·hs+hs−1 of the q, k and v blocks of qkv (q,k,v stacked as in
-/// GPT-2's c_attn, SPEC §5). Token i attends to tokens j ≤ i.
+/// GPT-2's c_attn, docs/dt.md#architecture). Token i attends to tokens j ≤ i.
 /// @param[out] out (B, T, C) head outputs concatenated (before c_proj).
 /// @param[out] att (B, NH, T, T) softmax probabilities, zero above the diagonal (cache).
 /// @param[in] qkv (B, T, 3C).

@@ -31,7 +31,8 @@ void embedding_backward(S* dtable, const S* dout, const std::int64_t* idx, Index
 }
 
 /// @brief Builds the DT token sequence: x[b, 3k + j, :] = h_j[b, k, :] + table[ts[b, k], :]
-///        for j = 0 (return), 1 (state), 2 (action) (SPEC §5 token order R̂, s, a).
+///        for j = 0 (return), 1 (state), 2 (action) (token order R̂, s, a:
+///        docs/dt.md#architecture).
 /// @param[out] x (B, 3K, C).
 /// @param[in] h_r, h_s, h_a (B, K, C) the three linear embeddings.
 /// @param[in] ts (B, K) timesteps; table (max_timestep, C).

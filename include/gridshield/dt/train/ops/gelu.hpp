@@ -11,7 +11,7 @@
 
 namespace gridshield::dt::train {
 
-/// Which GELU the network uses (SPEC §5: part of the config).
+/// Which GELU the network uses (docs/dt.md#architecture: part of the config).
 enum class Gelu { tanh_approx, erf_exact };
 
 /// @brief out = GELU(in) elementwise; tanh variant = torch GELU(approximate='tanh'),

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// Training op: the SPEC §5 loss on normalised action deltas (MSE + ramp penalty), fwd and bwd.
+// Training op: the loss of docs/dt.md#training on normalised action deltas (MSE + ramp penalty),
+// fwd and bwd.
 #pragma once
 
 #include "gridshield/core/types.hpp"

@@ -1,0 +1,28 @@
+// SPDX-License-Identifier: MIT
+// The paper programs' number formatting for Markdown tables: one printf'd number, mean ± std.
+#pragma once
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "gridshield/eval/metrics.hpp"
+
+namespace paper {
+
+/// @brief One number through a printf format with one conversion ("%.4f"), as printf writes it
+/// (NaN included).
+inline std::string fmt(const char* f, double v) {
+  char b[96];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+/// @brief "mean ± std" with both through `f`; "n/a" for no samples and for a NaN mean or std.
+inline std::string pm(const gridshield::eval::MeanStd& s, const char* f) {
+  if (s.n == 0) return "n/a";
+  auto one = [&](double v) { return std::isnan(v) ? std::string("n/a") : fmt(f, v); };
+  return one(s.mean) + " ± " + one(s.std);
+}
+
+}  // namespace paper
