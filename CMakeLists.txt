@@ -14,6 +14,9 @@ option(GRIDSHIELD_INSTALL "Generate the install target" ${PROJECT_IS_TOP_LEVEL})
 option(GRIDSHIELD_NATIVE "Build benchmarks and examples with -march=native" ON)
 option(GRIDSHIELD_WITH_HDF5 "Build the optional HDF5 dataset component (gridshield::hdf5)" ON)
 option(GRIDSHIELD_SANITIZE "Build tests with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+# The example programs' optimisation level: -O3 by default (they are the programs people run and
+# time). `quickstart.sh test` builds them at -O1 only to test them, ~30 % less compile time.
+set(GRIDSHIELD_EXAMPLES_OPT "-O3" CACHE STRING "Optimisation flag of the example programs")
 
 include(GNUInstallDirs)
 
@@ -52,6 +55,7 @@ set(GRIDSHIELD_FAST_FLAGS -O3)
 if(GRIDSHIELD_NATIVE)
   list(APPEND GRIDSHIELD_FAST_FLAGS -march=native)
 endif()
+set(GRIDSHIELD_EXAMPLE_FLAGS ${GRIDSHIELD_FAST_FLAGS} ${GRIDSHIELD_EXAMPLES_OPT})
 # -Wno-maybe-uninitialized: GCC 12 warns inside its own AVX-512 intrinsics as Eigen inlines them
 # under -march=native (false positives that bury real warnings).
 set(GRIDSHIELD_WARNINGS -Wall -Wextra -Wno-unused-parameter)

@@ -44,6 +44,8 @@ gen=()
 [[ -f $build/CMakeCache.txt ]] || ! command -v ninja >/dev/null || gen=(-G Ninja)
 # ccache (where installed): paths inside this checkout are hashed relative to it, so another
 # clone of the repository on the same machine reuses the objects.
+# The test build compiles the programs at -O1 (they are only tested there; the main job and a
+# plain CMake build use -O3), so `main` after `test` in one folder rebuilds them.
 launcher=()
 if command -v ccache >/dev/null; then
   launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
@@ -51,7 +53,8 @@ if command -v ccache >/dev/null; then
 fi
 cmake -S . -B "$build" "${gen[@]}" "${launcher[@]}" -DCMAKE_BUILD_TYPE=Release \
   -DGRIDSHIELD_BUILD_TESTS="$([[ $mode == test ]] && echo ON || echo OFF)" \
-  -DGRIDSHIELD_BUILD_BENCHMARKS=OFF -DGRIDSHIELD_BUILD_EXAMPLES=ON >/dev/null
+  -DGRIDSHIELD_BUILD_BENCHMARKS=OFF -DGRIDSHIELD_BUILD_EXAMPLES=ON \
+  -DGRIDSHIELD_EXAMPLES_OPT="$([[ $mode == test ]] && echo -O1 || echo -O3)" >/dev/null
 
 if [[ $mode == main ]]; then
   # The main job: the results table of docs/evaluation.md#performance on the built-in NPCC plant
@@ -64,5 +67,15 @@ else
   t1=$(date +%s)
   echo "== quickstart test: build $((t1 - t0)) s (jobs $jobs)"
   cd "$build"
-  exec ctest --output-on-failure -j "$jobs" --timeout 1500
+  set +e
+  ctest --output-on-failure -j "$jobs" --timeout 1500
+  rc=$?
+  set -e
+  # ctest prints the output of failed tests only; the fuzz smoke run's summary (executions and
+  # coverage per target) is worth seeing on a pass too.
+  if [[ -f Testing/Temporary/LastTest.log ]]; then
+    grep -A8 '^== fuzz smoke summary' Testing/Temporary/LastTest.log | grep -E 'summary|fuzz_' || true
+  fi
+  echo "== quickstart test: tests $(($(date +%s) - t1)) s, ctest exit $rc"
+  exit $rc
 fi

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <gridshield/gridshield.hpp>
+#include <gridshield/shield.hpp>
 using namespace gridshield;
 using Vec = Eigen::VectorXd;
 // One area, per unit: swing 2H dw/dt = Pm - PL - D w; governor Tg dPm/dt = Pref - Pm - w/R.

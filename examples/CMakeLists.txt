@@ -17,7 +17,7 @@ function(gridshield_add_program src outdir prefix)
   target_link_libraries(${name} PRIVATE gridshield::gridshield ${extra})
   find_package(Threads REQUIRED)
   target_link_libraries(${name} PRIVATE Threads::Threads)
-  target_compile_options(${name} PRIVATE ${GRIDSHIELD_FAST_FLAGS} ${GRIDSHIELD_WARNINGS})
+  target_compile_options(${name} PRIVATE ${GRIDSHIELD_EXAMPLE_FLAGS} ${GRIDSHIELD_WARNINGS})
   # Models are found at run time (gridshield/io/model_search.hpp): beside the program, then in
   # the install prefix, then in $GRIDSHIELD_MODELS; no source path is baked in for them.
   target_compile_definitions(${name} PRIVATE NDEBUG

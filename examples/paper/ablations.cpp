@@ -392,7 +392,7 @@ void study_fraction(Ctx& x, Out& o, const std::string& variant,
 }
 
 /// The retraining the fraction study needs (and the paper's separately trained Δt checkpoint),
-/// written to DIR/retrain_commands.sh; returns the script.
+/// written to DIR/retrain_commands.sh (and printed with --full); returns the script.
 std::string write_retrain_commands(const Args& a) {
   // The retraining the fraction study needs (and the paper's separately trained Δt checkpoint).
   // The 12 h set of docs/dataset.md#episodes with the shipped model's OU noise
@@ -538,8 +538,7 @@ int main(int argc, char** argv) {
       if (has(a.studies, "fraction")) study_fraction(x, o, variant, base);
     }
     std::fprintf(stderr, "\n");
-    const std::string sh = write_retrain_commands(a);
-    if (a.full) std::printf("Retraining commands (not run by this program):\n%s\n", sh.c_str());
+    write_retrain_commands(a);  // and prints them with --full
     o.md += "Retraining commands for the data-fraction study: `" + a.out + "/retrain_commands.sh`" +
             (a.full ? " (printed above by --full)" : "") + ".\n";
     char tb[96];

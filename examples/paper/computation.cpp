@@ -204,6 +204,39 @@ std::string latency_rows(const Args& args, const std::vector<paper::StepSample>&
 
 }  // namespace
 
+/// The latency study: the shielded delta DT over the protocol's first episodes, per stage.
+std::string latency_study(const Args& args, const power::Npcc140PlantConfig& cfg,
+                          power::Npcc140Plant& probe_plant, const std::string& models,
+                          const std::string& load_start, std::ofstream& csv) {
+  const std::string model_path = npcc::default_dt_model_path("delta", models);
+  const auto weights = npcc::load_dt_weights(model_path);
+  const auto t_run = std::chrono::steady_clock::now();
+  int plant_failures = 0;
+  const auto log = run_latency(args, cfg, probe_plant, weights, plant_failures);
+  const double run_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_run).count();
+  const std::string load_end = paper::load_average();
+  char head[1024];
+  std::snprintf(head, sizeof head,
+                "\n### Latency per stage: shielded delta DT on the NPCC plant (%s data, %.0f %% "
+                "low inertia), %zu decisions over %d episode(s), DT forward threads %d\n\n"
+                "Model %s (%ld layers, d %ld, K %ld). Machine: %s, %u hardware threads; load "
+                "average (1/5/15 min) %s at the start, %s at the end: timings on a loaded "
+                "machine are inflated.\n\n"
+                "| Stage | median (ms) | p99 (ms) | max (ms) | samples |\n|---|---|---|---|---|\n",
+                args.physical ? "physical-inertia" : "as-given", 100 * args.low_inertia, log.size(),
+                args.episodes, args.threads, model_path.c_str(),
+                static_cast<long>(weights->config().n_layer),
+                static_cast<long>(weights->config().d_model),
+                static_cast<long>(weights->config().context), eval::cpu_model().c_str(),
+                std::thread::hardware_concurrency(), load_start.c_str(), load_end.c_str());
+  std::string md = head;
+  md += latency_rows(args, log, csv);
+  md += "\nEpisode run time " + hms(run_s) + "; plant solver failures " +
+        std::to_string(plant_failures) + ".\n";
+  return md;
+}
+
 int main(int argc, char** argv) {
   Args args;
   bool quick = false;
@@ -240,32 +273,8 @@ int main(int argc, char** argv) {
     md += lqr_row(probe_plant, csv);
     md += "| PID/AGC | none (fixed gains) | | | | | | |\n";
 
-    const std::string model_path = npcc::default_dt_model_path("delta", models);
-    const auto weights = npcc::load_dt_weights(model_path);
-    const auto t_run = std::chrono::steady_clock::now();
-    int plant_failures = 0;
-    const auto log = run_latency(args, cfg, probe_plant, weights, plant_failures);
-    const double run_s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_run).count();
+    md += latency_study(args, cfg, probe_plant, models, load_start, csv);
     const std::string load_end = paper::load_average();
-    char head[1024];
-    std::snprintf(
-        head, sizeof head,
-        "\n### Latency per stage: shielded delta DT on the NPCC plant (%s data, %.0f %% "
-        "low inertia), %zu decisions over %d episode(s), DT forward threads %d\n\n"
-        "Model %s (%ld layers, d %ld, K %ld). Machine: %s, %u hardware threads; load "
-        "average (1/5/15 min) %s at the start, %s at the end: timings on a loaded "
-        "machine are inflated.\n\n"
-        "| Stage | median (ms) | p99 (ms) | max (ms) | samples |\n|---|---|---|---|---|\n",
-        args.physical ? "physical-inertia" : "as-given", 100 * args.low_inertia, log.size(),
-        args.episodes, args.threads, model_path.c_str(),
-        static_cast<long>(weights->config().n_layer), static_cast<long>(weights->config().d_model),
-        static_cast<long>(weights->config().context), eval::cpu_model().c_str(),
-        std::thread::hardware_concurrency(), load_start.c_str(), load_end.c_str());
-    md += head;
-    md += latency_rows(args, log, csv);
-    md += "\nEpisode run time " + hms(run_s) + "; plant solver failures " +
-          std::to_string(plant_failures) + ".\n";
     if (!missing.empty()) md += "\nMissing model cards:" + missing + "\n";
     csv << "machine,load_average_start," << '"' << load_start << '"' << ",\n"
         << "machine,load_average_end," << '"' << load_end << '"' << ",\n";

@@ -510,8 +510,9 @@ inline std::map<std::string, std::string> provenance(const GeneratorConfig& g) {
   m["load_steps.count"] =
       "[" + std::to_string(g.min_load_steps) + ", " + std::to_string(g.max_load_steps) + "]";
   m["load_steps.size_mw"] = rng(g.load_step_mw) + " times the load scale, sign uniform";
-  m["behaviour"] = "PID/AGC (docs/controllers.md#pid-fallback) + OU noise x' = (1-theta) x + "
-                   "sigma N(0,1), a += kappa S_i x";
+  m["behaviour"] =
+      "PID/AGC (docs/controllers.md#pid-fallback) + OU noise x' = (1-theta) x + "
+      "sigma N(0,1), a += kappa S_i x";
   m["behaviour.ou_theta"] = num(g.ou.theta);
   m["behaviour.ou_sigma"] = num(g.ou.sigma);
   m["behaviour.ou_kappa_mw_per_mva"] = num(g.ou.kappa);

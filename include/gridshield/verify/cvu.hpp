@@ -23,9 +23,9 @@ namespace gridshield::verify {
 ///
 /// Dimensions: n units, L branches, N buses. All MW quantities in MW, voltages in p.u.
 struct CvuModel {
-  MatX ha;                 ///< H·A, L×n: ∂P_branch/∂P_gen (MW/MW), from-end flow sign
-  VecX rating_mw;          ///< branch ratings (L), > 0
-  double margin_mw = 0.0;  ///< PTDF error margin off every rating (docs/verifiers.md#ptdf-margin)
+  MatX ha;                  ///< H·A, L×n: ∂P_branch/∂P_gen (MW/MW), from-end flow sign
+  VecX rating_mw;           ///< branch ratings (L), > 0
+  double margin_mw = 0.0;   ///< PTDF error margin off every rating (docs/verifiers.md#ptdf-margin)
   VecX p_min_mw, p_max_mw;  ///< capacity (n)
   double ramp_mw_per_step = 300.0;
   MatX dv_dp;  ///< ∂|V|/∂P_gen, N×n (p.u./MW); empty (0×n) disables voltage screening

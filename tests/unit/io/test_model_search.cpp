@@ -9,6 +9,7 @@
 #include <string>
 
 #include "gridshield/io/model_search.hpp"
+#include "test_tmp.hpp"
 
 namespace {
 namespace io = gridshield::io;
@@ -17,12 +18,9 @@ using gridshield::LoadError;
 
 const std::string kModel = "dt/delta/model.safetensors";
 
-/// A fresh, empty folder under the build tree.
+/// A fresh, empty folder (absolute, so links made in it resolve from anywhere).
 fs::path fresh(const std::string& name) {
-  const fs::path p = fs::path(GRIDSHIELD_BINARY_DIR) / "test_model_search" / name;
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
+  return fs::absolute(gridshield::testing::fresh_tmp_subdir("test_model_search_" + name));
 }
 
 /// `p` with links resolved, as find_models returns it.
@@ -114,10 +112,12 @@ TEST_CASE("default_model_search: the program's own folder and $GRIDSHIELD_MODELS
   const io::ModelSearch s = io::default_model_search();
   ::unsetenv("GRIDSHIELD_MODELS");
   CHECK(s.env_models == (root / "m").string());
-  // The test executable lives in the build tree, so its folder exists and is under it.
+  // exe_dir is the folder that holds this very program.
   REQUIRE_FALSE(s.exe_dir.empty());
-  CHECK(fs::is_directory(s.exe_dir));
-  const auto rel = fs::relative(s.exe_dir, fs::path(GRIDSHIELD_BINARY_DIR));
-  CHECK(rel.string().rfind("..", 0) != 0);
+  CHECK(s.exe_dir.is_absolute());
+  bool holds_self = false;
+  for (const auto& e : fs::directory_iterator(s.exe_dir))
+    holds_self = holds_self || fs::equivalent(e.path(), "/proc/self/exe");
+  CHECK(holds_self);
   CHECK(io::default_model_search().env_models.empty());
 }

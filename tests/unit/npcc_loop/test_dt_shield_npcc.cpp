@@ -45,7 +45,7 @@ TEST_CASE(
   dt::DtPolicy::Options opt;
   opt.initial_action = plant.setpoints();
   control::PidAgc pid(control::pid_agc_model_from_plant(plant));
-  ShieldedController shield(plant, dt::DtPolicy(w, opt), std::move(pid), /* MUTATION: no CVU */
+  ShieldedController shield(plant, dt::DtPolicy(w, opt), std::move(pid), npcc::make_cvu(plant, 0.9),
                             npcc::make_twin(plant));
 
   const auto eps = eval::make_protocol(plant.network());
