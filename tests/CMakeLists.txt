@@ -50,6 +50,7 @@ gridshield_test_path(GRIDSHIELD_TEST_REL_BINARY ${PROJECT_BINARY_DIR})
 # doctest's main is compiled once and shared by every test executable.
 add_library(gridshield_test_main OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 target_link_libraries(gridshield_test_main PRIVATE doctest::doctest)
+target_compile_features(gridshield_test_main PRIVATE cxx_std_20)  # clang 14 defaults to C++14
 target_compile_options(gridshield_test_main PRIVATE ${GRIDSHIELD_TEST_FLAGS})
 
 function(gridshield_add_test_exe name label)
