@@ -4,6 +4,7 @@
 // the real plant through the default shield with finite proposals.
 #include <doctest/doctest.h>
 
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 
@@ -23,6 +24,33 @@ nlohmann::json card_of(const std::string& variant) {
   std::ifstream in(p);
   REQUIRE_MESSAGE(in.good(), "missing " << p.string());
   return nlohmann::json::parse(in);
+}
+
+/// What a shipped variant does in 40 steps of protocol episode 2 under the default shield, run
+/// without the DT's own ramp clip: only the shield stands between its proposals and the plant.
+struct ShippedShieldRun {
+  eval::EpisodeTrace trace;
+  testing::HandoverViolations violations;
+  long long rows = 0;
+  std::uint64_t repaired = 0, fallback = 0;
+};
+
+ShippedShieldRun run_shipped_through_shield(power::Npcc140Plant& plant, const std::string& variant,
+                                            const data::RewardModel& reward) {
+  const auto w = npcc::load_dt_weights(npcc::default_dt_model_path(variant));
+  npcc::DtSettings ds;
+  ds.clip_ramp = false;
+  auto shield = npcc::make_shield(plant, npcc::make_dt_policy(plant, w, reward, ds));
+  eval::EpisodeSpec ep = eval::make_protocol(plant.network())[2];
+  ep.steps = 40;
+  testing::HandoverRecorder rec(shield, plant, ep.steps);
+  ShippedShieldRun r;
+  r.trace = eval::run_episode(plant, rec, ep);
+  r.rows = rec.rows;
+  r.violations = testing::handover_violations(rec);
+  r.repaired = shield.counters().repaired_steps;
+  r.fallback = shield.counters().fallback_steps;
+  return r;
 }
 }  // namespace
 
@@ -50,30 +78,19 @@ TEST_CASE("shipped DT models: paper size, normalisation, model card matches the 
 
 TEST_CASE("shipped delta DT drives the NPCC plant through the default shield") {
   power::Npcc140Plant plant;
-  const auto w = npcc::load_dt_weights(npcc::default_dt_model_path("delta"));
   const auto reward = npcc::make_reward_model(plant);
-  // Without the DT's own ramp clip: the shield alone must keep the dispatch inside the limits.
-  npcc::DtSettings ds;
-  ds.clip_ramp = false;
-  auto shield = npcc::make_shield(plant, npcc::make_dt_policy(plant, w, reward, ds));
-  const auto eps = eval::make_protocol(plant.network());
-  eval::EpisodeSpec ep = eps[2];
-  ep.steps = 40;
-  testing::HandoverRecorder rec(shield, plant, ep.steps);
-  const auto tr = eval::run_episode(plant, rec, ep);
-  CHECK(tr.steps == 40);
-  CHECK(tr.plant_failures == 0);
-  CHECK(tr.policy_failures == 0);
-  REQUIRE(rec.rows == 40);
+  const auto r = run_shipped_through_shield(plant, "delta", reward);
+  CHECK(r.trace.steps == 40);
+  CHECK(r.trace.plant_failures == 0);
+  CHECK(r.trace.policy_failures == 0);
+  REQUIRE(r.rows == 40);
   // The action the shield hands to the plant (not the plant's clamped setpoints) stays inside
   // capacity and the ramp budget at every step.
-  const auto v = testing::handover_violations(rec);
-  const auto& c = shield.counters();
-  MESSAGE("proposals outside the limits on " << v.proposed_outside << " of 40 steps; repaired "
-                                             << c.repaired_steps << ", fallback "
-                                             << c.fallback_steps);
-  CHECK(v.capacity == 0);
-  CHECK(v.ramp == 0);
+  MESSAGE("proposals outside the limits on " << r.violations.proposed_outside
+                                             << " of 40 steps; repaired " << r.repaired
+                                             << ", fallback " << r.fallback);
+  CHECK(r.violations.capacity == 0);
+  CHECK(r.violations.ramp == 0);
   // The base case has no violation the reward tolerates away: calm start, reward near -0.1.
   VecX obs;
   power::Npcc140Plant calm;
@@ -86,23 +103,13 @@ TEST_CASE("shipped absolute DT: the default shield keeps its proposals inside th
   // clip, so nothing but the shield stands between its proposals and the plant. (Over these
   // 40 steps its proposals stay inside the limits; the fallback acts on some steps.)
   power::Npcc140Plant plant;
-  const auto w = npcc::load_dt_weights(npcc::default_dt_model_path("absolute"));
   const auto reward = npcc::make_reward_model(plant);
-  npcc::DtSettings ds;
-  ds.clip_ramp = false;
-  auto shield = npcc::make_shield(plant, npcc::make_dt_policy(plant, w, reward, ds));
-  const auto eps = eval::make_protocol(plant.network());
-  eval::EpisodeSpec ep = eps[2];
-  ep.steps = 40;
-  testing::HandoverRecorder rec(shield, plant, ep.steps);
-  const auto tr = eval::run_episode(plant, rec, ep);
-  CHECK(tr.plant_failures == 0);
-  REQUIRE(rec.rows == 40);
-  const auto v = testing::handover_violations(rec);
-  const auto& c = shield.counters();
-  MESSAGE("absolute: proposals outside the limits on "
-          << v.proposed_outside << " of 40 steps; repaired " << c.repaired_steps << ", fallback "
-          << c.fallback_steps);
-  CHECK(v.capacity == 0);
-  CHECK(v.ramp == 0);
+  const auto r = run_shipped_through_shield(plant, "absolute", reward);
+  CHECK(r.trace.plant_failures == 0);
+  REQUIRE(r.rows == 40);
+  MESSAGE("absolute: proposals outside the limits on " << r.violations.proposed_outside
+                                                       << " of 40 steps; repaired " << r.repaired
+                                                       << ", fallback " << r.fallback);
+  CHECK(r.violations.capacity == 0);
+  CHECK(r.violations.ramp == 0);
 }
