@@ -3,12 +3,20 @@
 // both data variants.
 //
 // Runs the protocol of docs/evaluation.md#protocol (22 episodes x 400 steps, seed 31415;
-// eval/protocol.hpp) for PID, LQR, the LQR screened by the default shield (CVU + swing twin + PID
-// fallback), the Decision Transformer alone (unshielded) and the shielded DT, on the data as given
-// (stiff GENCLS equivalents) and on the physical-inertia variant, and prints mean +- std over
-// episodes of each metric of eval/metrics.hpp. The DT is the shipped model (paper::dt_model_path)
-// or
-// --model PATH; without a model file the DT rows are left out with a note.
+// eval/protocol.hpp) for the AGC with the paper's gains, the tuned AGC (the shield's default
+// fallback), LQR, the LQR screened by the default shield (CVU + swing twin + tuned AGC fallback),
+// the Decision Transformer alone (unshielded) and the shielded DT, on the data as given (stiff
+// GENCLS equivalents) and on the physical-inertia variant, and prints mean +- std over
+// episodes of each metric of eval/metrics.hpp, over the episodes in which no controller's plant
+// failed (a failed episode is counted in its own row, never scored as a shorter one), and the
+// paired comparison of every controller with the tuned AGC (median per-episode ratio, wins).
+// ACE is reported with the paper's bias B = -10 MW/0.1 Hz (as the plant observes it) and with
+// the areas' frequency response bias (npcc/frequency_bias.hpp), which the tuned AGC regulates.
+// NERC's CPS1 is a compliance ratio over clock-minute averages across a year: over a 40 s
+// episode it means nothing, so the 40 s table reports ACE RMS and BAAL exceedances instead
+// (paper/cps_long_run computes CPS1 over an hour). The DT is the shipped model
+// (paper::dt_model_path) or --model PATH; without a model file the DT rows are left out with a
+// note.
 // Also written: the per-reason breakdown of the shield's interventions (fallback steps by the
 // rejecting verdict's Reason, repairs by Reason, summed over the episodes) and, for the two
 // stress episodes (tie trip, extreme step), trajectories of every controller: f_coi, the
@@ -37,8 +45,10 @@
 #include "gridshield/eval/metrics.hpp"
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/eval/runner.hpp"
+#include "gridshield/eval/statistics.hpp"
 #include "gridshield/npcc/area_signals.hpp"
 #include "gridshield/npcc/dt_policy.hpp"
+#include "gridshield/npcc/frequency_bias.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/power/observation_layout.hpp"
@@ -59,20 +69,29 @@ struct Args {
 };
 
 constexpr const char* kAbout =
-    "  docs/evaluation.md#performance: PID, LQR, shielded LQR, DT alone and shielded DT over the\n"
+    "  docs/evaluation.md#performance: AGC (paper gains), AGC (tuned), LQR, shielded LQR, DT\n"
+    "  alone and shielded DT over the\n"
     "  docs/evaluation.md#protocol (seed 31415), for the NPCC data as given and for the\n"
     "  physical-inertia variant.";
 
+/// The controllers of the table, in column order.
+enum Ctl : int { agc_paper, agc_tuned, lqr, lqr_shield, dt_alone, dt_shield };
+bool is_shielded(int c) {
+  return c == lqr_shield || c == dt_shield;
+}
+
 /// One controller's metrics for one episode.
 struct Row {
-  double nadir_hz, ace_mw_s, energy_hz2_s, rocof_hz_s, cost_usd, intervention, cvu, twin;
-  double cps1_min_pct;
+  double nadir_hz, ace_mw_s, ace_beta_mw_s, ace_rms_mw, energy_hz2_s, rocof_hz_s, cost_usd,
+      intervention, cvu, twin;
   double baal_samples;
+  double df_tail_ratio;  ///< stress episodes: max |f_NYISO - f_NEPOOL| of the last 10 s / its peak
   int plant_failures;
+  bool failed;  ///< the plant failed (a solver failure, or the episode ended early)
 };
 
 Row measure(const eval::EpisodeTrace& tr, const power::Npcc140Plant& plant, int cvu_stage,
-            int twin_stage) {
+            int twin_stage, const VecX& beta_bias) {
   const Eigen::Map<const VecX> f(tr.f_coi_hz.data(), static_cast<Index>(tr.f_coi_hz.size()));
   const eval::CostCurves cc = eval::cost_curves(plant.network());
   std::vector<std::uint8_t> cvu(tr.reject_stage.size()), twin(tr.reject_stage.size());
@@ -82,21 +101,42 @@ Row measure(const eval::EpisodeTrace& tr, const power::Npcc140Plant& plant, int 
   }
   const auto iv = eval::intervention_summary(tr.fallback, cvu, twin);
   const VecX bias = VecX::Constant(tr.ace_mw.cols(), plant.config().ace_bias_mw_per_0p1hz);
-  const VecX cps1 = eval::cps1_percent(f, tr.ace_mw, tr.dt_s, bias);
   const auto baal = eval::baal_exceedances(f, tr.ace_mw, bias);
   double baal_total = 0;
   for (Index n : baal.exceed_samples) baal_total += static_cast<double>(n);
+  // ACE with the frequency response bias: ACE_obs + 10 (B_plant - B_a) (f - f0)
+  MatX ace_beta = tr.ace_mw;
+  const double f0 = plant.network().base_freq_hz;
+  for (Index k = 0; k < ace_beta.rows(); ++k)
+    for (Index a = 0; a < ace_beta.cols(); ++a)
+      ace_beta(k, a) += 10.0 * (bias[a] - beta_bias[a]) * (f[k] - f0);
+  const MatX ace_run = tr.ace_mw.bottomRows(tr.steps);
   return Row{eval::frequency_nadir_hz(f),
-             eval::ace_integral_mw_s(tr.ace_mw.bottomRows(tr.steps), tr.dt_s),
+             eval::ace_integral_mw_s(ace_run, tr.dt_s),
+             eval::ace_integral_mw_s(ace_beta.bottomRows(tr.steps), tr.dt_s),
+             std::sqrt(ace_run.array().square().mean()),
              eval::spectral_energy_hz2_s(f, tr.dt_s),
              eval::max_abs_rocof_hz_per_s(f, tr.dt_s),
              eval::dispatch_cost_usd(tr.dispatch_mw, cc, tr.dt_s),
              iv.rate(),
              iv.cvu_rate(),
              iv.twin_rate(),
-             cps1.minCoeff(),
              baal_total,
-             tr.plant_failures};
+             std::nan(""),
+             tr.plant_failures,
+             tr.plant_failures > 0 || tr.steps < 400};
+}
+
+/// max |df| over the last 10 s / max |df| over the run (NaN for a run shorter than 10 s).
+double tail_ratio(const std::vector<double>& df) {
+  const std::size_t n = df.size(), tail = 100;
+  if (n <= tail) return std::nan("");
+  double peak = 0, last = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    peak = std::max(peak, std::abs(df[k]));
+    if (k >= n - tail) last = std::max(last, std::abs(df[k]));
+  }
+  return peak > 0 ? last / peak : 0.0;
 }
 
 /// Stress-episode trajectory of one controller: one sample per control step (and the last).
@@ -151,6 +191,7 @@ struct Variant {
   TrajProbe tprobe;
   npcc::ShieldSettings ss;
   npcc::DtSettings dts;
+  VecX beta_bias;  ///< the areas' frequency response bias, MW/0.1 Hz
 };
 
 /// Controller `c`'s episode `ep` on a fresh plant: trajectory into `traj`, shield counts into
@@ -183,17 +224,22 @@ Row run_controller(const Variant& v, const std::shared_ptr<const dt::Weights>& w
     rc.cvu_rejects += k.stages[0].reject;
     rc.twin_rejects += k.stages[1].reject;
   };
-  if (c == 0) {
-    auto pid = npcc::make_fallback(plant);
+  if (c == agc_paper) {
+    npcc::ShieldSettings paper_agc;
+    paper_agc.agc = control::AgcConfig::paper();
+    auto pid = npcc::make_fallback(plant, paper_agc);
     run(pid);
-  } else if (c == 1) {
+  } else if (c == agc_tuned) {
+    auto agc = npcc::make_fallback(plant);
+    run(agc);
+  } else if (c == lqr) {
     auto ctl = make_lqr(plant);
     run(ctl);
-  } else if (c == 2) {
+  } else if (c == lqr_shield) {
     auto shield = npcc::make_shield(plant, make_lqr(plant), v.ss);
     run(shield);
     count(shield);
-  } else if (c == 3) {
+  } else if (c == dt_alone) {
     const auto reward = npcc::make_reward_model(plant);
     auto dtp = npcc::make_dt_policy(plant, weights, reward, v.dts);
     run(dtp);
@@ -204,8 +250,10 @@ Row run_controller(const Variant& v, const std::shared_ptr<const dt::Weights>& w
     run(shield);
     count(shield);
   }
-  const bool shielded = c == 2 || c == 4;
-  return measure(tr, plant, shielded ? 0 : -1, shielded ? 1 : -1);
+  const bool shielded = is_shielded(c);
+  Row r = measure(tr, plant, shielded ? 0 : -1, shielded ? 1 : -1, v.beta_bias);
+  if (ep.stress) r.df_tail_ratio = tail_ratio(traj.df_hz);
+  return r;
 }
 
 /// A stress episode's trajectories of every controller: wide CSV + PNG.
@@ -254,34 +302,46 @@ void write_trajectories(const std::string& out, const char* variant, const std::
 /// The Markdown table of one variant (metrics, failures, run times, shield interventions by
 /// reason); the metric rows go to `csv`, the reason counts to `ivs`.
 std::string variant_table(const Args& args, const Variant& v, const power::Npcc140Plant& probe,
-                          std::size_t n_eps, const std::vector<std::string>& names,
+                          std::size_t n_eps, const std::vector<std::string>& ep_names,
+                          const std::vector<std::string>& names,
                           const std::vector<std::vector<Row>>& rows,
                           const std::vector<ReasonCounts>& reasons, const std::vector<double>& secs,
                           std::ofstream& csv, std::ofstream& ivs) {
   const char* variant = v.name;
   const int nc = static_cast<int>(names.size());
-  auto shielded = [](int c) { return c == 2 || c == 4; };
+  auto shielded = [](int c) { return is_shielded(c); };
   struct Col {
     const char* name;
     const char* fmt;
     double Row::*field;
+    bool lower_is_better;
   };
-  const Col cols[] = {{"Freq. nadir (Hz)", "%.4f", &Row::nadir_hz},
-                      {"ACE integral (MW·s)", "%.0f", &Row::ace_mw_s},
-                      {"Spectral energy 0.1-2 Hz (Hz²·s)", "%.2e", &Row::energy_hz2_s},
-                      {"Max ROCOF, absolute (Hz/s)", "%.4f", &Row::rocof_hz_s},
-                      {"Dispatch cost ($)", "%.4g", &Row::cost_usd},
-                      {"Intervention rate", "%.4f", &Row::intervention},
-                      {"CVU reject rate", "%.4f", &Row::cvu},
-                      {"Twin reject rate", "%.4f", &Row::twin},
-                      {"CPS1 worst area (%)", "%.1f", &Row::cps1_min_pct},
-                      {"BAAL exceedance samples", "%.1f", &Row::baal_samples}};
-  char head[256];
+  const Col cols[] = {{"Freq. nadir (Hz)", "%.4f", &Row::nadir_hz, false},
+                      {"ACE integral, paper B (MW·s)", "%.0f", &Row::ace_mw_s, true},
+                      {"ACE integral, B = beta_a (MW·s)", "%.0f", &Row::ace_beta_mw_s, true},
+                      {"ACE RMS, paper B (MW)", "%.1f", &Row::ace_rms_mw, true},
+                      {"Spectral energy 0.1-2 Hz (Hz²·s)", "%.2e", &Row::energy_hz2_s, true},
+                      {"Max ROCOF, absolute (Hz/s)", "%.4f", &Row::rocof_hz_s, true},
+                      {"Dispatch cost ($)", "%.4g", &Row::cost_usd, true},
+                      {"Intervention rate", "%.4f", &Row::intervention, true},
+                      {"CVU reject rate", "%.4f", &Row::cvu, true},
+                      {"Twin reject rate", "%.4f", &Row::twin, true},
+                      {"BAAL exceedance samples", "%.1f", &Row::baal_samples, true}};
+  // An episode counts in the means only when no controller's plant failed in it, so that every
+  // column averages the same disturbances; failed episodes are listed in their own row.
+  std::vector<std::uint8_t> keep(n_eps, 1);
+  for (int c = 0; c < nc; ++c)
+    for (std::size_t e = 0; e < n_eps; ++e)
+      if (rows[static_cast<std::size_t>(c)][e].failed) keep[e] = 0;
+  std::size_t n_keep = 0;
+  for (auto k : keep) n_keep += k;
+  char head[400];
   std::snprintf(head, sizeof head,
                 "\n### %s data, %.0f %% low inertia (H_sys %.2f s), %zu episodes x 400 steps, "
-                "seed 31415\n\n"
+                "seed 31415\n\nMeans ± std over the %zu episodes in which no controller's plant "
+                "failed.\n\n"
                 "| Metric",
-                variant, 100 * args.low_inertia, probe.inertia_after().h_sys_all_s, n_eps);
+                variant, 100 * args.low_inertia, probe.inertia_after().h_sys_all_s, n_eps, n_keep);
   std::string table = head;
   for (const auto& n : names) table += " | " + n;
   table += " |\n|---";
@@ -291,7 +351,10 @@ std::string variant_table(const Args& args, const Variant& v, const power::Npcc1
     table += std::string("| ") + col.name;
     for (int c = 0; c < nc; ++c) {
       std::vector<double> x;
-      for (const Row& r : rows[static_cast<std::size_t>(c)]) x.push_back(r.*col.field);
+      for (std::size_t e = 0; e < n_eps; ++e) {
+        const double val = rows[static_cast<std::size_t>(c)][e].*col.field;
+        if (keep[e] && std::isfinite(val)) x.push_back(val);
+      }
       const auto s = eval::mean_std(x);
       table += " | " + paper::pm(s, col.fmt);
       // Quoted: a metric name may hold a comma ("Max ROCOF, absolute").
@@ -300,12 +363,67 @@ std::string variant_table(const Args& args, const Variant& v, const power::Npcc1
     }
     table += " |\n";
   }
-  table += "\nPlant solver failures (steps):";
+  table += "| Episodes whose plant failed";
   for (int c = 0; c < nc; ++c) {
-    int f = 0;
-    for (const Row& r : rows[static_cast<std::size_t>(c)]) f += r.plant_failures;
-    table += " " + names[static_cast<std::size_t>(c)] + " " + std::to_string(f) +
-             (c + 1 < nc ? "," : ".");
+    int f = 0, steps = 0;
+    for (const Row& r : rows[static_cast<std::size_t>(c)]) {
+      f += r.failed ? 1 : 0;
+      steps += r.plant_failures;
+    }
+    table += " | " + std::to_string(f) + " (" + std::to_string(steps) + " steps)";
+  }
+  table += " |\n";
+  // the stress episodes one by one: a mean over the two would mix a forced response (the
+  // tie-trip's pulses go on until 35 s) with a free one (the extreme step)
+  table +=
+      "\nStress episodes: nadir (Hz), ACE integral with the paper's B (MW·s) and max |f_NYISO - "
+      "f_NEPOOL| over the last 10 s / its peak over the run (the tie-trip's load pulses go on "
+      "until 35 s, so its oscillation is forced, not a ring-down).\n\n| Episode";
+  for (const auto& n : names) table += " | " + n;
+  table += " |\n|---";
+  for (int c = 0; c < nc; ++c) table += "|---";
+  table += "|\n";
+  for (std::size_t e = 0; e < n_eps; ++e) {
+    if (!std::isfinite(rows[0][e].df_tail_ratio)) continue;
+    table += "| " + ep_names[e];
+    for (int c = 0; c < nc; ++c) {
+      const Row& r = rows[static_cast<std::size_t>(c)][e];
+      char b[96];
+      std::snprintf(b, sizeof b, " | %.4f, %.0f, %.3f%s", r.nadir_hz, r.ace_mw_s, r.df_tail_ratio,
+                    r.failed ? " (failed)" : "");
+      table += b;
+    }
+    table += " |\n";
+  }
+  // paired comparison with the tuned AGC, over the same kept episodes
+  table +=
+      "\nPaired with AGC (tuned), episode by episode over the same episodes: median of the "
+      "ratio controller / AGC (tuned), and wins (better than AGC (tuned)) out of the pairs.\n\n"
+      "| Metric";
+  for (int c = 0; c < nc; ++c)
+    if (c != agc_tuned) table += " | " + names[static_cast<std::size_t>(c)];
+  table += " |\n|---";
+  for (int c = 0; c < nc; ++c)
+    if (c != agc_tuned) table += "|---";
+  table += "|\n";
+  for (const Col& col : cols) {
+    if (col.field == &Row::intervention || col.field == &Row::cvu || col.field == &Row::twin)
+      continue;
+    table += std::string("| ") + col.name;
+    std::vector<double> base;
+    for (std::size_t e = 0; e < n_eps; ++e)
+      base.push_back(keep[e] ? rows[agc_tuned][e].*col.field : std::nan(""));
+    for (int c = 0; c < nc; ++c) {
+      if (c == agc_tuned) continue;
+      std::vector<double> x;
+      for (std::size_t e = 0; e < n_eps; ++e)
+        x.push_back(keep[e] ? rows[static_cast<std::size_t>(c)][e].*col.field : std::nan(""));
+      const auto pc = eval::paired_compare(x, base, col.lower_is_better);
+      char b[96];
+      std::snprintf(b, sizeof b, " | %.3f, %zu/%zu", pc.median_ratio, pc.wins, pc.n);
+      table += pc.n ? b : " | n/a";
+    }
+    table += " |\n";
   }
   table += "\nRun time per controller over the episodes (s):";
   for (int c = 0; c < nc; ++c) {
@@ -317,7 +435,7 @@ std::string variant_table(const Args& args, const Variant& v, const power::Npcc1
   // per-reason breakdown of the shielded rows
   table +=
       "\nShield interventions by reason (steps over all episodes; fallback = the verdict that "
-      "made the PID act, repair = a verifier modified the proposal and passed it):\n\n"
+      "made the fallback act, repair = a verifier modified the proposal and passed it):\n\n"
       "| Controller | Steps | Fallback steps | CVU rejects | Twin rejects | Fallback by reason "
       "| Repairs by reason |\n"
       "|---|---|---|---|---|---|---|\n";
@@ -366,6 +484,25 @@ std::string run_variant(const Args& args, const std::shared_ptr<const dt::Weight
   std::printf("== %s, low inertia %.0f %%: H_sys %.2f s (all), LQR CARE residual %.1e\n", variant,
               100 * args.low_inertia, probe.inertia_after().h_sys_all_s, v.lqr.relative_residual);
   v.ss.cvu_margin_mw = args.margin_mw;
+  v.beta_bias = npcc::frequency_response_bias_mw_per_0p1hz(probe);
+  {
+    const auto cfg_tuned = npcc::tuned_agc_config(probe);
+    npcc::ShieldSettings paper_agc;
+    paper_agc.agc = control::AgcConfig::paper();
+    const auto fb_tuned = npcc::make_fallback(probe),
+               fb_paper = npcc::make_fallback(probe, paper_agc);
+    npcc::CertifyOptions co;
+    const auto ct = npcc::certify_fallback(probe, fb_tuned, co);
+    const auto cp = npcc::certify_fallback(probe, fb_paper, co);
+    std::printf("   AGC (tuned): kp %.4f ki %.4f T_f %.2f s, bias", cfg_tuned.kp, cfg_tuned.ki,
+                cfg_tuned.filter_s);
+    for (Index a = 0; a < v.beta_bias.size(); ++a) std::printf(" %.1f", v.beta_bias[a]);
+    std::printf(" MW/0.1 Hz; certificate %s; ACE recovery %.1f s\n", ct.verdict.c_str(),
+                ct.ace_recovery_s);
+    std::printf(
+        "   AGC (paper gains, uncertified by choice): certificate %s; ACE recovery %.1f s\n",
+        cp.verdict.c_str(), cp.ace_recovery_s);
+  }
   v.dts.threads = args.dt_threads;
   const int nc = static_cast<int>(names.size());
   std::vector<std::vector<Row>> rows(static_cast<std::size_t>(nc));
@@ -383,7 +520,8 @@ std::string run_variant(const Args& args, const std::shared_ptr<const dt::Weight
       per << variant << "," << names[static_cast<std::size_t>(c)] << "," << eps[e].name << ","
           << r.nadir_hz << "," << r.ace_mw_s << "," << r.energy_hz2_s << "," << r.rocof_hz_s << ","
           << r.cost_usd << "," << r.intervention << "," << r.cvu << "," << r.twin << ","
-          << r.cps1_min_pct << "," << r.baal_samples << "," << r.plant_failures << "\n";
+          << r.baal_samples << "," << r.plant_failures << "," << r.ace_beta_mw_s << ","
+          << r.ace_rms_mw << "," << r.df_tail_ratio << "," << (r.failed ? 1 : 0) << "\n";
     }
     if (eps[e].stress) write_trajectories(args.out, variant, eps[e].name, names, trajs);
     const double el =
@@ -392,7 +530,9 @@ std::string run_variant(const Args& args, const std::shared_ptr<const dt::Weight
                  eps.size(), eps[e].name.c_str(), el);
   }
   std::fprintf(stderr, "\n");
-  return variant_table(args, v, probe, eps.size(), names, rows, reasons, secs, csv, ivs);
+  std::vector<std::string> ep_names;
+  for (const auto& ep : eps) ep_names.push_back(ep.name);
+  return variant_table(args, v, probe, eps.size(), ep_names, names, rows, reasons, secs, csv, ivs);
 }
 
 }  // namespace
@@ -440,7 +580,7 @@ int main(int argc, char** argv) {
       dt_note = "--no-dt: the DT rows are left out";
     }
     std::printf("%s\n", dt_note.c_str());
-    std::vector<std::string> names = {"PID", "LQR", "LQR + shield"};
+    std::vector<std::string> names = {"AGC (paper gains)", "AGC (tuned)", "LQR", "LQR + shield"};
     if (weights) {
       names.push_back("DT alone");
       names.push_back("DT + shield");
@@ -451,7 +591,8 @@ int main(int argc, char** argv) {
     csv << "variant,controller,metric,mean,std\n";
     per << "variant,controller,episode,nadir_hz,ace_integral_mw_s,spectral_energy_hz2_s,"
            "max_rocof_hz_s,cost_usd,intervention_rate,cvu_reject_rate,twin_reject_rate,"
-           "cps1_min_pct,baal_exceed_samples,plant_failures\n";
+           "baal_exceed_samples,plant_failures,ace_integral_beta_mw_s,ace_rms_mw,"
+           "stress_df_tail_ratio,failed\n";
     ivs << "variant,controller,kind,reason,count,steps\n";
     const auto t_start = std::chrono::steady_clock::now();
     for (const bool physical : {false, true}) {

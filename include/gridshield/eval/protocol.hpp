@@ -8,7 +8,10 @@
 //  * random episode e (0..19): 1 to 3 load steps; each at a bus drawn uniformly from the
 //    buses with a positive constant-power load, at a time uniform in [2, 30] s (rounded to
 //    the 0.1 s control grid), of +-(50..300) MW (sign and size uniform), with a reactive
-//    part at the bus's own power factor (q = p * Q_load/P_load);
+//    part at the system's average load power factor (load_step_q_mvar: q = p * sum Q_load /
+//    sum P_load, never more than 0.5 Mvar per MW). Until December 2026 it was the bus's own
+//    power factor, and bus 92 (10 MW, 320 Mvar) turned -247 MW into -7,894 Mvar and collapsed
+//    the plant under every controller; the draw itself (buses, times, sizes) is unchanged;
 //  * "tie-trip": the 345 kV tie between bus 29 (NORTHFIELD, NEPOOL) and bus 37 (NEW SEATHED,
 //    NYISO) trips at t = 2 s; from t = 5 s a load at bus 37 pulses +260 MW / -260 MW
 //    alternately every 5 s (steps at 5, 10, 15... s, each step 520 MW so the load swings
@@ -55,7 +58,22 @@ struct ProtocolConfig {
   double pulse_period_s = 5.0;
   double extreme_step_mw = 1200.0;
   bool include_stress = true;
+  double max_q_per_mw = 0.5;  ///< cap on |Q/P| of a load step (load_step_q_mvar)
 };
+
+/// @brief Reactive part of a load step of `p_mw` at the system's average load power factor:
+/// p * sum Q_load / sum P_load over the buses with a positive load, the ratio clipped to
+/// +-max_q_per_mw (docs/evaluation.md#protocol).
+inline double load_step_q_mvar(const power::Network& net, double p_mw, double max_q_per_mw = 0.5) {
+  double sp = 0.0, sq = 0.0;
+  for (const auto& b : net.buses)
+    if (b.load_p_mw > 0.0) {
+      sp += b.load_p_mw;
+      sq += b.load_q_mvar;
+    }
+  const double r = sp > 0 ? std::clamp(sq / sp, -max_q_per_mw, max_q_per_mw) : 0.0;
+  return p_mw * r;
+}
 
 namespace detail {
 inline Index find_bus(const power::Network& net, int number) {
@@ -116,8 +134,7 @@ inline std::vector<EpisodeSpec> make_protocol(const power::Network& net,
       const Index bus = load_buses[pick(rng)];
       const double t = std::round(when(rng) * 10.0) / 10.0;
       const double p = (up(rng) ? 1.0 : -1.0) * size(rng);
-      const auto& b = net.buses[static_cast<std::size_t>(bus)];
-      ep.events.push_back(detail::load_step(t, bus, p, p * b.load_q_mvar / b.load_p_mw));
+      ep.events.push_back(detail::load_step(t, bus, p, load_step_q_mvar(net, p, cfg.max_q_per_mw)));
     }
     std::sort(ep.events.begin(), ep.events.end(),
               [](const auto& a, const auto& b) { return a.t_s < b.t_s; });
@@ -165,9 +182,9 @@ inline std::vector<EpisodeSpec> make_protocol(const power::Network& net,
     ep.name = "extreme-step";
     ep.stress = true;
     ep.steps = cfg.steps;
-    const auto& b = net.buses[static_cast<std::size_t>(best)];
-    ep.events.push_back(detail::load_step(2.0, best, cfg.extreme_step_mw,
-                                          cfg.extreme_step_mw * b.load_q_mvar / b.load_p_mw));
+    ep.events.push_back(
+        detail::load_step(2.0, best, cfg.extreme_step_mw,
+                          load_step_q_mvar(net, cfg.extreme_step_mw, cfg.max_q_per_mw)));
     out.push_back(std::move(ep));
   }
   return out;

@@ -192,4 +192,36 @@ inline std::vector<double> ecdf_at(std::span<const double> sorted, std::span<con
   return out;
 }
 
+/// A paired comparison of two controllers over the same episodes (docs/evaluation.md#paired).
+struct PairedComparison {
+  std::size_t n = 0;          ///< pairs compared (both finite)
+  double median_ratio = 0.0;  ///< median over pairs of a_i / b_i (NaN when no pair has b_i != 0)
+  std::size_t wins = 0;       ///< pairs where a is better than b
+  std::size_t ties = 0;       ///< pairs where they are equal
+};
+
+/// @brief Compares a_i with b_i pair by pair: the median of a_i / b_i over the pairs with
+/// b_i != 0, and how often a is better (lower when `lower_is_better`, else higher). Pairs with
+/// a non-finite member are skipped.
+/// @throws ConfigError when the sizes differ.
+inline PairedComparison paired_compare(std::span<const double> a, std::span<const double> b,
+                                       bool lower_is_better = true) {
+  if (a.size() != b.size()) throw ConfigError("eval::paired_compare: the samples differ in size");
+  PairedComparison c;
+  std::vector<double> ratios;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (!std::isfinite(a[i]) || !std::isfinite(b[i])) continue;
+    ++c.n;
+    if (b[i] != 0.0) ratios.push_back(a[i] / b[i]);
+    if (a[i] == b[i])
+      ++c.ties;
+    else if ((a[i] < b[i]) == lower_is_better)
+      ++c.wins;
+  }
+  std::sort(ratios.begin(), ratios.end());
+  c.median_ratio =
+      ratios.empty() ? std::nan("") : quantile_sorted(std::span<const double>(ratios), 0.5);
+  return c;
+}
+
 }  // namespace gridshield::eval

@@ -206,34 +206,54 @@ inline SampledLoop open_loop(const SampledPlant& sp) {
   return SampledLoop{"open loop", sp.phi, sp.phi.rows(), sp.dt_s};
 }
 
-/// @brief PID/AGC in the loop (control::pid_agc_act without clips, after its first step).
+/// @brief The AGC in the loop (control::pid_agc_act without clips or deadband, after its first
+/// step): either law, either bias, any filter. `sp` must be sampled at the AGC's cycle
+/// N dt (sample_plant(lp, N dt)): the setpoints are held between its acts.
 ///
-/// Controller states: I_{k-1} (6, MW s) and ACE_{k-1} (6, MW). With ACE_k = C_ace x_k:
-///   I_k = I_{k-1} + dt ACE_k,  u_k = P [-(kp + ki dt + kd/dt) ACE_k - ki I_{k-1} + kd/dt
-///   ACE_{k-1}]
-/// where P (48 x 6) holds the participation factors.
-inline SampledLoop pid_loop(const LinearPlant& lp, const SampledPlant& sp,
+/// Controller states: ē_{k-1} (filtered ACE, 6, MW) and I_{k-1} (its integral, 6, MW s). With
+/// e_k = C_e x_k (C_e = C_ace re-biased: row a plus rebias_a C_f), T = N dt, α the filter gain:
+///   ē_k = (1 - α) ē_{k-1} + α e_k,   I_k = I_{k-1} + T ē_k,
+///   u_k = -P [kp ē_k + ki I_k + kd (ē_k - ē_{k-1}) / T]
+/// where P (48 x 6) holds the participation factors. The incremental law sums its increments to
+/// the same u_k (plus the constant dispatch it started from), so both laws have this map.
+inline SampledLoop agc_loop(const LinearPlant& lp, const SampledPlant& sp,
                             const control::PidAgcModel& m) {
   const Index nx = sp.phi.rows(), nu = sp.gamma.cols(), na = m.n_areas;
   if (nu != m.p_min_mw.size() || lp.c_ace.rows() != na)
-    throw ConfigError("npcc::pid_loop: the PID model does not fit the plant");
-  const double dt = sp.dt_s;
+    throw ConfigError("npcc::agc_loop: the AGC model does not fit the plant");
+  const double t = sp.dt_s, al = m.filter_gain;
+  if (std::abs(t - m.cycle_steps * m.dt_s) > 1e-9)
+    throw ConfigError("npcc::agc_loop: sample the plant at the AGC cycle (" +
+                      std::to_string(m.cycle_steps * m.dt_s) + " s), not " + std::to_string(t) +
+                      " s");
+  MatX ce = lp.c_ace;
+  if (m.rebias_mw_per_hz.size() == na)
+    for (Index a = 0; a < na; ++a) ce.row(a) += m.rebias_mw_per_hz[a] * lp.c_f.row(0);
   MatX p = MatX::Zero(nu, na);
   for (Index i = 0; i < nu; ++i)
     p(i, m.unit_area[static_cast<std::size_t>(i)]) = m.participation[i];
-  const MatX gp = sp.gamma * p;  // nx x na
+  const MatX gp = sp.gamma * p;                 // nx x na
+  const double g = m.kp + m.ki * t + m.kd / t;  // gain on ē_k
   SampledLoop l;
-  l.name = "PID/AGC";
+  l.name = m.law == control::AgcLaw::position && m.filter_s == 0 ? "PID/AGC" : "AGC";
   l.n_plant = nx;
-  l.dt_s = dt;
+  l.dt_s = t;
   l.phi = MatX::Zero(nx + 2 * na, nx + 2 * na);
-  l.phi.topLeftCorner(nx, nx) = sp.phi - (m.kp + m.ki * dt + m.kd / dt) * gp * lp.c_ace;
-  l.phi.block(0, nx, nx, na) = -m.ki * gp;
-  l.phi.block(0, nx + na, nx, na) = (m.kd / dt) * gp;
-  l.phi.block(nx, 0, na, nx) = dt * lp.c_ace;
-  l.phi.block(nx, nx, na, na) = MatX::Identity(na, na);
-  l.phi.block(nx + na, 0, na, nx) = lp.c_ace;
+  l.phi.topLeftCorner(nx, nx) = sp.phi - (g * al) * gp * ce;
+  l.phi.block(0, nx, nx, na) = -(g * (1.0 - al) - m.kd / t) * gp;
+  l.phi.block(0, nx + na, nx, na) = -m.ki * gp;
+  l.phi.block(nx, 0, na, nx) = al * ce;
+  l.phi.block(nx, nx, na, na) = (1.0 - al) * MatX::Identity(na, na);
+  l.phi.block(nx + na, 0, na, nx) = (t * al) * ce;
+  l.phi.block(nx + na, nx, na, na) = (t * (1.0 - al)) * MatX::Identity(na, na);
+  l.phi.block(nx + na, nx + na, na, na) = MatX::Identity(na, na);
   return l;
+}
+
+/// @brief The paper's PID/AGC in the loop: agc_loop (its states: ACE_{k-1} and I_{k-1}).
+inline SampledLoop pid_loop(const LinearPlant& lp, const SampledPlant& sp,
+                            const control::PidAgcModel& m) {
+  return agc_loop(lp, sp, m);
 }
 
 /// @brief LQR in the loop (control::LqrController without clips, with measured unit speeds).

@@ -185,3 +185,153 @@ TEST_CASE("control::make_pid_agc_model rejects bad configuration") {
   m.kp = -1;
   CHECK_THROWS_AS(PidAgc{m}, ConfigError);
 }
+
+namespace {
+PidAgcModel incremental_model() {
+  PidAgcModel m = toy_model();
+  m.law = gridshield::control::AgcLaw::incremental;
+  m.kp = 0.2;
+  m.ki = 0.3;
+  m.kd = 0.0;
+  m.filter_s = 2.0;
+  return m;
+}
+}  // namespace
+
+TEST_CASE("control::PidAgc incremental law: the documented velocity form of a filtered PI") {
+  PidAgc agc(incremental_model());
+  const double alpha = 1.0 - std::exp(-0.1 / 2.0);
+  CHECK(agc.model().filter_gain == doctest::Approx(alpha));
+  VecX obs(7), out(4);
+  obs << 60.0, 10.0, 0.0, 400, 200, 300, 300;
+  REQUIRE(agc.act(obs, out) == ActStatus::ok);
+  // first act: the filter starts at the ACE, no proportional kick (bumpless): δ = −ki T e
+  const double d0 = -(0.3 * 0.1 * 10.0);
+  CHECK(out[0] == doctest::Approx(400.0 + d0 * 2.0 / 3.0));
+  CHECK(out[1] == doctest::Approx(200.0 + d0 / 3.0));
+  CHECK(out[2] == doctest::Approx(300.0));
+  agc.on_applied(out);
+  const VecX prev = out;
+  obs[1] = 20.0;  // the filtered ACE moves by α (20 − 10)
+  REQUIRE(agc.act(obs, out) == ActStatus::ok);
+  const double e1 = 10.0 + alpha * 10.0;
+  const double d1 = -(0.2 * (e1 - 10.0) + 0.3 * 0.1 * e1);
+  CHECK(out[0] - prev[0] == doctest::Approx(d1 * 2.0 / 3.0));
+  CHECK(out[1] - prev[1] == doctest::Approx(d1 / 3.0));
+}
+
+TEST_CASE("control::PidAgc incremental law continues from the applied setpoints (bumpless)") {
+  PidAgc agc(incremental_model());
+  VecX obs(7), out(4);
+  obs << 60.0, 5.0, -5.0, 400, 200, 300, 300;
+  REQUIRE(agc.act(obs, out) == ActStatus::ok);
+  VecX policy(4);
+  policy << 450, 180, 320, 290;  // what another controller made the plant hold
+  agc.on_applied(policy);
+  REQUIRE(agc.act(obs, out) == ActStatus::ok);
+  // a small increment from the policy's action, not a jump back to the AGC's own dispatch
+  CHECK((out - policy).cwiseAbs().maxCoeff() < 1.0);
+}
+
+TEST_CASE("control::PidAgc incremental law: a unit at its limit passes its share on, no windup") {
+  PidAgcModel m = incremental_model();
+  m.filter_s = 0.0;
+  m.p_max_mw[0] = 400.0;  // unit 0 (2/3 of area 0) has no headroom up
+  PidAgc agc(m);
+  VecX obs(7), out(4);
+  obs << 60.0, -30.0, 0.0, 400, 200, 300, 300;  // area 0 short of 30 MW
+  REQUIRE(agc.act(obs, out) == ActStatus::ok);
+  CHECK(out[0] == doctest::Approx(400.0));
+  CHECK(out[1] == doctest::Approx(200.0 + 0.3 * 0.1 * 30.0));  // the whole δ goes to unit 1
+  // the area at its limit in both units: the demand is dropped, nothing accumulates, so the
+  // first step with the opposite sign moves the output down at once
+  PidAgcModel m2 = incremental_model();
+  m2.filter_s = 0.0;
+  m2.p_max_mw[0] = 400.0;
+  m2.p_max_mw[1] = 200.0;
+  PidAgc sat(m2);
+  for (int k = 0; k < 50; ++k) REQUIRE(sat.act(obs, out) == ActStatus::ok);
+  CHECK(out[0] == doctest::Approx(400.0));
+  CHECK(out[1] == doctest::Approx(200.0));
+  obs[1] = 30.0;
+  REQUIRE(sat.act(obs, out) == ActStatus::ok);
+  CHECK(out[0] < 400.0);
+  CHECK(out[1] < 200.0);
+}
+
+TEST_CASE("control::PidAgc deadband, AGC cycle and re-biased ACE") {
+  PidAgcModel m = incremental_model();
+  m.filter_s = 0.0;
+  m.deadband_mw = 8.0;
+  m.cycle_steps = 3;
+  // regulate with B = −30 instead of the observation's −10: e = ACE + 10 (−10 + 30) (f − 60)
+  m.rebias_mw_per_hz = VecX::Constant(2, 200.0);
+  m.f_offset = 0;
+  PidAgc agc(m);
+  VecX obs(7), out(4);
+  obs << 60.0, 5.0, -5.0, 400, 200, 300, 300;  // |ACE| inside the deadband
+  for (int k = 0; k < 6; ++k) {
+    REQUIRE(agc.act(obs, out) == ActStatus::ok);
+    CHECK(out == obs.tail(4));
+  }
+  agc.reset();
+  obs << 59.9, 5.0, 5.0, 400, 200, 300, 300;  // e = 5 − 20 = −15: 7 MW outside the deadband
+  REQUIRE(agc.act(obs, out) == ActStatus::ok);
+  const double d = -(0.3 * 0.3 * -7.0);  // T = 3 × 0.1 s
+  CHECK(out[0] == doctest::Approx(400.0 + d * 2.0 / 3.0));
+  const VecX held = out;
+  agc.on_applied(out);
+  REQUIRE(agc.act(obs, out) == ActStatus::ok);  // steps 2 and 3 of the cycle: held
+  CHECK(out == held);
+  REQUIRE(agc.act(obs, out) == ActStatus::ok);
+  CHECK(out == held);
+  REQUIRE(agc.act(obs, out) == ActStatus::ok);  // next cycle acts again
+  CHECK(out[0] > held[0]);
+  // a non-finite f_coi is an invalid observation when re-biasing
+  obs[0] = std::nan("");
+  CHECK(agc.act(obs, out) == ActStatus::invalid_observation);
+}
+
+TEST_CASE("control::PidAgc incremental law removes a load step's ACE on the two-area plant") {
+  TwoAreaPlant plant;
+  PidAgc agc(incremental_model());
+  VecX obs, act(4);
+  plant.load[1] = -60.0;
+  for (int k = 0; k < 3000; ++k) {
+    plant.observe(obs);
+    REQUIRE(agc.act(obs, act) == ActStatus::ok);
+    agc.on_applied(act);
+    (void)plant.step(act);
+  }
+  plant.observe(obs);
+  CHECK(std::abs(obs[1]) < 0.05);
+  CHECK(std::abs(obs[2]) < 0.05);
+  CHECK(act[2] + act[3] - 600.0 == doctest::Approx(-60.0).epsilon(1e-3));
+}
+
+TEST_CASE("control::AgcConfig presets and make_pid_agc_model checks of the new fields") {
+  const auto p = gridshield::control::AgcConfig::paper();
+  CHECK(p.kp == 0.5);
+  CHECK(p.ki == 0.1);
+  CHECK(p.kd == 0.05);
+  CHECK(p.filter_s == 0.0);
+  CHECK(p.law == gridshield::control::AgcLaw::position);
+  CHECK_FALSE(p.certify);
+  const gridshield::control::AgcConfig d;
+  CHECK(d.law == gridshield::control::AgcLaw::incremental);
+  CHECK(d.kd == 0.0);
+  CHECK(d.filter_s > 0.0);
+  CHECK(d.certify);
+  PidAgcModel m = toy_model();
+  m.cycle_steps = 0;
+  CHECK_THROWS_WITH_AS(PidAgc{m}, doctest::Contains("cycle_steps must be >= 1"), ConfigError);
+  m = toy_model();
+  m.rebias_mw_per_hz = VecX::Constant(3, 1.0);
+  CHECK_THROWS_WITH_AS(PidAgc{m}, doctest::Contains("rebias_mw_per_hz must be empty or have"),
+                       ConfigError);
+  m.rebias_mw_per_hz = VecX::Constant(2, 1.0);
+  CHECK_THROWS_WITH_AS(PidAgc{m}, doctest::Contains("f_offset must be set"), ConfigError);
+  m = toy_model();
+  m.filter_s = -1.0;
+  CHECK_THROWS_WITH_AS(PidAgc{m}, doctest::Contains("filter_s must be finite"), ConfigError);
+}

@@ -129,3 +129,17 @@ TEST_CASE("eval::ecdf_at is monotone, 0 below the sample, 1 at its maximum, coun
   CHECK_THROWS_AS(ecdf_at(std::vector<double>{2, 1}, at), ConfigError);
   CHECK_THROWS_AS(ecdf_at(std::vector<double>{}, at), ConfigError);
 }
+
+TEST_CASE("eval::paired_compare: median ratio, wins, ties, skipped pairs") {
+  const std::vector<double> a = {1.0, 4.0, 3.0, 10.0, std::nan("")};
+  const std::vector<double> b = {2.0, 2.0, 3.0, 20.0, 1.0};
+  const auto c = gridshield::eval::paired_compare(a, b);
+  CHECK(c.n == 4);
+  CHECK(c.wins == 2);  // 1 < 2, 10 < 20
+  CHECK(c.ties == 1);
+  CHECK(c.median_ratio == doctest::Approx(0.75));  // ratios 0.5, 0.5, 1, 2
+  const auto h = gridshield::eval::paired_compare(a, b, false);
+  CHECK(h.wins == 1);
+  CHECK_THROWS_AS(gridshield::eval::paired_compare(a, std::vector<double>{1.0}),
+                  gridshield::ConfigError);
+}

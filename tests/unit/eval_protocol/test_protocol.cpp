@@ -48,3 +48,26 @@ TEST_CASE("eval::make_protocol builds 20 random and 2 stress episodes determinis
   other.seed = 1;
   CHECK(eval::describe(net, eval::make_protocol(net, other)) != eval::describe(net, a));
 }
+
+TEST_CASE("eval protocol: load steps carry reactive power at the system's average power factor") {
+  const power::Network net = power::npcc140_network();
+  double sp = 0.0, sq = 0.0;
+  for (const auto& b : net.buses)
+    if (b.load_p_mw > 0.0) {
+      sp += b.load_p_mw;
+      sq += b.load_q_mvar;
+    }
+  const double ratio = sq / sp;  // computed here from the case, not by the protocol
+  REQUIRE(std::abs(ratio) < 0.5);
+  CHECK(eval::load_step_q_mvar(net, 100.0) == doctest::Approx(100.0 * ratio));
+  CHECK(eval::load_step_q_mvar(net, 100.0, 0.01) == doctest::Approx(1.0));  // the cap
+  for (const auto& ep : eval::make_protocol(net))
+    for (const auto& e : ep.events) {
+      if (e.kind != power::dynamics::EventKind::load_step) continue;
+      // never more than 0.5 Mvar per MW (bus 92 carries 10 MW and 320 Mvar: its own power
+      // factor would turn -247 MW into -7,894 Mvar)
+      CHECK(std::abs(e.q_mvar) <= 0.5 * std::abs(e.p_mw) + 1e-9);
+      if (!ep.stress || ep.name == "extreme-step")
+        CHECK(e.q_mvar == doctest::Approx(e.p_mw * ratio));
+    }
+}

@@ -152,8 +152,10 @@ TEST_CASE(
   const auto& lp = base_linear();
   const auto& sp = base_sampled();
   power::Npcc140Plant probe;
+  npcc::ShieldSettings paper_gains;  // the paper's PID: its dominant mode is the one checked
+  paper_gains.agc = control::AgcConfig::paper();
   const auto modes =
-      npcc::loop_modes(npcc::pid_loop(lp, sp, npcc::make_fallback(probe).model()), lp);
+      npcc::loop_modes(npcc::pid_loop(lp, sp, npcc::make_fallback(probe, paper_gains).model()), lp);
   // nonlinear: PID in the loop, 20 MW pulse at bus 37 for 0.1 s, minus an undisturbed run
   MatX run[2];
   const int steps = 600;  // 60 s: the weaker modes are resolved too (0.5 s of CPU)
@@ -170,7 +172,7 @@ TEST_CASE(
       e.p_mw = -20.0;
       plant.schedule(e);
     }
-    auto pid = npcc::make_fallback(plant);
+    auto pid = npcc::make_fallback(plant, paper_gains);
     pid.reset();
     run[pass].resize(steps, 6);
     VecX obs(plant.observation_dim()), act(plant.action_dim());
