@@ -231,8 +231,10 @@ inline FallbackCertificate certify_linear(const LinearPlant& lp, const SampledPl
   char b[400];
   if (!stable)
     std::snprintf(b, sizeof b,
-                  "fails: %d eigenvalues with Re > %.0e 1/s (open loop %d; abscissa %.4g 1/s)",
-                  c.closed_unstable, o.rhp_tol_per_s, c.open_unstable, c.closed_abscissa);
+                  "fails: %d eigenvalues with Re > %.0e 1/s (open loop %d; abscissa %.4g 1/s); "
+                  "least-damped band mode %s, required zeta %.4f",
+                  c.closed_unstable, o.rhp_tol_per_s, c.open_unstable, c.closed_abscissa,
+                  c.worst.describe().c_str(), c.required_zeta);
   else if (!damped)
     std::snprintf(b, sizeof b, "fails: band mode %s below the required zeta %.4f",
                   c.worst.describe().c_str(), c.required_zeta);
