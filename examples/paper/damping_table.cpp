@@ -5,10 +5,11 @@
 //   damping_table [--out DIR] [--quick] [--model PATH | --no-dt] [--pulse-mw P]
 //
 // For each data variant (as given; physical-inertia equivalents) and operating point (base
-// case; 30 % low inertia) and each controller (open loop = setpoints held, PID/AGC, LQR, the
+// case; 30 % low inertia) and each controller (open loop = setpoints held, the AGC with the
+// paper's gains, the tuned AGC of the variant (the shield's default fallback), LQR, the
 // Decision Transformer as a black box) it reports the electromechanical modes in 0.1-2.5 Hz.
 //
-// Method 1, linearisation of the sampled closed loop (open loop, PID, LQR;
+// Method 1, linearisation of the sampled closed loop (open loop, both AGCs, LQR;
 // npcc/small_signal_loop.hpp): the DAE is linearised at the initial point (A = f_x -
 // f_y g_y^{-1} g_x, B = df/dP_ref, outputs f_coi / area frequencies / tie flows through
 // y(x)), sampled exactly with a zero-order hold over the control period dt = 0.1 s
@@ -26,7 +27,7 @@
 // t = 1 s; the difference of the two runs (which removes any drift the policy causes by itself)
 // in the six area frequencies and the six net interchanges, each channel scaled to unit RMS,
 // sampled every 0.1 s from t = 1.2 s for 20 s, is fitted by the multi-channel matrix pencil
-// (eval/matrix_pencil.hpp). Reported: the most energetic band mode. For open loop, PID and LQR
+// (eval/matrix_pencil.hpp). Reported: the most energetic band mode. For open loop, AGCs and LQR
 // the linear mode nearest to it is printed beside it as a cross-check of the linearisation.
 //
 // Writes DIR/damping_table.md, DIR/damping_table.csv (one line per variant, case, controller
@@ -73,7 +74,8 @@ struct Args {
 };
 
 constexpr const char* kAbout =
-    "  damping table (docs/evaluation.md#damping): open loop, PID/AGC, LQR (sampled closed-loop\n"
+    "  damping table (docs/evaluation.md#damping): open loop, AGC with the paper's gains, the\n"
+    "  tuned AGC, LQR (sampled closed-loop\n"
     "  linearisation and\n"
     "  ring-down fit) and the Decision Transformer (ring-down fit), base case and 30 % low\n"
     "  inertia, NPCC data as given and physical-inertia equivalents.";
@@ -214,16 +216,22 @@ std::vector<MatX> ringdowns(const Args& args, const power::Npcc140PlantConfig& c
                             const std::shared_ptr<const dt::Weights>& weights) {
   const int n = args.ring_samples;
   const Index ppg = layout.p_gen, pace = layout.ace;
-  std::vector<MatX> rings(4);
+  std::vector<MatX> rings(5);
   rings[0] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
     Hold h;
     return record(p, h, steps);
   });
   rings[1] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
-    auto c = npcc::make_fallback(p);
+    npcc::ShieldSettings paper_gains;
+    paper_gains.agc = control::AgcConfig::paper();
+    auto c = npcc::make_fallback(p, paper_gains);
     return record(p, c, steps);
   });
   rings[2] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
+    auto c = npcc::make_fallback(p);  // the tuned, certified AGC of the variant
+    return record(p, c, steps);
+  });
+  rings[3] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
     control::LqrController<power::Npcc140Plant> c(
         lqr_k, control::LqrObservationMap{layout.f_coi, pace, layout.n_area, ppg},
         control::LqrLimits{p.p_min_mw(), p.p_max_mw(), p.ramp_mw_per_step()},
@@ -231,7 +239,7 @@ std::vector<MatX> ringdowns(const Args& args, const power::Npcc140PlantConfig& c
     return record(p, c, steps);
   });
   if (weights) {
-    rings[3] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
+    rings[4] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
       const auto reward = npcc::make_reward_model(p);
       auto c = npcc::make_dt_policy(p, weights, reward);
       return record(p, c, steps);
@@ -240,9 +248,11 @@ std::vector<MatX> ringdowns(const Args& args, const power::Npcc140PlantConfig& c
   return rings;
 }
 
-constexpr const char* kControllers[4] = {"open loop", "PID/AGC", "LQR", "DT"};
+constexpr const char* kControllers[5] = {"open loop", "AGC (paper gains)", "AGC (tuned)", "LQR",
+                                         "DT"};
+constexpr int kLinear = 4;  ///< the controllers before the DT have a linearised loop
 
-/// Controller `c`'s result from its linear modes (c < 3) and its ring-down; CSV lines and the
+/// Controller `c`'s result from its linear modes (c < kLinear) and its ring-down; CSV lines and the
 /// console line.
 Result controller_result(int c, const std::string& variant, const std::string& case_name,
                          const std::vector<std::vector<npcc::LoopMode>>& modes, const MatX& ring,
@@ -252,7 +262,7 @@ Result controller_result(int c, const std::string& variant, const std::string& c
   r.variant = variant;
   r.case_name = case_name;
   r.controller = names[c];
-  if (c < 3) {
+  if (c < kLinear) {
     const auto s = npcc::summarise_damping(modes[static_cast<std::size_t>(c)]);
     r.have_lin = true;
     r.band_modes = s.band_modes;
@@ -273,7 +283,7 @@ Result controller_result(int c, const std::string& variant, const std::string& c
       r.ring = *d;
       r.ring_residual = fit.relative_residual;
       r.ring_order = fit.order;
-      if (c < 3) {
+      if (c < kLinear) {
         double best = 1e300;
         for (const auto& m : modes[static_cast<std::size_t>(c)]) {
           const double dist = std::abs(m.lambda - d->lambda);
@@ -308,7 +318,7 @@ Result controller_result(int c, const std::string& variant, const std::string& c
   if (r.have_nearest)
     line("linear-nearest-to-ringdown", r.nearest.freq_hz, r.nearest.damping_ratio, r.nearest.lambda,
          area_pair(r.nearest), 0, 0);
-  std::printf("  %-9s", names[c]);
+  std::printf("  %-17s", names[c]);
   if (r.have_lin)
     std::printf(" lin: dominant inter-area %s [%s], least damped %s; max Re %.2e |",
                 cell(r.have_dom, r.dom.damping_ratio, r.dom.freq_hz).c_str(),
@@ -321,7 +331,7 @@ Result controller_result(int c, const std::string& variant, const std::string& c
   if (r.have_nearest)
     std::printf(", nearest linear %s",
                 cell(true, r.nearest.damping_ratio, r.nearest.freq_hz).c_str());
-  if (c == 3 && !have_dt) std::printf(" skipped (no model)");
+  if (c == kLinear && !have_dt) std::printf(" skipped (no model)");
   std::printf("\n");
   return r;
 }
@@ -342,7 +352,8 @@ void plot_modes(const std::string& stem, const std::string& variant, const std::
     << "with points pt 6 ps 1.6 title 'open loop', "
     << "'' using ((strcol(1) eq 'PID/AGC' && band($4)) ? $2 : 1/0):3 with points pt 2 ps "
        "1.3 "
-    << "title 'PID/AGC', '' using ((strcol(1) eq 'LQR' && band($4)) ? $2 : 1/0):3 with "
+    << "title 'AGC (paper gains)', '' using ((strcol(1) eq 'AGC' && band($4)) ? $2 : 1/0):3 "
+    << "with points pt 8 ps 1.2 title 'AGC (tuned)', '' using ((strcol(1) eq 'LQR' && band($4)) ? $2 : 1/0):3 with "
        "points "
     << "pt 4 ps 1.1 title 'LQR', "
     << "for [z in '0.05 0.1'] (x<0 ? -x*sqrt(1-z**2)/z : 1/0) with lines dt 2 lc 'gray' "
@@ -369,17 +380,21 @@ void study_case(const Args& args, const std::shared_ptr<const dt::Weights>& weig
               probe.inertia_after().h_sys_genrou_s, static_cast<long>(probe.dae().n_states()));
   const npcc::LinearPlant lp = npcc::linearise_plant(probe);
   const npcc::SampledPlant sp = npcc::sample_plant(lp, probe.config().control_period_s);
-  const auto pid_model = npcc::make_fallback(probe).model();
+  npcc::ShieldSettings paper_gains;
+  paper_gains.agc = control::AgcConfig::paper();
+  const auto pid_model = npcc::make_fallback(probe, paper_gains).model();
+  const auto tuned_model = npcc::make_fallback(probe).model();  // certified: cycle 1, dt 0.1 s
   const auto lqr_model = control::make_lqr_plant_model(control::lqr_params_from_plant(probe));
   control::CareOptions care;
   care.accept_residual = 1e-4;  // stiff data: see tests/unit/control/test_lqr.cpp
   const auto lqr = control::lqr(lqr_model.a, lqr_model.b, lqr_model.q, lqr_model.r, care);
   const std::vector<npcc::SampledLoop> loops = {
-      npcc::open_loop(sp), npcc::pid_loop(lp, sp, pid_model), npcc::lqr_loop(lp, sp, lqr.k)};
+      npcc::open_loop(sp), npcc::pid_loop(lp, sp, pid_model), npcc::agc_loop(lp, sp, tuned_model),
+      npcc::lqr_loop(lp, sp, lqr.k)};
   const std::string stem = args.out + "/eig_" + variant + "_" + case_name;
   const auto modes = linear_modes(loops, lp, stem);
   const auto rings = ringdowns(args, cfg, layout, lqr.k, weights);
-  for (int c = 0; c < 4; ++c)
+  for (int c = 0; c < 5; ++c)
     results.push_back(controller_result(c, variant, case_name, modes,
                                         rings[static_cast<std::size_t>(c)], lp, weights != nullptr,
                                         csv));
