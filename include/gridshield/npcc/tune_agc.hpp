@@ -154,7 +154,8 @@ inline AgcTuningResult tune_agc(const power::Npcc140PlantConfig& cfg,
       if (cert.passed && cert.worst.zeta >= cert.required_zeta + o.zeta_margin)
         v = runs(c, nullptr);
     }
-    if (o.progress) o.progress(++n_eval, c.kp, c.ki, c.filter_s, v);
+    ++n_eval;
+    if (o.progress) o.progress(n_eval, c.kp, c.ki, c.filter_s, v);
     return v;
   };
   VecX x0(3);
