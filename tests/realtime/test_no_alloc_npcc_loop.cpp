@@ -9,6 +9,8 @@
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/core/no_alloc.hpp"
 #include "gridshield/dt/policy.hpp"
+#include "gridshield/npcc/mpc.hpp"
+#include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/shield/shielded_controller.hpp"
 
@@ -53,4 +55,28 @@ TEST_CASE("ShieldedController<Npcc140Plant, DtPolicy, PidAgc>::step allocates no
   auto* p = new int(1);
   CHECK(control_guard.count() >= 1);
   delete p;
+}
+
+TEST_CASE("the tuned AGC and the MPC allocate nothing in act() and on_applied()") {
+  power::Npcc140Plant plant;
+  auto agc = npcc::make_fallback(plant);
+  npcc::MpcController mpc(plant, agc.model());
+  power::dynamics::Event e{1.0, power::dynamics::EventKind::load_step, 20};
+  e.p_mw = 150.0;
+  plant.schedule(e);
+  Eigen::VectorXd obs(708), act(48), other(48);
+  long long during = 0;
+  for (int k = 0; k < 40; ++k) {
+    plant.observe(obs);
+    {
+      NoAllocGuard guard;
+      (void)agc.act(obs, other);
+      agc.on_applied(other);
+      (void)mpc.act(obs, act);
+      mpc.on_applied(act);
+      during += guard.count();
+    }
+    REQUIRE(plant.step(act) == StepStatus::ok);
+  }
+  CHECK(during == 0);
 }
