@@ -4,7 +4,8 @@
 //
 // Runs the protocol of docs/evaluation.md#protocol (22 episodes x 400 steps, seed 31415;
 // eval/protocol.hpp) for the AGC with the paper's gains, the tuned AGC (the shield's default
-// fallback), LQR, the LQR screened by the default shield (CVU + swing twin + tuned AGC fallback),
+// fallback), LQR, the MPC of npcc/mpc.hpp (re-linearised after the tie trip), the LQR screened
+// by the default shield (CVU + swing twin + tuned AGC fallback),
 // the Decision Transformer alone (unshielded) and the shielded DT, on the data as given (stiff
 // GENCLS equivalents) and on the physical-inertia variant, and prints mean +- std over
 // episodes of each metric of eval/metrics.hpp, over the episodes in which no controller's plant
@@ -49,6 +50,7 @@
 #include "gridshield/npcc/area_signals.hpp"
 #include "gridshield/npcc/dt_policy.hpp"
 #include "gridshield/npcc/frequency_bias.hpp"
+#include "gridshield/npcc/mpc.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/power/observation_layout.hpp"
@@ -69,13 +71,13 @@ struct Args {
 };
 
 constexpr const char* kAbout =
-    "  docs/evaluation.md#performance: AGC (paper gains), AGC (tuned), LQR, shielded LQR, DT\n"
+    "  docs/evaluation.md#performance: AGC (paper gains), AGC (tuned), LQR, MPC, shielded LQR, DT\n"
     "  alone and shielded DT over the\n"
     "  docs/evaluation.md#protocol (seed 31415), for the NPCC data as given and for the\n"
     "  physical-inertia variant.";
 
 /// The controllers of the table, in column order.
-enum Ctl : int { agc_paper, agc_tuned, lqr, lqr_shield, dt_alone, dt_shield };
+enum Ctl : int { agc_paper, agc_tuned, lqr, mpc, lqr_shield, dt_alone, dt_shield };
 bool is_shielded(int c) {
   return c == lqr_shield || c == dt_shield;
 }
@@ -192,6 +194,28 @@ struct Variant {
   npcc::ShieldSettings ss;
   npcc::DtSettings dts;
   VecX beta_bias;  ///< the areas' frequency response bias, MW/0.1 Hz
+  std::shared_ptr<const npcc::MpcController> mpc;  ///< built once, copied per episode
+};
+
+/// The MPC re-linearised when the plant's topology changes (the tie-trip episode): the
+/// refresh allocates, which is fine in an evaluation run, not in a real-time loop.
+struct RefreshingMpc {
+  npcc::MpcController inner;
+  const power::Npcc140Plant* plant;
+  int refreshes = 0;
+  ActStatus act(const VecX& obs, VecX& out) noexcept {
+    if (inner.needs_refresh(*plant)) {
+      try {
+        inner.refresh(*plant);
+        ++refreshes;
+      } catch (...) {
+        return ActStatus::failed;
+      }
+    }
+    return inner.act(obs, out);
+  }
+  void reset() noexcept { inner.reset(); }
+  void on_applied(const VecX& a) noexcept { inner.on_applied(a); }
 };
 
 /// Controller `c`'s episode `ep` on a fresh plant: trajectory into `traj`, shield counts into
@@ -234,6 +258,9 @@ Row run_controller(const Variant& v, const std::shared_ptr<const dt::Weights>& w
     run(agc);
   } else if (c == lqr) {
     auto ctl = make_lqr(plant);
+    run(ctl);
+  } else if (c == mpc) {
+    RefreshingMpc ctl{*v.mpc, &plant};
     run(ctl);
   } else if (c == lqr_shield) {
     auto shield = npcc::make_shield(plant, make_lqr(plant), v.ss);
@@ -409,16 +436,22 @@ std::string variant_table(const Args& args, const Variant& v, const power::Npcc1
   for (const Col& col : cols) {
     if (col.field == &Row::intervention || col.field == &Row::cvu || col.field == &Row::twin)
       continue;
-    table += std::string("| ") + col.name;
+    // the nadir is compared by its depth below 60 Hz: a ratio of two nadirs in Hz says nothing
+    const bool nadir = col.field == &Row::nadir_hz;
+    table +=
+        nadir ? std::string("| Nadir depth, 60 Hz - nadir (Hz)") : std::string("| ") + col.name;
+    auto value = [&](int c, std::size_t e) {
+      if (!keep[e]) return std::nan("");
+      const double x = rows[static_cast<std::size_t>(c)][e].*col.field;
+      return nadir ? 60.0 - x : x;
+    };
     std::vector<double> base;
-    for (std::size_t e = 0; e < n_eps; ++e)
-      base.push_back(keep[e] ? rows[agc_tuned][e].*col.field : std::nan(""));
+    for (std::size_t e = 0; e < n_eps; ++e) base.push_back(value(agc_tuned, e));
     for (int c = 0; c < nc; ++c) {
       if (c == agc_tuned) continue;
       std::vector<double> x;
-      for (std::size_t e = 0; e < n_eps; ++e)
-        x.push_back(keep[e] ? rows[static_cast<std::size_t>(c)][e].*col.field : std::nan(""));
-      const auto pc = eval::paired_compare(x, base, col.lower_is_better);
+      for (std::size_t e = 0; e < n_eps; ++e) x.push_back(value(c, e));
+      const auto pc = eval::paired_compare(x, base, nadir || col.lower_is_better);
       char b[96];
       std::snprintf(b, sizeof b, " | %.3f, %zu/%zu", pc.median_ratio, pc.wins, pc.n);
       table += pc.n ? b : " | n/a";
@@ -485,6 +518,7 @@ std::string run_variant(const Args& args, const std::shared_ptr<const dt::Weight
               100 * args.low_inertia, probe.inertia_after().h_sys_all_s, v.lqr.relative_residual);
   v.ss.cvu_margin_mw = args.margin_mw;
   v.beta_bias = npcc::frequency_response_bias_mw_per_0p1hz(probe);
+  v.mpc = std::make_shared<const npcc::MpcController>(probe, npcc::make_fallback(probe).model());
   {
     const auto cfg_tuned = npcc::tuned_agc_config(probe);
     npcc::ShieldSettings paper_agc;
@@ -580,7 +614,8 @@ int main(int argc, char** argv) {
       dt_note = "--no-dt: the DT rows are left out";
     }
     std::printf("%s\n", dt_note.c_str());
-    std::vector<std::string> names = {"AGC (paper gains)", "AGC (tuned)", "LQR", "LQR + shield"};
+    std::vector<std::string> names = {"AGC (paper gains)", "AGC (tuned)", "LQR", "MPC",
+                                      "LQR + shield"};
     if (weights) {
       names.push_back("DT alone");
       names.push_back("DT + shield");
