@@ -7,7 +7,8 @@
 // For each data variant (as given; physical-inertia equivalents) and operating point (base
 // case; 30 % low inertia) and each controller (open loop = setpoints held, the AGC with the
 // paper's gains, the tuned AGC of the variant (the shield's default fallback), LQR, the
-// Decision Transformer as a black box) it reports the electromechanical modes in 0.1-2.5 Hz.
+// MPC of npcc/mpc.hpp and the Decision Transformer as black boxes) it reports the
+// electromechanical modes in 0.1-2.5 Hz.
 //
 // Method 1, linearisation of the sampled closed loop (open loop, both AGCs, LQR;
 // npcc/small_signal_loop.hpp): the DAE is linearised at the initial point (A = f_x -
@@ -20,7 +21,8 @@
 // speed states carry >= 30 % of its participation, the second area >= 20 % of that);
 // "least damped" = the least-damped electromechanical mode of the band, local or not.
 //
-// Method 2, ring-down identification (every controller, the only one for the DT, whose
+// Method 2, ring-down identification (every controller; the only one for the MPC, whose model
+// state is thousands of step-response samples, and for the DT, whose
 // history-dependent nonlinear policy has no state-space form): the nonlinear plant runs with
 // the controller in the loop, once undisturbed and once with a load pulse of P MW (default
 // 100) for one control period at bus 37 (NEW SEATHED, the NYISO end of the 29-37 tie) at
@@ -54,6 +56,7 @@
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/npcc/area_signals.hpp"
 #include "gridshield/npcc/dt_policy.hpp"
+#include "gridshield/npcc/mpc.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/npcc/small_signal_loop.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
@@ -216,7 +219,7 @@ std::vector<MatX> ringdowns(const Args& args, const power::Npcc140PlantConfig& c
                             const std::shared_ptr<const dt::Weights>& weights) {
   const int n = args.ring_samples;
   const Index ppg = layout.p_gen, pace = layout.ace;
-  std::vector<MatX> rings(5);
+  std::vector<MatX> rings(6);
   rings[0] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
     Hold h;
     return record(p, h, steps);
@@ -238,8 +241,16 @@ std::vector<MatX> ringdowns(const Args& args, const power::Npcc140PlantConfig& c
         p.config().control_period_s, &p);
     return record(p, c, steps);
   });
-  if (weights) {
+  {
+    power::Npcc140Plant probe(cfg);
+    const npcc::MpcController proto(probe, npcc::make_fallback(probe).model());
     rings[4] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
+      npcc::MpcController c = proto;
+      return record(p, c, steps);
+    });
+  }
+  if (weights) {
+    rings[5] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
       const auto reward = npcc::make_reward_model(p);
       auto c = npcc::make_dt_policy(p, weights, reward);
       return record(p, c, steps);
@@ -248,8 +259,8 @@ std::vector<MatX> ringdowns(const Args& args, const power::Npcc140PlantConfig& c
   return rings;
 }
 
-constexpr const char* kControllers[5] = {"open loop", "AGC (paper gains)", "AGC (tuned)", "LQR",
-                                         "DT"};
+constexpr const char* kControllers[6] = {
+    "open loop", "AGC (paper gains)", "AGC (tuned)", "LQR", "MPC", "DT"};
 constexpr int kLinear = 4;  ///< the controllers before the DT have a linearised loop
 
 /// Controller `c`'s result from its linear modes (c < kLinear) and its ring-down; CSV lines and the
@@ -331,7 +342,7 @@ Result controller_result(int c, const std::string& variant, const std::string& c
   if (r.have_nearest)
     std::printf(", nearest linear %s",
                 cell(true, r.nearest.damping_ratio, r.nearest.freq_hz).c_str());
-  if (c == kLinear && !have_dt) std::printf(" skipped (no model)");
+  if (c == kLinear + 1 && !have_dt) std::printf(" skipped (no model)");
   std::printf("\n");
   return r;
 }
@@ -353,7 +364,8 @@ void plot_modes(const std::string& stem, const std::string& variant, const std::
     << "'' using ((strcol(1) eq 'PID/AGC' && band($4)) ? $2 : 1/0):3 with points pt 2 ps "
        "1.3 "
     << "title 'AGC (paper gains)', '' using ((strcol(1) eq 'AGC' && band($4)) ? $2 : 1/0):3 "
-    << "with points pt 8 ps 1.2 title 'AGC (tuned)', '' using ((strcol(1) eq 'LQR' && band($4)) ? $2 : 1/0):3 with "
+    << "with points pt 8 ps 1.2 title 'AGC (tuned)', '' using ((strcol(1) eq 'LQR' && band($4)) ? "
+       "$2 : 1/0):3 with "
        "points "
     << "pt 4 ps 1.1 title 'LQR', "
     << "for [z in '0.05 0.1'] (x<0 ? -x*sqrt(1-z**2)/z : 1/0) with lines dt 2 lc 'gray' "
@@ -394,7 +406,7 @@ void study_case(const Args& args, const std::shared_ptr<const dt::Weights>& weig
   const std::string stem = args.out + "/eig_" + variant + "_" + case_name;
   const auto modes = linear_modes(loops, lp, stem);
   const auto rings = ringdowns(args, cfg, layout, lqr.k, weights);
-  for (int c = 0; c < 5; ++c)
+  for (int c = 0; c < 6; ++c)
     results.push_back(controller_result(c, variant, case_name, modes,
                                         rings[static_cast<std::size_t>(c)], lp, weights != nullptr,
                                         csv));

@@ -39,9 +39,11 @@
 #include "gridshield/shield/shielded_controller.hpp"
 
 // control
+#include "gridshield/control/box_qp.hpp"
 #include "gridshield/control/care.hpp"
 #include "gridshield/control/lqr.hpp"
 #include "gridshield/control/lyapunov.hpp"
+#include "gridshield/control/nelder_mead.hpp"
 #include "gridshield/control/pid_agc.hpp"
 
 // power: network, power flow, sensitivities, dynamics, the NPCC 140-bus case and plant
@@ -124,6 +126,11 @@
 
 // npcc: the default NPCC shield and its helpers
 #include "gridshield/npcc/area_signals.hpp"
+#include "gridshield/npcc/certify_fallback.hpp"
 #include "gridshield/npcc/dt_policy.hpp"
+#include "gridshield/npcc/frequency_bias.hpp"
+#include "gridshield/npcc/mpc.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/npcc/small_signal_loop.hpp"
+#include "gridshield/npcc/tune_agc.hpp"
+#include "gridshield/npcc/tuned_agc.hpp"
