@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
-// The AGC fallback on the NPCC plant (docs/controllers.md#agc): per-step latency (median, p99) of
-// the paper's PID and of the tuned AGC on observations recorded from a protocol-like episode, the
+// The AGC fallback and the MPC on the NPCC plant (docs/controllers.md#agc, #mpc): per-step latency
+// (median, p99) of the paper's PID, the tuned AGC and the MPC (act + on_applied) on observations
+// recorded from a protocol-like episode, the time to build the MPC (linearisation, step responses,
+// condensed QP), the
 // cost of a certificate (npcc::certify_fallback, linear part alone and with the 60 s recovery
 // run), and of a capped tuning search (npcc::tune_agc with 12 evaluations; the full search of
 // bin/paper/tune_agc runs ~100 per variant).
@@ -12,6 +14,7 @@
 #include "gridshield/core/clock.hpp"
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/npcc/certify_fallback.hpp"
+#include "gridshield/npcc/mpc.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/npcc/tune_agc.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
@@ -74,6 +77,40 @@ void BM_agc_act_tuned(benchmark::State& st) {
 }
 BENCHMARK(BM_agc_act_paper)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_agc_act_tuned)->Unit(benchmark::kMicrosecond);
+
+void BM_mpc_act(benchmark::State& st) {
+  const auto& obs = recorded_observations();
+  const power::Npcc140Plant plant;
+  npcc::MpcController mpc(plant, npcc::make_fallback(plant).model());
+  VecX out(plant.action_dim());
+  bench::LatencySamples t(kCap);
+  std::size_t c = 0;
+  int iters = 0;
+  for (auto _ : st) {
+    if (c % obs.size() == 0) mpc.reset();
+    const auto t0 = now_ns();
+    const ActStatus r = mpc.act(obs[c % obs.size()], out);
+    mpc.on_applied(out);
+    const auto t1 = now_ns();
+    benchmark::DoNotOptimize(r);
+    iters += mpc.last_qp().iterations;
+    t.add(t1 - t0);
+    ++c;
+  }
+  t.report(st, bench::TimeUnit::us);
+  st.counters["qp_iterations_mean"] = c ? static_cast<double>(iters) / static_cast<double>(c) : 0;
+}
+BENCHMARK(BM_mpc_act)->Unit(benchmark::kMicrosecond);
+
+void BM_mpc_build(benchmark::State& st) {
+  const power::Npcc140Plant plant;
+  const auto agc = npcc::make_fallback(plant).model();
+  for (auto _ : st) {
+    npcc::MpcController mpc(plant, agc);
+    benchmark::DoNotOptimize(mpc.model().h.data());
+  }
+}
+BENCHMARK(BM_mpc_build)->Unit(benchmark::kMillisecond);
 
 void BM_certify_fallback(benchmark::State& st) {
   const power::Npcc140Plant plant;
