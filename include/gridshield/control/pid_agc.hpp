@@ -154,6 +154,30 @@ inline double agc_error(const PidAgcModel& m, const Eigen::Ref<const VecX>& obs,
   if (m.rebias_mw_per_hz.size() != 0) e += m.rebias_mw_per_hz[a] * (obs[m.f_offset] - m.f0_hz);
   return e;
 }
+/// out_i = clamp(clamp(prev_i + α'_i δ_a, Pmin_i, Pmax_i), prev_i ± ramp), α' = α renormalised
+/// over the units of area a that can still move in the sign of δ_a (`share_sum`: n_areas
+/// scratch). What no unit can take is dropped: the incremental law's anti-windup, and how the
+/// MPC (npcc/mpc.hpp) hands its area levels to the units.
+inline void distribute_increment(const PidAgcModel& m, const Eigen::Ref<const VecX>& prev,
+                                 const Eigen::Ref<const VecX>& delta, Eigen::Ref<VecX> share_sum,
+                                 Eigen::Ref<VecX> out) noexcept {
+  const Index n = prev.size();
+  auto room = [&](Index i, double dl) {
+    return dl >= 0 ? prev[i] < m.p_max_mw[i] : prev[i] > m.p_min_mw[i];
+  };
+  share_sum.setZero();
+  for (Index i = 0; i < n; ++i) {
+    const Index a = m.unit_area[static_cast<std::size_t>(i)];
+    if (room(i, delta[a])) share_sum[a] += m.participation[i];
+  }
+  for (Index i = 0; i < n; ++i) {
+    const Index a = m.unit_area[static_cast<std::size_t>(i)];
+    const double share =
+        room(i, delta[a]) && share_sum[a] > 0 ? m.participation[i] / share_sum[a] : 0.0;
+    const double v = std::clamp(prev[i] + share * delta[a], m.p_min_mw[i], m.p_max_mw[i]);
+    out[i] = std::clamp(v, prev[i] - m.ramp_mw_per_step, prev[i] + m.ramp_mw_per_step);
+  }
+}
 /// Soft deadband: 0 inside ±db, shifted by db outside (continuous, no jump at the edge).
 inline double soft_deadband(double e, double db) noexcept {
   return e > db ? e - db : (e < -db ? e + db : 0.0);
@@ -237,25 +261,8 @@ inline ActStatus pid_agc_act(const PidAgcModel& m, PidAgcData& d, const Eigen::R
       out[i] = v;
     }
   } else {
-    // participation over the units that can move in the demand's direction (integral_mw_s
-    // holds the per-area sums of those factors here: the incremental law has no integrator)
-    d.integral_mw_s.setZero();
-    for (Index i = 0; i < n; ++i) {
-      const Index a = m.unit_area[static_cast<std::size_t>(i)];
-      const double p = d.prev_out_mw[i];
-      const bool room = d.demand_mw[a] >= 0 ? p < m.p_max_mw[i] : p > m.p_min_mw[i];
-      if (room) d.integral_mw_s[a] += m.participation[i];
-    }
-    for (Index i = 0; i < n; ++i) {
-      const Index a = m.unit_area[static_cast<std::size_t>(i)];
-      const double p = d.prev_out_mw[i];
-      const bool room = d.demand_mw[a] >= 0 ? p < m.p_max_mw[i] : p > m.p_min_mw[i];
-      const double share =
-          room && d.integral_mw_s[a] > 0 ? m.participation[i] / d.integral_mw_s[a] : 0.0;
-      double v = std::clamp(p + share * d.demand_mw[a], m.p_min_mw[i], m.p_max_mw[i]);
-      v = std::clamp(v, p - m.ramp_mw_per_step, p + m.ramp_mw_per_step);
-      out[i] = v;
-    }
+    // the incremental law has no integrator: integral_mw_s is the scratch of the shares
+    detail::distribute_increment(m, d.prev_out_mw, d.demand_mw, d.integral_mw_s, out);
   }
   d.prev_out_mw = out;
   return ActStatus::ok;

@@ -24,8 +24,10 @@
 // of its units' Pmin − base .. Pmax − base), and the first block's move inside the ramp the
 // units can make in one step (ramp / max α_i). Ramps of later blocks are not imposed (300 MW
 // per unit per 0.1 s is far from binding over a block). Solved by control::BoxQpSolver, warm
-// started from the shifted previous solution. Per-unit setpoints base_i + α_i v_0 are clipped
-// to the unit's limits and ramp; what the plant applied (on_applied) feeds the prediction.
+// started from the shifted previous solution. The first block's level change goes to the units
+// as the incremental AGC's does (control::detail::distribute_increment: shared over the units
+// that can still move that way, clipped to limits and ramp); the levels the units reach, or
+// what the plant applied (on_applied), feed the prediction.
 //
 // Topology. The model is the plant linearised where it was when the controller was built (or
 // last refreshed). After a trip, `refresh(plant)` re-linearises at the plant's current point
@@ -247,13 +249,11 @@ class MpcController {
       out = last_out_;
       return ActStatus::failed;
     }
-    for (Index i = 0; i < n; ++i) {
-      const Index a = agc_.unit_area[static_cast<std::size_t>(i)];
-      double v = base_[i] + agc_.participation[i] * z_[a];
-      v = std::clamp(v, agc_.p_min_mw[i], agc_.p_max_mw[i]);
-      v = std::clamp(v, last_out_[i] - agc_.ramp_mw_per_step, last_out_[i] + agc_.ramp_mw_per_step);
-      out[i] = v;
-    }
+    // the first block's levels, handed to the units as the incremental AGC does: shared over
+    // the units of each area that can still move that way, so that the area's whole capacity
+    // is reachable even when some of its units sit at a limit
+    dv_ = z_.head(nu) - v_prev_;
+    control::detail::distribute_increment(agc_, last_out_, dv_, v_tmp_, out);
     advance(out);
     return ActStatus::ok;
   }
