@@ -143,10 +143,5 @@ BENCHMARK(BM_tune_agc_12_evaluations)->Iterations(1)->Unit(benchmark::kSecond);
 }  // namespace
 
 int main(int argc, char** argv) {
-  benchmark::Initialize(&argc, argv);
-  benchmark::AddCustomContext("cpu_model", bench::cpu_model());
-  benchmark::AddCustomContext("load_average", bench::load_average());
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
+  return gridshield::bench::run_benchmarks(argc, argv);
 }

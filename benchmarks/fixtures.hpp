@@ -76,4 +76,15 @@ class LatencySamples {
 using eval::cpu_model;
 using eval::load_average;
 
+/// @brief The main of a benchmark executable: Google Benchmark with the CPU model and load
+/// average in its context. @return 0
+inline int run_benchmarks(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  benchmark::AddCustomContext("cpu_model", cpu_model());
+  benchmark::AddCustomContext("load_average", load_average());
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
+
 }  // namespace gridshield::bench

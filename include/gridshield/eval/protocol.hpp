@@ -101,6 +101,26 @@ inline power::dynamics::Event load_step(double t_s, Index bus, double p_mw, doub
 }
 }  // namespace detail
 
+/// @brief The bus with the largest load in the area named `area` (trailing blanks of the RAW
+/// name ignored), or in the whole network when no area has that name.
+inline Index largest_load_bus(const power::Network& net, const std::string& area) {
+  int number = -1;
+  for (const auto& a : net.areas) {
+    const auto end = a.name.find_last_not_of(' ');
+    if (end != std::string::npos && a.name.substr(0, end + 1) == area) number = a.number;
+  }
+  Index best = -1;
+  double best_p = -1.0;
+  for (std::size_t i = 0; i < net.buses.size(); ++i) {
+    const auto& b = net.buses[i];
+    if ((number < 0 || b.area == number) && b.load_p_mw > best_p) {
+      best_p = b.load_p_mw;
+      best = static_cast<Index>(i);
+    }
+  }
+  return best;
+}
+
 /// @brief Index of the bus-29 - bus-37 tie (the paper's "branch 120") in `net.branches`.
 inline Index tie_29_37(const power::Network& net) {
   return detail::find_branch(net, 29, 37);
@@ -164,20 +184,7 @@ inline std::vector<EpisodeSpec> make_protocol(const power::Network& net,
     out.push_back(std::move(ep));
   }
   {  // extreme load step at NYISO's largest load bus
-    int nyiso = -1;
-    for (const auto& a : net.areas) {
-      const auto end = a.name.find_last_not_of(' ');
-      if (end != std::string::npos && a.name.substr(0, end + 1) == "NYISO") nyiso = a.number;
-    }
-    Index best = -1;
-    double best_p = -1.0;
-    for (std::size_t i = 0; i < net.buses.size(); ++i) {
-      const auto& b = net.buses[i];
-      if ((nyiso < 0 || b.area == nyiso) && b.load_p_mw > best_p) {
-        best_p = b.load_p_mw;
-        best = static_cast<Index>(i);
-      }
-    }
+    const Index best = largest_load_bus(net, "NYISO");
     EpisodeSpec ep;
     ep.name = "extreme-step";
     ep.stress = true;

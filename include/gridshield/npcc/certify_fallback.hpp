@@ -128,21 +128,7 @@ inline void band_modes(const std::vector<LoopMode>& modes, const LinearPlant& lp
 
 /// The NYISO bus with the largest load (the reference step's bus).
 inline Index reference_step_bus(const power::Network& net) {
-  int nyiso = -1;
-  for (const auto& a : net.areas) {
-    const auto end = a.name.find_last_not_of(' ');
-    if (end != std::string::npos && a.name.substr(0, end + 1) == "NYISO") nyiso = a.number;
-  }
-  Index best = 0;
-  double best_p = -1.0;
-  for (std::size_t i = 0; i < net.buses.size(); ++i) {
-    const auto& b = net.buses[i];
-    if ((nyiso < 0 || b.area == nyiso) && b.load_p_mw > best_p) {
-      best_p = b.load_p_mw;
-      best = static_cast<Index>(i);
-    }
-  }
-  return best;
+  return eval::largest_load_bus(net, "NYISO");
 }
 
 /// The recovery run of the file comment; fills ace_recovery_s, ace_peak_mw and failures.
