@@ -51,11 +51,13 @@
 
 #include "cli.hpp"
 #include "gridshield/control/lqr.hpp"
+#include "gridshield/control/lqr_ace.hpp"
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/eval/matrix_pencil.hpp"
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/npcc/area_signals.hpp"
 #include "gridshield/npcc/dt_policy.hpp"
+#include "gridshield/npcc/lqr_ace_loop.hpp"
 #include "gridshield/npcc/mpc.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/npcc/small_signal_loop.hpp"
@@ -216,10 +218,11 @@ std::vector<std::vector<npcc::LoopMode>> linear_modes(const std::vector<npcc::Sa
 /// Ring-downs of open loop, PID/AGC, LQR and (with `weights`) the DT; an empty matrix for none.
 std::vector<MatX> ringdowns(const Args& args, const power::Npcc140PlantConfig& cfg,
                             const power::ObservationLayout& layout, const MatX& lqr_k,
+                            const MatX& lqr_ace_k, const std::vector<Index>& unit_area,
                             const std::shared_ptr<const dt::Weights>& weights) {
   const int n = args.ring_samples;
   const Index ppg = layout.p_gen, pace = layout.ace;
-  std::vector<MatX> rings(6);
+  std::vector<MatX> rings(7);
   rings[0] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
     Hold h;
     return record(p, h, steps);
@@ -241,16 +244,23 @@ std::vector<MatX> ringdowns(const Args& args, const power::Npcc140PlantConfig& c
         p.config().control_period_s, &p);
     return record(p, c, steps);
   });
+  rings[4] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
+    control::LqrAceController<power::Npcc140Plant> c(
+        lqr_ace_k, unit_area, control::LqrObservationMap{layout.f_coi, pace, layout.n_area, ppg},
+        control::LqrLimits{p.p_min_mw(), p.p_max_mw(), p.ramp_mw_per_step()},
+        p.config().control_period_s, &p);
+    return record(p, c, steps);
+  });
   {
     power::Npcc140Plant probe(cfg);
     const npcc::MpcController proto(probe, npcc::make_fallback(probe).model());
-    rings[4] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
+    rings[5] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
       npcc::MpcController c = proto;
       return record(p, c, steps);
     });
   }
   if (weights) {
-    rings[5] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
+    rings[6] = ringdown(cfg, args.pulse_mw, n, [&](power::Npcc140Plant& p, int steps) {
       const auto reward = npcc::make_reward_model(p);
       auto c = npcc::make_dt_policy(p, weights, reward);
       return record(p, c, steps);
@@ -259,9 +269,9 @@ std::vector<MatX> ringdowns(const Args& args, const power::Npcc140PlantConfig& c
   return rings;
 }
 
-constexpr const char* kControllers[6] = {
-    "open loop", "AGC (paper gains)", "AGC (tuned)", "LQR", "MPC", "DT"};
-constexpr int kLinear = 4;  ///< the controllers before the DT have a linearised loop
+constexpr const char* kControllers[7] = {
+    "open loop", "AGC (paper gains)", "AGC (tuned)", "LQR", "LQR (ACE)", "MPC", "DT"};
+constexpr int kLinear = 5;  ///< the controllers before the MPC have a linearised loop
 
 /// Controller `c`'s result from its linear modes (c < kLinear) and its ring-down; CSV lines and the
 /// console line.
@@ -342,7 +352,7 @@ Result controller_result(int c, const std::string& variant, const std::string& c
   if (r.have_nearest)
     std::printf(", nearest linear %s",
                 cell(true, r.nearest.damping_ratio, r.nearest.freq_hz).c_str());
-  if (c == kLinear + 1 && !have_dt) std::printf(" skipped (no model)");
+  if (c == kLinear + 1 && !have_dt) std::printf(" skipped (no model)");  // the DT
   std::printf("\n");
   return r;
 }
@@ -400,13 +410,16 @@ void study_case(const Args& args, const std::shared_ptr<const dt::Weights>& weig
   control::CareOptions care;
   care.accept_residual = 1e-4;  // stiff data: see tests/unit/control/test_lqr.cpp
   const auto lqr = control::lqr(lqr_model.a, lqr_model.b, lqr_model.q, lqr_model.r, care);
+  const auto lqr_ace_params = control::lqr_ace_params_from_plant(probe);
+  const auto lqr_ace = control::lqr_ace(control::make_lqr_ace_model(lqr_ace_params), care);
   const std::vector<npcc::SampledLoop> loops = {
       npcc::open_loop(sp), npcc::pid_loop(lp, sp, pid_model), npcc::agc_loop(lp, sp, tuned_model),
-      npcc::lqr_loop(lp, sp, lqr.k)};
+      npcc::lqr_loop(lp, sp, lqr.k), npcc::lqr_ace_loop(lp, sp, lqr_ace.k)};
   const std::string stem = args.out + "/eig_" + variant + "_" + case_name;
   const auto modes = linear_modes(loops, lp, stem);
-  const auto rings = ringdowns(args, cfg, layout, lqr.k, weights);
-  for (int c = 0; c < 6; ++c)
+  const auto rings =
+      ringdowns(args, cfg, layout, lqr.k, lqr_ace.k, lqr_ace_params.unit_area, weights);
+  for (int c = 0; c < 7; ++c)
     results.push_back(controller_result(c, variant, case_name, modes,
                                         rings[static_cast<std::size_t>(c)], lp, weights != nullptr,
                                         csv));

@@ -4,10 +4,10 @@
 //
 // Runs the protocol of docs/evaluation.md#protocol (22 episodes x 400 steps, seed 31415;
 // eval/protocol.hpp) for the AGC with the paper's gains, the tuned AGC (the shield's default
-// fallback), LQR, the MPC of npcc/mpc.hpp (re-linearised after the tie trip), the LQR screened
-// by the default shield (CVU + swing twin + tuned AGC fallback),
-// the Decision Transformer alone (unshielded) and the shielded DT, on the data as given (stiff
-// GENCLS equivalents) and on the physical-inertia variant, and prints mean +- std over
+// fallback), LQR, the LQR for ACE of control/lqr_ace.hpp, the MPC of npcc/mpc.hpp (re-linearised
+// after the tie trip), the LQR screened by the default shield (CVU + swing twin + tuned AGC
+// fallback), the Decision Transformer alone (unshielded) and the shielded DT, on the data as given
+// (stiff GENCLS equivalents) and on the physical-inertia variant, and prints mean +- std over
 // episodes of each metric of eval/metrics.hpp, over the episodes in which no controller's plant
 // failed (a failed episode is counted in its own row, never scored as a shorter one), and the
 // paired comparison of every controller with the tuned AGC (median per-episode ratio, wins).
@@ -41,6 +41,7 @@
 #include "cli.hpp"
 #include "format.hpp"
 #include "gridshield/control/lqr.hpp"
+#include "gridshield/control/lqr_ace.hpp"
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/eval/cost_curves.hpp"
 #include "gridshield/eval/metrics.hpp"
@@ -71,13 +72,14 @@ struct Args {
 };
 
 constexpr const char* kAbout =
-    "  docs/evaluation.md#performance: AGC (paper gains), AGC (tuned), LQR, MPC, shielded LQR, DT\n"
+    "  docs/evaluation.md#performance: AGC (paper gains), AGC (tuned), LQR, LQR (ACE), MPC,\n"
+    "  shielded LQR, DT\n"
     "  alone and shielded DT over the\n"
     "  docs/evaluation.md#protocol (seed 31415), for the NPCC data as given and for the\n"
     "  physical-inertia variant.";
 
 /// The controllers of the table, in column order.
-enum Ctl : int { agc_paper, agc_tuned, lqr, mpc, lqr_shield, dt_alone, dt_shield };
+enum Ctl : int { agc_paper, agc_tuned, lqr, lqr_ace, mpc, lqr_shield, dt_alone, dt_shield };
 bool is_shielded(int c) {
   return c == lqr_shield || c == dt_shield;
 }
@@ -195,6 +197,8 @@ struct Variant {
   npcc::DtSettings dts;
   VecX beta_bias;  ///< the areas' frequency response bias, MW/0.1 Hz
   std::shared_ptr<const npcc::MpcController> mpc;  ///< built once, copied per episode
+  control::LqrAceParams lqr_ace_params;            ///< the LQR for ACE's model inputs
+  control::LqrSolution lqr_ace;                    ///< and its gain
 };
 
 /// The MPC re-linearised when the plant's topology changes (the tie-trip episode): the
@@ -258,6 +262,13 @@ Row run_controller(const Variant& v, const std::shared_ptr<const dt::Weights>& w
     run(agc);
   } else if (c == lqr) {
     auto ctl = make_lqr(plant);
+    run(ctl);
+  } else if (c == lqr_ace) {
+    control::LqrAceController<power::Npcc140Plant> ctl(
+        v.lqr_ace.k, v.lqr_ace_params.unit_area,
+        control::LqrObservationMap{v.layout.f_coi, v.layout.ace, v.layout.n_area, v.layout.p_gen},
+        control::LqrLimits{plant.p_min_mw(), plant.p_max_mw(), plant.ramp_mw_per_step()}, 0.1,
+        &plant);
     run(ctl);
   } else if (c == mpc) {
     RefreshingMpc ctl{*v.mpc, &plant};
@@ -519,6 +530,8 @@ std::string run_variant(const Args& args, const std::shared_ptr<const dt::Weight
   v.ss.cvu_margin_mw = args.margin_mw;
   v.beta_bias = npcc::frequency_response_bias_mw_per_0p1hz(probe);
   v.mpc = std::make_shared<const npcc::MpcController>(probe, npcc::make_fallback(probe).model());
+  v.lqr_ace_params = control::lqr_ace_params_from_plant(probe);
+  v.lqr_ace = control::lqr_ace(control::make_lqr_ace_model(v.lqr_ace_params), care);
   {
     const auto cfg_tuned = npcc::tuned_agc_config(probe);
     npcc::ShieldSettings paper_agc;
@@ -614,8 +627,8 @@ int main(int argc, char** argv) {
       dt_note = "--no-dt: the DT rows are left out";
     }
     std::printf("%s\n", dt_note.c_str());
-    std::vector<std::string> names = {"AGC (paper gains)", "AGC (tuned)", "LQR", "MPC",
-                                      "LQR + shield"};
+    std::vector<std::string> names = {"AGC (paper gains)", "AGC (tuned)", "LQR",
+                                      "LQR (ACE)",         "MPC",         "LQR + shield"};
     if (weights) {
       names.push_back("DT alone");
       names.push_back("DT + shield");

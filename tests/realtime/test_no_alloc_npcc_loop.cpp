@@ -6,6 +6,7 @@
 
 #include <memory>
 
+#include "gridshield/control/lqr_ace.hpp"
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/core/no_alloc.hpp"
 #include "gridshield/dt/policy.hpp"
@@ -74,6 +75,34 @@ TEST_CASE("the tuned AGC and the MPC allocate nothing in act() and on_applied()"
       agc.on_applied(other);
       (void)mpc.act(obs, act);
       mpc.on_applied(act);
+      during += guard.count();
+    }
+    REQUIRE(plant.step(act) == StepStatus::ok);
+  }
+  CHECK(during == 0);
+}
+
+TEST_CASE("the LQR for ACE allocates nothing in act()") {
+  power::Npcc140Plant plant;
+  const auto params = control::lqr_ace_params_from_plant(plant);
+  control::CareOptions care;
+  care.accept_residual = 1e-4;
+  const auto sol = control::lqr_ace(control::make_lqr_ace_model(params), care);
+  const auto& l = power::Npcc140Plant::kLayout;
+  control::LqrAceController<power::Npcc140Plant> ctl(
+      sol.k, params.unit_area, control::LqrObservationMap{l.f_coi, l.ace, l.n_area, l.p_gen},
+      control::LqrLimits{plant.p_min_mw(), plant.p_max_mw(), plant.ramp_mw_per_step()}, 0.1,
+      &plant);
+  power::dynamics::Event e{1.0, power::dynamics::EventKind::load_step, 20};
+  e.p_mw = 150.0;
+  plant.schedule(e);
+  Eigen::VectorXd obs(708), act(48);
+  long long during = 0;
+  for (int k = 0; k < 40; ++k) {
+    plant.observe(obs);
+    {
+      NoAllocGuard guard;
+      (void)ctl.act(obs, act);
       during += guard.count();
     }
     REQUIRE(plant.step(act) == StepStatus::ok);

@@ -73,22 +73,12 @@ struct LqrPlantModel {
   MatX r;  ///< n×n, diag(c / S_rating,i)
 };
 
-/// @brief Builds the 50-state (n + 2) model x = [Δf (Hz), ∫ΣACE (MW·s), Δω_1..Δω_n (p.u.)].
-///
-/// Equations (u_j = setpoint change of unit j in MW, w_k = H_k S_k / Σ H S, ω̄ = Σ w_k Δω_k):
-///  * unit swing, governor lumped as an instantaneous droop K_i = 1/R_i, the total input
-///    shared by inertia (the network's inertial response) and a coherency pull σ:
-///      dΔω_i/dt = Σ_j u_j / (2 Σ_k H_k S_k) − (D_i + K_i)/(2 H_i) Δω_i − σ (Δω_i − ω̄);
-///    weighted by w_i and summed this is exactly the centre-of-inertia swing equation
-///    2 H_sys S_sys dω̄/dt = Σ u − Σ (D_i + K_i) S_i Δω_i;
-///  * measured frequency through a first-order filter: T_f dΔf/dt = f0 ω̄ − Δf;
-///  * integrated ACE summed over areas: d/dt ∫ΣACE = Σ_a ACE_a = Σ_j s_j u_j + β Δf, with
-///    ACE_a = ΔP_tie,a − 10 B_a Δf (docs/observation.md#ace) and s_j the tie-sum sensitivity from
-///    the PTDF.
-/// Weights: Q = diag(q_f, q_ace_int, q_omega … q_omega), R = diag(c / S_rating,i)
-/// (docs/controllers.md#lqr).
-/// @throws ConfigError on mismatched sizes or out-of-range values (naming the field).
-inline LqrPlantModel make_lqr_plant_model(const LqrPlantParams& p) {
+namespace detail {
+/// @brief The size and range checks of the per-unit data of `p` (h_s, d_pu, s_base_mva,
+/// s_rating_mva, droop_gain_pu, tie_sum_sensitivity), shared by the LQR models of this header
+/// and of control/lqr_ace.hpp so that both reject the same data with the same messages.
+/// @throws ConfigError naming the field.
+inline void check_lqr_unit_data(const LqrPlantParams& p) {
   const Index n = p.h_s.size();
   auto need = [&](const VecX& v, const char* name) {
     if (v.size() != n)
@@ -108,6 +98,46 @@ inline LqrPlantModel make_lqr_plant_model(const LqrPlantParams& p) {
     throw ConfigError("LqrPlantParams.s_base_mva and s_rating_mva must be > 0");
   if ((p.d_pu.array() < 0).any() || (p.droop_gain_pu.array() < 0).any())
     throw ConfigError("LqrPlantParams.d_pu and droop_gain_pu must be >= 0");
+}
+
+/// @brief Writes the measured-frequency filter row (row 0: T_f dΔf/dt = f0 ω̄ − Δf) and the n
+/// unit swing rows (rows and columns w0 .. w0 + n − 1, see make_lqr_plant_model) into `a`
+/// (nx×nx) and `b` (nx×n), which the caller has zeroed. `p` must have passed
+/// check_lqr_unit_data.
+inline void write_lqr_swing_rows(const LqrPlantParams& p, Index w0, MatX& a, MatX& b) {
+  const Index n = p.h_s.size();
+  const VecX hs = p.h_s.cwiseProduct(p.s_base_mva);  // MW·s
+  const double hs_sum = hs.sum();
+  const VecX w = hs / hs_sum;
+  const double sigma = p.coherency_rate_per_s;
+  a(0, 0) = -1.0 / p.t_filter_s;
+  a.block(0, w0, 1, n) = (p.f0_hz / p.t_filter_s) * w.transpose();
+  for (Index i = 0; i < n; ++i) {
+    a.block(w0 + i, w0, 1, n) = sigma * w.transpose();
+    a(w0 + i, w0 + i) -= (p.d_pu[i] + p.droop_gain_pu[i]) / (2.0 * p.h_s[i]) + sigma;
+    b.row(w0 + i).setConstant(1.0 / (2.0 * hs_sum));
+  }
+}
+}  // namespace detail
+
+/// @brief Builds the 50-state (n + 2) model x = [Δf (Hz), ∫ΣACE (MW·s), Δω_1..Δω_n (p.u.)].
+///
+/// Equations (u_j = setpoint change of unit j in MW, w_k = H_k S_k / Σ H S, ω̄ = Σ w_k Δω_k):
+///  * unit swing, governor lumped as an instantaneous droop K_i = 1/R_i, the total input
+///    shared by inertia (the network's inertial response) and a coherency pull σ:
+///      dΔω_i/dt = Σ_j u_j / (2 Σ_k H_k S_k) − (D_i + K_i)/(2 H_i) Δω_i − σ (Δω_i − ω̄);
+///    weighted by w_i and summed this is exactly the centre-of-inertia swing equation
+///    2 H_sys S_sys dω̄/dt = Σ u − Σ (D_i + K_i) S_i Δω_i;
+///  * measured frequency through a first-order filter: T_f dΔf/dt = f0 ω̄ − Δf;
+///  * integrated ACE summed over areas: d/dt ∫ΣACE = Σ_a ACE_a = Σ_j s_j u_j + β Δf, with
+///    ACE_a = ΔP_tie,a − 10 B_a Δf (docs/observation.md#ace) and s_j the tie-sum sensitivity from
+///    the PTDF.
+/// Weights: Q = diag(q_f, q_ace_int, q_omega … q_omega), R = diag(c / S_rating,i)
+/// (docs/controllers.md#lqr).
+/// @throws ConfigError on mismatched sizes or out-of-range values (naming the field).
+inline LqrPlantModel make_lqr_plant_model(const LqrPlantParams& p) {
+  const Index n = p.h_s.size();
+  detail::check_lqr_unit_data(p);
   if (!(p.f0_hz > 0 && p.t_filter_s > 0 && p.coherency_rate_per_s >= 0 && p.r_scale > 0 &&
         p.q_f >= 0 && p.q_ace_int >= 0 && p.q_omega >= 0 && std::isfinite(p.bias_mw_per_hz)))
     throw ConfigError("LqrPlantParams: f0_hz, t_filter_s, r_scale must be > 0; weights >= 0");
@@ -115,19 +145,9 @@ inline LqrPlantModel make_lqr_plant_model(const LqrPlantParams& p) {
   LqrPlantModel m;
   m.a = MatX::Zero(nx, nx);
   m.b = MatX::Zero(nx, n);
-  const VecX hs = p.h_s.cwiseProduct(p.s_base_mva);  // MW·s
-  const double hs_sum = hs.sum();
-  const VecX w = hs / hs_sum;
-  const double sigma = p.coherency_rate_per_s;
-  m.a(0, 0) = -1.0 / p.t_filter_s;
-  m.a.block(0, 2, 1, n) = (p.f0_hz / p.t_filter_s) * w.transpose();
+  detail::write_lqr_swing_rows(p, 2, m.a, m.b);
   m.a(1, 0) = p.bias_mw_per_hz;
   if (p.tie_sum_sensitivity.size() == n) m.b.row(1) = p.tie_sum_sensitivity.transpose();
-  for (Index i = 0; i < n; ++i) {
-    m.a.block(2 + i, 2, 1, n) = sigma * w.transpose();
-    m.a(2 + i, 2 + i) -= (p.d_pu[i] + p.droop_gain_pu[i]) / (2.0 * p.h_s[i]) + sigma;
-    m.b.row(2 + i).setConstant(1.0 / (2.0 * hs_sum));
-  }
   m.q = MatX::Zero(nx, nx);
   m.q(0, 0) = p.q_f;
   m.q(1, 1) = p.q_ace_int;
