@@ -19,11 +19,11 @@ using gridshield::control::BoxQpStatus;
 TEST_CASE("control::BoxQpSolver::solve and set_hessian do not allocate") {
   using namespace box_qp_test;
   {
-    // The counter works: this allocation is seen.
+    // The counter works: this allocation is seen (operator new, which every build counts).
     gridshield::NoAllocGuard guard;
-    VecX v(64);
-    v.setZero();
-    CHECK(guard.count() > 0);
+    auto* p = new int(1);
+    CHECK(guard.count() >= 1);
+    delete p;
   }
   std::mt19937_64 rng(41);
   const Index n = 300;
