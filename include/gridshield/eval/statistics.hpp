@@ -192,7 +192,8 @@ inline std::vector<double> ecdf_at(std::span<const double> sorted, std::span<con
   return out;
 }
 
-/// A paired comparison of two controllers over the same episodes (docs/evaluation.md#paired).
+/// A paired comparison of two controllers over the same episodes
+/// (docs/evaluation.md#paired-comparisons).
 struct PairedComparison {
   std::size_t n = 0;          ///< pairs compared (both finite)
   double median_ratio = 0.0;  ///< median over pairs of a_i / b_i (NaN when no pair has b_i != 0)
