@@ -6,13 +6,12 @@
 // Outage list as paper/n1_static: the N branches with the largest base-case |P| (larger end) and
 // the N units with the largest p_max_mw (ties: raw order). Each episode: the plant from the
 // power flow, the outage at --t-out (default 10 s), no other disturbance, --steps control steps.
-// When the outage happens, the CVU's sensitivities (AC PTDF H·A, dV/dP) are replaced by ones
-// computed at the post-outage power flow (the outage re-solved from the base case as
-// power::run_contingency does, a tripped unit's MW shared pro rata p_max_mw). npcc::refresh_cvu
-// is not used for this: it re-linearises at Npcc140Plant::power_flow(), the pre-outage solution
-// with the pre-outage topology, so it would restore the sensitivities the outage invalidated.
-// If the post-outage flow has no solution the CVU keeps the pre-outage model (column "CVU
-// model"), which is what an operator without a converged state estimate would have.
+// When the outage happens, the certified CVU is re-linearised at the live post-outage plant
+// (npcc::CvuRefresher, docs/verifiers.md#refresh). If that model cannot be formed (an islanded
+// network) the CVU keeps the pre-outage model (column "CVU model"), which is what an operator
+// without a converged state estimate would have. The column "post-outage PF" says whether the
+// static power flow of the outage (re-solved from the base case as power::run_contingency does,
+// a tripped unit's MW shared pro rata p_max_mw) converges.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -38,7 +37,7 @@ constexpr const char* kAbout =
     "  Closed-loop N-1 of the NPCC plant: the N most loaded branches and the N largest units\n"
     "  (as paper/n1_static), each tripped at t = S of an episode of --steps control steps of\n"
     "  0.1 s with no other disturbance; shielded DT and PID/AGC. After the trip the CVU is\n"
-    "  re-linearised at the post-outage AC power flow.";
+    "  re-linearised at the live post-outage plant.";
 
 struct Args {
   std::string out = "results/n1_closed_loop", model, variants = "as-given,physical-inertia";
@@ -48,55 +47,35 @@ struct Args {
   int jobs = paper::default_jobs();
 };
 
-/// The shield, told at the outage time to use the post-outage CVU model.
+/// The shield, its certified CVU kept at the live plant by a CvuRefresher (the refresh
+/// allocates: this harness wrapper is not a real-time controller).
 template <class Shield>
 class RefreshingShield {
  public:
   using Observation = VecX;
   using Action = VecX;
-  RefreshingShield(Shield s, const power::Npcc140Plant& plant, double t_out_s,
-                   std::optional<power::PtdfData> post)
-      : shield_(std::move(s)), plant_(&plant), t_out_(t_out_s), post_(std::move(post)) {
-    rating_.resize(static_cast<Index>(plant.network().branches.size()));
-    for (std::size_t k = 0; k < plant.network().branches.size(); ++k) {
-      const double r = plant.network().branches[k].rating_mw;
-      rating_[static_cast<Index>(k)] = r > 0 ? r : 1e12;  // the rule of npcc::refresh_cvu
-    }
-  }
+  RefreshingShield(Shield s, const power::Npcc140Plant& plant)
+      : shield_(std::move(s)), plant_(&plant), refresher_(plant, npcc::CvuSettings{}) {}
   ActStatus act(const Observation& obs, Action& out) noexcept {
-    if (!done_ && plant_->time_s() >= t_out_ - 1e-9) {
-      done_ = true;
-      if (post_) {
-        try {
-          shield_.template verifier<0>().refresh_sensitivities(post_->ha_ac, post_->dv_dp_gen,
-                                                               rating_);
-          refreshed_ = true;
-        } catch (...) {
-          refreshed_ = false;  // model refused (non-finite): keep the old one
-        }
-      }
+    try {
+      refreshed_ = refresher_.maybe_refresh(shield_.template verifier<0>(), *plant_) || refreshed_;
+    } catch (...) {
     }
     return shield_.act(obs, out);
   }
-  void reset() noexcept {
-    done_ = false;
-    shield_.reset();
-  }
+  void reset() noexcept { shield_.reset(); }
   const auto& record() const noexcept { return shield_.record(); }
   bool refreshed() const noexcept { return refreshed_; }
 
  private:
   Shield shield_;
   const power::Npcc140Plant* plant_;
-  double t_out_;
-  std::optional<power::PtdfData> post_;
-  VecX rating_;
-  bool done_ = false, refreshed_ = false;
+  npcc::CvuRefresher refresher_;
+  bool refreshed_ = false;
 };
 
-/// Post-outage AC power flow and PTDF from the plant's base solution (none if no solution).
-std::optional<power::PtdfData> post_outage_ptdf(const power::Npcc140Plant& plant,
-                                                const power::Contingency& c, bool& converged) {
+/// Whether the post-outage static AC power flow from the plant's base solution converges.
+bool post_outage_flow_converges(const power::Npcc140Plant& plant, const power::Contingency& c) {
   const auto& net = plant.network();
   power::PowerFlowData d = plant.power_flow();
   if (c.kind == power::Contingency::Kind::branch) {
@@ -111,11 +90,7 @@ std::optional<power::PtdfData> post_outage_ptdf(const power::Npcc140Plant& plant
       if (d.gen_in_service[k])
         d.gen_p_set_mw[static_cast<Index>(k)] += lost * net.generators[k].p_max_mw / cap;
   }
-  converged = power::solve_power_flow(net, d).converged;
-  if (!converged) return std::nullopt;
-  power::PtdfData p(net);
-  if (!power::compute_ptdf(net, d, p)) return std::nullopt;
-  return p;
+  return power::solve_power_flow(net, d).converged;
 }
 
 struct Row {
@@ -149,10 +124,10 @@ Row run_outage(const Args& a, const power::Npcc140PlantConfig& cfg,
   }
   {
     power::Npcc140Plant plant(cfg);
-    auto post = post_outage_ptdf(plant, c, r.static_ok);
+    r.static_ok = post_outage_flow_converges(plant, c);
     const auto reward = npcc::make_reward_model(plant);
     auto shield = npcc::make_shield(plant, npcc::make_dt_policy(plant, weights, reward));
-    RefreshingShield<decltype(shield)> ctl(std::move(shield), plant, a.t_out, std::move(post));
+    RefreshingShield<decltype(shield)> ctl(std::move(shield), plant);
     r.dts = paper::measure(eval::run_episode(plant, ctl, spec), plant, true);
     r.refreshed = ctl.refreshed();
   }

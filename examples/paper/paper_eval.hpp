@@ -121,7 +121,12 @@ inline Metrics run_controller(const power::Npcc140PlantConfig& cfg, const eval::
     return measure(eval::run_episode(plant, ctl, spec, dt_s), plant, false);
   }
   auto shield = npcc::make_shield(plant, std::move(policy));
-  Metrics m = measure(eval::run_episode(plant, shield, spec, dt_s), plant, true);
+  npcc::CvuRefresher refresher(plant, npcc::ShieldSettings{}.cvu);
+  Metrics m = measure(eval::run_episode(plant, shield, spec, dt_s,
+                                        [&](const power::Npcc140Plant& p) {
+                                          refresher.maybe_refresh(shield.verifier<0>(), p);
+                                        }),
+                      plant, true);
   m.fallback_by_reason = shield.counters().fallback_by_reason;
   return m;
 }

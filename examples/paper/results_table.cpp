@@ -23,6 +23,7 @@
 // stress episodes (tie trip, extreme step), trajectories of every controller: f_coi, the
 // NYISO - NEPOOL area-frequency difference (inertia-weighted mean rotor speeds,
 // npcc/area_signals.hpp) and the NYISO -> NEPOOL interface flow (CSV + PNG via gnuplot).
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -32,6 +33,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -65,7 +67,6 @@ struct Args {
   std::string out = "results/results_table";
   int episodes = 22;
   double low_inertia = 0.30;
-  double margin_mw = npcc::ShieldSettings{}.cvu_margin_mw;
   std::string model;
   bool no_dt = false;
   int dt_threads = 1;
@@ -183,8 +184,24 @@ struct Recording {
 /// Per-reason counts of one controller over all episodes.
 struct ReasonCounts {
   std::array<std::uint64_t, kReasonCount> fallback{}, repair{};
-  std::uint64_t steps = 0, fallback_steps = 0, cvu_rejects = 0, twin_rejects = 0;
+  std::uint64_t steps = 0, fallback_steps = 0, cvu_rejects = 0, twin_rejects = 0, cvu_refreshes = 0;
+  /// CVU rejections by element and test ("voltage_high bus 4021 (emergency)"), over episodes.
+  std::map<std::string, std::uint64_t> cvu_elements;
 };
+
+/// The element a CVU rejection names, as a person reads it (raw bus numbers, circuit, end).
+std::string cvu_element_name(const power::Network& net, const verify::CertifiedCvuData& d,
+                             Reason why) {
+  std::string s(to_string(why));
+  if (d.binding == verify::CvuElement::bus) {
+    s += " bus " + std::to_string(net.buses[static_cast<std::size_t>(d.binding_index)].number);
+  } else if (d.binding != verify::CvuElement::none) {
+    const auto& b = net.branches[static_cast<std::size_t>(d.binding_index)];
+    s += " branch " + std::to_string(b.from_number) + "-" + std::to_string(b.to_number) + " (" +
+         b.ckt + ") " + (d.binding == verify::CvuElement::branch_from ? "from" : "to") + " end";
+  }
+  return s + " (" + std::string(verify::to_string(d.failed_test)) + ")";
+}
 
 /// What one variant's runs share: the plant settings, the LQR gain, the probe, the settings.
 struct Variant {
@@ -234,12 +251,25 @@ Row run_controller(const Variant& v, const std::shared_ptr<const dt::Weights>& w
         control::LqrObservationMap{v.layout.f_coi, v.layout.ace, v.layout.n_area, v.layout.p_gen},
         control::LqrLimits{p.p_min_mw(), p.p_max_mw(), p.ramp_mw_per_step()}, 0.1, &p);
   };
-  auto run = [&](auto& ctl) {
+  auto run_with = [&](auto& ctl, auto&& hook) {
     Recording<std::remove_reference_t<decltype(ctl)>> rec{&ctl, &plant, &v.tprobe, &traj};
-    tr = eval::run_episode(plant, rec, ep);
+    tr = eval::run_episode(plant, rec, ep, 0.1, hook);
     VecX obs;
     plant.observe(obs);
     v.tprobe.sample(traj, plant, obs);  // the state after the last step
+  };
+  auto run = [&](auto& ctl) { run_with(ctl, eval::detail::NoHook{}); };
+  // a shield's certified CVU is kept at the live plant between steps (docs/verifiers.md#refresh)
+  auto run_shield = [&](auto& shield) {
+    npcc::CvuRefresher refresher(plant, v.ss.cvu);
+    run_with(shield, [&](const power::Npcc140Plant& p) {
+      const auto& r = shield.record();
+      if (r.actor == Actor::fallback && r.rejecting_stage == 0)
+        ++rc.cvu_elements[cvu_element_name(p.network(), shield.template verifier<0>().data(),
+                                           r.fallback_reason)];
+      refresher.maybe_refresh(shield.template verifier<0>(), p);
+    });
+    rc.cvu_refreshes += refresher.refreshes();
   };
   auto count = [&](const auto& shield) {
     const auto& k = shield.counters();
@@ -275,7 +305,7 @@ Row run_controller(const Variant& v, const std::shared_ptr<const dt::Weights>& w
     run(ctl);
   } else if (c == lqr_shield) {
     auto shield = npcc::make_shield(plant, make_lqr(plant), v.ss);
-    run(shield);
+    run_shield(shield);
     count(shield);
   } else if (c == dt_alone) {
     const auto reward = npcc::make_reward_model(plant);
@@ -285,7 +315,7 @@ Row run_controller(const Variant& v, const std::shared_ptr<const dt::Weights>& w
     const auto reward = npcc::make_reward_model(plant);
     auto shield =
         npcc::make_shield(plant, npcc::make_dt_policy(plant, weights, reward, v.dts), v.ss);
-    run(shield);
+    run_shield(shield);
     count(shield);
   }
   const bool shielded = is_shielded(c);
@@ -480,9 +510,9 @@ std::string variant_table(const Args& args, const Variant& v, const power::Npcc1
   table +=
       "\nShield interventions by reason (steps over all episodes; fallback = the verdict that "
       "made the fallback act, repair = a verifier modified the proposal and passed it):\n\n"
-      "| Controller | Steps | Fallback steps | CVU rejects | Twin rejects | Fallback by reason "
-      "| Repairs by reason |\n"
-      "|---|---|---|---|---|---|---|\n";
+      "| Controller | Steps | Fallback steps | CVU rejects | Twin rejects | CVU refreshes | "
+      "Fallback by reason | Repairs by reason |\n"
+      "|---|---|---|---|---|---|---|---|\n";
   for (int c = 0; c < nc; ++c) {
     if (!shielded(c)) continue;
     const ReasonCounts& rc = reasons[static_cast<std::size_t>(c)];
@@ -498,7 +528,27 @@ std::string variant_table(const Args& args, const Variant& v, const power::Npcc1
     const std::string fb = list(rc.fallback, "fallback"), rp = list(rc.repair, "repair");
     table += "| " + names[static_cast<std::size_t>(c)] + " | " + std::to_string(rc.steps) + " | " +
              std::to_string(rc.fallback_steps) + " | " + std::to_string(rc.cvu_rejects) + " | " +
-             std::to_string(rc.twin_rejects) + " | " + fb + " | " + rp + " |\n";
+             std::to_string(rc.twin_rejects) + " | " + std::to_string(rc.cvu_refreshes) + " | " +
+             fb + " | " + rp + " |\n";
+  }
+  // the elements behind the CVU's rejections (docs/verifiers.md#certified-cvu)
+  for (int c = 0; c < nc; ++c) {
+    if (!shielded(c)) continue;
+    const ReasonCounts& rc = reasons[static_cast<std::size_t>(c)];
+    if (rc.cvu_elements.empty()) continue;
+    std::vector<std::pair<std::uint64_t, std::string>> v;
+    for (const auto& [name, k] : rc.cvu_elements) {
+      v.emplace_back(k, name);
+      ivs << variant << "," << names[static_cast<std::size_t>(c)] << ",cvu_element,\"" << name
+          << "\"," << k << "," << rc.steps << "\n";
+    }
+    std::sort(v.rbegin(), v.rend());
+    table += "\nCVU rejections of " + names[static_cast<std::size_t>(c)] + " by element (top " +
+             std::to_string(std::min<std::size_t>(v.size(), 8)) + " of " +
+             std::to_string(v.size()) + "):";
+    for (std::size_t i = 0; i < v.size() && i < 8; ++i)
+      table += (i ? "; " : " ") + v[i].second + " " + std::to_string(v[i].first);
+    table += "\n";
   }
   return table;
 }
@@ -527,7 +577,6 @@ std::string run_variant(const Args& args, const std::shared_ptr<const dt::Weight
   v.tprobe.f_offset = v.layout.f_coi;
   std::printf("== %s, low inertia %.0f %%: H_sys %.2f s (all), LQR CARE residual %.1e\n", variant,
               100 * args.low_inertia, probe.inertia_after().h_sys_all_s, v.lqr.relative_residual);
-  v.ss.cvu_margin_mw = args.margin_mw;
   v.beta_bias = npcc::frequency_response_bias_mw_per_0p1hz(probe);
   v.mpc = std::make_shared<const npcc::MpcController>(probe, npcc::make_fallback(probe).model());
   v.lqr_ace_params = control::lqr_ace_params_from_plant(probe);
@@ -596,8 +645,6 @@ int main(int argc, char** argv) {
       .option("--episodes", args.episodes, "N", "first N-2 random episodes + the 2 stress ones", 2,
               22)
       .option("--low-inertia", args.low_inertia, "L", "low-inertia level, docs/plant.md")
-      .option("--margin", args.margin_mw, "MW",
-              "CVU certified PTDF margin (default: paper/ptdf_error's AC recommendation)")
       .epilog(
           "  Writes DIR/results_table.md/.csv, episodes.csv, interventions.csv,\n"
           "  trajectories_<variant>_<episode>.csv/.png.");

@@ -37,19 +37,21 @@ enum class VerdictKind : std::uint8_t {
 /// user verifiers may use `user_first` .. `count - 1` (cast from an integer).
 enum class Reason : std::uint8_t {
   none = 0,
-  non_finite,       ///< NaN/Inf in the proposal or the observation
-  wrong_size,       ///< proposal of the wrong dimension
-  ramp_limit,       ///< a unit's change exceeded its ramp budget
-  capacity_limit,   ///< a unit's setpoint left [Pmin, Pmax]
-  line_overload,    ///< a predicted branch flow exceeds rating minus margin
-  voltage_low,      ///< a predicted bus voltage below its lower limit
-  voltage_high,     ///< a predicted bus voltage above its upper limit
-  frequency_nadir,  ///< the predicted frequency nadir is below the UFLS threshold
-  rocof,            ///< the predicted |ROCOF| exceeds its limit
-  damping,          ///< a predicted mode is damped below the floor
-  stale_input,      ///< the observation is stale (telemetry fault)
-  deadline,         ///< the policy overran its deadline
-  policy_failure,   ///< the policy returned a non-OK status
+  non_finite,         ///< NaN/Inf in the proposal or the observation
+  wrong_size,         ///< proposal of the wrong dimension
+  ramp_limit,         ///< a unit's change exceeded its ramp budget
+  capacity_limit,     ///< a unit's setpoint left [Pmin, Pmax]
+  line_overload,      ///< a predicted branch flow exceeds rating minus margin
+  voltage_low,        ///< a predicted bus voltage below its lower limit
+  voltage_high,       ///< a predicted bus voltage above its upper limit
+  frequency_nadir,    ///< the predicted frequency nadir is below the UFLS threshold
+  rocof,              ///< the predicted |ROCOF| exceeds its limit
+  damping,            ///< a predicted mode is damped below the floor
+  stale_input,        ///< the observation is stale (telemetry fault)
+  deadline,           ///< the policy overran its deadline
+  policy_failure,     ///< the policy returned a non-OK status
+  line_worsening,     ///< a branch outside its normal band would worsen beyond materiality/budget
+  voltage_worsening,  ///< a bus outside its normal band would worsen beyond materiality/budget
   user_first = 32,
   count = 64,
 };
@@ -88,6 +90,10 @@ constexpr std::string_view to_string(Reason r) noexcept {
       return "deadline";
     case Reason::policy_failure:
       return "policy_failure";
+    case Reason::line_worsening:
+      return "line_worsening";
+    case Reason::voltage_worsening:
+      return "voltage_worsening";
     default:
       return static_cast<std::uint8_t>(r) >= static_cast<std::uint8_t>(Reason::user_first)
                  ? "user"

@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -71,6 +72,11 @@ concept HasRecord = requires(const C& c) {
   c.record().policy_ns;
   c.record().total_ns;
 };
+/// The default between-steps hook: nothing.
+struct NoHook {
+  template <class P>
+  void operator()(const P&) const noexcept {}
+};
 }  // namespace detail
 
 /// @brief Run `spec` on `plant` with `controller` and return the trace.
@@ -79,9 +85,12 @@ concept HasRecord = requires(const C& c) {
 /// starts; the episode's events are scheduled relative to the plant's current time. The
 /// controller is `reset()` first. A plant step that fails (not_converged, failed) is counted
 /// and the episode goes on from the held state; three failures in a row end it.
+/// `after_step(plant)` runs after every plant step, outside the controller's timed step: the
+/// place for maintenance that allocates, e.g. re-linearising a verifier (npcc::CvuRefresher).
 /// @throws ConfigError from scheduling an event out of range.
-template <FrequencyPlant P, PolicyFor<P> C>
-EpisodeTrace run_episode(P& plant, C& controller, const EpisodeSpec& spec, double dt_s = 0.1) {
+template <FrequencyPlant P, PolicyFor<P> C, class Hook = detail::NoHook>
+EpisodeTrace run_episode(P& plant, C& controller, const EpisodeSpec& spec, double dt_s = 0.1,
+                         Hook&& after_step = {}) {
   const double t0 = [&] {
     if constexpr (requires { plant.time_s(); }) return plant.time_s();
     return 0.0;
@@ -137,6 +146,7 @@ EpisodeTrace run_episode(P& plant, C& controller, const EpisodeSpec& spec, doubl
       tot_ns = rec.total_ns;
     }
     const StepStatus st = plant.step(act);
+    after_step(std::as_const(plant));
     if (st != StepStatus::ok && st != StepStatus::islanded) {
       ++tr.plant_failures;
       tr.last_failure = st;

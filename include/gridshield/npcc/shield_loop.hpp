@@ -1,12 +1,15 @@
 // SPDX-License-Identifier: MIT
-// The default instantiation: any policy on Npcc140Plant, screened by the CVU and the swing
-// twin, with the AGC fallback (docs/controllers.md#npcc-shield): by default the tuned AGC of the
-// plant's variant (npcc/tuned_agc.hpp), certified at construction (npcc/certify_fallback.hpp).
+// The default instantiation: any policy on Npcc140Plant, screened by the certified CVU and the
+// swing twin, with the AGC fallback (docs/controllers.md#npcc-shield): by default the tuned AGC
+// of the plant's variant (npcc/tuned_agc.hpp), certified at construction
+// (npcc/certify_fallback.hpp).
 //
 //   auto shield = npcc::make_shield(plant, my_policy);   // ShieldedController<Npcc140Plant,
-//                                                        //   Policy, PidAgc, Cvu, SwingTwin>
-// The CVU's sensitivities (AC PTDF H·A and dV/dP) are computed at the plant's initial
-// operating point; after a topology change call `refresh_cvu(shield, plant)`.
+//                                                        //   Policy, PidAgc, CertifiedCvu,
+//                                                        //   SwingTwin>
+// The CVU's sensitivities come from the live plant at construction
+// (npcc/certified_cvu_builder.hpp); keep them fresh with a CvuRefresher between steps, or call
+// `refresh_cvu(shield, plant)` after a topology change.
 #pragma once
 
 #include <cstdio>
@@ -18,6 +21,7 @@
 
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/core/error.hpp"
+#include "gridshield/npcc/certified_cvu_builder.hpp"
 #include "gridshield/npcc/certify_fallback.hpp"
 #include "gridshield/npcc/frequency_bias.hpp"
 #include "gridshield/npcc/tuned_agc.hpp"
@@ -31,9 +35,11 @@ namespace gridshield::npcc {
 
 /// Settings of the default shield.
 struct ShieldSettings {
-  /// Certified PTDF error margin, MW, subtracted from every rating. The default is what
-  /// `paper/ptdf_error` recommends for the AC PTDF at the 300 MW ramp budget on the base case
-  /// (max(1.5 p95, observed max) = 0.90 MW); rerun it after changing the case.
+  /// The certified CVU (docs/verifiers.md#certified-cvu).
+  CvuSettings cvu{};
+  /// PTDF error margin, MW, of the first CVU (verify::Cvu, `make_cvu`), which the stage probes
+  /// of the paper programs still use: what `paper/ptdf_error` recommends for the AC PTDF at the
+  /// 300 MW ramp budget on the base case (max(1.5 p95, observed max) = 0.90 MW).
   double cvu_margin_mw = 0.90;
   /// The fallback AGC (docs/controllers.md#agc); empty = tuned_agc_config(plant). Use
   /// control::AgcConfig::paper() for the source paper's PID (uncertified).
@@ -113,7 +119,9 @@ inline power::PtdfData ptdf_at_operating_point(const power::Npcc140Plant& plant)
   return ptdf;
 }
 
-/// @brief Stage 1 of the default shield: ramp/capacity repair, line and voltage screening.
+/// @brief The first CVU (verify::Cvu: static AC PTDF at the initial power flow, one band, no
+/// certified error), kept for the stage probes and comparisons; the default shield uses
+/// make_certified_cvu.
 inline verify::Cvu make_cvu(const power::Npcc140Plant& plant, double margin_mw) {
   return verify::Cvu(
       verify::cvu_model_from_plant(plant, ptdf_at_operating_point(plant), margin_mw));
@@ -144,21 +152,20 @@ inline control::PidAgc make_fallback(const power::Npcc140Plant& plant,
   return fb;
 }
 
-/// @brief ShieldedController<Npcc140Plant, Policy, PidAgc, Cvu, SwingTwin> for `policy`.
+/// @brief ShieldedController<Npcc140Plant, Policy, PidAgc, CertifiedCvu, SwingTwin> for `policy`.
 template <PolicyFor<power::Npcc140Plant> Policy>
 auto make_shield(const power::Npcc140Plant& plant, Policy policy, const ShieldSettings& s = {}) {
-  return ShieldedController<power::Npcc140Plant, Policy, control::PidAgc, verify::Cvu,
+  return ShieldedController<power::Npcc140Plant, Policy, control::PidAgc, verify::CertifiedCvu,
                             verify::SwingTwin>(plant, std::move(policy), make_fallback(plant, s),
-                                               make_cvu(plant, s.cvu_margin_mw), make_twin(plant));
+                                               make_certified_cvu(plant, s.cvu), make_twin(plant));
 }
 
-/// @brief After a topology change (a trip): recompute the CVU's H·A and dV/dP at the plant's
-/// current power-flow solution. Allocates; not for the hot path.
+/// @brief Re-linearise the shield's certified CVU at the live plant (after a trip, a load step).
+/// Allocates; not for the hot path. @throws ConfigError / ConvergenceError as
+/// certified_cvu_model (the CVU is unchanged then).
 template <class Shield>
-void refresh_cvu(Shield& shield, const power::Npcc140Plant& plant) {
-  const power::PtdfData p = ptdf_at_operating_point(plant);
-  shield.template verifier<0>().refresh_sensitivities(
-      p.ha_ac, p.dv_dp_gen, verify::screening_ratings_mw(plant.network()));
+void refresh_cvu(Shield& shield, const power::Npcc140Plant& plant, const CvuSettings& s = {}) {
+  shield.template verifier<0>().refresh(certified_cvu_model(plant, s));
 }
 
 }  // namespace gridshield::npcc

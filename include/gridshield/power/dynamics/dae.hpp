@@ -144,6 +144,9 @@ class DaeSystem {
   [[nodiscard]] const std::vector<GenclsParams>& gencls() const noexcept { return gencls_; }
   [[nodiscard]] const std::vector<Ieeex1Params>& ieeex1() const noexcept { return ieeex1_; }
   [[nodiscard]] const std::vector<Tgov1Params>& tgov1() const noexcept { return tgov1_; }
+  /// Effective TGOV1 valve limits and layout (limits widened at initialisation when the data
+  /// violate them).
+  [[nodiscard]] const std::vector<Tgov1Const>& tgov1_const() const noexcept { return tgov1c_; }
   [[nodiscard]] const std::vector<Complex>& load_admittance() const noexcept { return load_y_; }
 
   /// Mechanical power of unit u (p.u. MBASE) at states x.

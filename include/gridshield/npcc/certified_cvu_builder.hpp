@@ -1,0 +1,159 @@
+// SPDX-License-Identifier: MIT
+// The certified CVU of the NPCC shield (docs/verifiers.md#certified-cvu): its settings, its
+// model built from the live plant (power/quasi_static.hpp) and its refresh on topology events
+// and load drift (docs/verifiers.md#refresh).
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "gridshield/core/error.hpp"
+#include "gridshield/npcc/cvu_error_model.hpp"
+#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/power/quasi_static.hpp"
+#include "gridshield/verify/certified_cvu.hpp"
+#include "gridshield/verify/cvu.hpp"
+
+namespace gridshield::npcc {
+
+/// Settings of the certified CVU; every constant is documented in docs/verifiers.md#certified-cvu.
+struct CvuSettings {
+  /// Normal rating = this fraction of the branch rating. The NPCC rules' ratings are emergency
+  /// ratings (docs/npcc-data.md#ratings), which the emergency band uses as they are.
+  double line_normal_fraction = 0.90;
+  double v_normal_lo = 0.95, v_normal_hi = 1.05;        ///< normal voltage band, p.u.
+  double v_emergency_lo = 0.90, v_emergency_hi = 1.10;  ///< emergency voltage band, p.u.
+  /// Certified error of the prediction: the committed output of `paper/cvu_error_fit`
+  /// (npcc/cvu_error_model.hpp, models/cvu/error_model.json).
+  verify::CvuErrorModel error{kCvuErrorModel.flow_c1, kCvuErrorModel.flow_c2,
+                              kCvuErrorModel.voltage_c1, kCvuErrorModel.voltage_c2};
+  /// Measurement uncertainty. The plant reports exact values; a deployment sets its telemetry's.
+  double u_flow_mw = 0.0, u_voltage_pu = 0.0;
+  /// Materiality per step: an element outside its normal band may worsen by at most this.
+  double tau_flow_mw = 1.0, tau_voltage_pu = 1e-3;
+  /// Budget: what an element may worsen in all, from leaving its normal band until it returns.
+  double budget_flow_mw = 10.0, budget_voltage_pu = 5e-3;
+  /// The network model behind the sensitivities.
+  power::QuasiStaticOptions model{};
+  /// Re-linearise when the loads moved by more than this since the last linearisation
+  /// (Σ |ΔP_load|, MW), besides every topology change.
+  double refresh_load_drift_mw = 150.0;
+};
+
+/// @brief The certified CVU's model at the plant's present state.
+/// @throws ConfigError (islanded network, bad settings), ConvergenceError (singular model).
+inline verify::CertifiedCvuModel certified_cvu_model(const power::Npcc140Plant& plant,
+                                                     const CvuSettings& s = {}) {
+  const power::QuasiStaticModel qm = power::quasi_static_from_dae(plant.dae(), s.model);
+  const power::QuasiStaticSensitivity q = power::quasi_static_sensitivity(qm);
+  verify::CertifiedCvuModel m;
+  m.s_from = q.p_from_mw;
+  m.s_to = q.p_to_mw;
+  m.s_v = q.vm_pu;
+  m.base_mva = qm.base_mva;
+  for (const auto& b : qm.branches) m.branches.push_back({b.from, b.to, b.ytf, b.ytt, b.on});
+  m.bus_screened = qm.live;
+  m.rate_emergency_mw = verify::screening_ratings_mw(plant.network());
+  m.rate_normal_mw = s.line_normal_fraction * m.rate_emergency_mw;
+  m.v_normal_lo = s.v_normal_lo;
+  m.v_normal_hi = s.v_normal_hi;
+  m.v_emergency_lo = s.v_emergency_lo;
+  m.v_emergency_hi = s.v_emergency_hi;
+  m.error = s.error;
+  m.u_flow_mw = s.u_flow_mw;
+  m.u_voltage_pu = s.u_voltage_pu;
+  m.tau_flow_mw = s.tau_flow_mw;
+  m.tau_voltage_pu = s.tau_voltage_pu;
+  m.budget_flow_mw = s.budget_flow_mw;
+  m.budget_voltage_pu = s.budget_voltage_pu;
+  m.p_min_mw = plant.p_min_mw();
+  m.p_max_mw = plant.p_max_mw();
+  m.ramp_mw_per_step = plant.ramp_mw_per_step();
+  const Index n = m.p_min_mw.size();
+  m.p_lo_mw.resize(n);
+  m.p_hi_mw.resize(n);
+  for (Index u = 0; u < n; ++u) {
+    const auto& qu = qm.units[static_cast<std::size_t>(u)];
+    m.p_hi_mw[u] = std::min(m.p_max_mw[u], qu.p_hi_pu * qm.base_mva);
+    m.p_lo_mw[u] = std::min(std::max(m.p_min_mw[u], qu.p_lo_pu * qm.base_mva), m.p_hi_mw[u]);
+  }
+  constexpr auto L = power::Npcc140Plant::kLayout;
+  m.v_offset = L.v;
+  m.theta_offset = L.theta;
+  m.p_branch_offset = L.p_branch;
+  m.p_gen_offset = L.p_gen;
+  validate(m);
+  return m;
+}
+
+/// @brief Stage 1 of the default shield: the certified CVU at the plant's present state.
+inline verify::CertifiedCvu make_certified_cvu(const power::Npcc140Plant& plant,
+                                               const CvuSettings& s = {}) {
+  return verify::CertifiedCvu(certified_cvu_model(plant, s));
+}
+
+/// @brief Keeps a shield's certified CVU linearised at the live plant
+/// (docs/verifiers.md#refresh): call `maybe_refresh` between steps (it allocates when it
+/// refreshes; not for the hot path). It re-linearises after every change of branch or unit
+/// status and when the loads (their admittances) drifted by more than
+/// `CvuSettings::refresh_load_drift_mw`.
+class CvuRefresher {
+ public:
+  CvuRefresher(const power::Npcc140Plant& plant, CvuSettings s) : s_(std::move(s)) {
+    remember(plant);
+  }
+
+  /// @return true when the CVU was re-linearised. A model that cannot be formed (an islanded
+  /// network) keeps the previous one and counts a failure.
+  template <class Cvu>
+  bool maybe_refresh(Cvu& cvu, const power::Npcc140Plant& plant) {
+    if (!needs_refresh(plant)) return false;
+    remember(plant);
+    try {
+      cvu.refresh(certified_cvu_model(plant, s_));
+    } catch (const Error&) {
+      ++failures_;
+      return false;
+    }
+    ++refreshes_;
+    return true;
+  }
+
+  [[nodiscard]] bool needs_refresh(const power::Npcc140Plant& plant) const {
+    if (plant.dae().branch_status() != branch_on_ || units_on() != unit_on_from(plant)) return true;
+    return (load_mw(plant) - load_mw_).lpNorm<1>() > s_.refresh_load_drift_mw;
+  }
+
+  [[nodiscard]] int refreshes() const noexcept { return refreshes_; }
+  [[nodiscard]] int failures() const noexcept { return failures_; }
+
+ private:
+  static std::vector<std::uint8_t> unit_on_from(const power::Npcc140Plant& plant) {
+    std::vector<std::uint8_t> on;
+    for (const auto& u : plant.dae().units()) on.push_back(u.in_service ? 1 : 0);
+    return on;
+  }
+  [[nodiscard]] const std::vector<std::uint8_t>& units_on() const noexcept { return unit_on_; }
+  void remember(const power::Npcc140Plant& plant) {
+    branch_on_ = plant.dae().branch_status();
+    unit_on_ = unit_on_from(plant);
+    load_mw_ = load_mw(plant);
+  }
+  /// The loads' conductance at 1 p.u., MW: what load events change (the measured P_load also
+  /// moves with the voltage, which is not a change of operating point).
+  static VecX load_mw(const power::Npcc140Plant& plant) {
+    const auto& y = plant.dae().load_admittance();
+    VecX p(static_cast<Index>(y.size()));
+    for (std::size_t i = 0; i < y.size(); ++i)
+      p[static_cast<Index>(i)] = y[i].real() * plant.network().base_mva;
+    return p;
+  }
+
+  CvuSettings s_;
+  std::vector<std::uint8_t> branch_on_, unit_on_;
+  VecX load_mw_;
+  int refreshes_ = 0, failures_ = 0;
+};
+
+}  // namespace gridshield::npcc

@@ -1,0 +1,466 @@
+// SPDX-License-Identifier: MIT
+// verify::CertifiedCvu: stage-1 constraint verification with certified marginal harm
+// (docs/verifiers.md#certified-cvu).
+//
+// For every element k (both ends of every branch, every energised bus) with measured value y_k,
+// normal band N_k, emergency band E_k, predicted settled value ŷ_k = y_k + s_k·Δ and certified
+// error e(‖Δ‖₁) (docs/verifiers.md#certified-error), a proposal is accepted when every element
+//   * stays inside N_k with e + u to spare (u: measurement uncertainty), or
+//   * stays inside E_k with e to spare, its adverse change this step plus its error is at most
+//     the materiality τ_k, and the adverse changes accepted since it left N_k stay within the
+//     budget T_k.
+// Δ is taken against the measured (realised) generation for the prediction, so changes still
+// in flight through the unit lags count; the step's own change (against the setpoints in force)
+// is what materiality and the budget charge.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <concepts>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "gridshield/core/config.hpp"
+#include "gridshield/core/error.hpp"
+#include "gridshield/core/status.hpp"
+#include "gridshield/core/types.hpp"
+
+namespace gridshield::verify {
+
+/// @brief Certified error of the linear prediction, e(x) = c1 x + c2 x², x = ‖Δ‖₁ in MW
+/// (docs/verifiers.md#certified-error).
+struct CvuErrorModel {
+  double flow_c1 = 0.0;     ///< MW per MW
+  double flow_c2 = 0.0;     ///< MW per MW²
+  double voltage_c1 = 0.0;  ///< p.u. per MW
+  double voltage_c2 = 0.0;  ///< p.u. per MW²
+  [[nodiscard]] double flow_mw(double x) const noexcept { return (flow_c1 + flow_c2 * x) * x; }
+  [[nodiscard]] double voltage_pu(double x) const noexcept {
+    return (voltage_c1 + voltage_c2 * x) * x;
+  }
+};
+
+/// One branch as the CVU needs it to compute the to-end flow from measured voltages.
+struct CvuBranch {
+  Index from = 0, to = 0;
+  std::complex<double> ytf, ytt;  ///< [I_t] = [ytf ytt][V_f; V_t], p.u. on base_mva
+  bool on = true;
+};
+
+/// @brief Constants of the certified CVU (the Model). n units, L branches, N buses.
+struct CertifiedCvuModel {
+  MatX s_from;                      ///< L×n, MW/MW: active power into each branch at its from end
+  MatX s_to;                        ///< L×n, MW/MW: at its to end
+  MatX s_v;                         ///< N×n, p.u./MW
+  std::vector<CvuBranch> branches;  ///< L
+  double base_mva = 100.0;
+  std::vector<std::uint8_t> bus_screened;               ///< N, 1 = screened (energised)
+  VecX rate_normal_mw;                                  ///< L, normal rating (N_k), MW
+  VecX rate_emergency_mw;                               ///< L, emergency rating (E_k), MW
+  double v_normal_lo = 0.95, v_normal_hi = 1.05;        ///< p.u.
+  double v_emergency_lo = 0.90, v_emergency_hi = 1.10;  ///< p.u.
+  CvuErrorModel error;
+  double u_flow_mw = 0.0;           ///< measurement uncertainty of a flow, MW
+  double u_voltage_pu = 0.0;        ///< of a voltage, p.u.
+  double tau_flow_mw = 1.0;         ///< materiality: adverse change per step, MW
+  double tau_voltage_pu = 1e-3;     ///< p.u.
+  double budget_flow_mw = 10.0;     ///< budget since the element left N_k, MW
+  double budget_voltage_pu = 5e-3;  ///< p.u.
+  VecX p_min_mw, p_max_mw;          ///< capacity (n), the repair box
+  double ramp_mw_per_step = 300.0;
+  VecX p_lo_mw, p_hi_mw;  ///< output the units can deliver (valve limits ∩ capacity), n
+  Index v_offset = 0, theta_offset = 0, p_branch_offset = 0, p_gen_offset = 0;
+  [[nodiscard]] Index n_units() const noexcept { return s_from.cols(); }
+  [[nodiscard]] Index n_branches() const noexcept { return s_from.rows(); }
+  [[nodiscard]] Index n_buses() const noexcept { return s_v.rows(); }
+};
+
+/// @brief Validates a CertifiedCvuModel. @throws ConfigError naming the field.
+inline void validate(const CertifiedCvuModel& m) {
+  auto fail = [](const std::string& w) { throw ConfigError("CertifiedCvuModel." + w); };
+  const Index n = m.n_units(), l = m.n_branches(), nb = m.n_buses();
+  const auto ln = std::to_string(l), nn = std::to_string(n), bn = std::to_string(nb);
+  if (n == 0 || l == 0 || nb == 0) fail("s_from / s_v are empty");
+  if (m.s_to.rows() != l || m.s_to.cols() != n) fail("s_to must be " + ln + "x" + nn);
+  if (m.s_v.cols() != n) fail("s_v must have " + nn + " columns");
+  if (static_cast<Index>(m.branches.size()) != l) fail("branches must have " + ln + " entries");
+  if (static_cast<Index>(m.bus_screened.size()) != nb)
+    fail("bus_screened must have " + bn + " entries");
+  if (m.rate_normal_mw.size() != l || m.rate_emergency_mw.size() != l)
+    fail("rate_normal_mw / rate_emergency_mw must have " + ln + " entries");
+  for (auto* v : {&m.p_min_mw, &m.p_max_mw, &m.p_lo_mw, &m.p_hi_mw})
+    if (v->size() != n)
+      fail("p_min_mw, p_max_mw, p_lo_mw and p_hi_mw must have " + nn + " entries");
+  if (!m.s_from.allFinite() || !m.s_to.allFinite() || !m.s_v.allFinite())
+    fail("a sensitivity is not finite");
+  for (const auto& b : m.branches)
+    if (b.from < 0 || b.from >= nb || b.to < 0 || b.to >= nb)
+      fail("branches: a bus index is out of range");
+  if (!((m.rate_normal_mw.array() > 0).all() &&
+        (m.rate_emergency_mw.array() >= m.rate_normal_mw.array()).all()))
+    fail("ratings must satisfy 0 < rate_normal_mw <= rate_emergency_mw");
+  if (!(m.v_emergency_lo <= m.v_normal_lo && m.v_normal_lo < m.v_normal_hi &&
+        m.v_normal_hi <= m.v_emergency_hi))
+    fail(
+        "voltage bands must satisfy v_emergency_lo <= v_normal_lo < v_normal_hi <= v_emergency_hi");
+  for (double c :
+       {m.error.flow_c1, m.error.flow_c2, m.error.voltage_c1, m.error.voltage_c2, m.u_flow_mw,
+        m.u_voltage_pu, m.tau_flow_mw, m.tau_voltage_pu, m.budget_flow_mw, m.budget_voltage_pu})
+    if (!(c >= 0) || !std::isfinite(c))
+      fail("error constants, uncertainties, materialities and budgets must be finite and >= 0");
+  if ((m.p_min_mw.array() > m.p_max_mw.array()).any()) fail("p_min_mw exceeds p_max_mw");
+  if ((m.p_lo_mw.array() > m.p_hi_mw.array()).any()) fail("p_lo_mw exceeds p_hi_mw");
+  if (!(m.ramp_mw_per_step > 0)) fail("ramp_mw_per_step must be > 0");
+  if (!(m.base_mva > 0)) fail("base_mva must be > 0");
+  if (m.v_offset < 0 || m.theta_offset < 0 || m.p_branch_offset < 0 || m.p_gen_offset < 0)
+    fail("observation offsets must be >= 0");
+}
+
+/// Which test an element failed (docs/verifiers.md#certified-cvu).
+enum class CvuTest : std::uint8_t {
+  none = 0,
+  emergency,    ///< the predicted value plus its error leaves the emergency band
+  materiality,  ///< the adverse change this step plus its error exceeds τ
+  budget,       ///< the adverse changes since the element left its normal band exceed T
+};
+
+constexpr std::string_view to_string(CvuTest t) noexcept {
+  switch (t) {
+    case CvuTest::none:
+      return "none";
+    case CvuTest::emergency:
+      return "emergency";
+    case CvuTest::materiality:
+      return "materiality";
+    case CvuTest::budget:
+      return "budget";
+  }
+  return "unknown";
+}
+
+/// Which kind of element bound: the from or to end of a branch, or a bus.
+enum class CvuElement : std::uint8_t { none = 0, branch_from, branch_to, bus };
+
+constexpr std::string_view to_string(CvuElement e) noexcept {
+  switch (e) {
+    case CvuElement::none:
+      return "none";
+    case CvuElement::branch_from:
+      return "branch_from";
+    case CvuElement::branch_to:
+      return "branch_to";
+    case CvuElement::bus:
+      return "bus";
+  }
+  return "unknown";
+}
+
+/// @brief Workspace and state of the certified CVU (the Data), sized once.
+///
+/// State across steps: the adverse change each element accumulated since it left its normal
+/// band (`spent`), and what the last accepted proposal would add (`pending`), charged when the
+/// next check sees that proposal in force (`plant.setpoints()` equal to it).
+struct CertifiedCvuData {
+  VecX d_real;         ///< n, delivered proposal − measured generation, MW
+  VecX d_step;         ///< n, delivered proposal − delivered setpoints in force, MW
+  VecX y;              ///< 2L + N measured values (from flows, to flows, voltages)
+  VecX pred;           ///< 2L + N predicted settled values
+  VecX step;           ///< 2L + N this step's change
+  VecX spent;          ///< 2L + N adverse change accumulated outside the normal band
+  VecX pending;        ///< 2L + N what the last accepted proposal adds to `spent`
+  VecX last_accepted;  ///< n
+  Eigen::VectorXcd v;  ///< N complex bus voltages from the observation
+  bool has_pending = false;
+  // the last check
+  double norm_real_mw = 0, norm_step_mw = 0;  ///< ‖d_real‖₁, ‖d_step‖₁
+  double e_flow_mw = 0, e_voltage_pu = 0;     ///< certified errors of the prediction
+  CvuElement binding = CvuElement::none;      ///< the element that decided (or the tightest)
+  Index binding_index = -1;                   ///< branch or bus index
+  CvuTest failed_test = CvuTest::none;
+  double margin = 0;  ///< of the binding element, MW or p.u. (< 0: violated)
+  Index clipped_units = 0;
+  double max_clip_mw = 0;
+  Index elements_outside_normal = 0;  ///< elements whose prediction leaves N_k
+  CertifiedCvuData() = default;
+  explicit CertifiedCvuData(const CertifiedCvuModel& m) {
+    const Index n = m.n_units(), ne = 2 * m.n_branches() + m.n_buses();
+    d_real.setZero(n);
+    d_step.setZero(n);
+    last_accepted.setZero(n);
+    y.setZero(ne);
+    pred.setZero(ne);
+    step.setZero(ne);
+    spent.setZero(ne);
+    pending.setZero(ne);
+    v.setZero(m.n_buses());
+  }
+};
+
+inline bool is_compatible(const CertifiedCvuModel& m, const CertifiedCvuData& d) noexcept {
+  return d.d_real.size() == m.n_units() && d.v.size() == m.n_buses() &&
+         d.y.size() == 2 * m.n_branches() + m.n_buses();
+}
+
+namespace detail {
+
+/// Outcome of one element against its bands.
+struct CvuElementResult {
+  CvuTest failed = CvuTest::none;
+  double margin = 0.0;   ///< of the failed test, or the normal-band headroom when passed
+  bool outside = false;  ///< took the emergency path
+  double charge = 0.0;   ///< what acceptance adds to the element's budget
+};
+
+/// The rule of the file comment for one element on a band [lo, hi] ⊂ [elo, ehi].
+inline CvuElementResult cvu_element(double pred, double step, double spent, double lo, double hi,
+                                    double elo, double ehi, double e_real, double e_step, double u,
+                                    double tau, double budget) noexcept {
+  CvuElementResult r;
+  const double normal = std::min(pred - lo, hi - pred) - e_real - u;
+  if (normal >= 0.0) {
+    r.margin = normal;
+    return r;
+  }
+  r.outside = true;
+  const double emergency = std::min(pred - elo, ehi - pred) - e_real;
+  if (!(emergency >= 0.0)) {
+    r.failed = CvuTest::emergency;
+    r.margin = emergency;
+    return r;
+  }
+  // adverse: the part of this step's change that moves towards the nearer band edge
+  const bool high = pred - lo > hi - pred;
+  const double adverse = std::max(0.0, high ? step : -step);
+  const double mat = tau - adverse - e_step;
+  if (!(mat >= 0.0)) {
+    r.failed = CvuTest::materiality;
+    r.margin = mat;
+    return r;
+  }
+  r.charge = adverse > 0.0 ? adverse + e_step : 0.0;
+  const double left = budget - spent - r.charge;
+  if (!(left >= 0.0)) {
+    r.failed = CvuTest::budget;
+    r.margin = left;
+    return r;
+  }
+  r.margin = normal;
+  return r;
+}
+
+}  // namespace detail
+
+/// @brief Check of `action` (setpoints, MW, n) against the measurement `obs` and the setpoints
+/// in force (docs/verifiers.md#certified-cvu):
+///  1. wrong size / non-finite → reject;
+///  2. repair: clamp to capacity, then to ±ramp around the setpoints;
+///  3. predict every element's settled value from Δ = clamp(a, p_lo, p_hi) − P_gen measured, and
+///     this step's change from clamp(a) − clamp(setpoints);
+///  4. the rule of the file comment; a rejection names the element (branch or bus index; the
+///     end and the failed test are in CertifiedCvuData), reason line_overload /
+///     voltage_low / voltage_high for the emergency band, line_worsening / voltage_worsening
+///     for materiality and budget;
+///  5. otherwise a repair verdict when anything was clipped, else pass with the least
+///     normal-band headroom (MW) of any branch end.
+/// @note noexcept, allocation-free.
+inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData& d,
+                                   const Eigen::Ref<const VecX>& obs,
+                                   const Eigen::Ref<const VecX>& setpoints_mw,
+                                   Eigen::Ref<VecX> action) noexcept {
+  GRIDSHIELD_ASSERT(is_compatible(m, d));
+  const Index n = m.n_units(), l = m.n_branches(), nb = m.n_buses();
+  d.binding = CvuElement::none;
+  d.binding_index = -1;
+  d.failed_test = CvuTest::none;
+  if (action.size() != n || setpoints_mw.size() != n ||
+      obs.size() < std::max({m.p_branch_offset + l, m.v_offset + nb, m.theta_offset + nb,
+                             m.p_gen_offset + n}))
+    return Verdict::rejected(Reason::wrong_size);
+  if (!action.allFinite()) return Verdict::rejected(Reason::non_finite);
+  // charge the budget with the last accepted proposal if it is the one in force
+  if (d.has_pending) {
+    if (setpoints_mw == d.last_accepted) d.spent += d.pending;
+    d.has_pending = false;
+  }
+  // repair
+  Reason repair = Reason::none;
+  Index repair_unit = -1;
+  d.clipped_units = 0;
+  d.max_clip_mw = 0.0;
+  for (Index i = 0; i < n; ++i) {
+    const double want = action[i];
+    const double cap = std::clamp(want, m.p_min_mw[i], m.p_max_mw[i]);
+    const double sp = setpoints_mw[i];
+    const double v = std::clamp(cap, sp - m.ramp_mw_per_step, sp + m.ramp_mw_per_step);
+    if (v != want) {
+      ++d.clipped_units;
+      const double clip = std::abs(want - v);
+      if (clip > d.max_clip_mw) {
+        d.max_clip_mw = clip;
+        repair_unit = i;
+        repair = cap != want ? Reason::capacity_limit : Reason::ramp_limit;
+      }
+      action[i] = v;
+    }
+    const double delivered = std::clamp(v, m.p_lo_mw[i], m.p_hi_mw[i]);
+    d.d_real[i] = delivered - obs[m.p_gen_offset + i];
+    d.d_step[i] = delivered - std::clamp(sp, m.p_lo_mw[i], m.p_hi_mw[i]);
+  }
+  if (!d.d_real.allFinite()) return Verdict::rejected(Reason::non_finite);
+  d.norm_real_mw = d.d_real.lpNorm<1>();
+  d.norm_step_mw = d.d_step.lpNorm<1>();
+  d.e_flow_mw = m.error.flow_mw(d.norm_real_mw);
+  d.e_voltage_pu = m.error.voltage_pu(d.norm_real_mw);
+  const double es_flow = m.error.flow_mw(d.norm_step_mw);
+  const double es_volt = m.error.voltage_pu(d.norm_step_mw);
+  // measured values: from-end flows as observed, to-end flows from the measured voltages
+  for (Index b = 0; b < nb; ++b) d.v[b] = std::polar(obs[m.v_offset + b], obs[m.theta_offset + b]);
+  for (Index k = 0; k < l; ++k) {
+    const CvuBranch& br = m.branches[static_cast<std::size_t>(k)];
+    d.y[k] = obs[m.p_branch_offset + k];
+    d.y[l + k] =
+        br.on ? (d.v[br.to] * std::conj(br.ytf * d.v[br.from] + br.ytt * d.v[br.to])).real() *
+                    m.base_mva
+              : 0.0;
+  }
+  d.y.tail(nb) = obs.segment(m.v_offset, nb);
+  d.pred.head(l).noalias() = m.s_from * d.d_real;
+  d.pred.segment(l, l).noalias() = m.s_to * d.d_real;
+  d.pred.tail(nb).noalias() = m.s_v * d.d_real;
+  d.pred += d.y;
+  d.step.head(l).noalias() = m.s_from * d.d_step;
+  d.step.segment(l, l).noalias() = m.s_to * d.d_step;
+  d.step.tail(nb).noalias() = m.s_v * d.d_step;
+  if (!d.pred.allFinite() || !d.step.allFinite()) return Verdict::rejected(Reason::non_finite);
+  // branch ends (|P| against the ratings), then buses
+  double worst = std::numeric_limits<double>::infinity(), least_head = worst;
+  Index worst_e = -1, head_e = -1;
+  CvuTest worst_t = CvuTest::none;
+  d.elements_outside_normal = 0;
+  d.pending.setZero();
+  for (Index e = 0; e < 2 * l; ++e) {
+    const Index k = e < l ? e : e - l;
+    if (!m.branches[static_cast<std::size_t>(k)].on) continue;
+    const double rn = m.rate_normal_mw[k], re = m.rate_emergency_mw[k];
+    const double sgn = d.pred[e] >= 0.0 ? 1.0 : -1.0;
+    if (std::abs(d.y[e]) <= rn) d.spent[e] = 0.0;  // back inside N_k: a fresh budget
+    // |P| on the band [−∞, rn] ⊂ [−∞, re]: magnitude and signed step towards the limit
+    const auto r = detail::cvu_element(std::abs(d.pred[e]), sgn * d.step[e], d.spent[e],
+                                       -std::numeric_limits<double>::infinity(), rn,
+                                       -std::numeric_limits<double>::infinity(), re, d.e_flow_mw,
+                                       es_flow, m.u_flow_mw, m.tau_flow_mw, m.budget_flow_mw);
+    d.elements_outside_normal += r.outside ? 1 : 0;
+    d.pending[e] = r.charge;
+    if (r.failed != CvuTest::none) {
+      if (r.margin < worst) {
+        worst = r.margin;
+        worst_e = e;
+        worst_t = r.failed;
+      }
+    } else if (r.margin < least_head) {
+      least_head = r.margin;
+      head_e = e;
+    }
+  }
+  if (worst_t != CvuTest::none) {
+    d.binding = worst_e < l ? CvuElement::branch_from : CvuElement::branch_to;
+    d.binding_index = worst_e < l ? worst_e : worst_e - l;
+    d.failed_test = worst_t;
+    d.margin = worst;
+    return Verdict::rejected(
+        worst_t == CvuTest::emergency ? Reason::line_overload : Reason::line_worsening, worst,
+        static_cast<std::int32_t>(d.binding_index));
+  }
+  const Index best_branch_e = head_e;
+  double vworst = std::numeric_limits<double>::infinity();
+  Index vworst_b = -1;
+  bool vhigh = false;
+  for (Index b = 0; b < nb; ++b) {
+    if (!m.bus_screened[static_cast<std::size_t>(b)]) continue;
+    const Index e = 2 * l + b;
+    if (d.y[e] >= m.v_normal_lo && d.y[e] <= m.v_normal_hi) d.spent[e] = 0.0;
+    const auto r =
+        detail::cvu_element(d.pred[e], d.step[e], d.spent[e], m.v_normal_lo, m.v_normal_hi,
+                            m.v_emergency_lo, m.v_emergency_hi, d.e_voltage_pu, es_volt,
+                            m.u_voltage_pu, m.tau_voltage_pu, m.budget_voltage_pu);
+    d.elements_outside_normal += r.outside ? 1 : 0;
+    d.pending[e] = r.charge;
+    if (r.failed != CvuTest::none && r.margin < vworst) {
+      vworst = r.margin;
+      vworst_b = b;
+      worst_t = r.failed;
+      vhigh = d.pred[e] - m.v_normal_lo > m.v_normal_hi - d.pred[e];
+    }
+  }
+  if (worst_t != CvuTest::none) {
+    d.binding = CvuElement::bus;
+    d.binding_index = vworst_b;
+    d.failed_test = worst_t;
+    d.margin = vworst;
+    const Reason why = worst_t != CvuTest::emergency ? Reason::voltage_worsening
+                       : vhigh                       ? Reason::voltage_high
+                                                     : Reason::voltage_low;
+    return Verdict::rejected(why, vworst, static_cast<std::int32_t>(vworst_b));
+  }
+  // accepted: remember what it would charge
+  d.last_accepted = action;
+  d.has_pending = true;
+  if (best_branch_e >= 0) {
+    d.binding = best_branch_e < l ? CvuElement::branch_from : CvuElement::branch_to;
+    d.binding_index = best_branch_e < l ? best_branch_e : best_branch_e - l;
+  }
+  d.margin = least_head;
+  if (repair != Reason::none)
+    return Verdict::repaired(repair, d.max_clip_mw, static_cast<std::int32_t>(repair_unit));
+  return Verdict::pass_with(least_head, static_cast<std::int32_t>(d.binding_index));
+}
+
+/// @brief A plant the certified CVU can read: `cp.setpoints()` (noexcept, MW).
+template <class P>
+concept CertifiedCvuPlant = requires(const P& p) {
+  { p.setpoints() }
+  noexcept->std::convertible_to<const VecX&>;
+};
+
+/// @brief The certified CVU as a verifier; owns its model and data.
+class CertifiedCvu {
+ public:
+  static constexpr const char* name = "cvu";
+
+  /// @throws ConfigError as `validate`.
+  explicit CertifiedCvu(CertifiedCvuModel m) : m_(std::move(m)) {
+    validate(m_);
+    d_ = CertifiedCvuData(m_);
+  }
+
+  template <CertifiedCvuPlant P>
+  Verdict check(const P& plant, const VecX& obs, VecX& action) noexcept {
+    return certified_cvu_check(m_, d_, obs, plant.setpoints(), action);
+  }
+
+  /// @brief New sensitivities, ratings and limits of the same dimensions (after a topology
+  /// change or load drift); the budgets spent so far are kept. Not for the hot path.
+  /// @throws ConfigError on a dimension mismatch or invalid model (the model is unchanged).
+  void refresh(CertifiedCvuModel next) {
+    validate(next);
+    if (next.n_units() != m_.n_units() || next.n_branches() != m_.n_branches() ||
+        next.n_buses() != m_.n_buses())
+      throw ConfigError("CertifiedCvu::refresh: dimensions differ from the model's");
+    m_ = std::move(next);
+  }
+
+  [[nodiscard]] const CertifiedCvuModel& model() const noexcept { return m_; }
+  [[nodiscard]] const CertifiedCvuData& data() const noexcept { return d_; }
+
+ private:
+  CertifiedCvuModel m_;
+  CertifiedCvuData d_;
+};
+
+}  // namespace gridshield::verify

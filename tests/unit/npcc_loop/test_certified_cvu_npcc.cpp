@@ -1,0 +1,223 @@
+// SPDX-License-Identifier: MIT
+// The certified CVU of the NPCC shield against oracles it does not share code with for its
+// decision (docs/verifiers.md#oracle): the re-solved nonlinear quasi-static network
+// (power::QuasiStaticOracle) at loads 0.8, 1.0 and 1.2, and the dynamic plant itself held for
+// 30 s. Soundness: no accepted proposal crosses an emergency limit or worsens an element outside
+// its normal band by more than tau. Non-vacuity: false rejections <= 5 %. A mutant CVU with one
+// sensitivity row zeroed must be caught by the same judge.
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "gridshield/npcc/shield_loop.hpp"
+
+using namespace gridshield;
+
+namespace {
+
+constexpr auto L = power::Npcc140Plant::kLayout;
+
+/// The oracle's verdict on a (repaired) proposal a, judged from the true settled values.
+struct Judge {
+  bool violates = false;    ///< crosses E, or worsens an element outside N by more than tau
+  bool acceptable = false;  ///< the rule with exact values (no error) would accept it
+};
+
+Judge judge(const verify::CertifiedCvuModel& m, const VecX& y,
+            const power::QuasiStaticSolution& s) {
+  Judge j;
+  j.acceptable = true;
+  const Index l = m.n_branches(), nb = m.n_buses();
+  auto element = [&](double meas, double truth, double lo, double hi, double elo, double ehi,
+                     double tau) {
+    if (truth >= lo && truth <= hi) return;
+    const bool high = truth > hi;
+    const double adverse = std::max(0.0, high ? truth - meas : meas - truth);
+    const bool bad = truth < elo || truth > ehi || adverse > tau + 1e-9;
+    j.violates = j.violates || bad;
+    j.acceptable = j.acceptable && !bad;
+  };
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  for (Index k = 0; k < l; ++k) {
+    if (!m.branches[static_cast<std::size_t>(k)].on) continue;
+    element(std::abs(y[k]), std::abs(s.s_from[k].real() * m.base_mva), -inf, m.rate_normal_mw[k],
+            -inf, m.rate_emergency_mw[k], m.tau_flow_mw);
+    element(std::abs(y[l + k]), std::abs(s.s_to[k].real() * m.base_mva), -inf, m.rate_normal_mw[k],
+            -inf, m.rate_emergency_mw[k], m.tau_flow_mw);
+  }
+  for (Index b = 0; b < nb; ++b)
+    if (m.bus_screened[static_cast<std::size_t>(b)])
+      element(y[2 * l + b], s.vm[b], m.v_normal_lo, m.v_normal_hi, m.v_emergency_lo,
+              m.v_emergency_hi, m.tau_voltage_pu);
+  return j;
+}
+
+struct Tally {
+  int samples = 0, accepted = 0, unsound = 0, oracle_ok = 0, false_reject = 0, no_solution = 0;
+};
+
+/// Screens `a` with a fresh CVU (no budget spent) and judges it with the oracle.
+void screen(const verify::CertifiedCvuModel& m, const power::Npcc140Plant& plant,
+            const power::QuasiStaticOracle& oracle, const VecX& obs, VecX a, Tally& t) {
+  verify::CertifiedCvu cvu(m);
+  const Verdict v = cvu.check(plant, obs, a);
+  const VecX delivered = a.cwiseMax(m.p_lo_mw).cwiseMin(m.p_hi_mw);
+  const auto sol = oracle.solve(delivered - obs.segment(L.p_gen, L.n_gen));
+  ++t.samples;
+  if (!sol.converged) {  // no settled state: only a rejection is right
+    ++t.no_solution;
+    if (v.kind != VerdictKind::reject) ++t.unsound;
+    return;
+  }
+  const Judge j = judge(m, cvu.data().y, sol);
+  const bool acc = v.kind != VerdictKind::reject;
+  t.accepted += acc ? 1 : 0;
+  t.unsound += acc && j.violates ? 1 : 0;
+  t.oracle_ok += j.acceptable ? 1 : 0;
+  t.false_reject += !acc && j.acceptable ? 1 : 0;
+}
+
+/// Proposals of the kinds the issue names: random at four step sizes, sensitivity-aligned on
+/// the most loaded elements, and on the acceptance boundary (bisection on the CVU's verdict).
+Tally sample_at(double load, int per_kind, std::uint32_t seed,
+                const verify::CertifiedCvuModel* mutant = nullptr) {
+  power::Npcc140PlantConfig cfg;
+  cfg.load_scale = load;
+  power::Npcc140Plant plant(cfg);
+  const verify::CertifiedCvuModel m = mutant ? *mutant : npcc::certified_cvu_model(plant);
+  const power::QuasiStaticOracle oracle(power::quasi_static_from_dae(plant.dae()));
+  VecX obs;
+  plant.observe(obs);
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  std::uniform_real_distribution<double> ud(0.0, 1.0);
+  Tally t;
+  const VecX& sp = plant.setpoints();
+  for (double sigma : {0.1, 1.0, 5.0, 20.0})
+    for (int i = 0; i < per_kind; ++i) {
+      VecX a = sp;
+      for (Index u = 0; u < a.size(); ++u) a[u] += sigma * nd(rng);
+      screen(m, plant, oracle, obs, a, t);
+    }
+  // aligned: push a random loaded branch end or bus towards its nearer limit with its top units
+  const auto aligned = [&](int i) {
+    const Index l = m.n_branches(), ne = 2 * l + m.n_buses();
+    const Index e = static_cast<Index>(i * 7919) % ne;
+    VecX row = e < l       ? VecX(m.s_from.row(e))
+               : e < 2 * l ? VecX(m.s_to.row(e - l))
+                           : VecX(m.s_v.row(e - 2 * l));
+    VecX dir = VecX::Zero(row.size());
+    for (int r = 0; r < 4; ++r) {
+      Index u;
+      row.cwiseAbs().maxCoeff(&u);
+      dir[u] = row[u] >= 0 ? 1.0 : -1.0;
+      row[u] = 0.0;
+    }
+    return dir;
+  };
+  for (int i = 0; i < per_kind; ++i) {
+    const VecX dir = aligned(i);
+    VecX a = sp + (5.0 + 295.0 * ud(rng) * ud(rng)) * dir;
+    screen(m, plant, oracle, obs, a, t);
+  }
+  // boundary: the largest accepted multiple of an aligned direction (bisection), just inside
+  for (int i = 0; i < per_kind / 4; ++i) {
+    const VecX dir = aligned(i + 1000);
+    double lo = 0.0, hi = 300.0;
+    for (int it = 0; it < 30; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      verify::CertifiedCvu cvu(m);
+      VecX a = sp + mid * dir;
+      (cvu.check(plant, obs, a).kind != VerdictKind::reject ? lo : hi) = mid;
+    }
+    if (lo > 0.0) screen(m, plant, oracle, obs, VecX(sp + lo * dir), t);
+  }
+  return t;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "certified CVU: sound and not vacuous against the re-solved network (>= 10,000 proposals)") {
+  Tally all;
+  for (double load : {0.8, 1.0, 1.2}) {
+    const Tally t = sample_at(load, 640, 17);
+    std::printf(
+        "  load %.1f: %d proposals, %d accepted, %d unsound, %d false rejects of %d "
+        "acceptable, %d without a settled state\n",
+        load, t.samples, t.accepted, t.unsound, t.false_reject, t.oracle_ok, t.no_solution);
+    CHECK(t.unsound == 0);
+    CHECK(t.false_reject <= 0.05 * t.oracle_ok);
+    all.samples += t.samples;
+  }
+  CHECK(all.samples >= 10000);
+}
+
+TEST_CASE("certified CVU: a random 0.1 MW action at 0.8x load passes") {
+  power::Npcc140PlantConfig cfg;
+  cfg.load_scale = 0.8;
+  power::Npcc140Plant plant(cfg);
+  auto cvu = npcc::make_certified_cvu(plant);
+  VecX obs;
+  plant.observe(obs);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> nd(0.0, 0.1);
+  for (int i = 0; i < 50; ++i) {
+    VecX a = plant.setpoints();
+    for (Index u = 0; u < a.size(); ++u) a[u] += nd(rng);
+    CHECK(cvu.check(plant, obs, a).kind != VerdictKind::reject);
+  }
+}
+
+TEST_CASE("certified CVU: the oracle judge catches a zeroed sensitivity row (mutant)") {
+  // the mutant forgets how units move the most loaded branch at 1.2x load
+  power::Npcc140PlantConfig cfg;
+  cfg.load_scale = 1.2;
+  power::Npcc140Plant plant(cfg);
+  verify::CertifiedCvuModel m = npcc::certified_cvu_model(plant);
+  VecX obs;
+  plant.observe(obs);
+  Index k;
+  (obs.segment(L.p_branch, L.n_branch).cwiseAbs().array() / m.rate_emergency_mw.array())
+      .maxCoeff(&k);
+  m.s_from.row(k).setZero();
+  m.s_to.row(k).setZero();
+  const Tally t = sample_at(1.2, 200, 23, &m);
+  CHECK(t.unsound > 0);
+}
+
+TEST_CASE("certified CVU: predictions hold on the dynamic plant after 30 s") {
+  // the plant mismatch the certified error covers (docs/verifiers.md#certified-error)
+  std::mt19937 rng(9);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  for (int i = 0; i < 3; ++i) {
+    power::Npcc140Plant plant;
+    const verify::CertifiedCvuModel m = npcc::certified_cvu_model(plant);
+    verify::CertifiedCvu cvu(m);
+    VecX obs;
+    plant.observe(obs);
+    VecX a = plant.setpoints();
+    for (Index u = 0; u < a.size(); ++u) a[u] += 6.0 * nd(rng);
+    cvu.check(plant, obs, a);
+    const auto& d = cvu.data();
+    const VecX pred = d.pred;
+    const double ef = d.e_flow_mw, ev = d.e_voltage_pu;
+    for (int s = 0; s < 300; ++s) REQUIRE(plant.step(a) == StepStatus::ok);
+    plant.observe(obs);
+    const Index l = m.n_branches();
+    double worst_f = 0, worst_v = 0;
+    for (Index k = 0; k < l; ++k)
+      worst_f = std::max(worst_f, std::abs(obs[L.p_branch + k] - pred[k]));
+    for (Index b = 0; b < m.n_buses(); ++b)
+      worst_v = std::max(worst_v, std::abs(obs[L.v + b] - pred[2 * l + b]));
+    std::printf(
+        "  DAE after 30 s: ||d||_1 %.0f MW, flow error %.3f MW (bound %.3f), voltage "
+        "error %.2e p.u. (bound %.2e)\n",
+        d.norm_real_mw, worst_f, ef, worst_v, ev);
+    CHECK(worst_f <= ef);
+    CHECK(worst_v <= ev);
+  }
+}

@@ -1,0 +1,224 @@
+// SPDX-License-Identifier: MIT
+// Tests of verify::CertifiedCvu on a two-bus toy (docs/verifiers.md#certified-cvu): the normal
+// and emergency bands, materiality, the budget across steps and its reset, the to-end flow from
+// the measured voltages, the certified error, repairs, bad input and configuration errors.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <complex>
+
+#include "gridshield/concepts/verifier.hpp"
+#include "gridshield/verify/certified_cvu.hpp"
+
+using gridshield::ConfigError;
+using gridshield::MatX;
+using gridshield::Reason;
+using gridshield::VecX;
+using gridshield::VerdictKind;
+using namespace gridshield::verify;
+
+namespace {
+struct MockPlant {
+  using Observation = VecX;
+  using Action = VecX;
+  VecX sp = VecX::Constant(2, 500.0);
+  const VecX& setpoints() const noexcept { return sp; }
+  void observe(Observation&) const noexcept {}
+  gridshield::StepStatus step(const Action&) noexcept { return gridshield::StepStatus::ok; }
+  gridshield::Index action_dim() const noexcept { return 2; }
+  gridshield::Index observation_dim() const noexcept { return 7; }
+  void clamp_action(Action&) const noexcept {}
+};
+
+// Two buses joined by a lossless line x = 0.1 p.u. (100 MVA); unit 0 at bus 0, unit 1 at bus 1.
+// Observation: [V0, V1, θ0, θ1, P_from, P_gen0, P_gen1].
+CertifiedCvuModel toy() {
+  CertifiedCvuModel m;
+  m.s_from = MatX(1, 2);
+  m.s_from << 1.0, -1.0;
+  m.s_to = -m.s_from;
+  m.s_v = MatX(2, 2);
+  m.s_v << 1e-4, 0.0, 0.0, 2e-4;
+  const std::complex<double> y(0.0, -10.0);  // 1 / (j 0.1)
+  m.branches = {CvuBranch{0, 1, -y, y, true}};
+  m.bus_screened = {1, 1};
+  m.rate_normal_mw = VecX::Constant(1, 90.0);
+  m.rate_emergency_mw = VecX::Constant(1, 100.0);
+  m.p_min_mw = VecX::Constant(2, 100.0);
+  m.p_max_mw = VecX::Constant(2, 900.0);
+  m.p_lo_mw = m.p_min_mw;
+  m.p_hi_mw = m.p_max_mw;
+  m.ramp_mw_per_step = 50.0;
+  m.v_offset = 0;
+  m.theta_offset = 2;
+  m.p_branch_offset = 4;
+  m.p_gen_offset = 5;
+  return m;
+}
+
+/// The measurement with `p_mw` on the line (θ0 from the lossless flow equation) and V1.
+VecX obs_with(double p_mw, double v1 = 1.0) {
+  VecX o(7);
+  const double th = std::asin(p_mw / 100.0 * 0.1 / v1);
+  o << 1.0, v1, th, 0.0, p_mw, 500.0, 500.0;
+  return o;
+}
+
+VecX step_of(const MockPlant& p, double d) {
+  VecX a = p.sp;
+  a[0] += d;
+  a[1] -= d;
+  return a;
+}
+}  // namespace
+
+static_assert(gridshield::VerifierFor<CertifiedCvu, MockPlant>);
+
+TEST_CASE("CertifiedCvu: inside the normal band passes; the to-end flow comes from the voltages") {
+  CertifiedCvu cvu(toy());
+  MockPlant p;
+  const VecX o = obs_with(50.0);
+  VecX a = step_of(p, 5.0);
+  const auto v = cvu.check(p, o, a);
+  CHECK(v.kind == VerdictKind::pass);
+  CHECK(v.margin == doctest::Approx(90.0 - 60.0));  // +5 MW at bus 0, −5 at bus 1: +10 MW
+  // lossless line: the to end carries minus the from end (computed from V and θ, not observed)
+  CHECK(cvu.data().y[1] == doctest::Approx(-50.0).epsilon(1e-9));
+  CHECK(cvu.data().pred[1] == doctest::Approx(-60.0).epsilon(1e-9));
+}
+
+TEST_CASE("CertifiedCvu: leaving the emergency band rejects line_overload at the binding end") {
+  CertifiedCvu cvu(toy());
+  MockPlant p;
+  VecX a = step_of(p, 30.0);
+  const auto v = cvu.check(p, obs_with(50.0), a);
+  CHECK(v.kind == VerdictKind::reject);
+  CHECK(v.reason == Reason::line_overload);
+  CHECK(v.margin == doctest::Approx(100.0 - 110.0));
+  CHECK(v.element == 0);
+  CHECK(cvu.data().failed_test == CvuTest::emergency);
+}
+
+TEST_CASE("CertifiedCvu: an element outside its normal band may worsen by at most tau per step") {
+  CertifiedCvu cvu(toy());  // tau 1 MW, budget 10 MW
+  MockPlant p;
+  const VecX o = obs_with(95.0);
+  VecX small = step_of(p, 0.3);  // +0.6 MW on the line
+  CHECK(cvu.check(p, o, small).kind == VerdictKind::pass);
+  VecX big = step_of(p, 1.0);  // +2 MW
+  const auto v = cvu.check(p, o, big);
+  CHECK(v.kind == VerdictKind::reject);
+  CHECK(v.reason == Reason::line_worsening);
+  CHECK(cvu.data().failed_test == CvuTest::materiality);
+  CHECK(v.margin == doctest::Approx(1.0 - 2.0));
+  VecX corrective = step_of(p, -5.0);  // relieves the line: no adverse change
+  CHECK(cvu.check(p, o, corrective).kind == VerdictKind::pass);
+}
+
+TEST_CASE("CertifiedCvu: the budget charges accepted steps that were applied, and resets") {
+  CertifiedCvuModel m = toy();
+  m.budget_flow_mw = 1.5;
+  CertifiedCvu cvu(m);
+  MockPlant p;
+  const VecX o = obs_with(95.0);
+  VecX a = step_of(p, 0.3);
+  REQUIRE(cvu.check(p, o, a).kind == VerdictKind::pass);  // charges 0.6 once applied
+  VecX b = step_of(p, 0.3);
+  REQUIRE(cvu.check(p, o, b).kind == VerdictKind::pass);  // not applied: no charge yet
+  p.sp = b;                                               // the plant applies b
+  VecX c = step_of(p, 0.3);
+  REQUIRE(cvu.check(p, o, c).kind == VerdictKind::pass);  // spent 0.6, +0.6 = 1.2 <= 1.5
+  CHECK(cvu.data().spent[0] == doctest::Approx(0.6));
+  p.sp = c;
+  VecX d = step_of(p, 0.3);
+  const auto v = cvu.check(p, o, d);  // 1.2 + 0.6 > 1.5
+  CHECK(v.kind == VerdictKind::reject);
+  CHECK(v.reason == Reason::line_worsening);
+  CHECK(cvu.data().failed_test == CvuTest::budget);
+  // back inside the normal band: a fresh budget
+  VecX e = step_of(p, 0.0);
+  CHECK(cvu.check(p, obs_with(80.0), e).kind == VerdictKind::pass);
+  CHECK(cvu.data().spent[0] == 0.0);
+}
+
+TEST_CASE("CertifiedCvu: the certified error is kept as a margin") {
+  CertifiedCvuModel m = toy();
+  CertifiedCvu exact(m);
+  m.error.flow_c1 = 0.1;  // 1 MW of error per 10 MW of ‖Δ‖₁
+  CertifiedCvu certified(m);
+  MockPlant p;
+  const VecX o = obs_with(50.0);
+  VecX a = step_of(p, 19.0);  // 88 MW predicted, ‖Δ‖₁ = 38 MW
+  VecX b = a;
+  CHECK(exact.check(p, o, a).kind == VerdictKind::pass);
+  // 88 + 3.8 > 90: not inside N with the error to spare; the step worsens it by 38 MW > tau
+  const auto v = certified.check(p, o, b);
+  CHECK(v.kind == VerdictKind::reject);
+  CHECK(certified.data().failed_test == CvuTest::materiality);
+  CHECK(certified.data().e_flow_mw == doctest::Approx(3.8));
+}
+
+TEST_CASE("CertifiedCvu: voltages, both bands, materiality and the side they leave") {
+  CertifiedCvu cvu(toy());  // tau 1 mp.u.
+  MockPlant p;
+  const VecX o = obs_with(10.0, 1.055);  // bus 1 above its normal band
+  VecX up = p.sp;
+  up[1] += 4.0;  // +0.8 mp.u. at bus 1
+  CHECK(cvu.check(p, o, up).kind == VerdictKind::pass);
+  VecX more = p.sp;
+  more[1] += 10.0;  // +2 mp.u.
+  auto v = cvu.check(p, o, more);
+  CHECK(v.kind == VerdictKind::reject);
+  CHECK(v.reason == Reason::voltage_worsening);
+  CHECK(v.element == 1);
+  CHECK(cvu.data().binding == CvuElement::bus);
+  const VecX o2 = obs_with(10.0, 1.098);
+  VecX far = p.sp;
+  far[1] += 15.0;  // 1.098 + 3 mp.u. > 1.10
+  v = cvu.check(p, o2, far);
+  CHECK(v.reason == Reason::voltage_high);
+  CHECK(cvu.data().failed_test == CvuTest::emergency);
+}
+
+TEST_CASE("CertifiedCvu: repairs capacity and ramp; predicts from realised generation") {
+  CertifiedCvu cvu(toy());
+  MockPlant p;
+  VecX a = p.sp;
+  a[0] = 2000.0;  // capacity 900, ramp 50 → 550
+  const auto v = cvu.check(p, obs_with(10.0), a);
+  CHECK(v.kind == VerdictKind::repair);
+  CHECK(v.reason == Reason::capacity_limit);
+  CHECK(a[0] == 550.0);
+  // generation still in flight: measured 480 MW while the setpoint is 500 MW
+  VecX o = obs_with(10.0);
+  o[5] = 480.0;
+  VecX hold = p.sp;
+  CHECK(cvu.check(p, o, hold).kind == VerdictKind::pass);
+  CHECK(cvu.data().d_real[0] == 20.0);
+  CHECK(cvu.data().d_step[0] == 0.0);
+  CHECK(cvu.data().pred[0] == doctest::Approx(30.0));
+}
+
+TEST_CASE("CertifiedCvu: bad input and configuration errors") {
+  CertifiedCvu cvu(toy());
+  MockPlant p;
+  VecX nan = p.sp;
+  nan[0] = std::nan("");
+  CHECK(cvu.check(p, obs_with(10.0), nan).reason == Reason::non_finite);
+  VecX wrong = VecX::Zero(3);
+  CHECK(cvu.check(p, obs_with(10.0), wrong).reason == Reason::wrong_size);
+  CertifiedCvuModel bad = toy();
+  bad.s_to = MatX::Zero(2, 2);
+  CHECK_THROWS_WITH_AS(CertifiedCvu{bad}, doctest::Contains("CertifiedCvuModel.s_to must be 1x2"),
+                       ConfigError);
+  bad = toy();
+  bad.rate_normal_mw[0] = 120.0;
+  CHECK_THROWS_WITH_AS(CertifiedCvu{bad}, doctest::Contains("rate_normal_mw <= rate_emergency_mw"),
+                       ConfigError);
+  bad = toy();
+  bad.error.voltage_c2 = -1.0;
+  CHECK_THROWS_AS(CertifiedCvu{bad}, ConfigError);
+  CertifiedCvuModel other = toy();
+  other.s_from = MatX::Zero(1, 3);
+  CHECK_THROWS_AS(cvu.refresh(other), ConfigError);
+}
