@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// Per-call latency (median, p99) of the CVU check, the swing-twin check and the PID/AGC act.
+// Per-call latency (median, p99) of the CVU checks (first and certified), the swing-twin check,
+// the PID/AGC act, and the cost of re-linearising the certified CVU at the live NPCC plant.
 #include <benchmark/benchmark.h>
 
 #include <random>
@@ -8,6 +9,7 @@
 #include "fixtures.hpp"
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/core/clock.hpp"
+#include "gridshield/npcc/certified_cvu_builder.hpp"
 #include "gridshield/verify/cvu.hpp"
 #include "gridshield/verify/swing_twin.hpp"
 
@@ -84,6 +86,41 @@ void BM_cvu_check(benchmark::State& st) {
   t.report(st);
 }
 BENCHMARK(BM_cvu_check)->Unit(benchmark::kMicrosecond);
+
+/// The certified CVU of the real NPCC plant (docs/verifiers.md#certified-cvu) on random
+/// redispatches of ±5 MW per unit around the live setpoints (the AGC's and the DT's step sizes).
+void BM_certified_cvu_check(benchmark::State& st) {
+  const power::Npcc140Plant plant;
+  verify::CertifiedCvu cvu = npcc::make_certified_cvu(plant);
+  VecX obs;
+  plant.observe(obs);
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> nd(0.0, 5.0);
+  std::vector<VecX> prop;
+  for (int c = 0; c < kCases; ++c)
+    prop.push_back(plant.setpoints() + VecX::NullaryExpr(kU, [&] { return nd(rng); }));
+  VecX a(kU);
+  bench::LatencySamples t(kCap);
+  std::size_t c = 0;
+  for (auto _ : st) {
+    a = prop[c % kCases];
+    const auto t0 = now_ns();
+    Verdict v = cvu.check(plant, obs, a);
+    const auto t1 = now_ns();
+    benchmark::DoNotOptimize(v);
+    t.add(t1 - t0);
+    ++c;
+  }
+  t.report(st);
+}
+BENCHMARK(BM_certified_cvu_check)->Unit(benchmark::kMicrosecond);
+
+/// A refresh: the quasi-static model of the live plant, its sensitivities, the CVU model.
+void BM_certified_cvu_refresh(benchmark::State& st) {
+  const power::Npcc140Plant plant;
+  for (auto _ : st) benchmark::DoNotOptimize(npcc::certified_cvu_model(plant));
+}
+BENCHMARK(BM_certified_cvu_refresh)->Unit(benchmark::kMillisecond);
 
 void BM_twin_check(benchmark::State& st) {
   Scenario sc(kCases);

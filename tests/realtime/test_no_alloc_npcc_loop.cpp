@@ -109,3 +109,19 @@ TEST_CASE("the LQR for ACE allocates nothing in act()") {
   }
   CHECK(during == 0);
 }
+
+TEST_CASE("the certified CVU allocates nothing in check(), budgets and repairs included") {
+  power::Npcc140Plant plant;
+  auto cvu = npcc::make_certified_cvu(plant);
+  Eigen::VectorXd obs(708), act(48);
+  plant.observe(obs);
+  long long during = 0;
+  for (int k = 0; k < 30; ++k) {
+    act = plant.setpoints();
+    act[k % 48] += (k % 2 ? 1.0 : -1.0) * (k < 10 ? 0.5 : 900.0);  // small, then clipped
+    NoAllocGuard guard;
+    (void)cvu.check(plant, obs, act);
+    during += guard.count();
+  }
+  CHECK(during == 0);
+}

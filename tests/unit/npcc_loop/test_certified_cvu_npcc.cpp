@@ -16,7 +16,7 @@
 
 using namespace gridshield;
 
-namespace {
+namespace cvu_oracle_test {
 
 constexpr auto L = power::Npcc140Plant::kLayout;
 
@@ -138,8 +138,6 @@ Tally sample_at(double load, int per_kind, std::uint32_t seed,
   return t;
 }
 
-}  // namespace
-
 TEST_CASE(
     "certified CVU: sound and not vacuous against the re-solved network (>= 10,000 proposals)") {
   Tally all;
@@ -221,3 +219,5 @@ TEST_CASE("certified CVU: predictions hold on the dynamic plant after 30 s") {
     CHECK(worst_v <= ev);
   }
 }
+
+}  // namespace cvu_oracle_test

@@ -17,8 +17,8 @@ using gridshield::VecX;
 using gridshield::VerdictKind;
 using namespace gridshield::verify;
 
-namespace {
-struct MockPlant {
+namespace certified_cvu_test {
+struct TwoBusPlant {
   using Observation = VecX;
   using Action = VecX;
   VecX sp = VecX::Constant(2, 500.0);
@@ -32,7 +32,7 @@ struct MockPlant {
 
 // Two buses joined by a lossless line x = 0.1 p.u. (100 MVA); unit 0 at bus 0, unit 1 at bus 1.
 // Observation: [V0, V1, θ0, θ1, P_from, P_gen0, P_gen1].
-CertifiedCvuModel toy() {
+CertifiedCvuModel two_bus() {
   CertifiedCvuModel m;
   m.s_from = MatX(1, 2);
   m.s_from << 1.0, -1.0;
@@ -64,19 +64,17 @@ VecX obs_with(double p_mw, double v1 = 1.0) {
   return o;
 }
 
-VecX step_of(const MockPlant& p, double d) {
+VecX step_of(const TwoBusPlant& p, double d) {
   VecX a = p.sp;
   a[0] += d;
   a[1] -= d;
   return a;
 }
-}  // namespace
-
-static_assert(gridshield::VerifierFor<CertifiedCvu, MockPlant>);
+static_assert(gridshield::VerifierFor<CertifiedCvu, TwoBusPlant>);
 
 TEST_CASE("CertifiedCvu: inside the normal band passes; the to-end flow comes from the voltages") {
-  CertifiedCvu cvu(toy());
-  MockPlant p;
+  CertifiedCvu cvu(two_bus());
+  TwoBusPlant p;
   const VecX o = obs_with(50.0);
   VecX a = step_of(p, 5.0);
   const auto v = cvu.check(p, o, a);
@@ -88,8 +86,8 @@ TEST_CASE("CertifiedCvu: inside the normal band passes; the to-end flow comes fr
 }
 
 TEST_CASE("CertifiedCvu: leaving the emergency band rejects line_overload at the binding end") {
-  CertifiedCvu cvu(toy());
-  MockPlant p;
+  CertifiedCvu cvu(two_bus());
+  TwoBusPlant p;
   VecX a = step_of(p, 30.0);
   const auto v = cvu.check(p, obs_with(50.0), a);
   CHECK(v.kind == VerdictKind::reject);
@@ -100,8 +98,8 @@ TEST_CASE("CertifiedCvu: leaving the emergency band rejects line_overload at the
 }
 
 TEST_CASE("CertifiedCvu: an element outside its normal band may worsen by at most tau per step") {
-  CertifiedCvu cvu(toy());  // tau 1 MW, budget 10 MW
-  MockPlant p;
+  CertifiedCvu cvu(two_bus());  // tau 1 MW, budget 10 MW
+  TwoBusPlant p;
   const VecX o = obs_with(95.0);
   VecX small = step_of(p, 0.3);  // +0.6 MW on the line
   CHECK(cvu.check(p, o, small).kind == VerdictKind::pass);
@@ -116,10 +114,10 @@ TEST_CASE("CertifiedCvu: an element outside its normal band may worsen by at mos
 }
 
 TEST_CASE("CertifiedCvu: the budget charges accepted steps that were applied, and resets") {
-  CertifiedCvuModel m = toy();
+  CertifiedCvuModel m = two_bus();
   m.budget_flow_mw = 1.5;
   CertifiedCvu cvu(m);
-  MockPlant p;
+  TwoBusPlant p;
   const VecX o = obs_with(95.0);
   VecX a = step_of(p, 0.3);
   REQUIRE(cvu.check(p, o, a).kind == VerdictKind::pass);  // charges 0.6 once applied
@@ -142,11 +140,11 @@ TEST_CASE("CertifiedCvu: the budget charges accepted steps that were applied, an
 }
 
 TEST_CASE("CertifiedCvu: the certified error is kept as a margin") {
-  CertifiedCvuModel m = toy();
+  CertifiedCvuModel m = two_bus();
   CertifiedCvu exact(m);
   m.error.flow_c1 = 0.1;  // 1 MW of error per 10 MW of ‖Δ‖₁
   CertifiedCvu certified(m);
-  MockPlant p;
+  TwoBusPlant p;
   const VecX o = obs_with(50.0);
   VecX a = step_of(p, 19.0);  // 88 MW predicted, ‖Δ‖₁ = 38 MW
   VecX b = a;
@@ -159,8 +157,8 @@ TEST_CASE("CertifiedCvu: the certified error is kept as a margin") {
 }
 
 TEST_CASE("CertifiedCvu: voltages, both bands, materiality and the side they leave") {
-  CertifiedCvu cvu(toy());  // tau 1 mp.u.
-  MockPlant p;
+  CertifiedCvu cvu(two_bus());  // tau 1 mp.u.
+  TwoBusPlant p;
   const VecX o = obs_with(10.0, 1.055);  // bus 1 above its normal band
   VecX up = p.sp;
   up[1] += 4.0;  // +0.8 mp.u. at bus 1
@@ -181,8 +179,8 @@ TEST_CASE("CertifiedCvu: voltages, both bands, materiality and the side they lea
 }
 
 TEST_CASE("CertifiedCvu: repairs capacity and ramp; predicts from realised generation") {
-  CertifiedCvu cvu(toy());
-  MockPlant p;
+  CertifiedCvu cvu(two_bus());
+  TwoBusPlant p;
   VecX a = p.sp;
   a[0] = 2000.0;  // capacity 900, ramp 50 → 550
   const auto v = cvu.check(p, obs_with(10.0), a);
@@ -200,25 +198,27 @@ TEST_CASE("CertifiedCvu: repairs capacity and ramp; predicts from realised gener
 }
 
 TEST_CASE("CertifiedCvu: bad input and configuration errors") {
-  CertifiedCvu cvu(toy());
-  MockPlant p;
+  CertifiedCvu cvu(two_bus());
+  TwoBusPlant p;
   VecX nan = p.sp;
   nan[0] = std::nan("");
   CHECK(cvu.check(p, obs_with(10.0), nan).reason == Reason::non_finite);
   VecX wrong = VecX::Zero(3);
   CHECK(cvu.check(p, obs_with(10.0), wrong).reason == Reason::wrong_size);
-  CertifiedCvuModel bad = toy();
+  CertifiedCvuModel bad = two_bus();
   bad.s_to = MatX::Zero(2, 2);
   CHECK_THROWS_WITH_AS(CertifiedCvu{bad}, doctest::Contains("CertifiedCvuModel.s_to must be 1x2"),
                        ConfigError);
-  bad = toy();
+  bad = two_bus();
   bad.rate_normal_mw[0] = 120.0;
   CHECK_THROWS_WITH_AS(CertifiedCvu{bad}, doctest::Contains("rate_normal_mw <= rate_emergency_mw"),
                        ConfigError);
-  bad = toy();
+  bad = two_bus();
   bad.error.voltage_c2 = -1.0;
   CHECK_THROWS_AS(CertifiedCvu{bad}, ConfigError);
-  CertifiedCvuModel other = toy();
+  CertifiedCvuModel other = two_bus();
   other.s_from = MatX::Zero(1, 3);
   CHECK_THROWS_AS(cvu.refresh(other), ConfigError);
 }
+
+}  // namespace certified_cvu_test
