@@ -69,6 +69,7 @@ struct Args {
   double low_inertia = 0.30;
   std::string model;
   bool no_dt = false;
+  double load_scale = 1.0;
   int dt_threads = 1;
 };
 
@@ -80,9 +81,20 @@ constexpr const char* kAbout =
     "  physical-inertia variant.";
 
 /// The controllers of the table, in column order.
-enum Ctl : int { agc_paper, agc_tuned, lqr, lqr_ace, mpc, lqr_shield, dt_alone, dt_shield };
+enum Ctl : int {
+  agc_paper,
+  agc_tuned,
+  lqr,
+  lqr_ace,
+  mpc,
+  agc_shield,
+  lqr_shield,
+  lqr_ace_shield,
+  dt_alone,
+  dt_shield
+};
 bool is_shielded(int c) {
-  return c == lqr_shield || c == dt_shield;
+  return c == agc_shield || c == lqr_shield || c == lqr_ace_shield || c == dt_shield;
 }
 
 /// One controller's metrics for one episode.
@@ -293,13 +305,23 @@ Row run_controller(const Variant& v, const std::shared_ptr<const dt::Weights>& w
   } else if (c == lqr) {
     auto ctl = make_lqr(plant);
     run(ctl);
-  } else if (c == lqr_ace) {
+  } else if (c == lqr_ace || c == lqr_ace_shield) {
     control::LqrAceController<power::Npcc140Plant> ctl(
         v.lqr_ace.k, v.lqr_ace_params.unit_area,
         control::LqrObservationMap{v.layout.f_coi, v.layout.ace, v.layout.n_area, v.layout.p_gen},
         control::LqrLimits{plant.p_min_mw(), plant.p_max_mw(), plant.ramp_mw_per_step()}, 0.1,
         &plant);
-    run(ctl);
+    if (c == lqr_ace) {
+      run(ctl);
+    } else {
+      auto shield = npcc::make_shield(plant, std::move(ctl), v.ss);
+      run_shield(shield);
+      count(shield);
+    }
+  } else if (c == agc_shield) {
+    auto shield = npcc::make_shield(plant, npcc::make_fallback(plant), v.ss);
+    run_shield(shield);
+    count(shield);
   } else if (c == mpc) {
     RefreshingMpc ctl{*v.mpc, &plant};
     run(ctl);
@@ -560,6 +582,7 @@ std::string run_variant(const Args& args, const std::shared_ptr<const dt::Weight
                         std::chrono::steady_clock::time_point t_start) {
   Variant v;
   v.cfg.low_inertia_level = args.low_inertia;
+  v.cfg.load_scale = args.load_scale;
   v.cfg.physical_equivalents = physical;
   v.name = physical ? "physical-inertia" : "as-given";
   const char* variant = v.name;
@@ -645,6 +668,7 @@ int main(int argc, char** argv) {
       .option("--episodes", args.episodes, "N", "first N-2 random episodes + the 2 stress ones", 2,
               22)
       .option("--low-inertia", args.low_inertia, "L", "low-inertia level, docs/plant.md")
+      .option("--load-scale", args.load_scale, "S", "load level of the case (0.8-1.2 studied)")
       .epilog(
           "  Writes DIR/results_table.md/.csv, episodes.csv, interventions.csv,\n"
           "  trajectories_<variant>_<episode>.csv/.png.");
@@ -674,8 +698,9 @@ int main(int argc, char** argv) {
       dt_note = "--no-dt: the DT rows are left out";
     }
     std::printf("%s\n", dt_note.c_str());
-    std::vector<std::string> names = {"AGC (paper gains)", "AGC (tuned)", "LQR",
-                                      "LQR (ACE)",         "MPC",         "LQR + shield"};
+    std::vector<std::string> names = {
+        "AGC (paper gains)", "AGC (tuned)",       "LQR", "LQR (ACE)", "MPC", "AGC (tuned) + shield",
+        "LQR + shield",      "LQR (ACE) + shield"};
     if (weights) {
       names.push_back("DT alone");
       names.push_back("DT + shield");

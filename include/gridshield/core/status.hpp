@@ -94,6 +94,7 @@ constexpr std::string_view to_string(Reason r) noexcept {
       return "line_worsening";
     case Reason::voltage_worsening:
       return "voltage_worsening";
+
     default:
       return static_cast<std::uint8_t>(r) >= static_cast<std::uint8_t>(Reason::user_first)
                  ? "user"

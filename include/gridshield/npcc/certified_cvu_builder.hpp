@@ -34,6 +34,10 @@ struct CvuSettings {
   double tau_flow_mw = 1.0, tau_voltage_pu = 1e-3;
   /// Budget: what an element may worsen in all, from leaving its normal band until it returns.
   double budget_flow_mw = 10.0, budget_voltage_pu = 5e-3;
+  /// Repair by projection (docs/verifiers.md#repair): corrections tried before the fallback
+  /// acts, and the share of the area redispatch a repair must keep.
+  int repair_iterations = 6;
+  double repair_min_kept = 0.5;
   /// The network model behind the sensitivities.
   power::QuasiStaticOptions model{};
   /// Re-linearise when the loads moved by more than this since the last linearisation
@@ -70,6 +74,9 @@ inline verify::CertifiedCvuModel certified_cvu_model(const power::Npcc140Plant& 
   m.p_min_mw = plant.p_min_mw();
   m.p_max_mw = plant.p_max_mw();
   m.ramp_mw_per_step = plant.ramp_mw_per_step();
+  m.repair_iterations = s.repair_iterations;
+  m.repair_min_kept = s.repair_min_kept;
+  m.unit_area = plant.unit_area();
   const Index n = m.p_min_mw.size();
   m.p_lo_mw.resize(n);
   m.p_hi_mw.resize(n);

@@ -322,6 +322,10 @@ class Npcc140Plant {
   [[nodiscard]] const VecX& unit_pm_mw() const noexcept { return pm_mw_; }
   /// Centre-of-inertia frequency, Hz.
   [[nodiscard]] double f_coi_hz() const noexcept { return f_coi_; }
+  /// Measured rate of change of f_coi, Hz/s: the change since the previous measurement over
+  /// the time between them (one control period, or one integration step under
+  /// advance_one_step), as a PMU-style window; 0 before the first step.
+  [[nodiscard]] double rocof_hz_per_s() const noexcept { return rocof_; }
   /// Net interchange per area (MW, export positive) and its schedule.
   [[nodiscard]] const VecX& tie_flow_mw() const noexcept { return tie_; }
   [[nodiscard]] const VecX& tie_schedule_mw() const noexcept { return tie_sched_; }
@@ -514,6 +518,13 @@ class Npcc140Plant {
       }
     }
     f_coi_ = sys_.grid().f_hz * (1.0 + (den > 0 ? num / den : 0.0));
+    if (const double t = time_s(); t > t_meas_ + 1e-12) {  // re-measurements after events keep it
+      rocof_ = (f_coi_ - f_meas_) / (t - t_meas_);
+      t_meas_ = t;
+      f_meas_ = f_coi_;
+    } else if (k_step_ == 0) {
+      f_meas_ = f_coi_;
+    }
     // buses
     for (Index i = 0; i < kBuses; ++i) {
       obs_[L.v + i] = std::abs(v_bus_[i]);
@@ -563,6 +574,7 @@ class Npcc140Plant {
   dynamics::DaeSystem::VecC v_bus_;
   VecX obs_, speed_, pm_mw_, tie_, tie_sched_, ace_;
   double f_coi_ = 60.0;
+  double rocof_ = 0.0, f_meas_ = 60.0, t_meas_ = 0.0;  ///< rocof_hz_per_s() and its window
   Index dead_buses_ = 0;
 };
 

@@ -120,6 +120,13 @@ template <class C>
 concept HasStaticObservationDim = requires {
   { C::observation_dim } -> std::convertible_to<Index>;
 };
+/// A verifier that judges a proposal against the counterfactual (the fallback's action).
+template <class V, class P>
+concept TakesCounterfactual = requires(V& v, const P& p, const typename P::Observation& o,
+                                       typename P::Action& a, const typename P::Action& cf) {
+  { v.check(p, o, a, cf) }
+  noexcept;
+};
 template <class C>
 concept HasName = requires {
   { C::name } -> std::convertible_to<const char*>;
@@ -331,12 +338,17 @@ class ShieldedController {
 ///     call is not pre-empted, its late result is discarded), resizes the proposal
 ///     (`Reason::wrong_size`), or writes NaN/Inf (`Reason::non_finite`).
 ///  3. **Screen.** The proposal is copied into the final action and each verifier's
-///     `check(plant, obs, action)` runs in template order; `pass` goes on, `repair` goes on with
+///     `check(plant, obs, action)` runs in template order — or `check(plant, obs, action,
+///     counterfactual)` when the verifier has it, with the action the fallback would apply this
+///     step (clipped by `clamp_action`; the last applied action when the fallback's output is
+///     unusable), for verifiers that judge a proposal against what would happen without it
+///     (docs/verifiers.md#counterfactual); `pass` goes on, `repair` goes on with
 ///     the modified action, `reject` stops the chain (`fallback_reason` = the verdict's reason,
 ///     `rejecting_stage` = its index). A chain that leaves NaN/Inf behind (a faulty repair) is
 ///     treated as a rejection with `Reason::non_finite`.
 ///  4. **Fallback.** `fallback.act(obs, ...)` runs on **every** step with a usable
-///     observation, whether or not its output is used, so its state (integrators, filters)
+///     observation (after the policy, before the verifiers, which may compare against it),
+///     whether or not its output is used, so its state (integrators, filters)
 ///     tracks the plant and a hand-over is bumpless. When it must act, its output is clipped
 ///     with `plant.clamp_action()`; if its status is not OK or its output is non-finite, the
 ///     last applied action is held (clipped) instead.
@@ -434,9 +446,11 @@ class ShieldedController<P, Policy, Fallback, Verifiers...> {
     record_.verifier_names = verifier_names();
     if constexpr (Action::SizeAtCompileTime == Eigen::Dynamic) {
       fallback_action_.setZero(action_dim_);
+      counterfactual_.setZero(action_dim_);
       last_applied_.setZero(action_dim_);
     } else {
       fallback_action_.setZero();
+      counterfactual_.setZero();
       last_applied_.setZero();
     }
   }
@@ -470,6 +484,8 @@ class ShieldedController<P, Policy, Fallback, Verifiers...> {
     bool repaired = false;
     bool policy_called = false;
     bool fallback_called = false;
+    bool fallback_usable = false;
+    std::int64_t fallback_ns = 0;
 
     // 1. The observation must be usable before anyone sees it.
     if (obs.size() != observation_dim_) {
@@ -502,6 +518,20 @@ class ShieldedController<P, Policy, Fallback, Verifiers...> {
       r.policy_status = status;
       intervene = why != Reason::none;
 
+      // 4a. The fallback's action (every step: bumpless transfer), and what the plant would
+      // receive from it: the counterfactual verifiers may compare against.
+      const std::int64_t t_fb = now_ns();
+      r.fallback_status = fallback_.act(obs, fallback_action_);
+      fallback_called = true;
+      fallback_usable = r.fallback_status == ActStatus::ok &&
+                        fallback_action_.size() == action_dim_ &&
+                        detail::all_finite(fallback_action_);
+      if constexpr ((detail::TakesCounterfactual<Verifiers, P> || ...)) {
+        counterfactual_ = fallback_usable ? fallback_action_ : last_applied_;
+        plant_->clamp_action(counterfactual_);
+      }
+      fallback_ns = now_ns() - t_fb;
+
       // 3. Screen, in template order, stopping at the first reject.
       if (!intervene) {
         r.final_action = r.proposal;
@@ -513,19 +543,11 @@ class ShieldedController<P, Policy, Fallback, Verifiers...> {
       }
     }
 
-    // 4. The fallback runs every step with a usable observation (bumpless transfer).
+    // 4b. The fallback acts when needed (its output was computed in 4a).
     const std::int64_t t_fallback = now_ns();
-    if (observation_ok) {
-      r.fallback_status = fallback_.act(obs, fallback_action_);
-      fallback_called = true;
-    } else {
-      r.fallback_status = ActStatus::invalid_observation;
-    }
+    if (!observation_ok) r.fallback_status = ActStatus::invalid_observation;
     if (intervene) {
-      const bool usable = fallback_called && r.fallback_status == ActStatus::ok &&
-                          fallback_action_.size() == action_dim_ &&
-                          detail::all_finite(fallback_action_);
-      if (usable) {
+      if (fallback_called && fallback_usable) {
         r.final_action = fallback_action_;
       } else {
         r.final_action = last_applied_;
@@ -540,7 +562,7 @@ class ShieldedController<P, Policy, Fallback, Verifiers...> {
     } else {
       r.actor = repaired ? Actor::policy_repaired : Actor::policy;
     }
-    r.fallback_ns = now_ns() - t_fallback;
+    r.fallback_ns = fallback_ns + (now_ns() - t_fallback);
     r.fallback_reason = intervene ? why : Reason::none;
     if constexpr (Action::SizeAtCompileTime == Eigen::Dynamic) {
       if (fallback_called && fallback_action_.size() != action_dim_) {
@@ -666,7 +688,12 @@ class ShieldedController<P, Policy, Fallback, Verifiers...> {
   bool run_stage(const Observation& obs, Reason& why, bool& intervene, bool& repaired,
                  std::int64_t& t) noexcept {
     Record& r = record_;
-    const Verdict v = std::get<I>(verifiers_).check(*plant_, obs, r.final_action);
+    auto& ver = std::get<I>(verifiers_);
+    Verdict v;
+    if constexpr (detail::TakesCounterfactual<std::remove_cvref_t<decltype(ver)>, P>)
+      v = ver.check(*plant_, obs, r.final_action, counterfactual_);
+    else
+      v = ver.check(*plant_, obs, r.final_action);
     const std::int64_t t_end = now_ns();
     r.verifier_ns[I] = t_end - t;
     t = t_end;
@@ -753,6 +780,7 @@ class ShieldedController<P, Policy, Fallback, Verifiers...> {
   std::int64_t step_index_ = 0;
   Record record_;
   Action fallback_action_;
+  Action counterfactual_;  ///< the fallback's action clipped (or the hold), for the verifiers
   Action last_applied_;
   Counters counters_;
 };

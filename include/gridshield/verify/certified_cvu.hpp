@@ -15,6 +15,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <complex>
 #include <concepts>
@@ -75,6 +76,14 @@ struct CertifiedCvuModel {
   VecX p_min_mw, p_max_mw;          ///< capacity (n), the repair box
   double ramp_mw_per_step = 300.0;
   VecX p_lo_mw, p_hi_mw;  ///< output the units can deliver (valve limits ∩ capacity), n
+  /// Repair by projection (docs/verifiers.md#repair): at most this many corrections of a
+  /// rejected proposal, each re-verified by the same test; 0 = reject without trying.
+  int repair_iterations = 6;
+  /// A repair is refused (the fallback acts) when it keeps less than this share of the
+  /// proposal's area-level redispatch (what moves ACE), measured as the projection of the
+  /// repaired area totals on the proposed ones.
+  double repair_min_kept = 0.5;
+  std::vector<Index> unit_area;  ///< n, area of each unit (0-based); empty: one area
   Index v_offset = 0, theta_offset = 0, p_branch_offset = 0, p_gen_offset = 0;
   [[nodiscard]] Index n_units() const noexcept { return s_from.cols(); }
   [[nodiscard]] Index n_branches() const noexcept { return s_from.rows(); }
@@ -118,6 +127,12 @@ inline void validate(const CertifiedCvuModel& m) {
   if ((m.p_lo_mw.array() > m.p_hi_mw.array()).any()) fail("p_lo_mw exceeds p_hi_mw");
   if (!(m.ramp_mw_per_step > 0)) fail("ramp_mw_per_step must be > 0");
   if (!(m.base_mva > 0)) fail("base_mva must be > 0");
+  if (m.repair_iterations < 0 || !(m.repair_min_kept >= 0 && m.repair_min_kept <= 1))
+    fail("repair_iterations must be >= 0 and repair_min_kept in [0, 1]");
+  if (!m.unit_area.empty() && static_cast<Index>(m.unit_area.size()) != n)
+    fail("unit_area must be empty or have " + nn + " entries");
+  for (Index a : m.unit_area)
+    if (a < 0 || a >= 64) fail("unit_area entries must lie in [0, 64)");
   if (m.v_offset < 0 || m.theta_offset < 0 || m.p_branch_offset < 0 || m.p_gen_offset < 0)
     fail("observation offsets must be >= 0");
 }
@@ -187,6 +202,15 @@ struct CertifiedCvuData {
   Index clipped_units = 0;
   double max_clip_mw = 0;
   Index elements_outside_normal = 0;  ///< elements whose prediction leaves N_k
+  // repair by projection (docs/verifiers.md#repair)
+  VecX original;  ///< n, the proposal after the capacity/ramp repair
+  VecX row;       ///< n, scratch: the binding element's sensitivity
+  std::array<double, 64> area_proposed{}, area_repaired{};  ///< area totals of the redispatch
+  int repair_steps = 0;      ///< corrections the last check made (0: none tried or needed)
+  double repair_kept = 1.0;  ///< share of the area redispatch the repair kept
+  Reason repaired_reason = Reason::none;  ///< what the first rejection was
+  Index repaired_element = -1;            ///< and its element
+  CvuElement repaired_kind = CvuElement::none;
   CertifiedCvuData() = default;
   explicit CertifiedCvuData(const CertifiedCvuModel& m) {
     const Index n = m.n_units(), ne = 2 * m.n_branches() + m.n_buses();
@@ -199,6 +223,8 @@ struct CertifiedCvuData {
     spent.setZero(ne);
     pending.setZero(ne);
     v.setZero(m.n_buses());
+    original.setZero(n);
+    row.setZero(n);
   }
 };
 
@@ -269,10 +295,11 @@ inline CvuElementResult cvu_element(double pred, double step, double spent, doub
 ///  5. otherwise a repair verdict when anything was clipped, else pass with the least
 ///     normal-band headroom (MW) of any branch end.
 /// @note noexcept, allocation-free.
-inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData& d,
-                                   const Eigen::Ref<const VecX>& obs,
-                                   const Eigen::Ref<const VecX>& setpoints_mw,
-                                   Eigen::Ref<VecX> action) noexcept {
+namespace detail {
+inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
+                                    const Eigen::Ref<const VecX>& obs,
+                                    const Eigen::Ref<const VecX>& setpoints_mw,
+                                    Eigen::Ref<VecX> action) noexcept {
   GRIDSHIELD_ASSERT(is_compatible(m, d));
   const Index n = m.n_units(), l = m.n_branches(), nb = m.n_buses();
   d.binding = CvuElement::none;
@@ -419,6 +446,134 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
   if (repair != Reason::none)
     return Verdict::repaired(repair, d.max_clip_mw, static_cast<std::int32_t>(repair_unit));
   return Verdict::pass_with(least_head, static_cast<std::int32_t>(d.binding_index));
+}
+
+/// Area totals of `delta` into `out` (one area when the model has no map).
+inline void cvu_area_totals(const CertifiedCvuModel& m, const VecX& delta,
+                            std::array<double, 64>& out) noexcept {
+  out.fill(0.0);
+  for (Index u = 0; u < delta.size(); ++u)
+    out[m.unit_area.empty() ? 0
+                            : static_cast<std::size_t>(m.unit_area[static_cast<std::size_t>(u)])] +=
+        delta[u];
+}
+
+/// One correction of `action` for the element the last screen rejected: the least-norm move
+/// of the units that can still move (inside capacity, ramp and delivery range) that brings the
+/// element's failed quantity back by its margin plus 5 %. @return false when no unit can move.
+inline bool cvu_correct(const CertifiedCvuModel& m, CertifiedCvuData& d,
+                        const Eigen::Ref<const VecX>& setpoints_mw,
+                        Eigen::Ref<VecX> action) noexcept {
+  const Index l = m.n_branches(), n = m.n_units();
+  const Index k = d.binding_index;
+  double sigma = 1.0;
+  if (d.binding == CvuElement::branch_from) {
+    d.row = m.s_from.row(k).transpose();
+    sigma = d.pred[k] >= 0 ? 1.0 : -1.0;
+  } else if (d.binding == CvuElement::branch_to) {
+    d.row = m.s_to.row(k).transpose();
+    sigma = d.pred[l + k] >= 0 ? 1.0 : -1.0;
+  } else if (d.binding == CvuElement::bus) {
+    d.row = m.s_v.row(k).transpose();
+    const double v = d.pred[2 * l + k];
+    sigma = v - m.v_normal_lo > m.v_normal_hi - v ? 1.0 : -1.0;
+  } else {
+    return false;
+  }
+  // the move needed along σ·row: the margin (negative) plus 5 % and a resolution step
+  const double tiny = d.binding == CvuElement::bus ? 1e-6 : 1e-3;
+  const double need = -(1.05 * d.margin - tiny);  // > 0: how far σ·row·Δa must fall
+  for (int pass = 0; pass < 2; ++pass) {
+    double norm2 = 0.0;
+    for (Index u = 0; u < n; ++u) {
+      const double dir = -sigma * d.row[u];  // the sign each unit must move
+      const double lo =
+          std::max({m.p_min_mw[u], setpoints_mw[u] - m.ramp_mw_per_step, m.p_lo_mw[u]});
+      const double hi =
+          std::min({m.p_max_mw[u], setpoints_mw[u] + m.ramp_mw_per_step, m.p_hi_mw[u]});
+      if ((dir > 0 && action[u] >= hi) || (dir < 0 && action[u] <= lo)) d.row[u] = 0.0;
+      norm2 += d.row[u] * d.row[u];
+    }
+    if (!(norm2 > 0.0)) return false;
+    if (pass == 1) {
+      for (Index u = 0; u < n; ++u) {
+        const double lo =
+            std::max({m.p_min_mw[u], setpoints_mw[u] - m.ramp_mw_per_step, m.p_lo_mw[u]});
+        const double hi =
+            std::min({m.p_max_mw[u], setpoints_mw[u] + m.ramp_mw_per_step, m.p_hi_mw[u]});
+        action[u] = std::clamp(action[u] - sigma * need * d.row[u] / norm2, std::min(lo, action[u]),
+                               std::max(hi, action[u]));
+      }
+    }
+  }
+  return true;
+}
+}  // namespace detail
+
+/// @brief The check of the file comment, with repair by projection (docs/verifiers.md#repair):
+/// when the screen rejects for an element (not for bad input), the proposal is corrected along
+/// that element's sensitivity, within the capacity, ramp and delivery box, and screened again,
+/// up to `repair_iterations` times; soundness rests on the re-screen, never on the correction.
+/// A correction that keeps less than `repair_min_kept` of the proposal's area redispatch is
+/// refused. A repaired proposal returns a repair verdict with the first rejection's reason and
+/// element (CertifiedCvuData says how many steps and what share was kept); an unrepairable one
+/// is rejected as the first screen found it, the action restored.
+/// @note noexcept, allocation-free.
+inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData& d,
+                                   const Eigen::Ref<const VecX>& obs,
+                                   const Eigen::Ref<const VecX>& setpoints_mw,
+                                   Eigen::Ref<VecX> action) noexcept {
+  d.repair_steps = 0;
+  d.repair_kept = 1.0;
+  d.repaired_reason = Reason::none;
+  d.repaired_element = -1;
+  d.repaired_kind = CvuElement::none;
+  const Verdict first = detail::certified_cvu_screen(m, d, obs, setpoints_mw, action);
+  const bool element_reject =
+      first.kind == VerdictKind::reject &&
+      (first.reason == Reason::line_overload || first.reason == Reason::line_worsening ||
+       first.reason == Reason::voltage_low || first.reason == Reason::voltage_high ||
+       first.reason == Reason::voltage_worsening);
+  if (!element_reject || m.repair_iterations == 0) return first;
+  // keep the box-repaired proposal and the first rejection's details
+  d.original = action;
+  const CvuElement kind0 = d.binding;
+  const Index elem0 = d.binding_index;
+  const CvuTest test0 = d.failed_test;
+  const double margin0 = d.margin;
+  for (int it = 0; it < m.repair_iterations; ++it) {
+    if (!detail::cvu_correct(m, d, setpoints_mw, action)) break;
+    ++d.repair_steps;
+    const Verdict v = detail::certified_cvu_screen(m, d, obs, setpoints_mw, action);
+    if (v.kind == VerdictKind::reject) continue;
+    // accepted: does it keep the area-level redispatch?
+    d.row = d.original - setpoints_mw;
+    detail::cvu_area_totals(m, d.row, d.area_proposed);
+    d.row = action - setpoints_mw;
+    detail::cvu_area_totals(m, d.row, d.area_repaired);
+    double dot = 0.0, nn = 0.0;
+    for (std::size_t a = 0; a < d.area_proposed.size(); ++a) {
+      dot += d.area_proposed[a] * d.area_repaired[a];
+      nn += d.area_proposed[a] * d.area_proposed[a];
+    }
+    d.repair_kept = nn > 1e-12 ? dot / nn : 1.0;
+    if (d.repair_kept < m.repair_min_kept) {
+      d.has_pending = false;  // not accepted after all
+      break;
+    }
+    d.repaired_reason = first.reason;
+    d.repaired_element = elem0;
+    d.repaired_kind = kind0;
+    return Verdict::repaired(first.reason, margin0, static_cast<std::int32_t>(elem0));
+  }
+  // unrepairable: restore the proposal and the first rejection's details
+  action = d.original;
+  d.has_pending = false;
+  d.binding = kind0;
+  d.binding_index = elem0;
+  d.failed_test = test0;
+  d.margin = margin0;
+  return first;
 }
 
 /// @brief A plant the certified CVU can read: `cp.setpoints()` (noexcept, MW).

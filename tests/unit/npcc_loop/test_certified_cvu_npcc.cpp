@@ -56,7 +56,8 @@ Judge judge(const verify::CertifiedCvuModel& m, const VecX& y,
 }
 
 struct Tally {
-  int samples = 0, accepted = 0, unsound = 0, oracle_ok = 0, false_reject = 0, no_solution = 0;
+  int samples = 0, accepted = 0, repaired = 0, unsound = 0, oracle_ok = 0, false_reject = 0,
+      no_solution = 0;
 };
 
 /// Screens `a` with a fresh CVU (no budget spent) and judges it with the oracle.
@@ -75,6 +76,7 @@ void screen(const verify::CertifiedCvuModel& m, const power::Npcc140Plant& plant
   const Judge j = judge(m, cvu.data().y, sol);
   const bool acc = v.kind != VerdictKind::reject;
   t.accepted += acc ? 1 : 0;
+  t.repaired += cvu.data().repair_steps > 0 && acc ? 1 : 0;
   t.unsound += acc && j.violates ? 1 : 0;
   t.oracle_ok += j.acceptable ? 1 : 0;
   t.false_reject += !acc && j.acceptable ? 1 : 0;
@@ -123,17 +125,20 @@ Tally sample_at(double load, int per_kind, std::uint32_t seed,
     VecX a = sp + (5.0 + 295.0 * ud(rng) * ud(rng)) * dir;
     screen(m, plant, oracle, obs, a, t);
   }
-  // boundary: the largest accepted multiple of an aligned direction (bisection), just inside
+  // boundary: the largest multiple of an aligned direction the rule accepts without repair
+  // (bisection), just inside
+  verify::CertifiedCvuModel m0 = m;
+  m0.repair_iterations = 0;
   for (int i = 0; i < per_kind / 4; ++i) {
     const VecX dir = aligned(i + 1000);
     double lo = 0.0, hi = 300.0;
     for (int it = 0; it < 30; ++it) {
       const double mid = 0.5 * (lo + hi);
-      verify::CertifiedCvu cvu(m);
+      verify::CertifiedCvu cvu(m0);
       VecX a = sp + mid * dir;
       (cvu.check(plant, obs, a).kind != VerdictKind::reject ? lo : hi) = mid;
     }
-    if (lo > 0.0) screen(m, plant, oracle, obs, VecX(sp + lo * dir), t);
+    if (lo > 0.0) screen(m0, plant, oracle, obs, VecX(sp + lo * dir), t);
   }
   return t;
 }
@@ -144,9 +149,10 @@ TEST_CASE(
   for (double load : {0.8, 1.0, 1.2}) {
     const Tally t = sample_at(load, 640, 17);
     std::printf(
-        "  load %.1f: %d proposals, %d accepted, %d unsound, %d false rejects of %d "
-        "acceptable, %d without a settled state\n",
-        load, t.samples, t.accepted, t.unsound, t.false_reject, t.oracle_ok, t.no_solution);
+        "  load %.1f: %d proposals, %d accepted (%d after a repair), %d unsound, %d false "
+        "rejects of %d acceptable, %d without a settled state\n",
+        load, t.samples, t.accepted, t.repaired, t.unsound, t.false_reject, t.oracle_ok,
+        t.no_solution);
     CHECK(t.unsound == 0);
     CHECK(t.false_reject <= 0.05 * t.oracle_ok);
     all.samples += t.samples;

@@ -498,3 +498,50 @@ TEST_CASE("ShieldedController checks dimensions once and names the component tha
   CHECK_THROWS_AS(ok.set_last_applied(Eigen::VectorXd::Zero(3)), ConfigError);
   CHECK_THROWS_AS(ok.set_last_applied(vec({kNaN, 0.0})), ConfigError);
 }
+
+namespace counterfactual_test {
+/// A stage that records the counterfactual it is handed and rejects when the proposal's first
+/// entry is above it (a verifier that judges a proposal against the fallback's action).
+struct CompareWithFallback {
+  static constexpr const char* name = "compare";
+  Eigen::VectorXd seen = Eigen::VectorXd::Zero(2);
+  int calls = 0;
+  template <class P, class Obs, class Act>
+  Verdict check(const P& p, const Obs& o, Act& a) noexcept {
+    return check(p, o, a, a);  // without a counterfactual: compare with itself
+  }
+  template <class P, class Obs, class Act>
+  Verdict check(const P&, const Obs&, Act& a, const Act& cf) noexcept {
+    ++calls;
+    seen = cf;
+    if (a[0] > cf[0]) return Verdict::rejected(Reason::rocof, cf[0] - a[0], 0);
+    return Verdict::pass_with(cf[0] - a[0], 0);
+  }
+};
+}  // namespace counterfactual_test
+
+TEST_CASE("ShieldedController hands a verifier the fallback's clipped action as counterfactual") {
+  ToyPlant plant;  // clamps to [-1, 1]
+  ScriptedFallback fb;
+  fb.value = vec({-3.0, 0.5});
+  ShieldedController shield(plant, policy_with({-2.0, 0.0}), fb,
+                            counterfactual_test::CompareWithFallback{});
+  Eigen::VectorXd out(2);
+  const auto& r = shield.step(Eigen::VectorXd::Zero(3), out);
+  // the counterfactual is what the plant would receive from the fallback: clipped to -1
+  CHECK(shield.verifier<0>().seen.isApprox(vec({-1.0, 0.5})));
+  CHECK(r.actor == Actor::policy);  // -2 <= -1
+  CHECK(shield.fallback().acts == 1);
+  ShieldedController worse(plant, policy_with({0.0, 0.0}), fb,
+                           counterfactual_test::CompareWithFallback{});
+  const auto& r2 = worse.step(Eigen::VectorXd::Zero(3), out);
+  CHECK(r2.actor == Actor::fallback);
+  CHECK(out.isApprox(vec({-1.0, 0.5})));
+  // an unusable fallback: the counterfactual is the last applied action (a hold)
+  ScriptedFallback bad = fb;
+  bad.status = ActStatus::failed;
+  ShieldedController holding(plant, policy_with({0.2, 0.0}), bad,
+                             counterfactual_test::CompareWithFallback{});
+  holding.step(Eigen::VectorXd::Zero(3), out);
+  CHECK(holding.verifier<0>().seen.isApprox(vec({0.0, 0.0})));
+}

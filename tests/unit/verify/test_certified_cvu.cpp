@@ -49,6 +49,7 @@ CertifiedCvuModel two_bus() {
   m.p_lo_mw = m.p_min_mw;
   m.p_hi_mw = m.p_max_mw;
   m.ramp_mw_per_step = 50.0;
+  m.repair_iterations = 0;  // the screen alone; the repair has its own test
   m.v_offset = 0;
   m.theta_offset = 2;
   m.p_branch_offset = 4;
@@ -195,6 +196,39 @@ TEST_CASE("CertifiedCvu: repairs capacity and ramp; predicts from realised gener
   CHECK(cvu.data().d_real[0] == 20.0);
   CHECK(cvu.data().d_step[0] == 0.0);
   CHECK(cvu.data().pred[0] == doctest::Approx(30.0));
+}
+
+TEST_CASE("CertifiedCvu: repair by projection, re-verified, and its refusal") {
+  CertifiedCvuModel m = two_bus();
+  m.repair_iterations = 6;
+  CertifiedCvu cvu(m);
+  TwoBusPlant p;
+  VecX a = step_of(p, 30.0);  // 110 MW predicted on a 100 MW emergency rating
+  auto v = cvu.check(p, obs_with(50.0), a);
+  CHECK(v.kind == VerdictKind::repair);
+  CHECK(v.reason == Reason::line_overload);
+  CHECK(v.element == 0);
+  CHECK(v.margin == doctest::Approx(-10.0));
+  // first back inside E, which is outside N with a 49.5 MW adverse step (> tau): a second
+  // correction brings it inside N
+  CHECK(cvu.data().repair_steps == 2);
+  CHECK(std::abs(cvu.data().pred[0]) <= 90.0);
+  // the least-norm move along [1, -1]: both units give up the same, the result passes as is
+  CHECK(a[0] - p.sp[0] == doctest::Approx(-(a[1] - p.sp[1])));
+  VecX again = a;
+  CHECK(cvu.check(p, obs_with(50.0), again).kind == VerdictKind::pass);
+  // a correction that would remove most of the area redispatch is refused: unit 0 alone
+  // moves, in an area of its own, and must give back almost all of its step
+  m.unit_area = {0, 1};
+  CertifiedCvu strict(m);
+  VecX b = p.sp;
+  b[0] += 49.0;  // 99 MW: inside E, outside N; +49 MW adverse > tau
+  const VecX before = b;
+  v = strict.check(p, obs_with(50.0), b);
+  CHECK(v.kind == VerdictKind::reject);
+  CHECK(v.reason == Reason::line_worsening);
+  CHECK(b == before);  // restored
+  CHECK(strict.data().repair_kept < 0.5);
 }
 
 TEST_CASE("CertifiedCvu: bad input and configuration errors") {
