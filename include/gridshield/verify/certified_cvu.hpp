@@ -31,6 +31,7 @@
 #include "gridshield/core/error.hpp"
 #include "gridshield/core/status.hpp"
 #include "gridshield/core/types.hpp"
+#include "gridshield/verify/cvu.hpp"
 
 namespace gridshield::verify {
 
@@ -316,29 +317,19 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     d.has_pending = false;
   }
   // repair
-  Reason repair = Reason::none;
-  Index repair_unit = -1;
-  d.clipped_units = 0;
-  d.max_clip_mw = 0.0;
+  detail::BoxRepair box;
   for (Index i = 0; i < n; ++i) {
-    const double want = action[i];
-    const double cap = std::clamp(want, m.p_min_mw[i], m.p_max_mw[i]);
     const double sp = setpoints_mw[i];
-    const double v = std::clamp(cap, sp - m.ramp_mw_per_step, sp + m.ramp_mw_per_step);
-    if (v != want) {
-      ++d.clipped_units;
-      const double clip = std::abs(want - v);
-      if (clip > d.max_clip_mw) {
-        d.max_clip_mw = clip;
-        repair_unit = i;
-        repair = cap != want ? Reason::capacity_limit : Reason::ramp_limit;
-      }
-      action[i] = v;
-    }
+    const double v =
+        detail::box_repair(action, i, m.p_min_mw[i], m.p_max_mw[i], sp, m.ramp_mw_per_step, box);
     const double delivered = std::clamp(v, m.p_lo_mw[i], m.p_hi_mw[i]);
     d.d_real[i] = delivered - obs[m.p_gen_offset + i];
     d.d_step[i] = delivered - std::clamp(sp, m.p_lo_mw[i], m.p_hi_mw[i]);
   }
+  d.clipped_units = box.clipped_units;
+  d.max_clip_mw = box.max_clip_mw;
+  const Reason repair = box.reason;
+  const Index repair_unit = box.unit;
   if (!d.d_real.allFinite()) return Verdict::rejected(Reason::non_finite);
   d.norm_real_mw = d.d_real.lpNorm<1>();
   d.norm_step_mw = d.d_step.lpNorm<1>();
@@ -576,13 +567,6 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
   return first;
 }
 
-/// @brief A plant the certified CVU can read: `cp.setpoints()` (noexcept, MW).
-template <class P>
-concept CertifiedCvuPlant = requires(const P& p) {
-  { p.setpoints() }
-  noexcept->std::convertible_to<const VecX&>;
-};
-
 /// @brief The certified CVU as a verifier; owns its model and data.
 class CertifiedCvu {
  public:
@@ -594,7 +578,7 @@ class CertifiedCvu {
     d_ = CertifiedCvuData(m_);
   }
 
-  template <CertifiedCvuPlant P>
+  template <CvuPlant P>
   Verdict check(const P& plant, const VecX& obs, VecX& action) noexcept {
     return certified_cvu_check(m_, d_, obs, plant.setpoints(), action);
   }

@@ -89,6 +89,35 @@ inline bool is_compatible(const CvuModel& m, const CvuData& d) noexcept {
          d.v_pu.size() == m.n_buses();
 }
 
+namespace detail {
+/// What the capacity/ramp repair of one proposal did.
+struct BoxRepair {
+  Index clipped_units = 0;
+  double max_clip_mw = 0.0;      ///< largest clip, MW
+  Index unit = -1;               ///< the unit of the largest clip
+  Reason reason = Reason::none;  ///< capacity_limit or ramp_limit for that clip
+};
+/// Clamps action[i] to [pmin, pmax], then to sp ± ramp (docs/verifiers.md#first-cvu, step 2),
+/// records the clip in `r` and returns the repaired value.
+inline double box_repair(Eigen::Ref<VecX> action, Index i, double pmin, double pmax, double sp,
+                         double ramp, BoxRepair& r) noexcept {
+  const double want = action[i];
+  const double cap = std::clamp(want, pmin, pmax);
+  const double v = std::clamp(cap, sp - ramp, sp + ramp);
+  if (v != want) {
+    ++r.clipped_units;
+    const double clip = std::abs(want - v);
+    if (clip > r.max_clip_mw) {
+      r.max_clip_mw = clip;
+      r.unit = i;
+      r.reason = cap != want ? Reason::capacity_limit : Reason::ramp_limit;
+    }
+    action[i] = v;
+  }
+  return v;
+}
+}  // namespace detail
+
 /// @brief Stage-1 check of `action` (setpoints, MW, n) against `setpoints` in force.
 ///
 ///  1. non-finite / wrong size → reject (non_finite / wrong_size);
@@ -112,27 +141,16 @@ inline Verdict cvu_check(const CvuModel& m, CvuData& d, const Eigen::Ref<const V
       obs.size() < std::max({m.p_branch_offset + l, m.v_offset + nb, m.p_gen_offset + n}))
     return Verdict::rejected(Reason::wrong_size);
   if (!action.allFinite()) return Verdict::rejected(Reason::non_finite);
-  Reason repair = Reason::none;
-  Index repair_unit = -1;
-  d.clipped_units = 0;
-  d.max_clip_mw = 0.0;
+  detail::BoxRepair box;
   for (Index i = 0; i < n; ++i) {
-    const double want = action[i];
-    const double cap = std::clamp(want, m.p_min_mw[i], m.p_max_mw[i]);
-    const double sp = setpoints_mw[i];
-    const double v = std::clamp(cap, sp - m.ramp_mw_per_step, sp + m.ramp_mw_per_step);
-    if (v != want) {
-      ++d.clipped_units;
-      const double clip = std::abs(want - v);
-      if (clip > d.max_clip_mw) {
-        d.max_clip_mw = clip;
-        repair_unit = i;
-        repair = cap != want ? Reason::capacity_limit : Reason::ramp_limit;
-      }
-      action[i] = v;
-    }
-    d.delta_mw[i] = v - sp;
+    const double v = detail::box_repair(action, i, m.p_min_mw[i], m.p_max_mw[i], setpoints_mw[i],
+                                        m.ramp_mw_per_step, box);
+    d.delta_mw[i] = v - setpoints_mw[i];
   }
+  d.clipped_units = box.clipped_units;
+  d.max_clip_mw = box.max_clip_mw;
+  const Reason repair = box.reason;
+  const Index repair_unit = box.unit;
   d.flow_mw.noalias() = m.ha * d.delta_mw;
   d.flow_mw += obs.segment(m.p_branch_offset, l);
   d.binding_branch = -1;
