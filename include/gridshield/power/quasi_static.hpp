@@ -443,9 +443,11 @@ inline QuasiStaticModel quasi_static_from_dae(const dynamics::DaeSystem& sys,
       if (un.governor >= 0) {
         // effective limits: widened at initialisation where the dispatch violates the data
         const auto& gc = sys.tgov1_const()[static_cast<std::size_t>(un.governor)];
-        q.p_lo_pu = gc.vmin * un.mbase_mva / g.base_mva;
-        q.p_hi_pu = gc.vmax * un.mbase_mva / g.base_mva;
-        // a unit at its valve limit takes no share of an imbalance in the direction it is held
+        // the live output may sit a rounding error outside the widened limits: it is feasible
+        q.p_lo_pu = std::min(gc.vmin * un.mbase_mva / g.base_mva, q.p_pu);
+        q.p_hi_pu = std::max(gc.vmax * un.mbase_mva / g.base_mva, q.p_pu);
+        // a unit at its valve limit takes no share of an imbalance (in either direction: the
+        // linear model has one share per unit)
         if (q.p_pu >= q.p_hi_pu - 1e-9 || q.p_pu <= q.p_lo_pu + 1e-9) q.weight = 0.0;
       }
       wsum += q.weight;

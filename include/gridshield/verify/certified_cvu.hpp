@@ -557,9 +557,15 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
     d.repaired_kind = kind0;
     return Verdict::repaired(first.reason, margin0, static_cast<std::int32_t>(elem0));
   }
-  // unrepairable: restore the proposal and the first rejection's details
+  // unrepairable: restore the proposal, and the data of its own screen (the attempts left theirs)
   action = d.original;
   d.has_pending = false;
+  const int steps = d.repair_steps;
+  const double kept = d.repair_kept;
+  (void)detail::certified_cvu_screen(m, d, obs, setpoints_mw, action);
+  d.has_pending = false;
+  d.repair_steps = steps;
+  d.repair_kept = kept;
   d.binding = kind0;
   d.binding_index = elem0;
   d.failed_test = test0;

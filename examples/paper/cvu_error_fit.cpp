@@ -1,0 +1,978 @@
+// SPDX-License-Identifier: MIT
+// paper/cvu_error_fit (docs/verifiers.md#certified-error): the certified error of the CVU's
+// linear prediction, e(x) = c1 x + c2 x^2 with x = |delta|_1 in MW, measured against two oracles
+// and fitted so that it covers every fit sample.
+//
+//   cvu_error_fit [--out FILE] [--header FILE] [--ac-samples N] [--dae-samples N] [--jobs N] ...
+//
+// The CVU predicts the settled value of every element as y_meas + s_k delta, with s the
+// quasi-static sensitivities at the live state (power/quasi_static.hpp,
+// docs/verifiers.md#quasi-static-model) and delta = (proposal, clipped to the capacity, ramp and
+// valve box) - measured generation. Two oracles say what the plant really does:
+//   (a) AC: the quasi-static model re-solved (quasi_static_solve) for the output change delta,
+//       the model's own nonlinearity (many samples, cheap);
+//   (b) DAE: two identical plants, one holding its setpoints and one applying the proposal, read
+//       after --hold-s; their difference is the plant's own settled response, including what the
+//       quasi-static model leaves out (few samples, expensive).
+// The bound is fitted on a fixed 70 % of the samples of both and checked on the rest.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "cli.hpp"
+#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/power/quasi_static.hpp"
+#include "n1_outages.hpp"
+#include "paper_eval.hpp"
+
+using namespace gridshield;
+
+namespace {
+
+constexpr const char* kAbout =
+    "  Measures the error of the CVU's linear prediction y_meas + s delta (quasi-static\n"
+    "  sensitivities at the live state, delta = clipped proposal - measured generation) and\n"
+    "  fits the certified error e(x) = c1 x + c2 x^2, x = |delta|_1 in MW, one pair for branch\n"
+    "  flows (MW, both ends) and one for bus voltages (p.u.), docs/verifiers.md#certified-error.\n"
+    "  Operating points: load_scale --loads, low inertia 0 and 0.3, both equivalents variants,\n"
+    "  without and with one N-1 branch outage (tripped at t = 0) that keeps the network\n"
+    "  connected, each held --settle-s before sampling (and dropped unless it settles: no\n"
+    "  branch flow ranging over more than --max-drift-mw in the last 2 s). Proposals: the\n"
+    "  setpoints (or measured generation, --anchor) + a draw with |draw|_1 log-uniform in\n"
+    "  [--min-mw, --max-mw], of three kinds (unbalanced normal, balanced normal, aligned with one\n"
+    "  element's sensitivity row on its --top-units largest units), clipped to capacity, ramp and\n"
+    "  valve limits. Oracles: (a) AC, the quasi-static model re-solved for delta; (b) DAE, a twin\n"
+    "  plant applying the proposal against one holding its setpoints,\n"
+    "  compared after --hold-s. A fixed --fit-fraction of the samples (seed S) fits c1, c2 >= 0\n"
+    "  with c1 x + c2 x^2 >= err on every fit sample, minimising the bound's mean over log-spaced\n"
+    "  x in [--min-mw, --max-mw]; both are then multiplied by --safety. The rest is held out.";
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr Index kUnits = power::Npcc140Plant::kUnits;
+constexpr auto kL = power::Npcc140Plant::kLayout;
+
+enum Kind : int { unbalanced = 0, balanced = 1, aligned = 2 };
+constexpr const char* kKindName[] = {"unbalanced", "balanced", "aligned"};
+enum Oracle : int { ac = 0, dae = 1 };
+constexpr const char* kOracleName[] = {"ac", "dae"};
+// Bins of |delta|_1 for the report; the last one takes everything above its lower edge.
+constexpr double kBinEdges[] = {1, 10, 100, 1000, 3000};
+constexpr int kBins = 4;
+
+struct Settings {
+  std::string out = "models/cvu/error_model.json", header, samples_csv;
+  int ac_samples = 6000, dae_samples = 400, jobs = paper::default_jobs(), outages = 20,
+      top_units = 6;
+  std::uint64_t seed = 20260;
+  double safety = 1.25, hold_s = 30.0, settle_s = 30.0, min_mw = 1.0, max_mw = 3000.0,
+         fit_fraction = 0.7, max_drift_mw = 50.0;
+  bool anchor_measured = false;  ///< proposals around measured generation, not the setpoints
+};
+
+// ---- random streams ------------------------------------------------------------------------
+// Every sample draws from its own stream (seed, oracle, index, purpose), so the samples, the
+// fit/held-out split and therefore the result do not depend on --jobs or on the order of work.
+std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+struct Rng {
+  std::mt19937_64 g;
+  Rng(std::uint64_t seed, int oracle, std::size_t i, int purpose)
+      : g(splitmix64(splitmix64(splitmix64(seed) ^ static_cast<std::uint64_t>(oracle)) ^
+                     (static_cast<std::uint64_t>(i) * 4 + static_cast<std::uint64_t>(purpose)))) {}
+  double uniform() { return (static_cast<double>(g() >> 11) + 0.5) * 0x1.0p-53; }
+  double normal() {
+    return std::sqrt(-2.0 * std::log(uniform())) * std::cos(2.0 * kPi * uniform());
+  }
+  int below(int n) { return std::min(n - 1, static_cast<int>(uniform() * n)); }
+};
+
+// ---- operating points ----------------------------------------------------------------------
+struct OpPoint {
+  power::Npcc140PlantConfig cfg;
+  Index outage = -1;  ///< branch tripped at t = 0, or -1
+  std::string label;
+  bool valid = false;      ///< settled without a failed step, one energised island
+  int limit_rounding = 0;  ///< see View::limit_rounding
+};
+
+/// True when removing branch `k` leaves every bus of `net` connected (in-service branches of
+/// the power flow): a bridge would island part of the network, which the quasi-static model
+/// (one shared imbalance) does not describe.
+bool keeps_connected(const power::Network& net, const power::PowerFlowData& pf, Index k) {
+  std::vector<Index> parent(static_cast<std::size_t>(net.n_bus()));
+  std::iota(parent.begin(), parent.end(), Index{0});
+  auto find = [&](Index a) {
+    while (parent[static_cast<std::size_t>(a)] != a)
+      a = parent[static_cast<std::size_t>(a)] =
+          parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(a)])];
+    return a;
+  };
+  Index parts = net.n_bus();
+  for (Index b = 0; b < net.n_branch(); ++b) {
+    if (b == k || !pf.branch_in_service[static_cast<std::size_t>(b)]) continue;
+    const auto& br = net.branches[static_cast<std::size_t>(b)];
+    const Index x = find(br.from), y = find(br.to);
+    if (x != y) {
+      parent[static_cast<std::size_t>(x)] = y;
+      --parts;
+    }
+  }
+  return parts == 1;
+}
+
+int control_steps(const power::Npcc140Plant& plant, double seconds) {
+  return static_cast<int>(std::lround(seconds / plant.config().control_period_s));
+}
+
+VecX branch_flows(const power::Npcc140Plant& plant) {
+  VecX obs;
+  plant.observe(obs);
+  return obs.segment(kL.p_branch, power::Npcc140Plant::kBranches);
+}
+
+// Settled means: no branch flow ranges over more than --max-drift-mw in the last kWindowS,
+// sampled every control step. A plant that slips poles reports every step as ok but has no
+// settled state for the CVU to predict; two snapshots a second apart can miss that when the
+// slip (or an undamped swing) has a period near the gap, every step of a longer window cannot.
+constexpr double kWindowS = 2.0;
+
+/// Per-branch range of a signal over a window.
+struct Range {
+  VecX lo, hi;
+  void add(const VecX& v) {
+    if (lo.size() == 0) {
+      lo = hi = v;
+      return;
+    }
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  [[nodiscard]] double width() const { return lo.size() ? (hi - lo).maxCoeff() : 0.0; }
+};
+
+/// Trips the outage at t = 0 and holds the setpoints for `settle_s` (at least one step when an
+/// outage must take effect). @return false on a failed step, a split network, or flows that
+/// have not settled (kWindowS).
+bool settle(power::Npcc140Plant& plant, Index outage, double settle_s, double max_drift_mw) {
+  int steps = control_steps(plant, settle_s);
+  if (outage >= 0) {
+    power::dynamics::Event e;
+    e.t_s = 0.0;
+    e.kind = power::dynamics::EventKind::branch_trip;
+    e.index = outage;
+    plant.schedule(e);
+    steps = std::max(steps, 1);
+  }
+  const VecX sp = plant.setpoints();
+  const int window_from = steps - control_steps(plant, kWindowS);
+  Range r;
+  for (int k = 0; k < steps; ++k) {
+    if (plant.step(sp) != StepStatus::ok) return false;
+    if (k >= window_from) r.add(branch_flows(plant));
+  }
+  return plant.dae().n_islands() == 1 && plant.dead_buses() == 0 && r.width() <= max_drift_mw;
+}
+
+// ---- the CVU's view at the sampling time ---------------------------------------------------
+/// One element of the network whose sensitivity row an aligned proposal follows.
+struct Element {
+  int what;  ///< 0 from end, 1 to end, 2 bus voltage
+  Index index;
+};
+
+struct View {
+  power::QuasiStaticModel m;
+  power::QuasiStaticSensitivity s;
+  VecX p_meas, sp, lo, hi;  ///< measured generation, setpoints, proposal box (MW)
+  VecX pf0, pt0;            ///< branch end flows at the live point (MW)
+  std::vector<Element> elements;
+  int limit_rounding = 0;  ///< units whose output lay a rounding error outside a valve limit
+};
+
+/// The linear model the CVU would use now, and the box a proposal is clipped to: capacity and
+/// valve limits, intersected with the ramp budget around the setpoints in force (the plant's
+/// clamp_action); where they do not meet (a setpoint above a valve limit) the unit stays put.
+View view_of(const power::Npcc140Plant& plant) {
+  View v;
+  v.m = power::quasi_static_from_dae(plant.dae());
+  // A unit that the DAE holds at a valve limit reports an output that may lie 1e-14 p.u. above
+  // it (the limit widened to the initial valve position at load_scale > 1); qs_output then
+  // calls it saturated and its whole column of sensitivities is zero, although a setpoint
+  // decrease moves it. Widening the limit to the output it delivers removes that rounding
+  // artefact and nothing else (the unit keeps weight 0); it is a no-op once
+  // quasi_static_from_dae does the same.
+  for (auto& q : v.m.units) {
+    if (!q.in_service) continue;
+    if (q.p_pu > q.p_hi_pu || q.p_pu < q.p_lo_pu) ++v.limit_rounding;
+    q.p_hi_pu = std::max(q.p_hi_pu, q.p_pu);
+    q.p_lo_pu = std::min(q.p_lo_pu, q.p_pu);
+  }
+  v.s = power::quasi_static_sensitivity(v.m);
+  VecX obs;
+  plant.observe(obs);
+  v.p_meas = obs.segment(kL.p_gen, kUnits);
+  v.sp = plant.setpoints();
+  v.lo.resize(kUnits);
+  v.hi.resize(kUnits);
+  const double r = plant.ramp_mw_per_step(), base = v.m.base_mva;
+  for (Index u = 0; u < kUnits; ++u) {
+    const auto& qu = v.m.units[static_cast<std::size_t>(u)];
+    const double a = std::max(plant.p_min_mw()[u], qu.p_lo_pu * base);
+    const double b = std::min(plant.p_max_mw()[u], qu.p_hi_pu * base);
+    v.lo[u] = std::max(a, v.sp[u] - r);
+    v.hi[u] = std::min(b, v.sp[u] + r);
+    if (!qu.in_service || v.lo[u] > v.hi[u]) v.lo[u] = v.hi[u] = v.sp[u];
+  }
+  Eigen::VectorXcd vb(v.m.n_bus());
+  for (Index i = 0; i < v.m.n_bus(); ++i) vb[i] = std::polar(v.m.vm[i], v.m.va[i]);
+  Eigen::VectorXcd sf, st;
+  power::quasi_static_branch_flows(v.m, vb, sf, st);
+  v.pf0 = sf.real() * base;
+  v.pt0 = st.real() * base;
+  // aligned proposals follow a row that some unit moves; PV buses' rows are zero
+  for (Index k = 0; k < v.m.n_branches(); ++k) {
+    if (!v.m.branches[static_cast<std::size_t>(k)].on) continue;
+    if (v.s.p_from_mw.row(k).lpNorm<Eigen::Infinity>() > 1e-12) v.elements.push_back({0, k});
+    if (v.s.p_to_mw.row(k).lpNorm<Eigen::Infinity>() > 1e-12) v.elements.push_back({1, k});
+  }
+  for (Index i = 0; i < v.m.n_bus(); ++i)
+    if (v.m.live[static_cast<std::size_t>(i)] && v.s.vm_pu.row(i).lpNorm<Eigen::Infinity>() > 1e-15)
+      v.elements.push_back({2, i});
+  return v;
+}
+
+/// One proposal: the setpoints it asks for and the CVU's delta against measured generation.
+/// The draw moves the setpoints in force (--anchor setpoints: proposal = setpoints + draw) or the
+/// measured generation (--anchor measured). Both are the same at an undisturbed operating point;
+/// after an outage measured generation differs from the setpoints by the units' response to the
+/// load the outage shed, and the CVU's delta, hence x, includes that difference with the first
+/// anchor, not with the second.
+struct Draw {
+  VecX proposal, delta;
+  double x = 0.0;  ///< |delta|_1, MW
+};
+
+/// Draws a proposal of `kind` with |raw delta|_1 log-uniform in [min, max] and clips it.
+Draw draw(const View& v, int kind, Rng& rng, const Settings& o) {
+  const double target = o.min_mw * std::pow(o.max_mw / o.min_mw, rng.uniform());
+  std::vector<Index> movable;
+  for (Index u = 0; u < kUnits; ++u)
+    if (v.hi[u] > v.lo[u]) movable.push_back(u);
+  VecX d = VecX::Zero(kUnits);
+  if (kind == aligned && !v.elements.empty()) {
+    // the worst case for one element: move the units that move it most, in its direction
+    const Element e =
+        v.elements[static_cast<std::size_t>(rng.below(static_cast<int>(v.elements.size())))];
+    const MatX& s = e.what == 0 ? v.s.p_from_mw : e.what == 1 ? v.s.p_to_mw : v.s.vm_pu;
+    const VecX row = s.row(e.index).transpose();
+    std::vector<Index> order = movable;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](Index a, Index b) { return std::abs(row[a]) > std::abs(row[b]); });
+    const int top = 1 + rng.below(std::max(1, o.top_units));
+    const double sign = rng.uniform() < 0.5 ? -1.0 : 1.0;
+    for (int k = 0; k < std::min<int>(top, static_cast<int>(order.size())); ++k)
+      d[order[static_cast<std::size_t>(k)]] = sign * row[order[static_cast<std::size_t>(k)]];
+  } else {
+    for (Index u : movable) d[u] = rng.normal();
+    if (kind == balanced && !movable.empty()) {
+      double mean = 0.0;
+      for (Index u : movable) mean += d[u];
+      mean /= static_cast<double>(movable.size());
+      for (Index u : movable) d[u] -= mean;
+    }
+  }
+  const double n1 = d.lpNorm<1>();
+  if (n1 > 0) d *= target / n1;
+  Draw w;
+  w.proposal = ((o.anchor_measured ? v.p_meas : v.sp) + d).cwiseMax(v.lo).cwiseMin(v.hi);
+  w.delta = w.proposal - v.p_meas;
+  w.x = w.delta.lpNorm<1>();
+  return w;
+}
+
+// ---- samples and errors --------------------------------------------------------------------
+enum Status : int { ok = 0, not_converged = 1, below_min = 2, op_failed = 3 };
+
+struct Sample {
+  int oracle = ac, kind = unbalanced, op = 0, status = ok;
+  bool fit = false;
+  double x = 0.0, flow_err = 0.0, volt_err = 0.0;  ///< MW, MW, p.u.
+  double lambda_mw = 0.0;  ///< AC: the shared imbalance of the solution (diagnostics)
+  int clamped = 0;         ///< AC: units the solution holds at a valve limit (diagnostics)
+};
+
+/// Max |predicted - true| over in-service branch ends (MW) and live buses (p.u.), with the true
+/// changes given.
+void errors(const View& v, const Draw& d, const VecX& dpf, const VecX& dpt, const VecX& dvm,
+            Sample& s) {
+  const VecX pf = v.s.p_from_mw * d.delta, pt = v.s.p_to_mw * d.delta, pv = v.s.vm_pu * d.delta;
+  s.flow_err = 0.0;
+  s.volt_err = 0.0;
+  for (Index k = 0; k < v.m.n_branches(); ++k) {
+    if (!v.m.branches[static_cast<std::size_t>(k)].on) continue;
+    s.flow_err = std::max({s.flow_err, std::abs(pf[k] - dpf[k]), std::abs(pt[k] - dpt[k])});
+  }
+  for (Index i = 0; i < v.m.n_bus(); ++i)
+    if (v.m.live[static_cast<std::size_t>(i)])
+      s.volt_err = std::max(s.volt_err, std::abs(pv[i] - dvm[i]));
+}
+
+/// (a) The quasi-static model re-solved for the change of unit outputs delta: the model is built
+/// at the live state, so its outputs are the measured ones and this is its own nonlinearity.
+/// (Feeding it proposal - setpoints instead would ask it to reproduce how the plant shared the
+/// imbalance an outage left, which its frequency-response weights only approximate; after an
+/// outage that alone is several MW at any |delta|_1. What the plant does with a proposal, that
+/// difference included, is the DAE oracle's part.)
+void ac_sample(const View& v, const Draw& d, Sample& s) {
+  const auto r = power::quasi_static_solve(v.m, d.delta);
+  if (!r.converged) {
+    s.status = not_converged;
+    return;
+  }
+  const double base = v.m.base_mva;
+  errors(v, d, r.s_from.real() * base - v.pf0, r.s_to.real() * base - v.pt0, r.vm - v.m.vm, s);
+  s.lambda_mw = r.lambda_mw;
+  const VecX p = power::quasi_static_outputs(v.m) + d.delta / base;
+  for (Index u = 0; u < v.m.n_units(); ++u) {
+    const auto& q = v.m.units[static_cast<std::size_t>(u)];
+    bool at = false;
+    if (q.in_service) (void)power::detail::qs_output(q, p[u], r.lambda_mw / base, at);
+    s.clamped += at;
+  }
+}
+
+/// Branch end flows (MW) of a plant now: from end as observed, to end from its bus voltages.
+void plant_flows(const power::Npcc140Plant& plant, VecX& pf, VecX& pt, VecX& vm) {
+  VecX obs;
+  plant.observe(obs);
+  pf = obs.segment(kL.p_branch, power::Npcc140Plant::kBranches);
+  vm = obs.segment(kL.v, power::Npcc140Plant::kBuses);
+  pt = VecX::Zero(power::Npcc140Plant::kBranches);
+  const auto& g = plant.dae().grid();
+  const auto& on = plant.dae().branch_status();
+  const auto& vb = plant.bus_voltages();
+  for (Index k = 0; k < power::Npcc140Plant::kBranches; ++k) {
+    if (!on[static_cast<std::size_t>(k)]) continue;
+    const auto& b = g.branches[static_cast<std::size_t>(k)];
+    pt[k] = (vb[b.to] * std::conj(b.ytf * vb[b.from] + b.ytt * vb[b.to])).real() * g.base_mva;
+  }
+}
+
+/// (b) A twin pair of plants: the test one applies the proposal, the baseline holds.
+void dae_sample(const OpPoint& op, int kind, Rng& rng, const Settings& o, Sample& s) {
+  power::Npcc140Plant test(op.cfg), base(op.cfg);
+  if (!settle(test, op.outage, o.settle_s, o.max_drift_mw) ||
+      !settle(base, op.outage, o.settle_s, o.max_drift_mw)) {
+    s.status = op_failed;
+    return;
+  }
+  View v;
+  try {
+    v = view_of(test);
+  } catch (const std::exception&) {
+    s.status = op_failed;
+    return;
+  }
+  const Draw d = draw(v, kind, rng, o);
+  s.x = d.x;
+  if (d.x < o.min_mw) {
+    s.status = below_min;
+    return;
+  }
+  // A proposal that makes the test plant slip poles has no settled value either: the pair's
+  // difference must have settled (kWindowS), as the operating point had.
+  const VecX hold = base.setpoints();
+  const int steps = control_steps(test, o.hold_s),
+            window_from = steps - control_steps(test, kWindowS);
+  Range r;
+  for (int k = 0; k < steps; ++k) {
+    if (test.step(d.proposal) != StepStatus::ok || base.step(hold) != StepStatus::ok) {
+      s.status = not_converged;
+      return;
+    }
+    if (k >= window_from) r.add(branch_flows(test) - branch_flows(base));
+  }
+  if (r.width() > o.max_drift_mw) {
+    s.status = not_converged;
+    return;
+  }
+  VecX tf, tt, tv, bf, bt, bv;
+  plant_flows(test, tf, tt, tv);
+  plant_flows(base, bf, bt, bv);
+  errors(v, d, tf - bf, tt - bt, tv - bv, s);
+}
+
+// ---- the fit -------------------------------------------------------------------------------
+struct Bound {
+  double c1 = 0.0, c2 = 0.0;
+  [[nodiscard]] double at(double x) const { return c1 * x + c2 * x * x; }
+};
+
+/// c1, c2 >= 0 with c1 x_i + c2 x_i^2 >= e_i for all i, minimising the mean of the bound over
+/// log-spaced x in [lo, hi]. For a given c1 the least feasible c2 is max_i (e_i - c1 x_i)/x_i^2,
+/// a convex function of c1, so the objective is convex in c1: a grid, then golden section.
+Bound fit_bound(const std::vector<double>& x, const std::vector<double>& e, double lo, double hi) {
+  constexpr int kGridX = 256;
+  double mx = 0.0, mx2 = 0.0;
+  for (int j = 0; j < kGridX; ++j) {
+    const double t = lo * std::pow(hi / lo, j / static_cast<double>(kGridX - 1));
+    mx += t / kGridX;
+    mx2 += t * t / kGridX;
+  }
+  double c1max = 0.0;
+  for (std::size_t i = 0; i < x.size(); ++i) c1max = std::max(c1max, e[i] / x[i]);
+  if (!(c1max > 0)) return {};
+  auto c2_of = [&](double c1) {
+    double c2 = 0.0;
+    for (std::size_t i = 0; i < x.size(); ++i)
+      c2 = std::max(c2, (e[i] - c1 * x[i]) / (x[i] * x[i]));
+    return c2;
+  };
+  auto obj = [&](double c1) { return c1 * mx + c2_of(c1) * mx2; };
+  constexpr int kGrid = 4000;
+  int best = 0;
+  double best_v = obj(0.0);
+  for (int g = 1; g <= kGrid; ++g) {
+    const double v = obj(c1max * g / kGrid);
+    if (v < best_v) best_v = v, best = g;
+  }
+  double a = c1max * std::max(0, best - 1) / kGrid, b = c1max * std::min(kGrid, best + 1) / kGrid;
+  const double phi = 0.5 * (std::sqrt(5.0) - 1.0);
+  for (int it = 0; it < 100; ++it) {
+    const double c = b - phi * (b - a), d = a + phi * (b - a);
+    if (obj(c) < obj(d))
+      b = d;
+    else
+      a = c;
+  }
+  Bound r;
+  r.c1 = 0.5 * (a + b);
+  r.c2 = c2_of(r.c1);
+  if (obj(r.c1) > best_v) r = {c1max * best / kGrid, c2_of(c1max * best / kGrid)};
+  return r;
+}
+
+// ---- report --------------------------------------------------------------------------------
+double nearest_rank(std::vector<double> v, double q) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const auto idx = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size())));
+  return v[std::min(v.size() - 1, idx == 0 ? 0 : idx - 1)];
+}
+
+int bin_of(double x) {
+  for (int b = kBins - 1; b >= 0; --b)
+    if (x >= kBinEdges[b]) return b;
+  return -1;
+}
+
+/// `command` as comment lines of at most 96 characters (the generated header passes the format
+/// check as written; same wrapping as paper/tune_agc).
+std::string wrapped(const std::string& command) {
+  std::string out, line = "//  ";
+  std::size_t s = 0;
+  while (s < command.size()) {
+    std::size_t e = command.find(' ', s);
+    if (e == std::string::npos) e = command.size();
+    const std::string word = command.substr(s, e - s);
+    if (line.size() + 1 + word.size() > 96 && line.size() > 4) {
+      out += line + "\n";
+      line = "//    ";
+    }
+    line += " " + word;
+    s = e + 1;
+  }
+  return out + line + "\n";
+}
+
+std::string header_text(const Bound& flow, const Bound& volt, const std::string& command,
+                        const std::string& json) {
+  // %.17g round-trips; a value without '.' or exponent gets ".0" so that it reads as a double
+  auto lit = [](double v) {
+    char b[40];
+    std::snprintf(b, sizeof b, "%.17g", v);
+    std::string t = b;
+    if (t.find_first_of(".en") == std::string::npos) t += ".0";
+    return t;
+  };
+  // one member per line (designated, trailing comma): the layout clang-format keeps as written
+  const std::string b =
+      "inline constexpr CvuErrorConstants kCvuErrorModel{\n    .flow_c1 = " + lit(flow.c1) +
+      ",\n    .flow_c2 = " + lit(flow.c2) + ",\n    .voltage_c1 = " + lit(volt.c1) +
+      ",\n    .voltage_c2 = " + lit(volt.c2) + ",\n};\n";
+  return "// SPDX-License-Identifier: MIT\n"
+         "// Certified error of the CVU's linear prediction (docs/verifiers.md#certified-error):\n"
+         "// e(x) = c1 x + c2 x^2 with x = |delta|_1 in MW, one pair for branch flows (MW, both\n"
+         "// ends) and one for bus voltages (p.u.). GENERATED by\n" +
+         wrapped(command) + "// from the same run as " + json +
+         "; tests/unit/npcc_loop ties the two\n"
+         "// and re-checks the bound. Do not edit by hand: rerun the command.\n"
+         "#pragma once\n\n"
+         "namespace gridshield::npcc {\n\n"
+         "/// The constants of e(x) = c1 x + c2 x^2 (x = |delta|_1, MW).\n"
+         "struct CvuErrorConstants {\n"
+         "  double flow_c1;     ///< MW/MW\n"
+         "  double flow_c2;     ///< MW/MW^2\n"
+         "  double voltage_c1;  ///< p.u./MW\n"
+         "  double voltage_c2;  ///< p.u./MW^2\n"
+         "};\n\n"
+         "/// The fitted model, safety factor included.\n" +
+         std::string(b) + "\n}  // namespace gridshield::npcc\n";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Settings o;
+  std::string anchor = "setpoints", loads_list = "0.8,0.9,1.0,1.1,1.2";
+  paper::Cli cli("cvu_error_fit", kAbout);
+  cli.option("--out", o.out, "FILE", "JSON output")
+      .option("--header", o.header, "FILE",
+              "also write the C++ constants (npcc/cvu_error_model.hpp)")
+      .option("--ac-samples", o.ac_samples, "N", "samples of the AC (quasi-static) oracle", 0)
+      .option("--dae-samples", o.dae_samples, "N", "samples of the DAE (twin plant) oracle", 0)
+      .jobs(o.jobs, "operating points / DAE samples at once")
+      .option("--seed", o.seed, "S", "seed of the draws and of the fit/held-out split")
+      .option("--safety", o.safety, "F", "factor on both fitted constants")
+      .option("--hold-s", o.hold_s, "S", "DAE oracle: hold after the proposal, s")
+      .option("--settle-s", o.settle_s, "S", "hold after the outage before sampling, s")
+      .option("--min-mw", o.min_mw, "MW", "smallest |delta|_1 drawn and fitted")
+      .option("--max-mw", o.max_mw, "MW", "largest |delta|_1 drawn")
+      .option("--fit-fraction", o.fit_fraction, "F", "share of the samples that fits the bound")
+      .option("--outages", o.outages, "N", "most loaded branches tried as N-1 outages", 0)
+      .option("--top-units", o.top_units, "N", "aligned proposals move at most N units", 1)
+      .option("--loads", loads_list, "LIST", "load_scale values, comma-separated")
+      .option("--anchor", anchor, "WHAT", "proposals = WHAT + draw: setpoints or measured")
+      .option("--max-drift-mw", o.max_drift_mw, "MW",
+              "settled: no branch flow ranges over more in the last 2 s")
+      .option("--samples-csv", o.samples_csv, "FILE", "also write every sample")
+      .epilog("  Prints the held-out table; writes FILE (JSON) and, with --header, the constants.");
+  if (const auto rc = cli.parse(argc, argv)) return *rc;
+  if (anchor != "setpoints" && anchor != "measured")
+    return cli.error("--anchor must be setpoints or measured, got '" + anchor + "'");
+  o.anchor_measured = anchor == "measured";
+  std::vector<double> loads;
+  for (std::size_t b = 0; b <= loads_list.size();) {
+    const std::size_t e = std::min(loads_list.find(',', b), loads_list.size());
+    const std::string item = loads_list.substr(b, e - b);
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (item.empty() || end != item.c_str() + item.size() || !(v > 0))
+      return cli.error("--loads: '" + item + "' is not a positive number");
+    loads.push_back(v);
+    b = e + 1;
+  }
+  if (!(o.min_mw > 0 && o.max_mw > o.min_mw && o.safety >= 1.0 && o.hold_s > 0 && o.settle_s >= 0 &&
+        o.fit_fraction > 0 && o.fit_fraction < 1))
+    return cli.error(
+        "need 0 < --min-mw < --max-mw, --safety >= 1, --hold-s > 0, "
+        "--settle-s >= 0, 0 < --fit-fraction < 1");
+  std::string command = "bin/paper/cvu_error_fit";
+  for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&t0] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+
+  // ---- operating points: the grid of configurations x (no outage, each candidate outage)
+  std::vector<Index> candidates;
+  std::vector<std::string> candidate_labels;
+  {
+    const power::Npcc140Plant probe;
+    for (const auto& e : paper::n1_outages(probe.network(), probe.power_flow(), o.outages))
+      if (e.c.kind == power::Contingency::Kind::branch &&
+          keeps_connected(probe.network(), probe.power_flow(), e.c.index)) {
+        candidates.push_back(e.c.index);
+        candidate_labels.push_back(e.c.label);
+      }
+  }
+  std::vector<OpPoint> ops;
+  std::vector<int> n_configs;
+  for (const double ls : loads)
+    for (const double li : {0.0, 0.3})
+      for (const bool phys : {false, true})
+        for (int c = -1; c < static_cast<int>(candidates.size()); ++c) {
+          OpPoint p;
+          p.cfg.load_scale = ls;
+          p.cfg.low_inertia_level = li;
+          p.cfg.physical_equivalents = phys;
+          p.outage = c < 0 ? -1 : candidates[static_cast<std::size_t>(c)];
+          char b[160];
+          std::snprintf(
+              b, sizeof b, "load %.1f, LI %.1f, %s, %s", ls, li, phys ? "physical" : "as given",
+              c < 0 ? "no outage" : candidate_labels[static_cast<std::size_t>(c)].c_str());
+          p.label = b;
+          ops.push_back(p);
+        }
+  const std::size_t per_config = candidates.size() + 1;
+  std::fprintf(stderr,
+               "cvu_error_fit: %zu operating points (%zu outages kept of the %d most "
+               "loaded branches), %d jobs\n",
+               ops.size(), candidates.size(), o.outages, o.jobs);
+  // Which operating points settle: an outage that a configuration does not survive in the time
+  // domain is not an operating point the CVU sees.
+  paper::parallel_for(
+      ops.size(), o.jobs,
+      [&](std::size_t i) {
+        power::Npcc140Plant plant(ops[i].cfg);
+        ops[i].valid = settle(plant, ops[i].outage, o.settle_s, o.max_drift_mw);
+        if (ops[i].valid) try {
+            ops[i].limit_rounding = view_of(plant).limit_rounding;
+          } catch (const std::exception&) {
+            ops[i].valid = false;
+          }
+      },
+      [&](std::size_t done, std::size_t) {
+        if (done % 10 == 0 || done == ops.size())
+          std::fprintf(stderr, "\r  [%5.0f s] operating points %zu/%zu", elapsed(), done,
+                       ops.size());
+      });
+  std::fprintf(stderr, "\n");
+  std::vector<std::string> invalid_ops;
+  int limit_rounding_ops = 0;
+  for (const auto& p : ops) {
+    if (!p.valid) invalid_ops.push_back(p.label);
+    limit_rounding_ops += p.limit_rounding > 0;
+  }
+  const double t_ops = elapsed();
+
+  // Draws an operating point for sample i: configuration uniform, then no outage or one of the
+  // outages it survives, evenly.
+  auto pick_op = [&](int oracle, std::size_t i) {
+    Rng r(o.seed, oracle, i, 0);
+    const std::size_t c =
+        static_cast<std::size_t>(r.below(static_cast<int>(ops.size() / per_config)));
+    std::vector<std::size_t> outs;
+    for (std::size_t k = 1; k < per_config; ++k)
+      if (ops[c * per_config + k].valid) outs.push_back(c * per_config + k);
+    if (outs.empty() || r.uniform() < 0.5) return c * per_config;
+    return outs[static_cast<std::size_t>(r.below(static_cast<int>(outs.size())))];
+  };
+  auto split = [&](Sample& s, std::size_t i) {
+    Rng r(o.seed, s.oracle, i, 2);
+    s.fit = r.uniform() < o.fit_fraction;
+  };
+
+  // ---- (a) AC oracle: grouped by operating point, one settled plant per point
+  std::vector<Sample> acs(static_cast<std::size_t>(o.ac_samples));
+  std::vector<std::vector<std::size_t>> by_op(ops.size());
+  for (std::size_t i = 0; i < acs.size(); ++i) {
+    acs[i].oracle = ac;
+    acs[i].op = static_cast<int>(pick_op(ac, i));
+    acs[i].kind = static_cast<int>(i % 3);
+    split(acs[i], i);
+    by_op[static_cast<std::size_t>(acs[i].op)].push_back(i);
+  }
+  std::vector<std::size_t> used;
+  for (std::size_t p = 0; p < ops.size(); ++p)
+    if (!by_op[p].empty()) used.push_back(p);
+  paper::parallel_for(
+      used.size(), o.jobs,
+      [&](std::size_t j) {
+        const std::size_t p = used[j];
+        power::Npcc140Plant plant(ops[p].cfg);
+        View v;
+        bool good = ops[p].valid && settle(plant, ops[p].outage, o.settle_s, o.max_drift_mw);
+        if (good) try {
+            v = view_of(plant);
+          } catch (const std::exception&) {
+            good = false;
+          }
+        for (const std::size_t i : by_op[p]) {
+          Sample& s = acs[i];
+          if (!good) {
+            s.status = op_failed;
+            continue;
+          }
+          Rng r(o.seed, ac, i, 1);
+          const Draw d = draw(v, s.kind, r, o);
+          s.x = d.x;
+          if (d.x < o.min_mw) {
+            s.status = below_min;
+            continue;
+          }
+          ac_sample(v, d, s);
+        }
+      },
+      [&](std::size_t done, std::size_t) {
+        if (done % 10 == 0 || done == used.size())
+          std::fprintf(stderr, "\r  [%5.0f s] AC oracle: operating points %zu/%zu", elapsed(), done,
+                       used.size());
+      });
+  std::fprintf(stderr, "\n");
+  const double t_ac = elapsed() - t_ops;
+
+  // ---- (b) DAE oracle: every sample its own pair of plants
+  std::vector<Sample> daes(static_cast<std::size_t>(o.dae_samples));
+  for (std::size_t i = 0; i < daes.size(); ++i) {
+    daes[i].oracle = dae;
+    daes[i].op = static_cast<int>(pick_op(dae, i));
+    daes[i].kind = static_cast<int>(i % 3);
+    split(daes[i], i);
+  }
+  const double t_dae0 = elapsed();
+  paper::parallel_for(
+      daes.size(), o.jobs,
+      [&](std::size_t i) {
+        Sample& s = daes[i];
+        const OpPoint& p = ops[static_cast<std::size_t>(s.op)];
+        if (!p.valid) {
+          s.status = op_failed;
+          return;
+        }
+        Rng r(o.seed, dae, i, 1);
+        dae_sample(p, s.kind, r, o, s);
+      },
+      [&](std::size_t done, std::size_t) {
+        const double t = elapsed() - t_dae0;
+        std::fprintf(stderr,
+                     "\r  [%5.0f s] DAE oracle: %zu/%zu samples (%.2f s each, ~%.0f s left)",
+                     elapsed(), done, daes.size(), t / static_cast<double>(done),
+                     t / static_cast<double>(done) * static_cast<double>(daes.size() - done));
+      });
+  std::fprintf(stderr, "\n");
+  const double t_dae = elapsed() - t_dae0;
+
+  // ---- fit on the fit samples of both oracles
+  std::vector<const Sample*> all;
+  for (const auto& s : acs) all.push_back(&s);
+  for (const auto& s : daes) all.push_back(&s);
+  std::vector<double> fx, ff, fv;
+  for (const Sample* s : all)
+    if (s->status == ok && s->fit) {
+      fx.push_back(s->x);
+      ff.push_back(s->flow_err);
+      fv.push_back(s->volt_err);
+    }
+  if (fx.empty()) {
+    std::fprintf(stderr, "cvu_error_fit: no fit sample (all skipped)\n");
+    return 1;
+  }
+  const Bound flow_raw = fit_bound(fx, ff, o.min_mw, o.max_mw);
+  const Bound volt_raw = fit_bound(fx, fv, o.min_mw, o.max_mw);
+  const Bound flow{flow_raw.c1 * o.safety, flow_raw.c2 * o.safety};
+  const Bound volt{volt_raw.c1 * o.safety, volt_raw.c2 * o.safety};
+
+  // ---- counts, held-out check and table
+  nlohmann::json counts;
+  for (int orc = 0; orc < 2; ++orc)
+    for (int k = 0; k < 3; ++k) {
+      int n = 0, good = 0, fit = 0, held = 0, nc = 0, below = 0, opf = 0;
+      for (const Sample* s : all) {
+        if (s->oracle != orc || s->kind != k) continue;
+        ++n;
+        good += s->status == ok;
+        fit += s->status == ok && s->fit;
+        held += s->status == ok && !s->fit;
+        nc += s->status == not_converged;
+        below += s->status == below_min;
+        opf += s->status == op_failed;
+      }
+      counts[kOracleName[orc]][kKindName[k]] = {{"drawn", n},
+                                                {"used", good},
+                                                {"fit", fit},
+                                                {"held_out", held},
+                                                {"not_converged", nc},
+                                                {"below_min_mw", below},
+                                                {"operating_point_failed", opf}};
+    }
+  nlohmann::json held_json;
+  std::printf("# CVU certified error (docs/verifiers.md#certified-error)\n\n");
+  std::printf("e(x) = c1 x + c2 x^2, x = |delta|_1 MW, fitted on %zu samples, safety %.2f:\n",
+              fx.size(), o.safety);
+  std::printf("  flows:    c1 = %.6g MW/MW, c2 = %.6g MW/MW^2 (e(300 MW) = %.4g MW)\n", flow.c1,
+              flow.c2, flow.at(300));
+  std::printf("  voltages: c1 = %.6g p.u./MW, c2 = %.6g p.u./MW^2 (e(300 MW) = %.4g p.u.)\n\n",
+              volt.c1, volt.c2, volt.at(300));
+  std::printf(
+      "Held-out samples:\n\n| oracle | n | flows over bound | max err/e flows | voltages "
+      "over bound | max err/e voltages |\n|---|---|---|---|---|---|\n");
+  int total_over = 0;
+  for (int orc = 0; orc < 2; ++orc) {
+    int n = 0, over_f = 0, over_v = 0;
+    double rf = 0.0, rv = 0.0;
+    for (const Sample* s : all) {
+      if (s->oracle != orc || s->status != ok || s->fit) continue;
+      ++n;
+      const double ef = flow.at(s->x), ev = volt.at(s->x);
+      over_f += s->flow_err > ef;
+      over_v += s->volt_err > ev;
+      rf = std::max(rf, ef > 0 ? s->flow_err / ef : 0.0);
+      rv = std::max(rv, ev > 0 ? s->volt_err / ev : 0.0);
+    }
+    total_over += over_f + over_v;
+    std::printf("| %s | %d | %d | %.3f | %d | %.3f |\n", kOracleName[orc], n, over_f, rf, over_v,
+                rv);
+    held_json[kOracleName[orc]] = {{"samples", n},
+                                   {"flow_exceed", over_f},
+                                   {"voltage_exceed", over_v},
+                                   {"flow_max_ratio", rf},
+                                   {"voltage_max_ratio", rv}};
+  }
+  std::printf(
+      "\nHeld-out error by |delta|_1 (p50 / p99 / max; e = the bound at the bin's upper "
+      "edge):\n\n| oracle | kind | |delta|_1 MW | n | flow p50 MW | flow p99 MW | flow max "
+      "MW | e flow MW | V p50 p.u. | V p99 p.u. | V max p.u. | e V p.u. |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  nlohmann::json table = nlohmann::json::array();
+  for (int orc = 0; orc < 2; ++orc)
+    for (int k = 0; k < 3; ++k)
+      for (int b = 0; b < kBins; ++b) {
+        std::vector<double> ef, ev;
+        for (const Sample* s : all)
+          if (s->oracle == orc && s->kind == k && s->status == ok && !s->fit && bin_of(s->x) == b) {
+            ef.push_back(s->flow_err);
+            ev.push_back(s->volt_err);
+          }
+        const double top = kBinEdges[b + 1];
+        if (ef.empty()) {
+          std::printf("| %s | %s | %g-%g | 0 | | | | | | | | |\n", kOracleName[orc], kKindName[k],
+                      kBinEdges[b], top);
+          continue;
+        }
+        const double f50 = nearest_rank(ef, 0.5), f99 = nearest_rank(ef, 0.99),
+                     fmax = *std::max_element(ef.begin(), ef.end());
+        const double v50 = nearest_rank(ev, 0.5), v99 = nearest_rank(ev, 0.99),
+                     vmax = *std::max_element(ev.begin(), ev.end());
+        std::printf(
+            "| %s | %s | %g-%g | %zu | %.3g | %.3g | %.3g | %.3g | %.3g | %.3g | %.3g | "
+            "%.3g |\n",
+            kOracleName[orc], kKindName[k], kBinEdges[b], top, ef.size(), f50, f99, fmax,
+            flow.at(top), v50, v99, vmax, volt.at(top));
+        table.push_back({{"oracle", kOracleName[orc]},
+                         {"kind", kKindName[k]},
+                         {"x_lo_mw", kBinEdges[b]},
+                         {"x_hi_mw", top},
+                         {"samples", ef.size()},
+                         {"flow_p50_mw", f50},
+                         {"flow_p99_mw", f99},
+                         {"flow_max_mw", fmax},
+                         {"voltage_p50_pu", v50},
+                         {"voltage_p99_pu", v99},
+                         {"voltage_max_pu", vmax}});
+      }
+  // Where the bound comes from: the largest err/x of all used samples per load level and
+  // variant, so a reader sees which operating points set c1.
+  std::printf(
+      "\nLargest err/x over all used samples (fit and held out) by operating point "
+      "family:\n\n| load | equivalents | AC flow MW/MW | DAE flow MW/MW | AC V p.u./MW | "
+      "DAE V p.u./MW |\n|---|---|---|---|---|---|\n");
+  nlohmann::json family = nlohmann::json::array();
+  for (const double ls : loads)
+    for (const bool phys : {false, true}) {
+      double r[2][2] = {{0, 0}, {0, 0}};
+      for (const Sample* s : all) {
+        const auto& c = ops[static_cast<std::size_t>(s->op)].cfg;
+        if (s->status != ok || c.load_scale != ls || c.physical_equivalents != phys) continue;
+        r[s->oracle][0] = std::max(r[s->oracle][0], s->flow_err / s->x);
+        r[s->oracle][1] = std::max(r[s->oracle][1], s->volt_err / s->x);
+      }
+      std::printf("| %.1f | %s | %.4g | %.4g | %.4g | %.4g |\n", ls, phys ? "physical" : "as given",
+                  r[ac][0], r[dae][0], r[ac][1], r[dae][1]);
+      family.push_back({{"load_scale", ls},
+                        {"physical_equivalents", phys},
+                        {"ac_flow_max_ratio", r[ac][0]},
+                        {"dae_flow_max_ratio", r[dae][0]},
+                        {"ac_voltage_max_ratio", r[ac][1]},
+                        {"dae_voltage_max_ratio", r[dae][1]}});
+    }
+  int n_nc = 0, n_opf = 0, n_below = 0;
+  for (const Sample* s : all) {
+    n_nc += s->status == not_converged;
+    n_opf += s->status == op_failed;
+    n_below += s->status == below_min;
+  }
+  std::printf(
+      "\nSkipped: %d samples whose oracle did not converge, %d on an operating point that "
+      "did not settle, %d with |delta|_1 < %g MW after clipping. %zu of %zu operating "
+      "points did not settle.\n",
+      n_nc, n_opf, n_below, o.min_mw, invalid_ops.size(), ops.size());
+  std::printf(
+      "%d held-out samples exceed the bound. Time: operating points %.0f s, AC oracle "
+      "%.0f s, DAE oracle %.0f s (%d jobs), total %.0f s.\n",
+      total_over, t_ops, t_ac, t_dae, o.jobs, elapsed());
+
+  nlohmann::json j;
+  j["command"] = command;
+  j["what"] =
+      "Certified error of the CVU's linear prediction (docs/verifiers.md#certified-error): "
+      "e(x) = c1 x + c2 x^2, x = |delta|_1 MW, delta = clipped proposal - measured generation; "
+      "flows: max over in-service branches and both ends of |predicted - true| active power "
+      "change (MW); voltages: max over live buses (p.u.). Constants include the safety factor.";
+  j["flow_c1_mw_per_mw"] = flow.c1;
+  j["flow_c2_mw_per_mw2"] = flow.c2;
+  j["voltage_c1_pu_per_mw"] = volt.c1;
+  j["voltage_c2_pu_per_mw2"] = volt.c2;
+  j["safety"] = o.safety;
+  j["unscaled"] = {{"flow_c1", flow_raw.c1},
+                   {"flow_c2", flow_raw.c2},
+                   {"voltage_c1", volt_raw.c1},
+                   {"voltage_c2", volt_raw.c2}};
+  j["seed"] = o.seed;
+  j["hold_s"] = o.hold_s;
+  j["settle_s"] = o.settle_s;
+  j["x_range_mw"] = {o.min_mw, o.max_mw};
+  j["fit_fraction"] = o.fit_fraction;
+  j["top_units"] = o.top_units;
+  j["fit_samples"] = fx.size();
+  j["samples"] = counts;
+  j["held_out"] = held_json;
+  j["held_out_exceed_total"] = total_over;
+  j["held_out_table"] = table;
+  j["max_ratio_by_family"] = family;
+  j["operating_points"] = {{"load_scale", loads},
+                           {"low_inertia_level", {0.0, 0.3}},
+                           {"physical_equivalents", {false, true}},
+                           {"outages", candidate_labels},
+                           {"count", ops.size()},
+                           {"not_settled", invalid_ops}};
+  j["seconds"] = {{"operating_points", t_ops}, {"ac", t_ac}, {"dae", t_dae}, {"total", elapsed()}};
+  j["jobs"] = o.jobs;
+  j["max_drift_mw"] = o.max_drift_mw;
+  j["anchor"] = anchor;
+  j["valve_limit_rounding_operating_points"] = limit_rounding_ops;
+  {
+    const auto dir = std::filesystem::path(o.out).parent_path();
+    if (!dir.empty()) std::filesystem::create_directories(dir);
+    std::ofstream f(o.out);
+    f << j.dump(2) << "\n";
+    if (!f) return cli.error("cannot write " + o.out);
+    std::fprintf(stderr, "wrote %s\n", o.out.c_str());
+  }
+  if (!o.header.empty()) {
+    std::ofstream f(o.header);
+    f << header_text(flow, volt, command, o.out);
+    if (!f) return cli.error("cannot write " + o.header);
+    std::fprintf(stderr, "wrote %s\n", o.header.c_str());
+  }
+  if (!o.samples_csv.empty()) {
+    std::ofstream f(o.samples_csv);
+    f << "oracle,kind,operating_point,status,fit,x_mw,flow_err_mw,voltage_err_pu,lambda_mw,"
+         "clamped_units\n";
+    for (const Sample* s : all) {
+      char b[300];
+      std::snprintf(b, sizeof b, "%s,%s,\"%s\",%d,%d,%.9g,%.9g,%.9g,%.6g,%d\n",
+                    kOracleName[s->oracle], kKindName[s->kind],
+                    ops[static_cast<std::size_t>(s->op)].label.c_str(), s->status, s->fit ? 1 : 0,
+                    s->x, s->flow_err, s->volt_err, s->lambda_mw, s->clamped);
+      f << b;
+    }
+  }
+  return 0;
+}

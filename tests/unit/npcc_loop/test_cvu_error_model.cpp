@@ -1,0 +1,288 @@
+// SPDX-License-Identifier: MIT
+// The CVU's certified error (npcc/cvu_error_model.hpp against models/cvu/error_model.json, both
+// written by paper/cvu_error_fit, docs/verifiers.md#certified-error), re-checked on fresh samples
+// of the AC oracle, and the invariants of the quasi-static model it is measured on
+// (power/quasi_static.hpp, docs/verifiers.md#quasi-static-model).
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "gridshield/npcc/cvu_error_model.hpp"
+#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/power/quasi_static.hpp"
+
+using namespace gridshield;
+
+// tests/CMakeLists.txt defines it; the fallback lets a lone syntax check from the source root
+// compile this file.
+#ifndef GRIDSHIELD_MODELS_DIR
+#define GRIDSHIELD_MODELS_DIR "models"
+#endif
+
+// A named namespace: the unity build puts every file of this folder into one unit.
+namespace cvu_error_test {
+
+constexpr Index kUnits = power::Npcc140Plant::kUnits;
+
+/// Holds the setpoints for `seconds`, as cvu_error_fit settles an operating point before
+/// sampling.
+void hold(power::Npcc140Plant& plant, double seconds) {
+  const VecX sp = plant.setpoints();
+  const auto steps = static_cast<int>(std::lround(seconds / plant.config().control_period_s));
+  for (int k = 0; k < steps; ++k) REQUIRE(plant.step(sp) == StepStatus::ok);
+}
+
+/// The model at the live state with cvu_error_fit's one adjustment: a unit's valve limits
+/// include the output it delivers (a unit held at a limit may report 1e-14 p.u. above it; the
+/// library does the same now, see the last case below).
+power::QuasiStaticModel live_model(const power::Npcc140Plant& plant) {
+  auto m = power::quasi_static_from_dae(plant.dae());
+  for (auto& q : m.units) {
+    q.p_hi_pu = std::max(q.p_hi_pu, q.p_pu);
+    q.p_lo_pu = std::min(q.p_lo_pu, q.p_pu);
+  }
+  return m;
+}
+
+VecX measured_generation(const power::Npcc140Plant& plant) {
+  VecX obs;
+  plant.observe(obs);
+  return obs.segment(power::Npcc140Plant::kLayout.p_gen, kUnits);
+}
+
+/// Branch end flows (MW) of the model at its own operating point.
+void base_flows(const power::QuasiStaticModel& m, VecX& pf, VecX& pt) {
+  Eigen::VectorXcd v(m.n_bus());
+  for (Index i = 0; i < m.n_bus(); ++i) v[i] = std::polar(m.vm[i], m.va[i]);
+  Eigen::VectorXcd sf, st;
+  power::quasi_static_branch_flows(m, v, sf, st);
+  pf = sf.real() * m.base_mva;
+  pt = st.real() * m.base_mva;
+}
+
+/// Max |s delta - true| over in-service branch ends (MW) and live buses (p.u.) for the
+/// re-solved model; false when the oracle does not converge.
+bool ac_errors(const power::QuasiStaticModel& m, const power::QuasiStaticSensitivity& s,
+               const VecX& delta, double& ef, double& ev) {
+  const auto r = power::quasi_static_solve(m, delta);
+  if (!r.converged) return false;
+  VecX pf0, pt0;
+  base_flows(m, pf0, pt0);
+  const VecX pf = s.p_from_mw * delta, pt = s.p_to_mw * delta, pv = s.vm_pu * delta;
+  ef = ev = 0.0;
+  for (Index k = 0; k < m.n_branches(); ++k) {
+    if (!m.branches[static_cast<std::size_t>(k)].on) continue;
+    ef = std::max({ef, std::abs(pf[k] - (r.s_from[k].real() * m.base_mva - pf0[k])),
+                   std::abs(pt[k] - (r.s_to[k].real() * m.base_mva - pt0[k]))});
+  }
+  for (Index i = 0; i < m.n_bus(); ++i)
+    if (m.live[static_cast<std::size_t>(i)])
+      ev = std::max(ev, std::abs(pv[i] - (r.vm[i] - m.vm[i])));
+  return true;
+}
+
+double bound(double c1, double c2, double x) {
+  return c1 * x + c2 * x * x;
+}
+
+}  // namespace cvu_error_test
+
+using namespace cvu_error_test;
+
+TEST_CASE("CVU error model: the header equals the committed JSON") {
+  std::ifstream f(std::string(GRIDSHIELD_MODELS_DIR) + "/cvu/error_model.json");
+  REQUIRE(f.good());
+  const auto j = nlohmann::json::parse(f);
+  const auto& k = npcc::kCvuErrorModel;
+  CHECK(j.at("flow_c1_mw_per_mw").get<double>() == doctest::Approx(k.flow_c1).epsilon(1e-12));
+  CHECK(j.at("flow_c2_mw_per_mw2").get<double>() == doctest::Approx(k.flow_c2).epsilon(1e-12));
+  CHECK(j.at("voltage_c1_pu_per_mw").get<double>() == doctest::Approx(k.voltage_c1).epsilon(1e-12));
+  CHECK(j.at("voltage_c2_pu_per_mw2").get<double>() ==
+        doctest::Approx(k.voltage_c2).epsilon(1e-12));
+  CHECK(j.at("safety").get<double>() >= 1.0);
+  // a bound, not a fit: positive where errors exist, and what its own run held out stays under it
+  CHECK(k.flow_c1 + k.flow_c2 > 0.0);
+  CHECK(k.voltage_c1 + k.voltage_c2 > 0.0);
+  CHECK(k.flow_c1 >= 0.0);
+  CHECK(k.flow_c2 >= 0.0);
+  CHECK(k.voltage_c1 >= 0.0);
+  CHECK(k.voltage_c2 >= 0.0);
+  CHECK(j.at("held_out_exceed_total").get<int>() == 0);
+}
+
+TEST_CASE("CVU error model: fresh AC-oracle samples at load 0.9 and 1.1 stay under the bound") {
+  const auto& k = npcc::kCvuErrorModel;
+  std::mt19937_64 rng(0xC0FFEE);
+  auto uniform = [&rng] { return (static_cast<double>(rng() >> 11) + 0.5) * 0x1.0p-53; };
+  auto normal = [&] {
+    return std::sqrt(-2.0 * std::log(uniform())) *
+           std::cos(2.0 * 3.14159265358979323846 * uniform());
+  };
+  int checked = 0;
+  for (const double load : {0.9, 1.1}) {
+    power::Npcc140PlantConfig cfg;
+    cfg.load_scale = load;
+    power::Npcc140Plant plant(cfg);
+    hold(plant, 30.0);
+    const auto m = live_model(plant);
+    const auto s = power::quasi_static_sensitivity(m);
+    const VecX p_meas = measured_generation(plant), sp = plant.setpoints();
+    // the box cvu_error_fit clips to: capacity and valve limits within the ramp budget
+    VecX lo(kUnits), hi(kUnits);
+    for (Index u = 0; u < kUnits; ++u) {
+      const auto& q = m.units[static_cast<std::size_t>(u)];
+      lo[u] =
+          std::max({plant.p_min_mw()[u], q.p_lo_pu * m.base_mva, sp[u] - plant.ramp_mw_per_step()});
+      hi[u] =
+          std::min({plant.p_max_mw()[u], q.p_hi_pu * m.base_mva, sp[u] + plant.ramp_mw_per_step()});
+      if (lo[u] > hi[u]) lo[u] = hi[u] = sp[u];
+    }
+    for (int i = 0; i < 30; ++i) {
+      const int kind = i % 3;  // unbalanced, balanced, aligned with one branch's from-end row
+      const double target = std::pow(3000.0, uniform());
+      VecX d = VecX::Zero(kUnits);
+      if (kind == 2) {
+        const auto br = static_cast<Index>(uniform() * static_cast<double>(m.n_branches()));
+        const VecX row = s.p_from_mw.row(br).transpose();
+        std::vector<Index> order(static_cast<std::size_t>(kUnits));
+        for (Index u = 0; u < kUnits; ++u) order[static_cast<std::size_t>(u)] = u;
+        std::stable_sort(order.begin(), order.end(),
+                         [&](Index a, Index b) { return std::abs(row[a]) > std::abs(row[b]); });
+        const double sign = uniform() < 0.5 ? -1.0 : 1.0;
+        for (std::size_t t = 0; t < 1 + static_cast<std::size_t>(uniform() * 6); ++t)
+          d[order[t]] = sign * row[order[t]];
+      } else {
+        for (Index u = 0; u < kUnits; ++u) d[u] = normal();
+        if (kind == 1) d.array() -= d.mean();
+      }
+      if (d.lpNorm<1>() > 0) d *= target / d.lpNorm<1>();
+      const VecX proposal = (sp + d).cwiseMax(lo).cwiseMin(hi);
+      const VecX delta = proposal - p_meas;
+      const double x = delta.lpNorm<1>();
+      if (x < 1.0) continue;  // the bound is fitted on [1, 3000] MW
+      double ef = 0, ev = 0;
+      if (!ac_errors(m, s, delta, ef, ev)) continue;  // cvu_error_fit skips these too
+      CAPTURE(load);
+      CAPTURE(kind);
+      CAPTURE(x);
+      CHECK(ef <= bound(k.flow_c1, k.flow_c2, x));
+      CHECK(ev <= bound(k.voltage_c1, k.voltage_c2, x));
+      ++checked;
+    }
+  }
+  CHECK(checked >= 40);
+}
+
+TEST_CASE("quasi-static model: residual, Jacobian, sensitivities and the zero change") {
+  power::Npcc140Plant plant;
+  const auto m = live_model(plant);
+  const Index n = m.n_bus();
+  const VecX z0 = power::quasi_static_point(m), p0 = power::quasi_static_outputs(m);
+
+  // the live state solves the model with lambda = 0 (docs/verifiers.md#quasi-static-model)
+  VecX f;
+  REQUIRE(power::quasi_static_residual(m, z0, p0, f));
+  CHECK(f.lpNorm<Eigen::Infinity>() < 1e-9);
+
+  // analytic Jacobians against central differences at a perturbed point; the outputs stay clear
+  // of the valve limits there, where P = clamp(p + w lambda) has a kink
+  std::mt19937_64 rng(4242);
+  std::uniform_real_distribution<double> jitter(-1.0, 1.0);
+  VecX z = z0, p = p0;
+  for (Index i = 0; i < n; ++i)
+    if (m.live[static_cast<std::size_t>(i)]) {
+      z[i] += 1e-3 * jitter(rng);
+      z[n + i] += 1e-3 * jitter(rng);
+    }
+  z[2 * n] = 0.02;
+  for (Index u = 0; u < m.n_units(); ++u) {
+    const auto& q = m.units[static_cast<std::size_t>(u)];
+    p[u] = std::clamp(p[u] + 1e-3 * jitter(rng), q.p_lo_pu + 0.01 - q.weight * z[2 * n],
+                      q.p_hi_pu - 0.01 - q.weight * z[2 * n]);
+  }
+  MatX j, jp;
+  REQUIRE(power::quasi_static_jacobian(m, z, p, j, jp));
+  constexpr double h = 1e-6;
+  MatX jfd(j.rows(), j.cols()), jpfd(jp.rows(), jp.cols());
+  VecX fp, fm;
+  for (Index c = 0; c < z.size(); ++c) {
+    VecX zp = z, zm = z;
+    zp[c] += h;
+    zm[c] -= h;
+    REQUIRE(power::quasi_static_residual(m, zp, p, fp));
+    REQUIRE(power::quasi_static_residual(m, zm, p, fm));
+    jfd.col(c) = (fp - fm) / (2 * h);
+  }
+  for (Index u = 0; u < p.size(); ++u) {
+    VecX pp = p, pm = p;
+    pp[u] += h;
+    pm[u] -= h;
+    REQUIRE(power::quasi_static_residual(m, z, pp, fp));
+    REQUIRE(power::quasi_static_residual(m, z, pm, fm));
+    jpfd.col(u) = (fp - fm) / (2 * h);
+  }
+  CHECK((j - jfd).lpNorm<Eigen::Infinity>() <= 1e-5 * j.lpNorm<Eigen::Infinity>());
+  CHECK((jp - jpfd).lpNorm<Eigen::Infinity>() <= 1e-5 * jp.lpNorm<Eigen::Infinity>());
+
+  // the sensitivities are the re-solved model's response to 1 MW, unit by unit: the central
+  // difference of +-1 MW cancels the second-order term, which for a unit behind reactance is a
+  // few 1e-3 of its column on its own (docs/verifiers.md#certified-error measures that part)
+  const auto s = power::quasi_static_sensitivity(m);
+  VecX pf0, pt0;
+  base_flows(m, pf0, pt0);
+  auto rel = [](const VecX& got, const VecX& want) {
+    return (got - want).lpNorm<Eigen::Infinity>() / want.lpNorm<Eigen::Infinity>();
+  };
+  for (Index u = 0; u < m.n_units(); ++u) {
+    if (!m.units[static_cast<std::size_t>(u)].in_service) continue;
+    VecX dp = VecX::Zero(m.n_units());
+    dp[u] = 1.0;
+    const auto up = power::quasi_static_solve(m, dp), down = power::quasi_static_solve(m, -dp);
+    REQUIRE(up.converged);
+    REQUIRE(down.converged);
+    CAPTURE(u);
+    CHECK(rel(0.5 * (up.s_from - down.s_from).real() * m.base_mva, s.p_from_mw.col(u)) <= 1e-3);
+    CHECK(rel(0.5 * (up.s_to - down.s_to).real() * m.base_mva, s.p_to_mw.col(u)) <= 1e-3);
+    CHECK(rel(0.5 * (up.vm - down.vm), s.vm_pu.col(u)) <= 1e-3);
+    CHECK(0.5 * (up.lambda_mw - down.lambda_mw) == doctest::Approx(s.lambda_mw[u]).epsilon(1e-3));
+  }
+
+  // a balanced change that moves no unit (delta = 0) changes nothing
+  const auto r0 = power::quasi_static_solve(m, VecX::Zero(m.n_units()));
+  REQUIRE(r0.converged);
+  CHECK((r0.vm - m.vm).lpNorm<Eigen::Infinity>() < 1e-9);
+  CHECK((r0.va - m.va).lpNorm<Eigen::Infinity>() < 1e-9);
+  CHECK(std::abs(r0.lambda_mw) < 1e-7);
+  CHECK((r0.s_from.real() * m.base_mva - pf0).lpNorm<Eigen::Infinity>() < 1e-6);
+  CHECK((r0.s_to.real() * m.base_mva - pt0).lpNorm<Eigen::Infinity>() < 1e-6);
+}
+
+// A defect found by cvu_error_fit, fixed in quasi_static_from_dae: at load_scale 1.2 some units
+// sit at a valve limit widened to their initial valve position and report an output 1e-14 p.u.
+// above it; qs_output called them saturated and quasi_static_sensitivity gave them a zero column,
+// although a setpoint decrease moves them. The limits now include the output delivered.
+TEST_CASE("quasi-static model: a unit held at its valve limit keeps its sensitivities") {
+  power::Npcc140PlantConfig cfg;
+  cfg.load_scale = 1.2;
+  const power::Npcc140Plant plant(cfg);
+  const auto m = power::quasi_static_from_dae(plant.dae());
+  const auto s = power::quasi_static_sensitivity(m);
+  for (Index u = 0; u < m.n_units(); ++u) {
+    const auto& q = m.units[static_cast<std::size_t>(u)];
+    if (!q.in_service || q.p_pu < q.p_hi_pu - 1e-9) continue;
+    constexpr double h = 0.01;  // MW, down: the feasible direction at an upper limit
+    VecX dp = VecX::Zero(m.n_units());
+    dp[u] = -h;
+    const auto r = power::quasi_static_solve(m, dp);
+    REQUIRE(r.converged);
+    CAPTURE(u);
+    CHECK(-r.lambda_mw / h == doctest::Approx(s.lambda_mw[u]).epsilon(1e-2));
+  }
+}
