@@ -25,4 +25,24 @@ inline std::string pm(const gridshield::eval::MeanStd& s, const char* f) {
   return one(s.mean) + " ± " + one(s.std);
 }
 
+/// @brief `command` as C++ comment lines of at most 96 characters ("//  " then words, a
+/// continuation indented), so that a generated header passes the format check as written
+/// (paper/tune_agc, paper/cvu_error_fit).
+inline std::string wrapped_command(const std::string& command) {
+  std::string out, line = "//  ";
+  std::size_t s = 0;
+  while (s < command.size()) {
+    std::size_t e = command.find(' ', s);
+    if (e == std::string::npos) e = command.size();
+    const std::string word = command.substr(s, e - s);
+    if (line.size() + 1 + word.size() > 96 && line.size() > 4) {
+      out += line + "\n";
+      line = "//    ";
+    }
+    line += " " + word;
+    s = e + 1;
+  }
+  return out + line + "\n";
+}
+
 }  // namespace paper

@@ -128,7 +128,7 @@ class CvuRefresher {
   }
 
   [[nodiscard]] bool needs_refresh(const power::Npcc140Plant& plant) const {
-    if (plant.dae().branch_status() != branch_on_ || units_on() != unit_on_from(plant)) return true;
+    if (plant.dae().branch_status() != branch_on_ || unit_on_ != unit_on_from(plant)) return true;
     return (load_mw(plant) - load_mw_).lpNorm<1>() > s_.refresh_load_drift_mw;
   }
 
@@ -141,7 +141,6 @@ class CvuRefresher {
     for (const auto& u : plant.dae().units()) on.push_back(u.in_service ? 1 : 0);
     return on;
   }
-  [[nodiscard]] const std::vector<std::uint8_t>& units_on() const noexcept { return unit_on_; }
   void remember(const power::Npcc140Plant& plant) {
     branch_on_ = plant.dae().branch_status();
     unit_on_ = unit_on_from(plant);

@@ -305,31 +305,44 @@ struct QuasiStaticSolution {
   Eigen::VectorXcd s_from, s_to;  ///< branch end powers, p.u.
 };
 
-inline QuasiStaticSolution quasi_static_solve(const QuasiStaticModel& m, const VecX& dp_mw,
-                                              int max_iter = 20, double tol = 1e-10) {
+namespace detail {
+/// Iterates `step(z, f)` (which updates z from the residual f, false when it cannot) from z
+/// until the residual is below `tol`; the solution filled when it converged.
+template <class Step>
+QuasiStaticSolution qs_iterate(const QuasiStaticModel& m, const VecX& p, VecX z, int max_iter,
+                               double tol, Step&& step) {
   const Index n = m.n_bus();
   QuasiStaticSolution r;
-  VecX z = quasi_static_point(m);
-  const VecX p = quasi_static_outputs(m) + dp_mw / m.base_mva;
   VecX f;
-  MatX j, jp;
   for (int it = 0; it <= max_iter; ++it) {
     if (!quasi_static_residual(m, z, p, f) || !f.allFinite()) return r;
     if (f.lpNorm<Eigen::Infinity>() < tol) {
       r.converged = true;
       r.iterations = it;
-      break;
+      r.va = z.head(n);
+      r.vm = z.segment(n, n);
+      r.lambda_mw = z[2 * n] * m.base_mva;
+      quasi_static_branch_flows(m, qs_voltage(r.vm, r.va), r.s_from, r.s_to);
+      return r;
     }
-    if (it == max_iter || !quasi_static_jacobian(m, z, p, j, jp)) return r;
-    const VecX dz = j.partialPivLu().solve(-f);
-    if (!dz.allFinite()) return r;
-    z += dz;
+    if (it == max_iter || !step(z, f)) return r;
   }
-  r.va = z.head(n);
-  r.vm = z.segment(n, n);
-  r.lambda_mw = z[2 * n] * m.base_mva;
-  quasi_static_branch_flows(m, detail::qs_voltage(r.vm, r.va), r.s_from, r.s_to);
   return r;
+}
+}  // namespace detail
+
+inline QuasiStaticSolution quasi_static_solve(const QuasiStaticModel& m, const VecX& dp_mw,
+                                              int max_iter = 20, double tol = 1e-10) {
+  const VecX p = quasi_static_outputs(m) + dp_mw / m.base_mva;
+  MatX j, jp;
+  return detail::qs_iterate(m, p, quasi_static_point(m), max_iter, tol,
+                            [&](VecX& z, const VecX& f) {
+                              if (!quasi_static_jacobian(m, z, p, j, jp)) return false;
+                              const VecX dz = j.partialPivLu().solve(-f);
+                              if (!dz.allFinite()) return false;
+                              z += dz;
+                              return true;
+                            });
 }
 
 /// @brief quasi_static_solve for many changes from one operating point: the chord method
@@ -346,25 +359,13 @@ class QuasiStaticOracle {
   }
   [[nodiscard]] QuasiStaticSolution solve(const VecX& dp_mw, int max_chord = 40,
                                           double tol = 1e-10) const {
-    const Index n = m_.n_bus();
-    VecX z = quasi_static_point(m_);
     const VecX p = quasi_static_outputs(m_) + dp_mw / m_.base_mva;
-    VecX f;
-    for (int it = 0; it <= max_chord; ++it) {
-      if (!quasi_static_residual(m_, z, p, f) || !f.allFinite()) break;
-      if (f.lpNorm<Eigen::Infinity>() < tol) {
-        QuasiStaticSolution r;
-        r.converged = true;
-        r.iterations = it;
-        r.va = z.head(n);
-        r.vm = z.segment(n, n);
-        r.lambda_mw = z[2 * n] * m_.base_mva;
-        quasi_static_branch_flows(m_, detail::qs_voltage(r.vm, r.va), r.s_from, r.s_to);
-        return r;
-      }
-      z -= lu_.solve(f);
-    }
-    return quasi_static_solve(m_, dp_mw, 30, tol);
+    QuasiStaticSolution r = detail::qs_iterate(m_, p, quasi_static_point(m_), max_chord, tol,
+                                               [&](VecX& z, const VecX& f) {
+                                                 z -= lu_.solve(f);
+                                                 return true;
+                                               });
+    return r.converged ? r : quasi_static_solve(m_, dp_mw, 30, tol);
   }
   [[nodiscard]] const QuasiStaticModel& model() const noexcept { return m_; }
 

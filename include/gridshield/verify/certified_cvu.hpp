@@ -209,8 +209,7 @@ struct CertifiedCvuData {
   std::array<double, 64> area_proposed{}, area_repaired{};  ///< area totals of the redispatch
   int repair_steps = 0;      ///< corrections the last check made (0: none tried or needed)
   double repair_kept = 1.0;  ///< share of the area redispatch the repair kept
-  Reason repaired_reason = Reason::none;  ///< what the first rejection was
-  Index repaired_element = -1;            ///< and its element
+  /// The kind of the element a repair fixed (the verdict gives its reason and index).
   CvuElement repaired_kind = CvuElement::none;
   CertifiedCvuData() = default;
   explicit CertifiedCvuData(const CertifiedCvuModel& m) {
@@ -474,29 +473,23 @@ inline bool cvu_correct(const CertifiedCvuModel& m, CertifiedCvuData& d,
   // the move needed along σ·row: the margin (negative) plus 5 % and a resolution step
   const double tiny = d.binding == CvuElement::bus ? 1e-6 : 1e-3;
   const double need = -(1.05 * d.margin - tiny);  // > 0: how far σ·row·Δa must fall
-  for (int pass = 0; pass < 2; ++pass) {
-    double norm2 = 0.0;
-    for (Index u = 0; u < n; ++u) {
-      const double dir = -sigma * d.row[u];  // the sign each unit must move
-      const double lo =
-          std::max({m.p_min_mw[u], setpoints_mw[u] - m.ramp_mw_per_step, m.p_lo_mw[u]});
-      const double hi =
-          std::min({m.p_max_mw[u], setpoints_mw[u] + m.ramp_mw_per_step, m.p_hi_mw[u]});
-      if ((dir > 0 && action[u] >= hi) || (dir < 0 && action[u] <= lo)) d.row[u] = 0.0;
-      norm2 += d.row[u] * d.row[u];
-    }
-    if (!(norm2 > 0.0)) return false;
-    if (pass == 1) {
-      for (Index u = 0; u < n; ++u) {
-        const double lo =
-            std::max({m.p_min_mw[u], setpoints_mw[u] - m.ramp_mw_per_step, m.p_lo_mw[u]});
-        const double hi =
-            std::min({m.p_max_mw[u], setpoints_mw[u] + m.ramp_mw_per_step, m.p_hi_mw[u]});
-        action[u] = std::clamp(action[u] - sigma * need * d.row[u] / norm2, std::min(lo, action[u]),
-                               std::max(hi, action[u]));
-      }
-    }
+  // each unit's box: capacity, ramp around the setpoint in force, delivery range
+  auto lo_of = [&](Index u) {
+    return std::max({m.p_min_mw[u], setpoints_mw[u] - m.ramp_mw_per_step, m.p_lo_mw[u]});
+  };
+  auto hi_of = [&](Index u) {
+    return std::min({m.p_max_mw[u], setpoints_mw[u] + m.ramp_mw_per_step, m.p_hi_mw[u]});
+  };
+  double norm2 = 0.0;  // over the units that can move the way they must
+  for (Index u = 0; u < n; ++u) {
+    const double dir = -sigma * d.row[u];  // the sign each unit must move
+    if ((dir > 0 && action[u] >= hi_of(u)) || (dir < 0 && action[u] <= lo_of(u))) d.row[u] = 0.0;
+    norm2 += d.row[u] * d.row[u];
   }
+  if (!(norm2 > 0.0)) return false;
+  for (Index u = 0; u < n; ++u)
+    action[u] = std::clamp(action[u] - sigma * need * d.row[u] / norm2,
+                           std::min(lo_of(u), action[u]), std::max(hi_of(u), action[u]));
   return true;
 }
 }  // namespace detail
@@ -516,8 +509,6 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
                                    Eigen::Ref<VecX> action) noexcept {
   d.repair_steps = 0;
   d.repair_kept = 1.0;
-  d.repaired_reason = Reason::none;
-  d.repaired_element = -1;
   d.repaired_kind = CvuElement::none;
   const Verdict first = detail::certified_cvu_screen(m, d, obs, setpoints_mw, action);
   const bool element_reject =
@@ -530,7 +521,6 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
   d.original = action;
   const CvuElement kind0 = d.binding;
   const Index elem0 = d.binding_index;
-  const CvuTest test0 = d.failed_test;
   const double margin0 = d.margin;
   for (int it = 0; it < m.repair_iterations; ++it) {
     if (!detail::cvu_correct(m, d, setpoints_mw, action)) break;
@@ -552,24 +542,17 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
       d.has_pending = false;  // not accepted after all
       break;
     }
-    d.repaired_reason = first.reason;
-    d.repaired_element = elem0;
     d.repaired_kind = kind0;
     return Verdict::repaired(first.reason, margin0, static_cast<std::int32_t>(elem0));
   }
-  // unrepairable: restore the proposal, and the data of its own screen (the attempts left theirs)
+  // unrepairable: restore the proposal, and the data of its own screen (the attempts left theirs;
+  // the same measurement, no pending charge: the same rejection, element and margin as `first`)
   action = d.original;
-  d.has_pending = false;
   const int steps = d.repair_steps;
   const double kept = d.repair_kept;
   (void)detail::certified_cvu_screen(m, d, obs, setpoints_mw, action);
-  d.has_pending = false;
   d.repair_steps = steps;
   d.repair_kept = kept;
-  d.binding = kind0;
-  d.binding_index = elem0;
-  d.failed_test = test0;
-  d.margin = margin0;
   return first;
 }
 
