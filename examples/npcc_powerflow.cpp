@@ -9,10 +9,12 @@
 #include <fstream>
 #include <numbers>
 #include <string>
+#include <vector>
 
 #include "gridshield/power/npcc140_case.hpp"
 #include "gridshield/power/powerflow.hpp"
 #include "gridshield/power/ptdf.hpp"
+#include "gridshield/power/stored_solution.hpp"
 
 using namespace gridshield;
 using namespace gridshield::power;
@@ -20,7 +22,8 @@ using namespace gridshield::power;
 namespace {
 void usage() {
   std::puts(
-      "usage: npcc_powerflow [--out DIR] [--raw FILE] [--npcc-rules] [--q-limits] [--rules]\n"
+      "usage: npcc_powerflow [--out DIR] [--raw FILE] [--accept-truncated] [--allow-islands]\n"
+      "                      [--npcc-rules] [--q-limits] [--rules]\n"
       "  Solves the AC power flow (Newton-Raphson, flat start) of the built-in NPCC 140-bus case\n"
       "  and writes to DIR (default npcc_powerflow_out):\n"
       "    buses.csv     bus,name,area,vm_pu,va_deg             (raw bus order; area = area "
@@ -32,11 +35,21 @@ void usage() {
       "    ptdf_dc.csv, ptdf_ac.csv  branch x bus PTDF (MW/MW), first line the bus numbers\n"
       "    README.md     the slack convention and the run summary\n"
       "  --raw FILE     solve FILE instead of the embedded case (ratings from its RATEA)\n"
+      "  --accept-truncated  read a FILE that ends inside a section or before its final 'Q'\n"
+      "                 (refused by default: it looks like an interrupted copy)\n"
+      "  --allow-islands  solve and write a network split into islands: load on islands\n"
+      "                 without generation is left unserved, islands without a slack bus get\n"
+      "                 one; without this option such a case is reported, nothing is written\n"
+      "                 and the exit status is 3\n"
       "  --npcc-rules   with --raw: apply the NPCC rating/capacity/cost rules to FILE\n"
       "  --q-limits     enforce generator reactive limits (PV->PQ)\n"
       "  --rules        print the rule tables as Markdown (docs/npcc-data.md#derived-rules), and\n"
       "                 write them to DIR/rules.md\n"
-      "  --help         this text");
+      "  --help         this text\n"
+      "  Before solving it prints the reader's notes (what the file holds that is not modelled)\n"
+      "  and warnings (physically absurd values), and how well the voltages stored in the file\n"
+      "  solve its own data (docs/psse-raw.md). Exit status: 0 solved and written, 1 error or\n"
+      "  no convergence, 2 bad arguments, 3 islanded case without --allow-islands.");
 }
 
 void write_ptdf(const std::string& path, const Network& net, const MatX& h) {
@@ -117,11 +130,76 @@ std::string rules_markdown(const Network& net, const PowerFlowData& d) {
   }
   return s;
 }
+// Island report of the network at its file status (power::summarize_islands): prints each
+// island that has load but no generation (with the MW unserved) and each island whose slack is
+// not a type-3 bus; returns true when the case is islanded in either way.
+bool report_islands(const Network& net, const PowerFlowData& d, double& unserved_mw) {
+  const IslandSummary s = summarize_islands(net, d.branch_in_service, d.gen_in_service);
+  int listed = 0;
+  for (std::size_t k = 0; k < s.islands.size(); ++k) {
+    const IslandLoad& il = s.islands[k];
+    const bool dead = il.slack_bus == 0 && (il.load_mw != 0.0 || il.load_mvar != 0.0);
+    const bool chosen = il.slack_bus != 0 && !il.swing_in_data;
+    if (!dead && !chosen) continue;
+    if (listed++ >= 20) continue;
+    if (dead)
+      std::printf(
+          "  island %zu (%ld bus(es), first bus %d): no generation, %.1f MW / %.1f Mvar "
+          "of load unserved\n",
+          k + 1, static_cast<long>(il.n_buses), il.first_bus, il.load_mw, il.load_mvar);
+    else
+      std::printf(
+          "  island %zu (%ld bus(es), first bus %d): no type-3 (swing) bus; bus %d would "
+          "take the slack, %.1f MW of load\n",
+          k + 1, static_cast<long>(il.n_buses), il.first_bus, il.slack_bus, il.load_mw);
+  }
+  if (listed > 20) std::printf("  ... %d more island(s) not listed\n", listed - 20);
+  std::printf("islands: %zu", s.islands.size());
+  if (s.n_unserved > 0)
+    std::printf("; %.1f MW of load unserved on %d island(s) without generation", s.unserved_mw,
+                s.n_unserved);
+  if (s.n_without_swing > 0) std::printf("; %d island(s) without a swing bus", s.n_without_swing);
+  std::printf("\n");
+  if (s.n_isolated > 0)
+    std::printf("  note: %ld bus(es) of type 4 (isolated) left out, with %.1f MW of load\n",
+                static_cast<long>(s.n_isolated), s.isolated_load_mw);
+  unserved_mw = s.unserved_mw;
+  return s.islanded();
+}
+
+void report_stored_solution(const Network& net) {
+  const StoredSolutionCheck c = check_stored_solution(net);
+  std::printf(
+      "stored solution (the file's VM/VA) against the file's data, %ld buses: worst mismatch "
+      "%.3g MW at bus %d, %.3g Mvar at bus %d (tolerance %.3g MW/Mvar)\n",
+      static_cast<long>(c.n_checked), c.worst_p_mw, c.worst_p_bus, c.worst_q_mvar, c.worst_q_bus,
+      c.tolerance_mw);
+  std::printf(
+      "  stored outputs: slack PG off by %.3g MW (bus %d), PV QG off by %.3g Mvar (bus %d)\n",
+      c.worst_slack_p_mw, c.worst_slack_p_bus, c.worst_pv_q_mvar, c.worst_pv_q_bus);
+  if (c.solves) {
+    std::printf("  the stored voltages solve this file's data\n");
+  } else {
+    const bool p_worse = c.worst_p_mw / std::max(c.tolerance_mw, 1e-300) >=
+                         c.worst_q_mvar / std::max(c.tolerance_mw, 1e-300);
+    if (p_worse)
+      std::printf(
+          "  the stored voltages do not solve this file's data: worst mismatch %.1f MW at "
+          "bus %d; expect the power flow to differ from them\n",
+          c.worst_p_mw, c.worst_p_bus);
+    else
+      std::printf(
+          "  the stored voltages do not solve this file's data: worst mismatch %.1f Mvar "
+          "at bus %d; expect the power flow to differ from them\n",
+          c.worst_q_mvar, c.worst_q_bus);
+  }
+}
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string out = "npcc_powerflow_out", raw;
-  bool q_limits = false, print_rules = false, npcc_rules = false;
+  bool q_limits = false, print_rules = false, npcc_rules = false, allow_islands = false;
+  RawReadOptions read_opts;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
@@ -133,6 +211,10 @@ int main(int argc, char** argv) {
       raw = argv[++i];
     else if (a == "--q-limits")
       q_limits = true;
+    else if (a == "--accept-truncated")
+      read_opts.accept_truncated = true;
+    else if (a == "--allow-islands")
+      allow_islands = true;
     else if (a == "--rules")
       print_rules = true;
     else if (a == "--npcc-rules")
@@ -143,9 +225,9 @@ int main(int argc, char** argv) {
     }
   }
   try {
-    const Network net = raw.empty()
-                            ? npcc140_network()
-                            : (npcc_rules ? npcc140_network_from_file(raw) : load_network(raw));
+    const Network net = raw.empty() ? npcc140_network()
+                                    : (npcc_rules ? npcc140_network_from_file(raw, read_opts)
+                                                  : load_network(raw, read_opts));
     std::printf(
         "case: %s (%s)\n  %ld buses, %ld branches (%ld lines + %ld transformers), %ld units, %zu "
         "areas\n",
@@ -154,7 +236,20 @@ int main(int argc, char** argv) {
         static_cast<long>(net.n_branch() - net.n_lines), static_cast<long>(net.n_gen()),
         net.areas.size());
     for (const auto& n : net.notes) std::printf("  note: %s\n", n.c_str());
+    for (const auto& w : net.warnings) std::printf("  warning: %s\n", w.c_str());
+    report_stored_solution(net);
     PowerFlowData d(net);
+    double unserved_mw = 0.0;
+    const bool islanded = report_islands(net, d, unserved_mw);
+    if (islanded && !allow_islands) {
+      std::fprintf(stderr,
+                   "npcc_powerflow: the network is split: %.1f MW of load has no generation "
+                   "and/or an island has no swing bus (listed above); not solved, nothing "
+                   "written. Pass --allow-islands to solve the islands that have generation and "
+                   "write their results.\n",
+                   unserved_mw);
+      return 3;
+    }
     PowerFlowOptions opt;
     opt.flat_start = true;
     opt.enforce_q_limits = q_limits;
@@ -162,9 +257,10 @@ int main(int argc, char** argv) {
     const PowerFlowResult& r = solve_power_flow(net, d, opt);
     const double t_pf =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("power flow (flat start%s): %s in %d iterations, %.3f ms; mismatch history (p.u.):",
-                q_limits ? ", Q limits" : "", std::string(to_string(r.outcome)).c_str(),
-                r.iterations, t_pf);
+    std::printf(
+        "power flow (flat start%s%s): %s in %d iterations, %.3f ms; mismatch history (p.u.):",
+        q_limits ? ", Q limits" : "", islanded ? ", islanded: live islands only" : "",
+        std::string(to_string(r.outcome)).c_str(), r.iterations, t_pf);
     for (double m : d.mismatch_history) std::printf(" %.2e", m);
     std::printf("\n");
     if (!r.converged) {
@@ -203,8 +299,10 @@ int main(int argc, char** argv) {
     std::printf(
         "vs raw solved voltages: max |dV| = %.2e p.u. (bus %d), max |dtheta| = %.2e deg (bus %d)\n",
         dv, bv, da, ba);
-    std::printf("generation %.1f MW, load %.1f MW, losses %.2f MW; islands %d\n", pg, pl,
-                d.losses_mw, r.n_islands);
+    std::printf(
+        "generation %.1f MW, load %.1f MW (%.1f MW of it unserved), losses %.2f MW; "
+        "islands %d\n",
+        pg, pl, unserved_mw, d.losses_mw, r.n_islands);
     if (wk >= 0)
       std::printf("most loaded branch: index %ld (%d-%d) at %.1f %% of %.0f MW\n",
                   static_cast<long>(wk), net.branches[static_cast<std::size_t>(wk)].from_number,
@@ -283,8 +381,11 @@ int main(int argc, char** argv) {
       char buf[256];
       std::snprintf(buf, sizeof buf,
                     "- power flow: %s, %d iterations from a flat start\n- max |dV| vs raw = %.2e "
-                    "p.u., max |dtheta| = %.2e deg\n- losses %.2f MW\n",
-                    std::string(to_string(r.outcome)).c_str(), r.iterations, dv, da, d.losses_mw);
+                    "p.u., max |dtheta| = %.2e deg\n- losses %.2f MW\n- islands: %d, "
+                    "unserved load %.1f MW%s\n",
+                    std::string(to_string(r.outcome)).c_str(), r.iterations, dv, da, d.losses_mw,
+                    r.n_islands, unserved_mw,
+                    islanded ? " (islanded results, --allow-islands)" : "");
       o << buf;
     }
     if (print_rules) {

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// Island (connected-component) detection and per-island slack choice for outage studies.
+// Island (connected-component) detection and per-island slack choice for outage studies, and
+// summarize_islands: the load each island would leave unserved (for reports).
 #pragma once
 
 #include <algorithm>
@@ -134,6 +135,70 @@ inline void find_islands(const Network& net, std::span<const std::uint8_t> branc
     isl.live[i] = (id >= 0 && isl.slack_of_island[static_cast<std::size_t>(id)] >= 0) ? 1 : 0;
     if (!isl.live[i]) ++isl.n_dead_buses;
   }
+}
+
+/// @brief One island of summarize_islands. Load is nominal (ZIP parts at 1 p.u.).
+struct IslandLoad {
+  Index n_buses = 0;
+  int first_bus = 0;          ///< raw number of its first bus in bus order
+  double load_mw = 0.0;       ///< MW
+  double load_mvar = 0.0;     ///< Mvar
+  int slack_bus = 0;          ///< raw number of its slack, 0 when it has no generation
+  bool swing_in_data = true;  ///< the slack is a type-3 bus of the data (false: chosen)
+};
+
+/// @brief Islands of a network status with their load: what a power flow would leave unserved.
+struct IslandSummary {
+  std::vector<IslandLoad> islands;  ///< in island order of find_islands
+  double unserved_mw = 0.0;         ///< load on islands without generation, MW
+  int n_unserved = 0;               ///< islands without generation that carry load
+  int n_without_swing = 0;          ///< islands with generation but no type-3 bus
+  Index n_isolated = 0;             ///< type-4 buses (left out)
+  double isolated_load_mw = 0.0;    ///< their load, MW
+  /// True when a power flow would solve only part of the load or invent a swing bus.
+  [[nodiscard]] bool islanded() const noexcept { return n_unserved > 0 || n_without_swing > 0; }
+};
+
+/// @brief Islands, their load and slack for a branch/unit status (allocates; for reports).
+inline IslandSummary summarize_islands(const Network& net, std::span<const std::uint8_t> branch_on,
+                                       std::span<const std::uint8_t> gen_on) {
+  Islands isl(net);
+  find_islands(net, branch_on, gen_on, isl);
+  IslandSummary s;
+  s.islands.resize(static_cast<std::size_t>(isl.n_islands));
+  for (std::size_t i = 0; i < net.buses.size(); ++i) {
+    const Bus& b = net.buses[i];
+    const double p = b.load_p_mw + b.load_ip_mw + b.load_yp_mw;
+    const double q = b.load_q_mvar + b.load_iq_mvar - b.load_yq_mvar;
+    const int k = isl.island_of_bus[i];
+    if (k < 0) {
+      ++s.n_isolated;
+      s.isolated_load_mw += p;
+      continue;
+    }
+    IslandLoad& il = s.islands[static_cast<std::size_t>(k)];
+    if (il.n_buses++ == 0) il.first_bus = b.number;
+    il.load_mw += p;
+    il.load_mvar += q;
+  }
+  for (std::size_t k = 0; k < s.islands.size(); ++k) {
+    IslandLoad& il = s.islands[k];
+    const Index slack = isl.slack_of_island[k];
+    if (slack < 0) {
+      il.slack_bus = 0;
+      il.swing_in_data = false;
+      if (il.load_mw != 0.0 || il.load_mvar != 0.0) {
+        ++s.n_unserved;
+        s.unserved_mw += il.load_mw;
+      }
+      continue;
+    }
+    const Bus& sb = net.buses[static_cast<std::size_t>(slack)];
+    il.slack_bus = sb.number;
+    il.swing_in_data = sb.type == BusType::slack;
+    if (!il.swing_in_data) ++s.n_without_swing;
+  }
+  return s;
 }
 
 }  // namespace gridshield::power

@@ -28,6 +28,7 @@
 #include <cstdint>
 #include <string>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include "gridshield/core/error.hpp"
@@ -120,8 +121,9 @@ struct Network {
   std::vector<Branch> branches;  ///< lines first, then transformers
   std::vector<Generator> generators;
   std::vector<Area> areas;
-  Index n_lines = 0;               ///< branches[0..n_lines) are non-transformer branches
-  std::vector<std::string> notes;  ///< reader and builder notes (skipped sections, assumptions)
+  Index n_lines = 0;                  ///< branches[0..n_lines) are non-transformer branches
+  std::vector<std::string> notes;     ///< reader and builder notes (skipped sections, assumptions)
+  std::vector<std::string> warnings;  ///< physically absurd values (reader and builder)
 
   [[nodiscard]] Index n_bus() const noexcept { return static_cast<Index>(buses.size()); }
   [[nodiscard]] Index n_branch() const noexcept { return static_cast<Index>(branches.size()); }
@@ -167,6 +169,9 @@ struct Network {
 /// Minimum series impedance, p.u.: PSS/E treats smaller branches as zero-impedance jumpers
 /// (its default threshold ZTHRES = 0.0001); we model them as x = 1e-4 so Ybus stays finite.
 inline constexpr double kMinBranchImpedancePu = 1.0e-4;
+/// Warning band for a transformer's effective turns ratio (bus-base p.u.).
+inline constexpr double kRawMinTapPu = 0.5;
+inline constexpr double kRawMaxTapPu = 2.0;
 
 /// @brief Builds a Network from parsed RAW records.
 /// @param[in] rc parsed case (parse_raw / read_raw)
@@ -181,6 +186,7 @@ inline Network make_network(const RawCase& rc) {
   net.base_mva = rc.sbase_mva;
   net.base_freq_hz = rc.base_freq_hz;
   net.notes = rc.notes;
+  net.warnings = rc.warnings;
   const std::string& src = rc.source;
   auto where = [&src](int line) { return src + ":" + std::to_string(line); };
 
@@ -307,8 +313,15 @@ inline Network make_network(const RawCase& rc) {
         throw LoadError(where(t.line) + ": transformer record, field 5 (CW): code " +
                         std::to_string(t.cw) + " needs positive base kV at both buses");
       if (t.cw == 2) {
-        t1 = t.windv1 / kv_i;
-        t2 = t.windv2 / kv_j;
+        // A blank winding voltage defaults to the bus base kV, as in PSS/E.
+        const double w1 = t.windv1_given ? t.windv1 : kv_i;
+        const double w2 = t.windv2_given ? t.windv2 : kv_j;
+        if (!t.windv1_given || !t.windv2_given)
+          net.notes.push_back(where(t.line) + ": transformer " + std::to_string(t.from) + "-" +
+                              std::to_string(t.to) + " ckt '" + t.ckt +
+                              "': CW = 2 with WINDV1/WINDV2 blank: the bus base kV is used");
+        t1 = w1 / kv_i;
+        t2 = w2 / kv_j;
       } else {
         t1 = t.windv1 * (t.nomv1_kv > 0.0 ? t.nomv1_kv : kv_i) / kv_i;
         t2 = t.windv2 * (t.nomv2_kv > 0.0 ? t.nomv2_kv : kv_j) / kv_j;
@@ -319,6 +332,13 @@ inline Network make_network(const RawCase& rc) {
                       ": transformer record, line 3 (WINDV1/WINDV2): winding "
                       "voltages must be positive");
     b.tap = t1 / t2;
+    if (b.tap < kRawMinTapPu || b.tap > kRawMaxTapPu)
+      net.warnings.push_back(where(t.line + 2) +
+                             ": transformer record line 3, field 1 (WINDV1): "
+                             "ratio " +
+                             std::to_string(b.tap) + " p.u. outside [" +
+                             detail::raw_num(kRawMinTapPu) + ", " + detail::raw_num(kRawMaxTapPu) +
+                             "]");
     b.shift_deg = t.ang1_deg;
     // Impedance on the system base (CZ codes).
     double r = t.r12, x = t.x12;
@@ -336,6 +356,12 @@ inline Network make_network(const RawCase& rc) {
     }
     b.r_pu = r;
     b.x_pu = x;
+    for (const auto& [v, name] : {std::pair{r, "1 (R1-2)"}, std::pair{x, "2 (X1-2)"}})
+      if (std::fabs(v) > kRawMaxImpedancePu)
+        net.warnings.push_back(where(t.line + 1) + ": transformer record line 2, field " + name +
+                               ": |" + std::to_string(v) + "| p.u. on the system base exceeds " +
+                               detail::raw_num(kRawMaxImpedancePu) +
+                               " p.u.: the transformer acts as open");
     // Magnetising admittance at the winding-1 bus (CM codes).
     if (t.cm == 1) {
       b.g_from_pu = t.mag1;
@@ -381,9 +407,9 @@ inline Network make_network(const RawCase& rc) {
   return net;
 }
 
-/// @brief Reads a RAW file and builds its Network (make_network(read_raw(path))).
-inline Network load_network(const std::string& raw_path) {
-  return make_network(read_raw(raw_path));
+/// @brief Reads a RAW file and builds its Network (make_network(read_raw(path, opts))).
+inline Network load_network(const std::string& raw_path, const RawReadOptions& opts = {}) {
+  return make_network(read_raw(raw_path, opts));
 }
 
 }  // namespace gridshield::power

@@ -42,8 +42,9 @@ inline Network npcc140_network() {
 }
 
 /// @brief Any raw file with the NPCC rules applied (e.g. a modified copy of the case).
-inline Network npcc140_network_from_file(const std::string& raw_path) {
-  return npcc140::apply_rules(make_network(read_raw(raw_path)));
+inline Network npcc140_network_from_file(const std::string& raw_path,
+                                         const RawReadOptions& opts = {}) {
+  return npcc140::apply_rules(make_network(read_raw(raw_path, opts)));
 }
 
 }  // namespace gridshield::power

@@ -5,19 +5,28 @@
 // loads, fixed shunts, generators, non-transformer branches, two-winding transformers, areas,
 // and switched shunts (held at their initial susceptance BINIT). Three-winding transformers and
 // the other sections (DC lines, FACTS, impedance tables, zones, owners, GNE, induction
-// machines...) are skipped; each skipped record count is recorded in RawCase::notes.
+// machines...) are skipped. docs/psse-raw.md lists what is read, what is refused and what is
+// reported.
+//
+// Reporting policy: every record or field that changes the network but is not modelled
+// (skipped sections and three-winding transformers, WMOD != 0, transformer tap control COD1 > 0
+// and impedance tables TAB1 != 0, switched-shunt control MODSW != 0, area interchange PDES) is
+// named, with its line, in RawCase::notes. Values that parse but are physically absurd (see
+// kRawMaxImpedancePu and the other bounds below) are named in RawCase::warnings.
 //
 // Error policy: every problem throws gridshield::LoadError whose message names the source
 // (file name or the name given to parse_raw), the 1-based line number, the section, and the
-// field (its position and PSS/E name). The reader never recurses and consumes each line once,
-// so hostile input (truncated, garbled, binary, huge numbers, NaN/Inf) ends in an error, not
-// a crash or a hang.
+// field (its position and PSS/E name). A file that ends inside a section or before the
+// end-of-data record 'Q' is refused unless RawReadOptions::accept_truncated is set. The reader
+// never recurses and consumes each line once, so hostile input (truncated, garbled, binary, huge
+// numbers, NaN/Inf) ends in an error, not a crash or a hang.
 #pragma once
 
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstddef>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <limits>
@@ -31,6 +40,25 @@
 #include "gridshield/core/error.hpp"
 
 namespace gridshield::power {
+
+/// Warning bound: a series R or X (system base, p.u.) above this in magnitude acts as an open
+/// branch (R = 1e308 makes the branch carry nothing); also applied to the line charging B.
+inline constexpr double kRawMaxImpedancePu = 1.0e3;
+/// Warning band for a stored bus voltage VM and a generator setpoint VS, p.u.
+inline constexpr double kRawMinVoltagePu = 0.5;
+inline constexpr double kRawMaxVoltagePu = 1.5;
+/// Warning bound for |PG|, |QG| of a unit and |PL|, |QL| of a load, MW / Mvar.
+inline constexpr double kRawMaxPowerMw = 1.0e5;
+/// Per-record notes of one kind listed before the rest are only counted.
+inline constexpr int kRawMaxNotesPerKind = 10;
+
+/// @brief How parse_raw treats files that are not complete.
+struct RawReadOptions {
+  /// Accept a file that ends inside a section or before the end-of-data 'Q' (the remaining
+  /// sections are taken as empty and RawCase::notes says where the file stopped). Off by
+  /// default: such a file is usually an interrupted copy and is refused with a LoadError.
+  bool accept_truncated = false;
+};
 
 /// @brief One bus record (PSS/E fields I, 'NAME', BASKV, IDE, AREA, ZONE, OWNER, VM, VA).
 struct RawBus {
@@ -78,6 +106,7 @@ struct RawSwitchedShunt {
   int bus = 0;
   int status = 1;
   double binit_mvar = 0.0;  ///< Mvar at 1 p.u. voltage; positive = capacitive
+  int modsw = 1;            ///< MODSW control mode (0 = locked; not modelled otherwise)
   int line = 0;
 };
 
@@ -98,6 +127,8 @@ struct RawGenerator {
   double rmpct = 100.0;
   double pt_mw = 9999.0;   ///< PT, maximum active output (9999 = unspecified in this data)
   double pb_mw = -9999.0;  ///< PB, minimum active output
+  int wmod = 0;            ///< WMOD, wind machine control mode (field 27; 0 = conventional)
+  double wpf = 1.0;        ///< WPF, wind power factor (field 28)
   int line = 0;
 };
 
@@ -125,9 +156,14 @@ struct RawTransformer {
   double r12 = 0.0, x12 = 0.0;  ///< winding 1-2 impedance in CZ units
   double sbase12_mva = 100.0;   ///< winding base, MVA
   double windv1 = 1.0;          ///< winding 1 ratio or voltage in CW units
+  bool windv1_given = true;     ///< false: WINDV1 left blank (CW = 2: bus base kV applies)
+  bool windv2_given = true;     ///< false: WINDV2 left blank
   double nomv1_kv = 0.0;        ///< winding 1 nominal voltage, kV (0 = bus base)
   double ang1_deg = 0.0;        ///< phase shift, degrees
   double rata1_mva = 0.0;       ///< rating A, MVA
+  int cod1 = 0;                 ///< COD1, tap control mode (> 0 active; not modelled)
+  int cont1 = 0;                ///< CONT1, controlled bus
+  int tab1 = 0;                 ///< TAB1, impedance correction table (not modelled)
   double windv2 = 1.0;
   double nomv2_kv = 0.0;
   int line = 0;  ///< line of record 1
@@ -159,7 +195,8 @@ struct RawCase {
   std::vector<RawTransformer> transformers;
   std::vector<RawArea> areas;
   std::vector<RawSwitchedShunt> switched_shunts;
-  std::vector<std::string> notes;  ///< what was skipped or assumed, one sentence each
+  std::vector<std::string> notes;     ///< what was skipped or assumed, one sentence each
+  std::vector<std::string> warnings;  ///< physically absurd values, naming record and field
 };
 
 namespace detail {
@@ -333,6 +370,13 @@ inline bool raw_is_terminator(const std::vector<RawField>& f, bool& is_q) {
   return f[0].text == "0" && (f.size() == 1 || f[1].empty);
 }
 
+/// Short decimal form of a bound for messages (1000, 0.5, 1e+05).
+inline std::string raw_num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
 inline std::string rstrip(std::string s) {
   while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.pop_back();
   return s;
@@ -343,11 +387,37 @@ inline std::string rstrip(std::string s) {
 /// @brief Parses RAW text (revision 32 or 33).
 /// @param[in] text         the whole file content
 /// @param[in] source_name  name used in error messages and RawCase::source (e.g. the path)
-/// @return every record read, in file order, in PSS/E units
+/// @param[in] opts         RawReadOptions::accept_truncated accepts a cut-off file with a note
+/// @return every record read, in file order, in PSS/E units; RawCase::notes names what is not
+///         modelled, RawCase::warnings what looks physically absurd
 /// @throws LoadError naming source, line, section and field on any malformed or truncated input
-inline RawCase parse_raw(std::string_view text, const std::string& source_name) {
+inline RawCase parse_raw(std::string_view text, const std::string& source_name,
+                         const RawReadOptions& opts = {}) {
   using detail::RawRecord;
   RawCase rc;
+  // Per-record notes of one kind: the first kRawMaxNotesPerKind are listed, the rest counted.
+  enum NoteKind { kNoteXfmr3, kNoteWmod, kNoteCod, kNoteTab, kNoteModsw, kNoteKinds };
+  int note_count[kNoteKinds] = {0, 0, 0, 0, 0};
+  auto note = [&](NoteKind k, std::string msg) {
+    if (note_count[k]++ < kRawMaxNotesPerKind) rc.notes.push_back(std::move(msg));
+  };
+  auto warn_abs = [&](const RawRecord& r, std::size_t k, std::string_view name, double v,
+                      double bound, std::string_view unit, std::string_view why) {
+    if (std::fabs(v) > bound)
+      rc.warnings.push_back(r.where(k, name) + ": " + std::string(name) + " = " + r.text(k, name) +
+                            " " + std::string(unit) + " exceeds " + detail::raw_num(bound) + " " +
+                            std::string(unit) + " in magnitude" + std::string(why));
+  };
+  auto warn_negative = [&](const RawRecord& r, std::size_t k, std::string_view name, double v) {
+    if (v < 0.0)
+      rc.warnings.push_back(r.where(k, name) + ": negative rating " + r.text(k, name) + " MVA");
+  };
+  auto warn_voltage = [&](const RawRecord& r, std::size_t k, std::string_view name, double v) {
+    if (v < kRawMinVoltagePu || v > kRawMaxVoltagePu)
+      rc.warnings.push_back(r.where(k, name) + ": voltage " + r.text(k, name) + " p.u. outside [" +
+                            detail::raw_num(kRawMinVoltagePu) + ", " +
+                            detail::raw_num(kRawMaxVoltagePu) + "] p.u.");
+  };
   rc.source = source_name;
   detail::RawLines lines(text);
   std::string_view ln;
@@ -426,9 +496,11 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name) 
   int xfmr3_skipped = 0;
   for (int sec = kBus; sec <= last_sec && !ended_q; ++sec) {
     const std::string_view sname = kNames[sec];
-    int skipped = 0;
+    int skipped = 0, first_skipped = 0, last_skipped = 0;
+    int records = 0;             // record lines seen in this section
+    bool cut_in_record = false;  // the file ends inside a multi-line transformer record
     bool terminated = false;
-    while (lines.next(ln)) {
+    while (!cut_in_record && lines.next(ln)) {
       const int lno = lines.line();
       const std::string where = source_name + ":" + std::to_string(lno);
       auto fields = detail::split_raw_line(ln, where + ": " + std::string(sname) + " record");
@@ -439,6 +511,7 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name) 
         break;
       }
       if (fields.empty()) continue;  // blank or comment-only line
+      ++records;
       RawRecord r(std::move(fields), rc.source, lno, sname);
       switch (sec) {
         case kBus: {
@@ -459,6 +532,7 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name) 
           if (b.vm_pu <= 0.0 || b.vm_pu > 10.0)
             throw LoadError(r.where(7, "VM") + ": voltage magnitude " + r.text(7, "VM") +
                             " outside (0, 10] p.u.");
+          if (b.type != 4) warn_voltage(r, 7, "VM", b.vm_pu);
           b.va_deg = r.real(8, "VA", 0.0);
           if (std::fabs(b.va_deg) > 1.0e5)
             throw LoadError(r.where(8, "VA") + ": angle out of range");
@@ -479,6 +553,8 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name) 
           l.iq_mvar = r.real(8, "IQ", 0.0);
           l.yp_mw = r.real(9, "YP", 0.0);
           l.yq_mvar = r.real(10, "YQ", 0.0);
+          warn_abs(r, 5, "PL", l.pl_mw, kRawMaxPowerMw, "MW", "");
+          warn_abs(r, 6, "QL", l.ql_mvar, kRawMaxPowerMw, "Mvar", "");
           rc.loads.push_back(std::move(l));
           break;
         }
@@ -508,6 +584,9 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name) 
           g.vs_pu = r.real(6, "VS", 1.0);
           if (g.vs_pu <= 0.0 || g.vs_pu > 10.0)
             throw LoadError(r.where(6, "VS") + ": voltage setpoint outside (0, 10] p.u.");
+          warn_voltage(r, 6, "VS", g.vs_pu);
+          warn_abs(r, 2, "PG", g.pg_mw, kRawMaxPowerMw, "MW", "");
+          warn_abs(r, 3, "QG", g.qg_mvar, kRawMaxPowerMw, "Mvar", "");
           g.ireg = r.integer(7, "IREG", 0);
           if (g.ireg < 0) g.ireg = -g.ireg;
           g.mbase_mva = r.real(8, "MBASE", rc.sbase_mva);
@@ -521,6 +600,14 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name) 
           g.rmpct = r.real(15, "RMPCT", 100.0);
           g.pt_mw = r.real(16, "PT", 9999.0);
           g.pb_mw = r.real(17, "PB", -9999.0);
+          // WMOD and WPF follow the four owner pairs O1,F1..O4,F4 (fields 19-26).
+          g.wmod = r.integer(26, "WMOD", 0);
+          g.wpf = r.real(27, "WPF", 1.0);
+          if (g.wmod != 0)
+            note(kNoteWmod, r.where(26, "WMOD") + ": wind machine control mode " +
+                                std::to_string(g.wmod) + " at bus " + std::to_string(g.bus) +
+                                " not modelled; treated as a conventional unit (QT/QB limits, "
+                                "VS setpoint)");
           rc.generators.push_back(std::move(g));
           break;
         }
@@ -544,6 +631,13 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name) 
           b.gj_pu = r.real(11, "GJ", 0.0);
           b.bj_pu = r.real(12, "BJ", 0.0);
           b.status = r.integer(13, "ST", 1);
+          constexpr std::string_view open = ": the branch acts as open";
+          warn_abs(r, 3, "R", b.r_pu, kRawMaxImpedancePu, "p.u.", open);
+          warn_abs(r, 4, "X", b.x_pu, kRawMaxImpedancePu, "p.u.", open);
+          warn_abs(r, 5, "B", b.b_pu, kRawMaxImpedancePu, "p.u.", "");
+          warn_negative(r, 6, "RATEA", b.rate_a_mva);
+          warn_negative(r, 7, "RATEB", b.rate_b_mva);
+          warn_negative(r, 8, "RATEC", b.rate_c_mva);
           rc.branches.push_back(std::move(b));
           break;
         }
@@ -553,7 +647,12 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name) 
           std::vector<RawRecord> recs;
           recs.push_back(std::move(r));
           for (int q = 1; q < nrec; ++q) {
-            if (!lines.next(ln))
+            const bool more = lines.next(ln);
+            if (!more && opts.accept_truncated) {
+              cut_in_record = true;
+              break;
+            }
+            if (!more)
               throw LoadError(source_name + ":" + std::to_string(lines.line() + 1) +
                               ": transformer record starting at line " + std::to_string(lno) +
                               " is truncated (file ends in record line " + std::to_string(q + 1) +
@@ -569,8 +668,16 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name) 
                               " of " + std::to_string(nrec) + ")");
             recs.emplace_back(std::move(f2), rc.source, l2, sname);
           }
+          if (cut_in_record) break;
           if (k_bus != 0) {
             ++xfmr3_skipped;
+            note(kNoteXfmr3, source_name + ":" + std::to_string(lno) +
+                                 ": transformer record: three-winding transformer " +
+                                 recs[0].text(0, "I", std::string("?")) + "-" +
+                                 recs[0].text(1, "J", std::string("?")) + "-" +
+                                 std::to_string(k_bus) + " ckt '" +
+                                 recs[0].text(3, "CKT", std::string("1")) +
+                                 "' skipped (not modelled): the network lacks its windings");
             break;
           }
           const RawRecord& r1 = recs[0];
@@ -606,8 +713,24 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name) 
           if (std::fabs(t.ang1_deg) > 180.0)
             throw LoadError(r3.where(2, "ANG1") + ": phase shift outside [-180, 180] degrees");
           t.rata1_mva = r3.real(3, "RATA1", 0.0);
+          t.cod1 = r3.integer(6, "COD1", 0);
+          t.cont1 = r3.integer(7, "CONT1", 0);
+          t.tab1 = r3.integer(13, "TAB1", 0);
+          t.windv1_given = r3.has(0);
           t.windv2 = r4.real(0, "WINDV2", t.cw == 2 ? 0.0 : 1.0);
+          t.windv2_given = r4.has(0);
           t.nomv2_kv = r4.real(1, "NOMV2", 0.0);
+          warn_negative(r3, 3, "RATA1", t.rata1_mva);
+          if (t.cod1 > 0)
+            note(kNoteCod, r3.where(6, "COD1") + ": transformer " + std::to_string(t.from) + "-" +
+                               std::to_string(t.to) + " ckt '" + t.ckt + "': tap control mode " +
+                               std::to_string(t.cod1) + " (CONT1 " + std::to_string(t.cont1) +
+                               ") not modelled; the ratio stays at WINDV1/WINDV2");
+          if (t.tab1 != 0)
+            note(kNoteTab, r3.where(13, "TAB1") + ": transformer " + std::to_string(t.from) + "-" +
+                               std::to_string(t.to) + " ckt '" + t.ckt +
+                               "': impedance correction table " + std::to_string(t.tab1) +
+                               " not applied; the impedance is R1-2/X1-2 as given");
           if (t.cw != 2 && (!(t.windv1 > 0.0) || !(t.windv2 > 0.0)))
             throw LoadError(r3.where(0, "WINDV1") + ": winding ratios must be positive");
           rc.transformers.push_back(std::move(t));
@@ -632,47 +755,84 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name) 
           s.bus = r.bus_number(0, "I");
           s.status = r.integer(3, "STAT", 1);
           s.binit_mvar = r.real(9, "BINIT", 0.0);
+          s.modsw = r.integer(1, "MODSW", 1);
+          if (s.modsw != 0 && s.status != 0)
+            note(kNoteModsw,
+                 r.where(1, "MODSW") + ": switched shunt at bus " + std::to_string(s.bus) +
+                     ": control mode " + std::to_string(s.modsw) +
+                     " not modelled; held at BINIT = " + r.text(9, "BINIT", "0") + " Mvar");
           rc.switched_shunts.push_back(s);
           break;
         }
         default:
-          ++skipped;  // sections this reader does not model
+          if (skipped++ == 0) first_skipped = lno;  // sections this reader does not model
+          last_skipped = lno;
           break;
       }
     }
     if (!terminated) {
-      // A file may stop at a section boundary; it may not stop inside the bus data.
+      // A file may end after the last section without 'Q'; anywhere else it was cut off.
+      const std::string at = source_name + ":" + std::to_string(lines.line());
       if (sec == kBus)
-        throw LoadError(source_name + ":" + std::to_string(lines.line()) +
-                        ": file ends inside the bus data (no '0' terminator line)");
-      rc.notes.push_back("file ends without a terminator in the " + std::string(sname) +
-                         " data (line " + std::to_string(lines.line()) +
-                         "); later sections taken as empty");
+        throw LoadError(at + ": file ends inside the bus data (no '0' terminator line)");
+      const std::string what =
+          records > 0 || cut_in_record
+              ? "file ends inside the " + std::string(sname) + " data (no '0' record closes " +
+                    "the section" + (cut_in_record ? ", and the last record is incomplete" : "") +
+                    ")"
+              : "file ends after the " + std::string(kNames[sec - 1]) + " data, before the " +
+                    std::string(sname) + " data (no end-of-data 'Q' record)";
+      if (!opts.accept_truncated)
+        throw LoadError(at + ": " + what +
+                        ": the file looks cut off; refused (accept it with "
+                        "RawReadOptions::accept_truncated, npcc_powerflow --accept-truncated)");
+      rc.notes.push_back(at + ": " + what + "; accepted as truncated, later sections taken as " +
+                         "empty" + (cut_in_record ? " and the incomplete record dropped" : ""));
       break;
     }
     if (skipped > 0)
-      rc.notes.push_back("skipped " + std::to_string(skipped) + " line(s) of " +
-                         std::string(sname) + " data (not modelled)");
+      rc.notes.push_back(source_name + ":" + std::to_string(first_skipped) + "-" +
+                         std::to_string(last_skipped) + ": skipped " + std::to_string(skipped) +
+                         " line(s) of " + std::string(sname) + " data (not modelled)");
   }
   if (xfmr3_skipped > 0)
     rc.notes.push_back("skipped " + std::to_string(xfmr3_skipped) +
                        " three-winding transformer(s) (not modelled)");
+  static constexpr std::string_view kNoteNames[kNoteKinds] = {"three-winding transformer", "WMOD",
+                                                              "COD1", "TAB1", "MODSW"};
+  for (int k = 0; k < kNoteKinds; ++k)
+    if (note_count[k] > kRawMaxNotesPerKind)
+      rc.notes.push_back("... and " + std::to_string(note_count[k] - kRawMaxNotesPerKind) +
+                         " more " + std::string(kNoteNames[k]) + " note(s) not listed");
   if (!rc.switched_shunts.empty())
     rc.notes.push_back(std::to_string(rc.switched_shunts.size()) +
                        " switched shunt(s) held fixed at BINIT");
+  {
+    int scheduled = 0;
+    const RawArea* first = nullptr;
+    for (const RawArea& a : rc.areas)
+      if (a.pdes_mw != 0.0 && scheduled++ == 0) first = &a;
+    if (first != nullptr)
+      rc.notes.push_back(source_name + ":" + std::to_string(first->line) +
+                         ": area interchange control not modelled: " + std::to_string(scheduled) +
+                         " area(s) have a scheduled export PDES (area " +
+                         std::to_string(first->number) + ": " + detail::raw_num(first->pdes_mw) +
+                         " MW); the power flow leaves the interchange free");
+  }
   if (rc.buses.empty()) throw LoadError(source_name + ": no bus records");
   return rc;
 }
 
 /// @brief Reads and parses a RAW file from disk.
 /// @param[in] path file name; it appears in every error message
+/// @param[in] opts see parse_raw
 /// @throws LoadError when the file cannot be opened or is malformed
-inline RawCase read_raw(const std::string& path) {
+inline RawCase read_raw(const std::string& path, const RawReadOptions& opts = {}) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw LoadError(path + ": cannot open RAW file");
   std::ostringstream ss;
   ss << in.rdbuf();
-  return parse_raw(ss.str(), path);
+  return parse_raw(ss.str(), path, opts);
 }
 
 }  // namespace gridshield::power
