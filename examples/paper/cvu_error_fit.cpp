@@ -16,6 +16,7 @@
 //       quasi-static model leaves out (few samples, expensive).
 // The bound is fitted on a fixed 70 % of the samples of both and checked on the rest.
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -35,6 +36,7 @@
 #include "gridshield/power/islands.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/power/quasi_static.hpp"
+#include "gridshield/verify/certified_cvu.hpp"
 #include "n1_outages.hpp"
 #include "paper_eval.hpp"
 
@@ -78,7 +80,7 @@ struct Settings {
       top_units = 6;
   std::uint64_t seed = 20260;
   double safety = 1.25, hold_s = 30.0, settle_s = 30.0, min_mw = 1.0, max_mw = 3000.0,
-         fit_fraction = 0.7, max_drift_mw = 50.0;
+         fit_fraction = 0.7, max_drift_mw = 50.0, rel = 0.1;
   bool anchor_measured = false;  ///< proposals around measured generation, not the setpoints
 };
 
@@ -190,6 +192,9 @@ struct View {
   power::QuasiStaticSensitivity s;
   VecX p_meas, sp, lo, hi;  ///< measured generation, setpoints, proposal box (MW)
   VecX pf0, pt0;            ///< branch end flows at the live point (MW)
+  /// The units' response to an imbalance as the CVU models it (verify::settled_output_change):
+  /// shares, shared imbalance per MW, valve limits (MW) and outputs now (MW).
+  VecX share, lambda, resp_lo, resp_hi, p_out;
   std::vector<Element> elements;
   int limit_rounding = 0;  ///< units whose output lay a rounding error outside a valve limit
 };
@@ -213,6 +218,17 @@ View view_of(const power::Npcc140Plant& plant) {
     q.p_lo_pu = std::min(q.p_lo_pu, q.p_pu);
   }
   v.s = power::quasi_static_sensitivity(v.m);
+  v.share.resize(kUnits);
+  v.resp_lo.resize(kUnits);
+  v.resp_hi.resize(kUnits);
+  for (Index u = 0; u < kUnits; ++u) {
+    const auto& q = v.m.units[static_cast<std::size_t>(u)];
+    v.share[u] = q.in_service ? q.weight : 0.0;
+    v.resp_lo[u] = q.p_lo_pu * v.m.base_mva;
+    v.resp_hi[u] = q.p_hi_pu * v.m.base_mva;
+  }
+  v.lambda = v.s.lambda_mw;
+  v.p_out = power::quasi_static_outputs(v.m) * v.m.base_mva;
   VecX obs;
   plant.observe(obs);
   v.p_meas = obs.segment(kL.p_gen, kUnits);
@@ -254,7 +270,9 @@ View view_of(const power::Npcc140Plant& plant) {
 /// anchor, not with the second.
 struct Draw {
   VecX proposal, delta;
-  double x = 0.0;  ///< |delta|_1, MW
+  VecX net;        ///< the units' settled output change the CVU predicts from (MW)
+  double x = 0.0;  ///< |net|_1, MW
+  bool settles = true;
 };
 
 /// Draws a proposal of `kind` with |raw delta|_1 log-uniform in [min, max] and clips it.
@@ -291,7 +309,10 @@ Draw draw(const View& v, int kind, Rng& rng, const Settings& o) {
   Draw w;
   w.proposal = ((o.anchor_measured ? v.p_meas : v.sp) + d).cwiseMax(v.lo).cwiseMin(v.hi);
   w.delta = w.proposal - v.p_meas;
-  w.x = w.delta.lpNorm<1>();
+  w.net.resize(kUnits);
+  w.settles = verify::settled_output_change(w.delta, v.p_out, v.share, v.lambda, v.resp_lo,
+                                            v.resp_hi, w.net);
+  w.x = w.net.lpNorm<1>();
   return w;
 }
 
@@ -304,22 +325,31 @@ struct Sample {
   double x = 0.0, flow_err = 0.0, volt_err = 0.0;  ///< MW, MW, p.u.
   double lambda_mw = 0.0;  ///< AC: the shared imbalance of the solution (diagnostics)
   int clamped = 0;         ///< AC: units the solution holds at a valve limit (diagnostics)
+  /// max over elements of err_k - rel |predicted change_k| (--rel): what c1 x + c2 x^2 covers
+  double flow_res = 0.0, volt_res = 0.0;
 };
 
 /// Max |predicted - true| over in-service branch ends (MW) and live buses (p.u.), with the true
 /// changes given.
 void errors(const View& v, const Draw& d, const VecX& dpf, const VecX& dpt, const VecX& dvm,
-            Sample& s) {
-  const VecX pf = v.s.p_from_mw * d.delta, pt = v.s.p_to_mw * d.delta, pv = v.s.vm_pu * d.delta;
+            double rel, Sample& s) {
+  const VecX pf = v.s.p_from_mw * d.net, pt = v.s.p_to_mw * d.net, pv = v.s.vm_pu * d.net;
   s.flow_err = 0.0;
   s.volt_err = 0.0;
+  s.flow_res = 0.0;
+  s.volt_res = 0.0;
+  auto add = [rel](double err, double pred, double& worst, double& res) {
+    worst = std::max(worst, err);
+    res = std::max(res, err - rel * std::abs(pred));
+  };
   for (Index k = 0; k < v.m.n_branches(); ++k) {
     if (!v.m.branches[static_cast<std::size_t>(k)].on) continue;
-    s.flow_err = std::max({s.flow_err, std::abs(pf[k] - dpf[k]), std::abs(pt[k] - dpt[k])});
+    add(std::abs(pf[k] - dpf[k]), pf[k], s.flow_err, s.flow_res);
+    add(std::abs(pt[k] - dpt[k]), pt[k], s.flow_err, s.flow_res);
   }
   for (Index i = 0; i < v.m.n_bus(); ++i)
     if (v.m.live[static_cast<std::size_t>(i)])
-      s.volt_err = std::max(s.volt_err, std::abs(pv[i] - dvm[i]));
+      add(std::abs(pv[i] - dvm[i]), pv[i], s.volt_err, s.volt_res);
 }
 
 /// (a) The quasi-static model re-solved for the change of unit outputs delta: the model is built
@@ -328,14 +358,14 @@ void errors(const View& v, const Draw& d, const VecX& dpf, const VecX& dpt, cons
 /// imbalance an outage left, which its frequency-response weights only approximate; after an
 /// outage that alone is several MW at any |delta|_1. What the plant does with a proposal, that
 /// difference included, is the DAE oracle's part.)
-void ac_sample(const View& v, const Draw& d, Sample& s) {
+void ac_sample(const View& v, const Draw& d, double rel, Sample& s) {
   const auto r = power::quasi_static_solve(v.m, d.delta);
   if (!r.converged) {
     s.status = not_converged;
     return;
   }
   const double base = v.m.base_mva;
-  errors(v, d, r.s_from.real() * base - v.pf0, r.s_to.real() * base - v.pt0, r.vm - v.m.vm, s);
+  errors(v, d, r.s_from.real() * base - v.pf0, r.s_to.real() * base - v.pt0, r.vm - v.m.vm, rel, s);
   s.lambda_mw = r.lambda_mw;
   const VecX p = power::quasi_static_outputs(v.m) + d.delta / base;
   for (Index u = 0; u < v.m.n_units(); ++u) {
@@ -380,6 +410,10 @@ void dae_sample(const OpPoint& op, int kind, Rng& rng, const Settings& o, Sample
   }
   const Draw d = draw(v, kind, rng, o);
   s.x = d.x;
+  if (!d.settles) {
+    s.status = not_converged;
+    return;
+  }
   if (d.x < o.min_mw) {
     s.status = below_min;
     return;
@@ -404,12 +438,13 @@ void dae_sample(const OpPoint& op, int kind, Rng& rng, const Settings& o, Sample
   VecX tf, tt, tv, bf, bt, bv;
   plant_flows(test, tf, tt, tv);
   plant_flows(base, bf, bt, bv);
-  errors(v, d, tf - bf, tt - bt, tv - bv, s);
+  errors(v, d, tf - bf, tt - bt, tv - bv, o.rel, s);
 }
 
 // ---- the fit -------------------------------------------------------------------------------
 struct Bound {
   double c1 = 0.0, c2 = 0.0;
+  double rel = 0.0;  ///< share of the element's own predicted change
   [[nodiscard]] double at(double x) const { return c1 * x + c2 * x * x; }
 };
 
@@ -485,7 +520,8 @@ std::string header_text(const Bound& flow, const Bound& volt, const std::string&
   const std::string b =
       "inline constexpr CvuErrorConstants kCvuErrorModel{\n    .flow_c1 = " + lit(flow.c1) +
       ",\n    .flow_c2 = " + lit(flow.c2) + ",\n    .voltage_c1 = " + lit(volt.c1) +
-      ",\n    .voltage_c2 = " + lit(volt.c2) + ",\n};\n";
+      ",\n    .voltage_c2 = " + lit(volt.c2) + ",\n    .flow_rel = " + lit(flow.rel) +
+      ",\n    .voltage_rel = " + lit(volt.rel) + ",\n};\n";
   return "// SPDX-License-Identifier: MIT\n"
          "// Certified error of the CVU's linear prediction (docs/verifiers.md#certified-error):\n"
          "// e(x) = c1 x + c2 x^2 with x = |delta|_1 in MW, one pair for branch flows (MW, both\n"
@@ -501,6 +537,8 @@ std::string header_text(const Bound& flow, const Bound& volt, const std::string&
          "  double flow_c2;     ///< MW/MW^2\n"
          "  double voltage_c1;  ///< p.u./MW\n"
          "  double voltage_c2;  ///< p.u./MW^2\n"
+         "  double flow_rel;    ///< share of the element's predicted flow change\n"
+         "  double voltage_rel;  ///< share of the element's predicted voltage change\n"
          "};\n\n"
          "/// The fitted model, safety factor included.\n" +
          std::string(b) + "\n}  // namespace gridshield::npcc\n";
@@ -532,6 +570,8 @@ int main(int argc, char** argv) {
       .option("--max-drift-mw", o.max_drift_mw, "MW",
               "settled: no branch flow ranges over more in the last 2 s")
       .option("--samples-csv", o.samples_csv, "FILE", "also write every sample")
+      .option("--rel", o.rel, "F",
+              "share of an element's own predicted change in its error (before --safety)")
       .epilog("  Prints the held-out table; writes FILE (JSON) and, with --header, the constants.");
   if (const auto rc = cli.parse(argc, argv)) return *rc;
   if (anchor != "setpoints" && anchor != "measured")
@@ -549,10 +589,10 @@ int main(int argc, char** argv) {
     b = e + 1;
   }
   if (!(o.min_mw > 0 && o.max_mw > o.min_mw && o.safety >= 1.0 && o.hold_s > 0 && o.settle_s >= 0 &&
-        o.fit_fraction > 0 && o.fit_fraction < 1))
+        o.fit_fraction > 0 && o.fit_fraction < 1 && o.rel >= 0 && o.rel < 1))
     return cli.error(
         "need 0 < --min-mw < --max-mw, --safety >= 1, --hold-s > 0, "
-        "--settle-s >= 0, 0 < --fit-fraction < 1");
+        "--settle-s >= 0, 0 < --fit-fraction < 1, 0 <= --rel < 1");
   std::string command = "bin/paper/cvu_error_fit";
   for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
   const auto t0 = std::chrono::steady_clock::now();
@@ -673,11 +713,15 @@ int main(int argc, char** argv) {
           Rng r(o.seed, ac, i, 1);
           const Draw d = draw(v, s.kind, r, o);
           s.x = d.x;
+          if (!d.settles) {
+            s.status = not_converged;
+            continue;
+          }
           if (d.x < o.min_mw) {
             s.status = below_min;
             continue;
           }
-          ac_sample(v, d, s);
+          ac_sample(v, d, o.rel, s);
         }
       },
       [&](std::size_t done, std::size_t) {
@@ -727,8 +771,8 @@ int main(int argc, char** argv) {
   for (const Sample* s : all)
     if (s->status == ok && s->fit) {
       fx.push_back(s->x);
-      ff.push_back(s->flow_err);
-      fv.push_back(s->volt_err);
+      ff.push_back(s->flow_res);
+      fv.push_back(s->volt_res);
     }
   if (fx.empty()) {
     std::fprintf(stderr, "cvu_error_fit: no fit sample (all skipped)\n");
@@ -736,8 +780,8 @@ int main(int argc, char** argv) {
   }
   const Bound flow_raw = fit_bound(fx, ff, o.min_mw, o.max_mw);
   const Bound volt_raw = fit_bound(fx, fv, o.min_mw, o.max_mw);
-  const Bound flow{flow_raw.c1 * o.safety, flow_raw.c2 * o.safety};
-  const Bound volt{volt_raw.c1 * o.safety, volt_raw.c2 * o.safety};
+  const Bound flow{flow_raw.c1 * o.safety, flow_raw.c2 * o.safety, o.rel * o.safety};
+  const Bound volt{volt_raw.c1 * o.safety, volt_raw.c2 * o.safety, o.rel * o.safety};
 
   // ---- counts, held-out check and table
   nlohmann::json counts;
@@ -764,8 +808,10 @@ int main(int argc, char** argv) {
     }
   nlohmann::json held_json;
   std::printf("# CVU certified error (docs/verifiers.md#certified-error)\n\n");
-  std::printf("e(x) = c1 x + c2 x^2, x = |delta|_1 MW, fitted on %zu samples, safety %.2f:\n",
-              fx.size(), o.safety);
+  std::printf(
+      "e_k = rel |delta_k| + c1 x + c2 x^2, x = |settled output change|_1 MW, rel = %.3g, "
+      "fitted on %zu samples, safety %.2f:\n",
+      flow.rel, fx.size(), o.safety);
   std::printf("  flows:    c1 = %.6g MW/MW, c2 = %.6g MW/MW^2 (e(300 MW) = %.4g MW)\n", flow.c1,
               flow.c2, flow.at(300));
   std::printf("  voltages: c1 = %.6g p.u./MW, c2 = %.6g p.u./MW^2 (e(300 MW) = %.4g p.u.)\n\n",
@@ -780,11 +826,12 @@ int main(int argc, char** argv) {
     for (const Sample* s : all) {
       if (s->oracle != orc || s->status != ok || s->fit) continue;
       ++n;
+      // conservative: the residual at rel, not at the bound's rel * safety
       const double ef = flow.at(s->x), ev = volt.at(s->x);
-      over_f += s->flow_err > ef;
-      over_v += s->volt_err > ev;
-      rf = std::max(rf, ef > 0 ? s->flow_err / ef : 0.0);
-      rv = std::max(rv, ev > 0 ? s->volt_err / ev : 0.0);
+      over_f += s->flow_res > ef;
+      over_v += s->volt_res > ev;
+      rf = std::max(rf, ef > 0 ? s->flow_res / ef : 0.0);
+      rv = std::max(rv, ev > 0 ? s->volt_res / ev : 0.0);
     }
     total_over += over_f + over_v;
     std::printf("| %s | %d | %d | %.3f | %d | %.3f |\n", kOracleName[orc], n, over_f, rf, over_v,
@@ -889,6 +936,8 @@ int main(int argc, char** argv) {
   j["flow_c2_mw_per_mw2"] = flow.c2;
   j["voltage_c1_pu_per_mw"] = volt.c1;
   j["voltage_c2_pu_per_mw2"] = volt.c2;
+  j["flow_rel"] = flow.rel;
+  j["voltage_rel"] = volt.rel;
   j["safety"] = o.safety;
   j["unscaled"] = {{"flow_c1", flow_raw.c1},
                    {"flow_c2", flow_raw.c2},
@@ -934,14 +983,19 @@ int main(int argc, char** argv) {
   if (!o.samples_csv.empty()) {
     std::ofstream f(o.samples_csv);
     f << "oracle,kind,operating_point,status,fit,x_mw,flow_err_mw,voltage_err_pu,lambda_mw,"
-         "clamped_units\n";
+         "clamped_units";
+    f << ",flow_res_mw,voltage_res_pu\n";
     for (const Sample* s : all) {
       char b[300];
       std::snprintf(b, sizeof b, "%s,%s,\"%s\",%d,%d,%.9g,%.9g,%.9g,%.6g,%d\n",
                     kOracleName[s->oracle], kKindName[s->kind],
                     ops[static_cast<std::size_t>(s->op)].label.c_str(), s->status, s->fit ? 1 : 0,
                     s->x, s->flow_err, s->volt_err, s->lambda_mw, s->clamped);
-      f << b;
+      std::string line = b;
+      line.pop_back();
+      char t[80];
+      std::snprintf(t, sizeof t, ",%.9g,%.9g\n", s->flow_res, s->volt_res);
+      f << line << t;
     }
   }
   return 0;

@@ -26,8 +26,9 @@ struct CvuSettings {
   double v_emergency_lo = 0.90, v_emergency_hi = 1.10;  ///< emergency voltage band, p.u.
   /// Certified error of the prediction: the committed output of `paper/cvu_error_fit`
   /// (npcc/cvu_error_model.hpp, models/cvu/error_model.json).
-  verify::CvuErrorModel error{kCvuErrorModel.flow_c1, kCvuErrorModel.flow_c2,
-                              kCvuErrorModel.voltage_c1, kCvuErrorModel.voltage_c2};
+  verify::CvuErrorModel error{kCvuErrorModel.flow_c1,    kCvuErrorModel.flow_c2,
+                              kCvuErrorModel.voltage_c1, kCvuErrorModel.voltage_c2,
+                              kCvuErrorModel.flow_rel,   kCvuErrorModel.voltage_rel};
   /// Measurement uncertainty. The plant reports exact values; a deployment sets its telemetry's.
   double u_flow_mw = 0.0, u_voltage_pu = 0.0;
   /// Materiality per step: an element outside its normal band may worsen by at most this.
@@ -80,11 +81,17 @@ inline verify::CertifiedCvuModel certified_cvu_model(const power::Npcc140Plant& 
   const Index n = m.p_min_mw.size();
   m.p_lo_mw.resize(n);
   m.p_hi_mw.resize(n);
+  m.share.resize(n);
+  // What the units deliver and how far their governors carry them: the valve limits (the
+  // capacity box applies to the setpoints, before); a unit without one is bounded by capacity.
   for (Index u = 0; u < n; ++u) {
     const auto& qu = qm.units[static_cast<std::size_t>(u)];
-    m.p_hi_mw[u] = std::min(m.p_max_mw[u], qu.p_hi_pu * qm.base_mva);
-    m.p_lo_mw[u] = std::min(std::max(m.p_min_mw[u], qu.p_lo_pu * qm.base_mva), m.p_hi_mw[u]);
+    const double hi = qu.p_hi_pu * qm.base_mva, lo = qu.p_lo_pu * qm.base_mva;
+    m.p_hi_mw[u] = std::isfinite(hi) ? hi : m.p_max_mw[u];
+    m.p_lo_mw[u] = std::min(std::isfinite(lo) ? lo : m.p_min_mw[u], m.p_hi_mw[u]);
+    m.share[u] = qu.in_service ? qu.weight : 0.0;
   }
+  m.lambda_mw = q.lambda_mw;
   constexpr auto L = power::Npcc140Plant::kLayout;
   m.v_offset = L.v;
   m.theta_offset = L.theta;

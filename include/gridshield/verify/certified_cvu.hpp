@@ -35,18 +35,78 @@
 
 namespace gridshield::verify {
 
-/// @brief Certified error of the linear prediction, e(x) = c1 x + c2 x², x = ‖Δ‖₁ in MW
-/// (docs/verifiers.md#certified-error).
+/// @brief Certified error of the linear prediction of one element,
+/// e_k = rel |δ_k| + c1 x + c2 x², with δ_k the element's predicted change and x = ‖ΔP‖₁ (MW)
+/// the units' settled output change (docs/verifiers.md#certified-error).
 struct CvuErrorModel {
-  double flow_c1 = 0.0;     ///< MW per MW
-  double flow_c2 = 0.0;     ///< MW per MW²
-  double voltage_c1 = 0.0;  ///< p.u. per MW
-  double voltage_c2 = 0.0;  ///< p.u. per MW²
+  double flow_c1 = 0.0;      ///< MW per MW
+  double flow_c2 = 0.0;      ///< MW per MW²
+  double voltage_c1 = 0.0;   ///< p.u. per MW
+  double voltage_c2 = 0.0;   ///< p.u. per MW²
+  double flow_rel = 0.0;     ///< share of the predicted flow change |δ_k|
+  double voltage_rel = 0.0;  ///< share of the predicted voltage change |δ_k|
+  /// The part of e_k that does not depend on the element: c1 x + c2 x².
   [[nodiscard]] double flow_mw(double x) const noexcept { return (flow_c1 + flow_c2 * x) * x; }
   [[nodiscard]] double voltage_pu(double x) const noexcept {
     return (voltage_c1 + voltage_c2 * x) * x;
   }
 };
+
+/// @brief The units' settled output change, MW, when what they are asked to deliver changes by
+/// `delta` (docs/verifiers.md#settled-change). The network settles where generation meets load
+/// and losses: the imbalance λ is taken by the units in proportion to their frequency response
+/// w (`share`), each within its deliverable range [lo, hi]:
+///   out_u = clamp(p_u + delta_u + w_u λ, lo_u, hi_u) − p_u,
+/// with Σ out = Σ delta + λ0 Σ w, λ0 = lambda_mw · delta (the linear model's shared imbalance,
+/// losses included). Where no unit reaches a limit, λ = λ0 and out = delta + w λ0; otherwise λ
+/// is found by bisection, so the limits the units reach are modelled, not left to the error.
+/// `p_mw` is the units' output now (measured). Empty `share`: out = delta.
+/// @return false when the units' ranges cannot take the imbalance (out then holds the nearest
+/// attainable change). @note noexcept, allocation-free.
+inline bool settled_output_change(const Eigen::Ref<const VecX>& delta,
+                                  const Eigen::Ref<const VecX>& p_mw, const VecX& share,
+                                  const VecX& lambda_mw, const VecX& lo, const VecX& hi,
+                                  Eigen::Ref<VecX> out) noexcept {
+  const Index n = delta.size();
+  if (share.size() != n) {
+    out = delta;
+    return true;
+  }
+  const double lam0 = lambda_mw.dot(delta);
+  double target = delta.sum(), wsum = 0.0;
+  for (Index u = 0; u < n; ++u) wsum += share[u];
+  target += lam0 * wsum;
+  auto total = [&](double lam) {
+    double t = 0.0;
+    for (Index u = 0; u < n; ++u) {
+      out[u] = std::clamp(p_mw[u] + delta[u] + share[u] * lam, std::min(lo[u], p_mw[u] + delta[u]),
+                          std::max(hi[u], p_mw[u] + delta[u])) -
+               p_mw[u];
+      t += out[u];
+    }
+    return t;
+  };
+  const double t0 = total(lam0);
+  if (std::abs(t0 - target) <= 1e-9 * (1.0 + std::abs(target))) return true;
+  // λ where every unit that responds is at a limit, on each side
+  double a = lam0, b = lam0;
+  for (Index u = 0; u < n; ++u) {
+    if (!(share[u] > 0.0)) continue;
+    const double x = p_mw[u] + delta[u];
+    a = std::min(a, (lo[u] - x) / share[u]);
+    b = std::max(b, (hi[u] - x) / share[u]);
+  }
+  if (total(b) < target || total(a) > target) {
+    (void)total(total(b) < target ? b : a);
+    return false;
+  }
+  for (int it = 0; it < 100 && b - a > 1e-9 * (1.0 + std::abs(b)); ++it) {
+    const double c = 0.5 * (a + b);
+    (total(c) < target ? a : b) = c;
+  }
+  (void)total(0.5 * (a + b));
+  return true;
+}
 
 /// One branch as the CVU needs it to compute the to-end flow from measured voltages.
 struct CvuBranch {
@@ -77,6 +137,10 @@ struct CertifiedCvuModel {
   VecX p_min_mw, p_max_mw;          ///< capacity (n), the repair box
   double ramp_mw_per_step = 300.0;
   VecX p_lo_mw, p_hi_mw;  ///< output the units can deliver (valve limits ∩ capacity), n
+  /// The units' response to an imbalance (settled_output_change): each unit's share w_u (n)
+  /// and the shared imbalance per MW of each unit's change (n, the quasi-static model's
+  /// lambda_mw). Both empty: the prediction uses the change asked of the units as it is.
+  VecX share, lambda_mw;
   /// Repair by projection (docs/verifiers.md#repair): at most this many corrections of a
   /// rejected proposal, each re-verified by the same test; 0 = reject without trying.
   int repair_iterations = 6;
@@ -119,13 +183,17 @@ inline void validate(const CertifiedCvuModel& m) {
         m.v_normal_hi <= m.v_emergency_hi))
     fail(
         "voltage bands must satisfy v_emergency_lo <= v_normal_lo < v_normal_hi <= v_emergency_hi");
-  for (double c :
-       {m.error.flow_c1, m.error.flow_c2, m.error.voltage_c1, m.error.voltage_c2, m.u_flow_mw,
-        m.u_voltage_pu, m.tau_flow_mw, m.tau_voltage_pu, m.budget_flow_mw, m.budget_voltage_pu})
+  for (double c : {m.error.flow_c1, m.error.flow_c2, m.error.voltage_c1, m.error.voltage_c2,
+                   m.error.flow_rel, m.error.voltage_rel, m.u_flow_mw, m.u_voltage_pu,
+                   m.tau_flow_mw, m.tau_voltage_pu, m.budget_flow_mw, m.budget_voltage_pu})
     if (!(c >= 0) || !std::isfinite(c))
       fail("error constants, uncertainties, materialities and budgets must be finite and >= 0");
   if ((m.p_min_mw.array() > m.p_max_mw.array()).any()) fail("p_min_mw exceeds p_max_mw");
   if ((m.p_lo_mw.array() > m.p_hi_mw.array()).any()) fail("p_lo_mw exceeds p_hi_mw");
+  if (m.share.size() != m.lambda_mw.size() || (m.share.size() != 0 && m.share.size() != n))
+    fail("share and lambda_mw must both be empty or both have " + nn + " entries");
+  if (!m.share.allFinite() || !m.lambda_mw.allFinite() || (m.share.array() < 0).any())
+    fail("share must be finite and >= 0, lambda_mw finite");
   if (!(m.ramp_mw_per_step > 0)) fail("ramp_mw_per_step must be > 0");
   if (!(m.base_mva > 0)) fail("base_mva must be > 0");
   if (m.repair_iterations < 0 || !(m.repair_min_kept >= 0 && m.repair_min_kept <= 1))
@@ -184,7 +252,9 @@ constexpr std::string_view to_string(CvuElement e) noexcept {
 /// next check sees that proposal in force (`plant.setpoints()` equal to it).
 struct CertifiedCvuData {
   VecX d_real;         ///< n, delivered proposal − measured generation, MW
-  VecX d_step;         ///< n, delivered proposal − delivered setpoints in force, MW
+  VecX d_step;         ///< n, delivered setpoints in force − measured generation, MW
+  VecX net_real;       ///< n, settled output change of the proposal (settled_output_change)
+  VecX net_step;       ///< n, of the setpoints in force; then proposal's minus theirs
   VecX y;              ///< 2L + N measured values (from flows, to flows, voltages)
   VecX pred;           ///< 2L + N predicted settled values
   VecX step;           ///< 2L + N this step's change
@@ -194,10 +264,11 @@ struct CertifiedCvuData {
   Eigen::VectorXcd v;  ///< N complex bus voltages from the observation
   bool has_pending = false;
   // the last check
-  double norm_real_mw = 0, norm_step_mw = 0;  ///< ‖d_real‖₁, ‖d_step‖₁
-  double e_flow_mw = 0, e_voltage_pu = 0;     ///< certified errors of the prediction
-  CvuElement binding = CvuElement::none;      ///< the element that decided (or the tightest)
-  Index binding_index = -1;                   ///< branch or bus index
+  double norm_real_mw = 0, norm_step_mw = 0;  ///< ‖net_real‖₁, ‖net_step‖₁
+  bool settles = true;                     ///< the units' ranges can take the proposal's imbalance
+  double e_flow_mw = 0, e_voltage_pu = 0;  ///< certified errors of the prediction
+  CvuElement binding = CvuElement::none;   ///< the element that decided (or the tightest)
+  Index binding_index = -1;                ///< branch or bus index
   CvuTest failed_test = CvuTest::none;
   double margin = 0;  ///< of the binding element, MW or p.u. (< 0: violated)
   Index clipped_units = 0;
@@ -216,6 +287,8 @@ struct CertifiedCvuData {
     const Index n = m.n_units(), ne = 2 * m.n_branches() + m.n_buses();
     d_real.setZero(n);
     d_step.setZero(n);
+    net_real.setZero(n);
+    net_step.setZero(n);
     last_accepted.setZero(n);
     y.setZero(ne);
     pred.setZero(ne);
@@ -286,8 +359,11 @@ inline CvuElementResult cvu_element(double pred, double step, double spent, doub
 /// in force (docs/verifiers.md#certified-cvu):
 ///  1. wrong size / non-finite → reject;
 ///  2. repair: clamp to capacity, then to ±ramp around the setpoints;
-///  3. predict every element's settled value from Δ = clamp(a, p_lo, p_hi) − P_gen measured, and
-///     this step's change from clamp(a) − clamp(setpoints);
+///  3. predict every element's settled value from the units' settled output change
+///     (settled_output_change) for Δ = clamp(a, p_lo, p_hi) − P_gen measured, and this step's
+///     change from the difference of the settled changes of the proposal and of the setpoints in
+///     force; a proposal whose imbalance the units' ranges cannot take is rejected
+///     (capacity_limit);
 ///  4. the rule of the file comment; a rejection names the element (branch or bus index; the
 ///     end and the failed test are in CertifiedCvuData), reason line_overload /
 ///     voltage_low / voltage_high for the emergency band, line_worsening / voltage_worsening
@@ -321,17 +397,27 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     const double sp = setpoints_mw[i];
     const double v =
         detail::box_repair(action, i, m.p_min_mw[i], m.p_max_mw[i], sp, m.ramp_mw_per_step, box);
-    const double delivered = std::clamp(v, m.p_lo_mw[i], m.p_hi_mw[i]);
-    d.d_real[i] = delivered - obs[m.p_gen_offset + i];
-    d.d_step[i] = delivered - std::clamp(sp, m.p_lo_mw[i], m.p_hi_mw[i]);
+    const double p = obs[m.p_gen_offset + i];
+    d.d_real[i] = std::clamp(v, m.p_lo_mw[i], m.p_hi_mw[i]) - p;
+    d.d_step[i] = std::clamp(sp, m.p_lo_mw[i], m.p_hi_mw[i]) - p;
   }
   d.clipped_units = box.clipped_units;
   d.max_clip_mw = box.max_clip_mw;
   const Reason repair = box.reason;
   const Index repair_unit = box.unit;
-  if (!d.d_real.allFinite()) return Verdict::rejected(Reason::non_finite);
-  d.norm_real_mw = d.d_real.lpNorm<1>();
-  d.norm_step_mw = d.d_step.lpNorm<1>();
+  if (!d.d_real.allFinite() || !d.d_step.allFinite()) return Verdict::rejected(Reason::non_finite);
+  // where the units settle: with the proposal, and with the setpoints in force
+  const auto p_meas = obs.segment(m.p_gen_offset, n);
+  d.settles = settled_output_change(d.d_real, p_meas, m.share, m.lambda_mw, m.p_lo_mw, m.p_hi_mw,
+                                    d.net_real);
+  d.settles = settled_output_change(d.d_step, p_meas, m.share, m.lambda_mw, m.p_lo_mw, m.p_hi_mw,
+                                    d.net_step) &&
+              d.settles;
+  // the units' ranges cannot take the imbalance: no settled state to certify
+  if (!d.settles) return Verdict::rejected(Reason::capacity_limit);
+  d.net_step = d.net_real - d.net_step;
+  d.norm_real_mw = d.net_real.lpNorm<1>();
+  d.norm_step_mw = d.net_step.lpNorm<1>();
   d.e_flow_mw = m.error.flow_mw(d.norm_real_mw);
   d.e_voltage_pu = m.error.voltage_pu(d.norm_real_mw);
   const double es_flow = m.error.flow_mw(d.norm_step_mw);
@@ -347,13 +433,13 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
               : 0.0;
   }
   d.y.tail(nb) = obs.segment(m.v_offset, nb);
-  d.pred.head(l).noalias() = m.s_from * d.d_real;
-  d.pred.segment(l, l).noalias() = m.s_to * d.d_real;
-  d.pred.tail(nb).noalias() = m.s_v * d.d_real;
+  d.pred.head(l).noalias() = m.s_from * d.net_real;
+  d.pred.segment(l, l).noalias() = m.s_to * d.net_real;
+  d.pred.tail(nb).noalias() = m.s_v * d.net_real;
+  d.step.head(l).noalias() = m.s_from * d.net_step;
+  d.step.segment(l, l).noalias() = m.s_to * d.net_step;
+  d.step.tail(nb).noalias() = m.s_v * d.net_step;
   d.pred += d.y;
-  d.step.head(l).noalias() = m.s_from * d.d_step;
-  d.step.segment(l, l).noalias() = m.s_to * d.d_step;
-  d.step.tail(nb).noalias() = m.s_v * d.d_step;
   if (!d.pred.allFinite() || !d.step.allFinite()) return Verdict::rejected(Reason::non_finite);
   // branch ends (|P| against the ratings), then buses
   double worst = std::numeric_limits<double>::infinity(), least_head = worst;
@@ -368,10 +454,12 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     const double sgn = d.pred[e] >= 0.0 ? 1.0 : -1.0;
     if (std::abs(d.y[e]) <= rn) d.spent[e] = 0.0;  // back inside N_k: a fresh budget
     // |P| on the band [−∞, rn] ⊂ [−∞, re]: magnitude and signed step towards the limit
-    const auto r = detail::cvu_element(std::abs(d.pred[e]), sgn * d.step[e], d.spent[e],
-                                       -std::numeric_limits<double>::infinity(), rn,
-                                       -std::numeric_limits<double>::infinity(), re, d.e_flow_mw,
-                                       es_flow, m.u_flow_mw, m.tau_flow_mw, m.budget_flow_mw);
+    const auto r = detail::cvu_element(
+        std::abs(d.pred[e]), sgn * d.step[e], d.spent[e], -std::numeric_limits<double>::infinity(),
+        rn, -std::numeric_limits<double>::infinity(), re,
+        d.e_flow_mw + m.error.flow_rel * std::abs(d.pred[e] - d.y[e]),
+        es_flow + m.error.flow_rel * std::abs(d.step[e]), m.u_flow_mw, m.tau_flow_mw,
+        m.budget_flow_mw);
     d.elements_outside_normal += r.outside ? 1 : 0;
     d.pending[e] = r.charge;
     if (r.failed != CvuTest::none) {
@@ -402,10 +490,11 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     if (!m.bus_screened[static_cast<std::size_t>(b)]) continue;
     const Index e = 2 * l + b;
     if (d.y[e] >= m.v_normal_lo && d.y[e] <= m.v_normal_hi) d.spent[e] = 0.0;
-    const auto r =
-        detail::cvu_element(d.pred[e], d.step[e], d.spent[e], m.v_normal_lo, m.v_normal_hi,
-                            m.v_emergency_lo, m.v_emergency_hi, d.e_voltage_pu, es_volt,
-                            m.u_voltage_pu, m.tau_voltage_pu, m.budget_voltage_pu);
+    const auto r = detail::cvu_element(
+        d.pred[e], d.step[e], d.spent[e], m.v_normal_lo, m.v_normal_hi, m.v_emergency_lo,
+        m.v_emergency_hi, d.e_voltage_pu + m.error.voltage_rel * std::abs(d.pred[e] - d.y[e]),
+        es_volt + m.error.voltage_rel * std::abs(d.step[e]), m.u_voltage_pu, m.tau_voltage_pu,
+        m.budget_voltage_pu);
     d.elements_outside_normal += r.outside ? 1 : 0;
     d.pending[e] = r.charge;
     if (r.failed != CvuTest::none && r.margin < vworst) {

@@ -238,10 +238,14 @@ TEST_CASE("certified CVU: predictions hold on the dynamic plant after 30 s") {
     plant.observe(obs);
     const Index l = m.n_branches();
     double worst_f = 0, worst_v = 0;
+    // each element's error beyond its own share rel |δ_k| (docs/verifiers.md#certified-error)
     for (Index k = 0; k < l; ++k)
-      worst_f = std::max(worst_f, std::abs(obs[L.p_branch + k] - pred[k]));
+      worst_f = std::max(worst_f, std::abs(obs[L.p_branch + k] - pred[k]) -
+                                      m.error.flow_rel * std::abs(pred[k] - d.y[k]));
     for (Index b = 0; b < m.n_buses(); ++b)
-      worst_v = std::max(worst_v, std::abs(obs[L.v + b] - pred[2 * l + b]));
+      worst_v =
+          std::max(worst_v, std::abs(obs[L.v + b] - pred[2 * l + b]) -
+                                m.error.voltage_rel * std::abs(pred[2 * l + b] - d.y[2 * l + b]));
     std::printf(
         "  DAE after 30 s: ||d||_1 %.0f MW, flow error %.3f MW (bound %.3f), voltage "
         "error %.2e p.u. (bound %.2e)\n",

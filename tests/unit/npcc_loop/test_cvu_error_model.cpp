@@ -17,6 +17,7 @@
 #include "gridshield/npcc/cvu_error_model.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/power/quasi_static.hpp"
+#include "gridshield/verify/certified_cvu.hpp"
 
 using namespace gridshield;
 
@@ -67,24 +68,44 @@ void base_flows(const power::QuasiStaticModel& m, VecX& pf, VecX& pt) {
   pt = st.real() * m.base_mva;
 }
 
-/// Max |s delta - true| over in-service branch ends (MW) and live buses (p.u.) for the
-/// re-solved model; false when the oracle does not converge.
+/// The units' settled output change for `delta` as the CVU computes it
+/// (verify::settled_output_change with the model's shares and valve limits); false when the
+/// units' ranges cannot take the imbalance.
+bool settled_change(const power::QuasiStaticModel& m, const power::QuasiStaticSensitivity& s,
+                    const VecX& delta, VecX& net) {
+  VecX share(kUnits), lo(kUnits), hi(kUnits);
+  for (Index u = 0; u < kUnits; ++u) {
+    const auto& q = m.units[static_cast<std::size_t>(u)];
+    share[u] = q.in_service ? q.weight : 0.0;
+    lo[u] = q.p_lo_pu * m.base_mva;
+    hi[u] = q.p_hi_pu * m.base_mva;
+  }
+  net.resize(kUnits);
+  const VecX p = power::quasi_static_outputs(m) * m.base_mva;
+  return verify::settled_output_change(delta, p, share, s.lambda_mw, lo, hi, net);
+}
+
+/// Max over in-service branch ends (MW) and live buses (p.u.) of |s net - true| - rel |s net|
+/// (what c1 x + c2 x^2 must cover) for the re-solved model; false when the oracle does not
+/// converge.
 bool ac_errors(const power::QuasiStaticModel& m, const power::QuasiStaticSensitivity& s,
-               const VecX& delta, double& ef, double& ev) {
+               const VecX& delta, const VecX& net, double rel_f, double rel_v, double& ef,
+               double& ev) {
   const auto r = power::quasi_static_solve(m, delta);
   if (!r.converged) return false;
   VecX pf0, pt0;
   base_flows(m, pf0, pt0);
-  const VecX pf = s.p_from_mw * delta, pt = s.p_to_mw * delta, pv = s.vm_pu * delta;
+  const VecX pf = s.p_from_mw * net, pt = s.p_to_mw * net, pv = s.vm_pu * net;
   ef = ev = 0.0;
   for (Index k = 0; k < m.n_branches(); ++k) {
     if (!m.branches[static_cast<std::size_t>(k)].on) continue;
-    ef = std::max({ef, std::abs(pf[k] - (r.s_from[k].real() * m.base_mva - pf0[k])),
-                   std::abs(pt[k] - (r.s_to[k].real() * m.base_mva - pt0[k]))});
+    ef = std::max(
+        {ef, std::abs(pf[k] - (r.s_from[k].real() * m.base_mva - pf0[k])) - rel_f * std::abs(pf[k]),
+         std::abs(pt[k] - (r.s_to[k].real() * m.base_mva - pt0[k])) - rel_f * std::abs(pt[k])});
   }
   for (Index i = 0; i < m.n_bus(); ++i)
     if (m.live[static_cast<std::size_t>(i)])
-      ev = std::max(ev, std::abs(pv[i] - (r.vm[i] - m.vm[i])));
+      ev = std::max(ev, std::abs(pv[i] - (r.vm[i] - m.vm[i])) - rel_v * std::abs(pv[i]));
   return true;
 }
 
@@ -106,6 +127,10 @@ TEST_CASE("CVU error model: the header equals the committed JSON") {
   CHECK(j.at("voltage_c1_pu_per_mw").get<double>() == doctest::Approx(k.voltage_c1).epsilon(1e-12));
   CHECK(j.at("voltage_c2_pu_per_mw2").get<double>() ==
         doctest::Approx(k.voltage_c2).epsilon(1e-12));
+  CHECK(j.at("flow_rel").get<double>() == doctest::Approx(k.flow_rel).epsilon(1e-12));
+  CHECK(j.at("voltage_rel").get<double>() == doctest::Approx(k.voltage_rel).epsilon(1e-12));
+  CHECK(k.flow_rel >= 0.0);
+  CHECK(k.voltage_rel >= 0.0);
   CHECK(j.at("safety").get<double>() >= 1.0);
   // a bound, not a fit: positive where errors exist, and what its own run held out stays under it
   CHECK(k.flow_c1 + k.flow_c2 > 0.0);
@@ -165,10 +190,13 @@ TEST_CASE("CVU error model: fresh AC-oracle samples at load 0.9 and 1.1 stay und
       if (d.lpNorm<1>() > 0) d *= target / d.lpNorm<1>();
       const VecX proposal = (sp + d).cwiseMax(lo).cwiseMin(hi);
       const VecX delta = proposal - p_meas;
-      const double x = delta.lpNorm<1>();
+      VecX net;
+      if (!settled_change(m, s, delta, net)) continue;  // the CVU rejects these
+      const double x = net.lpNorm<1>();
       if (x < 1.0) continue;  // the bound is fitted on [1, 3000] MW
       double ef = 0, ev = 0;
-      if (!ac_errors(m, s, delta, ef, ev)) continue;  // cvu_error_fit skips these too
+      // cvu_error_fit skips those that do not converge too
+      if (!ac_errors(m, s, delta, net, k.flow_rel, k.voltage_rel, ef, ev)) continue;
       CAPTURE(load);
       CAPTURE(kind);
       CAPTURE(x);

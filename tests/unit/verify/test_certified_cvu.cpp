@@ -194,8 +194,40 @@ TEST_CASE("CertifiedCvu: repairs capacity and ramp; predicts from realised gener
   VecX hold = p.sp;
   CHECK(cvu.check(p, o, hold).kind == VerdictKind::pass);
   CHECK(cvu.data().d_real[0] == 20.0);
-  CHECK(cvu.data().d_step[0] == 0.0);
+  CHECK(cvu.data().d_step[0] == 20.0);   // the setpoints in force, against measured generation
+  CHECK(cvu.data().net_step[0] == 0.0);  // the step itself changes nothing
   CHECK(cvu.data().pred[0] == doctest::Approx(30.0));
+}
+
+TEST_CASE("settled_output_change: the imbalance shared by w, units stopping at their limits") {
+  // three units, lossless (λ0 = −Σ delta), shares 0.5 / 0.3 / 0.2; unit 0 asked for +30 MW
+  const VecX share = (VecX(3) << 0.5, 0.3, 0.2).finished();
+  const VecX lambda = VecX::Constant(3, -1.0);
+  const VecX p = (VecX(3) << 100.0, 200.0, 300.0).finished();
+  VecX lo = VecX::Constant(3, 0.0), hi = VecX::Constant(3, 1000.0);
+  const VecX delta = (VecX(3) << 30.0, 0.0, 0.0).finished();
+  VecX out(3);
+  // no limit reached: out = delta + w λ0, balanced
+  REQUIRE(settled_output_change(delta, p, share, lambda, lo, hi, out));
+  CHECK(out[0] == doctest::Approx(15.0));
+  CHECK(out[1] == doctest::Approx(-9.0));
+  CHECK(out[2] == doctest::Approx(-6.0));
+  // unit 1 can only go 3 MW down: it stops there, units 0 and 2 take the rest in ratio 5:2
+  lo[1] = 197.0;
+  REQUIRE(settled_output_change(delta, p, share, lambda, lo, hi, out));
+  CHECK(out[1] == doctest::Approx(-3.0));
+  CHECK(std::abs(out.sum()) < 1e-6);
+  CHECK(out[0] - 30.0 == doctest::Approx(-27.0 * 5.0 / 7.0).epsilon(1e-6));
+  CHECK(out[2] == doctest::Approx(-27.0 * 2.0 / 7.0).epsilon(1e-6));
+  // the responding units cannot come down far enough: no settled state
+  lo = p;
+  lo[1] = 225.0;  // unit 1 asked for +30 MW may come back by 5 MW only, unit 2 not at all
+  const VecX up = (VecX(3) << 0.0, 30.0, 0.0).finished();
+  const VecX share12 = (VecX(3) << 0.0, 0.6, 0.4).finished();
+  CHECK_FALSE(settled_output_change(up, p, share12, lambda, lo, hi, out));
+  // without shares the change is taken as it is
+  REQUIRE(settled_output_change(delta, p, VecX(), lambda, lo, hi, out));
+  CHECK(out == delta);
 }
 
 TEST_CASE("CertifiedCvu: repair by projection, re-verified, and its refusal") {
