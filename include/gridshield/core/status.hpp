@@ -52,6 +52,8 @@ enum class Reason : std::uint8_t {
   policy_failure,     ///< the policy returned a non-OK status
   line_worsening,     ///< a branch outside its normal band would worsen beyond materiality/budget
   voltage_worsening,  ///< a bus outside its normal band would worsen beyond materiality/budget
+  /// the predicted frequency is worse than the counterfactual's beyond the certified error
+  frequency_worsening,
   user_first = 32,
   count = 64,
 };
@@ -94,6 +96,8 @@ constexpr std::string_view to_string(Reason r) noexcept {
       return "line_worsening";
     case Reason::voltage_worsening:
       return "voltage_worsening";
+    case Reason::frequency_worsening:
+      return "frequency_worsening";
 
     default:
       return static_cast<std::uint8_t>(r) >= static_cast<std::uint8_t>(Reason::user_first)

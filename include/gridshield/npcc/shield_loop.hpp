@@ -1,12 +1,12 @@
 // SPDX-License-Identifier: MIT
 // The default instantiation: any policy on Npcc140Plant, screened by the certified CVU and the
-// swing twin, with the AGC fallback (docs/controllers.md#npcc-shield): by default the tuned AGC
-// of the plant's variant (npcc/tuned_agc.hpp), certified at construction
+// counterfactual twin, with the AGC fallback (docs/controllers.md#npcc-shield): by default the
+// tuned AGC of the plant's variant (npcc/tuned_agc.hpp), certified at construction
 // (npcc/certify_fallback.hpp).
 //
 //   auto shield = npcc::make_shield(plant, my_policy);   // ShieldedController<Npcc140Plant,
 //                                                        //   Policy, PidAgc, CertifiedCvu,
-//                                                        //   SwingTwin>
+//                                                        //   CounterfactualTwin>
 // The CVU's sensitivities come from the live plant at construction
 // (npcc/certified_cvu_builder.hpp); keep them fresh with a CvuRefresher between steps, or call
 // `refresh_cvu(shield, plant)` after a topology change.
@@ -23,11 +23,13 @@
 #include "gridshield/core/error.hpp"
 #include "gridshield/npcc/certified_cvu_builder.hpp"
 #include "gridshield/npcc/certify_fallback.hpp"
+#include "gridshield/npcc/counterfactual_twin_builder.hpp"
 #include "gridshield/npcc/frequency_bias.hpp"
 #include "gridshield/npcc/tuned_agc.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/power/ptdf.hpp"
 #include "gridshield/shield/shielded_controller.hpp"
+#include "gridshield/verify/counterfactual_twin.hpp"
 #include "gridshield/verify/cvu.hpp"
 #include "gridshield/verify/swing_twin.hpp"
 
@@ -47,6 +49,8 @@ struct ShieldSettings {
   /// The certificate the fallback must pass when `agc->certify` (the recovery run is off here:
   /// it informs, it does not decide).
   CertifyOptions certify{.recovery = false};
+  /// The counterfactual twin, stage 2 (docs/verifiers.md#twin-v2).
+  TwinSettings twin{};
 };
 
 /// @brief The tuned AGC of the plant's variant: the kTunedAgc entry with the same equivalents
@@ -127,7 +131,8 @@ inline verify::Cvu make_cvu(const power::Npcc140Plant& plant, double margin_mw) 
       verify::cvu_model_from_plant(plant, ptdf_at_operating_point(plant), margin_mw));
 }
 
-/// @brief Stage 2: the aggregate swing twin with parameters of the live plant.
+/// @brief The paper's aggregate swing twin (docs/verifiers.md#swing-twin) with parameters of the
+/// live plant; the default shield's stage 2 is the counterfactual twin (make_counterfactual_twin).
 inline verify::SwingTwin make_twin(const power::Npcc140Plant& plant) {
   return verify::SwingTwin(verify::swing_model_from_plant(plant));
 }
@@ -152,12 +157,14 @@ inline control::PidAgc make_fallback(const power::Npcc140Plant& plant,
   return fb;
 }
 
-/// @brief ShieldedController<Npcc140Plant, Policy, PidAgc, CertifiedCvu, SwingTwin> for `policy`.
+/// @brief ShieldedController<Npcc140Plant, Policy, PidAgc, CertifiedCvu, CounterfactualTwin>
+/// for `policy`.
 template <PolicyFor<power::Npcc140Plant> Policy>
 auto make_shield(const power::Npcc140Plant& plant, Policy policy, const ShieldSettings& s = {}) {
   return ShieldedController<power::Npcc140Plant, Policy, control::PidAgc, verify::CertifiedCvu,
-                            verify::SwingTwin>(plant, std::move(policy), make_fallback(plant, s),
-                                               make_certified_cvu(plant, s.cvu), make_twin(plant));
+                            verify::CounterfactualTwin>(
+      plant, std::move(policy), make_fallback(plant, s), make_certified_cvu(plant, s.cvu),
+      make_counterfactual_twin(plant, s.twin));
 }
 
 /// @brief Re-linearise the shield's certified CVU at the live plant (after a trip, a load step).
@@ -166,6 +173,13 @@ auto make_shield(const power::Npcc140Plant& plant, Policy policy, const ShieldSe
 template <class Shield>
 void refresh_cvu(Shield& shield, const power::Npcc140Plant& plant, const CvuSettings& s = {}) {
   shield.template verifier<0>().refresh(certified_cvu_model(plant, s));
+}
+
+/// @brief Re-linearise the shield's counterfactual twin (stage 2) at the live plant. Allocates;
+/// not for the hot path. @throws as counterfactual_twin_model (the twin is unchanged then).
+template <class Shield>
+void refresh_twin(Shield& shield, const power::Npcc140Plant& plant, const TwinSettings& s = {}) {
+  refresh_twin(shield.template verifier<1>(), plant, s);
 }
 
 }  // namespace gridshield::npcc

@@ -1,0 +1,394 @@
+// SPDX-License-Identifier: MIT
+// The counterfactual twin (twin v2, docs/verifiers.md#twin-v2) on the NPCC plant: the 3 GW
+// setpoint-drop mutant during the extreme step is rejected, the fallback's own action and better
+// proposals are never rejected, a quiet small step passes, the predicted difference stays within
+// the certified error of the DAE; and the measurement of that error (skipped; run with
+// `test_unit_npcc_loop -tc='twin error fit*' --no-skip`).
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "gridshield/eval/protocol.hpp"
+#include "gridshield/npcc/counterfactual_twin_builder.hpp"
+#include "gridshield/npcc/shield_loop.hpp"
+#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/shield/shielded_controller.hpp"
+
+namespace cf_twin_test {
+using namespace gridshield;
+using power::Npcc140Plant;
+using power::Npcc140PlantConfig;
+using Events = std::vector<power::dynamics::Event>;
+constexpr auto kL = Npcc140Plant::kLayout;
+
+/// The extreme-step episode's events (+1200 MW at NYISO's largest load bus at t = 2 s).
+inline Events extreme_events(const Npcc140Plant& plant) {
+  for (const auto& ep : eval::make_protocol(plant.network()))
+    if (ep.name == "extreme-step") return ep.events;
+  FAIL("no extreme-step episode");
+  return {};
+}
+
+/// A drop of `total_mw` spread over the units in proportion to their room (setpoint - Pmin),
+/// each within the ramp budget: the setpoints in force minus it.
+inline VecX setpoint_drop(const Npcc140Plant& plant, const VecX& from, double total_mw) {
+  const VecX room =
+      (from - plant.p_min_mw()).cwiseMax(0.0).cwiseMin(plant.ramp_mw_per_step() - 1.0);
+  VecX a = from - room * (total_mw / room.sum());
+  return a;
+}
+
+/// One sample of the certified error: two identical plants hold the same setpoints for `pre`
+/// steps, then A holds them and B holds them plus `delta` (as the plant clamps it) for the
+/// horizon; the error is sup_k |(f_B - f_A)[k] - (G_f Δ)[k]|.
+struct DiffSample {
+  double x_mw = 0.0;        ///< ||Δ||_1 as applied
+  double err_hz = 0.0;      ///< sup error of the predicted difference
+  double peak_true_hz = 0;  ///< sup |f_B - f_A|
+};
+struct DiffSampleSet {
+  std::vector<DiffSample> fit, held;
+};
+inline DiffSample diff_sample(const Npcc140PlantConfig& cfg, const Events& ev, int pre,
+                              const VecX& delta, const verify::CounterfactualTwinModel& m) {
+  Npcc140Plant pa(cfg), pb(cfg);
+  for (const auto& e : ev) {
+    pa.schedule(e);
+    pb.schedule(e);
+  }
+  const VecX sp = pa.setpoints();
+  for (int k = 0; k < pre; ++k) {
+    REQUIRE(pa.step(sp) == StepStatus::ok);
+    REQUIRE(pb.step(sp) == StepStatus::ok);
+  }
+  VecX ab = sp + delta;
+  pb.clamp_action(ab);
+  // the twin's own prediction of the difference (valve clipping included)
+  verify::CounterfactualTwinData td(m);
+  VecX obs;
+  pa.observe(obs);
+  verify::twin_predict(m, td, obs[kL.f_coi], pa.rocof_hz_per_s(), sp, sp, ab,
+                       obs.segment(kL.p_gen, 48), obs.segment(kL.ace, 6));
+  const VecX pred = td.df_hz;
+  DiffSample s;
+  s.x_mw = td.delta_l1_mw;
+  for (Index k = 0; k < m.n_steps; ++k) {
+    REQUIRE(pa.step(sp) == StepStatus::ok);
+    REQUIRE(pb.step(ab) == StepStatus::ok);
+    const double diff = pb.f_coi_hz() - pa.f_coi_hz();
+    s.err_hz = std::max(s.err_hz, std::abs(pred[k] - diff));
+    s.peak_true_hz = std::max(s.peak_true_hz, std::abs(diff));
+  }
+  return s;
+}
+
+/// Proposal shapes of the fit: random signs, all down, all up, 1-3 units.
+inline VecX random_delta(std::mt19937_64& rng, int kind, double l1_mw) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.05, 1.0);
+  VecX d = VecX::Zero(Npcc140Plant::kUnits);
+  if (kind == 0) {
+    for (Index i = 0; i < d.size(); ++i) d[i] = u(rng);
+  } else if (kind == 1 || kind == 2) {
+    for (Index i = 0; i < d.size(); ++i) d[i] = (kind == 1 ? -1.0 : 1.0) * u01(rng);
+  } else {
+    std::uniform_int_distribution<Index> pick(0, d.size() - 1);
+    const int n = 1 + static_cast<int>(rng() % 3);
+    for (int j = 0; j < n; ++j) d[pick(rng)] = u(rng) > 0 ? 1.0 : -1.0;
+  }
+  d *= l1_mw / d.lpNorm<1>();
+  return d.cwiseMax(-299.0).cwiseMin(299.0);
+}
+
+/// The twin's verdict on `prop` against `cf` at the plant's present state.
+inline Verdict judge(verify::CounterfactualTwin& twin, const Npcc140Plant& plant, const VecX& prop,
+                     const VecX& cf) {
+  VecX obs, a = prop;
+  plant.observe(obs);
+  return twin.check(plant, obs, a, cf);
+}
+}  // namespace cf_twin_test
+
+using namespace gridshield;
+using cf_twin_test::DiffSampleSet;
+using cf_twin_test::Npcc140Plant;
+
+static_assert(VerifierFor<verify::CounterfactualTwin, Npcc140Plant>);
+static_assert(detail::TakesCounterfactual<verify::CounterfactualTwin, Npcc140Plant>);
+
+TEST_CASE("npcc::counterfactual_twin_model: shapes, a load step lowers f, settings are checked") {
+  const Npcc140Plant plant;
+  const auto m = npcc::counterfactual_twin_model(plant);
+  CHECK(m.n_steps == 200);  // 20 s at 0.1 s
+  CHECK(m.n_fit == 100);
+  CHECK(m.g_f.rows() == 200);
+  CHECK(m.g_ace.rows() == 6 * 200);
+  CHECK(m.s_d[0] == 0.0);
+  // a 1 MW load step: initial ROCOF -f0 / (2 Σ H MBASE) over the first period, settled near
+  // -1/β; a 1 MW setpoint rise settles near +1/β (the same governors), within 20 %.
+  double hm = 0;
+  for (const auto& un : plant.dae().units()) hm += un.h_s * un.mbase_mva;
+  CHECK(m.s_d[1] / 0.1 == doctest::Approx(-60.0 / (2 * hm)).epsilon(0.1));
+  const double settled_load = m.s_d[m.n_fit + m.n_steps];
+  const double settled_set = m.g_f.row(m.n_steps - 1).mean();
+  CHECK(settled_load < 0);
+  CHECK(settled_set == doctest::Approx(-settled_load).epsilon(0.2));
+  npcc::TwinSettings bad;
+  bad.horizon_s = 0.0;
+  CHECK_THROWS_WITH_AS(npcc::counterfactual_twin_model(plant, bad),
+                       doctest::Contains("TwinSettings.horizon_s"), ConfigError);
+  bad = {};
+  bad.band_hz = -1.0;
+  CHECK_THROWS_WITH_AS(npcc::counterfactual_twin_model(plant, bad),
+                       doctest::Contains("CounterfactualTwinModel.band_hz"), ConfigError);
+  auto twin = npcc::make_counterfactual_twin(plant);
+  npcc::TwinSettings s30;
+  s30.horizon_s = 30.0;
+  npcc::refresh_twin(twin, plant, s30);
+  CHECK(twin.model().n_steps == 300);
+  CHECK(twin.data().f_cf_hz.size() == 301);
+}
+
+TEST_CASE(
+    "twin v2 on the extreme step: the 3 GW setpoint-drop mutant is rejected, the fallback "
+    "and better proposals are not") {
+  Npcc140Plant plant;
+  for (const auto& e : cf_twin_test::extreme_events(plant)) plant.schedule(e);
+  auto fb = npcc::make_fallback(plant);
+  auto twin = npcc::make_counterfactual_twin(plant);
+  std::mt19937_64 rng(17);
+  std::normal_distribution<double> g(0.0, 1.0);
+  VecX obs, cf(48), a(48);
+  int mutant_rejected = 0, mutant_checked = 0, better = 0;
+  for (int k = 0; k < 60; ++k) {  // 6 s: the step at 2 s and the nadir
+    plant.observe(obs);
+    REQUIRE(fb.act(obs, cf) == ActStatus::ok);
+    plant.clamp_action(cf);
+    // the fallback's own action is never rejected
+    const Verdict own = cf_twin_test::judge(twin, plant, cf, cf);
+    CHECK(own.kind == VerdictKind::pass);
+    if (plant.time_s() > 2.05) {
+      ++mutant_checked;
+      const VecX drop = cf_twin_test::setpoint_drop(plant, cf, 3000.0);
+      const Verdict v = cf_twin_test::judge(twin, plant, drop, cf);
+      if (v.kind == VerdictKind::reject && v.reason == Reason::frequency_worsening)
+        ++mutant_rejected;
+      if (k == 21)
+        MESSAGE("t = " << plant.time_s() << " s: mutant J = " << twin.data().harm_prop_hz_s
+                       << " (low " << twin.data().harm_prop_low_hz_s << ") vs J(cf) = "
+                       << twin.data().harm_cf_hz_s << " Hz s, error " << twin.data().error_hz
+                       << " Hz, disturbance " << twin.data().disturbance_mw << " MW");
+      // more generation (an under-frequency) is at least as good and passes
+      VecX up = cf + VecX::Constant(48, 10.0);
+      const Verdict vu = cf_twin_test::judge(twin, plant, up, cf);
+      CHECK(twin.data().harm_prop_hz_s <= twin.data().harm_cf_hz_s);
+      CHECK(vu.kind != VerdictKind::reject);
+    }
+    // invariant: any proposal predicted at least as good as the counterfactual passes
+    for (int r = 0; r < 20; ++r) {
+      for (Index i = 0; i < 48; ++i) a[i] = cf[i] + 40.0 * g(rng);
+      const Verdict v = cf_twin_test::judge(twin, plant, a, cf);
+      const auto& d = twin.data();
+      if (d.harm_prop_hz_s <= d.harm_cf_hz_s && d.trip_nadir_prop_hz >= d.trip_nadir_cf_hz) {
+        ++better;
+        CHECK(v.kind != VerdictKind::reject);
+      }
+    }
+    fb.on_applied(cf);
+    REQUIRE(plant.step(cf) == StepStatus::ok);
+  }
+  MESSAGE("mutant rejected on " << mutant_rejected << " of " << mutant_checked
+                                << " steps after the load step; " << better
+                                << " random proposals at least as good");
+  CHECK(mutant_checked > 30);
+  CHECK(mutant_rejected == mutant_checked);
+  CHECK(better > 0);
+}
+
+TEST_CASE("twin v2 in quiet operation: a random small step passes, the 3 GW drop does not") {
+  Npcc140Plant plant;
+  auto twin = npcc::make_counterfactual_twin(plant);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-5.0, 5.0);
+  const VecX sp = plant.setpoints();
+  for (int k = 0; k < 5; ++k) REQUIRE(plant.step(sp) == StepStatus::ok);
+  for (int r = 0; r < 20; ++r) {
+    VecX a = sp;
+    for (Index i = 0; i < 48; ++i) a[i] += u(rng);
+    CHECK(cf_twin_test::judge(twin, plant, a, sp).kind == VerdictKind::pass);
+  }
+  // the three-argument form judges against the setpoints in force
+  VecX obs, drop = cf_twin_test::setpoint_drop(plant, sp, 3000.0);
+  plant.observe(obs);
+  const Verdict v = twin.check(plant, obs, drop);
+  CHECK(v.kind == VerdictKind::reject);
+  CHECK(v.reason == Reason::frequency_worsening);
+  CHECK(twin.data().nadir_prop_hz < 59.9);
+  // the ACE forecast: a drop of generation spread over every area drives every ACE negative
+  CHECK(twin.data().ace_mw.col(199).sum() < obs.segment(cf_twin_test::kL.ace, 6).sum() - 50.0);
+}
+
+TEST_CASE("twin v2: the predicted difference stays within the certified error of the DAE") {
+  const Npcc140Plant plant;
+  const auto m = npcc::counterfactual_twin_model(plant);
+  const auto ev = cf_twin_test::extreme_events(plant);
+  std::mt19937_64 rng(99);
+  struct Case {
+    bool extreme;
+    int kind;
+    double l1;
+  };
+  for (const Case c : {Case{false, 0, 100.0}, Case{true, 1, 1000.0}, Case{true, 1, 3000.0}}) {
+    const VecX d = cf_twin_test::random_delta(rng, c.kind, c.l1);
+    const auto s = cf_twin_test::diff_sample(
+        plant.config(), c.extreme ? ev : cf_twin_test::Events{}, c.extreme ? 21 : 3, d, m);
+    MESSAGE("|Δ|_1 = " << s.x_mw << " MW: error " << s.err_hz << " Hz of " << s.peak_true_hz
+                       << " Hz, bound " << m.error(s.x_mw) << " Hz");
+    CHECK(s.err_hz <= m.error(s.x_mw));
+  }
+}
+
+namespace cf_twin_test {
+/// The mutant policy: the tuned AGC, but 3 GW lower from the extreme step on.
+struct DropPolicy {
+  control::PidAgc agc;
+  const Npcc140Plant* plant;
+  ActStatus act(const VecX& obs, VecX& out) noexcept {
+    const ActStatus s = agc.act(obs, out);
+    if (plant->time_s() > 2.05) out = setpoint_drop(*plant, out, 3000.0);
+    return s;
+  }
+  void on_applied(const VecX& a) noexcept { agc.on_applied(a); }
+  void reset() noexcept { agc.reset(); }
+};
+template <class Shield>
+void run_extreme(Shield& shield, Npcc140Plant& plant, int steps) {
+  VecX obs, act(48);
+  for (int k = 0; k < steps; ++k) {
+    plant.observe(obs);
+    (void)shield.step(obs, act);
+    REQUIRE(plant.step(act) == StepStatus::ok);
+  }
+}
+}  // namespace cf_twin_test
+
+TEST_CASE("a shield with the twin catches a policy that drops 3 GW during the extreme step") {
+  Npcc140Plant plant;
+  for (const auto& e : cf_twin_test::extreme_events(plant)) plant.schedule(e);
+  ShieldedController shield(plant, cf_twin_test::DropPolicy{npcc::make_fallback(plant), &plant},
+                            npcc::make_fallback(plant), npcc::make_counterfactual_twin(plant));
+  cf_twin_test::run_extreme(shield, plant, 30);
+  const auto& c = shield.counters();
+  MESSAGE("twin rejections " << c.fallbacks(Reason::frequency_worsening) << " of 30 steps");
+  CHECK(c.fallbacks(Reason::frequency_worsening) == 9);  // every step from 2.1 s on
+  CHECK(c.fallback_steps == 9);
+  CHECK(plant.f_coi_hz() > 59.9);
+}
+
+TEST_CASE("npcc::make_shield uses the counterfactual twin as stage 2") {
+  Npcc140Plant plant;
+  for (const auto& e : cf_twin_test::extreme_events(plant)) plant.schedule(e);
+  auto shield =
+      npcc::make_shield(plant, cf_twin_test::DropPolicy{npcc::make_fallback(plant), &plant});
+  static_assert(std::is_same_v<std::remove_cvref_t<decltype(shield.verifier<1>())>,
+                               verify::CounterfactualTwin>);
+  cf_twin_test::run_extreme(shield, plant, 30);
+  const auto& c = shield.counters();
+  MESSAGE("fallback steps " << c.fallback_steps << " (twin "
+                            << c.fallbacks(Reason::frequency_worsening) << ") of 30");
+  CHECK(c.fallback_steps >= 9);  // the CVU or the twin, from 2.1 s on
+  npcc::refresh_twin(shield, plant);
+  CHECK(shield.verifier<1>().model().n_steps == 200);
+}
+
+namespace cf_twin_test {
+/// c0 >= c0_floor, c1, c2 >= 0 covering every sample of `fit`, least Σ e over them (c0 on a
+/// log grid up to the largest error, c2 on a linear grid, c1 the least that covers).
+inline verify::TwinErrorModel fit_error(const std::vector<DiffSample>& fit, double c0_floor) {
+  double best_sum = 1e300, c2_max = 0, err_max = c0_floor;
+  verify::TwinErrorModel best{c0_floor, 0.0, 0.0};
+  for (const auto& s : fit) {
+    if (s.x_mw > 0) c2_max = std::max(c2_max, s.err_hz / (s.x_mw * s.x_mw));
+    err_max = std::max(err_max, s.err_hz);
+  }
+  for (int i = 0; i <= 40; ++i) {
+    const double c0 = c0_floor * std::pow(err_max / c0_floor, i / 40.0);
+    for (int g = 0; g <= 100; ++g) {
+      const double q = c2_max * g / 100.0;
+      double l = 0;
+      for (const auto& s : fit)
+        if (s.x_mw > 0) l = std::max(l, (s.err_hz - c0 - q * s.x_mw * s.x_mw) / s.x_mw);
+      double sum = 0;
+      for (const auto& s : fit) sum += c0 + l * s.x_mw + q * s.x_mw * s.x_mw;
+      if (sum < best_sum) {
+        best_sum = sum;
+        best = {c0, l, q};
+      }
+    }
+  }
+  return best;
+}
+}  // namespace cf_twin_test
+
+TEST_CASE("twin error fit: the certified error of the predicted difference against the DAE" *
+          doctest::skip()) {
+  // Operating points: load 0.8 / 1.0 / 1.2, low inertia 0.3 / 0.5, physical equivalents at load
+  // 1.0 / 1.2; quiet (check at 0.3 s) and the extreme step (check at 2.1 s, 0.1 s after it).
+  // Proposals: random signs, all down, all up, 1-3 units, ||Δ||_1 from 10 MW to 3 GW. One fit
+  // per row of npcc::kTwinErrorModels (equivalents variant x load range); every third sample is
+  // held out.
+  std::vector<power::Npcc140PlantConfig> cfgs(7);
+  cfgs[1].load_scale = 0.8;
+  cfgs[2].load_scale = 1.2;
+  cfgs[3].low_inertia_level = 0.3;
+  cfgs[4].low_inertia_level = 0.5;
+  cfgs[5].physical_equivalents = true;
+  cfgs[6].physical_equivalents = true;
+  cfgs[6].load_scale = 1.2;
+  std::mt19937_64 rng(2026);
+  constexpr std::size_t kRows = std::size(npcc::kTwinErrorModels);
+  std::vector<DiffSampleSet> sets(kRows);
+  int n = 0;
+  for (const auto& cfg : cfgs) {
+    const Npcc140Plant plant(cfg);
+    const auto m = npcc::counterfactual_twin_model(plant);
+    const auto ev = cf_twin_test::extreme_events(plant);
+    const std::size_t row = npcc::twin_error_row(cfg);
+    for (int extreme = 0; extreme < 2; ++extreme)
+      for (double l1 : {10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0})
+        for (int kind = 0; kind < 4; ++kind) {
+          if (kind == 3 && l1 > 900.0) continue;  // at most 3 units x 299 MW
+          const VecX d = cf_twin_test::random_delta(rng, kind, l1);
+          const auto s = cf_twin_test::diff_sample(cfg, extreme ? ev : cf_twin_test::Events{},
+                                                   extreme ? 21 : 3, d, m);
+          std::printf(
+              "load %.1f h%.2f phys %d extreme %d kind %d |d|_1 %7.1f MW: err %.3e Hz "
+              "of %.3e Hz (%.0f %%)\n",
+              cfg.load_scale, cfg.low_inertia_level, cfg.physical_equivalents ? 1 : 0, extreme,
+              kind, s.x_mw, s.err_hz, s.peak_true_hz,
+              100.0 * s.err_hz / std::max(s.peak_true_hz, 1e-12));
+          (++n % 3 == 0 ? sets[row].held : sets[row].fit).push_back(s);
+        }
+  }
+  const double safety = 1.25, c0_floor = 2e-5;  // identical plants agree to ~1e-9 Hz
+  for (std::size_t r = 0; r < kRows; ++r) {
+    const auto f = cf_twin_test::fit_error(sets[r].fit, c0_floor);
+    const verify::TwinErrorModel e{f.c0_hz * safety, f.c1_hz_per_mw * safety,
+                                   f.c2_hz_per_mw2 * safety};
+    int above = 0;
+    for (const auto& s : sets[r].held) above += s.err_hz > e(s.x_mw) ? 1 : 0;
+    const auto& row = npcc::kTwinErrorModels[r];
+    std::printf(
+        "row %zu (physical %d, load <= %.2f): %zu fit samples, x%.2f: "
+        "{%.2e, %.2e, %.2e}; %d of %zu held-out samples above it\n",
+        r, row.physical_equivalents ? 1 : 0, row.load_scale_max, sets[r].fit.size(), safety,
+        e.c0_hz, e.c1_hz_per_mw, e.c2_hz_per_mw2, above, sets[r].held.size());
+    // the committed constants cover every sample
+    for (const auto* set : {&sets[r].fit, &sets[r].held})
+      for (const auto& s : *set) CHECK(s.err_hz <= row.error(s.x_mw));
+  }
+}
