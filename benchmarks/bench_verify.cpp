@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// Per-call latency (median, p99) of the CVU checks (first and certified), the swing-twin check,
-// the PID/AGC act, and the cost of re-linearising the certified CVU at the live NPCC plant.
+// Per-call latency (median, p99) of the CVU checks (first and certified), the swing-twin and
+// counterfactual-twin checks, the PID/AGC act, and the cost of re-linearising the certified CVU at
+// the live NPCC plant.
 #include <benchmark/benchmark.h>
 
 #include <random>
@@ -10,6 +11,7 @@
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/core/clock.hpp"
 #include "gridshield/npcc/certified_cvu_builder.hpp"
+#include "gridshield/npcc/counterfactual_twin_builder.hpp"
 #include "gridshield/verify/cvu.hpp"
 #include "gridshield/verify/swing_twin.hpp"
 
@@ -146,6 +148,41 @@ void BM_twin_check(benchmark::State& st) {
   t.report(st);
 }
 BENCHMARK(BM_twin_check)->Unit(benchmark::kMicrosecond);
+
+/// The counterfactual twin of the real NPCC plant (docs/verifiers.md#twin-v2, 20 s horizon),
+/// 0.5 s after a 600 MW load step (the disturbance fit has work to do), on proposals of ±5 MW per
+/// unit around a counterfactual of ±5 MW per unit around the live setpoints.
+void BM_counterfactual_twin_check(benchmark::State& st) {
+  power::Npcc140Plant plant;
+  power::dynamics::Event e{0.1, power::dynamics::EventKind::load_step, 20};
+  e.p_mw = 600.0;
+  plant.schedule(e);
+  verify::CounterfactualTwin twin = npcc::make_counterfactual_twin(plant);
+  for (int k = 0; k < 6; ++k) (void)plant.step(plant.setpoints());
+  VecX obs;
+  plant.observe(obs);
+  std::mt19937_64 rng(8);
+  std::normal_distribution<double> nd(0.0, 5.0);
+  std::vector<VecX> prop, cf;
+  for (int c = 0; c < kCases; ++c) {
+    cf.push_back(plant.setpoints() + VecX::NullaryExpr(kU, [&] { return nd(rng); }));
+    prop.push_back(cf.back() + VecX::NullaryExpr(kU, [&] { return nd(rng); }));
+  }
+  VecX a(kU);
+  bench::LatencySamples t(kCap);
+  std::size_t c = 0;
+  for (auto _ : st) {
+    a = prop[c % kCases];
+    const auto t0 = now_ns();
+    Verdict v = twin.check(plant, obs, a, cf[c % kCases]);
+    const auto t1 = now_ns();
+    benchmark::DoNotOptimize(v);
+    t.add(t1 - t0);
+    ++c;
+  }
+  t.report(st);
+}
+BENCHMARK(BM_counterfactual_twin_check)->Unit(benchmark::kMicrosecond);
 
 void BM_pid_agc_act(benchmark::State& st) {
   Scenario sc(kCases);

@@ -73,6 +73,7 @@
 #include "gridshield/power/ybus.hpp"
 
 // verify
+#include "gridshield/verify/counterfactual_twin.hpp"
 #include "gridshield/verify/cvu.hpp"
 #include "gridshield/verify/swing_twin.hpp"
 

@@ -10,6 +10,7 @@
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/core/no_alloc.hpp"
 #include "gridshield/dt/policy.hpp"
+#include "gridshield/npcc/counterfactual_twin_builder.hpp"
 #include "gridshield/npcc/mpc.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
@@ -124,4 +125,33 @@ TEST_CASE("the certified CVU allocates nothing in check(), budgets and repairs i
     during += guard.count();
   }
   CHECK(during == 0);
+}
+
+TEST_CASE("the counterfactual twin allocates nothing in check(), both forms, every test reached") {
+  power::Npcc140Plant plant;
+  power::dynamics::Event e{0.5, power::dynamics::EventKind::load_step, 20};
+  e.p_mw = 600.0;
+  plant.schedule(e);
+  auto twin = npcc::make_counterfactual_twin(plant);
+  Eigen::VectorXd obs(708), act(48), cf(48);
+  long long during = 0;
+  int rejected = 0, passed = 0;
+  for (int k = 0; k < 30; ++k) {
+    plant.observe(obs);
+    cf = plant.setpoints();
+    act = cf;
+    act.array() += (k % 3 == 0) ? -60.0 : 1.0;  // a 2.9 GW drop every third step
+    {
+      NoAllocGuard guard;
+      const Verdict v4 = twin.check(plant, obs, act, cf);
+      const Verdict v3 = twin.check(plant, obs, act);
+      during += guard.count();
+      rejected += v4.kind == VerdictKind::reject ? 1 : 0;
+      passed += v3.kind == VerdictKind::pass ? 1 : 0;
+    }
+    REQUIRE(plant.step(cf) == StepStatus::ok);
+  }
+  CHECK(during == 0);
+  CHECK(rejected > 0);
+  CHECK(passed > 0);
 }

@@ -291,16 +291,20 @@ TEST_CASE("a shield with the twin catches a policy that drops 3 GW during the ex
 
 TEST_CASE("npcc::make_shield uses the counterfactual twin as stage 2") {
   Npcc140Plant plant;
-  for (const auto& e : cf_twin_test::extreme_events(plant)) plant.schedule(e);
-  auto shield =
-      npcc::make_shield(plant, cf_twin_test::DropPolicy{npcc::make_fallback(plant), &plant});
+  // quiet operation, the tuned AGC as the policy: the twin is consulted and never rejects
+  auto shield = npcc::make_shield(plant, npcc::make_fallback(plant));
   static_assert(std::is_same_v<std::remove_cvref_t<decltype(shield.verifier<1>())>,
                                verify::CounterfactualTwin>);
-  cf_twin_test::run_extreme(shield, plant, 30);
-  const auto& c = shield.counters();
-  MESSAGE("fallback steps " << c.fallback_steps << " (twin "
-                            << c.fallbacks(Reason::frequency_worsening) << ") of 30");
-  CHECK(c.fallback_steps >= 9);  // the CVU or the twin, from 2.1 s on
+  VecX obs, act(48);
+  for (int k = 0; k < 20; ++k) {
+    plant.observe(obs);
+    (void)shield.step(obs, act);
+    REQUIRE(plant.step(act) == StepStatus::ok);
+  }
+  const auto& st = shield.counters().stages[1];
+  CHECK(st.total() == shield.counters().stages[0].pass + shield.counters().stages[0].repair);
+  CHECK(st.total() > 0);
+  CHECK(st.reject == 0);
   npcc::refresh_twin(shield, plant);
   CHECK(shield.verifier<1>().model().n_steps == 200);
 }
