@@ -88,17 +88,20 @@ inline bool settled_output_change(const Eigen::Ref<const VecX>& delta,
   };
   const double t0 = total(lam0);
   if (std::abs(t0 - target) <= 1e-9 * (1.0 + std::abs(target))) return true;
-  // λ where every unit that responds is at a limit, on each side
-  double a = lam0, b = lam0;
-  for (Index u = 0; u < n; ++u) {
-    if (!(share[u] > 0.0)) continue;
-    const double x = p_mw[u] + delta[u];
-    a = std::min(a, (lo[u] - x) / share[u]);
-    b = std::max(b, (hi[u] - x) / share[u]);
-  }
-  if (total(b) < target || total(a) > target) {
-    (void)total(total(b) < target ? b : a);
-    return false;
+  // bracket the λ that balances: widen from λ0 towards the missing power (limits may be
+  // infinite, so no closed-form end point)
+  const bool up = t0 < target;
+  double a = lam0, b = lam0, step = std::abs(target - t0) / std::max(wsum, 1e-12) + 1.0;
+  for (int it = 0;; ++it) {
+    if (it == 64) {
+      (void)total(up ? b : a);
+      return false;
+    }
+    (up ? b : a) = lam0 + (up ? step : -step);
+    const double t = total(up ? b : a);
+    if (up ? t >= target : t <= target) break;
+    if (!std::isfinite(t)) return false;
+    step *= 2.0;
   }
   for (int it = 0; it < 100 && b - a > 1e-9 * (1.0 + std::abs(b)); ++it) {
     const double c = 0.5 * (a + b);
