@@ -50,6 +50,8 @@ struct DiffSample {
   double x_mw = 0.0;        ///< ||Δ||_1 as applied
   double err_hz = 0.0;      ///< sup error of the predicted difference
   double peak_true_hz = 0;  ///< sup |f_B - f_A|
+  double ace_err_mw = 0.0;  ///< the same for the ACE forecast, over the areas
+  double ace_peak_mw = 0.0;
 };
 struct DiffSampleSet {
   std::vector<DiffSample> fit, held;
@@ -83,6 +85,11 @@ inline DiffSample diff_sample(const Npcc140PlantConfig& cfg, const Events& ev, i
     const double diff = pb.f_coi_hz() - pa.f_coi_hz();
     s.err_hz = std::max(s.err_hz, std::abs(pred[k] - diff));
     s.peak_true_hz = std::max(s.peak_true_hz, std::abs(diff));
+    for (Index a = 0; a < 6; ++a) {
+      const double dace = pb.ace_mw()[a] - pa.ace_mw()[a];
+      s.ace_err_mw = std::max(s.ace_err_mw, std::abs(td.ace_mw(a, k) - obs[kL.ace + a] - dace));
+      s.ace_peak_mw = std::max(s.ace_peak_mw, std::abs(dace));
+    }
   }
   return s;
 }
@@ -247,8 +254,10 @@ TEST_CASE("twin v2: the predicted difference stays within the certified error of
     const auto s = cf_twin_test::diff_sample(
         plant.config(), c.extreme ? ev : cf_twin_test::Events{}, c.extreme ? 21 : 3, d, m);
     MESSAGE("|Δ|_1 = " << s.x_mw << " MW: error " << s.err_hz << " Hz of " << s.peak_true_hz
-                       << " Hz, bound " << m.error(s.x_mw) << " Hz");
+                       << " Hz, bound " << m.error(s.x_mw) << " Hz; ACE forecast error "
+                       << s.ace_err_mw << " MW of " << s.ace_peak_mw << " MW");
     CHECK(s.err_hz <= m.error(s.x_mw));
+    CHECK(s.ace_err_mw <= 0.5 * s.ace_peak_mw);  // the ACE forecast is informative, not certified
   }
 }
 
@@ -287,6 +296,31 @@ TEST_CASE("a shield with the twin catches a policy that drops 3 GW during the ex
   CHECK(c.fallbacks(Reason::frequency_worsening) == 9);  // every step from 2.1 s on
   CHECK(c.fallback_steps == 9);
   CHECK(plant.f_coi_hz() > 59.9);
+}
+
+TEST_CASE("twin v2: the free response after the extreme step follows the DAE") {
+  // setpoints held; checked at 2.1 s, 0.1 s after the +1200 MW step (not certified: shared by the
+  // proposal and the counterfactual)
+  Npcc140Plant plant;
+  for (const auto& e : cf_twin_test::extreme_events(plant)) plant.schedule(e);
+  auto twin = npcc::make_counterfactual_twin(plant);
+  const VecX sp = plant.setpoints();
+  for (int k = 0; k < 21; ++k) REQUIRE(plant.step(sp) == StepStatus::ok);
+  VecX obs, a = sp;
+  plant.observe(obs);
+  REQUIRE(twin.check(plant, obs, a, sp).kind == VerdictKind::pass);
+  const auto& d = twin.data();
+  CHECK(d.disturbance_age_s == doctest::Approx(0.1));
+  CHECK(d.disturbance_mw > 800.0);
+  CHECK(d.disturbance_mw < 1200.0);
+  double worst = 0;
+  for (Index k = 1; k <= twin.model().n_steps; ++k) {
+    REQUIRE(plant.step(sp) == StepStatus::ok);
+    worst = std::max(worst, std::abs(plant.f_coi_hz() - d.f_cf_hz[k]));
+  }
+  MESSAGE("disturbance " << d.disturbance_mw << " MW, " << d.disturbance_age_s
+                         << " s ago; free response within " << worst << " Hz of the DAE");
+  CHECK(worst < 0.015);
 }
 
 TEST_CASE("npcc::make_shield uses the counterfactual twin as stage 2") {
