@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "gridshield/core/error.hpp"
@@ -57,7 +58,36 @@ struct FitResult {
   bool stopped_by_budget = false;
   double wall_s = 0;
   Index train_windows = 0, val_windows = 0;
+  std::vector<Index> val_window_starts;  ///< the validation windows (select_fit_windows().val)
 };
+
+/// The training and validation windows fit() actually uses (select_fit_windows()).
+struct FitWindows {
+  std::vector<Index> train;  ///< the fraction's subset, in the order of the first shuffle
+  std::vector<Index> val;    ///< at most val_max windows: the ones every epoch is validated on
+};
+
+/// @brief The window subsets of fit(): shuffles `train_windows` with `seed`, keeps
+///        ceil(fraction · n) of them, then shuffles `val_windows` with the same generator and
+///        keeps the first val_max (0 = all). fit() calls exactly this, so a caller that needs
+///        the validation windows (to evaluate baselines on the same ones, evaluate.hpp) gets
+///        the very windows the model is validated on.
+/// @throws ConfigError when fraction is outside (0, 1] or a list is empty.
+inline FitWindows select_fit_windows(std::vector<Index> train_windows,
+                                     std::vector<Index> val_windows, const FitConfig& cfg) {
+  if (!(cfg.fraction > 0.0 && cfg.fraction <= 1.0))
+    throw ConfigError("dt::train::fit: fraction must be in (0, 1]");
+  if (train_windows.empty()) throw ConfigError("dt::train::fit: no training windows");
+  if (val_windows.empty()) throw ConfigError("dt::train::fit: no validation windows");
+  std::mt19937_64 rng(cfg.seed);
+  std::shuffle(train_windows.begin(), train_windows.end(), rng);
+  train_windows.resize(static_cast<std::size_t>(
+      std::max<double>(1.0, std::ceil(cfg.fraction * static_cast<double>(train_windows.size())))));
+  std::shuffle(val_windows.begin(), val_windows.end(), rng);
+  if (cfg.val_max > 0 && static_cast<Index>(val_windows.size()) > cfg.val_max)
+    val_windows.resize(static_cast<std::size_t>(cfg.val_max));
+  return {std::move(train_windows), std::move(val_windows)};
+}
 
 /// @brief Mean loss over `windows` (dropout off), in batches of the trainer's capacity.
 inline LossParts evaluate_windows(Trainer<float>& tr, const WindowData& data,
@@ -86,23 +116,16 @@ inline LossParts evaluate_windows(Trainer<float>& tr, const WindowData& data,
 ///        every step, on_epoch(const EpochRecord&, bool is_best) after every epoch (callers print
 ///        and save checkpoints there: the library itself does no I/O).
 template <class OnStep, class OnEpoch>
-FitResult fit(Trainer<float>& tr, const WindowData& data, std::vector<Index> train_windows,
-              std::vector<Index> val_windows, const FitConfig& cfg, OnStep&& on_step,
+FitResult fit(Trainer<float>& tr, const WindowData& data, std::vector<Index> all_train,
+              std::vector<Index> all_val, const FitConfig& cfg, OnStep&& on_step,
               OnEpoch&& on_epoch) {
-  if (!(cfg.fraction > 0.0 && cfg.fraction <= 1.0))
-    throw ConfigError("dt::train::fit: fraction must be in (0, 1]");
-  if (train_windows.empty()) throw ConfigError("dt::train::fit: no training windows");
-  if (val_windows.empty()) throw ConfigError("dt::train::fit: no validation windows");
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
-  std::mt19937_64 rng(cfg.seed);
-  std::shuffle(train_windows.begin(), train_windows.end(), rng);
-  train_windows.resize(static_cast<std::size_t>(
-      std::max<double>(1.0, std::ceil(cfg.fraction * static_cast<double>(train_windows.size())))));
-  std::shuffle(val_windows.begin(), val_windows.end(), rng);
-  if (cfg.val_max > 0 && static_cast<Index>(val_windows.size()) > cfg.val_max)
-    val_windows.resize(static_cast<std::size_t>(cfg.val_max));
+  auto chosen = select_fit_windows(std::move(all_train), std::move(all_val), cfg);
+  std::vector<Index>& train_windows = chosen.train;
+  const std::vector<Index>& val_windows = chosen.val;
   FitResult res;
+  res.val_window_starts = val_windows;
   res.train_windows = static_cast<Index>(train_windows.size());
   res.val_windows = static_cast<Index>(val_windows.size());
   long steps_per_epoch =

@@ -68,6 +68,19 @@ class Trainer {
   /// @brief Loss of a batch with dropout off and no gradient (validation).
   LossParts evaluate(const BatchView<S>& batch) { return run(batch, false, false); }
 
+  /// @brief evaluate() that also copies the predictions Δâ out (evaluate.hpp).
+  /// @param[out] pred (B, K, A) row-major, B = batch.count.
+  LossParts predict(const BatchView<S>& batch, S* pred) {
+    const LossParts l = run(batch, false, false);
+    const Index nt = std::min<Index>(cfg_.threads, batch.count);
+    const Index row = dims_.context * dims_.act_dim;
+    for (Index t = 0; t < nt; ++t) {
+      const Index b0 = batch.count * t / nt, b1 = batch.count * (t + 1) / nt;
+      std::copy_n(acts_[static_cast<std::size_t>(t)].pred.data(), (b1 - b0) * row, pred + b0 * row);
+    }
+    return l;
+  }
+
   /// @brief One optimiser step on `batch`: gradients, global-norm clipping, AdamW.
   /// @return the loss of the batch before the update.
   LossParts step(const BatchView<S>& batch) {
