@@ -17,13 +17,14 @@
 // (w_i, v_i its left and right eigenvectors). At check time:
 //   μ_i(ĝ) = μ_i + Σ_p ĝ_p ∂μ_i/∂g_p,   λ_i = ln μ_i(ĝ)/dt + j 2π m_i/dt,   ζ_i = −Re λ_i/|λ_i|
 // (m_i the alias branch of λ_i at construction).
-// Rule (modal_verdict): with floor_i = min(zeta_floor, ζ_i(0)) − margin, reject `damping` iff
+// Rule (modal_verdict): with floor_i = min(zeta_floor, ζ_i(0)) − margin − c ‖ĝ‖∞², reject
+// `damping` iff
 //   1. ‖d‖_1 > deviation_tol_mw (a proposal equal to the counterfactual always passes), and
 //   2. some tracked mode has ζ_i(ĝ) < floor_i, and
 //   3. this proposal is what moves it there: ζ_i(ĝ) < ζ_i(ĝ⁰), ĝ⁰ the estimate had this step's
 //      proposal equalled the counterfactual (d = 0 in the last sample, the same y).
-// `margin` is the certified first-order error (measured against exact eigen-solves) plus a
-// tolerance, valid for |ĝ_p| <= gain_certified.
+// c ‖ĝ‖∞² is the certified first-order error (the remainder is second order in the gain; c
+// measured against exact eigen-solves for ‖ĝ‖∞ <= gain_certified), `margin` a tolerance.
 #pragma once
 
 #include <algorithm>
@@ -67,20 +68,23 @@ using CMat = Eigen::MatrixXcd;
 
 /// @brief Constants of the modal screen (the Model).
 struct ModalScreenModel {
-  Index n_units = 0;               ///< action size
-  Index n_groups = 0;              ///< p, gain parameters (areas)
-  std::vector<Index> unit_group;   ///< n_units: group of each unit (-1: not counted)
-  Index signal_offset = 0;         ///< observation index of group 0's signal y (p consecutive)
-  double dt_s = 0.1;               ///< sampling period of the loop, s
-  CVec mu;                         ///< n_modes: eigenvalues of the fallback's sampled loop
-  CMat dmu_dg;                     ///< n_modes x p: first-order sensitivity of mu to g_p
-  VecX branch_rad_per_s;           ///< n_modes: 2π m_i / dt, the alias branch of λ_i
-  VecX zeta0;                      ///< n_modes: ζ_i under the fallback (ĝ = 0)
-  VecX freq_hz;                    ///< n_modes: |Im λ_i| / 2π under the fallback (reported)
-  MatX dzeta_dg;                   ///< n_modes x p: ∂ζ_i/∂g_p at ĝ = 0 (reported)
-  double zeta_floor = 0.03;        ///< floor_i = min(zeta_floor, zeta0_i) − margin
-  double margin = 0.005;           ///< certified prediction error + tolerance
-  double gain_certified = 1.0;     ///< |ĝ_p| up to which `margin` was measured, MW/(unit of y)
+  Index n_units = 0;              ///< action size
+  Index n_groups = 0;             ///< p, gain parameters (areas)
+  std::vector<Index> unit_group;  ///< n_units: group of each unit (-1: not counted)
+  Index signal_offset = 0;        ///< observation index of group 0's signal y (p consecutive)
+  double dt_s = 0.1;              ///< sampling period of the loop, s
+  CVec mu;                        ///< n_modes: eigenvalues of the fallback's sampled loop
+  CMat dmu_dg;                    ///< n_modes x p: first-order sensitivity of mu to g_p
+  VecX branch_rad_per_s;          ///< n_modes: 2π m_i / dt, the alias branch of λ_i
+  VecX zeta0;                     ///< n_modes: ζ_i under the fallback (ĝ = 0)
+  VecX freq_hz;                   ///< n_modes: |Im λ_i| / 2π under the fallback (reported)
+  MatX dzeta_dg;                  ///< n_modes x p: ∂ζ_i/∂g_p at ĝ = 0 (reported)
+  double zeta_floor = 0.03;  ///< floor_i = min(zeta_floor, zeta0_i) − margin − c ‖ĝ‖∞²
+  double margin = 0.002;     ///< tolerance on the damping test
+  double error_per_gain2 = 0.0;  ///< c: |ζ_first-order − ζ_exact| <= c ‖ĝ‖∞²
+
+  double gain_certified = 1.0;  ///< ‖ĝ‖∞ up to which c was measured, MW/(unit of y)
+
   double forgetting = 0.98;        ///< β per call (window ≈ dt / (1 − β))
   double ridge = 1.0;              ///< r, in (unit of y)² · calls: shrinks ĝ towards 0
   double deviation_tol_mw = 1e-6;  ///< ‖d‖_1 at or below this: the counterfactual itself
@@ -114,6 +118,8 @@ inline const ModalScreenModel& validate(const ModalScreenModel& m) {
     fail("dzeta_dg must be n_modes x n_groups and finite");
   if (!std::isfinite(m.zeta_floor)) fail("zeta_floor must be finite");
   if (!(m.margin >= 0) || !std::isfinite(m.margin)) fail("margin must be >= 0");
+  if (!(m.error_per_gain2 >= 0) || !std::isfinite(m.error_per_gain2))
+    fail("error_per_gain2 must be >= 0");
   if (!(m.gain_certified > 0)) fail("gain_certified must be > 0");
   if (!(m.forgetting > 0 && m.forgetting < 1)) fail("forgetting must lie in (0, 1)");
   if (!(m.ridge > 0) || !std::isfinite(m.ridge)) fail("ridge must be > 0");
@@ -199,7 +205,9 @@ struct ModalScreenData {
   Index worst_mode = -1;  ///< argmin_i ζ_i − floor_i
   double worst_slack = 0.0;  ///< min_i ζ_i − floor_i
   double deviation_l1_mw = 0.0;
-  bool beyond_certified = false;  ///< some |ĝ_p| > gain_certified (the margin is extrapolated)
+  double error_bound = 0.0;  ///< c ‖ĝ‖∞², the certified first-order error of the last check
+  bool beyond_certified = false;  ///< ‖ĝ‖∞ > gain_certified (the error bound is extrapolated)
+
   ModalScreenData() = default;
   explicit ModalScreenData(const ModalScreenModel& m)
       : mean_y(VecX::Zero(m.n_groups)),
@@ -221,6 +229,11 @@ inline bool is_compatible(const ModalScreenModel& m, const ModalScreenData& d) n
          d.prop_mw.size() == m.n_units;
 }
 
+/// @brief floor_i = min(zeta_floor, ζ_i(0)) − margin − c ‖ĝ‖∞² of the last update.
+inline double modal_floor(const ModalScreenModel& m, const ModalScreenData& d, Index i) noexcept {
+  return std::min(m.zeta_floor, m.zeta0[i]) - m.margin - d.error_bound;
+}
+
 /// @brief Forgets the regression's history (ĝ = 0 again).
 inline void modal_reset(ModalScreenData& d) noexcept {
   d.weight = 0.0;
@@ -230,6 +243,7 @@ inline void modal_reset(ModalScreenData& d) noexcept {
   d.s_yd.setZero();
   d.gain.setZero();
   d.gain_cf.setZero();
+  d.error_bound = 0.0;
 }
 
 /// @brief One sample of the policy's law: the group deviations d = Σ_group (a_prop − a_cf) and
@@ -252,7 +266,7 @@ inline void modal_update(const ModalScreenModel& m, ModalScreenData& d, const Ve
   d.deviation_l1_mw = l1;
   const double beta = m.forgetting, w_old = beta * d.weight, w_new = w_old + 1.0;
   d.weight = w_new;
-  d.beyond_certified = false;
+  double gmax = 0.0;
   for (Index q = 0; q < p; ++q) {
     const double dy = y[q] - d.mean_y[q], dd = d.dev_mw[q] - d.mean_d[q], d0 = -d.mean_d[q];
     d.mean_y[q] += dy / w_new;
@@ -262,8 +276,10 @@ inline void modal_update(const ModalScreenModel& m, ModalScreenData& d, const Ve
     d.s_yd[q] = beta * d.s_yd[q] + dy * dd * w_old / w_new;
     d.gain[q] = d.s_yd[q] / (d.s_yy[q] + m.ridge);
     d.gain_cf[q] = s_yd_cf / (d.s_yy[q] + m.ridge);
-    if (std::abs(d.gain[q]) > m.gain_certified) d.beyond_certified = true;
+    gmax = std::max(gmax, std::abs(d.gain[q]));
   }
+  d.beyond_certified = gmax > m.gain_certified;
+  d.error_bound = m.error_per_gain2 * gmax * gmax;
   d.worst_mode = -1;
   d.worst_slack = std::numeric_limits<double>::infinity();
   for (Index i = 0; i < m.n_modes(); ++i) {
@@ -274,7 +290,7 @@ inline void modal_update(const ModalScreenModel& m, ModalScreenData& d, const Ve
     }
     d.zeta[i] = modal_zeta(mu, m.dt_s, m.branch_rad_per_s[i]);
     d.zeta_cf[i] = modal_zeta(mu_cf, m.dt_s, m.branch_rad_per_s[i]);
-    const double slack = d.zeta[i] - (std::min(m.zeta_floor, m.zeta0[i]) - m.margin);
+    const double slack = d.zeta[i] - modal_floor(m, d, i);
     if (!(slack >= d.worst_slack)) {  // NaN slack is the worst
       d.worst_slack = slack;
       d.worst_mode = i;
@@ -291,7 +307,7 @@ inline Verdict modal_verdict(const ModalScreenModel& m, const ModalScreenData& d
   double worst = std::numeric_limits<double>::infinity();
   Index at = -1;
   for (Index i = 0; i < m.n_modes(); ++i) {
-    const double slack = d.zeta[i] - (std::min(m.zeta_floor, m.zeta0[i]) - m.margin);
+    const double slack = d.zeta[i] - modal_floor(m, d, i);
     if (!(slack >= 0.0) && d.zeta[i] < d.zeta_cf[i] && !(slack >= worst)) {
       worst = slack;
       at = i;

@@ -1,0 +1,70 @@
+// SPDX-License-Identifier: MIT
+// The modal screen (stage 3, docs/verifiers.md#modal) of the NPCC plant allocates nothing per
+// check, in both forms, on its own and as the third stage of a shield.
+#include <doctest/doctest.h>
+
+#include <random>
+
+#include "gridshield/core/no_alloc.hpp"
+#include "gridshield/npcc/modal_screen_builder.hpp"
+#include "gridshield/npcc/shield_loop.hpp"
+#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/shield/shielded_controller.hpp"
+
+GRIDSHIELD_DEFINE_COUNTING_NEW
+
+using namespace gridshield;
+
+TEST_CASE("verify::ModalScreen::check on NPCC allocates nothing") {
+  power::Npcc140Plant plant;
+  control::PidAgc fb = npcc::make_fallback(plant);
+  verify::ModalScreen modal = npcc::make_modal_screen(plant, fb);
+  Eigen::VectorXd obs(708), a(48), cf(48);
+  plant.observe(obs);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> nd(0.0, 50.0);
+  for (Index k = 0; k < 6; ++k) obs[power::Npcc140Plant::kLayout.ace + k] = nd(rng);
+  cf = plant.setpoints();
+  long long during = 0;
+  int rejects = 0;
+  for (int k = 0; k < 100; ++k) {
+    for (Index i = 0; i < 48; ++i) a[i] = cf[i] + 0.01 * nd(rng);
+    obs[power::Npcc140Plant::kLayout.ace + k % 6] = nd(rng);
+    NoAllocGuard guard;
+    const Verdict v1 = modal.check(plant, obs, a, cf);
+    const Verdict v2 = modal.check(plant, obs, a);
+    during += guard.count();
+    rejects += (v1.accepted() ? 0 : 1) + (v2.accepted() ? 0 : 1);
+  }
+  CHECK(during == 0);
+  MESSAGE("rejects " << rejects);
+}
+
+TEST_CASE(
+    "ShieldedController<..., CertifiedCvu, CounterfactualTwin, ModalScreen>::step "
+    "allocates nothing") {
+  power::Npcc140Plant plant;
+  control::PidAgc fb = npcc::make_fallback(plant);
+  ShieldedController<power::Npcc140Plant, control::PidAgc, control::PidAgc, verify::CertifiedCvu,
+                     verify::CounterfactualTwin, verify::ModalScreen>
+      shield(plant, fb, fb, npcc::make_certified_cvu(plant), npcc::make_counterfactual_twin(plant),
+             npcc::make_modal_screen(plant, fb));
+  Eigen::VectorXd obs(708), act(48);
+  for (int k = 0; k < 5; ++k) {
+    plant.observe(obs);
+    (void)shield.step(obs, act);
+    REQUIRE(plant.step(act) == StepStatus::ok);
+  }
+  long long during = 0;
+  for (int k = 0; k < 20; ++k) {
+    plant.observe(obs);
+    {
+      NoAllocGuard guard;
+      (void)shield.step(obs, act);
+      during += guard.count();
+    }
+    CHECK(shield.record().stages_run == 3);
+    REQUIRE(plant.step(act) == StepStatus::ok);
+  }
+  CHECK(during == 0);
+}
