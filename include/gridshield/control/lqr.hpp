@@ -270,6 +270,18 @@ class LqrController {
     started_ = false;
   }
 
+  /// @brief Bumpless tracking of what the plant received (docs/controllers.md#bumpless): when
+  /// `applied` differs from the last output (a shield's fallback acted instead), the base
+  /// dispatch moves by the difference, so the next output continues from the action in force
+  /// (the controller acts in velocity form from there) instead of from a proposal that was
+  /// never applied and would drift further from it every step. Equal actions change nothing.
+  /// Non-finite or wrongly sized input is ignored. noexcept, allocation-free.
+  void on_applied(const VecX& applied) noexcept {
+    if (!started_ || applied.size() != prev_.size() || !applied.allFinite()) return;
+    base_ -= prev_ - applied;
+    prev_ = applied;
+  }
+
   /// Nominal frequency, Hz (default 60).
   void set_nominal_frequency(double f0_hz) noexcept { f0_hz_ = f0_hz; }
 

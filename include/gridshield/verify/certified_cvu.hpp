@@ -255,9 +255,9 @@ constexpr std::string_view to_string(CvuElement e) noexcept {
 /// next check sees that proposal in force (`plant.setpoints()` equal to it).
 struct CertifiedCvuData {
   VecX d_real;         ///< n, delivered proposal − measured generation, MW
-  VecX d_step;         ///< n, delivered setpoints in force − measured generation, MW
+  VecX d_step;         ///< n, delivered alternative − measured generation, MW
   VecX net_real;       ///< n, settled output change of the proposal (settled_output_change)
-  VecX net_step;       ///< n, of the setpoints in force; then proposal's minus theirs
+  VecX net_step;       ///< n, of the alternative; then the proposal's minus the alternative's
   VecX y;              ///< 2L + N measured values (from flows, to flows, voltages)
   VecX pred;           ///< 2L + N predicted settled values
   VecX step;           ///< 2L + N this step's change
@@ -268,6 +268,7 @@ struct CertifiedCvuData {
   bool has_pending = false;
   // the last check
   double norm_real_mw = 0, norm_step_mw = 0;  ///< ‖net_real‖₁, ‖net_step‖₁
+  double norm_alt_mw = 0;                  ///< the alternative's settled output change, ‖·‖₁
   bool settles = true;                     ///< the units' ranges can take the proposal's imbalance
   double e_flow_mw = 0, e_voltage_pu = 0;  ///< certified errors of the prediction
   CvuElement binding = CvuElement::none;   ///< the element that decided (or the tightest)
@@ -319,10 +320,14 @@ struct CvuElementResult {
   double charge = 0.0;   ///< what acceptance adds to the element's budget
 };
 
-/// The rule of the file comment for one element on a band [lo, hi] ⊂ [elo, ehi].
+/// The rule of the file comment for one element on a band [lo, hi] ⊂ [elo, ehi]: `pred` the
+/// predicted value with the proposal, `step` its difference from the alternative's (the
+/// counterfactual's, or the setpoints in force), `alt_outside_e` whether the alternative's own
+/// prediction leaves E with its error (then rejecting would not keep the element inside E: the
+/// proposal is judged by its difference alone).
 inline CvuElementResult cvu_element(double pred, double step, double spent, double lo, double hi,
                                     double elo, double ehi, double e_real, double e_step, double u,
-                                    double tau, double budget) noexcept {
+                                    double tau, double budget, bool alt_outside_e) noexcept {
   CvuElementResult r;
   const double normal = std::min(pred - lo, hi - pred) - e_real - u;
   if (normal >= 0.0) {
@@ -331,7 +336,7 @@ inline CvuElementResult cvu_element(double pred, double step, double spent, doub
   }
   r.outside = true;
   const double emergency = std::min(pred - elo, ehi - pred) - e_real;
-  if (!(emergency >= 0.0)) {
+  if (!(emergency >= 0.0) && !alt_outside_e) {
     r.failed = CvuTest::emergency;
     r.margin = emergency;
     return r;
@@ -347,7 +352,8 @@ inline CvuElementResult cvu_element(double pred, double step, double spent, doub
   }
   r.charge = adverse > 0.0 ? adverse + e_step : 0.0;
   const double left = budget - spent - r.charge;
-  if (!(left >= 0.0)) {
+  // a step that adds nothing is never refused for a budget spent before
+  if (r.charge > 0.0 && !(left >= 0.0)) {
     r.failed = CvuTest::budget;
     r.margin = left;
     return r;
@@ -378,17 +384,19 @@ namespace detail {
 inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
                                     const Eigen::Ref<const VecX>& obs,
                                     const Eigen::Ref<const VecX>& setpoints_mw,
+                                    const Eigen::Ref<const VecX>& alternative_mw,
                                     Eigen::Ref<VecX> action) noexcept {
   GRIDSHIELD_ASSERT(is_compatible(m, d));
   const Index n = m.n_units(), l = m.n_branches(), nb = m.n_buses();
   d.binding = CvuElement::none;
   d.binding_index = -1;
   d.failed_test = CvuTest::none;
-  if (action.size() != n || setpoints_mw.size() != n ||
+  if (action.size() != n || setpoints_mw.size() != n || alternative_mw.size() != n ||
       obs.size() < std::max({m.p_branch_offset + l, m.v_offset + nb, m.theta_offset + nb,
                              m.p_gen_offset + n}))
     return Verdict::rejected(Reason::wrong_size);
-  if (!action.allFinite()) return Verdict::rejected(Reason::non_finite);
+  if (!action.allFinite() || !alternative_mw.allFinite())
+    return Verdict::rejected(Reason::non_finite);
   // charge the budget with the last accepted proposal if it is the one in force
   if (d.has_pending) {
     if (setpoints_mw == d.last_accepted) d.spent += d.pending;
@@ -402,14 +410,14 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
         detail::box_repair(action, i, m.p_min_mw[i], m.p_max_mw[i], sp, m.ramp_mw_per_step, box);
     const double p = obs[m.p_gen_offset + i];
     d.d_real[i] = std::clamp(v, m.p_lo_mw[i], m.p_hi_mw[i]) - p;
-    d.d_step[i] = std::clamp(sp, m.p_lo_mw[i], m.p_hi_mw[i]) - p;
+    d.d_step[i] = std::clamp(alternative_mw[i], m.p_lo_mw[i], m.p_hi_mw[i]) - p;
   }
   d.clipped_units = box.clipped_units;
   d.max_clip_mw = box.max_clip_mw;
   const Reason repair = box.reason;
   const Index repair_unit = box.unit;
   if (!d.d_real.allFinite() || !d.d_step.allFinite()) return Verdict::rejected(Reason::non_finite);
-  // where the units settle: with the proposal, and with the setpoints in force
+  // where the units settle: with the proposal, and with the alternative
   const auto p_meas = obs.segment(m.p_gen_offset, n);
   d.settles = settled_output_change(d.d_real, p_meas, m.share, m.lambda_mw, m.p_lo_mw, m.p_hi_mw,
                                     d.net_real);
@@ -419,10 +427,13 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   // the units' ranges cannot take the imbalance: no settled state to certify
   if (!d.settles) return Verdict::rejected(Reason::capacity_limit);
   d.net_step = d.net_real - d.net_step;
+  d.norm_alt_mw = (d.net_real - d.net_step).lpNorm<1>();
   d.norm_real_mw = d.net_real.lpNorm<1>();
   d.norm_step_mw = d.net_step.lpNorm<1>();
   d.e_flow_mw = m.error.flow_mw(d.norm_real_mw);
   d.e_voltage_pu = m.error.voltage_pu(d.norm_real_mw);
+  const double ea_flow = m.error.flow_mw(d.norm_alt_mw);
+  const double ea_volt = m.error.voltage_pu(d.norm_alt_mw);
   const double es_flow = m.error.flow_mw(d.norm_step_mw);
   const double es_volt = m.error.voltage_pu(d.norm_step_mw);
   // measured values: from-end flows as observed, to-end flows from the measured voltages
@@ -457,12 +468,15 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     const double sgn = d.pred[e] >= 0.0 ? 1.0 : -1.0;
     if (std::abs(d.y[e]) <= rn) d.spent[e] = 0.0;  // back inside N_k: a fresh budget
     // |P| on the band [−∞, rn] ⊂ [−∞, re]: magnitude and signed step towards the limit
+    const double alt = d.pred[e] - d.step[e];
+    const bool alt_outside =
+        std::abs(alt) + ea_flow + m.error.flow_rel * std::abs(alt - d.y[e]) > re;
     const auto r = detail::cvu_element(
         std::abs(d.pred[e]), sgn * d.step[e], d.spent[e], -std::numeric_limits<double>::infinity(),
         rn, -std::numeric_limits<double>::infinity(), re,
         d.e_flow_mw + m.error.flow_rel * std::abs(d.pred[e] - d.y[e]),
         es_flow + m.error.flow_rel * std::abs(d.step[e]), m.u_flow_mw, m.tau_flow_mw,
-        m.budget_flow_mw);
+        m.budget_flow_mw, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
     d.pending[e] = r.charge;
     if (r.failed != CvuTest::none) {
@@ -493,11 +507,14 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     if (!m.bus_screened[static_cast<std::size_t>(b)]) continue;
     const Index e = 2 * l + b;
     if (d.y[e] >= m.v_normal_lo && d.y[e] <= m.v_normal_hi) d.spent[e] = 0.0;
+    const double alt = d.pred[e] - d.step[e];
+    const double ea = ea_volt + m.error.voltage_rel * std::abs(alt - d.y[e]);
+    const bool alt_outside = alt - ea < m.v_emergency_lo || alt + ea > m.v_emergency_hi;
     const auto r = detail::cvu_element(
         d.pred[e], d.step[e], d.spent[e], m.v_normal_lo, m.v_normal_hi, m.v_emergency_lo,
         m.v_emergency_hi, d.e_voltage_pu + m.error.voltage_rel * std::abs(d.pred[e] - d.y[e]),
         es_volt + m.error.voltage_rel * std::abs(d.step[e]), m.u_voltage_pu, m.tau_voltage_pu,
-        m.budget_voltage_pu);
+        m.budget_voltage_pu, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
     d.pending[e] = r.charge;
     if (r.failed != CvuTest::none && r.margin < vworst) {
@@ -598,11 +615,13 @@ inline bool cvu_correct(const CertifiedCvuModel& m, CertifiedCvuData& d,
 inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData& d,
                                    const Eigen::Ref<const VecX>& obs,
                                    const Eigen::Ref<const VecX>& setpoints_mw,
+                                   const Eigen::Ref<const VecX>& alternative_mw,
                                    Eigen::Ref<VecX> action) noexcept {
   d.repair_steps = 0;
   d.repair_kept = 1.0;
   d.repaired_kind = CvuElement::none;
-  const Verdict first = detail::certified_cvu_screen(m, d, obs, setpoints_mw, action);
+  const Verdict first =
+      detail::certified_cvu_screen(m, d, obs, setpoints_mw, alternative_mw, action);
   const bool element_reject =
       first.kind == VerdictKind::reject &&
       (first.reason == Reason::line_overload || first.reason == Reason::line_worsening ||
@@ -617,7 +636,7 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
   for (int it = 0; it < m.repair_iterations; ++it) {
     if (!detail::cvu_correct(m, d, setpoints_mw, action)) break;
     ++d.repair_steps;
-    const Verdict v = detail::certified_cvu_screen(m, d, obs, setpoints_mw, action);
+    const Verdict v = detail::certified_cvu_screen(m, d, obs, setpoints_mw, alternative_mw, action);
     if (v.kind == VerdictKind::reject) continue;
     // accepted: does it keep the area-level redispatch?
     d.row = d.original - setpoints_mw;
@@ -642,7 +661,7 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
   action = d.original;
   const int steps = d.repair_steps;
   const double kept = d.repair_kept;
-  (void)detail::certified_cvu_screen(m, d, obs, setpoints_mw, action);
+  (void)detail::certified_cvu_screen(m, d, obs, setpoints_mw, alternative_mw, action);
   d.repair_steps = steps;
   d.repair_kept = kept;
   return first;
@@ -661,7 +680,19 @@ class CertifiedCvu {
 
   template <CvuPlant P>
   Verdict check(const P& plant, const VecX& obs, VecX& action) noexcept {
-    return certified_cvu_check(m_, d_, obs, plant.setpoints(), action);
+    return certified_cvu_check(m_, d_, obs, plant.setpoints(), plant.setpoints(), action);
+  }
+
+  /// @brief The check judged against `counterfactual`, the action that acts if this one is
+  /// rejected (the fallback's, docs/verifiers.md#counterfactual): the step an element is charged
+  /// with is the proposal's difference from it, and an element the counterfactual would take
+  /// out of its emergency band as well is judged by that difference alone
+  /// (docs/verifiers.md#certified-cvu). The counterfactual itself is never rejected for an
+  /// element.
+  template <CvuPlant P>
+  Verdict check(const P& plant, const VecX& obs, VecX& action,
+                const VecX& counterfactual) noexcept {
+    return certified_cvu_check(m_, d_, obs, plant.setpoints(), counterfactual, action);
   }
 
   /// @brief New sensitivities, ratings and limits of the same dimensions (after a topology

@@ -333,6 +333,46 @@ TEST_CASE("control::LqrAceController: the documented law, rebias, invalid observ
   CHECK(r.state()[2] == doctest::Approx((5.0 - 20.0) * 0.1));
 }
 
+TEST_CASE("control::LqrAceController: on_applied tracks the action in force (bumpless)") {
+  using namespace lqr_ace_test;
+  const ctl::LqrAceParams p = toy_ace_params();
+  const ctl::LqrSolution s = ctl::lqr_ace(ctl::make_lqr_ace_model(p));
+  ctl::LqrAceController<AceToyPlant> c(s.k, p.unit_area, ctl::LqrObservationMap{0, 1, 2, 3},
+                                       toy_ace_limits(), 0.1);
+  ctl::LqrAceController<AceToyPlant> twin(s.k, p.unit_area, ctl::LqrObservationMap{0, 1, 2, 3},
+                                          toy_ace_limits(), 0.1);
+  VecX obs(7), out(4), out2(4);
+  obs << 59.99, 3.0, -2.0, 400, 200, 300, 300;
+  REQUIRE(c.act(obs, out) == ActStatus::ok);
+  REQUIRE(twin.act(obs, out2) == ActStatus::ok);
+  // its own output applied: nothing changes (the two stay identical)
+  c.on_applied(out);
+  twin.on_applied(out2);
+  REQUIRE(c.act(obs, out) == ActStatus::ok);
+  REQUIRE(twin.act(obs, out2) == ActStatus::ok);
+  CHECK((out - out2).norm() == 0.0);
+  // something else applied (a fallback's action): the next output continues from it, by the
+  // same increment the untracked controller makes from its own last output
+  const VecX fallback = (VecX(4) << 395, 205, 300, 300).finished();
+  const VecX before = out2;
+  c.on_applied(fallback);
+  twin.on_applied(out2);
+  obs[1] = 4.0;
+  REQUIRE(c.act(obs, out) == ActStatus::ok);
+  REQUIRE(twin.act(obs, out2) == ActStatus::ok);
+  CHECK((out - fallback - (out2 - before)).norm() < 1e-9);
+  // bad input is ignored
+  VecX nan = fallback;
+  nan[0] = std::numeric_limits<double>::quiet_NaN();
+  c.on_applied(nan);
+  c.on_applied(VecX(3));
+  twin.on_applied(out2);
+  const VecX b1 = out, b2 = out2;
+  REQUIRE(c.act(obs, out) == ActStatus::ok);
+  REQUIRE(twin.act(obs, out2) == ActStatus::ok);
+  CHECK((out - b1 - (out2 - b2)).norm() < 1e-9);
+}
+
 TEST_CASE("control::LqrAceController: capacity and ramp clips, anti-windup per area") {
   using namespace lqr_ace_test;
   const ctl::LqrAceParams p = toy_ace_params();

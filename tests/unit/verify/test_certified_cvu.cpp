@@ -199,6 +199,32 @@ TEST_CASE("CertifiedCvu: repairs capacity and ramp; predicts from realised gener
   CHECK(cvu.data().pred[0] == doctest::Approx(30.0));
 }
 
+TEST_CASE("CertifiedCvu: judged against the counterfactual, the marginal harm is what counts") {
+  CertifiedCvu cvu(two_bus());  // tau 1 MW
+  TwoBusPlant p;
+  // the line at 95 MW (outside N = 90); the fallback would push it to 110 MW (outside E = 100)
+  const VecX o = obs_with(95.0);
+  VecX cf = step_of(p, 7.5);
+  // against the setpoints in force the counterfactual itself leaves E: rejected
+  VecX a = cf;
+  CHECK(cvu.check(p, o, a).reason == Reason::line_overload);
+  // against itself it is never rejected: rejecting it would apply it anyway
+  a = cf;
+  CHECK(cvu.check(p, o, a, cf).kind == VerdictKind::pass);
+  // a proposal 0.4 MW better than the counterfactual on the line passes, one 2 MW worse does not
+  VecX better = step_of(p, 7.3);
+  CHECK(cvu.check(p, o, better, cf).kind == VerdictKind::pass);
+  VecX worse = step_of(p, 8.5);
+  const auto v = cvu.check(p, o, worse, cf);
+  CHECK(v.kind == VerdictKind::reject);
+  CHECK(v.reason == Reason::line_worsening);
+  CHECK(cvu.data().failed_test == CvuTest::materiality);
+  // where the counterfactual stays inside E, the proposal must too
+  VecX hold = p.sp;
+  VecX over = step_of(p, 7.5);
+  CHECK(cvu.check(p, o, over, hold).reason == Reason::line_overload);
+}
+
 TEST_CASE("settled_output_change: the imbalance shared by w, units stopping at their limits") {
   // three units, lossless (λ0 = −Σ delta), shares 0.5 / 0.3 / 0.2; unit 0 asked for +30 MW
   const VecX share = (VecX(3) << 0.5, 0.3, 0.2).finished();
