@@ -81,7 +81,7 @@ struct Settings {
       top_units = 6;
   std::uint64_t seed = 20260;
   double safety = 1.25, hold_s = 30.0, settle_s = 30.0, min_mw = 1.0, max_mw = 3000.0,
-         fit_fraction = 0.7, max_drift_mw = 50.0, rel = 0.1;
+         fit_fraction = 0.7, max_drift_mw = 50.0, rel = 0.1, average_s = 5.0;
   bool anchor_measured = false;  ///< proposals around measured generation, not the setpoints
 };
 
@@ -421,25 +421,42 @@ void dae_sample(const OpPoint& op, int kind, Rng& rng, const Settings& o, Sample
   }
   // A proposal that makes the test plant slip poles has no settled value either: the pair's
   // difference must have settled (kWindowS), as the operating point had.
+  // The pair's difference is averaged over the last --average-s: a setpoint step rings the
+  // lightly damped inter-area modes (0.4-0.8 Hz, zeta of a few %), and a snapshot 30 s later
+  // still carries a tenth of that ringing, which is not the settled value the CVU predicts.
   const VecX hold = base.setpoints();
   const int steps = control_steps(test, o.hold_s),
-            window_from = steps - control_steps(test, kWindowS);
+            window_from = steps - control_steps(test, kWindowS),
+            average_from = steps - std::max(1, control_steps(test, o.average_s));
   Range r;
+  VecX mf, mt, mv;
+  int averaged = 0;
   for (int k = 0; k < steps; ++k) {
     if (test.step(d.proposal) != StepStatus::ok || base.step(hold) != StepStatus::ok) {
       s.status = not_converged;
       return;
     }
     if (k >= window_from) r.add(branch_flows(test) - branch_flows(base));
+    if (k >= average_from) {
+      VecX tf, tt, tv, bf, bt, bv;
+      plant_flows(test, tf, tt, tv);
+      plant_flows(base, bf, bt, bv);
+      if (averaged++ == 0) {
+        mf = tf - bf;
+        mt = tt - bt;
+        mv = tv - bv;
+      } else {
+        mf += tf - bf;
+        mt += tt - bt;
+        mv += tv - bv;
+      }
+    }
   }
   if (r.width() > o.max_drift_mw) {
     s.status = not_converged;
     return;
   }
-  VecX tf, tt, tv, bf, bt, bv;
-  plant_flows(test, tf, tt, tv);
-  plant_flows(base, bf, bt, bv);
-  errors(v, d, tf - bf, tt - bt, tv - bv, o.rel, s);
+  errors(v, d, mf / averaged, mt / averaged, mv / averaged, o.rel, s);
 }
 
 // ---- the fit -------------------------------------------------------------------------------
@@ -560,6 +577,8 @@ int main(int argc, char** argv) {
       .option("--seed", o.seed, "S", "seed of the draws and of the fit/held-out split")
       .option("--safety", o.safety, "F", "factor on both fitted constants")
       .option("--hold-s", o.hold_s, "S", "DAE oracle: hold after the proposal, s")
+      .option("--average-s", o.average_s, "S",
+              "DAE oracle: the pair's difference averaged over the last S of the hold")
       .option("--settle-s", o.settle_s, "S", "hold after the outage before sampling, s")
       .option("--min-mw", o.min_mw, "MW", "smallest |delta|_1 drawn and fitted")
       .option("--max-mw", o.max_mw, "MW", "largest |delta|_1 drawn")
@@ -590,10 +609,11 @@ int main(int argc, char** argv) {
     b = e + 1;
   }
   if (!(o.min_mw > 0 && o.max_mw > o.min_mw && o.safety >= 1.0 && o.hold_s > 0 && o.settle_s >= 0 &&
-        o.fit_fraction > 0 && o.fit_fraction < 1 && o.rel >= 0 && o.rel < 1))
+        o.fit_fraction > 0 && o.fit_fraction < 1 && o.rel >= 0 && o.rel < 1 && o.average_s > 0 &&
+        o.average_s <= o.hold_s))
     return cli.error(
         "need 0 < --min-mw < --max-mw, --safety >= 1, --hold-s > 0, "
-        "--settle-s >= 0, 0 < --fit-fraction < 1, 0 <= --rel < 1");
+        "--settle-s >= 0, 0 < --fit-fraction < 1, 0 <= --rel < 1, 0 < --average-s <= --hold-s");
   std::string command = "bin/paper/cvu_error_fit";
   for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
   const auto t0 = std::chrono::steady_clock::now();
@@ -946,6 +966,7 @@ int main(int argc, char** argv) {
                    {"voltage_c2", volt_raw.c2}};
   j["seed"] = o.seed;
   j["hold_s"] = o.hold_s;
+  j["average_s"] = o.average_s;
   j["settle_s"] = o.settle_s;
   j["x_range_mw"] = {o.min_mw, o.max_mw};
   j["fit_fraction"] = o.fit_fraction;

@@ -22,10 +22,10 @@ struct CvuErrorConstants {
 
 /// The fitted model, safety factor included.
 inline constexpr CvuErrorConstants kCvuErrorModel{
-    .flow_c1 = 0.38537760752841071,
-    .flow_c2 = 8.7331581299332937e-06,
-    .voltage_c1 = 0.00044661029930957914,
-    .voltage_c2 = 1.558392297893902e-22,
+    .flow_c1 = 0.36657723129885922,
+    .flow_c2 = 1.095374275081626e-05,
+    .voltage_c1 = 0.0004343635986250792,
+    .voltage_c2 = 0.0,
     .flow_rel = 0.15000000000000002,
     .voltage_rel = 0.15000000000000002,
 };
