@@ -35,7 +35,7 @@ struct ModalSettings {
                              /// ‖ĝ‖∞², measured against
   /// exact eigen-solves for ‖g‖∞ <= gain_certified (test_unit_npcc_loop -tc='*first-order*',
   /// docs/verifiers.md#modal).
-  double error_per_gain2 = 2.5;
+  double error_per_gain2 = 3.5;
   double tolerance = 0.002;     ///< margin of the damping test beside the error
   double gain_certified = 0.1;  ///< MW/MW, the range of the error measurement
 
