@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Per-call latency (median, p99) of the CVU checks (first and certified), the swing-twin and
-// counterfactual-twin checks, the PID/AGC act, and the cost of re-linearising the certified CVU at
-// the live NPCC plant.
+// counterfactual-twin checks, the modal screen's check, the PID/AGC act, and the cost of
+// re-linearising the certified CVU at the live NPCC plant.
 #include <benchmark/benchmark.h>
 
 #include <random>
@@ -12,6 +12,8 @@
 #include "gridshield/core/clock.hpp"
 #include "gridshield/npcc/certified_cvu_builder.hpp"
 #include "gridshield/npcc/counterfactual_twin_builder.hpp"
+#include "gridshield/npcc/modal_screen_builder.hpp"
+#include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/verify/cvu.hpp"
 #include "gridshield/verify/swing_twin.hpp"
 
@@ -183,6 +185,40 @@ void BM_counterfactual_twin_check(benchmark::State& st) {
   t.report(st);
 }
 BENCHMARK(BM_counterfactual_twin_check)->Unit(benchmark::kMicrosecond);
+
+/// The modal screen of the real NPCC plant and its tuned AGC (docs/verifiers.md#modal), on
+/// proposals of the counterfactual plus ±5 MW per unit, with area ACE of ±50 MW.
+void BM_modal_screen_check(benchmark::State& st) {
+  power::Npcc140Plant plant;
+  const control::PidAgc fb = npcc::make_fallback(plant);
+  verify::ModalScreen modal = npcc::make_modal_screen(plant, fb);
+  VecX obs;
+  plant.observe(obs);
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> nd(0.0, 5.0);
+  std::vector<VecX> obs_c, prop;
+  for (int c = 0; c < kCases; ++c) {
+    obs_c.push_back(obs);
+    for (Index a = 0; a < kA; ++a)
+      obs_c.back()[power::Npcc140Plant::kLayout.ace + a] = 10 * nd(rng);
+    prop.push_back(plant.setpoints() + VecX::NullaryExpr(kU, [&] { return nd(rng); }));
+  }
+  const VecX cf = plant.setpoints();
+  VecX a(kU);
+  bench::LatencySamples t(kCap);
+  std::size_t c = 0;
+  for (auto _ : st) {
+    a = prop[c % kCases];
+    const auto t0 = now_ns();
+    Verdict v = modal.check(plant, obs_c[c % kCases], a, cf);
+    const auto t1 = now_ns();
+    benchmark::DoNotOptimize(v);
+    t.add(t1 - t0);
+    ++c;
+  }
+  t.report(st);
+}
+BENCHMARK(BM_modal_screen_check)->Unit(benchmark::kMicrosecond);
 
 void BM_pid_agc_act(benchmark::State& st) {
   Scenario sc(kCases);
