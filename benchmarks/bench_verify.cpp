@@ -72,22 +72,31 @@ struct Scenario {
 constexpr int kCases = 256;
 constexpr std::size_t kCap = 1u << 21;
 
-void BM_cvu_check(benchmark::State& st) {
-  Scenario sc(kCases);
-  verify::Cvu cvu(sc.cvu);
+/// Times `check(case, action)` over the cases, one latency sample per iteration; `prepare(case,
+/// action)` sets the action up outside the timed region (a verifier may repair it in place).
+template <class Prepare, class Check>
+void time_checks(benchmark::State& st, Prepare&& prepare, Check&& check) {
   VecX a(kU);
   bench::LatencySamples t(kCap);
   std::size_t c = 0;
   for (auto _ : st) {
-    a = sc.prop[c % kCases];
+    prepare(c % kCases, a);
     const auto t0 = now_ns();
-    Verdict v = cvu.check(sc.plant, sc.obs[c % kCases], a);
+    Verdict v = check(c % kCases, a);
     const auto t1 = now_ns();
     benchmark::DoNotOptimize(v);
     t.add(t1 - t0);
     ++c;
   }
   t.report(st);
+}
+
+void BM_cvu_check(benchmark::State& st) {
+  Scenario sc(kCases);
+  verify::Cvu cvu(sc.cvu);
+  time_checks(
+      st, [&](std::size_t c, VecX& a) { a = sc.prop[c]; },
+      [&](std::size_t c, VecX& a) { return cvu.check(sc.plant, sc.obs[c], a); });
 }
 BENCHMARK(BM_cvu_check)->Unit(benchmark::kMicrosecond);
 
@@ -103,19 +112,9 @@ void BM_certified_cvu_check(benchmark::State& st) {
   std::vector<VecX> prop;
   for (int c = 0; c < kCases; ++c)
     prop.push_back(plant.setpoints() + VecX::NullaryExpr(kU, [&] { return nd(rng); }));
-  VecX a(kU);
-  bench::LatencySamples t(kCap);
-  std::size_t c = 0;
-  for (auto _ : st) {
-    a = prop[c % kCases];
-    const auto t0 = now_ns();
-    Verdict v = cvu.check(plant, obs, a);
-    const auto t1 = now_ns();
-    benchmark::DoNotOptimize(v);
-    t.add(t1 - t0);
-    ++c;
-  }
-  t.report(st);
+  time_checks(
+      st, [&](std::size_t c, VecX& a) { a = prop[c]; },
+      [&](std::size_t c, VecX& a) { return cvu.check(plant, obs, a); });
 }
 BENCHMARK(BM_certified_cvu_check)->Unit(benchmark::kMicrosecond);
 
@@ -135,19 +134,9 @@ void BM_twin_check(benchmark::State& st) {
   m.s_sys_mva = 40000.0;
   m.f_offset = 2 * kB;
   verify::SwingTwin twin(m);
-  VecX a(kU);
-  bench::LatencySamples t(kCap);
-  std::size_t c = 0;
-  for (auto _ : st) {
-    a = sc.prop[c % kCases];
-    const auto t0 = now_ns();
-    Verdict v = twin.check(sc.plant, sc.obs[c % kCases], a);
-    const auto t1 = now_ns();
-    benchmark::DoNotOptimize(v);
-    t.add(t1 - t0);
-    ++c;
-  }
-  t.report(st);
+  time_checks(
+      st, [&](std::size_t c, VecX& a) { a = sc.prop[c]; },
+      [&](std::size_t c, VecX& a) { return twin.check(sc.plant, sc.obs[c], a); });
 }
 BENCHMARK(BM_twin_check)->Unit(benchmark::kMicrosecond);
 
@@ -170,19 +159,9 @@ void BM_counterfactual_twin_check(benchmark::State& st) {
     cf.push_back(plant.setpoints() + VecX::NullaryExpr(kU, [&] { return nd(rng); }));
     prop.push_back(cf.back() + VecX::NullaryExpr(kU, [&] { return nd(rng); }));
   }
-  VecX a(kU);
-  bench::LatencySamples t(kCap);
-  std::size_t c = 0;
-  for (auto _ : st) {
-    a = prop[c % kCases];
-    const auto t0 = now_ns();
-    Verdict v = twin.check(plant, obs, a, cf[c % kCases]);
-    const auto t1 = now_ns();
-    benchmark::DoNotOptimize(v);
-    t.add(t1 - t0);
-    ++c;
-  }
-  t.report(st);
+  time_checks(
+      st, [&](std::size_t c, VecX& a) { a = prop[c]; },
+      [&](std::size_t c, VecX& a) { return twin.check(plant, obs, a, cf[c]); });
 }
 BENCHMARK(BM_counterfactual_twin_check)->Unit(benchmark::kMicrosecond);
 
@@ -204,19 +183,9 @@ void BM_modal_screen_check(benchmark::State& st) {
     prop.push_back(plant.setpoints() + VecX::NullaryExpr(kU, [&] { return nd(rng); }));
   }
   const VecX cf = plant.setpoints();
-  VecX a(kU);
-  bench::LatencySamples t(kCap);
-  std::size_t c = 0;
-  for (auto _ : st) {
-    a = prop[c % kCases];
-    const auto t0 = now_ns();
-    Verdict v = modal.check(plant, obs_c[c % kCases], a, cf);
-    const auto t1 = now_ns();
-    benchmark::DoNotOptimize(v);
-    t.add(t1 - t0);
-    ++c;
-  }
-  t.report(st);
+  time_checks(
+      st, [&](std::size_t c, VecX& a) { a = prop[c]; },
+      [&](std::size_t c, VecX& a) { return modal.check(plant, obs_c[c], a, cf); });
 }
 BENCHMARK(BM_modal_screen_check)->Unit(benchmark::kMicrosecond);
 
