@@ -421,9 +421,10 @@ void dae_sample(const OpPoint& op, int kind, Rng& rng, const Settings& o, Sample
   }
   // A proposal that makes the test plant slip poles has no settled value either: the pair's
   // difference must have settled (kWindowS), as the operating point had.
-  // The pair's difference is averaged over the last --average-s: a setpoint step rings the
-  // lightly damped inter-area modes (0.4-0.8 Hz, zeta of a few %), and a snapshot 30 s later
-  // still carries a tenth of that ringing, which is not the settled value the CVU predicts.
+  // The pair's difference is averaged over the last --average-s, so that what is left of the
+  // ringing of the lightly damped inter-area modes (0.4-0.8 Hz) after the hold does not count
+  // as model error. Measured: it changes the fitted constants by under 5 %, the mismatch is
+  // persistent (docs/verifiers.md#certified-error).
   const VecX hold = base.setpoints();
   const int steps = control_steps(test, o.hold_s),
             window_from = steps - control_steps(test, kWindowS),

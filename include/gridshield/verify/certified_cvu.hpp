@@ -257,7 +257,8 @@ struct CertifiedCvuData {
   VecX d_real;         ///< n, delivered proposal − measured generation, MW
   VecX d_step;         ///< n, delivered alternative − measured generation, MW
   VecX net_real;       ///< n, settled output change of the proposal (settled_output_change)
-  VecX net_step;       ///< n, of the alternative; then the proposal's minus the alternative's
+  VecX net_alt;        ///< n, of the alternative (once per check: the repairs share it)
+  VecX net_step;       ///< n, the proposal's minus the alternative's
   VecX y;              ///< 2L + N measured values (from flows, to flows, voltages)
   VecX pred;           ///< 2L + N predicted settled values
   VecX step;           ///< 2L + N this step's change
@@ -270,6 +271,7 @@ struct CertifiedCvuData {
   double norm_real_mw = 0, norm_step_mw = 0;  ///< ‖net_real‖₁, ‖net_step‖₁
   double norm_alt_mw = 0;                  ///< the alternative's settled output change, ‖·‖₁
   bool settles = true;                     ///< the units' ranges can take the proposal's imbalance
+  bool alt_settles = true;                 ///< and the alternative's
   double e_flow_mw = 0, e_voltage_pu = 0;  ///< certified errors of the prediction
   CvuElement binding = CvuElement::none;   ///< the element that decided (or the tightest)
   Index binding_index = -1;                ///< branch or bus index
@@ -292,6 +294,7 @@ struct CertifiedCvuData {
     d_real.setZero(n);
     d_step.setZero(n);
     net_real.setZero(n);
+    net_alt.setZero(n);
     net_step.setZero(n);
     last_accepted.setZero(n);
     y.setZero(ne);
@@ -381,11 +384,14 @@ inline CvuElementResult cvu_element(double pred, double step, double spent, doub
 ///     normal-band headroom (MW) of any branch end.
 /// @note noexcept, allocation-free.
 namespace detail {
+/// `alternative_known`: d.d_step, d.net_alt, d.norm_alt_mw and d.alt_settles already hold this
+/// alternative's values at this measurement (a repair attempt re-screens with both unchanged).
 inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
                                     const Eigen::Ref<const VecX>& obs,
                                     const Eigen::Ref<const VecX>& setpoints_mw,
                                     const Eigen::Ref<const VecX>& alternative_mw,
-                                    Eigen::Ref<VecX> action) noexcept {
+                                    Eigen::Ref<VecX> action,
+                                    bool alternative_known = false) noexcept {
   GRIDSHIELD_ASSERT(is_compatible(m, d));
   const Index n = m.n_units(), l = m.n_branches(), nb = m.n_buses();
   d.binding = CvuElement::none;
@@ -408,26 +414,28 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     const double sp = setpoints_mw[i];
     const double v =
         detail::box_repair(action, i, m.p_min_mw[i], m.p_max_mw[i], sp, m.ramp_mw_per_step, box);
-    const double p = obs[m.p_gen_offset + i];
-    d.d_real[i] = std::clamp(v, m.p_lo_mw[i], m.p_hi_mw[i]) - p;
-    d.d_step[i] = std::clamp(alternative_mw[i], m.p_lo_mw[i], m.p_hi_mw[i]) - p;
+    d.d_real[i] = std::clamp(v, m.p_lo_mw[i], m.p_hi_mw[i]) - obs[m.p_gen_offset + i];
   }
   d.clipped_units = box.clipped_units;
   d.max_clip_mw = box.max_clip_mw;
   const Reason repair = box.reason;
   const Index repair_unit = box.unit;
-  if (!d.d_real.allFinite() || !d.d_step.allFinite()) return Verdict::rejected(Reason::non_finite);
-  // where the units settle: with the proposal, and with the alternative
+  if (!d.d_real.allFinite()) return Verdict::rejected(Reason::non_finite);
+  // where the units settle: with the alternative, and with the proposal
   const auto p_meas = obs.segment(m.p_gen_offset, n);
+  if (!alternative_known) {
+    for (Index i = 0; i < n; ++i)
+      d.d_step[i] = std::clamp(alternative_mw[i], m.p_lo_mw[i], m.p_hi_mw[i]) - p_meas[i];
+    if (!d.d_step.allFinite()) return Verdict::rejected(Reason::non_finite);
+    d.alt_settles = settled_output_change(d.d_step, p_meas, m.share, m.lambda_mw, m.p_lo_mw,
+                                          m.p_hi_mw, d.net_alt);
+    d.norm_alt_mw = d.net_alt.lpNorm<1>();
+  }
   d.settles = settled_output_change(d.d_real, p_meas, m.share, m.lambda_mw, m.p_lo_mw, m.p_hi_mw,
                                     d.net_real);
-  d.settles = settled_output_change(d.d_step, p_meas, m.share, m.lambda_mw, m.p_lo_mw, m.p_hi_mw,
-                                    d.net_step) &&
-              d.settles;
   // the units' ranges cannot take the imbalance: no settled state to certify
-  if (!d.settles) return Verdict::rejected(Reason::capacity_limit);
-  d.net_step = d.net_real - d.net_step;
-  d.norm_alt_mw = (d.net_real - d.net_step).lpNorm<1>();
+  if (!d.settles || !d.alt_settles) return Verdict::rejected(Reason::capacity_limit);
+  d.net_step = d.net_real - d.net_alt;
   d.norm_real_mw = d.net_real.lpNorm<1>();
   d.norm_step_mw = d.net_step.lpNorm<1>();
   d.e_flow_mw = m.error.flow_mw(d.norm_real_mw);
@@ -636,7 +644,8 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
   for (int it = 0; it < m.repair_iterations; ++it) {
     if (!detail::cvu_correct(m, d, setpoints_mw, action)) break;
     ++d.repair_steps;
-    const Verdict v = detail::certified_cvu_screen(m, d, obs, setpoints_mw, alternative_mw, action);
+    const Verdict v =
+        detail::certified_cvu_screen(m, d, obs, setpoints_mw, alternative_mw, action, true);
     if (v.kind == VerdictKind::reject) continue;
     // accepted: does it keep the area-level redispatch?
     d.row = d.original - setpoints_mw;
@@ -661,7 +670,7 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
   action = d.original;
   const int steps = d.repair_steps;
   const double kept = d.repair_kept;
-  (void)detail::certified_cvu_screen(m, d, obs, setpoints_mw, alternative_mw, action);
+  (void)detail::certified_cvu_screen(m, d, obs, setpoints_mw, alternative_mw, action, true);
   d.repair_steps = steps;
   d.repair_kept = kept;
   return first;
