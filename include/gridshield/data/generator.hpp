@@ -113,6 +113,10 @@ struct Dataset {
   std::vector<std::uint8_t> split;                        ///< infos, (N): 0 train, 1 val, 2 test
   std::vector<float> f_coi_hz;                            ///< infos, (N): f_coi of s_t
   std::vector<float> reward_freq, reward_ace, reward_cost, reward_psi;  ///< infos, (N) terms
+  /// infos, (N, A) MW: the reference controller's setpoints (the tuned AGC run in shadow on
+  /// the same plant, tracking the applied action) at every step; empty when not recorded.
+  /// Residual action spaces learn the behaviour's difference from it (docs/dataset.md).
+  std::vector<float> reference_actions;
   std::vector<EpisodeParams> episodes;                                  ///< in episode order
   std::vector<std::uint8_t> episode_split;                              ///< (E)
   double wall_s = 0;
