@@ -59,6 +59,7 @@ struct Bus {
       0.0;  ///< constant-admittance reactive, Mvar at 1 p.u. (PSS/E sign: < 0 inductive)
   double shunt_g_mw = 0.0;    ///< shunt conductance, MW at 1 p.u.
   double shunt_b_mvar = 0.0;  ///< shunt susceptance, Mvar at 1 p.u. (> 0 capacitive)
+  bool is_star = false;       ///< star point of a three-winding transformer (not in the file)
 };
 
 /// @brief One branch: MATPOWER pi model, ideal transformer tap∠shift at the from end.
@@ -91,8 +92,14 @@ struct Generator {
   double q_mvar = 0.0;  ///< raw reactive output, Mvar
   double q_max_mvar = 9999.0;
   double q_min_mvar = -9999.0;
-  double v_set_pu = 1.0;     ///< voltage setpoint, p.u.
-  int reg_bus_number = 0;    ///< raw IREG (0 = own bus); control is applied at the own bus
+  double v_set_pu = 1.0;   ///< voltage setpoint, p.u.
+  int reg_bus_number = 0;  ///< raw IREG (0 = own bus)
+  /// Bus index whose voltage the unit holds at v_set_pu: -1 = its own bus. make_network sets it
+  /// from IREG when the regulated bus is a PQ bus (docs/psse-raw.md#remote-regulation).
+  Index reg_bus = -1;
+  double rmpct = 100.0;  ///< RMPCT, share (%) of the reactive power among remote regulators
+  /// The unit holds its reactive output at q_mvar and regulates no voltage (PSS/E WMOD = 3).
+  bool fixed_q = false;
   double mbase_mva = 100.0;  ///< machine base, MVA
   bool in_service = true;
   double p_max_mw = 0.0;    ///< capacity, MW (rule-based for NPCC; raw PT otherwise)
@@ -179,6 +186,37 @@ inline constexpr double kRawMaxTapPu = 2.0;
 ///         file gives them (|PT| < 9999), else MBASE; no costs. Use npcc140_rules.hpp for NPCC.
 /// @throws LoadError naming the source line when a record references an unknown bus, or when
 ///         bus numbers repeat
+namespace detail {
+
+/// Winding turns ratio in p.u. of the winding bus's base voltage, from the CW code: 1 ratio
+/// already in bus-base p.u.; 2 winding voltage in kV (blank: the bus base kV, as PSS/E does);
+/// 3 ratio in p.u. of the nominal winding voltage NOMV (0: the bus base kV).
+inline double raw_winding_ratio(int cw, double windv, bool given, double nomv_kv, double bus_kv) {
+  if (cw == 2) return (given ? windv : bus_kv) / bus_kv;
+  if (cw == 3) return windv * (nomv_kv > 0.0 ? nomv_kv : bus_kv) / bus_kv;
+  return windv;
+}
+
+/// Winding impedance R + jX from CZ units to p.u. on the system base. CZ 1: already there;
+/// CZ 2: p.u. on the winding base (SBASE, NOMV); CZ 3: R is the load loss in W and X the
+/// impedance magnitude, both on the winding base. NOMV (0 = bus base) rescales CZ 2 and 3 by
+/// (NOMV / bus kV)^2, the change of voltage base (PowerModels.jl does the same).
+inline void raw_winding_impedance(int cz, double sbase_sys, double sbase_w, double nomv_kv,
+                                  double bus_kv, double& r, double& x) {
+  if (cz == 1) return;
+  if (cz == 3) {
+    const double r_w = (r / 1.0e6) / sbase_w;
+    x = std::sqrt(std::max(x * x - r_w * r_w, 0.0));
+    r = r_w;
+  }
+  double k = sbase_sys / sbase_w;
+  if (nomv_kv > 0.0 && bus_kv > 0.0) k *= (nomv_kv / bus_kv) * (nomv_kv / bus_kv);
+  r *= k;
+  x *= k;
+}
+
+}  // namespace detail
+
 inline Network make_network(const RawCase& rc) {
   Network net;
   net.source = rc.source;
@@ -257,11 +295,37 @@ inline Network make_network(const RawCase& rc) {
     g.q_min_mvar = rg.qb_mvar;
     g.v_set_pu = rg.vs_pu;
     g.reg_bus_number = rg.ireg;
+    g.rmpct = rg.rmpct > 0.0 ? rg.rmpct : 100.0;
     if (rg.ireg != 0 && rg.ireg != rg.bus) {
-      (void)bus_of(rg.ireg, rg.line, "generator", "8 (IREG)");
-      net.notes.push_back(where(rg.line) + ": generator at bus " + std::to_string(rg.bus) +
-                          " regulates remote bus " + std::to_string(rg.ireg) +
-                          "; the power flow regulates its own bus instead");
+      const Index r = bus_of(rg.ireg, rg.line, "generator", "8 (IREG)");
+      const BusType rt = net.buses[static_cast<std::size_t>(r)].type;
+      if (rt == BusType::pq) {
+        g.reg_bus = r;  // remote regulation, modelled by the power flow
+      } else {
+        // A PV or swing bus already holds its own voltage: PSS/E's remote target must be a
+        // load bus, so such a unit holds its own bus (reported).
+        net.notes.push_back(where(rg.line) + ": generator record, field 8 (IREG): unit '" + rg.id +
+                            "' at bus " + std::to_string(rg.bus) + " names bus " +
+                            std::to_string(rg.ireg) + " of type " +
+                            std::to_string(static_cast<int>(rt)) +
+                            " (not a load bus); it regulates its own bus instead");
+      }
+    }
+    if (rg.wmod == 2 || rg.wmod == 3) {
+      // Reactive capability from the power factor WPF (docs/psse-raw.md#generators).
+      const double pf = std::fabs(rg.wpf);
+      const double q = std::fabs(rg.pg_mw) * std::sqrt(std::max(1.0 - pf * pf, 0.0)) / pf;
+      if (rg.wmod == 2) {
+        g.q_max_mvar = q;
+        g.q_min_mvar = -q;
+      } else {
+        const bool same_sign = rg.wpf > 0.0;
+        const double qs = (rg.pg_mw >= 0.0) == same_sign ? q : -q;
+        g.q_mvar = qs;
+        g.q_max_mvar = qs;
+        g.q_min_mvar = qs;
+        g.fixed_q = true;
+      }
     }
     g.mbase_mva = rg.mbase_mva;
     g.in_service = rg.status != 0;
@@ -307,26 +371,15 @@ inline Network make_network(const RawCase& rc) {
     const double kv_i = net.buses[static_cast<std::size_t>(b.from)].base_kv;
     const double kv_j = net.buses[static_cast<std::size_t>(b.to)].base_kv;
     // Turns ratio in p.u. of the bus base voltages (CW codes of PSS/E).
-    double t1 = t.windv1, t2 = t.windv2;
-    if (t.cw == 2 || t.cw == 3) {
-      if (!(kv_i > 0.0) || !(kv_j > 0.0))
-        throw LoadError(where(t.line) + ": transformer record, field 5 (CW): code " +
-                        std::to_string(t.cw) + " needs positive base kV at both buses");
-      if (t.cw == 2) {
-        // A blank winding voltage defaults to the bus base kV, as in PSS/E.
-        const double w1 = t.windv1_given ? t.windv1 : kv_i;
-        const double w2 = t.windv2_given ? t.windv2 : kv_j;
-        if (!t.windv1_given || !t.windv2_given)
-          net.notes.push_back(where(t.line) + ": transformer " + std::to_string(t.from) + "-" +
-                              std::to_string(t.to) + " ckt '" + t.ckt +
-                              "': CW = 2 with WINDV1/WINDV2 blank: the bus base kV is used");
-        t1 = w1 / kv_i;
-        t2 = w2 / kv_j;
-      } else {
-        t1 = t.windv1 * (t.nomv1_kv > 0.0 ? t.nomv1_kv : kv_i) / kv_i;
-        t2 = t.windv2 * (t.nomv2_kv > 0.0 ? t.nomv2_kv : kv_j) / kv_j;
-      }
-    }
+    if ((t.cw == 2 || t.cw == 3) && (!(kv_i > 0.0) || !(kv_j > 0.0)))
+      throw LoadError(where(t.line) + ": transformer record, field 5 (CW): code " +
+                      std::to_string(t.cw) + " needs positive base kV at both buses");
+    if (t.cw == 2 && (!t.windv1_given || !t.windv2_given))
+      net.notes.push_back(where(t.line) + ": transformer " + std::to_string(t.from) + "-" +
+                          std::to_string(t.to) + " ckt '" + t.ckt +
+                          "': CW = 2 with WINDV1/WINDV2 blank: the bus base kV is used");
+    const double t1 = detail::raw_winding_ratio(t.cw, t.windv1, t.windv1_given, t.nomv1_kv, kv_i);
+    const double t2 = detail::raw_winding_ratio(t.cw, t.windv2, t.windv2_given, t.nomv2_kv, kv_j);
     if (!(t1 > 0.0) || !(t2 > 0.0))
       throw LoadError(where(t.line) +
                       ": transformer record, line 3 (WINDV1/WINDV2): winding "
@@ -340,20 +393,13 @@ inline Network make_network(const RawCase& rc) {
                              detail::raw_num(kRawMinTapPu) + ", " + detail::raw_num(kRawMaxTapPu) +
                              "]");
     b.shift_deg = t.ang1_deg;
-    // Impedance on the system base (CZ codes).
+    // Impedance on the system base (CZ codes). PSS/E places it between the two windings' ideal
+    // transformers; seen from bus J through winding 2's ratio t2 it is t2^2 larger, and the
+    // ratio at bus I becomes t1/t2 (the MATPOWER branch model). t2 = 1 leaves it unchanged.
     double r = t.r12, x = t.x12;
-    if (t.cz == 2 || t.cz == 3) {
-      if (t.cz == 3) {
-        // R1-2 is the load loss in W, X1-2 the impedance magnitude in p.u. of the winding base.
-        const double r_w = (t.r12 / 1.0e6) / t.sbase12_mva;
-        const double z = t.x12;
-        r = r_w;
-        x = std::sqrt(std::max(z * z - r_w * r_w, 0.0));
-      }
-      const double k = net.base_mva / t.sbase12_mva;
-      r *= k;
-      x *= k;
-    }
+    detail::raw_winding_impedance(t.cz, net.base_mva, t.sbase12_mva, t.nomv1_kv, kv_i, r, x);
+    r *= t2 * t2;
+    x *= t2 * t2;
     b.r_pu = r;
     b.x_pu = x;
     for (const auto& [v, name] : {std::pair{r, "1 (R1-2)"}, std::pair{x, "2 (X1-2)"}})
@@ -373,6 +419,108 @@ inline Network make_network(const RawCase& rc) {
       b.b_from_pu = -std::sqrt(std::max(y * y - g * g, 0.0));
     }
     net.branches.push_back(std::move(b));
+  }
+
+  // Three-winding transformers: a star-point bus each (numbered above every file bus, in file
+  // order) and one branch per winding from its bus to the star (docs/psse-raw.md).
+  {
+    int next_number = 0;
+    for (const Bus& b : net.buses) next_number = std::max(next_number, b.number);
+    for (const RawTransformer3& t : rc.transformers3) {
+      Index wb[3];
+      double kv[3];
+      static constexpr const char* kField[3] = {"1 (I)", "2 (J)", "3 (K)"};
+      for (std::size_t w = 0; w < 3; ++w) {
+        wb[w] = bus_of(t.bus[w], t.line, "three-winding transformer", kField[w]);
+        kv[w] = net.buses[static_cast<std::size_t>(wb[w])].base_kv;
+        if ((t.cw == 2 || t.cw == 3) && !(kv[w] > 0.0))
+          throw LoadError(where(t.line) + ": transformer record, field 5 (CW): code " +
+                          std::to_string(t.cw) + " needs positive base kV at bus " +
+                          std::to_string(t.bus[w]));
+      }
+      const std::string id = std::to_string(t.bus[0]) + "-" + std::to_string(t.bus[1]) + "-" +
+                             std::to_string(t.bus[2]) + " ckt '" + t.ckt + "'";
+      const Bus& b1 = net.buses[static_cast<std::size_t>(wb[0])];
+      Bus star;
+      star.number = ++next_number;
+      star.name = "STAR " + id;
+      star.area = b1.area;
+      star.zone = b1.zone;
+      star.base_kv = b1.base_kv;
+      star.type = t.status == 0 ? BusType::isolated : BusType::pq;
+      star.vm_pu = t.vmstar_pu;
+      star.va_deg = t.anstar_deg;
+      star.is_star = true;
+      net.buses.push_back(std::move(star));
+      const auto s_idx = static_cast<Index>(net.buses.size() - 1);
+      // Pair impedances on the system base, each converted with its first winding's NOMV and
+      // bus (1-2: winding 1, 2-3: winding 2, 3-1: winding 3), then the star (delta-wye):
+      // Z1 = (Z12 + Z31 - Z23) / 2 and cyclically.
+      double rp[3], xp[3];
+      for (std::size_t w = 0; w < 3; ++w) {
+        rp[w] = t.r[w];
+        xp[w] = t.x[w];
+        detail::raw_winding_impedance(t.cz, net.base_mva, t.sbase_mva[w], t.nomv_kv[w], kv[w],
+                                      rp[w], xp[w]);
+      }
+      const double rs[3] = {0.5 * (rp[0] + rp[2] - rp[1]), 0.5 * (rp[0] + rp[1] - rp[2]),
+                            0.5 * (rp[1] + rp[2] - rp[0])};
+      const double xs[3] = {0.5 * (xp[0] + xp[2] - xp[1]), 0.5 * (xp[0] + xp[1] - xp[2]),
+                            0.5 * (xp[1] + xp[2] - xp[0])};
+      for (std::size_t w = 0; w < 3; ++w) {
+        Branch b;
+        b.from = wb[w];
+        b.to = s_idx;
+        b.from_number = t.bus[w];
+        b.to_number = net.buses[static_cast<std::size_t>(s_idx)].number;
+        b.ckt = t.ckt;
+        b.is_transformer = true;
+        // STAT 2, 3, 4: winding 2, 3, 1 out of service
+        const int out_code = w == 0 ? 4 : static_cast<int>(w) + 1;
+        b.in_service = t.status != 0 && t.status != out_code;
+        b.raw_line = t.line;
+        b.rating_mw = t.rata_mva[w];
+        b.tap = detail::raw_winding_ratio(t.cw, t.windv[w], t.windv_given[w], t.nomv_kv[w], kv[w]);
+        if (!(b.tap > 0.0))
+          throw LoadError(where(t.line + 2 + static_cast<int>(w)) + ": transformer record line " +
+                          std::to_string(3 + w) + ", field 1 (WINDV" + std::to_string(w + 1) +
+                          "): winding voltage must be positive");
+        if (t.cw == 2 && !t.windv_given[w])
+          net.notes.push_back(where(t.line + 2 + static_cast<int>(w)) +
+                              ": three-winding transformer " + id + ": CW = 2 with WINDV" +
+                              std::to_string(w + 1) + " blank: the bus base kV is used");
+        if (b.tap < kRawMinTapPu || b.tap > kRawMaxTapPu)
+          net.warnings.push_back(
+              where(t.line + 2 + static_cast<int>(w)) + ": transformer record line " +
+              std::to_string(3 + w) + ", field 1 (WINDV" + std::to_string(w + 1) + "): ratio " +
+              std::to_string(b.tap) + " p.u. outside [" + detail::raw_num(kRawMinTapPu) + ", " +
+              detail::raw_num(kRawMaxTapPu) + "]");
+        b.shift_deg = t.ang_deg[w];
+        b.r_pu = rs[w];
+        b.x_pu = xs[w];
+        if (w == 0) {
+          // magnetising admittance at the winding-1 bus, as for two-winding transformers
+          if (t.cm == 1) {
+            b.g_from_pu = t.mag1;
+            b.b_from_pu = t.mag2;
+          } else {
+            const double g = (t.mag1 / 1.0e6) / net.base_mva;
+            const double y = t.mag2 * t.sbase_mva[0] / net.base_mva;
+            b.g_from_pu = g;
+            b.b_from_pu = -std::sqrt(std::max(y * y - g * g, 0.0));
+          }
+        }
+        for (const auto& [v, name] : {std::pair{b.r_pu, "R"}, std::pair{b.x_pu, "X"}})
+          if (std::fabs(v) > kRawMaxImpedancePu)
+            net.warnings.push_back(where(t.line + 1) + ": three-winding transformer " + id +
+                                   ", winding " + std::to_string(w + 1) + ": star " + name + " |" +
+                                   std::to_string(v) + "| p.u. exceeds " +
+                                   detail::raw_num(kRawMaxImpedancePu) +
+                                   " p.u.: the winding acts as open");
+        net.branches.push_back(std::move(b));
+      }
+    }
+    if (!rc.transformers3.empty()) net.reindex();
   }
 
   int jumpers = 0;

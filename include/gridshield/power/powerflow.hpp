@@ -184,6 +184,18 @@ class PowerFlowData {
   std::vector<std::uint8_t> q_limited;  ///< n_bus, 1 where a PV bus was switched to PQ
   VecX theta_ref_rad;                   ///< n_bus, reference angle used when the bus is a slack
   VecX q_fixed_bus_mvar;                ///< n_bus, generator Q held at a limit where q_limited
+  VecX q_fixed_gen_bus_mvar;            ///< n_bus, Q of the fixed-Q units (WMOD 3) at the bus
+  /// Remote regulation (docs/psse-raw.md#remote-regulation), decided by every classification:
+  /// the bus whose voltage bus i's voltage row holds (i itself unless its units regulate a
+  /// remote PQ bus), and, when another bus already holds that remote bus, that bus (the
+  /// leader: bus i's row then shares the reactive power with it in proportion to RMPCT).
+  std::vector<Index> v_ctl_bus;                 ///< n_bus
+  std::vector<Index> share_leader;              ///< n_bus, -1 where bus i holds a voltage itself
+  VecX q_share_weight;                          ///< n_bus, sum of RMPCT of the in-service units, %
+  bool has_remote_regulation = false;           ///< some unit of the network regulates a remote bus
+  std::vector<Index> reg_target;                ///< n_bus: remote bus of the units at i, or -1
+  std::vector<std::vector<Index>> share_group;  ///< n_bus: other buses regulating the same bus
+  std::vector<Index> leader_of_target;          ///< n_bus scratch
 
   // ---- internals (read-only for users; PTDF uses them) ----
   Eigen::SparseMatrix<double> ybus_g, ybus_b;    ///< Ybus real/imag parts, full-network pattern
@@ -238,6 +250,39 @@ inline void pf_fill_ybus(const Network& net, PowerFlowData& d) noexcept {
   }
 }
 
+/// Remote regulation: a PV bus whose first in-service unit names a remote PQ bus of its island
+/// (Generator::reg_bus) holds that bus's voltage instead of its own; a second PV bus naming the
+/// same remote bus shares the reactive power with the first in proportion to RMPCT, as PSS/E
+/// does (docs/psse-raw.md#remote-regulation). Allocation-free.
+inline void pf_classify_remote(const Network& net, PowerFlowData& d) noexcept {
+  const std::size_t n = net.buses.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    d.v_ctl_bus[i] = static_cast<Index>(i);
+    d.share_leader[i] = -1;
+    d.leader_of_target[i] = -1;
+    d.q_share_weight[static_cast<Index>(i)] = 0.0;
+  }
+  for (std::size_t g = 0; g < net.generators.size(); ++g)
+    if (d.gen_in_service[g]) d.q_share_weight[net.generators[g].bus] += net.generators[g].rmpct;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Index r = d.reg_target[i];
+    if (r < 0) continue;
+    d.v_ctl_bus[i] = r;
+    const auto ur = static_cast<std::size_t>(r);
+    if (d.bus_type[i] != BusType::pv || d.bus_type[ur] != BusType::pq ||
+        d.islands.island_of_bus[ur] != d.islands.island_of_bus[i]) {
+      d.v_ctl_bus[i] = static_cast<Index>(i);  // not a voltage-holding bus now: own bus
+      continue;
+    }
+    if (d.leader_of_target[ur] < 0) {
+      d.leader_of_target[ur] = static_cast<Index>(i);
+    } else {
+      d.share_leader[i] = d.leader_of_target[ur];
+      d.v_ctl_bus[i] = static_cast<Index>(i);
+    }
+  }
+}
+
 /// Decides effective bus types, setpoints and reference angles from islands and statuses.
 inline void pf_classify(const Network& net, PowerFlowData& d) noexcept {
   const std::size_t n = net.buses.size();
@@ -250,7 +295,8 @@ inline void pf_classify(const Network& net, PowerFlowData& d) noexcept {
     const Generator& gen = net.generators[g];
     const auto i = static_cast<std::size_t>(gen.bus);
     const BusType rt = net.buses[i].type;
-    if (!d.gen_in_service[g] || (rt != BusType::pv && rt != BusType::slack)) continue;
+    if (!d.gen_in_service[g] || gen.fixed_q || (rt != BusType::pv && rt != BusType::slack))
+      continue;
     if (t[i] == BusType::pq)
       d.v_set_bus[static_cast<Index>(i)] = d.gen_v_set_pu[static_cast<Index>(g)];
     t[i] = BusType::pv;
@@ -266,6 +312,7 @@ inline void pf_classify(const Network& net, PowerFlowData& d) noexcept {
     const Index s = d.islands.slack_of_island[static_cast<std::size_t>(k)];
     if (s >= 0) t[static_cast<std::size_t>(s)] = BusType::slack;
   }
+  if (d.has_remote_regulation) pf_classify_remote(net, d);
 }
 
 /// Computes P_calc, Q_calc (p.u.) from the current V, theta; v is updated.
@@ -318,7 +365,17 @@ inline double pf_mismatch(const Network& net, PowerFlowData& d, const VecX& va, 
         break;
       case BusType::pv:
         f[i] = d.p_calc[i] - (d.p_spec[i] - pl) / base;
-        f[n + i] = vm[i] - d.v_set_bus[i];
+        if (!d.has_remote_regulation) {
+          f[n + i] = vm[i] - d.v_set_bus[i];
+        } else if (const Index l = d.share_leader[ui]; l < 0) {
+          f[n + i] = vm[d.v_ctl_bus[ui]] - d.v_set_bus[i];
+        } else {
+          // Q_i - (w_i / w_l) Q_l = 0: reactive output shared with the leader by RMPCT
+          double pll, qll, dpll, dqll;
+          load_at(net, d, static_cast<std::size_t>(l), vm[l], pll, qll, dpll, dqll);
+          const double ratio = d.q_share_weight[i] / d.q_share_weight[l];
+          f[n + i] = d.q_calc[i] + ql / base - ratio * (d.q_calc[l] + qll / base);
+        }
         break;
       case BusType::pq: {
         const double qg = d.q_limited[ui] ? d.q_fixed_bus_mvar[i] : d.q_spec[i];
@@ -331,6 +388,18 @@ inline double pf_mismatch(const Network& net, PowerFlowData& d, const VecX& va, 
   }
   if (!std::isfinite(worst)) return std::numeric_limits<double>::infinity();
   return worst;
+}
+
+/// Position of entry (row, col) in the value array of a compressed column-major matrix.
+template <class Sp>
+inline Index sparse_pos(const Sp& m, Index row, Index col) noexcept {
+  const auto* outer = m.outerIndexPtr();
+  const auto* inner = m.innerIndexPtr();
+  const auto* b = inner + outer[col];
+  const auto* e = inner + outer[col + 1];
+  const auto* it = std::lower_bound(b, e, static_cast<typename Sp::StorageIndex>(row));
+  GRIDSHIELD_ASSERT(it != e && *it == row);
+  return static_cast<Index>(it - inner);
 }
 
 /// Fills the Jacobian values for state (va, vm); needs pf_injections at that state first.
@@ -377,26 +446,36 @@ inline void pf_jacobian(const Network& net, PowerFlowData& d, const VecX& vm) no
     if (qrow) {
       J[pos[2]] = dq_dth;
       J[pos[3]] = dq_dv;
+    } else if (d.has_remote_regulation) {
+      // Q-sharing rows of remote regulation (pf_classify_remote); the pattern holds them
+      const auto ui = static_cast<std::size_t>(i);
+      if (d.share_leader[ui] >= 0) {
+        J[pos[2]] += dq_dth;
+        J[pos[3]] += dq_dv;
+      }
+      for (const Index fb : d.share_group[ui]) {
+        if (d.share_leader[static_cast<std::size_t>(fb)] != i) continue;
+        const double ratio = d.q_share_weight[fb] / d.q_share_weight[i];
+        J[sparse_pos(d.jac, n + fb, j)] -= ratio * dq_dth;
+        J[sparse_pos(d.jac, n + fb, n + j)] -= ratio * dq_dv;
+      }
     }
   }
   for (Index i = 0; i < n; ++i) {
-    const BusType ti = d.bus_type[static_cast<std::size_t>(i)];
-    const auto& pos = d.jac_pos[static_cast<std::size_t>(d.diag_pos[static_cast<std::size_t>(i)])];
+    const auto ui = static_cast<std::size_t>(i);
+    const BusType ti = d.bus_type[ui];
+    const auto& pos = d.jac_pos[static_cast<std::size_t>(d.diag_pos[ui])];
     if (!(ti == BusType::pv || ti == BusType::pq)) J[pos[0]] = 1.0;
-    if (ti != BusType::pq) J[pos[3]] = 1.0;
+    if (ti == BusType::pq) continue;
+    if (ti == BusType::pv && d.has_remote_regulation) {
+      if (d.share_leader[ui] >= 0) continue;  // Q-sharing row, filled above
+      if (d.v_ctl_bus[ui] != i) {
+        J[sparse_pos(d.jac, n + i, n + d.v_ctl_bus[ui])] = 1.0;
+        continue;
+      }
+    }
+    J[pos[3]] = 1.0;
   }
-}
-
-/// Position of entry (row, col) in the value array of a compressed column-major matrix.
-template <class Sp>
-inline Index sparse_pos(const Sp& m, Index row, Index col) noexcept {
-  const auto* outer = m.outerIndexPtr();
-  const auto* inner = m.innerIndexPtr();
-  const auto* b = inner + outer[col];
-  const auto* e = inner + outer[col + 1];
-  const auto* it = std::lower_bound(b, e, static_cast<typename Sp::StorageIndex>(row));
-  GRIDSHIELD_ASSERT(it != e && *it == row);
-  return static_cast<Index>(it - inner);
 }
 
 /// Sets the start state of an attempt: flat or warm; dead buses at zero.
@@ -419,6 +498,13 @@ inline void pf_start(PowerFlowData& d, bool flat) noexcept {
     }
     if (t == BusType::pv || t == BusType::slack) d.vm_pu[i] = d.v_set_bus[i];
     if (t == BusType::slack) d.va_rad[i] = d.theta_ref_rad[i];
+  }
+  if (!d.has_remote_regulation) return;
+  for (Index i = 0; i < d.n; ++i) {
+    const auto ui = static_cast<std::size_t>(i);
+    if (d.bus_type[ui] != BusType::pv || d.v_ctl_bus[ui] == i) continue;
+    if (flat) d.vm_pu[i] = 1.0;  // the unit's own bus floats; the remote bus starts at its set
+    d.vm_pu[d.v_ctl_bus[ui]] = d.v_set_bus[i];
   }
 }
 
@@ -484,9 +570,16 @@ inline void pf_outputs(const Network& net, PowerFlowData& d) noexcept {
   const double base = net.base_mva;
   pf_injections(d, d.va_rad, d.vm_pu);
   // per-bus share denominators (MBASE of in-service regulating units)
-  d.x_trial_va.setZero();  // reused: sum of MBASE per bus
-  for (std::size_t g = 0; g < net.generators.size(); ++g)
-    if (d.gen_in_service[g]) d.x_trial_va[net.generators[g].bus] += net.generators[g].mbase_mva;
+  d.x_trial_va.setZero();  // reused: sum of MBASE per bus (of the units sharing its Q)
+  d.q_fixed_gen_bus_mvar.setZero();
+  for (std::size_t g = 0; g < net.generators.size(); ++g) {
+    if (!d.gen_in_service[g]) continue;
+    const Generator& gen = net.generators[g];
+    if (gen.fixed_q)
+      d.q_fixed_gen_bus_mvar[gen.bus] += gen.q_mvar;
+    else
+      d.x_trial_va[gen.bus] += gen.mbase_mva;
+  }
   d.x_trial_vm.setZero();  // reused: sum of q_max at limited buses (for limit shares)
   for (std::size_t g = 0; g < net.generators.size(); ++g) {
     const Generator& gen = net.generators[g];
@@ -500,13 +593,18 @@ inline void pf_outputs(const Network& net, PowerFlowData& d) noexcept {
     }
     double pl, ql, dpl, dql;
     load_at(net, d, i, d.vm_pu[gen.bus], pl, ql, dpl, dql);
+    if (gen.fixed_q) {
+      d.gen_p_mw[ig] = d.gen_p_set_mw[ig];
+      d.gen_q_mvar[ig] = gen.q_mvar;
+      continue;
+    }
     const double share = gen.mbase_mva / d.x_trial_va[gen.bus];
     if (t == BusType::slack)
       d.gen_p_mw[ig] = share * (d.p_calc[gen.bus] * base + pl);
     else
       d.gen_p_mw[ig] = d.gen_p_set_mw[ig];
     if (t == BusType::slack || t == BusType::pv) {
-      d.gen_q_mvar[ig] = share * (d.q_calc[gen.bus] * base + ql);
+      d.gen_q_mvar[ig] = share * (d.q_calc[gen.bus] * base + ql - d.q_fixed_gen_bus_mvar[gen.bus]);
     } else if (d.q_limited[i]) {
       const bool at_max = d.q_fixed_bus_mvar[gen.bus] >= 0.0;
       d.gen_q_mvar[ig] = at_max ? gen.q_max_mvar : gen.q_min_mvar;
@@ -546,7 +644,7 @@ inline int pf_apply_q_limits(const Network& net, PowerFlowData& d) noexcept {
     double qmax = 0.0, qmin = 0.0;
     for (std::size_t g = 0; g < net.generators.size(); ++g) {
       if (net.generators[g].bus != i || !d.gen_in_service[g]) continue;
-      qmax += net.generators[g].q_max_mvar;
+      qmax += net.generators[g].q_max_mvar;  // a fixed-Q unit adds its Q to both limits
       qmin += net.generators[g].q_min_mvar;
     }
     double pl, ql, dpl, dql;
@@ -603,6 +701,7 @@ inline PowerFlowData::PowerFlowData(const Network& net) {
   bus_type.assign(un, BusType::pq);
   q_limited.assign(un, 0);
   q_fixed_bus_mvar = VecX::Zero(n);
+  q_fixed_gen_bus_mvar = VecX::Zero(n);
   f.resize(2 * n);
   f_trial.resize(2 * n);
   dx.resize(2 * n);
@@ -613,6 +712,12 @@ inline PowerFlowData::PowerFlowData(const Network& net) {
   p_spec.resize(n);
   q_spec.resize(n);
   v_set_bus = VecX::Zero(n);
+  v_ctl_bus.resize(un);
+  for (std::size_t i = 0; i < un; ++i) v_ctl_bus[i] = static_cast<Index>(i);
+  share_leader.assign(un, -1);
+  leader_of_target.assign(un, -1);
+  q_share_weight = VecX::Zero(n);
+  share_group.assign(un, {});
 
   // Ybus pattern of the full network (all branches, any status) plus every diagonal.
   std::vector<Eigen::Triplet<double>> trip;
@@ -621,6 +726,34 @@ inline PowerFlowData::PowerFlowData(const Network& net) {
   for (const Branch& b : net.branches) {
     trip.emplace_back(b.from, b.to, 1.0);
     trip.emplace_back(b.to, b.from, 1.0);
+  }
+  // Remote regulation: entries (c, r) for a regulating bus c and its remote bus r, and the
+  // entries of the Q-sharing rows (c, m) for every m of the row of another bus regulating r.
+  // They hold zeros in Ybus; Jacobian rows of such buses use them (pf_classify_remote).
+  reg_target.assign(un, -1);
+  for (const Generator& g : net.generators)
+    if (g.reg_bus >= 0 && g.reg_bus != g.bus && reg_target[static_cast<std::size_t>(g.bus)] < 0) {
+      has_remote_regulation = true;
+      reg_target[static_cast<std::size_t>(g.bus)] = g.reg_bus;
+      trip.emplace_back(g.bus, g.reg_bus, 1.0);
+    }
+  if (has_remote_regulation) {
+    std::vector<std::vector<Index>> nbrs(un), by_target(un);
+    for (const Branch& b : net.branches) {
+      nbrs[static_cast<std::size_t>(b.from)].push_back(b.to);
+      nbrs[static_cast<std::size_t>(b.to)].push_back(b.from);
+    }
+    for (std::size_t c = 0; c < un; ++c)
+      if (reg_target[c] >= 0)
+        by_target[static_cast<std::size_t>(reg_target[c])].push_back(static_cast<Index>(c));
+    for (const std::vector<Index>& group : by_target)
+      for (const Index c : group)
+        for (const Index o : group) {
+          if (o == c) continue;
+          share_group[static_cast<std::size_t>(c)].push_back(o);
+          trip.emplace_back(c, o, 1.0);
+          for (const Index m : nbrs[static_cast<std::size_t>(o)]) trip.emplace_back(c, m, 1.0);
+        }
   }
   ybus_g.resize(n, n);
   ybus_g.setFromTriplets(trip.begin(), trip.end());

@@ -75,7 +75,8 @@ inline StoredSolutionCheck check_stored_solution(const Network& net,
     pg[i] += net.generators[g].p_mw;
     qg[i] += net.generators[g].q_mvar;
     const BusType t = net.buses[static_cast<std::size_t>(i)].type;
-    if (t == BusType::pv || t == BusType::slack) regulates[static_cast<std::size_t>(i)] = 1;
+    if ((t == BusType::pv || t == BusType::slack) && !net.generators[g].fixed_q)
+      regulates[static_cast<std::size_t>(i)] = 1;
   }
   auto worse = [&net](double v, Index i, double& worst, int& bus) {
     if (std::fabs(v) > worst) {

@@ -209,14 +209,15 @@ TEST_CASE("power::parse_raw warns about physically absurd values, naming record 
 TEST_CASE("power::parse_raw names every record it reads but does not model") {
   const RawCase rc = read_raw(GRIDSHIELD_TEST_DATA_DIR "/power/case4_v33_unmodelled.raw");
   const std::string f = GRIDSHIELD_TEST_DATA_DIR "/power/case4_v33_unmodelled.raw";
-  CHECK(has_line_with(rc.notes, f + ":15: generator record, field 27 (WMOD): wind machine "
-                                    "control mode 2 at bus 2 not modelled"));
+  // WMOD 2 is modelled (limits +-PG tan(acos WPF)): no note
+  CHECK_FALSE(has_line_with(rc.notes, "WMOD"));
   CHECK(has_line_with(rc.notes, f + ":23: transformer record, field 7 (COD1): transformer 3-4 "
                                     "ckt '1': tap control mode 1 (CONT1 4) not modelled"));
   CHECK(has_line_with(rc.notes, f + ":23: transformer record, field 14 (TAB1)",
                       "impedance correction table 1 not applied"));
-  CHECK(has_line_with(rc.notes, f + ":29: transformer record: three-winding transformer 1-2-4 "
-                                    "ckt '3' skipped (not modelled)"));
+  // the three-winding transformer 1-2-4 is modelled (a star bus): no note
+  CHECK_FALSE(has_line_with(rc.notes, "three-winding"));
+  REQUIRE(rc.transformers3.size() == 1);
   CHECK(has_line_with(rc.notes, f + ":52: switched shunt record, field 2 (MODSW): switched "
                                     "shunt at bus 3: control mode 1 not modelled; held at BINIT"));
   CHECK(has_line_with(rc.notes, f + ":38-40: skipped 3 line(s) of two-terminal dc line data"));
@@ -225,7 +226,13 @@ TEST_CASE("power::parse_raw names every record it reads but does not model") {
   REQUIRE(rc.transformers.size() == 2);
   CHECK_FALSE(rc.transformers[1].windv1_given);
   const Network net = make_network(rc);
-  CHECK(has_line_with(net.notes, f + ":15: generator at bus 2 regulates remote bus 3"));
+  // remote regulation is modelled (IREG names the load bus 3): no note, the unit holds bus 3
+  CHECK(net.generators[1].reg_bus == net.bus_index(3));
+  // WMOD 2, PG 100 MW, WPF 0.95: Q limits +-100 sqrt(1 - 0.95^2) / 0.95 = +-32.868 Mvar
+  CHECK(net.generators[1].q_max_mvar == doctest::Approx(32.8684).epsilon(1e-5));
+  CHECK(net.generators[1].q_min_mvar == doctest::Approx(-32.8684).epsilon(1e-5));
+  CHECK(net.n_bus() == 5);
+  CHECK(net.buses[4].is_star);
   CHECK(has_line_with(net.notes, f + ":25: transformer 2-4 ckt '2': CW = 2 with WINDV1/WINDV2 "
                                      "blank: the bus base kV is used"));
   CHECK(net.branches[4].tap == doctest::Approx(1.0));

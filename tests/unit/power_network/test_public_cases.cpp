@@ -24,6 +24,7 @@ namespace test_public_cases {
 struct PublicCase {
   const char* path;         // below tests/data/power/cases
   bool stored_solves;       // the stored VM/VA solve the file's data (within 1 MW/Mvar)
+  bool agrees;              // the power flow lands within 1e-4 p.u. / 0.01 deg of them
   bool q_limits;            // solve with generator reactive limits enforced
   double worst_mw_or_mvar;  // stored_solves == false: the expected worst mismatch
   int worst_bus;            // ... and where it is
@@ -49,23 +50,29 @@ void max_deviation(const Network& net, const PowerFlowData& d, double& dv, doubl
 
 const std::vector<PublicCase>& cases() {
   static const std::vector<PublicCase> c = {
-      {"ieee24_rts79_powermodels/case24.raw", true, false, 0.0, 0, 24, 38,
+      {"case3_powermodels/case3.raw", true, true, false, 0.0, 0, 3, 3,
+       "MATPOWER's case3 as RAW v33 (PowerModels.jl), five units, a doubled quote in a name"},
+      {"ieee24_rts79_powermodels/case24.raw", true, true, false, 0.0, 0, 24, 38,
        "MATPOWER's case24_ieee_rts written as RAW v33 by PowerModels.jl; MATPOWER's solution"},
-      {"ieee30_powermodels/case30.raw", true, false, 0.0, 0, 30, 41,
+      {"ieee30_powermodels/case30.raw", true, true, false, 0.0, 0, 30, 41,
        "MATPOWER's case30 as RAW v33 (PowerModels.jl); MATPOWER's solution"},
-      {"rts96_case73_powermodels/case73.raw", true, false, 0.0, 0, 73, 120,
+      {"rts96_case73_powermodels/case73.raw", true, true, false, 0.0, 0, 73, 120,
        "IEEE RTS-96 three-area case as RAW v33 (PowerModels.jl); MATPOWER's solution"},
-      {"ieee14_powermodels/case14.raw", false, false, 4.22, 4, 14, 20,
+      {"ieee14_powermodels/case14.raw", false, false, false, 4.22, 4, 14, 20,
        "the stored voltages are the published IEEE 14-bus values, printed with 3 decimals "
        "(VM) and 2 (VA): that rounding alone leaves 4.2 Mvar at bus 4"},
-      {"frankenstein00_powermodels/frankenstein_00.raw", false, false, 1561.2, 1005, 4, 3,
+      {"frankenstein00_powermodels/frankenstein_00.raw", false, false, false, 1561.2, 1005, 4, 3,
        "a parser test of PowerModels.jl written by hand: its VM/VA were never solved"},
-      {"wscc9_benchmark_sienna/9_Bus_benchmark.raw", false, false, 10.0, 8, 9, 9,
+      {"wscc9_benchmark_sienna/9_Bus_benchmark.raw", false, false, false, 10.0, 8, 9, 9,
        "written by PowerWorld Simulator; the load at bus 8 is 110 MW, the stored voltages are "
        "those of the WSCC 9-bus case with its usual 100 MW there"},
-      {"wecc240_sienna/240busWECC_2018_PSS33.raw", false, false, 4.72, 2401, 243, 451,
-       "PSS/E-written (rawd32) reduced WECC case; the stored voltages leave 4.7 Mvar at bus "
-       "2401 and 1.8 MW at bus 2409 (both loads carry constant-current P and admittance Q)"},
+      {"wecc240_sienna/240busWECC_2018_PSS33.raw", false, true, true, 4.72, 2401, 243, 451,
+       "PSS/E-written (rawd32) reduced WECC case: the stored voltages leave 4.7 Mvar at the "
+       "stiff 500 kV bus 2401, but the power flow with remote regulation and Q limits lands "
+       "within 4.3e-5 p.u. of them"},
+      {"three_winding_powermodels/three_winding_test.raw", false, false, false, 151.0, 1005, 8, 15,
+       "five three-winding transformers with STAT 0..4 (stars at buses 1004-1008, the first "
+       "isolated) written by hand for PowerModels.jl; the VM/VA were never solved"},
   };
   return c;
 }
@@ -94,7 +101,9 @@ TEST_CASE("public PSS/E cases: power flow against the stored solution") {
     opt.enforce_q_limits = pc.q_limits;
     const PowerFlowResult& r = solve_power_flow(net, d, opt);
     REQUIRE(r.converged);
-    CHECK(r.n_dead_buses == 0);
+    Index isolated = 0;  // only type-4 buses may be dropped (e.g. the star of a STAT 0 winding)
+    for (const Bus& b : net.buses) isolated += b.type == BusType::isolated ? 1 : 0;
+    CHECK(r.n_dead_buses == isolated);
     double dv = 0.0, dth = 0.0;
     max_deviation(net, d, dv, dth);
     CAPTURE(dv);
@@ -103,10 +112,11 @@ TEST_CASE("public PSS/E cases: power flow against the stored solution") {
                                  << " deg, stored-solution mismatch " << sc.worst_p_mw
                                  << " MW (bus " << sc.worst_p_bus << "), " << sc.worst_q_mvar
                                  << " Mvar (bus " << sc.worst_q_bus << ")");
-    if (pc.stored_solves) {
+    if (pc.agrees) {
       CHECK(dv <= 1e-4);
       CHECK(dth <= 0.01);
-    } else {
+    }
+    if (!pc.stored_solves) {
       const bool p_worse = sc.worst_p_mw >= sc.worst_q_mvar;
       const double worst = p_worse ? sc.worst_p_mw : sc.worst_q_mvar;
       const int bus = p_worse ? sc.worst_p_bus : sc.worst_q_bus;

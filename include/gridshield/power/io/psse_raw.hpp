@@ -169,6 +169,32 @@ struct RawTransformer {
   int line = 0;  ///< line of record 1
 };
 
+/// @brief One three-winding transformer (records 1-5 of the PSS/E transformer block, K != 0).
+///        make_network models it as a star: a star-point bus and one branch per winding
+///        (docs/psse-raw.md#three-winding-transformers). Index w = 0, 1, 2 is winding 1, 2, 3.
+struct RawTransformer3 {
+  int bus[3] = {0, 0, 0};  ///< I, J, K: the winding buses
+  std::string ckt;
+  int cw = 1, cz = 1, cm = 1;     ///< winding-data, impedance-data and magnetising-data codes
+  double mag1 = 0.0, mag2 = 0.0;  ///< magnetising G, B (CM=1) or no-load loss W, I0 (CM=2)
+  int status = 1;  ///< 0 out, 1 in, 2 winding 2 out, 3 winding 3 out, 4 winding 1 out
+  std::string name;
+  double r[3] = {0.0, 0.0, 0.0};                ///< R1-2, R2-3, R3-1 in CZ units
+  double x[3] = {0.0, 0.0, 0.0};                ///< X1-2, X2-3, X3-1 in CZ units
+  double sbase_mva[3] = {100.0, 100.0, 100.0};  ///< SBASE1-2, SBASE2-3, SBASE3-1
+  double vmstar_pu = 1.0;                       ///< VMSTAR, stored star-point voltage
+  double anstar_deg = 0.0;                      ///< ANSTAR, stored star-point angle
+  double windv[3] = {1.0, 1.0, 1.0};            ///< WINDV1..3 in CW units
+  bool windv_given[3] = {true, true, true};     ///< false: left blank
+  double nomv_kv[3] = {0.0, 0.0, 0.0};          ///< NOMV1..3 (0 = bus base)
+  double ang_deg[3] = {0.0, 0.0, 0.0};          ///< ANG1..3, phase shift
+  double rata_mva[3] = {0.0, 0.0, 0.0};         ///< RATA1..3
+  int cod[3] = {0, 0, 0};                       ///< COD1..3 (tap control, not modelled)
+  int cont[3] = {0, 0, 0};
+  int tab[3] = {0, 0, 0};  ///< TAB1..3 (impedance correction, not modelled)
+  int line = 0;            ///< line of record 1
+};
+
 /// @brief One area interchange record (I, ISW, PDES, PTOL, 'ARNAME').
 struct RawArea {
   int number = 0;
@@ -193,6 +219,7 @@ struct RawCase {
   std::vector<RawGenerator> generators;
   std::vector<RawBranch> branches;
   std::vector<RawTransformer> transformers;
+  std::vector<RawTransformer3> transformers3;  ///< three-winding transformers, in file order
   std::vector<RawArea> areas;
   std::vector<RawSwitchedShunt> switched_shunts;
   std::vector<std::string> notes;     ///< what was skipped or assumed, one sentence each
@@ -236,12 +263,24 @@ inline std::vector<RawField> split_raw_line(std::string_view s, const std::strin
     RawField f;
     f.empty = false;
     if (c == '\'' || c == '"') {
-      const std::size_t close = s.find(c, i + 1);
-      if (close == std::string_view::npos)
-        throw LoadError(where + ": unterminated quoted string starting at column " +
-                        std::to_string(i + 1));
-      f.text = trim_copy(s.substr(i + 1, close - i - 1));
-      i = close + 1;
+      // A doubled quote inside a quoted string stands for the quote itself ('1'' DROP').
+      std::string q;
+      std::size_t k = i + 1;
+      for (;;) {
+        const std::size_t close = s.find(c, k);
+        if (close == std::string_view::npos)
+          throw LoadError(where + ": unterminated quoted string starting at column " +
+                          std::to_string(i + 1));
+        q.append(s.substr(k, close - k));
+        if (close + 1 < s.size() && s[close + 1] == c) {
+          q.push_back(c);
+          k = close + 2;
+          continue;
+        }
+        i = close + 1;
+        break;
+      }
+      f.text = trim_copy(q);
     } else {
       const std::size_t start = i;
       while (i < s.size() && s[i] != ',' && s[i] != ' ' && s[i] != '\t' && s[i] != '/') ++i;
@@ -493,7 +532,6 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name,
   const int last_sec = rc.revision == 33 ? kInduction : kGne;
 
   bool ended_q = false;
-  int xfmr3_skipped = 0;
   for (int sec = kBus; sec <= last_sec && !ended_q; ++sec) {
     const std::string_view sname = kNames[sec];
     int skipped = 0, first_skipped = 0, last_skipped = 0;
@@ -603,7 +641,14 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name,
           // WMOD and WPF follow the four owner pairs O1,F1..O4,F4 (fields 19-26).
           g.wmod = r.integer(26, "WMOD", 0);
           g.wpf = r.real(27, "WPF", 1.0);
-          if (g.wmod != 0)
+          // WMOD 1: QT/QB as given; 2: +-|PG| tan(acos WPF); 3: Q fixed at PG tan(acos WPF)
+          // (docs/psse-raw.md#generators). Other codes are not PSS/E 32/33 codes: reported.
+          if ((g.wmod == 2 || g.wmod == 3) && g.status != 0 &&
+              (!(std::fabs(g.wpf) > 0.0) || std::fabs(g.wpf) > 1.0))
+            throw LoadError(r.where(27, "WPF") + ": power factor " + r.text(27, "WPF", "1.0") +
+                            " with WMOD " + std::to_string(g.wmod) +
+                            " must be in [-1, 0) or (0, 1]");
+          if (g.wmod < 0 || g.wmod > 3)
             note(kNoteWmod, r.where(26, "WMOD") + ": wind machine control mode " +
                                 std::to_string(g.wmod) + " at bus " + std::to_string(g.bus) +
                                 " not modelled; treated as a conventional unit (QT/QB limits, "
@@ -670,14 +715,82 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name,
           }
           if (cut_in_record) break;
           if (k_bus != 0) {
-            ++xfmr3_skipped;
-            note(kNoteXfmr3, source_name + ":" + std::to_string(lno) +
-                                 ": transformer record: three-winding transformer " +
-                                 recs[0].text(0, "I", std::string("?")) + "-" +
-                                 recs[0].text(1, "J", std::string("?")) + "-" +
-                                 std::to_string(k_bus) + " ckt '" +
-                                 recs[0].text(3, "CKT", std::string("1")) +
-                                 "' skipped (not modelled): the network lacks its windings");
+            const RawRecord& r1 = recs[0];
+            const RawRecord& r2 = recs[1];
+            RawTransformer3 t;
+            t.line = lno;
+            t.bus[0] = r1.bus_number(0, "I");
+            t.bus[1] = r1.bus_number(1, "J");
+            t.bus[2] = r1.bus_number(2, "K");
+            if (t.bus[0] == t.bus[1] || t.bus[1] == t.bus[2] || t.bus[0] == t.bus[2])
+              throw LoadError(r1.where(2, "K") + ": three-winding transformer " +
+                              std::to_string(t.bus[0]) + "-" + std::to_string(t.bus[1]) + "-" +
+                              std::to_string(t.bus[2]) + " names one bus twice");
+            t.ckt = r1.text(3, "CKT", std::string("1"));
+            t.cw = r1.integer(4, "CW", 1);
+            t.cz = r1.integer(5, "CZ", 1);
+            t.cm = r1.integer(6, "CM", 1);
+            if (t.cw < 1 || t.cw > 3) throw LoadError(r1.where(4, "CW") + ": code not in 1..3");
+            if (t.cz < 1 || t.cz > 3) throw LoadError(r1.where(5, "CZ") + ": code not in 1..3");
+            if (t.cm < 1 || t.cm > 2) throw LoadError(r1.where(6, "CM") + ": code not in 1..2");
+            t.mag1 = r1.real(7, "MAG1", 0.0);
+            t.mag2 = r1.real(8, "MAG2", 0.0);
+            t.name = r1.text(10, "NAME", std::string{});
+            t.status = r1.integer(11, "STAT", 1);
+            if (t.status < 0 || t.status > 4)
+              throw LoadError(r1.where(11, "STAT") + ": status " + std::to_string(t.status) +
+                              " not in 0..4");
+            static constexpr std::string_view kR[3] = {"R1-2", "R2-3", "R3-1"};
+            static constexpr std::string_view kX[3] = {"X1-2", "X2-3", "X3-1"};
+            static constexpr std::string_view kS[3] = {"SBASE1-2", "SBASE2-3", "SBASE3-1"};
+            for (std::size_t w = 0; w < 3; ++w) {
+              t.r[w] = r2.real(3 * w, kR[w], 0.0);
+              t.x[w] = r2.real(3 * w + 1, kX[w]);
+              t.sbase_mva[w] = r2.real(3 * w + 2, kS[w], rc.sbase_mva);
+              if (!(t.sbase_mva[w] > 0.0))
+                throw LoadError(r2.where(3 * w + 2, kS[w]) + ": must be positive");
+            }
+            t.vmstar_pu = r2.real(9, "VMSTAR", 1.0);
+            if (t.vmstar_pu <= 0.0 || t.vmstar_pu > 10.0)
+              throw LoadError(r2.where(9, "VMSTAR") + ": voltage outside (0, 10] p.u.");
+            t.anstar_deg = r2.real(10, "ANSTAR", 0.0);
+            static constexpr std::string_view kW[3] = {"WINDV1", "WINDV2", "WINDV3"};
+            static constexpr std::string_view kN[3] = {"NOMV1", "NOMV2", "NOMV3"};
+            static constexpr std::string_view kA[3] = {"ANG1", "ANG2", "ANG3"};
+            static constexpr std::string_view kRa[3] = {"RATA1", "RATA2", "RATA3"};
+            static constexpr std::string_view kC[3] = {"COD1", "COD2", "COD3"};
+            static constexpr std::string_view kCo[3] = {"CONT1", "CONT2", "CONT3"};
+            static constexpr std::string_view kT[3] = {"TAB1", "TAB2", "TAB3"};
+            const std::string id = std::to_string(t.bus[0]) + "-" + std::to_string(t.bus[1]) + "-" +
+                                   std::to_string(t.bus[2]) + " ckt '" + t.ckt + "'";
+            for (std::size_t w = 0; w < 3; ++w) {
+              const RawRecord& rw = recs[2 + w];
+              t.windv_given[w] = rw.has(0);
+              t.windv[w] = rw.real(0, kW[w], t.cw == 2 ? 0.0 : 1.0);
+              if (t.cw != 2 && !(t.windv[w] > 0.0))
+                throw LoadError(rw.where(0, kW[w]) + ": winding ratio must be positive");
+              t.nomv_kv[w] = rw.real(1, kN[w], 0.0);
+              t.ang_deg[w] = rw.real(2, kA[w], 0.0);
+              if (std::fabs(t.ang_deg[w]) > 180.0)
+                throw LoadError(rw.where(2, kA[w]) + ": phase shift outside [-180, 180] degrees");
+              t.rata_mva[w] = rw.real(3, kRa[w], 0.0);
+              warn_negative(rw, 3, kRa[w], t.rata_mva[w]);
+              t.cod[w] = rw.integer(6, kC[w], 0);
+              t.cont[w] = rw.integer(7, kCo[w], 0);
+              t.tab[w] = rw.integer(13, kT[w], 0);
+              if (t.cod[w] > 0)
+                note(kNoteCod, rw.where(6, kC[w]) + ": three-winding transformer " + id +
+                                   ", winding " + std::to_string(w + 1) + ": tap control mode " +
+                                   std::to_string(t.cod[w]) + " (" + std::string(kCo[w]) + " " +
+                                   std::to_string(t.cont[w]) +
+                                   ") not modelled; the ratio stays at " + std::string(kW[w]));
+              if (t.tab[w] != 0)
+                note(kNoteTab, rw.where(13, kT[w]) + ": three-winding transformer " + id +
+                                   ", winding " + std::to_string(w + 1) +
+                                   ": impedance correction table " + std::to_string(t.tab[w]) +
+                                   " not applied; the impedances are as given");
+            }
+            rc.transformers3.push_back(std::move(t));
             break;
           }
           const RawRecord& r1 = recs[0];
@@ -795,9 +908,6 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name,
                          std::to_string(last_skipped) + ": skipped " + std::to_string(skipped) +
                          " line(s) of " + std::string(sname) + " data (not modelled)");
   }
-  if (xfmr3_skipped > 0)
-    rc.notes.push_back("skipped " + std::to_string(xfmr3_skipped) +
-                       " three-winding transformer(s) (not modelled)");
   static constexpr std::string_view kNoteNames[kNoteKinds] = {"three-winding transformer", "WMOD",
                                                               "COD1", "TAB1", "MODSW"};
   for (int k = 0; k < kNoteKinds; ++k)
