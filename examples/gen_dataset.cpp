@@ -1,7 +1,8 @@
 // gridshield: needs-hdf5
 // SPDX-License-Identifier: MIT
-// gen_dataset: the offline dataset of docs/dataset.md (PID + OU behaviour, domain randomisation,
-// random load steps on the NPCC 140-bus plant) as D4RL-layout HDF5 or safetensors.
+// gen_dataset: the offline dataset of docs/dataset.md (a behaviour mix, by default PID + OU alone;
+// domain randomisation; random load steps and ramps on the NPCC 140-bus plant; the tuned AGC's
+// reference actions) as D4RL-layout HDF5 or safetensors, with per-behaviour outcome statistics.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -36,6 +37,18 @@ usage: gen_dataset [options]
   --physical           physical-inertia equivalents variant (default: the data as given)
   --h-sys-all          H_sys target over all 48 machines (default: GENROU machines; the
                        GENCLS equivalents with H = 1000 s dominate the all-machine figure)
+  --behaviours LIST    behaviour mix, NAME:WEIGHT[:NOISE_PROB],... with NAME one of pid_ou,
+                       tuned_agc, random_agc, lqr_ace, mpc (default pid_ou:1, the legacy
+                       behaviour; NOISE_PROB, the probability of OU exploration noise, default
+                       0.5; pid_ou always has it); e.g. mpc:1,lqr_ace:1,tuned_agc:1,random_agc:1
+  --random-agc KP_LO:KP_HI:KI_LO:KI_HI:TF_LO:TF_HI
+                       log-uniform ranges of the random AGC (default 0.02:1.5:0.02:1:0.1:5);
+                       every draw is certified on the episode's plant
+  --load-steps MIN:MAX load steps per episode (default 1:3)
+  --load-step-mw LO:HI size of one load step, MW, times the load scale (default 50:300)
+  --ramps MIN:MAX      load ramps per episode (default 0:0)
+  --ramp-mw LO:HI      total change of one ramp, MW, times the load scale (default 100:400)
+  --ramp-s LO:HI       duration of one ramp, s (default 5:20), a staircase every 0.5 s
   --gzip L             HDF5 deflate level 0..9 (default 0 = uncompressed)
   --csv PATH           per-episode table (parameters, return, steps) as CSV
   --quiet              no progress line
@@ -43,8 +56,60 @@ usage: gen_dataset [options]
 
 Episodes of --episode-steps draw load scale U[0.85,1.15], a target H_sys U[3,8] s over GENROU (hit
 exactly by a common inertia scale), damping scale U[0.5,1.5], kp U[0.3,0.9], ki U[0.03,0.2],
-kd U[0.01,0.08] and 1-3 load steps of +-(50..300) MW; rewards per data/reward.hpp.
+kd U[0.01,0.08] and 1-3 load steps of +-(50..300) MW; rewards per data/reward.hpp. Every step
+also records the tuned AGC's setpoints (infos/reference_action); every episode its behaviour
+(episodes/behaviour, codes in the root attribute episodes.behaviour_codes).
 )";
+
+/// "LO:HI" (or more fields) as numbers; throws naming the option.
+std::vector<double> split_numbers(const std::string& opt, const std::string& v, std::size_t n) {
+  std::vector<double> out;
+  std::size_t b = 0;
+  while (true) {
+    const std::size_t e = v.find(':', b);
+    const std::string tok = v.substr(b, e == std::string::npos ? std::string::npos : e - b);
+    std::size_t used = 0;
+    double x = 0;
+    try {
+      x = std::stod(tok, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != tok.size())
+      throw gridshield::ConfigError(opt + ": '" + tok + "' is not a number");
+    out.push_back(x);
+    if (e == std::string::npos) break;
+    b = e + 1;
+  }
+  if (out.size() != n)
+    throw gridshield::ConfigError(opt + " needs " + std::to_string(n) +
+                                  " numbers separated by ':', got '" + v + "'");
+  return out;
+}
+
+/// --behaviours NAME:WEIGHT[:NOISE],...
+void parse_behaviours(const std::string& v, gridshield::data::GeneratorConfig& g) {
+  using namespace gridshield;
+  g.behaviour_weight.fill(0.0);
+  std::size_t b = 0;
+  while (b <= v.size()) {
+    const std::size_t e = v.find(',', b);
+    const std::string item = v.substr(b, e == std::string::npos ? std::string::npos : e - b);
+    const std::size_t c = item.find(':');
+    const auto kind = data::behaviour_from_string(item.substr(0, c));
+    if (!kind)
+      throw ConfigError("--behaviours: unknown behaviour '" + item.substr(0, c) +
+                        "' (pid_ou, tuned_agc, random_agc, lqr_ace, mpc)");
+    const auto k = static_cast<std::size_t>(*kind);
+    const std::string rest = c == std::string::npos ? "1" : item.substr(c + 1);
+    const auto nums =
+        split_numbers("--behaviours " + item, rest, rest.find(':') == std::string::npos ? 1 : 2);
+    g.behaviour_weight[k] = nums[0];
+    if (nums.size() == 2) g.noise_probability[k] = nums[1];
+    if (e == std::string::npos) break;
+    b = e + 1;
+  }
+}
 
 std::string git_commit() {
 #ifdef GRIDSHIELD_SOURCE_DIR
@@ -119,7 +184,34 @@ int main(int argc, char** argv) {
         g.physical_equivalents = true;
       else if (k == "--h-sys-all")
         g.h_sys_over_all_machines = true;
-      else if (k == "--gzip")
+      else if (k == "--behaviours")
+        parse_behaviours(need(i), g);
+      else if (k == "--random-agc") {
+        const auto v = split_numbers(k, need(i), 6);
+        g.random_agc.kp_lo = v[0];
+        g.random_agc.kp_hi = v[1];
+        g.random_agc.ki_lo = v[2];
+        g.random_agc.ki_hi = v[3];
+        g.random_agc.filter_lo_s = v[4];
+        g.random_agc.filter_hi_s = v[5];
+      } else if (k == "--load-steps") {
+        const auto v = split_numbers(k, need(i), 2);
+        g.min_load_steps = static_cast<int>(v[0]);
+        g.max_load_steps = static_cast<int>(v[1]);
+      } else if (k == "--load-step-mw") {
+        const auto v = split_numbers(k, need(i), 2);
+        g.load_step_mw = {v[0], v[1]};
+      } else if (k == "--ramps") {
+        const auto v = split_numbers(k, need(i), 2);
+        g.min_load_ramps = static_cast<int>(v[0]);
+        g.max_load_ramps = static_cast<int>(v[1]);
+      } else if (k == "--ramp-mw") {
+        const auto v = split_numbers(k, need(i), 2);
+        g.load_ramp_mw = {v[0], v[1]};
+      } else if (k == "--ramp-s") {
+        const auto v = split_numbers(k, need(i), 2);
+        g.load_ramp_s = {v[0], v[1]};
+      } else if (k == "--gzip")
         gzip = std::stoi(need(i));
       else if (k == "--csv")
         csv = need(i);
@@ -206,6 +298,8 @@ int main(int argc, char** argv) {
         "written in %.1f s\n",
         static_cast<long long>(d.steps), d.episodes.size(), static_cast<long long>(n_term),
         d.wall_s, n / d.wall_s, write_s);
+    std::printf("at this rate 432,000 steps (the 12 h dataset) would take %.0f s (%.1f h)\n",
+                432000.0 * d.wall_s / n, 432000.0 * d.wall_s / n / 3600.0);
     std::printf("split (episodes): train %lld, val %lld, test %lld\n",
                 static_cast<long long>(split_n[0]), static_cast<long long>(split_n[1]),
                 static_cast<long long>(split_n[2]));
@@ -218,18 +312,57 @@ int main(int argc, char** argv) {
     if (!rs.empty())
       std::printf("episode return: min %.2f, median %.2f, max %.2f\n", rs.front(),
                   rs[rs.size() / 2], rs.back());
+    // per behaviour: episodes, return and ACE integrals (mean, min, max), full-length episodes
+    std::printf(
+        "per behaviour (full-length episodes; ACE integral = sum_t sum_a |ACE_a| dt, MW s, with "
+        "the observed (paper) bias and with B_a = beta_a):\n");
+    std::printf("  %-11s %5s %5s | %-29s | %-29s | %-29s\n", "behaviour", "eps", "noisy",
+                "return mean [min, max]", "ACE paper B mean [min, max]",
+                "ACE B=beta mean [min, max]");
+    for (int k = 0; k < data::kBehaviourKinds; ++k) {
+      int n_ep = 0, n_noisy = 0, n_early = 0;
+      double st[3][3] = {{0, 1e300, -1e300}, {0, 1e300, -1e300}, {0, 1e300, -1e300}};
+      for (const auto& p : d.episodes) {
+        if (static_cast<int>(p.behaviour) != k) continue;
+        if (p.terminal || p.steps_done != p.steps) {
+          ++n_early;
+          continue;
+        }
+        ++n_ep;
+        n_noisy += p.exploration_noise;
+        const double v[3] = {p.episode_return, p.ace_integral_mw_s, p.ace_beta_integral_mw_s};
+        for (int j = 0; j < 3; ++j) {
+          st[j][0] += v[j];
+          st[j][1] = std::min(st[j][1], v[j]);
+          st[j][2] = std::max(st[j][2], v[j]);
+        }
+      }
+      if (n_ep == 0 && n_early == 0) continue;
+      char cell[3][64] = {"--", "--", "--"};
+      for (int j = 0; j < 3 && n_ep > 0; ++j)
+        std::snprintf(cell[j], sizeof cell[j], "%.1f [%.1f, %.1f]", st[j][0] / n_ep, st[j][1],
+                      st[j][2]);
+      std::printf("  %-11s %5d %5d | %-29s | %-29s | %-29s%s\n",
+                  data::kBehaviourNames[static_cast<std::size_t>(k)], n_ep, n_noisy, cell[0],
+                  cell[1], cell[2],
+                  n_early ? (" (+" + std::to_string(n_early) + " ended early)").c_str() : "");
+    }
     std::printf("git %s\n", attrs["git_commit"].c_str());
     if (!csv.empty()) {
       std::ofstream f(csv);
       if (!f) throw LoadError(csv + ": cannot open for writing");
       f << "episode,split,steps,terminal,load_scale,h_sys_target_s,h_sys_base_s,inertia_scale,"
-           "damping_scale,kp,ki,kd,n_load_steps,return\n";
+           "damping_scale,kp,ki,kd,n_load_steps,return,behaviour,exploration_noise,agc_kp,agc_ki,"
+           "agc_filter_s,certify_tries,n_load_ramps,ace_integral_mw_s,ace_beta_integral_mw_s\n";
       for (std::size_t e = 0; e < d.episodes.size(); ++e) {
         const auto& p = d.episodes[e];
         f << e << ',' << int(d.episode_split[e]) << ',' << p.steps_done << ',' << p.terminal << ','
           << p.load_scale << ',' << p.h_sys_target_s << ',' << p.h_sys_base_s << ','
           << p.inertia_scale << ',' << p.damping_scale << ',' << p.kp << ',' << p.ki << ',' << p.kd
-          << ',' << p.events.size() << ',' << ret[e] << '\n';
+          << ',' << p.events.size() << ',' << ret[e] << ',' << data::to_string(p.behaviour) << ','
+          << p.exploration_noise << ',' << p.agc_kp << ',' << p.agc_ki << ',' << p.agc_filter_s
+          << ',' << p.certify_tries << ',' << p.ramps.size() << ',' << p.ace_integral_mw_s << ','
+          << p.ace_beta_integral_mw_s << '\n';
       }
       std::printf("wrote %s\n", csv.c_str());
     }

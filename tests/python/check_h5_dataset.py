@@ -9,7 +9,8 @@ EXPECT.json: {"datasets": {path: {"dtype": "F32"|"F64"|"I32"|"I64"|"U8"|"U64"|"B
 "shape": [...], "values": [...] (flat, row-major)}}, "attributes": {name: string}}.
 Every dataset of the file must be expected and vice versa (groups are walked), with the
 same numpy dtype, shape and values (exact), and every root attribute must be a string with
-the expected value. Exit 0 when all agree, 1 with a message otherwise.
+the expected value. `infos/reference_action`, when present, must be float32 of the shape of
+`actions` and finite. Exit 0 when all agree, 1 with a message otherwise.
 """
 import json
 import sys
@@ -49,6 +50,17 @@ def main(path, expect_path):
                 i = int(bad[0])
                 fail(f"{name}: {bad.size} values differ, first at flat index {i}: "
                      f"{arr.ravel()[i]!r} != {ref.ravel()[i]!r}")
+        # the reference controller's setpoints, when recorded: one row per action
+        if "infos/reference_action" in found:
+            ref = np.asarray(found["infos/reference_action"])
+            act = np.asarray(found["actions"])
+            if ref.dtype != np.float32 or ref.shape != act.shape:
+                fail(f"infos/reference_action: {ref.dtype} {ref.shape}, expected float32 "
+                     f"{act.shape} (the shape of actions)")
+            if not np.all(np.isfinite(ref)):
+                fail("infos/reference_action has a non-finite value")
+            print(f"check_h5_dataset: infos/reference_action {tuple(ref.shape)} float32 "
+                  "beside actions")
         attrs = {k: v for k, v in h5.attrs.items()}
         for k, v in expect.get("attributes", {}).items():
             if k not in attrs:

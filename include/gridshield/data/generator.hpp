@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
-// data::generate: the offline dataset of docs/dataset.md — PID + OU behaviour on
-// power::Npcc140Plant in episodes with random load steps and per-episode domain randomisation, D4RL
-// layout.
+// data::generate: the offline dataset of docs/dataset.md — a behaviour mix (by default the
+// legacy PID + OU behaviour alone; data/behaviour_mix.hpp) on power::Npcc140Plant in episodes with
+// random load steps and ramps and per-episode domain randomisation, D4RL layout, with the tuned
+// AGC's setpoints recorded beside every action as the reference (infos/reference_action).
 //
 // Episodes. The requested steps are cut into episodes of `episode_steps` (400 = 40 s by
 // default; the last episode takes the remainder). Episode e draws everything from its own
@@ -10,7 +11,15 @@
 //   kp U[0.3, 0.9], ki U[0.03, 0.2], kd U[0.01, 0.08]; the OU seed (one 64-bit draw);
 //   1..3 load steps (uniform count), each at a bus drawn uniformly from the buses with a
 //   positive constant-power load, at a time uniform in [1 s, 0.8 T] rounded to 0.1 s (T the
-//   episode length), of ±(50..300) MW (sign and size uniform) with the bus's power factor.
+//   episode length), of ±(50..300) MW (sign and size uniform) with the bus's power factor;
+// then (the draws above do not depend on anything below, so files of the legacy settings are
+// unchanged): the behaviour u ~ U[0, 1) (kind k is the first whose cumulative normalised
+// weight exceeds u), the exploration-noise u' ~ U[0, 1) (noise on when u' < the kind's noise
+// probability; always on for pid_ou), the behaviour seed (one 64-bit draw: the random AGC's
+// gains); then min..max load ramps (uniform count), each at a load bus, of ±load_ramp_mw times
+// the load scale over a duration U[load_ramp_s], starting uniform in [first_event_s,
+// max(first_event_s, last_event_fraction T - duration)] on the 0.1 s grid, applied as a
+// staircase of equal load steps every ramp_step_s (the plant has no ramp event).
 // Inertia: the plant is built with the load scale (and the variant), its H_sys over the GENROU
 // machines H0 = inertia_after().h_sys_genrou_s is read (by default; `h_sys_over_all_machines`
 // uses h_sys_all_s instead), and every H is scaled by inertia_scale = H_target / H0 (H_sys is
@@ -24,15 +33,20 @@
 //
 // Step t of an episode records s_t (the observation the behaviour acted on), a_t (the setpoints
 // the plant applied: the behaviour's output after Npcc140Plant::clamp_action), r_t =
-// reward(s_t, a_t) (data/reward.hpp); timeouts = 1 on the last step of an episode that ran its
-// length, terminals = 1 on the step after which the plant failed (not converged / non-finite),
-// which ends the episode early. Episodes run in parallel on `threads` std::threads, each into
-// its own slot of the output arrays, so the result is bit-identical for any thread count.
-// Split: dt::train::split_80_10_10(n_episodes, seed) (the same function train_dt uses; with
-// train_dt --seed equal to the data seed it reproduces the stored split).
+// reward(s_t, a_t) (data/reward.hpp), the reference a^ref_t: the tuned AGC (tuned_agc_model of
+// the episode's plant) run in shadow on the same observations and told the applied setpoints
+// after every step (control::PidAgc::on_applied: its incremental law continues from what the
+// plant holds, so it is bumpless and a^ref_t - a_{t-1} is the AGC's own increment; when the
+// behaviour is the noise-free tuned AGC, a^ref_t = a_t exactly); timeouts = 1 on the last step of
+// an episode that ran its length, terminals = 1 on the step after which the plant failed (not
+// converged / non-finite), which ends the episode early. Episodes run in parallel on `threads`
+// std::threads, each into its own slot of the output arrays, so the result is bit-identical for any
+// thread count. Split: dt::train::split_80_10_10(n_episodes, seed) (the same function train_dt
+// uses; with train_dt --seed equal to the data seed it reproduces the stored split).
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -54,9 +68,11 @@
 #include "gridshield/core/error.hpp"
 #include "gridshield/core/types.hpp"
 #include "gridshield/data/behaviour.hpp"
+#include "gridshield/data/behaviour_mix.hpp"
 #include "gridshield/data/reward.hpp"
 #include "gridshield/dt/train/dataset.hpp"
 #include "gridshield/io/safetensors.hpp"
+#include "gridshield/npcc/frequency_bias.hpp"
 #include "gridshield/power/dynamics/events.hpp"
 #include "gridshield/power/npcc140_case.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
@@ -86,6 +102,23 @@ struct GeneratorConfig {
   double last_event_fraction = 0.8;  ///< latest load step, fraction of the episode length
   OuConfig ou{};                     ///< theta, sigma, kappa (seed: per episode)
   RewardWeights reward{};
+  /// Behaviour mix (docs/dataset.md#behaviour-mix): relative weight of each BehaviourKind
+  /// (pid_ou, tuned_agc, random_agc, lqr_ace, mpc); the default is the legacy PID + OU alone.
+  std::array<double, kBehaviourKinds> behaviour_weight{{1, 0, 0, 0, 0}};
+  /// Probability that an episode of each kind gets OU exploration noise (settings `ou`);
+  /// pid_ou always has it.
+  std::array<double, kBehaviourKinds> noise_probability{{1, 0.5, 0.5, 0.5, 0.5}};
+  RandomAgcConfig random_agc{};
+  int min_load_ramps = 0, max_load_ramps = 0;  ///< load ramps per episode (uniform count)
+  Range load_ramp_mw{100.0, 400.0};            ///< |ΔP| of one ramp (times the load scale)
+  Range load_ramp_s{5.0, 20.0};                ///< duration of one ramp, s
+  double ramp_step_s = 0.5;                    ///< staircase step of a ramp, s
+};
+
+/// One load ramp of an episode (applied as a staircase of load steps).
+struct LoadRamp {
+  Index bus = 0;
+  double t_s = 0, duration_s = 0, p_mw = 0, q_mvar = 0;  ///< start, length, total change
 };
 
 /// What one episode draws (and the inertia scale found when it ran).
@@ -95,12 +128,21 @@ struct EpisodeParams {
   Index begin = 0;  ///< first row in the output (before compaction of early ends)
   int steps = 0;
   double load_scale = 1, h_sys_target_s = 0, damping_scale = 1, kp = 0, ki = 0, kd = 0;
-  std::vector<power::dynamics::Event> events;
+  std::vector<power::dynamics::Event> events;  ///< the load steps
+  std::vector<LoadRamp> ramps;
+  BehaviourKind behaviour = BehaviourKind::pid_ou;  ///< drawn; tuned_agc after a failed search
+  bool exploration_noise = true;
+  std::uint64_t behaviour_seed = 0;
   // filled when run
-  double h_sys_base_s = 0;   ///< H_sys of the plant before the inertia scale, s
-  double inertia_scale = 1;  ///< H_target / H_sys_base
-  double h_sys_s = 0;        ///< H_sys after the scale (= target), s
-  int steps_done = 0;        ///< < steps when the plant failed (terminal)
+  double agc_kp = 0, agc_ki = 0, agc_filter_s = 0;  ///< the AGC behaviours' gains (else NaN)
+  int certify_tries = 0;                            ///< random-AGC draws certified
+  double episode_return = 0;                        ///< Σ r_t
+  double ace_integral_mw_s = 0;       ///< Σ_t Σ_a |ACE_a(s_t)| dt, observed ACE (paper bias)
+  double ace_beta_integral_mw_s = 0;  ///< the same with B_a = the area's frequency response
+  double h_sys_base_s = 0;            ///< H_sys of the plant before the inertia scale, s
+  double inertia_scale = 1;           ///< H_target / H_sys_base
+  double h_sys_s = 0;                 ///< H_sys after the scale (= target), s
+  int steps_done = 0;                 ///< < steps when the plant failed (terminal)
   bool terminal = false;
 };
 
@@ -117,8 +159,8 @@ struct Dataset {
   /// the same plant, tracking the applied action) at every step; empty when not recorded.
   /// Residual action spaces learn the behaviour's difference from it (docs/dataset.md).
   std::vector<float> reference_actions;
-  std::vector<EpisodeParams> episodes;                                  ///< in episode order
-  std::vector<std::uint8_t> episode_split;                              ///< (E)
+  std::vector<EpisodeParams> episodes;      ///< in episode order
+  std::vector<std::uint8_t> episode_split;  ///< (E)
   double wall_s = 0;
 };
 
@@ -177,6 +219,38 @@ inline std::vector<EpisodeParams> plan_episodes(const GeneratorConfig& g,
     throw ConfigError("data::GeneratorConfig: scales, H_sys and gains must be positive");
   if (g.min_load_steps < 0 || g.max_load_steps < g.min_load_steps)
     throw ConfigError("data::GeneratorConfig: need 0 <= min_load_steps <= max_load_steps");
+  if (g.min_load_ramps < 0 || g.max_load_ramps < g.min_load_ramps)
+    throw ConfigError("data::GeneratorConfig: need 0 <= min_load_ramps <= max_load_ramps");
+  detail::check_range("load_ramp_mw", g.load_ramp_mw);
+  detail::check_range("load_ramp_s", g.load_ramp_s);
+  if (!(g.load_ramp_s.lo >= 0 && g.ramp_step_s > 0 && std::isfinite(g.ramp_step_s)))
+    throw ConfigError(
+        "data::GeneratorConfig: load_ramp_s must be >= 0 and ramp_step_s finite and > 0");
+  double w_sum = 0;
+  for (int k = 0; k < kBehaviourKinds; ++k) {
+    const auto ku = static_cast<std::size_t>(k);
+    const double w = g.behaviour_weight[ku], q = g.noise_probability[ku];
+    if (!(std::isfinite(w) && w >= 0))
+      throw ConfigError(std::string("data::GeneratorConfig.behaviour_weight[") +
+                        kBehaviourNames[ku] + "] must be finite and >= 0");
+    if (!(q >= 0 && q <= 1))
+      throw ConfigError(std::string("data::GeneratorConfig.noise_probability[") +
+                        kBehaviourNames[ku] + "] must lie in [0, 1]");
+    w_sum += w;
+  }
+  if (!(w_sum > 0))
+    throw ConfigError("data::GeneratorConfig.behaviour_weight: at least one must be > 0");
+  {
+    const auto& ra = g.random_agc;
+    if (!(ra.kp_lo > 0 && ra.kp_lo <= ra.kp_hi && ra.ki_lo > 0 && ra.ki_lo <= ra.ki_hi &&
+          ra.filter_lo_s > 0 && ra.filter_lo_s <= ra.filter_hi_s &&
+          std::isfinite(ra.kp_hi + ra.ki_hi + ra.filter_hi_s)))
+      throw ConfigError(
+          "data::GeneratorConfig.random_agc: the kp, ki and filter ranges must be finite, "
+          "positive, lo <= hi");
+    if (ra.max_tries < 1)
+      throw ConfigError("data::GeneratorConfig.random_agc.max_tries must be >= 1");
+  }
   std::vector<Index> load_buses;
   for (std::size_t i = 0; i < net.buses.size(); ++i)
     if (net.buses[i].load_p_mw > 0.0) load_buses.push_back(static_cast<Index>(i));
@@ -220,6 +294,39 @@ inline std::vector<EpisodeParams> plan_episodes(const GeneratorConfig& g,
     }
     std::sort(p.events.begin(), p.events.end(),
               [](const auto& a, const auto& b) { return a.t_s < b.t_s; });
+    // behaviour (after the legacy draws, which therefore do not depend on it)
+    const double ub = detail::u01(r) * w_sum;
+    double cum = 0;
+    int kind = kBehaviourKinds - 1;
+    while (kind > 0 && g.behaviour_weight[static_cast<std::size_t>(kind)] == 0) --kind;
+    for (int k = 0; k < kBehaviourKinds; ++k) {
+      cum += g.behaviour_weight[static_cast<std::size_t>(k)];
+      if (g.behaviour_weight[static_cast<std::size_t>(k)] > 0 && ub < cum) {
+        kind = k;
+        break;
+      }
+    }
+    p.behaviour = static_cast<BehaviourKind>(kind);
+    const double un = detail::u01(r);
+    p.exploration_noise = p.behaviour == BehaviourKind::pid_ou ||
+                          un < g.noise_probability[static_cast<std::size_t>(kind)];
+    p.behaviour_seed = r();
+    // load ramps
+    const int nr = detail::uniform_int(r, g.min_load_ramps, g.max_load_ramps);
+    for (int j = 0; j < nr; ++j) {
+      LoadRamp lr;
+      lr.bus = load_buses[static_cast<std::size_t>(
+          detail::uniform_int(r, 0, static_cast<int>(load_buses.size()) - 1))];
+      lr.duration_s = std::round(detail::uniform(r, g.load_ramp_s) * 10.0) / 10.0;
+      const double t_lo = std::min(g.first_event_s, 0.5 * t_end);
+      const Range start{t_lo, std::max(t_lo, g.last_event_fraction * t_end - lr.duration_s)};
+      lr.t_s = std::round(detail::uniform(r, start) * 10.0) / 10.0;
+      const double sign = (r() & 1u) ? 1.0 : -1.0;
+      lr.p_mw = sign * detail::uniform(r, g.load_ramp_mw) * p.load_scale;
+      const auto& b = net.buses[static_cast<std::size_t>(lr.bus)];
+      lr.q_mvar = lr.p_mw * b.load_q_mvar / b.load_p_mw;
+      p.ramps.push_back(lr);
+    }
     out.push_back(std::move(p));
   }
   return out;
@@ -235,6 +342,22 @@ inline RewardModel reward_model_for(const GeneratorConfig& g) {
   return make_reward_model(base.network(), base.setpoints(), g.reward);
 }
 
+/// @brief The load steps of ramp `lr`: n = max(1, ceil(duration / step_s)) equal steps of
+/// p / n (and q / n) at t + j duration / n, j = 0..n-1.
+inline std::vector<power::dynamics::Event> ramp_events(const LoadRamp& lr, double step_s) {
+  const int n = std::max(1, static_cast<int>(std::ceil(lr.duration_s / step_s - 1e-9)));
+  std::vector<power::dynamics::Event> ev(static_cast<std::size_t>(n));
+  for (int j = 0; j < n; ++j) {
+    auto& e = ev[static_cast<std::size_t>(j)];
+    e.t_s = lr.t_s + j * lr.duration_s / n;
+    e.kind = power::dynamics::EventKind::load_step;
+    e.index = lr.bus;
+    e.p_mw = lr.p_mw / n;
+    e.q_mvar = lr.q_mvar / n;
+  }
+  return ev;
+}
+
 /// @brief Simulates episode `p` into rows [p.begin, p.begin + p.steps) of `d` (sized by the
 /// caller); fills p's run results. Returns the number of rows written.
 inline int run_generator_episode(const GeneratorConfig& g, const RewardModel& rm, EpisodeParams& p,
@@ -246,25 +369,47 @@ inline int run_generator_episode(const GeneratorConfig& g, const RewardModel& rm
   p.inertia_scale = p.h_sys_target_s / p.h_sys_base_s;
   p.h_sys_s = p.inertia_scale * p.h_sys_base_s;
   plant.set_inertia_damping_scale(p.inertia_scale, p.damping_scale);
-  for (const auto& ev : p.events) plant.schedule(ev);
+  std::vector<power::dynamics::Event> events = p.events;
+  for (const auto& lr : p.ramps)
+    for (const auto& e : ramp_events(lr, g.ramp_step_s)) events.push_back(e);
+  std::stable_sort(events.begin(), events.end(),
+                   [](const auto& a, const auto& b) { return a.t_s < b.t_s; });
+  for (const auto& ev : events) plant.schedule(ev);
   OuConfig ou = g.ou;
   ou.seed = p.ou_seed;
-  OuPidBehaviour beh(control::pid_agc_model_from_plant(plant, p.kp, p.ki, p.kd),
-                     plant.unit_rating_mva(), ou);
+  BuiltBehaviour built;
+  MixBehaviour beh = make_mix_behaviour(p.behaviour, p.exploration_noise, plant, {p.kp, p.ki, p.kd},
+                                        ou, g.random_agc, p.behaviour_seed, built);
+  p.behaviour = built.kind;
+  p.agc_kp = built.agc_kp;
+  p.agc_ki = built.agc_ki;
+  p.agc_filter_s = built.agc_filter_s;
+  p.certify_tries = built.certify_tries;
   beh.reset();
+  control::PidAgc shadow(tuned_agc_model(plant));  // the reference controller
+  // ACE with B_a = the area's frequency response (docs/controllers.md#frequency-bias)
+  const VecX rebias_mw_per_hz =
+      10.0 * (VecX::Constant(Plant::kAreas, plant.config().ace_bias_mw_per_0p1hz) -
+              npcc::frequency_response_bias_mw_per_0p1hz(plant));
   const Index S = Plant::kObservationDim, A = Plant::kUnits;
-  VecX obs(S), a(A);
+  constexpr auto layout =
+      power::observation_layout(Plant::kBuses, Plant::kBranches, Plant::kUnits, Plant::kAreas);
+  const double dt = plant.config().control_period_s;
+  VecX obs(S), a(A), ref(A);
   plant.observe(obs);
   RewardModel erm = rm;  // this episode's initial violations tolerated
   tolerate_base_case(erm, obs);
+  p.episode_return = p.ace_integral_mw_s = p.ace_beta_integral_mw_s = 0;
   int t = 0;
   for (; t < p.steps; ++t) {
+    if (shadow.act(obs, ref) != ActStatus::ok) ref = plant.setpoints();
     if (beh.act(obs, a) != ActStatus::ok) a = plant.setpoints();
     plant.clamp_action(a);
     const RewardTerms rt = reward_terms(erm, obs, a);
     const Index row = p.begin + t;
     for (Index j = 0; j < S; ++j) d.observations[row * S + j] = static_cast<float>(obs[j]);
     for (Index j = 0; j < A; ++j) d.actions[row * A + j] = static_cast<float>(a[j]);
+    for (Index j = 0; j < A; ++j) d.reference_actions[row * A + j] = static_cast<float>(ref[j]);
     d.rewards[row] = static_cast<float>(rt.reward);
     d.reward_freq[row] = static_cast<float>(rt.freq);
     d.reward_ace[row] = static_cast<float>(rt.ace);
@@ -275,8 +420,18 @@ inline int run_generator_episode(const GeneratorConfig& g, const RewardModel& rm
     d.step_in_episode[row] = t;
     d.terminals[row] = 0;
     d.timeouts[row] = 0;
+    p.episode_return += rt.reward;
+    for (Index ar = 0; ar < Plant::kAreas; ++ar) {
+      const double ace = obs[layout.ace + ar];
+      p.ace_integral_mw_s += std::abs(ace) * dt;
+      p.ace_beta_integral_mw_s +=
+          std::abs(ace +
+                   rebias_mw_per_hz[ar] * (obs[layout.f_coi] - plant.network().base_freq_hz)) *
+          dt;
+    }
     const StepStatus st = plant.step(a);
     beh.on_applied(plant.setpoints());
+    shadow.on_applied(plant.setpoints());
     plant.observe(obs);
     if (st == StepStatus::not_converged || st == StepStatus::invalid_action || !obs.allFinite()) {
       d.terminals[row] = 1;
@@ -308,6 +463,7 @@ inline Dataset generate(const GeneratorConfig& g, int threads = 1,
   const auto N = static_cast<std::size_t>(g.total_steps);
   d.observations.resize(N * static_cast<std::size_t>(d.state_dim));
   d.actions.resize(N * static_cast<std::size_t>(d.act_dim));
+  d.reference_actions.resize(N * static_cast<std::size_t>(d.act_dim));
   d.rewards.resize(N);
   d.terminals.resize(N);
   d.timeouts.resize(N);
@@ -367,6 +523,7 @@ inline Dataset generate(const GeneratorConfig& g, int threads = 1,
       };
       mv(d.observations, S);
       mv(d.actions, A);
+      mv(d.reference_actions, A);
       mv(d.rewards, 1);
       mv(d.terminals, 1);
       mv(d.timeouts, 1);
@@ -385,6 +542,7 @@ inline Dataset generate(const GeneratorConfig& g, int threads = 1,
   auto shrink = [&](auto& v, Index width) { v.resize(static_cast<std::size_t>(w * width)); };
   shrink(d.observations, S);
   shrink(d.actions, A);
+  shrink(d.reference_actions, A);
   for (auto* v :
        {&d.rewards, &d.f_coi_hz, &d.reward_freq, &d.reward_ace, &d.reward_cost, &d.reward_psi})
     shrink(*v, 1);
@@ -421,6 +579,11 @@ struct EpisodeColumns {
   std::vector<double> load_scale, h_sys_target_s, h_sys_base_s, inertia_scale, damping_scale, kp,
       ki, kd;
   std::vector<std::uint64_t> ou_seed;
+  // behaviour mix, ramps and outcomes (docs/dataset.md#file-layout)
+  std::vector<std::uint8_t> behaviour, exploration_noise;
+  std::vector<std::int64_t> n_load_ramps, certify_tries;
+  std::vector<double> agc_kp, agc_ki, agc_filter_s, episode_return, ace_integral_mw_s,
+      ace_beta_integral_mw_s;
 };
 inline EpisodeColumns episode_columns(const Dataset& d) {
   EpisodeColumns c;
@@ -440,12 +603,23 @@ inline EpisodeColumns episode_columns(const Dataset& d) {
     c.ki.push_back(p.ki);
     c.kd.push_back(p.kd);
     c.ou_seed.push_back(p.ou_seed);
+    c.behaviour.push_back(static_cast<std::uint8_t>(p.behaviour));
+    c.exploration_noise.push_back(p.exploration_noise ? 1 : 0);
+    c.n_load_ramps.push_back(static_cast<std::int64_t>(p.ramps.size()));
+    c.certify_tries.push_back(p.certify_tries);
+    c.agc_kp.push_back(p.agc_kp);
+    c.agc_ki.push_back(p.agc_ki);
+    c.agc_filter_s.push_back(p.agc_filter_s);
+    c.episode_return.push_back(p.episode_return);
+    c.ace_integral_mw_s.push_back(p.ace_integral_mw_s);
+    c.ace_beta_integral_mw_s.push_back(p.ace_beta_integral_mw_s);
   }
   return c;
 }
 
 /// @brief Every array of the file, in a fixed order: the D4RL keys at the root, per-step
-/// `infos/*` (N) and per-episode `episodes/*` (E, from `c`, which must outlive the views).
+/// `infos/*` (N; `infos/reference_action` (N, A) only when recorded) and per-episode
+/// `episodes/*` (E, from `c`, which must outlive the views).
 inline std::vector<ArrayView> array_views(const Dataset& d, const EpisodeColumns& c) {
   std::vector<ArrayView> v;
   const std::int64_t N = d.steps, E = static_cast<std::int64_t>(d.episodes.size());
@@ -465,6 +639,8 @@ inline std::vector<ArrayView> array_views(const Dataset& d, const EpisodeColumns
   add("infos/reward_ace", io::DType::F32, {N}, d.reward_ace);
   add("infos/reward_cost", io::DType::F32, {N}, d.reward_cost);
   add("infos/reward_psi", io::DType::F32, {N}, d.reward_psi);
+  if (!d.reference_actions.empty())
+    add("infos/reference_action", io::DType::F32, {N, d.act_dim}, d.reference_actions);
   add("episodes/begin", io::DType::I64, {E}, c.begin);
   add("episodes/length", io::DType::I64, {E}, c.length);
   add("episodes/n_load_steps", io::DType::I64, {E}, c.n_load_steps);
@@ -479,6 +655,16 @@ inline std::vector<ArrayView> array_views(const Dataset& d, const EpisodeColumns
   add("episodes/ki", io::DType::F64, {E}, c.ki);
   add("episodes/kd", io::DType::F64, {E}, c.kd);
   add("episodes/ou_seed", io::DType::U64, {E}, c.ou_seed);
+  add("episodes/behaviour", io::DType::U8, {E}, c.behaviour);
+  add("episodes/exploration_noise", io::DType::U8, {E}, c.exploration_noise);
+  add("episodes/n_load_ramps", io::DType::I64, {E}, c.n_load_ramps);
+  add("episodes/certify_tries", io::DType::I64, {E}, c.certify_tries);
+  add("episodes/agc_kp", io::DType::F64, {E}, c.agc_kp);
+  add("episodes/agc_ki", io::DType::F64, {E}, c.agc_ki);
+  add("episodes/agc_filter_s", io::DType::F64, {E}, c.agc_filter_s);
+  add("episodes/return", io::DType::F64, {E}, c.episode_return);
+  add("episodes/ace_integral_mw_s", io::DType::F64, {E}, c.ace_integral_mw_s);
+  add("episodes/ace_beta_integral_mw_s", io::DType::F64, {E}, c.ace_beta_integral_mw_s);
   return v;
 }
 
@@ -515,11 +701,37 @@ inline std::map<std::string, std::string> provenance(const GeneratorConfig& g) {
       "[" + std::to_string(g.min_load_steps) + ", " + std::to_string(g.max_load_steps) + "]";
   m["load_steps.size_mw"] = rng(g.load_step_mw) + " times the load scale, sign uniform";
   m["behaviour"] =
+      "mix of data/behaviour_mix.hpp (behaviour.mix_weights; episodes/behaviour); pid_ou = "
       "PID/AGC (docs/controllers.md#pid-fallback) + OU noise x' = (1-theta) x + "
-      "sigma N(0,1), a += kappa S_i x";
+      "sigma N(0,1), a += kappa S_i x; the others' exploration noise is the same OU";
   m["behaviour.ou_theta"] = num(g.ou.theta);
   m["behaviour.ou_sigma"] = num(g.ou.sigma);
   m["behaviour.ou_kappa_mw_per_mva"] = num(g.ou.kappa);
+  m["episodes.behaviour_codes"] = behaviour_code_map();
+  {
+    std::string w, q;
+    for (int k = 0; k < kBehaviourKinds; ++k) {
+      const auto ku = static_cast<std::size_t>(k);
+      w += std::string(k ? ", " : "") + kBehaviourNames[ku] + " " + num(g.behaviour_weight[ku]);
+      q += std::string(k ? ", " : "") + kBehaviourNames[ku] + " " + num(g.noise_probability[ku]);
+    }
+    m["behaviour.mix_weights"] = w;
+    m["behaviour.noise_probability"] = q + " (pid_ou always noisy)";
+    const auto& ra = g.random_agc;
+    m["behaviour.random_agc"] = "log-uniform kp [" + num(ra.kp_lo) + ", " + num(ra.kp_hi) +
+                                "], ki [" + num(ra.ki_lo) + ", " + num(ra.ki_hi) + "] 1/s, T_f [" +
+                                num(ra.filter_lo_s) + ", " + num(ra.filter_hi_s) +
+                                "] s, certified on the episode's plant, up to " +
+                                std::to_string(ra.max_tries) + " draws, else tuned_agc";
+    m["reference_action"] =
+        "the tuned AGC (npcc::tuned_agc_config of the episode's plant) in shadow, told the "
+        "applied setpoints after every step";
+  }
+  m["load_ramps.count"] =
+      "[" + std::to_string(g.min_load_ramps) + ", " + std::to_string(g.max_load_ramps) + "]";
+  m["load_ramps.size_mw"] = rng(g.load_ramp_mw) + " times the load scale, sign uniform";
+  m["load_ramps.duration_s"] =
+      rng(g.load_ramp_s) + ", staircase every " + num(g.ramp_step_s) + " s";
   const auto& w = g.reward;
   m["reward"] = "r = -(lf |df|/" + num(w.f_unit_hz) + " Hz + lace sum|ACE|/" + num(w.ace_unit_mw) +
                 " MW + lc C_op(a)/C_op(a_base) + lv Psi), Psi = sum max(0,|P_l|-R_l)/" +

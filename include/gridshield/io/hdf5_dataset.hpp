@@ -7,8 +7,10 @@
 
 #include <hdf5.h>
 
+#include <cmath>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "gridshield/core/error.hpp"
@@ -94,12 +96,49 @@ inline std::vector<std::uint8_t> h5_flags(const std::string& path, hid_t file,
   return out;
 }
 
+/// Fills `d.reference_actions` when the dataset type has that member (the DT's loader may
+/// add it; until then load_reference_actions_hdf5 reads the array on its own).
+template <class D>
+void fill_reference_actions(D& d, std::vector<float>&& ref) {
+  if constexpr (requires { d.reference_actions = std::move(ref); })
+    d.reference_actions = std::move(ref);
+}
+
 }  // namespace detail
+
+/// @brief Reads `infos/reference_action` (N, A) of a D4RL-layout HDF5 file: the tuned AGC's
+///        setpoints beside every action (docs/dataset.md#file-layout), MW, row-major; empty
+///        when the file has none (files written before it was recorded).
+/// @param steps, act_dim the N and A it must have (the file's `actions`).
+/// @throws LoadError naming the file and dataset on a wrong shape or a non-finite value.
+inline std::vector<float> load_reference_actions_hdf5(const std::string& path, Index steps,
+                                                      Index act_dim) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  detail::H5Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  if (!file.ok()) throw LoadError(path + ": cannot open as HDF5");
+  const char* name = "infos/reference_action";
+  if (H5Lexists(file.get(), "infos", H5P_DEFAULT) <= 0 ||
+      H5Lexists(file.get(), name, H5P_DEFAULT) <= 0)
+    return {};
+  std::vector<hsize_t> shape;
+  std::vector<float> v = detail::h5_floats(path, file.get(), name, shape);
+  if (shape.size() != 2 || shape[0] != static_cast<hsize_t>(steps) ||
+      shape[1] != static_cast<hsize_t>(act_dim))
+    throw LoadError(path + ": dataset '" + name + "' is not [" + std::to_string(steps) + ", " +
+                    std::to_string(act_dim) + "] (the shape of 'actions')");
+  for (std::size_t i = 0; i < v.size(); ++i)
+    if (!std::isfinite(v[i]))
+      throw LoadError(path + ": dataset '" + name + "' has a non-finite value at flat index " +
+                      std::to_string(i));
+  return v;
+}
 
 /// @brief Reads `observations` (N, S), `actions` (N, A), `rewards` (N), `terminals` (N) and
 ///        `timeouts` (N) from the root group of a D4RL-layout HDF5 file
 ///        (docs/dataset.md#file-layout; `infos/...` and attributes are not needed for training and
-///        are ignored).
+///        are ignored, except `infos/reference_action`, which fills the result's
+///        `reference_actions` when dt::train::OfflineDataset has that member; otherwise read it
+///        with load_reference_actions_hdf5).
 /// @throws LoadError naming the file and dataset (missing, wrong rank or length, non-finite).
 inline dt::train::OfflineDataset load_dataset_hdf5(const std::string& path) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become LoadError, not stderr noise
@@ -120,6 +159,7 @@ inline dt::train::OfflineDataset load_dataset_hdf5(const std::string& path) {
   d.terminals = detail::h5_flags(path, file.get(), "terminals");
   d.timeouts = detail::h5_flags(path, file.get(), "timeouts");
   d.validate();
+  detail::fill_reference_actions(d, load_reference_actions_hdf5(path, d.steps, d.act_dim));
   return d;
 }
 

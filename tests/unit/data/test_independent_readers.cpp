@@ -123,11 +123,22 @@ data::Dataset independent_reader_dataset() {
     p.ki = 0.1 * (e + 1);
     p.kd = 0.05;
     p.events.resize(static_cast<std::size_t>(e));
+    p.ramps.resize(static_cast<std::size_t>(2 - e));
+    p.behaviour = static_cast<data::BehaviourKind>(2 * e);
+    p.exploration_noise = e != 1;
+    p.certify_tries = e;
+    p.agc_kp = 0.25 * e;
+    p.agc_ki = 0.5 + e;
+    p.agc_filter_s = 0.125 + e;
+    p.episode_return = -1.5 * e;
+    p.ace_integral_mw_s = 1000.0 + e;
+    p.ace_beta_integral_mw_s = 2000.0 + e;
     d.episodes.push_back(p);
     d.episode_split.push_back(static_cast<std::uint8_t>(e));
     for (int t = 0; t < lengths[e]; ++t, ++row) {
       for (int j = 0; j < 3; ++j) d.observations.push_back(100.0f * row + j + 0.25f);
       for (int j = 0; j < 2; ++j) d.actions.push_back(-10.0f * row - j - 0.5f);
+      for (int j = 0; j < 2; ++j) d.reference_actions.push_back(1000.0f + 10.0f * row + j + 0.125f);
       d.rewards.push_back(-0.125f * static_cast<float>(row));
       const bool last = t + 1 == lengths[e];
       d.terminals.push_back(last && p.terminal ? 1 : 0);
@@ -170,6 +181,10 @@ TEST_CASE("io::write_dataset_hdf5: h5py reads the datasets, shapes, dtypes and a
   CHECK(expect["datasets"]["observations"]["shape"] == nlohmann::json::array({9, 3}));
   CHECK(expect["datasets"]["observations"]["values"][3 * 4 + 2].get<double>() == 402.25);
   CHECK(expect["datasets"]["episodes/length"]["values"] == nlohmann::json::array({3, 2, 4}));
+  CHECK(expect["datasets"]["infos/reference_action"]["shape"] == nlohmann::json::array({9, 2}));
+  CHECK(expect["datasets"]["infos/reference_action"]["values"][2 * 5 + 1].get<double>() ==
+        1051.125);
+  CHECK(expect["datasets"]["episodes/behaviour"]["values"] == nlohmann::json::array({0, 2, 4}));
   const std::map<std::string, std::string> attrs = {
       {"seed", "42"}, {"git_commit", "independent-reader-test"}, {"note", "π ≈ 3.14159"}};
   expect["attributes"] = attrs;
@@ -185,6 +200,7 @@ TEST_CASE("io::write_dataset_hdf5: h5py reads the datasets, shapes, dtypes and a
     CHECK(rc == 0);
     CHECK(log.find(std::to_string(views.size()) + " datasets and 3 attributes agree") !=
           std::string::npos);
+    CHECK(log.find("infos/reference_action (9, 2) float32 beside actions") != std::string::npos);
   }
 }
 #else
