@@ -2,20 +2,23 @@
 // power::Network, the immutable power-system model (buses, branches, generators, areas).
 //
 // Data model (everything a power flow, a PTDF or a dynamic simulation reads):
-//  * Buses in raw-file order, index 0..n_bus-1. Each keeps its raw number (bus_index(number)
-//    maps back), name, area, base kV, raw type (PQ/PV/slack/isolated) and the raw-file solved
-//    voltage (vm_pu, va_deg). Loads are aggregated per bus (in-service load records only), split
-//    into constant power (load_p_mw, load_q_mvar), constant current (MW/Mvar at 1 p.u.) and
-//    constant admittance (MW/Mvar at 1 p.u.) parts. Fixed and switched shunts are aggregated per
-//    bus into shunt_g_mw / shunt_b_mvar (at 1 p.u. voltage; b > 0 capacitive).
+//  * Buses in raw-file order, index 0..n_bus-1, then one star-point bus per three-winding
+//    transformer (Bus::is_star; docs/psse-raw.md#three-winding-transformers). Each keeps its raw
+//    number (bus_index(number) maps back), name, area, base kV, raw type (PQ/PV/slack/isolated) and
+//    the raw-file solved voltage (vm_pu, va_deg). Loads are aggregated per bus (in-service load
+//    records only), split into constant power (load_p_mw, load_q_mvar), constant current (MW/Mvar
+//    at 1 p.u.) and constant admittance (MW/Mvar at 1 p.u.) parts. Fixed and switched shunts are
+//    aggregated per bus into shunt_g_mw / shunt_b_mvar (at 1 p.u. voltage; b > 0 capacitive).
 //  * Branches: all non-transformer branches in raw order, then all two-winding transformers in
-//    raw order (for the NPCC case 206 + 27 = 233). Each is a pi model on the system base:
+//    raw order (for the NPCC case 206 + 27 = 233), then three windings (bus to star) per
+//    three-winding transformer. Each is a pi model on the system base:
 //    series r_pu + j x_pu, total line charging b_pu, end shunts (g/b_from, g/b_to), and an ideal
 //    transformer of ratio tap∠shift on the FROM side (tap = 1, shift = 0 for lines), exactly
 //    the MATPOWER branch model. Out-of-service branches are kept (in_service = false) so indices
 //    never move. rating_mw is the thermal limit used by the CVU (0 = unrated).
 //  * Generators in raw order (48 for NPCC) with bus index, machine id, raw dispatch (p_mw,
-//    q_mvar), reactive limits, voltage setpoint, MBASE, status, and the planning data the raw
+//    q_mvar), reactive limits (WMOD/WPF applied), voltage setpoint and the bus it regulates
+//    (IREG, docs/psse-raw.md#remote-regulation), MBASE, status, and the planning data the raw
 //    file lacks (p_max_mw, p_min_mw, quadratic cost) set by a rule (see npcc140_rules.hpp).
 //  * Areas in raw order with number and name.
 //

@@ -2,17 +2,17 @@
 // Reader for PSS/E RAW power-flow files, revisions 32 and 33 (the records a power flow needs).
 //
 // What is read: case identification (SBASE, REV, base frequency, two title lines), buses,
-// loads, fixed shunts, generators, non-transformer branches, two-winding transformers, areas,
-// and switched shunts (held at their initial susceptance BINIT). Three-winding transformers and
-// the other sections (DC lines, FACTS, impedance tables, zones, owners, GNE, induction
+// loads, fixed shunts, generators (WMOD/WPF, IREG, RMPCT), non-transformer branches, two- and
+// three-winding transformers, areas, and switched shunts (held at their initial susceptance
+// BINIT). The other sections (DC lines, FACTS, impedance tables, zones, owners, GNE, induction
 // machines...) are skipped. docs/psse-raw.md lists what is read, what is refused and what is
 // reported.
 //
 // Reporting policy: every record or field that changes the network but is not modelled
-// (skipped sections and three-winding transformers, WMOD != 0, transformer tap control COD1 > 0
-// and impedance tables TAB1 != 0, switched-shunt control MODSW != 0, area interchange PDES) is
-// named, with its line, in RawCase::notes. Values that parse but are physically absurd (see
-// kRawMaxImpedancePu and the other bounds below) are named in RawCase::warnings.
+// (skipped sections, WMOD codes outside 0..3, transformer tap control COD > 0 and impedance
+// tables TAB != 0, switched-shunt control MODSW != 0, area interchange PDES) is named, with its
+// line, in RawCase::notes. Values that parse but are physically absurd (see kRawMaxImpedancePu
+// and the other bounds below) are named in RawCase::warnings.
 //
 // Error policy: every problem throws gridshield::LoadError whose message names the source
 // (file name or the name given to parse_raw), the 1-based line number, the section, and the
@@ -127,8 +127,8 @@ struct RawGenerator {
   double rmpct = 100.0;
   double pt_mw = 9999.0;   ///< PT, maximum active output (9999 = unspecified in this data)
   double pb_mw = -9999.0;  ///< PB, minimum active output
-  int wmod = 0;            ///< WMOD, wind machine control mode (field 27; 0 = conventional)
-  double wpf = 1.0;        ///< WPF, wind power factor (field 28)
+  int wmod = 0;      ///< WMOD (field 27): 0 conventional, 1 QT/QB, 2 limits, 3 fixed Q from WPF
+  double wpf = 1.0;  ///< WPF, power factor for WMOD 2 and 3 (field 28)
   int line = 0;
 };
 
