@@ -236,3 +236,39 @@ TEST_CASE("dt::train::delta_loss_backward matches finite differences") {
   dtt::delta_loss_backward(dp.data(), pred.data(), target.data(), n, n, lambda);
   GRADCHECK_EXPECT("delta_loss d_pred", check(pred, minus(dp, pp), loss));
 }
+
+TEST_CASE("dt::train::delta_loss_backward with a Huber data term matches finite differences") {
+  std::mt19937_64 rng(81);
+  const long n = 16;
+  V pred = random_vec(n, rng, 2.0);  // about half the residuals beyond delta
+  const V target = random_vec(n, rng);
+  const double lambda = 0.2, delta = 0.7;
+  // No residual within 1e-3 of the kink |d| = delta (h_δ is C¹ but not C² there).
+  for (long i = 0; i < n; ++i)
+    if (std::abs(std::abs(pred[i] - target[i]) - delta) < 1e-3) pred[i] += 0.01;
+  auto loss = [&] {
+    return dtt::delta_loss_forward(pred.data(), target.data(), n, n, lambda, delta).total;
+  };
+  const auto parts = dtt::delta_loss_forward(pred.data(), target.data(), n, n, lambda, delta);
+  // Independent value: 2 × torch.nn.HuberLoss(delta) = 2 × (½d² or δ(|d| − ½δ)).
+  double hub = 0, mse = 0;
+  int outside = 0;
+  for (long i = 0; i < n; ++i) {
+    const double d = pred[i] - target[i];
+    mse += d * d;
+    if (std::abs(d) < delta) {
+      hub += 2 * 0.5 * d * d;
+    } else {
+      hub += 2 * delta * (std::abs(d) - 0.5 * delta);
+      ++outside;
+    }
+  }
+  CHECK(outside >= 3);
+  CHECK(parts.huber == doctest::Approx(hub / n).epsilon(1e-14));
+  CHECK(parts.mse == doctest::Approx(mse / n).epsilon(1e-14));  // still reported
+  CHECK(parts.total == doctest::Approx(parts.huber + parts.ramp).epsilon(1e-14));
+  const V pp = random_vec(n, rng);
+  V dp = pp;
+  dtt::delta_loss_backward(dp.data(), pred.data(), target.data(), n, n, lambda, 1.0, delta);
+  GRADCHECK_EXPECT("huber delta_loss d_pred", check(pred, minus(dp, pp), loss));
+}

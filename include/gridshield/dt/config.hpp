@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -25,6 +26,32 @@ enum class Activation { gelu_tanh, gelu_erf };
 ///    comparison's variant, no ramp penalty); the policy proposes the setpoints directly.
 enum class ActionMode { delta, absolute };
 
+/// @brief What one action token stands for (docs/dt.md#formulation).
+///  - units: one value per unit (act_dim = the plant's units; the paper's formulation).
+///  - area_residual: one correction per area, MW, added on top of the tuned AGC's setpoints and
+///    distributed to the area's units by the AGC's participation factors (act_dim = areas).
+///    Tokens are levels r / action_scale (action_mode absolute with action_mean = 0), so a head
+///    that outputs 0 proposes exactly the AGC's setpoints.
+enum class ActionSpace { units, area_residual };
+
+/// @brief What one state token is built from (docs/dt.md#formulation).
+///  - full: the whole observation (708 values on the NPCC plant).
+///  - compact: dt::CompactFeatures of the observation (dt/features.hpp): per-area ACE, its
+///    change, its leaky integral, area frequency deviation, net export, headroom, plus f_coi
+///    and ROCOF.
+enum class StateFeatures { full, compact };
+
+/// @brief The data term of the training loss (docs/dt.md#training).
+enum class LossKind { mse, huber };
+
+/// @brief How the per-output action_scale is fitted (docs/dt.md#normalisation).
+///  - max: 1.1 × the largest |target| (every target inside the tanh head's range).
+///  - quantile: the `action_scale_quantile` quantile of |target| (robust to rare spikes).
+enum class ActionScaling { max, quantile };
+
+/// @brief Learning-rate schedule after the warm-up (docs/dt.md#training).
+enum class LrSchedule { constant, cosine };
+
 /// @brief Hyper-parameters of the network. Stored as a JSON string under
 /// `__metadata__["config"]` of the weights file, with exactly these keys.
 struct Config {
@@ -41,6 +68,25 @@ struct Config {
   double rtg_scale = 1.0;       ///< return-to-go input = remaining return / rtg_scale
   double target_return = 0.0;   ///< default prompt (episode return to ask for), reward units
   ActionMode action_mode = ActionMode::delta;  ///< key `action_mode`, optional (default delta)
+  // Formulation keys (docs/dt.md#formulation): optional, written only when not the default, so
+  // files of the paper formulation keep their exact config.
+  ActionSpace action_space = ActionSpace::units;       ///< key `action_space`
+  StateFeatures state_features = StateFeatures::full;  ///< key `state_features`
+  /// Leak time constant of the compact features' ACE integral, s (0 = a plain running sum).
+  double ace_integral_tau_s = 30.0;
+  /// Control period the compact features' differences and integral use, s.
+  double feature_dt_s = 0.1;
+  // Training record (how the file was trained; inference does not read them).
+  LossKind loss = LossKind::mse;                      ///< key `loss`
+  double huber_delta = 1.0;                           ///< key `huber_delta`, normalised units
+  ActionScaling action_scaling = ActionScaling::max;  ///< key `action_scaling`
+  double action_scale_quantile = 0.99;                ///< key `action_scale_quantile`, (0, 1]
+  LrSchedule lr_schedule = LrSchedule::constant;      ///< key `lr_schedule`
+  bool zero_init_head = false;                        ///< key `zero_init_head`
+  /// Range of the training returns-to-go, reward units (keys `rtg_min`, `rtg_max`): when set,
+  /// the policy clamps its prompt into it every step and target_return must lie inside it.
+  double rtg_min = -std::numeric_limits<double>::infinity();
+  double rtg_max = std::numeric_limits<double>::infinity();
 
   Index head_size() const noexcept { return d_model / n_head; }
   /// Tokens in a window of k timesteps.
@@ -84,7 +130,29 @@ struct Config {
       bad("layernorm_eps", "must be finite and > 0");
     if (!(rtg_scale > 0.0) || !std::isfinite(rtg_scale)) bad("rtg_scale", "must be finite and > 0");
     if (!std::isfinite(target_return)) bad("target_return", "must be finite");
+    if (!(ace_integral_tau_s >= 0.0) || !std::isfinite(ace_integral_tau_s))
+      bad("ace_integral_tau_s", "must be finite and >= 0");
+    if (!(feature_dt_s > 0.0) || !std::isfinite(feature_dt_s))
+      bad("feature_dt_s", "must be finite and > 0");
+    if (!(huber_delta > 0.0) || !std::isfinite(huber_delta))
+      bad("huber_delta", "must be finite and > 0");
+    if (!(action_scale_quantile > 0.0 && action_scale_quantile <= 1.0))
+      bad("action_scale_quantile", "must be in (0, 1]");
+    if (std::isnan(rtg_min) || std::isnan(rtg_max) || rtg_min > rtg_max)
+      bad("rtg_min", "must not exceed rtg_max");
+    if (target_return < rtg_min || target_return > rtg_max)
+      bad("target_return", "(" + std::to_string(target_return) +
+                               ") must lie inside [rtg_min, rtg_max] = [" +
+                               std::to_string(rtg_min) + ", " + std::to_string(rtg_max) +
+                               "], the range of the training returns-to-go");
+    if (action_space == ActionSpace::area_residual && action_mode != ActionMode::absolute)
+      bad("action_mode",
+          "must be absolute with action_space area_residual (the residual is a level on top of "
+          "the AGC, not a change)");
   }
+
+  /// True when the prompt is clamped (rtg_min and rtg_max were recorded).
+  bool has_rtg_range() const noexcept { return std::isfinite(rtg_min) && std::isfinite(rtg_max); }
 
   /// The JSON object of docs/dt.md#config-keys (compact, key order as in that table).
   std::string to_json() const {
@@ -102,11 +170,34 @@ struct Config {
     j["rtg_scale"] = rtg_scale;
     j["target_return"] = target_return;
     j["action_mode"] = action_mode == ActionMode::delta ? "delta" : "absolute";
+    const Config d;  // formulation keys only when they differ from the paper's defaults
+    if (action_space != d.action_space)
+      j["action_space"] = action_space == ActionSpace::units ? "units" : "area_residual";
+    if (state_features != d.state_features)
+      j["state_features"] = state_features == StateFeatures::full ? "full" : "compact";
+    if (state_features == StateFeatures::compact) {
+      j["ace_integral_tau_s"] = ace_integral_tau_s;
+      j["feature_dt_s"] = feature_dt_s;
+    }
+    if (loss != d.loss) j["loss"] = loss == LossKind::mse ? "mse" : "huber";
+    if (loss == LossKind::huber) j["huber_delta"] = huber_delta;
+    if (action_scaling != d.action_scaling)
+      j["action_scaling"] = action_scaling == ActionScaling::max ? "max" : "quantile";
+    if (action_scaling == ActionScaling::quantile)
+      j["action_scale_quantile"] = action_scale_quantile;
+    if (lr_schedule != d.lr_schedule)
+      j["lr_schedule"] = lr_schedule == LrSchedule::constant ? "constant" : "cosine";
+    if (zero_init_head) j["zero_init_head"] = true;
+    if (has_rtg_range()) {
+      j["rtg_min"] = rtg_min;
+      j["rtg_max"] = rtg_max;
+    }
     return j.dump();
   }
 
   /// Parses the `config` JSON string. Every key of docs/dt.md#config-keys except rtg_scale,
-  /// target_return and action_mode is required; unknown keys are ignored (forward compatibility).
+  /// target_return, action_mode and the formulation keys (docs/dt.md#formulation) is required;
+  /// unknown keys are ignored (forward compatibility).
   /// @throws LoadError (bad JSON, missing or mistyped key) or ConfigError (bad value), both
   ///         naming `source` (the file) and the key.
   static Config from_json(const std::string& text, const std::string& source = "config") {
@@ -168,6 +259,42 @@ struct Config {
         throw ConfigError(source + ": config field 'action_mode' is '" + v +
                           "', expected delta or absolute");
     }
+    // An optional string key naming one of two values.
+    auto choice = [&](const char* key, const char* a, const char* b, auto& dst, auto va, auto vb) {
+      if (!j.contains(key)) return;
+      const auto& m = j[key];
+      if (!m.is_string()) throw LoadError(source + ": config key '" + key + "' is not a string");
+      const auto v = m.get<std::string>();
+      if (v == a)
+        dst = va;
+      else if (v == b)
+        dst = vb;
+      else
+        throw ConfigError(source + ": config field '" + key + "' is '" + v + "', expected " + a +
+                          " or " + b);
+    };
+    choice("action_space", "units", "area_residual", c.action_space, ActionSpace::units,
+           ActionSpace::area_residual);
+    choice("state_features", "full", "compact", c.state_features, StateFeatures::full,
+           StateFeatures::compact);
+    choice("loss", "mse", "huber", c.loss, LossKind::mse, LossKind::huber);
+    choice("action_scaling", "max", "quantile", c.action_scaling, ActionScaling::max,
+           ActionScaling::quantile);
+    choice("lr_schedule", "constant", "cosine", c.lr_schedule, LrSchedule::constant,
+           LrSchedule::cosine);
+    number("ace_integral_tau_s", c.ace_integral_tau_s, false);
+    number("feature_dt_s", c.feature_dt_s, false);
+    number("huber_delta", c.huber_delta, false);
+    number("action_scale_quantile", c.action_scale_quantile, false);
+    if (j.contains("zero_init_head")) {
+      if (!j["zero_init_head"].is_boolean())
+        throw LoadError(source + ": config key 'zero_init_head' is not a boolean");
+      c.zero_init_head = j["zero_init_head"].get<bool>();
+    }
+    if (j.contains("rtg_min") != j.contains("rtg_max"))
+      throw LoadError(source + ": config has only one of the keys 'rtg_min' and 'rtg_max'");
+    number("rtg_min", c.rtg_min, false);
+    number("rtg_max", c.rtg_max, false);
     c.validate(source);
     return c;
   }

@@ -43,6 +43,8 @@ using RewardFn = double (*)(const Eigen::VectorXd& observation, const Eigen::Vec
 /// token of step t becomes (a - a_applied) / action_scale, the EMA state becomes that applied
 /// delta, r_t = reward(s_t, a) is subtracted from the prompt, and a_applied = a. If on_applied
 /// is not called before the next act(), the proposal is taken as applied.
+/// When the model records the range of its training returns-to-go (config rtg_min / rtg_max,
+/// docs/dt.md#prompt), the prompt starts clamped into it and stays there after every reward.
 ///
 /// act() is noexcept and allocation-free after construction; it returns
 /// ActStatus::invalid_observation (size or NaN/Inf; nothing recorded) or
@@ -80,6 +82,8 @@ class DtPolicy {
     if (std::isnan(opt_.target_return)) opt_.target_return = c.target_return;
     if (!std::isfinite(opt_.target_return))
       throw ConfigError("dt::DtPolicy: option 'target_return' must be finite");
+    // A model that recorded its training range (docs/dt.md#prompt) is never prompted outside it.
+    opt_.target_return = clamp_rtg(opt_.target_return);
     if (!(opt_.ema_alpha > 0.0 && opt_.ema_alpha <= 1.0))
       throw ConfigError("dt::DtPolicy: option 'ema_alpha' must be in (0, 1], got " +
                         std::to_string(opt_.ema_alpha));
@@ -193,14 +197,20 @@ class DtPolicy {
     ema_ = delta_;
     if (opt_.reward != nullptr) {
       const double r = opt_.reward(obs_, a, opt_.reward_user);
-      if (std::isfinite(r)) rtg_value_ -= r;
+      if (std::isfinite(r)) rtg_value_ = clamp_rtg(rtg_value_ - r);
     }
     applied_ = a;
   }
 
   /// Feeds a reward received from outside (reward units); lowers the prompt by r.
   void add_reward(double r) noexcept {
-    if (std::isfinite(r)) rtg_value_ -= r;
+    if (std::isfinite(r)) rtg_value_ = clamp_rtg(rtg_value_ - r);
+  }
+
+  /// v clamped into the model's [rtg_min, rtg_max] (Config::has_rtg_range), else v.
+  double clamp_rtg(double v) const noexcept {
+    const Config& c = w_->config();
+    return c.has_rtg_range() ? std::clamp(v, c.rtg_min, c.rtg_max) : v;
   }
 
   /// The window the next forward pass reads (the newest history_length() steps).

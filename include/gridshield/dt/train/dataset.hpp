@@ -32,7 +32,10 @@ struct OfflineDataset {
   std::vector<float> rewards;           ///< (N) r_t
   std::vector<std::uint8_t> terminals;  ///< (N) 1 = episode ended in a terminal state
   std::vector<std::uint8_t> timeouts;   ///< (N) 1 = episode truncated after this step
-  std::string source;                   ///< file it came from (for messages and model cards)
+  /// (N, A) MW, optional (empty = not recorded): the reference controller's setpoints (the tuned
+  /// AGC run in shadow, docs/dataset.md), the base of ActionSpace::area_residual.
+  std::vector<float> reference_actions;
+  std::string source;  ///< file it came from (for messages and model cards)
 
   /// @throws LoadError on inconsistent sizes or non-finite values (naming the tensor and index).
   void validate() const {
@@ -57,6 +60,10 @@ struct OfflineDataset {
     finite("observations", observations);
     finite("actions", actions);
     finite("rewards", rewards);
+    if (!reference_actions.empty()) {
+      need("reference_actions", reference_actions.size(), steps * act_dim);
+      finite("reference_actions", reference_actions);
+    }
   }
 };
 
@@ -99,7 +106,8 @@ inline std::vector<float> floats_from(const io::SafetensorsFile& f, const std::s
 
 /// @brief Reads the safetensors form of the dataset: tensors `observations` (N, S),
 ///        `actions` (N, A), `rewards` (N) or (N, 1) in F32/F64, `terminals` and `timeouts` (N)
-///        in BOOL/U8/I8/I64/F32 — the D4RL keys, so the HDF5 and safetensors forms match.
+///        in BOOL/U8/I8/I64/F32 — the D4RL keys, so the HDF5 and safetensors forms match — and
+///        the optional `reference_actions` (N, A) F32/F64.
 /// @throws LoadError naming the file and tensor.
 inline OfflineDataset load_dataset_safetensors(const std::string& path) {
   const auto f = io::SafetensorsFile::read(path);
@@ -121,6 +129,8 @@ inline OfflineDataset load_dataset_safetensors(const std::string& path) {
   d.rewards = detail::floats_from(f, "rewards");
   d.terminals = detail::flags_from(f, "terminals");
   d.timeouts = detail::flags_from(f, "timeouts");
+  if (f.contains("reference_actions"))
+    d.reference_actions = detail::floats_from(f, "reference_actions");
   d.validate();
   return d;
 }
@@ -186,20 +196,42 @@ inline EpisodeSplit split_80_10_10(Index n_episodes, std::uint64_t seed) {
 ///            (load steps that overload lines), and scaling by them would squeeze every other
 ///            prompt into a sliver near 0; typical R̂ lie in [−1, 0], those few far below −1).
 ///   target_return = best training-episode return + 10 % of its magnitude (the "stitching"
-///            prompt above the best return, docs/dt.md#normalisation), reward units.
+///            prompt above the best return, docs/dt.md#normalisation), reward units; or, with
+///            held_out_prompt(), a quantile of the held-out episodes' returns clamped into
+///            [rtg_min, rtg_max].
+///   rtg_min, rtg_max = the smallest and largest return-to-go of any training step.
+/// ActionScaling::quantile replaces "1.1 × the largest |x|" by the `scale_quantile` quantile of
+/// |x| over the training steps (per output; docs/dt.md#normalisation): rare load-step spikes then
+/// no longer squeeze the typical target into a sliver near 0. zero_action_mean keeps
+/// action_mean = 0 in absolute mode (the area residual, whose 0 is the reference AGC).
 struct Normalisation {
   Eigen::VectorXf state_mean, state_std, action_scale, action_mean;
   ActionMode mode = ActionMode::delta;
   double rtg_scale = 1.0;
   double best_return = 0.0;
   double target_return = 0.0;
+  double rtg_min = 0.0, rtg_max = 0.0;
 };
 
 /// How fit_normalisation() treats actions and returns.
 struct NormalisationOptions {
   ActionMode mode = ActionMode::delta;
   double rtg_quantile = 0.5;  ///< in (0, 1]; 1 = the largest |episode return|
+  ActionScaling scaling = ActionScaling::max;
+  double scale_quantile = 0.99;   ///< with ActionScaling::quantile, in (0, 1]
+  bool zero_action_mean = false;  ///< absolute mode: action_mean = 0 (area residuals)
 };
+
+namespace detail {
+/// Nearest-rank quantile of v (sorted in place): the smallest value with at least q of v at or
+/// below it; 0 for an empty v.
+inline double nearest_rank(std::vector<double>& v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const auto rank = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size())));
+  return v[std::min(v.size(), std::max<std::size_t>(rank, 1)) - 1];
+}
+}  // namespace detail
 
 /// @brief Episodes of `which` whose last step is not flagged terminal (docs/dataset.md#splits:
 ///        a terminal episode ended because the plant's solver failed; its tail is not
@@ -217,15 +249,24 @@ inline Normalisation fit_normalisation(const OfflineDataset& d, const std::vecto
                                        const NormalisationOptions& opt = {}) {
   if (!(opt.rtg_quantile > 0.0 && opt.rtg_quantile <= 1.0))
     throw ConfigError("dt::train::fit_normalisation: rtg_quantile must be in (0, 1]");
+  if (!(opt.scale_quantile > 0.0 && opt.scale_quantile <= 1.0))
+    throw ConfigError("dt::train::fit_normalisation: scale_quantile must be in (0, 1]");
   const Index S = d.state_dim, A = d.act_dim;
   const bool absolute = opt.mode == ActionMode::absolute;
   Eigen::VectorXd sum = Eigen::VectorXd::Zero(S), sq = Eigen::VectorXd::Zero(S);
   Eigen::VectorXd asum = Eigen::VectorXd::Zero(A);
   double n = 0, nd = 0, best = -std::numeric_limits<double>::infinity();
+  double rtg_lo = std::numeric_limits<double>::infinity(), rtg_hi = -rtg_lo;
   std::vector<double> abs_ret;
   for (Index e : train) {
     const auto& ep = eps[static_cast<std::size_t>(e)];
     double ret = 0;
+    for (Index t = ep.end - 1; t >= ep.begin; --t) {  // the returns-to-go, as WindowData
+      ret += d.rewards[t];
+      rtg_lo = std::min(rtg_lo, ret);
+      rtg_hi = std::max(rtg_hi, ret);
+    }
+    ret = 0;
     for (Index t = ep.begin; t < ep.end; ++t) {
       Eigen::Map<const Eigen::VectorXf> s(&d.observations[t * S], S);
       sum += s.cast<double>();
@@ -246,40 +287,75 @@ inline Normalisation fit_normalisation(const OfflineDataset& d, const std::vecto
   z.state_mean = mean.cast<float>();
   auto floor1 = [](double v) { return v < 1e-6 ? 1.0 : v; };  // a constant channel keeps scale 1
   z.state_std = var.cwiseSqrt().unaryExpr(floor1).cast<float>();
-  // Largest |x(t)| per unit over the training steps t in [ep.begin + skip, ep.end).
+  // Largest |x(t)| per unit over the training steps t in [ep.begin + skip, ep.end), times
+  // 1.1; or (ActionScaling::quantile) the scale_quantile quantile of |x(t)|.
   auto max_abs = [&](Index skip, auto x) {
     Eigen::VectorXd m = Eigen::VectorXd::Zero(A);
+    if (opt.scaling == ActionScaling::quantile) {
+      std::vector<std::vector<double>> col(static_cast<std::size_t>(A));
+      for (Index e : train) {
+        const auto& ep = eps[static_cast<std::size_t>(e)];
+        for (Index t = ep.begin + skip; t < ep.end; ++t) {
+          const Eigen::VectorXd v = x(t);
+          for (Index j = 0; j < A; ++j) col[static_cast<std::size_t>(j)].push_back(std::abs(v[j]));
+        }
+      }
+      for (Index j = 0; j < A; ++j)
+        m[j] = detail::nearest_rank(col[static_cast<std::size_t>(j)], opt.scale_quantile);
+      return m;
+    }
     for (Index e : train) {
       const auto& ep = eps[static_cast<std::size_t>(e)];
       for (Index t = ep.begin + skip; t < ep.end; ++t) m = m.cwiseMax(x(t).cwiseAbs());
     }
-    return m;
+    return Eigen::VectorXd(1.1 * m);
   };
   auto action = [&](Index t) { return Eigen::Map<const Eigen::VectorXf>(&d.actions[t * A], A); };
   if (absolute) {
-    const Eigen::VectorXd am = asum / n;
+    const Eigen::VectorXd am = opt.zero_action_mean ? Eigen::VectorXd(Eigen::VectorXd::Zero(A))
+                                                    : Eigen::VectorXd(asum / n);
     const Eigen::VectorXd amax =
         max_abs(0, [&](Index t) { return Eigen::VectorXd(action(t).cast<double>() - am); });
     z.action_mean = am.cast<float>();
-    z.action_scale = (1.1 * amax).unaryExpr(floor1).cast<float>();
+    z.action_scale = amax.unaryExpr(floor1).cast<float>();
   } else if (nd >= 1) {
     const Eigen::VectorXd dmax = max_abs(
         1, [&](Index t) { return Eigen::VectorXd((action(t) - action(t - 1)).cast<double>()); });
-    z.action_scale = (1.1 * dmax).unaryExpr(floor1).cast<float>();
+    z.action_scale = dmax.unaryExpr(floor1).cast<float>();
     z.action_mean = Eigen::VectorXf::Zero(A);
   } else {
     z.action_scale = Eigen::VectorXf::Ones(A);
     z.action_mean = Eigen::VectorXf::Zero(A);
   }
-  std::sort(abs_ret.begin(), abs_ret.end());
-  // Nearest-rank quantile: the smallest value with at least q of the episodes at or below it.
-  const auto rank =
-      static_cast<std::size_t>(std::ceil(opt.rtg_quantile * static_cast<double>(abs_ret.size())));
-  const double q = abs_ret[std::min(abs_ret.size(), std::max<std::size_t>(rank, 1)) - 1];
+  const double q = detail::nearest_rank(abs_ret, opt.rtg_quantile);
   z.rtg_scale = q > 0 ? q : 1.0;
   z.best_return = best;
   z.target_return = best + 0.1 * std::abs(best);
+  z.rtg_min = rtg_lo;
+  z.rtg_max = rtg_hi;
   return z;
+}
+
+/// @brief The prompt chosen on held-out episodes (docs/dt.md#prompt): the `quantile` quantile
+///        (nearest rank) of the returns of the episodes `held_out` (validation episodes, never
+///        the training ones), clamped into the training range [z.rtg_min, z.rtg_max] so the
+///        model is never asked for a return-to-go it has not seen.
+/// @throws ConfigError when held_out is empty or quantile is outside (0, 1].
+inline double held_out_prompt(const OfflineDataset& d, const std::vector<Episode>& eps,
+                              const std::vector<Index>& held_out, const Normalisation& z,
+                              double quantile) {
+  if (held_out.empty())
+    throw ConfigError(d.source + ": no held-out episodes to choose the prompt on");
+  if (!(quantile > 0.0 && quantile <= 1.0))
+    throw ConfigError("dt::train::held_out_prompt: quantile must be in (0, 1]");
+  std::vector<double> rets;
+  for (Index e : held_out) {
+    const auto& ep = eps[static_cast<std::size_t>(e)];
+    double r = 0;
+    for (Index t = ep.begin; t < ep.end; ++t) r += d.rewards[t];
+    rets.push_back(r);
+  }
+  return std::clamp(detail::nearest_rank(rets, quantile), z.rtg_min, z.rtg_max);
 }
 
 /// @brief An owning batch of B windows (the storage behind a BatchView).

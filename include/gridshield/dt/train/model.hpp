@@ -176,11 +176,12 @@ void residual_dropout(S* out, const S* x, const S* branch, const std::uint8_t* k
 /// @brief Training forward of `batch` (dropout per ctx), caching everything backward needs.
 /// @param[out] acts activations; acts.pred (B·K, A) holds Δâ.
 /// @param loss_count M of delta_loss_forward: elements in the WHOLE batch (B_total·K·A).
+/// @param huber_delta δ of the Huber data term (ops/loss.hpp); 0 = MSE.
 /// @return the loss parts of this slice (they add up over slices to the full-batch loss).
 template <class S>
 LossParts train_forward(const NetDims& d, const Tensors<const S>& w, Activations<S>& a,
                         const BatchView<S>& batch, const DropoutCtx& ctx, Index loss_count,
-                        double lambda_ramp) noexcept {
+                        double lambda_ramp, double huber_delta = 0.0) noexcept {
   GRIDSHIELD_ASSERT(batch.count <= a.capacity);
   GRIDSHIELD_ASSERT(ctx.p == 0.0 || a.dropout_on);
   const Index B = batch.count, K = d.context, T = d.tokens(), C = d.d_model, A = d.act_dim;
@@ -268,23 +269,24 @@ LossParts train_forward(const NetDims& d, const Tensors<const S>& w, Activations
                     w.ln_f_b, NK, C, eps);
   linear_forward(a.pred.data(), a.lnf.data(), w.head_w, w.head_b, NK, C, A);
   if (d.action_tanh) tanh_forward(a.pred.data(), a.pred.data(), NK * A);
-  return delta_loss_forward(a.pred.data(), batch.targets, NK * A, loss_count, lambda_ramp);
+  return delta_loss_forward(a.pred.data(), batch.targets, NK * A, loss_count, lambda_ramp,
+                            huber_delta);
 }
 
 /// @brief Backward of train_forward (same batch, same acts). ACCUMULATES into g (the
 ///        parameter-shaped gradient buffer); the caller zeroes g once per optimiser step.
 template <class S>
 void train_backward(const NetDims& d, const Tensors<const S>& w, Activations<S>& a,
-                    const BatchView<S>& batch, Tensors<S>& g, Index loss_count,
-                    double lambda_ramp) noexcept {
+                    const BatchView<S>& batch, Tensors<S>& g, Index loss_count, double lambda_ramp,
+                    double huber_delta = 0.0) noexcept {
   const Index B = a.count, K = d.context, T = d.tokens(), C = d.d_model, A = d.act_dim;
   const Index N = B * T, NK = B * K, NH = d.n_head;
   const S p = static_cast<S>(a.p);
   const bool drop = a.p > 0.0;
 
   detail::zero(a.dpred, NK * A);
-  delta_loss_backward(a.dpred.data(), a.pred.data(), batch.targets, NK * A, loss_count,
-                      lambda_ramp);
+  delta_loss_backward(a.dpred.data(), a.pred.data(), batch.targets, NK * A, loss_count, lambda_ramp,
+                      1.0, huber_delta);
   const S* dhead = a.dpred.data();
   if (d.action_tanh) {
     detail::zero(a.dhead, NK * A);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <thread>
 #include <vector>
@@ -22,8 +23,14 @@ struct TrainerConfig {
   double lambda_ramp = 0.01;
   double grad_clip = 0.25;  ///< max global L2 norm (the reference DT's 0.25); ≤ 0 = off
   long warmup_steps = 0;    ///< linear LR warm-up: lr·min(1, (t+1)/warmup); 0 = none
-  std::uint64_t seed = 0;   ///< dropout masks (weights are initialised by the caller)
-  int threads = 1;          ///< the batch is split into this many contiguous parts
+  /// Cosine decay after the warm-up over decay_steps optimiser steps (0 = constant LR):
+  /// lr·(m + (1 − m)·½(1 + cos(π·min(1, (t − warmup)/decay_steps)))), m = lr_min_ratio.
+  long decay_steps = 0;
+  double lr_min_ratio = 0.1;  ///< m, the floor of the cosine as a share of lr
+  /// δ > 0: Huber data term h_δ (ops/loss.hpp) instead of the MSE; 0 = MSE.
+  double huber_delta = 0.0;
+  std::uint64_t seed = 0;  ///< dropout masks (weights are initialised by the caller)
+  int threads = 1;         ///< the batch is split into this many contiguous parts
 };
 
 /// @brief Owns parameters, gradients, AdamW moments and per-thread activations.
@@ -46,6 +53,10 @@ class Trainer {
     if (!(cfg_.dropout >= 0.0 && cfg_.dropout < 1.0))
       throw ConfigError("dt::train::Trainer: dropout must be in [0, 1)");
     if (batch_capacity < 1) throw ConfigError("dt::train::Trainer: batch capacity must be >= 1");
+    if (cfg_.decay_steps < 0 || !(cfg_.lr_min_ratio >= 0.0 && cfg_.lr_min_ratio <= 1.0))
+      throw ConfigError("dt::train::Trainer: decay_steps must be >= 0, lr_min_ratio in [0, 1]");
+    if (!(cfg_.huber_delta >= 0.0) || !std::isfinite(cfg_.huber_delta))
+      throw ConfigError("dt::train::Trainer: huber_delta must be finite and >= 0");
     capacity_ = batch_capacity;
     const Index per = (batch_capacity + cfg_.threads - 1) / cfg_.threads;
     for (int t = 0; t < cfg_.threads; ++t) {
@@ -83,12 +94,24 @@ class Trainer {
 
   /// @brief One optimiser step on `batch`: gradients, global-norm clipping, AdamW.
   /// @return the loss of the batch before the update.
-  LossParts step(const BatchView<S>& batch) {
-    const LossParts l = run(batch, true, true);
+  /// @brief The learning rate of optimiser step t (0-based): warm-up, then the cosine decay.
+  double learning_rate(long t) const noexcept {
     double lr = cfg_.adamw.lr;
     if (cfg_.warmup_steps > 0)
-      lr *= std::min(
-          1.0, static_cast<double>(opt_.steps() + 1) / static_cast<double>(cfg_.warmup_steps));
+      lr *= std::min(1.0, static_cast<double>(t + 1) / static_cast<double>(cfg_.warmup_steps));
+    if (cfg_.decay_steps > 0) {
+      const double u = std::clamp(
+          static_cast<double>(t - cfg_.warmup_steps) / static_cast<double>(cfg_.decay_steps), 0.0,
+          1.0);
+      const double pi = 3.14159265358979323846;
+      lr *= cfg_.lr_min_ratio + (1.0 - cfg_.lr_min_ratio) * 0.5 * (1.0 + std::cos(pi * u));
+    }
+    return lr;
+  }
+
+  LossParts step(const BatchView<S>& batch) {
+    const LossParts l = run(batch, true, true);
+    const double lr = learning_rate(opt_.steps());
     // clip + AdamW over element ranges in parallel; the squared-norm partials are added in
     // range order, so the result depends on the thread count only.
     const int nt = cfg_.threads;
@@ -144,11 +167,12 @@ class Trainer {
       ctx.step = static_cast<std::uint64_t>(opt_.steps());
       ctx.first_sequence = b0;
       const auto w = bind_tensors<const S>(layout_, dims_, params_.data());
-      parts[t] = train_forward(dims_, w, acts_[t], sub, ctx, count, cfg_.lambda_ramp);
+      parts[t] =
+          train_forward(dims_, w, acts_[t], sub, ctx, count, cfg_.lambda_ramp, cfg_.huber_delta);
       if (backward) {
         std::fill(grads_[t].begin(), grads_[t].end(), S(0));
         auto g = bind_tensors<S>(layout_, dims_, grads_[t].data());
-        train_backward(dims_, w, acts_[t], sub, g, count, cfg_.lambda_ramp);
+        train_backward(dims_, w, acts_[t], sub, g, count, cfg_.lambda_ramp, cfg_.huber_delta);
       }
     };
     parallel(nt, work);
@@ -165,6 +189,7 @@ class Trainer {
     for (const auto& p : parts) {
       sum.mse += p.mse;
       sum.ramp += p.ramp;
+      sum.huber += p.huber;
       sum.total += p.total;
     }
     return sum;
