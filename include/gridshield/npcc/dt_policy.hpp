@@ -7,19 +7,30 @@
 //   const auto reward = npcc::make_reward_model(plant);        // must outlive the policy
 //   auto policy = npcc::make_dt_policy(plant, weights, reward);
 //   auto shield = npcc::make_shield(plant, std::move(policy));  // npcc/shield_loop.hpp
+//
+// Models of another formulation (docs/dt.md#formulation: compact state features, area residuals
+// on top of the tuned AGC) run through npcc::DtController (make_dt_controller), which also runs
+// the paper formulation.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
+#include <vector>
 
+#include "gridshield/control/pid_agc.hpp"
 #include "gridshield/core/error.hpp"
+#include "gridshield/core/status.hpp"
 #include "gridshield/data/reward.hpp"
+#include "gridshield/dt/features.hpp"
 #include "gridshield/dt/policy.hpp"
 #include "gridshield/dt/probe.hpp"
 #include "gridshield/dt/weights.hpp"
+#include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
 
 namespace gridshield::npcc {
@@ -55,7 +66,26 @@ inline std::string default_dt_model_path(const std::string& variant = "delta",
   return (std::filesystem::path(models_dir) / "dt" / variant / "model.safetensors").string();
 }
 
-/// @brief Loads a DT for the NPCC plant, checks it fits (state_dim 708, act_dim 48) and probes
+/// @brief The compact features (docs/dt.md#compact-features) of the NPCC observation with the
+///        constants recorded in `c` (feature_dt_s, ace_integral_tau_s).
+inline dt::CompactFeatureSpec npcc_compact_feature_spec(const power::Network& net,
+                                                        const dt::Config& c) {
+  return dt::compact_feature_spec(net, c.feature_dt_s, c.ace_integral_tau_s);
+}
+
+/// @brief state_dim and act_dim a model of formulation `c` needs on the NPCC plant: 708 or the
+///        compact features' 44; 48 units or 6 areas.
+inline std::pair<Index, Index> npcc_dt_dims(const dt::Config& c) {
+  const Index s = c.state_features == dt::StateFeatures::full
+                      ? power::Npcc140Plant::kObservationDim
+                      : 7 * power::Npcc140Plant::kAreas + 2;  // dt::CompactFeatureSpec::size()
+  const Index a = c.action_space == dt::ActionSpace::units ? power::Npcc140Plant::kUnits
+                                                           : power::Npcc140Plant::kAreas;
+  return {s, a};
+}
+
+/// @brief Loads a DT for the NPCC plant, checks it fits (state_dim 708 or 44 with compact
+///        features, act_dim 48 or 6 with area residuals, npcc_dt_dims) and probes
 ///        it (dt::probe_outputs): a model whose outputs are NaN/Inf on the probe windows is
 ///        refused here rather than leaving the shield on its fallback for every step.
 /// @throws LoadError (missing or corrupt file, non-finite outputs; naming the file) or
@@ -69,12 +99,12 @@ inline std::shared_ptr<const dt::Weights> load_dt_weights(const std::string& pat
   auto w = std::make_shared<const dt::Weights>(dt::Weights::load(path));
   const auto& c = w->config();
   // Dimensions first: probing a model of the wrong size would only say less.
-  if (c.state_dim != power::Npcc140Plant::kObservationDim ||
-      c.act_dim != power::Npcc140Plant::kUnits)
+  const auto [want_s, want_a] = npcc_dt_dims(c);
+  if (c.state_dim != want_s || c.act_dim != want_a)
     throw ConfigError(path + ": model has state_dim " + std::to_string(c.state_dim) +
                       " and act_dim " + std::to_string(c.act_dim) + ", the NPCC plant needs " +
-                      std::to_string(power::Npcc140Plant::kObservationDim) + " and " +
-                      std::to_string(power::Npcc140Plant::kUnits));
+                      std::to_string(want_s) + " and " + std::to_string(want_a) +
+                      " for its formulation (docs/dt.md#formulation)");
   dt::probe_outputs(*w, path);
   return w;
 }
@@ -99,6 +129,11 @@ inline dt::DtPolicy make_dt_policy(const power::Npcc140Plant& plant,
                                    std::shared_ptr<const dt::Weights> weights,
                                    const data::RewardModel& reward, const DtSettings& s = {}) {
   if (!weights) throw ConfigError("npcc::make_dt_policy: no weights");
+  if (weights->config().action_space != dt::ActionSpace::units ||
+      weights->config().state_features != dt::StateFeatures::full)
+    throw ConfigError(
+        "npcc::make_dt_policy: the model uses compact features or area residuals "
+        "(docs/dt.md#formulation); run it with npcc::make_dt_controller");
   dt::DtPolicy::Options o;
   o.target_return = s.target_return;
   o.ema_alpha = s.ema_alpha;
@@ -109,6 +144,172 @@ inline dt::DtPolicy make_dt_policy(const power::Npcc140Plant& plant,
   o.reward = &data::reward_fn;
   o.reward_user = const_cast<data::RewardModel*>(&reward);  // reward_fn only reads it
   return dt::DtPolicy(std::move(weights), std::move(o));
+}
+
+/// @brief A DT of any formulation (docs/dt.md#formulation) as a policy for the NPCC plant.
+///
+/// Per step:
+///  1. the state the network sees: the observation (`full`) or dt::CompactFeatures of it
+///     (`compact`), the very object the training data were made with (dt/train/formulation.hpp);
+///  2. `units`: the inner dt::DtPolicy proposes the 48 setpoints, as make_dt_policy's does;
+///     `area_residual`: the reference AGC (the tuned AGC of the plant's variant, the shield's
+///     fallback law, run here in shadow and told every applied action) gives setpoints ref,
+///     the inner policy gives one correction r_a per area (MW), and
+///       out_i = clamp(clamp(ref_i + α_i r_a(i), Pmin_i, Pmax_i), applied_i ± ramp)
+///     with α the AGC's participation factors (Σ over an area = 1, so the area's total moves by
+///     r_a). A head that outputs 0 gives r = 0 and out = ref exactly: a collapsed model is the
+///     AGC, not "no control".
+///  3. on_applied(a): the AGC tracks a; the inner policy records the applied residual
+///     Σ_{i in area}(a_i − ref_i) (or a itself in `units`) and the reward of docs/dataset.md#reward
+///     on the full observation.
+/// act() and on_applied() are noexcept and allocation-free after construction.
+class DtController {
+ public:
+  using Observation = VecX;
+  using Action = VecX;
+
+  /// @param reward used by pointer, must outlive the controller.
+  /// @param agc the reference AGC; empty = tuned_agc_config(plant) (not certified here: the
+  ///        shield certifies its own copy).
+  /// @throws ConfigError when the model does not fit the plant or a setting is invalid.
+  DtController(const power::Npcc140Plant& plant, std::shared_ptr<const dt::Weights> weights,
+               const data::RewardModel& reward, const DtSettings& s = {},
+               std::optional<control::AgcConfig> agc = std::nullopt)
+      : reward_(&reward), inner_(make_inner(plant, weights, s)) {
+    const dt::Config& c = weights->config();
+    const auto [want_s, want_a] = npcc_dt_dims(c);
+    if (c.state_dim != want_s || c.act_dim != want_a)
+      throw ConfigError("npcc::DtController: model has state_dim " + std::to_string(c.state_dim) +
+                        " and act_dim " + std::to_string(c.act_dim) + ", its formulation needs " +
+                        std::to_string(want_s) + " and " + std::to_string(want_a));
+    compact_ = c.state_features == dt::StateFeatures::compact;
+    residual_ = c.action_space == dt::ActionSpace::area_residual;
+    if (compact_) {
+      if (std::abs(c.feature_dt_s - plant.config().control_period_s) > 1e-12)
+        throw ConfigError("npcc::DtController: the model's feature_dt_s (" +
+                          std::to_string(c.feature_dt_s) + " s) is not the plant's control period");
+      fx_ = dt::CompactFeatures(npcc_compact_feature_spec(plant.network(), c));
+      feat_ = VecX::Zero(fx_.size());
+    }
+    obs_ = VecX::Zero(power::Npcc140Plant::kObservationDim);
+    initial_ = plant.setpoints();
+    applied_ = initial_;
+    proposal_ = initial_;
+    if (residual_) {
+      agc_.emplace(control::pid_agc_model_from_plant(plant, agc ? *agc : tuned_agc_config(plant)));
+      ref_ = VecX::Zero(plant.action_dim());
+      r_ = VecX::Zero(c.act_dim);
+      r_applied_ = VecX::Zero(c.act_dim);
+      ramp_ = s.clip_ramp ? plant.ramp_mw_per_step() : std::numeric_limits<double>::infinity();
+    }
+  }
+
+  void reset() noexcept {
+    inner_.reset();
+    if (compact_) fx_.reset();
+    if (agc_) agc_->reset();
+    applied_ = initial_;
+    proposal_ = initial_;
+    pending_ = false;
+  }
+
+  /// @brief The proposal (dim 48, MW) for observation `obs` (dim 708).
+  /// @note noexcept, allocation-free.
+  [[nodiscard]] ActStatus act(const VecX& obs, VecX& out) noexcept {
+    if (obs.size() != obs_.size() || !obs.allFinite()) return ActStatus::invalid_observation;
+    if (out.size() != applied_.size()) return ActStatus::failed;
+    if (pending_) on_applied(proposal_);
+    obs_ = obs;
+    if (compact_ && !fx_.compute(obs, feat_)) return ActStatus::invalid_observation;
+    const VecX& state = compact_ ? feat_ : obs;
+    if (!residual_) {
+      const ActStatus st = inner_.act(state, out);
+      if (st != ActStatus::ok) return st;
+      proposal_ = out;
+      pending_ = true;
+      return st;
+    }
+    const ActStatus sa = agc_->act(obs, ref_);
+    if (sa != ActStatus::ok) return sa;
+    const ActStatus st = inner_.act(state, r_);
+    if (st != ActStatus::ok) return st;
+    const auto& m = agc_->model();
+    for (Index i = 0; i < out.size(); ++i) {
+      const Index a = m.unit_area[static_cast<std::size_t>(i)];
+      const double v =
+          std::clamp(ref_[i] + m.participation[i] * r_[a], m.p_min_mw[i], m.p_max_mw[i]);
+      out[i] = std::clamp(v, applied_[i] - ramp_, applied_[i] + ramp_);
+    }
+    if (!out.allFinite()) return ActStatus::non_finite_output;
+    proposal_ = out;
+    pending_ = true;
+    return ActStatus::ok;
+  }
+
+  /// @brief What the plant received this step (dim 48); see the class comment, step 3.
+  /// @note noexcept, allocation-free.
+  void on_applied(const VecX& applied) noexcept {
+    if (!pending_) return;
+    pending_ = false;
+    const VecX& a =
+        (applied.size() == applied_.size() && applied.allFinite()) ? applied : proposal_;
+    if (residual_) {
+      agc_->on_applied(a);
+      const auto& m = agc_->model();
+      r_applied_.setZero();
+      for (Index i = 0; i < a.size(); ++i)
+        r_applied_[m.unit_area[static_cast<std::size_t>(i)]] += a[i] - ref_[i];
+      inner_.on_applied(r_applied_);
+    } else {
+      inner_.on_applied(a);
+    }
+    inner_.add_reward(data::reward_fn(obs_, a, const_cast<data::RewardModel*>(reward_)));
+    applied_ = a;
+  }
+
+  /// The inner DT (its window, prompt and history).
+  const dt::DtPolicy& policy() const noexcept { return inner_; }
+  /// The reference AGC's setpoints of the last act (area_residual only; empty otherwise).
+  const VecX& reference() const noexcept { return ref_; }
+  /// The per-area correction of the last act, MW (area_residual only).
+  const VecX& residual() const noexcept { return r_; }
+  /// The compact features of the last act (compact only).
+  const VecX& features() const noexcept { return feat_; }
+
+ private:
+  static dt::DtPolicy make_inner(const power::Npcc140Plant& plant,
+                                 const std::shared_ptr<const dt::Weights>& w, const DtSettings& s) {
+    if (!w) throw ConfigError("npcc::DtController: no weights");
+    const dt::Config& c = w->config();
+    dt::DtPolicy::Options o;
+    o.target_return = s.target_return;
+    o.ema_alpha = s.ema_alpha;
+    o.context = s.context;
+    o.threads = s.threads;
+    if (c.action_space == dt::ActionSpace::units) {
+      if (s.clip_ramp) o.ramp_limit = VecX::Constant(plant.action_dim(), plant.ramp_mw_per_step());
+      o.initial_action = plant.setpoints();
+    } else {
+      o.initial_action = VecX::Zero(c.act_dim);  // the AGC itself: no correction yet
+    }
+    return dt::DtPolicy(w, std::move(o));  // the reward is fed by on_applied (full observation)
+  }
+
+  const data::RewardModel* reward_;
+  dt::DtPolicy inner_;
+  bool compact_ = false, residual_ = false, pending_ = false;
+  dt::CompactFeatures fx_;
+  std::optional<control::PidAgc> agc_;
+  VecX feat_, obs_, initial_, applied_, proposal_, ref_, r_, r_applied_;
+  double ramp_ = 0.0;
+};
+
+/// @brief A DtController for `plant` (any formulation); `reward` must outlive it.
+/// @throws ConfigError as DtController.
+inline DtController make_dt_controller(const power::Npcc140Plant& plant,
+                                       std::shared_ptr<const dt::Weights> weights,
+                                       const data::RewardModel& reward, const DtSettings& s = {}) {
+  return DtController(plant, std::move(weights), reward, s);
 }
 
 }  // namespace gridshield::npcc
