@@ -84,6 +84,14 @@ struct Branch {
   bool in_service = true;
   double rating_mw = 0.0;  ///< thermal rating for screening, MW (0 = unrated)
   int raw_line = 0;        ///< source line of the record
+  /// Tap control (two-winding COD1 = 1, used only with PowerFlowOptions::tap_control): the
+  /// ratio moves in steps of tap_step within [tap_min, tap_max] (units of `tap`) until bus
+  /// tap_ctl_bus lies in [tap_v_min_pu, tap_v_max_pu] (docs/psse-raw.md#optional-controls).
+  bool tap_control = false;
+  Index tap_ctl_bus = -1;
+  bool tap_ctl_raises_with_tap = false;  ///< CONT1 < 0: the bus is on the winding-1 side
+  double tap_min = 0.0, tap_max = 0.0, tap_step = 0.0;
+  double tap_v_min_pu = 0.0, tap_v_max_pu = 0.0;
 };
 
 /// @brief One generating unit.
@@ -118,7 +126,20 @@ struct Area {
   int number = 0;
   std::string name;
   int swing_bus_number = 0;
-  double p_des_mw = 0.0;  ///< scheduled net export, MW
+  double p_des_mw = 0.0;   ///< scheduled net export, MW
+  double p_tol_mw = 10.0;  ///< PTOL, interchange tolerance, MW
+};
+
+/// @brief A switched shunt under voltage control (MODSW 1, used only with
+///        PowerFlowOptions::switched_shunt_control; docs/psse-raw.md#optional-controls). Its
+///        BINIT is part of Bus::shunt_b_mvar; the control moves between the admissible totals.
+struct SwitchedShunt {
+  Index bus = 0;      ///< bus index of the shunt
+  Index reg_bus = 0;  ///< bus whose voltage it holds in [v_lo_pu, v_hi_pu] (SWREM or own)
+  double v_lo_pu = 1.0, v_hi_pu = 1.0;
+  double binit_mvar = 0.0;          ///< initial total, Mvar at 1 p.u.
+  std::vector<double> levels_mvar;  ///< admissible totals, ascending (0 and the block sums)
+  int raw_line = 0;
 };
 
 /// @brief The power-system model. Immutable by convention once built; see the file comment.
@@ -131,6 +152,7 @@ struct Network {
   std::vector<Branch> branches;  ///< lines first, then transformers
   std::vector<Generator> generators;
   std::vector<Area> areas;
+  std::vector<SwitchedShunt> switched_shunts;  ///< in-service MODSW 1 switched shunts
   Index n_lines = 0;                  ///< branches[0..n_lines) are non-transformer branches
   std::vector<std::string> notes;     ///< reader and builder notes (skipped sections, assumptions)
   std::vector<std::string> warnings;  ///< physically absurd values (reader and builder)
@@ -285,6 +307,26 @@ inline Network make_network(const RawCase& rc) {
     const Index i = bus_of(s.bus, s.line, "switched shunt", "1 (I)");
     if (s.status == 0) continue;
     net.buses[static_cast<std::size_t>(i)].shunt_b_mvar += s.binit_mvar;
+    if (s.modsw != 1) continue;
+    SwitchedShunt c;
+    c.bus = i;
+    c.reg_bus = s.swrem != 0 ? bus_of(s.swrem, s.line, "switched shunt", "7 (SWREM)") : i;
+    c.v_lo_pu = s.vswlo_pu;
+    c.v_hi_pu = s.vswhi_pu;
+    c.binit_mvar = s.binit_mvar;
+    c.raw_line = s.line;
+    // Reactor blocks (B < 0) and capacitor blocks (B > 0) switch in file order, one step at a
+    // time: the admissible totals are 0 and the running sums of each kind.
+    c.levels_mvar.push_back(0.0);
+    double react = 0.0, cap = 0.0;
+    for (const auto& [steps, b] : s.blocks)
+      for (int k = 0; k < steps; ++k) {
+        double& sum = b < 0.0 ? react : cap;
+        sum += b;
+        c.levels_mvar.push_back(sum);
+      }
+    std::sort(c.levels_mvar.begin(), c.levels_mvar.end());
+    net.switched_shunts.push_back(std::move(c));
   }
 
   for (const RawGenerator& rg : rc.generators) {
@@ -405,6 +447,18 @@ inline Network make_network(const RawCase& rc) {
     x *= t2 * t2;
     b.r_pu = r;
     b.x_pu = x;
+    if (t.cod1 == 1 && t.cont1 != 0 && t.status != 0) {
+      // Ratio limits and step in units of `tap`: WINDV1 enters t1 linearly (CW codes).
+      const double per_windv = detail::raw_winding_ratio(t.cw, 1.0, true, t.nomv1_kv, kv_i) / t2;
+      b.tap_control = true;
+      b.tap_ctl_bus = bus_of(std::abs(t.cont1), t.line + 2, "transformer", "8 (CONT1)");
+      b.tap_ctl_raises_with_tap = t.cont1 < 0;
+      b.tap_min = t.rmi1 * per_windv;
+      b.tap_max = t.rma1 * per_windv;
+      b.tap_step = (t.rma1 - t.rmi1) / (t.ntp1 - 1) * per_windv;
+      b.tap_v_min_pu = t.vmi1;
+      b.tap_v_max_pu = t.vma1;
+    }
     for (const auto& [v, name] : {std::pair{r, "1 (R1-2)"}, std::pair{x, "2 (X1-2)"}})
       if (std::fabs(v) > kRawMaxImpedancePu)
         net.warnings.push_back(where(t.line + 1) + ": transformer record line 2, field " + name +
@@ -544,6 +598,7 @@ inline Network make_network(const RawCase& rc) {
     a.name = ra.name;
     a.swing_bus_number = ra.swing_bus;
     a.p_des_mw = ra.pdes_mw;
+    a.p_tol_mw = ra.ptol_mw > 0.0 ? ra.ptol_mw : 10.0;
     net.areas.push_back(std::move(a));
   }
   // Areas used by buses but missing from the area data get a record, so area_index works.

@@ -106,6 +106,13 @@ struct PowerFlowOptions {
   bool line_search = true;        ///< backtracking on ||F||_2
   bool flat_start = false;        ///< start from V = V_set / 1, theta = theta_ref (else warm)
   bool flat_start_retry = true;   ///< retry from a flat start when the first attempt fails
+  // Optional controls, off by default as in MATPOWER and ANDES (docs/psse-raw.md#optional-
+  // controls): outer rounds after the Newton solve, each followed by a warm re-solve.
+  bool tap_control = false;             ///< transformer ratios hold their bus (Branch::tap_control)
+  bool switched_shunt_control = false;  ///< MODSW 1 switched shunts hold their bus in band
+  bool area_interchange = false;        ///< area swing units hold each area's export at PDES
+  bool distributed_slack = false;       ///< every unit takes the slack in proportion to MBASE
+  int max_control_rounds = 40;          ///< outer control rounds at most
 };
 
 /// @brief How a solve ended.
@@ -147,6 +154,10 @@ struct PowerFlowResult {
   int n_live_islands = 0;        ///< islands solved
   Index n_dead_buses = 0;        ///< buses dropped (no generator in their island, or isolated)
   double lost_load_mw = 0.0;     ///< constant-power load on dropped buses, MW
+  int control_rounds = 0;        ///< outer control rounds that changed something
+  int tap_moves = 0;             ///< tap changes (steps, summed over transformers)
+  int shunt_moves = 0;           ///< switched-shunt level changes
+  bool controls_settled = true;  ///< the controls ended within their bands / tolerances
 };
 
 /// @brief Power-flow workspace (the Data of the Network Model) and its operating point.
@@ -196,6 +207,14 @@ class PowerFlowData {
   std::vector<Index> reg_target;                ///< n_bus: remote bus of the units at i, or -1
   std::vector<std::vector<Index>> share_group;  ///< n_bus: other buses regulating the same bus
   std::vector<Index> leader_of_target;          ///< n_bus scratch
+  /// Optional controls (PowerFlowOptions): current ratio of every branch (Branch::tap unless
+  /// tap control moved it), switched-shunt totals and the extra Mvar at their buses, and the
+  /// active-power change given to each unit by area interchange or distributed slack.
+  VecX branch_tap;                    ///< n_branch
+  std::vector<double> sw_shunt_mvar;  ///< per Network::switched_shunts, current total
+  VecX shunt_ctl_mvar;                ///< n_bus, switched-shunt change from BINIT, Mvar at 1 p.u.
+  VecX gen_p_ctl_mw;                  ///< n_gen, change of active setpoint by the controls
+  bool ctl_taps = false, ctl_shunts = false, ctl_p = false;  ///< which are in force
 
   // ---- internals (read-only for users; PTDF uses them) ----
   Eigen::SparseMatrix<double> ybus_g, ybus_b;    ///< Ybus real/imag parts, full-network pattern
@@ -235,6 +254,9 @@ inline void pf_fill_ybus(const Network& net, PowerFlowData& d) noexcept {
     g[d.diag_pos[i]] += net.buses[i].shunt_g_mw / net.base_mva;
     b[d.diag_pos[i]] += net.buses[i].shunt_b_mvar / net.base_mva;
   }
+  if (d.ctl_shunts)
+    for (std::size_t i = 0; i < net.buses.size(); ++i)
+      b[d.diag_pos[i]] += d.shunt_ctl_mvar[static_cast<Index>(i)] / net.base_mva;
   for (std::size_t k = 0; k < net.branches.size(); ++k) {
     if (!branch_conducts(net, d.branch_in_service, k)) continue;
     const BranchAdmittance& a = d.branch_y[k];
@@ -346,6 +368,7 @@ inline double pf_mismatch(const Network& net, PowerFlowData& d, const VecX& va, 
     if (!d.gen_in_service[g]) continue;
     const auto i = net.generators[g].bus;
     d.p_spec[i] += d.gen_p_set_mw[static_cast<Index>(g)];
+    if (d.ctl_p) d.p_spec[i] += d.gen_p_ctl_mw[static_cast<Index>(g)];
     d.q_spec[i] += net.generators[g].q_mvar;  // used only where the bus is PQ (raw PQ gen bus)
   }
   double worst = 0.0;
@@ -593,8 +616,9 @@ inline void pf_outputs(const Network& net, PowerFlowData& d) noexcept {
     }
     double pl, ql, dpl, dql;
     load_at(net, d, i, d.vm_pu[gen.bus], pl, ql, dpl, dql);
+    const double p_set = d.ctl_p ? d.gen_p_set_mw[ig] + d.gen_p_ctl_mw[ig] : d.gen_p_set_mw[ig];
     if (gen.fixed_q) {
-      d.gen_p_mw[ig] = d.gen_p_set_mw[ig];
+      d.gen_p_mw[ig] = p_set;
       d.gen_q_mvar[ig] = gen.q_mvar;
       continue;
     }
@@ -602,7 +626,7 @@ inline void pf_outputs(const Network& net, PowerFlowData& d) noexcept {
     if (t == BusType::slack)
       d.gen_p_mw[ig] = share * (d.p_calc[gen.bus] * base + pl);
     else
-      d.gen_p_mw[ig] = d.gen_p_set_mw[ig];
+      d.gen_p_mw[ig] = p_set;
     if (t == BusType::slack || t == BusType::pv) {
       d.gen_q_mvar[ig] = share * (d.q_calc[gen.bus] * base + ql - d.q_fixed_gen_bus_mvar[gen.bus]);
     } else if (d.q_limited[i]) {
@@ -659,6 +683,146 @@ inline int pf_apply_q_limits(const Network& net, PowerFlowData& d) noexcept {
   return switched;
 }
 
+/// Tap control round: every in-service transformer with Branch::tap_control whose bus lies
+/// outside its band moves toward the band's middle by whole steps (dV/V ~ dtap/tap), within
+/// [tap_min, tap_max]. Returns the steps moved; `outside` counts buses left outside their band.
+inline int pf_adjust_taps(const Network& net, PowerFlowData& d, int& outside) noexcept {
+  int moves = 0;
+  for (std::size_t k = 0; k < net.branches.size(); ++k) {
+    const Branch& b = net.branches[k];
+    if (!b.tap_control || !branch_conducts(net, d.branch_in_service, k)) continue;
+    const auto c = static_cast<std::size_t>(b.tap_ctl_bus);
+    if (d.bus_type[c] == BusType::isolated) continue;
+    const double v = d.vm_pu[b.tap_ctl_bus];
+    if (v >= b.tap_v_min_pu - 1e-9 && v <= b.tap_v_max_pu + 1e-9) continue;
+    const auto ik = static_cast<Index>(k);
+    const double tap = d.branch_tap[ik];
+    const double target = 0.5 * (b.tap_v_min_pu + b.tap_v_max_pu);
+    // ratio change that moves V to the target: V falls with the ratio on the winding-2 side
+    double dtap = tap * (target - v) / v;
+    if (!b.tap_ctl_raises_with_tap) dtap = -dtap;
+    double steps = std::round(dtap / b.tap_step);
+    if (steps == 0.0) steps = dtap > 0.0 ? 1.0 : -1.0;
+    const double next = std::clamp(tap + steps * b.tap_step, b.tap_min, b.tap_max);
+    if (std::fabs(next - tap) < 1e-12) {
+      ++outside;  // at a limit
+      continue;
+    }
+    moves += static_cast<int>(std::lround(std::fabs(next - tap) / b.tap_step));
+    d.branch_tap[ik] = next;
+    d.branch_y[k] = branch_admittance(b, next);
+  }
+  return moves;
+}
+
+/// Switched-shunt round: a MODSW 1 shunt whose regulated bus lies below VSWLO (above VSWHI)
+/// moves one admissible total up (down). Returns the moves; `outside` counts shunts left
+/// outside their band at the end of their range.
+inline int pf_adjust_shunts(const Network& net, PowerFlowData& d, int& outside) noexcept {
+  int moves = 0;
+  for (std::size_t k = 0; k < net.switched_shunts.size(); ++k) {
+    const SwitchedShunt& s = net.switched_shunts[k];
+    if (d.bus_type[static_cast<std::size_t>(s.bus)] == BusType::isolated) continue;
+    const double v = d.vm_pu[s.reg_bus];
+    const double cur = d.sw_shunt_mvar[k];
+    double next = cur;
+    if (v < s.v_lo_pu - 1e-9) {
+      for (const double l : s.levels_mvar)
+        if (l > cur + 1e-9) {
+          next = l;
+          break;
+        }
+    } else if (v > s.v_hi_pu + 1e-9) {
+      for (auto it = s.levels_mvar.rbegin(); it != s.levels_mvar.rend(); ++it)
+        if (*it < cur - 1e-9) {
+          next = *it;
+          break;
+        }
+    } else {
+      continue;
+    }
+    if (next == cur) {
+      ++outside;
+      continue;
+    }
+    d.sw_shunt_mvar[k] = next;
+    d.shunt_ctl_mvar[s.bus] += next - cur;
+    ++moves;
+  }
+  return moves;
+}
+
+/// Area interchange round: the in-service units at each area's swing bus ISW (not a system
+/// slack bus) change their active setpoint, shared by MBASE, by the area's export error
+/// PDES - (tie-line flow out of the area). Returns the number of areas moved; `worst` is the
+/// largest |error| beyond PTOL before the move, MW.
+inline int pf_adjust_interchange(const Network& net, PowerFlowData& d, double& worst) noexcept {
+  int moved = 0;
+  for (const Area& a : net.areas) {
+    const Index isw = a.swing_bus_number > 0 ? net.bus_index(a.swing_bus_number) : Index{-1};
+    if (isw < 0 || d.bus_type[static_cast<std::size_t>(isw)] != BusType::pv) continue;
+    double exp_mw = 0.0;
+    for (std::size_t k = 0; k < net.branches.size(); ++k) {
+      const Branch& b = net.branches[k];
+      const int af = net.buses[static_cast<std::size_t>(b.from)].area;
+      const int at = net.buses[static_cast<std::size_t>(b.to)].area;
+      if (af == a.number && at != a.number) exp_mw += d.p_from_mw[static_cast<Index>(k)];
+      if (at == a.number && af != a.number) exp_mw += d.p_to_mw[static_cast<Index>(k)];
+    }
+    const double err = a.p_des_mw - exp_mw;
+    if (std::fabs(err) <= a.p_tol_mw) continue;
+    worst = std::max(worst, std::fabs(err) - a.p_tol_mw);
+    double mb = 0.0;
+    for (std::size_t g = 0; g < net.generators.size(); ++g)
+      if (d.gen_in_service[g] && net.generators[g].bus == isw) mb += net.generators[g].mbase_mva;
+    if (!(mb > 0.0)) continue;
+    for (std::size_t g = 0; g < net.generators.size(); ++g)
+      if (d.gen_in_service[g] && net.generators[g].bus == isw)
+        d.gen_p_ctl_mw[static_cast<Index>(g)] += err * net.generators[g].mbase_mva / mb;
+    ++moved;
+  }
+  return moved;
+}
+
+/// Distributed-slack round: in each island, what its slack units produce beyond their schedule
+/// is shared by every in-service regulating unit of the island in proportion to MBASE (the
+/// slack units keep their share). Returns 1 when some unit moved by more than 1e-3 MW.
+inline int pf_adjust_distributed_slack(const Network& net, PowerFlowData& d) noexcept {
+  int moved = 0;
+  for (int isl = 0; isl < d.islands.n_islands; ++isl) {
+    const Index s = d.islands.slack_of_island[static_cast<std::size_t>(isl)];
+    if (s < 0) continue;
+    double excess = 0.0, mb = 0.0, mb_slack = 0.0;
+    for (std::size_t g = 0; g < net.generators.size(); ++g) {
+      const Generator& gen = net.generators[g];
+      const auto b = static_cast<std::size_t>(gen.bus);
+      if (!d.gen_in_service[g] || d.islands.island_of_bus[b] != isl) continue;
+      if (d.bus_type[b] != BusType::pv && d.bus_type[b] != BusType::slack && !d.q_limited[b])
+        continue;
+      const auto ig = static_cast<Index>(g);
+      mb += gen.mbase_mva;
+      if (gen.bus == s) {
+        mb_slack += gen.mbase_mva;
+        excess += d.gen_p_mw[ig] - d.gen_p_set_mw[ig];
+      } else {
+        excess += d.gen_p_ctl_mw[ig];  // what the others took so far
+      }
+    }
+    if (!(mb > 0.0) || !(mb > mb_slack)) continue;
+    for (std::size_t g = 0; g < net.generators.size(); ++g) {
+      const Generator& gen = net.generators[g];
+      const auto b = static_cast<std::size_t>(gen.bus);
+      if (!d.gen_in_service[g] || d.islands.island_of_bus[b] != isl || gen.bus == s) continue;
+      if (d.bus_type[b] != BusType::pv && !d.q_limited[b]) continue;
+      const auto ig = static_cast<Index>(g);
+      const double share = excess * gen.mbase_mva / mb;
+      if (std::fabs(share - d.gen_p_ctl_mw[ig]) > 1e-3) moved = 1;
+      d.gen_p_ctl_mw[ig] = share;
+    }
+  }
+  return moved;
+}
+
 }  // namespace detail
 
 inline PowerFlowData::PowerFlowData(const Network& net) {
@@ -702,6 +866,13 @@ inline PowerFlowData::PowerFlowData(const Network& net) {
   q_limited.assign(un, 0);
   q_fixed_bus_mvar = VecX::Zero(n);
   q_fixed_gen_bus_mvar = VecX::Zero(n);
+  branch_tap.resize(nb);
+  for (Index k = 0; k < nb; ++k) branch_tap[k] = net.branches[static_cast<std::size_t>(k)].tap;
+  sw_shunt_mvar.resize(net.switched_shunts.size());
+  for (std::size_t k = 0; k < net.switched_shunts.size(); ++k)
+    sw_shunt_mvar[k] = net.switched_shunts[k].binit_mvar;
+  shunt_ctl_mvar = VecX::Zero(n);
+  gen_p_ctl_mw = VecX::Zero(ng);
   f.resize(2 * n);
   f_trial.resize(2 * n);
   dx.resize(2 * n);
@@ -810,6 +981,36 @@ inline bool is_compatible(const Network& net, const PowerFlowData& data) noexcep
          data.gen_in_service.size() == net.generators.size() && data.vm_pu.size() == net.n_bus();
 }
 
+namespace detail {
+
+/// Newton attempts with the flat-start retry and the reactive-limit rounds; writes data.result's
+/// outcome, iterations, used_flat_start and q_limited_gens.
+inline void pf_solve_rounds(const Network& net, PowerFlowData& data, const PowerFlowOptions& opt,
+                            bool flat) noexcept {
+  PowerFlowResult& r = data.result;
+  int it = 0;
+  for (int round = 0;; ++round) {
+    pf_start(data, flat);
+    PowerFlowOutcome o = pf_newton(net, data, opt, it);
+    if (o != PowerFlowOutcome::converged && opt.flat_start_retry && !flat) {
+      pf_start(data, true);
+      o = pf_newton(net, data, opt, it);
+      r.used_flat_start = true;
+    }
+    r.outcome = o;
+    r.iterations = it;
+    if (o != PowerFlowOutcome::converged) break;
+    if (!opt.enforce_q_limits || round >= opt.max_q_limit_rounds) break;
+    pf_injections(data, data.va_rad, data.vm_pu);
+    const int sw = pf_apply_q_limits(net, data);
+    if (sw == 0) break;
+    r.q_limited_gens += sw;
+    pf_classify(net, data);
+  }
+}
+
+}  // namespace detail
+
 /// @brief Solves the AC power flow for the operating point held in `data`.
 /// @param[in] net   the network (Model)
 /// @param[in,out] data  workspace with the operating point; receives V, θ, unit outputs, flows
@@ -831,6 +1032,22 @@ inline const PowerFlowResult& solve_power_flow(const Network& net, PowerFlowData
     r.outcome = PowerFlowOutcome::non_finite;
     return r;
   }
+  // Optional controls start from the file's values at every solve.
+  const bool any_control = opt.tap_control || opt.switched_shunt_control || opt.area_interchange ||
+                           opt.distributed_slack;
+  if (data.ctl_taps || opt.tap_control)
+    for (std::size_t k = 0; k < net.branches.size(); ++k)
+      if (net.branches[k].tap_control) {
+        data.branch_tap[static_cast<Index>(k)] = net.branches[k].tap;
+        data.branch_y[k] = branch_admittance(net.branches[k]);
+      }
+  for (std::size_t k = 0; k < net.switched_shunts.size(); ++k)
+    data.sw_shunt_mvar[k] = net.switched_shunts[k].binit_mvar;
+  data.shunt_ctl_mvar.setZero();
+  data.gen_p_ctl_mw.setZero();
+  data.ctl_taps = opt.tap_control;
+  data.ctl_shunts = opt.switched_shunt_control;
+  data.ctl_p = opt.area_interchange || opt.distributed_slack;
   detail::pf_fill_ybus(net, data);
   detail::pf_classify(net, data);
   r.n_islands = data.islands.n_islands;
@@ -843,24 +1060,33 @@ inline const PowerFlowResult& solve_power_flow(const Network& net, PowerFlowData
     r.outcome = PowerFlowOutcome::no_live_island;
     return r;
   }
-  int it = 0;
-  for (int round = 0;; ++round) {
-    detail::pf_start(data, opt.flat_start);
-    PowerFlowOutcome o = detail::pf_newton(net, data, opt, it);
-    if (o != PowerFlowOutcome::converged && opt.flat_start_retry && !opt.flat_start) {
-      detail::pf_start(data, true);
-      o = detail::pf_newton(net, data, opt, it);
-      r.used_flat_start = true;
+  detail::pf_solve_rounds(net, data, opt, opt.flat_start);
+  if (r.outcome == PowerFlowOutcome::converged && any_control) {
+    // Outer control rounds (docs/psse-raw.md#optional-controls), each with a warm re-solve.
+    for (int round = 0; round < opt.max_control_rounds; ++round) {
+      detail::pf_outputs(net, data);
+      int outside = 0, changed = 0;
+      double worst = 0.0;
+      if (opt.tap_control) {
+        const int m = detail::pf_adjust_taps(net, data, outside);
+        r.tap_moves += m;
+        changed += m;
+      }
+      if (opt.switched_shunt_control) {
+        const int m = detail::pf_adjust_shunts(net, data, outside);
+        r.shunt_moves += m;
+        changed += m;
+      }
+      if (opt.area_interchange) changed += detail::pf_adjust_interchange(net, data, worst);
+      if (opt.distributed_slack) changed += detail::pf_adjust_distributed_slack(net, data);
+      r.controls_settled = outside == 0 && changed == 0;
+      if (changed == 0) break;
+      ++r.control_rounds;
+      if (opt.tap_control || opt.switched_shunt_control) detail::pf_fill_ybus(net, data);
+      detail::pf_solve_rounds(net, data, opt, false);
+      if (r.outcome != PowerFlowOutcome::converged) break;
+      if (round + 1 == opt.max_control_rounds) r.controls_settled = false;
     }
-    r.outcome = o;
-    r.iterations = it;
-    if (o != PowerFlowOutcome::converged) break;
-    if (!opt.enforce_q_limits || round >= opt.max_q_limit_rounds) break;
-    detail::pf_injections(data, data.va_rad, data.vm_pu);
-    const int sw = detail::pf_apply_q_limits(net, data);
-    if (sw == 0) break;
-    r.q_limited_gens += sw;
-    detail::pf_classify(net, data);
   }
   r.converged = r.outcome == PowerFlowOutcome::converged;
   if (r.converged) detail::pf_outputs(net, data);

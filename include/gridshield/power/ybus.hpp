@@ -25,19 +25,26 @@ struct BranchAdmittance {
   Complex yff, yft, ytf, ytt;
 };
 
-/// @brief Pi-model admittances of branch `b` (tap∠shift at the from end).
+/// @brief Pi-model admittances of branch `b` with turns ratio `tap` (∠shift at the from end);
+///        the power flow's tap control passes a ratio other than b.tap.
 /// @note noexcept, allocation-free.
-inline BranchAdmittance branch_admittance(const Branch& b) noexcept {
+inline BranchAdmittance branch_admittance(const Branch& b, double tap) noexcept {
   const Complex ys = 1.0 / Complex(b.r_pu, b.x_pu);
   const Complex bc(0.0, 0.5 * b.b_pu);
   const double shift_rad = b.shift_deg * std::numbers::pi / 180.0;
-  const Complex t = std::polar(b.tap, shift_rad);
+  const Complex t = std::polar(tap, shift_rad);
   BranchAdmittance a;
-  a.yff = (ys + bc) / (b.tap * b.tap) + Complex(b.g_from_pu, b.b_from_pu);
+  a.yff = (ys + bc) / (tap * tap) + Complex(b.g_from_pu, b.b_from_pu);
   a.yft = -ys / std::conj(t);
   a.ytf = -ys / t;
   a.ytt = ys + bc + Complex(b.g_to_pu, b.b_to_pu);
   return a;
+}
+
+/// @brief Pi-model admittances of branch `b` (tap∠shift at the from end).
+/// @note noexcept, allocation-free.
+inline BranchAdmittance branch_admittance(const Branch& b) noexcept {
+  return branch_admittance(b, b.tap);
 }
 
 /// @brief Builds the sparse complex Ybus (n_bus x n_bus, p.u. on the system base).

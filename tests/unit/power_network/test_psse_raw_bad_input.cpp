@@ -212,17 +212,18 @@ TEST_CASE("power::parse_raw names every record it reads but does not model") {
   // WMOD 2 is modelled (limits +-PG tan(acos WPF)): no note
   CHECK_FALSE(has_line_with(rc.notes, "WMOD"));
   CHECK(has_line_with(rc.notes, f + ":23: transformer record, field 7 (COD1): transformer 3-4 "
-                                    "ckt '1': tap control mode 1 (CONT1 4) not modelled"));
+                                    "ckt '1': tap control mode 1 (CONT1 4) off by default"));
   CHECK(has_line_with(rc.notes, f + ":23: transformer record, field 14 (TAB1)",
                       "impedance correction table 1 not applied"));
   // the three-winding transformer 1-2-4 is modelled (a star bus): no note
   CHECK_FALSE(has_line_with(rc.notes, "three-winding"));
   REQUIRE(rc.transformers3.size() == 1);
-  CHECK(has_line_with(rc.notes, f + ":52: switched shunt record, field 2 (MODSW): switched "
-                                    "shunt at bus 3: control mode 1 not modelled; held at BINIT"));
-  CHECK(has_line_with(rc.notes, f + ":38-40: skipped 3 line(s) of two-terminal dc line data"));
   CHECK(
-      has_line_with(rc.notes, "area interchange control not modelled: 1 area(s)", "area 1: 50 MW"));
+      has_line_with(rc.notes, f + ":52: switched shunt record, field 2 (MODSW): switched "
+                                  "shunt at bus 3: control mode 1 off by default; held at BINIT"));
+  CHECK(has_line_with(rc.notes, f + ":38-40: skipped 3 line(s) of two-terminal dc line data"));
+  CHECK(has_line_with(rc.notes, "area interchange control off by default: 1 area(s)",
+                      "area 1: 50 MW"));
   REQUIRE(rc.transformers.size() == 2);
   CHECK_FALSE(rc.transformers[1].windv1_given);
   const Network net = make_network(rc);

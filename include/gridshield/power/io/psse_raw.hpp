@@ -35,6 +35,7 @@
 #include <string>
 #include <string_view>
 #include <system_error>
+#include <utility>
 #include <vector>
 
 #include "gridshield/core/error.hpp"
@@ -106,7 +107,12 @@ struct RawSwitchedShunt {
   int bus = 0;
   int status = 1;
   double binit_mvar = 0.0;  ///< Mvar at 1 p.u. voltage; positive = capacitive
-  int modsw = 1;            ///< MODSW control mode (0 = locked; not modelled otherwise)
+  int modsw = 1;            ///< MODSW control mode (0 locked, 1 discrete, 2 continuous, ...)
+  double vswhi_pu = 1.0;    ///< VSWHI, upper edge of the voltage band (MODSW 1, 2)
+  double vswlo_pu = 1.0;    ///< VSWLO, lower edge
+  int swrem = 0;            ///< SWREM, regulated bus (0 = own bus)
+  /// Blocks (N_i steps of B_i Mvar each), in file order, up to 8.
+  std::vector<std::pair<int, double>> blocks;
   int line = 0;
 };
 
@@ -153,17 +159,20 @@ struct RawTransformer {
   double mag1 = 0.0, mag2 = 0.0;  ///< magnetising G, B (CM=1) or no-load loss W, I0 (CM=2)
   int status = 1;
   std::string name;
-  double r12 = 0.0, x12 = 0.0;  ///< winding 1-2 impedance in CZ units
-  double sbase12_mva = 100.0;   ///< winding base, MVA
-  double windv1 = 1.0;          ///< winding 1 ratio or voltage in CW units
-  bool windv1_given = true;     ///< false: WINDV1 left blank (CW = 2: bus base kV applies)
-  bool windv2_given = true;     ///< false: WINDV2 left blank
-  double nomv1_kv = 0.0;        ///< winding 1 nominal voltage, kV (0 = bus base)
-  double ang1_deg = 0.0;        ///< phase shift, degrees
-  double rata1_mva = 0.0;       ///< rating A, MVA
-  int cod1 = 0;                 ///< COD1, tap control mode (> 0 active; not modelled)
-  int cont1 = 0;                ///< CONT1, controlled bus
-  int tab1 = 0;                 ///< TAB1, impedance correction table (not modelled)
+  double r12 = 0.0, x12 = 0.0;    ///< winding 1-2 impedance in CZ units
+  double sbase12_mva = 100.0;     ///< winding base, MVA
+  double windv1 = 1.0;            ///< winding 1 ratio or voltage in CW units
+  bool windv1_given = true;       ///< false: WINDV1 left blank (CW = 2: bus base kV applies)
+  bool windv2_given = true;       ///< false: WINDV2 left blank
+  double nomv1_kv = 0.0;          ///< winding 1 nominal voltage, kV (0 = bus base)
+  double ang1_deg = 0.0;          ///< phase shift, degrees
+  double rata1_mva = 0.0;         ///< rating A, MVA
+  int cod1 = 0;                   ///< COD1, tap control mode (1 voltage; optional, see docs)
+  int cont1 = 0;                  ///< CONT1, controlled bus (< 0: on the winding-1 side)
+  double rma1 = 1.1, rmi1 = 0.9;  ///< RMA1, RMI1: ratio limits in WINDV1 units
+  double vma1 = 1.1, vmi1 = 0.9;  ///< VMA1, VMI1: voltage band of the controlled bus, p.u.
+  int ntp1 = 33;                  ///< NTP1, tap positions
+  int tab1 = 0;                   ///< TAB1, impedance correction table (not modelled)
   double windv2 = 1.0;
   double nomv2_kv = 0.0;
   int line = 0;  ///< line of record 1
@@ -828,6 +837,15 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name,
           t.rata1_mva = r3.real(3, "RATA1", 0.0);
           t.cod1 = r3.integer(6, "COD1", 0);
           t.cont1 = r3.integer(7, "CONT1", 0);
+          t.rma1 = r3.real(8, "RMA1", 1.1);
+          t.rmi1 = r3.real(9, "RMI1", 0.9);
+          t.vma1 = r3.real(10, "VMA1", 1.1);
+          t.vmi1 = r3.real(11, "VMI1", 0.9);
+          t.ntp1 = r3.integer(12, "NTP1", 33);
+          if (t.cod1 == 1 && (t.ntp1 < 2 || !(t.rma1 > t.rmi1) || !(t.vma1 >= t.vmi1)))
+            throw LoadError(r3.where(8, "RMA1") +
+                            ": tap control needs RMA1 > RMI1, VMA1 >= VMI1 "
+                            "and NTP1 >= 2");
           t.tab1 = r3.integer(13, "TAB1", 0);
           t.windv1_given = r3.has(0);
           t.windv2 = r4.real(0, "WINDV2", t.cw == 2 ? 0.0 : 1.0);
@@ -835,10 +853,13 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name,
           t.nomv2_kv = r4.real(1, "NOMV2", 0.0);
           warn_negative(r3, 3, "RATA1", t.rata1_mva);
           if (t.cod1 > 0)
-            note(kNoteCod, r3.where(6, "COD1") + ": transformer " + std::to_string(t.from) + "-" +
-                               std::to_string(t.to) + " ckt '" + t.ckt + "': tap control mode " +
-                               std::to_string(t.cod1) + " (CONT1 " + std::to_string(t.cont1) +
-                               ") not modelled; the ratio stays at WINDV1/WINDV2");
+            note(kNoteCod,
+                 r3.where(6, "COD1") + ": transformer " + std::to_string(t.from) + "-" +
+                     std::to_string(t.to) + " ckt '" + t.ckt + "': tap control mode " +
+                     std::to_string(t.cod1) + " (CONT1 " + std::to_string(t.cont1) +
+                     (t.cod1 == 1 ? ") off by default; the ratio stays at WINDV1/WINDV2 unless "
+                                    "PowerFlowOptions::tap_control"
+                                  : ") not modelled; the ratio stays at WINDV1/WINDV2"));
           if (t.tab1 != 0)
             note(kNoteTab, r3.where(13, "TAB1") + ": transformer " + std::to_string(t.from) + "-" +
                                std::to_string(t.to) + " ckt '" + t.ckt +
@@ -869,11 +890,32 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name,
           s.status = r.integer(3, "STAT", 1);
           s.binit_mvar = r.real(9, "BINIT", 0.0);
           s.modsw = r.integer(1, "MODSW", 1);
+          s.vswhi_pu = r.real(4, "VSWHI", 1.0);
+          s.vswlo_pu = r.real(5, "VSWLO", 1.0);
+          s.swrem = r.integer(6, "SWREM", 0);
+          if (s.swrem < 0) s.swrem = -s.swrem;
+          for (std::size_t k = 0; k < 8; ++k) {
+            static constexpr std::string_view kN[8] = {"N1", "N2", "N3", "N4",
+                                                       "N5", "N6", "N7", "N8"};
+            static constexpr std::string_view kB[8] = {"B1", "B2", "B3", "B4",
+                                                       "B5", "B6", "B7", "B8"};
+            if (!r.has(10 + 2 * k)) break;
+            const int nk = r.integer(10 + 2 * k, kN[k]);
+            const double bk = r.real(11 + 2 * k, kB[k], 0.0);
+            if (nk < 0 || nk > 99)
+              throw LoadError(r.where(10 + 2 * k, kN[k]) + ": steps outside 0..99");
+            if (nk > 0 && bk != 0.0) s.blocks.emplace_back(nk, bk);
+          }
+          if (s.modsw == 1 && s.status != 0 && !(s.vswhi_pu >= s.vswlo_pu))
+            throw LoadError(r.where(4, "VSWHI") + ": VSWHI below VSWLO");
           if (s.modsw != 0 && s.status != 0)
             note(kNoteModsw,
                  r.where(1, "MODSW") + ": switched shunt at bus " + std::to_string(s.bus) +
                      ": control mode " + std::to_string(s.modsw) +
-                     " not modelled; held at BINIT = " + r.text(9, "BINIT", "0") + " Mvar");
+                     (s.modsw == 1
+                          ? " off by default; held at BINIT = " + r.text(9, "BINIT", "0") +
+                                " Mvar unless PowerFlowOptions::switched_shunt_control"
+                          : " not modelled; held at BINIT = " + r.text(9, "BINIT", "0") + " Mvar"));
           rc.switched_shunts.push_back(s);
           break;
         }
@@ -916,7 +958,8 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name,
                          " more " + std::string(kNoteNames[k]) + " note(s) not listed");
   if (!rc.switched_shunts.empty())
     rc.notes.push_back(std::to_string(rc.switched_shunts.size()) +
-                       " switched shunt(s) held fixed at BINIT");
+                       " switched shunt(s) held fixed at BINIT (MODSW 1 ones move only with "
+                       "PowerFlowOptions::switched_shunt_control)");
   {
     int scheduled = 0;
     const RawArea* first = nullptr;
@@ -924,10 +967,11 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name,
       if (a.pdes_mw != 0.0 && scheduled++ == 0) first = &a;
     if (first != nullptr)
       rc.notes.push_back(source_name + ":" + std::to_string(first->line) +
-                         ": area interchange control not modelled: " + std::to_string(scheduled) +
+                         ": area interchange control off by default: " + std::to_string(scheduled) +
                          " area(s) have a scheduled export PDES (area " +
                          std::to_string(first->number) + ": " + detail::raw_num(first->pdes_mw) +
-                         " MW); the power flow leaves the interchange free");
+                         " MW); the power flow leaves the interchange free unless "
+                         "PowerFlowOptions::area_interchange");
   }
   if (rc.buses.empty()) throw LoadError(source_name + ": no bus records");
   return rc;
