@@ -43,6 +43,9 @@ void usage() {
       "                 and the exit status is 3\n"
       "  --npcc-rules   with --raw: apply the NPCC rating/capacity/cost rules to FILE\n"
       "  --q-limits     enforce generator reactive limits (PV->PQ)\n"
+      "  --tap-control, --switched-shunt-control, --area-interchange, --distributed-slack\n"
+      "                 optional controls of the power flow, off by default\n"
+      "                 (docs/psse-raw.md#optional-controls)\n"
       "  --rules        print the rule tables as Markdown (docs/npcc-data.md#derived-rules), and\n"
       "                 write them to DIR/rules.md\n"
       "  --help         this text\n"
@@ -199,6 +202,7 @@ void report_stored_solution(const Network& net) {
 int main(int argc, char** argv) {
   std::string out = "npcc_powerflow_out", raw;
   bool q_limits = false, print_rules = false, npcc_rules = false, allow_islands = false;
+  PowerFlowOptions ctl;  // only the optional controls are read from it
   RawReadOptions read_opts;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -211,6 +215,14 @@ int main(int argc, char** argv) {
       raw = argv[++i];
     else if (a == "--q-limits")
       q_limits = true;
+    else if (a == "--tap-control")
+      ctl.tap_control = true;
+    else if (a == "--switched-shunt-control")
+      ctl.switched_shunt_control = true;
+    else if (a == "--area-interchange")
+      ctl.area_interchange = true;
+    else if (a == "--distributed-slack")
+      ctl.distributed_slack = true;
     else if (a == "--accept-truncated")
       read_opts.accept_truncated = true;
     else if (a == "--allow-islands")
@@ -253,6 +265,10 @@ int main(int argc, char** argv) {
     PowerFlowOptions opt;
     opt.flat_start = true;
     opt.enforce_q_limits = q_limits;
+    opt.tap_control = ctl.tap_control;
+    opt.switched_shunt_control = ctl.switched_shunt_control;
+    opt.area_interchange = ctl.area_interchange;
+    opt.distributed_slack = ctl.distributed_slack;
     const auto t0 = std::chrono::steady_clock::now();
     const PowerFlowResult& r = solve_power_flow(net, d, opt);
     const double t_pf =
@@ -263,6 +279,11 @@ int main(int argc, char** argv) {
         std::string(to_string(r.outcome)).c_str(), r.iterations, t_pf);
     for (double m : d.mismatch_history) std::printf(" %.2e", m);
     std::printf("\n");
+    if (opt.tap_control || opt.switched_shunt_control || opt.area_interchange ||
+        opt.distributed_slack)
+      std::printf("controls: %d round(s), %d tap step(s), %d switched-shunt move(s), %s\n",
+                  r.control_rounds, r.tap_moves, r.shunt_moves,
+                  r.controls_settled ? "settled" : "NOT settled (a limit or the round cap)");
     if (!r.converged) {
       std::fprintf(stderr, "npcc_powerflow: the power flow did not converge\n");
       return 1;
@@ -271,6 +292,7 @@ int main(int argc, char** argv) {
     int bv = 0, ba = 0;
     for (Index i = 0; i < net.n_bus(); ++i) {
       const Bus& b = net.buses[static_cast<std::size_t>(i)];
+      if (d.bus_type[static_cast<std::size_t>(i)] == BusType::isolated) continue;  // dropped
       const double e1 = std::fabs(d.vm_pu[i] - b.vm_pu),
                    e2 = std::fabs(d.va_rad[i] * 180.0 / std::numbers::pi - b.va_deg);
       if (e1 > dv) {
@@ -285,7 +307,11 @@ int main(int argc, char** argv) {
     double pg = 0, pl = 0, worst = 0;
     Index wk = -1;
     for (Index g = 0; g < net.n_gen(); ++g) pg += d.gen_p_mw[g];
-    for (Index i = 0; i < net.n_bus(); ++i) pl += d.load_p_mw[i];
+    for (Index i = 0; i < net.n_bus(); ++i) {  // at the solved voltage (ZIP parts included)
+      double lp, lq, dlp, dlq;
+      detail::load_at(net, d, static_cast<std::size_t>(i), d.vm_pu[i], lp, lq, dlp, dlq);
+      pl += d.bus_type[static_cast<std::size_t>(i)] == BusType::isolated ? d.load_p_mw[i] : lp;
+    }
     for (Index k = 0; k < net.n_branch(); ++k) {
       const double rt = net.branches[static_cast<std::size_t>(k)].rating_mw;
       if (rt > 0) {
