@@ -19,10 +19,26 @@
 using namespace gridshield;
 using namespace gridshield::power;
 
+// examples/gridshield_powerflow.cpp builds this program again under its own name, with --raw
+// required (no NPCC default).
+#ifndef GRIDSHIELD_POWERFLOW_PROGRAM
+#define GRIDSHIELD_POWERFLOW_PROGRAM "npcc_powerflow"
+#define GRIDSHIELD_POWERFLOW_NEEDS_RAW false
+#endif
+
 namespace {
+constexpr const char* kProg = GRIDSHIELD_POWERFLOW_PROGRAM;
+constexpr bool kNeedsRaw = GRIDSHIELD_POWERFLOW_NEEDS_RAW;
+
 void usage() {
+  std::printf("usage: %s [--out DIR] %s [--accept-truncated] [--allow-islands]\n", kProg,
+              kNeedsRaw ? "--raw FILE" : "[--raw FILE]");
+  if (kNeedsRaw)
+    std::printf(
+        "  (%s is npcc_powerflow without the built-in NPCC case: the options and\n"
+        "  outputs below are the same; default DIR %s_out)\n",
+        kProg, kProg);
   std::puts(
-      "usage: npcc_powerflow [--out DIR] [--raw FILE] [--accept-truncated] [--allow-islands]\n"
       "                      [--npcc-rules] [--q-limits] [--rules]\n"
       "  Solves the AC power flow (Newton-Raphson, flat start) of the built-in NPCC 140-bus case\n"
       "  and writes to DIR (default npcc_powerflow_out):\n"
@@ -200,7 +216,7 @@ void report_stored_solution(const Network& net) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string out = "npcc_powerflow_out", raw;
+  std::string out = std::string(kProg) + "_out", raw;
   bool q_limits = false, print_rules = false, npcc_rules = false, allow_islands = false;
   PowerFlowOptions ctl;  // only the optional controls are read from it
   RawReadOptions read_opts;
@@ -232,9 +248,13 @@ int main(int argc, char** argv) {
     else if (a == "--npcc-rules")
       npcc_rules = true;
     else {
-      std::fprintf(stderr, "npcc_powerflow: unknown argument '%s' (try --help)\n", a.c_str());
+      std::fprintf(stderr, "%s: unknown argument '%s' (try --help)\n", kProg, a.c_str());
       return 2;
     }
+  }
+  if (kNeedsRaw && raw.empty()) {
+    std::fprintf(stderr, "%s: --raw FILE is required (try --help)\n", kProg);
+    return 2;
   }
   try {
     const Network net = raw.empty() ? npcc140_network()
@@ -255,11 +275,11 @@ int main(int argc, char** argv) {
     const bool islanded = report_islands(net, d, unserved_mw);
     if (islanded && !allow_islands) {
       std::fprintf(stderr,
-                   "npcc_powerflow: the network is split: %.1f MW of load has no generation "
+                   "%s: the network is split: %.1f MW of load has no generation "
                    "and/or an island has no swing bus (listed above); not solved, nothing "
                    "written. Pass --allow-islands to solve the islands that have generation and "
                    "write their results.\n",
-                   unserved_mw);
+                   kProg, unserved_mw);
       return 3;
     }
     PowerFlowOptions opt;
@@ -285,7 +305,7 @@ int main(int argc, char** argv) {
                   r.control_rounds, r.tap_moves, r.shunt_moves,
                   r.controls_settled ? "settled" : "NOT settled (a limit or the round cap)");
     if (!r.converged) {
-      std::fprintf(stderr, "npcc_powerflow: the power flow did not converge\n");
+      std::fprintf(stderr, "%s: the power flow did not converge\n", kProg);
       return 1;
     }
     double dv = 0, da = 0;
@@ -342,7 +362,7 @@ int main(int argc, char** argv) {
     const bool ok_ac = compute_ac_ptdf(net, d, p);
     const auto t3 = std::chrono::steady_clock::now();
     if (!ok_dc || !ok_ac) {
-      std::fprintf(stderr, "npcc_powerflow: PTDF failed\n");
+      std::fprintf(stderr, "%s: PTDF failed\n", kProg);
       return 1;
     }
     std::printf("PTDF: DC %.3f ms, AC %.3f ms (one cold build each); max |H_ac - H_dc| = %.4f\n",
@@ -379,7 +399,7 @@ int main(int argc, char** argv) {
     write_ptdf(out + "/ptdf_ac.csv", net, p.h_ac);
     {
       std::ofstream o(out + "/README.md");
-      o << "# npcc_powerflow output\n\nCase: " << net.source << "\n\n"
+      o << "# " << kProg << " output\n\nCase: " << net.source << "\n\n"
         << "- `buses.csv`: bus, name, area (area number), vm_pu, va_deg, raw bus order.\n"
         << "- `branches.csv`: raw order, non-transformer branches first, then two-winding "
            "transformers; "
@@ -422,7 +442,7 @@ int main(int argc, char** argv) {
     std::printf("wrote %s/{buses.csv, branches.csv, ptdf_dc.csv, ptdf_ac.csv, README.md%s}\n",
                 out.c_str(), print_rules ? ", rules.md" : "");
   } catch (const Error& e) {
-    std::fprintf(stderr, "npcc_powerflow: %s\n", e.what());
+    std::fprintf(stderr, "%s: %s\n", kProg, e.what());
     return 1;
   }
   return 0;
