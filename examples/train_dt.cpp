@@ -22,10 +22,16 @@
 #include "gridshield/dt/train/dataset.hpp"
 #include "gridshield/dt/train/evaluate.hpp"
 #include "gridshield/dt/train/fit.hpp"
+#include "gridshield/dt/train/formulation.hpp"
 #include "gridshield/dt/train/trainer.hpp"
 #include "gridshield/dt/train/weights_adapter.hpp"
 #include "gridshield/dt/weights.hpp"
+#include "gridshield/eval/metrics.hpp"
+#include "gridshield/eval/protocol.hpp"
+#include "gridshield/eval/runner.hpp"
 #include "gridshield/io/hdf5_dataset.hpp"
+#include "gridshield/npcc/dt_policy.hpp"
+#include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/power/npcc140_case.hpp"
 #include "gridshield/power/observation_layout.hpp"
 
@@ -77,6 +83,35 @@ usage: train_dt --data FILE --out DIR [options]
                       the test windows; writes DIR/evaluation.json when --out is given
   --event-mw X        event-window threshold: some unit's setpoint changes by more than X MW
                       between two steps of the window (default 5)
+
+Formulation (docs/dt.md#formulation; every choice is recorded in the model's config):
+  --action-space S    units (default: one token value per unit) or area_residual (one MW
+                      correction per area on top of the tuned AGC; needs the dataset's
+                      reference_actions, or --reference-agc; implies --action-mode absolute with
+                      action_mean 0)
+  --state-features F  full (default: the 708-value observation) or compact (the 44 features of
+                      docs/dt.md#compact-features)
+  --integral-tau S    leak time constant of the compact features' ACE integral (default 30 s)
+  --reference-agc     when the dataset has no reference_actions: compute them here by running
+                      the tuned AGC of the --low-inertia variant in shadow over each episode's
+                      observations, told every applied action (an approximation of what
+                      gen_dataset records: one AGC for every episode's randomised plant)
+  --low-inertia L     plant variant of --reference-agc (default 0.30, gen_dataset's default)
+  --action-scaling M  max (default: 1.1 x the largest |target|) or quantile
+  --scale-quantile Q  quantile of |target| used by --action-scaling quantile (default 0.99)
+  --loss L            mse (default) or huber; --huber-delta X (default 1, normalised units)
+  --lr-schedule S     constant (default) or cosine (to --lr-min-ratio x lr, default 0.1, over
+                      the run's epochs x steps per epoch after the warm-up)
+  --zero-init-head    action head weights and bias start at 0 (the model starts at the baseline:
+                      no change, or the AGC with area_residual)
+  --prompt P          best (default: best training return + 10 %) or held-out: the
+                      --prompt-quantile (default 0.9) quantile of the validation episodes'
+                      returns, clamped to the training range; held-out also records rtg_min /
+                      rtg_max, and the policy then keeps its prompt inside them
+  --closed-loop N     after training (or with --evaluate-only): N random episodes of the
+                      evaluation protocol (docs/evaluation.md#protocol, seed 31415) on the
+                      --low-inertia plant, the DT alone (npcc::DtController, unshielded) against
+                      the tuned AGC, paired: ACE integral, nadir, solver failures (default 0)
   --help              this text
 
 Measuring learning (docs/dt.md#measuring-learning): the model and the baselines "no change",
@@ -96,6 +131,12 @@ struct Args {
   double fraction = 1.0, lr = 3e-4, wd = 0.01, dropout = 0.1, lambda = -1, clip = 0.25;
   double rtg_quantile = 0.5, max_minutes = 0, event_mw = 5.0;
   bool action_tanh = true, keep_terminal = false;
+  std::string action_space = "units", state_features = "full", action_scaling = "max", loss = "mse",
+              lr_schedule = "constant", prompt = "best";
+  double integral_tau = 30.0, scale_quantile = 0.99, huber_delta = 1.0, lr_min_ratio = 0.1,
+         prompt_quantile = 0.9, low_inertia = 0.30;
+  bool zero_init_head = false, reference_agc = false;
+  int closed_loop = 0;
 };
 
 Args parse(int argc, char** argv) {
@@ -169,6 +210,36 @@ Args parse(int argc, char** argv) {
       a.evaluate_only = need(i);
     else if (k == "--event-mw")
       a.event_mw = std::stod(need(i));
+    else if (k == "--action-space")
+      a.action_space = need(i);
+    else if (k == "--state-features")
+      a.state_features = need(i);
+    else if (k == "--integral-tau")
+      a.integral_tau = std::stod(need(i));
+    else if (k == "--reference-agc")
+      a.reference_agc = true;
+    else if (k == "--low-inertia")
+      a.low_inertia = std::stod(need(i));
+    else if (k == "--action-scaling")
+      a.action_scaling = need(i);
+    else if (k == "--scale-quantile")
+      a.scale_quantile = std::stod(need(i));
+    else if (k == "--loss")
+      a.loss = need(i);
+    else if (k == "--huber-delta")
+      a.huber_delta = std::stod(need(i));
+    else if (k == "--lr-schedule")
+      a.lr_schedule = need(i);
+    else if (k == "--lr-min-ratio")
+      a.lr_min_ratio = std::stod(need(i));
+    else if (k == "--zero-init-head")
+      a.zero_init_head = true;
+    else if (k == "--prompt")
+      a.prompt = need(i);
+    else if (k == "--closed-loop")
+      a.closed_loop = std::stoi(need(i));
+    else if (k == "--prompt-quantile")
+      a.prompt_quantile = std::stod(need(i));
     else
       throw std::runtime_error("unknown option " + k + " (see --help)");
   }
@@ -177,6 +248,18 @@ Args parse(int argc, char** argv) {
   if (!(a.event_mw > 0)) throw std::runtime_error("--event-mw must be > 0");
   if (a.action_mode != "delta" && a.action_mode != "absolute")
     throw std::runtime_error("--action-mode must be delta or absolute");
+  auto one_of = [](const std::string& v, const char* opt, const char* x, const char* y) {
+    if (v != x && v != y)
+      throw std::runtime_error(std::string(opt) + " must be " + x + " or " + y + ", got '" + v +
+                               "'");
+  };
+  one_of(a.action_space, "--action-space", "units", "area_residual");
+  one_of(a.state_features, "--state-features", "full", "compact");
+  one_of(a.action_scaling, "--action-scaling", "max", "quantile");
+  one_of(a.loss, "--loss", "mse", "huber");
+  one_of(a.lr_schedule, "--lr-schedule", "constant", "cosine");
+  one_of(a.prompt, "--prompt", "best", "held-out");
+  if (a.action_space == "area_residual") a.action_mode = "absolute";
   if (a.lambda < 0) a.lambda = a.action_mode == "absolute" ? 0.0 : 0.01;
   if (a.batch < 1 || a.threads < 1 || a.epochs < 1 || a.patience < 1)
     throw std::runtime_error("--batch, --threads, --epochs and --patience must be >= 1");
@@ -196,13 +279,21 @@ std::string fmt_time(double s) {
 
 /// Areas of the NPCC plant for the evaluation (docs/dt.md#measuring-learning): each area's units,
 /// its ACE, f_coi and the flows of the branches with one end in the area and one outside. Data
-/// of another shape get one area "all" and no probe inputs (the probe is then a constant).
-dtt::EvaluationSetup evaluation_setup(const dtt::OfflineDataset& ds, double event_mw) {
+/// of another shape get one area "all" and no probe inputs (the probe is then a constant). In
+/// the compact formulation the probe reads the compact features (ACE_a, f_coi − f0, the area's
+/// net export); with area residuals each area's "units" are its one residual column.
+dtt::EvaluationSetup evaluation_setup(const dtt::OfflineDataset& ds, double event_mw,
+                                      const dtt::Formulation& f) {
   dtt::EvaluationSetup s;
   s.event_threshold_mw = event_mw;
   const auto net = gridshield::power::npcc140_network();
   const auto lay = gridshield::power::observation_layout(net);
-  if (ds.state_dim != lay.size || ds.act_dim != net.n_gen()) return s;
+  const bool compact = f.state_features == gridshield::dt::StateFeatures::compact;
+  const bool residual = f.action_space == gridshield::dt::ActionSpace::area_residual;
+  const auto n_areas = static_cast<gridshield::Index>(net.areas.size());
+  if (ds.state_dim != (compact ? f.features.size() : lay.size) ||
+      ds.act_dim != (residual ? n_areas : net.n_gen()))
+    return s;
   auto area_of_bus = [&](gridshield::Index b) {
     return net.area_index(net.buses[static_cast<std::size_t>(b)].area);
   };
@@ -211,18 +302,73 @@ dtt::EvaluationSetup evaluation_setup(const dtt::OfflineDataset& ds, double even
     in.name = net.areas[a].name;
     while (!in.name.empty() && in.name.back() == ' ') in.name.pop_back();
     const auto ai = static_cast<gridshield::Index>(a);
-    for (gridshield::Index g = 0; g < net.n_gen(); ++g)
-      if (area_of_bus(net.generators[static_cast<std::size_t>(g)].bus) == ai) in.units.push_back(g);
-    in.ace = lay.ace + ai;
-    in.freq = lay.f_coi;
-    for (gridshield::Index k = 0; k < net.n_branch(); ++k) {
-      const auto& br = net.branches[static_cast<std::size_t>(k)];
-      const auto af = area_of_bus(br.from), at = area_of_bus(br.to);
-      if (af != at && (af == ai || at == ai)) in.ties.push_back(lay.p_branch + k);
+    if (residual)
+      in.units.push_back(ai);
+    else
+      for (gridshield::Index g = 0; g < net.n_gen(); ++g)
+        if (area_of_bus(net.generators[static_cast<std::size_t>(g)].bus) == ai)
+          in.units.push_back(g);
+    if (compact) {
+      using Spec = gridshield::dt::CompactFeatureSpec;
+      in.ace = Spec::area_column(ai, 0);
+      in.freq = f.features.global_column(0);
+      in.ties.push_back(Spec::area_column(ai, 4));
+    } else {
+      in.ace = lay.ace + ai;
+      in.freq = lay.f_coi;
+      for (gridshield::Index k = 0; k < net.n_branch(); ++k) {
+        const auto& br = net.branches[static_cast<std::size_t>(k)];
+        const auto af = area_of_bus(br.from), at = area_of_bus(br.to);
+        if (af != at && (af == ai || at == ai)) in.ties.push_back(lay.p_branch + k);
+      }
     }
     s.areas.push_back(std::move(in));
   }
   return s;
+}
+
+/// --reference-agc: the tuned AGC of the `low_inertia` variant run in shadow over each episode's
+/// observations and told every applied action, as gen_dataset records reference_actions
+/// (docs/dataset.md), but with one plant for all episodes (gen_dataset randomises each).
+void shadow_reference_actions(dtt::OfflineDataset& d, const std::vector<dtt::Episode>& eps,
+                              double low_inertia) {
+  namespace gs = gridshield;
+  gs::power::Npcc140PlantConfig pc;
+  pc.low_inertia_level = low_inertia;
+  const gs::power::Npcc140Plant plant(pc);
+  gs::control::PidAgc agc(
+      gs::control::pid_agc_model_from_plant(plant, gs::npcc::tuned_agc_config(plant)));
+  const gs::Index S = d.state_dim, A = d.act_dim;
+  if (S != plant.observation_dim() || A != plant.action_dim())
+    throw gs::ConfigError(d.source + ": --reference-agc needs NPCC observations and actions");
+  d.reference_actions.assign(d.actions.size(), 0.0f);
+  gs::VecX obs(S), ref(A), app(A);
+  for (const auto& ep : eps) {
+    agc.reset();
+    for (gs::Index t = ep.begin; t < ep.end; ++t) {
+      obs = Eigen::Map<const Eigen::VectorXf>(&d.observations[t * S], S).cast<double>();
+      (void)agc.act(obs, ref);
+      for (gs::Index u = 0; u < A; ++u) d.reference_actions[t * A + u] = static_cast<float>(ref[u]);
+      app = Eigen::Map<const Eigen::VectorXf>(&d.actions[t * A], A).cast<double>();
+      agc.on_applied(app);
+    }
+  }
+}
+
+/// The formulation of the command line (or of the checkpoint, for --evaluate-only).
+dtt::Formulation formulation_of(const gridshield::dt::Config& c) {
+  dtt::Formulation f;
+  f.action_space = c.action_space;
+  f.state_features = c.state_features;
+  const auto net = gridshield::power::npcc140_network();
+  if (f.state_features == gridshield::dt::StateFeatures::compact)
+    f.features = gridshield::npcc::npcc_compact_feature_spec(net, c);
+  if (f.action_space == gridshield::dt::ActionSpace::area_residual) {
+    f.n_areas = static_cast<gridshield::Index>(net.areas.size());
+    for (const auto& g : net.generators)
+      f.unit_area.push_back(net.area_index(net.buses[static_cast<std::size_t>(g.bus)].area));
+  }
+  return f;
 }
 
 /// JSON numbers; NaN (undefined R², no event window) becomes null.
@@ -311,10 +457,77 @@ std::vector<gridshield::Index> capped(std::vector<gridshield::Index> w, long max
 
 }  // namespace
 
+/// --closed-loop: the DT alone against the tuned AGC on the first n random episodes of the
+/// protocol, paired per episode (the same plant variant and events for both).
+nlohmann::ordered_json closed_loop(const std::string& model_path, int n, double low_inertia) {
+  namespace gs = gridshield;
+  const auto weights = gs::npcc::load_dt_weights(model_path);
+  gs::power::Npcc140PlantConfig pc;
+  pc.low_inertia_level = low_inertia;
+  gs::eval::ProtocolConfig proto;
+  proto.include_stress = false;
+  proto.random_episodes = n;
+  const auto specs = gs::eval::make_protocol(gs::power::npcc140_network(), proto);
+  std::printf("  closed loop (DT alone vs tuned AGC, low inertia %.2f, protocol seed %llu):\n",
+              low_inertia, static_cast<unsigned long long>(proto.seed));
+  std::printf("    %-10s %14s %14s %8s %11s %11s %6s\n", "episode", "ACE AGC MW*s", "ACE DT MW*s",
+              "ratio", "nadir AGC", "nadir DT", "fails");
+  nlohmann::ordered_json rows = nlohmann::json::array();
+  std::vector<double> ratios;
+  int better = 0, fails_total = 0;
+  for (const auto& spec : specs) {
+    double ace[2], nadir[2];
+    int fails = 0;
+    for (int c = 0; c < 2; ++c) {
+      gs::power::Npcc140Plant plant(pc);
+      gs::eval::EpisodeTrace tr;
+      if (c == 0) {
+        gs::control::PidAgc agc(
+            gs::control::pid_agc_model_from_plant(plant, gs::npcc::tuned_agc_config(plant)));
+        tr = gs::eval::run_episode(plant, agc, spec, 0.1);
+      } else {
+        const auto reward = gs::npcc::make_reward_model(plant);
+        auto dt = gs::npcc::make_dt_controller(plant, weights, reward);
+        tr = gs::eval::run_episode(plant, dt, spec, 0.1);
+        fails = tr.plant_failures + tr.policy_failures;
+      }
+      ace[c] = gs::eval::ace_integral_mw_s(tr.ace_mw, 0.1);
+      nadir[c] = gs::eval::frequency_nadir_hz(Eigen::Map<const gs::VecX>(
+          tr.f_coi_hz.data(), static_cast<gs::Index>(tr.f_coi_hz.size())));
+    }
+    const double ratio = ace[1] / ace[0];
+    ratios.push_back(ratio);
+    better += ratio < 1.0;
+    fails_total += fails;
+    std::printf("    %-10s %14.1f %14.1f %8.4f %11.4f %11.4f %6d\n", spec.name.c_str(), ace[0],
+                ace[1], ratio, nadir[0], nadir[1], fails);
+    std::fflush(stdout);
+    rows.push_back({{"episode", spec.name},
+                    {"ace_integral_agc_mw_s", ace[0]},
+                    {"ace_integral_dt_mw_s", ace[1]},
+                    {"ratio", ratio},
+                    {"nadir_agc_hz", nadir[0]},
+                    {"nadir_dt_hz", nadir[1]},
+                    {"dt_failures", fails}});
+  }
+  std::vector<double> sorted = ratios;
+  std::sort(sorted.begin(), sorted.end());
+  const double median = sorted.empty() ? 0.0
+                        : sorted.size() % 2
+                            ? sorted[sorted.size() / 2]
+                            : 0.5 * (sorted[sorted.size() / 2 - 1] + sorted[sorted.size() / 2]);
+  std::printf("    median paired ratio %.4f, DT better in %d of %zu, failures %d\n", median, better,
+              ratios.size(), fails_total);
+  return {{"low_inertia", low_inertia}, {"protocol_seed", proto.seed},
+          {"episodes", rows},           {"median_ratio", median},
+          {"dt_better", better},        {"dt_failures", fails_total}};
+}
+
 /// --evaluate-only: the checkpoint and the baselines on the windows a training run with the same
 /// data, seed and window options validates on, and on the test windows.
 int evaluate_only(const Args& a, const dtt::OfflineDataset& ds,
-                  const std::vector<dtt::Episode>& eps, const dtt::EpisodeSplit& split) {
+                  const std::vector<dtt::Episode>& eps, const dtt::EpisodeSplit& split,
+                  const dtt::Formulation& form) {
   const auto w = gridshield::dt::Weights::load(a.evaluate_only);
   const auto& cfg = w.config();
   const auto dims = dtt::dims_from_config(cfg);
@@ -333,7 +546,7 @@ int evaluate_only(const Args& a, const dtt::OfflineDataset& ds,
   const auto train_w = wd.windows(eps, split.train);
   const auto chosen = dtt::select_fit_windows(train_w, wd.windows(eps, split.val), fc);
   const auto test_w = capped(wd.windows(eps, split.test), a.val_max, a.seed);
-  const dtt::Evaluator ev(ds, eps, z, wd, dims, evaluation_setup(ds, a.event_mw));
+  const dtt::Evaluator ev(ds, eps, z, wd, dims, evaluation_setup(ds, a.event_mw, form));
   std::printf("train_dt --evaluate-only %s (%s mode, K=%ld)\n", a.evaluate_only.c_str(),
               cfg.action_mode == gridshield::dt::ActionMode::absolute ? "absolute" : "delta",
               static_cast<long>(cfg.context));
@@ -361,6 +574,8 @@ int evaluate_only(const Args& a, const dtt::OfflineDataset& ds,
   }
   std::printf("  (%.0f s)\n",
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  if (a.closed_loop > 0)
+    out["closed_loop"] = closed_loop(a.evaluate_only, a.closed_loop, a.low_inertia);
   if (!a.out.empty()) {
     fs::create_directories(a.out);
     const auto path = fs::path(a.out) / "evaluation.json";
@@ -384,10 +599,38 @@ int main(int argc, char** argv) {
     const auto t_start = std::chrono::steady_clock::now();
     fs::create_directories(a.out);
     std::printf("train_dt: reading %s\n", a.data.c_str());
-    const dtt::OfflineDataset ds = (ends_with(a.data, ".h5") || ends_with(a.data, ".hdf5"))
-                                       ? gridshield::io::load_dataset_hdf5(a.data)
-                                       : dtt::load_dataset_safetensors(a.data);
-    const auto eps = dtt::split_episodes(ds);
+    dtt::OfflineDataset raw = (ends_with(a.data, ".h5") || ends_with(a.data, ".hdf5"))
+                                  ? gridshield::io::load_dataset_hdf5(a.data)
+                                  : dtt::load_dataset_safetensors(a.data);
+    const auto eps = dtt::split_episodes(raw);
+    // The formulation (docs/dt.md#formulation): the checkpoint's for --evaluate-only.
+    gridshield::dt::Config fcfg;
+    if (!a.evaluate_only.empty()) {
+      fcfg = gridshield::dt::Weights::load(a.evaluate_only).config();
+    } else {
+      fcfg.action_space = a.action_space == "units" ? gridshield::dt::ActionSpace::units
+                                                    : gridshield::dt::ActionSpace::area_residual;
+      fcfg.state_features = a.state_features == "full" ? gridshield::dt::StateFeatures::full
+                                                       : gridshield::dt::StateFeatures::compact;
+      fcfg.ace_integral_tau_s = a.integral_tau;
+    }
+    const dtt::Formulation form = formulation_of(fcfg);
+    if (form.action_space == gridshield::dt::ActionSpace::area_residual &&
+        raw.reference_actions.empty() && a.reference_agc) {
+      std::printf(
+          "  no reference_actions in the data: running the tuned AGC (low inertia %.2f) "
+          "in shadow (--reference-agc)\n",
+          a.low_inertia);
+      shadow_reference_actions(raw, eps, a.low_inertia);
+    }
+    const bool formulated = form.action_space != gridshield::dt::ActionSpace::units ||
+                            form.state_features != gridshield::dt::StateFeatures::full;
+    const dtt::OfflineDataset ds =
+        formulated ? dtt::apply_formulation(raw, eps, form) : std::move(raw);
+    if (formulated)
+      std::printf("  formulation: action_space %s (A=%ld), state_features %s (S=%ld)\n",
+                  a.action_space.c_str(), static_cast<long>(ds.act_dim), a.state_features.c_str(),
+                  static_cast<long>(ds.state_dim));
     auto split = dtt::split_80_10_10(static_cast<gridshield::Index>(eps.size()), a.seed);
     const std::size_t n_train_all = split.train.size();
     if (!a.keep_terminal) split.train = dtt::non_terminal(ds, eps, split.train);
@@ -399,11 +642,16 @@ int main(int argc, char** argv) {
                        " terminal training episodes left out")
                           .c_str()
                     : "");
-    if (!a.evaluate_only.empty()) return evaluate_only(a, ds, eps, split);
+    if (!a.evaluate_only.empty()) return evaluate_only(a, ds, eps, split, form);
     const bool absolute = a.action_mode == "absolute";
+    const bool residual = a.action_space == "area_residual";
     dtt::NormalisationOptions nopt;
     nopt.mode = absolute ? gridshield::dt::ActionMode::absolute : gridshield::dt::ActionMode::delta;
     nopt.rtg_quantile = a.rtg_quantile;
+    nopt.scaling = a.action_scaling == "max" ? gridshield::dt::ActionScaling::max
+                                             : gridshield::dt::ActionScaling::quantile;
+    nopt.scale_quantile = a.scale_quantile;
+    nopt.zero_action_mean = residual;  // the residual's 0 is the AGC
     const auto norm = dtt::fit_normalisation(ds, eps, split.train, nopt);
 
     gridshield::dt::Config cfg;
@@ -428,12 +676,39 @@ int main(int argc, char** argv) {
     cfg.rtg_scale = norm.rtg_scale;
     cfg.target_return = norm.target_return;
     cfg.action_mode = nopt.mode;
+    cfg.action_space = fcfg.action_space;
+    cfg.state_features = fcfg.state_features;
+    cfg.ace_integral_tau_s = fcfg.ace_integral_tau_s;
+    cfg.feature_dt_s = fcfg.feature_dt_s;
+    cfg.loss = a.loss == "mse" ? gridshield::dt::LossKind::mse : gridshield::dt::LossKind::huber;
+    cfg.huber_delta = a.huber_delta;
+    cfg.action_scaling = nopt.scaling;
+    cfg.action_scale_quantile = a.scale_quantile;
+    cfg.lr_schedule = a.lr_schedule == "cosine" ? gridshield::dt::LrSchedule::cosine
+                                                : gridshield::dt::LrSchedule::constant;
+    cfg.zero_init_head = a.zero_init_head;
+    if (a.prompt == "held-out") {
+      // docs/dt.md#prompt: chosen on the validation episodes, inside the training range
+      cfg.target_return = dtt::held_out_prompt(ds, eps, split.val, norm, a.prompt_quantile);
+      cfg.rtg_min = norm.rtg_min;
+      cfg.rtg_max = norm.rtg_max;
+      std::printf(
+          "  prompt: %.6g (quantile %.3g of %zu validation returns, training range of "
+          "returns-to-go [%.6g, %.6g])\n",
+          cfg.target_return, a.prompt_quantile, split.val.size(), norm.rtg_min, norm.rtg_max);
+    }
     cfg.validate("train_dt");
     const auto dims = dtt::dims_from_config(cfg);
     const dtt::ParamLayout layout(dims);
     const auto init = a.init.empty()
                           ? gridshield::dt::Weights::random(cfg, static_cast<std::uint32_t>(a.seed))
                           : gridshield::dt::Weights::load(a.init);
+    auto init_params = dtt::params_from_weights<float>(init, layout);
+    if (a.zero_init_head)  // the initial model outputs exactly the baseline (0)
+      for (const char* n : {"predict_action.weight", "predict_action.bias"}) {
+        const auto& slot = layout.at(n);
+        std::fill_n(init_params.begin() + slot.offset, slot.numel, 0.0f);
+      }
     dtt::TrainerConfig tc;
     tc.adamw.lr = a.lr;
     tc.adamw.weight_decay = a.wd;
@@ -443,9 +718,19 @@ int main(int argc, char** argv) {
     tc.warmup_steps = a.warmup;
     tc.seed = a.seed;
     tc.threads = a.threads;
-    dtt::Trainer<float> tr(dims, tc, a.batch, dtt::params_from_weights<float>(init, layout));
+    tc.huber_delta = a.loss == "huber" ? a.huber_delta : 0.0;
     const dtt::WindowData wd(ds, dims, norm, eps);
     const auto train_w = wd.windows(eps, split.train);
+    if (a.lr_schedule == "cosine") {  // the steps fit() will run at most (as fit() counts them)
+      long spe = static_cast<long>(
+          std::max(1.0, std::ceil(a.fraction * static_cast<double>(train_w.size()))) /
+          static_cast<double>(a.batch));
+      if (spe == 0) spe = 1;
+      if (a.max_steps > 0) spe = std::min(spe, a.max_steps);
+      tc.decay_steps = std::max(1L, spe * a.epochs - a.warmup);
+      tc.lr_min_ratio = a.lr_min_ratio;
+    }
+    dtt::Trainer<float> tr(dims, tc, a.batch, init_params);
     const auto val_w = wd.windows(eps, split.val);
     dtt::FitConfig fc;
     fc.max_epochs = a.epochs;
@@ -459,7 +744,7 @@ int main(int argc, char** argv) {
     // the very windows fit() validates on: every baseline is measured on them
     const auto chosen = dtt::select_fit_windows(train_w, val_w, fc);
     const auto test_w = capped(wd.windows(eps, split.test), a.val_max, a.seed);
-    const dtt::Evaluator ev(ds, eps, norm, wd, dims, evaluation_setup(ds, a.event_mw));
+    const dtt::Evaluator ev(ds, eps, norm, wd, dims, evaluation_setup(ds, a.event_mw, form));
     const auto probe = ev.fit_probe(train_w, chosen.val);
     const auto base_val = ev.evaluate(chosen.val, probe, a.batch);
     const double zero_train = dtt::zero_predictor_mse(wd, dims, train_w);
@@ -467,7 +752,8 @@ int main(int argc, char** argv) {
     std::printf(
         "  baseline: the constant-0 predictor (%s) has MSE %.5f on all train windows, %.5f on "
         "the %zu validation windows\n",
-        absolute ? "mean setpoint" : "no change", zero_train, zero_val, chosen.val.size());
+        residual ? "the reference AGC" : (absolute ? "mean setpoint" : "no change"), zero_train,
+        zero_val, chosen.val.size());
     print_report("baselines on the validation windows", base_val);
     const double repeat_val = base_val.at("repeat last").mse;
     const double ridge_val = base_val.at("ridge probe").mse;
@@ -540,6 +826,8 @@ int main(int argc, char** argv) {
     }
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    if (a.closed_loop > 0)
+      evaluation["closed_loop"] = closed_loop(model_path, a.closed_loop, a.low_inertia);
 
     // loss curve PNG (gnuplot is a program dependency, not a library one)
     const auto png = (fs::path(a.out) / "loss_curve.png").string();
@@ -583,6 +871,19 @@ int main(int argc, char** argv) {
                         {"action_mode", a.action_mode},
                         {"rtg_quantile", a.rtg_quantile},
                         {"keep_terminal", a.keep_terminal},
+                        {"action_space", a.action_space},
+                        {"state_features", a.state_features},
+                        {"reference_agc", a.reference_agc},
+                        {"action_scaling", a.action_scaling},
+                        {"scale_quantile", a.scale_quantile},
+                        {"loss", a.loss},
+                        {"huber_delta", a.huber_delta},
+                        {"lr_schedule", a.lr_schedule},
+                        {"lr_min_ratio", a.lr_min_ratio},
+                        {"decay_steps", tc.decay_steps},
+                        {"zero_init_head", a.zero_init_head},
+                        {"prompt", a.prompt},
+                        {"prompt_quantile", a.prompt_quantile},
                         {"steps", tr.steps()},
                         {"wall_time_s", wall}};
     nlohmann::ordered_json losses = nlohmann::json::array();
@@ -595,7 +896,9 @@ int main(int argc, char** argv) {
     card["evaluation"] = evaluation;
     card["normalisation"] = {{"rtg_scale", norm.rtg_scale},
                              {"best_return", norm.best_return},
-                             {"target_return", norm.target_return}};
+                             {"target_return", cfg.target_return},
+                             {"rtg_min", norm.rtg_min},
+                             {"rtg_max", norm.rtg_max}};
     std::ofstream(fs::path(a.out) / "model_card.json") << card.dump(2) << "\n";
     std::printf(
         "train_dt: %zu epochs (%s), best val %.5f at epoch %d, wall %s\n", res.epochs.size(),

@@ -25,4 +25,14 @@ data="$out/npcc_10pct.h5"
   --val-max 1024 --warmup 50 --max-minutes 44 --patience 8 --seed 1
 "$bin/train_dt" --data "$data" --out "$out/absolute" --action-mode absolute --threads 1 \
   --batch 64 --max-steps 50 --val-max 512 --warmup 50 --max-minutes 42 --patience 8 --seed 2
+# Optional (GRIDSHIELD_DT_RESIDUAL=1): the formulation of docs/dt.md#formulation, a compact DT
+# that corrects the tuned AGC per area (not shipped; trained here for comparison). Uses the
+# dataset's reference_actions, or computes them with --reference-agc when the file has none.
+if [[ ${GRIDSHIELD_DT_RESIDUAL:-0} == 1 ]]; then
+  "$bin/train_dt" --data "$data" --out "$out/residual" --action-space area_residual \
+    --state-features compact --reference-agc --action-scaling quantile --loss huber \
+    --lr-schedule cosine --zero-init-head --prompt held-out --no-action-tanh --layers 3 \
+    --heads 4 --d-model 128 --context 32 --lr 1e-3 --warmup 50 --threads 2 --batch 64 \
+    --max-steps 200 --val-max 1024 --max-minutes 30 --patience 8 --seed 3 --closed-loop 6
+fi
 echo "trained into $out/{delta,absolute}; copy model.safetensors, model_card.json, loss_curve.* to models/dt/<variant>/"

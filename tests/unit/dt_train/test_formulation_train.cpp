@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <limits>
 #include <random>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,9 @@
 #include "gridshield/dt/train/trainer.hpp"
 #include "gridshield/dt/train/weights_adapter.hpp"
 #include "gridshield/dt/weights.hpp"
+#include "gridshield/io/safetensors.hpp"
+
+#include "test_tmp.hpp"
 
 namespace dt = gridshield::dt;
 namespace dtt = gridshield::dt::train;
@@ -89,11 +93,39 @@ TEST_CASE("dt::train::area_residual_targets sums behaviour minus reference per a
   for (float v : dtt::area_residual_targets(d, {0, 1, 0}, 2)) CHECK(v == 0.0f);
 }
 
+TEST_CASE("dt::train::load_dataset_safetensors reads infos/reference_action when present") {
+  const auto d = make({2, 1}, {});
+  const std::int64_t n = d.steps;
+  std::vector<float> ref(d.actions.size());
+  for (std::size_t i = 0; i < ref.size(); ++i) ref[i] = 0.5f * static_cast<float>(i);
+  auto write = [&](bool with_ref, std::int64_t rows, std::int64_t cols) {
+    gridshield::io::SafetensorsWriter w;
+    w.add<float>("observations", {n, 2}, std::span<const float>(d.observations));
+    w.add<float>("actions", {n, 3}, std::span<const float>(d.actions));
+    w.add<float>("rewards", {n}, std::span<const float>(d.rewards));
+    w.add<std::uint8_t>("terminals", {n}, std::span<const std::uint8_t>(d.terminals));
+    w.add<std::uint8_t>("timeouts", {n}, std::span<const std::uint8_t>(d.timeouts));
+    if (with_ref)
+      w.add<float>("infos/reference_action", {rows, cols},
+                   std::span<const float>(ref.data(), static_cast<std::size_t>(rows * cols)));
+    const auto path = gridshield::testing::tmp_file("dt_formulation_ref.safetensors");
+    w.write(path);
+    return path;
+  };
+  CHECK(dtt::load_dataset_safetensors(write(false, n, 3)).reference_actions.empty());
+  CHECK(dtt::load_dataset_safetensors(write(true, n, 3)).reference_actions == ref);
+  CHECK_THROWS_WITH_AS(dtt::load_dataset_safetensors(write(true, 1, 2)),
+                       doctest::Contains("tensor 'infos/reference_action' has shape [1, 2], "
+                                         "expected [3, 3]"),
+                       gridshield::LoadError);
+}
+
 TEST_CASE("dt::train::area_residual_targets refuses a dataset without reference_actions") {
   const auto d = make({3}, {});
   CHECK_THROWS_WITH_AS(dtt::area_residual_targets(d, {0, 1, 0}, 2),
-                       doctest::Contains("toy: action_space area_residual needs the tensor "
-                                         "'reference_actions'"),
+                       doctest::Contains("toy: action_space area_residual needs the reference "
+                                         "controller's setpoints (N, A), "
+                                         "'infos/reference_action'"),
                        gridshield::ConfigError);
   dtt::Formulation f;
   f.action_space = dt::ActionSpace::area_residual;

@@ -107,7 +107,8 @@ inline std::vector<float> floats_from(const io::SafetensorsFile& f, const std::s
 /// @brief Reads the safetensors form of the dataset: tensors `observations` (N, S),
 ///        `actions` (N, A), `rewards` (N) or (N, 1) in F32/F64, `terminals` and `timeouts` (N)
 ///        in BOOL/U8/I8/I64/F32 — the D4RL keys, so the HDF5 and safetensors forms match — and
-///        the optional `reference_actions` (N, A) F32/F64.
+///        the optional reference controller's setpoints (N, A) F32/F64, `infos/reference_action`
+///        as gen_dataset writes it (or `reference_actions`).
 /// @throws LoadError naming the file and tensor.
 inline OfflineDataset load_dataset_safetensors(const std::string& path) {
   const auto f = io::SafetensorsFile::read(path);
@@ -129,8 +130,17 @@ inline OfflineDataset load_dataset_safetensors(const std::string& path) {
   d.rewards = detail::floats_from(f, "rewards");
   d.terminals = detail::flags_from(f, "terminals");
   d.timeouts = detail::flags_from(f, "timeouts");
-  if (f.contains("reference_actions"))
-    d.reference_actions = detail::floats_from(f, "reference_actions");
+  // gen_dataset writes the reference under infos/ (docs/dataset.md#file-layout)
+  for (const char* name : {"infos/reference_action", "reference_actions"}) {
+    if (!f.contains(name)) continue;
+    const auto& ri = f.info(name);
+    if (ri.shape.size() != 2 || ri.shape[0] != d.steps || ri.shape[1] != d.act_dim)
+      throw LoadError(path + ": tensor '" + name + "' has shape " + io::shape_string(ri.shape) +
+                      ", expected [" + std::to_string(d.steps) + ", " + std::to_string(d.act_dim) +
+                      "] (the shape of 'actions')");
+    d.reference_actions = detail::floats_from(f, name);
+    break;
+  }
   d.validate();
   return d;
 }

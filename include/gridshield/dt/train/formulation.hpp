@@ -37,9 +37,10 @@ inline std::vector<float> area_residual_targets(const OfflineDataset& d,
                                                 Index n_areas) {
   if (d.reference_actions.empty())
     throw ConfigError(d.source +
-                      ": action_space area_residual needs the tensor 'reference_actions' (N, A): "
-                      "the reference controller's setpoints (docs/dataset.md); this dataset has "
-                      "none");
+                      ": action_space area_residual needs the reference controller's setpoints "
+                      "(N, A), 'infos/reference_action' of the dataset (docs/dataset.md); this "
+                      "dataset has none (regenerate it with gen_dataset, or let train_dt compute "
+                      "them with --reference-agc)");
   if (static_cast<Index>(unit_area.size()) != d.act_dim || n_areas < 1)
     throw ConfigError(d.source + ": area_residual: the unit-to-area map has " +
                       std::to_string(unit_area.size()) + " entries, the actions " +
