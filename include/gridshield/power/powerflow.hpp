@@ -103,9 +103,12 @@ struct PowerFlowOptions {
   int max_iterations = 25;        ///< Newton iterations per attempt
   bool enforce_q_limits = false;  ///< PV->PQ when a PV bus's generators exceed Qmax/Qmin
   int max_q_limit_rounds = 10;    ///< outer rounds of type switching
-  bool line_search = true;        ///< backtracking on ||F||_2
-  bool flat_start = false;        ///< start from V = V_set / 1, theta = theta_ref (else warm)
-  bool flat_start_retry = true;   ///< retry from a flat start when the first attempt fails
+  /// With enforce_q_limits: a bus held at Qmax whose voltage ends above its setpoint (at Qmin:
+  /// below) goes back to PV, so a limit hit only on the way from a flat start does not stick.
+  bool q_limit_backoff = true;
+  bool line_search = true;       ///< backtracking on ||F||_2
+  bool flat_start = false;       ///< start from V = V_set / 1, theta = theta_ref (else warm)
+  bool flat_start_retry = true;  ///< retry from a flat start when the first attempt fails
   // Optional controls, off by default as in MATPOWER and ANDES (docs/psse-raw.md#optional-
   // controls): outer rounds after the Newton solve, each followed by a warm re-solve.
   bool tap_control = false;             ///< transformer ratios hold their bus (Branch::tap_control)
@@ -658,12 +661,31 @@ inline void pf_outputs(const Network& net, PowerFlowData& d) noexcept {
   }
 }
 
-/// Switches PV buses whose units exceed their reactive limits to PQ; returns how many.
-inline int pf_apply_q_limits(const Network& net, PowerFlowData& d) noexcept {
+/// Switches PV buses whose units exceed their reactive limits to PQ, and (backoff) limited
+/// buses whose voltage passed their setpoint back to PV; returns how many switched.
+inline int pf_apply_q_limits(const Network& net, PowerFlowData& d, bool backoff = false) noexcept {
   const double base = net.base_mva;
   int switched = 0;
   for (Index i = 0; i < d.n; ++i) {
     const auto ui = static_cast<std::size_t>(i);
+    if (backoff && d.q_limited[ui] && d.bus_type[ui] == BusType::pq) {
+      double qmax = 0.0, qmin = 0.0;
+      for (std::size_t g = 0; g < net.generators.size(); ++g) {
+        if (net.generators[g].bus != i || !d.gen_in_service[g]) continue;
+        qmax += net.generators[g].q_max_mvar;
+        qmin += net.generators[g].q_min_mvar;
+      }
+      const double qf = d.q_fixed_bus_mvar[i];
+      const bool at_max = std::fabs(qf - qmax) <= std::fabs(qf - qmin);
+      const Index c = d.has_remote_regulation && d.reg_target[ui] >= 0 ? d.reg_target[ui] : i;
+      const double v = d.vm_pu[c], vs = d.v_set_bus[i];
+      // a unit without reactive range (QT = QB) never regulates
+      if (qmax - qmin > 1e-9 && ((at_max && v > vs + 1e-6) || (!at_max && v < vs - 1e-6))) {
+        d.q_limited[ui] = 0;
+        ++switched;
+      }
+      continue;
+    }
     if (d.bus_type[ui] != BusType::pv) continue;
     double qmax = 0.0, qmin = 0.0;
     for (std::size_t g = 0; g < net.generators.size(); ++g) {
@@ -1002,7 +1024,7 @@ inline void pf_solve_rounds(const Network& net, PowerFlowData& data, const Power
     if (o != PowerFlowOutcome::converged) break;
     if (!opt.enforce_q_limits || round >= opt.max_q_limit_rounds) break;
     pf_injections(data, data.va_rad, data.vm_pu);
-    const int sw = pf_apply_q_limits(net, data);
+    const int sw = pf_apply_q_limits(net, data, opt.q_limit_backoff);
     if (sw == 0) break;
     r.q_limited_gens += sw;
     pf_classify(net, data);

@@ -132,3 +132,38 @@ TEST_CASE("power::solve_power_flow area interchange and distributed slack") {
     CHECK(d.gen_p_mw[1] == doctest::Approx(75.0).epsilon(1e-6));
   }
 }
+
+TEST_CASE("power::solve_power_flow reactive limits: the limited voltage and the back-off rule") {
+  using namespace test_powerflow_controls;
+  // Bus 2 unit (VS 1.05, Q in [-20, 20] Mvar) behind x = 0.1, no load: holding 1.05 needs
+  // V (V - 1) / x = 52.5 Mvar, so it sits at 20 Mvar: V^2 solves u^2 - (1 + 2 q x) u + (q x)^2.
+  auto raw_with = [](const std::string& qt, const std::string& qb) {
+    return raw_case("1,'ONE',230.0,3,1,1,1,1.0,0.0\n2,'TWO',230.0,2,1,1,1,1.0,0.0\n", "",
+                    kSlack + "2,'1',0,0," + qt + "," + qb + ",1.05,0,100,0,1,0,0,1,1,100\n",
+                    "1,2,'1',0,0.1,0\n", "");
+  };
+  const double q = 0.2, x = 0.1, bq = 1.0 + 2.0 * q * x;
+  const double v_lim = std::sqrt(0.5 * (bq + std::sqrt(bq * bq - 4.0 * q * q * x * x)));
+  const Network net = make_network(parse_raw(raw_with("20", "-20"), "c.raw"));
+  PowerFlowData d(net);
+  PowerFlowOptions o;
+  o.flat_start = true;
+  o.enforce_q_limits = true;
+  REQUIRE(solve_power_flow(net, d, o).converged);
+  CHECK(d.q_limited[1] == 1);
+  CHECK(d.gen_q_mvar[1] == doctest::Approx(20.0).epsilon(1e-12));
+  CHECK(d.vm_pu[1] == doctest::Approx(v_lim).epsilon(1e-10));
+  // At Qmax with the voltage above its setpoint the unit may regulate again (back-off) ...
+  d.vm_pu[1] = 1.06;
+  CHECK(detail::pf_apply_q_limits(net, d, false) == 0);
+  CHECK(detail::pf_apply_q_limits(net, d, true) == 1);
+  CHECK(d.q_limited[1] == 0);
+  // ... but never a unit without reactive range (QT = QB = 0)
+  const Network net0 = make_network(parse_raw(raw_with("0", "0"), "c.raw"));
+  PowerFlowData d0(net0);
+  REQUIRE(solve_power_flow(net0, d0, o).converged);
+  CHECK(d0.q_limited[1] == 1);
+  CHECK(d0.vm_pu[1] == doctest::Approx(1.0).epsilon(1e-10));
+  d0.vm_pu[1] = 1.06;
+  CHECK(detail::pf_apply_q_limits(net0, d0, true) == 0);
+}
