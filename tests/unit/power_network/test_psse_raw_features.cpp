@@ -337,3 +337,25 @@ TEST_CASE("power::parse_raw reads a doubled quote inside a quoted name") {
   CHECK(rc.buses[0].name == "1' DROP");
   CHECK(rc.buses[0].base_kv == doctest::Approx(230.0));
 }
+
+TEST_CASE("power::make_network zero-impedance branch: x = 1e-4 p.u. in series, with a note") {
+  using namespace test_psse_raw_features;
+  // 1 -(x 0.1)- 2 -(R = X = 0)- 3, 50 MW at bus 3, nothing at bus 2: the two reactances add,
+  // so bus 3 gets the two-bus answer for X = 0.1 + 1e-4, and bus 2 differs from it by 1e-3 of
+  // the drop.
+  const std::string buses = kBus2 + "3,'THREE',115.0,1,1,1,1,1.0,0.0\n";
+  const std::string load3 = "3,'1',1,1,1,50.0,0.0,0,0,0,0,1,1\n";
+  const std::string lines = "1,2,'1',0,0.1,0\n2,3,'1',0,0,0\n";
+  const Solved s = solve(raw_text(buses, load3, kSlack1, lines, ""));
+  REQUIRE(s.r.converged);
+  double v3 = 0.0, d = 0.0;
+  two_bus_answer(1.0, 0.1 + kMinBranchImpedancePu, 0.5, v3, d);
+  CHECK(vm(s, 3) == doctest::Approx(v3).epsilon(1e-9));
+  CHECK(va_deg(s, 3) == doctest::Approx(-d * 180.0 / kPi).epsilon(1e-9));
+  CHECK(std::fabs(vm(s, 2) - vm(s, 3)) < 1e-4);
+  bool noted = false;
+  for (const std::string& n : s.net.notes)
+    noted = noted || n == "1 branch(es) below the zero-impedance threshold modelled with "
+                          "x = 1e-4 p.u.";
+  CHECK(noted);
+}
