@@ -207,6 +207,24 @@ TEST_CASE(
     CHECK(va_deg(s, 3) == doctest::Approx(std::arg(vmid) * 180.0 / kPi).epsilon(1e-9));
     CHECK(vm(s, 4) == doctest::Approx(std::abs(vmid)).epsilon(1e-9));
   }
+  SUBCASE("CM 1 and CM 2 magnetising admittance at the winding-1 bus") {
+    // no load anywhere: the slack supplies only G V1^2 (and -B V1^2 Mvar)
+    const std::string l2 =
+        "0,0.1,200,0,0.1,100,0,0.1,100,1.0,0\n1.0,0,0,100\n1.0,0,0,100\n"
+        "1.0,0,0,100\n";
+    const Solved s1 =
+        solve(raw_text(buses, "", kSlack1, "", "1,2,3,'1',1,1,1,0.002,-0.01,2,'T3',1\n" + l2));
+    REQUIRE(s1.r.converged);
+    CHECK(s1.d.gen_p_mw[0] == doctest::Approx(0.2).epsilon(1e-9));
+    CHECK(s1.d.gen_q_mvar[0] == doctest::Approx(1.0).epsilon(1e-9));
+    // CM 2: 150 kW no-load loss, I0 = 0.01 p.u. on SBASE1-2 = 200 MVA: |Y| = 0.02 on 100 MVA
+    const Solved s2 =
+        solve(raw_text(buses, "", kSlack1, "", "1,2,3,'1',1,1,2,150000,0.01,2,'T3',1\n" + l2));
+    REQUIRE(s2.r.converged);
+    CHECK(s2.d.gen_p_mw[0] == doctest::Approx(0.15).epsilon(1e-9));
+    CHECK(s2.d.gen_q_mvar[0] ==
+          doctest::Approx(100.0 * std::sqrt(0.02 * 0.02 - 0.0015 * 0.0015)).epsilon(1e-9));
+  }
   SUBCASE("STAT 3 takes winding 3 out; STAT 0 all and the star bus is isolated") {
     const std::string l =
         "0,0.1,100,0,0.1,100,0,0.1,100,1.0,0\n1.0,0,0,100\n1.0,0,0,100\n1.0,0,0,"
