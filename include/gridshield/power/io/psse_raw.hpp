@@ -853,13 +853,13 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name,
           t.nomv2_kv = r4.real(1, "NOMV2", 0.0);
           warn_negative(r3, 3, "RATA1", t.rata1_mva);
           if (t.cod1 > 0)
-            note(kNoteCod,
-                 r3.where(6, "COD1") + ": transformer " + std::to_string(t.from) + "-" +
-                     std::to_string(t.to) + " ckt '" + t.ckt + "': tap control mode " +
-                     std::to_string(t.cod1) + " (CONT1 " + std::to_string(t.cont1) +
-                     (t.cod1 == 1 ? ") off by default; the ratio stays at WINDV1/WINDV2 unless "
-                                    "PowerFlowOptions::tap_control"
-                                  : ") not modelled; the ratio stays at WINDV1/WINDV2"));
+            note(kNoteCod, r3.where(6, "COD1") + ": transformer " + std::to_string(t.from) + "-" +
+                               std::to_string(t.to) + " ckt '" + t.ckt + "': tap control mode " +
+                               std::to_string(t.cod1) + " (CONT1 " + std::to_string(t.cont1) +
+                               (t.cod1 == 1 && t.cont1 != 0
+                                    ? ") off by default; the ratio stays at WINDV1/WINDV2 unless "
+                                      "PowerFlowOptions::tap_control"
+                                    : ") not modelled; the ratio stays at WINDV1/WINDV2"));
           if (t.tab1 != 0)
             note(kNoteTab, r3.where(13, "TAB1") + ": transformer " + std::to_string(t.from) + "-" +
                                std::to_string(t.to) + " ckt '" + t.ckt +
