@@ -447,7 +447,8 @@ inline Network make_network(const RawCase& rc) {
     x *= t2 * t2;
     b.r_pu = r;
     b.x_pu = x;
-    if (t.cod1 == 1 && t.cont1 != 0 && t.status != 0) {
+    if (t.cod1 == 1 && t.cont1 != 0 && t.status != 0 && t.ntp1 >= 2 && t.rma1 > t.rmi1 &&
+        t.vma1 >= t.vmi1) {
       // Ratio limits and step in units of `tap`: WINDV1 enters t1 linearly (CW codes).
       const double per_windv = detail::raw_winding_ratio(t.cw, 1.0, true, t.nomv1_kv, kv_i) / t2;
       b.tap_control = true;

@@ -843,9 +843,11 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name,
           t.vmi1 = r3.real(11, "VMI1", 0.9);
           t.ntp1 = r3.integer(12, "NTP1", 33);
           if (t.cod1 == 1 && (t.ntp1 < 2 || !(t.rma1 > t.rmi1) || !(t.vma1 >= t.vmi1)))
-            throw LoadError(r3.where(8, "RMA1") +
-                            ": tap control needs RMA1 > RMI1, VMA1 >= VMI1 "
-                            "and NTP1 >= 2");
+            note(kNoteCod, r3.where(8, "RMA1") + ": transformer " + std::to_string(t.from) + "-" +
+                               std::to_string(t.to) + " ckt '" + t.ckt +
+                               "': tap control range unusable (needs RMA1 > RMI1, VMA1 >= VMI1, "
+                               "NTP1 >= 2); the ratio stays at WINDV1/WINDV2 even with "
+                               "PowerFlowOptions::tap_control");
           t.tab1 = r3.integer(13, "TAB1", 0);
           t.windv1_given = r3.has(0);
           t.windv2 = r4.real(0, "WINDV2", t.cw == 2 ? 0.0 : 1.0);
