@@ -112,6 +112,8 @@ Formulation (docs/dt.md#formulation; every choice is recorded in the model's con
                       evaluation protocol (docs/evaluation.md#protocol, seed 31415) on the
                       --low-inertia plant, the DT alone (npcc::DtController, unshielded) against
                       the tuned AGC, paired: ACE integral, nadir, solver failures (default 0)
+  --closed-loop-shield  also the DT in the default shield (npcc::make_shield): ACE, the share
+                      of steps the fallback acted
   --help              this text
 
 Measuring learning (docs/dt.md#measuring-learning): the model and the baselines "no change",
@@ -137,6 +139,7 @@ struct Args {
          prompt_quantile = 0.9, low_inertia = 0.30;
   bool zero_init_head = false, reference_agc = false;
   int closed_loop = 0;
+  bool closed_loop_shield = false;
 };
 
 Args parse(int argc, char** argv) {
@@ -238,6 +241,8 @@ Args parse(int argc, char** argv) {
       a.prompt = need(i);
     else if (k == "--closed-loop")
       a.closed_loop = std::stoi(need(i));
+    else if (k == "--closed-loop-shield")
+      a.closed_loop_shield = true;
     else if (k == "--prompt-quantile")
       a.prompt_quantile = std::stod(need(i));
     else
@@ -457,9 +462,35 @@ std::vector<gridshield::Index> capped(std::vector<gridshield::Index> w, long max
 
 }  // namespace
 
-/// --closed-loop: the DT alone against the tuned AGC on the first n random episodes of the
-/// protocol, paired per episode (the same plant variant and events for both).
-nlohmann::ordered_json closed_loop(const std::string& model_path, int n, double low_inertia) {
+/// The DT without a shield, told what the plant really applied (after the plant's own capacity
+/// and ramp clamp) before each decision, as the shield would tell it (as examples/paper do).
+class UnshieldedController {
+ public:
+  using Observation = gridshield::VecX;
+  using Action = gridshield::VecX;
+  UnshieldedController(gridshield::npcc::DtController c, const gridshield::power::Npcc140Plant& p)
+      : c_(std::move(c)), plant_(&p) {}
+  gridshield::ActStatus act(const Observation& obs, Action& out) noexcept {
+    if (started_) c_.on_applied(plant_->setpoints());
+    started_ = true;
+    return c_.act(obs, out);
+  }
+  void reset() noexcept {
+    started_ = false;
+    c_.reset();
+  }
+
+ private:
+  gridshield::npcc::DtController c_;
+  const gridshield::power::Npcc140Plant* plant_;
+  bool started_ = false;
+};
+
+/// --closed-loop: the tuned AGC, the DT alone and (with --closed-loop-shield) the DT in the
+/// default shield (npcc::make_shield) on the first n random episodes of the protocol, paired per
+/// episode (the same plant variant and events for all).
+nlohmann::ordered_json closed_loop(const std::string& model_path, int n, double low_inertia,
+                                   bool shielded) {
   namespace gs = gridshield;
   const auto weights = gs::npcc::load_dt_weights(model_path);
   gs::power::Npcc140PlantConfig pc;
@@ -468,59 +499,91 @@ nlohmann::ordered_json closed_loop(const std::string& model_path, int n, double 
   proto.include_stress = false;
   proto.random_episodes = n;
   const auto specs = gs::eval::make_protocol(gs::power::npcc140_network(), proto);
-  std::printf("  closed loop (DT alone vs tuned AGC, low inertia %.2f, protocol seed %llu):\n",
-              low_inertia, static_cast<unsigned long long>(proto.seed));
-  std::printf("    %-10s %14s %14s %8s %11s %11s %6s\n", "episode", "ACE AGC MW*s", "ACE DT MW*s",
-              "ratio", "nadir AGC", "nadir DT", "fails");
+  const int nc = shielded ? 3 : 2;
+  const char* names[3] = {"AGC", "DT", "DT+shield"};
+  std::printf("  closed loop (tuned AGC vs DT alone%s, low inertia %.2f, protocol seed %llu):\n",
+              shielded ? " and shielded" : "", low_inertia,
+              static_cast<unsigned long long>(proto.seed));
+  std::printf("    %-10s", "episode");
+  for (int c = 0; c < nc; ++c) std::printf(" %11s", (std::string("ACE ") + names[c]).c_str());
+  for (int c = 1; c < nc; ++c) std::printf(" %9s", (std::string("r ") + names[c]).c_str());
+  std::printf(" %10s %10s%s %6s\n", "nadir AGC", "nadir DT", shielded ? "   interv." : "", "fails");
   nlohmann::ordered_json rows = nlohmann::json::array();
-  std::vector<double> ratios;
-  int better = 0, fails_total = 0;
+  std::vector<std::vector<double>> ratios(static_cast<std::size_t>(nc));
+  std::vector<int> better(static_cast<std::size_t>(nc), 0);
+  int fails_total = 0;
   for (const auto& spec : specs) {
-    double ace[2], nadir[2];
+    double ace[3] = {0, 0, 0}, nadir[3] = {0, 0, 0}, interv = 0;
     int fails = 0;
-    for (int c = 0; c < 2; ++c) {
+    for (int c = 0; c < nc; ++c) {
       gs::power::Npcc140Plant plant(pc);
       gs::eval::EpisodeTrace tr;
+      const auto reward = gs::npcc::make_reward_model(plant);
       if (c == 0) {
         gs::control::PidAgc agc(
             gs::control::pid_agc_model_from_plant(plant, gs::npcc::tuned_agc_config(plant)));
         tr = gs::eval::run_episode(plant, agc, spec, 0.1);
-      } else {
-        const auto reward = gs::npcc::make_reward_model(plant);
-        auto dt = gs::npcc::make_dt_controller(plant, weights, reward);
+      } else if (c == 1) {
+        UnshieldedController dt(gs::npcc::make_dt_controller(plant, weights, reward), plant);
         tr = gs::eval::run_episode(plant, dt, spec, 0.1);
-        fails = tr.plant_failures + tr.policy_failures;
+      } else {
+        auto shield =
+            gs::npcc::make_shield(plant, gs::npcc::make_dt_controller(plant, weights, reward));
+        gs::npcc::CvuRefresher refresher(plant, gs::npcc::ShieldSettings{}.cvu);
+        tr = gs::eval::run_episode(plant, shield, spec, 0.1, [&](const gs::power::Npcc140Plant& p) {
+          refresher.maybe_refresh(shield.verifier<0>(), p);
+        });
+        double fb = 0;
+        for (auto f : tr.fallback) fb += f;
+        interv = tr.fallback.empty() ? 0.0 : fb / static_cast<double>(tr.fallback.size());
       }
+      if (c > 0) fails += tr.plant_failures + tr.policy_failures;
       ace[c] = gs::eval::ace_integral_mw_s(tr.ace_mw, 0.1);
       nadir[c] = gs::eval::frequency_nadir_hz(Eigen::Map<const gs::VecX>(
           tr.f_coi_hz.data(), static_cast<gs::Index>(tr.f_coi_hz.size())));
     }
-    const double ratio = ace[1] / ace[0];
-    ratios.push_back(ratio);
-    better += ratio < 1.0;
-    fails_total += fails;
-    std::printf("    %-10s %14.1f %14.1f %8.4f %11.4f %11.4f %6d\n", spec.name.c_str(), ace[0],
-                ace[1], ratio, nadir[0], nadir[1], fails);
+    nlohmann::ordered_json row{{"episode", spec.name}};
+    std::printf("    %-10s", spec.name.c_str());
+    for (int c = 0; c < nc; ++c) std::printf(" %11.1f", ace[c]);
+    for (int c = 1; c < nc; ++c) {
+      const double r = ace[c] / ace[0];
+      ratios[static_cast<std::size_t>(c)].push_back(r);
+      better[static_cast<std::size_t>(c)] += r < 1.0;
+      std::printf(" %9.4f", r);
+    }
+    std::printf(" %10.4f %10.4f", nadir[0], nadir[1]);
+    if (shielded) std::printf(" %9.1f%%", 100.0 * interv);
+    std::printf(" %6d\n", fails);
     std::fflush(stdout);
-    rows.push_back({{"episode", spec.name},
-                    {"ace_integral_agc_mw_s", ace[0]},
-                    {"ace_integral_dt_mw_s", ace[1]},
-                    {"ratio", ratio},
-                    {"nadir_agc_hz", nadir[0]},
-                    {"nadir_dt_hz", nadir[1]},
-                    {"dt_failures", fails}});
+    fails_total += fails;
+    for (int c = 0; c < nc; ++c) {
+      const std::string k = c == 0 ? "agc" : (c == 1 ? "dt" : "dt_shield");
+      row["ace_integral_" + k + "_mw_s"] = ace[c];
+      row["nadir_" + k + "_hz"] = nadir[c];
+    }
+    if (shielded) row["intervention_rate"] = interv;
+    row["dt_failures"] = fails;
+    rows.push_back(row);
   }
-  std::vector<double> sorted = ratios;
-  std::sort(sorted.begin(), sorted.end());
-  const double median = sorted.empty() ? 0.0
-                        : sorted.size() % 2
-                            ? sorted[sorted.size() / 2]
-                            : 0.5 * (sorted[sorted.size() / 2 - 1] + sorted[sorted.size() / 2]);
-  std::printf("    median paired ratio %.4f, DT better in %d of %zu, failures %d\n", median, better,
-              ratios.size(), fails_total);
-  return {{"low_inertia", low_inertia}, {"protocol_seed", proto.seed},
-          {"episodes", rows},           {"median_ratio", median},
-          {"dt_better", better},        {"dt_failures", fails_total}};
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    if (v.empty()) return 0.0;
+    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+  };
+  nlohmann::ordered_json out{
+      {"low_inertia", low_inertia}, {"protocol_seed", proto.seed}, {"episodes", rows}};
+  for (int c = 1; c < nc; ++c) {
+    const std::string k = c == 1 ? "dt" : "dt_shield";
+    const double m = median(ratios[static_cast<std::size_t>(c)]);
+    std::printf("    %s: median paired ACE ratio %.4f, better than the AGC in %d of %zu\n",
+                names[c], m, better[static_cast<std::size_t>(c)],
+                ratios[static_cast<std::size_t>(c)].size());
+    out["median_ratio_" + k] = m;
+    out["better_" + k] = better[static_cast<std::size_t>(c)];
+  }
+  std::printf("    DT failures (plant or policy) %d\n", fails_total);
+  out["dt_failures"] = fails_total;
+  return out;
 }
 
 /// --evaluate-only: the checkpoint and the baselines on the windows a training run with the same
@@ -575,7 +638,8 @@ int evaluate_only(const Args& a, const dtt::OfflineDataset& ds,
   std::printf("  (%.0f s)\n",
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   if (a.closed_loop > 0)
-    out["closed_loop"] = closed_loop(a.evaluate_only, a.closed_loop, a.low_inertia);
+    out["closed_loop"] =
+        closed_loop(a.evaluate_only, a.closed_loop, a.low_inertia, a.closed_loop_shield);
   if (!a.out.empty()) {
     fs::create_directories(a.out);
     const auto path = fs::path(a.out) / "evaluation.json";
@@ -827,7 +891,8 @@ int main(int argc, char** argv) {
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
     if (a.closed_loop > 0)
-      evaluation["closed_loop"] = closed_loop(model_path, a.closed_loop, a.low_inertia);
+      evaluation["closed_loop"] =
+          closed_loop(model_path, a.closed_loop, a.low_inertia, a.closed_loop_shield);
 
     // loss curve PNG (gnuplot is a program dependency, not a library one)
     const auto png = (fs::path(a.out) / "loss_curve.png").string();
