@@ -307,7 +307,7 @@ inline Network make_network(const RawCase& rc) {
     const Index i = bus_of(s.bus, s.line, "switched shunt", "1 (I)");
     if (s.status == 0) continue;
     net.buses[static_cast<std::size_t>(i)].shunt_b_mvar += s.binit_mvar;
-    if (s.modsw != 1) continue;
+    if (s.modsw != 1 || !(s.vswhi_pu >= s.vswlo_pu)) continue;  // the reader noted a bad band
     SwitchedShunt c;
     c.bus = i;
     c.reg_bus = s.swrem != 0 ? bus_of(s.swrem, s.line, "switched shunt", "7 (SWREM)") : i;

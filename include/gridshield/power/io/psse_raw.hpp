@@ -904,12 +904,15 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name,
             if (!r.has(10 + 2 * k)) break;
             const int nk = r.integer(10 + 2 * k, kN[k]);
             const double bk = r.real(11 + 2 * k, kB[k], 0.0);
-            if (nk < 0 || nk > 99)
-              throw LoadError(r.where(10 + 2 * k, kN[k]) + ": steps outside 0..99");
+            if (nk < 0 || nk > 9999)
+              throw LoadError(r.where(10 + 2 * k, kN[k]) + ": steps outside 0..9999");
             if (nk > 0 && bk != 0.0) s.blocks.emplace_back(nk, bk);
           }
           if (s.modsw == 1 && s.status != 0 && !(s.vswhi_pu >= s.vswlo_pu))
-            throw LoadError(r.where(4, "VSWHI") + ": VSWHI below VSWLO");
+            note(kNoteModsw, r.where(4, "VSWHI") + ": switched shunt at bus " +
+                                 std::to_string(s.bus) +
+                                 ": VSWHI below VSWLO; held at BINIT even with "
+                                 "PowerFlowOptions::switched_shunt_control");
           if (s.modsw != 0 && s.status != 0)
             note(kNoteModsw,
                  r.where(1, "MODSW") + ": switched shunt at bus " + std::to_string(s.bus) +
