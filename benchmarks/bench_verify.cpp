@@ -118,6 +118,51 @@ void BM_certified_cvu_check(benchmark::State& st) {
 }
 BENCHMARK(BM_certified_cvu_check)->Unit(benchmark::kMicrosecond);
 
+/// The same CVU judging proposals against a counterfactual (docs/verifiers.md#counterfactual):
+/// counterfactuals of ±5 MW per unit around the live setpoints, proposals ±5 MW around them.
+void BM_certified_cvu_check_counterfactual(benchmark::State& st) {
+  const power::Npcc140Plant plant;
+  verify::CertifiedCvu cvu = npcc::make_certified_cvu(plant);
+  VecX obs;
+  plant.observe(obs);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> nd(0.0, 5.0);
+  std::vector<VecX> prop, cf;
+  for (int c = 0; c < kCases; ++c) {
+    cf.push_back(plant.setpoints() + VecX::NullaryExpr(kU, [&] { return nd(rng); }));
+    prop.push_back(cf.back() + VecX::NullaryExpr(kU, [&] { return nd(rng); }));
+  }
+  time_checks(
+      st, [&](std::size_t c, VecX& a) { a = prop[c]; },
+      [&](std::size_t c, VecX& a) { return cvu.check(plant, obs, a, cf[c]); });
+}
+BENCHMARK(BM_certified_cvu_check_counterfactual)->Unit(benchmark::kMicrosecond);
+
+/// DT-like random proposals: ±20 MW per unit around the live setpoints, with the certified
+/// error scaled by `st.range(0)` / 100 (100: the committed model, which rejects nearly every
+/// proposal after its repairs; 1: most pass, the accept path).
+void BM_certified_cvu_check_dt(benchmark::State& st) {
+  const power::Npcc140Plant plant;
+  verify::CertifiedCvuModel m = npcc::certified_cvu_model(plant);
+  const double k = static_cast<double>(st.range(0)) / 100.0;
+  m.error.flow_c1 *= k;
+  m.error.flow_c2 *= k;
+  m.error.voltage_c1 *= k;
+  m.error.voltage_c2 *= k;
+  verify::CertifiedCvu cvu(m);
+  VecX obs;
+  plant.observe(obs);
+  std::mt19937_64 rng(12);
+  std::normal_distribution<double> nd(0.0, 20.0);
+  std::vector<VecX> prop;
+  for (int c = 0; c < kCases; ++c)
+    prop.push_back(plant.setpoints() + VecX::NullaryExpr(kU, [&] { return nd(rng); }));
+  time_checks(
+      st, [&](std::size_t c, VecX& a) { a = prop[c]; },
+      [&](std::size_t c, VecX& a) { return cvu.check(plant, obs, a); });
+}
+BENCHMARK(BM_certified_cvu_check_dt)->Arg(100)->Arg(1)->Unit(benchmark::kMicrosecond);
+
 /// A refresh: the quasi-static model of the live plant, its sensitivities, the CVU model.
 void BM_certified_cvu_refresh(benchmark::State& st) {
   const power::Npcc140Plant plant;

@@ -254,14 +254,16 @@ constexpr std::string_view to_string(CvuElement e) noexcept {
 /// band (`spent`), and what the last accepted proposal would add (`pending`), charged when the
 /// next check sees that proposal in force (`plant.setpoints()` equal to it).
 struct CertifiedCvuData {
-  VecX d_real;         ///< n, delivered proposal − measured generation, MW
-  VecX d_step;         ///< n, delivered alternative − measured generation, MW
-  VecX net_real;       ///< n, settled output change of the proposal (settled_output_change)
-  VecX net_alt;        ///< n, of the alternative (once per check: the repairs share it)
-  VecX net_step;       ///< n, the proposal's minus the alternative's
-  VecX y;              ///< 2L + N measured values (from flows, to flows, voltages)
-  VecX pred;           ///< 2L + N predicted settled values
-  VecX step;           ///< 2L + N this step's change
+  VecX d_real;    ///< n, delivered proposal − measured generation, MW
+  VecX d_step;    ///< n, delivered alternative − measured generation, MW
+  VecX net_real;  ///< n, settled output change of the proposal (settled_output_change)
+  VecX net_alt;   ///< n, of the alternative (once per check: the repairs share it)
+  VecX net_step;  ///< n, the proposal's minus the alternative's
+  VecX y;         ///< 2L + N measured values (from flows, to flows, voltages)
+  /// 2L + N predicted settled values; NaN for an element the screen did not predict because
+  /// a bound proves it inside N_k with its errors to spare (docs/verifiers.md#certified-cvu)
+  VecX pred;
+  VecX step;           ///< 2L + N this step's change (NaN where `pred` is)
   VecX spent;          ///< 2L + N adverse change accumulated outside the normal band
   VecX pending;        ///< 2L + N what the last accepted proposal adds to `spent`
   VecX last_accepted;  ///< n
@@ -288,6 +290,16 @@ struct CertifiedCvuData {
   double repair_kept = 1.0;  ///< share of the area redispatch the repair kept
   /// The kind of the element a repair fixed (the verdict gives its reason and index).
   CvuElement repaired_kind = CvuElement::none;
+  // The screen's shortcut (docs/verifiers.md#certified-cvu, "Latency"): derived from the model
+  // by `prepare`, which the constructor and CertifiedCvu::refresh call. Empty: every element is
+  // predicted.
+  VecX row_l2, row_l1;  ///< 2L + N: ‖s_k‖₂ and ‖s_k‖₁ of every element's sensitivity row
+  VecX head_margin;     ///< 2L, scratch: normal-band headroom of the branch ends predicted
+  /// Per block of kCvuBlock rows of s_from, s_to, s_v: wanted, predicted (this screen).
+  std::vector<std::uint8_t> block_want, block_done;
+  Index n_blocks_branch = 0, n_blocks_bus = 0;  ///< blocks of s_from (= of s_to) and of s_v
+  // the first screen's results, restored when no repair is accepted
+  VecX first_d_real, first_net_real, first_net_step, first_pred, first_step, first_pending;
   CertifiedCvuData() = default;
   explicit CertifiedCvuData(const CertifiedCvuModel& m) {
     const Index n = m.n_units(), ne = 2 * m.n_branches() + m.n_buses();
@@ -305,12 +317,50 @@ struct CertifiedCvuData {
     v.setZero(m.n_buses());
     original.setZero(n);
     row.setZero(n);
+    head_margin.setZero(2 * m.n_branches());
+    first_d_real.setZero(n);
+    first_net_real.setZero(n);
+    first_net_step.setZero(n);
+    first_pred.setZero(ne);
+    first_step.setZero(ne);
+    first_pending.setZero(ne);
+    prepare(m);
+  }
+
+  /// Rows per block of the screen's partial products. A multiple of every SIMD width Eigen
+  /// uses for doubles, so that a row is computed by the same kernel path, in the same order,
+  /// as in the full product (bit-identical predictions).
+  static constexpr Index kCvuBlock = 8;
+  /// Blocks of a matrix of `rows` rows: the last takes a lone remainder row, which Eigen would
+  /// otherwise compute as a dot product (another summation order).
+  static Index blocks_of(Index rows) noexcept {
+    return rows % kCvuBlock == 1 && rows > 1 ? rows / kCvuBlock
+                                             : (rows + kCvuBlock - 1) / kCvuBlock;
+  }
+
+  /// @brief Derives the screen's shortcut data from `m` (allocates; not for the hot path).
+  void prepare(const CertifiedCvuModel& m) {
+    const Index l = m.n_branches(), nb = m.n_buses();
+    row_l2.resize(2 * l + nb);
+    row_l1.resize(2 * l + nb);
+    row_l2.head(l) = m.s_from.rowwise().norm();
+    row_l2.segment(l, l) = m.s_to.rowwise().norm();
+    row_l2.tail(nb) = m.s_v.rowwise().norm();
+    row_l1.head(l) = m.s_from.rowwise().lpNorm<1>();
+    row_l1.segment(l, l) = m.s_to.rowwise().lpNorm<1>();
+    row_l1.tail(nb) = m.s_v.rowwise().lpNorm<1>();
+    n_blocks_branch = blocks_of(l);
+    n_blocks_bus = blocks_of(nb);
+    const auto nblk = static_cast<std::size_t>(2 * n_blocks_branch + n_blocks_bus);
+    block_want.assign(nblk, 0);
+    block_done.assign(nblk, 0);
   }
 };
 
 inline bool is_compatible(const CertifiedCvuModel& m, const CertifiedCvuData& d) noexcept {
   return d.d_real.size() == m.n_units() && d.v.size() == m.n_buses() &&
-         d.y.size() == 2 * m.n_branches() + m.n_buses();
+         d.y.size() == 2 * m.n_branches() + m.n_buses() &&
+         d.head_margin.size() == 2 * m.n_branches() && d.first_pred.size() == d.y.size();
 }
 
 namespace detail {
@@ -384,8 +434,9 @@ inline CvuElementResult cvu_element(double pred, double step, double spent, doub
 ///     normal-band headroom (MW) of any branch end.
 /// @note noexcept, allocation-free.
 namespace detail {
-/// `alternative_known`: d.d_step, d.net_alt, d.norm_alt_mw and d.alt_settles already hold this
-/// alternative's values at this measurement (a repair attempt re-screens with both unchanged).
+/// `alternative_known`: d.d_step, d.net_alt, d.norm_alt_mw, d.alt_settles and the measured
+/// values d.y already hold this alternative's values at this measurement (a repair attempt
+/// re-screens with both unchanged).
 inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
                                     const Eigen::Ref<const VecX>& obs,
                                     const Eigen::Ref<const VecX>& setpoints_mw,
@@ -444,49 +495,128 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   const double ea_volt = m.error.voltage_pu(d.norm_alt_mw);
   const double es_flow = m.error.flow_mw(d.norm_step_mw);
   const double es_volt = m.error.voltage_pu(d.norm_step_mw);
-  // measured values: from-end flows as observed, to-end flows from the measured voltages
-  for (Index b = 0; b < nb; ++b) d.v[b] = std::polar(obs[m.v_offset + b], obs[m.theta_offset + b]);
-  for (Index k = 0; k < l; ++k) {
-    const CvuBranch& br = m.branches[static_cast<std::size_t>(k)];
-    d.y[k] = obs[m.p_branch_offset + k];
-    d.y[l + k] =
-        br.on ? (d.v[br.to] * std::conj(br.ytf * d.v[br.from] + br.ytt * d.v[br.to])).real() *
-                    m.base_mva
-              : 0.0;
+  // measured values: from-end flows as observed, to-end flows from the measured voltages (once
+  // per check: a repair attempt re-screens the same measurement)
+  if (!alternative_known) {
+    for (Index b = 0; b < nb; ++b)
+      d.v[b] = std::polar(obs[m.v_offset + b], obs[m.theta_offset + b]);
+    for (Index k = 0; k < l; ++k) {
+      const CvuBranch& br = m.branches[static_cast<std::size_t>(k)];
+      d.y[k] = obs[m.p_branch_offset + k];
+      d.y[l + k] =
+          br.on ? (d.v[br.to] * std::conj(br.ytf * d.v[br.from] + br.ytt * d.v[br.to])).real() *
+                      m.base_mva
+                : 0.0;
+    }
+    d.y.tail(nb) = obs.segment(m.v_offset, nb);
   }
-  d.y.tail(nb) = obs.segment(m.v_offset, nb);
-  d.pred.head(l).noalias() = m.s_from * d.net_real;
-  d.pred.segment(l, l).noalias() = m.s_to * d.net_real;
-  d.pred.tail(nb).noalias() = m.s_v * d.net_real;
-  d.step.head(l).noalias() = m.s_from * d.net_step;
-  d.step.segment(l, l).noalias() = m.s_to * d.net_step;
-  d.step.tail(nb).noalias() = m.s_v * d.net_step;
-  d.pred += d.y;
-  if (!d.pred.allFinite() || !d.step.allFinite()) return Verdict::rejected(Reason::non_finite);
+  // The shortcut (docs/verifiers.md#certified-cvu, "Latency"): |δ_k| = |s_k·Δ| <= B_k =
+  // min(‖s_k‖₂‖Δ‖₂, ‖s_k‖₁‖Δ‖∞), so an element whose measured headroom exceeds
+  // (1 + rel) B_k + e + u passes N_k whatever δ_k is, and charges nothing: its prediction is
+  // not needed. The others are predicted in blocks of rows, each row by the same Eigen kernel
+  // path as the full product (bit-identical). It needs every prediction finite, as the full
+  // path checks: y finite and no product able to overflow.
+  constexpr Index kB = CertifiedCvuData::kCvuBlock;
+  const Index ne = 2 * l + nb, nbb = d.n_blocks_branch, nbv = d.n_blocks_bus;
+  const double xr2 = d.net_real.norm(), xri = d.net_real.lpNorm<Eigen::Infinity>();
+  const double xsi = d.net_step.lpNorm<Eigen::Infinity>();
+  const bool shortcut =
+      d.row_l2.size() == ne && d.row_l1.size() == ne &&
+      static_cast<Index>(d.block_want.size()) == 2 * nbb + nbv &&
+      nbb == CertifiedCvuData::blocks_of(l) && nbv == CertifiedCvuData::blocks_of(nb) &&
+      (d.y.array().abs() < 1e300).all() && d.row_l1.maxCoeff() * std::max(xri, xsi) < 1e300;
+  auto bound = [&](Index e) { return std::min(d.row_l2[e] * xr2, d.row_l1[e] * xri); };
+  constexpr double kSlack = 1e-9;  // relative; rounding is ~1e-15 of the terms
+  // lower bound of the normal-band headroom of branch end e, and its slack
+  auto branch_lb = [&](Index e, double& slack) {
+    const Index k = e < l ? e : e - l;
+    const double rn = m.rate_normal_mw[k], ay = std::abs(d.y[e]), bk = bound(e);
+    slack = kSlack * (rn + ay + bk + d.e_flow_mw + m.u_flow_mw);
+    return rn - ay - (1.0 + m.error.flow_rel) * bk - d.e_flow_mw - m.u_flow_mw;
+  };
+  auto block_of = [](Index r, Index nblk) { return std::min(r / kB, nblk - 1); };
+  // predict the wanted blocks of `s` (rows `rows`, elements from `off`, blocks from `blk0`)
+  auto predict = [&](const MatX& s, Index off, Index rows, Index blk0, Index nblk) {
+    for (Index b = 0; b < nblk;) {
+      const auto i = static_cast<std::size_t>(blk0 + b);
+      if (!d.block_want[i] || d.block_done[i]) {
+        ++b;
+        continue;
+      }
+      Index b1 = b;
+      while (b1 < nblk && d.block_want[static_cast<std::size_t>(blk0 + b1)] &&
+             !d.block_done[static_cast<std::size_t>(blk0 + b1)]) {
+        d.block_done[static_cast<std::size_t>(blk0 + b1)] = 1;
+        ++b1;
+      }
+      const Index r0 = b * kB, len = (b1 == nblk ? rows : b1 * kB) - r0;
+      d.pred.segment(off + r0, len).noalias() = s.middleRows(r0, len) * d.net_real;
+      d.step.segment(off + r0, len).noalias() = s.middleRows(r0, len) * d.net_step;
+      d.pred.segment(off + r0, len) += d.y.segment(off + r0, len);
+      b = b1;
+    }
+  };
+  auto done = [&](Index e) {
+    if (!shortcut) return true;
+    if (e < l) return d.block_done[static_cast<std::size_t>(block_of(e, nbb))] != 0;
+    if (e < 2 * l) return d.block_done[static_cast<std::size_t>(nbb + block_of(e - l, nbb))] != 0;
+    return d.block_done[static_cast<std::size_t>(2 * nbb + block_of(e - 2 * l, nbv))] != 0;
+  };
+  if (shortcut) {
+    d.pred.setConstant(std::numeric_limits<double>::quiet_NaN());
+    d.step.setConstant(std::numeric_limits<double>::quiet_NaN());
+    std::fill(d.block_want.begin(), d.block_want.end(), std::uint8_t{0});
+    std::fill(d.block_done.begin(), d.block_done.end(), std::uint8_t{0});
+    for (Index e = 0; e < 2 * l; ++e) {
+      if (!m.branches[static_cast<std::size_t>(e < l ? e : e - l)].on) continue;
+      double slack = 0.0;
+      if (!(branch_lb(e, slack) > slack))
+        d.block_want[static_cast<std::size_t>(e < l ? block_of(e, nbb)
+                                                    : nbb + block_of(e - l, nbb))] = 1;
+    }
+    predict(m.s_from, 0, l, 0, nbb);
+    predict(m.s_to, l, l, nbb, nbb);
+  } else {
+    d.pred.head(l).noalias() = m.s_from * d.net_real;
+    d.pred.segment(l, l).noalias() = m.s_to * d.net_real;
+    d.pred.tail(nb).noalias() = m.s_v * d.net_real;
+    d.step.head(l).noalias() = m.s_from * d.net_step;
+    d.step.segment(l, l).noalias() = m.s_to * d.net_step;
+    d.step.tail(nb).noalias() = m.s_v * d.net_step;
+    d.pred += d.y;
+    if (!d.pred.allFinite() || !d.step.allFinite()) return Verdict::rejected(Reason::non_finite);
+  }
   // branch ends (|P| against the ratings), then buses
   double worst = std::numeric_limits<double>::infinity(), least_head = worst;
   Index worst_e = -1, head_e = -1;
   CvuTest worst_t = CvuTest::none;
   d.elements_outside_normal = 0;
   d.pending.setZero();
-  for (Index e = 0; e < 2 * l; ++e) {
+  auto branch_end = [&](Index e) {
     const Index k = e < l ? e : e - l;
-    if (!m.branches[static_cast<std::size_t>(k)].on) continue;
     const double rn = m.rate_normal_mw[k], re = m.rate_emergency_mw[k];
     const double sgn = d.pred[e] >= 0.0 ? 1.0 : -1.0;
-    if (std::abs(d.y[e]) <= rn) d.spent[e] = 0.0;  // back inside N_k: a fresh budget
     // |P| on the band [−∞, rn] ⊂ [−∞, re]: magnitude and signed step towards the limit
     const double alt = d.pred[e] - d.step[e];
     const bool alt_outside =
         std::abs(alt) + ea_flow + m.error.flow_rel * std::abs(alt - d.y[e]) > re;
-    const auto r = detail::cvu_element(
-        std::abs(d.pred[e]), sgn * d.step[e], d.spent[e], -std::numeric_limits<double>::infinity(),
-        rn, -std::numeric_limits<double>::infinity(), re,
-        d.e_flow_mw + m.error.flow_rel * std::abs(d.pred[e] - d.y[e]),
-        es_flow + m.error.flow_rel * std::abs(d.step[e]), m.u_flow_mw, m.tau_flow_mw,
-        m.budget_flow_mw, alt_outside);
+    return detail::cvu_element(std::abs(d.pred[e]), sgn * d.step[e], d.spent[e],
+                               -std::numeric_limits<double>::infinity(), rn,
+                               -std::numeric_limits<double>::infinity(), re,
+                               d.e_flow_mw + m.error.flow_rel * std::abs(d.pred[e] - d.y[e]),
+                               es_flow + m.error.flow_rel * std::abs(d.step[e]), m.u_flow_mw,
+                               m.tau_flow_mw, m.budget_flow_mw, alt_outside);
+  };
+  for (Index e = 0; e < 2 * l; ++e) {
+    const Index k = e < l ? e : e - l;
+    if (!m.branches[static_cast<std::size_t>(k)].on) continue;
+    if (std::abs(d.y[e]) <= m.rate_normal_mw[k])
+      d.spent[e] = 0.0;      // back inside N_k: a fresh budget
+    if (!done(e)) continue;  // inside N_k with room: passes, charges nothing
+    const auto r = branch_end(e);
     d.elements_outside_normal += r.outside ? 1 : 0;
     d.pending[e] = r.charge;
+    d.head_margin[e] = r.margin;
     if (r.failed != CvuTest::none) {
       if (r.margin < worst) {
         worst = r.margin;
@@ -507,7 +637,20 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
         worst_t == CvuTest::emergency ? Reason::line_overload : Reason::line_worsening, worst,
         static_cast<std::int32_t>(d.binding_index));
   }
-  const Index best_branch_e = head_e;
+  if (shortcut) {
+    for (Index b = 0; b < nb; ++b) {
+      if (!m.bus_screened[static_cast<std::size_t>(b)]) continue;
+      const Index e = 2 * l + b;
+      const double y = d.y[e], bk = bound(e);
+      const double lb = std::min(y - m.v_normal_lo, m.v_normal_hi - y) -
+                        (1.0 + m.error.voltage_rel) * bk - d.e_voltage_pu - m.u_voltage_pu;
+      const double slack =
+          kSlack * (std::abs(y) + std::abs(m.v_normal_lo) + std::abs(m.v_normal_hi) + bk +
+                    d.e_voltage_pu + m.u_voltage_pu);
+      if (!(lb > slack)) d.block_want[static_cast<std::size_t>(2 * nbb + block_of(b, nbv))] = 1;
+    }
+    predict(m.s_v, 2 * l, nb, 2 * nbb, nbv);
+  }
   double vworst = std::numeric_limits<double>::infinity();
   Index vworst_b = -1;
   bool vhigh = false;
@@ -515,6 +658,7 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     if (!m.bus_screened[static_cast<std::size_t>(b)]) continue;
     const Index e = 2 * l + b;
     if (d.y[e] >= m.v_normal_lo && d.y[e] <= m.v_normal_hi) d.spent[e] = 0.0;
+    if (!done(e)) continue;  // inside N_k with room: passes, charges nothing
     const double alt = d.pred[e] - d.step[e];
     const double ea = ea_volt + m.error.voltage_rel * std::abs(alt - d.y[e]);
     const bool alt_outside = alt - ea < m.v_emergency_lo || alt + ea > m.v_emergency_hi;
@@ -542,12 +686,60 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
                                                      : Reason::voltage_low;
     return Verdict::rejected(why, vworst, static_cast<std::int32_t>(vworst_b));
   }
+  if (shortcut) {
+    // accepted: the least headroom of any branch end. A skipped end's headroom is at least its
+    // lower bound; the least is at most U, the smallest headroom predicted or upper bound
+    // (rn − |y| + B − e − u) of one not predicted. Predict every end whose lower bound is not
+    // above U; the others cannot be (or tie) the least.
+    double u_head = least_head;
+    for (Index e = 0; e < 2 * l; ++e) {
+      const Index k = e < l ? e : e - l;
+      if (!m.branches[static_cast<std::size_t>(k)].on || done(e)) continue;
+      u_head = std::min(
+          u_head, m.rate_normal_mw[k] - std::abs(d.y[e]) + bound(e) - d.e_flow_mw - m.u_flow_mw);
+    }
+    // every branch block wanted so far is predicted; from here `want` marks the new ones
+    std::fill(d.block_want.begin(), d.block_want.begin() + 2 * nbb, std::uint8_t{0});
+    bool more = false;
+    for (Index e = 0; e < 2 * l; ++e) {
+      if (!m.branches[static_cast<std::size_t>(e < l ? e : e - l)].on || done(e)) continue;
+      double slack = 0.0;
+      const double lb = branch_lb(e, slack);
+      if (!(lb > u_head + slack + kSlack * std::abs(u_head))) {
+        d.block_want[static_cast<std::size_t>(e < l ? block_of(e, nbb)
+                                                    : nbb + block_of(e - l, nbb))] = 1;
+        more = true;
+      }
+    }
+    if (more) {
+      // the newly predicted ends are inside N_k with room (their lower bound is positive):
+      // they pass and charge nothing; only their headroom counts
+      predict(m.s_from, 0, l, 0, nbb);
+      predict(m.s_to, l, l, nbb, nbb);
+      least_head = std::numeric_limits<double>::infinity();
+      head_e = -1;
+      for (Index e = 0; e < 2 * l; ++e) {
+        const Index k = e < l ? e : e - l;
+        if (!m.branches[static_cast<std::size_t>(k)].on || !done(e)) continue;
+        if (d.block_want[static_cast<std::size_t>(e < l ? block_of(e, nbb)
+                                                        : nbb + block_of(e - l, nbb))]) {
+          const auto r = branch_end(e);
+          GRIDSHIELD_ASSERT(r.failed == CvuTest::none && !r.outside);
+          d.head_margin[e] = r.margin;
+        }
+        if (d.head_margin[e] < least_head) {
+          least_head = d.head_margin[e];
+          head_e = e;
+        }
+      }
+    }
+  }
   // accepted: remember what it would charge
   d.last_accepted = action;
   d.has_pending = true;
-  if (best_branch_e >= 0) {
-    d.binding = best_branch_e < l ? CvuElement::branch_from : CvuElement::branch_to;
-    d.binding_index = best_branch_e < l ? best_branch_e : best_branch_e - l;
+  if (head_e >= 0) {
+    d.binding = head_e < l ? CvuElement::branch_from : CvuElement::branch_to;
+    d.binding_index = head_e < l ? head_e : head_e - l;
   }
   d.margin = least_head;
   if (repair != Reason::none)
@@ -636,8 +828,20 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
        first.reason == Reason::voltage_low || first.reason == Reason::voltage_high ||
        first.reason == Reason::voltage_worsening);
   if (!element_reject || m.repair_iterations == 0) return first;
-  // keep the box-repaired proposal and the first rejection's details
+  // keep the box-repaired proposal and the first rejection's details, and its screen's data
+  // (restored below instead of screening it again)
   d.original = action;
+  d.first_d_real = d.d_real;
+  d.first_net_real = d.net_real;
+  d.first_net_step = d.net_step;
+  d.first_pred = d.pred;
+  d.first_step = d.step;
+  d.first_pending = d.pending;
+  const bool settles0 = d.settles;
+  const double norm_real0 = d.norm_real_mw, norm_step0 = d.norm_step_mw;
+  const double e_flow0 = d.e_flow_mw, e_voltage0 = d.e_voltage_pu;
+  const CvuTest test0 = d.failed_test;
+  const Index outside0 = d.elements_outside_normal;
   const CvuElement kind0 = d.binding;
   const Index elem0 = d.binding_index;
   const double margin0 = d.margin;
@@ -665,14 +869,29 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
     d.repaired_kind = kind0;
     return Verdict::repaired(first.reason, margin0, static_cast<std::int32_t>(elem0));
   }
-  // unrepairable: restore the proposal, and the data of its own screen (the attempts left theirs;
-  // the same measurement, no pending charge: the same rejection, element and margin as `first`)
+  // unrepairable: restore the proposal, and the data of its own screen (the attempts left
+  // theirs). Screening the restored proposal again would give the same: the same measurement,
+  // no pending charge, the budgets' resets already made; it is already inside its box, so
+  // nothing is clipped.
   action = d.original;
-  const int steps = d.repair_steps;
-  const double kept = d.repair_kept;
-  (void)detail::certified_cvu_screen(m, d, obs, setpoints_mw, alternative_mw, action, true);
-  d.repair_steps = steps;
-  d.repair_kept = kept;
+  d.d_real = d.first_d_real;
+  d.net_real = d.first_net_real;
+  d.net_step = d.first_net_step;
+  d.pred = d.first_pred;
+  d.step = d.first_step;
+  d.pending = d.first_pending;
+  d.settles = settles0;
+  d.norm_real_mw = norm_real0;
+  d.norm_step_mw = norm_step0;
+  d.e_flow_mw = e_flow0;
+  d.e_voltage_pu = e_voltage0;
+  d.binding = kind0;
+  d.binding_index = elem0;
+  d.failed_test = test0;
+  d.margin = margin0;
+  d.elements_outside_normal = outside0;
+  d.clipped_units = 0;
+  d.max_clip_mw = 0.0;
   return first;
 }
 
@@ -713,6 +932,7 @@ class CertifiedCvu {
         next.n_buses() != m_.n_buses())
       throw ConfigError("CertifiedCvu::refresh: dimensions differ from the model's");
     m_ = std::move(next);
+    d_.prepare(m_);
   }
 
   [[nodiscard]] const CertifiedCvuModel& model() const noexcept { return m_; }
