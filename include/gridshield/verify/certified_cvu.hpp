@@ -294,7 +294,10 @@ struct CertifiedCvuData {
   // by `prepare`, which the constructor and CertifiedCvu::refresh call. Empty: every element is
   // predicted.
   VecX row_l2, row_l1;  ///< 2L + N: ‖s_k‖₂ and ‖s_k‖₁ of every element's sensitivity row
-  VecX head_margin;     ///< 2L, scratch: normal-band headroom of the branch ends predicted
+  double row_l1_max = 0.0;  ///< the largest ‖s_k‖₁
+  VecX head_margin;         ///< 2L, scratch: normal-band headroom of the branch ends predicted
+  VecX lower, slack;        ///< 2L + N, scratch: lower bound of each normal headroom, its slack
+  std::vector<std::uint8_t> predicted;  ///< 2L + N, scratch: predicted this screen
   /// Per block of kCvuBlock rows of s_from, s_to, s_v: wanted, predicted (this screen).
   std::vector<std::uint8_t> block_want, block_done;
   Index n_blocks_branch = 0, n_blocks_bus = 0;  ///< blocks of s_from (= of s_to) and of s_v
@@ -349,6 +352,10 @@ struct CertifiedCvuData {
     row_l1.head(l) = m.s_from.rowwise().lpNorm<1>();
     row_l1.segment(l, l) = m.s_to.rowwise().lpNorm<1>();
     row_l1.tail(nb) = m.s_v.rowwise().lpNorm<1>();
+    row_l1_max = row_l1.maxCoeff();
+    lower.setZero(2 * l + nb);
+    slack.setZero(2 * l + nb);
+    predicted.assign(static_cast<std::size_t>(2 * l + nb), 0);
     n_blocks_branch = blocks_of(l);
     n_blocks_bus = blocks_of(nb);
     const auto nblk = static_cast<std::size_t>(2 * n_blocks_branch + n_blocks_bus);
@@ -520,20 +527,15 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   const Index ne = 2 * l + nb, nbb = d.n_blocks_branch, nbv = d.n_blocks_bus;
   const double xr2 = d.net_real.norm(), xri = d.net_real.lpNorm<Eigen::Infinity>();
   const double xsi = d.net_step.lpNorm<Eigen::Infinity>();
-  const bool shortcut =
-      d.row_l2.size() == ne && d.row_l1.size() == ne &&
-      static_cast<Index>(d.block_want.size()) == 2 * nbb + nbv &&
-      nbb == CertifiedCvuData::blocks_of(l) && nbv == CertifiedCvuData::blocks_of(nb) &&
-      (d.y.array().abs() < 1e300).all() && d.row_l1.maxCoeff() * std::max(xri, xsi) < 1e300;
+  const bool shortcut = d.row_l2.size() == ne && d.row_l1.size() == ne &&
+                        static_cast<Index>(d.block_want.size()) == 2 * nbb + nbv &&
+                        nbb == CertifiedCvuData::blocks_of(l) &&
+                        nbv == CertifiedCvuData::blocks_of(nb) &&
+                        static_cast<Index>(d.predicted.size()) == ne && d.lower.size() == ne &&
+                        d.slack.size() == ne && (d.y.array().abs() < 1e300).all() &&
+                        d.row_l1_max * std::max(xri, xsi) < 1e300;
   auto bound = [&](Index e) { return std::min(d.row_l2[e] * xr2, d.row_l1[e] * xri); };
   constexpr double kSlack = 1e-9;  // relative; rounding is ~1e-15 of the terms
-  // lower bound of the normal-band headroom of branch end e, and its slack
-  auto branch_lb = [&](Index e, double& slack) {
-    const Index k = e < l ? e : e - l;
-    const double rn = m.rate_normal_mw[k], ay = std::abs(d.y[e]), bk = bound(e);
-    slack = kSlack * (rn + ay + bk + d.e_flow_mw + m.u_flow_mw);
-    return rn - ay - (1.0 + m.error.flow_rel) * bk - d.e_flow_mw - m.u_flow_mw;
-  };
   auto block_of = [](Index r, Index nblk) { return std::min(r / kB, nblk - 1); };
   // predict the wanted blocks of `s` (rows `rows`, elements from `off`, blocks from `blk0`)
   auto predict = [&](const MatX& s, Index off, Index rows, Index blk0, Index nblk) {
@@ -553,27 +555,47 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
       d.pred.segment(off + r0, len).noalias() = s.middleRows(r0, len) * d.net_real;
       d.step.segment(off + r0, len).noalias() = s.middleRows(r0, len) * d.net_step;
       d.pred.segment(off + r0, len) += d.y.segment(off + r0, len);
+      std::fill_n(d.predicted.begin() + off + r0, len, std::uint8_t{1});
       b = b1;
     }
   };
-  auto done = [&](Index e) {
-    if (!shortcut) return true;
-    if (e < l) return d.block_done[static_cast<std::size_t>(block_of(e, nbb))] != 0;
-    if (e < 2 * l) return d.block_done[static_cast<std::size_t>(nbb + block_of(e - l, nbb))] != 0;
-    return d.block_done[static_cast<std::size_t>(2 * nbb + block_of(e - 2 * l, nbv))] != 0;
+  auto done = [&](Index e) { return !shortcut || d.predicted[static_cast<std::size_t>(e)] != 0; };
+  // want the blocks (of `nblk` from `blk0`) holding an element (from `off`, `rows` of them)
+  // whose lower bound does not exceed its slack plus `above`
+  auto want = [&](Index off, Index rows, Index blk0, Index nblk, double above) {
+    for (Index b = 0; b < nblk; ++b) {
+      const Index r1 = b + 1 == nblk ? rows : (b + 1) * kB;
+      bool w = false;
+      for (Index r = b * kB; r < r1; ++r) w = w || !(d.lower[off + r] > d.slack[off + r] + above);
+      if (w) d.block_want[static_cast<std::size_t>(blk0 + b)] = 1;
+    }
   };
   if (shortcut) {
     d.pred.setConstant(std::numeric_limits<double>::quiet_NaN());
     d.step.setConstant(std::numeric_limits<double>::quiet_NaN());
     std::fill(d.block_want.begin(), d.block_want.end(), std::uint8_t{0});
     std::fill(d.block_done.begin(), d.block_done.end(), std::uint8_t{0});
-    for (Index e = 0; e < 2 * l; ++e) {
-      if (!m.branches[static_cast<std::size_t>(e < l ? e : e - l)].on) continue;
-      double slack = 0.0;
-      if (!(branch_lb(e, slack) > slack))
-        d.block_want[static_cast<std::size_t>(e < l ? block_of(e, nbb)
-                                                    : nbb + block_of(e - l, nbb))] = 1;
+    std::fill(d.predicted.begin(), d.predicted.end(), std::uint8_t{0});
+    // every element's bound at once (a branch out of service may want a block: harmless)
+    const double ef = d.e_flow_mw + m.u_flow_mw, ev = d.e_voltage_pu + m.u_voltage_pu;
+    for (Index part = 0; part < 2; ++part) {
+      const auto ay = d.y.segment(part * l, l).array().abs();
+      const auto bk = (d.row_l2.segment(part * l, l).array() * xr2)
+                          .min(d.row_l1.segment(part * l, l).array() * xri);
+      const auto rn = m.rate_normal_mw.array();
+      d.lower.segment(part * l, l) = rn - ay - (1.0 + m.error.flow_rel) * bk - ef;
+      d.slack.segment(part * l, l) = kSlack * (rn + ay + bk + ef);
     }
+    {
+      const auto y = d.y.tail(nb).array();
+      const auto bk = (d.row_l2.tail(nb).array() * xr2).min(d.row_l1.tail(nb).array() * xri);
+      d.lower.tail(nb) =
+          (y - m.v_normal_lo).min(m.v_normal_hi - y) - (1.0 + m.error.voltage_rel) * bk - ev;
+      d.slack.tail(nb) =
+          kSlack * (y.abs() + std::abs(m.v_normal_lo) + std::abs(m.v_normal_hi) + bk + ev);
+    }
+    want(0, l, 0, nbb, 0.0);
+    want(l, l, nbb, nbb, 0.0);
     predict(m.s_from, 0, l, 0, nbb);
     predict(m.s_to, l, l, nbb, nbb);
   } else {
@@ -613,6 +635,21 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     if (std::abs(d.y[e]) <= m.rate_normal_mw[k])
       d.spent[e] = 0.0;      // back inside N_k: a fresh budget
     if (!done(e)) continue;  // inside N_k with room: passes, charges nothing
+    {
+      // the normal test of cvu_element, the same arithmetic (min(|P| + ∞, rn − |P|) = rn − |P|):
+      // an end that passes it needs nothing else
+      const double normal = m.rate_normal_mw[k] - std::abs(d.pred[e]) -
+                            (d.e_flow_mw + m.error.flow_rel * std::abs(d.pred[e] - d.y[e])) -
+                            m.u_flow_mw;
+      if (normal >= 0.0) {
+        d.head_margin[e] = normal;
+        if (normal < least_head) {
+          least_head = normal;
+          head_e = e;
+        }
+        continue;
+      }
+    }
     const auto r = branch_end(e);
     d.elements_outside_normal += r.outside ? 1 : 0;
     d.pending[e] = r.charge;
@@ -638,17 +675,7 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
         static_cast<std::int32_t>(d.binding_index));
   }
   if (shortcut) {
-    for (Index b = 0; b < nb; ++b) {
-      if (!m.bus_screened[static_cast<std::size_t>(b)]) continue;
-      const Index e = 2 * l + b;
-      const double y = d.y[e], bk = bound(e);
-      const double lb = std::min(y - m.v_normal_lo, m.v_normal_hi - y) -
-                        (1.0 + m.error.voltage_rel) * bk - d.e_voltage_pu - m.u_voltage_pu;
-      const double slack =
-          kSlack * (std::abs(y) + std::abs(m.v_normal_lo) + std::abs(m.v_normal_hi) + bk +
-                    d.e_voltage_pu + m.u_voltage_pu);
-      if (!(lb > slack)) d.block_want[static_cast<std::size_t>(2 * nbb + block_of(b, nbv))] = 1;
-    }
+    want(2 * l, nb, 2 * nbb, nbv, 0.0);
     predict(m.s_v, 2 * l, nb, 2 * nbb, nbv);
   }
   double vworst = std::numeric_limits<double>::infinity();
@@ -659,6 +686,12 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     const Index e = 2 * l + b;
     if (d.y[e] >= m.v_normal_lo && d.y[e] <= m.v_normal_hi) d.spent[e] = 0.0;
     if (!done(e)) continue;  // inside N_k with room: passes, charges nothing
+    // the normal test of cvu_element, the same arithmetic: a bus that passes it needs no more
+    if (std::min(d.pred[e] - m.v_normal_lo, m.v_normal_hi - d.pred[e]) -
+            (d.e_voltage_pu + m.error.voltage_rel * std::abs(d.pred[e] - d.y[e])) -
+            m.u_voltage_pu >=
+        0.0)
+      continue;
     const double alt = d.pred[e] - d.step[e];
     const double ea = ea_volt + m.error.voltage_rel * std::abs(alt - d.y[e]);
     const bool alt_outside = alt - ea < m.v_emergency_lo || alt + ea > m.v_emergency_hi;
@@ -703,9 +736,7 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     bool more = false;
     for (Index e = 0; e < 2 * l; ++e) {
       if (!m.branches[static_cast<std::size_t>(e < l ? e : e - l)].on || done(e)) continue;
-      double slack = 0.0;
-      const double lb = branch_lb(e, slack);
-      if (!(lb > u_head + slack + kSlack * std::abs(u_head))) {
+      if (!(d.lower[e] > d.slack[e] + u_head + kSlack * std::abs(u_head))) {
         d.block_want[static_cast<std::size_t>(e < l ? block_of(e, nbb)
                                                     : nbb + block_of(e - l, nbb))] = 1;
         more = true;
