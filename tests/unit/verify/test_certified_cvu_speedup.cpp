@@ -376,7 +376,7 @@ TEST_CASE("CertifiedCvu fast screen: bit-identical to the reference on the NPCC 
   for (double k : {1.0, 0.1, 0.01, 0.0}) models.push_back(scaled(m0, k));
   models.push_back(scaled(m0, 0.01, 0.05));  // small materiality: budgets and worsening
   std::vector<Pair> pairs;
-  pairs.reserve(models.size());
+  pairs.reserve(models.size() + 2);
   for (const auto& m : models) pairs.emplace_back(m);
   std::mt19937_64 rng(17);
   std::normal_distribution<double> nd(0.0, 1.0);
@@ -422,6 +422,23 @@ TEST_CASE("CertifiedCvu fast screen: bit-identical to the reference on the NPCC 
     }
   }
   (void)sp_applied;
+  // an outage: the model re-linearised with a branch out of service (its ends are not screened)
+  plant.schedule(
+      gp::dynamics::Event{plant.time_s() + 0.05, gp::dynamics::EventKind::branch_trip, 5});
+  for (int t = 0; t < 3; ++t) REQUIRE(plant.step(plant.setpoints()) == gridshield::StepStatus::ok);
+  const CertifiedCvuModel m_out = gridshield::npcc::certified_cvu_model(plant);
+  REQUIRE(!m_out.branches[5].on);
+  const CertifiedCvuModel m_out_small = scaled(m_out, 0.01);
+  pairs.emplace_back(m_out);
+  pairs.emplace_back(m_out_small);
+  plant.observe(obs);
+  REQUIRE(fb.act(obs, agc) == gridshield::ActStatus::ok);
+  for (std::size_t i = pairs.size() - 2; i < pairs.size(); ++i)
+    for (int c = 0; c < 150; ++c) {
+      const double s = sigmas[c % 5];
+      a = plant.setpoints() + s * VecX::NullaryExpr(n, [&] { return nd(rng); });
+      (void)pairs[i].check(obs, plant.setpoints(), c % 2 ? agc : plant.setpoints(), a);
+    }
   int checks = 0, pass = 0, repair = 0, reject = 0, repaired = 0, budget = 0;
   long skipped = 0, predicted = 0;
   for (const auto& p : pairs) {
@@ -439,7 +456,7 @@ TEST_CASE("CertifiedCvu fast screen: bit-identical to the reference on the NPCC 
       "reject, %d budget), %ld element predictions skipped, %ld made: all identical\n",
       checks, pass, repair, repaired, reject, budget, skipped, predicted);
   // not vacuous: every path ran, and the shortcut skipped and made predictions
-  CHECK(checks >= 3000);
+  CHECK(checks >= 3500);
   CHECK(pass > 100);
   CHECK(repaired > 10);
   CHECK(reject > 100);
