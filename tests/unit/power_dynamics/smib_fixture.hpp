@@ -54,6 +54,41 @@ inline gridshield::power::dynamics::GridData grid(double mbase1 = 100.0) {
   return g;
 }
 
+/// One bus, one machine, no branch and no load: the machine on open circuit at terminal
+/// voltage `v_pu` (angle 0), zero output. Its bus voltage is then exactly its source voltage
+/// E'', so an exciter test sees the field dynamics alone.
+inline gridshield::power::dynamics::GridData open_circuit_grid(double v_pu = 1.0,
+                                                               double mbase = 100.0) {
+  gridshield::power::dynamics::GridData g;
+  g.bus_number = {1};
+  g.bus_area = {1};
+  g.shunt_pu = {Complex{}};
+  g.load_s_pu = {Complex{}};
+  g.v_pu = {Complex(v_pu, 0.0)};
+  gridshield::power::dynamics::GridGen g1;
+  g1.bus = 0;
+  g1.bus_number = 1;
+  g1.id = "1";
+  g1.mbase_mva = mbase;
+  g1.z_source_pu = Complex(0.0, 0.25);
+  g1.s_pu = Complex{};
+  g.gens = {g1};
+  return g;
+}
+
+/// The SMIB grid with the bus-1 output shared by two machines, ids '1' and '2' (shares
+/// `share1` and 1 - `share1` of P and Q).
+inline gridshield::power::dynamics::GridData grid_two_units(double share1 = 0.5,
+                                                            double mbase = 100.0) {
+  auto g = grid(mbase);
+  auto g2 = g.gens[0];
+  g2.id = "2";
+  g2.s_pu = g.gens[0].s_pu * (1.0 - share1);
+  g.gens[0].s_pu *= share1;
+  g.gens.insert(g.gens.begin() + 1, g2);
+  return g;
+}
+
 /// DYR with a GENCLS (H, D) at bus 1 and a huge GENCLS at bus 2 (infinite bus).
 inline std::string dyr_gencls(double h, double d) {
   return "1 'GENCLS' 1 " + std::to_string(h) + " " + std::to_string(d) +

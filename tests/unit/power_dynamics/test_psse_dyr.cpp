@@ -63,7 +63,8 @@ TEST_CASE("parse_dyr errors name the file, line and field") {
   // unsupported model with its line number
   CHECK_THROWS_WITH_AS(parse_dyr("1 'GENCLS' 1 3.0 0.0 /\n\n 5 'ESST1A' 1 1 2 3 /\n", "a.dyr"),
                        "[gridshield.load_error] a.dyr:3: unsupported dynamic model 'ESST1A' at "
-                       "bus 5 (supported: GENROU, GENCLS, IEEEX1, TGOV1)",
+                       "bus 5 (supported: GENROU, GENSAL, GENCLS, IEEEX1, EXDC2, SEXS, TGOV1, "
+                       "IEEEG1)",
                        LoadError);
   // ...or recorded when allowed
   const DyrCase u = parse_dyr("5 'ESST1A' 1 1 2 3 /\n7 'GENCLS' 1 3 0 /", "b.dyr", {true});

@@ -8,10 +8,10 @@
 // h changes, or after an event (topology or parameter version changed). The Newton matrix
 //     [ I - h/2 F_x   -h/2 F_y ]
 //     [     g_x          g_y   ]
-// is block-diagonal over units in F_x (unit blocks <= 16 states, numerical derivatives), F_y
+// is block-diagonal over units in F_x (unit blocks <= 17 states, numerical derivatives), F_y
 // couples a unit to its bus voltage, and g_y = Y_red; it is solved through the Schur
 // complement onto y, S = g_y + h/2 g_x A^{-1} F_y (dense, 2 n_genbus). At each refresh the
-// unit blocks A and S are inverted explicitly (sizes <= 16 and 2 n_genbus = 92 for NPCC), so
+// unit blocks A and S are inverted explicitly (sizes <= 17 and 2 n_genbus = 92 for NPCC), so
 // an iteration is a handful of small dense mat-vecs. All matrices live in
 // this object: step() allocates nothing.
 #pragma once
