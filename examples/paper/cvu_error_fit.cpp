@@ -33,6 +33,7 @@
 
 #include "cli.hpp"
 #include "format.hpp"
+#include "gridshield/npcc/certified_cvu_builder.hpp"
 #include "gridshield/power/islands.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/power/quasi_static.hpp"
@@ -83,6 +84,9 @@ struct Settings {
   double safety = 1.25, hold_s = 30.0, settle_s = 30.0, min_mw = 1.0, max_mw = 3000.0,
          fit_fraction = 0.7, max_drift_mw = 50.0, rel = 0.1, average_s = 5.0;
   bool anchor_measured = false;  ///< proposals around measured generation, not the setpoints
+  /// The CVU's sensitivities (npcc::CvuSettings::sensitivity) and the oracles that fit the bound.
+  npcc::CvuSensitivity sensitivity = npcc::CvuSensitivity::quasi_static;
+  bool fit_ac = true, fit_dae = true;
 };
 
 // ---- random streams ------------------------------------------------------------------------
@@ -203,32 +207,24 @@ struct View {
 /// The linear model the CVU would use now, and the box a proposal is clipped to: capacity and
 /// valve limits, intersected with the ramp budget around the setpoints in force (the plant's
 /// clamp_action); where they do not meet (a setpoint above a valve limit) the unit stays put.
-View view_of(const power::Npcc140Plant& plant) {
+View view_of(const power::Npcc140Plant& plant, const Settings& o) {
   View v;
-  v.m = power::quasi_static_from_dae(plant.dae());
-  // A unit that the DAE holds at a valve limit reports an output that may lie 1e-14 p.u. above
-  // it (the limit widened to the initial valve position at load_scale > 1); qs_output then
-  // calls it saturated and its whole column of sensitivities is zero, although a setpoint
-  // decrease moves it. Widening the limit to the output it delivers removes that rounding
-  // artefact and nothing else (the unit keeps weight 0); it is a no-op once
-  // quasi_static_from_dae does the same.
-  for (auto& q : v.m.units) {
-    if (!q.in_service) continue;
-    if (q.p_pu > q.p_hi_pu || q.p_pu < q.p_lo_pu) ++v.limit_rounding;
-    q.p_hi_pu = std::max(q.p_hi_pu, q.p_pu);
-    q.p_lo_pu = std::min(q.p_lo_pu, q.p_pu);
-  }
-  v.s = power::quasi_static_sensitivity(v.m);
-  v.share.resize(kUnits);
-  v.resp_lo.resize(kUnits);
-  v.resp_hi.resize(kUnits);
-  for (Index u = 0; u < kUnits; ++u) {
-    const auto& q = v.m.units[static_cast<std::size_t>(u)];
-    v.share[u] = q.in_service ? q.weight : 0.0;
-    v.resp_lo[u] = q.p_lo_pu * v.m.base_mva;
-    v.resp_hi[u] = q.p_hi_pu * v.m.base_mva;
-  }
-  v.lambda = v.s.lambda_mw;
+  npcc::CvuSettings cs;
+  cs.sensitivity = o.sensitivity;
+  npcc::CvuLinearModel lin = npcc::cvu_linear_model(plant, cs);
+  v.m = std::move(lin.qs);
+  // A unit whose output lies a rounding error outside a valve limit (quasi_static_from_dae
+  // widens the limits to it): counted for the report.
+  for (const auto& q : v.m.units)
+    if (q.in_service && (q.p_pu >= q.p_hi_pu || q.p_pu <= q.p_lo_pu)) ++v.limit_rounding;
+  v.s.p_from_mw = std::move(lin.s_from);
+  v.s.p_to_mw = std::move(lin.s_to);
+  v.s.vm_pu = std::move(lin.s_v);
+  v.s.lambda_mw = lin.lambda_mw;
+  v.share = std::move(lin.share);
+  v.resp_lo = std::move(lin.p_lo_mw);
+  v.resp_hi = std::move(lin.p_hi_mw);
+  v.lambda = std::move(lin.lambda_mw);
   v.p_out = power::quasi_static_outputs(v.m) * v.m.base_mva;
   VecX obs;
   plant.observe(obs);
@@ -404,7 +400,7 @@ void dae_sample(const OpPoint& op, int kind, Rng& rng, const Settings& o, Sample
   }
   View v;
   try {
-    v = view_of(test);
+    v = view_of(test, o);
   } catch (const std::exception&) {
     s.status = op_failed;
     return;
@@ -567,7 +563,8 @@ std::string header_text(const Bound& flow, const Bound& volt, const std::string&
 
 int main(int argc, char** argv) {
   Settings o;
-  std::string anchor = "setpoints", loads_list = "0.8,0.9,1.0,1.1,1.2";
+  std::string anchor = "setpoints", loads_list = "0.8,0.9,1.0,1.1,1.2",
+              sensitivity = "quasi-static", fit_oracles;
   paper::Cli cli("cvu_error_fit", kAbout);
   cli.option("--out", o.out, "FILE", "JSON output")
       .option("--header", o.header, "FILE",
@@ -593,10 +590,30 @@ int main(int argc, char** argv) {
       .option("--samples-csv", o.samples_csv, "FILE", "also write every sample")
       .option("--rel", o.rel, "F",
               "share of an element's own predicted change in its error (before --safety)")
+      .option("--sensitivity", sensitivity, "WHAT",
+              "the CVU's sensitivities: dae (the plant's settled response) or quasi-static")
+      .option("--fit-oracles", fit_oracles, "LIST",
+              "oracles that fit the bound: dae, ac or ac,dae (default: dae for --sensitivity "
+              "dae, ac,dae for quasi-static)")
       .epilog("  Prints the held-out table; writes FILE (JSON) and, with --header, the constants.");
   if (const auto rc = cli.parse(argc, argv)) return *rc;
   if (anchor != "setpoints" && anchor != "measured")
     return cli.error("--anchor must be setpoints or measured, got '" + anchor + "'");
+  if (sensitivity == "dae")
+    o.sensitivity = npcc::CvuSensitivity::dae_settled;
+  else if (sensitivity == "quasi-static")
+    o.sensitivity = npcc::CvuSensitivity::quasi_static;
+  else
+    return cli.error("--sensitivity must be dae or quasi-static, got '" + sensitivity + "'");
+  if (fit_oracles.empty())
+    fit_oracles = o.sensitivity == npcc::CvuSensitivity::dae_settled ? "dae" : "ac,dae";
+  if (fit_oracles == "dae" || fit_oracles == "ac" || fit_oracles == "ac,dae" ||
+      fit_oracles == "dae,ac") {
+    o.fit_ac = fit_oracles.find("ac") != std::string::npos;
+    o.fit_dae = fit_oracles.find("dae") != std::string::npos;
+  } else {
+    return cli.error("--fit-oracles must be dae, ac or ac,dae, got '" + fit_oracles + "'");
+  }
   o.anchor_measured = anchor == "measured";
   std::vector<double> loads;
   for (std::size_t b = 0; b <= loads_list.size();) {
@@ -665,7 +682,7 @@ int main(int argc, char** argv) {
         power::Npcc140Plant plant(ops[i].cfg);
         ops[i].valid = settle(plant, ops[i].outage, o.settle_s, o.max_drift_mw);
         if (ops[i].valid) try {
-            ops[i].limit_rounding = view_of(plant).limit_rounding;
+            ops[i].limit_rounding = view_of(plant, o).limit_rounding;
           } catch (const std::exception&) {
             ops[i].valid = false;
           }
@@ -722,7 +739,7 @@ int main(int argc, char** argv) {
         View v;
         bool good = ops[p].valid && settle(plant, ops[p].outage, o.settle_s, o.max_drift_mw);
         if (good) try {
-            v = view_of(plant);
+            v = view_of(plant, o);
           } catch (const std::exception&) {
             good = false;
           }
@@ -790,8 +807,9 @@ int main(int argc, char** argv) {
   for (const auto& s : acs) all.push_back(&s);
   for (const auto& s : daes) all.push_back(&s);
   std::vector<double> fx, ff, fv;
+  auto fits_bound = [&o](const Sample& s) { return s.oracle == ac ? o.fit_ac : o.fit_dae; };
   for (const Sample* s : all)
-    if (s->status == ok && s->fit) {
+    if (s->status == ok && s->fit && fits_bound(*s)) {
       fx.push_back(s->x);
       ff.push_back(s->flow_res);
       fv.push_back(s->volt_res);
@@ -855,14 +873,14 @@ int main(int argc, char** argv) {
       rf = std::max(rf, ef > 0 ? s->flow_res / ef : 0.0);
       rv = std::max(rv, ev > 0 ? s->volt_res / ev : 0.0);
     }
-    total_over += over_f + over_v;
-    std::printf("| %s | %d | %d | %.3f | %d | %.3f |\n", kOracleName[orc], n, over_f, rf, over_v,
+    const bool fitted = orc == ac ? o.fit_ac : o.fit_dae;
+    if (fitted) total_over += over_f + over_v;
+    std::printf("| %s%s | %d | %d | %.3f | %d | %.3f |\n", kOracleName[orc],
+                fitted ? "" : " (not fitted: another model, for comparison)", n, over_f, rf, over_v,
                 rv);
-    held_json[kOracleName[orc]] = {{"samples", n},
-                                   {"flow_exceed", over_f},
-                                   {"voltage_exceed", over_v},
-                                   {"flow_max_ratio", rf},
-                                   {"voltage_max_ratio", rv}};
+    held_json[kOracleName[orc]] = {{"samples", n},          {"fits_bound", fitted},
+                                   {"flow_exceed", over_f}, {"voltage_exceed", over_v},
+                                   {"flow_max_ratio", rf},  {"voltage_max_ratio", rv}};
   }
   std::printf(
       "\nHeld-out error by |delta|_1 (p50 / p99 / max; e = the bound at the bin's upper "
@@ -988,6 +1006,8 @@ int main(int argc, char** argv) {
   j["jobs"] = o.jobs;
   j["max_drift_mw"] = o.max_drift_mw;
   j["anchor"] = anchor;
+  j["sensitivity"] = sensitivity;
+  j["fit_oracles"] = {{"ac", o.fit_ac}, {"dae", o.fit_dae}};
   j["valve_limit_rounding_operating_points"] = limit_rounding_ops;
   {
     const auto dir = std::filesystem::path(o.out).parent_path();

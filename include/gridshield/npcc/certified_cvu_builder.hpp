@@ -12,10 +12,24 @@
 #include "gridshield/npcc/cvu_error_model.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/power/quasi_static.hpp"
+#include "gridshield/power/settled_sensitivity.hpp"
 #include "gridshield/verify/certified_cvu.hpp"
 #include "gridshield/verify/cvu.hpp"
 
 namespace gridshield::npcc {
+
+/// Where the certified CVU's sensitivities come from (docs/verifiers.md#settled-sensitivity).
+enum class CvuSensitivity : std::uint8_t {
+  /// The quasi-static network model (power/quasi_static.hpp): AVR buses held at their voltage,
+  /// machines without an exciter behind X'd. The default: the committed certified error
+  /// (npcc/cvu_error_model.hpp) was fitted for it.
+  quasi_static,
+  /// The plant's own settled response: the DAE linearised at the live state
+  /// (power/settled_sensitivity.hpp), exact to first order for the plant, with the plant's own
+  /// shares of an imbalance. About 20 times dearer to refresh (~25 ms); its certified error is
+  /// not fitted yet (docs/verifiers.md#settled-sensitivity says what was measured).
+  dae_settled,
+};
 
 /// Settings of the certified CVU; every constant is documented in docs/verifiers.md#certified-cvu.
 struct CvuSettings {
@@ -39,7 +53,9 @@ struct CvuSettings {
   /// acts, and the share of the area redispatch a repair must keep.
   int repair_iterations = 6;
   double repair_min_kept = 0.5;
-  /// The network model behind the sensitivities.
+  /// The model behind the sensitivities, and the quasi-static model's options (its shares of
+  /// frequency response and valve limits are used with either source).
+  CvuSensitivity sensitivity = CvuSensitivity::quasi_static;
   power::QuasiStaticOptions model{};
   /// Re-linearise when the loads moved by more than this since the last linearisation
   /// (Σ |ΔP_load|, MW), besides every topology change.
@@ -48,14 +64,62 @@ struct CvuSettings {
 
 /// @brief The certified CVU's model at the plant's present state.
 /// @throws ConfigError (islanded network, bad settings), ConvergenceError (singular model).
+/// @brief The linear part of the certified CVU at the plant's present state: sensitivities per
+/// MW of setpoint change (columns: units), the shared imbalance per MW (lambda_mw), the units'
+/// shares of frequency response and the range their governors carry them (valve limits, MW;
+/// capacity where a unit has none). The one place the CVU's linear model is formed: the
+/// builder and `paper/cvu_error_fit` both use it.
+struct CvuLinearModel {
+  power::QuasiStaticModel qs;  ///< the quasi-static model (shares, valve limits, topology)
+  MatX s_from, s_to, s_v;      ///< L×n, L×n MW/MW; N×n p.u./MW
+  VecX lambda_mw, share, p_lo_mw, p_hi_mw;
+};
+
+/// @throws ConfigError (islanded network), ConvergenceError (singular model).
+inline CvuLinearModel cvu_linear_model(const power::Npcc140Plant& plant,
+                                       const CvuSettings& s = {}) {
+  CvuLinearModel r;
+  r.qs = power::quasi_static_from_dae(plant.dae(), s.model);
+  const power::QuasiStaticModel& qm = r.qs;
+  const Index n = qm.n_units();
+  r.share.resize(n);
+  r.p_lo_mw.resize(n);
+  r.p_hi_mw.resize(n);
+  // What the units deliver and how far their governors carry them: the valve limits (the
+  // capacity box applies to the setpoints, before); a unit without one is bounded by capacity.
+  for (Index u = 0; u < n; ++u) {
+    const auto& qu = qm.units[static_cast<std::size_t>(u)];
+    const double hi = qu.p_hi_pu * qm.base_mva, lo = qu.p_lo_pu * qm.base_mva;
+    r.p_hi_mw[u] = std::isfinite(hi) ? hi : plant.p_max_mw()[u];
+    r.p_lo_mw[u] = std::min(std::isfinite(lo) ? lo : plant.p_min_mw()[u], r.p_hi_mw[u]);
+    r.share[u] = qu.in_service ? qu.weight : 0.0;
+  }
+  if (s.sensitivity == CvuSensitivity::quasi_static) {
+    power::QuasiStaticSensitivity q = power::quasi_static_sensitivity(qm);
+    r.s_from = std::move(q.p_from_mw);
+    r.s_to = std::move(q.p_to_mw);
+    r.s_v = std::move(q.vm_pu);
+    r.lambda_mw = std::move(q.lambda_mw);
+    return r;
+  }
+  power::SettledSensitivity d = power::settled_sensitivity(plant.dae());
+  r.s_from = std::move(d.p_from_mw);
+  r.s_to = std::move(d.p_to_mw);
+  r.s_v = std::move(d.vm_pu);
+  const power::SettledShares sh = power::settled_shares(d);
+  r.share = sh.share;
+  r.lambda_mw = sh.lambda_mw;
+  return r;
+}
+
 inline verify::CertifiedCvuModel certified_cvu_model(const power::Npcc140Plant& plant,
                                                      const CvuSettings& s = {}) {
-  const power::QuasiStaticModel qm = power::quasi_static_from_dae(plant.dae(), s.model);
-  const power::QuasiStaticSensitivity q = power::quasi_static_sensitivity(qm);
+  CvuLinearModel lin = cvu_linear_model(plant, s);
+  const power::QuasiStaticModel& qm = lin.qs;
   verify::CertifiedCvuModel m;
-  m.s_from = q.p_from_mw;
-  m.s_to = q.p_to_mw;
-  m.s_v = q.vm_pu;
+  m.s_from = std::move(lin.s_from);
+  m.s_to = std::move(lin.s_to);
+  m.s_v = std::move(lin.s_v);
   m.base_mva = qm.base_mva;
   for (const auto& b : qm.branches) m.branches.push_back({b.from, b.to, b.ytf, b.ytt, b.on});
   m.bus_screened = qm.live;
@@ -78,20 +142,10 @@ inline verify::CertifiedCvuModel certified_cvu_model(const power::Npcc140Plant& 
   m.repair_iterations = s.repair_iterations;
   m.repair_min_kept = s.repair_min_kept;
   m.unit_area = plant.unit_area();
-  const Index n = m.p_min_mw.size();
-  m.p_lo_mw.resize(n);
-  m.p_hi_mw.resize(n);
-  m.share.resize(n);
-  // What the units deliver and how far their governors carry them: the valve limits (the
-  // capacity box applies to the setpoints, before); a unit without one is bounded by capacity.
-  for (Index u = 0; u < n; ++u) {
-    const auto& qu = qm.units[static_cast<std::size_t>(u)];
-    const double hi = qu.p_hi_pu * qm.base_mva, lo = qu.p_lo_pu * qm.base_mva;
-    m.p_hi_mw[u] = std::isfinite(hi) ? hi : m.p_max_mw[u];
-    m.p_lo_mw[u] = std::min(std::isfinite(lo) ? lo : m.p_min_mw[u], m.p_hi_mw[u]);
-    m.share[u] = qu.in_service ? qu.weight : 0.0;
-  }
-  m.lambda_mw = q.lambda_mw;
+  m.p_lo_mw = std::move(lin.p_lo_mw);
+  m.p_hi_mw = std::move(lin.p_hi_mw);
+  m.share = std::move(lin.share);
+  m.lambda_mw = std::move(lin.lambda_mw);
   constexpr auto L = power::Npcc140Plant::kLayout;
   m.v_offset = L.v;
   m.theta_offset = L.theta;
