@@ -87,6 +87,12 @@ struct Settings {
   /// The CVU's sensitivities (npcc::CvuSettings::sensitivity) and the oracles that fit the bound.
   npcc::CvuSensitivity sensitivity = npcc::CvuSensitivity::quasi_static;
   bool fit_ac = true, fit_dae = true;
+  /// Fit objective: the bound's mean over log-spaced x (absolute) or the mean of bound / x
+  /// (relative: as tight in proportion at 5 MW as at 3 GW).
+  bool relative_objective = false;
+  /// Leave out proposals the CVU rejects on its prediction alone (an element inside its
+  /// emergency band now predicted outside it): their error cannot make it accept them.
+  bool acceptable_only = false;
 };
 
 // ---- random streams ------------------------------------------------------------------------
@@ -201,6 +207,7 @@ struct View {
   /// shares, shared imbalance per MW, valve limits (MW) and outputs now (MW).
   VecX share, lambda, resp_lo, resp_hi, p_out;
   std::vector<Element> elements;
+  VecX rate_e, vm0;        ///< emergency ratings (MW) and measured voltages (p.u.)
   int limit_rounding = 0;  ///< units whose output lay a rounding error outside a valve limit
 };
 
@@ -247,6 +254,8 @@ View view_of(const power::Npcc140Plant& plant, const Settings& o) {
   power::quasi_static_branch_flows(v.m, vb, sf, st);
   v.pf0 = sf.real() * base;
   v.pt0 = st.real() * base;
+  v.rate_e = verify::screening_ratings_mw(plant.network());
+  v.vm0 = obs.segment(kL.v, power::Npcc140Plant::kBuses);
   // aligned proposals follow a row that some unit moves; PV buses' rows are zero
   for (Index k = 0; k < v.m.n_branches(); ++k) {
     if (!v.m.branches[static_cast<std::size_t>(k)].on) continue;
@@ -314,7 +323,7 @@ Draw draw(const View& v, int kind, Rng& rng, const Settings& o) {
 }
 
 // ---- samples and errors --------------------------------------------------------------------
-enum Status : int { ok = 0, not_converged = 1, below_min = 2, op_failed = 3 };
+enum Status : int { ok = 0, not_converged = 1, below_min = 2, op_failed = 3, rejected = 4 };
 
 struct Sample {
   int oracle = ac, kind = unbalanced, op = 0, status = ok;
@@ -325,6 +334,25 @@ struct Sample {
   /// max over elements of err_k - rel |predicted change_k| (--rel): what c1 x + c2 x^2 covers
   double flow_res = 0.0, volt_res = 0.0;
 };
+
+/// False when the CVU rejects the proposal on its prediction alone: an element inside its
+/// emergency band now (npcc::CvuSettings' bands, the screening ratings) predicted outside it.
+bool predicted_acceptable(const View& v, const Draw& d) {
+  const npcc::CvuSettings cs;
+  const VecX pf = v.s.p_from_mw * d.net, pt = v.s.p_to_mw * d.net, pv = v.s.vm_pu * d.net;
+  for (Index k = 0; k < v.m.n_branches(); ++k) {
+    if (!v.m.branches[static_cast<std::size_t>(k)].on) continue;
+    const double r = v.rate_e[k];
+    if (std::abs(v.pf0[k]) <= r && std::abs(v.pf0[k] + pf[k]) > r) return false;
+    if (std::abs(v.pt0[k]) <= r && std::abs(v.pt0[k] + pt[k]) > r) return false;
+  }
+  for (Index i = 0; i < v.m.n_bus(); ++i) {
+    if (!v.m.live[static_cast<std::size_t>(i)]) continue;
+    auto inside = [&](double x) { return x >= cs.v_emergency_lo && x <= cs.v_emergency_hi; };
+    if (inside(v.vm0[i]) && !inside(v.vm0[i] + pv[i])) return false;
+  }
+  return true;
+}
 
 /// Max |predicted - true| over in-service branch ends (MW) and live buses (p.u.), with the true
 /// changes given.
@@ -415,6 +443,10 @@ void dae_sample(const OpPoint& op, int kind, Rng& rng, const Settings& o, Sample
     s.status = below_min;
     return;
   }
+  if (o.acceptable_only && !predicted_acceptable(v, d)) {
+    s.status = rejected;
+    return;
+  }
   // A proposal that makes the test plant slip poles has no settled value either: the pair's
   // difference must have settled (kWindowS), as the operating point had.
   // The pair's difference is averaged over the last --average-s, so that what is left of the
@@ -466,13 +498,14 @@ struct Bound {
 /// c1, c2 >= 0 with c1 x_i + c2 x_i^2 >= e_i for all i, minimising the mean of the bound over
 /// log-spaced x in [lo, hi]. For a given c1 the least feasible c2 is max_i (e_i - c1 x_i)/x_i^2,
 /// a convex function of c1, so the objective is convex in c1: a grid, then golden section.
-Bound fit_bound(const std::vector<double>& x, const std::vector<double>& e, double lo, double hi) {
+Bound fit_bound(const std::vector<double>& x, const std::vector<double>& e, double lo, double hi,
+                bool relative) {
   constexpr int kGridX = 256;
   double mx = 0.0, mx2 = 0.0;
   for (int j = 0; j < kGridX; ++j) {
     const double t = lo * std::pow(hi / lo, j / static_cast<double>(kGridX - 1));
-    mx += t / kGridX;
-    mx2 += t * t / kGridX;
+    mx += (relative ? 1.0 : t) / kGridX;
+    mx2 += (relative ? t : t * t) / kGridX;
   }
   double c1max = 0.0;
   for (std::size_t i = 0; i < x.size(); ++i) c1max = std::max(c1max, e[i] / x[i]);
@@ -564,7 +597,7 @@ std::string header_text(const Bound& flow, const Bound& volt, const std::string&
 int main(int argc, char** argv) {
   Settings o;
   std::string anchor = "setpoints", loads_list = "0.8,0.9,1.0,1.1,1.2",
-              sensitivity = "quasi-static", fit_oracles;
+              sensitivity = "quasi-static", fit_oracles, objective = "absolute";
   paper::Cli cli("cvu_error_fit", kAbout);
   cli.option("--out", o.out, "FILE", "JSON output")
       .option("--header", o.header, "FILE",
@@ -592,6 +625,10 @@ int main(int argc, char** argv) {
               "share of an element's own predicted change in its error (before --safety)")
       .option("--sensitivity", sensitivity, "WHAT",
               "the CVU's sensitivities: dae (the plant's settled response) or quasi-static")
+      .flag("--acceptable-only", o.acceptable_only,
+            "leave out proposals the CVU rejects on its prediction alone")
+      .option("--objective", objective, "WHAT",
+              "fit objective: absolute (mean bound over log-spaced x) or relative (mean bound/x)")
       .option("--fit-oracles", fit_oracles, "LIST",
               "oracles that fit the bound: dae, ac or ac,dae (default: dae for --sensitivity "
               "dae, ac,dae for quasi-static)")
@@ -605,6 +642,9 @@ int main(int argc, char** argv) {
     o.sensitivity = npcc::CvuSensitivity::quasi_static;
   else
     return cli.error("--sensitivity must be dae or quasi-static, got '" + sensitivity + "'");
+  if (objective != "absolute" && objective != "relative")
+    return cli.error("--objective must be absolute or relative, got '" + objective + "'");
+  o.relative_objective = objective == "relative";
   if (fit_oracles.empty())
     fit_oracles = o.sensitivity == npcc::CvuSensitivity::dae_settled ? "dae" : "ac,dae";
   if (fit_oracles == "dae" || fit_oracles == "ac" || fit_oracles == "ac,dae" ||
@@ -760,6 +800,10 @@ int main(int argc, char** argv) {
             s.status = below_min;
             continue;
           }
+          if (o.acceptable_only && !predicted_acceptable(v, d)) {
+            s.status = rejected;
+            continue;
+          }
           ac_sample(v, d, o.rel, s);
         }
       },
@@ -818,8 +862,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "cvu_error_fit: no fit sample (all skipped)\n");
     return 1;
   }
-  const Bound flow_raw = fit_bound(fx, ff, o.min_mw, o.max_mw);
-  const Bound volt_raw = fit_bound(fx, fv, o.min_mw, o.max_mw);
+  const Bound flow_raw = fit_bound(fx, ff, o.min_mw, o.max_mw, o.relative_objective);
+  const Bound volt_raw = fit_bound(fx, fv, o.min_mw, o.max_mw, o.relative_objective);
   const Bound flow{flow_raw.c1 * o.safety, flow_raw.c2 * o.safety, o.rel * o.safety};
   const Bound volt{volt_raw.c1 * o.safety, volt_raw.c2 * o.safety, o.rel * o.safety};
 
@@ -827,7 +871,7 @@ int main(int argc, char** argv) {
   nlohmann::json counts;
   for (int orc = 0; orc < 2; ++orc)
     for (int k = 0; k < 3; ++k) {
-      int n = 0, good = 0, fit = 0, held = 0, nc = 0, below = 0, opf = 0;
+      int n = 0, good = 0, fit = 0, held = 0, nc = 0, below = 0, opf = 0, rej = 0;
       for (const Sample* s : all) {
         if (s->oracle != orc || s->kind != k) continue;
         ++n;
@@ -837,6 +881,7 @@ int main(int argc, char** argv) {
         nc += s->status == not_converged;
         below += s->status == below_min;
         opf += s->status == op_failed;
+        rej += s->status == rejected;
       }
       counts[kOracleName[orc]][kKindName[k]] = {{"drawn", n},
                                                 {"used", good},
@@ -844,7 +889,8 @@ int main(int argc, char** argv) {
                                                 {"held_out", held},
                                                 {"not_converged", nc},
                                                 {"below_min_mw", below},
-                                                {"operating_point_failed", opf}};
+                                                {"operating_point_failed", opf},
+                                                {"rejected_on_prediction", rej}};
     }
   nlohmann::json held_json;
   std::printf("# CVU certified error (docs/verifiers.md#certified-error)\n\n");
@@ -949,8 +995,9 @@ int main(int argc, char** argv) {
                         {"ac_voltage_max_ratio", r[ac][1]},
                         {"dae_voltage_max_ratio", r[dae][1]}});
     }
-  int n_nc = 0, n_opf = 0, n_below = 0;
+  int n_nc = 0, n_opf = 0, n_below = 0, n_rej = 0;
   for (const Sample* s : all) {
+    n_rej += s->status == rejected;
     n_nc += s->status == not_converged;
     n_opf += s->status == op_failed;
     n_below += s->status == below_min;
@@ -958,8 +1005,9 @@ int main(int argc, char** argv) {
   std::printf(
       "\nSkipped: %d samples whose oracle did not converge, %d on an operating point that "
       "did not settle, %d with |delta|_1 < %g MW after clipping. %zu of %zu operating "
-      "points did not settle.\n",
-      n_nc, n_opf, n_below, o.min_mw, invalid_ops.size(), ops.size());
+      "points did not settle. %d rejected by the CVU on their prediction alone "
+      "(--acceptable-only).\n",
+      n_nc, n_opf, n_below, o.min_mw, invalid_ops.size(), ops.size(), n_rej);
   std::printf(
       "%d held-out samples exceed the bound. Time: operating points %.0f s, AC oracle "
       "%.0f s, DAE oracle %.0f s (%d jobs), total %.0f s.\n",
@@ -1007,6 +1055,8 @@ int main(int argc, char** argv) {
   j["max_drift_mw"] = o.max_drift_mw;
   j["anchor"] = anchor;
   j["sensitivity"] = sensitivity;
+  j["objective"] = objective;
+  j["acceptable_only"] = o.acceptable_only;
   j["fit_oracles"] = {{"ac", o.fit_ac}, {"dae", o.fit_dae}};
   j["valve_limit_rounding_operating_points"] = limit_rounding_ops;
   {

@@ -344,16 +344,18 @@ inline CvuElementResult cvu_element(double pred, double step, double spent, doub
     r.margin = emergency;
     return r;
   }
-  // adverse: the part of this step's change that moves towards the nearer band edge
+  // adverse: the most this step can move the element towards the nearer band edge, its
+  // predicted change that way plus its certified error. A step predicted to improve the element
+  // by more than its error cannot worsen it; one that improves it by less still may, by the rest.
   const bool high = pred - lo > hi - pred;
-  const double adverse = std::max(0.0, high ? step : -step);
-  const double mat = tau - adverse - e_step;
+  const double adverse = std::max(0.0, (high ? step : -step) + e_step);
+  const double mat = tau - adverse;
   if (!(mat >= 0.0)) {
     r.failed = CvuTest::materiality;
     r.margin = mat;
     return r;
   }
-  r.charge = adverse > 0.0 ? adverse + e_step : 0.0;
+  r.charge = adverse;
   const double left = budget - spent - r.charge;
   // a step that adds nothing is never refused for a budget spent before
   if (r.charge > 0.0 && !(left >= 0.0)) {
