@@ -7,11 +7,12 @@
 // error e(‖Δ‖₁) (docs/verifiers.md#certified-error), a proposal is accepted when every element
 //   * stays inside N_k with e + u to spare (u: measurement uncertainty), or
 //   * stays inside E_k with e to spare, its adverse change this step plus its error is at most
-//     the materiality τ_k, and the adverse changes accepted since it left N_k stay within the
-//     budget T_k.
+//     the materiality τ_k, and its predicted settled value with its error is at most the budget
+//     T_k past the value at which it left N_k.
 // Δ is taken against the measured (realised) generation for the prediction, so changes still
 // in flight through the unit lags count; the step's own change (against the setpoints in force)
-// is what materiality and the budget charge.
+// is what materiality judges; the budget judges the predicted settled value against the value at
+// which the element left N_k.
 #pragma once
 
 #include <algorithm>
@@ -250,23 +251,21 @@ constexpr std::string_view to_string(CvuElement e) noexcept {
 
 /// @brief Workspace and state of the certified CVU (the Data), sized once.
 ///
-/// State across steps: the adverse change each element accumulated since it left its normal
-/// band (`spent`), and what the last accepted proposal would add (`pending`), charged when the
-/// next check sees that proposal in force (`plant.setpoints()` equal to it).
+/// State across steps: the measured value at which each element left its normal band (`ref`),
+/// against which the budget is judged (docs/verifiers.md#certified-cvu).
 struct CertifiedCvuData {
-  VecX d_real;         ///< n, delivered proposal − measured generation, MW
-  VecX d_step;         ///< n, delivered alternative − measured generation, MW
-  VecX net_real;       ///< n, settled output change of the proposal (settled_output_change)
-  VecX net_alt;        ///< n, of the alternative (once per check: the repairs share it)
-  VecX net_step;       ///< n, the proposal's minus the alternative's
-  VecX y;              ///< 2L + N measured values (from flows, to flows, voltages)
-  VecX pred;           ///< 2L + N predicted settled values
-  VecX step;           ///< 2L + N this step's change
-  VecX spent;          ///< 2L + N adverse change accumulated outside the normal band
-  VecX pending;        ///< 2L + N what the last accepted proposal adds to `spent`
-  VecX last_accepted;  ///< n
+  VecX d_real;    ///< n, delivered proposal − measured generation, MW
+  VecX d_step;    ///< n, delivered alternative − measured generation, MW
+  VecX net_real;  ///< n, settled output change of the proposal (settled_output_change)
+  VecX net_alt;   ///< n, of the alternative (once per check: the repairs share it)
+  VecX net_step;  ///< n, the proposal's minus the alternative's
+  VecX y;         ///< 2L + N measured values (from flows, to flows, voltages)
+  VecX pred;      ///< 2L + N predicted settled values
+  VecX step;      ///< 2L + N this step's change
+  /// 2L + N: measured value (|P| for flows) when the element was first seen outside its
+  /// normal band; NaN while it is inside
+  VecX ref;
   Eigen::VectorXcd v;  ///< N complex bus voltages from the observation
-  bool has_pending = false;
   // the last check
   double norm_real_mw = 0, norm_step_mw = 0;  ///< ‖net_real‖₁, ‖net_step‖₁
   double norm_alt_mw = 0;                  ///< the alternative's settled output change, ‖·‖₁
@@ -296,12 +295,10 @@ struct CertifiedCvuData {
     net_real.setZero(n);
     net_alt.setZero(n);
     net_step.setZero(n);
-    last_accepted.setZero(n);
     y.setZero(ne);
     pred.setZero(ne);
     step.setZero(ne);
-    spent.setZero(ne);
-    pending.setZero(ne);
+    ref.setConstant(ne, std::numeric_limits<double>::quiet_NaN());
     v.setZero(m.n_buses());
     original.setZero(n);
     row.setZero(n);
@@ -318,19 +315,22 @@ namespace detail {
 /// Outcome of one element against its bands.
 struct CvuElementResult {
   CvuTest failed = CvuTest::none;
-  double margin = 0.0;   ///< of the failed test, or the normal-band headroom when passed
-  bool outside = false;  ///< took the emergency path
-  double charge = 0.0;   ///< what acceptance adds to the element's budget
+  double margin = 0.0;    ///< of the failed test, or the normal-band headroom when passed
+  bool outside = false;   ///< took the emergency path
+  double worsened = 0.0;  ///< worst settled value's distance past the reference (budget test)
 };
 
 /// The rule of the file comment for one element on a band [lo, hi] ⊂ [elo, ehi]: `pred` the
 /// predicted value with the proposal, `step` its difference from the alternative's (the
-/// counterfactual's, or the setpoints in force), `alt_outside_e` whether the alternative's own
-/// prediction leaves E with its error (then rejecting would not keep the element inside E: the
-/// proposal is judged by its difference alone).
-inline CvuElementResult cvu_element(double pred, double step, double spent, double lo, double hi,
-                                    double elo, double ehi, double e_real, double e_step, double u,
-                                    double tau, double budget, bool alt_outside_e) noexcept {
+/// counterfactual's, or the setpoints in force), `ref` the measured value at which the element
+/// left N (NaN: it is inside N now, the band edge is the reference), `e_alt` the alternative's
+/// certified error, `alt_outside_e` whether the alternative's own prediction leaves E with its
+/// error (then rejecting would not keep the element inside E: the proposal is judged by its
+/// difference alone; likewise for the budget).
+inline CvuElementResult cvu_element(double pred, double step, double ref, double lo, double hi,
+                                    double elo, double ehi, double e_real, double e_step,
+                                    double e_alt, double u, double tau, double budget,
+                                    bool alt_outside_e) noexcept {
   CvuElementResult r;
   const double normal = std::min(pred - lo, hi - pred) - e_real - u;
   if (normal >= 0.0) {
@@ -355,13 +355,22 @@ inline CvuElementResult cvu_element(double pred, double step, double spent, doub
     r.margin = mat;
     return r;
   }
-  r.charge = adverse;
-  const double left = budget - spent - r.charge;
-  // a step that adds nothing is never refused for a budget spent before
-  if (r.charge > 0.0 && !(left >= 0.0)) {
-    r.failed = CvuTest::budget;
-    r.margin = left;
-    return r;
+  // budget: the worst settled value with the proposal against the value at which the element
+  // left N. Judged on the predicted state, so the certified errors of past steps do not add up:
+  // what they did is in the measurement the prediction starts from.
+  const double from = std::isnan(ref) ? (high ? hi : lo) : ref;
+  r.worsened = high ? pred + e_real - from : from - (pred - e_real);
+  const double left = budget - r.worsened;
+  if (!(left >= 0.0)) {
+    const double alt = pred - step;
+    const double alt_worsened = high ? alt + e_alt - from : from - (alt - e_alt);
+    // the alternative leaves the budget as well: rejecting would not keep it, the proposal is
+    // judged by its difference (the materiality above)
+    if (!(alt_worsened > budget)) {
+      r.failed = CvuTest::budget;
+      r.margin = left;
+      return r;
+    }
   }
   r.margin = normal;
   return r;
@@ -405,11 +414,6 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     return Verdict::rejected(Reason::wrong_size);
   if (!action.allFinite() || !alternative_mw.allFinite())
     return Verdict::rejected(Reason::non_finite);
-  // charge the budget with the last accepted proposal if it is the one in force
-  if (d.has_pending) {
-    if (setpoints_mw == d.last_accepted) d.spent += d.pending;
-    d.has_pending = false;
-  }
   // repair
   detail::BoxRepair box;
   for (Index i = 0; i < n; ++i) {
@@ -470,25 +474,27 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   Index worst_e = -1, head_e = -1;
   CvuTest worst_t = CvuTest::none;
   d.elements_outside_normal = 0;
-  d.pending.setZero();
   for (Index e = 0; e < 2 * l; ++e) {
     const Index k = e < l ? e : e - l;
     if (!m.branches[static_cast<std::size_t>(k)].on) continue;
     const double rn = m.rate_normal_mw[k], re = m.rate_emergency_mw[k];
     const double sgn = d.pred[e] >= 0.0 ? 1.0 : -1.0;
-    if (std::abs(d.y[e]) <= rn) d.spent[e] = 0.0;  // back inside N_k: a fresh budget
+    // the reference of the budget: where the element left N_k (cleared when it is back)
+    if (std::abs(d.y[e]) <= rn)
+      d.ref[e] = std::numeric_limits<double>::quiet_NaN();
+    else if (std::isnan(d.ref[e]))
+      d.ref[e] = std::abs(d.y[e]);
     // |P| on the band [−∞, rn] ⊂ [−∞, re]: magnitude and signed step towards the limit
     const double alt = d.pred[e] - d.step[e];
-    const bool alt_outside =
-        std::abs(alt) + ea_flow + m.error.flow_rel * std::abs(alt - d.y[e]) > re;
+    const double ea = ea_flow + m.error.flow_rel * std::abs(alt - d.y[e]);
+    const bool alt_outside = std::abs(alt) + ea > re;
     const auto r = detail::cvu_element(
-        std::abs(d.pred[e]), sgn * d.step[e], d.spent[e], -std::numeric_limits<double>::infinity(),
+        std::abs(d.pred[e]), sgn * d.step[e], d.ref[e], -std::numeric_limits<double>::infinity(),
         rn, -std::numeric_limits<double>::infinity(), re,
         d.e_flow_mw + m.error.flow_rel * std::abs(d.pred[e] - d.y[e]),
-        es_flow + m.error.flow_rel * std::abs(d.step[e]), m.u_flow_mw, m.tau_flow_mw,
+        es_flow + m.error.flow_rel * std::abs(d.step[e]), ea, m.u_flow_mw, m.tau_flow_mw,
         m.budget_flow_mw, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
-    d.pending[e] = r.charge;
     if (r.failed != CvuTest::none) {
       if (r.margin < worst) {
         worst = r.margin;
@@ -516,17 +522,19 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   for (Index b = 0; b < nb; ++b) {
     if (!m.bus_screened[static_cast<std::size_t>(b)]) continue;
     const Index e = 2 * l + b;
-    if (d.y[e] >= m.v_normal_lo && d.y[e] <= m.v_normal_hi) d.spent[e] = 0.0;
+    if (d.y[e] >= m.v_normal_lo && d.y[e] <= m.v_normal_hi)
+      d.ref[e] = std::numeric_limits<double>::quiet_NaN();
+    else if (std::isnan(d.ref[e]))
+      d.ref[e] = d.y[e];
     const double alt = d.pred[e] - d.step[e];
     const double ea = ea_volt + m.error.voltage_rel * std::abs(alt - d.y[e]);
     const bool alt_outside = alt - ea < m.v_emergency_lo || alt + ea > m.v_emergency_hi;
     const auto r = detail::cvu_element(
-        d.pred[e], d.step[e], d.spent[e], m.v_normal_lo, m.v_normal_hi, m.v_emergency_lo,
+        d.pred[e], d.step[e], d.ref[e], m.v_normal_lo, m.v_normal_hi, m.v_emergency_lo,
         m.v_emergency_hi, d.e_voltage_pu + m.error.voltage_rel * std::abs(d.pred[e] - d.y[e]),
-        es_volt + m.error.voltage_rel * std::abs(d.step[e]), m.u_voltage_pu, m.tau_voltage_pu,
+        es_volt + m.error.voltage_rel * std::abs(d.step[e]), ea, m.u_voltage_pu, m.tau_voltage_pu,
         m.budget_voltage_pu, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
-    d.pending[e] = r.charge;
     if (r.failed != CvuTest::none && r.margin < vworst) {
       vworst = r.margin;
       vworst_b = b;
@@ -544,9 +552,6 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
                                                      : Reason::voltage_low;
     return Verdict::rejected(why, vworst, static_cast<std::int32_t>(vworst_b));
   }
-  // accepted: remember what it would charge
-  d.last_accepted = action;
-  d.has_pending = true;
   if (best_branch_e >= 0) {
     d.binding = best_branch_e < l ? CvuElement::branch_from : CvuElement::branch_to;
     d.binding_index = best_branch_e < l ? best_branch_e : best_branch_e - l;
@@ -661,14 +666,13 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
     }
     d.repair_kept = nn > 1e-12 ? dot / nn : 1.0;
     if (d.repair_kept < m.repair_min_kept) {
-      d.has_pending = false;  // not accepted after all
       break;
     }
     d.repaired_kind = kind0;
     return Verdict::repaired(first.reason, margin0, static_cast<std::int32_t>(elem0));
   }
   // unrepairable: restore the proposal, and the data of its own screen (the attempts left theirs;
-  // the same measurement, no pending charge: the same rejection, element and margin as `first`)
+  // the same measurement and references: the same rejection, element and margin as `first`)
   action = d.original;
   const int steps = d.repair_steps;
   const double kept = d.repair_kept;
@@ -695,7 +699,7 @@ class CertifiedCvu {
   }
 
   /// @brief The check judged against `counterfactual`, the action that acts if this one is
-  /// rejected (the fallback's, docs/verifiers.md#counterfactual): the step an element is charged
+  /// rejected (the fallback's, docs/verifiers.md#counterfactual): the step an element is judged by
   /// with is the proposal's difference from it, and an element the counterfactual would take
   /// out of its emergency band as well is judged by that difference alone
   /// (docs/verifiers.md#certified-cvu). The counterfactual itself is never rejected for an
@@ -707,7 +711,7 @@ class CertifiedCvu {
   }
 
   /// @brief New sensitivities, ratings and limits of the same dimensions (after a topology
-  /// change or load drift); the budgets spent so far are kept. Not for the hot path.
+  /// change or load drift); the budgets' references are kept. Not for the hot path.
   /// @throws ConfigError on a dimension mismatch or invalid model (the model is unchanged).
   void refresh(CertifiedCvuModel next) {
     validate(next);

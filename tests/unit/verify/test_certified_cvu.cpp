@@ -114,30 +114,35 @@ TEST_CASE("CertifiedCvu: an element outside its normal band may worsen by at mos
   CHECK(cvu.check(p, o, corrective).kind == VerdictKind::pass);
 }
 
-TEST_CASE("CertifiedCvu: the budget charges accepted steps that were applied, and resets") {
+TEST_CASE("CertifiedCvu: the budget holds the settled value to T past where it left N") {
   CertifiedCvuModel m = two_bus();
   m.budget_flow_mw = 1.5;
   CertifiedCvu cvu(m);
   TwoBusPlant p;
-  const VecX o = obs_with(95.0);
+  const VecX o = obs_with(95.0);  // outside N (90 MW) since this check: the reference is 95
   VecX a = step_of(p, 0.3);
-  REQUIRE(cvu.check(p, o, a).kind == VerdictKind::pass);  // charges 0.6 once applied
+  REQUIRE(cvu.check(p, o, a).kind == VerdictKind::pass);  // settles at 95.6
+  CHECK(cvu.data().ref[0] == doctest::Approx(95.0));
+  p.sp = a;  // the plant applies a, the measurement has not moved yet
   VecX b = step_of(p, 0.3);
-  REQUIRE(cvu.check(p, o, b).kind == VerdictKind::pass);  // not applied: no charge yet
-  p.sp = b;                                               // the plant applies b
+  REQUIRE(cvu.check(p, o, b).kind == VerdictKind::pass);  // settles at 96.2 <= 95 + 1.5
+  p.sp = b;
   VecX c = step_of(p, 0.3);
-  REQUIRE(cvu.check(p, o, c).kind == VerdictKind::pass);  // spent 0.6, +0.6 = 1.2 <= 1.5
-  CHECK(cvu.data().spent[0] == doctest::Approx(0.6));
-  p.sp = c;
-  VecX d = step_of(p, 0.3);
-  const auto v = cvu.check(p, o, d);  // 1.2 + 0.6 > 1.5
+  const auto v = cvu.check(p, o, c);  // would settle at 96.8 > 96.5
   CHECK(v.kind == VerdictKind::reject);
   CHECK(v.reason == Reason::line_worsening);
   CHECK(cvu.data().failed_test == CvuTest::budget);
-  // back inside the normal band: a fresh budget
+  CHECK(v.margin == doctest::Approx(1.5 - 1.8));
+  // measured at 96.2 with the generation not yet moved, the setpoints in force would settle at
+  // 97.4, past the budget themselves: rejecting c would not keep it, so c is judged by its
+  // difference (0.6 MW <= tau) and passes
+  const auto w = cvu.check(p, obs_with(96.2), c);
+  CHECK(w.kind == VerdictKind::pass);
+  CHECK(cvu.data().ref[0] == doctest::Approx(95.0));  // the reference stays where it left N
+  // back inside the normal band: the reference is cleared
   VecX e = step_of(p, 0.0);
   CHECK(cvu.check(p, obs_with(80.0), e).kind == VerdictKind::pass);
-  CHECK(cvu.data().spent[0] == 0.0);
+  CHECK(std::isnan(cvu.data().ref[0]));
 }
 
 TEST_CASE("CertifiedCvu: the certified error is kept as a margin") {
