@@ -58,9 +58,6 @@ bool at_bus(const power::Npcc140Plant& p, Index u, int bus) {
   return p.dae().grid().gens[static_cast<std::size_t>(un.gen)].bus_number == bus;
 }
 
-}  // namespace settled_sensitivity_test
-
-using namespace settled_sensitivity_test;
 
 TEST_CASE("settled sensitivity: a 2 MW redispatch settles where the DAE's linearisation says") {
   power::Npcc140PlantConfig cfg;
@@ -150,3 +147,5 @@ TEST_CASE("settled sensitivity: the CVU's linear model from it, and the quasi-st
       ++avr_rows_moving;
   CHECK(avr_rows_moving >= 3);
 }
+
+}  // namespace settled_sensitivity_test

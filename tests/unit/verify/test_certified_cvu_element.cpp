@@ -25,9 +25,6 @@ verify::detail::CvuElementResult judge(double pred, double step, double ref, dou
                                      /*alt_outside_e=*/false);
 }
 
-}  // namespace certified_cvu_element_test
-
-using namespace certified_cvu_element_test;
 
 TEST_CASE("certified CVU element: an improvement larger than its error is never refused") {
   // 1.060 p.u., the step lowers it by 3 mp.u. with an error of 2 mp.u. (> tau): it cannot worsen
@@ -75,3 +72,5 @@ TEST_CASE("certified CVU element: a low voltage worsens downwards") {
                                                 0.0, 0.0, 0.0, 1e-3, 5e-3, false);
   CHECK(fall.failed == verify::CvuTest::materiality);
 }
+
+}  // namespace certified_cvu_element_test
