@@ -32,6 +32,7 @@
 
 #include "gridshield/core/error.hpp"
 #include "gridshield/core/types.hpp"
+#include "gridshield/power/dae_jacobian.hpp"
 #include "gridshield/power/dynamics/dae.hpp"
 
 namespace gridshield::power {
@@ -95,34 +96,15 @@ inline SettledSensitivity settled_sensitivity(const dynamics::DaeSystem& sys, co
   const Index nz = nx + ny + 1;
   const auto& units = sys.units();
   MatX j = MatX::Zero(nz, nz);
-  VecX fp(nx), fm(nx), gp(ny), gm(ny);
-  VecC inj(sys.n_gen_bus());
   {
-    VecX xp = x;
-    for (Index k = 0; k < nx; ++k) {
-      const double d = o.jacobian_eps * std::max(1.0, std::abs(x[k]));
-      xp[k] = x[k] + d;
-      sys.eval_f(xp, y, fp, inj);
-      sys.eval_g(y, inj, gp);
-      xp[k] = x[k] - d;
-      sys.eval_f(xp, y, fm, inj);
-      sys.eval_g(y, inj, gm);
-      xp[k] = x[k];
-      j.col(k).head(nx) = (fp - fm) / (2 * d);
-      j.col(k).segment(nx, ny) = (gp - gm) / (2 * d);
-    }
-    VecX yp = y;
-    for (Index k = 0; k < ny; ++k) {
-      const double d = o.jacobian_eps * std::max(1.0, std::abs(y[k]));
-      yp[k] = y[k] + d;
-      sys.eval_f(x, yp, fp, inj);
-      yp[k] = y[k] - d;
-      sys.eval_f(x, yp, fm, inj);
-      yp[k] = y[k];
-      j.col(nx + k).head(nx) = (fp - fm) / (2 * d);
-    }
+    const DaeJacobian d = dae_jacobian(sys, x, y, o.jacobian_eps);
+    j.block(0, 0, nx, nx) = d.fx;
+    j.block(0, nx, nx, ny) = d.fy;
+    j.block(nx, 0, ny, nx) = d.gx;
     j.block(nx, nx, ny, ny) = sys.y_red_real();
   }
+  VecX fp(nx), fm(nx);
+  VecC inj(sys.n_gen_bus());
   // right-hand sides: −∂f/∂p per MW of each unit's setpoint (references are p.u. of MBASE)
   MatX rhs = MatX::Zero(nz, nu);
   {

@@ -20,6 +20,7 @@
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
 
+#include "gridshield/power/dae_jacobian.hpp"
 #include "gridshield/power/dynamics/dae.hpp"
 
 namespace gridshield::power {
@@ -58,33 +59,7 @@ struct SmallSignalResult {
 /// @brief The state matrix at (x, y) (y must satisfy g(x, y) = 0). @param eps relative step.
 inline MatX state_matrix(const dynamics::DaeSystem& sys, const VecX& x, const VecX& y,
                          double eps = 1e-6) {
-  using VecC = dynamics::DaeSystem::VecC;
-  const Index nx = sys.n_states(), ny = 2 * sys.n_gen_bus();
-  MatX fx(nx, nx), fy(nx, ny), gx(ny, nx);
-  VecX fp(nx), fm(nx), gp(ny), gm(ny);
-  VecC inj(sys.n_gen_bus());
-  VecX xp = x, yp = y;
-  for (Index k = 0; k < nx; ++k) {
-    const double d = eps * std::max(1.0, std::abs(x[k]));
-    xp[k] = x[k] + d;
-    sys.eval_f(xp, y, fp, inj);
-    sys.eval_g(y, inj, gp);
-    xp[k] = x[k] - d;
-    sys.eval_f(xp, y, fm, inj);
-    sys.eval_g(y, inj, gm);
-    xp[k] = x[k];
-    fx.col(k) = (fp - fm) / (2 * d);
-    gx.col(k) = (gp - gm) / (2 * d);
-  }
-  for (Index k = 0; k < ny; ++k) {
-    const double d = eps * std::max(1.0, std::abs(y[k]));
-    yp[k] = y[k] + d;
-    sys.eval_f(x, yp, fp, inj);
-    yp[k] = y[k] - d;
-    sys.eval_f(x, yp, fm, inj);
-    yp[k] = y[k];
-    fy.col(k) = (fp - fm) / (2 * d);
-  }
+  const auto [fx, fy, gx] = dae_jacobian(sys, x, y, eps);
   const MatX gyinv_gx = sys.y_red_real().partialPivLu().solve(gx);
   return fx - fy * gyinv_gx;
 }
