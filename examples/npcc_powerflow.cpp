@@ -19,10 +19,26 @@
 using namespace gridshield;
 using namespace gridshield::power;
 
+// examples/gridshield_powerflow.cpp builds this program again under its own name, with --raw
+// required (no NPCC default).
+#ifndef GRIDSHIELD_POWERFLOW_PROGRAM
+#define GRIDSHIELD_POWERFLOW_PROGRAM "npcc_powerflow"
+#define GRIDSHIELD_POWERFLOW_NEEDS_RAW false
+#endif
+
 namespace {
+constexpr const char* kProg = GRIDSHIELD_POWERFLOW_PROGRAM;
+constexpr bool kNeedsRaw = GRIDSHIELD_POWERFLOW_NEEDS_RAW;
+
 void usage() {
+  std::printf("usage: %s [--out DIR] %s [--accept-truncated] [--allow-islands]\n", kProg,
+              kNeedsRaw ? "--raw FILE" : "[--raw FILE]");
+  if (kNeedsRaw)
+    std::printf(
+        "  (%s is npcc_powerflow without the built-in NPCC case: the options and\n"
+        "  outputs below are the same; default DIR %s_out)\n",
+        kProg, kProg);
   std::puts(
-      "usage: npcc_powerflow [--out DIR] [--raw FILE] [--accept-truncated] [--allow-islands]\n"
       "                      [--npcc-rules] [--q-limits] [--rules]\n"
       "  Solves the AC power flow (Newton-Raphson, flat start) of the built-in NPCC 140-bus case\n"
       "  and writes to DIR (default npcc_powerflow_out):\n"
@@ -43,6 +59,9 @@ void usage() {
       "                 and the exit status is 3\n"
       "  --npcc-rules   with --raw: apply the NPCC rating/capacity/cost rules to FILE\n"
       "  --q-limits     enforce generator reactive limits (PV->PQ)\n"
+      "  --tap-control, --switched-shunt-control, --area-interchange, --distributed-slack\n"
+      "                 optional controls of the power flow, off by default\n"
+      "                 (docs/psse-raw.md#optional-controls)\n"
       "  --rules        print the rule tables as Markdown (docs/npcc-data.md#derived-rules), and\n"
       "                 write them to DIR/rules.md\n"
       "  --help         this text\n"
@@ -197,8 +216,9 @@ void report_stored_solution(const Network& net) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string out = "npcc_powerflow_out", raw;
+  std::string out = std::string(kProg) + "_out", raw;
   bool q_limits = false, print_rules = false, npcc_rules = false, allow_islands = false;
+  PowerFlowOptions ctl;  // only the optional controls are read from it
   RawReadOptions read_opts;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -211,6 +231,14 @@ int main(int argc, char** argv) {
       raw = argv[++i];
     else if (a == "--q-limits")
       q_limits = true;
+    else if (a == "--tap-control")
+      ctl.tap_control = true;
+    else if (a == "--switched-shunt-control")
+      ctl.switched_shunt_control = true;
+    else if (a == "--area-interchange")
+      ctl.area_interchange = true;
+    else if (a == "--distributed-slack")
+      ctl.distributed_slack = true;
     else if (a == "--accept-truncated")
       read_opts.accept_truncated = true;
     else if (a == "--allow-islands")
@@ -220,9 +248,13 @@ int main(int argc, char** argv) {
     else if (a == "--npcc-rules")
       npcc_rules = true;
     else {
-      std::fprintf(stderr, "npcc_powerflow: unknown argument '%s' (try --help)\n", a.c_str());
+      std::fprintf(stderr, "%s: unknown argument '%s' (try --help)\n", kProg, a.c_str());
       return 2;
     }
+  }
+  if (kNeedsRaw && raw.empty()) {
+    std::fprintf(stderr, "%s: --raw FILE is required (try --help)\n", kProg);
+    return 2;
   }
   try {
     const Network net = raw.empty() ? npcc140_network()
@@ -243,16 +275,20 @@ int main(int argc, char** argv) {
     const bool islanded = report_islands(net, d, unserved_mw);
     if (islanded && !allow_islands) {
       std::fprintf(stderr,
-                   "npcc_powerflow: the network is split: %.1f MW of load has no generation "
+                   "%s: the network is split: %.1f MW of load has no generation "
                    "and/or an island has no swing bus (listed above); not solved, nothing "
                    "written. Pass --allow-islands to solve the islands that have generation and "
                    "write their results.\n",
-                   unserved_mw);
+                   kProg, unserved_mw);
       return 3;
     }
     PowerFlowOptions opt;
     opt.flat_start = true;
     opt.enforce_q_limits = q_limits;
+    opt.tap_control = ctl.tap_control;
+    opt.switched_shunt_control = ctl.switched_shunt_control;
+    opt.area_interchange = ctl.area_interchange;
+    opt.distributed_slack = ctl.distributed_slack;
     const auto t0 = std::chrono::steady_clock::now();
     const PowerFlowResult& r = solve_power_flow(net, d, opt);
     const double t_pf =
@@ -263,14 +299,20 @@ int main(int argc, char** argv) {
         std::string(to_string(r.outcome)).c_str(), r.iterations, t_pf);
     for (double m : d.mismatch_history) std::printf(" %.2e", m);
     std::printf("\n");
+    if (opt.tap_control || opt.switched_shunt_control || opt.area_interchange ||
+        opt.distributed_slack)
+      std::printf("controls: %d round(s), %d tap step(s), %d switched-shunt move(s), %s\n",
+                  r.control_rounds, r.tap_moves, r.shunt_moves,
+                  r.controls_settled ? "settled" : "NOT settled (a limit or the round cap)");
     if (!r.converged) {
-      std::fprintf(stderr, "npcc_powerflow: the power flow did not converge\n");
+      std::fprintf(stderr, "%s: the power flow did not converge\n", kProg);
       return 1;
     }
     double dv = 0, da = 0;
     int bv = 0, ba = 0;
     for (Index i = 0; i < net.n_bus(); ++i) {
       const Bus& b = net.buses[static_cast<std::size_t>(i)];
+      if (d.bus_type[static_cast<std::size_t>(i)] == BusType::isolated) continue;  // dropped
       const double e1 = std::fabs(d.vm_pu[i] - b.vm_pu),
                    e2 = std::fabs(d.va_rad[i] * 180.0 / std::numbers::pi - b.va_deg);
       if (e1 > dv) {
@@ -285,7 +327,11 @@ int main(int argc, char** argv) {
     double pg = 0, pl = 0, worst = 0;
     Index wk = -1;
     for (Index g = 0; g < net.n_gen(); ++g) pg += d.gen_p_mw[g];
-    for (Index i = 0; i < net.n_bus(); ++i) pl += d.load_p_mw[i];
+    for (Index i = 0; i < net.n_bus(); ++i) {  // at the solved voltage (ZIP parts included)
+      double lp, lq, dlp, dlq;
+      detail::load_at(net, d, static_cast<std::size_t>(i), d.vm_pu[i], lp, lq, dlp, dlq);
+      pl += d.bus_type[static_cast<std::size_t>(i)] == BusType::isolated ? d.load_p_mw[i] : lp;
+    }
     for (Index k = 0; k < net.n_branch(); ++k) {
       const double rt = net.branches[static_cast<std::size_t>(k)].rating_mw;
       if (rt > 0) {
@@ -316,7 +362,7 @@ int main(int argc, char** argv) {
     const bool ok_ac = compute_ac_ptdf(net, d, p);
     const auto t3 = std::chrono::steady_clock::now();
     if (!ok_dc || !ok_ac) {
-      std::fprintf(stderr, "npcc_powerflow: PTDF failed\n");
+      std::fprintf(stderr, "%s: PTDF failed\n", kProg);
       return 1;
     }
     std::printf("PTDF: DC %.3f ms, AC %.3f ms (one cold build each); max |H_ac - H_dc| = %.4f\n",
@@ -353,7 +399,7 @@ int main(int argc, char** argv) {
     write_ptdf(out + "/ptdf_ac.csv", net, p.h_ac);
     {
       std::ofstream o(out + "/README.md");
-      o << "# npcc_powerflow output\n\nCase: " << net.source << "\n\n"
+      o << "# " << kProg << " output\n\nCase: " << net.source << "\n\n"
         << "- `buses.csv`: bus, name, area (area number), vm_pu, va_deg, raw bus order.\n"
         << "- `branches.csv`: raw order, non-transformer branches first, then two-winding "
            "transformers; "
@@ -396,7 +442,7 @@ int main(int argc, char** argv) {
     std::printf("wrote %s/{buses.csv, branches.csv, ptdf_dc.csv, ptdf_ac.csv, README.md%s}\n",
                 out.c_str(), print_rules ? ", rules.md" : "");
   } catch (const Error& e) {
-    std::fprintf(stderr, "npcc_powerflow: %s\n", e.what());
+    std::fprintf(stderr, "%s: %s\n", kProg, e.what());
     return 1;
   }
   return 0;

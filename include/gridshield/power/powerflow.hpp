@@ -103,9 +103,19 @@ struct PowerFlowOptions {
   int max_iterations = 25;        ///< Newton iterations per attempt
   bool enforce_q_limits = false;  ///< PV->PQ when a PV bus's generators exceed Qmax/Qmin
   int max_q_limit_rounds = 10;    ///< outer rounds of type switching
-  bool line_search = true;        ///< backtracking on ||F||_2
-  bool flat_start = false;        ///< start from V = V_set / 1, theta = theta_ref (else warm)
-  bool flat_start_retry = true;   ///< retry from a flat start when the first attempt fails
+  /// With enforce_q_limits: a bus held at Qmax whose voltage ends above its setpoint (at Qmin:
+  /// below) goes back to PV, so a limit hit only on the way from a flat start does not stick.
+  bool q_limit_backoff = true;
+  bool line_search = true;       ///< backtracking on ||F||_2
+  bool flat_start = false;       ///< start from V = V_set / 1, theta = theta_ref (else warm)
+  bool flat_start_retry = true;  ///< retry from a flat start when the first attempt fails
+  // Optional controls, off by default as in MATPOWER and ANDES (docs/psse-raw.md#optional-
+  // controls): outer rounds after the Newton solve, each followed by a warm re-solve.
+  bool tap_control = false;             ///< transformer ratios hold their bus (Branch::tap_control)
+  bool switched_shunt_control = false;  ///< MODSW 1 switched shunts hold their bus in band
+  bool area_interchange = false;        ///< area swing units hold each area's export at PDES
+  bool distributed_slack = false;       ///< every unit takes the slack in proportion to MBASE
+  int max_control_rounds = 40;          ///< outer control rounds at most
 };
 
 /// @brief How a solve ended.
@@ -147,6 +157,10 @@ struct PowerFlowResult {
   int n_live_islands = 0;        ///< islands solved
   Index n_dead_buses = 0;        ///< buses dropped (no generator in their island, or isolated)
   double lost_load_mw = 0.0;     ///< constant-power load on dropped buses, MW
+  int control_rounds = 0;        ///< outer control rounds that changed something
+  int tap_moves = 0;             ///< tap changes (steps, summed over transformers)
+  int shunt_moves = 0;           ///< switched-shunt level changes
+  bool controls_settled = true;  ///< the controls ended within their bands / tolerances
 };
 
 /// @brief Power-flow workspace (the Data of the Network Model) and its operating point.
@@ -184,6 +198,26 @@ class PowerFlowData {
   std::vector<std::uint8_t> q_limited;  ///< n_bus, 1 where a PV bus was switched to PQ
   VecX theta_ref_rad;                   ///< n_bus, reference angle used when the bus is a slack
   VecX q_fixed_bus_mvar;                ///< n_bus, generator Q held at a limit where q_limited
+  VecX q_fixed_gen_bus_mvar;            ///< n_bus, Q of the fixed-Q units (WMOD 3) at the bus
+  /// Remote regulation (docs/psse-raw.md#remote-regulation), decided by every classification:
+  /// the bus whose voltage bus i's voltage row holds (i itself unless its units regulate a
+  /// remote PQ bus), and, when another bus already holds that remote bus, that bus (the
+  /// leader: bus i's row then shares the reactive power with it in proportion to RMPCT).
+  std::vector<Index> v_ctl_bus;                 ///< n_bus
+  std::vector<Index> share_leader;              ///< n_bus, -1 where bus i holds a voltage itself
+  VecX q_share_weight;                          ///< n_bus, sum of RMPCT of the in-service units, %
+  bool has_remote_regulation = false;           ///< some unit of the network regulates a remote bus
+  std::vector<Index> reg_target;                ///< n_bus: remote bus of the units at i, or -1
+  std::vector<std::vector<Index>> share_group;  ///< n_bus: other buses regulating the same bus
+  std::vector<Index> leader_of_target;          ///< n_bus scratch
+  /// Optional controls (PowerFlowOptions): current ratio of every branch (Branch::tap unless
+  /// tap control moved it), switched-shunt totals and the extra Mvar at their buses, and the
+  /// active-power change given to each unit by area interchange or distributed slack.
+  VecX branch_tap;                    ///< n_branch
+  std::vector<double> sw_shunt_mvar;  ///< per Network::switched_shunts, current total
+  VecX shunt_ctl_mvar;                ///< n_bus, switched-shunt change from BINIT, Mvar at 1 p.u.
+  VecX gen_p_ctl_mw;                  ///< n_gen, change of active setpoint by the controls
+  bool ctl_taps = false, ctl_shunts = false, ctl_p = false;  ///< which are in force
 
   // ---- internals (read-only for users; PTDF uses them) ----
   Eigen::SparseMatrix<double> ybus_g, ybus_b;    ///< Ybus real/imag parts, full-network pattern
@@ -223,6 +257,9 @@ inline void pf_fill_ybus(const Network& net, PowerFlowData& d) noexcept {
     g[d.diag_pos[i]] += net.buses[i].shunt_g_mw / net.base_mva;
     b[d.diag_pos[i]] += net.buses[i].shunt_b_mvar / net.base_mva;
   }
+  if (d.ctl_shunts)
+    for (std::size_t i = 0; i < net.buses.size(); ++i)
+      b[d.diag_pos[i]] += d.shunt_ctl_mvar[static_cast<Index>(i)] / net.base_mva;
   for (std::size_t k = 0; k < net.branches.size(); ++k) {
     if (!branch_conducts(net, d.branch_in_service, k)) continue;
     const BranchAdmittance& a = d.branch_y[k];
@@ -238,6 +275,39 @@ inline void pf_fill_ybus(const Network& net, PowerFlowData& d) noexcept {
   }
 }
 
+/// Remote regulation: a PV bus whose first in-service unit names a remote PQ bus of its island
+/// (Generator::reg_bus) holds that bus's voltage instead of its own; a second PV bus naming the
+/// same remote bus shares the reactive power with the first in proportion to RMPCT, as PSS/E
+/// does (docs/psse-raw.md#remote-regulation). Allocation-free.
+inline void pf_classify_remote(const Network& net, PowerFlowData& d) noexcept {
+  const std::size_t n = net.buses.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    d.v_ctl_bus[i] = static_cast<Index>(i);
+    d.share_leader[i] = -1;
+    d.leader_of_target[i] = -1;
+    d.q_share_weight[static_cast<Index>(i)] = 0.0;
+  }
+  for (std::size_t g = 0; g < net.generators.size(); ++g)
+    if (d.gen_in_service[g]) d.q_share_weight[net.generators[g].bus] += net.generators[g].rmpct;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Index r = d.reg_target[i];
+    if (r < 0) continue;
+    d.v_ctl_bus[i] = r;
+    const auto ur = static_cast<std::size_t>(r);
+    if (d.bus_type[i] != BusType::pv || d.bus_type[ur] != BusType::pq ||
+        d.islands.island_of_bus[ur] != d.islands.island_of_bus[i]) {
+      d.v_ctl_bus[i] = static_cast<Index>(i);  // not a voltage-holding bus now: own bus
+      continue;
+    }
+    if (d.leader_of_target[ur] < 0) {
+      d.leader_of_target[ur] = static_cast<Index>(i);
+    } else {
+      d.share_leader[i] = d.leader_of_target[ur];
+      d.v_ctl_bus[i] = static_cast<Index>(i);
+    }
+  }
+}
+
 /// Decides effective bus types, setpoints and reference angles from islands and statuses.
 inline void pf_classify(const Network& net, PowerFlowData& d) noexcept {
   const std::size_t n = net.buses.size();
@@ -250,7 +320,8 @@ inline void pf_classify(const Network& net, PowerFlowData& d) noexcept {
     const Generator& gen = net.generators[g];
     const auto i = static_cast<std::size_t>(gen.bus);
     const BusType rt = net.buses[i].type;
-    if (!d.gen_in_service[g] || (rt != BusType::pv && rt != BusType::slack)) continue;
+    if (!d.gen_in_service[g] || gen.fixed_q || (rt != BusType::pv && rt != BusType::slack))
+      continue;
     if (t[i] == BusType::pq)
       d.v_set_bus[static_cast<Index>(i)] = d.gen_v_set_pu[static_cast<Index>(g)];
     t[i] = BusType::pv;
@@ -266,6 +337,7 @@ inline void pf_classify(const Network& net, PowerFlowData& d) noexcept {
     const Index s = d.islands.slack_of_island[static_cast<std::size_t>(k)];
     if (s >= 0) t[static_cast<std::size_t>(s)] = BusType::slack;
   }
+  if (d.has_remote_regulation) pf_classify_remote(net, d);
 }
 
 /// Computes P_calc, Q_calc (p.u.) from the current V, theta; v is updated.
@@ -299,6 +371,7 @@ inline double pf_mismatch(const Network& net, PowerFlowData& d, const VecX& va, 
     if (!d.gen_in_service[g]) continue;
     const auto i = net.generators[g].bus;
     d.p_spec[i] += d.gen_p_set_mw[static_cast<Index>(g)];
+    if (d.ctl_p) d.p_spec[i] += d.gen_p_ctl_mw[static_cast<Index>(g)];
     d.q_spec[i] += net.generators[g].q_mvar;  // used only where the bus is PQ (raw PQ gen bus)
   }
   double worst = 0.0;
@@ -318,7 +391,17 @@ inline double pf_mismatch(const Network& net, PowerFlowData& d, const VecX& va, 
         break;
       case BusType::pv:
         f[i] = d.p_calc[i] - (d.p_spec[i] - pl) / base;
-        f[n + i] = vm[i] - d.v_set_bus[i];
+        if (!d.has_remote_regulation) {
+          f[n + i] = vm[i] - d.v_set_bus[i];
+        } else if (const Index l = d.share_leader[ui]; l < 0) {
+          f[n + i] = vm[d.v_ctl_bus[ui]] - d.v_set_bus[i];
+        } else {
+          // Q_i - (w_i / w_l) Q_l = 0: reactive output shared with the leader by RMPCT
+          double pll, qll, dpll, dqll;
+          load_at(net, d, static_cast<std::size_t>(l), vm[l], pll, qll, dpll, dqll);
+          const double ratio = d.q_share_weight[i] / d.q_share_weight[l];
+          f[n + i] = d.q_calc[i] + ql / base - ratio * (d.q_calc[l] + qll / base);
+        }
         break;
       case BusType::pq: {
         const double qg = d.q_limited[ui] ? d.q_fixed_bus_mvar[i] : d.q_spec[i];
@@ -331,6 +414,18 @@ inline double pf_mismatch(const Network& net, PowerFlowData& d, const VecX& va, 
   }
   if (!std::isfinite(worst)) return std::numeric_limits<double>::infinity();
   return worst;
+}
+
+/// Position of entry (row, col) in the value array of a compressed column-major matrix.
+template <class Sp>
+inline Index sparse_pos(const Sp& m, Index row, Index col) noexcept {
+  const auto* outer = m.outerIndexPtr();
+  const auto* inner = m.innerIndexPtr();
+  const auto* b = inner + outer[col];
+  const auto* e = inner + outer[col + 1];
+  const auto* it = std::lower_bound(b, e, static_cast<typename Sp::StorageIndex>(row));
+  GRIDSHIELD_ASSERT(it != e && *it == row);
+  return static_cast<Index>(it - inner);
 }
 
 /// Fills the Jacobian values for state (va, vm); needs pf_injections at that state first.
@@ -377,26 +472,36 @@ inline void pf_jacobian(const Network& net, PowerFlowData& d, const VecX& vm) no
     if (qrow) {
       J[pos[2]] = dq_dth;
       J[pos[3]] = dq_dv;
+    } else if (d.has_remote_regulation) {
+      // Q-sharing rows of remote regulation (pf_classify_remote); the pattern holds them
+      const auto ui = static_cast<std::size_t>(i);
+      if (d.share_leader[ui] >= 0) {
+        J[pos[2]] += dq_dth;
+        J[pos[3]] += dq_dv;
+      }
+      for (const Index fb : d.share_group[ui]) {
+        if (d.share_leader[static_cast<std::size_t>(fb)] != i) continue;
+        const double ratio = d.q_share_weight[fb] / d.q_share_weight[i];
+        J[sparse_pos(d.jac, n + fb, j)] -= ratio * dq_dth;
+        J[sparse_pos(d.jac, n + fb, n + j)] -= ratio * dq_dv;
+      }
     }
   }
   for (Index i = 0; i < n; ++i) {
-    const BusType ti = d.bus_type[static_cast<std::size_t>(i)];
-    const auto& pos = d.jac_pos[static_cast<std::size_t>(d.diag_pos[static_cast<std::size_t>(i)])];
+    const auto ui = static_cast<std::size_t>(i);
+    const BusType ti = d.bus_type[ui];
+    const auto& pos = d.jac_pos[static_cast<std::size_t>(d.diag_pos[ui])];
     if (!(ti == BusType::pv || ti == BusType::pq)) J[pos[0]] = 1.0;
-    if (ti != BusType::pq) J[pos[3]] = 1.0;
+    if (ti == BusType::pq) continue;
+    if (ti == BusType::pv && d.has_remote_regulation) {
+      if (d.share_leader[ui] >= 0) continue;  // Q-sharing row, filled above
+      if (d.v_ctl_bus[ui] != i) {
+        J[sparse_pos(d.jac, n + i, n + d.v_ctl_bus[ui])] = 1.0;
+        continue;
+      }
+    }
+    J[pos[3]] = 1.0;
   }
-}
-
-/// Position of entry (row, col) in the value array of a compressed column-major matrix.
-template <class Sp>
-inline Index sparse_pos(const Sp& m, Index row, Index col) noexcept {
-  const auto* outer = m.outerIndexPtr();
-  const auto* inner = m.innerIndexPtr();
-  const auto* b = inner + outer[col];
-  const auto* e = inner + outer[col + 1];
-  const auto* it = std::lower_bound(b, e, static_cast<typename Sp::StorageIndex>(row));
-  GRIDSHIELD_ASSERT(it != e && *it == row);
-  return static_cast<Index>(it - inner);
 }
 
 /// Sets the start state of an attempt: flat or warm; dead buses at zero.
@@ -419,6 +524,13 @@ inline void pf_start(PowerFlowData& d, bool flat) noexcept {
     }
     if (t == BusType::pv || t == BusType::slack) d.vm_pu[i] = d.v_set_bus[i];
     if (t == BusType::slack) d.va_rad[i] = d.theta_ref_rad[i];
+  }
+  if (!d.has_remote_regulation) return;
+  for (Index i = 0; i < d.n; ++i) {
+    const auto ui = static_cast<std::size_t>(i);
+    if (d.bus_type[ui] != BusType::pv || d.v_ctl_bus[ui] == i) continue;
+    if (flat) d.vm_pu[i] = 1.0;  // the unit's own bus floats; the remote bus starts at its set
+    d.vm_pu[d.v_ctl_bus[ui]] = d.v_set_bus[i];
   }
 }
 
@@ -484,9 +596,16 @@ inline void pf_outputs(const Network& net, PowerFlowData& d) noexcept {
   const double base = net.base_mva;
   pf_injections(d, d.va_rad, d.vm_pu);
   // per-bus share denominators (MBASE of in-service regulating units)
-  d.x_trial_va.setZero();  // reused: sum of MBASE per bus
-  for (std::size_t g = 0; g < net.generators.size(); ++g)
-    if (d.gen_in_service[g]) d.x_trial_va[net.generators[g].bus] += net.generators[g].mbase_mva;
+  d.x_trial_va.setZero();  // reused: sum of MBASE per bus (of the units sharing its Q)
+  d.q_fixed_gen_bus_mvar.setZero();
+  for (std::size_t g = 0; g < net.generators.size(); ++g) {
+    if (!d.gen_in_service[g]) continue;
+    const Generator& gen = net.generators[g];
+    if (gen.fixed_q)
+      d.q_fixed_gen_bus_mvar[gen.bus] += gen.q_mvar;
+    else
+      d.x_trial_va[gen.bus] += gen.mbase_mva;
+  }
   d.x_trial_vm.setZero();  // reused: sum of q_max at limited buses (for limit shares)
   for (std::size_t g = 0; g < net.generators.size(); ++g) {
     const Generator& gen = net.generators[g];
@@ -500,13 +619,19 @@ inline void pf_outputs(const Network& net, PowerFlowData& d) noexcept {
     }
     double pl, ql, dpl, dql;
     load_at(net, d, i, d.vm_pu[gen.bus], pl, ql, dpl, dql);
+    const double p_set = d.ctl_p ? d.gen_p_set_mw[ig] + d.gen_p_ctl_mw[ig] : d.gen_p_set_mw[ig];
+    if (gen.fixed_q) {
+      d.gen_p_mw[ig] = p_set;
+      d.gen_q_mvar[ig] = gen.q_mvar;
+      continue;
+    }
     const double share = gen.mbase_mva / d.x_trial_va[gen.bus];
     if (t == BusType::slack)
       d.gen_p_mw[ig] = share * (d.p_calc[gen.bus] * base + pl);
     else
-      d.gen_p_mw[ig] = d.gen_p_set_mw[ig];
+      d.gen_p_mw[ig] = p_set;
     if (t == BusType::slack || t == BusType::pv) {
-      d.gen_q_mvar[ig] = share * (d.q_calc[gen.bus] * base + ql);
+      d.gen_q_mvar[ig] = share * (d.q_calc[gen.bus] * base + ql - d.q_fixed_gen_bus_mvar[gen.bus]);
     } else if (d.q_limited[i]) {
       const bool at_max = d.q_fixed_bus_mvar[gen.bus] >= 0.0;
       d.gen_q_mvar[ig] = at_max ? gen.q_max_mvar : gen.q_min_mvar;
@@ -536,17 +661,36 @@ inline void pf_outputs(const Network& net, PowerFlowData& d) noexcept {
   }
 }
 
-/// Switches PV buses whose units exceed their reactive limits to PQ; returns how many.
-inline int pf_apply_q_limits(const Network& net, PowerFlowData& d) noexcept {
+/// Switches PV buses whose units exceed their reactive limits to PQ, and (backoff) limited
+/// buses whose voltage passed their setpoint back to PV; returns how many switched.
+inline int pf_apply_q_limits(const Network& net, PowerFlowData& d, bool backoff = false) noexcept {
   const double base = net.base_mva;
   int switched = 0;
   for (Index i = 0; i < d.n; ++i) {
     const auto ui = static_cast<std::size_t>(i);
+    if (backoff && d.q_limited[ui] && d.bus_type[ui] == BusType::pq) {
+      double qmax = 0.0, qmin = 0.0;
+      for (std::size_t g = 0; g < net.generators.size(); ++g) {
+        if (net.generators[g].bus != i || !d.gen_in_service[g]) continue;
+        qmax += net.generators[g].q_max_mvar;
+        qmin += net.generators[g].q_min_mvar;
+      }
+      const double qf = d.q_fixed_bus_mvar[i];
+      const bool at_max = std::fabs(qf - qmax) <= std::fabs(qf - qmin);
+      const Index c = d.has_remote_regulation && d.reg_target[ui] >= 0 ? d.reg_target[ui] : i;
+      const double v = d.vm_pu[c], vs = d.v_set_bus[i];
+      // a unit without reactive range (QT = QB) never regulates
+      if (qmax - qmin > 1e-9 && ((at_max && v > vs + 1e-6) || (!at_max && v < vs - 1e-6))) {
+        d.q_limited[ui] = 0;
+        ++switched;
+      }
+      continue;
+    }
     if (d.bus_type[ui] != BusType::pv) continue;
     double qmax = 0.0, qmin = 0.0;
     for (std::size_t g = 0; g < net.generators.size(); ++g) {
       if (net.generators[g].bus != i || !d.gen_in_service[g]) continue;
-      qmax += net.generators[g].q_max_mvar;
+      qmax += net.generators[g].q_max_mvar;  // a fixed-Q unit adds its Q to both limits
       qmin += net.generators[g].q_min_mvar;
     }
     double pl, ql, dpl, dql;
@@ -559,6 +703,146 @@ inline int pf_apply_q_limits(const Network& net, PowerFlowData& d) noexcept {
     }
   }
   return switched;
+}
+
+/// Tap control round: every in-service transformer with Branch::tap_control whose bus lies
+/// outside its band moves toward the band's middle by whole steps (dV/V ~ dtap/tap), within
+/// [tap_min, tap_max]. Returns the steps moved; `outside` counts buses left outside their band.
+inline int pf_adjust_taps(const Network& net, PowerFlowData& d, int& outside) noexcept {
+  int moves = 0;
+  for (std::size_t k = 0; k < net.branches.size(); ++k) {
+    const Branch& b = net.branches[k];
+    if (!b.tap_control || !branch_conducts(net, d.branch_in_service, k)) continue;
+    const auto c = static_cast<std::size_t>(b.tap_ctl_bus);
+    if (d.bus_type[c] == BusType::isolated) continue;
+    const double v = d.vm_pu[b.tap_ctl_bus];
+    if (v >= b.tap_v_min_pu - 1e-9 && v <= b.tap_v_max_pu + 1e-9) continue;
+    const auto ik = static_cast<Index>(k);
+    const double tap = d.branch_tap[ik];
+    const double target = 0.5 * (b.tap_v_min_pu + b.tap_v_max_pu);
+    // ratio change that moves V to the target: V falls with the ratio on the winding-2 side
+    double dtap = tap * (target - v) / v;
+    if (!b.tap_ctl_raises_with_tap) dtap = -dtap;
+    double steps = std::round(dtap / b.tap_step);
+    if (steps == 0.0) steps = dtap > 0.0 ? 1.0 : -1.0;
+    const double next = std::clamp(tap + steps * b.tap_step, b.tap_min, b.tap_max);
+    if (std::fabs(next - tap) < 1e-12) {
+      ++outside;  // at a limit
+      continue;
+    }
+    moves += static_cast<int>(std::lround(std::fabs(next - tap) / b.tap_step));
+    d.branch_tap[ik] = next;
+    d.branch_y[k] = branch_admittance(b, next);
+  }
+  return moves;
+}
+
+/// Switched-shunt round: a MODSW 1 shunt whose regulated bus lies below VSWLO (above VSWHI)
+/// moves one admissible total up (down). Returns the moves; `outside` counts shunts left
+/// outside their band at the end of their range.
+inline int pf_adjust_shunts(const Network& net, PowerFlowData& d, int& outside) noexcept {
+  int moves = 0;
+  for (std::size_t k = 0; k < net.switched_shunts.size(); ++k) {
+    const SwitchedShunt& s = net.switched_shunts[k];
+    if (d.bus_type[static_cast<std::size_t>(s.bus)] == BusType::isolated) continue;
+    const double v = d.vm_pu[s.reg_bus];
+    const double cur = d.sw_shunt_mvar[k];
+    double next = cur;
+    if (v < s.v_lo_pu - 1e-9) {
+      for (const double l : s.levels_mvar)
+        if (l > cur + 1e-9) {
+          next = l;
+          break;
+        }
+    } else if (v > s.v_hi_pu + 1e-9) {
+      for (auto it = s.levels_mvar.rbegin(); it != s.levels_mvar.rend(); ++it)
+        if (*it < cur - 1e-9) {
+          next = *it;
+          break;
+        }
+    } else {
+      continue;
+    }
+    if (next == cur) {
+      ++outside;
+      continue;
+    }
+    d.sw_shunt_mvar[k] = next;
+    d.shunt_ctl_mvar[s.bus] += next - cur;
+    ++moves;
+  }
+  return moves;
+}
+
+/// Area interchange round: the in-service units at each area's swing bus ISW (not a system
+/// slack bus) change their active setpoint, shared by MBASE, by the area's export error
+/// PDES - (tie-line flow out of the area). Returns the number of areas moved; `worst` is the
+/// largest |error| beyond PTOL before the move, MW.
+inline int pf_adjust_interchange(const Network& net, PowerFlowData& d, double& worst) noexcept {
+  int moved = 0;
+  for (const Area& a : net.areas) {
+    const Index isw = a.swing_bus_number > 0 ? net.bus_index(a.swing_bus_number) : Index{-1};
+    if (isw < 0 || d.bus_type[static_cast<std::size_t>(isw)] != BusType::pv) continue;
+    double exp_mw = 0.0;
+    for (std::size_t k = 0; k < net.branches.size(); ++k) {
+      const Branch& b = net.branches[k];
+      const int af = net.buses[static_cast<std::size_t>(b.from)].area;
+      const int at = net.buses[static_cast<std::size_t>(b.to)].area;
+      if (af == a.number && at != a.number) exp_mw += d.p_from_mw[static_cast<Index>(k)];
+      if (at == a.number && af != a.number) exp_mw += d.p_to_mw[static_cast<Index>(k)];
+    }
+    const double err = a.p_des_mw - exp_mw;
+    if (std::fabs(err) <= a.p_tol_mw) continue;
+    worst = std::max(worst, std::fabs(err) - a.p_tol_mw);
+    double mb = 0.0;
+    for (std::size_t g = 0; g < net.generators.size(); ++g)
+      if (d.gen_in_service[g] && net.generators[g].bus == isw) mb += net.generators[g].mbase_mva;
+    if (!(mb > 0.0)) continue;
+    for (std::size_t g = 0; g < net.generators.size(); ++g)
+      if (d.gen_in_service[g] && net.generators[g].bus == isw)
+        d.gen_p_ctl_mw[static_cast<Index>(g)] += err * net.generators[g].mbase_mva / mb;
+    ++moved;
+  }
+  return moved;
+}
+
+/// Distributed-slack round: in each island, what its slack units produce beyond their schedule
+/// is shared by every in-service regulating unit of the island in proportion to MBASE (the
+/// slack units keep their share). Returns 1 when some unit moved by more than 1e-3 MW.
+inline int pf_adjust_distributed_slack(const Network& net, PowerFlowData& d) noexcept {
+  int moved = 0;
+  for (int isl = 0; isl < d.islands.n_islands; ++isl) {
+    const Index s = d.islands.slack_of_island[static_cast<std::size_t>(isl)];
+    if (s < 0) continue;
+    double excess = 0.0, mb = 0.0, mb_slack = 0.0;
+    for (std::size_t g = 0; g < net.generators.size(); ++g) {
+      const Generator& gen = net.generators[g];
+      const auto b = static_cast<std::size_t>(gen.bus);
+      if (!d.gen_in_service[g] || d.islands.island_of_bus[b] != isl) continue;
+      if (d.bus_type[b] != BusType::pv && d.bus_type[b] != BusType::slack && !d.q_limited[b])
+        continue;
+      const auto ig = static_cast<Index>(g);
+      mb += gen.mbase_mva;
+      if (gen.bus == s) {
+        mb_slack += gen.mbase_mva;
+        excess += d.gen_p_mw[ig] - d.gen_p_set_mw[ig];
+      } else {
+        excess += d.gen_p_ctl_mw[ig];  // what the others took so far
+      }
+    }
+    if (!(mb > 0.0) || !(mb > mb_slack)) continue;
+    for (std::size_t g = 0; g < net.generators.size(); ++g) {
+      const Generator& gen = net.generators[g];
+      const auto b = static_cast<std::size_t>(gen.bus);
+      if (!d.gen_in_service[g] || d.islands.island_of_bus[b] != isl || gen.bus == s) continue;
+      if (d.bus_type[b] != BusType::pv && !d.q_limited[b]) continue;
+      const auto ig = static_cast<Index>(g);
+      const double share = excess * gen.mbase_mva / mb;
+      if (std::fabs(share - d.gen_p_ctl_mw[ig]) > 1e-3) moved = 1;
+      d.gen_p_ctl_mw[ig] = share;
+    }
+  }
+  return moved;
 }
 
 }  // namespace detail
@@ -603,6 +887,14 @@ inline PowerFlowData::PowerFlowData(const Network& net) {
   bus_type.assign(un, BusType::pq);
   q_limited.assign(un, 0);
   q_fixed_bus_mvar = VecX::Zero(n);
+  q_fixed_gen_bus_mvar = VecX::Zero(n);
+  branch_tap.resize(nb);
+  for (Index k = 0; k < nb; ++k) branch_tap[k] = net.branches[static_cast<std::size_t>(k)].tap;
+  sw_shunt_mvar.resize(net.switched_shunts.size());
+  for (std::size_t k = 0; k < net.switched_shunts.size(); ++k)
+    sw_shunt_mvar[k] = net.switched_shunts[k].binit_mvar;
+  shunt_ctl_mvar = VecX::Zero(n);
+  gen_p_ctl_mw = VecX::Zero(ng);
   f.resize(2 * n);
   f_trial.resize(2 * n);
   dx.resize(2 * n);
@@ -613,6 +905,12 @@ inline PowerFlowData::PowerFlowData(const Network& net) {
   p_spec.resize(n);
   q_spec.resize(n);
   v_set_bus = VecX::Zero(n);
+  v_ctl_bus.resize(un);
+  for (std::size_t i = 0; i < un; ++i) v_ctl_bus[i] = static_cast<Index>(i);
+  share_leader.assign(un, -1);
+  leader_of_target.assign(un, -1);
+  q_share_weight = VecX::Zero(n);
+  share_group.assign(un, {});
 
   // Ybus pattern of the full network (all branches, any status) plus every diagonal.
   std::vector<Eigen::Triplet<double>> trip;
@@ -621,6 +919,34 @@ inline PowerFlowData::PowerFlowData(const Network& net) {
   for (const Branch& b : net.branches) {
     trip.emplace_back(b.from, b.to, 1.0);
     trip.emplace_back(b.to, b.from, 1.0);
+  }
+  // Remote regulation: entries (c, r) for a regulating bus c and its remote bus r, and the
+  // entries of the Q-sharing rows (c, m) for every m of the row of another bus regulating r.
+  // They hold zeros in Ybus; Jacobian rows of such buses use them (pf_classify_remote).
+  reg_target.assign(un, -1);
+  for (const Generator& g : net.generators)
+    if (g.reg_bus >= 0 && g.reg_bus != g.bus && reg_target[static_cast<std::size_t>(g.bus)] < 0) {
+      has_remote_regulation = true;
+      reg_target[static_cast<std::size_t>(g.bus)] = g.reg_bus;
+      trip.emplace_back(g.bus, g.reg_bus, 1.0);
+    }
+  if (has_remote_regulation) {
+    std::vector<std::vector<Index>> nbrs(un), by_target(un);
+    for (const Branch& b : net.branches) {
+      nbrs[static_cast<std::size_t>(b.from)].push_back(b.to);
+      nbrs[static_cast<std::size_t>(b.to)].push_back(b.from);
+    }
+    for (std::size_t c = 0; c < un; ++c)
+      if (reg_target[c] >= 0)
+        by_target[static_cast<std::size_t>(reg_target[c])].push_back(static_cast<Index>(c));
+    for (const std::vector<Index>& group : by_target)
+      for (const Index c : group)
+        for (const Index o : group) {
+          if (o == c) continue;
+          share_group[static_cast<std::size_t>(c)].push_back(o);
+          trip.emplace_back(c, o, 1.0);
+          for (const Index m : nbrs[static_cast<std::size_t>(o)]) trip.emplace_back(c, m, 1.0);
+        }
   }
   ybus_g.resize(n, n);
   ybus_g.setFromTriplets(trip.begin(), trip.end());
@@ -677,6 +1003,36 @@ inline bool is_compatible(const Network& net, const PowerFlowData& data) noexcep
          data.gen_in_service.size() == net.generators.size() && data.vm_pu.size() == net.n_bus();
 }
 
+namespace detail {
+
+/// Newton attempts with the flat-start retry and the reactive-limit rounds; writes data.result's
+/// outcome, iterations, used_flat_start and q_limited_gens.
+inline void pf_solve_rounds(const Network& net, PowerFlowData& data, const PowerFlowOptions& opt,
+                            bool flat) noexcept {
+  PowerFlowResult& r = data.result;
+  int it = 0;
+  for (int round = 0;; ++round) {
+    pf_start(data, flat);
+    PowerFlowOutcome o = pf_newton(net, data, opt, it);
+    if (o != PowerFlowOutcome::converged && opt.flat_start_retry && !flat) {
+      pf_start(data, true);
+      o = pf_newton(net, data, opt, it);
+      r.used_flat_start = true;
+    }
+    r.outcome = o;
+    r.iterations = it;
+    if (o != PowerFlowOutcome::converged) break;
+    if (!opt.enforce_q_limits || round >= opt.max_q_limit_rounds) break;
+    pf_injections(data, data.va_rad, data.vm_pu);
+    const int sw = pf_apply_q_limits(net, data, opt.q_limit_backoff);
+    if (sw == 0) break;
+    r.q_limited_gens += sw;
+    pf_classify(net, data);
+  }
+}
+
+}  // namespace detail
+
 /// @brief Solves the AC power flow for the operating point held in `data`.
 /// @param[in] net   the network (Model)
 /// @param[in,out] data  workspace with the operating point; receives V, θ, unit outputs, flows
@@ -698,6 +1054,22 @@ inline const PowerFlowResult& solve_power_flow(const Network& net, PowerFlowData
     r.outcome = PowerFlowOutcome::non_finite;
     return r;
   }
+  // Optional controls start from the file's values at every solve.
+  const bool any_control = opt.tap_control || opt.switched_shunt_control || opt.area_interchange ||
+                           opt.distributed_slack;
+  if (data.ctl_taps || opt.tap_control)
+    for (std::size_t k = 0; k < net.branches.size(); ++k)
+      if (net.branches[k].tap_control) {
+        data.branch_tap[static_cast<Index>(k)] = net.branches[k].tap;
+        data.branch_y[k] = branch_admittance(net.branches[k]);
+      }
+  for (std::size_t k = 0; k < net.switched_shunts.size(); ++k)
+    data.sw_shunt_mvar[k] = net.switched_shunts[k].binit_mvar;
+  data.shunt_ctl_mvar.setZero();
+  data.gen_p_ctl_mw.setZero();
+  data.ctl_taps = opt.tap_control;
+  data.ctl_shunts = opt.switched_shunt_control;
+  data.ctl_p = opt.area_interchange || opt.distributed_slack;
   detail::pf_fill_ybus(net, data);
   detail::pf_classify(net, data);
   r.n_islands = data.islands.n_islands;
@@ -710,24 +1082,33 @@ inline const PowerFlowResult& solve_power_flow(const Network& net, PowerFlowData
     r.outcome = PowerFlowOutcome::no_live_island;
     return r;
   }
-  int it = 0;
-  for (int round = 0;; ++round) {
-    detail::pf_start(data, opt.flat_start);
-    PowerFlowOutcome o = detail::pf_newton(net, data, opt, it);
-    if (o != PowerFlowOutcome::converged && opt.flat_start_retry && !opt.flat_start) {
-      detail::pf_start(data, true);
-      o = detail::pf_newton(net, data, opt, it);
-      r.used_flat_start = true;
+  detail::pf_solve_rounds(net, data, opt, opt.flat_start);
+  if (r.outcome == PowerFlowOutcome::converged && any_control) {
+    // Outer control rounds (docs/psse-raw.md#optional-controls), each with a warm re-solve.
+    for (int round = 0; round < opt.max_control_rounds; ++round) {
+      detail::pf_outputs(net, data);
+      int outside = 0, changed = 0;
+      double worst = 0.0;
+      if (opt.tap_control) {
+        const int m = detail::pf_adjust_taps(net, data, outside);
+        r.tap_moves += m;
+        changed += m;
+      }
+      if (opt.switched_shunt_control) {
+        const int m = detail::pf_adjust_shunts(net, data, outside);
+        r.shunt_moves += m;
+        changed += m;
+      }
+      if (opt.area_interchange) changed += detail::pf_adjust_interchange(net, data, worst);
+      if (opt.distributed_slack) changed += detail::pf_adjust_distributed_slack(net, data);
+      r.controls_settled = outside == 0 && changed == 0;
+      if (changed == 0) break;
+      ++r.control_rounds;
+      if (opt.tap_control || opt.switched_shunt_control) detail::pf_fill_ybus(net, data);
+      detail::pf_solve_rounds(net, data, opt, false);
+      if (r.outcome != PowerFlowOutcome::converged) break;
+      if (round + 1 == opt.max_control_rounds) r.controls_settled = false;
     }
-    r.outcome = o;
-    r.iterations = it;
-    if (o != PowerFlowOutcome::converged) break;
-    if (!opt.enforce_q_limits || round >= opt.max_q_limit_rounds) break;
-    detail::pf_injections(data, data.va_rad, data.vm_pu);
-    const int sw = detail::pf_apply_q_limits(net, data);
-    if (sw == 0) break;
-    r.q_limited_gens += sw;
-    detail::pf_classify(net, data);
   }
   r.converged = r.outcome == PowerFlowOutcome::converged;
   if (r.converged) detail::pf_outputs(net, data);
