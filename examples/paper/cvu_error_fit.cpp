@@ -33,6 +33,7 @@
 
 #include "cli.hpp"
 #include "format.hpp"
+#include "gridshield/npcc/certified_cvu_builder.hpp"
 #include "gridshield/power/islands.hpp"
 #include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/power/quasi_static.hpp"
@@ -83,6 +84,15 @@ struct Settings {
   double safety = 1.25, hold_s = 30.0, settle_s = 30.0, min_mw = 1.0, max_mw = 3000.0,
          fit_fraction = 0.7, max_drift_mw = 50.0, rel = 0.1, average_s = 5.0;
   bool anchor_measured = false;  ///< proposals around measured generation, not the setpoints
+  /// The CVU's sensitivities (npcc::CvuSettings::sensitivity) and the oracles that fit the bound.
+  npcc::CvuSensitivity sensitivity = npcc::CvuSensitivity::quasi_static;
+  bool fit_ac = true, fit_dae = true;
+  /// Fit objective: the bound's mean over log-spaced x (absolute) or the mean of bound / x
+  /// (relative: as tight in proportion at 5 MW as at 3 GW).
+  bool relative_objective = false;
+  /// Leave out proposals the CVU rejects on its prediction alone (an element inside its
+  /// emergency band now predicted outside it): their error cannot make it accept them.
+  bool acceptable_only = false;
 };
 
 // ---- random streams ------------------------------------------------------------------------
@@ -197,38 +207,31 @@ struct View {
   /// shares, shared imbalance per MW, valve limits (MW) and outputs now (MW).
   VecX share, lambda, resp_lo, resp_hi, p_out;
   std::vector<Element> elements;
+  VecX rate_e, vm0;        ///< emergency ratings (MW) and measured voltages (p.u.)
   int limit_rounding = 0;  ///< units whose output lay a rounding error outside a valve limit
 };
 
 /// The linear model the CVU would use now, and the box a proposal is clipped to: capacity and
 /// valve limits, intersected with the ramp budget around the setpoints in force (the plant's
 /// clamp_action); where they do not meet (a setpoint above a valve limit) the unit stays put.
-View view_of(const power::Npcc140Plant& plant) {
+View view_of(const power::Npcc140Plant& plant, const Settings& o) {
   View v;
-  v.m = power::quasi_static_from_dae(plant.dae());
-  // A unit that the DAE holds at a valve limit reports an output that may lie 1e-14 p.u. above
-  // it (the limit widened to the initial valve position at load_scale > 1); qs_output then
-  // calls it saturated and its whole column of sensitivities is zero, although a setpoint
-  // decrease moves it. Widening the limit to the output it delivers removes that rounding
-  // artefact and nothing else (the unit keeps weight 0); it is a no-op once
-  // quasi_static_from_dae does the same.
-  for (auto& q : v.m.units) {
-    if (!q.in_service) continue;
-    if (q.p_pu > q.p_hi_pu || q.p_pu < q.p_lo_pu) ++v.limit_rounding;
-    q.p_hi_pu = std::max(q.p_hi_pu, q.p_pu);
-    q.p_lo_pu = std::min(q.p_lo_pu, q.p_pu);
-  }
-  v.s = power::quasi_static_sensitivity(v.m);
-  v.share.resize(kUnits);
-  v.resp_lo.resize(kUnits);
-  v.resp_hi.resize(kUnits);
-  for (Index u = 0; u < kUnits; ++u) {
-    const auto& q = v.m.units[static_cast<std::size_t>(u)];
-    v.share[u] = q.in_service ? q.weight : 0.0;
-    v.resp_lo[u] = q.p_lo_pu * v.m.base_mva;
-    v.resp_hi[u] = q.p_hi_pu * v.m.base_mva;
-  }
-  v.lambda = v.s.lambda_mw;
+  npcc::CvuSettings cs;
+  cs.sensitivity = o.sensitivity;
+  npcc::CvuLinearModel lin = npcc::cvu_linear_model(plant, cs);
+  v.m = std::move(lin.qs);
+  // A unit whose output lies a rounding error outside a valve limit (quasi_static_from_dae
+  // widens the limits to it): counted for the report.
+  for (const auto& q : v.m.units)
+    if (q.in_service && (q.p_pu >= q.p_hi_pu || q.p_pu <= q.p_lo_pu)) ++v.limit_rounding;
+  v.s.p_from_mw = std::move(lin.s_from);
+  v.s.p_to_mw = std::move(lin.s_to);
+  v.s.vm_pu = std::move(lin.s_v);
+  v.s.lambda_mw = lin.lambda_mw;
+  v.share = std::move(lin.share);
+  v.resp_lo = std::move(lin.p_lo_mw);
+  v.resp_hi = std::move(lin.p_hi_mw);
+  v.lambda = std::move(lin.lambda_mw);
   v.p_out = power::quasi_static_outputs(v.m) * v.m.base_mva;
   VecX obs;
   plant.observe(obs);
@@ -251,6 +254,8 @@ View view_of(const power::Npcc140Plant& plant) {
   power::quasi_static_branch_flows(v.m, vb, sf, st);
   v.pf0 = sf.real() * base;
   v.pt0 = st.real() * base;
+  v.rate_e = verify::screening_ratings_mw(plant.network());
+  v.vm0 = obs.segment(kL.v, power::Npcc140Plant::kBuses);
   // aligned proposals follow a row that some unit moves; PV buses' rows are zero
   for (Index k = 0; k < v.m.n_branches(); ++k) {
     if (!v.m.branches[static_cast<std::size_t>(k)].on) continue;
@@ -318,7 +323,7 @@ Draw draw(const View& v, int kind, Rng& rng, const Settings& o) {
 }
 
 // ---- samples and errors --------------------------------------------------------------------
-enum Status : int { ok = 0, not_converged = 1, below_min = 2, op_failed = 3 };
+enum Status : int { ok = 0, not_converged = 1, below_min = 2, op_failed = 3, rejected = 4 };
 
 struct Sample {
   int oracle = ac, kind = unbalanced, op = 0, status = ok;
@@ -329,6 +334,25 @@ struct Sample {
   /// max over elements of err_k - rel |predicted change_k| (--rel): what c1 x + c2 x^2 covers
   double flow_res = 0.0, volt_res = 0.0;
 };
+
+/// False when the CVU rejects the proposal on its prediction alone: an element inside its
+/// emergency band now (npcc::CvuSettings' bands, the screening ratings) predicted outside it.
+bool predicted_acceptable(const View& v, const Draw& d) {
+  const npcc::CvuSettings cs;
+  const VecX pf = v.s.p_from_mw * d.net, pt = v.s.p_to_mw * d.net, pv = v.s.vm_pu * d.net;
+  for (Index k = 0; k < v.m.n_branches(); ++k) {
+    if (!v.m.branches[static_cast<std::size_t>(k)].on) continue;
+    const double r = v.rate_e[k];
+    if (std::abs(v.pf0[k]) <= r && std::abs(v.pf0[k] + pf[k]) > r) return false;
+    if (std::abs(v.pt0[k]) <= r && std::abs(v.pt0[k] + pt[k]) > r) return false;
+  }
+  for (Index i = 0; i < v.m.n_bus(); ++i) {
+    if (!v.m.live[static_cast<std::size_t>(i)]) continue;
+    auto inside = [&](double x) { return x >= cs.v_emergency_lo && x <= cs.v_emergency_hi; };
+    if (inside(v.vm0[i]) && !inside(v.vm0[i] + pv[i])) return false;
+  }
+  return true;
+}
 
 /// Max |predicted - true| over in-service branch ends (MW) and live buses (p.u.), with the true
 /// changes given.
@@ -404,7 +428,7 @@ void dae_sample(const OpPoint& op, int kind, Rng& rng, const Settings& o, Sample
   }
   View v;
   try {
-    v = view_of(test);
+    v = view_of(test, o);
   } catch (const std::exception&) {
     s.status = op_failed;
     return;
@@ -417,6 +441,10 @@ void dae_sample(const OpPoint& op, int kind, Rng& rng, const Settings& o, Sample
   }
   if (d.x < o.min_mw) {
     s.status = below_min;
+    return;
+  }
+  if (o.acceptable_only && !predicted_acceptable(v, d)) {
+    s.status = rejected;
     return;
   }
   // A proposal that makes the test plant slip poles has no settled value either: the pair's
@@ -470,13 +498,14 @@ struct Bound {
 /// c1, c2 >= 0 with c1 x_i + c2 x_i^2 >= e_i for all i, minimising the mean of the bound over
 /// log-spaced x in [lo, hi]. For a given c1 the least feasible c2 is max_i (e_i - c1 x_i)/x_i^2,
 /// a convex function of c1, so the objective is convex in c1: a grid, then golden section.
-Bound fit_bound(const std::vector<double>& x, const std::vector<double>& e, double lo, double hi) {
+Bound fit_bound(const std::vector<double>& x, const std::vector<double>& e, double lo, double hi,
+                bool relative) {
   constexpr int kGridX = 256;
   double mx = 0.0, mx2 = 0.0;
   for (int j = 0; j < kGridX; ++j) {
     const double t = lo * std::pow(hi / lo, j / static_cast<double>(kGridX - 1));
-    mx += t / kGridX;
-    mx2 += t * t / kGridX;
+    mx += (relative ? 1.0 : t) / kGridX;
+    mx2 += (relative ? t : t * t) / kGridX;
   }
   double c1max = 0.0;
   for (std::size_t i = 0; i < x.size(); ++i) c1max = std::max(c1max, e[i] / x[i]);
@@ -567,7 +596,8 @@ std::string header_text(const Bound& flow, const Bound& volt, const std::string&
 
 int main(int argc, char** argv) {
   Settings o;
-  std::string anchor = "setpoints", loads_list = "0.8,0.9,1.0,1.1,1.2";
+  std::string anchor = "setpoints", loads_list = "0.8,0.9,1.0,1.1,1.2",
+              sensitivity = "quasi-static", fit_oracles, objective = "absolute";
   paper::Cli cli("cvu_error_fit", kAbout);
   cli.option("--out", o.out, "FILE", "JSON output")
       .option("--header", o.header, "FILE",
@@ -593,10 +623,37 @@ int main(int argc, char** argv) {
       .option("--samples-csv", o.samples_csv, "FILE", "also write every sample")
       .option("--rel", o.rel, "F",
               "share of an element's own predicted change in its error (before --safety)")
+      .option("--sensitivity", sensitivity, "WHAT",
+              "the CVU's sensitivities: dae (the plant's settled response) or quasi-static")
+      .flag("--acceptable-only", o.acceptable_only,
+            "leave out proposals the CVU rejects on its prediction alone")
+      .option("--objective", objective, "WHAT",
+              "fit objective: absolute (mean bound over log-spaced x) or relative (mean bound/x)")
+      .option("--fit-oracles", fit_oracles, "LIST",
+              "oracles that fit the bound: dae, ac or ac,dae (default: dae for --sensitivity "
+              "dae, ac,dae for quasi-static)")
       .epilog("  Prints the held-out table; writes FILE (JSON) and, with --header, the constants.");
   if (const auto rc = cli.parse(argc, argv)) return *rc;
   if (anchor != "setpoints" && anchor != "measured")
     return cli.error("--anchor must be setpoints or measured, got '" + anchor + "'");
+  if (sensitivity == "dae")
+    o.sensitivity = npcc::CvuSensitivity::dae_settled;
+  else if (sensitivity == "quasi-static")
+    o.sensitivity = npcc::CvuSensitivity::quasi_static;
+  else
+    return cli.error("--sensitivity must be dae or quasi-static, got '" + sensitivity + "'");
+  if (objective != "absolute" && objective != "relative")
+    return cli.error("--objective must be absolute or relative, got '" + objective + "'");
+  o.relative_objective = objective == "relative";
+  if (fit_oracles.empty())
+    fit_oracles = o.sensitivity == npcc::CvuSensitivity::dae_settled ? "dae" : "ac,dae";
+  if (fit_oracles == "dae" || fit_oracles == "ac" || fit_oracles == "ac,dae" ||
+      fit_oracles == "dae,ac") {
+    o.fit_ac = fit_oracles.find("ac") != std::string::npos;
+    o.fit_dae = fit_oracles.find("dae") != std::string::npos;
+  } else {
+    return cli.error("--fit-oracles must be dae, ac or ac,dae, got '" + fit_oracles + "'");
+  }
   o.anchor_measured = anchor == "measured";
   std::vector<double> loads;
   for (std::size_t b = 0; b <= loads_list.size();) {
@@ -665,7 +722,7 @@ int main(int argc, char** argv) {
         power::Npcc140Plant plant(ops[i].cfg);
         ops[i].valid = settle(plant, ops[i].outage, o.settle_s, o.max_drift_mw);
         if (ops[i].valid) try {
-            ops[i].limit_rounding = view_of(plant).limit_rounding;
+            ops[i].limit_rounding = view_of(plant, o).limit_rounding;
           } catch (const std::exception&) {
             ops[i].valid = false;
           }
@@ -722,7 +779,7 @@ int main(int argc, char** argv) {
         View v;
         bool good = ops[p].valid && settle(plant, ops[p].outage, o.settle_s, o.max_drift_mw);
         if (good) try {
-            v = view_of(plant);
+            v = view_of(plant, o);
           } catch (const std::exception&) {
             good = false;
           }
@@ -741,6 +798,10 @@ int main(int argc, char** argv) {
           }
           if (d.x < o.min_mw) {
             s.status = below_min;
+            continue;
+          }
+          if (o.acceptable_only && !predicted_acceptable(v, d)) {
+            s.status = rejected;
             continue;
           }
           ac_sample(v, d, o.rel, s);
@@ -790,8 +851,9 @@ int main(int argc, char** argv) {
   for (const auto& s : acs) all.push_back(&s);
   for (const auto& s : daes) all.push_back(&s);
   std::vector<double> fx, ff, fv;
+  auto fits_bound = [&o](const Sample& s) { return s.oracle == ac ? o.fit_ac : o.fit_dae; };
   for (const Sample* s : all)
-    if (s->status == ok && s->fit) {
+    if (s->status == ok && s->fit && fits_bound(*s)) {
       fx.push_back(s->x);
       ff.push_back(s->flow_res);
       fv.push_back(s->volt_res);
@@ -800,8 +862,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "cvu_error_fit: no fit sample (all skipped)\n");
     return 1;
   }
-  const Bound flow_raw = fit_bound(fx, ff, o.min_mw, o.max_mw);
-  const Bound volt_raw = fit_bound(fx, fv, o.min_mw, o.max_mw);
+  const Bound flow_raw = fit_bound(fx, ff, o.min_mw, o.max_mw, o.relative_objective);
+  const Bound volt_raw = fit_bound(fx, fv, o.min_mw, o.max_mw, o.relative_objective);
   const Bound flow{flow_raw.c1 * o.safety, flow_raw.c2 * o.safety, o.rel * o.safety};
   const Bound volt{volt_raw.c1 * o.safety, volt_raw.c2 * o.safety, o.rel * o.safety};
 
@@ -809,7 +871,7 @@ int main(int argc, char** argv) {
   nlohmann::json counts;
   for (int orc = 0; orc < 2; ++orc)
     for (int k = 0; k < 3; ++k) {
-      int n = 0, good = 0, fit = 0, held = 0, nc = 0, below = 0, opf = 0;
+      int n = 0, good = 0, fit = 0, held = 0, nc = 0, below = 0, opf = 0, rej = 0;
       for (const Sample* s : all) {
         if (s->oracle != orc || s->kind != k) continue;
         ++n;
@@ -819,6 +881,7 @@ int main(int argc, char** argv) {
         nc += s->status == not_converged;
         below += s->status == below_min;
         opf += s->status == op_failed;
+        rej += s->status == rejected;
       }
       counts[kOracleName[orc]][kKindName[k]] = {{"drawn", n},
                                                 {"used", good},
@@ -826,7 +889,8 @@ int main(int argc, char** argv) {
                                                 {"held_out", held},
                                                 {"not_converged", nc},
                                                 {"below_min_mw", below},
-                                                {"operating_point_failed", opf}};
+                                                {"operating_point_failed", opf},
+                                                {"rejected_on_prediction", rej}};
     }
   nlohmann::json held_json;
   std::printf("# CVU certified error (docs/verifiers.md#certified-error)\n\n");
@@ -855,14 +919,14 @@ int main(int argc, char** argv) {
       rf = std::max(rf, ef > 0 ? s->flow_res / ef : 0.0);
       rv = std::max(rv, ev > 0 ? s->volt_res / ev : 0.0);
     }
-    total_over += over_f + over_v;
-    std::printf("| %s | %d | %d | %.3f | %d | %.3f |\n", kOracleName[orc], n, over_f, rf, over_v,
+    const bool fitted = orc == ac ? o.fit_ac : o.fit_dae;
+    if (fitted) total_over += over_f + over_v;
+    std::printf("| %s%s | %d | %d | %.3f | %d | %.3f |\n", kOracleName[orc],
+                fitted ? "" : " (not fitted: another model, for comparison)", n, over_f, rf, over_v,
                 rv);
-    held_json[kOracleName[orc]] = {{"samples", n},
-                                   {"flow_exceed", over_f},
-                                   {"voltage_exceed", over_v},
-                                   {"flow_max_ratio", rf},
-                                   {"voltage_max_ratio", rv}};
+    held_json[kOracleName[orc]] = {{"samples", n},          {"fits_bound", fitted},
+                                   {"flow_exceed", over_f}, {"voltage_exceed", over_v},
+                                   {"flow_max_ratio", rf},  {"voltage_max_ratio", rv}};
   }
   std::printf(
       "\nHeld-out error by |delta|_1 (p50 / p99 / max; e = the bound at the bin's upper "
@@ -931,8 +995,9 @@ int main(int argc, char** argv) {
                         {"ac_voltage_max_ratio", r[ac][1]},
                         {"dae_voltage_max_ratio", r[dae][1]}});
     }
-  int n_nc = 0, n_opf = 0, n_below = 0;
+  int n_nc = 0, n_opf = 0, n_below = 0, n_rej = 0;
   for (const Sample* s : all) {
+    n_rej += s->status == rejected;
     n_nc += s->status == not_converged;
     n_opf += s->status == op_failed;
     n_below += s->status == below_min;
@@ -940,8 +1005,9 @@ int main(int argc, char** argv) {
   std::printf(
       "\nSkipped: %d samples whose oracle did not converge, %d on an operating point that "
       "did not settle, %d with |delta|_1 < %g MW after clipping. %zu of %zu operating "
-      "points did not settle.\n",
-      n_nc, n_opf, n_below, o.min_mw, invalid_ops.size(), ops.size());
+      "points did not settle. %d rejected by the CVU on their prediction alone "
+      "(--acceptable-only).\n",
+      n_nc, n_opf, n_below, o.min_mw, invalid_ops.size(), ops.size(), n_rej);
   std::printf(
       "%d held-out samples exceed the bound. Time: operating points %.0f s, AC oracle "
       "%.0f s, DAE oracle %.0f s (%d jobs), total %.0f s.\n",
@@ -988,6 +1054,10 @@ int main(int argc, char** argv) {
   j["jobs"] = o.jobs;
   j["max_drift_mw"] = o.max_drift_mw;
   j["anchor"] = anchor;
+  j["sensitivity"] = sensitivity;
+  j["objective"] = objective;
+  j["acceptable_only"] = o.acceptable_only;
+  j["fit_oracles"] = {{"ac", o.fit_ac}, {"dae", o.fit_dae}};
   j["valve_limit_rounding_operating_points"] = limit_rounding_ops;
   {
     const auto dir = std::filesystem::path(o.out).parent_path();

@@ -7,11 +7,12 @@
 // error e(‖Δ‖₁) (docs/verifiers.md#certified-error), a proposal is accepted when every element
 //   * stays inside N_k with e + u to spare (u: measurement uncertainty), or
 //   * stays inside E_k with e to spare, its adverse change this step plus its error is at most
-//     the materiality τ_k, and the adverse changes accepted since it left N_k stay within the
-//     budget T_k.
+//     the materiality τ_k, and its predicted settled value with its error is at most the budget
+//     T_k past the value at which it left N_k.
 // Δ is taken against the measured (realised) generation for the prediction, so changes still
 // in flight through the unit lags count; the step's own change (against the setpoints in force)
-// is what materiality and the budget charge.
+// is what materiality judges; the budget judges the predicted settled value against the value at
+// which the element left N_k.
 #pragma once
 
 #include <algorithm>
@@ -250,9 +251,8 @@ constexpr std::string_view to_string(CvuElement e) noexcept {
 
 /// @brief Workspace and state of the certified CVU (the Data), sized once.
 ///
-/// State across steps: the adverse change each element accumulated since it left its normal
-/// band (`spent`), and what the last accepted proposal would add (`pending`), charged when the
-/// next check sees that proposal in force (`plant.setpoints()` equal to it).
+/// State across steps: the measured value at which each element left its normal band (`ref`),
+/// against which the budget is judged (docs/verifiers.md#certified-cvu).
 struct CertifiedCvuData {
   VecX d_real;    ///< n, delivered proposal − measured generation, MW
   VecX d_step;    ///< n, delivered alternative − measured generation, MW
@@ -263,12 +263,11 @@ struct CertifiedCvuData {
   /// 2L + N predicted settled values; NaN for an element the screen did not predict because
   /// a bound proves it inside N_k with its errors to spare (docs/verifiers.md#certified-cvu)
   VecX pred;
-  VecX step;           ///< 2L + N this step's change (NaN where `pred` is)
-  VecX spent;          ///< 2L + N adverse change accumulated outside the normal band
-  VecX pending;        ///< 2L + N what the last accepted proposal adds to `spent`
-  VecX last_accepted;  ///< n
+  VecX step;  ///< 2L + N this step's change (NaN where `pred` is)
+  /// 2L + N: measured value (|P| for flows) when the element was first seen outside its
+  /// normal band; NaN while it is inside
+  VecX ref;
   Eigen::VectorXcd v;  ///< N complex bus voltages from the observation
-  bool has_pending = false;
   // the last check
   double norm_real_mw = 0, norm_step_mw = 0;  ///< ‖net_real‖₁, ‖net_step‖₁
   double norm_alt_mw = 0;                  ///< the alternative's settled output change, ‖·‖₁
@@ -302,7 +301,7 @@ struct CertifiedCvuData {
   std::vector<std::uint8_t> block_want, block_done;
   Index n_blocks_branch = 0, n_blocks_bus = 0;  ///< blocks of s_from (= of s_to) and of s_v
   // the first screen's results, restored when no repair is accepted
-  VecX first_d_real, first_net_real, first_net_step, first_pred, first_step, first_pending;
+  VecX first_d_real, first_net_real, first_net_step, first_pred, first_step;
   CertifiedCvuData() = default;
   explicit CertifiedCvuData(const CertifiedCvuModel& m) {
     const Index n = m.n_units(), ne = 2 * m.n_branches() + m.n_buses();
@@ -311,12 +310,10 @@ struct CertifiedCvuData {
     net_real.setZero(n);
     net_alt.setZero(n);
     net_step.setZero(n);
-    last_accepted.setZero(n);
     y.setZero(ne);
     pred.setZero(ne);
     step.setZero(ne);
-    spent.setZero(ne);
-    pending.setZero(ne);
+    ref.setConstant(ne, std::numeric_limits<double>::quiet_NaN());
     v.setZero(m.n_buses());
     original.setZero(n);
     row.setZero(n);
@@ -326,7 +323,6 @@ struct CertifiedCvuData {
     first_net_step.setZero(n);
     first_pred.setZero(ne);
     first_step.setZero(ne);
-    first_pending.setZero(ne);
     prepare(m);
   }
 
@@ -375,19 +371,22 @@ namespace detail {
 /// Outcome of one element against its bands.
 struct CvuElementResult {
   CvuTest failed = CvuTest::none;
-  double margin = 0.0;   ///< of the failed test, or the normal-band headroom when passed
-  bool outside = false;  ///< took the emergency path
-  double charge = 0.0;   ///< what acceptance adds to the element's budget
+  double margin = 0.0;    ///< of the failed test, or the normal-band headroom when passed
+  bool outside = false;   ///< took the emergency path
+  double worsened = 0.0;  ///< worst settled value's distance past the reference (budget test)
 };
 
 /// The rule of the file comment for one element on a band [lo, hi] ⊂ [elo, ehi]: `pred` the
 /// predicted value with the proposal, `step` its difference from the alternative's (the
-/// counterfactual's, or the setpoints in force), `alt_outside_e` whether the alternative's own
-/// prediction leaves E with its error (then rejecting would not keep the element inside E: the
-/// proposal is judged by its difference alone).
-inline CvuElementResult cvu_element(double pred, double step, double spent, double lo, double hi,
-                                    double elo, double ehi, double e_real, double e_step, double u,
-                                    double tau, double budget, bool alt_outside_e) noexcept {
+/// counterfactual's, or the setpoints in force), `ref` the measured value at which the element
+/// left N (NaN: it is inside N now, the band edge is the reference), `e_alt` the alternative's
+/// certified error, `alt_outside_e` whether the alternative's own prediction leaves E with its
+/// error (then rejecting would not keep the element inside E: the proposal is judged by its
+/// difference alone; likewise for the budget).
+inline CvuElementResult cvu_element(double pred, double step, double ref, double lo, double hi,
+                                    double elo, double ehi, double e_real, double e_step,
+                                    double e_alt, double u, double tau, double budget,
+                                    bool alt_outside_e) noexcept {
   CvuElementResult r;
   const double normal = std::min(pred - lo, hi - pred) - e_real - u;
   if (normal >= 0.0) {
@@ -401,22 +400,33 @@ inline CvuElementResult cvu_element(double pred, double step, double spent, doub
     r.margin = emergency;
     return r;
   }
-  // adverse: the part of this step's change that moves towards the nearer band edge
+  // adverse: the most this step can move the element towards the nearer band edge, its
+  // predicted change that way plus its certified error. A step predicted to improve the element
+  // by more than its error cannot worsen it; one that improves it by less still may, by the rest.
   const bool high = pred - lo > hi - pred;
-  const double adverse = std::max(0.0, high ? step : -step);
-  const double mat = tau - adverse - e_step;
+  const double adverse = std::max(0.0, (high ? step : -step) + e_step);
+  const double mat = tau - adverse;
   if (!(mat >= 0.0)) {
     r.failed = CvuTest::materiality;
     r.margin = mat;
     return r;
   }
-  r.charge = adverse > 0.0 ? adverse + e_step : 0.0;
-  const double left = budget - spent - r.charge;
-  // a step that adds nothing is never refused for a budget spent before
-  if (r.charge > 0.0 && !(left >= 0.0)) {
-    r.failed = CvuTest::budget;
-    r.margin = left;
-    return r;
+  // budget: the worst settled value with the proposal against the value at which the element
+  // left N. Judged on the predicted state, so the certified errors of past steps do not add up:
+  // what they did is in the measurement the prediction starts from.
+  const double from = std::isnan(ref) ? (high ? hi : lo) : ref;
+  r.worsened = high ? pred + e_real - from : from - (pred - e_real);
+  const double left = budget - r.worsened;
+  if (!(left >= 0.0)) {
+    const double alt = pred - step;
+    const double alt_worsened = high ? alt + e_alt - from : from - (alt - e_alt);
+    // the alternative leaves the budget as well: rejecting would not keep it, the proposal is
+    // judged by its difference (the materiality above)
+    if (!(alt_worsened > budget)) {
+      r.failed = CvuTest::budget;
+      r.margin = left;
+      return r;
+    }
   }
   r.margin = normal;
   return r;
@@ -461,11 +471,6 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     return Verdict::rejected(Reason::wrong_size);
   if (!action.allFinite() || !alternative_mw.allFinite())
     return Verdict::rejected(Reason::non_finite);
-  // charge the budget with the last accepted proposal if it is the one in force
-  if (d.has_pending) {
-    if (setpoints_mw == d.last_accepted) d.spent += d.pending;
-    d.has_pending = false;
-  }
   // repair
   detail::BoxRepair box;
   for (Index i = 0; i < n; ++i) {
@@ -519,7 +524,7 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   }
   // The shortcut (docs/verifiers.md#certified-cvu, "Latency"): |δ_k| = |s_k·Δ| <= B_k =
   // min(‖s_k‖₂‖Δ‖₂, ‖s_k‖₁‖Δ‖∞), so an element whose measured headroom exceeds
-  // (1 + rel) B_k + e + u passes N_k whatever δ_k is, and charges nothing: its prediction is
+  // (1 + rel) B_k + e + u passes N_k whatever δ_k is, and meets no budget: its prediction is
   // not needed. The others are predicted in blocks of rows, each row by the same Eigen kernel
   // path as the full product (bit-identical). It needs every prediction finite, as the full
   // path checks: y finite and no product able to overflow.
@@ -613,28 +618,30 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   Index worst_e = -1, head_e = -1;
   CvuTest worst_t = CvuTest::none;
   d.elements_outside_normal = 0;
-  d.pending.setZero();
   auto branch_end = [&](Index e) {
     const Index k = e < l ? e : e - l;
     const double rn = m.rate_normal_mw[k], re = m.rate_emergency_mw[k];
     const double sgn = d.pred[e] >= 0.0 ? 1.0 : -1.0;
     // |P| on the band [−∞, rn] ⊂ [−∞, re]: magnitude and signed step towards the limit
     const double alt = d.pred[e] - d.step[e];
-    const bool alt_outside =
-        std::abs(alt) + ea_flow + m.error.flow_rel * std::abs(alt - d.y[e]) > re;
-    return detail::cvu_element(std::abs(d.pred[e]), sgn * d.step[e], d.spent[e],
+    const double ea = ea_flow + m.error.flow_rel * std::abs(alt - d.y[e]);
+    const bool alt_outside = std::abs(alt) + ea > re;
+    return detail::cvu_element(std::abs(d.pred[e]), sgn * d.step[e], d.ref[e],
                                -std::numeric_limits<double>::infinity(), rn,
                                -std::numeric_limits<double>::infinity(), re,
                                d.e_flow_mw + m.error.flow_rel * std::abs(d.pred[e] - d.y[e]),
-                               es_flow + m.error.flow_rel * std::abs(d.step[e]), m.u_flow_mw,
+                               es_flow + m.error.flow_rel * std::abs(d.step[e]), ea, m.u_flow_mw,
                                m.tau_flow_mw, m.budget_flow_mw, alt_outside);
   };
   for (Index e = 0; e < 2 * l; ++e) {
     const Index k = e < l ? e : e - l;
     if (!m.branches[static_cast<std::size_t>(k)].on) continue;
+    // the reference of the budget: where the element left N_k (cleared when it is back)
     if (std::abs(d.y[e]) <= m.rate_normal_mw[k])
-      d.spent[e] = 0.0;      // back inside N_k: a fresh budget
-    if (!done(e)) continue;  // inside N_k with room: passes, charges nothing
+      d.ref[e] = std::numeric_limits<double>::quiet_NaN();
+    else if (std::isnan(d.ref[e]))
+      d.ref[e] = std::abs(d.y[e]);
+    if (!done(e)) continue;  // inside N_k with room: passes
     {
       // the normal test of cvu_element, the same arithmetic (min(|P| + ∞, rn − |P|) = rn − |P|):
       // an end that passes it needs nothing else
@@ -652,7 +659,6 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     }
     const auto r = branch_end(e);
     d.elements_outside_normal += r.outside ? 1 : 0;
-    d.pending[e] = r.charge;
     d.head_margin[e] = r.margin;
     if (r.failed != CvuTest::none) {
       if (r.margin < worst) {
@@ -684,8 +690,11 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   for (Index b = 0; b < nb; ++b) {
     if (!m.bus_screened[static_cast<std::size_t>(b)]) continue;
     const Index e = 2 * l + b;
-    if (d.y[e] >= m.v_normal_lo && d.y[e] <= m.v_normal_hi) d.spent[e] = 0.0;
-    if (!done(e)) continue;  // inside N_k with room: passes, charges nothing
+    if (d.y[e] >= m.v_normal_lo && d.y[e] <= m.v_normal_hi)
+      d.ref[e] = std::numeric_limits<double>::quiet_NaN();
+    else if (std::isnan(d.ref[e]))
+      d.ref[e] = d.y[e];
+    if (!done(e)) continue;  // inside N_k with room: passes
     // the normal test of cvu_element, the same arithmetic: a bus that passes it needs no more
     if (std::min(d.pred[e] - m.v_normal_lo, m.v_normal_hi - d.pred[e]) -
             (d.e_voltage_pu + m.error.voltage_rel * std::abs(d.pred[e] - d.y[e])) -
@@ -696,12 +705,11 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     const double ea = ea_volt + m.error.voltage_rel * std::abs(alt - d.y[e]);
     const bool alt_outside = alt - ea < m.v_emergency_lo || alt + ea > m.v_emergency_hi;
     const auto r = detail::cvu_element(
-        d.pred[e], d.step[e], d.spent[e], m.v_normal_lo, m.v_normal_hi, m.v_emergency_lo,
+        d.pred[e], d.step[e], d.ref[e], m.v_normal_lo, m.v_normal_hi, m.v_emergency_lo,
         m.v_emergency_hi, d.e_voltage_pu + m.error.voltage_rel * std::abs(d.pred[e] - d.y[e]),
-        es_volt + m.error.voltage_rel * std::abs(d.step[e]), m.u_voltage_pu, m.tau_voltage_pu,
+        es_volt + m.error.voltage_rel * std::abs(d.step[e]), ea, m.u_voltage_pu, m.tau_voltage_pu,
         m.budget_voltage_pu, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
-    d.pending[e] = r.charge;
     if (r.failed != CvuTest::none && r.margin < vworst) {
       vworst = r.margin;
       vworst_b = b;
@@ -744,7 +752,7 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     }
     if (more) {
       // the newly predicted ends are inside N_k with room (their lower bound is positive):
-      // they pass and charge nothing; only their headroom counts
+      // they pass; only their headroom counts
       predict(m.s_from, 0, l, 0, nbb);
       predict(m.s_to, l, l, nbb, nbb);
       least_head = std::numeric_limits<double>::infinity();
@@ -765,9 +773,6 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
       }
     }
   }
-  // accepted: remember what it would charge
-  d.last_accepted = action;
-  d.has_pending = true;
   if (head_e >= 0) {
     d.binding = head_e < l ? CvuElement::branch_from : CvuElement::branch_to;
     d.binding_index = head_e < l ? head_e : head_e - l;
@@ -867,7 +872,6 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
   d.first_net_step = d.net_step;
   d.first_pred = d.pred;
   d.first_step = d.step;
-  d.first_pending = d.pending;
   const bool settles0 = d.settles;
   const double norm_real0 = d.norm_real_mw, norm_step0 = d.norm_step_mw;
   const double e_flow0 = d.e_flow_mw, e_voltage0 = d.e_voltage_pu;
@@ -894,7 +898,6 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
     }
     d.repair_kept = nn > 1e-12 ? dot / nn : 1.0;
     if (d.repair_kept < m.repair_min_kept) {
-      d.has_pending = false;  // not accepted after all
       break;
     }
     d.repaired_kind = kind0;
@@ -902,7 +905,7 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
   }
   // unrepairable: restore the proposal, and the data of its own screen (the attempts left
   // theirs). Screening the restored proposal again would give the same: the same measurement,
-  // no pending charge, the budgets' resets already made; it is already inside its box, so
+  // the budgets' references already updated; it is already inside its box, so
   // nothing is clipped.
   action = d.original;
   d.d_real = d.first_d_real;
@@ -910,7 +913,6 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
   d.net_step = d.first_net_step;
   d.pred = d.first_pred;
   d.step = d.first_step;
-  d.pending = d.first_pending;
   d.settles = settles0;
   d.norm_real_mw = norm_real0;
   d.norm_step_mw = norm_step0;
@@ -943,7 +945,7 @@ class CertifiedCvu {
   }
 
   /// @brief The check judged against `counterfactual`, the action that acts if this one is
-  /// rejected (the fallback's, docs/verifiers.md#counterfactual): the step an element is charged
+  /// rejected (the fallback's, docs/verifiers.md#counterfactual): the step an element is judged by
   /// with is the proposal's difference from it, and an element the counterfactual would take
   /// out of its emergency band as well is judged by that difference alone
   /// (docs/verifiers.md#certified-cvu). The counterfactual itself is never rejected for an
@@ -955,7 +957,7 @@ class CertifiedCvu {
   }
 
   /// @brief New sensitivities, ratings and limits of the same dimensions (after a topology
-  /// change or load drift); the budgets spent so far are kept. Not for the hot path.
+  /// change or load drift); the budgets' references are kept. Not for the hot path.
   /// @throws ConfigError on a dimension mismatch or invalid model (the model is unchanged).
   void refresh(CertifiedCvuModel next) {
     validate(next);

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // The certified CVU's fast screen (docs/verifiers.md#certified-cvu, "Latency") against the
-// implementation it replaced, kept here verbatim as `reference`: on thousands of checks of the
+// implementation it replaced, kept here as `reference` (verbatim but for the budget, judged on the
+// predicted state in both since the rule changed): on thousands of checks of the
 // real NPCC plant (the tuned AGC in closed loop after load steps, as proposal and as
 // counterfactual, and DT-like random proposals of 0.5-100 MW per unit, with the committed error
 // model and with smaller ones so that passes, repairs and budgets all occur), the verdicts,
@@ -48,11 +49,6 @@ inline Verdict screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
     return Verdict::rejected(Reason::wrong_size);
   if (!action.allFinite() || !alternative_mw.allFinite())
     return Verdict::rejected(Reason::non_finite);
-  // charge the budget with the last accepted proposal if it is the one in force
-  if (d.has_pending) {
-    if (setpoints_mw == d.last_accepted) d.spent += d.pending;
-    d.has_pending = false;
-  }
   // repair
   gv::detail::BoxRepair box;
   for (Index i = 0; i < n; ++i) {
@@ -113,25 +109,26 @@ inline Verdict screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
   Index worst_e = -1, head_e = -1;
   CvuTest worst_t = CvuTest::none;
   d.elements_outside_normal = 0;
-  d.pending.setZero();
   for (Index e = 0; e < 2 * l; ++e) {
     const Index k = e < l ? e : e - l;
     if (!m.branches[static_cast<std::size_t>(k)].on) continue;
     const double rn = m.rate_normal_mw[k], re = m.rate_emergency_mw[k];
     const double sgn = d.pred[e] >= 0.0 ? 1.0 : -1.0;
-    if (std::abs(d.y[e]) <= rn) d.spent[e] = 0.0;  // back inside N_k: a fresh budget
+    if (std::abs(d.y[e]) <= rn)
+      d.ref[e] = std::numeric_limits<double>::quiet_NaN();
+    else if (std::isnan(d.ref[e]))
+      d.ref[e] = std::abs(d.y[e]);
     // |P| on the band [−∞, rn] ⊂ [−∞, re]: magnitude and signed step towards the limit
     const double alt = d.pred[e] - d.step[e];
-    const bool alt_outside =
-        std::abs(alt) + ea_flow + m.error.flow_rel * std::abs(alt - d.y[e]) > re;
+    const double ea = ea_flow + m.error.flow_rel * std::abs(alt - d.y[e]);
+    const bool alt_outside = std::abs(alt) + ea > re;
     const auto r = gv::detail::cvu_element(
-        std::abs(d.pred[e]), sgn * d.step[e], d.spent[e], -std::numeric_limits<double>::infinity(),
+        std::abs(d.pred[e]), sgn * d.step[e], d.ref[e], -std::numeric_limits<double>::infinity(),
         rn, -std::numeric_limits<double>::infinity(), re,
         d.e_flow_mw + m.error.flow_rel * std::abs(d.pred[e] - d.y[e]),
-        es_flow + m.error.flow_rel * std::abs(d.step[e]), m.u_flow_mw, m.tau_flow_mw,
+        es_flow + m.error.flow_rel * std::abs(d.step[e]), ea, m.u_flow_mw, m.tau_flow_mw,
         m.budget_flow_mw, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
-    d.pending[e] = r.charge;
     if (r.failed != CvuTest::none) {
       if (r.margin < worst) {
         worst = r.margin;
@@ -159,17 +156,19 @@ inline Verdict screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
   for (Index b = 0; b < nb; ++b) {
     if (!m.bus_screened[static_cast<std::size_t>(b)]) continue;
     const Index e = 2 * l + b;
-    if (d.y[e] >= m.v_normal_lo && d.y[e] <= m.v_normal_hi) d.spent[e] = 0.0;
+    if (d.y[e] >= m.v_normal_lo && d.y[e] <= m.v_normal_hi)
+      d.ref[e] = std::numeric_limits<double>::quiet_NaN();
+    else if (std::isnan(d.ref[e]))
+      d.ref[e] = d.y[e];
     const double alt = d.pred[e] - d.step[e];
     const double ea = ea_volt + m.error.voltage_rel * std::abs(alt - d.y[e]);
     const bool alt_outside = alt - ea < m.v_emergency_lo || alt + ea > m.v_emergency_hi;
     const auto r = gv::detail::cvu_element(
-        d.pred[e], d.step[e], d.spent[e], m.v_normal_lo, m.v_normal_hi, m.v_emergency_lo,
+        d.pred[e], d.step[e], d.ref[e], m.v_normal_lo, m.v_normal_hi, m.v_emergency_lo,
         m.v_emergency_hi, d.e_voltage_pu + m.error.voltage_rel * std::abs(d.pred[e] - d.y[e]),
-        es_volt + m.error.voltage_rel * std::abs(d.step[e]), m.u_voltage_pu, m.tau_voltage_pu,
+        es_volt + m.error.voltage_rel * std::abs(d.step[e]), ea, m.u_voltage_pu, m.tau_voltage_pu,
         m.budget_voltage_pu, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
-    d.pending[e] = r.charge;
     if (r.failed != CvuTest::none && r.margin < vworst) {
       vworst = r.margin;
       vworst_b = b;
@@ -187,9 +186,6 @@ inline Verdict screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
                                                      : Reason::voltage_low;
     return Verdict::rejected(why, vworst, static_cast<std::int32_t>(vworst_b));
   }
-  // accepted: remember what it would charge
-  d.last_accepted = action;
-  d.has_pending = true;
   if (best_branch_e >= 0) {
     d.binding = best_branch_e < l ? CvuElement::branch_from : CvuElement::branch_to;
     d.binding_index = best_branch_e < l ? best_branch_e : best_branch_e - l;
@@ -277,14 +273,13 @@ inline Verdict check(const CertifiedCvuModel& m, CertifiedCvuData& d,
     }
     d.repair_kept = nn > 1e-12 ? dot / nn : 1.0;
     if (d.repair_kept < m.repair_min_kept) {
-      d.has_pending = false;  // not accepted after all
       break;
     }
     d.repaired_kind = kind0;
     return Verdict::repaired(first.reason, margin0, static_cast<std::int32_t>(elem0));
   }
   // unrepairable: restore the proposal, and the data of its own screen (the attempts left theirs;
-  // the same measurement, no pending charge: the same rejection, element and margin as `first`)
+  // the same measurement and references: the same rejection, element and margin as `first`)
   action = d.original;
   const int steps = d.repair_steps;
   const double kept = d.repair_kept;
@@ -333,13 +328,11 @@ struct Pair {
     REQUIRE(fast.clipped_units == ref.clipped_units);
     REQUIRE(same(fast.max_clip_mw, ref.max_clip_mw));
     REQUIRE(fast.settles == ref.settles);
-    REQUIRE(fast.has_pending == ref.has_pending);
     REQUIRE(same(fast.norm_real_mw, ref.norm_real_mw));
     REQUIRE(same(fast.e_flow_mw, ref.e_flow_mw));
     for (Index e = 0; e < fast.y.size(); ++e) {
       REQUIRE(same(fast.y[e], ref.y[e]));
-      REQUIRE(same(fast.spent[e], ref.spent[e]));
-      REQUIRE(same(fast.pending[e], ref.pending[e]));
+      REQUIRE(same(fast.ref[e], ref.ref[e]));
       // a prediction the fast screen skipped is NaN; every one it made is the reference's
       if (std::isnan(fast.pred[e])) {
         ++skipped;
@@ -408,10 +401,10 @@ TEST_CASE("CertifiedCvu fast screen: bit-identical to the reference on the NPCC 
         (void)p.check(obs, sp, sp, a);
       }
     }
-    // the plant applies the AGC's action (the budgets charge what the checks accepted of it)
+    // the plant applies the AGC's action
     REQUIRE(plant.step(agc) == gridshield::StepStatus::ok);
   }
-  // a stream where the accepted proposal is applied: budgets are charged and spent
+  // a stream where the accepted proposal is applied: the budgets bind
   for (auto& p : pairs) {
     VecX spp = plant.setpoints();
     plant.observe(obs);
