@@ -316,6 +316,32 @@ inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<bu
     auto num = [&](std::size_t k, const char* field) {
       return dyr_number(source, rec[3 + k], model, field);
     };
+    // IEEEX1 and EXDC2: the same 16 parameters in the same order (PSS/E Model Library)
+    auto dc_exciter_fields = [&](auto& p) {
+      expect(16);
+      p.bus = bus;
+      p.id = id;
+      p.line = line;
+      p.tr_s = num(0, "TR");
+      p.ka = num(1, "KA");
+      p.ta_s = num(2, "TA");
+      p.tb_s = num(3, "TB");
+      p.tc_s = num(4, "TC");
+      p.vrmax = num(5, "VRMAX");
+      p.vrmin = num(6, "VRMIN");
+      p.ke = num(7, "KE");
+      p.te_s = num(8, "TE");
+      p.kf = num(9, "KF");
+      p.tf_s = num(10, "TF1");
+      p.switch_flag = num(11, "SWITCH");
+      p.e1 = num(12, "E1");
+      p.se1 = num(13, "SE(E1)");
+      p.e2 = num(14, "E2");
+      p.se2 = num(15, "SE(E2)");
+      for (auto [v, f] :
+           {std::pair{p.tr_s, "TR"}, std::pair{p.tb_s, "TB"}, std::pair{p.tc_s, "TC"}})
+        dyr_require(source, line, model, f, v, v >= 0, ">= 0");
+    };
     if (model == "GENROU") {
       expect(14);
       GenrouParams p;
@@ -360,30 +386,8 @@ inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<bu
       dyr_require(source, line, model, "H", p.h_s, p.h_s > 0, "H > 0");
       out.gencls.push_back(std::move(p));
     } else if (model == "IEEEX1") {
-      expect(16);
       Ieeex1Params p;
-      p.bus = bus;
-      p.id = id;
-      p.line = line;
-      p.tr_s = num(0, "TR");
-      p.ka = num(1, "KA");
-      p.ta_s = num(2, "TA");
-      p.tb_s = num(3, "TB");
-      p.tc_s = num(4, "TC");
-      p.vrmax = num(5, "VRMAX");
-      p.vrmin = num(6, "VRMIN");
-      p.ke = num(7, "KE");
-      p.te_s = num(8, "TE");
-      p.kf = num(9, "KF");
-      p.tf_s = num(10, "TF1");
-      p.switch_flag = num(11, "SWITCH");
-      p.e1 = num(12, "E1");
-      p.se1 = num(13, "SE(E1)");
-      p.e2 = num(14, "E2");
-      p.se2 = num(15, "SE(E2)");
-      for (auto [v, f] :
-           {std::pair{p.tr_s, "TR"}, std::pair{p.tb_s, "TB"}, std::pair{p.tc_s, "TC"}})
-        dyr_require(source, line, model, f, v, v >= 0, ">= 0");
+      dc_exciter_fields(p);
       dyr_require(source, line, model, "TA", p.ta_s, p.ta_s > 0, "TA > 0");
       dyr_require(source, line, model, "TE", p.te_s, p.te_s > 0, "TE > 0");
       dyr_require(source, line, model, "TF1", p.tf_s, p.tf_s > 0, "TF1 > 0");
@@ -442,30 +446,8 @@ inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<bu
       dyr_require(source, line, model, "S(1.2)", p.s12, p.s12 >= p.s10, "S(1.2) >= S(1.0)");
       out.gensal.push_back(std::move(p));
     } else if (model == "EXDC2") {
-      expect(16);
       Exdc2Params p;
-      p.bus = bus;
-      p.id = id;
-      p.line = line;
-      p.tr_s = num(0, "TR");
-      p.ka = num(1, "KA");
-      p.ta_s = num(2, "TA");
-      p.tb_s = num(3, "TB");
-      p.tc_s = num(4, "TC");
-      p.vrmax = num(5, "VRMAX");
-      p.vrmin = num(6, "VRMIN");
-      p.ke = num(7, "KE");
-      p.te_s = num(8, "TE");
-      p.kf = num(9, "KF");
-      p.tf_s = num(10, "TF1");
-      p.switch_flag = num(11, "SWITCH");
-      p.e1 = num(12, "E1");
-      p.se1 = num(13, "SE(E1)");
-      p.e2 = num(14, "E2");
-      p.se2 = num(15, "SE(E2)");
-      for (auto [v, f] :
-           {std::pair{p.tr_s, "TR"}, std::pair{p.tb_s, "TB"}, std::pair{p.tc_s, "TC"}})
-        dyr_require(source, line, model, f, v, v >= 0, ">= 0");
+      dc_exciter_fields(p);
       dyr_require(source, line, model, "KA", p.ka, p.ka > 0, "KA > 0");
       dyr_require(source, line, model, "TA", p.ta_s, p.ta_s > 0, "TA > 0");
       dyr_require(source, line, model, "TE", p.te_s, p.te_s > 0, "TE > 0");
