@@ -69,7 +69,7 @@ inline void settled_outputs(const dynamics::DaeSystem& sys, const VecX& x, const
       pf[k] = pt[k] = 0.0;
       continue;
     }
-    const Complex vf = vb[b.from], vt = vb[b.to];
+    const dynamics::Complex vf = vb[b.from], vt = vb[b.to];
     pf[k] = (vf * std::conj(b.yff * vf + b.yft * vt)).real() * g.base_mva;
     pt[k] = (vt * std::conj(b.ytf * vf + b.ytt * vt)).real() * g.base_mva;
   }
