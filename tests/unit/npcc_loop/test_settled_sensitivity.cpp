@@ -58,7 +58,6 @@ bool at_bus(const power::Npcc140Plant& p, Index u, int bus) {
   return p.dae().grid().gens[static_cast<std::size_t>(un.gen)].bus_number == bus;
 }
 
-
 TEST_CASE("settled sensitivity: a 2 MW redispatch settles where the DAE's linearisation says") {
   power::Npcc140PlantConfig cfg;
   cfg.low_inertia_level = 0.3;

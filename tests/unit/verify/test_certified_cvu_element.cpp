@@ -25,7 +25,6 @@ verify::detail::CvuElementResult judge(double pred, double step, double ref, dou
                                      /*alt_outside_e=*/false);
 }
 
-
 TEST_CASE("certified CVU element: an improvement larger than its error is never refused") {
   // 1.060 p.u., the step lowers it by 3 mp.u. with an error of 2 mp.u. (> tau): it cannot worsen
   const auto r = judge(1.060, -3e-3, 1.058, 2e-3);
