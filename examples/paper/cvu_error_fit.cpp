@@ -220,10 +220,11 @@ View view_of(const power::Npcc140Plant& plant, const Settings& o) {
   cs.sensitivity = o.sensitivity;
   npcc::CvuLinearModel lin = npcc::cvu_linear_model(plant, cs);
   v.m = std::move(lin.qs);
-  // A unit whose output lies a rounding error outside a valve limit (quasi_static_from_dae
-  // widens the limits to it): counted for the report.
+  // A unit whose output lies outside a valve limit, counted for the report as before (the
+  // comparison of the first fit; quasi_static_from_dae now widens the limits to the output, so
+  // a count above 0 would mean that widening failed).
   for (const auto& q : v.m.units)
-    if (q.in_service && (q.p_pu >= q.p_hi_pu || q.p_pu <= q.p_lo_pu)) ++v.limit_rounding;
+    if (q.in_service && (q.p_pu > q.p_hi_pu || q.p_pu < q.p_lo_pu)) ++v.limit_rounding;
   v.s.p_from_mw = std::move(lin.s_from);
   v.s.p_to_mw = std::move(lin.s_to);
   v.s.vm_pu = std::move(lin.s_v);
