@@ -104,6 +104,36 @@ TEST_CASE("parse_dyr errors name the file, line and field") {
   CHECK_THROWS_AS(parse_dyr("7 'GENCLS' /", "l.dyr"), LoadError);  // too short
 }
 
+TEST_CASE("parse_dyr reads GENROE/GENSAE as GENROU/GENSAL only when asked, and says so") {
+  const std::string text =
+      "1 'GENROE' 1 8 0.03 0.4 0.05 6.5 0 1.8 1.7 0.3 0.55 0.25 0.2 0.0392 0.2672 /\n"
+      "2 'GENSAE' 1 5 0.05 0.1 3 0 1.6 1.0 0.3 0.2 0.15 0.1 0.3 /\n";
+  CHECK_THROWS_WITH_AS(parse_dyr(text, "r.dyr"),
+                       doctest::Contains("r.dyr:1: unsupported dynamic model 'GENROE' at bus 1"),
+                       LoadError);
+  DyrOptions opt;
+  opt.replace_similar = true;
+  const DyrCase c = parse_dyr(text, "r.dyr", opt);
+  REQUIRE(c.genrou.size() == 1);
+  REQUIRE(c.gensal.size() == 1);
+  CHECK(c.genrou[0].h_s == 6.5);
+  CHECK(c.genrou[0].s12 == 0.2672);
+  CHECK(c.gensal[0].xd == 1.6);
+  REQUIRE(c.replaced.size() == 2);
+  CHECK(c.replaced[0].model == "GENROE");
+  CHECK(c.replaced[0].read_as == "GENROU");
+  CHECK(c.replaced[0].line == 1);
+  CHECK(c.replaced[1].model == "GENSAE");
+  CHECK(c.replaced[1].read_as == "GENSAL");
+  CHECK(c.replaced[1].bus == 2);
+  CHECK(c.unsupported.empty());
+  // a record that is no dynamic model at all (an event line some tools append) is refused
+  // with its line, whatever the options
+  opt.allow_unsupported = true;
+  CHECK_THROWS_WITH_AS(parse_dyr(text + "'TRIP' 1.0 5 6 /\n", "r.dyr", opt),
+                       doctest::Contains("r.dyr:3: field BUS"), LoadError);
+}
+
 TEST_CASE("parse_dyr survives hostile input without crashing") {
   // every prefix of a valid record, and byte garbage: either parses or throws LoadError
   const std::string good =

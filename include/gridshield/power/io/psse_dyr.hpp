@@ -16,7 +16,9 @@
 //                (JBUS and M are PSS/E's two ICONs, the low-pressure shaft; only 0 0, a single
 //                shaft, is simulated)
 // Any other model is unsupported: by default a LoadError naming the model and its line; with
-// `DyrOptions::allow_unsupported` it is recorded in `DyrCase::unsupported` and skipped.
+// `DyrOptions::allow_unsupported` it is recorded in `DyrCase::unsupported` and skipped; with
+// `DyrOptions::replace_similar` GENROE and GENSAE are read as GENROU and GENSAL and listed in
+// `DyrCase::replaced` (docs/plant.md#dyr-files).
 // Every error names the file (or "<buffer>"), the line and the field.
 #pragma once
 
@@ -141,6 +143,15 @@ struct DyrUnsupported {
   int line = 0;
 };
 
+/// A record read as a similar supported model (DyrOptions::replace_similar).
+struct DyrReplaced {
+  int bus = 0;
+  std::string model;  ///< as written in the file (GENROE, GENSAE)
+  std::string id;
+  int line = 0;
+  std::string read_as;  ///< the supported model it was read as (GENROU, GENSAL)
+};
+
 /// Everything read from one DYR file, in file order per model.
 struct DyrCase {
   std::string source;  ///< file name or "<buffer>"
@@ -153,6 +164,7 @@ struct DyrCase {
   std::vector<SexsParams> sexs;
   std::vector<Ieeeg1Params> ieeeg1;
   std::vector<DyrUnsupported> unsupported;
+  std::vector<DyrReplaced> replaced;
 };
 
 /// Reader options.
@@ -160,6 +172,10 @@ struct DyrOptions {
   /// Record models other than the eight supported ones in `DyrCase::unsupported` instead of
   /// throwing.
   bool allow_unsupported = false;
+  /// Read GENROE as GENROU and GENSAE as GENSAL (the same parameters in the same order; only
+  /// the saturation curve through S(1.0) and S(1.2) differs: exponential in the file's model,
+  /// quadratic here) and list each in `DyrCase::replaced`; docs/plant.md#dyr-files.
+  bool replace_similar = false;
 };
 
 namespace detail {
@@ -306,6 +322,12 @@ inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<bu
     const std::string id = detail::dyr_trim(rec[2].text);
     if (id.empty() || id.size() > 2)
       dyr_fail(source, line, model + " field ID: '" + rec[2].text + "' is not a machine id");
+    // GENROE / GENSAE read as GENROU / GENSAL on request (docs/plant.md#dyr-files)
+    std::string read_as = model;
+    if (opt.replace_similar && (model == "GENROE" || model == "GENSAE")) {
+      read_as = model == "GENROE" ? "GENROU" : "GENSAL";
+      out.replaced.push_back({bus, model, id, line, read_as});
+    }
     const std::size_t np = rec.size() - 3;
     auto expect = [&](std::size_t want) {
       if (np != want)
@@ -342,7 +364,7 @@ inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<bu
            {std::pair{p.tr_s, "TR"}, std::pair{p.tb_s, "TB"}, std::pair{p.tc_s, "TC"}})
         dyr_require(source, line, model, f, v, v >= 0, ">= 0");
     };
-    if (model == "GENROU") {
+    if (read_as == "GENROU") {
       expect(14);
       GenrouParams p;
       p.bus = bus;
@@ -375,7 +397,7 @@ inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<bu
       dyr_require(source, line, model, "S(1.0)", p.s10, p.s10 >= 0, "S(1.0) >= 0");
       dyr_require(source, line, model, "S(1.2)", p.s12, p.s12 >= p.s10, "S(1.2) >= S(1.0)");
       out.genrou.push_back(std::move(p));
-    } else if (model == "GENCLS") {
+    } else if (read_as == "GENCLS") {
       expect(2);
       GenclsParams p;
       p.bus = bus;
@@ -385,7 +407,7 @@ inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<bu
       p.d_pu = num(1, "D");
       dyr_require(source, line, model, "H", p.h_s, p.h_s > 0, "H > 0");
       out.gencls.push_back(std::move(p));
-    } else if (model == "IEEEX1") {
+    } else if (read_as == "IEEEX1") {
       Ieeex1Params p;
       dc_exciter_fields(p);
       dyr_require(source, line, model, "TA", p.ta_s, p.ta_s > 0, "TA > 0");
@@ -397,7 +419,7 @@ inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<bu
       dyr_require(source, line, model, "E2", p.e2, p.e2 > p.e1 || (p.se1 == 0 && p.se2 == 0),
                   "E2 > E1");
       out.ieeex1.push_back(std::move(p));
-    } else if (model == "TGOV1") {
+    } else if (read_as == "TGOV1") {
       expect(7);
       Tgov1Params p;
       p.bus = bus;
@@ -416,7 +438,7 @@ inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<bu
       dyr_require(source, line, model, "T3", p.t3_s, p.t3_s >= 0, "T3 >= 0");
       dyr_require(source, line, model, "VMIN", p.vmin_pu, p.vmin_pu <= p.vmax_pu, "VMIN <= VMAX");
       out.tgov1.push_back(std::move(p));
-    } else if (model == "GENSAL") {
+    } else if (read_as == "GENSAL") {
       expect(12);
       GensalParams p;
       p.bus = bus;
@@ -445,7 +467,7 @@ inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<bu
       dyr_require(source, line, model, "S(1.0)", p.s10, p.s10 >= 0, "S(1.0) >= 0");
       dyr_require(source, line, model, "S(1.2)", p.s12, p.s12 >= p.s10, "S(1.2) >= S(1.0)");
       out.gensal.push_back(std::move(p));
-    } else if (model == "EXDC2") {
+    } else if (read_as == "EXDC2") {
       Exdc2Params p;
       dc_exciter_fields(p);
       dyr_require(source, line, model, "KA", p.ka, p.ka > 0, "KA > 0");
@@ -460,7 +482,7 @@ inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<bu
       dyr_require(source, line, model, "E2", p.e2, p.e2 > p.e1 || (p.se1 == 0 && p.se2 == 0),
                   "E2 > E1");
       out.exdc2.push_back(std::move(p));
-    } else if (model == "SEXS") {
+    } else if (read_as == "SEXS") {
       expect(6);
       SexsParams p;
       p.bus = bus;
@@ -478,7 +500,7 @@ inline DyrCase parse_dyr(std::string_view text, const std::string& source = "<bu
       dyr_require(source, line, model, "TE", p.te_s, p.te_s >= 0, "TE >= 0");
       dyr_require(source, line, model, "EMIN", p.emin, p.emin <= p.emax, "EMIN <= EMAX");
       out.sexs.push_back(std::move(p));
-    } else if (model == "IEEEG1") {
+    } else if (read_as == "IEEEG1") {
       expect(22);
       Ieeeg1Params p;
       p.bus = bus;
