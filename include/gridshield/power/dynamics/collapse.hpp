@@ -483,11 +483,13 @@ inline std::string describe(const CollapseModel& m, const CollapseEvent& ev) {
       return "no collapse";
     case CollapseKind::loss_of_synchronism: {
       s = "loss of synchronism" + at + (ev.n_total > 1 ? "units " : "unit ");
-      for (int k = 0; k < ev.n_named; ++k)
-        s += (k ? ", " : "") + unit(ev.element[static_cast<std::size_t>(k)]) + " (" +
-             num("%.1f", ev.value[static_cast<std::size_t>(k)]) + " deg)";
+      std::string deg;
+      for (int k = 0; k < ev.n_named; ++k) {
+        s += (k ? ", " : "") + unit(ev.element[static_cast<std::size_t>(k)]);
+        deg += (k ? ", " : "") + num("%.1f", ev.value[static_cast<std::size_t>(k)]);
+      }
       return s + more() + " (bus/id) beyond " + num("%.0f", ev.limit) +
-             " deg of the centre of inertia" + failed;
+             " deg of the centre of inertia (" + deg + " deg)" + failed;
     }
     case CollapseKind::voltage_collapse: {
       s = "voltage collapse" + at + (ev.n_total > 1 ? "buses " : "bus ");
