@@ -11,8 +11,8 @@
 // Reporting policy: every record or field that changes the network but is not modelled
 // (skipped sections, WMOD codes outside 0..3, transformer tap control COD > 0 and impedance
 // tables TAB != 0, switched-shunt control MODSW != 0, area interchange PDES) is named, with its
-// line, in RawCase::notes. Values that parse but are physically absurd (see kRawMaxImpedancePu
-// and the other bounds below) are named in RawCase::warnings.
+// line, in RawCase::notes. Values that parse but are physically absurd (kRawMaxImpedancePu and
+// the other bounds in psse_raw_case.hpp) are named in RawCase::warnings.
 //
 // Error policy: every problem throws gridshield::LoadError whose message names the source
 // (file name or the name given to parse_raw), the 1-based line number, the section, and the
