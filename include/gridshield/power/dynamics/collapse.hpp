@@ -212,17 +212,21 @@ inline bool is_compatible(const CollapseModel& m, const CollapseData& d,
          d.f.size() == m.n_states;
 }
 
-namespace detail {
+}  // namespace gridshield::power::dynamics
+
+// Helpers in the module's detail namespace (a dynamics::detail would make `detail::` ambiguous
+// for code that uses both gridshield::power and gridshield::power::dynamics).
+namespace gridshield::power::detail {
 
 /// Insert (idx, key) into the worst-first list of `ev` (by key, descending), keeping at most
-/// kCollapseMaxNamed; `value` is what the report shows.
-inline void collapse_push(CollapseEvent& ev, Index idx, double key, double value,
-                          std::array<double, kCollapseMaxNamed>& keys) noexcept {
+/// dynamics::kCollapseMaxNamed; `value` is what the report shows.
+inline void collapse_push(dynamics::CollapseEvent& ev, Index idx, double key, double value,
+                          std::array<double, dynamics::kCollapseMaxNamed>& keys) noexcept {
   ++ev.n_total;
   int pos = ev.n_named;
   while (pos > 0 && keys[static_cast<std::size_t>(pos - 1)] < key) --pos;
-  if (pos >= kCollapseMaxNamed) return;
-  const int last = std::min(ev.n_named, kCollapseMaxNamed - 1);
+  if (pos >= dynamics::kCollapseMaxNamed) return;
+  const int last = std::min(ev.n_named, dynamics::kCollapseMaxNamed - 1);
   for (int k = last; k > pos; --k) {
     const auto dst = static_cast<std::size_t>(k), src = static_cast<std::size_t>(k - 1);
     ev.element[dst] = ev.element[src];
@@ -232,11 +236,11 @@ inline void collapse_push(CollapseEvent& ev, Index idx, double key, double value
   ev.element[static_cast<std::size_t>(pos)] = idx;
   ev.value[static_cast<std::size_t>(pos)] = value;
   keys[static_cast<std::size_t>(pos)] = key;
-  if (ev.n_named < kCollapseMaxNamed) ++ev.n_named;
+  if (ev.n_named < dynamics::kCollapseMaxNamed) ++ev.n_named;
 }
 
 /// Islands of the live topology by union-find over in-service branches (allocation-free).
-inline void collapse_islands(const DaeSystem& sys, CollapseData& d) noexcept {
+inline void collapse_islands(const dynamics::DaeSystem& sys, dynamics::CollapseData& d) noexcept {
   auto& p = d.island;
   for (std::size_t i = 0; i < p.size(); ++i) p[i] = static_cast<Index>(i);
   auto find = [&](Index a) {
@@ -258,7 +262,9 @@ inline void collapse_islands(const DaeSystem& sys, CollapseData& d) noexcept {
   d.topology = sys.topology_version();
 }
 
-}  // namespace detail
+}  // namespace gridshield::power::detail
+
+namespace gridshield::power::dynamics {
 
 /// @brief Classify the state of `sys` after a control step (criteria of
 /// docs/plant.md#collapse, checked in this order):
