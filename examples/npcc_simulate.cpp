@@ -13,7 +13,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -21,6 +20,7 @@
 #include <vector>
 
 #include "gridshield/power/npcc140_plant.hpp"
+#include "trajectory_csv.hpp"
 
 using namespace gridshield;
 using namespace gridshield::power;
@@ -118,106 +118,29 @@ int main(int argc, char** argv) {
               << (cfg.physical_equivalents ? "physical equivalents" : "data (DYR) inertia")
               << ", low inertia " << cfg.low_inertia_level << ", h = " << cfg.h_s << " s\n";
     // record every integration step
-    const Index nu = Npcc140Plant::kUnits;
-    std::vector<double> ts, fs;
-    std::vector<VecX> ws, vs;
-    auto record = [&]() {
-      ts.push_back(plant.time_s());
-      fs.push_back(plant.f_coi_hz());
-      ws.push_back(plant.unit_speed_pu());
-      VecX v(static_cast<Index>(vbuses.size()));
-      for (std::size_t k = 0; k < vbuses.size(); ++k)
-        v[static_cast<Index>(k)] = std::abs(plant.bus_voltages()[net.bus_index(vbuses[k])]);
-      vs.push_back(v);
-    };
-    record();
-    const long n_steps = std::lround(duration / cfg.h_s);
-    const auto ts0 = std::chrono::steady_clock::now();
-    const std::clock_t c0 = std::clock();
-    int islanded = 0, failed = 0;
-    for (long k = 0; k < n_steps; ++k) {
-      const StepStatus st = plant.advance_one_step();
-      if (st == StepStatus::islanded) ++islanded;
-      if (st == StepStatus::not_converged) {
-        ++failed;
-        break;
-      }
-      record();
-      if ((k + 1) % std::lround(1.0 / cfg.h_s) == 0)
-        std::cerr << "\r  t = " << plant.time_s() << " s / " << duration << " s" << std::flush;
-    }
-    const double wall =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - ts0).count();
-    const double cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
-    std::cerr << "\n";
+    examples::TrajectoryColumns cols;
+    cols.v_buses = vbuses;
+    examples::TrajectoryRecorder rec(plant, cols);
+    const examples::RunStats run = examples::run_recorded(plant, rec, duration, true);
     // CSV at 0.01 s
     std::filesystem::create_directories(out_dir);
     const std::string csv = out_dir + "/" + scenario + ".csv";
-    std::ofstream f(csv);
-    f << "t";
-    for (const auto& g : net.generators) f << ",omega_" << g.bus_number << "_" << g.id;
-    f << ",f_coi_hz";
-    for (int b : vbuses) f << ",v_" << b;
-    f << "\n";
-    f.precision(10);
-    std::size_t j = 0;
-    double nadir = 1e9, t_nadir = 0, peak = -1e9, wmin = 1e9, wmax = -1e9, vmin = 1e9;
-    for (long k = 0; k <= std::lround(duration / 0.01); ++k) {
-      const double t = 0.01 * static_cast<double>(k);
-      while (j + 1 < ts.size() && ts[j + 1] < t - 1e-12) ++j;
-      if (j + 1 >= ts.size()) break;
-      const double a = (t - ts[j]) / (ts[j + 1] - ts[j]);
-      f << t;
-      for (Index u = 0; u < nu; ++u) f << "," << (1 - a) * ws[j][u] + a * ws[j + 1][u];
-      const double fc = (1 - a) * fs[j] + a * fs[j + 1];
-      f << "," << fc;
-      for (std::size_t b = 0; b < vbuses.size(); ++b) {
-        const double vb =
-            (1 - a) * vs[j][static_cast<Index>(b)] + a * vs[j + 1][static_cast<Index>(b)];
-        f << "," << vb;
-        vmin = std::min(vmin, vb);
-      }
-      f << "\n";
-    }
-    for (std::size_t k = 0; k < ts.size(); ++k) {
-      if (fs[k] < nadir) {
-        nadir = fs[k];
-        t_nadir = ts[k];
-      }
-      peak = std::max(peak, fs[k]);
-      wmin = std::min(wmin, ws[k].minCoeff());
-      wmax = std::max(wmax, ws[k].maxCoeff());
-    }
-    f.close();
+    rec.write_csv(csv, duration, 0.01);
     const double total =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::cout << "steps " << n_steps << ", Newton iterations " << plant.solver_stats().iterations
+    std::cout << "steps " << run.steps << ", Newton iterations " << plant.solver_stats().iterations
               << ", Jacobian refreshes " << plant.solver_stats().refreshes << ", failures "
-              << failed << ", islanded steps " << islanded << "\n";
-    std::printf("f_coi: nadir %.6f Hz at t = %.3f s, peak %.6f Hz, final %.6f Hz\n", nadir, t_nadir,
-                peak, fs.back());
-    std::printf("unit speeds: min %.8f p.u., max %.8f p.u.; min selected-bus voltage %.5f p.u.\n",
-                wmin, wmax, vmin);
+              << run.failed << ", islanded steps " << run.islanded_steps << "\n";
+    rec.print_summary();
     std::printf(
         "integration: wall %.3f s, CPU %.3f s for %.1f s simulated (%.0fx real time by "
         "wall, %.0fx by CPU); total %.3f s\n",
-        wall, cpu, duration, duration / wall, duration / cpu, total);
+        run.wall_s, run.cpu_s, duration, duration / run.wall_s, duration / run.cpu_s, total);
     std::cout << "wrote " << csv << "\n";
-    // plot
-    if (std::system("command -v gnuplot > /dev/null 2>&1") == 0) {
-      const std::string gp = out_dir + "/" + scenario + ".gp";
-      const std::string png = out_dir + "/" + scenario + ".png";
-      std::ofstream g(gp);
-      g << "set terminal pngcairo size 1200,900\nset output '" << png << "'\n"
-        << "set datafile separator ','\nset multiplot layout 2,1 title 'NPCC 140-bus: " << scenario
-        << "'\nset xlabel 't (s)'\nset ylabel 'speed (p.u.)'\nset key off\n"
-        << "plot for [c=2:" << (1 + nu) << "] '" << csv << "' every ::1 using 1:c with lines\n"
-        << "set ylabel 'f_{coi} (Hz)'\nplot '" << csv << "' every ::1 using 1:" << (2 + nu)
-        << " with lines lw 2\nunset multiplot\n";
-      g.close();
-      if (std::system(("gnuplot '" + gp + "'").c_str()) == 0) std::cout << "wrote " << png << "\n";
-    }
-    return failed ? 1 : 0;
+    if (rec.plot(csv, out_dir + "/" + scenario + ".gp", out_dir + "/" + scenario + ".png",
+                 "NPCC 140-bus: " + scenario))
+      std::cout << "wrote " << out_dir << "/" << scenario << ".png\n";
+    return run.failed ? 1 : 0;
   } catch (const std::exception& e) {
     std::cerr << e.what() << "\n";
     return 1;

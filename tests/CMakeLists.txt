@@ -117,11 +117,12 @@ foreach(src IN LISTS GRIDSHIELD_RT_SRCS)
   target_compile_definitions(realtime_${stem} PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 endforeach()
 
-# The two tests that run a program need it built first (examples/ is added after tests/; a
+# The tests that run a program need it built first (examples/ is added after tests/; a
 # dependency may name a target defined later).
 if(GRIDSHIELD_BUILD_EXAMPLES)
   add_dependencies(test_reference dt_infer)
   add_dependencies(test_unit_paper_report paper_report)
+  add_dependencies(test_unit_power_dynamics gridshield_simulate)
 endif()
 
 # Checks that build nothing of ours with the sanitizer flags run in the plain build only; the
