@@ -49,6 +49,7 @@
 #include "gridshield/core/error.hpp"
 #include "gridshield/core/status.hpp"
 #include "gridshield/core/types.hpp"
+#include "gridshield/power/dynamics/collapse.hpp"
 #include "gridshield/power/dynamics/dae.hpp"
 #include "gridshield/power/dynamics/events.hpp"
 #include "gridshield/power/dynamics/trapezoid.hpp"
@@ -193,6 +194,7 @@ class PsseDynamicPlant {
     layout_ = observation_layout(n_bus_, n_branch_, n_unit_, n_area_);
     setup_inertia();
     solver_ = dynamics::TrapezoidSolver(sys_);
+    collapse_ = dynamics::CollapseMonitor(sys_);
     allocate_and_measure();
   }
 
@@ -264,6 +266,7 @@ class PsseDynamicPlant {
     }
     apply_due_events();
     measure();
+    (void)collapse_.step(sys_, v_bus_, time_s(), st == StepStatus::not_converged, solver_.stats());
     if (st == StepStatus::ok && (sys_.n_islands() > 1 || dead_buses_ > 0))
       st = StepStatus::islanded;
     return st;
@@ -274,10 +277,14 @@ class PsseDynamicPlant {
   /// runs at a finer output rate. Measurements are refreshed.
   StepStatus advance_one_step() noexcept {
     apply_due_events();
-    if (solver_.step(cfg_.h_s) != dynamics::TrapStatus::ok) return StepStatus::not_converged;
-    ++k_step_;
-    apply_due_events();
+    const bool failed = solver_.step(cfg_.h_s) != dynamics::TrapStatus::ok;
+    if (!failed) {
+      ++k_step_;
+      apply_due_events();
+    }
     measure();
+    (void)collapse_.step(sys_, v_bus_, time_s(), failed, solver_.stats());
+    if (failed) return StepStatus::not_converged;
     return (sys_.n_islands() > 1 || dead_buses_ > 0) ? StepStatus::islanded : StepStatus::ok;
   }
 
@@ -353,6 +360,15 @@ class PsseDynamicPlant {
   [[nodiscard]] const std::vector<Index>& low_inertia_units() const noexcept { return low_units_; }
   /// Initialisation notes (limits widened...).
   [[nodiscard]] const std::vector<std::string>& notes() const noexcept { return sys_.init_notes(); }
+  /// The first collapse of the run (kind `none` until one happens): loss of synchronism,
+  /// voltage collapse, frequency collapse or a bare solver failure, with its time and the units
+  /// or buses involved (docs/plant.md#collapse). Watched after every step and advance_one_step.
+  [[nodiscard]] const dynamics::CollapseEvent& collapse() const noexcept {
+    return collapse_.event();
+  }
+  /// That event in one line, e.g. "loss of synchronism at t = 1.60 s: unit 86/1 ..." (allocates;
+  /// for programs and logs).
+  [[nodiscard]] std::string collapse_report() const { return collapse_.describe(); }
   /// Buses without a source (dead islands) now.
   [[nodiscard]] Index dead_buses() const noexcept { return dead_buses_; }
 
@@ -591,6 +607,7 @@ class PsseDynamicPlant {
   PowerFlowData pf_;
   dynamics::DaeSystem sys_;
   dynamics::TrapezoidSolver solver_;
+  dynamics::CollapseMonitor collapse_;
   Index n_bus_ = 0, n_branch_ = 0, n_unit_ = 0, n_area_ = 0;
   ObservationLayout layout_;
   int substeps_ = 6;

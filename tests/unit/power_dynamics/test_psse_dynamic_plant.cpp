@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 
 #include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/power/psse_dynamic_plant.hpp"
@@ -115,6 +116,41 @@ TEST_CASE("PsseDynamicPlant: NPCC read from its files steps as the embedded NPCC
   npcc.observe(on);
   CHECK((og - on).cwiseAbs().maxCoeff() == 0.0);  // the rules change limits, not the dynamics
   CHECK(generic.f_coi_hz() < 60.0 - 1e-3);
+}
+
+TEST_CASE(
+    "PsseDynamicPlant names a collapse: loss of synchronism on NPCC, none after a survived trip") {
+  // Bus 85 left with its two lines to 105 only (docs/plant.md#collapse): unit 86/1 (1650 MW)
+  // cannot export its output and pulls out of step about 0.6 s after the trips.
+  power::Npcc140Plant npcc;
+  const power::Network& net = npcc.network();
+  for (const auto& [a, b] : {std::pair{85, 88}, std::pair{85, 112}, std::pair{85, 87}})
+    for (Index k = 0; k < net.n_branch(); ++k) {
+      const power::Branch& br = net.branches[static_cast<std::size_t>(k)];
+      const int f = net.buses[static_cast<std::size_t>(br.from)].number;
+      const int t = net.buses[static_cast<std::size_t>(br.to)].number;
+      if ((f == a && t == b) || (f == b && t == a))
+        npcc.schedule({1.0, power::dynamics::EventKind::branch_trip, k});
+    }
+  Index u86 = -1;
+  for (Index k = 0; k < net.n_gen(); ++k)
+    if (net.generators[static_cast<std::size_t>(k)].bus_number == 86) u86 = k;
+  REQUIRE(u86 >= 0);
+  for (int k = 0; k < 10; ++k) (void)npcc.step(npcc.setpoints());
+  CHECK(npcc.collapse().kind == power::dynamics::CollapseKind::none);
+  for (int k = 0; k < 10; ++k) (void)npcc.step(npcc.setpoints());
+  REQUIRE(npcc.collapse().kind == power::dynamics::CollapseKind::loss_of_synchronism);
+  CHECK(npcc.collapse().t_s > 1.3);
+  CHECK(npcc.collapse().t_s < 1.9);
+  CHECK(npcc.collapse().element[0] == u86);
+  CHECK(npcc.collapse_report().find("86/1") != std::string::npos);
+  // Kundur: one of the two 7-8 circuits tripped is survived
+  power::PsseDynamicPlant kundur(kKundur + ".raw", kKundur + ".dyr");
+  const Index k78 = kundur.network().find_branch(7, 8, "1");
+  REQUIRE(k78 >= 0);
+  kundur.schedule({1.0, power::dynamics::EventKind::branch_trip, k78});
+  for (int k = 0; k < 100; ++k) REQUIRE(kundur.step(kundur.setpoints()) == StepStatus::ok);
+  CHECK(kundur.collapse().kind == power::dynamics::CollapseKind::none);
 }
 
 TEST_CASE("PsseDynamicPlant: bad input is refused by name") {
