@@ -104,7 +104,8 @@ struct Row {
   double baal_samples;
   double df_tail_ratio;  ///< stress episodes: max |f_NYISO - f_NEPOOL| of the last 10 s / its peak
   int plant_failures;
-  bool failed;  ///< the plant failed (a solver failure, or the episode ended early)
+  bool failed;  ///< the plant failed (a solver failure or collapse, or the episode ended early)
+  std::string collapse;  ///< the plant's collapse report (docs/plant.md#collapse), if any
 };
 
 Row measure(const eval::EpisodeTrace& tr, const power::Npcc140Plant& plant, int cvu_stage,
@@ -141,7 +142,8 @@ Row measure(const eval::EpisodeTrace& tr, const power::Npcc140Plant& plant, int 
              baal_total,
              std::nan(""),
              tr.plant_failures,
-             tr.plant_failures > 0 || tr.steps < 400};
+             tr.plant_failures > 0 || tr.steps < 400 || !tr.collapse.empty(),
+             tr.collapse};
 }
 
 /// max |df| over the last 10 s / max |df| over the run (NaN for a run shorter than 10 s).
@@ -463,6 +465,13 @@ std::string variant_table(const Args& args, const Variant& v, const power::Npcc1
     table += " | " + std::to_string(f) + " (" + std::to_string(steps) + " steps)";
   }
   table += " |\n";
+  std::string collapses;  // what the plant named (docs/plant.md#collapse)
+  for (int c = 0; c < nc; ++c)
+    for (std::size_t e = 0; e < n_eps; ++e)
+      if (const Row& r = rows[static_cast<std::size_t>(c)][e]; !r.collapse.empty())
+        collapses += "- " + names[static_cast<std::size_t>(c)] + ", " + ep_names[e] + ": " +
+                     r.collapse + "\n";
+  if (!collapses.empty()) table += "\nCollapses the plant reported:\n\n" + collapses;
   // the stress episodes one by one: a mean over the two would mix a forced response (the
   // tie-trip's pulses go on until 35 s) with a free one (the extreme step)
   table +=

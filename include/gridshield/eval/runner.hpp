@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cmath>
+#include <concepts>
 #include <cstdint>
 #include <string>
 #include <utility>
@@ -62,6 +63,9 @@ struct EpisodeTrace {
   int plant_failures = 0;                 ///< steps whose StepStatus was not ok/islanded
   int policy_failures = 0;                ///< steps whose controller returned a non-OK ActStatus
   StepStatus last_failure = StepStatus::ok;
+  /// The plant's report of its first collapse (loss of synchronism, voltage or frequency
+  /// collapse, solver failure; docs/plant.md#collapse) when the plant has one; empty otherwise.
+  std::string collapse;
 };
 
 namespace detail {
@@ -163,6 +167,13 @@ EpisodeTrace run_episode(P& plant, C& controller, const EpisodeSpec& spec, doubl
     tr.total_ns.push_back(tot_ns);
     ++tr.steps;
     sample(tr.steps);
+  }
+  if constexpr (requires {
+                  plant.collapse().kind;
+                  { plant.collapse_report() } -> std::convertible_to<std::string>;
+                }) {
+    if (plant.collapse().kind != decltype(plant.collapse().kind){})
+      tr.collapse = plant.collapse_report();
   }
   if (tr.steps < spec.steps) {  // ended early: keep the matrices consistent with `steps`
     tr.ace_mw.conservativeResize(tr.steps + 1, n_areas);
