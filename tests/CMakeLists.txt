@@ -122,7 +122,7 @@ endforeach()
 if(GRIDSHIELD_BUILD_EXAMPLES)
   add_dependencies(test_reference dt_infer)
   add_dependencies(test_unit_paper_report paper_report)
-  add_dependencies(test_unit_power_dynamics gridshield_simulate)
+  add_dependencies(test_unit_power_dynamics gridshield_simulate gridshield_eigen)
 endif()
 
 # Checks that build nothing of ours with the sanitizer flags run in the plain build only; the

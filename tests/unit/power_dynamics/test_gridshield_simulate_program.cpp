@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
-// The gridshield_simulate program (docs/plant.md#programs) on the Kundur two-area case: the CSV's
-// columns and rows for a tie-circuit trip, the steady frequency after a load step against the
-// governors' droop, and the messages naming an argument whose branch or bus does not exist.
+// The programs gridshield_simulate and gridshield_eigen (docs/plant.md#programs) on the Kundur
+// two-area case: the CSV's columns and rows for a tie-circuit trip, the steady frequency after a
+// load step against the governors' droop, the messages naming an argument whose branch or bus
+// does not exist, and the eigenvalue table's inter-area mode.
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -23,13 +24,15 @@
 namespace test_gridshield_simulate_program {
 
 const std::string kSimBin = std::string(GRIDSHIELD_BINARY_DIR) + "/bin/gridshield_simulate";
+const std::string kEigBin = std::string(GRIDSHIELD_BINARY_DIR) + "/bin/gridshield_eigen";
 const std::string kCase =
     std::string(GRIDSHIELD_TEST_DATA_DIR) + "/power/cases/kundur_two_area_handmade/kundur_two_area";
 
-// Runs the program with `args` on the Kundur case; returns its exit status, its output in `log`.
-int run_sim(const std::string& args, std::string& log) {
+// Runs a program (`bin`) with `args` on the Kundur case; returns its exit status, its output in
+// `log`.
+int run_sim(const std::string& args, std::string& log, const std::string& bin = kSimBin) {
   const std::string out = gridshield::testing::tmp_file("gridshield_simulate.log");
-  const std::string cmd = kSimBin + " --raw " + kCase + ".raw --dyr " + kCase + ".dyr " + args;
+  const std::string cmd = bin + " --raw " + kCase + ".raw --dyr " + kCase + ".dyr " + args;
   const int rc = std::system((cmd + " > " + out + " 2>&1").c_str());
   std::ifstream f(out);
   std::stringstream ss;
@@ -49,6 +52,13 @@ struct SimCsv {
   }
 };
 
+// A cell as a number; NaN for a name (the eigenvalue table's state columns).
+double cell_number(const std::string& cell) {
+  char* end = nullptr;
+  const double v = std::strtod(cell.c_str(), &end);
+  return end == cell.c_str() + cell.size() && !cell.empty() ? v : std::nan("");
+}
+
 SimCsv read_sim_csv(const std::string& path) {
   SimCsv c;
   std::ifstream f(path);
@@ -62,7 +72,7 @@ SimCsv read_sim_csv(const std::string& path) {
       if (first)
         c.header.push_back(cell);
       else
-        row.push_back(std::stod(cell));
+        row.push_back(cell_number(cell));
     }
     if (!first) c.rows.push_back(row);
     first = false;
@@ -143,9 +153,31 @@ TEST_CASE("gridshield_simulate: a branch or bus the case lacks is named with its
   CHECK(log.find("--trip-branch 7,8@1: expected FROM,TO,CKT@T") != std::string::npos);
   CHECK(!std::filesystem::exists(dir + "/trajectory.csv"));
 }
+TEST_CASE("gridshield_eigen: the Kundur case's table holds every state and the inter-area mode") {
+  using namespace test_gridshield_simulate_program;
+  REQUIRE_MESSAGE(std::filesystem::exists(kEigBin),
+                  kEigBin << " is missing: build the gridshield_eigen target");
+  const std::string dir = gridshield::testing::tmp_file("gridshield_eigen_kundur");
+  std::string log;
+  REQUIRE(run_sim("--out " + dir, log, kEigBin) == 0);
+  INFO(log);
+  const SimCsv c = read_sim_csv(dir + "/eig_base.csv");
+  CHECK(c.header.size() == 14);  // real, imag, freq_hz, damping_ratio, 5 x (state, pf)
+  CHECK(c.rows.size() == 36);    // 4 x (GENROU 6 + SEXS 1 + TGOV1 2)
+  // The book's high-gain exciter case (test_kundur_two_area.cpp): one inter-area pair in
+  // 0.55-0.70 Hz with |zeta| < 0.02, two local pairs in 1.05-1.25 Hz.
+  int inter = 0, local = 0;
+  for (const auto& r : c.rows) {
+    if (r[1] <= 0.0) continue;
+    if (r[2] > 0.55 && r[2] < 0.70 && std::abs(r[3]) < 0.02) ++inter;
+    if (r[2] > 1.05 && r[2] < 1.25) ++local;
+  }
+  CHECK(inter == 1);
+  CHECK(local == 2);
+}
 #else
 TEST_CASE("gridshield_simulate on the Kundur case [not run: built without examples]" *
           doctest::skip()) {
-  MESSAGE("GRIDSHIELD_HAVE_EXAMPLES=0: the gridshield_simulate program was not built");
+  MESSAGE("GRIDSHIELD_HAVE_EXAMPLES=0: gridshield_simulate and gridshield_eigen were not built");
 }
 #endif
