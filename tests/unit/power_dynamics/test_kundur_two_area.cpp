@@ -100,7 +100,7 @@ std::vector<KundurMode> kundur_modes(const dynamics::DaeSystem& sys) {
 
 }  // namespace test_kundur_two_area
 
-TEST_CASE("Kundur two-area case: the flat-start power flow reproduces the book's load flow") {
+TEST_CASE("solve_power_flow on the Kundur two-area case reproduces the book's load flow") {
   using namespace test_kundur_two_area;
   const KundurCase c;
   CHECK(c.net.n_bus() == 11);
@@ -158,7 +158,7 @@ TEST_CASE("Kundur two-area case: the flat-start power flow reproduces the book's
   CHECK(std::abs(tie_mw - 400.0) <= 20.0);
 }
 
-TEST_CASE("Kundur two-area case: the DAE starts at rest and a flat start stays flat for 10 s") {
+TEST_CASE("DaeSystem on the Kundur two-area case starts at rest and stays there for 10 s") {
   using namespace test_kundur_two_area;
   const KundurCase c;
   const DyrCase dyr = load_dyr(kDyr);
@@ -192,7 +192,7 @@ TEST_CASE("Kundur two-area case: the DAE starts at rest and a flat start stays f
   CHECK(std::abs(plant.f_coi_hz() - 60.0) < 1e-12);
 }
 
-TEST_CASE("Kundur two-area case: the electromechanical modes match the book's eigenvalues") {
+TEST_CASE("analyse_small_signal on the Kundur two-area case finds the book's modes") {
   using namespace test_kundur_two_area;
   const KundurCase c;
   const DyrCase full = load_dyr(kDyr);
