@@ -213,6 +213,7 @@ int main(int argc, char** argv) {
               << plant.solver_stats().refreshes << ", failures " << run.failed
               << ", islanded steps " << run.islanded_steps << "\n";
     rec.print_summary();
+    examples::print_collapse(plant);
     std::printf(
         "integration: wall %.4f s, CPU %.4f s for %.1f s simulated: real-time factor %.0f "
         "(wall), %.0f (CPU)\n",

@@ -132,6 +132,7 @@ int main(int argc, char** argv) {
               << ", Jacobian refreshes " << plant.solver_stats().refreshes << ", failures "
               << run.failed << ", islanded steps " << run.islanded_steps << "\n";
     rec.print_summary();
+    examples::print_collapse(plant);
     std::printf(
         "integration: wall %.3f s, CPU %.3f s for %.1f s simulated (%.0fx real time by "
         "wall, %.0fx by CPU); total %.3f s\n",

@@ -152,6 +152,14 @@ class TrajectoryRecorder {
   std::vector<double> data_;
 };
 
+/// @brief Prints the plant's collapse report (docs/plant.md#collapse), or that there was none.
+inline void print_collapse(const power::PsseDynamicPlant& plant) {
+  if (plant.collapse().kind == power::dynamics::CollapseKind::none)
+    std::cout << "collapse: none (no loss of synchronism, voltage or frequency collapse)\n";
+  else
+    std::cout << "collapse: " << plant.collapse_report() << "\n";
+}
+
 /// What run_recorded() measured.
 struct RunStats {
   long steps = 0;          ///< integration steps asked for
