@@ -383,8 +383,9 @@ inline Network make_network(const RawCase& rc) {
 
   for (const RawBranch& rb : rc.branches) {
     Branch b;
-    b.from = bus_of(rb.from, rb.line, "branch", "1 (I)");
-    b.to = bus_of(rb.to, rb.line, "branch", "2 (J)");
+    const char* section = rb.switching_device ? "system switching device" : "branch";
+    b.from = bus_of(rb.from, rb.line, section, "1 (I)");
+    b.to = bus_of(rb.to, rb.line, section, "2 (J)");
     b.from_number = rb.from;
     b.to_number = rb.to;
     b.ckt = rb.ckt;

@@ -1,12 +1,14 @@
 // SPDX-License-Identifier: MIT
-// Reader for PSS/E RAW power-flow files, revisions 32 and 33 (the records a power flow needs).
+// Reader for PSS/E RAW power-flow files, revisions 32, 33 and 34 (the records a power flow needs).
 //
 // What is read: case identification (SBASE, REV, base frequency, two title lines), buses,
 // loads, fixed shunts, generators (WMOD/WPF, IREG, RMPCT), non-transformer branches, two- and
 // three-winding transformers, areas, and switched shunts (held at their initial susceptance
 // BINIT). The other sections (DC lines, FACTS, impedance tables, zones, owners, GNE, induction
-// machines...) are skipped. docs/psse-raw.md lists what is read, what is refused and what is
-// reported.
+// machines...) are skipped. Revision 34 adds the system-wide data (solution settings, noted),
+// system switching devices (read as branches), new fields in the load, generator, branch,
+// transformer and switched-shunt records (a field map per revision, RawLayout) and substation
+// data (refused). docs/psse-raw.md lists what is read, what is refused and what is reported.
 //
 // Reporting policy: every record or field that changes the network but is not modelled
 // (skipped sections, WMOD codes outside 0..3, transformer tap control COD > 0 and impedance
@@ -27,7 +29,9 @@
 // section in detail/psse_raw_sections.hpp; parse_raw below walks the sections in file order.
 #pragma once
 
+#include <cstddef>
 #include <fstream>
+#include <span>
 #include <sstream>
 #include <string>
 #include <string_view>
@@ -41,7 +45,7 @@
 
 namespace gridshield::power {
 
-/// @brief Parses RAW text (revision 32 or 33).
+/// @brief Parses RAW text (revision 32, 33 or 34).
 /// @param[in] text         the whole file content
 /// @param[in] source_name  name used in error messages and RawCase::source (e.g. the path)
 /// @param[in] opts         RawReadOptions::accept_truncated accepts a cut-off file with a note
@@ -50,17 +54,17 @@ namespace gridshield::power {
 /// @throws LoadError naming source, line, section and field on any malformed or truncated input
 inline RawCase parse_raw(std::string_view text, const std::string& source_name,
                          const RawReadOptions& opts = {}) {
-  using detail::kRawSections;
   detail::RawParseContext ctx(text, source_name, opts);
   if (text.find('\0') != std::string_view::npos)
     throw LoadError(source_name + ": contains NUL bytes (binary file, not a PSS/E RAW text)");
   detail::read_raw_case_identification(ctx);
+  if (ctx.rc.revision >= 34) detail::read_raw_system_wide_data(ctx);
 
-  const int sections =
-      ctx.rc.revision == 33 ? detail::kRawSectionsRev33 : detail::kRawSectionsRev32;
+  const std::span<const detail::RawSection> kRawSections = detail::raw_sections(ctx.rc.revision);
+  const auto sections = static_cast<int>(kRawSections.size());
   bool ended_q = false;
   for (int sec = 0; sec < sections && !ended_q; ++sec) {
-    const std::string_view sname = kRawSections[sec].name;
+    const std::string_view sname = kRawSections[static_cast<std::size_t>(sec)].name;
     ctx.section = detail::RawSectionState{};
     ctx.section.name = sname;
     bool terminated = false;
@@ -78,7 +82,7 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name,
       if (fields.empty()) continue;  // blank or comment-only line
       ++ctx.section.records;
       const detail::RawRecord r(std::move(fields), ctx.rc.source, lno, sname);
-      kRawSections[sec].read(ctx, r);
+      kRawSections[static_cast<std::size_t>(sec)].read(ctx, r);
     }
     const detail::RawSectionState& st = ctx.section;
     if (!terminated) {
@@ -91,7 +95,8 @@ inline RawCase parse_raw(std::string_view text, const std::string& source_name,
               ? "file ends inside the " + std::string(sname) + " data (no '0' record closes " +
                     "the section" +
                     (st.cut_in_record ? ", and the last record is incomplete" : "") + ")"
-              : "file ends after the " + std::string(kRawSections[sec - 1].name) +
+              : "file ends after the " +
+                    std::string(kRawSections[static_cast<std::size_t>(sec - 1)].name) +
                     " data, before the " + std::string(sname) + " data (no end-of-data 'Q' record)";
       if (!opts.accept_truncated)
         throw LoadError(at + ": " + what +

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// The records of a PSS/E RAW power-flow case (revisions 32 and 33) as parse_raw returns them.
+// The records of a PSS/E RAW power-flow case (revisions 32, 33 and 34) as parse_raw returns them.
 //
 // Every record keeps the file's own units and its source line; the bounds below decide which
 // parsed values parse_raw reports as physically absurd (docs/psse-raw.md).
@@ -107,7 +107,9 @@ struct RawGenerator {
   int line = 0;
 };
 
-/// @brief One non-transformer branch (I, J, CKT, R, X, B, RATEA, RATEB, RATEC, GI, BI, GJ, BJ, ST).
+/// @brief One non-transformer branch (I, J, CKT, R, X, B, RATEA, RATEB, RATEC, GI, BI, GJ, BJ, ST;
+///        revision 34 adds NAME and calls the ratings RATE1..RATE12), or a revision-34 system
+///        switching device (I, J, CKT, X, RATE1.., STAT).
 struct RawBranch {
   int from = 0;  ///< I
   int to = 0;    ///< |J| (a negative J only marks the metered end)
@@ -117,6 +119,8 @@ struct RawBranch {
   double gi_pu = 0.0, bi_pu = 0.0, gj_pu = 0.0, bj_pu = 0.0;  ///< line-end shunts
   int status = 1;
   int line = 0;
+  std::string name;               ///< NAME (revision 34; empty before)
+  bool switching_device = false;  ///< a revision-34 system switching device (R = B = 0)
 };
 
 /// @brief One two-winding transformer (records 1-4 of the PSS/E transformer block).
@@ -188,7 +192,7 @@ struct RawCase {
   std::string source;          ///< file name or the name given to parse_raw
   int ic = 0;                  ///< IC change code
   double sbase_mva = 100.0;    ///< system base
-  int revision = 32;           ///< 32 or 33
+  int revision = 32;           ///< 32, 33 or 34
   double base_freq_hz = 60.0;  ///< BASFRQ
   std::string title1, title2;
   std::vector<RawBus> buses;

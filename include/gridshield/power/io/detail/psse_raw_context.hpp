@@ -18,12 +18,62 @@
 
 namespace gridshield::power::detail {
 
-/// Per-record notes whose number is capped (the rest counted in one closing note).
-enum class RawNoteKind : int { wmod, cod, tab, modsw };
-inline constexpr int kRawNoteKinds = 4;
+/// Per-record notes whose number is capped (the rest counted in one closing note). The last
+/// two occur in revision-34 files only: a node of the node-breaker model named by NREG or NODn,
+/// and distributed generation at a load (DGENF).
+enum class RawNoteKind : int { wmod, cod, tab, modsw, node, dgen };
+inline constexpr int kRawNoteKinds = 6;
 /// How the closing "... and N more X note(s)" line names each kind, in RawNoteKind order.
-inline constexpr std::string_view kRawNoteKindNames[kRawNoteKinds] = {"WMOD", "COD1", "TAB1",
-                                                                      "MODSW"};
+inline constexpr std::string_view kRawNoteKindNames[kRawNoteKinds] = {"WMOD",  "COD1",     "TAB1",
+                                                                      "MODSW", "NREG/NOD", "DGENF"};
+
+/// @brief Where the fields that moved between revisions sit in their records (0-based), and
+///        the names messages give them (docs/psse-raw.md#revision-34).
+///
+/// Revision 34 inserts the branch NAME and nine more ratings (RATE1..RATE12) before GI, and
+/// nine more ratings per transformer winding before CODn; everything else the reader uses keeps
+/// its position, and the fields revision 34 appends (generator and switched-shunt NREG,
+/// transformer NODn, load DGENP/DGENQ/DGENF) have an index here (-1: absent in this revision).
+struct RawLayout {
+  int revision = 33;
+  // Non-transformer branch record.
+  int branch_name = -1;         ///< 'NAME' (revision 34)
+  std::size_t branch_rate = 6;  ///< first of the three ratings read (RATEA / RATE1)
+  std::size_t branch_gi = 9;    ///< GI; BI, GJ, BJ and ST follow
+  std::string_view branch_rate_names[3] = {"RATEA", "RATEB", "RATEC"};
+  // Transformer winding record (record 3, and 4 and 5 of a three-winding transformer).
+  std::size_t winding_cod = 6;  ///< CODn; CONTn, RMAn, RMIn, VMAn, VMIn, NTPn, TABn follow
+  int winding_node = -1;        ///< NODn (revision 34)
+  std::string_view winding_rate_names[3] = {"RATA1", "RATA2", "RATA3"};
+  // Fields appended in revision 34.
+  int generator_nreg = -1;       ///< generator NREG
+  int switched_shunt_nreg = -1;  ///< switched shunt NREG
+  int load_dgen = -1;            ///< load DGENP; DGENQ and DGENF follow
+  std::string_view swrem_name = "SWREM";
+};
+
+/// @brief The field layout of a revision (32, 33 or 34; parse_raw refuses the others first).
+inline RawLayout raw_layout(int revision) {
+  RawLayout l;
+  l.revision = revision;
+  if (revision < 34) return l;
+  l.branch_name = 6;
+  l.branch_rate = 7;
+  l.branch_gi = 19;
+  l.branch_rate_names[0] = "RATE1";
+  l.branch_rate_names[1] = "RATE2";
+  l.branch_rate_names[2] = "RATE3";
+  l.winding_cod = 15;
+  l.winding_node = 26;
+  l.winding_rate_names[0] = "RATE1-1";
+  l.winding_rate_names[1] = "RATE2-1";
+  l.winding_rate_names[2] = "RATE3-1";
+  l.generator_nreg = 28;
+  l.switched_shunt_nreg = 26;
+  l.load_dgen = 14;
+  l.swrem_name = "SWREG";
+  return l;
+}
 
 /// What parse_raw tracks while it reads one section.
 struct RawSectionState {
@@ -49,6 +99,7 @@ struct RawParseContext {
   RawLines lines;              ///< cursor over the text; every line is consumed once
   const RawReadOptions& opts;  ///< how a cut-off file is treated
   RawSectionState section;     ///< the section being read
+  RawLayout layout;            ///< field positions of the file's revision (set after line 1)
 
   /// Adds a per-record note unless kRawMaxNotesPerKind of its kind are listed already.
   void note(RawNoteKind kind, std::string msg) {
@@ -85,7 +136,7 @@ struct RawParseContext {
   }
 
  private:
-  int note_count_[kRawNoteKinds] = {0, 0, 0, 0};
+  int note_count_[kRawNoteKinds] = {0, 0, 0, 0, 0, 0};
 };
 
 }  // namespace gridshield::power::detail

@@ -33,10 +33,20 @@ inline std::string trim_copy(std::string_view s) {
   return std::string(s.substr(a, b - a));
 }
 
+/// True for a line whose first non-blank characters are "@!": the column-header comment lines
+/// PSS/E 34 writes above each section (docs/psse-raw.md#revision-34).
+inline bool raw_is_header_comment(std::string_view s) {
+  std::size_t i = 0;
+  while (i < s.size() && (s[i] == ' ' || s[i] == '\t')) ++i;
+  return s.substr(i, 2) == "@!";
+}
+
 /// Splits one record line into fields: commas or blanks separate, quotes ('..' or "..") group,
-/// '/' outside quotes starts a comment, two commas in a row give an empty (default) field.
+/// '/' outside quotes starts a comment, two commas in a row give an empty (default) field. A
+/// "@!" header comment line has no fields.
 inline std::vector<RawField> split_raw_line(std::string_view s, const std::string& where) {
   std::vector<RawField> out;
+  if (raw_is_header_comment(s)) return out;
   std::size_t i = 0;
   bool expect_field = true;  // true at line start and right after a comma
   while (i < s.size()) {

@@ -1,13 +1,15 @@
 // SPDX-License-Identifier: MIT
-// One reader per PSS/E RAW section (revisions 32 and 33), and the table parse_raw walks.
+// One reader per PSS/E RAW section (revisions 32, 33 and 34), and the tables parse_raw walks.
 //
 // Each reader takes one record (the first line of a multi-line transformer block), appends what
 // it reads to RawParseContext::rc, and throws LoadError naming source, line, section and field
-// for a value it refuses. What each section reads, refuses and reports: docs/psse-raw.md.
+// for a value it refuses. The fields that moved in revision 34 are looked up in
+// RawParseContext::layout. What each section reads, refuses and reports: docs/psse-raw.md.
 #pragma once
 
 #include <cmath>
 #include <cstddef>
+#include <span>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -20,30 +22,90 @@
 
 namespace gridshield::power::detail {
 
-/// Case identification (line 1: IC, SBASE, REV, ..., BASFRQ) and the two title lines.
+/// Case identification (IC, SBASE, REV, ..., BASFRQ; PSS/E 34 writes a "@!" column-header line
+/// above it) and the two title lines; sets RawParseContext::layout from REV.
 inline void read_raw_case_identification(RawParseContext& ctx) {
   RawCase& rc = ctx.rc;
   const std::string& src = rc.source;
   std::string_view ln;
-  if (!ctx.lines.next(ln)) throw LoadError(src + ":1: empty file (no case identification line)");
+  bool got = ctx.lines.next(ln);
+  while (got && raw_is_header_comment(ln)) got = ctx.lines.next(ln);
+  if (!got) throw LoadError(src + ":1: empty file (no case identification line)");
+  const int id_line = ctx.lines.line();
   {
-    RawRecord r(split_raw_line(ln, src + ":1"), rc.source, 1, "case identification");
+    RawRecord r(split_raw_line(ln, src + ":" + std::to_string(id_line)), rc.source, id_line,
+                "case identification");
     rc.ic = r.integer(0, "IC", 0);
     rc.sbase_mva = r.real(1, "SBASE", 100.0);
     if (!(rc.sbase_mva > 0.0))
       throw LoadError(r.where(1, "SBASE") + ": must be positive, got " +
                       std::to_string(rc.sbase_mva));
     rc.revision = r.integer(2, "REV");
-    if (rc.revision != 32 && rc.revision != 33)
+    if (rc.revision == 35)
+      throw LoadError(r.where(2, "REV") +
+                      ": revision 35 not supported (this reader reads revisions 32, 33 and 34; "
+                      "revision 35 moves generator NREG, adds BASLOD, switched-shunt IDs and "
+                      "block statuses and moves transformer NODn: docs/psse-raw.md#revision-35)");
+    if (rc.revision < 32 || rc.revision > 34)
       throw LoadError(r.where(2, "REV") + ": revision " + std::to_string(rc.revision) +
-                      " not supported (this reader reads revisions 32 and 33)");
+                      " not supported (this reader reads revisions 32, 33 and 34)");
     rc.base_freq_hz = r.real(5, "BASFRQ", 60.0);
     if (!(rc.base_freq_hz > 0.0)) throw LoadError(r.where(5, "BASFRQ") + ": must be positive");
   }
-  if (!ctx.lines.next(ln)) throw LoadError(src + ":2: file ends before title line 1");
+  ctx.layout = raw_layout(rc.revision);
+  if (!ctx.lines.next(ln))
+    throw LoadError(src + ":" + std::to_string(id_line + 1) + ": file ends before title line 1");
   rc.title1 = rstrip(std::string(ln));
-  if (!ctx.lines.next(ln)) throw LoadError(src + ":3: file ends before title line 2");
+  if (!ctx.lines.next(ln))
+    throw LoadError(src + ":" + std::to_string(id_line + 2) + ": file ends before title line 2");
   rc.title2 = rstrip(std::string(ln));
+}
+
+/// The system-wide data of revision 34 (between the title lines and the bus data): PSS/E's own
+/// solution settings (GENERAL, GAUSS, NEWTON, ADJUST, TYSL, SOLVER) and the names of the rating
+/// sets (RATING), closed by "0 / END OF SYSTEM-WIDE DATA". None of it is network data; the
+/// power flow takes its settings from PowerFlowOptions, so the records are named in one note.
+/// A record with another keyword (a bus record where this data belongs, say) is refused.
+inline void read_raw_system_wide_data(RawParseContext& ctx) {
+  const std::string& src = ctx.rc.source;
+  static constexpr std::string_view kKeywords[] = {"GENERAL", "GAUSS",  "NEWTON", "ADJUST",
+                                                   "TYSL",    "SOLVER", "RATING"};
+  std::string seen;
+  int first = 0, last = 0;
+  std::string_view ln;
+  while (ctx.lines.next(ln)) {
+    const int lno = ctx.lines.line();
+    const std::string where = src + ":" + std::to_string(lno);
+    const auto fields = split_raw_line(ln, where + ": system-wide data record");
+    bool is_q = false;
+    if (raw_is_terminator(fields, is_q)) {
+      if (is_q)
+        throw LoadError(where + ": end-of-data 'Q' inside the system-wide data (no bus data)");
+      if (first > 0)
+        ctx.rc.notes.push_back(src + ":" + std::to_string(first) + "-" + std::to_string(last) +
+                               ": system-wide data (" + seen +
+                               ") not applied: PSS/E solution settings and rating-set names; "
+                               "the power flow uses PowerFlowOptions");
+      return;
+    }
+    if (fields.empty()) continue;
+    std::string key = fields[0].text;
+    for (char& c : key)
+      if (c >= 'a' && c <= 'z') c = static_cast<char>(c - 'a' + 'A');
+    bool known = false;
+    for (std::string_view k : kKeywords) known |= key == k;
+    if (!known)
+      throw LoadError(where + ": system-wide data record: '" + fields[0].text +
+                      "' is not a system-wide data keyword (GENERAL, GAUSS, NEWTON, ADJUST, "
+                      "TYSL, SOLVER, RATING); revision-34 files put these records between the "
+                      "title lines and '0 / END OF SYSTEM-WIDE DATA'");
+    if (first == 0) first = lno;
+    last = lno;
+    if (seen.find(key) == std::string::npos) seen += (seen.empty() ? "" : ", ") + key;
+  }
+  throw LoadError(src + ":" + std::to_string(ctx.lines.line()) +
+                  ": file ends inside the system-wide data (no '0 / END OF SYSTEM-WIDE DATA' "
+                  "line)");
 }
 
 /// Bus record: I, 'NAME', BASKV, IDE, AREA, ZONE, OWNER, VM, VA.
@@ -79,7 +141,8 @@ void read_raw_bus_device(const RawRecord& r, Device& d) {
   d.status = r.integer(2, "STATUS", 1);
 }
 
-/// Load record: I, ID, STATUS, AREA, ZONE, PL, QL, IP, IQ, YP, YQ (the rest is not read).
+/// Load record: I, ID, STATUS, AREA, ZONE, PL, QL, IP, IQ, YP, YQ (the rest is not read, but
+/// for revision 34's distributed generation DGENP, DGENQ, DGENF, which is reported).
 inline void read_raw_load(RawParseContext& ctx, const RawRecord& r) {
   RawLoad l;
   read_raw_bus_device(r, l);
@@ -93,6 +156,17 @@ inline void read_raw_load(RawParseContext& ctx, const RawRecord& r) {
   l.yq_mvar = r.real(10, "YQ", 0.0);
   ctx.warn_abs(r, 5, "PL", l.pl_mw, kRawMaxPowerMw, "MW", "");
   ctx.warn_abs(r, 6, "QL", l.ql_mvar, kRawMaxPowerMw, "Mvar", "");
+  if (const int k = ctx.layout.load_dgen; k >= 0) {
+    const auto kp = static_cast<std::size_t>(k);
+    const double dgenp = r.real(kp, "DGENP", 0.0);
+    const double dgenq = r.real(kp + 1, "DGENQ", 0.0);
+    const int dgenf = r.integer(kp + 2, "DGENF", 0);
+    if (dgenf != 0 && l.status != 0 && (dgenp != 0.0 || dgenq != 0.0))
+      ctx.note(RawNoteKind::dgen,
+               r.where(kp + 2, "DGENF") + ": load '" + l.id + "' at bus " + std::to_string(l.bus) +
+                   ": distributed generation DGENP " + r.text(kp, "DGENP", "0") + " MW, DGENQ " +
+                   r.text(kp + 1, "DGENQ", "0") + " Mvar not modelled; the load is PL/QL as given");
+  }
   ctx.rc.loads.push_back(std::move(l));
 }
 
@@ -106,7 +180,7 @@ inline void read_raw_fixed_shunt(RawParseContext& ctx, const RawRecord& r) {
 }
 
 /// Generator record: I, ID, PG, QG, QT, QB, VS, IREG, MBASE, ZR, ZX, RT, XT, GTAP, STAT, RMPCT,
-/// PT, PB, O1, F1 .. O4, F4, WMOD, WPF.
+/// PT, PB, O1, F1 .. O4, F4, WMOD, WPF, and in revision 34 NREG (a node of the regulated bus).
 inline void read_raw_generator(RawParseContext& ctx, const RawRecord& r) {
   RawGenerator g;
   g.line = r.line();
@@ -152,11 +226,22 @@ inline void read_raw_generator(RawParseContext& ctx, const RawRecord& r) {
                                     std::to_string(g.wmod) + " at bus " + std::to_string(g.bus) +
                                     " not modelled; treated as a conventional unit (QT/QB "
                                     "limits, VS setpoint)");
+  if (const int k = ctx.layout.generator_nreg; k >= 0) {
+    const int nreg = r.integer(static_cast<std::size_t>(k), "NREG", 0);
+    if (nreg != 0)
+      ctx.note(RawNoteKind::node, r.where(static_cast<std::size_t>(k), "NREG") + ": unit '" + g.id +
+                                      "' at bus " + std::to_string(g.bus) + " regulates node " +
+                                      std::to_string(nreg) +
+                                      " of the node-breaker model, which is not read; it "
+                                      "regulates the bus (IREG or its own)");
+  }
   ctx.rc.generators.push_back(std::move(g));
 }
 
-/// Non-transformer branch record: I, J, CKT, R, X, B, RATEA, RATEB, RATEC, GI, BI, GJ, BJ, ST.
+/// Non-transformer branch record: I, J, CKT, R, X, B, RATEA, RATEB, RATEC, GI, BI, GJ, BJ, ST;
+/// revision 34: I, J, CKT, R, X, B, 'NAME', RATE1 .. RATE12, GI, BI, GJ, BJ, ST (RATE1..3 kept).
 inline void read_raw_branch(RawParseContext& ctx, const RawRecord& r) {
+  const RawLayout& lay = ctx.layout;
   RawBranch b;
   b.line = r.line();
   b.from = r.bus_number(0, "I", true);
@@ -168,21 +253,54 @@ inline void read_raw_branch(RawParseContext& ctx, const RawRecord& r) {
   b.r_pu = r.real(3, "R");
   b.x_pu = r.real(4, "X");
   b.b_pu = r.real(5, "B", 0.0);
-  b.rate_a_mva = r.real(6, "RATEA", 0.0);
-  b.rate_b_mva = r.real(7, "RATEB", 0.0);
-  b.rate_c_mva = r.real(8, "RATEC", 0.0);
-  b.gi_pu = r.real(9, "GI", 0.0);
-  b.bi_pu = r.real(10, "BI", 0.0);
-  b.gj_pu = r.real(11, "GJ", 0.0);
-  b.bj_pu = r.real(12, "BJ", 0.0);
-  b.status = r.integer(13, "ST", 1);
+  if (lay.branch_name >= 0)
+    b.name = rstrip(r.text(static_cast<std::size_t>(lay.branch_name), "NAME", std::string{}));
+  const std::size_t kr = lay.branch_rate;
+  b.rate_a_mva = r.real(kr, lay.branch_rate_names[0], 0.0);
+  b.rate_b_mva = r.real(kr + 1, lay.branch_rate_names[1], 0.0);
+  b.rate_c_mva = r.real(kr + 2, lay.branch_rate_names[2], 0.0);
+  const std::size_t kg = lay.branch_gi;
+  b.gi_pu = r.real(kg, "GI", 0.0);
+  b.bi_pu = r.real(kg + 1, "BI", 0.0);
+  b.gj_pu = r.real(kg + 2, "GJ", 0.0);
+  b.bj_pu = r.real(kg + 3, "BJ", 0.0);
+  b.status = r.integer(kg + 4, "ST", 1);
   constexpr std::string_view open = ": the branch acts as open";
   ctx.warn_abs(r, 3, "R", b.r_pu, kRawMaxImpedancePu, "p.u.", open);
   ctx.warn_abs(r, 4, "X", b.x_pu, kRawMaxImpedancePu, "p.u.", open);
   ctx.warn_abs(r, 5, "B", b.b_pu, kRawMaxImpedancePu, "p.u.", "");
-  ctx.warn_negative(r, 6, "RATEA", b.rate_a_mva);
-  ctx.warn_negative(r, 7, "RATEB", b.rate_b_mva);
-  ctx.warn_negative(r, 8, "RATEC", b.rate_c_mva);
+  ctx.warn_negative(r, kr, lay.branch_rate_names[0], b.rate_a_mva);
+  ctx.warn_negative(r, kr + 1, lay.branch_rate_names[1], b.rate_b_mva);
+  ctx.warn_negative(r, kr + 2, lay.branch_rate_names[2], b.rate_c_mva);
+  ctx.rc.branches.push_back(std::move(b));
+}
+
+/// System switching device record (revision 34, between the branch and transformer data):
+/// I, J, CKT, X, RATE1 .. RATE12, STAT, NSTAT, MET, STYPE, 'NAME'. A breaker or switch between
+/// two buses, modelled as a branch of reactance X (default 1e-4 p.u.) and no resistance or
+/// charging, in service when STAT = 1; appended to RawCase::branches with
+/// RawBranch::switching_device set (docs/psse-raw.md#revision-34).
+inline void read_raw_switching_device(RawParseContext& ctx, const RawRecord& r) {
+  RawBranch b;
+  b.switching_device = true;
+  b.line = r.line();
+  b.from = r.bus_number(0, "I", true);
+  b.to = r.bus_number(1, "J", true);
+  if (b.from == b.to)
+    throw LoadError(r.where(1, "J") + ": switching device connects bus " + std::to_string(b.from) +
+                    " to itself");
+  b.ckt = r.text(2, "CKT", std::string("1"));
+  b.x_pu = r.real(3, "X", 1.0e-4);
+  ctx.warn_abs(r, 3, "X", b.x_pu, kRawMaxImpedancePu, "p.u.", ": the device acts as open");
+  b.rate_a_mva = r.real(4, "RATE1", 0.0);
+  b.rate_b_mva = r.real(5, "RATE2", 0.0);
+  b.rate_c_mva = r.real(6, "RATE3", 0.0);
+  ctx.warn_negative(r, 4, "RATE1", b.rate_a_mva);
+  b.status = r.integer(16, "STAT", 1);
+  if (b.status != 0 && b.status != 1)
+    throw LoadError(r.where(16, "STAT") + ": status " + std::to_string(b.status) +
+                    " not 0 (open) or 1 (closed)");
+  b.name = rstrip(r.text(20, "NAME", std::string{}));
   ctx.rc.branches.push_back(std::move(b));
 }
 
@@ -211,6 +329,20 @@ inline double read_raw_phase_shift(const RawRecord& r, std::size_t k, std::strin
   return ang;
 }
 
+/// Revision 34's NODn on a winding record: a node of the node-breaker model that the tap
+/// control regulates; reported when non-zero (the model is not read, CONTn names the bus).
+inline void read_raw_winding_node(RawParseContext& ctx, const RawRecord& rw, std::string_view name,
+                                  const std::string& what) {
+  if (ctx.layout.winding_node < 0) return;
+  const auto k = static_cast<std::size_t>(ctx.layout.winding_node);
+  const int node = rw.integer(k, name, 0);
+  if (node != 0)
+    ctx.note(RawNoteKind::node, rw.where(k, name) + ": " + what + ": controlled node " +
+                                    std::to_string(node) +
+                                    " of the node-breaker model is not read; the control, where "
+                                    "modelled, regulates the bus CONTn");
+}
+
 /// Two-winding transformer block: r1 is record 1, more holds records 2-4.
 inline void read_raw_transformer2(RawParseContext& ctx, const RawRecord& r1,
                                   const std::vector<RawRecord>& more) {
@@ -232,37 +364,40 @@ inline void read_raw_transformer2(RawParseContext& ctx, const RawRecord& r1,
   t.windv1 = r3.real(0, "WINDV1", t.cw == 2 ? 0.0 : 1.0);
   t.nomv1_kv = r3.real(1, "NOMV1", 0.0);
   t.ang1_deg = read_raw_phase_shift(r3, 2, "ANG1");
-  t.rata1_mva = r3.real(3, "RATA1", 0.0);
-  t.cod1 = r3.integer(6, "COD1", 0);
-  t.cont1 = r3.integer(7, "CONT1", 0);
-  t.rma1 = r3.real(8, "RMA1", 1.1);
-  t.rmi1 = r3.real(9, "RMI1", 0.9);
-  t.vma1 = r3.real(10, "VMA1", 1.1);
-  t.vmi1 = r3.real(11, "VMI1", 0.9);
-  t.ntp1 = r3.integer(12, "NTP1", 33);
+  const std::string_view rata1 = ctx.layout.winding_rate_names[0];
+  const std::size_t kc = ctx.layout.winding_cod;  // COD1; 6 before revision 34, 15 from it
+  t.rata1_mva = r3.real(3, rata1, 0.0);
+  t.cod1 = r3.integer(kc, "COD1", 0);
+  t.cont1 = r3.integer(kc + 1, "CONT1", 0);
+  t.rma1 = r3.real(kc + 2, "RMA1", 1.1);
+  t.rmi1 = r3.real(kc + 3, "RMI1", 0.9);
+  t.vma1 = r3.real(kc + 4, "VMA1", 1.1);
+  t.vmi1 = r3.real(kc + 5, "VMI1", 0.9);
+  t.ntp1 = r3.integer(kc + 6, "NTP1", 33);
   const std::string id =
       "transformer " + std::to_string(t.from) + "-" + std::to_string(t.to) + " ckt '" + t.ckt + "'";
   if (t.cod1 == 1 && (t.ntp1 < 2 || !(t.rma1 > t.rmi1) || !(t.vma1 >= t.vmi1)))
-    ctx.note(RawNoteKind::cod, r3.where(8, "RMA1") + ": " + id +
+    ctx.note(RawNoteKind::cod, r3.where(kc + 2, "RMA1") + ": " + id +
                                    ": tap control range unusable (needs RMA1 > RMI1, VMA1 >= "
                                    "VMI1, NTP1 >= 2); the ratio stays at WINDV1/WINDV2 even "
                                    "with PowerFlowOptions::tap_control");
-  t.tab1 = r3.integer(13, "TAB1", 0);
+  t.tab1 = r3.integer(kc + 7, "TAB1", 0);
+  read_raw_winding_node(ctx, r3, "NOD1", id + ", winding 1");
   t.windv1_given = r3.has(0);
   t.windv2 = r4.real(0, "WINDV2", t.cw == 2 ? 0.0 : 1.0);
   t.windv2_given = r4.has(0);
   t.nomv2_kv = r4.real(1, "NOMV2", 0.0);
-  ctx.warn_negative(r3, 3, "RATA1", t.rata1_mva);
+  ctx.warn_negative(r3, 3, rata1, t.rata1_mva);
   if (t.cod1 > 0)
-    ctx.note(RawNoteKind::cod, r3.where(6, "COD1") + ": " + id + ": tap control mode " +
+    ctx.note(RawNoteKind::cod, r3.where(kc, "COD1") + ": " + id + ": tap control mode " +
                                    std::to_string(t.cod1) + " (CONT1 " + std::to_string(t.cont1) +
                                    (t.cod1 == 1 && t.cont1 != 0
                                         ? ") off by default; the ratio stays at WINDV1/WINDV2 "
                                           "unless PowerFlowOptions::tap_control"
                                         : ") not modelled; the ratio stays at WINDV1/WINDV2"));
   if (t.tab1 != 0)
-    ctx.note(RawNoteKind::tab, r3.where(13, "TAB1") + ": " + id + ": impedance correction table " +
-                                   std::to_string(t.tab1) +
+    ctx.note(RawNoteKind::tab, r3.where(kc + 7, "TAB1") + ": " + id +
+                                   ": impedance correction table " + std::to_string(t.tab1) +
                                    " not applied; the impedance is R1-2/X1-2 as given");
   if (t.cw != 2 && (!(t.windv1 > 0.0) || !(t.windv2 > 0.0)))
     throw LoadError(r3.where(0, "WINDV1") + ": winding ratios must be positive");
@@ -302,7 +437,9 @@ inline void read_raw_transformer3(RawParseContext& ctx, const RawRecord& r1,
   static constexpr std::string_view kW[3] = {"WINDV1", "WINDV2", "WINDV3"};
   static constexpr std::string_view kN[3] = {"NOMV1", "NOMV2", "NOMV3"};
   static constexpr std::string_view kA[3] = {"ANG1", "ANG2", "ANG3"};
-  static constexpr std::string_view kRa[3] = {"RATA1", "RATA2", "RATA3"};
+  const std::string_view* kRa = ctx.layout.winding_rate_names;
+  static constexpr std::string_view kNod[3] = {"NOD1", "NOD2", "NOD3"};
+  const std::size_t kc = ctx.layout.winding_cod;  // CODn; 6 before revision 34, 15 from it
   static constexpr std::string_view kC[3] = {"COD1", "COD2", "COD3"};
   static constexpr std::string_view kCo[3] = {"CONT1", "CONT2", "CONT3"};
   static constexpr std::string_view kT[3] = {"TAB1", "TAB2", "TAB3"};
@@ -317,18 +454,20 @@ inline void read_raw_transformer3(RawParseContext& ctx, const RawRecord& r1,
     t.ang_deg[w] = read_raw_phase_shift(rw, 2, kA[w]);
     t.rata_mva[w] = rw.real(3, kRa[w], 0.0);
     ctx.warn_negative(rw, 3, kRa[w], t.rata_mva[w]);
-    t.cod[w] = rw.integer(6, kC[w], 0);
-    t.cont[w] = rw.integer(7, kCo[w], 0);
-    t.tab[w] = rw.integer(13, kT[w], 0);
+    t.cod[w] = rw.integer(kc, kC[w], 0);
+    t.cont[w] = rw.integer(kc + 1, kCo[w], 0);
+    t.tab[w] = rw.integer(kc + 7, kT[w], 0);
+    read_raw_winding_node(ctx, rw, kNod[w],
+                          "three-winding transformer " + id + ", winding " + std::to_string(w + 1));
     const std::string winding =
         ": three-winding transformer " + id + ", winding " + std::to_string(w + 1) + ": ";
     if (t.cod[w] > 0)
-      ctx.note(RawNoteKind::cod, rw.where(6, kC[w]) + winding + "tap control mode " +
+      ctx.note(RawNoteKind::cod, rw.where(kc, kC[w]) + winding + "tap control mode " +
                                      std::to_string(t.cod[w]) + " (" + std::string(kCo[w]) + " " +
                                      std::to_string(t.cont[w]) +
                                      ") not modelled; the ratio stays at " + std::string(kW[w]));
     if (t.tab[w] != 0)
-      ctx.note(RawNoteKind::tab, rw.where(13, kT[w]) + winding + "impedance correction table " +
+      ctx.note(RawNoteKind::tab, rw.where(kc + 7, kT[w]) + winding + "impedance correction table " +
                                      std::to_string(t.tab[w]) +
                                      " not applied; the impedances are as given");
   }
@@ -394,7 +533,8 @@ inline void read_raw_area(RawParseContext& ctx, const RawRecord& r) {
 }
 
 /// Switched shunt record: I, MODSW, ADJM, STAT, VSWHI, VSWLO, SWREM, RMPCT, 'RMIDNT', BINIT,
-/// N1, B1 .. N8, B8 (held at BINIT; the blocks are kept for the optional control).
+/// N1, B1 .. N8, B8 (held at BINIT; the blocks are kept for the optional control); revision 34
+/// calls SWREM SWREG and appends NREG.
 inline void read_raw_switched_shunt(RawParseContext& ctx, const RawRecord& r) {
   RawSwitchedShunt s;
   s.line = r.line();
@@ -404,7 +544,7 @@ inline void read_raw_switched_shunt(RawParseContext& ctx, const RawRecord& r) {
   s.modsw = r.integer(1, "MODSW", 1);
   s.vswhi_pu = r.real(4, "VSWHI", 1.0);
   s.vswlo_pu = r.real(5, "VSWLO", 1.0);
-  s.swrem = r.integer(6, "SWREM", 0);
+  s.swrem = r.integer(6, ctx.layout.swrem_name, 0);
   if (s.swrem < 0) s.swrem = -s.swrem;
   static constexpr std::string_view kN[8] = {"N1", "N2", "N3", "N4", "N5", "N6", "N7", "N8"};
   static constexpr std::string_view kB[8] = {"B1", "B2", "B3", "B4", "B5", "B6", "B7", "B8"};
@@ -417,6 +557,14 @@ inline void read_raw_switched_shunt(RawParseContext& ctx, const RawRecord& r) {
     if (nk > 0 && bk != 0.0) s.blocks.emplace_back(nk, bk);
   }
   const std::string at = ": switched shunt at bus " + std::to_string(s.bus);
+  if (const int k = ctx.layout.switched_shunt_nreg; k >= 0) {
+    const int nreg = r.integer(static_cast<std::size_t>(k), "NREG", 0);
+    if (nreg != 0)
+      ctx.note(RawNoteKind::node, r.where(static_cast<std::size_t>(k), "NREG") + at +
+                                      ": regulated node " + std::to_string(nreg) +
+                                      " of the node-breaker model is not read; the control, "
+                                      "where modelled, regulates the bus SWREG");
+  }
   if (s.modsw == 1 && s.status != 0 && !(s.vswhi_pu >= s.vswlo_pu))
     ctx.note(RawNoteKind::modsw, r.where(4, "VSWHI") + at +
                                      ": VSWHI below VSWLO; held at BINIT even with "
@@ -439,6 +587,15 @@ inline void skip_raw_record(RawParseContext& ctx, const RawRecord& r) {
   s.last_skipped = r.line();
 }
 
+/// Substation data (revision 34, the last section): the node-breaker model of a substation, whose
+/// switching devices split or join its buses. Not read, so a file that has any is refused: the
+/// bus-branch data alone may not be the network the file means (docs/psse-raw.md#revision-34).
+inline void refuse_raw_substation(RawParseContext& /*ctx*/, const RawRecord& r) {
+  throw LoadError(r.where(0, "IS") +
+                  ": substation data (node-breaker model) is not supported; the bus-branch data "
+                  "alone may not be the network this file describes, so the file is refused");
+}
+
 /// One RAW section: its name in messages and the reader of its records.
 struct RawSection {
   std::string_view name;
@@ -446,7 +603,7 @@ struct RawSection {
 };
 
 /// The sections in file order: revision 32 ends with the GNE devices, revision 33 adds the
-/// induction machines.
+/// induction machines (kRawSectionsRev34 below for revision 34).
 inline constexpr RawSection kRawSections[] = {
     {"bus", read_raw_bus},
     {"load", read_raw_load},
@@ -472,6 +629,40 @@ inline constexpr RawSection kRawSections[] = {
 inline constexpr int kRawSectionsRev32 = 18;
 inline constexpr int kRawSectionsRev33 = 19;
 static_assert(sizeof(kRawSections) / sizeof(kRawSections[0]) == kRawSectionsRev33);
+
+/// Revision 34 in file order (after the system-wide data): the system switching devices between
+/// the branch and transformer data, and the substation data after the induction machines.
+inline constexpr RawSection kRawSectionsRev34[] = {
+    {"bus", read_raw_bus},
+    {"load", read_raw_load},
+    {"fixed shunt", read_raw_fixed_shunt},
+    {"generator", read_raw_generator},
+    {"branch", read_raw_branch},
+    {"system switching device", read_raw_switching_device},
+    {"transformer", read_raw_transformer},
+    {"area interchange", read_raw_area},
+    {"two-terminal dc line", skip_raw_record},
+    {"vsc dc line", skip_raw_record},
+    {"impedance correction table", skip_raw_record},
+    {"multi-terminal dc line", skip_raw_record},
+    {"multi-section line", skip_raw_record},
+    {"zone", skip_raw_record},
+    {"inter-area transfer", skip_raw_record},
+    {"owner", skip_raw_record},
+    {"facts device", skip_raw_record},
+    {"switched shunt", read_raw_switched_shunt},
+    {"gne device", skip_raw_record},
+    {"induction machine", skip_raw_record},
+    {"substation", refuse_raw_substation},
+};
+
+/// The sections of a revision, in file order.
+inline std::span<const RawSection> raw_sections(int revision) {
+  if (revision >= 34) return kRawSectionsRev34;
+  return std::span<const RawSection>(kRawSections,
+                                     revision == 33 ? static_cast<std::size_t>(kRawSectionsRev33)
+                                                    : static_cast<std::size_t>(kRawSectionsRev32));
+}
 
 /// The notes that summarise the whole case, added after the last section: per-kind note counts
 /// beyond kRawMaxNotesPerKind, the switched shunts held at BINIT, scheduled area interchange.
