@@ -6,7 +6,9 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <fstream>
 #include <numbers>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -73,8 +75,28 @@ const std::vector<PublicCase>& cases() {
       {"three_winding_powermodels/three_winding_test.raw", false, false, false, 151.0, 1005, 8, 15,
        "five three-winding transformers with STAT 0..4 (stars at buses 1004-1008, the first "
        "isolated) written by hand for PowerModels.jl; the VM/VA were never solved"},
+      {"wecc179_paraemt/wecc179.raw", false, true, false, 3.29, 72, 179, 263,
+       "PSS/E-written RAW revision 34 (PSS(R)E-34.8) WECC 179-bus case: the printed voltages "
+       "leave 3.3 Mvar at bus 72, but the flat-start power flow lands within 5.1e-6 p.u. of them"},
+      {"ieee39_paraemt/39bus.raw", false, false, false, 110.4, 6, 39, 46,
+       "PSS/E-written RAW revision 34 New England 39-bus case whose transformer 31-6 has WINDV1 "
+       "0.97143 while the stored voltages were solved with 1.0: the mismatch sits at its two ends "
+       "only (the next test case solves it with 1.0)"},
+      {"wecc240_paraemt/WECC240.raw", false, false, false, 5.44, 2401, 243, 451,
+       "PSS/E-written RAW revision 34 WECC 240-bus case: the stored voltages nearly solve the "
+       "data (5.4 Mvar at the stiff bus 2401), but 19 plants regulate a remote PV bus (IREG), "
+       "which PSS/E holds and this power flow replaces by the plant's own bus (noted)"},
   };
   return c;
+}
+
+// The text of a committed case.
+std::string public_case_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  REQUIRE(in);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
 }
 
 }  // namespace test_public_cases
@@ -124,4 +146,33 @@ TEST_CASE("public PSS/E cases: power flow against the stored solution") {
       CHECK(bus == pc.worst_bus);
     }
   }
+}
+
+TEST_CASE(
+    "public PSS/E cases: the 39-bus case solves to its stored voltages with WINDV1 = 1.0 at 31-6") {
+  using namespace test_public_cases;
+  const std::string path =
+      std::string(GRIDSHIELD_TEST_DATA_DIR "/power/cases/") + "ieee39_paraemt/39bus.raw";
+  std::string text = public_case_text(path);
+  const std::string from = "0.97143,   0.000,   0.000,";
+  const std::size_t p = text.find(from);
+  REQUIRE(p != std::string::npos);
+  REQUIRE(text.find(from, p + 1) == std::string::npos);
+  text.replace(p, 7, "1.00000");
+  const Network net = make_network(parse_raw(text, path));
+  const StoredSolutionCheck sc = check_stored_solution(net);
+  CAPTURE(sc.worst_p_mw);
+  CAPTURE(sc.worst_q_mvar);
+  CHECK(sc.solves);
+  PowerFlowData d(net);
+  PowerFlowOptions opt;
+  opt.flat_start = true;
+  REQUIRE(solve_power_flow(net, d, opt).converged);
+  double dv = 0.0, dth = 0.0;
+  max_deviation(net, d, dv, dth);
+  MESSAGE("39bus.raw with WINDV1 = 1.0 at 31-6: max |dV| "
+          << dv << " p.u., max |dtheta| " << dth << " deg, stored-solution mismatch "
+          << sc.worst_p_mw << " MW, " << sc.worst_q_mvar << " Mvar");
+  CHECK(dv <= 1e-4);
+  CHECK(dth <= 0.01);
 }
