@@ -278,6 +278,12 @@ inline Network make_network(const RawCase& rc) {
     }
   }
   net.reindex();
+  // Fields whose position depends on the revision (docs/psse-raw.md#revision-34), as messages
+  // name them.
+  const detail::RawLayout lay = detail::raw_layout(rc.revision);
+  const std::string swrem_field =
+      std::to_string(lay.switched_shunt_modsw + 6) + " (" + std::string(lay.swrem_name) + ")";
+  const std::string cont1_field = std::to_string(lay.winding_cod + 2) + " (CONT1)";
   auto bus_of = [&](int number, int line, const char* section, const char* field) {
     const Index i = net.bus_index(number);
     if (i < 0)
@@ -310,7 +316,7 @@ inline Network make_network(const RawCase& rc) {
     if (s.modsw != 1 || !(s.vswhi_pu >= s.vswlo_pu)) continue;  // the reader noted a bad band
     SwitchedShunt c;
     c.bus = i;
-    c.reg_bus = s.swrem != 0 ? bus_of(s.swrem, s.line, "switched shunt", "7 (SWREM)") : i;
+    c.reg_bus = s.swrem != 0 ? bus_of(s.swrem, s.line, "switched shunt", swrem_field.c_str()) : i;
     c.v_lo_pu = s.vswlo_pu;
     c.v_hi_pu = s.vswhi_pu;
     c.binit_mvar = s.binit_mvar;
@@ -453,7 +459,7 @@ inline Network make_network(const RawCase& rc) {
       // Ratio limits and step in units of `tap`: WINDV1 enters t1 linearly (CW codes).
       const double per_windv = detail::raw_winding_ratio(t.cw, 1.0, true, t.nomv1_kv, kv_i) / t2;
       b.tap_control = true;
-      b.tap_ctl_bus = bus_of(std::abs(t.cont1), t.line + 2, "transformer", "8 (CONT1)");
+      b.tap_ctl_bus = bus_of(std::abs(t.cont1), t.line + 2, "transformer", cont1_field.c_str());
       b.tap_ctl_raises_with_tap = t.cont1 < 0;
       b.tap_min = t.rmi1 * per_windv;
       b.tap_max = t.rma1 * per_windv;

@@ -136,7 +136,7 @@ TEST_CASE("power::parse_raw errors name the source, line and field") {
   SUBCASE("unsupported revision") {
     const auto m = load_error_of(replaced(good, "0,   100.00,  32,", "0,   100.00,  36,"));
     CHECK(m.find("t.raw:1: case identification record, field 3 (REV): revision 36 not supported "
-                 "(this reader reads revisions 32, 33 and 34)") != std::string::npos);
+                 "(this reader reads revisions 32 to 35)") != std::string::npos);
   }
   SUBCASE("missing field") {
     const auto m = load_error_of(

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
-// PSS/E RAW revision 34: the hand-made case4 in revision 34 against the same network in
-// revision 33, the system switching devices, the fields revision 34 adds, and what is refused
-// (docs/psse-raw.md#revision-34).
+// PSS/E RAW revisions 34 and 35: the hand-made case4 in revisions 34 and 35 against the same
+// network in revision 33, the system switching devices, the fields revisions 34 and 35 add or
+// move, and what is refused (docs/psse-raw.md#revision-34, #revision-35).
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 
 #include "gridshield/core/error.hpp"
 #include "gridshield/power/io/psse_raw.hpp"
@@ -27,6 +28,7 @@ using gridshield::power::RawCase;
 
 const std::string kV33Path = GRIDSHIELD_TEST_DATA_DIR "/power/case4_v33.raw";
 const std::string kV34Path = GRIDSHIELD_TEST_DATA_DIR "/power/case4_v34.raw";
+const std::string kV35Path = GRIDSHIELD_TEST_DATA_DIR "/power/case4_v35.raw";
 
 std::string v34_text(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -71,6 +73,51 @@ void v34_solve(const Network& net, PowerFlowData& d) {
   REQUIRE(gridshield::power::solve_power_flow(net, d, opt).converged);
 }
 
+// The networks of two files and their flat-start solutions are the same: every branch, every
+// unit's fields and every solved voltage.
+void v34_check_same_network(const RawCase& a, const RawCase& b) {
+  REQUIRE(a.generators.size() == b.generators.size());
+  for (std::size_t k = 0; k < a.generators.size(); ++k) {
+    CAPTURE(k);
+    const auto& ga = a.generators[k];
+    const auto& gb = b.generators[k];
+    CHECK(ga.mbase_mva == gb.mbase_mva);
+    CHECK(ga.zx_pu == gb.zx_pu);
+    CHECK(ga.gtap == gb.gtap);
+    CHECK(ga.status == gb.status);
+    CHECK(ga.rmpct == gb.rmpct);
+    CHECK(ga.pt_mw == gb.pt_mw);
+    CHECK(ga.pb_mw == gb.pb_mw);
+    CHECK(ga.wmod == gb.wmod);
+    CHECK(ga.wpf == gb.wpf);
+  }
+  const Network na = gridshield::power::make_network(a);
+  const Network nb = gridshield::power::make_network(b);
+  REQUIRE(nb.n_bus() == na.n_bus());
+  REQUIRE(nb.n_branch() == na.n_branch());
+  for (std::size_t k = 0; k < na.branches.size(); ++k) {
+    CAPTURE(k);
+    CHECK(nb.branches[k].r_pu == na.branches[k].r_pu);
+    CHECK(nb.branches[k].x_pu == na.branches[k].x_pu);
+    CHECK(nb.branches[k].b_pu == na.branches[k].b_pu);
+    CHECK(nb.branches[k].tap == na.branches[k].tap);
+    CHECK(nb.branches[k].rating_mw == na.branches[k].rating_mw);
+  }
+  for (std::size_t i = 0; i < na.buses.size(); ++i) {
+    CHECK(nb.buses[i].shunt_b_mvar == na.buses[i].shunt_b_mvar);
+    CHECK(nb.buses[i].load_p_mw == na.buses[i].load_p_mw);
+  }
+  PowerFlowData da(na), db(nb);
+  v34_solve(na, da);
+  v34_solve(nb, db);
+  for (Index i = 0; i < na.n_bus(); ++i) {
+    CHECK(db.vm_pu[i] == doctest::Approx(da.vm_pu[i]).epsilon(1e-12));
+    CHECK(db.va_rad[i] == doctest::Approx(da.va_rad[i]).epsilon(1e-12));
+  }
+  // The solution is not trivial: bus 4 sits well below the flat start.
+  CHECK(db.vm_pu[3] < 0.95);
+}
+
 // A closed breaker between buses 2 and 3 of case4_v34.raw (X = 1e-4 p.u., STAT as given).
 std::string v34_with_breaker(const std::string& stat) {
   return v34_replace(v34_text(kV34Path), "0 / END OF SYSTEM SWITCHING DEVICE DATA",
@@ -110,28 +157,64 @@ TEST_CASE(
   CHECK(r34.transformers[0].cod1 == 0);
   CHECK(r34.transformers[0].ntp1 == 33);
   CHECK(r34.transformers[0].rma1 == 1.1);
+  v34_check_same_network(r33, r34);
+}
 
-  const Network n33 = gridshield::power::make_network(r33);
-  const Network n34 = gridshield::power::make_network(r34);
-  REQUIRE(n34.n_bus() == n33.n_bus());
-  REQUIRE(n34.n_branch() == n33.n_branch());
-  for (std::size_t k = 0; k < n33.branches.size(); ++k) {
-    CAPTURE(k);
-    CHECK(n34.branches[k].r_pu == n33.branches[k].r_pu);
-    CHECK(n34.branches[k].x_pu == n33.branches[k].x_pu);
-    CHECK(n34.branches[k].b_pu == n33.branches[k].b_pu);
-    CHECK(n34.branches[k].tap == n33.branches[k].tap);
-    CHECK(n34.branches[k].rating_mw == n33.branches[k].rating_mw);
-  }
-  PowerFlowData d33(n33), d34(n34);
-  v34_solve(n33, d33);
-  v34_solve(n34, d34);
-  for (Index i = 0; i < n33.n_bus(); ++i) {
-    CHECK(d34.vm_pu[i] == doctest::Approx(d33.vm_pu[i]).epsilon(1e-12));
-    CHECK(d34.va_rad[i] == doctest::Approx(d33.va_rad[i]).epsilon(1e-12));
-  }
-  // The solution is not trivial: bus 4 sits well below the flat start.
-  CHECK(d34.vm_pu[3] < 0.95);
+TEST_CASE(
+    "power::parse_raw reads revision 35: case4 gives the network and solution of its revision-33 "
+    "twin") {
+  using namespace test_psse_raw_v34;
+  const RawCase r33 = gridshield::power::read_raw(kV33Path);
+  const RawCase r35 = gridshield::power::read_raw(kV35Path);
+  CHECK(r35.revision == 35);
+  REQUIRE(r35.transformers.size() == 1);
+  CHECK(r35.transformers[0].cod1 == 0);
+  CHECK(r35.transformers[0].rma1 == 1.1);
+  CHECK(r35.transformers[0].rmi1 == 0.9);
+  CHECK(r35.transformers[0].ntp1 == 33);
+  CHECK(r35.generators[1].mbase_mva == 200.0);
+  v34_check_same_network(r33, r35);
+  // A moved field is named at its revision-35 position.
+  CHECK(v34_error(v34_replace(v34_text(kV35Path), "     0,   0,   200.000,",
+                              "     0,   0,     0.000,")) ==
+        "t.raw:30: generator record, field 10 (MBASE): must be positive");
+}
+
+TEST_CASE("power::parse_raw revision 35: the switched shunt ID, NREG and block statuses") {
+  using namespace test_psse_raw_v34;
+  // The same shunt in revision 33 and 35; in 35 its second block is out of service (S2 = 0)
+  // and a third block follows.
+  const std::string r33_text = v34_replace(
+      v34_text(kV33Path), "0 / END OF SWITCHED SHUNT DATA",
+      "     4,  1,  0,  1,1.05000,0.95000,     3,  100.0,'            ',   10.00, 2,  5.00, 1,  "
+      "20.00\n0 / END OF SWITCHED SHUNT DATA");
+  const std::string r35_text = v34_replace(
+      v34_text(kV35Path), "0 / END OF SWITCHED SHUNT DATA",
+      "     4,'S1',   1,  0,  1,1.05000,0.95000,     3,   0, 100.0,'            ',   10.00, 1, 2,  "
+      "5.00, 0, 1,  20.00, 1, 3, -4.00\n0 / END OF SWITCHED SHUNT DATA");
+  const RawCase a = parse_raw(r33_text, "t.raw");
+  const RawCase b = parse_raw(r35_text, "t.raw");
+  REQUIRE(a.switched_shunts.size() == 1);
+  REQUIRE(b.switched_shunts.size() == 1);
+  const auto& sa = a.switched_shunts[0];
+  const auto& sb = b.switched_shunts[0];
+  CHECK(sb.id == "S1");
+  CHECK(sb.modsw == sa.modsw);
+  CHECK(sb.status == sa.status);
+  CHECK(sb.vswhi_pu == sa.vswhi_pu);
+  CHECK(sb.vswlo_pu == sa.vswlo_pu);
+  CHECK(sb.swrem == 3);
+  CHECK(sb.binit_mvar == 10.0);
+  REQUIRE(sa.blocks.size() == 2);
+  REQUIRE(sb.blocks.size() == 2);
+  CHECK(sb.blocks[0] == sa.blocks[0]);
+  CHECK(sb.blocks[1] == std::pair<int, double>(3, -4.0));
+  // Held at BINIT, both give the same network and solution.
+  v34_check_same_network(a, b);
+  CHECK(v34_error(v34_replace(r35_text, "     3,   0, 100.0", "     9,   0, 100.0")) ==
+        "t.raw:65: switched shunt record, field 8 (SWREG): bus 9 is not in the bus data");
+  CHECK(v34_error(v34_replace(r35_text, "5.00, 0, 1,", "5.00, 2, 1,")) ==
+        "t.raw:65: switched shunt record, field 16 (S2): block status 2 not 0 or 1");
 }
 
 TEST_CASE("power::parse_raw revision 34: a closed system switching device ties its buses") {
@@ -228,12 +311,15 @@ TEST_CASE("power::parse_raw revision 34: refusals name the line and field") {
     const auto m = v34_error(v34_replace(good, "0,   100.00, 34,", "0,   -100.00, 34,"));
     CHECK(m.find("t.raw:2: case identification record, field 2 (SBASE): must be positive") == 0);
   }
-  SUBCASE("revision 35 is refused by name") {
-    const auto m = v34_error(v34_replace(good, "0,   100.00, 34,", "0,   100.00, 35,"));
+  SUBCASE("revision 36 is refused") {
+    const auto m = v34_error(v34_replace(good, "0,   100.00, 34,", "0,   100.00, 36,"));
     CHECK(m ==
-          "t.raw:2: case identification record, field 3 (REV): revision 35 not supported "
-          "(this reader reads revisions 32, 33 and 34; revision 35 moves generator NREG, "
-          "adds BASLOD, switched-shunt IDs and block statuses and moves transformer NODn: "
-          "docs/psse-raw.md#revision-35)");
+          "t.raw:2: case identification record, field 3 (REV): revision 36 not supported "
+          "(this reader reads revisions 32 to 35)");
+  }
+  SUBCASE("a tap-control bus names CONT1 at its revision-34 position") {
+    const auto m =
+        v34_error(v34_replace(good, "400.00, 0,      0, 1.10000", "400.00, 1,      9, 1.10000"));
+    CHECK(m == "t.raw:45: transformer record, field 17 (CONT1): bus 9 is not in the bus data");
   }
 }

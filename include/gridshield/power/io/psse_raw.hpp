@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// Reader for PSS/E RAW power-flow files, revisions 32, 33 and 34 (the records a power flow needs).
+// Reader for PSS/E RAW power-flow files, revisions 32 to 35 (the records a power flow needs).
 //
 // What is read: case identification (SBASE, REV, base frequency, two title lines), buses,
 // loads, fixed shunts, generators (WMOD/WPF, IREG, RMPCT), non-transformer branches, two- and
@@ -7,8 +7,9 @@
 // BINIT). The other sections (DC lines, FACTS, impedance tables, zones, owners, GNE, induction
 // machines...) are skipped. Revision 34 adds the system-wide data (solution settings, noted),
 // system switching devices (read as branches), new fields in the load, generator, branch,
-// transformer and switched-shunt records (a field map per revision, RawLayout) and substation
-// data (refused). docs/psse-raw.md lists what is read, what is refused and what is reported.
+// transformer and switched-shunt records (a field map per revision, RawLayout; revision 35
+// moves a few more) and substation data (refused). docs/psse-raw.md lists what is read, what is
+// refused and what is reported.
 //
 // Reporting policy: every record or field that changes the network but is not modelled
 // (skipped sections, WMOD codes outside 0..3, transformer tap control COD > 0 and impedance
@@ -45,7 +46,7 @@
 
 namespace gridshield::power {
 
-/// @brief Parses RAW text (revision 32, 33 or 34).
+/// @brief Parses RAW text (revision 32 to 35).
 /// @param[in] text         the whole file content
 /// @param[in] source_name  name used in error messages and RawCase::source (e.g. the path)
 /// @param[in] opts         RawReadOptions::accept_truncated accepts a cut-off file with a note

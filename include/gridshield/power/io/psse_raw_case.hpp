@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// The records of a PSS/E RAW power-flow case (revisions 32, 33 and 34) as parse_raw returns them.
+// The records of a PSS/E RAW power-flow case (revisions 32 to 35) as parse_raw returns them.
 //
 // Every record keeps the file's own units and its source line; the bounds below decide which
 // parsed values parse_raw reports as physically absurd (docs/psse-raw.md).
@@ -74,13 +74,15 @@ struct RawFixedShunt {
 /// @brief One switched shunt, reduced to its initial susceptance (I, ..., STAT, ..., BINIT).
 struct RawSwitchedShunt {
   int bus = 0;
+  std::string id;  ///< ID (revision 35; empty before)
   int status = 1;
   double binit_mvar = 0.0;  ///< Mvar at 1 p.u. voltage; positive = capacitive
   int modsw = 1;            ///< MODSW control mode (0 locked, 1 discrete, 2 continuous, ...)
   double vswhi_pu = 1.0;    ///< VSWHI, upper edge of the voltage band (MODSW 1, 2)
   double vswlo_pu = 1.0;    ///< VSWLO, lower edge
   int swrem = 0;            ///< SWREM, regulated bus (0 = own bus)
-  /// Blocks (N_i steps of B_i Mvar each), in file order, up to 8.
+  /// Blocks (N_i steps of B_i Mvar each), in file order, up to 8 (revision 35: those in
+  /// service, S_i = 1).
   std::vector<std::pair<int, double>> blocks;
   int line = 0;
 };
@@ -192,7 +194,7 @@ struct RawCase {
   std::string source;          ///< file name or the name given to parse_raw
   int ic = 0;                  ///< IC change code
   double sbase_mva = 100.0;    ///< system base
-  int revision = 32;           ///< 32, 33 or 34
+  int revision = 32;           ///< 32 to 35
   double base_freq_hz = 60.0;  ///< BASFRQ
   std::string title1, title2;
   std::vector<RawBus> buses;

@@ -34,25 +34,38 @@ inline constexpr std::string_view kRawNoteKindNames[kRawNoteKinds] = {"WMOD",  "
 /// nine more ratings per transformer winding before CODn; everything else the reader uses keeps
 /// its position, and the fields revision 34 appends (generator and switched-shunt NREG,
 /// transformer NODn, load DGENP/DGENQ/DGENF) have an index here (-1: absent in this revision).
+/// Revision 35 moves the generator NREG after IREG and adds BASLOD after PB (MBASE .. WPF
+/// move), moves NODn after CONTn (RMAn .. TABn move by one) and gives the switched shunt an ID,
+/// NREG after SWREG and a status Si before each block (docs/psse-raw.md#revision-35).
 struct RawLayout {
   int revision = 33;
   // Non-transformer branch record.
-  int branch_name = -1;         ///< 'NAME' (revision 34)
+  int branch_name = -1;         ///< 'NAME' (revision 34, 35)
   std::size_t branch_rate = 6;  ///< first of the three ratings read (RATEA / RATE1)
   std::size_t branch_gi = 9;    ///< GI; BI, GJ, BJ and ST follow
   std::string_view branch_rate_names[3] = {"RATEA", "RATEB", "RATEC"};
   // Transformer winding record (record 3, and 4 and 5 of a three-winding transformer).
-  std::size_t winding_cod = 6;  ///< CODn; CONTn, RMAn, RMIn, VMAn, VMIn, NTPn, TABn follow
-  int winding_node = -1;        ///< NODn (revision 34)
+  std::size_t winding_cod = 6;  ///< CODn; CONTn follows
+  std::size_t winding_rma = 8;  ///< RMAn; RMIn, VMAn, VMIn, NTPn, TABn follow
+  int winding_node = -1;        ///< NODn (revision 34, 35)
   std::string_view winding_rate_names[3] = {"RATA1", "RATA2", "RATA3"};
-  // Fields appended in revision 34.
-  int generator_nreg = -1;       ///< generator NREG
-  int switched_shunt_nreg = -1;  ///< switched shunt NREG
-  int load_dgen = -1;            ///< load DGENP; DGENQ and DGENF follow
+  // Generator record.
+  std::size_t generator_mbase = 8;  ///< MBASE; ZR, ZX, RT, XT, GTAP, STAT, RMPCT, PT, PB follow
+  std::size_t generator_wmod = 26;  ///< WMOD; WPF follows
+  int generator_nreg = -1;          ///< NREG (revision 34, 35)
+  // Switched shunt record.
+  int switched_shunt_id = -1;             ///< 'ID' (revision 35)
+  std::size_t switched_shunt_modsw = 1;   ///< MODSW; ADJM, STAT, VSWHI, VSWLO, SWREM follow
+  std::size_t switched_shunt_binit = 9;   ///< BINIT
+  std::size_t switched_shunt_block = 10;  ///< the first block: N1 (revision 35: S1)
+  std::size_t switched_shunt_stride = 2;  ///< fields per block: Ni, Bi (revision 35: Si, Ni, Bi)
+  int switched_shunt_nreg = -1;           ///< NREG (revision 34, 35)
   std::string_view swrem_name = "SWREM";
+  // Load record.
+  int load_dgen = -1;  ///< DGENP; DGENQ and DGENF follow (revision 34, 35)
 };
 
-/// @brief The field layout of a revision (32, 33 or 34; parse_raw refuses the others first).
+/// @brief The field layout of a revision (32 to 35; parse_raw refuses the others first).
 inline RawLayout raw_layout(int revision) {
   RawLayout l;
   l.revision = revision;
@@ -64,6 +77,7 @@ inline RawLayout raw_layout(int revision) {
   l.branch_rate_names[1] = "RATE2";
   l.branch_rate_names[2] = "RATE3";
   l.winding_cod = 15;
+  l.winding_rma = 17;
   l.winding_node = 26;
   l.winding_rate_names[0] = "RATE1-1";
   l.winding_rate_names[1] = "RATE2-1";
@@ -72,6 +86,18 @@ inline RawLayout raw_layout(int revision) {
   l.switched_shunt_nreg = 26;
   l.load_dgen = 14;
   l.swrem_name = "SWREG";
+  if (revision < 35) return l;
+  l.winding_node = 17;
+  l.winding_rma = 18;
+  l.generator_nreg = 8;
+  l.generator_mbase = 9;
+  l.generator_wmod = 28;
+  l.switched_shunt_id = 1;
+  l.switched_shunt_modsw = 2;
+  l.switched_shunt_nreg = 8;
+  l.switched_shunt_binit = 11;
+  l.switched_shunt_block = 12;
+  l.switched_shunt_stride = 3;
   return l;
 }
 

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// One reader per PSS/E RAW section (revisions 32, 33 and 34), and the tables parse_raw walks.
+// One reader per PSS/E RAW section (revisions 32 to 35), and the tables parse_raw walks.
 //
 // Each reader takes one record (the first line of a multi-line transformer block), appends what
 // it reads to RawParseContext::rc, and throws LoadError naming source, line, section and field
@@ -41,14 +41,9 @@ inline void read_raw_case_identification(RawParseContext& ctx) {
       throw LoadError(r.where(1, "SBASE") + ": must be positive, got " +
                       std::to_string(rc.sbase_mva));
     rc.revision = r.integer(2, "REV");
-    if (rc.revision == 35)
-      throw LoadError(r.where(2, "REV") +
-                      ": revision 35 not supported (this reader reads revisions 32, 33 and 34; "
-                      "revision 35 moves generator NREG, adds BASLOD, switched-shunt IDs and "
-                      "block statuses and moves transformer NODn: docs/psse-raw.md#revision-35)");
-    if (rc.revision < 32 || rc.revision > 34)
+    if (rc.revision < 32 || rc.revision > 35)
       throw LoadError(r.where(2, "REV") + ": revision " + std::to_string(rc.revision) +
-                      " not supported (this reader reads revisions 32, 33 and 34)");
+                      " not supported (this reader reads revisions 32 to 35)");
     rc.base_freq_hz = r.real(5, "BASFRQ", 60.0);
     if (!(rc.base_freq_hz > 0.0)) throw LoadError(r.where(5, "BASFRQ") + ": must be positive");
   }
@@ -180,7 +175,8 @@ inline void read_raw_fixed_shunt(RawParseContext& ctx, const RawRecord& r) {
 }
 
 /// Generator record: I, ID, PG, QG, QT, QB, VS, IREG, MBASE, ZR, ZX, RT, XT, GTAP, STAT, RMPCT,
-/// PT, PB, O1, F1 .. O4, F4, WMOD, WPF, and in revision 34 NREG (a node of the regulated bus).
+/// PT, PB, O1, F1 .. O4, F4, WMOD, WPF, and in revision 34 NREG (a node of the regulated bus);
+/// revision 35: I, ID, PG, QG, QT, QB, VS, IREG, NREG, MBASE, ..., PT, PB, BASLOD, O1, ..., WPF.
 inline void read_raw_generator(RawParseContext& ctx, const RawRecord& r) {
   RawGenerator g;
   g.line = r.line();
@@ -201,28 +197,31 @@ inline void read_raw_generator(RawParseContext& ctx, const RawRecord& r) {
   ctx.warn_abs(r, 3, "QG", g.qg_mvar, kRawMaxPowerMw, "Mvar", "");
   g.ireg = r.integer(7, "IREG", 0);
   if (g.ireg < 0) g.ireg = -g.ireg;
-  g.mbase_mva = r.real(8, "MBASE", ctx.rc.sbase_mva);
-  if (!(g.mbase_mva > 0.0)) throw LoadError(r.where(8, "MBASE") + ": must be positive");
-  g.zr_pu = r.real(9, "ZR", 0.0);
-  g.zx_pu = r.real(10, "ZX", 1.0);
-  g.rt_pu = r.real(11, "RT", 0.0);
-  g.xt_pu = r.real(12, "XT", 0.0);
-  g.gtap = r.real(13, "GTAP", 1.0);
-  g.status = r.integer(14, "STAT", 1);
-  g.rmpct = r.real(15, "RMPCT", 100.0);
-  g.pt_mw = r.real(16, "PT", 9999.0);
-  g.pb_mw = r.real(17, "PB", -9999.0);
-  // WMOD and WPF follow the four owner pairs O1,F1..O4,F4 (fields 19-26).
-  g.wmod = r.integer(26, "WMOD", 0);
-  g.wpf = r.real(27, "WPF", 1.0);
+  const std::size_t km = ctx.layout.generator_mbase;  // 8; 9 in revision 35 (NREG before it)
+  g.mbase_mva = r.real(km, "MBASE", ctx.rc.sbase_mva);
+  if (!(g.mbase_mva > 0.0)) throw LoadError(r.where(km, "MBASE") + ": must be positive");
+  g.zr_pu = r.real(km + 1, "ZR", 0.0);
+  g.zx_pu = r.real(km + 2, "ZX", 1.0);
+  g.rt_pu = r.real(km + 3, "RT", 0.0);
+  g.xt_pu = r.real(km + 4, "XT", 0.0);
+  g.gtap = r.real(km + 5, "GTAP", 1.0);
+  g.status = r.integer(km + 6, "STAT", 1);
+  g.rmpct = r.real(km + 7, "RMPCT", 100.0);
+  g.pt_mw = r.real(km + 8, "PT", 9999.0);
+  g.pb_mw = r.real(km + 9, "PB", -9999.0);
+  // WMOD and WPF follow the four owner pairs O1,F1..O4,F4 (fields 19-26; in revision 35
+  // fields 21-28, after BASLOD, which only dispatch uses).
+  const std::size_t kw = ctx.layout.generator_wmod;
+  g.wmod = r.integer(kw, "WMOD", 0);
+  g.wpf = r.real(kw + 1, "WPF", 1.0);
   // WMOD 1: QT/QB as given; 2: +-|PG| tan(acos WPF); 3: Q fixed at PG tan(acos WPF)
   // (docs/psse-raw.md#generators). Other codes are not PSS/E 32/33 codes: reported.
   if ((g.wmod == 2 || g.wmod == 3) && g.status != 0 &&
       (!(std::fabs(g.wpf) > 0.0) || std::fabs(g.wpf) > 1.0))
-    throw LoadError(r.where(27, "WPF") + ": power factor " + r.text(27, "WPF", "1.0") +
+    throw LoadError(r.where(kw + 1, "WPF") + ": power factor " + r.text(kw + 1, "WPF", "1.0") +
                     " with WMOD " + std::to_string(g.wmod) + " must be in [-1, 0) or (0, 1]");
   if (g.wmod < 0 || g.wmod > 3)
-    ctx.note(RawNoteKind::wmod, r.where(26, "WMOD") + ": wind machine control mode " +
+    ctx.note(RawNoteKind::wmod, r.where(kw, "WMOD") + ": wind machine control mode " +
                                     std::to_string(g.wmod) + " at bus " + std::to_string(g.bus) +
                                     " not modelled; treated as a conventional unit (QT/QB "
                                     "limits, VS setpoint)");
@@ -369,19 +368,20 @@ inline void read_raw_transformer2(RawParseContext& ctx, const RawRecord& r1,
   t.rata1_mva = r3.real(3, rata1, 0.0);
   t.cod1 = r3.integer(kc, "COD1", 0);
   t.cont1 = r3.integer(kc + 1, "CONT1", 0);
-  t.rma1 = r3.real(kc + 2, "RMA1", 1.1);
-  t.rmi1 = r3.real(kc + 3, "RMI1", 0.9);
-  t.vma1 = r3.real(kc + 4, "VMA1", 1.1);
-  t.vmi1 = r3.real(kc + 5, "VMI1", 0.9);
-  t.ntp1 = r3.integer(kc + 6, "NTP1", 33);
+  const std::size_t ka = ctx.layout.winding_rma;  // RMA1; 8, from revision 34 17, 35 18
+  t.rma1 = r3.real(ka, "RMA1", 1.1);
+  t.rmi1 = r3.real(ka + 1, "RMI1", 0.9);
+  t.vma1 = r3.real(ka + 2, "VMA1", 1.1);
+  t.vmi1 = r3.real(ka + 3, "VMI1", 0.9);
+  t.ntp1 = r3.integer(ka + 4, "NTP1", 33);
   const std::string id =
       "transformer " + std::to_string(t.from) + "-" + std::to_string(t.to) + " ckt '" + t.ckt + "'";
   if (t.cod1 == 1 && (t.ntp1 < 2 || !(t.rma1 > t.rmi1) || !(t.vma1 >= t.vmi1)))
-    ctx.note(RawNoteKind::cod, r3.where(kc + 2, "RMA1") + ": " + id +
+    ctx.note(RawNoteKind::cod, r3.where(ka, "RMA1") + ": " + id +
                                    ": tap control range unusable (needs RMA1 > RMI1, VMA1 >= "
                                    "VMI1, NTP1 >= 2); the ratio stays at WINDV1/WINDV2 even "
                                    "with PowerFlowOptions::tap_control");
-  t.tab1 = r3.integer(kc + 7, "TAB1", 0);
+  t.tab1 = r3.integer(ka + 5, "TAB1", 0);
   read_raw_winding_node(ctx, r3, "NOD1", id + ", winding 1");
   t.windv1_given = r3.has(0);
   t.windv2 = r4.real(0, "WINDV2", t.cw == 2 ? 0.0 : 1.0);
@@ -396,7 +396,7 @@ inline void read_raw_transformer2(RawParseContext& ctx, const RawRecord& r1,
                                           "unless PowerFlowOptions::tap_control"
                                         : ") not modelled; the ratio stays at WINDV1/WINDV2"));
   if (t.tab1 != 0)
-    ctx.note(RawNoteKind::tab, r3.where(kc + 7, "TAB1") + ": " + id +
+    ctx.note(RawNoteKind::tab, r3.where(ka + 5, "TAB1") + ": " + id +
                                    ": impedance correction table " + std::to_string(t.tab1) +
                                    " not applied; the impedance is R1-2/X1-2 as given");
   if (t.cw != 2 && (!(t.windv1 > 0.0) || !(t.windv2 > 0.0)))
@@ -456,7 +456,7 @@ inline void read_raw_transformer3(RawParseContext& ctx, const RawRecord& r1,
     ctx.warn_negative(rw, 3, kRa[w], t.rata_mva[w]);
     t.cod[w] = rw.integer(kc, kC[w], 0);
     t.cont[w] = rw.integer(kc + 1, kCo[w], 0);
-    t.tab[w] = rw.integer(kc + 7, kT[w], 0);
+    t.tab[w] = rw.integer(ctx.layout.winding_rma + 5, kT[w], 0);
     read_raw_winding_node(ctx, rw, kNod[w],
                           "three-winding transformer " + id + ", winding " + std::to_string(w + 1));
     const std::string winding =
@@ -467,8 +467,8 @@ inline void read_raw_transformer3(RawParseContext& ctx, const RawRecord& r1,
                                      std::to_string(t.cont[w]) +
                                      ") not modelled; the ratio stays at " + std::string(kW[w]));
     if (t.tab[w] != 0)
-      ctx.note(RawNoteKind::tab, rw.where(kc + 7, kT[w]) + winding + "impedance correction table " +
-                                     std::to_string(t.tab[w]) +
+      ctx.note(RawNoteKind::tab, rw.where(ctx.layout.winding_rma + 5, kT[w]) + winding +
+                                     "impedance correction table " + std::to_string(t.tab[w]) +
                                      " not applied; the impedances are as given");
   }
   ctx.rc.transformers3.push_back(std::move(t));
@@ -534,27 +534,42 @@ inline void read_raw_area(RawParseContext& ctx, const RawRecord& r) {
 
 /// Switched shunt record: I, MODSW, ADJM, STAT, VSWHI, VSWLO, SWREM, RMPCT, 'RMIDNT', BINIT,
 /// N1, B1 .. N8, B8 (held at BINIT; the blocks are kept for the optional control); revision 34
-/// calls SWREM SWREG and appends NREG.
+/// calls SWREM SWREG and appends NREG; revision 35: I, 'ID', MODSW, ADJM, STAT, VSWHI, VSWLO,
+/// SWREG, NREG, RMPCT, 'RMIDNT', BINIT, S1, N1, B1 .. S8, N8, B8.
 inline void read_raw_switched_shunt(RawParseContext& ctx, const RawRecord& r) {
   RawSwitchedShunt s;
   s.line = r.line();
+  const RawLayout& lay = ctx.layout;
+  const std::size_t km = lay.switched_shunt_modsw;  // MODSW; 1, 2 in revision 35 (after ID)
+  const std::size_t kb = lay.switched_shunt_binit;
   s.bus = r.bus_number(0, "I");
-  s.status = r.integer(3, "STAT", 1);
-  s.binit_mvar = r.real(9, "BINIT", 0.0);
-  s.modsw = r.integer(1, "MODSW", 1);
-  s.vswhi_pu = r.real(4, "VSWHI", 1.0);
-  s.vswlo_pu = r.real(5, "VSWLO", 1.0);
-  s.swrem = r.integer(6, ctx.layout.swrem_name, 0);
+  if (lay.switched_shunt_id >= 0)
+    s.id = r.text(static_cast<std::size_t>(lay.switched_shunt_id), "ID", std::string("1"));
+  s.status = r.integer(km + 2, "STAT", 1);
+  s.binit_mvar = r.real(kb, "BINIT", 0.0);
+  s.modsw = r.integer(km, "MODSW", 1);
+  s.vswhi_pu = r.real(km + 3, "VSWHI", 1.0);
+  s.vswlo_pu = r.real(km + 4, "VSWLO", 1.0);
+  s.swrem = r.integer(km + 5, lay.swrem_name, 0);
   if (s.swrem < 0) s.swrem = -s.swrem;
+  static constexpr std::string_view kS[8] = {"S1", "S2", "S3", "S4", "S5", "S6", "S7", "S8"};
   static constexpr std::string_view kN[8] = {"N1", "N2", "N3", "N4", "N5", "N6", "N7", "N8"};
   static constexpr std::string_view kB[8] = {"B1", "B2", "B3", "B4", "B5", "B6", "B7", "B8"};
+  // Blocks: Ni, Bi pairs; revision 35 puts a status Si before each (0: the block is out of
+  // service, so it is not one of the steps the optional control may switch).
+  const std::size_t stride = lay.switched_shunt_stride;
+  const std::size_t kn0 = lay.switched_shunt_block + (stride == 3 ? 1 : 0);
   for (std::size_t k = 0; k < 8; ++k) {
-    if (!r.has(10 + 2 * k)) break;
-    const int nk = r.integer(10 + 2 * k, kN[k]);
-    const double bk = r.real(11 + 2 * k, kB[k], 0.0);
-    if (nk < 0 || nk > 9999)
-      throw LoadError(r.where(10 + 2 * k, kN[k]) + ": steps outside 0..9999");
-    if (nk > 0 && bk != 0.0) s.blocks.emplace_back(nk, bk);
+    const std::size_t kn = kn0 + stride * k;
+    if (!r.has(kn)) break;
+    const int sk = stride == 3 ? r.integer(kn - 1, kS[k], 1) : 1;
+    const int nk = r.integer(kn, kN[k]);
+    const double bk = r.real(kn + 1, kB[k], 0.0);
+    if (nk < 0 || nk > 9999) throw LoadError(r.where(kn, kN[k]) + ": steps outside 0..9999");
+    if (sk != 0 && sk != 1)
+      throw LoadError(r.where(kn - 1, kS[k]) + ": block status " + std::to_string(sk) +
+                      " not 0 or 1");
+    if (sk == 1 && nk > 0 && bk != 0.0) s.blocks.emplace_back(nk, bk);
   }
   const std::string at = ": switched shunt at bus " + std::to_string(s.bus);
   if (const int k = ctx.layout.switched_shunt_nreg; k >= 0) {
@@ -566,16 +581,16 @@ inline void read_raw_switched_shunt(RawParseContext& ctx, const RawRecord& r) {
                                       "where modelled, regulates the bus SWREG");
   }
   if (s.modsw == 1 && s.status != 0 && !(s.vswhi_pu >= s.vswlo_pu))
-    ctx.note(RawNoteKind::modsw, r.where(4, "VSWHI") + at +
+    ctx.note(RawNoteKind::modsw, r.where(km + 3, "VSWHI") + at +
                                      ": VSWHI below VSWLO; held at BINIT even with "
                                      "PowerFlowOptions::switched_shunt_control");
   if (s.modsw != 0 && s.status != 0)
-    ctx.note(
-        RawNoteKind::modsw,
-        r.where(1, "MODSW") + at + ": control mode " + std::to_string(s.modsw) +
-            (s.modsw == 1 ? " off by default; held at BINIT = " + r.text(9, "BINIT", "0") +
-                                " Mvar unless PowerFlowOptions::switched_shunt_control"
-                          : " not modelled; held at BINIT = " + r.text(9, "BINIT", "0") + " Mvar"));
+    ctx.note(RawNoteKind::modsw,
+             r.where(km, "MODSW") + at + ": control mode " + std::to_string(s.modsw) +
+                 (s.modsw == 1
+                      ? " off by default; held at BINIT = " + r.text(kb, "BINIT", "0") +
+                            " Mvar unless PowerFlowOptions::switched_shunt_control"
+                      : " not modelled; held at BINIT = " + r.text(kb, "BINIT", "0") + " Mvar"));
   ctx.rc.switched_shunts.push_back(std::move(s));
 }
 
@@ -657,6 +672,7 @@ inline constexpr RawSection kRawSectionsRev34[] = {
 };
 
 /// The sections of a revision, in file order.
+/// Revision 35 has the sections of revision 34 in the same order.
 inline std::span<const RawSection> raw_sections(int revision) {
   if (revision >= 34) return kRawSectionsRev34;
   return std::span<const RawSection>(kRawSections,
