@@ -81,10 +81,13 @@ def raw_seeds():
     write("raw", "branch_to_missing_bus.raw",
           small.replace(" 0 /End of Branch data", "     1,   777,'1 ', 4.0E-4, 4.3E-3, 0.07,0,0,0,0,0,0,0,1,2,0,1,1.0\n 0 /End of Branch data", 1))
     write("raw", "empty.raw", "")
-    # Revision 34 (system-wide data, switching devices, moved fields): the hand-made case4, and
-    # the same with a closed breaker so that the switching-device reader has a record.
+    # Revisions 34 and 35 (system-wide data, switching devices, moved fields): the hand-made
+    # case4s, and case4_v34 with a closed breaker so that the switching-device reader has a
+    # record.
     v34 = open(os.path.join(ROOT, "tests", "data", "power", "case4_v34.raw")).read()
     write("raw", "v34_case4.raw", v34)
+    write("raw", "v35_case4.raw",
+          open(os.path.join(ROOT, "tests", "data", "power", "case4_v35.raw")).read())
     write("raw", "v34_breaker.raw", v34.replace(
         "0 / END OF SYSTEM SWITCHING DEVICE DATA",
         "     2,     3,'@1', 1.0E-4, 800,800,800,0,0,0,0,0,0,0,0,0, 1, 1, 2, 2,'BRK'\n"
