@@ -20,18 +20,18 @@ struct Analytic {
   double wn, zeta, wd;
 };
 
-// Linearised classical swing: 2H dDw/dt = -Ks Ddelta - (D + Pm) Dw (the PSS/E torque form
-// (Pm - D dw)/(1+dw) adds Pm to the damping), ddelta/dt = w0 dw.
+// Linearised classical swing: 2H dDw/dt = -Ks Ddelta - D Dw, ddelta/dt = w0 dw (the torques
+// (Pm - D dw)/(1+dw) and Pe/(1+dw) change with the speed alike, so at Pe = Pm only D damps, as
+// in PSS/E's GENCLS, docs/plant.md#validation-against-psse).
 Analytic analytic(const DaeSystem& sys, double h, double d) {
   const auto& u0 = sys.units()[0];
   const auto& u1 = sys.units()[1];
   const double x_tot = 0.25 + smib::kXLine + smib::kXInf;
   const double d12 = sys.x()[u0.off] - sys.x()[u1.off];
   const double ks = u0.e_mag * u1.e_mag * std::cos(d12) / x_tot;
-  const double pm = smib::kP;
   const double w0 = 2 * std::numbers::pi * 60;
   const double wn = std::sqrt(w0 * ks / (2 * h));
-  const double zeta = (d + pm) / (2 * h) / (2 * wn);
+  const double zeta = d / (2 * h) / (2 * wn);
   return {wn, zeta, wn * std::sqrt(1 - zeta * zeta)};
 }
 

@@ -22,7 +22,9 @@
 // components) drives the source impedance ZSORCE = Ra + jX''d into the terminal bus, so the
 // machine is a Norton source E''/Z in parallel with 1/Z at its bus.
 // Saturation (PSS/E quadratic): Sat(x) = B (x-A)^2 / x for x > A, else 0, with A, B fitted so
-// that Sat(1.0) = S(1.0) and Sat(1.2) = S(1.2).
+// that Sat(1.0) = S(1.0) and Sat(1.2) = S(1.2). S(1.0) = 0 means no saturation whatever S(1.2)
+// says, as PSS/E reads it (docs/plant.md#validation-against-psse: with S(1.0) = 0, S(1.2) = 1
+// PSS/E's trajectory is the unsaturated machine's).
 #pragma once
 
 #include <cmath>
@@ -76,7 +78,7 @@ struct GenrouConst {
     gd = (p.xd_p - p.xd_pp) / ((p.xd_p - p.xl) * (p.xd_p - p.xl));
     gq = (p.xq_p - p.xd_pp) / ((p.xq_p - p.xl) * (p.xq_p - p.xl));
     qsat_scale = (p.xd > p.xl) ? (p.xq - p.xl) / (p.xd - p.xl) : 0.0;
-    sat = QuadSat::fit(1.0, p.s10, 1.2, p.s12);
+    if (p.s10 > 0.0) sat = QuadSat::fit(1.0, p.s10, 1.2, p.s12);
   }
 };
 
