@@ -73,7 +73,7 @@ std::map<long, std::vector<double>> read_psse_rows(const std::string& path) {
 }
 
 // The DYR records of `path` with every GENCLS of H = 0 given kInfiniteBusH (see there).
-DyrCase read_dyr_infinite_bus(const std::string& path) {
+DyrCase read_dyr_infinite_bus(const std::string& path, const DyrOptions& opts = {}) {
   std::ifstream in(path, std::ios::binary);
   REQUIRE_MESSAGE(in.good(), "cannot open " << path);
   std::stringstream buf;
@@ -88,7 +88,7 @@ DyrCase read_dyr_infinite_bus(const std::string& path) {
     }
     text += "/\n";
   }
-  return parse_dyr(text, path);
+  return parse_dyr(text, path, opts);
 }
 
 // One compared quantity: our value from the plant, PSS/E's from a column of its file.
@@ -143,12 +143,12 @@ std::vector<ChannelResult> run_against_psse(const std::string& dir, const std::s
                                             const std::string& dyr_file,
                                             const std::string& csv_file, int trip_from, int trip_to,
                                             const std::vector<PsseChannel>& channels,
-                                            bool check = true) {
+                                            bool check = true, const DyrOptions& dyr_opts = {}) {
   const RawCase raw = read_raw(kRefDir + dir + raw_file);
   PsseDynamicPlantConfig cfg;
   cfg.h_s = kStepS;
-  PsseDynamicPlant plant(make_network(raw), raw, read_dyr_infinite_bus(kRefDir + dir + dyr_file),
-                         cfg);
+  PsseDynamicPlant plant(make_network(raw), raw,
+                         read_dyr_infinite_bus(kRefDir + dir + dyr_file, dyr_opts), cfg);
   const Index br = plant.network().find_branch(trip_from, trip_to, "1");
   REQUIRE(br >= 0);
   dynamics::Event trip;
@@ -301,6 +301,35 @@ TEST_CASE("PsseDynamicPlant: GENCLS against PSS/E after one circuit of a double 
   MESSAGE("GENCLS swing decay: PSS/E " << s_psse << " 1/s, ours " << s_ours << " 1/s");
   CHECK(s_psse == doctest::Approx(2.0 / (4.0 * 3.148)).epsilon(0.01));
   CHECK(s_ours == doctest::Approx(s_psse).epsilon(0.01));
+}
+
+TEST_CASE(
+    "PsseDynamicPlant: GENROE and GENSAE read as GENROU and GENSAL are off PSS/E by the "
+    "saturation curve") {
+  // DyrOptions::replace_similar keeps the parameters and replaces PSS/E's exponential saturation
+  // by the quadratic one through the same S(1.0), S(1.2) (docs/plant.md#dyr-files). Measured
+  // max (and at rest): GENROE 0.946 deg (0.242), GENROE with S = 0.04/0.8 2.72 deg (0.926),
+  // GENSAE 2.00 deg (2.00); the exact models above agree within 0.011 deg. The GENSAE data are
+  // the GENSAL case's, and PSS/E's own GENSAL and GENSAE runs differ by the same 2.00 deg.
+  DyrOptions similar;
+  similar.replace_similar = true;
+  const auto roe =
+      run_against_psse("genroe/", "ThreeBusMulti.raw", "ThreeBus_GENROE.dyr", "TEST_GENROE.csv",
+                       101, 102, {angle_channel(1.2)}, true, similar);
+  const auto roe_hi =
+      run_against_psse("genroe/", "ThreeBusMulti.raw", "ThreeBus_GENROE_HIGH_SAT.dyr",
+                       "TEST_GENROE_HIGH_SAT.csv", 101, 102, {angle_channel(3.5)}, true, similar);
+  const auto sae =
+      run_against_psse("gensae/", "ThreeBusMulti.raw", "ThreeBus_GENSAE.dyr", "TEST_GENSAE.csv",
+                       101, 102, {angle_channel(2.5)}, true, similar);
+  // the approximation shows, and grows with saturation
+  CHECK(roe[0].max_abs > 0.5);
+  CHECK(roe_hi[0].max_abs > 2.0 * roe[0].max_abs);
+  CHECK(sae[0].max_abs > 1.0);
+  const auto sal = read_psse_rows(kRefDir + "gensal/TEST_GENSAL.csv");
+  const auto sae_rows = read_psse_rows(kRefDir + "gensae/TEST_GENSAE.csv");
+  CHECK(std::abs(sal.at(0)[1] - sae_rows.at(0)[1]) ==
+        doctest::Approx(std::abs(sae[0].ours[0] - sae[0].psse[0])).epsilon(1e-3));
 }
 
 TEST_CASE("PsseDynamicPlant: the PSS/E comparison sees the load model") {
