@@ -3,9 +3,12 @@
 // PROVENANCE.md there): GENROU at three saturation levels, GENSAL, GENROU + SEXS with and without
 // TE, and GENCLS, each a single machine against an infinite bus through the branch trip at 1 s
 // that PSS/E simulated; the same case with constant-current and constant-power loads shows that
-// the comparison sees the load model. docs/plant.md#validation-against-psse lists the errors.
+// the comparison sees the load model; GENROE and GENSAE read as GENROU and GENSAL measure what that
+// approximation costs, and a finer step shows which residuals are integration error.
+// docs/plant.md#validation-against-psse lists the errors.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <cstdlib>
@@ -17,11 +20,14 @@
 #include <string>
 #include <vector>
 
+#include "gridshield/power/dynamics/dae.hpp"
 #include "gridshield/power/dynamics/events.hpp"
 #include "gridshield/power/dynamics/sexs.hpp"
+#include "gridshield/power/dynamics/trapezoid.hpp"
 #include "gridshield/power/io/psse_dyr.hpp"
 #include "gridshield/power/io/psse_raw.hpp"
 #include "gridshield/power/network.hpp"
+#include "gridshield/power/powerflow.hpp"
 #include "gridshield/power/psse_dynamic_plant.hpp"
 
 namespace test_psse_reference {
@@ -301,6 +307,61 @@ TEST_CASE("PsseDynamicPlant: GENCLS against PSS/E after one circuit of a double 
   MESSAGE("GENCLS swing decay: PSS/E " << s_psse << " 1/s, ours " << s_ours << " 1/s");
   CHECK(s_psse == doctest::Approx(2.0 / (4.0 * 3.148)).epsilon(0.01));
   CHECK(s_ours == doctest::Approx(s_psse).epsilon(0.01));
+}
+
+// Max |rotor angle of unit 1 - PSS/E| (deg) every 0.025 s over 20 s, integrating the DAE of the
+// case with the trapezoidal rule at step 0.025 s / per_sample (below the plant's range of steps:
+// the plant is the same DAE at h = 1/120 s, docs/plant.md#integration).
+double dae_angle_error_deg(const std::string& dir, const std::string& raw_file,
+                           const std::string& dyr_file, const std::string& csv_file,
+                           int per_sample) {
+  const RawCase raw = read_raw(kRefDir + dir + raw_file);
+  const Network net = make_network(raw);
+  PowerFlowData pf(net);
+  REQUIRE(solve_power_flow(net, pf, PowerFlowOptions{}).outcome == PowerFlowOutcome::converged);
+  dynamics::DaeSystem sys(make_grid_data(net, pf, source_impedances(net, raw)),
+                          read_dyr_infinite_bus(kRefDir + dir + dyr_file));
+  dynamics::TrapezoidSolver solver(sys);
+  const double h = 0.025 / per_sample;
+  const auto rows = read_psse_rows(kRefDir + dir + csv_file);
+  const Index br = net.find_branch(101, 102, "1");
+  REQUIRE(br >= 0);
+  const long n_steps = std::lround(kEndS / h), n_trip = std::lround(kTripS / h);
+  const int off = sys.units()[1].off;
+  double err = 0.0;
+  for (long n = 0; n <= n_steps; ++n) {
+    if (n > 0) REQUIRE(solver.step(h) == dynamics::TrapStatus::ok);
+    if (n == n_trip) {
+      sys.set_branch(br, false);
+      sys.solve_algebraic(sys.x(), sys.y_mut());
+      solver.restart();
+    }
+    if (n % per_sample != 0) continue;
+    const double ours = sys.x()[off] * 180.0 / std::numbers::pi;
+    err = std::max(err, std::abs(ours - rows.at(n / per_sample * kPssePerSample)[1]));
+  }
+  return err;
+}
+
+TEST_CASE("DaeSystem: what is left against PSS/E is not our step, except in the GENCLS swing") {
+  // At h = 1/1200 s (ten times finer than the plant's) the errors of the PsseDynamicPlant cases
+  // above barely move for GENROU (measured 0.0111 -> 0.0102 deg) and fall by a third for the
+  // lightly damped GENCLS swing (0.100 -> 0.064 deg), where the trapezoidal rule's period error
+  // (w h)^2/12 ~ 9e-4 at 1/120 s shows as a phase drift.
+  const double roe_coarse = dae_angle_error_deg("genrou/", "ThreeBusMulti.raw",
+                                                "ThreeBus_GENROU.dyr", "TEST_GENROU.csv", 3);
+  const double roe_fine = dae_angle_error_deg("genrou/", "ThreeBusMulti.raw", "ThreeBus_GENROU.dyr",
+                                              "TEST_GENROU.csv", 30);
+  const double cls_coarse =
+      dae_angle_error_deg("gencls_omib/", "OMIB.raw", "OMIB.dyr", "Test01_delta.csv", 3);
+  const double cls_fine =
+      dae_angle_error_deg("gencls_omib/", "OMIB.raw", "OMIB.dyr", "Test01_delta.csv", 30);
+  MESSAGE("GENROU " << roe_coarse << " -> " << roe_fine << " deg, GENCLS " << cls_coarse << " -> "
+                    << cls_fine << " deg (h = 1/120 -> 1/1200 s)");
+  CHECK(roe_fine > 0.8 * roe_coarse);
+  CHECK(roe_fine < 0.015);
+  CHECK(cls_fine < 0.75 * cls_coarse);
+  CHECK(cls_fine > 0.04);
 }
 
 TEST_CASE(
