@@ -19,6 +19,7 @@
 #include <limits>
 #include <string>
 
+#include "gridshield/core/config.hpp"
 #include "gridshield/core/types.hpp"
 #include "gridshield/power/network.hpp"
 #include "gridshield/power/powerflow.hpp"
@@ -91,9 +92,10 @@ inline void apply_load_scale(PowerFlowData& d, const VecX& p_set_base, double la
 }  // namespace detail
 
 /// @brief Load-ability limit by continuation on the load scale (load and dispatch scaled together).
+/// @param[in] m      the power-flow model `d` was sized for
 /// @param[in,out] d  operating point (outage applied); on return holds the solution at the limit
 /// @return largest lambda in [0, 1] with an AC solution, to opt.continuation_tolerance; 0 if none
-inline double find_loadability_limit(const Network& net, PowerFlowData& d,
+inline double find_loadability_limit(const PowerFlowModel& m, PowerFlowData& d,
                                      const ContingencyOptions& opt) {
   const VecX p_base = d.gen_p_set_mw;
   double lo = -1.0, hi = 1.0;
@@ -102,7 +104,7 @@ inline double find_loadability_limit(const Network& net, PowerFlowData& d,
   // step down from 100 % until a solution appears
   for (double lam = 1.0 - opt.continuation_step; lam > 1e-9; lam -= opt.continuation_step) {
     detail::apply_load_scale(d, p_base, lam);
-    if (solve_power_flow(net, d, pf).converged) {
+    if (solve_power_flow(m, d, pf).converged) {
       lo = lam;
       break;
     }
@@ -121,7 +123,7 @@ inline double find_loadability_limit(const Network& net, PowerFlowData& d,
     detail::apply_load_scale(d, p_base, mid);
     d.va_rad = va_lo;
     d.vm_pu = vm_lo;
-    if (solve_power_flow(net, d, pf).converged) {
+    if (solve_power_flow(m, d, pf).converged) {
       lo = mid;
       va_lo = d.va_rad;
       vm_lo = d.vm_pu;
@@ -132,15 +134,17 @@ inline double find_loadability_limit(const Network& net, PowerFlowData& d,
   detail::apply_load_scale(d, p_base, lo);
   d.va_rad = va_lo;
   d.vm_pu = vm_lo;
-  (void)solve_power_flow(net, d, pf);
+  (void)solve_power_flow(m, d, pf);
   d.gen_p_set_mw = p_base;
   return lo;
 }
 
 /// @brief Solves one outage from a solved base case.
+/// @param[in] m    the power-flow model `base` was sized for
 /// @param[in] base a PowerFlowData with a converged base case (its operating point is copied)
-inline ContingencyResult run_contingency(const Network& net, const PowerFlowData& base,
+inline ContingencyResult run_contingency(const PowerFlowModel& m, const PowerFlowData& base,
                                          const Contingency& c, const ContingencyOptions& opt = {}) {
+  const Network& net = m.net;
   ContingencyResult r;
   r.contingency = c;
   PowerFlowData d = base;
@@ -160,7 +164,7 @@ inline ContingencyResult run_contingency(const Network& net, const PowerFlowData
             d.gen_p_set_mw[static_cast<Index>(k)] += lost * net.generators[k].p_max_mw / cap;
     }
   }
-  const PowerFlowResult& pr = solve_power_flow(net, d, opt.pf);
+  const PowerFlowResult& pr = solve_power_flow(m, d, opt.pf);
   r.outcome = pr.outcome;
   r.converged = pr.converged;
   r.iterations = pr.iterations;
@@ -184,7 +188,7 @@ inline ContingencyResult run_contingency(const Network& net, const PowerFlowData
     r.verdict = "no island keeps a generator: whole system lost";
     return r;
   }
-  const double lam = find_loadability_limit(net, d, opt);
+  const double lam = find_loadability_limit(m, d, opt);
   r.loadability = lam;
   if (lam > 0.0) {
     detail::contingency_metrics(net, d, r);
@@ -198,6 +202,22 @@ inline ContingencyResult run_contingency(const Network& net, const PowerFlowData
                 std::to_string(static_cast<int>(std::lround(100.0 * opt.continuation_step))) + " %";
   }
   return r;
+}
+
+/// @brief As find_loadability_limit(const PowerFlowModel&, ...) with the model that `d` owns
+///        (PowerFlowData(const Network&); `net` is the network it was built from).
+inline double find_loadability_limit(const Network& net, PowerFlowData& d,
+                                     const ContingencyOptions& opt) {
+  GRIDSHIELD_ASSERT(d.owned_model() != nullptr && is_compatible(net, d));
+  return find_loadability_limit(*d.owned_model(), d, opt);
+}
+
+/// @brief As run_contingency(const PowerFlowModel&, ...) with the model that `base` owns
+///        (PowerFlowData(const Network&); `net` is the network it was built from).
+inline ContingencyResult run_contingency(const Network& net, const PowerFlowData& base,
+                                         const Contingency& c, const ContingencyOptions& opt = {}) {
+  GRIDSHIELD_ASSERT(base.owned_model() != nullptr && is_compatible(net, base));
+  return run_contingency(*base.owned_model(), base, c, opt);
 }
 
 }  // namespace gridshield::power

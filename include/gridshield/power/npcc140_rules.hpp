@@ -113,10 +113,11 @@ inline Network apply_rules(Network net) {
     g.cost_beta = c.beta_per_mwh;
     g.cost_gamma = c.gamma_per_mw2h;
   }
-  PowerFlowData pf(net);
+  const PowerFlowModel model(net);
+  PowerFlowData pf(model);
   PowerFlowOptions opt;
   opt.flat_start = true;
-  const PowerFlowResult& r = solve_power_flow(net, pf, opt);
+  const PowerFlowResult& r = solve_power_flow(model, pf, opt);
   if (!r.converged)
     throw ConvergenceError(net.source +
                            ": base-case power flow for the rating rule did not converge (" +

@@ -6,7 +6,17 @@
 // replaced by identity rows (slack: theta = theta_ref and V = V_set; PV: V = V_set; dropped
 // bus: theta = 0 and V = 0). So bus-type changes (PV->PQ on reactive limits), outages and
 // islanding change values, never the sparsity pattern: the pattern is that of the Ybus of the
-// full network, analysed once (SparseLU::analyzePattern) when PowerFlowData is built.
+// full network, analysed once (the symbolic LU) when the PowerFlowModel is built.
+//
+// Model and Data (docs/plant.md#model-and-data). PowerFlowModel holds what no solve changes: a
+// copy of the network, the Ybus and Jacobian patterns with the value positions of every branch,
+// diagonal and Ybus entry, the branch admittances at the file's ratios, the symbolic LU and the
+// remote-regulation groups. PowerFlowData(const PowerFlowModel&) holds the operating point
+// (statuses, setpoints, loads), the values on those patterns (Ybus for the current branch status
+// and shunts, admittances at the current ratios, Jacobian and its numeric LU), the bus
+// classification, the controls' state and the solution. solve_power_flow(model, data, options)
+// is the solve; PowerFlowData(const Network&) and solve_power_flow(net, data, options) are the
+// conveniences of one network and one workspace: that data builds and owns its model.
 //
 // Robustness: backtracking line search on ||F||_2 (Armijo), a flat-start retry when the warm
 // start fails, islands detected before every solve (each island with a generator gets a slack,
@@ -163,16 +173,65 @@ struct PowerFlowResult {
   bool controls_settled = true;  ///< the controls ended within their bands / tolerances
 };
 
-/// @brief Power-flow workspace (the Data of the Network Model) and its operating point.
+/// @brief The constants of the power flow of one network (the Model): everything that does not
+///        change between solves, built once from a Network (docs/plant.md#model-and-data).
+///
+/// Holds its own copy of the network (so it never dangles and nothing can change under it),
+/// the pattern of the full network's Ybus (every branch whatever its status, every diagonal, and
+/// the entries remote regulation needs) with the value positions of each branch and diagonal,
+/// the branch admittances at the file's ratios, the Jacobian pattern with the positions of each
+/// Ybus entry's four derivatives and its symbolic LU analysis, and the remote-regulation groups
+/// of the units. Branch and unit status, setpoints, loads, tap and shunt positions are the
+/// operating point and live in PowerFlowData: they change Ybus and Jacobian values, never their
+/// patterns. Immutable after construction: pass it as `const PowerFlowModel&`; any number of
+/// PowerFlowData may share one.
+class PowerFlowModel {
+ public:
+  PowerFlowModel() = default;
+  /// @brief Copies `net` and analyses its Ybus and Jacobian patterns (allocates; set-up only).
+  /// @throws ConfigError when the network has no bus
+  explicit PowerFlowModel(const Network& net);
+
+  Network net;  ///< the network the model was built from (a copy)
+  Index n = 0;  ///< buses
+  /// Ybus pattern of the full network, values zero (PowerFlowData::ybus_g/ybus_b hold values).
+  Eigen::SparseMatrix<double> ybus_pattern;
+  std::vector<Index> diag_pos;                   ///< n_bus, position of Y_ii in the value arrays
+  std::vector<std::array<Index, 4>> branch_pos;  ///< n_branch, positions of ff, ft, tf, tt
+  std::vector<BranchAdmittance> branch_y;        ///< n_branch, pi-model at the file's ratio
+  std::vector<Index> ybus_row, ybus_col;         ///< per Ybus nonzero: row, column
+  Eigen::SparseMatrix<double> jac_pattern;       ///< 2n x 2n Jacobian pattern, values zero
+  std::vector<std::array<Index, 4>> jac_pos;     ///< per Ybus nonzero: (Pθ, PV, Qθ, QV) positions
+  detail::FixedPatternLu jac_symbolic;           ///< symbolic LU of jac_pattern (analysed once)
+  /// Remote regulation (docs/psse-raw.md#remote-regulation): the remote bus named by the first
+  /// unit at each bus that regulates one, and the other buses naming the same remote bus.
+  bool has_remote_regulation = false;           ///< some unit of the network regulates a remote bus
+  std::vector<Index> reg_target;                ///< n_bus: remote bus of the units at i, or -1
+  std::vector<std::vector<Index>> share_group;  ///< n_bus: other buses regulating the same bus
+};
+
+/// @brief Power-flow workspace (the Data of a PowerFlowModel) and its operating point.
 ///
 /// Inputs you may change between solves (sizes fixed): branch_in_service, gen_in_service,
 /// gen_p_set_mw, gen_v_set_pu, load_p_mw, load_q_mvar, load_scale. Outputs are written by
 /// solve_power_flow. The voltages start at the raw file's solved values (a warm start).
+/// Sized by PowerFlowData(const PowerFlowModel&), which keeps no reference to the model (the
+/// caller passes it to every solve). PowerFlowData(const Network&) is the convenience that
+/// builds a model and owns it (shared with its copies), for solve_power_flow(net, data).
 class PowerFlowData {
  public:
   PowerFlowData() = default;
-  /// @brief Sizes every buffer and analyses the Jacobian pattern (allocates; may be slow-ish).
-  explicit PowerFlowData(const Network& net);
+  /// @brief Sizes every buffer for `model` and copies its patterns (allocates; set-up only).
+  explicit PowerFlowData(const PowerFlowModel& model);
+  /// @brief Builds a PowerFlowModel of `net`, owned by this data and its copies, and sizes the
+  ///        workspace for it (allocates; analyses the patterns: set-up only).
+  /// @throws ConfigError when the network has no bus
+  explicit PowerFlowData(const Network& net)
+      : PowerFlowData(std::make_shared<const PowerFlowModel>(net)) {}
+
+  /// @brief The model built by PowerFlowData(const Network&), or nullptr when this data was
+  ///        sized from a caller's model (or default-constructed).
+  [[nodiscard]] const PowerFlowModel* owned_model() const noexcept { return own_model_.get(); }
 
   // ---- operating point (inputs) ----
   std::vector<std::uint8_t> branch_in_service;  ///< n_branch, 1 = in service
@@ -203,13 +262,10 @@ class PowerFlowData {
   /// the bus whose voltage bus i's voltage row holds (i itself unless its units regulate a
   /// remote PQ bus), and, when another bus already holds that remote bus, that bus (the
   /// leader: bus i's row then shares the reactive power with it in proportion to RMPCT).
-  std::vector<Index> v_ctl_bus;                 ///< n_bus
-  std::vector<Index> share_leader;              ///< n_bus, -1 where bus i holds a voltage itself
-  VecX q_share_weight;                          ///< n_bus, sum of RMPCT of the in-service units, %
-  bool has_remote_regulation = false;           ///< some unit of the network regulates a remote bus
-  std::vector<Index> reg_target;                ///< n_bus: remote bus of the units at i, or -1
-  std::vector<std::vector<Index>> share_group;  ///< n_bus: other buses regulating the same bus
-  std::vector<Index> leader_of_target;          ///< n_bus scratch
+  std::vector<Index> v_ctl_bus;         ///< n_bus
+  std::vector<Index> share_leader;      ///< n_bus, -1 where bus i holds a voltage itself
+  VecX q_share_weight;                  ///< n_bus, sum of RMPCT of the in-service units, %
+  std::vector<Index> leader_of_target;  ///< n_bus scratch
   /// Optional controls (PowerFlowOptions): current ratio of every branch (Branch::tap unless
   /// tap control moved it), switched-shunt totals and the extra Mvar at their buses, and the
   /// active-power change given to each unit by area interchange or distributed slack.
@@ -219,19 +275,21 @@ class PowerFlowData {
   VecX gen_p_ctl_mw;                  ///< n_gen, change of active setpoint by the controls
   bool ctl_taps = false, ctl_shunts = false, ctl_p = false;  ///< which are in force
 
-  // ---- internals (read-only for users; PTDF uses them) ----
-  Eigen::SparseMatrix<double> ybus_g, ybus_b;    ///< Ybus real/imag parts, full-network pattern
-  std::vector<Index> diag_pos;                   ///< n_bus, position of Y_ii in the value arrays
-  std::vector<std::array<Index, 4>> branch_pos;  ///< n_branch, positions of ff, ft, tf, tt
-  std::vector<BranchAdmittance> branch_y;        ///< n_branch, pi-model admittances
-  Eigen::SparseMatrix<double> jac;               ///< 2n x 2n, fixed pattern
-  std::vector<std::array<Index, 4>> jac_pos;     ///< per Ybus nonzero: (Pθ, PV, Qθ, QV) positions
-  std::vector<Index> ybus_row, ybus_col;         ///< per Ybus nonzero: row, column
-  JacobianLu lu;                                 ///< factorisation of jac
+  // ---- values on the model's patterns (read-only for users; PTDF uses them) ----
+  Eigen::SparseMatrix<double> ybus_g, ybus_b;  ///< Ybus real/imag parts for the current status
+  std::vector<BranchAdmittance> branch_y;      ///< n_branch, pi-model at the current ratio
+  Eigen::SparseMatrix<double> jac;             ///< 2n x 2n, values at the current state
+  JacobianLu lu;                               ///< factorisation of jac (symbolic part copied)
   VecX f, dx, x_trial_va, x_trial_vm, p_calc, q_calc, p_spec, q_spec, v_set_bus;
   VecX f_trial;
   bool factor_ok = false;  ///< lu holds a factorisation of jac at the current solution
   Index n = 0;             ///< buses
+
+ private:
+  explicit PowerFlowData(std::shared_ptr<const PowerFlowModel> model) : PowerFlowData(*model) {
+    own_model_ = std::move(model);
+  }
+  std::shared_ptr<const PowerFlowModel> own_model_;  ///< set by PowerFlowData(const Network&)
 };
 
 namespace detail {
@@ -248,22 +306,23 @@ inline void load_at(const Network& net, const PowerFlowData& d, std::size_t i, d
 }
 
 /// Writes Ybus values for the current branch status (pattern untouched).
-inline void pf_fill_ybus(const Network& net, PowerFlowData& d) noexcept {
+inline void pf_fill_ybus(const PowerFlowModel& m, PowerFlowData& d) noexcept {
+  const Network& net = m.net;
   double* g = d.ybus_g.valuePtr();
   double* b = d.ybus_b.valuePtr();
   std::fill(g, g + d.ybus_g.nonZeros(), 0.0);
   std::fill(b, b + d.ybus_b.nonZeros(), 0.0);
   for (std::size_t i = 0; i < net.buses.size(); ++i) {
-    g[d.diag_pos[i]] += net.buses[i].shunt_g_mw / net.base_mva;
-    b[d.diag_pos[i]] += net.buses[i].shunt_b_mvar / net.base_mva;
+    g[m.diag_pos[i]] += net.buses[i].shunt_g_mw / net.base_mva;
+    b[m.diag_pos[i]] += net.buses[i].shunt_b_mvar / net.base_mva;
   }
   if (d.ctl_shunts)
     for (std::size_t i = 0; i < net.buses.size(); ++i)
-      b[d.diag_pos[i]] += d.shunt_ctl_mvar[static_cast<Index>(i)] / net.base_mva;
+      b[m.diag_pos[i]] += d.shunt_ctl_mvar[static_cast<Index>(i)] / net.base_mva;
   for (std::size_t k = 0; k < net.branches.size(); ++k) {
     if (!branch_conducts(net, d.branch_in_service, k)) continue;
     const BranchAdmittance& a = d.branch_y[k];
-    const auto& p = d.branch_pos[k];
+    const auto& p = m.branch_pos[k];
     g[p[0]] += a.yff.real();
     b[p[0]] += a.yff.imag();
     g[p[1]] += a.yft.real();
@@ -279,7 +338,8 @@ inline void pf_fill_ybus(const Network& net, PowerFlowData& d) noexcept {
 /// (Generator::reg_bus) holds that bus's voltage instead of its own; a second PV bus naming the
 /// same remote bus shares the reactive power with the first in proportion to RMPCT, as PSS/E
 /// does (docs/psse-raw.md#remote-regulation). Allocation-free.
-inline void pf_classify_remote(const Network& net, PowerFlowData& d) noexcept {
+inline void pf_classify_remote(const PowerFlowModel& m, PowerFlowData& d) noexcept {
+  const Network& net = m.net;
   const std::size_t n = net.buses.size();
   for (std::size_t i = 0; i < n; ++i) {
     d.v_ctl_bus[i] = static_cast<Index>(i);
@@ -290,7 +350,7 @@ inline void pf_classify_remote(const Network& net, PowerFlowData& d) noexcept {
   for (std::size_t g = 0; g < net.generators.size(); ++g)
     if (d.gen_in_service[g]) d.q_share_weight[net.generators[g].bus] += net.generators[g].rmpct;
   for (std::size_t i = 0; i < n; ++i) {
-    const Index r = d.reg_target[i];
+    const Index r = m.reg_target[i];
     if (r < 0) continue;
     d.v_ctl_bus[i] = r;
     const auto ur = static_cast<std::size_t>(r);
@@ -309,7 +369,8 @@ inline void pf_classify_remote(const Network& net, PowerFlowData& d) noexcept {
 }
 
 /// Decides effective bus types, setpoints and reference angles from islands and statuses.
-inline void pf_classify(const Network& net, PowerFlowData& d) noexcept {
+inline void pf_classify(const PowerFlowModel& m, PowerFlowData& d) noexcept {
+  const Network& net = m.net;
   const std::size_t n = net.buses.size();
   find_islands(net, d.branch_in_service, d.gen_in_service, d.islands);
   for (std::size_t i = 0; i < n; ++i) d.v_set_bus[static_cast<Index>(i)] = 0.0;
@@ -337,7 +398,7 @@ inline void pf_classify(const Network& net, PowerFlowData& d) noexcept {
     const Index s = d.islands.slack_of_island[static_cast<std::size_t>(k)];
     if (s >= 0) t[static_cast<std::size_t>(s)] = BusType::slack;
   }
-  if (d.has_remote_regulation) pf_classify_remote(net, d);
+  if (m.has_remote_regulation) pf_classify_remote(m, d);
 }
 
 /// Computes P_calc, Q_calc (p.u.) from the current V, theta; v is updated.
@@ -361,8 +422,9 @@ inline void pf_injections(PowerFlowData& d, const VecX& va, const VecX& vm) noex
 }
 
 /// Mismatch F for state (va, vm); returns its inf-norm. Needs pf_injections first.
-inline double pf_mismatch(const Network& net, PowerFlowData& d, const VecX& va, const VecX& vm,
+inline double pf_mismatch(const PowerFlowModel& m, PowerFlowData& d, const VecX& va, const VecX& vm,
                           VecX& f) noexcept {
+  const Network& net = m.net;
   const Index n = d.n;
   const double base = net.base_mva;
   d.p_spec.setZero();
@@ -391,7 +453,7 @@ inline double pf_mismatch(const Network& net, PowerFlowData& d, const VecX& va, 
         break;
       case BusType::pv:
         f[i] = d.p_calc[i] - (d.p_spec[i] - pl) / base;
-        if (!d.has_remote_regulation) {
+        if (!m.has_remote_regulation) {
           f[n + i] = vm[i] - d.v_set_bus[i];
         } else if (const Index l = d.share_leader[ui]; l < 0) {
           f[n + i] = vm[d.v_ctl_bus[ui]] - d.v_set_bus[i];
@@ -429,7 +491,8 @@ inline Index sparse_pos(const Sp& m, Index row, Index col) noexcept {
 }
 
 /// Fills the Jacobian values for state (va, vm); needs pf_injections at that state first.
-inline void pf_jacobian(const Network& net, PowerFlowData& d, const VecX& vm) noexcept {
+inline void pf_jacobian(const PowerFlowModel& m, PowerFlowData& d, const VecX& vm) noexcept {
+  const Network& net = m.net;
   const Index n = d.n;
   const double base = net.base_mva;
   double* J = d.jac.valuePtr();
@@ -438,13 +501,13 @@ inline void pf_jacobian(const Network& net, PowerFlowData& d, const VecX& vm) no
   const double* bv = d.ybus_b.valuePtr();
   const Index nnz = d.ybus_g.nonZeros();
   for (Index k = 0; k < nnz; ++k) {
-    const Index i = d.ybus_row[static_cast<std::size_t>(k)];
-    const Index j = d.ybus_col[static_cast<std::size_t>(k)];
+    const Index i = m.ybus_row[static_cast<std::size_t>(k)];
+    const Index j = m.ybus_col[static_cast<std::size_t>(k)];
     const BusType ti = d.bus_type[static_cast<std::size_t>(i)];
     const bool prow = ti == BusType::pv || ti == BusType::pq;
     const bool qrow = ti == BusType::pq;
     if (!prow) continue;
-    const auto& pos = d.jac_pos[static_cast<std::size_t>(k)];
+    const auto& pos = m.jac_pos[static_cast<std::size_t>(k)];
     const double G = gv[k], B = bv[k];
     double dp_dth, dp_dv, dq_dth, dq_dv;
     if (i == j) {
@@ -472,14 +535,14 @@ inline void pf_jacobian(const Network& net, PowerFlowData& d, const VecX& vm) no
     if (qrow) {
       J[pos[2]] = dq_dth;
       J[pos[3]] = dq_dv;
-    } else if (d.has_remote_regulation) {
+    } else if (m.has_remote_regulation) {
       // Q-sharing rows of remote regulation (pf_classify_remote); the pattern holds them
       const auto ui = static_cast<std::size_t>(i);
       if (d.share_leader[ui] >= 0) {
         J[pos[2]] += dq_dth;
         J[pos[3]] += dq_dv;
       }
-      for (const Index fb : d.share_group[ui]) {
+      for (const Index fb : m.share_group[ui]) {
         if (d.share_leader[static_cast<std::size_t>(fb)] != i) continue;
         const double ratio = d.q_share_weight[fb] / d.q_share_weight[i];
         J[sparse_pos(d.jac, n + fb, j)] -= ratio * dq_dth;
@@ -490,10 +553,10 @@ inline void pf_jacobian(const Network& net, PowerFlowData& d, const VecX& vm) no
   for (Index i = 0; i < n; ++i) {
     const auto ui = static_cast<std::size_t>(i);
     const BusType ti = d.bus_type[ui];
-    const auto& pos = d.jac_pos[static_cast<std::size_t>(d.diag_pos[ui])];
+    const auto& pos = m.jac_pos[static_cast<std::size_t>(m.diag_pos[ui])];
     if (!(ti == BusType::pv || ti == BusType::pq)) J[pos[0]] = 1.0;
     if (ti == BusType::pq) continue;
-    if (ti == BusType::pv && d.has_remote_regulation) {
+    if (ti == BusType::pv && m.has_remote_regulation) {
       if (d.share_leader[ui] >= 0) continue;  // Q-sharing row, filled above
       if (d.v_ctl_bus[ui] != i) {
         J[sparse_pos(d.jac, n + i, n + d.v_ctl_bus[ui])] = 1.0;
@@ -505,7 +568,7 @@ inline void pf_jacobian(const Network& net, PowerFlowData& d, const VecX& vm) no
 }
 
 /// Sets the start state of an attempt: flat or warm; dead buses at zero.
-inline void pf_start(PowerFlowData& d, bool flat) noexcept {
+inline void pf_start(const PowerFlowModel& m, PowerFlowData& d, bool flat) noexcept {
   for (Index i = 0; i < d.n; ++i) {
     const auto ui = static_cast<std::size_t>(i);
     const BusType t = d.bus_type[ui];
@@ -525,7 +588,7 @@ inline void pf_start(PowerFlowData& d, bool flat) noexcept {
     if (t == BusType::pv || t == BusType::slack) d.vm_pu[i] = d.v_set_bus[i];
     if (t == BusType::slack) d.va_rad[i] = d.theta_ref_rad[i];
   }
-  if (!d.has_remote_regulation) return;
+  if (!m.has_remote_regulation) return;
   for (Index i = 0; i < d.n; ++i) {
     const auto ui = static_cast<std::size_t>(i);
     if (d.bus_type[ui] != BusType::pv || d.v_ctl_bus[ui] == i) continue;
@@ -535,12 +598,12 @@ inline void pf_start(PowerFlowData& d, bool flat) noexcept {
 }
 
 /// One Newton attempt from the current state; returns the outcome.
-inline PowerFlowOutcome pf_newton(const Network& net, PowerFlowData& d, const PowerFlowOptions& opt,
-                                  int& iters) noexcept {
+inline PowerFlowOutcome pf_newton(const PowerFlowModel& m, PowerFlowData& d,
+                                  const PowerFlowOptions& opt, int& iters) noexcept {
   const Index n = d.n;
   iters = 0;
   pf_injections(d, d.va_rad, d.vm_pu);
-  double norm = pf_mismatch(net, d, d.va_rad, d.vm_pu, d.f);
+  double norm = pf_mismatch(m, d, d.va_rad, d.vm_pu, d.f);
   for (int it = 0;; ++it) {
     if (d.mismatch_history.size() < d.mismatch_history.capacity())
       d.mismatch_history.push_back(norm);
@@ -548,7 +611,7 @@ inline PowerFlowOutcome pf_newton(const Network& net, PowerFlowData& d, const Po
     if (!std::isfinite(norm)) return PowerFlowOutcome::non_finite;
     if (norm < opt.tolerance_pu) return PowerFlowOutcome::converged;
     if (it >= opt.max_iterations) return PowerFlowOutcome::max_iterations;
-    pf_jacobian(net, d, d.vm_pu);
+    pf_jacobian(m, d, d.vm_pu);
     d.factor_ok = false;
     if (!d.lu.factorize(d.jac)) return PowerFlowOutcome::singular;
     d.dx = d.f;
@@ -571,7 +634,7 @@ inline PowerFlowOutcome pf_newton(const Network& net, PowerFlowData& d, const Po
           ok = false;
       if (!ok) continue;
       pf_injections(d, d.x_trial_va, d.x_trial_vm);
-      (void)pf_mismatch(net, d, d.x_trial_va, d.x_trial_vm, d.f_trial);
+      (void)pf_mismatch(m, d, d.x_trial_va, d.x_trial_vm, d.f_trial);
       const double n2 = d.f_trial.norm();
       if (n2 < best_norm2) {
         best_norm2 = n2;
@@ -587,12 +650,13 @@ inline PowerFlowOutcome pf_newton(const Network& net, PowerFlowData& d, const Po
     d.va_rad -= step * d.dx.head(n);
     d.vm_pu -= step * d.dx.tail(n);
     pf_injections(d, d.va_rad, d.vm_pu);
-    norm = pf_mismatch(net, d, d.va_rad, d.vm_pu, d.f);
+    norm = pf_mismatch(m, d, d.va_rad, d.vm_pu, d.f);
   }
 }
 
 /// Generator outputs, branch flows and losses from the solved state.
-inline void pf_outputs(const Network& net, PowerFlowData& d) noexcept {
+inline void pf_outputs(const PowerFlowModel& m, PowerFlowData& d) noexcept {
+  const Network& net = m.net;
   const double base = net.base_mva;
   pf_injections(d, d.va_rad, d.vm_pu);
   // per-bus share denominators (MBASE of in-service regulating units)
@@ -663,7 +727,9 @@ inline void pf_outputs(const Network& net, PowerFlowData& d) noexcept {
 
 /// Switches PV buses whose units exceed their reactive limits to PQ, and (backoff) limited
 /// buses whose voltage passed their setpoint back to PV; returns how many switched.
-inline int pf_apply_q_limits(const Network& net, PowerFlowData& d, bool backoff = false) noexcept {
+inline int pf_apply_q_limits(const PowerFlowModel& m, PowerFlowData& d,
+                             bool backoff = false) noexcept {
+  const Network& net = m.net;
   const double base = net.base_mva;
   int switched = 0;
   for (Index i = 0; i < d.n; ++i) {
@@ -677,7 +743,7 @@ inline int pf_apply_q_limits(const Network& net, PowerFlowData& d, bool backoff 
       }
       const double qf = d.q_fixed_bus_mvar[i];
       const bool at_max = std::fabs(qf - qmax) <= std::fabs(qf - qmin);
-      const Index c = d.has_remote_regulation && d.reg_target[ui] >= 0 ? d.reg_target[ui] : i;
+      const Index c = m.has_remote_regulation && m.reg_target[ui] >= 0 ? m.reg_target[ui] : i;
       const double v = d.vm_pu[c], vs = d.v_set_bus[i];
       // a unit without reactive range (QT = QB) never regulates
       if (qmax - qmin > 1e-9 && ((at_max && v > vs + 1e-6) || (!at_max && v < vs - 1e-6))) {
@@ -708,7 +774,8 @@ inline int pf_apply_q_limits(const Network& net, PowerFlowData& d, bool backoff 
 /// Tap control round: every in-service transformer with Branch::tap_control whose bus lies
 /// outside its band moves toward the band's middle by whole steps (dV/V ~ dtap/tap), within
 /// [tap_min, tap_max]. Returns the steps moved; `outside` counts buses left outside their band.
-inline int pf_adjust_taps(const Network& net, PowerFlowData& d, int& outside) noexcept {
+inline int pf_adjust_taps(const PowerFlowModel& m, PowerFlowData& d, int& outside) noexcept {
+  const Network& net = m.net;
   int moves = 0;
   for (std::size_t k = 0; k < net.branches.size(); ++k) {
     const Branch& b = net.branches[k];
@@ -740,7 +807,8 @@ inline int pf_adjust_taps(const Network& net, PowerFlowData& d, int& outside) no
 /// Switched-shunt round: a MODSW 1 shunt whose regulated bus lies below VSWLO (above VSWHI)
 /// moves one admissible total up (down). Returns the moves; `outside` counts shunts left
 /// outside their band at the end of their range.
-inline int pf_adjust_shunts(const Network& net, PowerFlowData& d, int& outside) noexcept {
+inline int pf_adjust_shunts(const PowerFlowModel& m, PowerFlowData& d, int& outside) noexcept {
+  const Network& net = m.net;
   int moves = 0;
   for (std::size_t k = 0; k < net.switched_shunts.size(); ++k) {
     const SwitchedShunt& s = net.switched_shunts[k];
@@ -778,7 +846,9 @@ inline int pf_adjust_shunts(const Network& net, PowerFlowData& d, int& outside) 
 /// slack bus) change their active setpoint, shared by MBASE, by the area's export error
 /// PDES - (tie-line flow out of the area). Returns the number of areas moved; `worst` is the
 /// largest |error| beyond PTOL before the move, MW.
-inline int pf_adjust_interchange(const Network& net, PowerFlowData& d, double& worst) noexcept {
+inline int pf_adjust_interchange(const PowerFlowModel& m, PowerFlowData& d,
+                                 double& worst) noexcept {
+  const Network& net = m.net;
   int moved = 0;
   for (const Area& a : net.areas) {
     const Index isw = a.swing_bus_number > 0 ? net.bus_index(a.swing_bus_number) : Index{-1};
@@ -809,7 +879,8 @@ inline int pf_adjust_interchange(const Network& net, PowerFlowData& d, double& w
 /// Distributed-slack round: in each island, what its slack units produce beyond their schedule
 /// is shared by every in-service regulating unit of the island in proportion to MBASE (the
 /// slack units keep their share). Returns 1 when some unit moved by more than 1e-3 MW.
-inline int pf_adjust_distributed_slack(const Network& net, PowerFlowData& d) noexcept {
+inline int pf_adjust_distributed_slack(const PowerFlowModel& m, PowerFlowData& d) noexcept {
+  const Network& net = m.net;
   int moved = 0;
   for (int isl = 0; isl < d.islands.n_islands; ++isl) {
     const Index s = d.islands.slack_of_island[static_cast<std::size_t>(isl)];
@@ -847,8 +918,102 @@ inline int pf_adjust_distributed_slack(const Network& net, PowerFlowData& d) noe
 
 }  // namespace detail
 
-inline PowerFlowData::PowerFlowData(const Network& net) {
+inline PowerFlowModel::PowerFlowModel(const Network& network) : net(network) {
   n = net.n_bus();
+  const auto un = static_cast<std::size_t>(n);
+  const Index nb = net.n_branch();
+  if (n == 0) throw ConfigError(net.source + ": power flow needs at least one bus");
+  // Ybus pattern of the full network (all branches, any status) plus every diagonal.
+  std::vector<Eigen::Triplet<double>> trip;
+  trip.reserve(un + 4 * static_cast<std::size_t>(nb));
+  for (Index i = 0; i < n; ++i) trip.emplace_back(i, i, 1.0);
+  for (const Branch& b : net.branches) {
+    trip.emplace_back(b.from, b.to, 1.0);
+    trip.emplace_back(b.to, b.from, 1.0);
+  }
+  // Remote regulation: entries (c, r) for a regulating bus c and its remote bus r, and the
+  // entries of the Q-sharing rows (c, m) for every m of the row of another bus regulating r.
+  // They hold zeros in Ybus; Jacobian rows of such buses use them (pf_classify_remote).
+  reg_target.assign(un, -1);
+  share_group.assign(un, {});
+  for (const Generator& g : net.generators)
+    if (g.reg_bus >= 0 && g.reg_bus != g.bus && reg_target[static_cast<std::size_t>(g.bus)] < 0) {
+      has_remote_regulation = true;
+      reg_target[static_cast<std::size_t>(g.bus)] = g.reg_bus;
+      trip.emplace_back(g.bus, g.reg_bus, 1.0);
+    }
+  if (has_remote_regulation) {
+    std::vector<std::vector<Index>> nbrs(un), by_target(un);
+    for (const Branch& b : net.branches) {
+      nbrs[static_cast<std::size_t>(b.from)].push_back(b.to);
+      nbrs[static_cast<std::size_t>(b.to)].push_back(b.from);
+    }
+    for (std::size_t c = 0; c < un; ++c)
+      if (reg_target[c] >= 0)
+        by_target[static_cast<std::size_t>(reg_target[c])].push_back(static_cast<Index>(c));
+    for (const std::vector<Index>& group : by_target)
+      for (const Index c : group)
+        for (const Index o : group) {
+          if (o == c) continue;
+          share_group[static_cast<std::size_t>(c)].push_back(o);
+          trip.emplace_back(c, o, 1.0);
+          for (const Index m : nbrs[static_cast<std::size_t>(o)]) trip.emplace_back(c, m, 1.0);
+        }
+  }
+  ybus_pattern.resize(n, n);
+  ybus_pattern.setFromTriplets(trip.begin(), trip.end());
+  ybus_pattern.makeCompressed();
+  std::fill(ybus_pattern.valuePtr(), ybus_pattern.valuePtr() + ybus_pattern.nonZeros(), 0.0);
+  diag_pos.resize(un);
+  for (Index i = 0; i < n; ++i)
+    diag_pos[static_cast<std::size_t>(i)] = detail::sparse_pos(ybus_pattern, i, i);
+  branch_pos.resize(static_cast<std::size_t>(nb));
+  branch_y.resize(static_cast<std::size_t>(nb));
+  for (std::size_t k = 0; k < net.branches.size(); ++k) {
+    const Branch& b = net.branches[k];
+    branch_pos[k] = {detail::sparse_pos(ybus_pattern, b.from, b.from),
+                     detail::sparse_pos(ybus_pattern, b.from, b.to),
+                     detail::sparse_pos(ybus_pattern, b.to, b.from),
+                     detail::sparse_pos(ybus_pattern, b.to, b.to)};
+    branch_y[k] = branch_admittance(b);
+  }
+  const Index nnz = ybus_pattern.nonZeros();
+  ybus_row.resize(static_cast<std::size_t>(nnz));
+  ybus_col.resize(static_cast<std::size_t>(nnz));
+  for (Index j = 0; j < n; ++j)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(ybus_pattern, j); it; ++it) {
+      const auto k = static_cast<std::size_t>(&it.value() - ybus_pattern.valuePtr());
+      ybus_row[k] = it.row();
+      ybus_col[k] = j;
+    }
+  std::vector<Eigen::Triplet<double>> jt;
+  jt.reserve(4 * static_cast<std::size_t>(nnz));
+  for (Index k = 0; k < nnz; ++k) {
+    const Index i = ybus_row[static_cast<std::size_t>(k)],
+                j = ybus_col[static_cast<std::size_t>(k)];
+    jt.emplace_back(i, j, 1.0);
+    jt.emplace_back(i, n + j, 1.0);
+    jt.emplace_back(n + i, j, 1.0);
+    jt.emplace_back(n + i, n + j, 1.0);
+  }
+  jac_pattern.resize(2 * n, 2 * n);
+  jac_pattern.setFromTriplets(jt.begin(), jt.end());
+  jac_pattern.makeCompressed();
+  std::fill(jac_pattern.valuePtr(), jac_pattern.valuePtr() + jac_pattern.nonZeros(), 0.0);
+  jac_pos.resize(static_cast<std::size_t>(nnz));
+  for (Index k = 0; k < nnz; ++k) {
+    const Index i = ybus_row[static_cast<std::size_t>(k)],
+                j = ybus_col[static_cast<std::size_t>(k)];
+    jac_pos[static_cast<std::size_t>(k)] = {
+        detail::sparse_pos(jac_pattern, i, j), detail::sparse_pos(jac_pattern, i, n + j),
+        detail::sparse_pos(jac_pattern, n + i, j), detail::sparse_pos(jac_pattern, n + i, n + j)};
+  }
+  jac_symbolic.analyze(jac_pattern);
+}
+
+inline PowerFlowData::PowerFlowData(const PowerFlowModel& model) {
+  const Network& net = model.net;
+  n = model.n;
   const auto un = static_cast<std::size_t>(n);
   const Index nb = net.n_branch(), ng = net.n_gen();
   if (n == 0) throw ConfigError(net.source + ": power flow needs at least one bus");
@@ -910,91 +1075,11 @@ inline PowerFlowData::PowerFlowData(const Network& net) {
   share_leader.assign(un, -1);
   leader_of_target.assign(un, -1);
   q_share_weight = VecX::Zero(n);
-  share_group.assign(un, {});
-
-  // Ybus pattern of the full network (all branches, any status) plus every diagonal.
-  std::vector<Eigen::Triplet<double>> trip;
-  trip.reserve(un + 4 * static_cast<std::size_t>(nb));
-  for (Index i = 0; i < n; ++i) trip.emplace_back(i, i, 1.0);
-  for (const Branch& b : net.branches) {
-    trip.emplace_back(b.from, b.to, 1.0);
-    trip.emplace_back(b.to, b.from, 1.0);
-  }
-  // Remote regulation: entries (c, r) for a regulating bus c and its remote bus r, and the
-  // entries of the Q-sharing rows (c, m) for every m of the row of another bus regulating r.
-  // They hold zeros in Ybus; Jacobian rows of such buses use them (pf_classify_remote).
-  reg_target.assign(un, -1);
-  for (const Generator& g : net.generators)
-    if (g.reg_bus >= 0 && g.reg_bus != g.bus && reg_target[static_cast<std::size_t>(g.bus)] < 0) {
-      has_remote_regulation = true;
-      reg_target[static_cast<std::size_t>(g.bus)] = g.reg_bus;
-      trip.emplace_back(g.bus, g.reg_bus, 1.0);
-    }
-  if (has_remote_regulation) {
-    std::vector<std::vector<Index>> nbrs(un), by_target(un);
-    for (const Branch& b : net.branches) {
-      nbrs[static_cast<std::size_t>(b.from)].push_back(b.to);
-      nbrs[static_cast<std::size_t>(b.to)].push_back(b.from);
-    }
-    for (std::size_t c = 0; c < un; ++c)
-      if (reg_target[c] >= 0)
-        by_target[static_cast<std::size_t>(reg_target[c])].push_back(static_cast<Index>(c));
-    for (const std::vector<Index>& group : by_target)
-      for (const Index c : group)
-        for (const Index o : group) {
-          if (o == c) continue;
-          share_group[static_cast<std::size_t>(c)].push_back(o);
-          trip.emplace_back(c, o, 1.0);
-          for (const Index m : nbrs[static_cast<std::size_t>(o)]) trip.emplace_back(c, m, 1.0);
-        }
-  }
-  ybus_g.resize(n, n);
-  ybus_g.setFromTriplets(trip.begin(), trip.end());
-  ybus_g.makeCompressed();
-  ybus_b = ybus_g;
-  diag_pos.resize(un);
-  for (Index i = 0; i < n; ++i)
-    diag_pos[static_cast<std::size_t>(i)] = detail::sparse_pos(ybus_g, i, i);
-  branch_pos.resize(static_cast<std::size_t>(nb));
-  branch_y.resize(static_cast<std::size_t>(nb));
-  for (std::size_t k = 0; k < net.branches.size(); ++k) {
-    const Branch& b = net.branches[k];
-    branch_pos[k] = {
-        detail::sparse_pos(ybus_g, b.from, b.from), detail::sparse_pos(ybus_g, b.from, b.to),
-        detail::sparse_pos(ybus_g, b.to, b.from), detail::sparse_pos(ybus_g, b.to, b.to)};
-    branch_y[k] = branch_admittance(b);
-  }
-  const Index nnz = ybus_g.nonZeros();
-  ybus_row.resize(static_cast<std::size_t>(nnz));
-  ybus_col.resize(static_cast<std::size_t>(nnz));
-  for (Index j = 0; j < n; ++j)
-    for (Eigen::SparseMatrix<double>::InnerIterator it(ybus_g, j); it; ++it) {
-      const auto k = static_cast<std::size_t>(&it.value() - ybus_g.valuePtr());
-      ybus_row[k] = it.row();
-      ybus_col[k] = j;
-    }
-  std::vector<Eigen::Triplet<double>> jt;
-  jt.reserve(4 * static_cast<std::size_t>(nnz));
-  for (Index k = 0; k < nnz; ++k) {
-    const Index i = ybus_row[static_cast<std::size_t>(k)],
-                j = ybus_col[static_cast<std::size_t>(k)];
-    jt.emplace_back(i, j, 1.0);
-    jt.emplace_back(i, n + j, 1.0);
-    jt.emplace_back(n + i, j, 1.0);
-    jt.emplace_back(n + i, n + j, 1.0);
-  }
-  jac.resize(2 * n, 2 * n);
-  jac.setFromTriplets(jt.begin(), jt.end());
-  jac.makeCompressed();
-  jac_pos.resize(static_cast<std::size_t>(nnz));
-  for (Index k = 0; k < nnz; ++k) {
-    const Index i = ybus_row[static_cast<std::size_t>(k)],
-                j = ybus_col[static_cast<std::size_t>(k)];
-    jac_pos[static_cast<std::size_t>(k)] = {
-        detail::sparse_pos(jac, i, j), detail::sparse_pos(jac, i, n + j),
-        detail::sparse_pos(jac, n + i, j), detail::sparse_pos(jac, n + i, n + j)};
-  }
-  lu.analyze(jac);
+  ybus_g = model.ybus_pattern;
+  ybus_b = model.ybus_pattern;
+  branch_y = model.branch_y;
+  jac = model.jac_pattern;
+  lu.fixed = model.jac_symbolic;
 }
 
 /// @brief True when `data` was built for `net` (sizes match).
@@ -1003,20 +1088,28 @@ inline bool is_compatible(const Network& net, const PowerFlowData& data) noexcep
          data.gen_in_service.size() == net.generators.size() && data.vm_pu.size() == net.n_bus();
 }
 
+/// @brief True when `data` was sized for `model` (sizes and pattern sizes match).
+inline bool is_compatible(const PowerFlowModel& model, const PowerFlowData& data) noexcept {
+  return is_compatible(model.net, data) &&
+         data.ybus_g.nonZeros() == model.ybus_pattern.nonZeros() &&
+         data.jac.nonZeros() == model.jac_pattern.nonZeros() &&
+         data.branch_y.size() == model.branch_y.size();
+}
+
 namespace detail {
 
 /// Newton attempts with the flat-start retry and the reactive-limit rounds; writes data.result's
 /// outcome, iterations, used_flat_start and q_limited_gens.
-inline void pf_solve_rounds(const Network& net, PowerFlowData& data, const PowerFlowOptions& opt,
-                            bool flat) noexcept {
+inline void pf_solve_rounds(const PowerFlowModel& m, PowerFlowData& data,
+                            const PowerFlowOptions& opt, bool flat) noexcept {
   PowerFlowResult& r = data.result;
   int it = 0;
   for (int round = 0;; ++round) {
-    pf_start(data, flat);
-    PowerFlowOutcome o = pf_newton(net, data, opt, it);
+    pf_start(m, data, flat);
+    PowerFlowOutcome o = pf_newton(m, data, opt, it);
     if (o != PowerFlowOutcome::converged && opt.flat_start_retry && !flat) {
-      pf_start(data, true);
-      o = pf_newton(net, data, opt, it);
+      pf_start(m, data, true);
+      o = pf_newton(m, data, opt, it);
       r.used_flat_start = true;
     }
     r.outcome = o;
@@ -1024,25 +1117,27 @@ inline void pf_solve_rounds(const Network& net, PowerFlowData& data, const Power
     if (o != PowerFlowOutcome::converged) break;
     if (!opt.enforce_q_limits || round >= opt.max_q_limit_rounds) break;
     pf_injections(data, data.va_rad, data.vm_pu);
-    const int sw = pf_apply_q_limits(net, data, opt.q_limit_backoff);
+    const int sw = pf_apply_q_limits(m, data, opt.q_limit_backoff);
     if (sw == 0) break;
     r.q_limited_gens += sw;
-    pf_classify(net, data);
+    pf_classify(m, data);
   }
 }
 
 }  // namespace detail
 
 /// @brief Solves the AC power flow for the operating point held in `data`.
-/// @param[in] net   the network (Model)
-/// @param[in,out] data  workspace with the operating point; receives V, θ, unit outputs, flows
+/// @param[in] m     the power-flow model of the network
+/// @param[in,out] data  workspace sized by PowerFlowData(m), with the operating point; receives
+///                  V, θ, unit outputs, flows
 /// @param[in] opt   tolerances and strategy
 /// @return data.result (also stored there)
-/// @note noexcept; Eigen's SparseLU allocates inside factorize, so a solve is allocation-light,
-///       not allocation-free.
-inline const PowerFlowResult& solve_power_flow(const Network& net, PowerFlowData& data,
+/// @note noexcept; allocation-free on the no-pivot LU path; only Eigen's pivoting SparseLU
+///       fallback (a tiny pivot) allocates inside its factorize.
+inline const PowerFlowResult& solve_power_flow(const PowerFlowModel& m, PowerFlowData& data,
                                                const PowerFlowOptions& opt = {}) noexcept {
-  GRIDSHIELD_ASSERT(is_compatible(net, data));
+  GRIDSHIELD_ASSERT(is_compatible(m, data));
+  const Network& net = m.net;
   PowerFlowResult& r = data.result;
   r = PowerFlowResult{};
   data.mismatch_history.clear();
@@ -1061,7 +1156,7 @@ inline const PowerFlowResult& solve_power_flow(const Network& net, PowerFlowData
     for (std::size_t k = 0; k < net.branches.size(); ++k)
       if (net.branches[k].tap_control) {
         data.branch_tap[static_cast<Index>(k)] = net.branches[k].tap;
-        data.branch_y[k] = branch_admittance(net.branches[k]);
+        data.branch_y[k] = m.branch_y[k];
       }
   for (std::size_t k = 0; k < net.switched_shunts.size(); ++k)
     data.sw_shunt_mvar[k] = net.switched_shunts[k].binit_mvar;
@@ -1070,8 +1165,8 @@ inline const PowerFlowResult& solve_power_flow(const Network& net, PowerFlowData
   data.ctl_taps = opt.tap_control;
   data.ctl_shunts = opt.switched_shunt_control;
   data.ctl_p = opt.area_interchange || opt.distributed_slack;
-  detail::pf_fill_ybus(net, data);
-  detail::pf_classify(net, data);
+  detail::pf_fill_ybus(m, data);
+  detail::pf_classify(m, data);
   r.n_islands = data.islands.n_islands;
   r.n_live_islands = data.islands.n_live;
   r.n_dead_buses = data.islands.n_dead_buses;
@@ -1082,37 +1177,52 @@ inline const PowerFlowResult& solve_power_flow(const Network& net, PowerFlowData
     r.outcome = PowerFlowOutcome::no_live_island;
     return r;
   }
-  detail::pf_solve_rounds(net, data, opt, opt.flat_start);
+  detail::pf_solve_rounds(m, data, opt, opt.flat_start);
   if (r.outcome == PowerFlowOutcome::converged && any_control) {
     // Outer control rounds (docs/psse-raw.md#optional-controls), each with a warm re-solve.
     for (int round = 0; round < opt.max_control_rounds; ++round) {
-      detail::pf_outputs(net, data);
+      detail::pf_outputs(m, data);
       int outside = 0, changed = 0;
       double worst = 0.0;
       if (opt.tap_control) {
-        const int m = detail::pf_adjust_taps(net, data, outside);
-        r.tap_moves += m;
-        changed += m;
+        const int moved = detail::pf_adjust_taps(m, data, outside);
+        r.tap_moves += moved;
+        changed += moved;
       }
       if (opt.switched_shunt_control) {
-        const int m = detail::pf_adjust_shunts(net, data, outside);
-        r.shunt_moves += m;
-        changed += m;
+        const int moved = detail::pf_adjust_shunts(m, data, outside);
+        r.shunt_moves += moved;
+        changed += moved;
       }
-      if (opt.area_interchange) changed += detail::pf_adjust_interchange(net, data, worst);
-      if (opt.distributed_slack) changed += detail::pf_adjust_distributed_slack(net, data);
+      if (opt.area_interchange) changed += detail::pf_adjust_interchange(m, data, worst);
+      if (opt.distributed_slack) changed += detail::pf_adjust_distributed_slack(m, data);
       r.controls_settled = outside == 0 && changed == 0;
       if (changed == 0) break;
       ++r.control_rounds;
-      if (opt.tap_control || opt.switched_shunt_control) detail::pf_fill_ybus(net, data);
-      detail::pf_solve_rounds(net, data, opt, false);
+      if (opt.tap_control || opt.switched_shunt_control) detail::pf_fill_ybus(m, data);
+      detail::pf_solve_rounds(m, data, opt, false);
       if (r.outcome != PowerFlowOutcome::converged) break;
       if (round + 1 == opt.max_control_rounds) r.controls_settled = false;
     }
   }
   r.converged = r.outcome == PowerFlowOutcome::converged;
-  if (r.converged) detail::pf_outputs(net, data);
+  if (r.converged) detail::pf_outputs(m, data);
   return r;
+}
+
+/// @brief Convenience for a PowerFlowData built by PowerFlowData(const Network&): solves with
+///        the model that data owns.
+/// @param[in] net   the network `data` was built from (only its sizes are checked: the solve
+///                  reads the model's copy, so later edits of `net` are not seen)
+/// @param[in,out] data  workspace that owns its model (data.owned_model() != nullptr)
+/// @param[in] opt   tolerances and strategy
+/// @return data.result (also stored there)
+/// @note as solve_power_flow(const PowerFlowModel&, ...).
+inline const PowerFlowResult& solve_power_flow(const Network& net, PowerFlowData& data,
+                                               const PowerFlowOptions& opt = {}) noexcept {
+  GRIDSHIELD_ASSERT(data.owned_model() != nullptr && is_compatible(net, data));
+  (void)net;
+  return solve_power_flow(*data.owned_model(), data, opt);
 }
 
 }  // namespace gridshield::power

@@ -214,11 +214,14 @@ inline bool compute_dc_ptdf(const Network& net, std::span<const std::uint8_t> br
 }
 
 /// @brief Builds the AC PTDF, H·A and dV/dP from the Jacobian at the solved operating point.
+/// @param[in] m   the power-flow model `pf` was sized for (its Jacobian pattern and positions)
 /// @param[in] pf  a PowerFlowData whose last solve converged (its branch status and islands are
 /// used)
 /// @return false when pf has no converged solution or the Jacobian is singular
 /// @note noexcept; refactorises the Jacobian at the solution (SparseLU allocates inside).
-inline bool compute_ac_ptdf(const Network& net, PowerFlowData& pf, PtdfData& p) noexcept {
+inline bool compute_ac_ptdf(const PowerFlowModel& m, PowerFlowData& pf, PtdfData& p) noexcept {
+  GRIDSHIELD_ASSERT(is_compatible(m, pf));
+  const Network& net = m.net;
   p.ac_valid = false;
   if (!pf.result.converged) return false;
   const Index n = net.n_bus();
@@ -231,7 +234,7 @@ inline bool compute_ac_ptdf(const Network& net, PowerFlowData& pf, PtdfData& p) 
   p.islands.n_dead_buses = pf.islands.n_dead_buses;
   detail::ptdf_weights(net, pf.gen_in_service, p);
   detail::pf_injections(pf, pf.va_rad, pf.vm_pu);
-  detail::pf_jacobian(net, pf, pf.vm_pu);
+  detail::pf_jacobian(m, pf, pf.vm_pu);
   if (!pf.lu.factorize(pf.jac)) return false;
   pf.factor_ok = true;
   // J dx = e_i / base for 1 MW at a bus whose P row is a power equation
@@ -283,11 +286,27 @@ inline bool compute_ac_ptdf(const Network& net, PowerFlowData& pf, PtdfData& p) 
   return true;
 }
 
+/// @brief Convenience for a PowerFlowData built by PowerFlowData(const Network&): the AC PTDF
+///        with the model that `pf` owns (`net` is the network it was built from).
+inline bool compute_ac_ptdf(const Network& net, PowerFlowData& pf, PtdfData& p) noexcept {
+  GRIDSHIELD_ASSERT(pf.owned_model() != nullptr && is_compatible(net, pf));
+  (void)net;
+  return compute_ac_ptdf(*pf.owned_model(), pf, p);
+}
+
 /// @brief Convenience: DC and AC PTDF for the operating point in `pf` (solved, converged).
-inline bool compute_ptdf(const Network& net, PowerFlowData& pf, PtdfData& p) noexcept {
-  const bool dc = compute_dc_ptdf(net, pf.branch_in_service, pf.gen_in_service, p);
-  const bool ac = compute_ac_ptdf(net, pf, p);
+inline bool compute_ptdf(const PowerFlowModel& m, PowerFlowData& pf, PtdfData& p) noexcept {
+  const bool dc = compute_dc_ptdf(m.net, pf.branch_in_service, pf.gen_in_service, p);
+  const bool ac = compute_ac_ptdf(m, pf, p);
   return dc && ac;
+}
+
+/// @brief As compute_ptdf(const PowerFlowModel&, ...) with the model that `pf` owns
+///        (PowerFlowData(const Network&); `net` is the network it was built from).
+inline bool compute_ptdf(const Network& net, PowerFlowData& pf, PtdfData& p) noexcept {
+  GRIDSHIELD_ASSERT(pf.owned_model() != nullptr && is_compatible(net, pf));
+  (void)net;
+  return compute_ptdf(*pf.owned_model(), pf, p);
 }
 
 }  // namespace gridshield::power

@@ -51,14 +51,16 @@ struct StoredSolutionCheck {
 /// @param[in] net           the network (make_network of a RAW file)
 /// @param[in] tolerance_mw  verdict bound for the worst P (MW) and Q (Mvar) mismatch
 /// @return the worst mismatches and where they are; `solves` is the verdict
-/// @note allocates (builds a PowerFlowData); not for the hot path. Mismatch = injection that the
+/// @note allocates (builds a PowerFlowModel and its Data); not for the hot path. Mismatch =
+/// injection that the
 ///       stored voltages draw into the network minus the scheduled injection (generation - load).
 inline StoredSolutionCheck check_stored_solution(const Network& net,
                                                  double tolerance_mw = kStoredSolutionToleranceMw) {
   StoredSolutionCheck c;
   c.tolerance_mw = tolerance_mw;
-  PowerFlowData d(net);
-  detail::pf_fill_ybus(net, d);
+  const PowerFlowModel m(net);
+  PowerFlowData d(m);
+  detail::pf_fill_ybus(m, d);
   VecX va(d.n), vm(d.n);
   for (Index i = 0; i < d.n; ++i) {
     const Bus& b = net.buses[static_cast<std::size_t>(i)];

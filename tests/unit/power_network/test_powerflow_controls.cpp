@@ -155,8 +155,8 @@ TEST_CASE("power::solve_power_flow reactive limits: the limited voltage and the 
   CHECK(d.vm_pu[1] == doctest::Approx(v_lim).epsilon(1e-10));
   // At Qmax with the voltage above its setpoint the unit may regulate again (back-off) ...
   d.vm_pu[1] = 1.06;
-  CHECK(detail::pf_apply_q_limits(net, d, false) == 0);
-  CHECK(detail::pf_apply_q_limits(net, d, true) == 1);
+  CHECK(detail::pf_apply_q_limits(*d.owned_model(), d, false) == 0);
+  CHECK(detail::pf_apply_q_limits(*d.owned_model(), d, true) == 1);
   CHECK(d.q_limited[1] == 0);
   // ... but never a unit without reactive range (QT = QB = 0)
   const Network net0 = make_network(parse_raw(raw_with("0", "0"), "c.raw"));
@@ -165,5 +165,5 @@ TEST_CASE("power::solve_power_flow reactive limits: the limited voltage and the 
   CHECK(d0.q_limited[1] == 1);
   CHECK(d0.vm_pu[1] == doctest::Approx(1.0).epsilon(1e-10));
   d0.vm_pu[1] = 1.06;
-  CHECK(detail::pf_apply_q_limits(net0, d0, true) == 0);
+  CHECK(detail::pf_apply_q_limits(*d0.owned_model(), d0, true) == 0);
 }

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Sparse LU without pivoting on a fixed, structurally symmetric pattern (symbolic step once).
 //
-// Why: the power-flow Jacobian keeps one pattern for the life of a PowerFlowData, and its
+// Why: the power-flow Jacobian keeps one pattern for the life of a PowerFlowModel, and its
 // diagonal dominates (dP/dθ and dQ/dV diagonals, identity rows), so a symmetric fill-reducing
 // ordering (AMD on A + A^T) and elimination without row exchanges are safe in practice and
 // cost a fraction of a general pivoting LU. factorize() reports a tiny or non-finite pivot
