@@ -73,7 +73,8 @@ struct JacobianLu {
   }
   JacobianLu(JacobianLu&&) noexcept = default;
   JacobianLu& operator=(JacobianLu&&) noexcept = default;
-  /// Symbolic analysis of the fixed pattern (allocates; done by PowerFlowData's constructor).
+  /// Symbolic analysis of the fixed pattern (allocates). The power flow does it once in
+  /// PowerFlowModel (jac_symbolic) and copies the result into each PowerFlowData's `fixed`.
   void analyze(const Eigen::SparseMatrix<double>& jac) { fixed.analyze(jac); }
   /// Factorises `jac`; true on success. The no-pivot path is allocation-free.
   bool factorize(const Eigen::SparseMatrix<double>& jac) noexcept {
