@@ -22,6 +22,8 @@
 
 #include "gridshield/power/dae_jacobian.hpp"
 #include "gridshield/power/dynamics/dae.hpp"
+#include "gridshield/power/dynamics/dynamics_data.hpp"
+#include "gridshield/power/dynamics/dynamics_model.hpp"
 
 namespace gridshield::power {
 
@@ -56,20 +58,30 @@ struct SmallSignalResult {
   }
 };
 
-/// @brief The state matrix at (x, y) (y must satisfy g(x, y) = 0). @param eps relative step.
-inline MatX state_matrix(const dynamics::DaeSystem& sys, const VecX& x, const VecX& y,
-                         double eps = 1e-6) {
-  const auto [fx, fy, gx] = dae_jacobian(sys, x, y, eps);
-  const MatX gyinv_gx = sys.y_red_real().partialPivLu().solve(gx);
+/// @brief The state matrix at (x, y) of `data` of `model` (y must satisfy g(x, y) = 0).
+/// @param eps relative step.
+inline MatX state_matrix(const dynamics::DynamicsModel& model, const dynamics::DynamicsData& data,
+                         const VecX& x, const VecX& y, double eps = 1e-6) {
+  const auto [fx, fy, gx] = dae_jacobian(model, data, x, y, eps);
+  const MatX gyinv_gx = data.reduction.y_red_real.partialPivLu().solve(gx);
   return fx - fy * gyinv_gx;
 }
 
-/// @brief Linearise and analyse. @param top_k participating states kept per mode.
-inline SmallSignalResult analyse_small_signal(const dynamics::DaeSystem& sys, const VecX& x,
+/// @brief The state matrix at (x, y) of the DAE `sys` (y must satisfy g(x, y) = 0).
+/// @param eps relative step.
+inline MatX state_matrix(const dynamics::DaeSystem& sys, const VecX& x, const VecX& y,
+                         double eps = 1e-6) {
+  return state_matrix(sys.model(), sys.data(), x, y, eps);
+}
+
+/// @brief Linearise `data` of `model` at (x, y) and analyse.
+/// @param top_k participating states kept per mode.
+inline SmallSignalResult analyse_small_signal(const dynamics::DynamicsModel& model,
+                                              const dynamics::DynamicsData& data, const VecX& x,
                                               const VecX& y, int top_k = 5) {
   SmallSignalResult r;
-  r.a = state_matrix(sys, x, y);
-  r.state_names = sys.state_names();
+  r.a = state_matrix(model, data, x, y);
+  r.state_names = model.state_names;
   Eigen::EigenSolver<MatX> es(r.a, true);
   const Eigen::VectorXcd lam = es.eigenvalues();
   const Eigen::MatrixXcd v = es.eigenvectors();
@@ -101,6 +113,13 @@ inline SmallSignalResult analyse_small_signal(const dynamics::DaeSystem& sys, co
     return a.lambda.imag() > b.lambda.imag();
   });
   return r;
+}
+
+/// @brief Linearise the DAE `sys` at (x, y) and analyse.
+/// @param top_k participating states kept per mode.
+inline SmallSignalResult analyse_small_signal(const dynamics::DaeSystem& sys, const VecX& x,
+                                              const VecX& y, int top_k = 5) {
+  return analyse_small_signal(sys.model(), sys.data(), x, y, top_k);
 }
 
 }  // namespace gridshield::power
