@@ -62,7 +62,9 @@ TEST_CASE("DynamicsData(model) starts at the model's equilibrium and is compatib
   CHECK(d.y == m.y0);
   // every derivative zero and the network equations solved at the initial point
   CHECK(max_abs_f(m, d) < 1e-10);
-  CHECK(max_abs_g(m, d) < 1e-12);
+  // g is a current mismatch: round-off relative to the largest admittance (the stiff infinite
+  // bus, ~1e4 p.u.)
+  CHECK(max_abs_g(m, d) < 1e-14 * m.reduction0.y_red_real.cwiseAbs().maxCoeff());
 }
 
 TEST_CASE("DynamicsData: two datas of one model are independent simulations") {
@@ -161,17 +163,17 @@ TEST_CASE(
   const gridshield::power::Npcc140Plant plant;
   const gd::DynamicsModel& m = plant.dae().model();
   gd::DynamicsData d(m);
-  CHECK(kcl_error(m, d) < 1e-9);
+  CHECK(kcl_error(m, d) < 1e-11);
   gd::set_branch(m, d, 0, false);
   gd::solve_algebraic(m, d, d.x, d.y);
   CHECK(d.topology_version == 1);
-  CHECK(kcl_error(m, d) < 1e-9);
+  CHECK(kcl_error(m, d) < 1e-11);
   gd::set_unit_in_service(m, d, 5, false);
   gd::add_load(m, d, 28, 200.0, 50.0);
   gd::solve_algebraic(m, d, d.x, d.y);
   CHECK(d.topology_version == 3);
   CHECK(d.parameter_version == 1);
-  CHECK(kcl_error(m, d) < 1e-9);
+  CHECK(kcl_error(m, d) < 1e-11);
   CHECK(d.reduction.n_islands == 1);
   // the model and the plant's own data are untouched
   CHECK(plant.dae().branch_status()[0] == 1);

@@ -324,7 +324,7 @@ inline bool clamp_limits(const DynamicsModel& m, const DynamicsData& d, VecX& x,
 /// @note noexcept, allocation-free (the factors are computed when the reduction is built).
 inline void solve_algebraic(const DynamicsModel& m, DynamicsData& d, const VecX& x,
                             VecX& y) noexcept {
-  detail::solve_gen_voltages(m, d.units, d.reduction, x, d.inj_scratch, d.sol_scratch, y);
+  dae_detail::solve_gen_voltages(m, d.units, d.reduction, x, d.inj_scratch, d.sol_scratch, y);
 }
 
 }  // namespace gridshield::power::dynamics

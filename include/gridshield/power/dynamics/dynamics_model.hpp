@@ -56,14 +56,16 @@ struct DynamicsModel;
 /// @note noexcept, allocation-free.
 inline Complex unit_source(const DynamicsModel& m, const UnitModel& un, const double* xu) noexcept;
 
-namespace detail {
+// Helpers of the model's set-up. Not `detail`: gridshield::power::detail exists, and code that
+// uses both power and power::dynamics would find two.
+namespace dae_detail {
 /// Generator-bus voltages at states x: I_N from the in-service units' sources, Y_red V_g = I_N
 /// with the factors in `r`, written interleaved into y (2 n_gen_bus). `inj` and `vg` are
 /// n_gen_bus scratch vectors.
 inline void solve_gen_voltages(const DynamicsModel& m, const std::vector<UnitState>& states,
                                const NetworkReduction& r, const VecX& x, VecC& inj, VecC& vg,
                                VecX& y) noexcept;
-}  // namespace detail
+}  // namespace dae_detail
 
 /// @brief The constants of the power-system DAE and the operating point it was initialised at.
 ///
@@ -133,7 +135,7 @@ inline Complex unit_source(const DynamicsModel& m, const UnitModel& un, const do
   return gencls_e(un.e_mag, xu);
 }
 
-namespace detail {
+namespace dae_detail {
 inline void solve_gen_voltages(const DynamicsModel& m, const std::vector<UnitState>& states,
                                const NetworkReduction& r, const VecX& x, VecC& inj, VecC& vg,
                                VecX& y) noexcept {
@@ -657,10 +659,10 @@ class DynamicsBuilder {
   }
 };
 
-}  // namespace detail
+}  // namespace dae_detail
 
 inline DynamicsModel::DynamicsModel(const GridData& grid_in, const DyrCase& dyr) {
-  detail::DynamicsBuilder b(grid_in, dyr);
+  dae_detail::DynamicsBuilder b(grid_in, dyr);
   grid = std::move(b.grid_);
   w0 = b.w0_;
   dyr_source = std::move(b.dyr_source_);
