@@ -157,10 +157,10 @@ inline void solve_gen_voltages(const DynamicsModel& m, const std::vector<UnitSta
 /// unit (Unit), initialised from the flow, and the base-case reduction.
 ///
 /// Runs once, inside DynamicsModel's constructor, which then keeps the results. It is the code
-/// DaeSystem was built with before the Model/Data split, kept in that shape on purpose: g++
-/// contracts the complex products of the injection sums into FMAs in an order that follows the
-/// exact shape of the function, so restructuring it moves the initial point by an ulp and every
-/// NPCC trajectory with it (docs/plant.md#model-and-data).
+/// DaeSystem was built with before the Model/Data split, kept in that shape on purpose: with
+/// FMA, g++ contracts the complex products of the injection sums in an operand order that
+/// follows the whole function as compiled, so restructuring it moved the initial point by an
+/// ulp and every NPCC trajectory with it (docs/plant.md#model-and-data).
 class DynamicsBuilder {
  public:
   DynamicsBuilder(const GridData& grid, const DyrCase& dyr) : grid_(grid) {
