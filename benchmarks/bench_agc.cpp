@@ -15,9 +15,9 @@
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/npcc/certify_fallback.hpp"
 #include "gridshield/npcc/mpc.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/npcc/tune_agc.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 
 using namespace gridshield;
 

@@ -6,7 +6,7 @@
 
 #include <thread>
 
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 
 using namespace gridshield;
 using namespace gridshield::power;

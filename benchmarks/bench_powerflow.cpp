@@ -9,7 +9,7 @@
 #include <fstream>
 #include <string>
 
-#include "gridshield/power/npcc140_case.hpp"
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/power/powerflow.hpp"
 #include "gridshield/power/ptdf.hpp"
 

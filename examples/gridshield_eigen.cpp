@@ -14,7 +14,7 @@
 #include <string>
 
 #include "eigen_report.hpp"
-#include "gridshield/power/npcc140_case.hpp"
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/power/psse_dynamic_plant.hpp"
 
 using namespace gridshield;

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "gridshield/power/npcc140_case.hpp"
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/power/psse_dynamic_plant.hpp"
 #include "trajectory_csv.hpp"
 

@@ -14,7 +14,7 @@
 #include <string>
 
 #include "eigen_report.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 
 using namespace gridshield;
 using namespace gridshield::power;

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "gridshield/power/npcc140_case.hpp"
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/power/powerflow.hpp"
 #include "gridshield/power/ptdf.hpp"
 #include "gridshield/power/stored_solution.hpp"

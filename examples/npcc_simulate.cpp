@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "trajectory_csv.hpp"
 
 using namespace gridshield;

@@ -30,9 +30,9 @@
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/eval/runner.hpp"
 #include "gridshield/io/hdf5_dataset.hpp"
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/npcc/dt_policy.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
-#include "gridshield/power/npcc140_case.hpp"
 #include "gridshield/power/observation_layout.hpp"
 
 namespace dtt = gridshield::dt::train;

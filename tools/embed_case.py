@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: MIT
-# Regenerates include/gridshield/power/data/npcc140_{raw,dyr}.hpp from models/npcc140/.
+# Regenerates include/gridshield/npcc/data/npcc140_{raw,dyr}.hpp from models/npcc140/.
 # Usage: python3 tools/embed_case.py   (from the repository root; no arguments)
 # The text goes in as adjacent raw string literals of at most 12000 characters each, split at
 # line ends, so every compiler's per-literal limit is respected. A unit test checks that the
@@ -37,7 +37,7 @@ def emit(src_rel, out_rel, name, what):
     (ROOT / out_rel).write_text(out, encoding="ascii")
     print(f"wrote {out_rel}: {len(text)} bytes in {len(chunks)} literal(s)")
 
-emit("models/npcc140/npcc.raw", "include/gridshield/power/data/npcc140_raw.hpp", "kNpcc140Raw",
+emit("models/npcc140/npcc.raw", "include/gridshield/npcc/data/npcc140_raw.hpp", "kNpcc140Raw",
      "The NPCC 140-bus PSS/E v32 RAW file")
-emit("models/npcc140/npcc_full.dyr", "include/gridshield/power/data/npcc140_dyr.hpp", "kNpcc140Dyr",
+emit("models/npcc140/npcc_full.dyr", "include/gridshield/npcc/data/npcc140_dyr.hpp", "kNpcc140Dyr",
      "The NPCC 140-bus PSS/E DYR file")

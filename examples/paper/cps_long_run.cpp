@@ -28,8 +28,8 @@
 #include "gridshield/eval/runner.hpp"
 #include "gridshield/npcc/frequency_bias.hpp"
 #include "gridshield/npcc/mpc.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 
 using namespace gridshield;
 

@@ -59,9 +59,9 @@
 #include "gridshield/npcc/dt_policy.hpp"
 #include "gridshield/npcc/lqr_ace_loop.hpp"
 #include "gridshield/npcc/mpc.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/npcc/small_signal_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/power/observation_layout.hpp"
 #include "paper_common.hpp"
 

@@ -11,8 +11,8 @@
 #include <vector>
 
 #include "cli.hpp"
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/power/contingency.hpp"
-#include "gridshield/power/npcc140_case.hpp"
 #include "n1_outages.hpp"
 
 using namespace gridshield;

@@ -21,8 +21,8 @@
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/eval/runner.hpp"
 #include "gridshield/npcc/dt_policy.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 #include "paper_common.hpp"
 
 namespace paper {

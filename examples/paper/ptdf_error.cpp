@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "cli.hpp"
-#include "gridshield/power/npcc140_case.hpp"
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/power/powerflow.hpp"
 #include "gridshield/power/ptdf.hpp"
 

@@ -26,8 +26,8 @@
 #include "gridshield/core/clock.hpp"
 #include "gridshield/core/status.hpp"
 #include "gridshield/eval/protocol.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 #include "paper_common.hpp"
 
 namespace paper {

@@ -4,8 +4,8 @@
 #include <doctest/doctest.h>
 
 #include "gridshield/core/no_alloc.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/dynamics/collapse.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 
 GRIDSHIELD_DEFINE_COUNTING_NEW
 

@@ -7,8 +7,8 @@
 
 #include "gridshield/core/no_alloc.hpp"
 #include "gridshield/npcc/modal_screen_builder.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/shield/shielded_controller.hpp"
 
 GRIDSHIELD_DEFINE_COUNTING_NEW

@@ -12,8 +12,8 @@
 #include "gridshield/dt/policy.hpp"
 #include "gridshield/npcc/counterfactual_twin_builder.hpp"
 #include "gridshield/npcc/mpc.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/shield/shielded_controller.hpp"
 
 GRIDSHIELD_DEFINE_COUNTING_NEW

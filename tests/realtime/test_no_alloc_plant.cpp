@@ -4,7 +4,7 @@
 #include <doctest/doctest.h>
 
 #include "gridshield/core/no_alloc.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 
 GRIDSHIELD_DEFINE_COUNTING_NEW
 

@@ -4,7 +4,7 @@
 #include <doctest/doctest.h>
 
 #include "gridshield/core/no_alloc.hpp"
-#include "gridshield/power/npcc140_case.hpp"
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/power/powerflow.hpp"
 #include "gridshield/power/ptdf.hpp"
 

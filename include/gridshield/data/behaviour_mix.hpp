@@ -35,9 +35,9 @@
 #include "gridshield/data/behaviour.hpp"
 #include "gridshield/npcc/certify_fallback.hpp"
 #include "gridshield/npcc/mpc.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/npcc/small_signal_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/power/observation_layout.hpp"
 
 namespace gridshield::data {

@@ -72,10 +72,10 @@
 #include "gridshield/data/reward.hpp"
 #include "gridshield/dt/train/dataset.hpp"
 #include "gridshield/io/safetensors.hpp"
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/npcc/frequency_bias.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/dynamics/events.hpp"
-#include "gridshield/power/npcc140_case.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 
 namespace gridshield::data {
 

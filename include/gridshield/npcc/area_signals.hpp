@@ -11,7 +11,7 @@
 
 #include "gridshield/core/error.hpp"
 #include "gridshield/core/types.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/observation_layout.hpp"
 
 namespace gridshield::npcc {

@@ -10,7 +10,7 @@
 
 #include "gridshield/core/error.hpp"
 #include "gridshield/npcc/cvu_error_model.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/quasi_static.hpp"
 #include "gridshield/power/settled_sensitivity.hpp"
 #include "gridshield/verify/certified_cvu.hpp"

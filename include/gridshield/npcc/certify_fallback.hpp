@@ -33,8 +33,8 @@
 #include "gridshield/core/types.hpp"
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/eval/runner.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/small_signal_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 
 namespace gridshield::npcc {
 

@@ -17,8 +17,8 @@
 
 #include "gridshield/core/error.hpp"
 #include "gridshield/core/types.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/small_signal_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/verify/counterfactual_twin.hpp"
 
 namespace gridshield::npcc {

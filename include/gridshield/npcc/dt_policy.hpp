@@ -30,8 +30,8 @@
 #include "gridshield/dt/policy.hpp"
 #include "gridshield/dt/probe.hpp"
 #include "gridshield/dt/weights.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 
 namespace gridshield::npcc {
 

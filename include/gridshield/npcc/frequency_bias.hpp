@@ -16,7 +16,7 @@
 #pragma once
 
 #include "gridshield/core/types.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 
 namespace gridshield::npcc {
 

@@ -21,8 +21,8 @@
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/core/error.hpp"
 #include "gridshield/core/types.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/small_signal_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/verify/modal_screen.hpp"
 
 namespace gridshield::npcc {

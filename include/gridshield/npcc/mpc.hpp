@@ -48,8 +48,8 @@
 #include "gridshield/core/status.hpp"
 #include "gridshield/core/types.hpp"
 #include "gridshield/npcc/frequency_bias.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/small_signal_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/power/observation_layout.hpp"
 
 namespace gridshield::npcc {

@@ -43,8 +43,8 @@
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/core/error.hpp"
 #include "gridshield/core/types.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/dynamics/dae.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/power/small_signal.hpp"
 
 namespace gridshield::npcc {

@@ -31,8 +31,8 @@
 #include "gridshield/eval/runner.hpp"
 #include "gridshield/npcc/certify_fallback.hpp"
 #include "gridshield/npcc/frequency_bias.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/small_signal_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 
 namespace gridshield::npcc {
 

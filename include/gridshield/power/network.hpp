@@ -19,7 +19,7 @@
 //  * Generators in raw order (48 for NPCC) with bus index, machine id, raw dispatch (p_mw,
 //    q_mvar), reactive limits (WMOD/WPF applied), voltage setpoint and the bus it regulates
 //    (IREG, docs/psse-raw.md#remote-regulation), MBASE, status, and the planning data the raw
-//    file lacks (p_max_mw, p_min_mw, quadratic cost) set by a rule (see npcc140_rules.hpp).
+//    file lacks (p_max_mw, p_min_mw, quadratic cost) set by a rule (see npcc/rules.hpp).
 //  * Areas in raw order with number and name.
 //
 // A Network is a Model in the house-style sense: built once (make_network may throw), then only
@@ -208,7 +208,7 @@ inline constexpr double kRawMaxTapPu = 2.0;
 /// @brief Builds a Network from parsed RAW records.
 /// @param[in] rc parsed case (parse_raw / read_raw)
 /// @return the model; ratings from RATEA (MVA taken as MW), capacities from PT/PB where the
-///         file gives them (|PT| < 9999), else MBASE; no costs. Use npcc140_rules.hpp for NPCC.
+///         file gives them (|PT| < 9999), else MBASE; no costs. Use npcc/rules.hpp for NPCC.
 /// @throws LoadError naming the source line when a record references an unknown bus, or when
 ///         bus numbers repeat
 namespace detail {

@@ -8,10 +8,10 @@
 // islanding change values, never the sparsity pattern: the pattern is that of the Ybus of the
 // full network, analysed once (the symbolic LU) when the PowerFlowModel is built.
 //
-// Model and Data (docs/plant.md#model-and-data). PowerFlowModel holds what no solve changes: a
-// copy of the network, the Ybus and Jacobian patterns with the value positions of every branch,
-// diagonal and Ybus entry, the branch admittances at the file's ratios, the symbolic LU and the
-// remote-regulation groups. PowerFlowData(const PowerFlowModel&) holds the operating point
+// Model and Data (docs/plant.md#power-flow-model-and-data). PowerFlowModel holds what no solve
+// changes: a copy of the network, the Ybus and Jacobian patterns with the value positions of every
+// branch, diagonal and Ybus entry, the branch admittances at the file's ratios, the symbolic LU and
+// the remote-regulation groups. PowerFlowData(const PowerFlowModel&) holds the operating point
 // (statuses, setpoints, loads), the values on those patterns (Ybus for the current branch status
 // and shunts, admittances at the current ratios, Jacobian and its numeric LU), the bus
 // classification, the controls' state and the solution. solve_power_flow(model, data, options)
@@ -175,7 +175,8 @@ struct PowerFlowResult {
 };
 
 /// @brief The constants of the power flow of one network (the Model): everything that does not
-///        change between solves, built once from a Network (docs/plant.md#model-and-data).
+///        change between solves, built once from a Network
+///        (docs/plant.md#power-flow-model-and-data).
 ///
 /// Holds its own copy of the network (so it never dangles and nothing can change under it),
 /// the pattern of the full network's Ybus (every branch whatever its status, every diagonal, and

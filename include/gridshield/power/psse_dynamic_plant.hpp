@@ -29,7 +29,7 @@
 //    every generator dispatch before the power flow (so the slack does not absorb it).
 // H_sys = sum H_i S_i / sum S_i (S_i the rating above) is reported before and after the
 // modification, over all machines and over GENROU only.
-// power::Npcc140Plant (npcc140_plant.hpp) is this plant on the embedded NPCC case with its rules.
+// power::Npcc140Plant (npcc/plant.hpp) is this plant on the embedded NPCC case with its rules.
 //
 // Real-time: step() is noexcept and does not allocate between events (measured by
 // tests/realtime/test_no_alloc_plant.cpp); applying a scheduled event rebuilds the reduced

@@ -10,7 +10,7 @@
 #include "gridshield/concepts/policy.hpp"
 #include "gridshield/control/lqr.hpp"
 #include "gridshield/eval/protocol.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 
 using gridshield::ActStatus;
 using gridshield::ConfigError;

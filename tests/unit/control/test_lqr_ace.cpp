@@ -11,7 +11,7 @@
 #include "gridshield/concepts/policy.hpp"
 #include "gridshield/control/lqr.hpp"
 #include "gridshield/control/lqr_ace.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "unit/control/two_area_plant.hpp"
 
 namespace lqr_ace_test {

@@ -7,7 +7,7 @@
 
 #include "gridshield/concepts/policy.hpp"
 #include "gridshield/data/behaviour.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 
 using namespace gridshield;
 

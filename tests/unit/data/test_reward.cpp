@@ -7,7 +7,7 @@
 #include <cmath>
 
 #include "gridshield/data/reward.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 
 using namespace gridshield;
 

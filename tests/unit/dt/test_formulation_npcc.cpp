@@ -15,8 +15,8 @@
 #include "gridshield/dt/train/formulation.hpp"
 #include "gridshield/dt/weights.hpp"
 #include "gridshield/npcc/dt_policy.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 
 namespace formulation_npcc_test {
 namespace dt = gridshield::dt;

@@ -3,7 +3,7 @@
 #include <doctest/doctest.h>
 
 #include "gridshield/eval/protocol.hpp"
-#include "gridshield/power/npcc140_case.hpp"
+#include "gridshield/npcc/case.hpp"
 
 using namespace gridshield;
 

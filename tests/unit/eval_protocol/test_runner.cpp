@@ -4,7 +4,7 @@
 
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/eval/runner.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 
 using namespace gridshield;
 

@@ -8,7 +8,7 @@
 
 #include "gridshield/core/status.hpp"
 #include "gridshield/core/types.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 
 namespace gridshield::testing {
 

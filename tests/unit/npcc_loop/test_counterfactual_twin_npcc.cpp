@@ -15,8 +15,8 @@
 
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/npcc/counterfactual_twin_builder.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/shield/shielded_controller.hpp"
 
 namespace cf_twin_test {

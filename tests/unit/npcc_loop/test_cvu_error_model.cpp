@@ -15,7 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "gridshield/npcc/cvu_error_model.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/quasi_static.hpp"
 #include "gridshield/verify/certified_cvu.hpp"
 

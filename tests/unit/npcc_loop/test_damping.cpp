@@ -15,9 +15,9 @@
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/eval/matrix_pencil.hpp"
 #include "gridshield/eval/protocol.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
 #include "gridshield/npcc/small_signal_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/power/observation_layout.hpp"
 
 using namespace gridshield;

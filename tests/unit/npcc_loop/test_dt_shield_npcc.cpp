@@ -8,8 +8,8 @@
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/dt/policy.hpp"
 #include "gridshield/eval/runner.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/shield/shielded_controller.hpp"
 #include "handover_recorder.hpp"
 

@@ -11,8 +11,8 @@
 #include "gridshield/control/lqr_ace.hpp"
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/npcc/lqr_ace_loop.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/small_signal_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 
 namespace lqr_ace_npcc_test {
 

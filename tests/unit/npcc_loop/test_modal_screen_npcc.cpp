@@ -17,8 +17,8 @@
 
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/npcc/modal_screen_builder.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 #include "gridshield/shield/shielded_controller.hpp"
 #include "gridshield/verify/modal_screen.hpp"
 

@@ -9,7 +9,7 @@
 #include <cstdio>
 
 #include "gridshield/npcc/certified_cvu_builder.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/quasi_static.hpp"
 #include "gridshield/power/settled_sensitivity.hpp"
 

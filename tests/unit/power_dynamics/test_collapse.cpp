@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/dynamics/collapse.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 
 namespace test_collapse {
 

@@ -8,13 +8,13 @@
 #include <complex>
 #include <cstdint>
 
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/dynamics/dae.hpp"
 #include "gridshield/power/dynamics/dae_eval.hpp"
 #include "gridshield/power/dynamics/dae_events.hpp"
 #include "gridshield/power/dynamics/dynamics_data.hpp"
 #include "gridshield/power/dynamics/dynamics_model.hpp"
 #include "gridshield/power/dynamics/trapezoid.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
 #include "smib_fixture.hpp"
 
 namespace test_dynamics_model {

@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "gridshield/concepts/plant.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 
 using namespace gridshield;
 using namespace gridshield::power;

@@ -10,7 +10,7 @@
 #include <complex>
 #include <numbers>
 
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/observation_layout.hpp"
 
 using namespace gridshield;

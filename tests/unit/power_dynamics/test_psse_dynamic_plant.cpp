@@ -12,7 +12,7 @@
 #include <string>
 #include <utility>
 
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/psse_dynamic_plant.hpp"
 #include "test_tmp.hpp"
 

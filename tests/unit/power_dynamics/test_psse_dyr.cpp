@@ -4,8 +4,8 @@
 
 #include <string>
 
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/power/io/psse_dyr.hpp"
-#include "gridshield/power/npcc140_case.hpp"
 
 using namespace gridshield;
 using namespace gridshield::power;

@@ -2,8 +2,8 @@
 // Tests of power::run_contingency and power::find_loadability_limit.
 #include <doctest/doctest.h>
 
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/power/contingency.hpp"
-#include "gridshield/power/npcc140_case.hpp"
 
 using namespace gridshield;
 using namespace gridshield::power;

@@ -6,7 +6,7 @@
 
 #include <Eigen/Dense>
 
-#include "gridshield/power/npcc140_case.hpp"
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/power/powerflow.hpp"
 
 using namespace gridshield;

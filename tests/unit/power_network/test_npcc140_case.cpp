@@ -5,7 +5,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "gridshield/power/npcc140_case.hpp"
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/power/powerflow.hpp"
 
 using namespace gridshield;

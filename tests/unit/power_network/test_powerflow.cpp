@@ -5,7 +5,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "gridshield/power/npcc140_case.hpp"
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/power/powerflow.hpp"
 #include "gridshield/power/ybus.hpp"
 

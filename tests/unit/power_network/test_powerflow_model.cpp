@@ -6,7 +6,7 @@
 #include <complex>
 #include <numbers>
 
-#include "gridshield/power/npcc140_case.hpp"
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/power/powerflow.hpp"
 #include "gridshield/power/ptdf.hpp"
 #include "gridshield/power/ybus.hpp"

@@ -5,10 +5,10 @@
 
 #include <string>
 
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/power/io/psse_raw.hpp"
 #include "gridshield/power/islands.hpp"
 #include "gridshield/power/network.hpp"
-#include "gridshield/power/npcc140_case.hpp"
 #include "gridshield/power/stored_solution.hpp"
 
 using namespace gridshield;

@@ -16,7 +16,7 @@
 #include "gridshield/dt/weights.hpp"
 #include "gridshield/dt/workspace.hpp"
 #include "gridshield/npcc/dt_policy.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 
 #include "test_tmp.hpp"
 

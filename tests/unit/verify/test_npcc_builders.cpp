@@ -5,7 +5,7 @@
 #include <cstdio>
 
 #include "gridshield/concepts/verifier.hpp"
-#include "gridshield/power/npcc140_plant.hpp"
+#include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/ptdf.hpp"
 #include "gridshield/verify/cvu.hpp"
 #include "gridshield/verify/swing_twin.hpp"

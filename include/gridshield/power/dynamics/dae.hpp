@@ -9,8 +9,8 @@
 // The pieces, each in its own header: the constants in DynamicsModel (dynamics_model.hpp, which
 // also says why the reduction is data), the run-time state and workspace in DynamicsData
 // (dynamics_data.hpp), f, g, voltages, currents, limiters and the algebraic solve in
-// dae_eval.hpp, the events in dae_events.hpp (docs/plant.md#model-and-data). Code that wants
-// several simulations of one model, or a cheap perturbed copy, uses those directly; DaeSystem
+// dae_eval.hpp, the events in dae_events.hpp (docs/plant.md#dynamics-model-and-data). Code that
+// wants several simulations of one model, or a cheap perturbed copy, uses those directly; DaeSystem
 // keeps the single-simulation interface the plant and the analyses were written against.
 #pragma once
 

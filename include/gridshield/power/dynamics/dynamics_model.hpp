@@ -3,8 +3,8 @@
 // constants, the grid, the state layout, the bus partition) and the initial operating point it
 // was initialised at.
 //
-// What is model and what is data (docs/plant.md#model-and-data). The model holds what no event
-// changes: the grid as given, every DYR record with its derived constants (limits widened at
+// What is model and what is data (docs/plant.md#dynamics-model-and-data). The model holds what no
+// event changes: the grid as given, every DYR record with its derived constants (limits widened at
 // initialisation included), the units' layout in x and their Norton sources, the partition of
 // the buses into generator buses and the others, state names and initialisation notes. It also
 // keeps the initial operating point (x0, y0, the units' initial references, the base-case
@@ -160,7 +160,7 @@ inline void solve_gen_voltages(const DynamicsModel& m, const std::vector<UnitSta
 /// DaeSystem was built with before the Model/Data split, kept in that shape on purpose: with
 /// FMA, g++ contracts the complex products of the injection sums in an operand order that
 /// follows the whole function as compiled, so restructuring it moved the initial point by an
-/// ulp and every NPCC trajectory with it (docs/plant.md#model-and-data).
+/// ulp and every NPCC trajectory with it (docs/plant.md#dynamics-model-and-data).
 class DynamicsBuilder {
  public:
   DynamicsBuilder(const GridData& grid, const DyrCase& dyr) : grid_(grid) {

@@ -3,7 +3,7 @@
 //
 // The dynamics core does not read RAW files or solve power flows itself; it takes this plain
 // description, built from a power::Network and its solved power flow by the plant (see
-// npcc140_plant.hpp) or by hand in tests (single machine, infinite bus). All admittances and
+// npcc/plant.hpp) or by hand in tests (single machine, infinite bus). All admittances and
 // powers are per unit on the system base; voltages are complex p.u. phasors.
 #pragma once
 

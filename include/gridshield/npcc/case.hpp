@@ -5,11 +5,11 @@
 #include <string>
 #include <string_view>
 
-#include "gridshield/power/data/npcc140_dyr.hpp"
-#include "gridshield/power/data/npcc140_raw.hpp"
+#include "gridshield/npcc/data/npcc140_dyr.hpp"
+#include "gridshield/npcc/data/npcc140_raw.hpp"
+#include "gridshield/npcc/rules.hpp"
 #include "gridshield/power/io/psse_raw.hpp"
 #include "gridshield/power/network.hpp"
-#include "gridshield/power/npcc140_rules.hpp"
 
 namespace gridshield::power {
 

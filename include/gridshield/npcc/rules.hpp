@@ -129,8 +129,7 @@ inline Network apply_rules(Network net) {
     b.rating_mw = branch_rating_mw(net.buses[static_cast<std::size_t>(b.from)].base_kv,
                                    net.buses[static_cast<std::size_t>(b.to)].base_kv, flow);
   }
-  net.notes.push_back(
-      "ratings, capacities, Pmin and costs set by the NPCC rules (npcc140_rules.hpp)");
+  net.notes.push_back("ratings, capacities, Pmin and costs set by the NPCC rules (npcc/rules.hpp)");
   return net;
 }
 

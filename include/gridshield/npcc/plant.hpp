@@ -2,7 +2,7 @@
 // power::Npcc140Plant: the NPCC 140-bus system in the time domain, satisfying gridshield::Plant.
 //
 // The generic plant of psse_dynamic_plant.hpp on the embedded NPCC case (models/npcc140,
-// docs/npcc-data.md) with the case's rules (npcc140_rules.hpp: ratings, Pmax, Pmin) and the
+// docs/npcc-data.md) with the case's rules (npcc/rules.hpp: ratings, Pmax, Pmin) and the
 // study's fixed sizes: 140 buses, 233 branches, 48 units, 6 areas, a 708-value observation
 // (docs/observation.md#layout), and the low-inertia levels 0, 0.15, 0.30 and 0.50 of
 // docs/plant.md#low-inertia. Everything else (control interface, observation, events, variants)
@@ -14,10 +14,10 @@
 
 #include "gridshield/core/error.hpp"
 #include "gridshield/core/types.hpp"
+#include "gridshield/npcc/case.hpp"
 #include "gridshield/power/io/psse_dyr.hpp"
 #include "gridshield/power/io/psse_raw.hpp"
 #include "gridshield/power/network.hpp"
-#include "gridshield/power/npcc140_case.hpp"
 #include "gridshield/power/observation_layout.hpp"
 #include "gridshield/power/psse_dynamic_plant.hpp"
 
