@@ -16,17 +16,7 @@ using namespace gridshield::power;
 using namespace gridshield::power::dynamics;
 
 TEST_CASE("TrapezoidSolver::step with GENSAL/SEXS/EXDC2/IEEEG1 units allocates nothing") {
-  const char* const dyr = R"(
-    1 'GENSAL' 1  5.0 0.05 0.1  3.0 0.0  1.0 0.6 0.3 0.2 0.15 0.1 0.3 /
-    1 'SEXS'   1  0.1 10.0 100.0 0.05 -4.0 2.0 /
-    1 'IEEEG1' 1  0 0  20.0 0.5 0.1 0.1 0.05 -0.1 0.45 0.0
-                  0.3 0.25 0.0  7.0 0.25 0.0  0.6 0.3 0.0  0.05 0.2 0.0 /
-    1 'GENROU' 2  5.7 0.03 0.35 0.05 4.64 0.0 1.905 1.8075 0.36 0.36 0.2327 0.2027 0.05 0.3 /
-    1 'EXDC2'  2  0.02 400.0 0.05 0.5 0.2 1.5 -1.5 1.0 0.8 0.03 1.0 0.0 2.4 0.03 3.2 0.5 /
-    1 'IEEEG1' 2  0 0  25.0 0.0 0.0 0.15 0.3 -0.5 1.0 0.0
-                  0.25 0.3 0.0  5.0 0.4 0.0  0.0 0.0 0.0  0.0 0.0 0.0 /
-    2 'GENCLS' 1  1.0E9 0.0 /
-  )";
+  const char* const dyr = smib::kLimitedUnitsDyr;
   DaeSystem sys(smib::grid_two_units(0.4), parse_dyr(dyr));
   TrapezoidSolver ts(sys);
   // a large load step (event: allowed to allocate) drives the exciters and governors into

@@ -89,6 +89,20 @@ inline gridshield::power::dynamics::GridData grid_two_units(double share1 = 0.5,
   return g;
 }
 
+// Two units at bus 1 with every limiter kind that holds (SEXS Efd, EXDC2 VR, IEEEG1 GV) and a
+// GENCLS infinite bus at 2, for grid_two_units(): a load step drives them onto their limits.
+inline constexpr const char* kLimitedUnitsDyr = R"(
+    1 'GENSAL' 1  5.0 0.05 0.1  3.0 0.0  1.0 0.6 0.3 0.2 0.15 0.1 0.3 /
+    1 'SEXS'   1  0.1 10.0 100.0 0.05 -4.0 2.0 /
+    1 'IEEEG1' 1  0 0  20.0 0.5 0.1 0.1 0.05 -0.1 0.45 0.0
+                  0.3 0.25 0.0  7.0 0.25 0.0  0.6 0.3 0.0  0.05 0.2 0.0 /
+    1 'GENROU' 2  5.7 0.03 0.35 0.05 4.64 0.0 1.905 1.8075 0.36 0.36 0.2327 0.2027 0.05 0.3 /
+    1 'EXDC2'  2  0.02 400.0 0.05 0.5 0.2 1.5 -1.5 1.0 0.8 0.03 1.0 0.0 2.4 0.03 3.2 0.5 /
+    1 'IEEEG1' 2  0 0  25.0 0.0 0.0 0.15 0.3 -0.5 1.0 0.0
+                  0.25 0.3 0.0  5.0 0.4 0.0  0.0 0.0 0.0  0.0 0.0 0.0 /
+    2 'GENCLS' 1  1.0E9 0.0 /
+  )";
+
 /// DYR with a GENCLS (H, D) at bus 1 and a huge GENCLS at bus 2 (infinite bus).
 inline std::string dyr_gencls(double h, double d) {
   return "1 'GENCLS' 1 " + std::to_string(h) + " " + std::to_string(d) +

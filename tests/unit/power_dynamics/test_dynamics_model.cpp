@@ -23,20 +23,6 @@ namespace gd = gridshield::power::dynamics;
 using gridshield::Index;
 using gridshield::VecX;
 
-// Two units with every limiter kind that holds (SEXS Efd, EXDC2 VR, IEEEG1 GV) on the
-// two-unit infinite-bus grid; the load step below drives them onto their limits.
-const char* const kLimitedDyr = R"(
-    1 'GENSAL' 1  5.0 0.05 0.1  3.0 0.0  1.0 0.6 0.3 0.2 0.15 0.1 0.3 /
-    1 'SEXS'   1  0.1 10.0 100.0 0.05 -4.0 2.0 /
-    1 'IEEEG1' 1  0 0  20.0 0.5 0.1 0.1 0.05 -0.1 0.45 0.0
-                  0.3 0.25 0.0  7.0 0.25 0.0  0.6 0.3 0.0  0.05 0.2 0.0 /
-    1 'GENROU' 2  5.7 0.03 0.35 0.05 4.64 0.0 1.905 1.8075 0.36 0.36 0.2327 0.2027 0.05 0.3 /
-    1 'EXDC2'  2  0.02 400.0 0.05 0.5 0.2 1.5 -1.5 1.0 0.8 0.03 1.0 0.0 2.4 0.03 3.2 0.5 /
-    1 'IEEEG1' 2  0 0  25.0 0.0 0.0 0.15 0.3 -0.5 1.0 0.0
-                  0.25 0.3 0.0  5.0 0.4 0.0  0.0 0.0 0.0  0.0 0.0 0.0 /
-    2 'GENCLS' 1  1.0E9 0.0 /
-  )";
-
 double max_abs_f(const gd::DynamicsModel& m, const gd::DynamicsData& d) {
   VecX f(m.n_states());
   gd::VecC inj(m.n_gen_bus());
@@ -53,7 +39,8 @@ double max_abs_g(const gd::DynamicsModel& m, const gd::DynamicsData& d) {
 }
 
 TEST_CASE("DynamicsData(model) starts at the model's equilibrium and is compatible with it") {
-  const gd::DynamicsModel m(smib::grid_two_units(0.4), gridshield::power::parse_dyr(kLimitedDyr));
+  const gd::DynamicsModel m(smib::grid_two_units(0.4),
+                            gridshield::power::parse_dyr(smib::kLimitedUnitsDyr));
   const gd::DynamicsData d(m);
   CHECK(gd::is_compatible(m, d));
   CHECK_FALSE(gd::is_compatible(m, gd::DynamicsData{}));
@@ -68,7 +55,8 @@ TEST_CASE("DynamicsData(model) starts at the model's equilibrium and is compatib
 }
 
 TEST_CASE("DynamicsData: two datas of one model are independent simulations") {
-  const gd::DynamicsModel m(smib::grid_two_units(0.4), gridshield::power::parse_dyr(kLimitedDyr));
+  const gd::DynamicsModel m(smib::grid_two_units(0.4),
+                            gridshield::power::parse_dyr(smib::kLimitedUnitsDyr));
   gd::DynamicsData a(m), b(m);
   gd::TrapezoidSolver sa(m, a), sb(m, b);
   gd::add_load(m, a, 0, 60.0, 40.0);  // an event on a only
@@ -90,7 +78,7 @@ TEST_CASE("DynamicsData: two datas of one model are independent simulations") {
 
 TEST_CASE("DaeSystem forwards to the free functions: same trajectory, holds and references") {
   const auto grid = smib::grid_two_units(0.4);
-  const auto dyr = gridshield::power::parse_dyr(kLimitedDyr);
+  const auto dyr = gridshield::power::parse_dyr(smib::kLimitedUnitsDyr);
   gd::DaeSystem sys(grid, dyr);
   gd::TrapezoidSolver ts(sys);
   const gd::DynamicsModel m(grid, dyr);
