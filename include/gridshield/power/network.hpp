@@ -350,16 +350,16 @@ inline Network make_network(const RawCase& rc) {
     if (rg.ireg != 0 && rg.ireg != rg.bus) {
       const Index r = bus_of(rg.ireg, rg.line, "generator", "8 (IREG)");
       const BusType rt = net.buses[static_cast<std::size_t>(r)].type;
-      if (rt == BusType::pq) {
+      if (rt == BusType::pq || rt == BusType::pv) {
         g.reg_bus = r;  // remote regulation, modelled by the power flow
       } else {
-        // A PV or swing bus already holds its own voltage: PSS/E's remote target must be a
-        // load bus, so such a unit holds its own bus (reported).
+        // PSS/E's remote target is a type 1 or 2 bus; a unit naming the swing bus (or an
+        // isolated one) holds its own bus instead (reported).
         net.notes.push_back(where(rg.line) + ": generator record, field 8 (IREG): unit '" + rg.id +
                             "' at bus " + std::to_string(rg.bus) + " names bus " +
                             std::to_string(rg.ireg) + " of type " +
                             std::to_string(static_cast<int>(rt)) +
-                            " (not a load bus); it regulates its own bus instead");
+                            " (not a type 1 or 2 bus); it regulates its own bus instead");
       }
     }
     if (rg.wmod == 2 || rg.wmod == 3) {

@@ -266,7 +266,7 @@ class PowerFlowData {
   /// leader: bus i's row then shares the reactive power with it in proportion to RMPCT).
   std::vector<Index> v_ctl_bus;         ///< n_bus
   std::vector<Index> share_leader;      ///< n_bus, -1 where bus i holds a voltage itself
-  VecX q_share_weight;                  ///< n_bus, sum of RMPCT of the in-service units, %
+  VecX q_share_weight;                  ///< n_bus, RMPCT of the plant (first in-service unit), %
   std::vector<Index> leader_of_target;  ///< n_bus scratch
   /// Optional controls (PowerFlowOptions): current ratio of every branch (Branch::tap unless
   /// tap control moved it), switched-shunt totals and the extra Mvar at their buses, and the
@@ -339,7 +339,8 @@ inline void pf_fill_ybus(const PowerFlowModel& m, PowerFlowData& d) noexcept {
 /// Remote regulation: a PV bus whose first in-service unit names a remote PQ bus of its island
 /// (Generator::reg_bus) holds that bus's voltage instead of its own; a second PV bus naming the
 /// same remote bus shares the reactive power with the first in proportion to RMPCT, as PSS/E
-/// does (docs/psse-raw.md#remote-regulation). Allocation-free.
+/// does. A remote bus that is PV itself (its own units hold it) leads every bus naming it
+/// (docs/psse-raw.md#remote-regulation). Allocation-free.
 inline void pf_classify_remote(const PowerFlowModel& m, PowerFlowData& d) noexcept {
   const Network& net = m.net;
   const std::size_t n = net.buses.size();
@@ -349,16 +350,31 @@ inline void pf_classify_remote(const PowerFlowModel& m, PowerFlowData& d) noexce
     d.leader_of_target[i] = -1;
     d.q_share_weight[static_cast<Index>(i)] = 0.0;
   }
+  // RMPCT is a plant's share (every unit record of the plant repeats it): the first in-service
+  // unit's value, not the sum over units (docs/psse-raw.md#remote-regulation)
   for (std::size_t g = 0; g < net.generators.size(); ++g)
-    if (d.gen_in_service[g]) d.q_share_weight[net.generators[g].bus] += net.generators[g].rmpct;
+    if (d.gen_in_service[g] && d.q_share_weight[net.generators[g].bus] == 0.0)
+      d.q_share_weight[net.generators[g].bus] = net.generators[g].rmpct;
   for (std::size_t i = 0; i < n; ++i) {
     const Index r = m.reg_target[i];
     if (r < 0) continue;
     d.v_ctl_bus[i] = r;
     const auto ur = static_cast<std::size_t>(r);
-    if (d.bus_type[i] != BusType::pv || d.bus_type[ur] != BusType::pq ||
+    if (d.bus_type[i] != BusType::pv ||
         d.islands.island_of_bus[ur] != d.islands.island_of_bus[i]) {
       d.v_ctl_bus[i] = static_cast<Index>(i);  // not a voltage-holding bus now: own bus
+      continue;
+    }
+    if (d.bus_type[ur] == BusType::pv && m.reg_target[ur] < 0 &&
+        d.q_share_weight[r] > 0.0) {
+      // The remote bus holds its own voltage with its own units: bus i shares the reactive
+      // output with them by RMPCT, the remote bus leading.
+      d.share_leader[i] = r;
+      d.v_ctl_bus[i] = static_cast<Index>(i);
+      continue;
+    }
+    if (d.bus_type[ur] != BusType::pq) {
+      d.v_ctl_bus[i] = static_cast<Index>(i);
       continue;
     }
     if (d.leader_of_target[ur] < 0) {
@@ -953,7 +969,8 @@ inline PowerFlowModel::PowerFlowModel(const Network& network) : net(network) {
     for (std::size_t c = 0; c < un; ++c)
       if (reg_target[c] >= 0)
         by_target[static_cast<std::size_t>(reg_target[c])].push_back(static_cast<Index>(c));
-    for (const std::vector<Index>& group : by_target)
+    for (std::size_t r = 0; r < un; ++r) {
+      const std::vector<Index>& group = by_target[r];
       for (const Index c : group)
         for (const Index o : group) {
           if (o == c) continue;
@@ -961,6 +978,13 @@ inline PowerFlowModel::PowerFlowModel(const Network& network) : net(network) {
           trip.emplace_back(c, o, 1.0);
           for (const Index m : nbrs[static_cast<std::size_t>(o)]) trip.emplace_back(c, m, 1.0);
         }
+      // a remote PV bus may lead its group (pf_classify_remote): rows of c use its Q
+      if (net.buses[r].type != BusType::pv || group.empty()) continue;
+      for (const Index c : group) {
+        share_group[r].push_back(c);
+        for (const Index m : nbrs[r]) trip.emplace_back(c, m, 1.0);
+      }
+    }
   }
   ybus_pattern.resize(n, n);
   ybus_pattern.setFromTriplets(trip.begin(), trip.end());

@@ -279,8 +279,31 @@ TEST_CASE("power::solve_power_flow remote regulation (IREG) and RMPCT sharing") 
     CHECK(s.d.gen_q_mvar[1] + s.d.gen_q_mvar[2] ==
           doctest::Approx(100.0 * ((1 + a) * a + (1 + b) * b) / 0.1).epsilon(1e-9));
   }
-  SUBCASE("a remote bus that is itself a PV bus: own bus regulated, with a note") {
+  SUBCASE("a remote bus that is itself a PV bus: it holds its own voltage, bus 2 shares Q") {
+    // Bus 4 holds 1.0 with its unit; bus 2 names bus 4 and shares the reactive output with it
+    // 1:1 (RMPCT 100 / 100). No P, angles 0: Q2 = V2 (V2 - V3) / x = Q4 = (1 - V3) / x and
+    // bus 3 balances 50 Mvar: V3 ((1 - V3) + (V2 - V3) + (1 - V3)) / x = 0.5.
     const std::string gens = kSlack1 + "2,'1',0,0,9999,-9999,1.02,4,100,0,1,0,0,1,1,100\n" +
+                             "4,'1',0,0,9999,-9999,1.0,0,100,0,1,0,0,1,1,100\n";
+    const Solved s = solve(raw_text(buses, load, gens, lines, ""));
+    REQUIRE(s.r.converged);
+    const auto v2_of = [](double v3) { return 0.5 * (v3 + std::sqrt(v3 * v3 + 4.0 * (1.0 - v3))); };
+    double lo = 0.9, hi = 1.0;  // bisection on V3 of the bus-3 balance
+    for (int it = 0; it < 200; ++it) {
+      const double v3 = 0.5 * (lo + hi);
+      const double q_in = v3 * ((1.0 - v3) + (v2_of(v3) - v3) + (1.0 - v3)) / 0.1;
+      (q_in > 0.5 ? lo : hi) = v3;
+    }
+    const double v3 = 0.5 * (lo + hi);
+    CHECK(vm(s, 4) == doctest::Approx(1.0).epsilon(1e-12));
+    CHECK(vm(s, 3) == doctest::Approx(v3).epsilon(1e-9));
+    CHECK(vm(s, 2) == doctest::Approx(v2_of(v3)).epsilon(1e-9));
+    CHECK(s.d.gen_q_mvar[1] == doctest::Approx(s.d.gen_q_mvar[2]).epsilon(1e-9));
+    CHECK(s.d.gen_q_mvar[2] == doctest::Approx(100.0 * (1.0 - v3) / 0.1).epsilon(1e-9));
+    for (const std::string& n : s.net.notes) CHECK(n.find("(IREG)") == std::string::npos);
+  }
+  SUBCASE("a remote bus that is the swing bus: own bus regulated, with a note") {
+    const std::string gens = kSlack1 + "2,'1',0,0,9999,-9999,1.02,1,100,0,1,0,0,1,1,100\n" +
                              "4,'1',0,0,9999,-9999,1.0,0,100,0,1,0,0,1,1,100\n";
     const Solved s = solve(raw_text(buses, load, gens, lines, ""));
     REQUIRE(s.r.converged);
@@ -289,8 +312,8 @@ TEST_CASE("power::solve_power_flow remote regulation (IREG) and RMPCT sharing") 
     for (const std::string& n : s.net.notes)
       noted = noted || n.find(
                            "feature.raw:13: generator record, field 8 (IREG): unit '1' at bus "
-                           "2 names bus 4 of type 2 (not a load bus); it regulates its own "
-                           "bus instead") != std::string::npos;
+                           "2 names bus 1 of type 3 (not a type 1 or 2 bus); it regulates its "
+                           "own bus instead") != std::string::npos;
     CHECK(noted);
   }
 }

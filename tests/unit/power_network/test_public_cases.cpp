@@ -82,10 +82,11 @@ const std::vector<PublicCase>& cases() {
        "PSS/E-written RAW revision 34 New England 39-bus case whose transformer 31-6 has WINDV1 "
        "0.97143 while the stored voltages were solved with 1.0: the mismatch sits at its two ends "
        "only (the next test case solves it with 1.0)"},
-      {"wecc240_paraemt/WECC240.raw", false, false, false, 5.44, 2401, 243, 451,
+      {"wecc240_paraemt/WECC240.raw", false, true, true, 5.44, 2401, 243, 451,
        "PSS/E-written RAW revision 34 WECC 240-bus case: the stored voltages nearly solve the "
-       "data (5.4 Mvar at the stiff bus 2401), but 19 plants regulate a remote PV bus (IREG), "
-       "which PSS/E holds and this power flow replaces by the plant's own bus (noted)"},
+       "data (5.4 Mvar at the stiff bus 2401); 19 plants regulate a remote PV bus (IREG) and "
+       "share its reactive output by plant RMPCT, and with Q limits the power flow lands within "
+       "5.0e-6 p.u. of the stored voltages"},
   };
   return c;
 }
