@@ -360,13 +360,11 @@ inline void pf_classify_remote(const PowerFlowModel& m, PowerFlowData& d) noexce
     if (r < 0) continue;
     d.v_ctl_bus[i] = r;
     const auto ur = static_cast<std::size_t>(r);
-    if (d.bus_type[i] != BusType::pv ||
-        d.islands.island_of_bus[ur] != d.islands.island_of_bus[i]) {
+    if (d.bus_type[i] != BusType::pv || d.islands.island_of_bus[ur] != d.islands.island_of_bus[i]) {
       d.v_ctl_bus[i] = static_cast<Index>(i);  // not a voltage-holding bus now: own bus
       continue;
     }
-    if (d.bus_type[ur] == BusType::pv && m.reg_target[ur] < 0 &&
-        d.q_share_weight[r] > 0.0) {
+    if (d.bus_type[ur] == BusType::pv && m.reg_target[ur] < 0 && d.q_share_weight[r] > 0.0) {
       // The remote bus holds its own voltage with its own units: bus i shares the reactive
       // output with them by RMPCT, the remote bus leading.
       d.share_leader[i] = r;
