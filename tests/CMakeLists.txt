@@ -86,10 +86,29 @@ function(gridshield_add_test_exe name label)
     GRIDSHIELD_SOURCE_DIR="${GRIDSHIELD_TEST_REL_SOURCE}"
     GRIDSHIELD_BINARY_DIR="${GRIDSHIELD_TEST_REL_BINARY}")
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  add_test(NAME ${name} COMMAND ${name})
+  set(test_args "")
+  if(GRIDSHIELD_SANITIZE AND DEFINED GRIDSHIELD_SANITIZE_SKIP_${name})
+    # doctest filters are comma-separated: the names are given as wildcards without commas
+    list(JOIN GRIDSHIELD_SANITIZE_SKIP_${name} "," skip)
+    set(test_args "--test-case-exclude=${skip}")
+  endif()
+  add_test(NAME ${name} COMMAND ${name} ${test_args})
   set_tests_properties(${name} PROPERTIES LABELS "${label}"
                        WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endfunction()
+
+# Under the sanitizers (.ci/sanitize) these test cases are left out: each replays hundreds of
+# NPCC simulations or eigen-solves, and together they took 88 % of test_unit_npcc_loop's time
+# under ASan + UBSan at -O1 (1,841 of 2,099 s in a `-d` run on the busy 2-core machine; the
+# whole executable takes about 15 s in the plain build). The code they drive (plant, certified
+# CVU, tuned AGC, modal screen) runs under the sanitizers in the other cases of the same
+# executable and in test_unit_verify; the plain build runs them all. .ci/sanitize lists them.
+set(GRIDSHIELD_SANITIZE_SKIP_test_unit_npcc_loop
+    "tuned AGC: the table equals the committed JSON*"
+    "certified CVU: sound against the re-solved network*"
+    "make_shield's default fallback is the tuned*"
+    "npcc::make_modal_screen: first-order*"
+    "certify_fallback: the paper's gains take damping away*")
 
 file(GLOB GRIDSHIELD_UNIT_DIRS LIST_DIRECTORIES true CONFIGURE_DEPENDS
      "${CMAKE_CURRENT_SOURCE_DIR}/unit/*")
