@@ -17,6 +17,11 @@ option(GRIDSHIELD_SANITIZE "Build tests with AddressSanitizer + UndefinedBehavio
 # The example programs' optimisation level: -O3 by default (they are the programs people run and
 # time). `quickstart.sh test` builds them at -O1 only to test them, ~30 % less compile time.
 set(GRIDSHIELD_EXAMPLES_OPT "-O3" CACHE STRING "Optimisation flag of the example programs")
+# `quickstart.sh test` compiles the programs that no test runs at -O0 (it only checks that they
+# build; about 17 % less compile time than -O1 on the Eigen-heavy paper programs); empty: they
+# get GRIDSHIELD_EXAMPLES_OPT like the others.
+set(GRIDSHIELD_EXAMPLES_UNTESTED_OPT "" CACHE STRING
+    "Optimisation flag of the example programs that no test runs (empty: GRIDSHIELD_EXAMPLES_OPT)")
 
 include(GNUInstallDirs)
 

@@ -45,7 +45,8 @@ gen=()
 # ccache (where installed): paths inside this checkout are hashed relative to it, so another
 # clone of the repository on the same machine reuses the objects.
 # The test build compiles the programs at -O1 (they are only tested there; the main job and a
-# plain CMake build use -O3), so `main` after `test` in one folder rebuilds them.
+# plain CMake build use -O3), and those that no test runs at -O0 (they are only compiled), so
+# `main` after `test` in one folder rebuilds them.
 launcher=()
 if command -v ccache >/dev/null; then
   launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
@@ -54,7 +55,8 @@ fi
 cmake -S . -B "$build" "${gen[@]}" "${launcher[@]}" -DCMAKE_BUILD_TYPE=Release \
   -DGRIDSHIELD_BUILD_TESTS="$([[ $mode == test ]] && echo ON || echo OFF)" \
   -DGRIDSHIELD_BUILD_BENCHMARKS=OFF -DGRIDSHIELD_BUILD_EXAMPLES=ON \
-  -DGRIDSHIELD_EXAMPLES_OPT="$([[ $mode == test ]] && echo -O1 || echo -O3)" >/dev/null
+  -DGRIDSHIELD_EXAMPLES_OPT="$([[ $mode == test ]] && echo -O1 || echo -O3)" \
+  -DGRIDSHIELD_EXAMPLES_UNTESTED_OPT="$([[ $mode == test ]] && echo -O0)" >/dev/null
 
 if [[ $mode == main ]]; then
   # The main job: the results table of docs/evaluation.md#performance on the built-in NPCC plant

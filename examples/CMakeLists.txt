@@ -18,6 +18,11 @@ function(gridshield_add_program src outdir prefix)
   find_package(Threads REQUIRED)
   target_link_libraries(${name} PRIVATE Threads::Threads)
   target_compile_options(${name} PRIVATE ${GRIDSHIELD_EXAMPLE_FLAGS} ${GRIDSHIELD_WARNINGS})
+  # the programs the tests run (tests/CMakeLists.txt's add_dependencies) keep their level
+  set(run_by_tests dt_infer paper_report gridshield_simulate gridshield_eigen)
+  if(GRIDSHIELD_EXAMPLES_UNTESTED_OPT AND NOT name IN_LIST run_by_tests)
+    target_compile_options(${name} PRIVATE ${GRIDSHIELD_EXAMPLES_UNTESTED_OPT})
+  endif()
   # Models are found at run time (gridshield/io/model_search.hpp): beside the program, then in
   # the install prefix, then in $GRIDSHIELD_MODELS; no source path is baked in for them.
   target_compile_definitions(${name} PRIVATE NDEBUG
