@@ -49,6 +49,10 @@ usage: gen_dataset [options]
   --ramps MIN:MAX      load ramps per episode (default 0:0)
   --ramp-mw LO:HI      total change of one ramp, MW, times the load scale (default 100:400)
   --ramp-s LO:HI       duration of one ramp, s (default 5:20), a staircase every 0.5 s
+  --reference-rewards  also run the tuned AGC alone on every episode (same draws and
+                       disturbances) and record its per-step rewards (infos/reference_reward,
+                       episodes/reference_return, ...): the relative return-to-go of
+                       train_dt --rtg relative (docs/dt.md#relative-return-to-go)
   --gzip L             HDF5 deflate level 0..9 (default 0 = uncompressed)
   --csv PATH           per-episode table (parameters, return, steps) as CSV
   --quiet              no progress line
@@ -211,7 +215,9 @@ int main(int argc, char** argv) {
       } else if (k == "--ramp-s") {
         const auto v = split_numbers(k, need(i), 2);
         g.load_ramp_s = {v[0], v[1]};
-      } else if (k == "--gzip")
+      } else if (k == "--reference-rewards")
+        g.reference_rewards = true;
+      else if (k == "--gzip")
         gzip = std::stoi(need(i));
       else if (k == "--csv")
         csv = need(i);
@@ -346,6 +352,32 @@ int main(int argc, char** argv) {
                   data::kBehaviourNames[static_cast<std::size_t>(k)], n_ep, n_noisy, cell[0],
                   cell[1], cell[2],
                   n_early ? (" (+" + std::to_string(n_early) + " ended early)").c_str() : "");
+    }
+    if (!d.reference_rewards.empty()) {
+      // paired against the tuned AGC alone on the same episode (full-length episodes)
+      std::printf(
+          "against the tuned AGC alone on the same episodes (--reference-rewards; full-length "
+          "episodes): return - reference return, and ACE integral / reference ACE integral, "
+          "median [min, max]:\n");
+      for (int k = 0; k < data::kBehaviourKinds; ++k) {
+        std::vector<double> dr, ratio;
+        for (const auto& p : d.episodes) {
+          if (static_cast<int>(p.behaviour) != k || p.terminal || p.steps_done != p.steps) continue;
+          dr.push_back(p.episode_return - p.reference_return);
+          if (p.reference_ace_integral_mw_s > 0)
+            ratio.push_back(p.ace_integral_mw_s / p.reference_ace_integral_mw_s);
+        }
+        if (dr.empty()) continue;
+        std::sort(dr.begin(), dr.end());
+        std::sort(ratio.begin(), ratio.end());
+        std::printf("  %-11s %5zu | relative return %.2f [%.2f, %.2f]",
+                    data::kBehaviourNames[static_cast<std::size_t>(k)], dr.size(),
+                    dr[dr.size() / 2], dr.front(), dr.back());
+        if (!ratio.empty())
+          std::printf(" | ACE ratio %.3f [%.3f, %.3f]", ratio[ratio.size() / 2], ratio.front(),
+                      ratio.back());
+        std::printf("\n");
+      }
     }
     std::printf("git %s\n", attrs["git_commit"].c_str());
     if (!csv.empty()) {

@@ -11,6 +11,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <string>
@@ -114,6 +116,16 @@ Formulation (docs/dt.md#formulation; every choice is recorded in the model's con
                       the tuned AGC, paired: ACE integral, nadir, solver failures (default 0)
   --closed-loop-shield  also the DT in the default shield (npcc::make_shield): ACE, the share
                       of steps the fallback acted
+  --rtg R             absolute (default: the remaining episode return) or relative: the
+                      remaining return minus the tuned AGC's on the same episode (needs the
+                      dataset's infos/reference_reward, gen_dataset --reference-rewards;
+                      docs/dt.md#relative-return-to-go); recorded as config keys rtg, rtg_horizon
+  --select-closed-loop N  choose the checkpoint (and early-stop) on closed-loop control instead
+                      of the validation loss: after every epoch the DT alone runs N random
+                      episodes of the protocol generator with --select-seed (default 27182, not
+                      the evaluation's 31415) on the --low-inertia plant; score = median over
+                      the episodes of its ACE integral / the tuned AGC's (a failed episode
+                      counts as infinite); default 0 = select on the validation loss
   --help              this text
 
 Measuring learning (docs/dt.md#measuring-learning): the model and the baselines "no change",
@@ -140,6 +152,9 @@ struct Args {
   bool zero_init_head = false, reference_agc = false;
   int closed_loop = 0;
   bool closed_loop_shield = false;
+  std::string rtg = "absolute";
+  int select_closed_loop = 0;
+  std::uint64_t select_seed = 27182;
 };
 
 Args parse(int argc, char** argv) {
@@ -245,6 +260,12 @@ Args parse(int argc, char** argv) {
       a.closed_loop_shield = true;
     else if (k == "--prompt-quantile")
       a.prompt_quantile = std::stod(need(i));
+    else if (k == "--rtg")
+      a.rtg = need(i);
+    else if (k == "--select-closed-loop")
+      a.select_closed_loop = std::stoi(need(i));
+    else if (k == "--select-seed")
+      a.select_seed = std::stoull(need(i));
     else
       throw std::runtime_error("unknown option " + k + " (see --help)");
   }
@@ -264,6 +285,8 @@ Args parse(int argc, char** argv) {
   one_of(a.loss, "--loss", "mse", "huber");
   one_of(a.lr_schedule, "--lr-schedule", "constant", "cosine");
   one_of(a.prompt, "--prompt", "best", "held-out");
+  one_of(a.rtg, "--rtg", "absolute", "relative");
+  if (a.select_closed_loop < 0) throw std::runtime_error("--select-closed-loop must be >= 0");
   if (a.action_space == "area_residual") a.action_mode = "absolute";
   if (a.lambda < 0) a.lambda = a.action_mode == "absolute" ? 0.0 : 0.01;
   if (a.batch < 1 || a.threads < 1 || a.epochs < 1 || a.patience < 1)
@@ -586,6 +609,56 @@ nlohmann::ordered_json closed_loop(const std::string& model_path, int n, double 
   return out;
 }
 
+/// --select-closed-loop: scores a candidate checkpoint by closed-loop control on held-out
+/// episodes (the protocol generator with its own seed, so the evaluation's episodes stay unseen):
+/// the DT alone (UnshieldedController) against the tuned AGC, whose ACE integrals are computed
+/// once. Score = the median over the episodes of ACE_DT / ACE_AGC; an episode where the DT or
+/// the plant failed counts as +inf.
+class ClosedLoopSelector {
+ public:
+  ClosedLoopSelector(int n, std::uint64_t seed, double low_inertia) {
+    namespace gs = gridshield;
+    pc_.low_inertia_level = low_inertia;
+    gs::eval::ProtocolConfig proto;
+    proto.include_stress = false;
+    proto.random_episodes = n;
+    proto.seed = seed;
+    specs_ = gs::eval::make_protocol(gs::power::npcc140_network(), proto);
+    for (const auto& spec : specs_) {
+      gs::power::Npcc140Plant plant(pc_);
+      gs::control::PidAgc agc(
+          gs::control::pid_agc_model_from_plant(plant, gs::npcc::tuned_agc_config(plant)));
+      const auto tr = gs::eval::run_episode(plant, agc, spec, 0.1);
+      agc_ace_.push_back(gs::eval::ace_integral_mw_s(tr.ace_mw, 0.1));
+    }
+  }
+  /// Median paired ratio; `ratios` gets the per-episode ones.
+  double score(const std::shared_ptr<const gridshield::dt::Weights>& w,
+               std::vector<double>& ratios) const {
+    namespace gs = gridshield;
+    ratios.clear();
+    for (std::size_t e = 0; e < specs_.size(); ++e) {
+      gs::power::Npcc140Plant plant(pc_);
+      const auto reward = gs::npcc::make_reward_model(plant);
+      UnshieldedController dt(gs::npcc::make_dt_controller(plant, w, reward), plant);
+      const auto tr = gs::eval::run_episode(plant, dt, specs_[e], 0.1);
+      const double ace = gs::eval::ace_integral_mw_s(tr.ace_mw, 0.1);
+      ratios.push_back(tr.plant_failures + tr.policy_failures > 0 || !std::isfinite(ace)
+                           ? std::numeric_limits<double>::infinity()
+                           : ace / agc_ace_[e]);
+    }
+    std::vector<double> v = ratios;
+    std::sort(v.begin(), v.end());
+    if (v.empty()) return 0.0;
+    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+  }
+
+ private:
+  gridshield::power::Npcc140PlantConfig pc_;
+  std::vector<gridshield::eval::EpisodeSpec> specs_;
+  std::vector<double> agc_ace_;
+};
+
 /// --evaluate-only: the checkpoint and the baselines on the windows a training run with the same
 /// data, seed and window options validates on, and on the test windows.
 int evaluate_only(const Args& a, const dtt::OfflineDataset& ds,
@@ -687,6 +760,15 @@ int main(int argc, char** argv) {
           a.low_inertia);
       shadow_reference_actions(raw, eps, a.low_inertia);
     }
+    // docs/dt.md#relative-return-to-go: rewards relative to the tuned AGC on the same episode,
+    // before anything (returns-to-go, rtg_scale, range, prompt) is computed from them
+    const bool relative = a.evaluate_only.empty() ? a.rtg == "relative"
+                                                  : fcfg.rtg == gridshield::dt::RtgMode::relative;
+    if (relative) {
+      dtt::make_rewards_relative(raw);
+      std::printf(
+          "  return-to-go relative to the tuned AGC on the same episode (--rtg relative)\n");
+    }
     const bool formulated = form.action_space != gridshield::dt::ActionSpace::units ||
                             form.state_features != gridshield::dt::StateFeatures::full;
     const dtt::OfflineDataset ds =
@@ -751,6 +833,13 @@ int main(int argc, char** argv) {
     cfg.lr_schedule = a.lr_schedule == "cosine" ? gridshield::dt::LrSchedule::cosine
                                                 : gridshield::dt::LrSchedule::constant;
     cfg.zero_init_head = a.zero_init_head;
+    if (relative) {
+      cfg.rtg = gridshield::dt::RtgMode::relative;
+      gridshield::Index horizon = 1;  // the training episodes' length
+      for (auto e : split.train)
+        horizon = std::max(horizon, eps[static_cast<std::size_t>(e)].length());
+      cfg.rtg_horizon = horizon;
+    }
     if (a.prompt == "held-out") {
       // docs/dt.md#prompt: chosen on the validation episodes, inside the training range
       cfg.target_return = dtt::held_out_prompt(ds, eps, split.val, norm, a.prompt_quantile);
@@ -827,12 +916,18 @@ int main(int argc, char** argv) {
         cfg.n_layer, cfg.n_head, cfg.d_model, cfg.context, layout.size(), train_w.size(),
         val_w.size(), chosen.val.size(), a.fraction, a.batch, a.threads);
 
+    std::optional<ClosedLoopSelector> selector;
+    if (a.select_closed_loop > 0) {
+      selector.emplace(a.select_closed_loop, a.select_seed, a.low_inertia);
+      std::printf("  checkpoint selection: closed loop on %d episodes (protocol seed %llu)\n",
+                  a.select_closed_loop, static_cast<unsigned long long>(a.select_seed));
+    }
     const std::string model_path = (fs::path(a.out) / "model.safetensors").string();
     std::ofstream steps_csv(fs::path(a.out) / "steps.csv");
     steps_csv << "step,epoch,loss,grad_norm\n";
     std::ofstream curve(fs::path(a.out) / "loss_curve.csv");
     curve << "epoch,steps,train_loss,train_mse,train_ramp,val_loss,val_mse,wall_s,"
-             "val_mse_no_change,val_mse_repeat_last,val_mse_ridge\n";
+             "val_mse_no_change,val_mse_repeat_last,val_mse_ridge,score\n";
     nlohmann::ordered_json training;
     auto save = [&](const dtt::AlignedVector<float>& params, const nlohmann::ordered_json& info) {
       auto w = dtt::weights_from_params(cfg, layout, params.data());
@@ -850,7 +945,7 @@ int main(int argc, char** argv) {
     auto on_epoch = [&](const dtt::EpochRecord& r, bool best) {
       curve << r.epoch << ',' << r.steps << ',' << r.train_loss << ',' << r.train_mse << ','
             << r.train_ramp << ',' << r.val_loss << ',' << r.val_mse << ',' << r.wall_s << ','
-            << zero_val << ',' << repeat_val << ',' << ridge_val << '\n';
+            << zero_val << ',' << repeat_val << ',' << ridge_val << ',' << r.score << '\n';
       curve.flush();
       std::printf(
           "\n  epoch %d: train %.5f  val %.5f%s  (%s)\n    val MSE on the same %zu windows: model "
@@ -858,16 +953,34 @@ int main(int argc, char** argv) {
           r.epoch, r.train_loss, r.val_loss, best ? "  *best, saved" : "",
           fmt_time(r.wall_s).c_str(), chosen.val.size(), r.val_mse, zero_val, repeat_val,
           ridge_val);
+      if (selector)
+        std::printf(
+            "    closed-loop selection score (median ACE DT / AGC, %d episodes, seed %llu): "
+            "%.4f%s\n",
+            a.select_closed_loop, static_cast<unsigned long long>(a.select_seed), r.score,
+            best ? "  *best" : "");
       if (best) {
-        nlohmann::ordered_json info{{"epoch", r.epoch},
-                                    {"val_loss", r.val_loss},
-                                    {"train_loss", r.train_loss},
-                                    {"seed", a.seed},
-                                    {"command", command}};
+        nlohmann::ordered_json info{{"epoch", r.epoch}, {"val_loss", r.val_loss},
+                                    {"score", r.score}, {"train_loss", r.train_loss},
+                                    {"seed", a.seed},   {"command", command}};
         save(tr.params(), info);
       }
     };
-    const auto res = dtt::fit(tr, wd, train_w, val_w, fc, on_step, on_epoch);
+    nlohmann::ordered_json selection = nlohmann::json::array();
+    auto score = [&](const dtt::EpochRecord& r) {
+      if (!selector) return r.val_loss;
+      auto w = dtt::weights_from_params(cfg, layout, tr.params().data());
+      w.set_normalisation(norm.state_mean, norm.state_std, norm.action_scale);
+      if (absolute) w.set_action_mean(norm.action_mean);
+      std::vector<double> ratios;
+      const double sc =
+          selector->score(std::make_shared<const gridshield::dt::Weights>(std::move(w)), ratios);
+      nlohmann::ordered_json rr = nlohmann::json::array();
+      for (double v : ratios) rr.push_back(num(v));
+      selection.push_back({{"epoch", r.epoch}, {"score", num(sc)}, {"ratios", rr}});
+      return sc;
+    };
+    const auto res = dtt::fit(tr, wd, train_w, val_w, fc, on_step, on_epoch, score);
     if (res.val_window_starts != chosen.val)
       throw std::logic_error("fit() validated on other windows than select_fit_windows()");
     // the chosen checkpoint against the baselines, on the validation and the test windows
@@ -949,6 +1062,9 @@ int main(int argc, char** argv) {
                         {"zero_init_head", a.zero_init_head},
                         {"prompt", a.prompt},
                         {"prompt_quantile", a.prompt_quantile},
+                        {"rtg", a.rtg},
+                        {"select_closed_loop", a.select_closed_loop},
+                        {"select_seed", a.select_seed},
                         {"steps", tr.steps()},
                         {"wall_time_s", wall}};
     nlohmann::ordered_json losses = nlohmann::json::array();
@@ -957,6 +1073,7 @@ int main(int argc, char** argv) {
           {{"epoch", r.epoch}, {"train_loss", r.train_loss}, {"val_loss", r.val_loss}});
     card["losses"] = losses;
     card["best_val_loss"] = res.best_val;
+    if (selector) card["closed_loop_selection"] = selection;
     card["baseline_zero_predictor_mse"] = {{"train", zero_train}, {"val", zero_val}};
     card["evaluation"] = evaluation;
     card["normalisation"] = {{"rtg_scale", norm.rtg_scale},

@@ -113,6 +113,10 @@ struct GeneratorConfig {
   Range load_ramp_mw{100.0, 400.0};            ///< |ΔP| of one ramp (times the load scale)
   Range load_ramp_s{5.0, 20.0};                ///< duration of one ramp, s
   double ramp_step_s = 0.5;                    ///< staircase step of a ramp, s
+  /// Also run the tuned AGC alone (noise-free) on every episode's plant and disturbances and
+  /// record its per-step rewards (infos/reference_reward, episodes/reference_*): the base of the
+  /// relative return-to-go (docs/dt.md#relative-return-to-go). Costs one AGC run per episode.
+  bool reference_rewards = false;
 };
 
 /// One load ramp of an episode (applied as a staircase of load steps).
@@ -144,6 +148,10 @@ struct EpisodeParams {
   double h_sys_s = 0;                 ///< H_sys after the scale (= target), s
   int steps_done = 0;                 ///< < steps when the plant failed (terminal)
   bool terminal = false;
+  // GeneratorConfig::reference_rewards: the tuned AGC alone on the same episode
+  double reference_return = 0;             ///< Σ_{t < steps_done} r^ref_t (the stored rows)
+  double reference_ace_integral_mw_s = 0;  ///< its ACE integral over the same steps
+  int reference_steps = 0;                 ///< steps the reference ran (< steps when it failed)
 };
 
 /// The dataset in memory (D4RL layout, row-major) plus per-step infos and per-episode tables.
@@ -159,6 +167,9 @@ struct Dataset {
   /// the same plant, tracking the applied action) at every step; empty when not recorded.
   /// Residual action spaces learn the behaviour's difference from it (docs/dataset.md).
   std::vector<float> reference_actions;
+  /// infos, (N): the reward r^ref_t the tuned AGC alone earns at step t of the same episode
+  /// (same plant draws and disturbances; GeneratorConfig::reference_rewards, else empty).
+  std::vector<float> reference_rewards;
   std::vector<EpisodeParams> episodes;      ///< in episode order
   std::vector<std::uint8_t> episode_split;  ///< (E)
   double wall_s = 0;
@@ -358,12 +369,10 @@ inline std::vector<power::dynamics::Event> ramp_events(const LoadRamp& lr, doubl
   return ev;
 }
 
-/// @brief Simulates episode `p` into rows [p.begin, p.begin + p.steps) of `d` (sized by the
-/// caller); fills p's run results. Returns the number of rows written.
-inline int run_generator_episode(const GeneratorConfig& g, const RewardModel& rm, EpisodeParams& p,
-                                 Dataset& d) {
-  using Plant = power::Npcc140Plant;
-  Plant plant(plant_config(g, p.load_scale));
+/// @brief Applies episode `p`'s inertia and damping draws to `plant` (built with
+/// plant_config(g, p.load_scale)) and schedules its load steps and ramps; fills p's H_sys fields.
+inline void setup_episode_plant(const GeneratorConfig& g, EpisodeParams& p,
+                                power::Npcc140Plant& plant) {
   p.h_sys_base_s = g.h_sys_over_all_machines ? plant.inertia_after().h_sys_all_s
                                              : plant.inertia_after().h_sys_genrou_s;
   p.inertia_scale = p.h_sys_target_s / p.h_sys_base_s;
@@ -375,6 +384,60 @@ inline int run_generator_episode(const GeneratorConfig& g, const RewardModel& rm
   std::stable_sort(events.begin(), events.end(),
                    [](const auto& a, const auto& b) { return a.t_s < b.t_s; });
   for (const auto& ev : events) plant.schedule(ev);
+}
+
+/// @brief The reference run of episode `p` (GeneratorConfig::reference_rewards): the tuned AGC
+/// alone, noise-free (the `tuned_agc` behaviour without exploration), on a fresh plant with the
+/// episode's draws and disturbances, exactly as run_generator_episode runs a behaviour. Writes
+/// its reward of step t into `rewards[t]` for t < p.steps (`rewards` sized p.steps by the
+/// caller); when the plant fails at step t_f the steps after it repeat r^ref_{t_f} (there is no
+/// state to score; episodes/reference_steps tells). Returns the steps it ran.
+inline int run_reference_rewards(const GeneratorConfig& g, const RewardModel& rm,
+                                 const EpisodeParams& p, std::vector<double>& rewards,
+                                 std::vector<double>& ace_abs_mw) {
+  using Plant = power::Npcc140Plant;
+  Plant plant(plant_config(g, p.load_scale));
+  EpisodeParams q = p;
+  setup_episode_plant(g, q, plant);
+  control::PidAgc agc(tuned_agc_model(plant));
+  agc.reset();
+  constexpr auto layout =
+      power::observation_layout(Plant::kBuses, Plant::kBranches, Plant::kUnits, Plant::kAreas);
+  VecX obs(Plant::kObservationDim), a(Plant::kUnits);
+  plant.observe(obs);
+  RewardModel erm = rm;
+  tolerate_base_case(erm, obs);
+  int t = 0;
+  for (; t < p.steps; ++t) {
+    if (agc.act(obs, a) != ActStatus::ok) a = plant.setpoints();
+    plant.clamp_action(a);
+    rewards[static_cast<std::size_t>(t)] = reward_terms(erm, obs, a).reward;
+    double ace = 0;
+    for (Index ar = 0; ar < Plant::kAreas; ++ar) ace += std::abs(obs[layout.ace + ar]);
+    ace_abs_mw[static_cast<std::size_t>(t)] = ace;
+    const StepStatus st = plant.step(a);
+    agc.on_applied(plant.setpoints());
+    plant.observe(obs);
+    if (st == StepStatus::not_converged || st == StepStatus::invalid_action || !obs.allFinite()) {
+      ++t;
+      break;
+    }
+  }
+  for (int k = t; k < p.steps; ++k) {
+    rewards[static_cast<std::size_t>(k)] = t > 0 ? rewards[static_cast<std::size_t>(t - 1)] : 0.0;
+    ace_abs_mw[static_cast<std::size_t>(k)] =
+        t > 0 ? ace_abs_mw[static_cast<std::size_t>(t - 1)] : 0.0;
+  }
+  return t;
+}
+
+/// @brief Simulates episode `p` into rows [p.begin, p.begin + p.steps) of `d` (sized by the
+/// caller); fills p's run results. Returns the number of rows written.
+inline int run_generator_episode(const GeneratorConfig& g, const RewardModel& rm, EpisodeParams& p,
+                                 Dataset& d) {
+  using Plant = power::Npcc140Plant;
+  Plant plant(plant_config(g, p.load_scale));
+  setup_episode_plant(g, p, plant);
   OuConfig ou = g.ou;
   ou.seed = p.ou_seed;
   BuiltBehaviour built;
@@ -442,6 +505,16 @@ inline int run_generator_episode(const GeneratorConfig& g, const RewardModel& rm
   }
   p.steps_done = t;
   if (!p.terminal && t > 0) d.timeouts[p.begin + t - 1] = 1;
+  if (g.reference_rewards) {
+    std::vector<double> rr(static_cast<std::size_t>(p.steps)), ace(rr.size());
+    p.reference_steps = run_reference_rewards(g, rm, p, rr, ace);
+    p.reference_return = p.reference_ace_integral_mw_s = 0;
+    for (int k = 0; k < t; ++k) {
+      d.reference_rewards[p.begin + k] = static_cast<float>(rr[static_cast<std::size_t>(k)]);
+      p.reference_return += rr[static_cast<std::size_t>(k)];
+      p.reference_ace_integral_mw_s += ace[static_cast<std::size_t>(k)] * dt;
+    }
+  }
   return t;
 }
 
@@ -464,6 +537,7 @@ inline Dataset generate(const GeneratorConfig& g, int threads = 1,
   d.observations.resize(N * static_cast<std::size_t>(d.state_dim));
   d.actions.resize(N * static_cast<std::size_t>(d.act_dim));
   d.reference_actions.resize(N * static_cast<std::size_t>(d.act_dim));
+  if (g.reference_rewards) d.reference_rewards.resize(N);
   d.rewards.resize(N);
   d.terminals.resize(N);
   d.timeouts.resize(N);
@@ -524,6 +598,7 @@ inline Dataset generate(const GeneratorConfig& g, int threads = 1,
       mv(d.observations, S);
       mv(d.actions, A);
       mv(d.reference_actions, A);
+      if (!d.reference_rewards.empty()) mv(d.reference_rewards, 1);
       mv(d.rewards, 1);
       mv(d.terminals, 1);
       mv(d.timeouts, 1);
@@ -543,6 +618,7 @@ inline Dataset generate(const GeneratorConfig& g, int threads = 1,
   shrink(d.observations, S);
   shrink(d.actions, A);
   shrink(d.reference_actions, A);
+  if (!d.reference_rewards.empty()) shrink(d.reference_rewards, 1);
   for (auto* v :
        {&d.rewards, &d.f_coi_hz, &d.reward_freq, &d.reward_ace, &d.reward_cost, &d.reward_psi})
     shrink(*v, 1);
@@ -584,6 +660,8 @@ struct EpisodeColumns {
   std::vector<std::int64_t> n_load_ramps, certify_tries;
   std::vector<double> agc_kp, agc_ki, agc_filter_s, episode_return, ace_integral_mw_s,
       ace_beta_integral_mw_s;
+  std::vector<double> reference_return, reference_ace_integral_mw_s;  ///< with reference rewards
+  std::vector<std::int64_t> reference_steps;
 };
 inline EpisodeColumns episode_columns(const Dataset& d) {
   EpisodeColumns c;
@@ -613,6 +691,11 @@ inline EpisodeColumns episode_columns(const Dataset& d) {
     c.episode_return.push_back(p.episode_return);
     c.ace_integral_mw_s.push_back(p.ace_integral_mw_s);
     c.ace_beta_integral_mw_s.push_back(p.ace_beta_integral_mw_s);
+    if (!d.reference_rewards.empty()) {
+      c.reference_return.push_back(p.reference_return);
+      c.reference_ace_integral_mw_s.push_back(p.reference_ace_integral_mw_s);
+      c.reference_steps.push_back(p.reference_steps);
+    }
   }
   return c;
 }
@@ -641,6 +724,8 @@ inline std::vector<ArrayView> array_views(const Dataset& d, const EpisodeColumns
   add("infos/reward_psi", io::DType::F32, {N}, d.reward_psi);
   if (!d.reference_actions.empty())
     add("infos/reference_action", io::DType::F32, {N, d.act_dim}, d.reference_actions);
+  if (!d.reference_rewards.empty())
+    add("infos/reference_reward", io::DType::F32, {N}, d.reference_rewards);
   add("episodes/begin", io::DType::I64, {E}, c.begin);
   add("episodes/length", io::DType::I64, {E}, c.length);
   add("episodes/n_load_steps", io::DType::I64, {E}, c.n_load_steps);
@@ -665,6 +750,11 @@ inline std::vector<ArrayView> array_views(const Dataset& d, const EpisodeColumns
   add("episodes/return", io::DType::F64, {E}, c.episode_return);
   add("episodes/ace_integral_mw_s", io::DType::F64, {E}, c.ace_integral_mw_s);
   add("episodes/ace_beta_integral_mw_s", io::DType::F64, {E}, c.ace_beta_integral_mw_s);
+  if (!d.reference_rewards.empty()) {
+    add("episodes/reference_return", io::DType::F64, {E}, c.reference_return);
+    add("episodes/reference_ace_integral_mw_s", io::DType::F64, {E}, c.reference_ace_integral_mw_s);
+    add("episodes/reference_steps", io::DType::I64, {E}, c.reference_steps);
+  }
   return v;
 }
 
@@ -726,6 +816,11 @@ inline std::map<std::string, std::string> provenance(const GeneratorConfig& g) {
     m["reference_action"] =
         "the tuned AGC (npcc::tuned_agc_config of the episode's plant) in shadow, told the "
         "applied setpoints after every step";
+    if (g.reference_rewards)
+      m["reference_reward"] =
+          "the tuned AGC alone (noise-free) on the episode's plant and disturbances: its reward "
+          "at every step (infos/reference_reward), episodes/reference_return over the stored "
+          "steps";
   }
   m["load_ramps.count"] =
       "[" + std::to_string(g.min_load_ramps) + ", " + std::to_string(g.max_load_ramps) + "]";

@@ -52,6 +52,14 @@ enum class ActionScaling { max, quantile };
 /// @brief Learning-rate schedule after the warm-up (docs/dt.md#training).
 enum class LrSchedule { constant, cosine };
 
+/// @brief What the return-to-go token measures (docs/dt.md#relative-return-to-go).
+///  - absolute: the remaining episode return Σ_{τ≥t} r_τ (the paper's).
+///  - relative: the remaining return minus that of the reference controller (the tuned AGC
+///    alone on the same disturbances), Σ_{τ≥t} (r_τ − r^ref_τ): "this much better than the
+///    AGC". The reference's rewards are not observable online, so at inference the prompt
+///    falls linearly to 0 over `rtg_horizon` steps instead of by the realised reward.
+enum class RtgMode { absolute, relative };
+
 /// @brief Hyper-parameters of the network. Stored as a JSON string under
 /// `__metadata__["config"]` of the weights file, with exactly these keys.
 struct Config {
@@ -87,6 +95,10 @@ struct Config {
   /// the policy clamps its prompt into it every step and target_return must lie inside it.
   double rtg_min = -std::numeric_limits<double>::infinity();
   double rtg_max = std::numeric_limits<double>::infinity();
+  /// Key `rtg` (written only when relative) and `rtg_horizon` (steps, written with relative):
+  /// the training episodes' length, over which the relative prompt falls to 0 at inference.
+  RtgMode rtg = RtgMode::absolute;
+  Index rtg_horizon = 400;
 
   Index head_size() const noexcept { return d_model / n_head; }
   /// Tokens in a window of k timesteps.
@@ -145,6 +157,7 @@ struct Config {
                                ") must lie inside [rtg_min, rtg_max] = [" +
                                std::to_string(rtg_min) + ", " + std::to_string(rtg_max) +
                                "], the range of the training returns-to-go");
+    if (rtg_horizon < 1) bad("rtg_horizon", "must be >= 1");
     if (action_space == ActionSpace::area_residual && action_mode != ActionMode::absolute)
       bad("action_mode",
           "must be absolute with action_space area_residual (the residual is a level on top of "
@@ -191,6 +204,10 @@ struct Config {
     if (has_rtg_range()) {
       j["rtg_min"] = rtg_min;
       j["rtg_max"] = rtg_max;
+    }
+    if (rtg == RtgMode::relative) {
+      j["rtg"] = "relative";
+      j["rtg_horizon"] = rtg_horizon;
     }
     return j.dump();
   }
@@ -295,6 +312,12 @@ struct Config {
       throw LoadError(source + ": config has only one of the keys 'rtg_min' and 'rtg_max'");
     number("rtg_min", c.rtg_min, false);
     number("rtg_max", c.rtg_max, false);
+    choice("rtg", "absolute", "relative", c.rtg, RtgMode::absolute, RtgMode::relative);
+    if (j.contains("rtg_horizon")) {
+      if (!j["rtg_horizon"].is_number_integer())
+        throw LoadError(source + ": config key 'rtg_horizon' is not an integer");
+      c.rtg_horizon = j["rtg_horizon"].get<Index>();
+    }
     c.validate(source);
     return c;
   }

@@ -103,6 +103,11 @@ void fill_reference_actions(D& d, std::vector<float>&& ref) {
   if constexpr (requires { d.reference_actions = std::move(ref); })
     d.reference_actions = std::move(ref);
 }
+template <class D>
+void fill_reference_rewards(D& d, std::vector<float>&& ref) {
+  if constexpr (requires { d.reference_rewards = std::move(ref); })
+    d.reference_rewards = std::move(ref);
+}
 
 }  // namespace detail
 
@@ -133,12 +138,36 @@ inline std::vector<float> load_reference_actions_hdf5(const std::string& path, I
   return v;
 }
 
+/// @brief Reads `infos/reference_reward` (N) of a D4RL-layout HDF5 file: the tuned AGC's own
+///        reward at every step of the same episode (gen_dataset --reference-rewards,
+///        docs/dataset.md#file-layout); empty when the file has none.
+/// @throws LoadError naming the file and dataset on a wrong shape or a non-finite value.
+inline std::vector<float> load_reference_rewards_hdf5(const std::string& path, Index steps) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  detail::H5Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  if (!file.ok()) throw LoadError(path + ": cannot open as HDF5");
+  const char* name = "infos/reference_reward";
+  if (H5Lexists(file.get(), "infos", H5P_DEFAULT) <= 0 ||
+      H5Lexists(file.get(), name, H5P_DEFAULT) <= 0)
+    return {};
+  std::vector<hsize_t> shape;
+  std::vector<float> v = detail::h5_floats(path, file.get(), name, shape);
+  if (shape.size() != 1 || shape[0] != static_cast<hsize_t>(steps))
+    throw LoadError(path + ": dataset '" + name + "' is not [" + std::to_string(steps) +
+                    "] (one per step)");
+  for (std::size_t i = 0; i < v.size(); ++i)
+    if (!std::isfinite(v[i]))
+      throw LoadError(path + ": dataset '" + name + "' has a non-finite value at flat index " +
+                      std::to_string(i));
+  return v;
+}
+
 /// @brief Reads `observations` (N, S), `actions` (N, A), `rewards` (N), `terminals` (N) and
 ///        `timeouts` (N) from the root group of a D4RL-layout HDF5 file
 ///        (docs/dataset.md#file-layout; `infos/...` and attributes are not needed for training and
 ///        are ignored, except `infos/reference_action`, which fills the result's
 ///        `reference_actions` when dt::train::OfflineDataset has that member; otherwise read it
-///        with load_reference_actions_hdf5).
+///        with load_reference_actions_hdf5; likewise `infos/reference_reward`).
 /// @throws LoadError naming the file and dataset (missing, wrong rank or length, non-finite).
 inline dt::train::OfflineDataset load_dataset_hdf5(const std::string& path) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become LoadError, not stderr noise
@@ -160,6 +189,7 @@ inline dt::train::OfflineDataset load_dataset_hdf5(const std::string& path) {
   d.timeouts = detail::h5_flags(path, file.get(), "timeouts");
   d.validate();
   detail::fill_reference_actions(d, load_reference_actions_hdf5(path, d.steps, d.act_dim));
+  detail::fill_reference_rewards(d, load_reference_rewards_hdf5(path, d.steps));
   return d;
 }
 

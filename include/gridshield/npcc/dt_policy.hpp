@@ -130,10 +130,11 @@ inline dt::DtPolicy make_dt_policy(const power::Npcc140Plant& plant,
                                    const data::RewardModel& reward, const DtSettings& s = {}) {
   if (!weights) throw ConfigError("npcc::make_dt_policy: no weights");
   if (weights->config().action_space != dt::ActionSpace::units ||
-      weights->config().state_features != dt::StateFeatures::full)
+      weights->config().state_features != dt::StateFeatures::full ||
+      weights->config().rtg != dt::RtgMode::absolute)
     throw ConfigError(
-        "npcc::make_dt_policy: the model uses compact features or area residuals "
-        "(docs/dt.md#formulation); run it with npcc::make_dt_controller");
+        "npcc::make_dt_policy: the model uses compact features, area residuals or a relative "
+        "return-to-go (docs/dt.md#formulation); run it with npcc::make_dt_controller");
   dt::DtPolicy::Options o;
   o.target_return = s.target_return;
   o.ema_alpha = s.ema_alpha;
@@ -161,7 +162,10 @@ inline dt::DtPolicy make_dt_policy(const power::Npcc140Plant& plant,
 ///     AGC, not "no control".
 ///  3. on_applied(a): the AGC tracks a; the inner policy records the applied residual
 ///     Σ_{i in area}(a_i − ref_i) (or a itself in `units`) and the reward of docs/dataset.md#reward
-///     on the full observation.
+///     on the full observation. With a relative return-to-go (config `rtg: relative`,
+///     docs/dt.md#relative-return-to-go) the reference's rewards on its own trajectory are not
+///     observable, so the prompt falls instead by (its clamped start value) / rtg_horizon per
+///     step, reaching 0 ("as good as the AGC from here on") after rtg_horizon steps.
 /// act() and on_applied() are noexcept and allocation-free after construction.
 class DtController {
  public:
@@ -184,6 +188,9 @@ class DtController {
                         std::to_string(want_s) + " and " + std::to_string(want_a));
     compact_ = c.state_features == dt::StateFeatures::compact;
     residual_ = c.action_space == dt::ActionSpace::area_residual;
+    relative_ = c.rtg == dt::RtgMode::relative;
+    horizon_ = c.rtg_horizon;
+    rtg_step_ = inner_.return_to_go() / static_cast<double>(horizon_);
     if (compact_) {
       if (std::abs(c.feature_dt_s - plant.config().control_period_s) > 1e-12)
         throw ConfigError("npcc::DtController: the model's feature_dt_s (" +
@@ -206,6 +213,8 @@ class DtController {
 
   void reset() noexcept {
     inner_.reset();
+    rtg_step_ = inner_.return_to_go() / static_cast<double>(horizon_);
+    steps_ = 0;
     if (compact_) fx_.reset();
     if (agc_) agc_->reset();
     applied_ = initial_;
@@ -263,7 +272,12 @@ class DtController {
     } else {
       inner_.on_applied(a);
     }
-    inner_.add_reward(data::reward_fn(obs_, a, const_cast<data::RewardModel*>(reward_)));
+    if (relative_) {
+      if (steps_ < horizon_) inner_.add_reward(rtg_step_);  // linear fall to 0, then 0
+      ++steps_;
+    } else {
+      inner_.add_reward(data::reward_fn(obs_, a, const_cast<data::RewardModel*>(reward_)));
+    }
     applied_ = a;
   }
 
@@ -297,7 +311,9 @@ class DtController {
 
   const data::RewardModel* reward_;
   dt::DtPolicy inner_;
-  bool compact_ = false, residual_ = false, pending_ = false;
+  bool compact_ = false, residual_ = false, pending_ = false, relative_ = false;
+  Index horizon_ = 1, steps_ = 0;
+  double rtg_step_ = 0.0;  // relative: the prompt's fall per step
   dt::CompactFeatures fx_;
   std::optional<control::PidAgc> agc_;
   VecX feat_, obs_, initial_, applied_, proposal_, ref_, r_, r_applied_;

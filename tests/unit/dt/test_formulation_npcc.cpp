@@ -184,3 +184,52 @@ TEST_CASE(
 }
 
 }  // namespace formulation_npcc_test
+
+TEST_CASE(
+    "npcc::DtController: a relative return-to-go prompt falls linearly to 0 over rtg_horizon; "
+    "the keys are written only when relative") {
+  using namespace formulation_npcc_test;
+  CHECK(dt::Config{}.to_json().find("\"rtg\"") == std::string::npos);  // shipped files unchanged
+  const auto base = npcc_model(dt::ActionSpace::area_residual, dt::StateFeatures::compact, false);
+  dt::Config c = base->config();
+  c.rtg = dt::RtgMode::relative;
+  c.rtg_horizon = 4;
+  c.rtg_min = -20.0;
+  c.rtg_max = 10.0;
+  c.target_return = 6.0;
+  const auto back = dt::Config::from_json(c.to_json());
+  CHECK(back == c);
+  CHECK(c.to_json().find("\"rtg\":\"relative\",\"rtg_horizon\":4") != std::string::npos);
+  auto w = dt::Weights::random(c, 5);
+  w.repack();
+  const auto weights = std::make_shared<const dt::Weights>(std::move(w));
+  power::Npcc140Plant p(variant());
+  load_step(p);
+  const auto reward = npcc::make_reward_model(p);
+  npcc::DtController ctl(p, weights, reward);
+  CHECK(ctl.policy().return_to_go() == 6.0);
+  VecX o, u(p.action_dim());
+  const double want[] = {4.5, 3.0, 1.5, 0.0, 0.0, 0.0};  // 6 (1 - t / 4), then 0
+  for (double expect : want) {
+    p.observe(o);
+    REQUIRE(ctl.act(o, u) == ActStatus::ok);
+    REQUIRE(p.step(u) == gridshield::StepStatus::ok);
+    ctl.on_applied(p.setpoints());
+    CHECK(ctl.policy().return_to_go() == doctest::Approx(expect).epsilon(1e-12));
+  }
+  ctl.reset();
+  CHECK(ctl.policy().return_to_go() == 6.0);
+  // the paper policy refuses it (it would subtract the realised reward)
+  dt::Config cu = dt::Config{};
+  cu.n_layer = 1;
+  cu.n_head = 2;
+  cu.d_model = 16;
+  cu.context = 8;
+  cu.max_timestep = 64;
+  cu.rtg = dt::RtgMode::relative;
+  auto wu = dt::Weights::random(cu, 3);
+  wu.repack();
+  CHECK_THROWS_WITH_AS(
+      npcc::make_dt_policy(p, std::make_shared<const dt::Weights>(std::move(wu)), reward),
+      doctest::Contains("relative return-to-go"), gridshield::ConfigError);
+}

@@ -35,6 +35,10 @@ struct OfflineDataset {
   /// (N, A) MW, optional (empty = not recorded): the reference controller's setpoints (the tuned
   /// AGC run in shadow, docs/dataset.md), the base of ActionSpace::area_residual.
   std::vector<float> reference_actions;
+  /// (N), optional: the reward the reference controller (the tuned AGC alone, noise-free) earns
+  /// at the same step of the same episode (gen_dataset --reference-rewards), the base of
+  /// RtgMode::relative (docs/dt.md#relative-return-to-go).
+  std::vector<float> reference_rewards;
   std::string source;  ///< file it came from (for messages and model cards)
 
   /// @throws LoadError on inconsistent sizes or non-finite values (naming the tensor and index).
@@ -64,8 +68,27 @@ struct OfflineDataset {
       need("reference_actions", reference_actions.size(), steps * act_dim);
       finite("reference_actions", reference_actions);
     }
+    if (!reference_rewards.empty()) {
+      need("reference_rewards", reference_rewards.size(), steps);
+      finite("reference_rewards", reference_rewards);
+    }
   }
 };
+
+/// @brief RtgMode::relative (docs/dt.md#relative-return-to-go): every reward r_t becomes
+///        r_t − r^ref_t, so each return-to-go, episode return, rtg_scale, training range and
+///        held-out prompt computed from the rewards afterwards is relative to the reference
+///        controller on the same disturbance. With the reference itself as the behaviour every
+///        relative return-to-go is exactly 0.
+/// @throws ConfigError naming the file when it has no reference rewards.
+inline void make_rewards_relative(OfflineDataset& d) {
+  if (d.reference_rewards.size() != static_cast<std::size_t>(d.steps))
+    throw ConfigError(d.source +
+                      ": --rtg relative needs the reference controller's rewards "
+                      "(infos/reference_reward, gen_dataset --reference-rewards); the file has "
+                      "none");
+  for (std::size_t t = 0; t < d.rewards.size(); ++t) d.rewards[t] -= d.reference_rewards[t];
+}
 
 namespace detail {
 inline std::vector<std::uint8_t> flags_from(const io::SafetensorsFile& f, const std::string& name) {
@@ -108,7 +131,8 @@ inline std::vector<float> floats_from(const io::SafetensorsFile& f, const std::s
 ///        `actions` (N, A), `rewards` (N) or (N, 1) in F32/F64, `terminals` and `timeouts` (N)
 ///        in BOOL/U8/I8/I64/F32 — the D4RL keys, so the HDF5 and safetensors forms match — and
 ///        the optional reference controller's setpoints (N, A) F32/F64, `infos/reference_action`
-///        as gen_dataset writes it (or `reference_actions`).
+///        as gen_dataset writes it (or `reference_actions`), and its rewards (N),
+///        `infos/reference_reward` (or `reference_rewards`).
 /// @throws LoadError naming the file and tensor.
 inline OfflineDataset load_dataset_safetensors(const std::string& path) {
   const auto f = io::SafetensorsFile::read(path);
@@ -139,6 +163,15 @@ inline OfflineDataset load_dataset_safetensors(const std::string& path) {
                       ", expected [" + std::to_string(d.steps) + ", " + std::to_string(d.act_dim) +
                       "] (the shape of 'actions')");
     d.reference_actions = detail::floats_from(f, name);
+    break;
+  }
+  for (const char* name : {"infos/reference_reward", "reference_rewards"}) {
+    if (!f.contains(name)) continue;
+    const auto& ri = f.info(name);
+    if (ri.numel() != d.steps)
+      throw LoadError(path + ": tensor '" + name + "' has shape " + io::shape_string(ri.shape) +
+                      ", expected [" + std::to_string(d.steps) + "] (one per step)");
+    d.reference_rewards = detail::floats_from(f, name);
     break;
   }
   d.validate();

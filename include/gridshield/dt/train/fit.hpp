@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <random>
 #include <utility>
 #include <vector>
@@ -39,6 +40,9 @@ struct EpochRecord {
   double train_ramp = 0;
   double val_loss = 0;  ///< loss on the validation windows (dropout off)
   double val_mse = 0;
+  /// What the checkpoint is selected on (lower is better): val_loss, or the caller's score
+  /// (e.g. closed-loop control on held-out episodes, train_dt --select-closed-loop).
+  double score = 0;
   double wall_s = 0;  ///< since fit() started
 };
 
@@ -52,8 +56,9 @@ struct StepProgress {
 struct FitResult {
   std::vector<EpochRecord> epochs;
   int best_epoch = -1;
-  double best_val = 0;
-  std::vector<float> best_params;  ///< parameters at the best validation loss
+  double best_val = 0;             ///< validation loss of the chosen epoch
+  double best_score = 0;           ///< its selection score (= best_val without a selector)
+  std::vector<float> best_params;  ///< parameters of the chosen (lowest-score) epoch
   bool stopped_early = false;
   bool stopped_by_budget = false;
   double wall_s = 0;
@@ -114,11 +119,14 @@ inline LossParts evaluate_windows(Trainer<float>& tr, const WindowData& data,
 
 /// @brief Trains until max_epochs or early stopping. on_step(const StepProgress&) runs after
 ///        every step, on_epoch(const EpochRecord&, bool is_best) after every epoch (callers print
-///        and save checkpoints there: the library itself does no I/O).
-template <class OnStep, class OnEpoch>
+///        and save checkpoints there: the library itself does no I/O). `score(const
+///        EpochRecord&)` (after validation, with the trainer holding the epoch's parameters)
+///        gives the number the checkpoint is selected and early-stopped on, lower is better;
+///        NaN counts as worse than any number. The overload without it selects on val_loss.
+template <class OnStep, class OnEpoch, class Score>
 FitResult fit(Trainer<float>& tr, const WindowData& data, std::vector<Index> all_train,
               std::vector<Index> all_val, const FitConfig& cfg, OnStep&& on_step,
-              OnEpoch&& on_epoch) {
+              OnEpoch&& on_epoch, Score&& score) {
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
   auto chosen = select_fit_windows(std::move(all_train), std::move(all_val), cfg);
@@ -179,12 +187,15 @@ FitResult fit(Trainer<float>& tr, const WindowData& data, std::vector<Index> all
     const auto v = evaluate_windows(tr, data, val_windows, cfg.batch);
     r.val_loss = v.total;
     r.val_mse = v.mse;
+    r.score = score(static_cast<const EpochRecord&>(r));
+    if (std::isnan(r.score)) r.score = std::numeric_limits<double>::infinity();
     r.wall_s = std::chrono::duration<double>(clock::now() - t0).count();
     res.epochs.push_back(r);
-    const bool best = res.best_epoch < 0 || r.val_loss < res.best_val;
+    const bool best = res.best_epoch < 0 || r.score < res.best_score;
     if (best) {
       res.best_epoch = epoch;
       res.best_val = r.val_loss;
+      res.best_score = r.score;
       res.best_params.assign(tr.params().begin(), tr.params().end());
       bad = 0;
     } else {
@@ -199,6 +210,14 @@ FitResult fit(Trainer<float>& tr, const WindowData& data, std::vector<Index> all
   }
   res.wall_s = std::chrono::duration<double>(clock::now() - t0).count();
   return res;
+}
+
+template <class OnStep, class OnEpoch>
+FitResult fit(Trainer<float>& tr, const WindowData& data, std::vector<Index> all_train,
+              std::vector<Index> all_val, const FitConfig& cfg, OnStep&& on_step,
+              OnEpoch&& on_epoch) {
+  return fit(tr, data, std::move(all_train), std::move(all_val), cfg, std::forward<OnStep>(on_step),
+             std::forward<OnEpoch>(on_epoch), [](const EpochRecord& r) { return r.val_loss; });
 }
 
 }  // namespace gridshield::dt::train
