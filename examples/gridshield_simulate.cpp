@@ -3,9 +3,11 @@
 // branch trips, recloses and load steps -> DIR/trajectory.csv, and the real-time factor.
 //
 //   gridshield_simulate --raw FILE --dyr FILE --trip-branch 7,8,1@1 --duration 20 --out DIR
+//                       [--loads z|p|i|zip:PP,PI,QP,QI]
 // Without --raw and --dyr the embedded NPCC 140-bus case is simulated (docs/plant.md#programs).
 #include <chrono>
 #include <cmath>
+#include <cstddef>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -30,11 +32,18 @@ void usage() {
          "events (repeatable; bus numbers as in the RAW file; at the first step at or after T s):\n"
          "  --trip-branch FROM,TO,CKT@T    take the branch FROM-TO circuit CKT out of service\n"
          "  --close-branch FROM,TO,CKT@T   put it back in service\n"
-         "  --load-step BUS,MW[,MVAR]@T    add constant-impedance load at BUS\n"
+         "  --load-step BUS,MW[,MVAR]@T    add load at BUS (MW, Mvar at the initial voltage,\n"
+         "                 split by the load model as the case's loads are)\n"
          "options:\n"
          "  --duration S   simulated time, s (default 20)\n"
          "  --h H          integration step, s, in [1/120, 1/30] dividing 0.1 (default 1/120)\n"
          "  --dt-out S     output interval of the CSV, s (default 0.01; linear interpolation)\n"
+         "  --loads M      load model in the time domain, shares of each bus load at its initial\n"
+         "                 voltage (docs/plant.md#network-and-loads): z constant impedance\n"
+         "                 (default), p constant power, i constant current, or zip:PP,PI,QP,QI\n"
+         "                 (shares of P at constant power and current, the same for Q; the rest\n"
+         "                 constant impedance). Constant power degrades below 0.7 p.u., constant\n"
+         "                 current below 0.5 p.u.\n"
          "  --out DIR      output folder (default .): DIR/trajectory.csv with columns t,\n"
          "                 omega_<bus>_<id> (p.u.), delta_<bus>_<id> (rad), f_coi_hz, v_<bus>\n"
          "                 (p.u.), every unit and bus; DIR/trajectory.png with gnuplot\n"
@@ -120,6 +129,28 @@ dynamics::Event resolve(const EventArg& e, const Network& net) {
   return ev;
 }
 
+// The load model of --loads (z, p, i or zip:PP,PI,QP,QI), or a ConfigError naming it.
+dynamics::LoadModel parse_loads(const std::string& s) {
+  dynamics::LoadModel m;
+  if (s == "z") return m;
+  if (s == "p" || s == "i") {
+    (s == "p" ? m.p_power : m.p_current) = 1.0;
+    (s == "p" ? m.q_power : m.q_current) = 1.0;
+    return m;
+  }
+  const EventArg e{"--loads", s, dynamics::EventKind::load_step, {}, 0.0};
+  if (s.rfind("zip:", 0) != 0)
+    throw ConfigError("--loads " + s + ": expected z, p, i or zip:PP,PI,QP,QI");
+  const std::vector<std::string> f = split(s.substr(4), ',');
+  if (f.size() != 4) throw ConfigError("--loads " + s + ": expected zip:PP,PI,QP,QI (4 shares)");
+  m.p_power = number(e, f[0], "share");
+  m.p_current = number(e, f[1], "share");
+  m.q_power = number(e, f[2], "share");
+  m.q_current = number(e, f[3], "share");
+  m.validate("--loads " + s + ": LoadModel");
+  return m;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -161,6 +192,8 @@ int main(int argc, char** argv) {
         dt_out = value("interval");
       } else if (a == "--out") {
         out_dir = next();
+      } else if (a == "--loads") {
+        cfg.loads = parse_loads(next());
       } else {
         std::cerr << "unknown option " << a << " (try --help)\n";
         return 2;
@@ -192,6 +225,15 @@ int main(int argc, char** argv) {
               << " units, " << plant.n_area() << " areas, " << plant.dae().n_states()
               << " states; set-up " << t_setup << " s\n";
     for (const std::string& n : plant.notes()) std::cout << "  note: " << n << "\n";
+    {
+      const dynamics::LoadModel& lm = cfg.loads;
+      std::printf(
+          "loads: P %.2f constant power, %.2f constant current; Q %.2f, %.2f; the rest constant "
+          "impedance (%td loads kept in the reduced network, %td buses in it)\n",
+          lm.p_power, lm.p_current, lm.q_power, lm.q_current,
+          static_cast<std::ptrdiff_t>(plant.dae().n_loads()),
+          static_cast<std::ptrdiff_t>(plant.dae().n_gen_bus()));
+    }
     for (const EventArg& e : events) {
       const dynamics::Event ev = resolve(e, net);
       plant.schedule(ev);

@@ -3,6 +3,8 @@
 // Eigen's no-malloc switch); applying an event (network rebuild) is measured and reported.
 #include <doctest/doctest.h>
 
+#include <string>
+
 #include "gridshield/core/no_alloc.hpp"
 #include "gridshield/npcc/plant.hpp"
 
@@ -37,4 +39,41 @@ TEST_CASE("Npcc140Plant::step and observe allocate nothing after construction") 
   }
   CHECK(n == 0);
   CHECK(obs.allFinite());
+}
+
+TEST_CASE(
+    "PsseDynamicPlant::step with constant-power and constant-current loads allocates nothing") {
+  // Kundur two-area case with a ZIP mix: the nonlinear loads' currents, their Jacobian blocks
+  // in the Schur complement and the Newton of the algebraic solve run in the hot path.
+  PsseDynamicPlantConfig cfg;
+  cfg.loads.p_power = 0.5;
+  cfg.loads.p_current = 0.3;
+  cfg.loads.q_power = 0.6;
+  cfg.loads.q_current = 0.2;
+  const std::string dir =
+      std::string(GRIDSHIELD_TEST_DATA_DIR) + "/power/cases/kundur_two_area_handmade/";
+  PsseDynamicPlant p(dir + "kundur_two_area.raw", dir + "kundur_two_area.dyr", cfg);
+  REQUIRE(p.dae().n_loads() == 2);
+  p.schedule({0.5, dynamics::EventKind::branch_trip, p.network().find_branch(7, 8, "1")});
+  p.schedule({0.7, dynamics::EventKind::load_step, p.network().bus_index(9), 100.0, 10.0});
+  VecX a = p.setpoints();
+  VecX obs(p.observation_dim());
+  for (int k = 0; k < 10; ++k) (void)p.step(a);  // the events (allowed to allocate)
+  VecX x = p.dae().x(), y = p.dae().y();
+  long long n = 0;
+  bool solved = false;
+  {
+    NoAllocGuard g;
+    for (int k = 0; k < 100; ++k) {
+      a[0] = p.setpoints()[0] + (k % 2 == 0 ? 5.0 : -5.0);  // moving, not ramping away
+      (void)p.step(a);
+      p.observe(obs);
+    }
+    solved = p.dae().solve_algebraic(x, y);  // the algebraic Newton (collapse monitor's re-solve)
+    n = g.count();
+  }
+  CHECK(n == 0);
+  CHECK(solved);
+  CHECK(obs.allFinite());
+  CHECK(p.collapse().kind == dynamics::CollapseKind::none);
 }

@@ -214,6 +214,12 @@ class CvuRefresher {
     VecX p(static_cast<Index>(y.size()));
     for (std::size_t i = 0; i < y.size(); ++i)
       p[static_cast<Index>(i)] = y[i].real() * plant.network().base_mva;
+    const auto& sys = plant.dae();  // constant-power and constant-current parts, if any
+    for (Index l = 0; l < sys.n_loads(); ++l)
+      p[sys.model().load_bus[static_cast<std::size_t>(l)]] +=
+          (sys.load_power_part()[static_cast<std::size_t>(l)].real() +
+           sys.load_current_part()[static_cast<std::size_t>(l)].real()) *
+          plant.network().base_mva;
     return p;
   }
 

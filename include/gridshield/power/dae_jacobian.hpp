@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: MIT
 // power::dae_jacobian: the Jacobians f_x, f_y, g_x of the power-system DAE at (x, y), by central
 // finite differences of its own residual functions, so they linearise exactly what is simulated
-// (limiters as they hold at the point). g_y is the reduced network admittance, exact
-// (DynamicsData::reduction.y_red_real). Shared by the small-signal analysis
+// (limiters as they hold at the point). g_y is exact: the reduced network admittance
+// (DynamicsData::reduction.y_red_real) plus the nonlinear loads' blocks (dynamics/loads.hpp,
+// dynamics::algebraic_jacobian). Shared by the small-signal analysis
 // (power/small_signal.hpp) and the settled sensitivity (power/settled_sensitivity.hpp).
 #pragma once
 
@@ -19,9 +20,9 @@
 
 namespace gridshield::power {
 
-/// f_x (nx × nx), f_y (nx × ny), g_x (ny × nx), ny = 2 n_gen_bus.
+/// f_x (nx × nx), f_y (nx × ny), g_x (ny × nx), g_y (ny × ny), ny = 2 n_gen_bus.
 struct DaeJacobian {
-  MatX fx, fy, gx;
+  MatX fx, fy, gx, gy;
 };
 
 /// @brief The Jacobians at (x, y) of `data` of `model` (its limiter holds and references).
@@ -30,7 +31,8 @@ inline DaeJacobian dae_jacobian(const dynamics::DynamicsModel& model,
                                 const dynamics::DynamicsData& data, const VecX& x, const VecX& y,
                                 double eps = 1e-6) {
   const Index nx = model.n_states(), ny = 2 * model.n_gen_bus();
-  DaeJacobian j{MatX(nx, nx), MatX(nx, ny), MatX(ny, nx)};
+  DaeJacobian j{MatX(nx, nx), MatX(nx, ny), MatX(ny, nx),
+                dynamics::algebraic_jacobian(model, data, y)};
   VecX fp(nx), fm(nx), gp(ny), gm(ny);
   dynamics::VecC inj(model.n_gen_bus());
   VecX xp = x, yp = y;

@@ -7,7 +7,8 @@
 // setpoints), applies them (a governed unit's setpoint sets its governor reference; an ungoverned
 // unit's mechanical power follows it through a 0.5 s lag, docs/plant.md#control-interface) and
 // integrates the DAE of dynamics/dae.hpp with the trapezoidal rule (dynamics/trapezoid.hpp) at
-// step h. Loads are constant admittances at the initial power-flow voltage
+// step h. Loads are constant admittances at the initial power-flow voltage by default; the
+// config's `loads` gives shares drawn at constant power and constant current instead
 // (docs/plant.md#network-and-loads).
 //
 // Observation (order of docs/observation.md#layout, sized from the case): V (n_bus, p.u.), theta
@@ -75,6 +76,10 @@ struct PsseDynamicPlantConfig {
   double ramp_mw_per_step = 300.0;       ///< ramp budget per control step
   double physical_h_s = 5.0;             ///< H of an equivalent in the physical variant (on S_eq)
   double physical_d_pu = 1.0;            ///< D of an equivalent in the physical variant (on S_eq)
+  /// Load model in the time domain: shares of every bus load (at its initial voltage) drawn at
+  /// constant power and constant current, the rest constant impedance; default all impedance
+  /// (docs/plant.md#network-and-loads).
+  dynamics::LoadModel loads;
 };
 
 /// Inertia summary, docs/plant.md#low-inertia.
@@ -179,6 +184,7 @@ class PsseDynamicPlant {
                         std::to_string(cfg_.low_inertia_level) + ": must lie in [0, 1]");
     if (!(cfg_.load_scale > 0 && cfg_.inertia_scale > 0 && cfg_.damping_scale >= 0))
       throw ConfigError("PsseDynamicPlantConfig: scales must be positive");
+    cfg_.loads.validate("PsseDynamicPlantConfig.loads");
     // power flow at the (scaled) operating point
     pf_.load_scale = cfg_.load_scale;
     pf_.gen_p_set_mw *= cfg_.load_scale;
@@ -186,7 +192,8 @@ class PsseDynamicPlant {
     if (res.outcome != PowerFlowOutcome::converged)
       throw ConvergenceError(net_.source + ": initial power flow did not converge (" +
                              std::string(to_string(res.outcome)) + ")");
-    sys_ = dynamics::DaeSystem(make_grid_data(net_, pf_, source_impedances(net_, raw)), dyr);
+    sys_ = dynamics::DaeSystem(make_grid_data(net_, pf_, source_impedances(net_, raw)), dyr,
+                               cfg_.loads);
     n_bus_ = net_.n_bus();
     n_branch_ = net_.n_branch();
     n_unit_ = net_.n_gen();
@@ -289,7 +296,8 @@ class PsseDynamicPlant {
   }
 
   /// @brief Schedule an event (allocates; call before stepping). Index ranges are checked.
-  /// @throws ConfigError on an index out of range or a time in the past.
+  /// @throws ConfigError on an index out of range or a time in the past, or a load step with a
+  /// constant-power or constant-current part at a bus without load.
   void schedule(const dynamics::Event& e) {
     const Index lim = e.kind == dynamics::EventKind::load_step ? n_bus_
                       : (e.kind == dynamics::EventKind::branch_trip ||
@@ -301,6 +309,13 @@ class PsseDynamicPlant {
         (e.index < 0 || e.index >= lim))
       throw ConfigError("event index " + std::to_string(e.index) + " out of range");
     if (e.t_s < time_s() - 1e-12) throw ConfigError("event time lies in the past");
+    if (e.kind == dynamics::EventKind::load_step && sys_.model().load_of(e.index) < 0 &&
+        !dynamics::load_step_is_impedance(sys_.model(), e.index, e.p_mw, e.q_mvar))
+      throw ConfigError("load step at bus " +
+                        std::to_string(net_.buses[static_cast<std::size_t>(e.index)].number) +
+                        ": the bus has no load in the case, so with PsseDynamicPlantConfig.loads "
+                        "drawing constant power or current it cannot take one "
+                        "(docs/plant.md#network-and-loads)");
     events_.push_back(e);
   }
 
@@ -517,7 +532,9 @@ class PsseDynamicPlant {
       }
     }
     if (any) {
-      sys_.solve_algebraic(sys_.x(), sys_.y_mut());
+      // with nonlinear loads a failure (no solution near the pre-event voltages) leaves y as it
+      // was; the next step fails and the collapse monitor names it
+      (void)sys_.solve_algebraic(sys_.x(), sys_.y_mut());
       solver_.restart();
       dead_buses_ = 0;
       for (auto a : sys_.bus_alive()) dead_buses_ += a ? 0 : 1;
@@ -559,6 +576,12 @@ class PsseDynamicPlant {
       obs_[L.theta + i] = std::arg(v_bus_[i]);
       obs_[L.p_load + i] =
           std::norm(v_bus_[i]) * sys_.load_admittance()[static_cast<std::size_t>(i)].real() * base;
+    }
+    for (Index l = 0; l < sys_.n_loads(); ++l) {  // constant-power and constant-current parts
+      const Index i = sys_.model().load_bus[static_cast<std::size_t>(l)];
+      if (sys_.bus_alive()[static_cast<std::size_t>(i)])
+        obs_[L.p_load + i] +=
+            dynamics::nonlinear_load_power(sys_.model(), sys_.data(), l, v_bus_[i]).real() * base;
     }
     obs_[L.f_coi] = f_coi_;
     // branches and interchange

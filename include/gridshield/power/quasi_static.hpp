@@ -387,9 +387,14 @@ struct QuasiStaticOptions {
 /// data and frequency-response shares w_u ∝ MBASE (1/R + Dt + D)
 /// (docs/verifiers.md#quasi-static-model).
 /// @throws ConfigError when the energised network is split into islands (one imbalance per
-/// system is modelled).
+/// system is modelled), or when the DAE has loads with constant-power or constant-current
+/// shares (the model's loads are admittances).
 inline QuasiStaticModel quasi_static_from_dae(const dynamics::DaeSystem& sys,
                                               const QuasiStaticOptions& o = {}) {
+  if (sys.n_loads() > 0)
+    throw ConfigError("quasi_static_from_dae: the DAE has " + std::to_string(sys.n_loads()) +
+                      " loads with constant-power or constant-current shares; the quasi-static "
+                      "model takes constant-impedance loads only");
   if (sys.n_islands() > 1)
     throw ConfigError("quasi_static_from_dae: the network is split into " +
                       std::to_string(sys.n_islands()) +

@@ -101,7 +101,7 @@ inline SettledSensitivity settled_sensitivity(const dynamics::DaeSystem& sys, co
     j.block(0, 0, nx, nx) = d.fx;
     j.block(0, nx, nx, ny) = d.fy;
     j.block(nx, 0, ny, nx) = d.gx;
-    j.block(nx, nx, ny, ny) = sys.y_red_real();
+    j.block(nx, nx, ny, ny) = d.gy;
   }
   VecX fp(nx), fm(nx);
   VecC inj(sys.n_gen_bus());

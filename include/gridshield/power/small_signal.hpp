@@ -3,10 +3,11 @@
 // electromechanical modes, participation factors.
 //
 // The Jacobians are central finite differences of the DAE's own residual functions (so they
-// linearise exactly what is simulated, limiters inactive at the point); g_y is the reduced
-// network admittance, exact. Participation factors follow Perez-Arriaga, Verghese & Schweppe
-// (1982): p_ki = |w_ik v_ki|, normalised per mode to sum 1, with W = V^{-1} the left
-// eigenvectors. Frequency f = |Im lambda| / 2pi (Hz); damping ratio zeta = -Re / |lambda|.
+// linearise exactly what is simulated, limiters inactive at the point); g_y is exact (the
+// reduced network admittance and the nonlinear loads' blocks). Participation factors follow
+// Perez-Arriaga, Verghese & Schweppe (1982): p_ki = |w_ik v_ki|, normalised per mode to sum 1, with
+// W = V^{-1} the left eigenvectors. Frequency f = |Im lambda| / 2pi (Hz); damping ratio zeta = -Re
+// / |lambda|.
 #pragma once
 
 #include <algorithm>
@@ -62,8 +63,8 @@ struct SmallSignalResult {
 /// @param eps relative step.
 inline MatX state_matrix(const dynamics::DynamicsModel& model, const dynamics::DynamicsData& data,
                          const VecX& x, const VecX& y, double eps = 1e-6) {
-  const auto [fx, fy, gx] = dae_jacobian(model, data, x, y, eps);
-  const MatX gyinv_gx = data.reduction.y_red_real.partialPivLu().solve(gx);
+  const auto [fx, fy, gx, gy] = dae_jacobian(model, data, x, y, eps);
+  const MatX gyinv_gx = gy.partialPivLu().solve(gx);
   return fx - fy * gyinv_gx;
 }
 

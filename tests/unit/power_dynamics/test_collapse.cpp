@@ -13,6 +13,7 @@
 
 #include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/dynamics/collapse.hpp"
+#include "network_fixture.hpp"
 
 namespace test_collapse {
 
@@ -45,16 +46,7 @@ int units_beyond(const dyn::DaeSystem& d, double limit_deg) {
   return n;
 }
 
-/// Every branch between RAW buses a and b (either direction).
-std::vector<Index> branches_between(const pw::Network& net, int a, int b) {
-  std::vector<Index> out;
-  for (std::size_t k = 0; k < net.branches.size(); ++k) {
-    const int f = net.buses[static_cast<std::size_t>(net.branches[k].from)].number;
-    const int t = net.buses[static_cast<std::size_t>(net.branches[k].to)].number;
-    if ((f == a && t == b) || (f == b && t == a)) out.push_back(static_cast<Index>(k));
-  }
-  return out;
-}
+using network_fixture::branches_between;
 
 /// Trip every branch between each pair at t_s.
 void trip_pairs(pw::Npcc140Plant& p, const std::vector<std::pair<int, int>>& pairs, double t_s) {

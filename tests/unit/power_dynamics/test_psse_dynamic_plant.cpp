@@ -14,6 +14,7 @@
 
 #include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/psse_dynamic_plant.hpp"
+#include "network_fixture.hpp"
 #include "test_tmp.hpp"
 
 namespace test_psse_dynamic_plant {
@@ -125,13 +126,8 @@ TEST_CASE(
   power::Npcc140Plant npcc;
   const power::Network& net = npcc.network();
   for (const auto& [a, b] : {std::pair{85, 88}, std::pair{85, 112}, std::pair{85, 87}})
-    for (Index k = 0; k < net.n_branch(); ++k) {
-      const power::Branch& br = net.branches[static_cast<std::size_t>(k)];
-      const int f = net.buses[static_cast<std::size_t>(br.from)].number;
-      const int t = net.buses[static_cast<std::size_t>(br.to)].number;
-      if ((f == a && t == b) || (f == b && t == a))
-        npcc.schedule({1.0, power::dynamics::EventKind::branch_trip, k});
-    }
+    for (const Index k : network_fixture::branches_between(net, a, b))
+      npcc.schedule({1.0, power::dynamics::EventKind::branch_trip, k});
   Index u86 = -1;
   for (Index k = 0; k < net.n_gen(); ++k)
     if (net.generators[static_cast<std::size_t>(k)].bus_number == 86) u86 = k;

@@ -68,6 +68,10 @@ struct CollapseLimits {
       {{0.45, 0.15}, {0.65, 0.30}, {0.75, 2.00}}};
   /// At a solver failure, a live bus below this voltage makes it a voltage collapse, p.u.
   double v_sag_pu = 0.75;
+  /// At a solver failure with constant-power or constant-current loads: how far along the held
+  /// state's derivatives the network equations are re-solved (at 1/4, 1/2 and all of it; the
+  /// smallest step of the plants), s. No solution there is a voltage collapse.
+  double nose_probe_s = 1.0 / 120.0;
   /// Band of an island's centre-of-inertia frequency, Hz (PRC-024-2, Eastern Interconnection).
   double f_min_hz = 57.8;
   double f_max_hz = 61.8;
@@ -93,6 +97,8 @@ struct CollapseLimits {
       }
     }
     if (!(v_sag_pu > 0.0 && v_sag_pu < 2.0)) bad("v_sag_pu", v_sag_pu, "must lie in (0, 2) p.u.");
+    if (!(nose_probe_s >= 0.0 && nose_probe_s <= 1.0))
+      bad("nose_probe_s", nose_probe_s, "must lie in [0, 1] s");
     if (!(f_min_hz > 0.0 && f_max_hz > f_min_hz) || !std::isfinite(f_max_hz))
       bad("f_max_hz", f_max_hz, "the band [f_min_hz, f_max_hz] must be non-empty and positive");
   }
@@ -125,6 +131,12 @@ struct CollapseEvent {
   double residual_pu = 0.0;
   bool non_finite = false;      ///< a rotor angle, speed or voltage was not finite
   bool sag_at_failure = false;  ///< voltage collapse by the v_sag_pu rule at a solver failure
+  /// Voltage collapse because, at a solver failure, the network equations with the nonlinear
+  /// loads have no solution near the held state or a little along its derivatives (the loads'
+  /// demand is past the nose of the PV curve); element/value are then the lowest-voltage buses
+  /// of those loads.
+  bool no_network_solution = false;
+  double nose_after_s = 0.0;  ///< where along the derivatives the solution was lost, s (0: at)
 };
 
 /// @brief Constants of the monitor: limits and the names of units and buses of one DaeSystem.
@@ -167,6 +179,8 @@ struct CollapseData {
   DaeSystem::VecC v_bus;  ///< n_bus, when the monitor computes the voltages itself
   VecX f, g;              ///< n_states, 2 n_gen_bus: residual at a failure
   DaeSystem::VecC inj;    ///< n_gen_bus
+  VecX y_try;             ///< 2 n_gen_bus: the re-solve of the network at a failure
+  VecX x_try;             ///< n_states: the state it is re-solved at
   long topology = std::numeric_limits<long>::min();
   TrapStats last_stats{};
   bool have_stats = false;
@@ -187,6 +201,8 @@ struct CollapseData {
     f = VecX::Zero(m.n_states);
     g = VecX::Zero(2 * m.n_gen_bus);
     inj = DaeSystem::VecC::Zero(m.n_gen_bus);
+    y_try = VecX::Zero(2 * m.n_gen_bus);
+    x_try = VecX::Zero(m.n_states);
     reset_timers();
   }
 
@@ -272,7 +288,9 @@ namespace gridshield::power::dynamics {
 ///     (H S-weighted) of its island's in-service units by more than `angle_limit_deg`
 ///     (islands with one unit are skipped);
 ///  2. voltage collapse: a live bus stayed below a level of the envelope `v_tiers` on every
-///     call for at least its hold; or, when the solver failed, a live bus is below `v_sag_pu`;
+///     call for at least its hold; or, when the solver failed, a live bus is below `v_sag_pu`,
+///     or (nonlinear loads) the network equations have no solution at the held state or
+///     within `nose_probe_s` along its derivatives;
 ///  3. frequency collapse: an island's centre-of-inertia frequency lies outside
 ///     [f_min_hz, f_max_hz];
 ///  4. solver failure: `solver_failed` and none of the above (or a non-finite state).
@@ -399,6 +417,36 @@ inline CollapseKind check_collapse(const CollapseModel& m, CollapseData& d, cons
       if (!std::isnan(s)) ev.since_s = std::min(ev.since_s, s);
     }
   }
+  // ... or, with nonlinear loads, the network equations have no solution at the held state
+  if (ev.kind == CollapseKind::none && solver_failed && sys.n_loads() > 0) {
+    // the held state, then a little along its derivatives (where the failed step was heading)
+    sys.eval_f(x, sys.y(), d.f, d.inj);
+    bool lost = false;
+    double at_s = 0.0;
+    for (const double frac : {0.0, 0.25, 0.5, 1.0}) {
+      at_s = frac * L.nose_probe_s;
+      d.x_try = x + at_s * d.f;
+      d.y_try = sys.y();
+      if (!d.x_try.allFinite() || !sys.solve_algebraic(d.x_try, d.y_try)) {
+        lost = d.x_try.allFinite();
+        break;
+      }
+    }
+    if (lost) {
+      ev.kind = CollapseKind::voltage_collapse;
+      ev.limit = L.v_sag_pu;
+      ev.no_network_solution = true;
+      ev.nose_after_s = at_s;
+      ev.since_s = t_s;
+      const auto& model = sys.model();
+      for (Index l = 0; l < model.n_loads(); ++l) {
+        const Index i = model.load_bus[static_cast<std::size_t>(l)];
+        if (!alive[static_cast<std::size_t>(i)]) continue;
+        const double vm = std::abs(v_bus[i]);
+        if (std::isfinite(vm)) detail::collapse_push(ev, i, -vm, vm, keys);
+      }
+    }
+  }
   // 3. island frequencies
   if (ev.kind == CollapseKind::none) {
     for (Index k = 0; k < m.n_units && ev.kind == CollapseKind::none; ++k) {
@@ -498,6 +546,19 @@ inline std::string describe(const CollapseModel& m, const CollapseEvent& ev) {
              " deg of the centre of inertia (" + deg + " deg)" + failed;
     }
     case CollapseKind::voltage_collapse: {
+      if (ev.no_network_solution) {
+        s = "voltage collapse" + at + "the network equations have no solution " +
+            (ev.nose_after_s > 0.0
+                 ? num("%.4f", ev.nose_after_s) + " s along the held state's derivatives"
+                 : std::string("at the held state")) +
+            " (the loads' demand is past the nose of the PV curve) when the solver failed; "
+            "lowest voltages at load " +
+            (ev.n_total > 1 ? "buses " : "bus ");
+        for (int k = 0; k < ev.n_named; ++k)
+          s += (k ? ", " : "") + bus(ev.element[static_cast<std::size_t>(k)]) + " (" +
+               num("%.3f", ev.value[static_cast<std::size_t>(k)]) + " p.u.)";
+        return s + more();
+      }
       s = "voltage collapse" + at + (ev.n_total > 1 ? "buses " : "bus ");
       for (int k = 0; k < ev.n_named; ++k)
         s += (k ? ", " : "") + bus(ev.element[static_cast<std::size_t>(k)]) + " (" +

@@ -3,9 +3,11 @@
 // one DynamicsData and forwards to the free functions over them.
 //
 // The DAE: GENROU/GENSAL/GENCLS machines with an IEEEX1, EXDC2 or SEXS exciter and a TGOV1 or
-// IEEEG1 governor (or a 0.5 s Pm lag), constant-impedance loads, and the network algebraic
-// equations, reduced exactly (network_reduction.hpp):
-//     dx/dt = f(x, y),     0 = g(x, y) = Y_red y - I_N(x).
+// IEEEG1 governor (or a 0.5 s Pm lag), loads (constant impedance by default, optionally with
+// constant-power and constant-current shares, loads.hpp), and the network algebraic equations,
+// reduced exactly onto the generator buses and the buses of the nonlinear loads
+// (network_reduction.hpp):
+//     dx/dt = f(x, y),     0 = g(x, y) = Y_red y - I_N(x) + I_L(y).
 // The pieces, each in its own header: the constants in DynamicsModel (dynamics_model.hpp, which
 // also says why the reduction is data), the run-time state and workspace in DynamicsData
 // (dynamics_data.hpp), f, g, voltages, currents, limiters and the algebraic solve in
@@ -55,7 +57,9 @@ class DaeSystem {
   /// solved flow in `grid` with every derivative zero.
   /// @throws ConfigError when a generator has no machine record, a record names no generator,
   ///         or a machine cannot be initialised.
-  DaeSystem(const GridData& grid, const DyrCase& dyr) : model_(grid, dyr), data_(model_) {
+  /// @param loads the load model (default: constant impedances, dynamics/loads.hpp).
+  DaeSystem(const GridData& grid, const DyrCase& dyr, const LoadModel& loads = {})
+      : model_(grid, dyr, loads), data_(model_) {
     units_.reserve(model_.units.size());
     for (std::size_t u = 0; u < model_.units.size(); ++u)
       units_.push_back(make_unit(model_.units[u], data_.units[u]));
@@ -210,8 +214,25 @@ class DaeSystem {
   /// @brief Rebuild islands, Y_aug and its exact reduction (allocates: event time only).
   void rebuild_network() { dynamics::rebuild_network(model_, data_); }
 
-  /// @brief Solve the algebraic equations for y at fixed x (exact: they are linear in y).
-  void solve_algebraic(const VecX& x, VecX& y) { dynamics::solve_algebraic(model_, data_, x, y); }
+  /// @brief Solve the algebraic equations for y at fixed x (exact and linear with
+  /// constant-impedance loads; Newton from y with nonlinear loads). @return false when that
+  /// Newton did not converge.
+  bool solve_algebraic(const VecX& x, VecX& y) const noexcept {
+    return dynamics::solve_algebraic(model_, data_, x, y);
+  }
+  /// g_y at y, exact (Y_red's real form plus the nonlinear loads' blocks); allocates.
+  [[nodiscard]] MatX algebraic_jacobian(const VecX& y) const {
+    return dynamics::algebraic_jacobian(model_, data_, y);
+  }
+  /// Nonlinear loads (constant-power or constant-current part), DynamicsModel::load_bus.
+  [[nodiscard]] Index n_loads() const noexcept { return model_.n_loads(); }
+  /// Their constant-power and constant-current parts now (system base).
+  [[nodiscard]] const std::vector<Complex>& load_power_part() const noexcept {
+    return data_.load_sp;
+  }
+  [[nodiscard]] const std::vector<Complex>& load_current_part() const noexcept {
+    return data_.load_si;
+  }
 
   /// Counter bumped by every rebuild (solvers refresh their Jacobian when it changes).
   [[nodiscard]] long topology_version() const noexcept { return data_.topology_version; }
@@ -228,8 +249,8 @@ class DaeSystem {
     dynamics::set_unit_in_service(model_, data_, u, on);
     sync_unit(static_cast<std::size_t>(u));
   }
-  /// Add a load step at bus i (MW, Mvar consumption at the initial voltage magnitude, folded
-  /// into the constant admittance as the initial loads are).
+  /// Add a load step at bus i (MW, Mvar consumption at the initial voltage magnitude, split
+  /// by the load model as the initial loads are; dae_events.hpp add_load).
   void add_load(Index i, double p_mw, double q_mvar) {
     dynamics::add_load(model_, data_, i, p_mw, q_mvar);
   }

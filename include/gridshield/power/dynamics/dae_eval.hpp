@@ -158,6 +158,34 @@ inline void eval_g(const DynamicsModel& m, const DynamicsData& d, const VecX& y,
     g[2 * i] -= inj[i].real();
     g[2 * i + 1] -= inj[i].imag();
   }
+  if (m.n_loads() > 0)
+    dae_detail::add_load_currents(m, d.reduction, d.load_sp, d.load_si, y, &g, nullptr);
+}
+
+/// @brief Add the nonlinear loads' part of g_y at `y` (their 2x2 blocks on the diagonal) to
+/// `j` (2 n_gen_bus square, e.g. holding Y_red's real form); nothing without nonlinear loads.
+/// @note noexcept, allocation-free.
+inline void add_load_jacobian(const DynamicsModel& m, const DynamicsData& d, const VecX& y,
+                              MatX& j) noexcept {
+  if (m.n_loads() > 0)
+    dae_detail::add_load_currents(m, d.reduction, d.load_sp, d.load_si, y, nullptr, &j);
+}
+
+/// @brief g_y at `y`, exact: Y_red's real form plus the nonlinear loads' blocks (2 n_gen_bus
+/// square). @note Allocates (analyses, not the hot path).
+inline MatX algebraic_jacobian(const DynamicsModel& m, const DynamicsData& d, const VecX& y) {
+  MatX j = d.reduction.y_red_real;
+  add_load_jacobian(m, d, y, j);
+  return j;
+}
+
+/// @brief The power drawn by nonlinear load l (DynamicsModel::load_bus) at its bus voltage `v`:
+/// its constant-power and constant-current parts (the impedance part is d.load_y's), p.u.
+/// @note noexcept, allocation-free.
+inline Complex nonlinear_load_power(const DynamicsModel& m, const DynamicsData& d, Index l,
+                                    Complex v) noexcept {
+  const auto k = static_cast<std::size_t>(l);
+  return v * std::conj(load_current(m.loads, d.load_sp[k], d.load_si[k], m.load_v0[k], v, nullptr));
 }
 
 /// @brief All bus voltages from y (dead buses 0). @param[out] v (n_bus) complex, p.u.
@@ -319,12 +347,21 @@ inline bool clamp_limits(const DynamicsModel& m, const DynamicsData& d, VecX& x,
   return moved;
 }
 
-/// @brief Solve the algebraic equations for y (2 n_gen_bus) at fixed x (exact: they are linear
-/// in y), with the factors of the present reduction. `x` and `y` may be d.x and d.y.
-/// @note noexcept, allocation-free (the factors are computed when the reduction is built).
-inline void solve_algebraic(const DynamicsModel& m, DynamicsData& d, const VecX& x,
+/// @brief Solve the algebraic equations for y (2 n_gen_bus) at fixed x. With constant-impedance
+/// loads they are linear: one solve with the factors of the present reduction. With nonlinear
+/// loads, Newton from `y` (docs/plant.md#network-and-loads). `x` and `y` may be d.x and d.y.
+/// @return false when the Newton did not converge (no voltage solution near `y`; y is left as
+/// given); always true with constant-impedance loads.
+/// @note noexcept, allocation-free (the factors and scratch are sized with the data).
+inline bool solve_algebraic(const DynamicsModel& m, const DynamicsData& d, const VecX& x,
                             VecX& y) noexcept {
-  dae_detail::solve_gen_voltages(m, d.units, d.reduction, x, d.inj_scratch, d.sol_scratch, y);
+  if (m.n_loads() == 0) {
+    dae_detail::solve_gen_voltages(m, d.units, d.reduction, x, d.inj_scratch, d.sol_scratch, y);
+    return true;
+  }
+  return dae_detail::solve_with_loads(m, d.units, d.reduction, d.load_sp, d.load_si, x,
+                                      d.inj_scratch, d.sol_scratch, y, d.alg_y0, d.alg_g, d.alg_dy,
+                                      d.alg_jac, d.alg_lu);
 }
 
 }  // namespace gridshield::power::dynamics

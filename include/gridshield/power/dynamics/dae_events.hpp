@@ -11,11 +11,14 @@
 
 #include <complex>
 #include <cstdint>
+#include <string>
 
 #include "gridshield/core/config.hpp"
+#include "gridshield/core/error.hpp"
 #include "gridshield/core/types.hpp"
 #include "gridshield/power/dynamics/dynamics_data.hpp"
 #include "gridshield/power/dynamics/dynamics_model.hpp"
+#include "gridshield/power/dynamics/loads.hpp"
 #include "gridshield/power/dynamics/network_reduction.hpp"
 
 namespace gridshield::power::dynamics {
@@ -50,21 +53,59 @@ inline void set_unit_in_service(const DynamicsModel& m, DynamicsData& d, Index u
   touch_parameters(d);
 }
 
+/// @brief Whether a load step (p_mw, q_mvar) at bus i stays a constant impedance under the
+/// model's load model: every share 0, or no constant-power/current share of a nonzero part.
+inline bool load_step_is_impedance(const DynamicsModel& m, Index i, double p_mw,
+                                   double q_mvar) noexcept {
+  (void)i;
+  const LoadModel& lm = m.loads;
+  return !((p_mw != 0.0 && lm.p_power + lm.p_current > 0.0) ||
+           (q_mvar != 0.0 && lm.q_power + lm.q_current > 0.0));
+}
+
 /// @brief Add a load step at bus i: p_mw MW and q_mvar Mvar consumed at the initial voltage
-/// magnitude, folded into the constant admittance as the initial loads are.
+/// magnitude, split by the model's load model as the initial loads are (constant power,
+/// constant current at the initial voltage, the rest constant impedance).
+/// @throws ConfigError when the step has a constant-power or constant-current part and bus i
+/// has no nonlinear load (it is not a bus of the reduced network).
 /// @note Allocates: event time only.
 inline void add_load(const DynamicsModel& m, DynamicsData& d, Index i, double p_mw, double q_mvar) {
   GRIDSHIELD_ASSERT(i >= 0 && i < m.n_bus());
-  const double vm2 = std::norm(m.grid.v_pu[static_cast<std::size_t>(i)]);
-  d.load_y[static_cast<std::size_t>(i)] +=
-      Complex(p_mw, -q_mvar) / m.grid.base_mva / (vm2 > 0 ? vm2 : 1.0);
+  if (m.loads.all_impedance()) {
+    const double vm2 = std::norm(m.grid.v_pu[static_cast<std::size_t>(i)]);
+    d.load_y[static_cast<std::size_t>(i)] +=
+        Complex(p_mw, -q_mvar) / m.grid.base_mva / (vm2 > 0 ? vm2 : 1.0);
+    rebuild_network(m, d);
+    return;
+  }
+  const Complex s(p_mw / m.grid.base_mva, q_mvar / m.grid.base_mva);
+  const Index l = m.load_of(i);
+  if (l < 0) {
+    if (!load_step_is_impedance(m, i, p_mw, q_mvar))
+      throw ConfigError("load step at bus " +
+                        std::to_string(m.grid.bus_number[static_cast<std::size_t>(i)]) +
+                        ": the bus has no load in the case, so it is not a bus of the reduced "
+                        "network and cannot take a constant-power or constant-current load "
+                        "(docs/plant.md#network-and-loads)");
+    const double vm2 = std::norm(m.grid.v_pu[static_cast<std::size_t>(i)]);
+    d.load_y[static_cast<std::size_t>(i)] += std::conj(s) / (vm2 > 0 ? vm2 : 1.0);
+    rebuild_network(m, d);
+    return;
+  }
+  Complex sp, si, yz;
+  split_load(m.loads, s, m.load_v0[static_cast<std::size_t>(l)], sp, si, yz);
+  d.load_y[static_cast<std::size_t>(i)] += yz;
+  d.load_sp[static_cast<std::size_t>(l)] += sp;
+  d.load_si[static_cast<std::size_t>(l)] += si;
   rebuild_network(m, d);
 }
 
-/// @brief Scale every load admittance by `s` (load-scale randomisation when re-initialising).
-/// @note Allocates: event time only.
+/// @brief Scale every load by `s`, its admittance and its constant-power and constant-current
+/// parts (load-scale randomisation when re-initialising). @note Allocates: event time only.
 inline void scale_loads(const DynamicsModel& m, DynamicsData& d, double s) {
   for (auto& y : d.load_y) y *= s;
+  for (auto& p : d.load_sp) p *= s;
+  for (auto& p : d.load_si) p *= s;
   rebuild_network(m, d);
 }
 

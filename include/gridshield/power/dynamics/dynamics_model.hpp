@@ -41,6 +41,7 @@
 #include "gridshield/power/dynamics/grid_data.hpp"
 #include "gridshield/power/dynamics/ieeeg1.hpp"
 #include "gridshield/power/dynamics/ieeex1.hpp"
+#include "gridshield/power/dynamics/loads.hpp"
 #include "gridshield/power/dynamics/network_reduction.hpp"
 #include "gridshield/power/dynamics/sexs.hpp"
 #include "gridshield/power/dynamics/tgov1.hpp"
@@ -94,10 +95,23 @@ struct DynamicsModel {
   std::vector<Tgov1Const> tgov1_const;  ///< effective valve limits and layout
   std::vector<Ieeeg1Params> ieeeg1;
   std::vector<Ieeeg1Const> ieeeg1_const;  ///< effective layout and valve limits
-  std::vector<Index> gen_buses;           ///< generator-bus index -> bus index (first appearance)
-  std::vector<Index> other_buses;         ///< the remaining buses, ascending
-  std::vector<std::string> state_names;   ///< per state, "GENROU_21_1.delta", ...
-  std::vector<std::string> init_notes;    ///< limits widened because the data violate them, ...
+  /// Retained bus index -> bus index: the generator buses first (first appearance; units' gbus
+  /// index them), then the buses of the nonlinear loads that are not generator buses (load
+  /// order). Every "generator-bus" size (y, Y_red) counts all of them.
+  std::vector<Index> gen_buses;
+  std::vector<Index> other_buses;  ///< the remaining buses, ascending
+  Index n_machine_bus = 0;         ///< how many of gen_buses carry units (the first ones)
+  // loads (docs/plant.md#network-and-loads): shares and breaks, and the loads with a constant-
+  // power or constant-current part ("nonlinear loads"), none when loads.all_impedance()
+  LoadModel loads;
+  std::vector<Index> load_bus;     ///< per nonlinear load: its bus index
+  std::vector<Index> load_pos;     ///< per nonlinear load: its retained bus index (into y)
+  std::vector<double> load_v0;     ///< per nonlinear load: initial |V|, p.u.
+  std::vector<Complex> load_sp0;   ///< per nonlinear load: initial constant-power part
+  std::vector<Complex> load_si0;   ///< per nonlinear load: initial constant-current part at v0
+  std::vector<Index> load_of_bus;  ///< per bus: its nonlinear load or -1 (empty: none at all)
+  std::vector<std::string> state_names;  ///< per state, "GENROU_21_1.delta", ...
+  std::vector<std::string> init_notes;   ///< limits widened because the data violate them, ...
   // initial operating point (every derivative zero), where DynamicsData(model) starts
   VecX x0;                             ///< (n_states) differential states
   VecX y0;                             ///< (2 n_gen_bus) generator-bus voltages, Re/Im interleaved
@@ -112,9 +126,18 @@ struct DynamicsModel {
   /// solved flow in `grid_in` with every derivative zero.
   /// @throws ConfigError when a generator has no machine record, a record names no generator,
   ///         or a machine cannot be initialised.
-  DynamicsModel(const GridData& grid_in, const DyrCase& dyr);
+  /// @param loads the load model (default: every load a constant impedance at its initial
+  /// voltage); the loads with a constant-power or constant-current share are kept as buses of
+  /// the reduced network. @throws ConfigError also when `loads` is invalid.
+  DynamicsModel(const GridData& grid_in, const DyrCase& dyr, const LoadModel& loads = {});
 
   [[nodiscard]] Index n_states() const noexcept { return x0.size(); }
+  /// Nonlinear loads (with a constant-power or constant-current part).
+  [[nodiscard]] Index n_loads() const noexcept { return static_cast<Index>(load_bus.size()); }
+  /// The nonlinear load of bus i, or -1.
+  [[nodiscard]] Index load_of(Index i) const noexcept {
+    return load_of_bus.empty() ? -1 : load_of_bus[static_cast<std::size_t>(i)];
+  }
   [[nodiscard]] Index n_units() const noexcept { return static_cast<Index>(units.size()); }
   [[nodiscard]] Index n_bus() const noexcept { return grid.n_bus(); }
   [[nodiscard]] Index n_gen_bus() const noexcept { return static_cast<Index>(gen_buses.size()); }
@@ -151,6 +174,77 @@ inline void solve_gen_voltages(const DynamicsModel& m, const std::vector<UnitSta
     y[2 * k] = vg[k].real();
     y[2 * k + 1] = vg[k].imag();
   }
+}
+
+/// g += the nonlinear loads' currents at the retained buses (2 n_gen_bus, interleaved), with the
+/// constant-power parts `sp` and constant-current parts `si` (one per nonlinear load of `m`);
+/// loads on dead buses draw nothing. When `jac` is non-null, their 2x2 Jacobian blocks are added
+/// to it too (2 n_gen_bus square).
+inline void add_load_currents(const DynamicsModel& m, const NetworkReduction& r,
+                              const std::vector<Complex>& sp, const std::vector<Complex>& si,
+                              const VecX& y, VecX* g, MatX* jac) noexcept {
+  double j[4];
+  for (std::size_t l = 0; l < m.load_bus.size(); ++l) {
+    if (!r.alive[static_cast<std::size_t>(m.load_bus[l])]) continue;
+    const Index k = m.load_pos[l];
+    const Complex i = load_current(m.loads, sp[l], si[l], m.load_v0[l],
+                                   Complex(y[2 * k], y[2 * k + 1]), jac ? j : nullptr);
+    if (g != nullptr) {
+      (*g)[2 * k] += i.real();
+      (*g)[2 * k + 1] += i.imag();
+    }
+    if (jac != nullptr) {
+      (*jac)(2 * k, 2 * k) += j[0];
+      (*jac)(2 * k, 2 * k + 1) += j[1];
+      (*jac)(2 * k + 1, 2 * k) += j[2];
+      (*jac)(2 * k + 1, 2 * k + 1) += j[3];
+    }
+  }
+}
+
+/// Newton iterations limit and tolerance (max |update|, p.u.) of the algebraic solve with
+/// nonlinear loads.
+inline constexpr int kLoadNewtonMaxIter = 30;
+inline constexpr double kLoadNewtonTol = 1e-12;
+
+/// The retained-bus voltages at states x with nonlinear loads: Newton on
+/// g(y) = Y_red y - I_N(x) + I_L(y) from `y` (when finite; else from the solve without the
+/// nonlinear loads), full Jacobian each iteration. `inj` (n_gen_bus), `g`, `dy` (2 n_gen_bus),
+/// `jac` and `lu` (2 n_gen_bus square) are scratch. @return false when it did not converge
+/// (no voltage solution near `y`: past the nose of the loads' PV curve); y is then reset to its
+/// start (kept in `y_start`, 2 n_gen_bus scratch). @note noexcept, allocation-free with sized
+/// scratch.
+inline bool solve_with_loads(const DynamicsModel& m, const std::vector<UnitState>& states,
+                             const NetworkReduction& r, const std::vector<Complex>& sp,
+                             const std::vector<Complex>& si, const VecX& x, VecC& inj, VecC& vg,
+                             VecX& y, VecX& y_start, VecX& g, VecX& dy, MatX& jac,
+                             Eigen::PartialPivLU<MatX>& lu) noexcept {
+  if (!y.allFinite()) solve_gen_voltages(m, states, r, x, inj, vg, y);
+  y_start = y;
+  // inj: the units' Norton currents (solve_gen_voltages left them there only on that path)
+  inj.setZero();
+  for (std::size_t u = 0; u < m.units.size(); ++u) {
+    if (!states[u].in_service) continue;
+    const UnitModel& un = m.units[u];
+    inj[un.gbus] += unit_source(m, un, x.data() + un.off) * un.y_sys;
+  }
+  for (int it = 0; it < kLoadNewtonMaxIter; ++it) {
+    g.noalias() = r.y_red_real * y;
+    for (Index k = 0; k < inj.size(); ++k) {
+      g[2 * k] -= inj[k].real();
+      g[2 * k + 1] -= inj[k].imag();
+    }
+    jac = r.y_red_real;
+    add_load_currents(m, r, sp, si, y, &g, &jac);
+    lu.compute(jac);
+    dy.noalias() = lu.solve(g);
+    y -= dy;
+    const double dmax = dy.cwiseAbs().maxCoeff();
+    if (!std::isfinite(dmax)) break;
+    if (dmax < kLoadNewtonTol) return true;
+  }
+  y = y_start;
+  return false;
 }
 
 /// @brief The set-up of a DynamicsModel: the units built from the DYR records on one record per
@@ -661,7 +755,16 @@ class DynamicsBuilder {
 
 }  // namespace dae_detail
 
-inline DynamicsModel::DynamicsModel(const GridData& grid_in, const DyrCase& dyr) {
+namespace dae_detail {
+/// Split the loads of `m` (built with every load a constant impedance) by `lm`, retain the buses
+/// of the nonlinear loads, rebuild the base-case reduction and extend y0 with their voltages.
+/// The exact solve at the initial point is left to the caller (it needs a DynamicsData).
+inline void convert_loads(DynamicsModel& m, const LoadModel& lm);
+}  // namespace dae_detail
+
+inline DynamicsModel::DynamicsModel(const GridData& grid_in, const DyrCase& dyr,
+                                    const LoadModel& lm) {
+  lm.validate();
   dae_detail::DynamicsBuilder b(grid_in, dyr);
   grid = std::move(b.grid_);
   w0 = b.w0_;
@@ -692,6 +795,65 @@ inline DynamicsModel::DynamicsModel(const GridData& grid_in, const DyrCase& dyr)
   branch_on0 = std::move(b.branch_on_);
   load_y0 = std::move(b.load_y_);
   reduction0 = std::move(b.red_);
+  n_machine_bus = static_cast<Index>(gen_buses.size());
+  loads = lm;
+  if (!lm.all_impedance()) dae_detail::convert_loads(*this, lm);
 }
+
+namespace dae_detail {
+inline void convert_loads(DynamicsModel& m, const LoadModel& lm) {
+  const Index nb = m.n_bus();
+  std::vector<Index> pos(static_cast<std::size_t>(nb), -1);
+  for (std::size_t k = 0; k < m.gen_buses.size(); ++k)
+    pos[static_cast<std::size_t>(m.gen_buses[k])] = static_cast<Index>(k);
+  m.load_of_bus.assign(static_cast<std::size_t>(nb), -1);
+  std::vector<Index> others;
+  for (Index i = 0; i < nb; ++i) {
+    const Complex s0 = m.grid.load_s_pu[static_cast<std::size_t>(i)];
+    const double v0 = std::abs(m.grid.v_pu[static_cast<std::size_t>(i)]);
+    const bool nonlinear = v0 > 0.0 && ((s0.real() != 0.0 && lm.p_power + lm.p_current > 0.0) ||
+                                        (s0.imag() != 0.0 && lm.q_power + lm.q_current > 0.0));
+    if (!nonlinear) continue;
+    Complex sp, si, yz;
+    split_load(lm, s0, v0, sp, si, yz);
+    m.load_y0[static_cast<std::size_t>(i)] = yz;
+    if (pos[static_cast<std::size_t>(i)] < 0) {
+      pos[static_cast<std::size_t>(i)] = static_cast<Index>(m.gen_buses.size());
+      m.gen_buses.push_back(i);
+    }
+    m.load_of_bus[static_cast<std::size_t>(i)] = static_cast<Index>(m.load_bus.size());
+    m.load_bus.push_back(i);
+    m.load_pos.push_back(pos[static_cast<std::size_t>(i)]);
+    m.load_v0.push_back(v0);
+    m.load_sp0.push_back(sp);
+    m.load_si0.push_back(si);
+  }
+  for (const Index i : m.other_buses)
+    if (pos[static_cast<std::size_t>(i)] < 0) others.push_back(i);
+  m.other_buses = std::move(others);
+  reduce_network(m.grid, m.units, m.unit_state0, m.gen_buses, m.other_buses, m.branch_on0,
+                 m.load_y0, m.reduction0);
+  // y0 at the appended buses: the flow's voltages (the generator buses keep theirs)
+  VecX y(2 * m.n_gen_bus());
+  y.head(m.y0.size()) = m.y0;
+  for (Index k = m.n_machine_bus; k < m.n_gen_bus(); ++k) {
+    const Complex v =
+        m.grid.v_pu[static_cast<std::size_t>(m.gen_buses[static_cast<std::size_t>(k)])];
+    y[2 * k] = v.real();
+    y[2 * k + 1] = v.imag();
+  }
+  // the exact initial point of these equations (the flow's voltages meet them to its tolerance)
+  const Index ng = m.n_gen_bus();
+  VecC inj(ng), vg(ng);
+  VecX g(2 * ng), dy(2 * ng), y_start(2 * ng);
+  MatX jac(2 * ng, 2 * ng);
+  Eigen::PartialPivLU<MatX> lu(2 * ng);
+  if (!solve_with_loads(m, m.unit_state0, m.reduction0, m.load_sp0, m.load_si0, m.x0, inj, vg, y,
+                        y_start, g, dy, jac, lu))
+    throw ConfigError(m.dyr_source + ": the network equations with the configured load model " +
+                      "have no solution at the initial point");
+  m.y0 = std::move(y);
+}
+}  // namespace dae_detail
 
 }  // namespace gridshield::power::dynamics

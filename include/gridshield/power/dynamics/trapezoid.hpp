@@ -9,7 +9,8 @@
 //     [ I - h/2 F_x   -h/2 F_y ]
 //     [     g_x          g_y   ]
 // is block-diagonal over units in F_x (unit blocks <= 17 states, numerical derivatives), F_y
-// couples a unit to its bus voltage, and g_y = Y_red; it is solved through the Schur
+// couples a unit to its bus voltage, and g_y = Y_red (plus the nonlinear loads' 2x2 blocks
+// at the refresh point, frozen like the rest of the matrix); it is solved through the Schur
 // complement onto y, S = g_y + h/2 g_x A^{-1} F_y (dense, 2 n_genbus). At each refresh the
 // unit blocks A and S are inverted explicitly (sizes <= 17 and 2 n_genbus = 92 for NPCC), so
 // an iteration is a handful of small dense mat-vecs. All matrices live in
@@ -207,6 +208,7 @@ class TrapezoidSolver {
     const DynamicsData& d = *data_;
     const double hh = 0.5 * h_;
     s_ = d.reduction.y_red_real;
+    add_load_jacobian(md, d, y, s_);  // nonlinear loads' blocks at y (none: nothing added)
     double fb[kMaxUnitStates], fp[kMaxUnitStates], xp[kMaxUnitStates];
     for (std::size_t u = 0; u < md.units.size(); ++u) {
       const UnitModel& un = md.units[u];
