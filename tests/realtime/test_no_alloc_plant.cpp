@@ -77,3 +77,32 @@ TEST_CASE(
   CHECK(obs.allFinite());
   CHECK(p.collapse().kind == dynamics::CollapseKind::none);
 }
+
+TEST_CASE("CollapseMonitor's re-solve of the network at a failure allocates nothing") {
+  // Kundur with constant-power loads past the nose (tests/unit/power_dynamics/test_loads.cpp):
+  // at the held state a fresh monitor, told the step failed, re-solves the network along the
+  // state's derivatives and names the voltage collapse without allocating.
+  PsseDynamicPlantConfig cfg;
+  cfg.loads.p_power = 1.0;
+  cfg.loads.q_power = 1.0;
+  const std::string dir =
+      std::string(GRIDSHIELD_TEST_DATA_DIR) + "/power/cases/kundur_two_area_handmade/";
+  PsseDynamicPlant p(dir + "kundur_two_area.raw", dir + "kundur_two_area.dyr", cfg);
+  p.schedule({0.5, dynamics::EventKind::branch_trip, p.network().find_branch(7, 8, "1")});
+  p.schedule({0.7, dynamics::EventKind::load_step, p.network().bus_index(9), 100.0, 10.0});
+  for (int k = 0; k < 10 && p.collapse().kind == dynamics::CollapseKind::none; ++k)
+    (void)p.step(p.setpoints());
+  REQUIRE(p.collapse().kind == dynamics::CollapseKind::voltage_collapse);
+  const dynamics::DaeSystem sys = p.dae();
+  dynamics::CollapseMonitor mon(sys);
+  long long n = 0;
+  dynamics::CollapseKind kind = dynamics::CollapseKind::none;
+  {
+    NoAllocGuard g;
+    kind = mon.step(sys, p.time_s(), true, p.solver_stats());
+    n = g.count();
+  }
+  CHECK(n == 0);
+  CHECK(kind == dynamics::CollapseKind::voltage_collapse);
+  CHECK(mon.event().no_network_solution);
+}
