@@ -208,6 +208,12 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
+    if (!cfg.loads.all_impedance()) {  // load-step buses join the reduction (those without load)
+      const Network net0 = raw_path.empty() ? npcc140_network() : make_network(read_raw(raw_path));
+      for (const EventArg& e : events)
+        if (e.kind == dynamics::EventKind::load_step)
+          cfg.loads.extra_buses.push_back(resolve(e, net0).index);
+    }
     const auto t0 = std::chrono::steady_clock::now();
     std::unique_ptr<PsseDynamicPlant> made;
     if (raw_path.empty())

@@ -55,7 +55,7 @@ TEST_CASE(
   PsseDynamicPlant p(dir + "kundur_two_area.raw", dir + "kundur_two_area.dyr", cfg);
   REQUIRE(p.dae().n_loads() == 2);
   p.schedule({0.5, dynamics::EventKind::branch_trip, p.network().find_branch(7, 8, "1")});
-  p.schedule({0.7, dynamics::EventKind::load_step, p.network().bus_index(9), 100.0, 10.0});
+  p.schedule({0.7, dynamics::EventKind::load_step, p.network().bus_index(9), 30.0, 3.0});
   VecX a = p.setpoints();
   VecX obs(p.observation_dim());
   for (int k = 0; k < 10; ++k) (void)p.step(a);  // the events (allowed to allocate)

@@ -314,8 +314,8 @@ class PsseDynamicPlant {
       throw ConfigError("load step at bus " +
                         std::to_string(net_.buses[static_cast<std::size_t>(e.index)].number) +
                         ": the bus has no load in the case, so with PsseDynamicPlantConfig.loads "
-                        "drawing constant power or current it cannot take one "
-                        "(docs/plant.md#network-and-loads)");
+                        "drawing constant power or current it cannot take one unless it is in "
+                        "loads.extra_buses (docs/plant.md#network-and-loads)");
     events_.push_back(e);
   }
 

@@ -417,6 +417,30 @@ TEST_CASE("loads: on Kundur a load step past the nose collapses with P loads, no
   }
 }
 
+TEST_CASE("loads: a bus without load in extra_buses takes a constant-power load step") {
+  using namespace test_loads;
+  dyn::LoadModel lm = constant_power();
+  lm.extra_buses = {power::PsseDynamicPlant(kKundur + ".raw", kKundur + ".dyr")
+                        .network()
+                        .bus_index(8)};  // bus 8: the tie midpoint, no load
+  power::PsseDynamicPlant plant(kKundur + ".raw", kKundur + ".dyr", kundur_config(lm));
+  const Index b8 = plant.network().bus_index(8);
+  CHECK(plant.dae().n_loads() == 3);
+  CHECK(plant.dae().n_gen_bus() == 7);
+  plant.schedule({0.5, dyn::EventKind::load_step, b8, 50.0, 5.0});
+  double worst = 0.0;
+  for (int k = 0; k < 20; ++k) {
+    REQUIRE(plant.step(plant.setpoints()) == StepStatus::ok);
+    const Complex want = k < 4 ? Complex{} : Complex(0.5, 0.05);  // applied at t = 0.5 s
+    worst = std::max(worst, std::abs(delivered_to_nonlinear(plant, b8) - want));
+  }
+  CHECK(worst < 1e-9);
+  lm.extra_buses = {99};
+  CHECK_THROWS_WITH_AS(
+      power::PsseDynamicPlant(kKundur + ".raw", kKundur + ".dyr", kundur_config(lm)),
+      doctest::Contains("LoadModel.extra_buses"), gridshield::ConfigError);
+}
+
 TEST_CASE("loads: a bad load model is refused naming the field") {
   using namespace test_loads;
   auto refuses = [&](dyn::LoadModel lm, const std::string& field) {

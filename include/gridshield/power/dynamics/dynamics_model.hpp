@@ -814,7 +814,7 @@ inline void convert_loads(DynamicsModel& m, const LoadModel& lm) {
     const bool nonlinear = v0 > 0.0 && ((s0.real() != 0.0 && lm.p_power + lm.p_current > 0.0) ||
                                         (s0.imag() != 0.0 && lm.q_power + lm.q_current > 0.0));
     if (!nonlinear) continue;
-    Complex sp, si, yz;
+    Complex sp, si, yz;  // (the extra buses of lm join below, drawing nothing until a step)
     split_load(lm, s0, v0, sp, si, yz);
     m.load_y0[static_cast<std::size_t>(i)] = yz;
     if (pos[static_cast<std::size_t>(i)] < 0) {
@@ -827,6 +827,22 @@ inline void convert_loads(DynamicsModel& m, const LoadModel& lm) {
     m.load_v0.push_back(v0);
     m.load_sp0.push_back(sp);
     m.load_si0.push_back(si);
+  }
+  for (const Index i : lm.extra_buses) {  // no load yet: an entry drawing nothing
+    if (i < 0 || i >= nb)
+      throw ConfigError("LoadModel.extra_buses: bus index " + std::to_string(i) +
+                        " out of range [0, " + std::to_string(nb) + ")");
+    if (m.load_of_bus[static_cast<std::size_t>(i)] >= 0) continue;
+    if (pos[static_cast<std::size_t>(i)] < 0) {
+      pos[static_cast<std::size_t>(i)] = static_cast<Index>(m.gen_buses.size());
+      m.gen_buses.push_back(i);
+    }
+    m.load_of_bus[static_cast<std::size_t>(i)] = static_cast<Index>(m.load_bus.size());
+    m.load_bus.push_back(i);
+    m.load_pos.push_back(pos[static_cast<std::size_t>(i)]);
+    m.load_v0.push_back(std::abs(m.grid.v_pu[static_cast<std::size_t>(i)]));
+    m.load_sp0.emplace_back();
+    m.load_si0.emplace_back();
   }
   for (const Index i : m.other_buses)
     if (pos[static_cast<std::size_t>(i)] < 0) others.push_back(i);

@@ -16,7 +16,7 @@ namespace gridshield::power::dynamics {
 
 /// What an event does.
 enum class EventKind : std::uint8_t {
-  load_step,      ///< add (p_mw, q_mvar) of constant-impedance load at bus `index`
+  load_step,      ///< add (p_mw, q_mvar) of load at bus `index`, split by the load model
   branch_trip,    ///< take branch `index` out of service
   branch_close,   ///< put branch `index` back in service (reclose)
   unit_trip,      ///< take unit `index` (generator order) out of service

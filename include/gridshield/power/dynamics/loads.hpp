@@ -17,8 +17,10 @@
 #include <cmath>
 #include <complex>
 #include <string>
+#include <vector>
 
 #include "gridshield/core/error.hpp"
+#include "gridshield/core/types.hpp"
 #include "gridshield/power/dynamics/grid_data.hpp"
 
 namespace gridshield::power::dynamics {
@@ -32,6 +34,9 @@ struct LoadModel {
   double q_current = 0.0;    ///< share of Q drawn at constant current, [0, 1 - q_power]
   double pq_break_pu = 0.7;  ///< below it constant power degrades (PSS/E's PQBRAK), (0, 2)
   double i_break_pu = 0.5;   ///< below it constant current degrades, (0, 2)
+  /// Bus indices kept in the reduced network although they have no load in the case, so that a
+  /// load step there can draw constant power or current (only read when a share is nonzero).
+  std::vector<Index> extra_buses;
 
   /// True when every load is a constant impedance (the network stays linear).
   [[nodiscard]] bool all_impedance() const noexcept {
