@@ -234,6 +234,15 @@ void BM_modal_screen_check(benchmark::State& st) {
 }
 BENCHMARK(BM_modal_screen_check)->Unit(benchmark::kMicrosecond);
 
+/// A refresh of the modal screen (npcc::ModalRefresher after a topology event): the fallback's
+/// loop at the live plant, its two eigen-decompositions, the sensitivities.
+void BM_modal_screen_refresh(benchmark::State& st) {
+  const power::Npcc140Plant plant;
+  const control::PidAgc fb = npcc::make_fallback(plant);
+  for (auto _ : st) benchmark::DoNotOptimize(npcc::modal_screen_model(plant, fb));
+}
+BENCHMARK(BM_modal_screen_refresh)->Unit(benchmark::kMillisecond);
+
 void BM_pid_agc_act(benchmark::State& st) {
   Scenario sc(kCases);
   control::PidAgcModel pm;

@@ -47,18 +47,18 @@ struct Args {
   int jobs = paper::default_jobs();
 };
 
-/// The shield, its certified CVU kept at the live plant by a CvuRefresher (the refresh
-/// allocates: this harness wrapper is not a real-time controller).
+/// The shield, its certified CVU and modal screen kept at the live plant by a ShieldRefresher (the
+/// refresh allocates: this harness wrapper is not a real-time controller).
 template <class Shield>
 class RefreshingShield {
  public:
   using Observation = VecX;
   using Action = VecX;
   RefreshingShield(Shield s, const power::Npcc140Plant& plant)
-      : shield_(std::move(s)), plant_(&plant), refresher_(plant, npcc::CvuSettings{}) {}
+      : shield_(std::move(s)), plant_(&plant), refresher_(plant, npcc::ShieldSettings{}) {}
   ActStatus act(const Observation& obs, Action& out) noexcept {
     try {
-      refreshed_ = refresher_.maybe_refresh(shield_.template verifier<0>(), *plant_) || refreshed_;
+      refreshed_ = refresher_.maybe_refresh(shield_, *plant_) || refreshed_;
     } catch (...) {
     }
     return shield_.act(obs, out);
@@ -70,7 +70,7 @@ class RefreshingShield {
  private:
   Shield shield_;
   const power::Npcc140Plant* plant_;
-  npcc::CvuRefresher refresher_;
+  npcc::ShieldRefresher refresher_;
   bool refreshed_ = false;
 };
 

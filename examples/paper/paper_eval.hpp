@@ -121,12 +121,11 @@ inline Metrics run_controller(const power::Npcc140PlantConfig& cfg, const eval::
     return measure(eval::run_episode(plant, ctl, spec, dt_s), plant, false);
   }
   auto shield = npcc::make_shield(plant, std::move(policy));
-  npcc::CvuRefresher refresher(plant, npcc::ShieldSettings{}.cvu);
-  Metrics m = measure(eval::run_episode(plant, shield, spec, dt_s,
-                                        [&](const power::Npcc140Plant& p) {
-                                          refresher.maybe_refresh(shield.verifier<0>(), p);
-                                        }),
-                      plant, true);
+  npcc::ShieldRefresher refresher(plant, npcc::ShieldSettings{});
+  Metrics m = measure(
+      eval::run_episode(plant, shield, spec, dt_s,
+                        [&](const power::Npcc140Plant& p) { refresher.maybe_refresh(shield, p); }),
+      plant, true);
   m.fallback_by_reason = shield.counters().fallback_by_reason;
   return m;
 }

@@ -69,6 +69,7 @@ struct Args {
   double low_inertia = 0.30;
   std::string model;
   bool no_dt = false;
+  bool no_modal = false;
   double load_scale = 1.0;
   int dt_threads = 1;
 };
@@ -198,10 +199,23 @@ struct Recording {
 /// Per-reason counts of one controller over all episodes.
 struct ReasonCounts {
   std::array<std::uint64_t, kReasonCount> fallback{}, repair{};
-  std::uint64_t steps = 0, fallback_steps = 0, cvu_rejects = 0, twin_rejects = 0, cvu_refreshes = 0;
+  std::uint64_t steps = 0, fallback_steps = 0, cvu_rejects = 0, twin_rejects = 0, cvu_refreshes = 0,
+                modal_rejects = 0, modal_refreshes = 0;
   /// CVU rejections by element and test ("voltage_high bus 4021 (emergency)"), over episodes.
   std::map<std::string, std::uint64_t> cvu_elements;
+  /// Modal-screen rejections by mode ("damping mode 0.23 Hz (zeta 0.031)"), over episodes.
+  std::map<std::string, std::uint64_t> modal_modes;
 };
+
+/// The mode a modal-screen rejection names (docs/verifiers.md#modal): its frequency and its
+/// damping under the fallback.
+std::string modal_mode_name(const verify::ModalScreenModel& m, Index mode) {
+  if (mode < 0 || mode >= m.n_modes()) return "damping mode ?";
+  char b[96];
+  std::snprintf(b, sizeof b, "damping mode %.2f Hz (zeta %.3f under the fallback)", m.freq_hz[mode],
+                m.zeta0[mode]);
+  return b;
+}
 
 /// The element a CVU rejection names, as a person reads it (raw bus numbers, circuit, end).
 std::string cvu_element_name(const power::Network& net, const verify::CertifiedCvuData& d,
@@ -275,15 +289,19 @@ Row run_controller(const Variant& v, const std::shared_ptr<const dt::Weights>& w
   auto run = [&](auto& ctl) { run_with(ctl, eval::detail::NoHook{}); };
   // a shield's certified CVU is kept at the live plant between steps (docs/verifiers.md#refresh)
   auto run_shield = [&](auto& shield) {
-    npcc::CvuRefresher refresher(plant, v.ss.cvu);
+    npcc::ShieldRefresher refresher(plant, v.ss);
     run_with(shield, [&](const power::Npcc140Plant& p) {
       const auto& r = shield.record();
       if (r.actor == Actor::fallback && r.rejecting_stage == 0)
         ++rc.cvu_elements[cvu_element_name(p.network(), shield.template verifier<0>().data(),
                                            r.fallback_reason)];
-      refresher.maybe_refresh(shield.template verifier<0>(), p);
+      if (r.actor == Actor::fallback && r.rejecting_stage == 2)
+        ++rc.modal_modes[modal_mode_name(shield.template verifier<2>().model(),
+                                         r.verdicts[2].element)];
+      refresher.maybe_refresh(shield, p);
     });
-    rc.cvu_refreshes += refresher.refreshes();
+    rc.cvu_refreshes += refresher.cvu().refreshes();
+    rc.modal_refreshes += refresher.modal().refreshes();
   };
   auto count = [&](const auto& shield) {
     const auto& k = shield.counters();
@@ -295,6 +313,7 @@ Row run_controller(const Variant& v, const std::shared_ptr<const dt::Weights>& w
     rc.fallback_steps += k.fallback_steps;
     rc.cvu_rejects += k.stages[0].reject;
     rc.twin_rejects += k.stages[1].reject;
+    rc.modal_rejects += k.stages[2].reject;
   };
   if (c == agc_paper) {
     npcc::ShieldSettings paper_agc;
@@ -541,9 +560,9 @@ std::string variant_table(const Args& args, const Variant& v, const power::Npcc1
   table +=
       "\nShield interventions by reason (steps over all episodes; fallback = the verdict that "
       "made the fallback act, repair = a verifier modified the proposal and passed it):\n\n"
-      "| Controller | Steps | Fallback steps | CVU rejects | Twin rejects | CVU refreshes | "
-      "Fallback by reason | Repairs by reason |\n"
-      "|---|---|---|---|---|---|---|---|\n";
+      "| Controller | Steps | Fallback steps | CVU rejects | Twin rejects | Modal rejects | CVU "
+      "refreshes | Modal refreshes | Fallback by reason | Repairs by reason |\n"
+      "|---|---|---|---|---|---|---|---|---|---|\n";
   for (int c = 0; c < nc; ++c) {
     if (!shielded(c)) continue;
     const ReasonCounts& rc = reasons[static_cast<std::size_t>(c)];
@@ -559,8 +578,24 @@ std::string variant_table(const Args& args, const Variant& v, const power::Npcc1
     const std::string fb = list(rc.fallback, "fallback"), rp = list(rc.repair, "repair");
     table += "| " + names[static_cast<std::size_t>(c)] + " | " + std::to_string(rc.steps) + " | " +
              std::to_string(rc.fallback_steps) + " | " + std::to_string(rc.cvu_rejects) + " | " +
-             std::to_string(rc.twin_rejects) + " | " + std::to_string(rc.cvu_refreshes) + " | " +
+             std::to_string(rc.twin_rejects) + " | " + std::to_string(rc.modal_rejects) + " | " +
+             std::to_string(rc.cvu_refreshes) + " | " + std::to_string(rc.modal_refreshes) + " | " +
              fb + " | " + rp + " |\n";
+  }
+  // the modes behind the modal screen's rejections (docs/verifiers.md#modal)
+  for (int c = 0; c < nc; ++c) {
+    if (!shielded(c)) continue;
+    const ReasonCounts& rc = reasons[static_cast<std::size_t>(c)];
+    if (rc.modal_modes.empty()) continue;
+    table += "\nModal-screen rejections of " + names[static_cast<std::size_t>(c)] + " by mode:";
+    bool first = true;
+    for (const auto& [name, k] : rc.modal_modes) {
+      ivs << variant << "," << names[static_cast<std::size_t>(c)] << ",modal_mode,\"" << name
+          << "\"," << k << "," << rc.steps << "\n";
+      table += (first ? " " : "; ") + name + " " + std::to_string(k);
+      first = false;
+    }
+    table += "\n";
   }
   // the elements behind the CVU's rejections (docs/verifiers.md#certified-cvu)
   for (int c = 0; c < nc; ++c) {
@@ -590,6 +625,7 @@ std::string run_variant(const Args& args, const std::shared_ptr<const dt::Weight
                         std::ofstream& per, std::ofstream& ivs,
                         std::chrono::steady_clock::time_point t_start) {
   Variant v;
+  v.ss.modal_stage = !args.no_modal;
   v.cfg.low_inertia_level = args.low_inertia;
   v.cfg.load_scale = args.load_scale;
   v.cfg.physical_equivalents = physical;
@@ -672,6 +708,8 @@ int main(int argc, char** argv) {
   cli.out(args.out)
       .model(args.model)
       .flag("--no-dt", args.no_dt, "leave the DT rows out")
+      .flag("--no-modal", args.no_modal,
+            "the shields without their stage 3 (ShieldSettings::modal_stage = false)")
       .option("--dt-threads", args.dt_threads, "N", "forward-pass threads of the DT", 1, 2)
       .quick(quick, "4 episodes (2 random + the 2 stress episodes) instead of 22")
       .option("--episodes", args.episodes, "N", "first N-2 random episodes + the 2 stress ones", 2,

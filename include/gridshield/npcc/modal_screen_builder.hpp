@@ -11,8 +11,10 @@
 
 #include <cmath>
 #include <complex>
+#include <cstdint>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -42,6 +44,9 @@ struct ModalSettings {
   double window_s = 5.0;           ///< forgetting: β = 1 − control period / window_s
   double ridge_ace_mw = 5.0;       ///< ridge r = ridge_ace_mw² · window (calls)
   double deviation_tol_mw = 1e-6;  ///< ‖a_prop − a_cf‖_1 at or below this always passes
+  /// ModalRefresher: re-linearise when the loads' conductance drifted by more than this (MW, 1-norm
+  /// over the loads) since the last model; topology events always re-linearise.
+  double refresh_load_drift_mw = 300.0;
 };
 
 /// The augmented sampled loop the screen linearises (exposed for tests and reports).
@@ -175,5 +180,68 @@ inline verify::ModalScreen make_modal_screen(const power::Npcc140Plant& plant,
                                              const ModalSettings& s = {}) {
   return verify::ModalScreen(modal_screen_model(plant, fallback, s));
 }
+
+/// @brief Keeps a modal screen linearised at the live plant (docs/verifiers.md#modal): call
+/// `maybe_refresh` between steps (it allocates when it refreshes: a linearisation and two
+/// eigen-decompositions, ~0.5 s; not for the hot path). It re-linearises after every change of
+/// branch or unit status (the modes and their sensitivities to the gain move with the network)
+/// and when the loads' conductance drifted by more than `ModalSettings::refresh_load_drift_mw`.
+/// The estimated law of the policy is kept across a refresh. A screen that is switched off
+/// (`ModalScreen::off()`) is left off.
+class ModalRefresher {
+ public:
+  ModalRefresher(const power::Npcc140Plant& plant, ModalSettings s) : s_(std::move(s)) {
+    remember(plant);
+  }
+
+  /// @return true when the screen was re-linearised. A model that cannot be formed (an islanded
+  /// network, no inter-area mode in the band) keeps the previous one and counts a failure.
+  bool maybe_refresh(verify::ModalScreen& modal, const power::Npcc140Plant& plant,
+                     const control::PidAgc& fallback) {
+    if (!modal.enabled() || !needs_refresh(plant)) return false;
+    remember(plant);
+    try {
+      modal.refresh(modal_screen_model(plant, fallback, s_), true);
+    } catch (const Error&) {
+      ++failures_;
+      return false;
+    }
+    ++refreshes_;
+    return true;
+  }
+
+  [[nodiscard]] bool needs_refresh(const power::Npcc140Plant& plant) const {
+    if (plant.dae().branch_status() != branch_on_ || unit_on_ != unit_on_from(plant)) return true;
+    return (load_mw(plant) - load_mw_).lpNorm<1>() > s_.refresh_load_drift_mw;
+  }
+
+  [[nodiscard]] int refreshes() const noexcept { return refreshes_; }
+  [[nodiscard]] int failures() const noexcept { return failures_; }
+
+ private:
+  static std::vector<std::uint8_t> unit_on_from(const power::Npcc140Plant& plant) {
+    std::vector<std::uint8_t> on;
+    for (const auto& u : plant.dae().units()) on.push_back(u.in_service ? 1 : 0);
+    return on;
+  }
+  void remember(const power::Npcc140Plant& plant) {
+    branch_on_ = plant.dae().branch_status();
+    unit_on_ = unit_on_from(plant);
+    load_mw_ = load_mw(plant);
+  }
+  /// The loads' conductance at 1 p.u., MW (what load events change).
+  static VecX load_mw(const power::Npcc140Plant& plant) {
+    const auto& y = plant.dae().load_admittance();
+    VecX p(static_cast<Index>(y.size()));
+    for (std::size_t i = 0; i < y.size(); ++i)
+      p[static_cast<Index>(i)] = y[i].real() * plant.network().base_mva;
+    return p;
+  }
+
+  ModalSettings s_;
+  std::vector<std::uint8_t> branch_on_, unit_on_;
+  VecX load_mw_;
+  int refreshes_ = 0, failures_ = 0;
+};
 
 }  // namespace gridshield::npcc

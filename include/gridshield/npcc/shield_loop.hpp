@@ -1,15 +1,16 @@
 // SPDX-License-Identifier: MIT
-// The default instantiation: any policy on Npcc140Plant, screened by the certified CVU and the
-// counterfactual twin, with the AGC fallback (docs/controllers.md#npcc-shield): by default the
-// tuned AGC of the plant's variant (npcc/tuned_agc.hpp), certified at construction
-// (npcc/certify_fallback.hpp).
+// The default instantiation: any policy on Npcc140Plant, screened by the certified CVU, the
+// counterfactual twin and the modal screen, with the AGC fallback
+// (docs/controllers.md#npcc-shield): by default the tuned AGC of the plant's variant
+// (npcc/tuned_agc.hpp), certified at construction (npcc/certify_fallback.hpp).
 //
 //   auto shield = npcc::make_shield(plant, my_policy);   // ShieldedController<Npcc140Plant,
 //                                                        //   Policy, PidAgc, CertifiedCvu,
-//                                                        //   CounterfactualTwin>
+//                                                        //   CounterfactualTwin, ModalScreen>
 // The CVU's sensitivities come from the live plant at construction
-// (npcc/certified_cvu_builder.hpp); keep them fresh with a CvuRefresher between steps, or call
-// `refresh_cvu(shield, plant)` after a topology change.
+// (npcc/certified_cvu_builder.hpp), the modal screen's from the live plant and the fallback
+// (npcc/modal_screen_builder.hpp); keep both fresh with a ShieldRefresher between steps, or call
+// `refresh_cvu(shield, plant)` and `refresh_modal(shield, plant)` after a topology change.
 #pragma once
 
 #include <cstdio>
@@ -25,12 +26,14 @@
 #include "gridshield/npcc/certify_fallback.hpp"
 #include "gridshield/npcc/counterfactual_twin_builder.hpp"
 #include "gridshield/npcc/frequency_bias.hpp"
+#include "gridshield/npcc/modal_screen_builder.hpp"
 #include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/tuned_agc.hpp"
 #include "gridshield/power/ptdf.hpp"
 #include "gridshield/shield/shielded_controller.hpp"
 #include "gridshield/verify/counterfactual_twin.hpp"
 #include "gridshield/verify/cvu.hpp"
+#include "gridshield/verify/modal_screen.hpp"
 #include "gridshield/verify/swing_twin.hpp"
 
 namespace gridshield::npcc {
@@ -51,6 +54,10 @@ struct ShieldSettings {
   CertifyOptions certify{.recovery = false};
   /// The counterfactual twin, stage 2 (docs/verifiers.md#twin-v2).
   TwinSettings twin{};
+  /// The modal screen, stage 3 (docs/verifiers.md#modal); false: the stage is built switched
+  /// off (`verify::ModalScreen::off()`, every check passes; the shield's type is the same).
+  bool modal_stage = true;
+  ModalSettings modal{};
 };
 
 /// @brief The tuned AGC of the plant's variant: the kTunedAgc entry with the same equivalents
@@ -76,12 +83,9 @@ inline control::AgcConfig tuned_agc_config(const power::Npcc140Plant& plant) {
 }
 
 namespace detail {
-/// Certificates of fresh plants (time 0: the state follows from the configuration), by plant
-/// configuration, topology, AGC model and options: programs build many shields on the same
-/// variant, and a certificate costs a linearisation and two eigen-decompositions.
-inline FallbackCertificate cached_certificate(const power::Npcc140Plant& plant,
-                                              const control::PidAgc& fb, const CertifyOptions& o) {
-  if (plant.time_s() != 0.0) return certify_fallback(plant, fb, o);
+/// The key of a fresh plant (time 0: the state follows from the configuration) with the AGC
+/// model `fb`: plant configuration, topology and the AGC's constants.
+inline std::string fresh_plant_key(const power::Npcc140Plant& plant, const control::PidAgc& fb) {
   std::string key;
   char b[64];
   auto add = [&](double v) {
@@ -97,10 +101,25 @@ inline FallbackCertificate cached_certificate(const power::Npcc140Plant& plant,
   for (auto on : plant.dae().branch_status()) key += on ? '1' : '0';
   const auto& m = fb.model();
   for (double v : {m.kp, m.ki, m.kd, m.filter_s, static_cast<double>(m.cycle_steps),
-                   static_cast<double>(m.law), o.f_lo_hz, o.f_hi_hz, o.zeta_floor, o.tolerance,
-                   o.rhp_tol_per_s, o.recovery ? 1.0 : 0.0})
+                   static_cast<double>(m.law)})
     add(v);
   for (Index a = 0; a < m.rebias_mw_per_hz.size(); ++a) add(m.rebias_mw_per_hz[a]);
+  for (Index i = 0; i < m.participation.size(); ++i) add(m.participation[i]);
+  return key;
+}
+
+/// Certificates of fresh plants, by fresh_plant_key and options: programs build many shields
+/// on the same variant, and a certificate costs a linearisation and two eigen-decompositions.
+inline FallbackCertificate cached_certificate(const power::Npcc140Plant& plant,
+                                              const control::PidAgc& fb, const CertifyOptions& o) {
+  if (plant.time_s() != 0.0) return certify_fallback(plant, fb, o);
+  std::string key = fresh_plant_key(plant, fb);
+  char b[64];
+  for (double v :
+       {o.f_lo_hz, o.f_hi_hz, o.zeta_floor, o.tolerance, o.rhp_tol_per_s, o.recovery ? 1.0 : 0.0}) {
+    std::snprintf(b, sizeof b, "%.17g,", v);
+    key += b;
+  }
   static std::mutex mu;
   static std::map<std::string, FallbackCertificate> cache;
   {
@@ -110,6 +129,30 @@ inline FallbackCertificate cached_certificate(const power::Npcc140Plant& plant,
   FallbackCertificate cert = certify_fallback(plant, fb, o);
   const std::lock_guard<std::mutex> l(mu);
   return cache.emplace(key, std::move(cert)).first->second;
+}
+
+/// Modal-screen models of fresh plants, by fresh_plant_key and settings (the same reason: a
+/// model costs a linearisation and two eigen-decompositions, ~0.5 s).
+inline verify::ModalScreenModel cached_modal_model(const power::Npcc140Plant& plant,
+                                                   const control::PidAgc& fb,
+                                                   const ModalSettings& s) {
+  if (plant.time_s() != 0.0) return modal_screen_model(plant, fb, s);
+  std::string key = fresh_plant_key(plant, fb);
+  char b[64];
+  for (double v : {s.f_lo_hz, s.f_hi_hz, s.zeta_floor, s.error_per_gain2, s.tolerance,
+                   s.gain_certified, s.window_s, s.ridge_ace_mw, s.deviation_tol_mw}) {
+    std::snprintf(b, sizeof b, "%.17g,", v);
+    key += b;
+  }
+  static std::mutex mu;
+  static std::map<std::string, verify::ModalScreenModel> cache;
+  {
+    const std::lock_guard<std::mutex> l(mu);
+    if (const auto it = cache.find(key); it != cache.end()) return it->second;
+  }
+  verify::ModalScreenModel m = modal_screen_model(plant, fb, s);
+  const std::lock_guard<std::mutex> l(mu);
+  return cache.emplace(key, std::move(m)).first->second;
 }
 }  // namespace detail
 
@@ -157,14 +200,19 @@ inline control::PidAgc make_fallback(const power::Npcc140Plant& plant,
   return fb;
 }
 
-/// @brief ShieldedController<Npcc140Plant, Policy, PidAgc, CertifiedCvu, CounterfactualTwin>
-/// for `policy`.
+/// @brief ShieldedController<Npcc140Plant, Policy, PidAgc, CertifiedCvu, CounterfactualTwin,
+/// ModalScreen> for `policy`: stage 1 the certified CVU, stage 2 the counterfactual twin, stage 3
+/// the modal screen of the fallback's loop (switched off when `!s.modal_stage`).
 template <PolicyFor<power::Npcc140Plant> Policy>
 auto make_shield(const power::Npcc140Plant& plant, Policy policy, const ShieldSettings& s = {}) {
+  control::PidAgc fb = make_fallback(plant, s);
+  verify::ModalScreen modal =
+      s.modal_stage ? verify::ModalScreen(detail::cached_modal_model(plant, fb, s.modal))
+                    : verify::ModalScreen::off();
   return ShieldedController<power::Npcc140Plant, Policy, control::PidAgc, verify::CertifiedCvu,
-                            verify::CounterfactualTwin>(
-      plant, std::move(policy), make_fallback(plant, s), make_certified_cvu(plant, s.cvu),
-      make_counterfactual_twin(plant, s.twin));
+                            verify::CounterfactualTwin, verify::ModalScreen>(
+      plant, std::move(policy), std::move(fb), make_certified_cvu(plant, s.cvu),
+      make_counterfactual_twin(plant, s.twin), std::move(modal));
 }
 
 /// @brief Re-linearise the shield's certified CVU at the live plant (after a trip, a load step).
@@ -181,5 +229,36 @@ template <class Shield>
 void refresh_twin(Shield& shield, const power::Npcc140Plant& plant, const TwinSettings& s = {}) {
   refresh_twin(shield.template verifier<1>(), plant, s);
 }
+
+/// @brief Re-linearise the shield's modal screen (stage 3) at the live plant with the shield's
+/// fallback, keeping the estimated law. Allocates; not for the hot path. A screen that is
+/// switched off stays off. @throws as modal_screen_model (the screen is unchanged then).
+template <class Shield>
+void refresh_modal(Shield& shield, const power::Npcc140Plant& plant, const ModalSettings& s = {}) {
+  auto& modal = shield.template verifier<2>();
+  if (modal.enabled()) modal.refresh(modal_screen_model(plant, shield.fallback(), s), true);
+}
+
+/// @brief Keeps the re-linearised stages of a default shield at the live plant: the certified
+/// CVU (CvuRefresher) and the modal screen (ModalRefresher). Call `maybe_refresh` between steps
+/// (docs/verifiers.md#refresh); it allocates when it refreshes.
+class ShieldRefresher {
+ public:
+  ShieldRefresher(const power::Npcc140Plant& plant, const ShieldSettings& s)
+      : cvu_(plant, s.cvu), modal_(plant, s.modal) {}
+  /// @return true when a stage was re-linearised.
+  template <class Shield>
+  bool maybe_refresh(Shield& shield, const power::Npcc140Plant& plant) {
+    const bool c = cvu_.maybe_refresh(shield.template verifier<0>(), plant);
+    const bool m = modal_.maybe_refresh(shield.template verifier<2>(), plant, shield.fallback());
+    return c || m;
+  }
+  [[nodiscard]] const CvuRefresher& cvu() const noexcept { return cvu_; }
+  [[nodiscard]] const ModalRefresher& modal() const noexcept { return modal_; }
+
+ private:
+  CvuRefresher cvu_;
+  ModalRefresher modal_;
+};
 
 }  // namespace gridshield::npcc

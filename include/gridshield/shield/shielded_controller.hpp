@@ -127,6 +127,14 @@ concept TakesCounterfactual = requires(V& v, const P& p, const typename P::Obser
   { v.check(p, o, a, cf) }
   noexcept;
 };
+/// A verifier that learns from every proposal, also those an earlier stage rejected (it is
+/// not asked for a verdict then): `sample(plant, obs, proposal, counterfactual)`, noexcept.
+template <class V, class P>
+concept SamplesUnreached = requires(V& v, const P& p, const typename P::Observation& o,
+                                    const typename P::Action& a, const typename P::Action& cf) {
+  { v.sample(p, o, a, cf) }
+  noexcept;
+};
 template <class C>
 concept HasName = requires {
   { C::name } -> std::convertible_to<const char*>;
@@ -345,7 +353,10 @@ class ShieldedController {
 ///     (docs/verifiers.md#counterfactual); `pass` goes on, `repair` goes on with
 ///     the modified action, `reject` stops the chain (`fallback_reason` = the verdict's reason,
 ///     `rejecting_stage` = its index). A chain that leaves NaN/Inf behind (a faulty repair) is
-///     treated as a rejection with `Reason::non_finite`.
+///     treated as a rejection with `Reason::non_finite`. A stage the chain did not reach that
+///     has `sample(plant, obs, proposal, counterfactual)` is shown the policy's proposal
+///     without a verdict (a verifier that estimates the policy's law from its proposals, e.g.
+///     the modal screen, docs/verifiers.md#modal).
 ///  4. **Fallback.** `fallback.act(obs, ...)` runs on **every** step with a usable
 ///     observation (after the policy, before the verifiers, which may compare against it),
 ///     whether or not its output is used, so its state (integrators, filters)
@@ -682,6 +693,17 @@ class ShieldedController<P, Policy, Fallback, Verifiers...> {
     // stage: a stage's end is the next stage's start (the bookkeeping between is a few ns).
     [[maybe_unused]] std::int64_t t = now_ns();  // unused when the chain is empty
     (void)(run_stage<I>(obs, why, intervene, repaired, t) && ... && true);
+    (sample_unreached<I>(obs), ...);
+  }
+
+  template <std::size_t I>
+  void sample_unreached(const Observation& obs) noexcept {
+    using V = std::tuple_element_t<I, std::tuple<Verifiers...>>;
+    if constexpr (detail::SamplesUnreached<V, P> &&
+                  (detail::TakesCounterfactual<Verifiers, P> || ...)) {
+      if (record_.stages_run <= I)
+        std::get<I>(verifiers_).sample(*plant_, obs, record_.proposal, counterfactual_);
+    }
   }
 
   template <std::size_t I>

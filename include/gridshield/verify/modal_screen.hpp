@@ -327,6 +327,11 @@ class ModalScreen {
   /// @throws ConfigError as `validate`.
   explicit ModalScreen(ModalScreenModel m) : m_(std::move(m)), d_(validate(m_)) {}
 
+  /// @brief A screen that is switched off: every check passes (margin +inf), nothing is
+  /// sampled, `refresh` switches it on (npcc::ShieldSettings::modal_stage = false).
+  static ModalScreen off() noexcept { return ModalScreen(); }
+  [[nodiscard]] bool enabled() const noexcept { return on_; }
+
   /// @brief Screens `action` against holding the setpoints in force.
   template <ModalScreenPlant P>
   Verdict check(const P& plant, const VecX& obs, VecX& action) noexcept {
@@ -340,6 +345,7 @@ class ModalScreen {
   template <ModalScreenPlant P>
   Verdict check(const P& plant, const VecX& obs, VecX& action,
                 const VecX& counterfactual) noexcept {
+    if (!on_) return Verdict::pass_with(std::numeric_limits<double>::infinity());
     if (action.size() != m_.n_units || counterfactual.size() != m_.n_units ||
         obs.size() < m_.signal_offset + m_.n_groups)
       return Verdict::rejected(Reason::wrong_size);
@@ -352,24 +358,54 @@ class ModalScreen {
     return modal_verdict(m_, d_);
   }
 
+  /// @brief One sample of the policy's law without a verdict: what `check` records, for a
+  /// proposal an earlier stage rejected (the shield calls it then, so the estimate sees every
+  /// step the policy proposed). Malformed input is ignored. @note noexcept, allocation-free.
+  template <ModalScreenPlant P>
+  void sample(const P& plant, const VecX& obs, const VecX& proposal,
+              const VecX& counterfactual) noexcept {
+    if (!on_ || proposal.size() != m_.n_units || counterfactual.size() != m_.n_units ||
+        obs.size() < m_.signal_offset + m_.n_groups)
+      return;
+    const auto y = obs.segment(m_.signal_offset, m_.n_groups);
+    if (!proposal.allFinite() || !counterfactual.allFinite() || !y.allFinite()) return;
+    d_.prop_mw = proposal;
+    if constexpr (detail::ModalClamps<P>) plant.clamp_action(d_.prop_mw);
+    modal_update(m_, d_, d_.prop_mw, counterfactual, y);
+  }
+
   /// @brief Forget the estimated law (e.g. when a new policy takes over).
   void reset() noexcept { modal_reset(d_); }
 
   /// @brief Replace the model (after a topology change; allocates: not for the hot path). The
   /// regression is restarted. @throws ConfigError as `validate` (unchanged then).
-  void refresh(ModalScreenModel m) {
+  void refresh(ModalScreenModel m) { refresh(std::move(m), false); }
+
+  /// @brief As `refresh(m)`; with `keep_estimate` the regression's statistics (the estimated law
+  /// of the policy, which does not depend on the model) are carried over when the groups agree.
+  void refresh(ModalScreenModel m, bool keep_estimate) {
     validate(m);
     ModalScreenData d(m);
+    if (keep_estimate && on_ && m.n_groups == m_.n_groups) {
+      d.weight = d_.weight;
+      d.mean_y = d_.mean_y;
+      d.mean_d = d_.mean_d;
+      d.s_yy = d_.s_yy;
+      d.s_yd = d_.s_yd;
+    }
     m_ = std::move(m);
     d_ = std::move(d);
+    on_ = true;
   }
 
   [[nodiscard]] const ModalScreenModel& model() const noexcept { return m_; }
   [[nodiscard]] const ModalScreenData& data() const noexcept { return d_; }
 
  private:
+  ModalScreen() noexcept : on_(false) {}  // off()
   ModalScreenModel m_;
   ModalScreenData d_;
+  bool on_ = true;
 };
 
 }  // namespace gridshield::verify

@@ -2,8 +2,8 @@
 // The counterfactual twin (twin v2, docs/verifiers.md#twin-v2) on the NPCC plant: the 3 GW
 // setpoint-drop mutant during the extreme step is rejected, the fallback's own action and better
 // proposals are never rejected, a quiet small step passes, the predicted difference stays within
-// the certified error of the DAE; and the measurement of that error (skipped; run with
-// `test_unit_npcc_loop -tc='twin error fit*' --no-skip`).
+// the certified error of the DAE (measured by paper/twin_error_fit; the committed constants are
+// tied to its output in test_twin_error_model.cpp).
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -52,9 +52,6 @@ struct DiffSample {
   double peak_true_hz = 0;  ///< sup |f_B - f_A|
   double ace_err_mw = 0.0;  ///< the same for the ACE forecast, over the areas
   double ace_peak_mw = 0.0;
-};
-struct DiffSampleSet {
-  std::vector<DiffSample> fit, held;
 };
 inline DiffSample diff_sample(const Npcc140PlantConfig& cfg, const Events& ev, int pre,
                               const VecX& delta, const verify::CounterfactualTwinModel& m) {
@@ -121,7 +118,6 @@ inline Verdict judge(verify::CounterfactualTwin& twin, const Npcc140Plant& plant
 }  // namespace cf_twin_test
 
 using namespace gridshield;
-using cf_twin_test::DiffSampleSet;
 using cf_twin_test::Npcc140Plant;
 
 static_assert(VerifierFor<verify::CounterfactualTwin, Npcc140Plant>);
@@ -341,92 +337,4 @@ TEST_CASE("npcc::make_shield uses the counterfactual twin as stage 2") {
   CHECK(st.reject == 0);
   npcc::refresh_twin(shield, plant);
   CHECK(shield.verifier<1>().model().n_steps == 200);
-}
-
-namespace cf_twin_test {
-/// c0 >= c0_floor, c1, c2 >= 0 covering every sample of `fit`, least Σ e over them (c0 on a
-/// log grid up to the largest error, c2 on a linear grid, c1 the least that covers).
-inline verify::TwinErrorModel fit_error(const std::vector<DiffSample>& fit, double c0_floor) {
-  double best_sum = 1e300, c2_max = 0, err_max = c0_floor;
-  verify::TwinErrorModel best{c0_floor, 0.0, 0.0};
-  for (const auto& s : fit) {
-    if (s.x_mw > 0) c2_max = std::max(c2_max, s.err_hz / (s.x_mw * s.x_mw));
-    err_max = std::max(err_max, s.err_hz);
-  }
-  for (int i = 0; i <= 40; ++i) {
-    const double c0 = c0_floor * std::pow(err_max / c0_floor, i / 40.0);
-    for (int g = 0; g <= 100; ++g) {
-      const double q = c2_max * g / 100.0;
-      double l = 0;
-      for (const auto& s : fit)
-        if (s.x_mw > 0) l = std::max(l, (s.err_hz - c0 - q * s.x_mw * s.x_mw) / s.x_mw);
-      double sum = 0;
-      for (const auto& s : fit) sum += c0 + l * s.x_mw + q * s.x_mw * s.x_mw;
-      if (sum < best_sum) {
-        best_sum = sum;
-        best = {c0, l, q};
-      }
-    }
-  }
-  return best;
-}
-}  // namespace cf_twin_test
-
-TEST_CASE("twin error fit: the certified error of the predicted difference against the DAE" *
-          doctest::skip()) {
-  // Operating points: load 0.8 / 1.0 / 1.2, low inertia 0.3 / 0.5, physical equivalents at load
-  // 1.0 / 1.2; quiet (check at 0.3 s) and the extreme step (check at 2.1 s, 0.1 s after it).
-  // Proposals: random signs, all down, all up, 1-3 units, ||Δ||_1 from 10 MW to 3 GW. One fit
-  // per row of npcc::kTwinErrorModels (equivalents variant x load range); every third sample is
-  // held out.
-  std::vector<power::Npcc140PlantConfig> cfgs(7);
-  cfgs[1].load_scale = 0.8;
-  cfgs[2].load_scale = 1.2;
-  cfgs[3].low_inertia_level = 0.3;
-  cfgs[4].low_inertia_level = 0.5;
-  cfgs[5].physical_equivalents = true;
-  cfgs[6].physical_equivalents = true;
-  cfgs[6].load_scale = 1.2;
-  std::mt19937_64 rng(2026);
-  constexpr std::size_t kRows = std::size(npcc::kTwinErrorModels);
-  std::vector<DiffSampleSet> sets(kRows);
-  int n = 0;
-  for (const auto& cfg : cfgs) {
-    const Npcc140Plant plant(cfg);
-    const auto m = npcc::counterfactual_twin_model(plant);
-    const auto ev = cf_twin_test::extreme_events(plant);
-    const std::size_t row = npcc::twin_error_row(cfg);
-    for (int extreme = 0; extreme < 2; ++extreme)
-      for (double l1 : {10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0})
-        for (int kind = 0; kind < 4; ++kind) {
-          if (kind == 3 && l1 > 900.0) continue;  // at most 3 units x 299 MW
-          const VecX d = cf_twin_test::random_delta(rng, kind, l1);
-          const auto s = cf_twin_test::diff_sample(cfg, extreme ? ev : cf_twin_test::Events{},
-                                                   extreme ? 21 : 3, d, m);
-          std::printf(
-              "load %.1f h%.2f phys %d extreme %d kind %d |d|_1 %7.1f MW: err %.3e Hz "
-              "of %.3e Hz (%.0f %%)\n",
-              cfg.load_scale, cfg.low_inertia_level, cfg.physical_equivalents ? 1 : 0, extreme,
-              kind, s.x_mw, s.err_hz, s.peak_true_hz,
-              100.0 * s.err_hz / std::max(s.peak_true_hz, 1e-12));
-          (++n % 3 == 0 ? sets[row].held : sets[row].fit).push_back(s);
-        }
-  }
-  const double safety = 1.25, c0_floor = 2e-5;  // identical plants agree to ~1e-9 Hz
-  for (std::size_t r = 0; r < kRows; ++r) {
-    const auto f = cf_twin_test::fit_error(sets[r].fit, c0_floor);
-    const verify::TwinErrorModel e{f.c0_hz * safety, f.c1_hz_per_mw * safety,
-                                   f.c2_hz_per_mw2 * safety};
-    int above = 0;
-    for (const auto& s : sets[r].held) above += s.err_hz > e(s.x_mw) ? 1 : 0;
-    const auto& row = npcc::kTwinErrorModels[r];
-    std::printf(
-        "row %zu (physical %d, load <= %.2f): %zu fit samples, x%.2f: "
-        "{%.2e, %.2e, %.2e}; %d of %zu held-out samples above it\n",
-        r, row.physical_equivalents ? 1 : 0, row.load_scale_max, sets[r].fit.size(), safety,
-        e.c0_hz, e.c1_hz_per_mw, e.c2_hz_per_mw2, above, sets[r].held.size());
-    // the committed constants cover every sample
-    for (const auto* set : {&sets[r].fit, &sets[r].held})
-      for (const auto& s : *set) CHECK(s.err_hz <= row.error(s.x_mw));
-  }
 }

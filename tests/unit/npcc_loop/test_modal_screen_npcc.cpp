@@ -11,6 +11,8 @@
 #include <cstdio>
 #include <random>
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Eigenvalues>
@@ -247,6 +249,152 @@ TEST_CASE("npcc::make_modal_screen never rejects the fallback itself or small ra
     CHECK(r.modal_checks >= 60);
   }
   static_assert(VerifierFor<verify::ModalScreen, Npcc140Plant>);
+}
+
+/// The default shield (npcc::make_shield, the modal screen as stage 3) on `policy`, 300 MW load
+/// step at NYISO's largest load bus at 1 s, 7 s run: steps per stage verdict.
+struct DefaultRun {
+  int first_intervention = -1, first_damping = -1, damping = 0, interventions = 0;
+  int reached_stage3 = 0, stage3_rejects = 0;
+  int would_reject = 0;  ///< steps whose sampled estimate stage 3 would reject, reached or not
+  int first_would = -1;
+  double gain_lo = 0.0, gain_hi = 0.0;
+};
+inline DefaultRun run_default(GainMutant policy, const npcc::ShieldSettings& ss = {}) {
+  Npcc140Plant plant;
+  power::dynamics::Event e{1.0, power::dynamics::EventKind::load_step,
+                           eval::largest_load_bus(plant.network(), "NYISO")};
+  e.p_mw = 300.0;
+  e.q_mvar = eval::load_step_q_mvar(plant.network(), 300.0);
+  plant.schedule(e);
+  auto shield = npcc::make_shield(plant, std::move(policy), ss);
+  npcc::ShieldRefresher refresher(plant, ss);
+  VecX obs, act(48);
+  DefaultRun r;
+  for (int k = 0; k < 70; ++k) {
+    plant.observe(obs);
+    const auto& rec = shield.step(obs, act);
+    if (rec.actor == Actor::fallback) {
+      ++r.interventions;
+      if (r.first_intervention < 0) r.first_intervention = k;
+    }
+    if (rec.fallback_reason == Reason::damping) {
+      ++r.damping;
+      if (r.first_damping < 0) r.first_damping = k;
+    }
+    // stage 3's rule on this step's sample (ModalScreen::sample when an earlier stage rejected)
+    const auto& modal = shield.verifier<2>();
+    if (modal.enabled() && !verify::modal_verdict(modal.model(), modal.data()).accepted())
+      if (r.would_reject++ == 0) r.first_would = k;
+    REQUIRE(plant.step(act) == StepStatus::ok);
+    refresher.maybe_refresh(shield, plant);
+  }
+  const auto& st = shield.counters().stages[2];
+  r.reached_stage3 = static_cast<int>(st.total());
+  r.stage3_rejects = static_cast<int>(st.reject);
+  const VecX& g = shield.verifier<2>().data().gain;
+  if (g.size() > 0) {
+    r.gain_lo = g.minCoeff();
+    r.gain_hi = g.maxCoeff();
+  }
+  return r;
+}
+
+TEST_CASE("npcc::make_shield: the destabilising gain is rejected within 3 s of a load step") {
+  static_assert(std::is_same_v<
+                std::remove_cvref_t<decltype(npcc::make_shield(std::declval<const Npcc140Plant&>(),
+                                                               std::declval<GainMutant>())
+                                                 .template verifier<2>())>,
+                verify::ModalScreen>);
+  const Stages& s = stages();
+  GainMutant bad{s.fallback};
+  bad.gain = -0.1;
+  const DefaultRun r = run_default(bad);
+  std::printf(
+      "modal: make_shield, mutant g = -0.1: first intervention at %.1f s (step at 1.0 s), %d "
+      "interventions of 70 steps, %d by damping (first at %.1f s); stage 3 reached on %d "
+      "steps, %d rejects; its rule would reject %d steps (first at %.1f s); gain estimate "
+      "%.4f..%.4f (sampled on "
+      "every step)\n",
+      r.first_intervention * 0.1, r.interventions, r.damping, r.first_damping * 0.1,
+      r.reached_stage3, r.stage3_rejects, r.would_reject, r.first_would * 0.1, r.gain_lo,
+      r.gain_hi);
+  REQUIRE(r.first_intervention >= 0);
+  CHECK(r.first_intervention >= 10);  // nothing before the event
+  CHECK(r.first_intervention <= 40);  // within 3 s of it
+  CHECK(r.interventions >= 20);
+  // stage 3 on its own: its rule rejects the sampled law within 3 s of the step, whether or not
+  // the CVU got there first (the CVU rejects it from 1.0 s on today)
+  CHECK(r.would_reject >= 20);
+  CHECK(r.first_would >= 10);
+  CHECK(r.first_would <= 40);
+  // the screen learns the law from every proposal, also those the CVU rejected
+  CHECK(r.gain_hi < -0.05);
+}
+
+TEST_CASE("npcc::make_shield: stage 3 never rejects the tuned AGC or small noise on it") {
+  const Stages& s = stages();
+  for (double noise : {0.0, 2.0}) {
+    GainMutant p{s.fallback};
+    p.noise_mw = noise;
+    const DefaultRun r = run_default(p);
+    std::printf(
+        "modal: make_shield, fallback + noise %.0f MW: stage 3 reached on %d steps, %d rejects, "
+        "%d steps its rule would reject; %d interventions in all\n",
+        noise, r.reached_stage3, r.stage3_rejects, r.would_reject, r.interventions);
+    CAPTURE(noise);
+    CHECK(r.stage3_rejects == 0);
+    CHECK(r.damping == 0);
+    CHECK(r.would_reject == 0);  // also on the steps the CVU rejected (it sees every sample)
+    if (noise == 0.0) CHECK(r.reached_stage3 == 70);
+  }
+}
+
+TEST_CASE("npcc::ShieldSettings::modal_stage = false switches stage 3 off") {
+  const Stages& s = stages();
+  GainMutant bad{s.fallback};
+  bad.gain = -0.1;
+  npcc::ShieldSettings off;
+  off.modal_stage = false;
+  const DefaultRun r = run_default(bad, off);
+  CHECK(r.damping == 0);
+  CHECK(r.stage3_rejects == 0);
+  CHECK(r.gain_lo == 0.0);  // nothing sampled
+}
+
+TEST_CASE("npcc::ModalRefresher re-linearises after a branch trip and keeps the estimate") {
+  Npcc140Plant plant;
+  const Stages& s = stages();
+  verify::ModalScreen modal(s.modal.model());
+  npcc::ModalRefresher refresher(plant, npcc::ModalSettings{});
+  VecX obs, a(48), cf = plant.setpoints();
+  plant.observe(obs);
+  for (int k = 0; k < 5; ++k) {
+    a = cf + VecX::Constant(48, 1.0 + k);
+    (void)modal.check(plant, obs, a, cf);
+  }
+  const double w = modal.data().weight, syd = modal.data().s_yd.sum();
+  CHECK_FALSE(refresher.maybe_refresh(modal, plant, s.fallback));  // nothing changed
+  // the least loaded in-service branch whose loss keeps the network connected: trip branch 0's
+  // parallel or any branch the plant survives; use the protocol's tie-trip event
+  Index br = -1;
+  for (const auto& ep : eval::make_protocol(plant.network()))
+    for (const auto& e : ep.events)
+      if (e.kind == power::dynamics::EventKind::branch_trip && br < 0) br = e.index;
+  REQUIRE(br >= 0);
+  plant.schedule({plant.time_s() + 0.05, power::dynamics::EventKind::branch_trip, br});
+  REQUIRE(plant.step(plant.setpoints()) == StepStatus::ok);
+  REQUIRE(refresher.needs_refresh(plant));
+  CHECK(refresher.maybe_refresh(modal, plant, s.fallback));
+  CHECK(refresher.refreshes() == 1);
+  CHECK(modal.data().weight == w);
+  CHECK(modal.data().s_yd.sum() == syd);
+  CHECK_FALSE(refresher.needs_refresh(plant));
+  // the modes moved with the network
+  double moved = 0.0;
+  for (Index i = 0; i < std::min(modal.model().n_modes(), s.modal.model().n_modes()); ++i)
+    moved = std::max(moved, std::abs(modal.model().mu[i] - s.modal.model().mu[i]));
+  CHECK(moved > 0.0);
 }
 
 TEST_CASE("npcc::make_modal_screen: settings errors name the field") {
