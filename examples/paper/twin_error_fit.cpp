@@ -292,6 +292,7 @@ std::string header_text(const std::vector<verify::TwinErrorModel>& rows,
                         const std::string& command, const std::string& json) {
   std::string h =
       "// SPDX-License-Identifier: MIT\n"
+      "// clang-format off\n"
       "// Certified error of the counterfactual twin's predicted frequency difference on the NPCC\n"
       "// plant (docs/verifiers.md#twin-v2): sup_k |df_pred - df_DAE| <= c0 + c1 x + c2 x^2 (Hz),\n"
       "// x = ||a_prop - a_cf||_1 in MW, one row per equivalents variant and load range. GENERATED "
@@ -311,7 +312,6 @@ std::string header_text(const std::vector<verify::TwinErrorModel>& rows,
       "  verify::TwinErrorModel error{};\n"
       "};\n\n"
       "/// The fitted rows, safety factor included (npcc::twin_error_row picks one).\n"
-      "// clang-format off\n"
       "inline constexpr TwinErrorRow kTwinErrorModels[] = {\n";
   for (std::size_t r = 0; r < rows.size(); ++r) {
     char b[400];

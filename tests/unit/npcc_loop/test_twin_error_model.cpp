@@ -135,7 +135,7 @@ TEST_CASE("twin error model: the builder uses the row of the plant's configurati
 }
 
 TEST_CASE("twin error model: fresh DAE pairs off the fit's grid stay under the bound") {
-  // load 0.95 / 1.05 and low inertia 0.2 are not on twin_error_fit's grid; 2.6 s is not one of
+  // load 0.95 / 1.05 and low inertia 0.15 are not on twin_error_fit's grid; 2.6 s is not one of
   // its check times; the proposal sizes are not among its sizes
   struct Case {
     bool physical;
@@ -146,10 +146,10 @@ TEST_CASE("twin error model: fresh DAE pairs off the fit's grid stay under the b
     double sign;
   };
   int checked = 0;
-  for (const Case c : {Case{false, 0.95, 0.2, false, 4, 700.0, 1.0},
-                       Case{false, 1.05, 0.2, true, 26, 2200.0, -1.0},
+  for (const Case c : {Case{false, 0.95, 0.15, false, 4, 700.0, 1.0},
+                       Case{false, 1.05, 0.15, true, 26, 2200.0, -1.0},
                        Case{true, 0.95, 0.0, true, 26, 1500.0, -1.0},
-                       Case{true, 1.05, 0.2, false, 4, 400.0, 1.0}}) {
+                       Case{true, 1.05, 0.15, false, 4, 400.0, 1.0}}) {
     power::Npcc140PlantConfig cfg;
     cfg.physical_equivalents = c.physical;
     cfg.load_scale = c.load;
@@ -162,8 +162,8 @@ TEST_CASE("twin error model: fresh DAE pairs off the fit's grid stay under the b
     const double err = twin_error_test::pair_error(cfg, c.extreme, c.pre, d, x);
     const auto& e = npcc::kTwinErrorModels[npcc::twin_error_row(cfg)].error;
     MESSAGE("physical " << c.physical << ", load " << c.load << ", LI " << c.inertia
-                        << (c.extreme ? ", extreme step" : ", quiet") << ": |d|_1 = " << x
-                        << " MW, error " << err << " Hz, bound " << e(x) << " Hz");
+                        << std::string(c.extreme ? ", extreme step" : ", quiet") << ": |d|_1 = "
+                        << x << " MW, error " << err << " Hz, bound " << e(x) << " Hz");
     CHECK(x > 0.5 * c.l1_mw);
     CHECK(err <= e(x));
     CHECK(err > 0.0);  // the pair is not trivially exact
