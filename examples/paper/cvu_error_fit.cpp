@@ -62,7 +62,10 @@ constexpr const char* kAbout =
     "  plant applying the proposal against one holding its setpoints,\n"
     "  compared after --hold-s. A fixed --fit-fraction of the samples (seed S) fits c1, c2 >= 0\n"
     "  with c1 x + c2 x^2 >= err on every fit sample, minimising the bound's mean over log-spaced\n"
-    "  x in [--min-mw, --max-mw]; both are then multiplied by --safety. The rest is held out.";
+    "  x in [--min-mw, --max-mw]; both are then multiplied by --safety. Per element k (both ends\n"
+    "  of every branch, every bus) the bound is scaled by a_k, the largest ratio of the\n"
+    "  element's own residual to that bound over the fit samples (1 where it has fewer than\n"
+    "  --min-informative informative samples). The rest is held out, per element too.";
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr Index kUnits = power::Npcc140Plant::kUnits;
@@ -93,6 +96,16 @@ struct Settings {
   /// Leave out proposals the CVU rejects on its prediction alone (an element inside its
   /// emergency band now predicted outside it): their error cannot make it accept them.
   bool acceptable_only = false;
+  /// Per-element fit (docs/verifiers.md#certified-error): an element needs this many
+  /// informative fit samples (its error above --informative-mw / --informative-pu, the
+  /// oracles' round-off) for its own scale; otherwise it keeps the pooled (global) bound.
+  int min_informative = 50;
+  double informative_mw = 1e-6, informative_pu = 1e-9;
+  /// a_k at least the own a_j of the elements within this many bus hops (-1: off), and at
+  /// least this quantile of the own a_k of its kind (0: off).
+  int neighbourhood = -1;
+  double floor_quantile = 0.8;
+  std::string residuals_file;
 };
 
 // ---- random streams ------------------------------------------------------------------------
@@ -334,6 +347,9 @@ struct Sample {
   int clamped = 0;         ///< AC: units the solution holds at a valve limit (diagnostics)
   /// max over elements of err_k - rel |predicted change_k| (--rel): what c1 x + c2 x^2 covers
   double flow_res = 0.0, volt_res = 0.0;
+  /// Per element (from ends, to ends, buses: 2L + N): err_k - rel |predicted change_k| and
+  /// err_k; NaN for an element out of service or not energised (the per-element fit).
+  std::vector<double> res, err;
 };
 
 /// False when the CVU rejects the proposal on its prediction alone: an element inside its
@@ -364,18 +380,24 @@ void errors(const View& v, const Draw& d, const VecX& dpf, const VecX& dpt, cons
   s.volt_err = 0.0;
   s.flow_res = 0.0;
   s.volt_res = 0.0;
-  auto add = [rel](double err, double pred, double& worst, double& res) {
+  const Index l = v.m.n_branches(), nb = v.m.n_bus();
+  s.res.assign(static_cast<std::size_t>(2 * l + nb), std::nan(""));
+  s.err.assign(s.res.size(), std::nan(""));
+  auto add = [rel, &s](Index e, double err, double pred, double& worst, double& res) {
     worst = std::max(worst, err);
-    res = std::max(res, err - rel * std::abs(pred));
+    const double r = err - rel * std::abs(pred);
+    res = std::max(res, r);
+    s.res[static_cast<std::size_t>(e)] = r;
+    s.err[static_cast<std::size_t>(e)] = err;
   };
-  for (Index k = 0; k < v.m.n_branches(); ++k) {
+  for (Index k = 0; k < l; ++k) {
     if (!v.m.branches[static_cast<std::size_t>(k)].on) continue;
-    add(std::abs(pf[k] - dpf[k]), pf[k], s.flow_err, s.flow_res);
-    add(std::abs(pt[k] - dpt[k]), pt[k], s.flow_err, s.flow_res);
+    add(k, std::abs(pf[k] - dpf[k]), pf[k], s.flow_err, s.flow_res);
+    add(l + k, std::abs(pt[k] - dpt[k]), pt[k], s.flow_err, s.flow_res);
   }
-  for (Index i = 0; i < v.m.n_bus(); ++i)
+  for (Index i = 0; i < nb; ++i)
     if (v.m.live[static_cast<std::size_t>(i)])
-      add(std::abs(pv[i] - dvm[i]), pv[i], s.volt_err, s.volt_res);
+      add(2 * l + i, std::abs(pv[i] - dvm[i]), pv[i], s.volt_err, s.volt_res);
 }
 
 /// (a) The quasi-static model re-solved for the change of unit outputs delta: the model is built
@@ -555,7 +577,8 @@ int bin_of(double x) {
   return -1;
 }
 
-std::string header_text(const Bound& flow, const Bound& volt, const std::string& command,
+std::string header_text(const Bound& flow, const Bound& volt, const std::vector<double>& scale,
+                        Index branches, Index buses, const std::string& command,
                         const std::string& json) {
   // %.17g round-trips; a value without '.' or exponent gets ".0" so that it reads as a double
   auto lit = [](double v) {
@@ -571,14 +594,19 @@ std::string header_text(const Bound& flow, const Bound& volt, const std::string&
       ",\n    .flow_c2 = " + lit(flow.c2) + ",\n    .voltage_c1 = " + lit(volt.c1) +
       ",\n    .voltage_c2 = " + lit(volt.c2) + ",\n    .flow_rel = " + lit(flow.rel) +
       ",\n    .voltage_rel = " + lit(volt.rel) + ",\n};\n";
+  std::string arr;
+  for (std::size_t i = 0; i < scale.size(); ++i)
+    arr += (i % 6 == 0 ? "\n    " : " ") + lit(scale[i]) + ",";
   return "// SPDX-License-Identifier: MIT\n"
          "// Certified error of the CVU's linear prediction (docs/verifiers.md#certified-error):\n"
-         "// e_k = rel |delta_k| + c1 x + c2 x^2 with x = |settled change|_1 in MW, one set for\n"
-         "// branch flows (MW, both ends) and one for bus voltages (p.u.). GENERATED by\n" +
+         "// e_k = rel |delta_k| + scale_k (c1 x + c2 x^2) with x = |settled change|_1 in MW, one\n"
+         "// set of constants for branch flows (MW, both ends) and one for bus voltages (p.u.),\n"
+         "// scale_k per element. GENERATED by\n" +
          paper::wrapped_command(command) + "// from the same run as " + json +
          "; tests/unit/npcc_loop ties the two\n"
          "// and re-checks the bound. Do not edit by hand: rerun the command.\n"
          "#pragma once\n\n"
+         "#include <array>\n#include <cstddef>\n\n"
          "namespace gridshield::npcc {\n\n"
          "/// The constants of e_k = rel |delta_k| + c1 x + c2 x^2 (x = |settled change|_1, MW).\n"
          "struct CvuErrorConstants {\n"
@@ -590,7 +618,17 @@ std::string header_text(const Bound& flow, const Bound& volt, const std::string&
          "  double voltage_rel;  ///< share of the element's predicted voltage change\n"
          "};\n\n"
          "/// The fitted model, safety factor included.\n" +
-         std::string(b) + "\n}  // namespace gridshield::npcc\n";
+         std::string(b) +
+         "\n/// The case the per-element scales belong to (the NPCC 140-bus case).\n"
+         "inline constexpr std::size_t kCvuErrorBranches = " +
+         std::to_string(branches) + ", kCvuErrorBuses = " + std::to_string(buses) +
+         ";\n\n"
+         "/// Per element: e_k = rel |delta_k| + scale_k (c1 x + c2 x^2), scale_k in [0, 1]\n"
+         "/// (docs/verifiers.md#certified-error); from ends, to ends (branch index), buses.\n"
+         "// clang-format off\n"
+         "inline constexpr std::array<double, 2 * kCvuErrorBranches + kCvuErrorBuses> "
+         "kCvuErrorScale{" +
+         arr + "\n};\n// clang-format on\n\n}  // namespace gridshield::npcc\n";
 }
 
 }  // namespace
@@ -628,6 +666,18 @@ int main(int argc, char** argv) {
               "the CVU's sensitivities: dae (the plant's settled response) or quasi-static")
       .flag("--acceptable-only", o.acceptable_only,
             "leave out proposals the CVU rejects on its prediction alone")
+      .option("--min-informative", o.min_informative, "N",
+              "per element: informative fit samples needed for an own scale (else 1)", 0)
+      .option("--informative-mw", o.informative_mw, "MW",
+              "per element: a flow error above this is informative")
+      .option("--informative-pu", o.informative_pu, "PU",
+              "per element: a voltage error above this is informative")
+      .option("--neighbourhood", o.neighbourhood, "H",
+              "per element: a_k at least its neighbours' within H bus hops (-1: off)", -1)
+      .option("--floor-quantile", o.floor_quantile, "Q",
+              "per element: a_k at least this quantile of its kind's (0: off)")
+      .option("--residuals", o.residuals_file, "FILE",
+              "also write every used sample's per-element residuals (binary)")
       .option("--objective", objective, "WHAT",
               "fit objective: absolute (mean bound over log-spaced x) or relative (mean bound/x)")
       .option("--fit-oracles", fit_oracles, "LIST",
@@ -868,6 +918,197 @@ int main(int argc, char** argv) {
   const Bound flow{flow_raw.c1 * o.safety, flow_raw.c2 * o.safety, o.rel * o.safety};
   const Bound volt{volt_raw.c1 * o.safety, volt_raw.c2 * o.safety, o.rel * o.safety};
 
+  // ---- per element (docs/verifiers.md#certified-error): e_k = rel |delta_k| + a_k (c1 x +
+  // c2 x^2), a_k the largest ratio of the element's own residual err_k - rel |delta_k| to the
+  // global (unscaled) bound over the fit samples, where the element has at least
+  // --min-informative informative fit samples (err_k above round-off); otherwise a_k = 1 (the
+  // pooled bound, which covers every element of every fit sample). a_k <= 1 by construction:
+  // the global bound covers the largest residual of each sample. Rounded up to 3 digits.
+  const power::Npcc140Plant probe_plant;
+  const power::Network& net = probe_plant.network();
+  const Index nl = net.n_branch(), nbus = net.n_bus(), ne = 2 * nl + nbus;
+  auto is_flow = [nl](Index e) { return e < 2 * nl; };
+  auto raw_at = [&](Index e, double x) { return is_flow(e) ? flow_raw.at(x) : volt_raw.at(x); };
+  std::vector<double> alpha(static_cast<std::size_t>(ne), 0.0);
+  std::vector<int> informative(static_cast<std::size_t>(ne), 0);
+  for (const Sample* s : all) {
+    if (!(s->status == ok && s->fit && fits_bound(*s))) continue;
+    for (Index e = 0; e < ne; ++e) {
+      const auto ei = static_cast<std::size_t>(e);
+      if (s->res.size() != static_cast<std::size_t>(ne) || std::isnan(s->res[ei])) continue;
+      if (s->err[ei] > (is_flow(e) ? o.informative_mw : o.informative_pu)) ++informative[ei];
+      const double g = raw_at(e, s->x);
+      if (g > 0) alpha[ei] = std::max(alpha[ei], s->res[ei] / g);
+    }
+  }
+  auto ceil3 = [](double v) {
+    if (!(v > 0)) return 0.0;
+    const double p = std::pow(10.0, std::floor(std::log10(v)) - 2);
+    return std::ceil(v / p - 1e-9) * p;
+  };
+  // Neighbourhood (--neighbourhood H >= 0): an element's a_k is at least the largest own a_j
+  // of the elements of its kind attached to the buses within H hops of its own (a branch end:
+  // both terminals; flows: the ends of every branch with a terminal there). The samples pin an
+  // element's worst direction down loosely (a few aligned proposals each); its neighbours see
+  // the same units and the same nonlinearity.
+  // (an element without its own fit, pooled below, lends its neighbours nothing)
+  std::vector<double> own = alpha;
+  for (std::size_t e = 0; e < own.size(); ++e)
+    if (informative[e] < o.min_informative) own[e] = 0.0;
+  std::vector<double> hood = own;
+  if (o.neighbourhood >= 0) {
+    std::vector<std::vector<Index>> adj(static_cast<std::size_t>(nbus)), at(adj.size());
+    for (Index k = 0; k < nl; ++k) {
+      const auto& br = net.branches[static_cast<std::size_t>(k)];
+      adj[static_cast<std::size_t>(br.from)].push_back(br.to);
+      adj[static_cast<std::size_t>(br.to)].push_back(br.from);
+      at[static_cast<std::size_t>(br.from)].push_back(k);
+      at[static_cast<std::size_t>(br.to)].push_back(k);
+    }
+    for (Index e = 0; e < ne; ++e) {
+      std::vector<std::uint8_t> in(static_cast<std::size_t>(nbus), 0);
+      std::vector<Index> front;
+      if (e < 2 * nl) {
+        const auto& br = net.branches[static_cast<std::size_t>(e < nl ? e : e - nl)];
+        front = {br.from, br.to};
+      } else {
+        front = {e - 2 * nl};
+      }
+      for (Index b : front) in[static_cast<std::size_t>(b)] = 1;
+      for (int h = 0; h < o.neighbourhood; ++h) {
+        std::vector<Index> next;
+        for (Index b : front)
+          for (Index c : adj[static_cast<std::size_t>(b)])
+            if (!in[static_cast<std::size_t>(c)]) {
+              in[static_cast<std::size_t>(c)] = 1;
+              next.push_back(c);
+            }
+        front = std::move(next);
+      }
+      double a = own[static_cast<std::size_t>(e)];
+      for (Index b = 0; b < nbus; ++b) {
+        if (!in[static_cast<std::size_t>(b)]) continue;
+        if (e < 2 * nl) {
+          for (Index k : at[static_cast<std::size_t>(b)])
+            a = std::max(
+                {a, own[static_cast<std::size_t>(k)], own[static_cast<std::size_t>(nl + k)]});
+        } else {
+          a = std::max(a, own[static_cast<std::size_t>(2 * nl + b)]);
+        }
+      }
+      hood[static_cast<std::size_t>(e)] = a;
+    }
+  }
+  // Floor (--floor-quantile Q): a_k at least the Q-quantile of the own a_k of its kind.
+  double floor_flow = 0.0, floor_volt = 0.0;
+  if (o.floor_quantile > 0) {
+    std::vector<double> f, v;
+    for (Index e = 0; e < ne; ++e)
+      if (informative[static_cast<std::size_t>(e)] >= o.min_informative)
+        (is_flow(e) ? f : v).push_back(own[static_cast<std::size_t>(e)]);
+    floor_flow = nearest_rank(f, o.floor_quantile);
+    floor_volt = nearest_rank(v, o.floor_quantile);
+  }
+  std::vector<double> scale(static_cast<std::size_t>(ne));
+  int pooled = 0;
+  for (std::size_t e = 0; e < scale.size(); ++e) {
+    if (informative[e] < o.min_informative) {
+      scale[e] = 1.0;
+      ++pooled;
+    } else {
+      const double a = std::max(hood[e], is_flow(static_cast<Index>(e)) ? floor_flow : floor_volt);
+      // never above the pooled bound (rounding could make it 1.001)
+      scale[e] = std::max(a, std::min(1.0, ceil3(a)));
+    }
+  }
+  if (!o.residuals_file.empty()) {
+    // every used sample's per-element residuals and errors, for offline study of the rule
+    std::ofstream f(o.residuals_file, std::ios::binary);
+    auto put = [&f](const auto& v) { f.write(reinterpret_cast<const char*>(&v), sizeof v); };
+    put(static_cast<std::int32_t>(ne));
+    put(static_cast<std::int32_t>(nl));
+    for (const auto& br : net.branches) {
+      put(static_cast<std::int32_t>(br.from));
+      put(static_cast<std::int32_t>(br.to));
+    }
+    for (const Sample* s : all) {
+      if (s->status != ok || s->res.size() != static_cast<std::size_t>(ne)) continue;
+      put(static_cast<std::int32_t>(s->oracle));
+      put(static_cast<std::int32_t>(s->kind));
+      put(static_cast<std::int32_t>(s->fit && fits_bound(*s)));
+      put(ops[static_cast<std::size_t>(s->op)].cfg.load_scale);
+      put(s->x);
+      put(raw_at(0, s->x));
+      put(raw_at(2 * nl, s->x));
+      f.write(reinterpret_cast<const char*>(s->res.data()),
+              static_cast<std::streamsize>(s->res.size() * sizeof(double)));
+      f.write(reinterpret_cast<const char*>(s->err.data()),
+              static_cast<std::streamsize>(s->err.size() * sizeof(double)));
+    }
+  }
+  // held out, per element: the sample's residual of each element against its own bound
+  struct ElemHeld {
+    int samples = 0, samples_over = 0;
+    long long pairs = 0, pairs_over = 0;
+    double max_ratio_flow = 0.0, max_ratio_volt = 0.0;
+  };
+  ElemHeld eh[2];
+  for (const Sample* s : all) {
+    if (s->status != ok || s->fit || !fits_bound(*s) ||
+        s->res.size() != static_cast<std::size_t>(ne))
+      continue;
+    ElemHeld& h = eh[s->oracle];
+    ++h.samples;
+    bool over = false;
+    for (Index e = 0; e < ne; ++e) {
+      const auto ei = static_cast<std::size_t>(e);
+      if (std::isnan(s->res[ei])) continue;
+      const double b = o.safety * scale[ei] * raw_at(e, s->x);
+      ++h.pairs;
+      if (s->res[ei] > b) {
+        ++h.pairs_over;
+        over = true;
+      }
+      // an element with a zero bound and a residual <= 0 is covered (ratio 0)
+      const double r = b > 0 ? s->res[ei] / b : (s->res[ei] > 0 ? INFINITY : 0.0);
+      (is_flow(e) ? h.max_ratio_flow : h.max_ratio_volt) =
+          std::max(is_flow(e) ? h.max_ratio_flow : h.max_ratio_volt, r);
+    }
+    h.samples_over += over;
+  }
+  // load dependence (the choice to index by element only): a_k fitted per load level
+  std::vector<double> by_load_median, by_load_max;
+  for (const double ls : loads) {
+    std::vector<double> a(static_cast<std::size_t>(ne), 0.0);
+    for (const Sample* s : all) {
+      if (!(s->status == ok && s->fit && fits_bound(*s)) ||
+          ops[static_cast<std::size_t>(s->op)].cfg.load_scale != ls ||
+          s->res.size() != static_cast<std::size_t>(ne))
+        continue;
+      for (Index e = 0; e < ne; ++e) {
+        const auto ei = static_cast<std::size_t>(e);
+        const double g = raw_at(e, s->x);
+        if (!std::isnan(s->res[ei]) && g > 0) a[ei] = std::max(a[ei], s->res[ei] / g);
+      }
+    }
+    std::vector<double> q;
+    for (std::size_t e = 0; e < a.size(); ++e)
+      if (informative[e] >= o.min_informative && alpha[e] > 0) q.push_back(a[e] / alpha[e]);
+    by_load_median.push_back(nearest_rank(q, 0.5));
+    by_load_max.push_back(q.empty() ? 0.0 : *std::max_element(q.begin(), q.end()));
+  }
+  auto element_name = [&](Index e) {
+    char b[80];
+    if (e < 2 * nl) {
+      const auto& br = net.branches[static_cast<std::size_t>(e < nl ? e : e - nl)];
+      std::snprintf(b, sizeof b, "%s %d-%d %s end", br.is_transformer ? "transformer" : "line",
+                    br.from_number, br.to_number, e < nl ? "from" : "to");
+    } else {
+      std::snprintf(b, sizeof b, "bus %d", net.buses[static_cast<std::size_t>(e - 2 * nl)].number);
+    }
+    return std::string(b);
+  };
+
   // ---- counts, held-out check and table
   nlohmann::json counts;
   for (int orc = 0; orc < 2; ++orc)
@@ -928,6 +1169,82 @@ int main(int argc, char** argv) {
     held_json[kOracleName[orc]] = {{"samples", n},          {"fits_bound", fitted},
                                    {"flow_exceed", over_f}, {"voltage_exceed", over_v},
                                    {"flow_max_ratio", rf},  {"voltage_max_ratio", rv}};
+  }
+  // per element
+  std::vector<double> c1f, c1v;
+  for (Index e = 0; e < ne; ++e)
+    if (informative[static_cast<std::size_t>(e)] >= o.min_informative)
+      (is_flow(e) ? c1f : c1v).push_back(scale[static_cast<std::size_t>(e)]);
+  auto range_of = [&](const std::vector<double>& v, double c1) {
+    nlohmann::json r = {{"elements", v.size()}};
+    if (v.empty()) return r;
+    r["c1_min"] = *std::min_element(v.begin(), v.end()) * c1;
+    r["c1_p50"] = nearest_rank(v, 0.5) * c1;
+    r["c1_p90"] = nearest_rank(v, 0.9) * c1;
+    r["c1_max"] = *std::max_element(v.begin(), v.end()) * c1;
+    return r;
+  };
+  const nlohmann::json rf = range_of(c1f, flow.c1), rv = range_of(c1v, volt.c1);
+  std::printf(
+      "\nPer element: e_k = rel |delta_k| + a_k (c1 x + c2 x^2), a_k = the largest ratio of the "
+      "element's residual to the global bound over the fit samples (>= %d informative fit "
+      "samples: err_k > %g MW / %g p.u.), else 1 (pooled: %d of %lld elements).\n",
+      o.min_informative, o.informative_mw, o.informative_pu, pooled, static_cast<long long>(ne));
+  auto print_range = [](const char* what, const nlohmann::json& r, const char* unit) {
+    if (r.at("elements").get<std::size_t>() == 0) return;
+    std::printf("  %s: %zu fitted, c1_k min %.3g, median %.3g, p90 %.3g, max %.3g %s\n", what,
+                r.at("elements").get<std::size_t>(), r.at("c1_min").get<double>(),
+                r.at("c1_p50").get<double>(), r.at("c1_p90").get<double>(),
+                r.at("c1_max").get<double>(), unit);
+  };
+  print_range("flows", rf, "MW/MW");
+  print_range("voltages", rv, "p.u./MW");
+  std::printf(
+      "\n| oracle | held-out samples | over any element's bound | element-samples | over | max "
+      "err/e_k flows | max err/e_k voltages |\n|---|---|---|---|---|---|---|\n");
+  nlohmann::json elem_held;
+  for (int orc = 0; orc < 2; ++orc) {
+    const ElemHeld& h = eh[orc];
+    total_over += h.samples_over;
+    std::printf("| %s | %d | %d | %lld | %lld | %.3f | %.3f |\n", kOracleName[orc], h.samples,
+                h.samples_over, h.pairs, h.pairs_over, h.max_ratio_flow, h.max_ratio_volt);
+    elem_held[kOracleName[orc]] = {{"samples", h.samples},
+                                   {"samples_exceed", h.samples_over},
+                                   {"element_samples", h.pairs},
+                                   {"element_samples_exceed", h.pairs_over},
+                                   {"flow_max_ratio", h.max_ratio_flow},
+                                   {"voltage_max_ratio", h.max_ratio_volt}};
+  }
+  std::printf("\na_k fitted on one load level over a_k (fitted elements): ");
+  for (std::size_t i = 0; i < loads.size(); ++i)
+    std::printf("%s%.1f: median %.2f, max %.2f", i ? "; " : "", loads[i], by_load_median[i],
+                by_load_max[i]);
+  std::printf(
+      "\n\nLargest a_k:\n\n| element | a_k | c1_k | informative fit samples "
+      "|\n|---|---|---|---|\n");
+  nlohmann::json top = nlohmann::json::array();
+  {
+    std::vector<Index> order;
+    for (Index e = 0; e < ne; ++e)
+      if (informative[static_cast<std::size_t>(e)] >= o.min_informative) order.push_back(e);
+    for (const bool fl : {true, false}) {
+      std::vector<Index> sel;
+      for (Index e : order)
+        if (is_flow(e) == fl) sel.push_back(e);
+      std::stable_sort(sel.begin(), sel.end(), [&](Index a, Index b) {
+        return scale[static_cast<std::size_t>(a)] > scale[static_cast<std::size_t>(b)];
+      });
+      for (std::size_t i = 0; i < std::min<std::size_t>(8, sel.size()); ++i) {
+        const auto ei = static_cast<std::size_t>(sel[i]);
+        const double c1 = scale[ei] * (fl ? flow.c1 : volt.c1);
+        std::printf("| %s | %.3g | %.3g | %d |\n", element_name(sel[i]).c_str(), scale[ei], c1,
+                    informative[ei]);
+        top.push_back({{"element", element_name(sel[i])},
+                       {"scale", scale[ei]},
+                       {"c1", c1},
+                       {"informative", informative[ei]}});
+      }
+    }
   }
   std::printf(
       "\nHeld-out error by |delta|_1 (p50 / p99 / max; e = the bound at the bin's upper "
@@ -1032,6 +1349,31 @@ int main(int argc, char** argv) {
                    {"flow_c2", flow_raw.c2},
                    {"voltage_c1", volt_raw.c1},
                    {"voltage_c2", volt_raw.c2}};
+  j["per_element"] = {
+      {"rule",
+       "e_k = rel |delta_k| + scale_k (c1 x + c2 x^2); scale_k = max over fit samples of "
+       "(err_k - rel |delta_k|) / (unscaled c1 x + c2 x^2), rounded up to 3 digits, where the "
+       "element has >= min_informative informative fit samples (err_k above informative_mw / "
+       "informative_pu), else 1; the global constants above include the safety factor"},
+      {"order", "from ends (branch index), to ends (branch index), buses (bus index)"},
+      {"branches", nl},
+      {"buses", nbus},
+      {"min_informative", o.min_informative},
+      {"informative_mw", o.informative_mw},
+      {"informative_pu", o.informative_pu},
+      {"neighbourhood_hops", o.neighbourhood},
+      {"floor_quantile", o.floor_quantile},
+      {"floor_flow", floor_flow},
+      {"floor_voltage", floor_volt},
+      {"pooled_elements", pooled},
+      {"flow_c1_range", rf},
+      {"voltage_c1_range", rv},
+      {"held_out", elem_held},
+      {"scale_by_load_over_scale_median", by_load_median},
+      {"scale_by_load_over_scale_max", by_load_max},
+      {"largest", top},
+      {"informative_samples", informative},
+      {"scale", scale}};
   j["seed"] = o.seed;
   j["hold_s"] = o.hold_s;
   j["average_s"] = o.average_s;
@@ -1070,7 +1412,7 @@ int main(int argc, char** argv) {
   }
   if (!o.header.empty()) {
     std::ofstream f(o.header);
-    f << header_text(flow, volt, command, o.out);
+    f << header_text(flow, volt, scale, nl, nbus, command, o.out);
     if (!f) return cli.error("cannot write " + o.header);
     std::fprintf(stderr, "wrote %s\n", o.header.c_str());
   }

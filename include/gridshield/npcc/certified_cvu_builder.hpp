@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -31,6 +32,25 @@ enum class CvuSensitivity : std::uint8_t {
   dae_settled,
 };
 
+/// The committed certified error (npcc/cvu_error_model.hpp, models/cvu/error_model.json): the
+/// global constants and the per-element scales of the NPCC case
+/// (docs/verifiers.md#certified-error).
+inline verify::CvuErrorModel committed_cvu_error() {
+  static_assert(kCvuErrorBranches == static_cast<std::size_t>(power::Npcc140Plant::kBranches) &&
+                    kCvuErrorBuses == static_cast<std::size_t>(power::Npcc140Plant::kBuses),
+                "npcc/cvu_error_model.hpp was fitted for another case: rerun paper/cvu_error_fit");
+  verify::CvuErrorModel e{kCvuErrorModel.flow_c1,
+                          kCvuErrorModel.flow_c2,
+                          kCvuErrorModel.voltage_c1,
+                          kCvuErrorModel.voltage_c2,
+                          kCvuErrorModel.flow_rel,
+                          kCvuErrorModel.voltage_rel,
+                          VecX()};
+  e.scale =
+      Eigen::Map<const VecX>(kCvuErrorScale.data(), static_cast<Index>(kCvuErrorScale.size()));
+  return e;
+}
+
 /// Settings of the certified CVU; every constant is documented in docs/verifiers.md#certified-cvu.
 struct CvuSettings {
   /// Normal rating = this fraction of the branch rating. The NPCC rules' ratings are emergency
@@ -39,10 +59,9 @@ struct CvuSettings {
   double v_normal_lo = 0.95, v_normal_hi = 1.05;        ///< normal voltage band, p.u.
   double v_emergency_lo = 0.90, v_emergency_hi = 1.10;  ///< emergency voltage band, p.u.
   /// Certified error of the prediction: the committed output of `paper/cvu_error_fit`
-  /// (npcc/cvu_error_model.hpp, models/cvu/error_model.json).
-  verify::CvuErrorModel error{kCvuErrorModel.flow_c1,    kCvuErrorModel.flow_c2,
-                              kCvuErrorModel.voltage_c1, kCvuErrorModel.voltage_c2,
-                              kCvuErrorModel.flow_rel,   kCvuErrorModel.voltage_rel};
+  /// (npcc/cvu_error_model.hpp, models/cvu/error_model.json), per element. Clear `error.scale`
+  /// for the global form.
+  verify::CvuErrorModel error = committed_cvu_error();
   /// Measurement uncertainty. The plant reports exact values; a deployment sets its telemetry's.
   double u_flow_mw = 0.0, u_voltage_pu = 0.0;
   /// Materiality per step: an element outside its normal band may worsen by at most this.
@@ -53,6 +72,8 @@ struct CvuSettings {
   /// acts, and the share of the area redispatch a repair must keep.
   int repair_iterations = 6;
   double repair_min_kept = 0.5;
+  /// Stop repairing when no correction can pass (verify::CertifiedCvuModel::repair_early_stop).
+  bool repair_early_stop = true;
   /// The model behind the sensitivities, and the quasi-static model's options (its shares of
   /// frequency response and valve limits are used with either source).
   CvuSensitivity sensitivity = CvuSensitivity::quasi_static;
@@ -141,6 +162,7 @@ inline verify::CertifiedCvuModel certified_cvu_model(const power::Npcc140Plant& 
   m.ramp_mw_per_step = plant.ramp_mw_per_step();
   m.repair_iterations = s.repair_iterations;
   m.repair_min_kept = s.repair_min_kept;
+  m.repair_early_stop = s.repair_early_stop;
   m.unit_area = plant.unit_area();
   m.p_lo_mw = std::move(lin.p_lo_mw);
   m.p_hi_mw = std::move(lin.p_hi_mw);

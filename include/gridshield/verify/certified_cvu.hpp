@@ -37,8 +37,9 @@
 namespace gridshield::verify {
 
 /// @brief Certified error of the linear prediction of one element,
-/// e_k = rel |δ_k| + c1 x + c2 x², with δ_k the element's predicted change and x = ‖ΔP‖₁ (MW)
-/// the units' settled output change (docs/verifiers.md#certified-error).
+/// e_k = rel |δ_k| + a_k (c1 x + c2 x²), with δ_k the element's predicted change, x = ‖ΔP‖₁ (MW)
+/// the units' settled output change and a_k the element's scale
+/// (docs/verifiers.md#certified-error).
 struct CvuErrorModel {
   double flow_c1 = 0.0;      ///< MW per MW
   double flow_c2 = 0.0;      ///< MW per MW²
@@ -46,10 +47,18 @@ struct CvuErrorModel {
   double voltage_c2 = 0.0;   ///< p.u. per MW²
   double flow_rel = 0.0;     ///< share of the predicted flow change |δ_k|
   double voltage_rel = 0.0;  ///< share of the predicted voltage change |δ_k|
-  /// The part of e_k that does not depend on the element: c1 x + c2 x².
+  /// Per element a_k >= 0, 2L + N entries: from ends, to ends (branch index), buses (bus index),
+  /// fitted by `paper/cvu_error_fit`. Empty: 1 for every element (the global form, for a case
+  /// without a per-element fit).
+  VecX scale;
+  /// The part of e_k that the scale multiplies: c1 x + c2 x².
   [[nodiscard]] double flow_mw(double x) const noexcept { return (flow_c1 + flow_c2 * x) * x; }
   [[nodiscard]] double voltage_pu(double x) const noexcept {
     return (voltage_c1 + voltage_c2 * x) * x;
+  }
+  /// a_k of element `e` (index into the 2L + N elements).
+  [[nodiscard]] double scale_of(Index e) const noexcept {
+    return scale.size() == 0 ? 1.0 : scale[e];
   }
 };
 
@@ -152,6 +161,10 @@ struct CertifiedCvuModel {
   /// proposal's area-level redispatch (what moves ACE), measured as the projection of the
   /// repaired area totals on the proposed ones.
   double repair_min_kept = 0.5;
+  /// Stop repairing as soon as no correction can pass (docs/verifiers.md#repair): the binding
+  /// element's error alone leaves its failed test no room, or a correction would keep less than
+  /// `repair_min_kept`. Only ever turns a repair into a rejection (the fallback acts).
+  bool repair_early_stop = true;
   std::vector<Index> unit_area;  ///< n, area of each unit (0-based); empty: one area
   Index v_offset = 0, theta_offset = 0, p_branch_offset = 0, p_gen_offset = 0;
   [[nodiscard]] Index n_units() const noexcept { return s_from.cols(); }
@@ -192,6 +205,11 @@ inline void validate(const CertifiedCvuModel& m) {
                    m.tau_flow_mw, m.tau_voltage_pu, m.budget_flow_mw, m.budget_voltage_pu})
     if (!(c >= 0) || !std::isfinite(c))
       fail("error constants, uncertainties, materialities and budgets must be finite and >= 0");
+  if (m.error.scale.size() != 0 &&
+      (m.error.scale.size() != 2 * l + nb || !m.error.scale.allFinite() ||
+       (m.error.scale.array() < 0).any()))
+    fail("error.scale must be empty or have 2L + N = " + std::to_string(2 * l + nb) +
+         " finite entries >= 0");
   if ((m.p_min_mw.array() > m.p_max_mw.array()).any()) fail("p_min_mw exceeds p_max_mw");
   if ((m.p_lo_mw.array() > m.p_hi_mw.array()).any()) fail("p_lo_mw exceeds p_hi_mw");
   if (m.share.size() != m.lambda_mw.size() || (m.share.size() != 0 && m.share.size() != n))
@@ -270,12 +288,14 @@ struct CertifiedCvuData {
   Eigen::VectorXcd v;  ///< N complex bus voltages from the observation
   // the last check
   double norm_real_mw = 0, norm_step_mw = 0;  ///< ‖net_real‖₁, ‖net_step‖₁
-  double norm_alt_mw = 0;                  ///< the alternative's settled output change, ‖·‖₁
-  bool settles = true;                     ///< the units' ranges can take the proposal's imbalance
-  bool alt_settles = true;                 ///< and the alternative's
-  double e_flow_mw = 0, e_voltage_pu = 0;  ///< certified errors of the prediction
-  CvuElement binding = CvuElement::none;   ///< the element that decided (or the tightest)
-  Index binding_index = -1;                ///< branch or bus index
+  double norm_alt_mw = 0;   ///< the alternative's settled output change, ‖·‖₁
+  bool settles = true;      ///< the units' ranges can take the proposal's imbalance
+  bool alt_settles = true;  ///< and the alternative's
+  /// c1 x + c2 x² of the prediction (flows, voltages); element k's error is a_k times this
+  /// plus rel |δ_k| (CvuErrorModel::scale)
+  double e_flow_mw = 0, e_voltage_pu = 0;
+  CvuElement binding = CvuElement::none;  ///< the element that decided (or the tightest)
+  Index binding_index = -1;               ///< branch or bus index
   CvuTest failed_test = CvuTest::none;
   double margin = 0;  ///< of the binding element, MW or p.u. (< 0: violated)
   Index clipped_units = 0;
@@ -293,6 +313,7 @@ struct CertifiedCvuData {
   // by `prepare`, which the constructor and CertifiedCvu::refresh call. Empty: every element is
   // predicted.
   VecX row_l2, row_l1;  ///< 2L + N: ‖s_k‖₂ and ‖s_k‖₁ of every element's sensitivity row
+  VecX escale;          ///< 2L + N: every element's error scale a_k (1 without a fit)
   double row_l1_max = 0.0;  ///< the largest ‖s_k‖₁
   VecX head_margin;         ///< 2L, scratch: normal-band headroom of the branch ends predicted
   VecX lower, slack;        ///< 2L + N, scratch: lower bound of each normal headroom, its slack
@@ -349,6 +370,7 @@ struct CertifiedCvuData {
     row_l1.segment(l, l) = m.s_to.rowwise().lpNorm<1>();
     row_l1.tail(nb) = m.s_v.rowwise().lpNorm<1>();
     row_l1_max = row_l1.maxCoeff();
+    escale = m.error.scale.size() == 2 * l + nb ? m.error.scale : VecX::Ones(2 * l + nb);
     lower.setZero(2 * l + nb);
     slack.setZero(2 * l + nb);
     predicted.assign(static_cast<std::size_t>(2 * l + nb), 0);
@@ -362,7 +384,7 @@ struct CertifiedCvuData {
 
 inline bool is_compatible(const CertifiedCvuModel& m, const CertifiedCvuData& d) noexcept {
   return d.d_real.size() == m.n_units() && d.v.size() == m.n_buses() &&
-         d.y.size() == 2 * m.n_branches() + m.n_buses() &&
+         d.y.size() == 2 * m.n_branches() + m.n_buses() && d.escale.size() == d.y.size() &&
          d.head_margin.size() == 2 * m.n_branches() && d.first_pred.size() == d.y.size();
 }
 
@@ -582,18 +604,19 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     std::fill(d.block_done.begin(), d.block_done.end(), std::uint8_t{0});
     std::fill(d.predicted.begin(), d.predicted.end(), std::uint8_t{0});
     // every element's bound at once (a branch out of service may want a block: harmless)
-    const double ef = d.e_flow_mw + m.u_flow_mw, ev = d.e_voltage_pu + m.u_voltage_pu;
     for (Index part = 0; part < 2; ++part) {
       const auto ay = d.y.segment(part * l, l).array().abs();
       const auto bk = (d.row_l2.segment(part * l, l).array() * xr2)
                           .min(d.row_l1.segment(part * l, l).array() * xri);
       const auto rn = m.rate_normal_mw.array();
+      const auto ef = d.escale.segment(part * l, l).array() * d.e_flow_mw + m.u_flow_mw;
       d.lower.segment(part * l, l) = rn - ay - (1.0 + m.error.flow_rel) * bk - ef;
       d.slack.segment(part * l, l) = kSlack * (rn + ay + bk + ef);
     }
     {
       const auto y = d.y.tail(nb).array();
       const auto bk = (d.row_l2.tail(nb).array() * xr2).min(d.row_l1.tail(nb).array() * xri);
+      const auto ev = d.escale.tail(nb).array() * d.e_voltage_pu + m.u_voltage_pu;
       d.lower.tail(nb) =
           (y - m.v_normal_lo).min(m.v_normal_hi - y) - (1.0 + m.error.voltage_rel) * bk - ev;
       d.slack.tail(nb) =
@@ -621,17 +644,17 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   auto branch_end = [&](Index e) {
     const Index k = e < l ? e : e - l;
     const double rn = m.rate_normal_mw[k], re = m.rate_emergency_mw[k];
-    const double sgn = d.pred[e] >= 0.0 ? 1.0 : -1.0;
+    const double sgn = d.pred[e] >= 0.0 ? 1.0 : -1.0, a = d.escale[e];
     // |P| on the band [−∞, rn] ⊂ [−∞, re]: magnitude and signed step towards the limit
     const double alt = d.pred[e] - d.step[e];
-    const double ea = ea_flow + m.error.flow_rel * std::abs(alt - d.y[e]);
+    const double ea = a * ea_flow + m.error.flow_rel * std::abs(alt - d.y[e]);
     const bool alt_outside = std::abs(alt) + ea > re;
     return detail::cvu_element(std::abs(d.pred[e]), sgn * d.step[e], d.ref[e],
                                -std::numeric_limits<double>::infinity(), rn,
                                -std::numeric_limits<double>::infinity(), re,
-                               d.e_flow_mw + m.error.flow_rel * std::abs(d.pred[e] - d.y[e]),
-                               es_flow + m.error.flow_rel * std::abs(d.step[e]), ea, m.u_flow_mw,
-                               m.tau_flow_mw, m.budget_flow_mw, alt_outside);
+                               a * d.e_flow_mw + m.error.flow_rel * std::abs(d.pred[e] - d.y[e]),
+                               a * es_flow + m.error.flow_rel * std::abs(d.step[e]), ea,
+                               m.u_flow_mw, m.tau_flow_mw, m.budget_flow_mw, alt_outside);
   };
   for (Index e = 0; e < 2 * l; ++e) {
     const Index k = e < l ? e : e - l;
@@ -645,9 +668,10 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     {
       // the normal test of cvu_element, the same arithmetic (min(|P| + ∞, rn − |P|) = rn − |P|):
       // an end that passes it needs nothing else
-      const double normal = m.rate_normal_mw[k] - std::abs(d.pred[e]) -
-                            (d.e_flow_mw + m.error.flow_rel * std::abs(d.pred[e] - d.y[e])) -
-                            m.u_flow_mw;
+      const double normal =
+          m.rate_normal_mw[k] - std::abs(d.pred[e]) -
+          (d.escale[e] * d.e_flow_mw + m.error.flow_rel * std::abs(d.pred[e] - d.y[e])) -
+          m.u_flow_mw;
       if (normal >= 0.0) {
         d.head_margin[e] = normal;
         if (normal < least_head) {
@@ -696,19 +720,20 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
       d.ref[e] = d.y[e];
     if (!done(e)) continue;  // inside N_k with room: passes
     // the normal test of cvu_element, the same arithmetic: a bus that passes it needs no more
+    const double a = d.escale[e];
     if (std::min(d.pred[e] - m.v_normal_lo, m.v_normal_hi - d.pred[e]) -
-            (d.e_voltage_pu + m.error.voltage_rel * std::abs(d.pred[e] - d.y[e])) -
+            (a * d.e_voltage_pu + m.error.voltage_rel * std::abs(d.pred[e] - d.y[e])) -
             m.u_voltage_pu >=
         0.0)
       continue;
     const double alt = d.pred[e] - d.step[e];
-    const double ea = ea_volt + m.error.voltage_rel * std::abs(alt - d.y[e]);
+    const double ea = a * ea_volt + m.error.voltage_rel * std::abs(alt - d.y[e]);
     const bool alt_outside = alt - ea < m.v_emergency_lo || alt + ea > m.v_emergency_hi;
     const auto r = detail::cvu_element(
         d.pred[e], d.step[e], d.ref[e], m.v_normal_lo, m.v_normal_hi, m.v_emergency_lo,
-        m.v_emergency_hi, d.e_voltage_pu + m.error.voltage_rel * std::abs(d.pred[e] - d.y[e]),
-        es_volt + m.error.voltage_rel * std::abs(d.step[e]), ea, m.u_voltage_pu, m.tau_voltage_pu,
-        m.budget_voltage_pu, alt_outside);
+        m.v_emergency_hi, a * d.e_voltage_pu + m.error.voltage_rel * std::abs(d.pred[e] - d.y[e]),
+        a * es_volt + m.error.voltage_rel * std::abs(d.step[e]), ea, m.u_voltage_pu,
+        m.tau_voltage_pu, m.budget_voltage_pu, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
     if (r.failed != CvuTest::none && r.margin < vworst) {
       vworst = r.margin;
@@ -736,8 +761,8 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     for (Index e = 0; e < 2 * l; ++e) {
       const Index k = e < l ? e : e - l;
       if (!m.branches[static_cast<std::size_t>(k)].on || done(e)) continue;
-      u_head = std::min(
-          u_head, m.rate_normal_mw[k] - std::abs(d.y[e]) + bound(e) - d.e_flow_mw - m.u_flow_mw);
+      u_head = std::min(u_head, m.rate_normal_mw[k] - std::abs(d.y[e]) + bound(e) -
+                                    d.escale[e] * d.e_flow_mw - m.u_flow_mw);
     }
     // every branch block wanted so far is predicted; from here `want` marks the new ones
     std::fill(d.block_want.begin(), d.block_want.begin() + 2 * nbb, std::uint8_t{0});
@@ -837,6 +862,47 @@ inline bool cvu_correct(const CertifiedCvuModel& m, CertifiedCvuData& d,
                            std::min(lo_of(u), action[u]), std::max(hi_of(u), action[u]));
   return true;
 }
+/// True when the last screen's binding element cannot pass by a correction along its row
+/// (docs/verifiers.md#repair): its error alone at the present change, a_k (c1 x + c2 x²),
+/// leaves its failed test no room — at least the half-width of E_k (emergency) or τ
+/// (materiality). A correction moves units along the element's row, away from the proposal,
+/// and adds to the change, so to the error. A heuristic for speed: it only ever turns a repair
+/// into a rejection.
+inline bool cvu_no_room(const CertifiedCvuModel& m, const CertifiedCvuData& d) noexcept {
+  const Index l = m.n_branches();
+  Index e = -1;
+  if (d.binding == CvuElement::branch_from) e = d.binding_index;
+  if (d.binding == CvuElement::branch_to) e = l + d.binding_index;
+  if (d.binding == CvuElement::bus) e = 2 * l + d.binding_index;
+  if (e < 0) return false;
+  const double a = d.escale[e];
+  const bool bus = d.binding == CvuElement::bus;
+  if (d.failed_test == CvuTest::emergency)
+    return a * (bus ? d.e_voltage_pu : d.e_flow_mw) >=
+           (bus ? 0.5 * (m.v_emergency_hi - m.v_emergency_lo)
+                : m.rate_emergency_mw[d.binding_index]);
+  if (d.failed_test == CvuTest::materiality)
+    return a * (bus ? m.error.voltage_pu(d.norm_step_mw) : m.error.flow_mw(d.norm_step_mw)) >=
+           (bus ? m.tau_voltage_pu : m.tau_flow_mw);
+  return false;
+}
+
+/// Share of the proposal's area-level redispatch (`d.original` against the setpoints) that
+/// `action` keeps: the projection of its area totals on the proposed ones.
+inline double cvu_kept(const CertifiedCvuModel& m, CertifiedCvuData& d,
+                       const Eigen::Ref<const VecX>& setpoints_mw,
+                       const Eigen::Ref<const VecX>& action) noexcept {
+  d.row = d.original - setpoints_mw;
+  cvu_area_totals(m, d.row, d.area_proposed);
+  d.row = action - setpoints_mw;
+  cvu_area_totals(m, d.row, d.area_repaired);
+  double dot = 0.0, nn = 0.0;
+  for (std::size_t a = 0; a < d.area_proposed.size(); ++a) {
+    dot += d.area_proposed[a] * d.area_repaired[a];
+    nn += d.area_proposed[a] * d.area_proposed[a];
+  }
+  return nn > 1e-12 ? dot / nn : 1.0;
+}
 }  // namespace detail
 
 /// @brief The check of the file comment, with repair by projection (docs/verifiers.md#repair):
@@ -881,22 +947,17 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
   const Index elem0 = d.binding_index;
   const double margin0 = d.margin;
   for (int it = 0; it < m.repair_iterations; ++it) {
+    if (m.repair_early_stop && detail::cvu_no_room(m, d)) break;
     if (!detail::cvu_correct(m, d, setpoints_mw, action)) break;
+    // a correction that keeps too little is refused if accepted: do not screen it
+    if (m.repair_early_stop && detail::cvu_kept(m, d, setpoints_mw, action) < m.repair_min_kept)
+      break;
     ++d.repair_steps;
     const Verdict v =
         detail::certified_cvu_screen(m, d, obs, setpoints_mw, alternative_mw, action, true);
     if (v.kind == VerdictKind::reject) continue;
     // accepted: does it keep the area-level redispatch?
-    d.row = d.original - setpoints_mw;
-    detail::cvu_area_totals(m, d.row, d.area_proposed);
-    d.row = action - setpoints_mw;
-    detail::cvu_area_totals(m, d.row, d.area_repaired);
-    double dot = 0.0, nn = 0.0;
-    for (std::size_t a = 0; a < d.area_proposed.size(); ++a) {
-      dot += d.area_proposed[a] * d.area_repaired[a];
-      nn += d.area_proposed[a] * d.area_proposed[a];
-    }
-    d.repair_kept = nn > 1e-12 ? dot / nn : 1.0;
+    d.repair_kept = detail::cvu_kept(m, d, setpoints_mw, action);
     if (d.repair_kept < m.repair_min_kept) {
       break;
     }
