@@ -78,7 +78,7 @@ template <class Prepare, class Check>
 void time_checks(benchmark::State& st, Prepare&& prepare, Check&& check) {
   VecX a(kU);
   bench::LatencySamples t(kCap);
-  std::size_t c = 0;
+  std::size_t c = 0, rejected = 0;
   for (auto _ : st) {
     prepare(c % kCases, a);
     const auto t0 = now_ns();
@@ -86,9 +86,12 @@ void time_checks(benchmark::State& st, Prepare&& prepare, Check&& check) {
     const auto t1 = now_ns();
     benchmark::DoNotOptimize(v);
     t.add(t1 - t0);
+    rejected += v.kind == VerdictKind::reject ? 1 : 0;
     ++c;
   }
   t.report(st);
+  // which path was timed: the share of checks that ended in a rejection
+  st.counters["rejected"] = c ? static_cast<double>(rejected) / static_cast<double>(c) : 0.0;
 }
 
 void BM_cvu_check(benchmark::State& st) {

@@ -543,6 +543,25 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
                 : 0.0;
     }
     d.y.tail(nb) = obs.segment(m.v_offset, nb);
+    // the budgets' references: where each element left N_k (cleared when it is back), from
+    // the measurement, whatever the screen goes on to find (a screen that stops at a branch
+    // must not leave a bus's reference to a later, worse measurement)
+    for (Index e = 0; e < 2 * l; ++e) {
+      const Index k = e < l ? e : e - l;
+      if (!m.branches[static_cast<std::size_t>(k)].on) continue;
+      if (std::abs(d.y[e]) <= m.rate_normal_mw[k])
+        d.ref[e] = std::numeric_limits<double>::quiet_NaN();
+      else if (std::isnan(d.ref[e]))
+        d.ref[e] = std::abs(d.y[e]);
+    }
+    for (Index b = 0; b < nb; ++b) {
+      if (!m.bus_screened[static_cast<std::size_t>(b)]) continue;
+      const Index e = 2 * l + b;
+      if (d.y[e] >= m.v_normal_lo && d.y[e] <= m.v_normal_hi)
+        d.ref[e] = std::numeric_limits<double>::quiet_NaN();
+      else if (std::isnan(d.ref[e]))
+        d.ref[e] = d.y[e];
+    }
   }
   // The shortcut (docs/verifiers.md#certified-cvu, "Latency"): |δ_k| = |s_k·Δ| <= B_k =
   // min(‖s_k‖₂‖Δ‖₂, ‖s_k‖₁‖Δ‖∞), so an element whose measured headroom exceeds
@@ -641,36 +660,34 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   Index worst_e = -1, head_e = -1;
   CvuTest worst_t = CvuTest::none;
   d.elements_outside_normal = 0;
+  // The errors a_k·e + rel·|δ_k| are formed with std::fma: one rounding, the same in every
+  // build and inlining context (two products and a sum may be fused either way under
+  // -ffp-contract, which would break the bit-identity test of the fast screen).
   auto branch_end = [&](Index e) {
     const Index k = e < l ? e : e - l;
     const double rn = m.rate_normal_mw[k], re = m.rate_emergency_mw[k];
     const double sgn = d.pred[e] >= 0.0 ? 1.0 : -1.0, a = d.escale[e];
     // |P| on the band [−∞, rn] ⊂ [−∞, re]: magnitude and signed step towards the limit
     const double alt = d.pred[e] - d.step[e];
-    const double ea = a * ea_flow + m.error.flow_rel * std::abs(alt - d.y[e]);
+    const double ea = std::fma(a, ea_flow, m.error.flow_rel * std::abs(alt - d.y[e]));
     const bool alt_outside = std::abs(alt) + ea > re;
-    return detail::cvu_element(std::abs(d.pred[e]), sgn * d.step[e], d.ref[e],
-                               -std::numeric_limits<double>::infinity(), rn,
-                               -std::numeric_limits<double>::infinity(), re,
-                               a * d.e_flow_mw + m.error.flow_rel * std::abs(d.pred[e] - d.y[e]),
-                               a * es_flow + m.error.flow_rel * std::abs(d.step[e]), ea,
-                               m.u_flow_mw, m.tau_flow_mw, m.budget_flow_mw, alt_outside);
+    return detail::cvu_element(
+        std::abs(d.pred[e]), sgn * d.step[e], d.ref[e], -std::numeric_limits<double>::infinity(),
+        rn, -std::numeric_limits<double>::infinity(), re,
+        std::fma(a, d.e_flow_mw, m.error.flow_rel * std::abs(d.pred[e] - d.y[e])),
+        std::fma(a, es_flow, m.error.flow_rel * std::abs(d.step[e])), ea, m.u_flow_mw,
+        m.tau_flow_mw, m.budget_flow_mw, alt_outside);
   };
   for (Index e = 0; e < 2 * l; ++e) {
     const Index k = e < l ? e : e - l;
     if (!m.branches[static_cast<std::size_t>(k)].on) continue;
-    // the reference of the budget: where the element left N_k (cleared when it is back)
-    if (std::abs(d.y[e]) <= m.rate_normal_mw[k])
-      d.ref[e] = std::numeric_limits<double>::quiet_NaN();
-    else if (std::isnan(d.ref[e]))
-      d.ref[e] = std::abs(d.y[e]);
     if (!done(e)) continue;  // inside N_k with room: passes
     {
       // the normal test of cvu_element, the same arithmetic (min(|P| + ∞, rn − |P|) = rn − |P|):
       // an end that passes it needs nothing else
       const double normal =
           m.rate_normal_mw[k] - std::abs(d.pred[e]) -
-          (d.escale[e] * d.e_flow_mw + m.error.flow_rel * std::abs(d.pred[e] - d.y[e])) -
+          (std::fma(d.escale[e], d.e_flow_mw, m.error.flow_rel * std::abs(d.pred[e] - d.y[e]))) -
           m.u_flow_mw;
       if (normal >= 0.0) {
         d.head_margin[e] = normal;
@@ -714,25 +731,22 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   for (Index b = 0; b < nb; ++b) {
     if (!m.bus_screened[static_cast<std::size_t>(b)]) continue;
     const Index e = 2 * l + b;
-    if (d.y[e] >= m.v_normal_lo && d.y[e] <= m.v_normal_hi)
-      d.ref[e] = std::numeric_limits<double>::quiet_NaN();
-    else if (std::isnan(d.ref[e]))
-      d.ref[e] = d.y[e];
     if (!done(e)) continue;  // inside N_k with room: passes
     // the normal test of cvu_element, the same arithmetic: a bus that passes it needs no more
     const double a = d.escale[e];
     if (std::min(d.pred[e] - m.v_normal_lo, m.v_normal_hi - d.pred[e]) -
-            (a * d.e_voltage_pu + m.error.voltage_rel * std::abs(d.pred[e] - d.y[e])) -
+            (std::fma(a, d.e_voltage_pu, m.error.voltage_rel * std::abs(d.pred[e] - d.y[e]))) -
             m.u_voltage_pu >=
         0.0)
       continue;
     const double alt = d.pred[e] - d.step[e];
-    const double ea = a * ea_volt + m.error.voltage_rel * std::abs(alt - d.y[e]);
+    const double ea = std::fma(a, ea_volt, m.error.voltage_rel * std::abs(alt - d.y[e]));
     const bool alt_outside = alt - ea < m.v_emergency_lo || alt + ea > m.v_emergency_hi;
     const auto r = detail::cvu_element(
         d.pred[e], d.step[e], d.ref[e], m.v_normal_lo, m.v_normal_hi, m.v_emergency_lo,
-        m.v_emergency_hi, a * d.e_voltage_pu + m.error.voltage_rel * std::abs(d.pred[e] - d.y[e]),
-        a * es_volt + m.error.voltage_rel * std::abs(d.step[e]), ea, m.u_voltage_pu,
+        m.v_emergency_hi,
+        std::fma(a, d.e_voltage_pu, m.error.voltage_rel * std::abs(d.pred[e] - d.y[e])),
+        std::fma(a, es_volt, m.error.voltage_rel * std::abs(d.step[e])), ea, m.u_voltage_pu,
         m.tau_voltage_pu, m.budget_voltage_pu, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
     if (r.failed != CvuTest::none && r.margin < vworst) {
@@ -950,8 +964,13 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
     if (m.repair_early_stop && detail::cvu_no_room(m, d)) break;
     if (!detail::cvu_correct(m, d, setpoints_mw, action)) break;
     // a correction that keeps too little is refused if accepted: do not screen it
-    if (m.repair_early_stop && detail::cvu_kept(m, d, setpoints_mw, action) < m.repair_min_kept)
-      break;
+    if (m.repair_early_stop) {
+      const double kept = detail::cvu_kept(m, d, setpoints_mw, action);
+      if (kept < m.repair_min_kept) {
+        d.repair_kept = kept;
+        break;
+      }
+    }
     ++d.repair_steps;
     const Verdict v =
         detail::certified_cvu_screen(m, d, obs, setpoints_mw, alternative_mw, action, true);

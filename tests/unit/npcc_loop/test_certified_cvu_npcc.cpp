@@ -232,26 +232,33 @@ TEST_CASE("certified CVU: predictions hold on the dynamic plant after 30 s") {
     for (Index u = 0; u < a.size(); ++u) a[u] += 6.0 * nd(rng);
     cvu.check(plant, obs, a);
     const auto& d = cvu.data();
-    const VecX pred = d.pred;
+    const Index l = m.n_branches();
+    // every element's prediction (the screen skips those it proves inside N_k)
+    VecX pred(2 * l + m.n_buses());
+    pred.head(l) = d.y.head(l) + m.s_from * d.net_real;
+    pred.tail(m.n_buses()) = d.y.tail(m.n_buses()) + m.s_v * d.net_real;
     const double ef = d.e_flow_mw, ev = d.e_voltage_pu;
     for (int s = 0; s < 300; ++s) REQUIRE(plant.step(a) == StepStatus::ok);
     plant.observe(obs);
-    const Index l = m.n_branches();
-    double worst_f = 0, worst_v = 0;
-    // each element's error beyond its own share rel |δ_k| (docs/verifiers.md#certified-error)
+    double worst_f = 0, worst_v = 0;  // error beyond rel |δ_k|, over the element's own bound
+    // each element's error beyond its own share rel |δ_k|, against its own a_k (c1 x + c2 x²)
+    // (docs/verifiers.md#certified-error)
     for (Index k = 0; k < l; ++k)
-      worst_f = std::max(worst_f, std::abs(obs[L.p_branch + k] - pred[k]) -
-                                      m.error.flow_rel * std::abs(pred[k] - d.y[k]));
+      worst_f = std::max(worst_f, (std::abs(obs[L.p_branch + k] - pred[k]) -
+                                   m.error.flow_rel * std::abs(pred[k] - d.y[k])) /
+                                      (m.error.scale_of(k) * ef));
     for (Index b = 0; b < m.n_buses(); ++b)
-      worst_v =
-          std::max(worst_v, std::abs(obs[L.v + b] - pred[2 * l + b]) -
-                                m.error.voltage_rel * std::abs(pred[2 * l + b] - d.y[2 * l + b]));
+      if (m.bus_screened[static_cast<std::size_t>(b)])
+        worst_v =
+            std::max(worst_v, (std::abs(obs[L.v + b] - pred[2 * l + b]) -
+                               m.error.voltage_rel * std::abs(pred[2 * l + b] - d.y[2 * l + b])) /
+                                  (m.error.scale_of(2 * l + b) * ev));
     std::printf(
-        "  DAE after 30 s: ||d||_1 %.0f MW, flow error %.3f MW (bound %.3f), voltage "
-        "error %.2e p.u. (bound %.2e)\n",
-        d.norm_real_mw, worst_f, ef, worst_v, ev);
-    CHECK(worst_f <= ef);
-    CHECK(worst_v <= ev);
+        "  DAE after 30 s: ||d||_1 %.0f MW, largest error / own bound: flows %.3f, voltages "
+        "%.3f\n",
+        d.norm_real_mw, worst_f, worst_v);
+    CHECK(worst_f <= 1.0);
+    CHECK(worst_v <= 1.0);
   }
 }
 

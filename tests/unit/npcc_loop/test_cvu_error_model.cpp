@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <random>
 #include <string>
@@ -14,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "gridshield/npcc/certified_cvu_builder.hpp"
 #include "gridshield/npcc/cvu_error_model.hpp"
 #include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/quasi_static.hpp"
@@ -85,27 +87,27 @@ bool settled_change(const power::QuasiStaticModel& m, const power::QuasiStaticSe
   return verify::settled_output_change(delta, p, share, s.lambda_mw, lo, hi, net);
 }
 
-/// Max over in-service branch ends (MW) and live buses (p.u.) of |s net - true| - rel |s net|
-/// (what c1 x + c2 x^2 must cover) for the re-solved model; false when the oracle does not
-/// converge.
+/// Per element (from ends, to ends, buses) |s net - true| - rel |s net| (what
+/// scale_k (c1 x + c2 x^2) must cover) for the re-solved model, NaN for an element out of
+/// service or not energised; false when the oracle does not converge.
 bool ac_errors(const power::QuasiStaticModel& m, const power::QuasiStaticSensitivity& s,
-               const VecX& delta, const VecX& net, double rel_f, double rel_v, double& ef,
-               double& ev) {
+               const VecX& delta, const VecX& net, double rel_f, double rel_v, VecX& res) {
   const auto r = power::quasi_static_solve(m, delta);
   if (!r.converged) return false;
   VecX pf0, pt0;
   base_flows(m, pf0, pt0);
   const VecX pf = s.p_from_mw * net, pt = s.p_to_mw * net, pv = s.vm_pu * net;
-  ef = ev = 0.0;
-  for (Index k = 0; k < m.n_branches(); ++k) {
+  const Index l = m.n_branches();
+  res.setConstant(2 * l + m.n_bus(), std::nan(""));
+  for (Index k = 0; k < l; ++k) {
     if (!m.branches[static_cast<std::size_t>(k)].on) continue;
-    ef = std::max(
-        {ef, std::abs(pf[k] - (r.s_from[k].real() * m.base_mva - pf0[k])) - rel_f * std::abs(pf[k]),
-         std::abs(pt[k] - (r.s_to[k].real() * m.base_mva - pt0[k])) - rel_f * std::abs(pt[k])});
+    res[k] = std::abs(pf[k] - (r.s_from[k].real() * m.base_mva - pf0[k])) - rel_f * std::abs(pf[k]);
+    res[l + k] =
+        std::abs(pt[k] - (r.s_to[k].real() * m.base_mva - pt0[k])) - rel_f * std::abs(pt[k]);
   }
   for (Index i = 0; i < m.n_bus(); ++i)
     if (m.live[static_cast<std::size_t>(i)])
-      ev = std::max(ev, std::abs(pv[i] - (r.vm[i] - m.vm[i])) - rel_v * std::abs(pv[i]));
+      res[2 * l + i] = std::abs(pv[i] - (r.vm[i] - m.vm[i])) - rel_v * std::abs(pv[i]);
   return true;
 }
 
@@ -140,10 +142,36 @@ TEST_CASE("CVU error model: the header equals the committed JSON") {
   CHECK(k.voltage_c1 >= 0.0);
   CHECK(k.voltage_c2 >= 0.0);
   CHECK(j.at("held_out_exceed_total").get<int>() == 0);
+  // per element: the header's scales are the JSON's, sized for this case, in [0, 1]
+  const auto& pe = j.at("per_element");
+  CHECK(pe.at("branches").get<std::size_t>() == npcc::kCvuErrorBranches);
+  CHECK(pe.at("buses").get<std::size_t>() == npcc::kCvuErrorBuses);
+  CHECK(npcc::kCvuErrorBranches == static_cast<std::size_t>(power::Npcc140Plant::kBranches));
+  CHECK(npcc::kCvuErrorBuses == static_cast<std::size_t>(power::Npcc140Plant::kBuses));
+  const auto sc = pe.at("scale").get<std::vector<double>>();
+  REQUIRE(sc.size() == npcc::kCvuErrorScale.size());
+  int differ = 0, outside = 0;
+  for (std::size_t e = 0; e < sc.size(); ++e) {
+    differ += sc[e] != doctest::Approx(npcc::kCvuErrorScale[e]).epsilon(1e-12) ? 1 : 0;
+    outside += npcc::kCvuErrorScale[e] >= 0.0 && npcc::kCvuErrorScale[e] <= 1.0 ? 0 : 1;
+  }
+  CHECK(differ == 0);
+  CHECK(outside == 0);
+  CHECK(pe.at("held_out").at("ac").at("samples_exceed").get<int>() == 0);
+  CHECK(pe.at("held_out").at("dae").at("samples_exceed").get<int>() == 0);
+  // the shipped settings carry the scales
+  const npcc::CvuSettings cs;
+  REQUIRE(cs.error.scale.size() == static_cast<Index>(sc.size()));
+  CHECK(cs.error.scale[0] == npcc::kCvuErrorScale[0]);
 }
 
-TEST_CASE("CVU error model: fresh AC-oracle samples at load 0.9 and 1.1 stay under the bound") {
+TEST_CASE(
+    "CVU error model: fresh AC-oracle samples at load 0.9 and 1.1 stay under every element's "
+    "bound") {
   const auto& k = npcc::kCvuErrorModel;
+  const auto& sc = npcc::kCvuErrorScale;
+  const auto nl = static_cast<Index>(npcc::kCvuErrorBranches);
+  double worst_f = 0.0, worst_v = 0.0;  // largest residual / own bound
   std::mt19937_64 rng(0xC0FFEE);
   auto uniform = [&rng] { return (static_cast<double>(rng() >> 11) + 0.5) * 0x1.0p-53; };
   auto normal = [&] {
@@ -194,17 +222,31 @@ TEST_CASE("CVU error model: fresh AC-oracle samples at load 0.9 and 1.1 stay und
       if (!settled_change(m, s, delta, net)) continue;  // the CVU rejects these
       const double x = net.lpNorm<1>();
       if (x < 1.0) continue;  // the bound is fitted on [1, 3000] MW
-      double ef = 0, ev = 0;
+      VecX res;
       // cvu_error_fit skips those that do not converge too
-      if (!ac_errors(m, s, delta, net, k.flow_rel, k.voltage_rel, ef, ev)) continue;
+      if (!ac_errors(m, s, delta, net, k.flow_rel, k.voltage_rel, res)) continue;
       CAPTURE(load);
       CAPTURE(kind);
       CAPTURE(x);
-      CHECK(ef <= bound(k.flow_c1, k.flow_c2, x));
-      CHECK(ev <= bound(k.voltage_c1, k.voltage_c2, x));
+      int over = 0;
+      for (Index e = 0; e < res.size(); ++e) {
+        if (std::isnan(res[e])) continue;
+        const bool flow = e < 2 * nl;
+        const double b =
+            sc[static_cast<std::size_t>(e)] *
+            (flow ? bound(k.flow_c1, k.flow_c2, x) : bound(k.voltage_c1, k.voltage_c2, x));
+        // the global bound covers the element too (the scale is at most 1)
+        over += res[e] > b ? 1 : 0;
+        if (b > 0) (flow ? worst_f : worst_v) = std::max(flow ? worst_f : worst_v, res[e] / b);
+      }
+      CHECK(over == 0);
       ++checked;
     }
   }
+  std::printf(
+      "  per-element re-check: %d samples, largest residual / own bound %.3f (flows), "
+      "%.3f (voltages)\n",
+      checked, worst_f, worst_v);
   CHECK(checked >= 40);
 }
 

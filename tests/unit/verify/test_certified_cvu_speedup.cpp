@@ -34,7 +34,10 @@ using gv::CvuTest;
 using gv::settled_output_change;
 
 namespace reference {
-// The screen, correction and check as they were before the fast screen (commit 99b46c8).
+// The screen, correction and check as they were before the fast screen (commit 99b46c8), with
+// the per-element error scale a_k since the certified error became per element (the rule
+// changed in both), the budgets' references set from the measurement for every element (both)
+// and without the repair's early stop (compared separately below).
 inline Verdict screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
                       const Eigen::Ref<const VecX>& obs, const Eigen::Ref<const VecX>& setpoints_mw,
                       const Eigen::Ref<const VecX>& alternative_mw, Eigen::Ref<VecX> action,
@@ -96,6 +99,24 @@ inline Verdict screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
               : 0.0;
   }
   d.y.tail(nb) = obs.segment(m.v_offset, nb);
+  // the budgets' references from the measurement, for every element (since the repair's early
+  // stop: a screen that stops at a branch no longer leaves the buses' references unset)
+  for (Index e = 0; e < 2 * l; ++e) {
+    const Index k = e < l ? e : e - l;
+    if (!m.branches[static_cast<std::size_t>(k)].on) continue;
+    if (std::abs(d.y[e]) <= m.rate_normal_mw[k])
+      d.ref[e] = std::numeric_limits<double>::quiet_NaN();
+    else if (std::isnan(d.ref[e]))
+      d.ref[e] = std::abs(d.y[e]);
+  }
+  for (Index b = 0; b < nb; ++b) {
+    if (!m.bus_screened[static_cast<std::size_t>(b)]) continue;
+    const Index e = 2 * l + b;
+    if (d.y[e] >= m.v_normal_lo && d.y[e] <= m.v_normal_hi)
+      d.ref[e] = std::numeric_limits<double>::quiet_NaN();
+    else if (std::isnan(d.ref[e]))
+      d.ref[e] = d.y[e];
+  }
   d.pred.head(l).noalias() = m.s_from * d.net_real;
   d.pred.segment(l, l).noalias() = m.s_to * d.net_real;
   d.pred.tail(nb).noalias() = m.s_v * d.net_real;
@@ -114,20 +135,16 @@ inline Verdict screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
     if (!m.branches[static_cast<std::size_t>(k)].on) continue;
     const double rn = m.rate_normal_mw[k], re = m.rate_emergency_mw[k];
     const double sgn = d.pred[e] >= 0.0 ? 1.0 : -1.0;
-    if (std::abs(d.y[e]) <= rn)
-      d.ref[e] = std::numeric_limits<double>::quiet_NaN();
-    else if (std::isnan(d.ref[e]))
-      d.ref[e] = std::abs(d.y[e]);
     // |P| on the band [−∞, rn] ⊂ [−∞, re]: magnitude and signed step towards the limit
-    const double alt = d.pred[e] - d.step[e];
-    const double ea = ea_flow + m.error.flow_rel * std::abs(alt - d.y[e]);
+    const double alt = d.pred[e] - d.step[e], a = m.error.scale_of(e);
+    const double ea = std::fma(a, ea_flow, m.error.flow_rel * std::abs(alt - d.y[e]));
     const bool alt_outside = std::abs(alt) + ea > re;
     const auto r = gv::detail::cvu_element(
         std::abs(d.pred[e]), sgn * d.step[e], d.ref[e], -std::numeric_limits<double>::infinity(),
         rn, -std::numeric_limits<double>::infinity(), re,
-        d.e_flow_mw + m.error.flow_rel * std::abs(d.pred[e] - d.y[e]),
-        es_flow + m.error.flow_rel * std::abs(d.step[e]), ea, m.u_flow_mw, m.tau_flow_mw,
-        m.budget_flow_mw, alt_outside);
+        std::fma(a, d.e_flow_mw, m.error.flow_rel * std::abs(d.pred[e] - d.y[e])),
+        std::fma(a, es_flow, m.error.flow_rel * std::abs(d.step[e])), ea, m.u_flow_mw,
+        m.tau_flow_mw, m.budget_flow_mw, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
     if (r.failed != CvuTest::none) {
       if (r.margin < worst) {
@@ -156,18 +173,15 @@ inline Verdict screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
   for (Index b = 0; b < nb; ++b) {
     if (!m.bus_screened[static_cast<std::size_t>(b)]) continue;
     const Index e = 2 * l + b;
-    if (d.y[e] >= m.v_normal_lo && d.y[e] <= m.v_normal_hi)
-      d.ref[e] = std::numeric_limits<double>::quiet_NaN();
-    else if (std::isnan(d.ref[e]))
-      d.ref[e] = d.y[e];
-    const double alt = d.pred[e] - d.step[e];
-    const double ea = ea_volt + m.error.voltage_rel * std::abs(alt - d.y[e]);
+    const double alt = d.pred[e] - d.step[e], a = m.error.scale_of(e);
+    const double ea = std::fma(a, ea_volt, m.error.voltage_rel * std::abs(alt - d.y[e]));
     const bool alt_outside = alt - ea < m.v_emergency_lo || alt + ea > m.v_emergency_hi;
     const auto r = gv::detail::cvu_element(
         d.pred[e], d.step[e], d.ref[e], m.v_normal_lo, m.v_normal_hi, m.v_emergency_lo,
-        m.v_emergency_hi, d.e_voltage_pu + m.error.voltage_rel * std::abs(d.pred[e] - d.y[e]),
-        es_volt + m.error.voltage_rel * std::abs(d.step[e]), ea, m.u_voltage_pu, m.tau_voltage_pu,
-        m.budget_voltage_pu, alt_outside);
+        m.v_emergency_hi,
+        std::fma(a, d.e_voltage_pu, m.error.voltage_rel * std::abs(d.pred[e] - d.y[e])),
+        std::fma(a, es_volt, m.error.voltage_rel * std::abs(d.step[e])), ea, m.u_voltage_pu,
+        m.tau_voltage_pu, m.budget_voltage_pu, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
     if (r.failed != CvuTest::none && r.margin < vworst) {
       vworst = r.margin;
@@ -301,6 +315,9 @@ struct Pair {
   const CertifiedCvuModel& m;
   CertifiedCvuData fast, ref;
   int checks = 0, kinds[3] = {0, 0, 0}, repaired = 0, budget = 0, skipped = 0, predicted = 0;
+  /// With the early stop (m.repair_early_stop): repairs the reference made that the early stop
+  /// gave up (a rejection instead), and the reference's repairs by projection.
+  int lost = 0, ref_repaired = 0;
   explicit Pair(const CertifiedCvuModel& model) : m(model), fast(model), ref(model) {}
 
   /// Checks `action` both ways; @return the fast one's verdict and repaired action.
@@ -312,6 +329,31 @@ struct Pair {
     ++kinds[static_cast<int>(v.kind)];
     repaired += fast.repair_steps > 0 && v.kind == VerdictKind::repair ? 1 : 0;
     budget += fast.failed_test == CvuTest::budget ? 1 : 0;
+    const bool early = m.repair_early_stop;
+    ref_repaired += ref.repair_steps > 0 && w.kind == VerdictKind::repair ? 1 : 0;
+    if (early && v.kind == VerdictKind::reject && w.kind == VerdictKind::repair &&
+        ref.repair_steps > 0) {
+      // the early stop gave up a repair: the fast check's rejection is its first screen's
+      ++lost;
+      REQUIRE(fast.repair_steps <= ref.repair_steps);
+      return v;
+    }
+    CAPTURE(early);
+    CAPTURE(static_cast<int>(v.kind));
+    CAPTURE(static_cast<int>(w.kind));
+    CAPTURE(v.margin);
+    CAPTURE(w.margin);
+    CAPTURE(fast.repair_steps);
+    CAPTURE(ref.repair_steps);
+    CAPTURE(m.error.scale.size());
+    CAPTURE(static_cast<int>(fast.failed_test));
+    CAPTURE(static_cast<int>(ref.failed_test));
+    CAPTURE(fast.binding_index);
+    CAPTURE(ref.binding_index);
+    CAPTURE(fast.margin);
+    CAPTURE(ref.margin);
+    CAPTURE(v.margin - w.margin);
+    CAPTURE(checks);
     REQUIRE(v.kind == w.kind);
     REQUIRE(v.reason == w.reason);
     REQUIRE(v.element == w.element);
@@ -321,8 +363,14 @@ struct Pair {
     REQUIRE(fast.binding_index == ref.binding_index);
     REQUIRE(fast.failed_test == ref.failed_test);
     REQUIRE(same(fast.margin, ref.margin));
-    REQUIRE(fast.repair_steps == ref.repair_steps);
-    REQUIRE(same(fast.repair_kept, ref.repair_kept));
+    if (early) {
+      // fewer corrections tried; what is kept is only known for those tried
+      REQUIRE(fast.repair_steps <= ref.repair_steps);
+      if (v.kind == VerdictKind::repair) REQUIRE(same(fast.repair_kept, ref.repair_kept));
+    } else {
+      REQUIRE(fast.repair_steps == ref.repair_steps);
+      REQUIRE(same(fast.repair_kept, ref.repair_kept));
+    }
     REQUIRE(fast.repaired_kind == ref.repaired_kind);
     REQUIRE(fast.elements_outside_normal == ref.elements_outside_normal);
     REQUIRE(fast.clipped_units == ref.clipped_units);
@@ -349,8 +397,10 @@ struct Pair {
 
 /// The NPCC model with its certified error scaled by `k` (the committed one rejects almost
 /// every step; smaller ones let proposals pass and repairs succeed).
-CertifiedCvuModel scaled(const CertifiedCvuModel& m0, double k, double tau_k = 1.0) {
+CertifiedCvuModel scaled(const CertifiedCvuModel& m0, double k, double tau_k = 1.0,
+                         bool early_stop = false) {
   CertifiedCvuModel m = m0;
+  m.repair_early_stop = early_stop;
   m.error.flow_c1 *= k;
   m.error.flow_c2 *= k;
   m.error.voltage_c1 *= k;
@@ -368,6 +418,14 @@ TEST_CASE("CertifiedCvu fast screen: bit-identical to the reference on the NPCC 
   std::vector<CertifiedCvuModel> models;
   for (double k : {1.0, 0.1, 0.01, 0.0}) models.push_back(scaled(m0, k));
   models.push_back(scaled(m0, 0.01, 0.05));  // small materiality: budgets and worsening
+  {
+    // the global form (no per-element scale), as for a case without a fit
+    CertifiedCvuModel g = scaled(m0, 0.1);
+    g.error.scale.resize(0);
+    models.push_back(g);
+  }
+  // the repair's early stop against the reference without it
+  for (double k : {1.0, 0.1, 0.01}) models.push_back(scaled(m0, k, 1.0, true));
   std::vector<Pair> pairs;
   pairs.reserve(models.size() + 2);
   for (const auto& m : models) pairs.emplace_back(m);
@@ -419,7 +477,7 @@ TEST_CASE("CertifiedCvu fast screen: bit-identical to the reference on the NPCC 
   plant.schedule(
       gp::dynamics::Event{plant.time_s() + 0.05, gp::dynamics::EventKind::branch_trip, 5});
   for (int t = 0; t < 3; ++t) REQUIRE(plant.step(plant.setpoints()) == gridshield::StepStatus::ok);
-  const CertifiedCvuModel m_out = gridshield::npcc::certified_cvu_model(plant);
+  const CertifiedCvuModel m_out = scaled(gridshield::npcc::certified_cvu_model(plant), 1.0);
   REQUIRE(!m_out.branches[5].on);
   const CertifiedCvuModel m_out_small = scaled(m_out, 0.01);
   pairs.emplace_back(m_out);
@@ -434,7 +492,12 @@ TEST_CASE("CertifiedCvu fast screen: bit-identical to the reference on the NPCC 
     }
   int checks = 0, pass = 0, repair = 0, reject = 0, repaired = 0, budget = 0;
   long skipped = 0, predicted = 0;
+  int lost = 0, early_ref_repaired = 0;
   for (const auto& p : pairs) {
+    if (p.m.repair_early_stop) {
+      lost += p.lost;
+      early_ref_repaired += p.ref_repaired;
+    }
     checks += p.checks;
     pass += p.kinds[static_cast<int>(VerdictKind::pass)];
     repair += p.kinds[static_cast<int>(VerdictKind::repair)];
@@ -448,6 +511,11 @@ TEST_CASE("CertifiedCvu fast screen: bit-identical to the reference on the NPCC 
       "  fast vs reference CVU: %d checks (%d pass, %d repair of which %d by projection, %d "
       "reject, %d budget), %ld element predictions skipped, %ld made: all identical\n",
       checks, pass, repair, repaired, reject, budget, skipped, predicted);
+  std::printf(
+      "  early stop: %d of the reference's %d repairs by projection given up (a rejection "
+      "instead), every other verdict identical\n",
+      lost, early_ref_repaired);
+  CHECK(early_ref_repaired > 0);
   // not vacuous: every path ran, and the shortcut skipped and made predictions
   CHECK(checks >= 3500);
   CHECK(pass > 100);
