@@ -22,6 +22,11 @@ function(gridshield_add_program src outdir prefix)
   set(run_by_tests dt_infer paper_report gridshield_simulate gridshield_eigen)
   if(GRIDSHIELD_EXAMPLES_UNTESTED_OPT AND NOT name IN_LIST run_by_tests)
     target_compile_options(${name} PRIVATE ${GRIDSHIELD_EXAMPLES_UNTESTED_OPT})
+    # g++ 12 at -O0 warns inside its own AVX-512 intrinsics (the `__Y = __Y` idiom of
+    # avx512fintrin.h, reached through Eigen's packet math): noise, not our code.
+    if(GRIDSHIELD_EXAMPLES_UNTESTED_OPT STREQUAL "-O0" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+      target_compile_options(${name} PRIVATE -Wno-uninitialized)
+    endif()
   endif()
   # Models are found at run time (gridshield/io/model_search.hpp): beside the program, then in
   # the install prefix, then in $GRIDSHIELD_MODELS; no source path is baked in for them.
