@@ -11,6 +11,7 @@
 
 #include "gridshield/core/error.hpp"
 #include "gridshield/npcc/cvu_error_model.hpp"
+#include "gridshield/npcc/operating_point_watch.hpp"
 #include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/quasi_static.hpp"
 #include "gridshield/power/settled_sensitivity.hpp"
@@ -190,16 +191,14 @@ inline verify::CertifiedCvu make_certified_cvu(const power::Npcc140Plant& plant,
 /// `CvuSettings::refresh_load_drift_mw`.
 class CvuRefresher {
  public:
-  CvuRefresher(const power::Npcc140Plant& plant, CvuSettings s) : s_(std::move(s)) {
-    remember(plant);
-  }
+  CvuRefresher(const power::Npcc140Plant& plant, CvuSettings s) : s_(std::move(s)), watch_(plant) {}
 
   /// @return true when the CVU was re-linearised. A model that cannot be formed (an islanded
   /// network) keeps the previous one and counts a failure.
   template <class Cvu>
   bool maybe_refresh(Cvu& cvu, const power::Npcc140Plant& plant) {
     if (!needs_refresh(plant)) return false;
-    remember(plant);
+    watch_.remember(plant);
     try {
       cvu.refresh(certified_cvu_model(plant, s_));
     } catch (const Error&) {
@@ -211,43 +210,15 @@ class CvuRefresher {
   }
 
   [[nodiscard]] bool needs_refresh(const power::Npcc140Plant& plant) const {
-    if (plant.dae().branch_status() != branch_on_ || unit_on_ != unit_on_from(plant)) return true;
-    return (load_mw(plant) - load_mw_).lpNorm<1>() > s_.refresh_load_drift_mw;
+    return watch_.moved(plant, s_.refresh_load_drift_mw);
   }
 
   [[nodiscard]] int refreshes() const noexcept { return refreshes_; }
   [[nodiscard]] int failures() const noexcept { return failures_; }
 
  private:
-  static std::vector<std::uint8_t> unit_on_from(const power::Npcc140Plant& plant) {
-    std::vector<std::uint8_t> on;
-    for (const auto& u : plant.dae().units()) on.push_back(u.in_service ? 1 : 0);
-    return on;
-  }
-  void remember(const power::Npcc140Plant& plant) {
-    branch_on_ = plant.dae().branch_status();
-    unit_on_ = unit_on_from(plant);
-    load_mw_ = load_mw(plant);
-  }
-  /// The loads' conductance at 1 p.u., MW: what load events change (the measured P_load also
-  /// moves with the voltage, which is not a change of operating point).
-  static VecX load_mw(const power::Npcc140Plant& plant) {
-    const auto& y = plant.dae().load_admittance();
-    VecX p(static_cast<Index>(y.size()));
-    for (std::size_t i = 0; i < y.size(); ++i)
-      p[static_cast<Index>(i)] = y[i].real() * plant.network().base_mva;
-    const auto& sys = plant.dae();  // constant-power and constant-current parts, if any
-    for (Index l = 0; l < sys.n_loads(); ++l)
-      p[sys.model().load_bus[static_cast<std::size_t>(l)]] +=
-          (sys.load_power_part()[static_cast<std::size_t>(l)].real() +
-           sys.load_current_part()[static_cast<std::size_t>(l)].real()) *
-          plant.network().base_mva;
-    return p;
-  }
-
   CvuSettings s_;
-  std::vector<std::uint8_t> branch_on_, unit_on_;
-  VecX load_mw_;
+  OperatingPointWatch watch_;
   int refreshes_ = 0, failures_ = 0;
 };
 

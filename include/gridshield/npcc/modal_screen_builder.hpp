@@ -23,6 +23,7 @@
 #include "gridshield/control/pid_agc.hpp"
 #include "gridshield/core/error.hpp"
 #include "gridshield/core/types.hpp"
+#include "gridshield/npcc/operating_point_watch.hpp"
 #include "gridshield/npcc/plant.hpp"
 #include "gridshield/npcc/small_signal_loop.hpp"
 #include "gridshield/verify/modal_screen.hpp"
@@ -190,16 +191,15 @@ inline verify::ModalScreen make_modal_screen(const power::Npcc140Plant& plant,
 /// (`ModalScreen::off()`) is left off.
 class ModalRefresher {
  public:
-  ModalRefresher(const power::Npcc140Plant& plant, ModalSettings s) : s_(std::move(s)) {
-    remember(plant);
-  }
+  ModalRefresher(const power::Npcc140Plant& plant, ModalSettings s)
+      : s_(std::move(s)), watch_(plant) {}
 
   /// @return true when the screen was re-linearised. A model that cannot be formed (an islanded
   /// network, no inter-area mode in the band) keeps the previous one and counts a failure.
   bool maybe_refresh(verify::ModalScreen& modal, const power::Npcc140Plant& plant,
                      const control::PidAgc& fallback) {
     if (!modal.enabled() || !needs_refresh(plant)) return false;
-    remember(plant);
+    watch_.remember(plant);
     try {
       modal.refresh(modal_screen_model(plant, fallback, s_), true);
     } catch (const Error&) {
@@ -211,36 +211,15 @@ class ModalRefresher {
   }
 
   [[nodiscard]] bool needs_refresh(const power::Npcc140Plant& plant) const {
-    if (plant.dae().branch_status() != branch_on_ || unit_on_ != unit_on_from(plant)) return true;
-    return (load_mw(plant) - load_mw_).lpNorm<1>() > s_.refresh_load_drift_mw;
+    return watch_.moved(plant, s_.refresh_load_drift_mw);
   }
 
   [[nodiscard]] int refreshes() const noexcept { return refreshes_; }
   [[nodiscard]] int failures() const noexcept { return failures_; }
 
  private:
-  static std::vector<std::uint8_t> unit_on_from(const power::Npcc140Plant& plant) {
-    std::vector<std::uint8_t> on;
-    for (const auto& u : plant.dae().units()) on.push_back(u.in_service ? 1 : 0);
-    return on;
-  }
-  void remember(const power::Npcc140Plant& plant) {
-    branch_on_ = plant.dae().branch_status();
-    unit_on_ = unit_on_from(plant);
-    load_mw_ = load_mw(plant);
-  }
-  /// The loads' conductance at 1 p.u., MW (what load events change).
-  static VecX load_mw(const power::Npcc140Plant& plant) {
-    const auto& y = plant.dae().load_admittance();
-    VecX p(static_cast<Index>(y.size()));
-    for (std::size_t i = 0; i < y.size(); ++i)
-      p[static_cast<Index>(i)] = y[i].real() * plant.network().base_mva;
-    return p;
-  }
-
   ModalSettings s_;
-  std::vector<std::uint8_t> branch_on_, unit_on_;
-  VecX load_mw_;
+  OperatingPointWatch watch_;
   int refreshes_ = 0, failures_ = 0;
 };
 
