@@ -99,6 +99,11 @@ Formulation (docs/dt.md#formulation; every choice is recorded in the model's con
                       observations, told every applied action (an approximation of what
                       gen_dataset records: one AGC for every episode's randomised plant)
   --low-inertia L     plant variant of --reference-agc (default 0.30, gen_dataset's default)
+  --residual-mode M   increment (default: the shadow AGC is told every applied action, the
+                      residual corrects its increment) or level (docs/dt.md#level-residual: the
+                      shadow AGC runs free, targets = applied - the free AGC's output, computed
+                      here by replaying the tuned AGC of the --low-inertia variant on each
+                      episode's observations; the dataset's reference_actions are not used)
   --action-scaling M  max (default: 1.1 x the largest |target|) or quantile
   --scale-quantile Q  quantile of |target| used by --action-scaling quantile (default 0.99)
   --loss L            mse (default) or huber; --huber-delta X (default 1, normalised units)
@@ -152,7 +157,7 @@ struct Args {
   bool zero_init_head = false, reference_agc = false;
   int closed_loop = 0;
   bool closed_loop_shield = false;
-  std::string rtg = "absolute";
+  std::string rtg = "absolute", residual_mode = "increment";
   int select_closed_loop = 0;
   std::uint64_t select_seed = 27182;
 };
@@ -236,6 +241,8 @@ Args parse(int argc, char** argv) {
       a.integral_tau = std::stod(need(i));
     else if (k == "--reference-agc")
       a.reference_agc = true;
+    else if (k == "--residual-mode")
+      a.residual_mode = need(i);
     else if (k == "--low-inertia")
       a.low_inertia = std::stod(need(i));
     else if (k == "--action-scaling")
@@ -286,6 +293,9 @@ Args parse(int argc, char** argv) {
   one_of(a.lr_schedule, "--lr-schedule", "constant", "cosine");
   one_of(a.prompt, "--prompt", "best", "held-out");
   one_of(a.rtg, "--rtg", "absolute", "relative");
+  one_of(a.residual_mode, "--residual-mode", "increment", "level");
+  if (a.residual_mode == "level" && a.action_space != "area_residual")
+    throw std::runtime_error("--residual-mode level needs --action-space area_residual");
   if (a.select_closed_loop < 0) throw std::runtime_error("--select-closed-loop must be >= 0");
   if (a.action_space == "area_residual") a.action_mode = "absolute";
   if (a.lambda < 0) a.lambda = a.action_mode == "absolute" ? 0.0 : 0.01;
@@ -358,8 +368,10 @@ dtt::EvaluationSetup evaluation_setup(const dtt::OfflineDataset& ds, double even
 /// --reference-agc: the tuned AGC of the `low_inertia` variant run in shadow over each episode's
 /// observations and told every applied action, as gen_dataset records reference_actions
 /// (docs/dataset.md), but with one plant for all episodes (gen_dataset randomises each).
+/// `told_applied` false (--residual-mode level, docs/dt.md#level-residual): the AGC runs free,
+/// its state driven by the observations only.
 void shadow_reference_actions(dtt::OfflineDataset& d, const std::vector<dtt::Episode>& eps,
-                              double low_inertia) {
+                              double low_inertia, bool told_applied = true) {
   namespace gs = gridshield;
   gs::power::Npcc140PlantConfig pc;
   pc.low_inertia_level = low_inertia;
@@ -377,6 +389,7 @@ void shadow_reference_actions(dtt::OfflineDataset& d, const std::vector<dtt::Epi
       obs = Eigen::Map<const Eigen::VectorXf>(&d.observations[t * S], S).cast<double>();
       (void)agc.act(obs, ref);
       for (gs::Index u = 0; u < A; ++u) d.reference_actions[t * A + u] = static_cast<float>(ref[u]);
+      if (!told_applied) continue;
       app = Eigen::Map<const Eigen::VectorXf>(&d.actions[t * A], A).cast<double>();
       agc.on_applied(app);
     }
@@ -750,10 +763,17 @@ int main(int argc, char** argv) {
       fcfg.state_features = a.state_features == "full" ? gridshield::dt::StateFeatures::full
                                                        : gridshield::dt::StateFeatures::compact;
       fcfg.ace_integral_tau_s = a.integral_tau;
+      if (a.residual_mode == "level") fcfg.residual_mode = gridshield::dt::ResidualMode::level;
     }
     const dtt::Formulation form = formulation_of(fcfg);
-    if (form.action_space == gridshield::dt::ActionSpace::area_residual &&
-        raw.reference_actions.empty() && a.reference_agc) {
+    if (fcfg.residual_mode == gridshield::dt::ResidualMode::level) {
+      std::printf(
+          "  residual_mode level: replaying the free tuned AGC (low inertia %.2f, never told the "
+          "applied action) on each episode's observations for the reference actions\n",
+          a.low_inertia);
+      shadow_reference_actions(raw, eps, a.low_inertia, false);
+    } else if (form.action_space == gridshield::dt::ActionSpace::area_residual &&
+               raw.reference_actions.empty() && a.reference_agc) {
       std::printf(
           "  no reference_actions in the data: running the tuned AGC (low inertia %.2f) "
           "in shadow (--reference-agc)\n",
@@ -823,6 +843,7 @@ int main(int argc, char** argv) {
     cfg.target_return = norm.target_return;
     cfg.action_mode = nopt.mode;
     cfg.action_space = fcfg.action_space;
+    cfg.residual_mode = fcfg.residual_mode;
     cfg.state_features = fcfg.state_features;
     cfg.ace_integral_tau_s = fcfg.ace_integral_tau_s;
     cfg.feature_dt_s = fcfg.feature_dt_s;
@@ -1052,6 +1073,7 @@ int main(int argc, char** argv) {
                         {"action_space", a.action_space},
                         {"state_features", a.state_features},
                         {"reference_agc", a.reference_agc},
+                        {"residual_mode", a.residual_mode},
                         {"action_scaling", a.action_scaling},
                         {"scale_quantile", a.scale_quantile},
                         {"loss", a.loss},

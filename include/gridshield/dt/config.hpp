@@ -34,6 +34,14 @@ enum class ActionMode { delta, absolute };
 ///    that outputs 0 proposes exactly the AGC's setpoints.
 enum class ActionSpace { units, area_residual };
 
+/// @brief What the area residual corrects (docs/dt.md#level-residual; area_residual only).
+///  - increment: the reference AGC runs in shadow told every applied action (bumpless), so the
+///    residual corrects the AGC's increment and a constant bias accumulates in the dispatch.
+///  - level: the reference AGC runs free (its state driven by the observations only, never told
+///    the applied action); setpoints = its output + the residual, so a constant bias only shifts
+///    the setpoints by a constant, whose ACE the AGC's integral action then removes.
+enum class ResidualMode { increment, level };
+
 /// @brief What one state token is built from (docs/dt.md#formulation).
 ///  - full: the whole observation (708 values on the NPCC plant).
 ///  - compact: dt::CompactFeatures of the observation (dt/features.hpp): per-area ACE, its
@@ -78,8 +86,9 @@ struct Config {
   ActionMode action_mode = ActionMode::delta;  ///< key `action_mode`, optional (default delta)
   // Formulation keys (docs/dt.md#formulation): optional, written only when not the default, so
   // files of the paper formulation keep their exact config.
-  ActionSpace action_space = ActionSpace::units;       ///< key `action_space`
-  StateFeatures state_features = StateFeatures::full;  ///< key `state_features`
+  ActionSpace action_space = ActionSpace::units;         ///< key `action_space`
+  ResidualMode residual_mode = ResidualMode::increment;  ///< key `residual_mode`
+  StateFeatures state_features = StateFeatures::full;    ///< key `state_features`
   /// Leak time constant of the compact features' ACE integral, s (0 = a plain running sum).
   double ace_integral_tau_s = 30.0;
   /// Control period the compact features' differences and integral use, s.
@@ -162,6 +171,8 @@ struct Config {
       bad("action_mode",
           "must be absolute with action_space area_residual (the residual is a level on top of "
           "the AGC, not a change)");
+    if (residual_mode == ResidualMode::level && action_space != ActionSpace::area_residual)
+      bad("residual_mode", "level needs action_space area_residual");
   }
 
   /// True when the prompt is clamped (rtg_min and rtg_max were recorded).
@@ -186,6 +197,8 @@ struct Config {
     const Config d;  // formulation keys only when they differ from the paper's defaults
     if (action_space != d.action_space)
       j["action_space"] = action_space == ActionSpace::units ? "units" : "area_residual";
+    if (residual_mode != d.residual_mode)
+      j["residual_mode"] = residual_mode == ResidualMode::increment ? "increment" : "level";
     if (state_features != d.state_features)
       j["state_features"] = state_features == StateFeatures::full ? "full" : "compact";
     if (state_features == StateFeatures::compact) {
@@ -292,6 +305,8 @@ struct Config {
     };
     choice("action_space", "units", "area_residual", c.action_space, ActionSpace::units,
            ActionSpace::area_residual);
+    choice("residual_mode", "increment", "level", c.residual_mode, ResidualMode::increment,
+           ResidualMode::level);
     choice("state_features", "full", "compact", c.state_features, StateFeatures::full,
            StateFeatures::compact);
     choice("loss", "mse", "huber", c.loss, LossKind::mse, LossKind::huber);

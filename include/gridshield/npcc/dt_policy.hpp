@@ -160,7 +160,12 @@ inline dt::DtPolicy make_dt_policy(const power::Npcc140Plant& plant,
 ///     with α the AGC's participation factors (Σ over an area = 1, so the area's total moves by
 ///     r_a). A head that outputs 0 gives r = 0 and out = ref exactly: a collapsed model is the
 ///     AGC, not "no control".
-///  3. on_applied(a): the AGC tracks a; the inner policy records the applied residual
+///     With `residual_mode: level` (docs/dt.md#level-residual) the reference AGC runs free:
+///     it is never told the applied action, so ref is what the tuned AGC alone would output on
+///     these observations and a constant r shifts the setpoints by a constant instead of
+///     accumulating in them.
+///  3. on_applied(a): the AGC tracks a (increment mode only); the inner policy records the
+///     applied residual
 ///     Σ_{i in area}(a_i − ref_i) (or a itself in `units`) and the reward of docs/dataset.md#reward
 ///     on the full observation. With a relative return-to-go (config `rtg: relative`,
 ///     docs/dt.md#relative-return-to-go) the reference's rewards on its own trajectory are not
@@ -188,6 +193,7 @@ class DtController {
                         std::to_string(want_s) + " and " + std::to_string(want_a));
     compact_ = c.state_features == dt::StateFeatures::compact;
     residual_ = c.action_space == dt::ActionSpace::area_residual;
+    level_ = residual_ && c.residual_mode == dt::ResidualMode::level;
     relative_ = c.rtg == dt::RtgMode::relative;
     horizon_ = c.rtg_horizon;
     rtg_step_ = inner_.return_to_go() / static_cast<double>(horizon_);
@@ -263,7 +269,7 @@ class DtController {
     const VecX& a =
         (applied.size() == applied_.size() && applied.allFinite()) ? applied : proposal_;
     if (residual_) {
-      agc_->on_applied(a);
+      if (!level_) agc_->on_applied(a);  // level: the AGC runs free
       const auto& m = agc_->model();
       r_applied_.setZero();
       for (Index i = 0; i < a.size(); ++i)
@@ -311,7 +317,7 @@ class DtController {
 
   const data::RewardModel* reward_;
   dt::DtPolicy inner_;
-  bool compact_ = false, residual_ = false, pending_ = false, relative_ = false;
+  bool compact_ = false, residual_ = false, level_ = false, pending_ = false, relative_ = false;
   Index horizon_ = 1, steps_ = 0;
   double rtg_step_ = 0.0;  // relative: the prompt's fall per step
   dt::CompactFeatures fx_;
