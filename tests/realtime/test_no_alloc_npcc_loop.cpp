@@ -132,7 +132,12 @@ TEST_CASE("the counterfactual twin allocates nothing in check(), both forms, eve
   power::dynamics::Event e{0.5, power::dynamics::EventKind::load_step, 20};
   e.p_mw = 600.0;
   plant.schedule(e);
-  auto twin = npcc::make_counterfactual_twin(plant);
+  // A zero certified error: with the fitted one (docs/verifiers.md#twin-v2) even this 2.9 GW
+  // drop is not certainly worse, and the reject path must be reached here; what allocates
+  // does not depend on the constants.
+  npcc::TwinSettings ts;
+  ts.error = verify::TwinErrorModel{};
+  auto twin = npcc::make_counterfactual_twin(plant, ts);
   Eigen::VectorXd obs(708), act(48), cf(48);
   long long during = 0;
   int rejected = 0, passed = 0;
