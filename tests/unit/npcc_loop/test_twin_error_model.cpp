@@ -98,7 +98,8 @@ TEST_CASE("twin error model: the header equals the committed JSON") {
   CHECK(j.at("safety").get<double>() >= 1.0);
   CHECK(j.at("quick").get<bool>() == false);  // the committed constants come from a full run
   // pairs whose DAE did not survive the proposal are left out of the fit: only large drops
-  for (const auto& [kind, n] : j.at("failed_pairs_by_kind").items()) {
+  for (const auto& item : j.at("failed_pairs_by_kind").items()) {
+    const std::string kind = item.key();  // a named copy: clang 14 cannot capture a binding
     CAPTURE(kind);
     CHECK((kind == "ramp_box_down" || kind == "effective_down" || kind == "all_down"));
   }
