@@ -23,9 +23,13 @@ namespace gridshield::npcc {
 /// Where the certified CVU's sensitivities come from (docs/verifiers.md#settled-sensitivity).
 enum class CvuSensitivity : std::uint8_t {
   /// The quasi-static network model (power/quasi_static.hpp): AVR buses held at their voltage,
-  /// machines without an exciter behind X'd. The default: the committed certified error
-  /// (npcc/cvu_error_model.hpp) was fitted for it.
+  /// machines without an exciter behind X'd.
   quasi_static,
+  /// The quasi-static model, except the voltage rows it holds at zero (the buses of AVR units,
+  /// PV in the model) from the plant's settled response: IEEEX1 is a proportional regulator and
+  /// lets its bus move, which the zero row cannot predict (docs/verifiers.md#hybrid). The
+  /// default: the committed certified error (npcc/cvu_error_model.hpp) was fitted for it.
+  hybrid,
   /// The plant's own settled response: the DAE linearised at the live state
   /// (power/settled_sensitivity.hpp), exact to first order for the plant, with the plant's own
   /// shares of an imbalance. About 20 times dearer to refresh (~25 ms); its certified error is
@@ -77,7 +81,7 @@ struct CvuSettings {
   bool repair_early_stop = true;
   /// The model behind the sensitivities, and the quasi-static model's options (its shares of
   /// frequency response and valve limits are used with either source).
-  CvuSensitivity sensitivity = CvuSensitivity::quasi_static;
+  CvuSensitivity sensitivity = CvuSensitivity::hybrid;
   power::QuasiStaticOptions model{};
   /// Re-linearise when the loads moved by more than this since the last linearisation
   /// (Σ |ΔP_load|, MW), besides every topology change.
@@ -95,6 +99,7 @@ struct CvuLinearModel {
   power::QuasiStaticModel qs;  ///< the quasi-static model (shares, valve limits, topology)
   MatX s_from, s_to, s_v;      ///< L×n, L×n MW/MW; N×n p.u./MW
   VecX lambda_mw, share, p_lo_mw, p_hi_mw;
+  Index settled_rows = 0;  ///< hybrid: voltage rows taken from the settled response
 };
 
 /// @throws ConfigError (islanded network), ConvergenceError (singular model).
@@ -116,12 +121,24 @@ inline CvuLinearModel cvu_linear_model(const power::Npcc140Plant& plant,
     r.p_lo_mw[u] = std::min(std::isfinite(lo) ? lo : plant.p_min_mw()[u], r.p_hi_mw[u]);
     r.share[u] = qu.in_service ? qu.weight : 0.0;
   }
-  if (s.sensitivity == CvuSensitivity::quasi_static) {
+  if (s.sensitivity != CvuSensitivity::dae_settled) {
     power::QuasiStaticSensitivity q = power::quasi_static_sensitivity(qm);
     r.s_from = std::move(q.p_from_mw);
     r.s_to = std::move(q.p_to_mw);
     r.s_v = std::move(q.vm_pu);
     r.lambda_mw = std::move(q.lambda_mw);
+    if (s.sensitivity == CvuSensitivity::hybrid) {
+      // the rows the model holds at zero: a live bus whose voltage no unit moves in the model
+      std::vector<Index> held;
+      for (Index i = 0; i < r.s_v.rows(); ++i)
+        if (qm.live[static_cast<std::size_t>(i)] && r.s_v.row(i).lpNorm<Eigen::Infinity>() <= 1e-15)
+          held.push_back(i);
+      if (!held.empty()) {
+        const power::SettledSensitivity d = power::settled_sensitivity(plant.dae());
+        for (Index i : held) r.s_v.row(i) = d.vm_pu.row(i);
+      }
+      r.settled_rows = static_cast<Index>(held.size());
+    }
     return r;
   }
   power::SettledSensitivity d = power::settled_sensitivity(plant.dae());

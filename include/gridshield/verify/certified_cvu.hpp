@@ -37,16 +37,18 @@
 namespace gridshield::verify {
 
 /// @brief Certified error of the linear prediction of one element,
-/// e_k = rel |δ_k| + a_k (c1 x + c2 x²), with δ_k the element's predicted change, x = ‖ΔP‖₁ (MW)
-/// the units' settled output change and a_k the element's scale
-/// (docs/verifiers.md#certified-error).
+/// e_k = rel Σ_u |s_ku| |ΔP_u| + a_k (c1 x + c2 x²), with s_k the element's sensitivity row,
+/// ΔP the units' settled output change, x = ‖ΔP‖₁ (MW) and a_k the element's scale
+/// (docs/verifiers.md#certified-error). The first term bounds a relative error of every
+/// sensitivity entry (it is at least rel |δ_k|, δ_k = s_k·ΔP, and unlike it does not vanish
+/// when the units' contributions cancel).
 struct CvuErrorModel {
   double flow_c1 = 0.0;      ///< MW per MW
   double flow_c2 = 0.0;      ///< MW per MW²
   double voltage_c1 = 0.0;   ///< p.u. per MW
   double voltage_c2 = 0.0;   ///< p.u. per MW²
-  double flow_rel = 0.0;     ///< share of the predicted flow change |δ_k|
-  double voltage_rel = 0.0;  ///< share of the predicted voltage change |δ_k|
+  double flow_rel = 0.0;     ///< share of Σ_u |s_ku| |ΔP_u| (flows)
+  double voltage_rel = 0.0;  ///< share of Σ_u |s_ku| |ΔP_u| (voltages)
   /// Per element a_k >= 0, 2L + N entries: from ends, to ends (branch index), buses (bus index),
   /// fitted by `paper/cvu_error_fit`. Empty: 1 for every element (the global form, for a case
   /// without a per-element fit).
@@ -282,6 +284,10 @@ struct CertifiedCvuData {
   /// a bound proves it inside N_k with its errors to spare (docs/verifiers.md#certified-cvu)
   VecX pred;
   VecX step;  ///< 2L + N this step's change (NaN where `pred` is)
+  /// 2L + N: Σ_u |s_ku| |ΔP_u| of the proposal's settled change, the relative error term's base
+  /// (CvuErrorModel; NaN where `pred` is)
+  VecX apred;
+  VecX abs_real, abs_step, abs_alt;  ///< n: |net_real|, |net_step|, |net_alt|
   /// 2L + N: measured value (|P| for flows) when the element was first seen outside its
   /// normal band; NaN while it is inside
   VecX ref;
@@ -313,16 +319,17 @@ struct CertifiedCvuData {
   // by `prepare`, which the constructor and CertifiedCvu::refresh call. Empty: every element is
   // predicted.
   VecX row_l2, row_l1;  ///< 2L + N: ‖s_k‖₂ and ‖s_k‖₁ of every element's sensitivity row
-  VecX escale;          ///< 2L + N: every element's error scale a_k (1 without a fit)
-  double row_l1_max = 0.0;  ///< the largest ‖s_k‖₁
-  VecX head_margin;         ///< 2L, scratch: normal-band headroom of the branch ends predicted
-  VecX lower, slack;        ///< 2L + N, scratch: lower bound of each normal headroom, its slack
+  MatX abs_from, abs_to, abs_v;  ///< |s_from|, |s_to|, |s_v| (the relative error term)
+  VecX escale;                   ///< 2L + N: every element's error scale a_k (1 without a fit)
+  double row_l1_max = 0.0;       ///< the largest ‖s_k‖₁
+  VecX head_margin;              ///< 2L, scratch: normal-band headroom of the branch ends predicted
+  VecX lower, slack;  ///< 2L + N, scratch: lower bound of each normal headroom, its slack
   std::vector<std::uint8_t> predicted;  ///< 2L + N, scratch: predicted this screen
   /// Per block of kCvuBlock rows of s_from, s_to, s_v: wanted, predicted (this screen).
   std::vector<std::uint8_t> block_want, block_done;
   Index n_blocks_branch = 0, n_blocks_bus = 0;  ///< blocks of s_from (= of s_to) and of s_v
   // the first screen's results, restored when no repair is accepted
-  VecX first_d_real, first_net_real, first_net_step, first_pred, first_step;
+  VecX first_d_real, first_net_real, first_net_step, first_pred, first_step, first_apred;
   CertifiedCvuData() = default;
   explicit CertifiedCvuData(const CertifiedCvuModel& m) {
     const Index n = m.n_units(), ne = 2 * m.n_branches() + m.n_buses();
@@ -334,6 +341,10 @@ struct CertifiedCvuData {
     y.setZero(ne);
     pred.setZero(ne);
     step.setZero(ne);
+    apred.setZero(ne);
+    abs_real.setZero(n);
+    abs_step.setZero(n);
+    abs_alt.setZero(n);
     ref.setConstant(ne, std::numeric_limits<double>::quiet_NaN());
     v.setZero(m.n_buses());
     original.setZero(n);
@@ -344,6 +355,7 @@ struct CertifiedCvuData {
     first_net_step.setZero(n);
     first_pred.setZero(ne);
     first_step.setZero(ne);
+    first_apred.setZero(ne);
     prepare(m);
   }
 
@@ -370,6 +382,9 @@ struct CertifiedCvuData {
     row_l1.segment(l, l) = m.s_to.rowwise().lpNorm<1>();
     row_l1.tail(nb) = m.s_v.rowwise().lpNorm<1>();
     row_l1_max = row_l1.maxCoeff();
+    abs_from = m.s_from.cwiseAbs();
+    abs_to = m.s_to.cwiseAbs();
+    abs_v = m.s_v.cwiseAbs();
     escale = m.error.scale.size() == 2 * l + nb ? m.error.scale : VecX::Ones(2 * l + nb);
     lower.setZero(2 * l + nb);
     slack.setZero(2 * l + nb);
@@ -385,10 +400,20 @@ struct CertifiedCvuData {
 inline bool is_compatible(const CertifiedCvuModel& m, const CertifiedCvuData& d) noexcept {
   return d.d_real.size() == m.n_units() && d.v.size() == m.n_buses() &&
          d.y.size() == 2 * m.n_branches() + m.n_buses() && d.escale.size() == d.y.size() &&
-         d.head_margin.size() == 2 * m.n_branches() && d.first_pred.size() == d.y.size();
+         d.head_margin.size() == 2 * m.n_branches() && d.first_pred.size() == d.y.size() &&
+         d.apred.size() == d.y.size() && d.abs_from.rows() == m.n_branches() &&
+         d.abs_v.rows() == m.n_buses() && d.abs_from.cols() == m.n_units();
 }
 
 namespace detail {
+
+/// Σ_u |s_ku| |ΔP_u| of element `e` (from ends, to ends, buses; L branches) for |ΔP| = `v`:
+/// the base of the relative error term (CvuErrorModel).
+inline double cvu_abs_term(const CertifiedCvuData& d, Index l, Index e, const VecX& v) noexcept {
+  return e < l       ? d.abs_from.row(e).dot(v)
+         : e < 2 * l ? d.abs_to.row(e - l).dot(v)
+                     : d.abs_v.row(e - 2 * l).dot(v);
+}
 
 /// Outcome of one element against its bands.
 struct CvuElementResult {
@@ -515,12 +540,15 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     d.alt_settles = settled_output_change(d.d_step, p_meas, m.share, m.lambda_mw, m.p_lo_mw,
                                           m.p_hi_mw, d.net_alt);
     d.norm_alt_mw = d.net_alt.lpNorm<1>();
+    d.abs_alt = d.net_alt.cwiseAbs();
   }
   d.settles = settled_output_change(d.d_real, p_meas, m.share, m.lambda_mw, m.p_lo_mw, m.p_hi_mw,
                                     d.net_real);
   // the units' ranges cannot take the imbalance: no settled state to certify
   if (!d.settles || !d.alt_settles) return Verdict::rejected(Reason::capacity_limit);
   d.net_step = d.net_real - d.net_alt;
+  d.abs_real = d.net_real.cwiseAbs();
+  d.abs_step = d.net_step.cwiseAbs();
   d.norm_real_mw = d.net_real.lpNorm<1>();
   d.norm_step_mw = d.net_step.lpNorm<1>();
   d.e_flow_mw = m.error.flow_mw(d.norm_real_mw);
@@ -565,7 +593,8 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   }
   // The shortcut (docs/verifiers.md#certified-cvu, "Latency"): |δ_k| = |s_k·Δ| <= B_k =
   // min(‖s_k‖₂‖Δ‖₂, ‖s_k‖₁‖Δ‖∞), so an element whose measured headroom exceeds
-  // (1 + rel) B_k + e + u passes N_k whatever δ_k is, and meets no budget: its prediction is
+  // (1 + rel) B_k + e + u passes N_k whatever δ_k is (Σ_u |s_ku| |ΔP_u| <= B_k as well), and
+  // meets no budget: its prediction is
   // not needed. The others are predicted in blocks of rows, each row by the same Eigen kernel
   // path as the full product (bit-identical). It needs every prediction finite, as the full
   // path checks: y finite and no product able to overflow.
@@ -584,7 +613,7 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   constexpr double kSlack = 1e-9;  // relative; rounding is ~1e-15 of the terms
   auto block_of = [](Index r, Index nblk) { return std::min(r / kB, nblk - 1); };
   // predict the wanted blocks of `s` (rows `rows`, elements from `off`, blocks from `blk0`)
-  auto predict = [&](const MatX& s, Index off, Index rows, Index blk0, Index nblk) {
+  auto predict = [&](const MatX& s, const MatX& sa, Index off, Index rows, Index blk0, Index nblk) {
     for (Index b = 0; b < nblk;) {
       const auto i = static_cast<std::size_t>(blk0 + b);
       if (!d.block_want[i] || d.block_done[i]) {
@@ -600,6 +629,7 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
       const Index r0 = b * kB, len = (b1 == nblk ? rows : b1 * kB) - r0;
       d.pred.segment(off + r0, len).noalias() = s.middleRows(r0, len) * d.net_real;
       d.step.segment(off + r0, len).noalias() = s.middleRows(r0, len) * d.net_step;
+      d.apred.segment(off + r0, len).noalias() = sa.middleRows(r0, len) * d.abs_real;
       d.pred.segment(off + r0, len) += d.y.segment(off + r0, len);
       std::fill_n(d.predicted.begin() + off + r0, len, std::uint8_t{1});
       b = b1;
@@ -619,6 +649,7 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   if (shortcut) {
     d.pred.setConstant(std::numeric_limits<double>::quiet_NaN());
     d.step.setConstant(std::numeric_limits<double>::quiet_NaN());
+    d.apred.setConstant(std::numeric_limits<double>::quiet_NaN());
     std::fill(d.block_want.begin(), d.block_want.end(), std::uint8_t{0});
     std::fill(d.block_done.begin(), d.block_done.end(), std::uint8_t{0});
     std::fill(d.predicted.begin(), d.predicted.end(), std::uint8_t{0});
@@ -643,8 +674,8 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     }
     want(0, l, 0, nbb, 0.0);
     want(l, l, nbb, nbb, 0.0);
-    predict(m.s_from, 0, l, 0, nbb);
-    predict(m.s_to, l, l, nbb, nbb);
+    predict(m.s_from, d.abs_from, 0, l, 0, nbb);
+    predict(m.s_to, d.abs_to, l, l, nbb, nbb);
   } else {
     d.pred.head(l).noalias() = m.s_from * d.net_real;
     d.pred.segment(l, l).noalias() = m.s_to * d.net_real;
@@ -652,6 +683,9 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     d.step.head(l).noalias() = m.s_from * d.net_step;
     d.step.segment(l, l).noalias() = m.s_to * d.net_step;
     d.step.tail(nb).noalias() = m.s_v * d.net_step;
+    d.apred.head(l).noalias() = d.abs_from * d.abs_real;
+    d.apred.segment(l, l).noalias() = d.abs_to * d.abs_real;
+    d.apred.tail(nb).noalias() = d.abs_v * d.abs_real;
     d.pred += d.y;
     if (!d.pred.allFinite() || !d.step.allFinite()) return Verdict::rejected(Reason::non_finite);
   }
@@ -669,14 +703,15 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     const double sgn = d.pred[e] >= 0.0 ? 1.0 : -1.0, a = d.escale[e];
     // |P| on the band [−∞, rn] ⊂ [−∞, re]: magnitude and signed step towards the limit
     const double alt = d.pred[e] - d.step[e];
-    const double ea = std::fma(a, ea_flow, m.error.flow_rel * std::abs(alt - d.y[e]));
+    const double ea =
+        std::fma(a, ea_flow, m.error.flow_rel * detail::cvu_abs_term(d, l, e, d.abs_alt));
     const bool alt_outside = std::abs(alt) + ea > re;
     return detail::cvu_element(
         std::abs(d.pred[e]), sgn * d.step[e], d.ref[e], -std::numeric_limits<double>::infinity(),
         rn, -std::numeric_limits<double>::infinity(), re,
-        std::fma(a, d.e_flow_mw, m.error.flow_rel * std::abs(d.pred[e] - d.y[e])),
-        std::fma(a, es_flow, m.error.flow_rel * std::abs(d.step[e])), ea, m.u_flow_mw,
-        m.tau_flow_mw, m.budget_flow_mw, alt_outside);
+        std::fma(a, d.e_flow_mw, m.error.flow_rel * d.apred[e]),
+        std::fma(a, es_flow, m.error.flow_rel * detail::cvu_abs_term(d, l, e, d.abs_step)), ea,
+        m.u_flow_mw, m.tau_flow_mw, m.budget_flow_mw, alt_outside);
   };
   for (Index e = 0; e < 2 * l; ++e) {
     const Index k = e < l ? e : e - l;
@@ -685,10 +720,9 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     {
       // the normal test of cvu_element, the same arithmetic (min(|P| + ∞, rn − |P|) = rn − |P|):
       // an end that passes it needs nothing else
-      const double normal =
-          m.rate_normal_mw[k] - std::abs(d.pred[e]) -
-          (std::fma(d.escale[e], d.e_flow_mw, m.error.flow_rel * std::abs(d.pred[e] - d.y[e]))) -
-          m.u_flow_mw;
+      const double normal = m.rate_normal_mw[k] - std::abs(d.pred[e]) -
+                            (std::fma(d.escale[e], d.e_flow_mw, m.error.flow_rel * d.apred[e])) -
+                            m.u_flow_mw;
       if (normal >= 0.0) {
         d.head_margin[e] = normal;
         if (normal < least_head) {
@@ -723,7 +757,7 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   }
   if (shortcut) {
     want(2 * l, nb, 2 * nbb, nbv, 0.0);
-    predict(m.s_v, 2 * l, nb, 2 * nbb, nbv);
+    predict(m.s_v, d.abs_v, 2 * l, nb, 2 * nbb, nbv);
   }
   double vworst = std::numeric_limits<double>::infinity();
   Index vworst_b = -1;
@@ -735,19 +769,18 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     // the normal test of cvu_element, the same arithmetic: a bus that passes it needs no more
     const double a = d.escale[e];
     if (std::min(d.pred[e] - m.v_normal_lo, m.v_normal_hi - d.pred[e]) -
-            (std::fma(a, d.e_voltage_pu, m.error.voltage_rel * std::abs(d.pred[e] - d.y[e]))) -
-            m.u_voltage_pu >=
+            (std::fma(a, d.e_voltage_pu, m.error.voltage_rel * d.apred[e])) - m.u_voltage_pu >=
         0.0)
       continue;
     const double alt = d.pred[e] - d.step[e];
-    const double ea = std::fma(a, ea_volt, m.error.voltage_rel * std::abs(alt - d.y[e]));
+    const double ea =
+        std::fma(a, ea_volt, m.error.voltage_rel * detail::cvu_abs_term(d, l, e, d.abs_alt));
     const bool alt_outside = alt - ea < m.v_emergency_lo || alt + ea > m.v_emergency_hi;
     const auto r = detail::cvu_element(
         d.pred[e], d.step[e], d.ref[e], m.v_normal_lo, m.v_normal_hi, m.v_emergency_lo,
-        m.v_emergency_hi,
-        std::fma(a, d.e_voltage_pu, m.error.voltage_rel * std::abs(d.pred[e] - d.y[e])),
-        std::fma(a, es_volt, m.error.voltage_rel * std::abs(d.step[e])), ea, m.u_voltage_pu,
-        m.tau_voltage_pu, m.budget_voltage_pu, alt_outside);
+        m.v_emergency_hi, std::fma(a, d.e_voltage_pu, m.error.voltage_rel * d.apred[e]),
+        std::fma(a, es_volt, m.error.voltage_rel * detail::cvu_abs_term(d, l, e, d.abs_step)), ea,
+        m.u_voltage_pu, m.tau_voltage_pu, m.budget_voltage_pu, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
     if (r.failed != CvuTest::none && r.margin < vworst) {
       vworst = r.margin;
@@ -792,8 +825,8 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     if (more) {
       // the newly predicted ends are inside N_k with room (their lower bound is positive):
       // they pass; only their headroom counts
-      predict(m.s_from, 0, l, 0, nbb);
-      predict(m.s_to, l, l, nbb, nbb);
+      predict(m.s_from, d.abs_from, 0, l, 0, nbb);
+      predict(m.s_to, d.abs_to, l, l, nbb, nbb);
       least_head = std::numeric_limits<double>::infinity();
       head_e = -1;
       for (Index e = 0; e < 2 * l; ++e) {
@@ -952,6 +985,7 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
   d.first_net_step = d.net_step;
   d.first_pred = d.pred;
   d.first_step = d.step;
+  d.first_apred = d.apred;
   const bool settles0 = d.settles;
   const double norm_real0 = d.norm_real_mw, norm_step0 = d.norm_step_mw;
   const double e_flow0 = d.e_flow_mw, e_voltage0 = d.e_voltage_pu;
@@ -993,6 +1027,7 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
   d.net_step = d.first_net_step;
   d.pred = d.first_pred;
   d.step = d.first_step;
+  d.apred = d.first_apred;
   d.settles = settles0;
   d.norm_real_mw = norm_real0;
   d.norm_step_mw = norm_step0;

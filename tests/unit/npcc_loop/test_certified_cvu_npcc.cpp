@@ -237,22 +237,25 @@ TEST_CASE("certified CVU: predictions hold on the dynamic plant after 30 s") {
     VecX pred(2 * l + m.n_buses());
     pred.head(l) = d.y.head(l) + m.s_from * d.net_real;
     pred.tail(m.n_buses()) = d.y.tail(m.n_buses()) + m.s_v * d.net_real;
+    // the relative term's base, Σ_u |s_ku| |ΔP_u| (docs/verifiers.md#certified-error)
+    VecX base(2 * l + m.n_buses());
+    base.head(l) = m.s_from.cwiseAbs() * d.net_real.cwiseAbs();
+    base.tail(m.n_buses()) = m.s_v.cwiseAbs() * d.net_real.cwiseAbs();
     const double ef = d.e_flow_mw, ev = d.e_voltage_pu;
     for (int s = 0; s < 300; ++s) REQUIRE(plant.step(a) == StepStatus::ok);
     plant.observe(obs);
-    double worst_f = 0, worst_v = 0;  // error beyond rel |δ_k|, over the element's own bound
-    // each element's error beyond its own share rel |δ_k|, against its own a_k (c1 x + c2 x²)
+    double worst_f = 0, worst_v = 0;  // error beyond the relative term, over the own bound
+    // each element's error beyond its relative term, against its own a_k (c1 x + c2 x²)
     // (docs/verifiers.md#certified-error)
     for (Index k = 0; k < l; ++k)
-      worst_f = std::max(worst_f, (std::abs(obs[L.p_branch + k] - pred[k]) -
-                                   m.error.flow_rel * std::abs(pred[k] - d.y[k])) /
-                                      (m.error.scale_of(k) * ef));
+      worst_f =
+          std::max(worst_f, (std::abs(obs[L.p_branch + k] - pred[k]) - m.error.flow_rel * base[k]) /
+                                (m.error.scale_of(k) * ef));
     for (Index b = 0; b < m.n_buses(); ++b)
       if (m.bus_screened[static_cast<std::size_t>(b)])
-        worst_v =
-            std::max(worst_v, (std::abs(obs[L.v + b] - pred[2 * l + b]) -
-                               m.error.voltage_rel * std::abs(pred[2 * l + b] - d.y[2 * l + b])) /
-                                  (m.error.scale_of(2 * l + b) * ev));
+        worst_v = std::max(worst_v, (std::abs(obs[L.v + b] - pred[2 * l + b]) -
+                                     m.error.voltage_rel * base[2 * l + b]) /
+                                        (m.error.scale_of(2 * l + b) * ev));
     std::printf(
         "  DAE after 30 s: ||d||_1 %.0f MW, largest error / own bound: flows %.3f, voltages "
         "%.3f\n",

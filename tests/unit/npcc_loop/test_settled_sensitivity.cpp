@@ -124,10 +124,12 @@ TEST_CASE("settled sensitivity: the units share an imbalance as one frequency, b
   }
 }
 
-TEST_CASE("settled sensitivity: the CVU's linear model from it, and the quasi-static default") {
+TEST_CASE("settled sensitivity: the CVU's linear model from it, and the hybrid default") {
   power::Npcc140Plant plant;
   npcc::CvuSettings cs;
-  CHECK(cs.sensitivity == npcc::CvuSensitivity::quasi_static);
+  CHECK(cs.sensitivity == npcc::CvuSensitivity::hybrid);
+  const npcc::CvuLinearModel h = npcc::cvu_linear_model(plant, cs);
+  cs.sensitivity = npcc::CvuSensitivity::quasi_static;
   const npcc::CvuLinearModel q = npcc::cvu_linear_model(plant, cs);
   cs.sensitivity = npcc::CvuSensitivity::dae_settled;
   const npcc::CvuLinearModel d = npcc::cvu_linear_model(plant, cs);
@@ -145,6 +147,23 @@ TEST_CASE("settled sensitivity: the CVU's linear model from it, and the quasi-st
         d.s_v.row(i).lpNorm<Eigen::Infinity>() > 1e-7)
       ++avr_rows_moving;
   CHECK(avr_rows_moving >= 3);
+  // the hybrid: the quasi-static model's flows, shares and imbalance, its voltage rows where
+  // they move, the settled rows exactly where the quasi-static ones are zero
+  CHECK((h.s_from - q.s_from).lpNorm<Eigen::Infinity>() == 0.0);
+  CHECK((h.s_to - q.s_to).lpNorm<Eigen::Infinity>() == 0.0);
+  CHECK((h.share - q.share).lpNorm<Eigen::Infinity>() == 0.0);
+  CHECK((h.lambda_mw - q.lambda_mw).lpNorm<Eigen::Infinity>() == 0.0);
+  Index held = 0, differ = 0;
+  for (Index i = 0; i < q.s_v.rows(); ++i) {
+    const bool zero =
+        q.qs.live[static_cast<std::size_t>(i)] && q.s_v.row(i).lpNorm<Eigen::Infinity>() <= 1e-15;
+    held += zero ? 1 : 0;
+    const VecX want = zero ? VecX(d.s_v.row(i)) : VecX(q.s_v.row(i));
+    differ += (VecX(h.s_v.row(i)) - want).lpNorm<Eigen::Infinity>() == 0.0 ? 0 : 1;
+  }
+  CHECK(held >= avr_rows_moving);
+  CHECK(h.settled_rows == held);
+  CHECK(differ == 0);
 }
 
 }  // namespace settled_sensitivity_test

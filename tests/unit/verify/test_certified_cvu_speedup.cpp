@@ -36,8 +36,9 @@ using gv::settled_output_change;
 namespace reference {
 // The screen, correction and check as they were before the fast screen (commit 99b46c8), with
 // the per-element error scale a_k since the certified error became per element (the rule
-// changed in both), the budgets' references set from the measurement for every element (both)
-// and without the repair's early stop (compared separately below).
+// changed in both), the budgets' references set from the measurement for every element (both),
+// the relative error term on Σ_u |s_ku| |ΔP_u| instead of |δ_k| (both; the same helper,
+// gv::detail::cvu_abs_term) and without the repair's early stop (compared separately below).
 inline Verdict screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
                       const Eigen::Ref<const VecX>& obs, const Eigen::Ref<const VecX>& setpoints_mw,
                       const Eigen::Ref<const VecX>& alternative_mw, Eigen::Ref<VecX> action,
@@ -74,12 +75,15 @@ inline Verdict screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
     d.alt_settles = settled_output_change(d.d_step, p_meas, m.share, m.lambda_mw, m.p_lo_mw,
                                           m.p_hi_mw, d.net_alt);
     d.norm_alt_mw = d.net_alt.lpNorm<1>();
+    d.abs_alt = d.net_alt.cwiseAbs();
   }
   d.settles = settled_output_change(d.d_real, p_meas, m.share, m.lambda_mw, m.p_lo_mw, m.p_hi_mw,
                                     d.net_real);
   // the units' ranges cannot take the imbalance: no settled state to certify
   if (!d.settles || !d.alt_settles) return Verdict::rejected(Reason::capacity_limit);
   d.net_step = d.net_real - d.net_alt;
+  d.abs_real = d.net_real.cwiseAbs();
+  d.abs_step = d.net_step.cwiseAbs();
   d.norm_real_mw = d.net_real.lpNorm<1>();
   d.norm_step_mw = d.net_step.lpNorm<1>();
   d.e_flow_mw = m.error.flow_mw(d.norm_real_mw);
@@ -123,6 +127,9 @@ inline Verdict screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
   d.step.head(l).noalias() = m.s_from * d.net_step;
   d.step.segment(l, l).noalias() = m.s_to * d.net_step;
   d.step.tail(nb).noalias() = m.s_v * d.net_step;
+  d.apred.head(l).noalias() = d.abs_from * d.abs_real;
+  d.apred.segment(l, l).noalias() = d.abs_to * d.abs_real;
+  d.apred.tail(nb).noalias() = d.abs_v * d.abs_real;
   d.pred += d.y;
   if (!d.pred.allFinite() || !d.step.allFinite()) return Verdict::rejected(Reason::non_finite);
   // branch ends (|P| against the ratings), then buses
@@ -137,14 +144,15 @@ inline Verdict screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
     const double sgn = d.pred[e] >= 0.0 ? 1.0 : -1.0;
     // |P| on the band [−∞, rn] ⊂ [−∞, re]: magnitude and signed step towards the limit
     const double alt = d.pred[e] - d.step[e], a = m.error.scale_of(e);
-    const double ea = std::fma(a, ea_flow, m.error.flow_rel * std::abs(alt - d.y[e]));
+    const double ea =
+        std::fma(a, ea_flow, m.error.flow_rel * gv::detail::cvu_abs_term(d, l, e, d.abs_alt));
     const bool alt_outside = std::abs(alt) + ea > re;
     const auto r = gv::detail::cvu_element(
         std::abs(d.pred[e]), sgn * d.step[e], d.ref[e], -std::numeric_limits<double>::infinity(),
         rn, -std::numeric_limits<double>::infinity(), re,
-        std::fma(a, d.e_flow_mw, m.error.flow_rel * std::abs(d.pred[e] - d.y[e])),
-        std::fma(a, es_flow, m.error.flow_rel * std::abs(d.step[e])), ea, m.u_flow_mw,
-        m.tau_flow_mw, m.budget_flow_mw, alt_outside);
+        std::fma(a, d.e_flow_mw, m.error.flow_rel * d.apred[e]),
+        std::fma(a, es_flow, m.error.flow_rel * gv::detail::cvu_abs_term(d, l, e, d.abs_step)), ea,
+        m.u_flow_mw, m.tau_flow_mw, m.budget_flow_mw, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
     if (r.failed != CvuTest::none) {
       if (r.margin < worst) {
@@ -174,14 +182,14 @@ inline Verdict screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
     if (!m.bus_screened[static_cast<std::size_t>(b)]) continue;
     const Index e = 2 * l + b;
     const double alt = d.pred[e] - d.step[e], a = m.error.scale_of(e);
-    const double ea = std::fma(a, ea_volt, m.error.voltage_rel * std::abs(alt - d.y[e]));
+    const double ea =
+        std::fma(a, ea_volt, m.error.voltage_rel * gv::detail::cvu_abs_term(d, l, e, d.abs_alt));
     const bool alt_outside = alt - ea < m.v_emergency_lo || alt + ea > m.v_emergency_hi;
     const auto r = gv::detail::cvu_element(
         d.pred[e], d.step[e], d.ref[e], m.v_normal_lo, m.v_normal_hi, m.v_emergency_lo,
-        m.v_emergency_hi,
-        std::fma(a, d.e_voltage_pu, m.error.voltage_rel * std::abs(d.pred[e] - d.y[e])),
-        std::fma(a, es_volt, m.error.voltage_rel * std::abs(d.step[e])), ea, m.u_voltage_pu,
-        m.tau_voltage_pu, m.budget_voltage_pu, alt_outside);
+        m.v_emergency_hi, std::fma(a, d.e_voltage_pu, m.error.voltage_rel * d.apred[e]),
+        std::fma(a, es_volt, m.error.voltage_rel * gv::detail::cvu_abs_term(d, l, e, d.abs_step)),
+        ea, m.u_voltage_pu, m.tau_voltage_pu, m.budget_voltage_pu, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
     if (r.failed != CvuTest::none && r.margin < vworst) {
       vworst = r.margin;
@@ -385,10 +393,12 @@ struct Pair {
       if (std::isnan(fast.pred[e])) {
         ++skipped;
         REQUIRE(std::isnan(fast.step[e]));
+        REQUIRE(std::isnan(fast.apred[e]));
       } else {
         ++predicted;
         REQUIRE(same(fast.pred[e], ref.pred[e]));
         REQUIRE(same(fast.step[e], ref.step[e]));
+        REQUIRE(same(fast.apred[e], ref.apred[e]));
       }
     }
     return v;
