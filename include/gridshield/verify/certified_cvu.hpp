@@ -298,7 +298,7 @@ struct CertifiedCvuData {
   bool settles = true;      ///< the units' ranges can take the proposal's imbalance
   bool alt_settles = true;  ///< and the alternative's
   /// c1 x + c2 x² of the prediction (flows, voltages); element k's error is a_k times this
-  /// plus rel |δ_k| (CvuErrorModel::scale)
+  /// plus rel Σ_u |s_ku| |ΔP_u| (CvuErrorModel::scale)
   double e_flow_mw = 0, e_voltage_pu = 0;
   CvuElement binding = CvuElement::none;  ///< the element that decided (or the tightest)
   Index binding_index = -1;               ///< branch or bus index
@@ -694,8 +694,8 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   Index worst_e = -1, head_e = -1;
   CvuTest worst_t = CvuTest::none;
   d.elements_outside_normal = 0;
-  // The errors a_k·e + rel·|δ_k| are formed with std::fma: one rounding, the same in every
-  // build and inlining context (two products and a sum may be fused either way under
+  // The errors a_k·e + rel·Σ_u|s_ku||ΔP_u| are formed with std::fma: one rounding, the same in
+  // every build and inlining context (two products and a sum may be fused either way under
   // -ffp-contract, which would break the bit-identity test of the fast screen).
   auto branch_end = [&](Index e) {
     const Index k = e < l ? e : e - l;
