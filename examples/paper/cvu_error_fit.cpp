@@ -66,7 +66,11 @@ constexpr const char* kAbout =
     "  x in [--min-mw, --max-mw]; both are then multiplied by --safety. Per element k (both ends\n"
     "  of every branch, every bus) the bound is scaled by a_k, the largest ratio of the\n"
     "  element's own residual to that bound over the fit samples (1 where it has fewer than\n"
-    "  --min-informative informative samples). The rest is held out, per element too.";
+    "  --min-informative informative samples). The rest is held out, per element too.\n"
+    "  Load bands (docs/verifiers.md#load-bands): every operating point's load_scale is its\n"
+    "  --loads level + a uniform draw in [-J, J] (--load-jitter), and the same fit runs once\n"
+    "  more on each level's points alone, valid for the load levels (npcc::load_level) they had;\n"
+    "  the CVU picks the bands at its own level.";
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr Index kUnits = power::Npcc140Plant::kUnits;
@@ -107,6 +111,10 @@ struct Settings {
   int neighbourhood = -1;
   double floor_quantile = 0.8;
   std::string residuals_file;
+  /// Each configuration's load_scale is its --loads level + a uniform draw in [-J, J], so that
+  /// the load bands (docs/verifiers.md#load-bands) cover a range of levels, not points.
+  double load_jitter = 0.05;
+  bool load_bands = true;  ///< also fit one model per --loads level (its band)
 };
 
 // ---- random streams ------------------------------------------------------------------------
@@ -134,7 +142,9 @@ struct Rng {
 // ---- operating points ----------------------------------------------------------------------
 struct OpPoint {
   power::Npcc140PlantConfig cfg;
-  Index outage = -1;  ///< branch tripped at t = 0, or -1
+  Index outage = -1;            ///< branch tripped at t = 0, or -1
+  int band = 0;                 ///< index into --loads: the level whose jittered scale this is
+  double level = std::nan("");  ///< load level when sampled (npcc::load_level)
   std::string label;
   bool valid = false;      ///< settled without a failed step, one energised island
   int limit_rounding = 0;  ///< see View::limit_rounding
@@ -576,6 +586,32 @@ Bound fit_bound(const std::vector<double>& x, const std::vector<double>& e, doub
   return r;
 }
 
+/// One fit (the all-level model or one load band's): the global bound and the per-element
+/// scales (docs/verifiers.md#certified-error).
+struct ElementFit {
+  std::size_t samples = 0;
+  Bound flow_raw, volt_raw, flow, volt;
+  std::vector<double> alpha, own, scale;
+  std::vector<int> informative;
+  double floor_flow = 0.0, floor_volt = 0.0;
+  int pooled = 0;
+};
+
+/// A load band (docs/verifiers.md#load-bands): the fit on one --loads level's operating points,
+/// the load levels they had, and the held-out check against it.
+struct LoadBand {
+  double level_lo = 0.0, level_hi = 0.0;
+  ElementFit fit;
+  int held_samples = 0, held_over = 0;
+  double max_ratio_flow = 0.0, max_ratio_volt = 0.0;
+  /// The held-out element-sample furthest over its bound (ratio > 1), for the report.
+  struct Worst {
+    double ratio = 0.0, x = 0.0, residual = 0.0, bound = 0.0;
+    Index element = -1;
+    int oracle = 0, kind = 0;
+  } worst;
+};
+
 // ---- report --------------------------------------------------------------------------------
 double nearest_rank(std::vector<double> v, double q) {
   if (v.empty()) return std::nan("");
@@ -591,8 +627,8 @@ int bin_of(double x) {
 }
 
 std::string header_text(const Bound& flow, const Bound& volt, const std::vector<double>& scale,
-                        Index branches, Index buses, const std::string& command,
-                        const std::string& json) {
+                        const std::vector<LoadBand>& bands, Index branches, Index buses,
+                        const std::string& command, const std::string& json) {
   // %.17g round-trips; a value without '.' or exponent gets ".0" so that it reads as a double
   auto lit = [](double v) {
     char b[40];
@@ -607,9 +643,24 @@ std::string header_text(const Bound& flow, const Bound& volt, const std::vector<
       ",\n    .flow_c2 = " + lit(flow.c2) + ",\n    .voltage_c1 = " + lit(volt.c1) +
       ",\n    .voltage_c2 = " + lit(volt.c2) + ",\n    .flow_rel = " + lit(flow.rel) +
       ",\n    .voltage_rel = " + lit(volt.rel) + ",\n};\n";
-  std::string arr;
-  for (std::size_t i = 0; i < scale.size(); ++i)
-    arr += (i % 6 == 0 ? "\n    " : " ") + lit(scale[i]) + ",";
+  auto array_of = [&lit](const std::vector<double>& v, const char* indent) {
+    std::string a;
+    for (std::size_t i = 0; i < v.size(); ++i)
+      a += (i % 6 == 0 ? std::string("\n") + indent : std::string(" ")) + lit(v[i]) + ",";
+    return a;
+  };
+  const std::string arr = array_of(scale, "    ");
+  auto constants = [&lit](const Bound& f, const Bound& v) {
+    return "{" + lit(f.c1) + ", " + lit(f.c2) + ", " + lit(v.c1) + ", " + lit(v.c2) + ", " +
+           lit(f.rel) + ", " + lit(v.rel) + "}";
+  };
+  std::string band_list, band_scales;
+  for (const auto& b : bands) {
+    band_list += "\n    {" + lit(b.level_lo) + ", " + lit(b.level_hi) + ",\n     " +
+                 constants(b.fit.flow, b.fit.volt) + "},";
+    band_scales += "\n    {{" + array_of(b.fit.scale, "      ") + "\n    }},";
+  }
+  const std::string nb = std::to_string(bands.size());
   return "// SPDX-License-Identifier: MIT\n"
          "// Certified error of the CVU's linear prediction (docs/verifiers.md#certified-error):\n"
          "// e_k = rel sum_u |s_ku| |dP_u| + scale_k (c1 x + c2 x^2), s_k the element's "
@@ -644,7 +695,23 @@ std::string header_text(const Bound& flow, const Bound& volt, const std::vector<
          "// clang-format off\n"
          "inline constexpr std::array<double, 2 * kCvuErrorBranches + kCvuErrorBuses> "
          "kCvuErrorScale{" +
-         arr + "\n};\n// clang-format on\n\n}  // namespace gridshield::npcc\n";
+         arr +
+         "\n};\n// clang-format on\n\n"
+         "/// One load band (docs/verifiers.md#load-bands): the model fitted on the operating\n"
+         "/// points whose load level (npcc::load_level) lay in [level_lo, level_hi].\n"
+         "struct CvuErrorBandConstants {\n"
+         "  double level_lo, level_hi;\n"
+         "  CvuErrorConstants error;  ///< safety factor included\n"
+         "};\n\n"
+         "// clang-format off\n"
+         "inline constexpr std::array<CvuErrorBandConstants, " +
+         nb + "> kCvuErrorBands{{" + band_list +
+         "\n}};\n\n"
+         "/// Per band, per element (the order of kCvuErrorScale).\n"
+         "inline constexpr std::array<std::array<double, 2 * kCvuErrorBranches + "
+         "kCvuErrorBuses>, " +
+         nb + "> kCvuErrorBandScale{{" + band_scales +
+         "\n}};\n// clang-format on\n\n}  // namespace gridshield::npcc\n";
 }
 
 }  // namespace
@@ -653,6 +720,7 @@ int main(int argc, char** argv) {
   Settings o;
   std::string anchor = "setpoints", loads_list = "0.8,0.9,1.0,1.1,1.2", sensitivity = "hybrid",
               fit_oracles, objective = "absolute";
+  bool no_bands = false;
   paper::Cli cli("cvu_error_fit", kAbout);
   cli.option("--out", o.out, "FILE", "JSON output")
       .option("--header", o.header, "FILE",
@@ -671,7 +739,11 @@ int main(int argc, char** argv) {
       .option("--fit-fraction", o.fit_fraction, "F", "share of the samples that fits the bound")
       .option("--outages", o.outages, "N", "most loaded branches tried as N-1 outages", 0)
       .option("--top-units", o.top_units, "N", "aligned proposals move at most N units", 1)
-      .option("--loads", loads_list, "LIST", "load_scale values, comma-separated")
+      .option("--loads", loads_list, "LIST",
+              "load levels, comma-separated: load_scale = level + a draw in [-J, J]; one load "
+              "band each")
+      .option("--load-jitter", o.load_jitter, "J", "load_scale jitter around each level")
+      .flag("--no-load-bands", no_bands, "fit the all-level model only")
       .option("--anchor", anchor, "WHAT", "proposals = WHAT + draw: setpoints or measured")
       .option("--max-drift-mw", o.max_drift_mw, "MW",
               "settled: no branch flow ranges over more in the last 2 s")
@@ -703,6 +775,7 @@ int main(int argc, char** argv) {
               "dae, ac,dae for quasi-static)")
       .epilog("  Prints the held-out table; writes FILE (JSON) and, with --header, the constants.");
   if (const auto rc = cli.parse(argc, argv)) return *rc;
+  o.load_bands = !no_bands;
   if (anchor != "setpoints" && anchor != "measured")
     return cli.error("--anchor must be setpoints or measured, got '" + anchor + "'");
   if (sensitivity == "dae")
@@ -740,10 +813,11 @@ int main(int argc, char** argv) {
   }
   if (!(o.min_mw > 0 && o.max_mw > o.min_mw && o.safety >= 1.0 && o.hold_s > 0 && o.settle_s >= 0 &&
         o.fit_fraction > 0 && o.fit_fraction < 1 && o.rel >= 0 && o.rel <= 10 && o.average_s > 0 &&
-        o.average_s <= o.hold_s))
+        o.average_s <= o.hold_s && o.load_jitter >= 0 && o.load_jitter < 0.5))
     return cli.error(
         "need 0 < --min-mw < --max-mw, --safety >= 1, --hold-s > 0, "
-        "--settle-s >= 0, 0 < --fit-fraction < 1, 0 <= --rel <= 10, 0 < --average-s <= --hold-s");
+        "--settle-s >= 0, 0 < --fit-fraction < 1, 0 <= --rel <= 10, 0 < --average-s <= --hold-s, "
+        "0 <= --load-jitter < 0.5");
   std::string command = "bin/paper/cvu_error_fit";
   for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
   const auto t0 = std::chrono::steady_clock::now();
@@ -764,23 +838,28 @@ int main(int argc, char** argv) {
       }
   }
   std::vector<OpPoint> ops;
-  std::vector<int> n_configs;
-  for (const double ls : loads)
+  for (std::size_t band = 0; band < loads.size(); ++band)
     for (const double li : {0.0, 0.3})
-      for (const bool phys : {false, true})
+      for (const bool phys : {false, true}) {
         for (int c = -1; c < static_cast<int>(candidates.size()); ++c) {
+          // every operating point its own jittered load_scale, so that a band's points spread
+          // over its range (one per configuration left the nominal 1.0 outside its band)
+          Rng jr(o.seed, 7, ops.size(), 3);
+          const double ls = loads[band] + o.load_jitter * (2.0 * jr.uniform() - 1.0);
           OpPoint p;
+          p.band = static_cast<int>(band);
           p.cfg.load_scale = ls;
           p.cfg.low_inertia_level = li;
           p.cfg.physical_equivalents = phys;
           p.outage = c < 0 ? -1 : candidates[static_cast<std::size_t>(c)];
           char b[160];
           std::snprintf(
-              b, sizeof b, "load %.1f, LI %.1f, %s, %s", ls, li, phys ? "physical" : "as given",
+              b, sizeof b, "load %.3f, LI %.1f, %s, %s", ls, li, phys ? "physical" : "as given",
               c < 0 ? "no outage" : candidate_labels[static_cast<std::size_t>(c)].c_str());
           p.label = b;
           ops.push_back(p);
         }
+      }
   const std::size_t per_config = candidates.size() + 1;
   std::fprintf(stderr,
                "cvu_error_fit: %zu operating points (%zu outages kept of the %d most "
@@ -793,6 +872,7 @@ int main(int argc, char** argv) {
       [&](std::size_t i) {
         power::Npcc140Plant plant(ops[i].cfg);
         ops[i].valid = settle(plant, ops[i].outage, o.settle_s, o.max_drift_mw);
+        ops[i].level = npcc::load_level(plant);
         if (ops[i].valid) try {
             ops[i].limit_rounding = view_of(plant, o).limit_rounding;
           } catch (const std::exception&) {
@@ -922,126 +1002,198 @@ int main(int argc, char** argv) {
   std::vector<const Sample*> all;
   for (const auto& s : acs) all.push_back(&s);
   for (const auto& s : daes) all.push_back(&s);
-  std::vector<double> fx, ff, fv;
   auto fits_bound = [&o](const Sample& s) { return s.oracle == ac ? o.fit_ac : o.fit_dae; };
-  for (const Sample* s : all)
-    if (s->status == ok && s->fit && fits_bound(*s)) {
-      fx.push_back(s->x);
-      ff.push_back(s->flow_res);
-      fv.push_back(s->volt_res);
-    }
-  if (fx.empty()) {
-    std::fprintf(stderr, "cvu_error_fit: no fit sample (all skipped)\n");
-    return 1;
-  }
-  const Bound flow_raw = fit_bound(fx, ff, o.min_mw, o.max_mw, o.relative_objective);
-  const Bound volt_raw = fit_bound(fx, fv, o.min_mw, o.max_mw, o.relative_objective);
-  const Bound flow{flow_raw.c1 * o.safety, flow_raw.c2 * o.safety, o.rel * o.safety};
-  const Bound volt{volt_raw.c1 * o.safety, volt_raw.c2 * o.safety, o.rel * o.safety};
-
-  // ---- per element (docs/verifiers.md#certified-error): e_k = rel sum_u |s_ku| |dP_u| + a_k (c1 x
-  // + c2 x^2), a_k the largest ratio of the element's own residual err_k - rel sum_u |s_ku| |dP_u|
-  // to the global (unscaled) bound over the fit samples, where the element has at least
-  // --min-informative informative fit samples (err_k above round-off); otherwise a_k = 1 (the
-  // pooled bound, which covers every element of every fit sample). a_k <= 1 by construction:
-  // the global bound covers the largest residual of each sample. Rounded up to 3 digits.
   const power::Npcc140Plant probe_plant;
   const power::Network& net = probe_plant.network();
   const Index nl = net.n_branch(), nbus = net.n_bus(), ne = 2 * nl + nbus;
   auto is_flow = [nl](Index e) { return e < 2 * nl; };
-  auto raw_at = [&](Index e, double x) { return is_flow(e) ? flow_raw.at(x) : volt_raw.at(x); };
-  std::vector<double> alpha(static_cast<std::size_t>(ne), 0.0);
-  std::vector<int> informative(static_cast<std::size_t>(ne), 0);
-  for (const Sample* s : all) {
-    if (!(s->status == ok && s->fit && fits_bound(*s))) continue;
-    for (Index e = 0; e < ne; ++e) {
-      const auto ei = static_cast<std::size_t>(e);
-      if (s->res.size() != static_cast<std::size_t>(ne) || std::isnan(s->res[ei])) continue;
-      if (s->err[ei] > (is_flow(e) ? o.informative_mw : o.informative_pu)) ++informative[ei];
-      const double g = raw_at(e, s->x);
-      if (g > 0) alpha[ei] = std::max(alpha[ei], s->res[ei] / g);
-    }
-  }
   auto ceil3 = [](double v) {
     if (!(v > 0)) return 0.0;
     const double p = std::pow(10.0, std::floor(std::log10(v)) - 2);
     return std::ceil(v / p - 1e-9) * p;
   };
-  // Neighbourhood (--neighbourhood H >= 0): an element's a_k is at least the largest own a_j
-  // of the elements of its kind attached to the buses within H hops of its own (a branch end:
-  // both terminals; flows: the ends of every branch with a terminal there). The samples pin an
-  // element's worst direction down loosely (a few aligned proposals each); its neighbours see
-  // the same units and the same nonlinearity.
-  // (an element without its own fit, pooled below, lends its neighbours nothing)
-  std::vector<double> own = alpha;
-  for (std::size_t e = 0; e < own.size(); ++e)
-    if (informative[e] < o.min_informative) own[e] = 0.0;
-  std::vector<double> hood = own;
-  if (o.neighbourhood >= 0) {
-    std::vector<std::vector<Index>> adj(static_cast<std::size_t>(nbus)), at(adj.size());
-    for (Index k = 0; k < nl; ++k) {
-      const auto& br = net.branches[static_cast<std::size_t>(k)];
-      adj[static_cast<std::size_t>(br.from)].push_back(br.to);
-      adj[static_cast<std::size_t>(br.to)].push_back(br.from);
-      at[static_cast<std::size_t>(br.from)].push_back(k);
-      at[static_cast<std::size_t>(br.to)].push_back(k);
+  // The whole fit on the fit samples that `in` selects: the global bound, then per element
+  // (docs/verifiers.md#certified-error): e_k = rel sum_u |s_ku| |dP_u| + a_k (c1 x + c2 x^2),
+  // a_k the largest ratio of the element's own residual err_k - rel sum_u |s_ku| |dP_u| to the
+  // global (unscaled) bound over the fit samples, where the element has at least
+  // --min-informative informative fit samples (err_k above round-off); otherwise a_k = 1 (the
+  // pooled bound, which covers every element of every fit sample). a_k <= 1 by construction:
+  // the global bound covers the largest residual of each sample. Rounded up to 3 digits.
+  // Run on all fit samples (the all-level model) and on each load band's
+  // (docs/verifiers.md#load-bands).
+
+  auto element_fit = [&](auto selected) {
+    ElementFit r;
+    std::vector<double> fx, ff, fv;
+    for (const Sample* s : all)
+      if (s->status == ok && s->fit && fits_bound(*s) && selected(*s)) {
+        fx.push_back(s->x);
+        ff.push_back(s->flow_res);
+        fv.push_back(s->volt_res);
+      }
+    r.samples = fx.size();
+    if (fx.empty()) return r;
+    r.flow_raw = fit_bound(fx, ff, o.min_mw, o.max_mw, o.relative_objective);
+    r.volt_raw = fit_bound(fx, fv, o.min_mw, o.max_mw, o.relative_objective);
+    r.flow = {r.flow_raw.c1 * o.safety, r.flow_raw.c2 * o.safety, o.rel * o.safety};
+    r.volt = {r.volt_raw.c1 * o.safety, r.volt_raw.c2 * o.safety, o.rel * o.safety};
+    auto raw_of = [&](Index e, double x) {
+      return is_flow(e) ? r.flow_raw.at(x) : r.volt_raw.at(x);
+    };
+    std::vector<double>& alpha = r.alpha;
+    std::vector<int>& informative = r.informative;
+    alpha.assign(static_cast<std::size_t>(ne), 0.0);
+    informative.assign(static_cast<std::size_t>(ne), 0);
+    for (const Sample* s : all) {
+      if (!(s->status == ok && s->fit && fits_bound(*s) && selected(*s))) continue;
+      for (Index e = 0; e < ne; ++e) {
+        const auto ei = static_cast<std::size_t>(e);
+        if (s->res.size() != static_cast<std::size_t>(ne) || std::isnan(s->res[ei])) continue;
+        if (s->err[ei] > (is_flow(e) ? o.informative_mw : o.informative_pu)) ++informative[ei];
+        const double g = raw_of(e, s->x);
+        if (g > 0) alpha[ei] = std::max(alpha[ei], s->res[ei] / g);
+      }
     }
-    for (Index e = 0; e < ne; ++e) {
-      std::vector<std::uint8_t> in(static_cast<std::size_t>(nbus), 0);
-      std::vector<Index> front;
-      if (e < 2 * nl) {
-        const auto& br = net.branches[static_cast<std::size_t>(e < nl ? e : e - nl)];
-        front = {br.from, br.to};
-      } else {
-        front = {e - 2 * nl};
+    // Neighbourhood (--neighbourhood H >= 0): an element's a_k is at least the largest own a_j
+    // of the elements of its kind attached to the buses within H hops of its own (a branch end:
+    // both terminals; flows: the ends of every branch with a terminal there). The samples pin an
+    // element's worst direction down loosely (a few aligned proposals each); its neighbours see
+    // the same units and the same nonlinearity.
+    // (an element without its own fit, pooled below, lends its neighbours nothing)
+    std::vector<double>& own = r.own;
+    own = alpha;
+    for (std::size_t e = 0; e < own.size(); ++e)
+      if (informative[e] < o.min_informative) own[e] = 0.0;
+    std::vector<double> hood = own;
+    if (o.neighbourhood >= 0) {
+      std::vector<std::vector<Index>> adj(static_cast<std::size_t>(nbus)), at(adj.size());
+      for (Index k = 0; k < nl; ++k) {
+        const auto& br = net.branches[static_cast<std::size_t>(k)];
+        adj[static_cast<std::size_t>(br.from)].push_back(br.to);
+        adj[static_cast<std::size_t>(br.to)].push_back(br.from);
+        at[static_cast<std::size_t>(br.from)].push_back(k);
+        at[static_cast<std::size_t>(br.to)].push_back(k);
       }
-      for (Index b : front) in[static_cast<std::size_t>(b)] = 1;
-      for (int h = 0; h < o.neighbourhood; ++h) {
-        std::vector<Index> next;
-        for (Index b : front)
-          for (Index c : adj[static_cast<std::size_t>(b)])
-            if (!in[static_cast<std::size_t>(c)]) {
-              in[static_cast<std::size_t>(c)] = 1;
-              next.push_back(c);
-            }
-        front = std::move(next);
-      }
-      double a = own[static_cast<std::size_t>(e)];
-      for (Index b = 0; b < nbus; ++b) {
-        if (!in[static_cast<std::size_t>(b)]) continue;
+      for (Index e = 0; e < ne; ++e) {
+        std::vector<std::uint8_t> in(static_cast<std::size_t>(nbus), 0);
+        std::vector<Index> front;
         if (e < 2 * nl) {
-          for (Index k : at[static_cast<std::size_t>(b)])
-            a = std::max(
-                {a, own[static_cast<std::size_t>(k)], own[static_cast<std::size_t>(nl + k)]});
+          const auto& br = net.branches[static_cast<std::size_t>(e < nl ? e : e - nl)];
+          front = {br.from, br.to};
         } else {
-          a = std::max(a, own[static_cast<std::size_t>(2 * nl + b)]);
+          front = {e - 2 * nl};
         }
+        for (Index b : front) in[static_cast<std::size_t>(b)] = 1;
+        for (int h = 0; h < o.neighbourhood; ++h) {
+          std::vector<Index> next;
+          for (Index b : front)
+            for (Index c : adj[static_cast<std::size_t>(b)])
+              if (!in[static_cast<std::size_t>(c)]) {
+                in[static_cast<std::size_t>(c)] = 1;
+                next.push_back(c);
+              }
+          front = std::move(next);
+        }
+        double a = own[static_cast<std::size_t>(e)];
+        for (Index b = 0; b < nbus; ++b) {
+          if (!in[static_cast<std::size_t>(b)]) continue;
+          if (e < 2 * nl) {
+            for (Index k : at[static_cast<std::size_t>(b)])
+              a = std::max(
+                  {a, own[static_cast<std::size_t>(k)], own[static_cast<std::size_t>(nl + k)]});
+          } else {
+            a = std::max(a, own[static_cast<std::size_t>(2 * nl + b)]);
+          }
+        }
+        hood[static_cast<std::size_t>(e)] = a;
       }
-      hood[static_cast<std::size_t>(e)] = a;
     }
-  }
-  // Floor (--floor-quantile Q): a_k at least the Q-quantile of the own a_k of its kind.
-  double floor_flow = 0.0, floor_volt = 0.0;
-  if (o.floor_quantile > 0) {
-    std::vector<double> f, v;
-    for (Index e = 0; e < ne; ++e)
-      if (informative[static_cast<std::size_t>(e)] >= o.min_informative)
-        (is_flow(e) ? f : v).push_back(own[static_cast<std::size_t>(e)]);
-    floor_flow = nearest_rank(f, o.floor_quantile);
-    floor_volt = nearest_rank(v, o.floor_quantile);
-  }
-  std::vector<double> scale(static_cast<std::size_t>(ne));
-  int pooled = 0;
-  for (std::size_t e = 0; e < scale.size(); ++e) {
-    if (informative[e] < o.min_informative) {
-      scale[e] = 1.0;
-      ++pooled;
-    } else {
-      const double a = std::max(hood[e], is_flow(static_cast<Index>(e)) ? floor_flow : floor_volt);
-      // never above the pooled bound (rounding could make it 1.001)
-      scale[e] = std::max(a, std::min(1.0, ceil3(a)));
+    // Floor (--floor-quantile Q): a_k at least the Q-quantile of the own a_k of its kind.
+    double& floor_flow = r.floor_flow;
+    double& floor_volt = r.floor_volt;
+    if (o.floor_quantile > 0) {
+      std::vector<double> f, v;
+      for (Index e = 0; e < ne; ++e)
+        if (informative[static_cast<std::size_t>(e)] >= o.min_informative)
+          (is_flow(e) ? f : v).push_back(own[static_cast<std::size_t>(e)]);
+      floor_flow = nearest_rank(f, o.floor_quantile);
+      floor_volt = nearest_rank(v, o.floor_quantile);
     }
+    std::vector<double>& scale = r.scale;
+    scale.assign(static_cast<std::size_t>(ne), 0.0);
+    int& pooled = r.pooled;
+    for (std::size_t e = 0; e < scale.size(); ++e) {
+      if (informative[e] < o.min_informative) {
+        scale[e] = 1.0;
+        ++pooled;
+      } else {
+        const double a =
+            std::max(hood[e], is_flow(static_cast<Index>(e)) ? floor_flow : floor_volt);
+        // never above the pooled bound (rounding could make it 1.001)
+        scale[e] = std::max(a, std::min(1.0, ceil3(a)));
+      }
+    }
+    return r;
+  };
+  const ElementFit global = element_fit([](const Sample&) { return true; });
+  if (global.samples == 0) {
+    std::fprintf(stderr, "cvu_error_fit: no fit sample (all skipped)\n");
+    return 1;
   }
+  const Bound &flow_raw = global.flow_raw, &volt_raw = global.volt_raw, &flow = global.flow,
+              &volt = global.volt;
+  const std::vector<double>&alpha = global.alpha, &scale = global.scale;
+  const std::vector<int>& informative = global.informative;
+  const double floor_flow = global.floor_flow, floor_volt = global.floor_volt;
+  const int pooled = global.pooled;
+  const std::size_t fit_samples = global.samples;
+  auto raw_at = [&](Index e, double x) { return is_flow(e) ? flow_raw.at(x) : volt_raw.at(x); };
+  // ---- load bands (docs/verifiers.md#load-bands): the same fit on each --loads level's
+  // operating points alone, valid for the load levels those points had; each held-out sample
+  // is checked against its own band's bound as the CVU applies it.
+  std::vector<LoadBand> bands;
+  if (o.load_bands)
+    for (std::size_t b = 0; b < loads.size(); ++b) {
+      LoadBand lb;
+      lb.fit = element_fit(
+          [&](const Sample& x) { return ops[static_cast<std::size_t>(x.op)].band == int(b); });
+      if (lb.fit.samples == 0) continue;
+      lb.level_lo = INFINITY;
+      lb.level_hi = -INFINITY;
+      for (const Sample* x : all) {
+        const OpPoint& p = ops[static_cast<std::size_t>(x->op)];
+        if (x->status != ok || p.band != int(b) || !fits_bound(*x)) continue;
+        lb.level_lo = std::min(lb.level_lo, p.level);
+        lb.level_hi = std::max(lb.level_hi, p.level);
+        if (x->fit || x->res.size() != static_cast<std::size_t>(ne)) continue;
+        ++lb.held_samples;
+        bool over = false;
+        for (Index e = 0; e < ne; ++e) {
+          const auto ei = static_cast<std::size_t>(e);
+          if (std::isnan(x->res[ei])) continue;
+          const double g = is_flow(e) ? lb.fit.flow_raw.at(x->x) : lb.fit.volt_raw.at(x->x);
+          const double bound =
+              o.safety * lb.fit.scale[ei] * g + (o.safety - 1.0) * o.rel * x->apred[ei];
+          const double ratio = bound > 0 ? x->res[ei] / bound : (x->res[ei] > 0 ? INFINITY : 0.0);
+          (is_flow(e) ? lb.max_ratio_flow : lb.max_ratio_volt) =
+              std::max(is_flow(e) ? lb.max_ratio_flow : lb.max_ratio_volt, ratio);
+          over = over || x->res[ei] > bound;
+          if (ratio > 1.0 && ratio > lb.worst.ratio)
+            lb.worst = {ratio, x->x, x->res[ei], bound, e, x->oracle, x->kind};
+        }
+        lb.held_over += over;
+      }
+      bands.push_back(std::move(lb));
+    }
+  for (std::size_t b = 1; b < bands.size(); ++b)
+    if (!(bands[b - 1].level_hi < bands[b].level_lo)) {
+      std::fprintf(stderr,
+                   "cvu_error_fit: load bands %zu and %zu overlap (levels %.4f-%.4f and "
+                   "%.4f-%.4f): give --loads further apart or a smaller --load-jitter\n",
+                   b - 1, b, bands[b - 1].level_lo, bands[b - 1].level_hi, bands[b].level_lo,
+                   bands[b].level_hi);
+      return 1;
+    }
   if (!o.residuals_file.empty()) {
     // every used sample's per-element residuals and errors, for offline study of the rule
     std::ofstream f(o.residuals_file, std::ios::binary);
@@ -1106,11 +1258,11 @@ int main(int argc, char** argv) {
   }
   // load dependence (the choice to index by element only): a_k fitted per load level
   std::vector<double> by_load_median, by_load_max;
-  for (const double ls : loads) {
+  for (std::size_t band = 0; band < loads.size(); ++band) {
     std::vector<double> a(static_cast<std::size_t>(ne), 0.0);
     for (const Sample* s : all) {
       if (!(s->status == ok && s->fit && fits_bound(*s)) ||
-          ops[static_cast<std::size_t>(s->op)].cfg.load_scale != ls ||
+          ops[static_cast<std::size_t>(s->op)].band != static_cast<int>(band) ||
           s->res.size() != static_cast<std::size_t>(ne))
         continue;
       for (Index e = 0; e < ne; ++e) {
@@ -1168,7 +1320,7 @@ int main(int argc, char** argv) {
       "e_k = rel sum_u |s_ku| |dP_u| + c1 x + c2 x^2, x = |settled output change|_1 MW, rel = "
       "%.3g, "
       "fitted on %zu samples, safety %.2f:\n",
-      flow.rel, fx.size(), o.safety);
+      flow.rel, fit_samples, o.safety);
   std::printf("  flows:    c1 = %.6g MW/MW, c2 = %.6g MW/MW^2 (e(300 MW) = %.4g MW)\n", flow.c1,
               flow.c2, flow.at(300));
   std::printf("  voltages: c1 = %.6g p.u./MW, c2 = %.6g p.u./MW^2 (e(300 MW) = %.4g p.u.)\n\n",
@@ -1249,6 +1401,36 @@ int main(int argc, char** argv) {
   for (std::size_t i = 0; i < loads.size(); ++i)
     std::printf("%s%.1f: median %.2f, max %.2f", i ? "; " : "", loads[i], by_load_median[i],
                 by_load_max[i]);
+  if (!bands.empty()) {
+    std::printf(
+        "\n\nLoad bands (docs/verifiers.md#load-bands): the same fit on one level's operating "
+        "points; held out: against the band's own bound.\n\n| level | load level range | fit "
+        "samples | flows c1 MW/MW | a_k p50 flows | voltages c1 p.u./MW | a_k p50 voltages | "
+        "held out | over | max err/e_k flows | max err/e_k voltages |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for (std::size_t b = 0; b < bands.size(); ++b) {
+      const LoadBand& x = bands[b];
+      std::vector<double> af, av;
+      for (Index e = 0; e < ne; ++e)
+        (is_flow(e) ? af : av).push_back(x.fit.scale[static_cast<std::size_t>(e)]);
+      int level = 0;  // the --loads level of this band (bands without samples are skipped)
+      for (const auto& p : ops)
+        if (p.level >= x.level_lo && p.level <= x.level_hi) level = p.band;
+      std::printf(
+          "| %.2f | %.4f-%.4f | %zu | %.3g | %.3g | %.3g | %.3g | %d | %d | %.3f | %.3f |\n",
+          loads[static_cast<std::size_t>(level)], x.level_lo, x.level_hi, x.fit.samples,
+          x.fit.flow.c1, nearest_rank(af, 0.5), x.fit.volt.c1, nearest_rank(av, 0.5),
+          x.held_samples, x.held_over, x.max_ratio_flow, x.max_ratio_volt);
+    }
+    for (const LoadBand& x : bands)
+      if (x.worst.element >= 0)
+        std::printf(
+            "  band %.4f-%.4f, worst held out: %s, %s %s sample, x = %.4g MW, residual %.4g, "
+            "bound %.4g (%.2fx)\n",
+            x.level_lo, x.level_hi, element_name(x.worst.element).c_str(),
+            kOracleName[x.worst.oracle], kKindName[x.worst.kind], x.worst.x, x.worst.residual,
+            x.worst.bound, x.worst.ratio);
+  }
   std::printf(
       "\n\nLargest a_k:\n\n| element | a_k | c1_k | informative fit samples "
       "|\n|---|---|---|---|\n");
@@ -1325,12 +1507,15 @@ int main(int argc, char** argv) {
       "family:\n\n| load | equivalents | AC flow MW/MW | DAE flow MW/MW | AC V p.u./MW | "
       "DAE V p.u./MW |\n|---|---|---|---|---|---|\n");
   nlohmann::json family = nlohmann::json::array();
-  for (const double ls : loads)
+  for (std::size_t band = 0; band < loads.size(); ++band)
     for (const bool phys : {false, true}) {
+      const double ls = loads[band];
       double r[2][2] = {{0, 0}, {0, 0}};
       for (const Sample* s : all) {
-        const auto& c = ops[static_cast<std::size_t>(s->op)].cfg;
-        if (s->status != ok || c.load_scale != ls || c.physical_equivalents != phys) continue;
+        const auto& p = ops[static_cast<std::size_t>(s->op)];
+        if (s->status != ok || p.band != static_cast<int>(band) ||
+            p.cfg.physical_equivalents != phys)
+          continue;
         r[s->oracle][0] = std::max(r[s->oracle][0], s->flow_err / s->x);
         r[s->oracle][1] = std::max(r[s->oracle][1], s->volt_err / s->x);
       }
@@ -1405,6 +1590,34 @@ int main(int argc, char** argv) {
       {"largest", top},
       {"informative_samples", informative},
       {"scale", scale}};
+  {
+    nlohmann::json jb = nlohmann::json::array();
+    for (const auto& b : bands)
+      jb.push_back({{"level_lo", b.level_lo},
+                    {"level_hi", b.level_hi},
+                    {"fit_samples", b.fit.samples},
+                    {"flow_c1_mw_per_mw", b.fit.flow.c1},
+                    {"flow_c2_mw_per_mw2", b.fit.flow.c2},
+                    {"voltage_c1_pu_per_mw", b.fit.volt.c1},
+                    {"voltage_c2_pu_per_mw2", b.fit.volt.c2},
+                    {"flow_rel", b.fit.flow.rel},
+                    {"voltage_rel", b.fit.volt.rel},
+                    {"floor_flow", b.fit.floor_flow},
+                    {"floor_voltage", b.fit.floor_volt},
+                    {"pooled_elements", b.fit.pooled},
+                    {"held_out_samples", b.held_samples},
+                    {"held_out_samples_exceed", b.held_over},
+                    {"held_out_flow_max_ratio", b.max_ratio_flow},
+                    {"held_out_voltage_max_ratio", b.max_ratio_volt},
+                    {"scale", b.fit.scale}});
+    j["load_bands"] = {
+        {"rule",
+         "the same fit on the operating points of one --loads level (load_scale jittered by "
+         "load_jitter); level = npcc::load_level at sampling; the CVU uses the bands that meet "
+         "its level +- the refresh drift (docs/verifiers.md#load-bands)"},
+        {"load_jitter", o.load_jitter},
+        {"bands", jb}};
+  }
   j["seed"] = o.seed;
   j["hold_s"] = o.hold_s;
   j["average_s"] = o.average_s;
@@ -1412,7 +1625,7 @@ int main(int argc, char** argv) {
   j["x_range_mw"] = {o.min_mw, o.max_mw};
   j["fit_fraction"] = o.fit_fraction;
   j["top_units"] = o.top_units;
-  j["fit_samples"] = fx.size();
+  j["fit_samples"] = fit_samples;
   j["samples"] = counts;
   j["held_out"] = held_json;
   j["held_out_exceed_total"] = total_over;
@@ -1443,7 +1656,7 @@ int main(int argc, char** argv) {
   }
   if (!o.header.empty()) {
     std::ofstream f(o.header);
-    f << header_text(flow, volt, scale, nl, nbus, command, o.out);
+    f << header_text(flow, volt, scale, bands, nl, nbus, command, o.out);
     if (!f) return cli.error("cannot write " + o.header);
     std::fprintf(stderr, "wrote %s\n", o.header.c_str());
   }

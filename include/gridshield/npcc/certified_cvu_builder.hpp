@@ -17,6 +17,7 @@
 #include "gridshield/power/settled_sensitivity.hpp"
 #include "gridshield/verify/certified_cvu.hpp"
 #include "gridshield/verify/cvu.hpp"
+#include "gridshield/verify/cvu_error_bands.hpp"
 
 namespace gridshield::npcc {
 
@@ -56,6 +57,30 @@ inline verify::CvuErrorModel committed_cvu_error() {
   return e;
 }
 
+/// The committed load bands of the certified error (npcc/cvu_error_model.hpp,
+/// docs/verifiers.md#load-bands): one model per load level the fit sampled.
+inline verify::CvuErrorBands committed_cvu_error_bands() {
+  verify::CvuErrorBands b;
+  b.branches = static_cast<Index>(kCvuErrorBranches);
+  for (std::size_t i = 0; i < kCvuErrorBands.size(); ++i) {
+    const auto& c = kCvuErrorBands[i];
+    verify::CvuErrorBand x;
+    x.level_lo = c.level_lo;
+    x.level_hi = c.level_hi;
+    x.error = {c.error.flow_c1,
+               c.error.flow_c2,
+               c.error.voltage_c1,
+               c.error.voltage_c2,
+               c.error.flow_rel,
+               c.error.voltage_rel,
+               VecX()};
+    x.error.scale = Eigen::Map<const VecX>(kCvuErrorBandScale[i].data(),
+                                           static_cast<Index>(kCvuErrorBandScale[i].size()));
+    b.bands.push_back(std::move(x));
+  }
+  return b;
+}
+
 /// Settings of the certified CVU; every constant is documented in docs/verifiers.md#certified-cvu.
 struct CvuSettings {
   /// Normal rating = this fraction of the branch rating. The NPCC rules' ratings are emergency
@@ -67,6 +92,11 @@ struct CvuSettings {
   /// (npcc/cvu_error_model.hpp, models/cvu/error_model.json), per element. Clear `error.scale`
   /// for the global form.
   verify::CvuErrorModel error = committed_cvu_error();
+  /// The same error fitted per load band (docs/verifiers.md#load-bands): at each linearisation
+  /// the CVU takes the bands that meet its load level (npcc::load_level) widened by
+  /// `refresh_load_drift_mw`, and `error` where the bands do not reach. Clear `bands` to use
+  /// `error` at every level.
+  verify::CvuErrorBands error_bands = committed_cvu_error_bands();
   /// Measurement uncertainty. The plant reports exact values; a deployment sets its telemetry's.
   double u_flow_mw = 0.0, u_voltage_pu = 0.0;
   /// Materiality per step: an element outside its normal band may worsen by at most this.
@@ -151,6 +181,18 @@ inline CvuLinearModel cvu_linear_model(const power::Npcc140Plant& plant,
   return r;
 }
 
+/// @brief The certified error the CVU uses at the plant's present load level
+/// (docs/verifiers.md#load-bands): the load bands that meet [L - d, L + d], L =
+/// npcc::load_level, d = refresh_load_drift_mw over the scheduled load (the most the level may
+/// move before the next refresh), else `s.error`. @throws ConfigError on invalid bands.
+inline verify::CvuErrorModel cvu_error_at(const power::Npcc140Plant& plant, const CvuSettings& s) {
+  if (s.error_bands.empty()) return s.error;
+  verify::validate(s.error_bands, power::Npcc140Plant::kBranches, power::Npcc140Plant::kBuses);
+  const double level = load_level(plant), scheduled = plant.power_flow().load_p_mw.sum();
+  const double d = scheduled > 0 ? s.refresh_load_drift_mw / scheduled : 0.0;
+  return verify::error_for_load(s.error_bands, level - d, level + d, s.error);
+}
+
 inline verify::CertifiedCvuModel certified_cvu_model(const power::Npcc140Plant& plant,
                                                      const CvuSettings& s = {}) {
   CvuLinearModel lin = cvu_linear_model(plant, s);
@@ -168,7 +210,7 @@ inline verify::CertifiedCvuModel certified_cvu_model(const power::Npcc140Plant& 
   m.v_normal_hi = s.v_normal_hi;
   m.v_emergency_lo = s.v_emergency_lo;
   m.v_emergency_hi = s.v_emergency_hi;
-  m.error = s.error;
+  m.error = cvu_error_at(plant, s);
   m.u_flow_mw = s.u_flow_mw;
   m.u_voltage_pu = s.u_voltage_pu;
   m.tau_flow_mw = s.tau_flow_mw;

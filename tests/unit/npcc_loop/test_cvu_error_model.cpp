@@ -169,12 +169,38 @@ TEST_CASE("CVU error model: the header equals the committed JSON") {
   const npcc::CvuSettings cs;
   REQUIRE(cs.error.scale.size() == static_cast<Index>(sc.size()));
   CHECK(cs.error.scale[0] == npcc::kCvuErrorScale[0]);
+  // load bands (docs/verifiers.md#load-bands): the header's are the JSON's, in level order and
+  // not overlapping (a band's constants may exceed the all-level fit's: its own optimum of c1
+  // against c2 on fewer samples)
+  const auto& jb = j.at("load_bands").at("bands");
+  REQUIRE(jb.size() == npcc::kCvuErrorBands.size());
+  REQUIRE(cs.error_bands.bands.size() == jb.size());
+  CHECK(jb.size() >= 3);
+  for (std::size_t b = 0; b < jb.size(); ++b) {
+    CAPTURE(b);
+    const auto& c = npcc::kCvuErrorBands[b];
+    CHECK(jb[b].at("level_lo").get<double>() == doctest::Approx(c.level_lo).epsilon(1e-12));
+    CHECK(jb[b].at("level_hi").get<double>() == doctest::Approx(c.level_hi).epsilon(1e-12));
+    CHECK(jb[b].at("flow_c1_mw_per_mw").get<double>() ==
+          doctest::Approx(c.error.flow_c1).epsilon(1e-12));
+    CHECK(jb[b].at("voltage_c1_pu_per_mw").get<double>() ==
+          doctest::Approx(c.error.voltage_c1).epsilon(1e-12));
+    CHECK(jb[b].at("flow_rel").get<double>() == doctest::Approx(c.error.flow_rel).epsilon(1e-12));
+    CHECK(c.level_lo <= c.level_hi);
+    if (b > 0) CHECK(npcc::kCvuErrorBands[b - 1].level_hi < c.level_lo);
+    const auto bs = jb[b].at("scale").get<std::vector<double>>();
+    REQUIRE(bs.size() == npcc::kCvuErrorBandScale[b].size());
+    int bd = 0;
+    for (std::size_t e = 0; e < bs.size(); ++e)
+      bd += bs[e] != doctest::Approx(npcc::kCvuErrorBandScale[b][e]).epsilon(1e-12) ? 1 : 0;
+    CHECK(bd == 0);
+  }
 }
 
-// Every held-out sample under every element's own bound (a_k scales the global one). Not met by
-// the committed fit: one AC sample of 1,723 (a 992 MW unbalanced proposal at load 1.2) exceeds
-// line 133-135's bound by 1.15x (docs/verifiers.md#certified-error); reported until a sharper
-// per-element rule meets it.
+// Every held-out sample under every element's own bound (a_k scales the global one), of the
+// all-level model and of each load band. Not met by the committed fit
+// (docs/verifiers.md#certified-error, #load-bands); reported until a sharper per-element rule
+// meets it.
 TEST_CASE("CVU error model: held-out samples under every element's own bound (target)" *
           doctest::may_fail()) {
   std::ifstream f(std::string(GRIDSHIELD_MODELS_DIR) + "/cvu/error_model.json");
@@ -191,13 +217,21 @@ TEST_CASE("CVU error model: held-out samples under every element's own bound (ta
         h.at(o).at("voltage_max_ratio").get<double>());
     CHECK(h.at(o).at("samples_exceed").get<int>() == 0);
   }
+  for (const auto& b : j.at("load_bands").at("bands")) {
+    std::printf(
+        "  held out, load band %.4f-%.4f: %d of %d samples over an element's bound, largest "
+        "ratio flows %.3f, voltages %.3f\n",
+        b.at("level_lo").get<double>(), b.at("level_hi").get<double>(),
+        b.at("held_out_samples_exceed").get<int>(), b.at("held_out_samples").get<int>(),
+        b.at("held_out_flow_max_ratio").get<double>(),
+        b.at("held_out_voltage_max_ratio").get<double>());
+    CHECK(b.at("held_out_samples_exceed").get<int>() == 0);
+  }
 }
 
 TEST_CASE(
     "CVU error model: fresh AC-oracle samples at load 0.9 and 1.1 stay under every element's "
     "bound") {
-  const auto& k = npcc::kCvuErrorModel;
-  const auto& sc = npcc::kCvuErrorScale;
   const auto nl = static_cast<Index>(npcc::kCvuErrorBranches);
   double worst_f = 0.0, worst_v = 0.0;  // largest residual / own bound
   std::mt19937_64 rng(0xC0FFEE);
@@ -212,6 +246,8 @@ TEST_CASE(
     cfg.load_scale = load;
     power::Npcc140Plant plant(cfg);
     hold(plant, 30.0);
+    // the error the CVU applies here: its load bands' (docs/verifiers.md#load-bands)
+    const verify::CvuErrorModel k = npcc::cvu_error_at(plant, npcc::CvuSettings{});
     const auto m = live_model(plant);
     // the CVU's own rows (the default hybrid: AVR buses from the settled response)
     const npcc::CvuLinearModel lin = npcc::cvu_linear_model(plant);
@@ -266,9 +302,8 @@ TEST_CASE(
       for (Index e = 0; e < res.size(); ++e) {
         if (std::isnan(res[e])) continue;
         const bool flow = e < 2 * nl;
-        const double b =
-            sc[static_cast<std::size_t>(e)] *
-            (flow ? bound(k.flow_c1, k.flow_c2, x) : bound(k.voltage_c1, k.voltage_c2, x));
+        const double b = k.scale_of(e) * (flow ? bound(k.flow_c1, k.flow_c2, x)
+                                               : bound(k.voltage_c1, k.voltage_c2, x));
         // the global bound covers the element too (the scale is at most 1)
         over += res[e] > b ? 1 : 0;
         if (b > 0) (flow ? worst_f : worst_v) = std::max(flow ? worst_f : worst_v, res[e] / b);
