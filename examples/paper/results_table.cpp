@@ -72,7 +72,17 @@ struct Args {
   bool no_modal = false;
   double load_scale = 1.0;
   int dt_threads = 1;
+  /// Multiplies every constant of the CVU's certified error (all levels and every load band):
+  /// a diagnostic of what the error margin costs; any value but 1 is not certified.
+  double cvu_error_factor = 1.0;
 };
+
+/// The certified error with every constant (c1, c2, rel) multiplied by `f`.
+void scale_error(verify::CvuErrorModel& e, double f) {
+  for (double* c :
+       {&e.flow_c1, &e.flow_c2, &e.voltage_c1, &e.voltage_c2, &e.flow_rel, &e.voltage_rel})
+    *c *= f;
+}
 
 constexpr const char* kAbout =
     "  docs/evaluation.md#performance: AGC (paper gains), AGC (tuned), LQR, LQR (ACE), MPC,\n"
@@ -626,6 +636,10 @@ std::string run_variant(const Args& args, const std::shared_ptr<const dt::Weight
                         std::chrono::steady_clock::time_point t_start) {
   Variant v;
   v.ss.modal_stage = !args.no_modal;
+  if (args.cvu_error_factor != 1.0) {
+    scale_error(v.ss.cvu.error, args.cvu_error_factor);
+    for (auto& b : v.ss.cvu.error_bands.bands) scale_error(b.error, args.cvu_error_factor);
+  }
   v.cfg.low_inertia_level = args.low_inertia;
   v.cfg.load_scale = args.load_scale;
   v.cfg.physical_equivalents = physical;
@@ -716,6 +730,9 @@ int main(int argc, char** argv) {
               22)
       .option("--low-inertia", args.low_inertia, "L", "low-inertia level, docs/plant.md")
       .option("--load-scale", args.load_scale, "S", "load level of the case (0.8-1.2 studied)")
+      .option("--cvu-error-factor", args.cvu_error_factor, "F",
+              "multiply the CVU's certified error by F (diagnostic: F != 1 is not certified, "
+              "docs/verifiers.md#load-bands)")
       .epilog(
           "  Writes DIR/results_table.md/.csv, episodes.csv, interventions.csv,\n"
           "  trajectories_<variant>_<episode>.csv/.png.");
