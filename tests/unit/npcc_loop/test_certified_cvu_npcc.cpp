@@ -182,8 +182,9 @@ TEST_CASE("certified CVU: false rejections against the oracle at most 5 % (targe
   }
 }
 
-TEST_CASE("certified CVU: a random 0.1 MW action at 0.8x load passes (target)" *
-          doctest::may_fail()) {
+// Non-vacuity: met since the error is chosen per load band (docs/verifiers.md#load-bands);
+// before, the all-level margin refused these at buses outside their normal band.
+TEST_CASE("certified CVU: a random 0.1 MW action at 0.8x load passes") {
   power::Npcc140PlantConfig cfg;
   cfg.load_scale = 0.8;
   power::Npcc140Plant plant(cfg);
