@@ -209,4 +209,24 @@ class Cli {
   std::vector<Opt> opts_;
 };
 
+/// Splits a comma-separated list of numbers ("0.8,0.9,1.0"). @return false when an item is
+/// empty, not a finite number or not above `above`; `bad` is then that item.
+inline bool number_list(const std::string& list, std::vector<double>& out, std::string& bad,
+                        double above = -std::numeric_limits<double>::infinity()) {
+  out.clear();
+  for (std::size_t b = 0; b <= list.size();) {
+    const std::size_t e = std::min(list.find(',', b), list.size());
+    const std::string item = list.substr(b, e - b);
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (item.empty() || end != item.c_str() + item.size() || !std::isfinite(v) || !(v > above)) {
+      bad = item;
+      return false;
+    }
+    out.push_back(v);
+    b = e + 1;
+  }
+  return true;
+}
+
 }  // namespace paper

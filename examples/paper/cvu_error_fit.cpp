@@ -801,16 +801,9 @@ int main(int argc, char** argv) {
   }
   o.anchor_measured = anchor == "measured";
   std::vector<double> loads;
-  for (std::size_t b = 0; b <= loads_list.size();) {
-    const std::size_t e = std::min(loads_list.find(',', b), loads_list.size());
-    const std::string item = loads_list.substr(b, e - b);
-    char* end = nullptr;
-    const double v = std::strtod(item.c_str(), &end);
-    if (item.empty() || end != item.c_str() + item.size() || !(v > 0))
-      return cli.error("--loads: '" + item + "' is not a positive number");
-    loads.push_back(v);
-    b = e + 1;
-  }
+  std::string bad;
+  if (!paper::number_list(loads_list, loads, bad, 0.0))
+    return cli.error("--loads: '" + bad + "' is not a positive number");
   if (!(o.min_mw > 0 && o.max_mw > o.min_mw && o.safety >= 1.0 && o.hold_s > 0 && o.settle_s >= 0 &&
         o.fit_fraction > 0 && o.fit_fraction < 1 && o.rel >= 0 && o.rel <= 10 && o.average_s > 0 &&
         o.average_s <= o.hold_s && o.load_jitter >= 0 && o.load_jitter < 0.5))
