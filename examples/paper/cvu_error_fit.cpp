@@ -15,6 +15,13 @@
 //       after --hold-s; their difference is the plant's own settled response, including what the
 //       quasi-static model leaves out (few samples, expensive).
 // The bound is fitted on a fixed 70 % of the samples of both and checked on the rest.
+// Built without Eigen's vectorisation, so that the output is a function of the command line,
+// --jobs included: a vectorised reduction peels the unaligned head of its data, so its rounding
+// depends on where the data lie in memory, which differs between worker threads and runs; the
+// fit is a maximum over samples, and near the loadability limit one last-bit difference turns an
+// oracle's convergence and with it a band's constants (docs/verifiers.md#reproducible).
+#define EIGEN_DONT_VECTORIZE
+
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -591,11 +598,22 @@ Bound fit_bound(const std::vector<double>& x, const std::vector<double>& e, doub
 struct ElementFit {
   std::size_t samples = 0;
   Bound flow_raw, volt_raw, flow, volt;
-  std::vector<double> alpha, own, scale;
+  std::vector<double> alpha, scale;
   std::vector<int> informative;
   double floor_flow = 0.0, floor_volt = 0.0;
   int pooled = 0;
 };
+
+/// The bound on an element's residual as the CVU applies it: the safety factor on both parts
+/// (the residual is err_k less the relative part rel sum_u |s_ku| |dP_u| = rel apred).
+double applied_bound(const Settings& o, double a_k, double raw, double apred) {
+  return o.safety * a_k * raw + (o.safety - 1.0) * o.rel * apred;
+}
+
+/// Residual over its bound; an element with a zero bound and a residual <= 0 is covered (0).
+double bound_ratio(double res, double bound) {
+  return bound > 0 ? res / bound : (res > 0 ? INFINITY : 0.0);
+}
 
 /// A load band (docs/verifiers.md#load-bands): the fit on one --loads level's operating points,
 /// the load levels they had, and the held-out check against it.
@@ -1053,8 +1071,7 @@ int main(int argc, char** argv) {
     // element's worst direction down loosely (a few aligned proposals each); its neighbours see
     // the same units and the same nonlinearity.
     // (an element without its own fit, pooled below, lends its neighbours nothing)
-    std::vector<double>& own = r.own;
-    own = alpha;
+    std::vector<double> own = alpha;
     for (std::size_t e = 0; e < own.size(); ++e)
       if (informative[e] < o.min_informative) own[e] = 0.0;
     std::vector<double> hood = own;
@@ -1165,9 +1182,8 @@ int main(int argc, char** argv) {
           const auto ei = static_cast<std::size_t>(e);
           if (std::isnan(x->res[ei])) continue;
           const double g = is_flow(e) ? lb.fit.flow_raw.at(x->x) : lb.fit.volt_raw.at(x->x);
-          const double bound =
-              o.safety * lb.fit.scale[ei] * g + (o.safety - 1.0) * o.rel * x->apred[ei];
-          const double ratio = bound > 0 ? x->res[ei] / bound : (x->res[ei] > 0 ? INFINITY : 0.0);
+          const double bound = applied_bound(o, lb.fit.scale[ei], g, x->apred[ei]);
+          const double ratio = bound_ratio(x->res[ei], bound);
           (is_flow(e) ? lb.max_ratio_flow : lb.max_ratio_volt) =
               std::max(is_flow(e) ? lb.max_ratio_flow : lb.max_ratio_volt, ratio);
           over = over || x->res[ei] > bound;
@@ -1233,17 +1249,13 @@ int main(int argc, char** argv) {
     for (Index e = 0; e < ne; ++e) {
       const auto ei = static_cast<std::size_t>(e);
       if (std::isnan(s->res[ei])) continue;
-      // the bound as the CVU applies it: the safety factor on both parts (the residual is err_k
-      // less the relative part before it)
-      const double b =
-          o.safety * scale[ei] * raw_at(e, s->x) + (o.safety - 1.0) * o.rel * s->apred[ei];
+      const double b = applied_bound(o, scale[ei], raw_at(e, s->x), s->apred[ei]);
       ++h.pairs;
       if (s->res[ei] > b) {
         ++h.pairs_over;
         over = true;
       }
-      // an element with a zero bound and a residual <= 0 is covered (ratio 0)
-      const double r = b > 0 ? s->res[ei] / b : (s->res[ei] > 0 ? INFINITY : 0.0);
+      const double r = bound_ratio(s->res[ei], b);
       (is_flow(e) ? h.max_ratio_flow : h.max_ratio_volt) =
           std::max(is_flow(e) ? h.max_ratio_flow : h.max_ratio_volt, r);
     }
