@@ -4,6 +4,7 @@
 // and load drift (docs/verifiers.md#refresh).
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -38,6 +39,17 @@ enum class CvuSensitivity : std::uint8_t {
   dae_settled,
 };
 
+namespace detail {
+/// One committed error model: its constants and per-element scales.
+template <std::size_t N>
+verify::CvuErrorModel cvu_error_of(const CvuErrorConstants& c, const std::array<double, N>& scale) {
+  verify::CvuErrorModel e{c.flow_c1,  c.flow_c2,     c.voltage_c1, c.voltage_c2,
+                          c.flow_rel, c.voltage_rel, VecX()};
+  e.scale = Eigen::Map<const VecX>(scale.data(), static_cast<Index>(N));
+  return e;
+}
+}  // namespace detail
+
 /// The committed certified error (npcc/cvu_error_model.hpp, models/cvu/error_model.json): the
 /// global constants and the per-element scales of the NPCC case
 /// (docs/verifiers.md#certified-error).
@@ -45,16 +57,7 @@ inline verify::CvuErrorModel committed_cvu_error() {
   static_assert(kCvuErrorBranches == static_cast<std::size_t>(power::Npcc140Plant::kBranches) &&
                     kCvuErrorBuses == static_cast<std::size_t>(power::Npcc140Plant::kBuses),
                 "npcc/cvu_error_model.hpp was fitted for another case: rerun paper/cvu_error_fit");
-  verify::CvuErrorModel e{kCvuErrorModel.flow_c1,
-                          kCvuErrorModel.flow_c2,
-                          kCvuErrorModel.voltage_c1,
-                          kCvuErrorModel.voltage_c2,
-                          kCvuErrorModel.flow_rel,
-                          kCvuErrorModel.voltage_rel,
-                          VecX()};
-  e.scale =
-      Eigen::Map<const VecX>(kCvuErrorScale.data(), static_cast<Index>(kCvuErrorScale.size()));
-  return e;
+  return detail::cvu_error_of(kCvuErrorModel, kCvuErrorScale);
 }
 
 /// The committed load bands of the certified error (npcc/cvu_error_model.hpp,
@@ -64,19 +67,8 @@ inline verify::CvuErrorBands committed_cvu_error_bands() {
   b.branches = static_cast<Index>(kCvuErrorBranches);
   for (std::size_t i = 0; i < kCvuErrorBands.size(); ++i) {
     const auto& c = kCvuErrorBands[i];
-    verify::CvuErrorBand x;
-    x.level_lo = c.level_lo;
-    x.level_hi = c.level_hi;
-    x.error = {c.error.flow_c1,
-               c.error.flow_c2,
-               c.error.voltage_c1,
-               c.error.voltage_c2,
-               c.error.flow_rel,
-               c.error.voltage_rel,
-               VecX()};
-    x.error.scale = Eigen::Map<const VecX>(kCvuErrorBandScale[i].data(),
-                                           static_cast<Index>(kCvuErrorBandScale[i].size()));
-    b.bands.push_back(std::move(x));
+    b.bands.push_back(
+        {c.level_lo, c.level_hi, detail::cvu_error_of(c.error, kCvuErrorBandScale[i])});
   }
   return b;
 }
@@ -188,7 +180,7 @@ inline CvuLinearModel cvu_linear_model(const power::Npcc140Plant& plant,
 inline verify::CvuErrorModel cvu_error_at(const power::Npcc140Plant& plant, const CvuSettings& s) {
   if (s.error_bands.empty()) return s.error;
   verify::validate(s.error_bands, power::Npcc140Plant::kBranches, power::Npcc140Plant::kBuses);
-  const double level = load_level(plant), scheduled = plant.power_flow().load_p_mw.sum();
+  const double level = load_level(plant), scheduled = scheduled_load_mw(plant);
   const double d = scheduled > 0 ? s.refresh_load_drift_mw / scheduled : 0.0;
   return verify::error_for_load(s.error_bands, level - d, level + d, s.error);
 }

@@ -60,11 +60,17 @@ class OperatingPointWatch {
   VecX load_mw_;
 };
 
+/// The case's scheduled load, MW: the raw file's loads before load_scale (the denominator of
+/// load_level).
+inline double scheduled_load_mw(const power::Npcc140Plant& plant) {
+  return plant.power_flow().load_p_mw.sum();
+}
+
 /// @brief The plant's load level (docs/verifiers.md#load-bands): the loads' demand at 1 p.u.
 /// voltage (OperatingPointWatch::load_mw) over the case's scheduled load. About the plant's
 /// load_scale, but measured: load events move it, and the CVU's error bands are indexed by it.
 inline double load_level(const power::Npcc140Plant& plant) {
-  const double scheduled = plant.power_flow().load_p_mw.sum();
+  const double scheduled = scheduled_load_mw(plant);
   return scheduled > 0 ? OperatingPointWatch::load_mw(plant).sum() / scheduled : 1.0;
 }
 

@@ -64,6 +64,21 @@ struct CvuErrorModel {
   }
 };
 
+/// True when every constant of `e` (c1, c2, rel of flows and voltages) is finite and >= 0.
+[[nodiscard]] inline bool error_constants_valid(const CvuErrorModel& e) noexcept {
+  for (double c : {e.flow_c1, e.flow_c2, e.voltage_c1, e.voltage_c2, e.flow_rel, e.voltage_rel})
+    if (!(c >= 0) || !std::isfinite(c)) return false;
+  return true;
+}
+
+/// True when `e.scale` has `elements` (2L + N) finite entries >= 0, or is empty and
+/// `empty_ok` (the global form).
+[[nodiscard]] inline bool error_scale_valid(const CvuErrorModel& e, Index elements,
+                                            bool empty_ok) noexcept {
+  if (e.scale.size() == 0) return empty_ok;
+  return e.scale.size() == elements && e.scale.allFinite() && (e.scale.array() >= 0).all();
+}
+
 /// @brief The units' settled output change, MW, when what they are asked to deliver changes by
 /// `delta` (docs/verifiers.md#settled-change). The network settles where generation meets load
 /// and losses: the imbalance λ is taken by the units in proportion to their frequency response
@@ -202,14 +217,12 @@ inline void validate(const CertifiedCvuModel& m) {
         m.v_normal_hi <= m.v_emergency_hi))
     fail(
         "voltage bands must satisfy v_emergency_lo <= v_normal_lo < v_normal_hi <= v_emergency_hi");
-  for (double c : {m.error.flow_c1, m.error.flow_c2, m.error.voltage_c1, m.error.voltage_c2,
-                   m.error.flow_rel, m.error.voltage_rel, m.u_flow_mw, m.u_voltage_pu,
-                   m.tau_flow_mw, m.tau_voltage_pu, m.budget_flow_mw, m.budget_voltage_pu})
+  if (!error_constants_valid(m.error)) fail("error: constants must be finite and >= 0");
+  for (double c : {m.u_flow_mw, m.u_voltage_pu, m.tau_flow_mw, m.tau_voltage_pu, m.budget_flow_mw,
+                   m.budget_voltage_pu})
     if (!(c >= 0) || !std::isfinite(c))
-      fail("error constants, uncertainties, materialities and budgets must be finite and >= 0");
-  if (m.error.scale.size() != 0 &&
-      (m.error.scale.size() != 2 * l + nb || !m.error.scale.allFinite() ||
-       (m.error.scale.array() < 0).any()))
+      fail("uncertainties, materialities and budgets must be finite and >= 0");
+  if (!error_scale_valid(m.error, 2 * l + nb, true))
     fail("error.scale must be empty or have 2L + N = " + std::to_string(2 * l + nb) +
          " finite entries >= 0");
   if ((m.p_min_mw.array() > m.p_max_mw.array()).any()) fail("p_min_mw exceeds p_max_mw");

@@ -52,11 +52,9 @@ inline void validate(const CvuErrorBands& b, Index branches, Index buses) {
       throw ConfigError(w + ": level_lo, level_hi must be finite with 0 < level_lo <= level_hi");
     if (i > 0 && !(b.bands[i - 1].level_hi < x.level_lo))
       throw ConfigError(w + ": bands must be sorted by level and must not overlap");
-    const auto& e = x.error;
-    for (double c : {e.flow_c1, e.flow_c2, e.voltage_c1, e.voltage_c2, e.flow_rel, e.voltage_rel})
-      if (!(c >= 0) || !std::isfinite(c))
-        throw ConfigError(w + ".error: constants must be finite and >= 0");
-    if (e.scale.size() != elements || !e.scale.allFinite() || (e.scale.array() < 0).any())
+    if (!error_constants_valid(x.error))
+      throw ConfigError(w + ".error: constants must be finite and >= 0");
+    if (!error_scale_valid(x.error, elements, false))
       throw ConfigError(w + ".error.scale must have 2L + N = " + std::to_string(elements) +
                         " finite entries >= 0");
   }
