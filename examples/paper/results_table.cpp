@@ -17,7 +17,9 @@
 // episode it means nothing, so the 40 s table reports ACE RMS and BAAL exceedances instead
 // (paper/cps_long_run computes CPS1 over an hour). The DT is the shipped model
 // (paper::dt_model_path) or --model PATH; without a model file the DT rows are left out with a
-// note.
+// note. A second DT of another formulation (docs/dt.md#formulation) gets its own two columns:
+// the shipped compact level residual on the tuned AGC (models/dt/residual/, "residual DT") or
+// --second-model PATH; --no-second-dt leaves them out.
 // Also written: the per-reason breakdown of the shield's interventions (fallback steps by the
 // rejecting verdict's Reason, repairs by Reason, summed over the episodes) and, for the two
 // stress episodes (tie trip, extreme step), trajectories of every controller: f_coi, the
@@ -67,11 +69,12 @@ struct Args {
   std::string out = "results/results_table";
   int episodes = 22;
   double low_inertia = 0.30;
-  std::string model;
-  bool no_dt = false;
+  std::string model, second_model;
+  bool no_dt = false, no_second_dt = false;
   bool no_modal = false;
   double load_scale = 1.0;
   int dt_threads = 1;
+  double dt_ema = 1.0;  ///< DtSettings::ema_alpha of both DTs
   /// Multiplies every constant of the CVU's certified error (all levels and every load band):
   /// a diagnostic of what the error margin costs; any value but 1 is not certified.
   double cvu_error_factor = 1.0;
@@ -102,11 +105,21 @@ enum Ctl : int {
   lqr_shield,
   lqr_ace_shield,
   dt_alone,
-  dt_shield
+  dt_shield,
+  dt2_alone,  ///< the --second-model DT
+  dt2_shield
 };
 bool is_shielded(int c) {
-  return c == agc_shield || c == lqr_shield || c == lqr_ace_shield || c == dt_shield;
+  return c == agc_shield || c == lqr_shield || c == lqr_ace_shield || c == dt_shield ||
+         c == dt2_shield;
 }
+
+/// The table's columns: which controller each runs and the DT weights it uses (DT columns).
+struct Column {
+  std::string name;
+  Ctl ctl;
+  std::shared_ptr<const dt::Weights> weights;
+};
 
 /// One controller's metrics for one episode.
 struct Row {
@@ -279,7 +292,7 @@ struct RefreshingMpc {
 
 /// Controller `c`'s episode `ep` on a fresh plant: trajectory into `traj`, shield counts into
 /// `rc`; returns the trace and the plant's metrics.
-Row run_controller(const Variant& v, const std::shared_ptr<const dt::Weights>& weights, int c,
+Row run_controller(const Variant& v, const std::shared_ptr<const dt::Weights>& weights, Ctl c,
                    const eval::EpisodeSpec& ep, Traj& traj, ReasonCounts& rc) {
   power::Npcc140Plant plant(v.cfg);
   eval::EpisodeTrace tr;
@@ -360,16 +373,23 @@ Row run_controller(const Variant& v, const std::shared_ptr<const dt::Weights>& w
     auto shield = npcc::make_shield(plant, make_lqr(plant), v.ss);
     run_shield(shield);
     count(shield);
-  } else if (c == dt_alone) {
-    const auto reward = npcc::make_reward_model(plant);
-    auto dtp = npcc::make_dt_policy(plant, weights, reward, v.dts);
-    run(dtp);
   } else {
+    // the paper formulation through dt::DtPolicy (as every other program), any other one
+    // (compact features, area residuals: docs/dt.md#formulation) through npcc::DtController
     const auto reward = npcc::make_reward_model(plant);
-    auto shield =
-        npcc::make_shield(plant, npcc::make_dt_policy(plant, weights, reward, v.dts), v.ss);
-    run_shield(shield);
-    count(shield);
+    auto go = [&](auto&& dtp) {
+      if (c == dt_alone || c == dt2_alone) {
+        run(dtp);
+      } else {
+        auto shield = npcc::make_shield(plant, std::move(dtp), v.ss);
+        run_shield(shield);
+        count(shield);
+      }
+    };
+    if (npcc::is_paper_formulation(weights->config()))
+      go(npcc::make_dt_policy(plant, weights, reward, v.dts));
+    else
+      go(npcc::make_dt_controller(plant, weights, reward, v.dts));
   }
   const bool shielded = is_shielded(c);
   Row r = measure(tr, plant, shielded ? 0 : -1, shielded ? 1 : -1, v.beta_bias);
@@ -424,13 +444,13 @@ void write_trajectories(const std::string& out, const char* variant, const std::
 /// reason); the metric rows go to `csv`, the reason counts to `ivs`.
 std::string variant_table(const Args& args, const Variant& v, const power::Npcc140Plant& probe,
                           std::size_t n_eps, const std::vector<std::string>& ep_names,
-                          const std::vector<std::string>& names,
+                          const std::vector<std::string>& names, const std::vector<Ctl>& ctls,
                           const std::vector<std::vector<Row>>& rows,
                           const std::vector<ReasonCounts>& reasons, const std::vector<double>& secs,
                           std::ofstream& csv, std::ofstream& ivs) {
   const char* variant = v.name;
   const int nc = static_cast<int>(names.size());
-  auto shielded = [](int c) { return is_shielded(c); };
+  auto shielded = [&ctls](int c) { return is_shielded(ctls[static_cast<std::size_t>(c)]); };
   struct Col {
     const char* name;
     const char* fmt;
@@ -630,10 +650,15 @@ std::string variant_table(const Args& args, const Variant& v, const power::Npcc1
 }
 
 /// Every controller over the protocol episodes on one variant; returns its Markdown table.
-std::string run_variant(const Args& args, const std::shared_ptr<const dt::Weights>& weights,
-                        const std::vector<std::string>& names, bool physical, std::ofstream& csv,
-                        std::ofstream& per, std::ofstream& ivs,
+std::string run_variant(const Args& args, const std::vector<Column>& columns, bool physical,
+                        std::ofstream& csv, std::ofstream& per, std::ofstream& ivs,
                         std::chrono::steady_clock::time_point t_start) {
+  std::vector<std::string> names;
+  std::vector<Ctl> ctls;
+  for (const auto& col : columns) {
+    names.push_back(col.name);
+    ctls.push_back(col.ctl);
+  }
   Variant v;
   v.ss.modal_stage = !args.no_modal;
   if (args.cvu_error_factor != 1.0) {
@@ -682,6 +707,7 @@ std::string run_variant(const Args& args, const std::shared_ptr<const dt::Weight
         cp.verdict.c_str(), cp.ace_recovery_s);
   }
   v.dts.threads = args.dt_threads;
+  v.dts.ema_alpha = args.dt_ema;
   const int nc = static_cast<int>(names.size());
   std::vector<std::vector<Row>> rows(static_cast<std::size_t>(nc));
   std::vector<ReasonCounts> reasons(static_cast<std::size_t>(nc));
@@ -690,8 +716,10 @@ std::string run_variant(const Args& args, const std::shared_ptr<const dt::Weight
     std::vector<Traj> trajs(static_cast<std::size_t>(nc));
     for (int c = 0; c < nc; ++c) {
       const auto tc0 = std::chrono::steady_clock::now();
-      const Row r = run_controller(v, weights, c, eps[e], trajs[static_cast<std::size_t>(c)],
-                                   reasons[static_cast<std::size_t>(c)]);
+      const auto& col = columns[static_cast<std::size_t>(c)];
+      const Row r =
+          run_controller(v, col.weights, col.ctl, eps[e], trajs[static_cast<std::size_t>(c)],
+                         reasons[static_cast<std::size_t>(c)]);
       secs[static_cast<std::size_t>(c)] +=
           std::chrono::duration<double>(std::chrono::steady_clock::now() - tc0).count();
       rows[static_cast<std::size_t>(c)].push_back(r);
@@ -710,7 +738,8 @@ std::string run_variant(const Args& args, const std::shared_ptr<const dt::Weight
   std::fprintf(stderr, "\n");
   std::vector<std::string> ep_names;
   for (const auto& ep : eps) ep_names.push_back(ep.name);
-  return variant_table(args, v, probe, eps.size(), ep_names, names, rows, reasons, secs, csv, ivs);
+  return variant_table(args, v, probe, eps.size(), ep_names, names, ctls, rows, reasons, secs, csv,
+                       ivs);
 }
 
 }  // namespace
@@ -722,9 +751,15 @@ int main(int argc, char** argv) {
   cli.out(args.out)
       .model(args.model)
       .flag("--no-dt", args.no_dt, "leave the DT rows out")
+      .option("--second-model", args.second_model, "FILE",
+              "a second DT of any formulation (docs/dt.md#formulation) in its own columns "
+              "(default the shipped models/dt/residual/model.safetensors)")
+      .flag("--no-second-dt", args.no_second_dt, "leave the second DT's columns out")
       .flag("--no-modal", args.no_modal,
             "the shields without their stage 3 (ShieldSettings::modal_stage = false)")
       .option("--dt-threads", args.dt_threads, "N", "forward-pass threads of the DT", 1, 2)
+      .option("--dt-ema", args.dt_ema, "A",
+              "EMA weight of the DTs' newest change (npcc::DtSettings::ema_alpha; 1 = none)")
       .quick(quick, "4 episodes (2 random + the 2 stress episodes) instead of 22")
       .option("--episodes", args.episodes, "N", "first N-2 random episodes + the 2 stress ones", 2,
               22)
@@ -761,13 +796,39 @@ int main(int argc, char** argv) {
     } else {
       dt_note = "--no-dt: the DT rows are left out";
     }
+    std::shared_ptr<const dt::Weights> second;
+    std::string second_name = "second DT";
+    if (!args.no_second_dt) {
+      std::string path = args.second_model;
+      if (path.empty()) try {
+          path = gridshield::io::find_models("dt/residual/model.safetensors").string();
+        } catch (const LoadError&) {
+        }
+      if (!path.empty() && std::filesystem::exists(path)) {
+        second = npcc::load_dt_weights(path);
+        if (second->config().action_space == dt::ActionSpace::area_residual)
+          second_name = "residual DT";
+        dt_note += "; " + second_name + " model: " + path;
+      } else if (!args.second_model.empty()) {
+        throw LoadError("results_table: --second-model " + args.second_model + " does not exist");
+      }
+    }
     std::printf("%s\n", dt_note.c_str());
-    std::vector<std::string> names = {
-        "AGC (paper gains)", "AGC (tuned)",       "LQR", "LQR (ACE)", "MPC", "AGC (tuned) + shield",
-        "LQR + shield",      "LQR (ACE) + shield"};
+    std::vector<Column> columns = {{"AGC (paper gains)", agc_paper, nullptr},
+                                   {"AGC (tuned)", agc_tuned, nullptr},
+                                   {"LQR", lqr, nullptr},
+                                   {"LQR (ACE)", lqr_ace, nullptr},
+                                   {"MPC", mpc, nullptr},
+                                   {"AGC (tuned) + shield", agc_shield, nullptr},
+                                   {"LQR + shield", lqr_shield, nullptr},
+                                   {"LQR (ACE) + shield", lqr_ace_shield, nullptr}};
     if (weights) {
-      names.push_back("DT alone");
-      names.push_back("DT + shield");
+      columns.push_back({"DT alone", dt_alone, weights});
+      columns.push_back({"DT + shield", dt_shield, weights});
+    }
+    if (second) {
+      columns.push_back({second_name + " alone", dt2_alone, second});
+      columns.push_back({second_name + " + shield", dt2_shield, second});
     }
     std::ofstream md(args.out + "/results_table.md"), csv(args.out + "/results_table.csv"),
         per(args.out + "/episodes.csv"), ivs(args.out + "/interventions.csv");
@@ -780,7 +841,7 @@ int main(int argc, char** argv) {
     ivs << "variant,controller,kind,reason,count,steps\n";
     const auto t_start = std::chrono::steady_clock::now();
     for (const bool physical : {false, true}) {
-      const std::string table = run_variant(args, weights, names, physical, csv, per, ivs, t_start);
+      const std::string table = run_variant(args, columns, physical, csv, per, ivs, t_start);
       std::fputs(table.c_str(), stdout);
       md << table;
     }

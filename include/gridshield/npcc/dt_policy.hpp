@@ -52,7 +52,8 @@ struct DtSettings {
 };
 
 /// @brief Path of a shipped model: `<models>/dt/<variant>/model.safetensors`, variant "delta"
-///        (the main model) or "absolute". `models_dir` defaults to GRIDSHIELD_MODELS_DIR when
+///        (the main model), "absolute" or "residual" (the compact level residual on the tuned
+///        AGC; run it with make_dt_controller). `models_dir` defaults to GRIDSHIELD_MODELS_DIR when
 ///        the program was built with it (examples, tests), else "models".
 inline std::string default_dt_model_path(const std::string& variant = "delta",
                                          std::string models_dir = {}) {
@@ -121,6 +122,13 @@ inline data::RewardModel make_reward_model(const power::Npcc140Plant& plant,
   return m;
 }
 
+/// @brief True for a model of the paper's formulation (48 unit setpoints, the full 708-feature
+///        state, absolute return-to-go), the one make_dt_policy() runs.
+inline bool is_paper_formulation(const dt::Config& c) noexcept {
+  return c.action_space == dt::ActionSpace::units && c.state_features == dt::StateFeatures::full &&
+         c.rtg == dt::RtgMode::absolute;
+}
+
 /// @brief A DtPolicy for `plant`: starts from the plant's dispatch, clips to its ramp limit
 ///        (unless `s.clip_ramp` is false) and lowers the prompt by `reward` after each step.
 /// `reward` is used by pointer and must outlive the policy.
@@ -129,9 +137,7 @@ inline dt::DtPolicy make_dt_policy(const power::Npcc140Plant& plant,
                                    std::shared_ptr<const dt::Weights> weights,
                                    const data::RewardModel& reward, const DtSettings& s = {}) {
   if (!weights) throw ConfigError("npcc::make_dt_policy: no weights");
-  if (weights->config().action_space != dt::ActionSpace::units ||
-      weights->config().state_features != dt::StateFeatures::full ||
-      weights->config().rtg != dt::RtgMode::absolute)
+  if (!is_paper_formulation(weights->config()))
     throw ConfigError(
         "npcc::make_dt_policy: the model uses compact features, area residuals or a relative "
         "return-to-go (docs/dt.md#formulation); run it with npcc::make_dt_controller");

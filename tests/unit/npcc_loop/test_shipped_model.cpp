@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
-// The shipped Decision Transformers (models/dt/{delta,absolute}): they load, have the paper's
-// size and the recorded normalisation, their model cards agree with the files, and they drive
-// the real plant through the default shield with finite proposals.
+// The shipped Decision Transformers (models/dt/{delta,absolute}: the paper's formulation;
+// models/dt/residual: the compact level residual on the tuned AGC, docs/dt.md#formulation): they
+// load, have their documented size and the recorded normalisation, their model cards agree with
+// the files, and they drive the real plant through the default shield with finite proposals.
 #include <doctest/doctest.h>
 
 #include <cstdint>
@@ -35,12 +36,8 @@ struct ShippedShieldRun {
   std::uint64_t repaired = 0, fallback = 0;
 };
 
-ShippedShieldRun run_shipped_through_shield(power::Npcc140Plant& plant, const std::string& variant,
-                                            const data::RewardModel& reward) {
-  const auto w = npcc::load_dt_weights(npcc::default_dt_model_path(variant));
-  npcc::DtSettings ds;
-  ds.clip_ramp = false;
-  auto shield = npcc::make_shield(plant, npcc::make_dt_policy(plant, w, reward, ds));
+template <class Shield>
+ShippedShieldRun run_through(power::Npcc140Plant& plant, Shield& shield) {
   eval::EpisodeSpec ep = eval::make_protocol(plant.network())[2];
   ep.steps = 40;
   testing::HandoverRecorder rec(shield, plant, ep.steps);
@@ -51,6 +48,20 @@ ShippedShieldRun run_shipped_through_shield(power::Npcc140Plant& plant, const st
   r.repaired = shield.counters().repaired_steps;
   r.fallback = shield.counters().fallback_steps;
   return r;
+}
+
+ShippedShieldRun run_shipped_through_shield(power::Npcc140Plant& plant, const std::string& variant,
+                                            const data::RewardModel& reward) {
+  const auto w = npcc::load_dt_weights(npcc::default_dt_model_path(variant));
+  npcc::DtSettings ds;
+  ds.clip_ramp = false;
+  auto run = [&](auto&& policy) {
+    auto shield = npcc::make_shield(plant, std::move(policy));
+    return run_through(plant, shield);
+  };
+  if (npcc::is_paper_formulation(w->config()))
+    return run(npcc::make_dt_policy(plant, w, reward, ds));
+  return run(npcc::make_dt_controller(plant, w, reward, ds));
 }
 }  // namespace
 
@@ -110,6 +121,40 @@ TEST_CASE("shipped absolute DT: the default shield keeps its proposals inside th
   MESSAGE("absolute: proposals outside the limits on " << r.violations.proposed_outside
                                                        << " of 40 steps; repaired " << r.repaired
                                                        << ", fallback " << r.fallback);
+  CHECK(r.violations.capacity == 0);
+  CHECK(r.violations.ramp == 0);
+}
+
+TEST_CASE("shipped residual DT: compact level residual on the tuned AGC, card, shielded run") {
+  const auto w = npcc::load_dt_weights(npcc::default_dt_model_path("residual"));
+  const dt::Config& c = w->config();
+  CHECK(c.n_layer == 3);
+  CHECK(c.n_head == 4);
+  CHECK(c.d_model == 128);
+  CHECK(c.context == 32);
+  CHECK(c.action_space == dt::ActionSpace::area_residual);
+  CHECK(c.residual_mode == dt::ResidualMode::level);
+  CHECK(c.state_features == dt::StateFeatures::compact);
+  CHECK(c.rtg == dt::RtgMode::relative);
+  CHECK_FALSE(npcc::is_paper_formulation(c));
+  const auto card = card_of("residual");
+  CHECK(card.at("config") == nlohmann::json::parse(c.to_json()));
+  CHECK(card.at("training").at("command").get<std::string>().find("--residual-mode level") !=
+        std::string::npos);
+  // chosen on closed-loop control: the card holds every epoch's selection score
+  REQUIRE(card.at("closed_loop_selection").is_array());
+  CHECK(card.at("closed_loop_selection").size() > 1);
+  // the paper formulation's factory refuses it, naming the one that runs it
+  power::Npcc140Plant plant;
+  const auto reward = npcc::make_reward_model(plant);
+  CHECK_THROWS_WITH_AS(npcc::make_dt_policy(plant, w, reward),
+                       doctest::Contains("make_dt_controller"), ConfigError);
+  const auto r = run_shipped_through_shield(plant, "residual", reward);
+  CHECK(r.trace.steps == 40);
+  CHECK(r.trace.plant_failures == 0);
+  CHECK(r.trace.policy_failures == 0);
+  REQUIRE(r.rows == 40);
+  MESSAGE("residual: repaired " << r.repaired << ", fallback " << r.fallback << " of 40 steps");
   CHECK(r.violations.capacity == 0);
   CHECK(r.violations.ramp == 0);
 }
