@@ -10,7 +10,7 @@
 // under the shield, and prints the distribution of |proposal - last applied action|_1 (MW) per
 // step: all steps, the accepted ones and the refused ones.
 //
-//   dt_moves [--model FILE] [--episodes N] [--physical]
+//   dt_moves [--model FILE] [--episodes N] [--physical] [--residual-step MW]
 #include <algorithm>
 #include <cstdio>
 #include <string>
@@ -67,10 +67,10 @@ void shielded(const power::Npcc140PlantConfig& cfg, const eval::EpisodeSpec& ep,
 
 /// The DT alone on `ep`: every proposal acts.
 void alone(const power::Npcc140PlantConfig& cfg, const eval::EpisodeSpec& ep,
-           const std::shared_ptr<const dt::Weights>& w, Moves& m) {
+           const std::shared_ptr<const dt::Weights>& w, const npcc::DtSettings& ds, Moves& m) {
   power::Npcc140Plant plant(cfg);
   const auto reward = npcc::make_reward_model(plant);
-  auto dtc = npcc::make_dt_controller(plant, w, reward);
+  auto dtc = npcc::make_dt_controller(plant, w, reward, ds);
   VecX last = plant.setpoints();
   VecX obs, a(plant.action_dim());
   for (const auto& e : ep.events) plant.schedule(e);
@@ -93,12 +93,15 @@ int main(int argc, char** argv) {
   std::string model;
   int episodes = 4;
   bool physical = false;
+  npcc::DtSettings ds;
   paper::Cli cli("dt_moves",
                  "  per-step dispatch moves of the tuned AGC and a DT, alone and under the\n"
                  "  default shield (docs/dt.md#fourth-measurement-the-shipped-residual-dt)");
   cli.option("--model", model, "FILE", "DT checkpoint of any formulation")
       .option("--episodes", episodes, "N", "first N protocol episodes", 1, 22)
-      .physical(physical);
+      .physical(physical)
+      .option("--residual-step", ds.residual_step_mw, "MW",
+              "npcc::DtSettings::residual_step_mw of an area-residual DT (default no limit)");
   if (const auto rc = cli.parse(argc, argv)) return *rc;
   try {
     if (model.empty()) model = io::find_models("dt/residual/model.safetensors").string();
@@ -116,11 +119,11 @@ int main(int argc, char** argv) {
             return npcc::make_fallback(p);
           },
           agc);
-      alone(cfg, ep, w, dt_alone);
+      alone(cfg, ep, w, ds, dt_alone);
       shielded(
           cfg, ep,
-          [&w](const power::Npcc140Plant& p, const data::RewardModel& reward) {
-            return npcc::make_dt_controller(p, w, reward);
+          [&w, &ds](const power::Npcc140Plant& p, const data::RewardModel& reward) {
+            return npcc::make_dt_controller(p, w, reward, ds);
           },
           dt_shield);
     }

@@ -74,7 +74,8 @@ struct Args {
   bool no_modal = false;
   double load_scale = 1.0;
   int dt_threads = 1;
-  double dt_ema = 1.0;  ///< DtSettings::ema_alpha of both DTs
+  double dt_ema = 1.0;                 ///< DtSettings::ema_alpha of both DTs
+  double residual_step_mw = INFINITY;  ///< DtSettings::residual_step_mw (area-residual DTs)
   /// Multiplies every constant of the CVU's certified error (all levels and every load band):
   /// a diagnostic of what the error margin costs; any value but 1 is not certified.
   double cvu_error_factor = 1.0;
@@ -708,6 +709,7 @@ std::string run_variant(const Args& args, const std::vector<Column>& columns, bo
   }
   v.dts.threads = args.dt_threads;
   v.dts.ema_alpha = args.dt_ema;
+  v.dts.residual_step_mw = args.residual_step_mw;
   const int nc = static_cast<int>(names.size());
   std::vector<std::vector<Row>> rows(static_cast<std::size_t>(nc));
   std::vector<ReasonCounts> reasons(static_cast<std::size_t>(nc));
@@ -760,6 +762,9 @@ int main(int argc, char** argv) {
       .option("--dt-threads", args.dt_threads, "N", "forward-pass threads of the DT", 1, 2)
       .option("--dt-ema", args.dt_ema, "A",
               "EMA weight of the DTs' newest change (npcc::DtSettings::ema_alpha; 1 = none)")
+      .option("--residual-step", args.residual_step_mw, "MW",
+              "most an area-residual DT's per-area residual may change per step "
+              "(npcc::DtSettings::residual_step_mw; default no limit)")
       .quick(quick, "4 episodes (2 random + the 2 stress episodes) instead of 22")
       .option("--episodes", args.episodes, "N", "first N-2 random episodes + the 2 stress ones", 2,
               22)

@@ -49,6 +49,9 @@ struct DtSettings {
   int threads = 1;
   /// Context fed to the network (timesteps); 0 = the model's trained K.
   Index context = 0;
+  /// Area-residual models only (npcc::DtController): the most each area's residual may change
+  /// from the one last applied, MW per step; infinity = no limit (docs/dt.md#residual-step).
+  double residual_step_mw = std::numeric_limits<double>::infinity();
 };
 
 /// @brief Path of a shipped model: `<models>/dt/<variant>/model.safetensors`, variant "delta"
@@ -221,6 +224,10 @@ class DtController {
       r_applied_ = VecX::Zero(c.act_dim);
       ramp_ = s.clip_ramp ? plant.ramp_mw_per_step() : std::numeric_limits<double>::infinity();
     }
+    if (!(s.residual_step_mw > 0))
+      throw ConfigError("npcc::DtController: DtSettings.residual_step_mw must be > 0, got " +
+                        std::to_string(s.residual_step_mw));
+    residual_step_ = s.residual_step_mw;
   }
 
   void reset() noexcept {
@@ -229,6 +236,7 @@ class DtController {
     steps_ = 0;
     if (compact_) fx_.reset();
     if (agc_) agc_->reset();
+    if (residual_) r_applied_.setZero();
     applied_ = initial_;
     proposal_ = initial_;
     pending_ = false;
@@ -254,6 +262,8 @@ class DtController {
     if (sa != ActStatus::ok) return sa;
     const ActStatus st = inner_.act(state, r_);
     if (st != ActStatus::ok) return st;
+    for (Index a = 0; a < r_.size(); ++a)  // no-op at the default infinite limit
+      r_[a] = std::clamp(r_[a], r_applied_[a] - residual_step_, r_applied_[a] + residual_step_);
     const auto& m = agc_->model();
     for (Index i = 0; i < out.size(); ++i) {
       const Index a = m.unit_area[static_cast<std::size_t>(i)];
@@ -330,6 +340,7 @@ class DtController {
   std::optional<control::PidAgc> agc_;
   VecX feat_, obs_, initial_, applied_, proposal_, ref_, r_, r_applied_;
   double ramp_ = 0.0;
+  double residual_step_ = std::numeric_limits<double>::infinity();
 };
 
 /// @brief A DtController for `plant` (any formulation); `reward` must outlive it.

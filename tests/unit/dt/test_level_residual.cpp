@@ -165,3 +165,30 @@ TEST_CASE(
     CHECK(ref_err > 10.0 * r);
   }
 }
+
+TEST_CASE("npcc::DtController residual_step_mw: the residual ramps to its value at the limit") {
+  using namespace level_residual_test;
+  const double r = std::tanh(0.5), step = 0.1;  // the constant residual, MW per area
+  power::Npcc140Plant p(variant());
+  const auto reward = npcc::make_reward_model(p);
+  npcc::DtSettings ds;
+  ds.residual_step_mw = step;
+  npcc::DtController ctl(p, biased_model(dt::ResidualMode::level, 0.5f), reward, ds);
+  VecX o, u(p.action_dim());
+  for (int k = 0; k < 8; ++k) {
+    CAPTURE(k);
+    p.observe(o);
+    REQUIRE(ctl.act(o, u) == ActStatus::ok);
+    // each area's residual moves at most `step` from the one applied: min(r, (k + 1) step)
+    // (r is the float network's tanh: 1e-6)
+    const double want = std::min(r, (k + 1) * step);
+    CHECK(ctl.residual().minCoeff() == doctest::Approx(want).epsilon(1e-6));
+    CHECK(ctl.residual().maxCoeff() == doctest::Approx(want).epsilon(1e-6));
+    REQUIRE(p.step(u) == gridshield::StepStatus::ok);
+    ctl.on_applied(p.setpoints());
+  }
+  ds.residual_step_mw = 0.0;
+  CHECK_THROWS_WITH_AS(
+      npcc::DtController(p, biased_model(dt::ResidualMode::level, 0.5f), reward, ds),
+      doctest::Contains("residual_step_mw"), gridshield::ConfigError);
+}
