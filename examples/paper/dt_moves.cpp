@@ -13,15 +13,18 @@
 //   dt_moves [--model FILE] [--episodes N] [--physical] [--residual-step MW]
 #include <algorithm>
 #include <cstdio>
+#include <span>
 #include <string>
 #include <vector>
 
 #include "cli.hpp"
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/eval/runner.hpp"
+#include "gridshield/eval/statistics.hpp"
 #include "gridshield/io/model_search.hpp"
 #include "gridshield/npcc/dt_policy.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
+#include "paper_common.hpp"
 
 using namespace gridshield;
 
@@ -35,7 +38,7 @@ struct Moves {
 double quantile(std::vector<double> v, double p) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
-  return v[static_cast<std::size_t>(p * static_cast<double>(v.size() - 1))];
+  return eval::quantile_sorted(std::span<const double>(v), p);
 }
 
 void print(const char* name, const Moves& m) {
@@ -65,26 +68,33 @@ void shielded(const power::Npcc140PlantConfig& cfg, const eval::EpisodeSpec& ep,
   });
 }
 
-/// The DT alone on `ep`: every proposal acts.
+/// Forwards to a controller and records each proposal's move against the previous proposal
+/// (alone, every proposal is what acts).
+template <class C>
+struct MoveRecorder {
+  C& inner;
+  Moves& m;
+  VecX last;
+  void reset() noexcept { inner.reset(); }
+  ActStatus act(const VecX& obs, VecX& out) noexcept {
+    const ActStatus st = inner.act(obs, out);
+    if (st != ActStatus::ok) return st;
+    const double move = (out - last).cwiseAbs().sum();
+    m.all.push_back(move);
+    m.accepted.push_back(move);
+    last = out;
+    return st;
+  }
+};
+
+/// The DT alone on `ep` (the same episode loop as the shielded runs, eval::run_episode).
 void alone(const power::Npcc140PlantConfig& cfg, const eval::EpisodeSpec& ep,
            const std::shared_ptr<const dt::Weights>& w, const npcc::DtSettings& ds, Moves& m) {
   power::Npcc140Plant plant(cfg);
   const auto reward = npcc::make_reward_model(plant);
   auto dtc = npcc::make_dt_controller(plant, w, reward, ds);
-  VecX last = plant.setpoints();
-  VecX obs, a(plant.action_dim());
-  for (const auto& e : ep.events) plant.schedule(e);
-  dtc.reset();
-  for (int s = 0; s < ep.steps; ++s) {
-    plant.observe(obs);
-    if (dtc.act(obs, a) != ActStatus::ok) break;
-    dtc.on_applied(a);
-    const double move = (a - last).cwiseAbs().sum();
-    m.all.push_back(move);
-    m.accepted.push_back(move);
-    last = a;
-    if (plant.step(a) != StepStatus::ok) break;
-  }
+  MoveRecorder<decltype(dtc)> rec{dtc, m, plant.setpoints()};
+  eval::run_episode(plant, rec, ep, 0.1);
 }
 
 }  // namespace
@@ -104,7 +114,7 @@ int main(int argc, char** argv) {
               "npcc::DtSettings::residual_step_mw of an area-residual DT (default no limit)");
   if (const auto rc = cli.parse(argc, argv)) return *rc;
   try {
-    if (model.empty()) model = io::find_models("dt/residual/model.safetensors").string();
+    model = paper::dt_model_path(model, "residual");
     const auto w = npcc::load_dt_weights(model);
     power::Npcc140PlantConfig cfg;
     cfg.low_inertia_level = 0.3;

@@ -35,10 +35,14 @@ inline std::vector<gridshield::eval::EpisodeSpec> protocol_subset(
   return eps;
 }
 
-/// @brief The DT checkpoint to use: `given`, else the shipped delta model (io::find_models).
+/// @brief The DT checkpoint to use: `given`, else the shipped model of `variant` (models/dt/
+/// VARIANT/model.safetensors, io::find_models; "delta" the paper formulation, "residual" the
+/// compact area-residual DT).
 /// @throws LoadError listing the places looked in, when `given` is empty and none is found.
-inline std::string dt_model_path(const std::string& given) {
-  return given.empty() ? gridshield::io::find_models("dt/delta/model.safetensors").string() : given;
+inline std::string dt_model_path(const std::string& given, const std::string& variant = "delta") {
+  return given.empty()
+             ? gridshield::io::find_models("dt/" + variant + "/model.safetensors").string()
+             : given;
 }
 
 /// @brief The shipped models folder: `given`, else the one io::find_models finds.

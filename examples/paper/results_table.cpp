@@ -547,7 +547,8 @@ std::string variant_table(const Args& args, const Variant& v, const power::Npcc1
   // paired comparison with the tuned AGC, over the same kept episodes
   table +=
       "\nPaired with AGC (tuned), episode by episode over the same episodes: median of the "
-      "ratio controller / AGC (tuned), and wins (better than AGC (tuned)) out of the pairs.\n\n"
+      "ratio controller / AGC (tuned), and wins (better than AGC (tuned) by more than 0.05 %; "
+      "nadirs: at all) out of the pairs.\n\n"
       "| Metric";
   for (int c = 0; c < nc; ++c)
     if (c != agc_tuned) table += " | " + names[static_cast<std::size_t>(c)];
@@ -573,7 +574,10 @@ std::string variant_table(const Args& args, const Variant& v, const power::Npcc1
       if (c == agc_tuned) continue;
       std::vector<double> x;
       for (std::size_t e = 0; e < n_eps; ++e) x.push_back(value(c, e));
-      const auto pc = eval::paired_compare(x, base, nadir || col.lower_is_better);
+      // ties within half the printed ratio's last digit (a shielded controller that the shield
+      // never overrides equals its bare run to rounding); nadirs (Hz) are compared exactly
+      const auto pc =
+          eval::paired_compare(x, base, nadir || col.lower_is_better, nadir ? 0.0 : 5e-4);
       char b[96];
       std::snprintf(b, sizeof b, " | %.3f, %zu/%zu", pc.median_ratio, pc.wins, pc.n);
       table += pc.n ? b : " | n/a";
@@ -804,11 +808,11 @@ int main(int argc, char** argv) {
     std::shared_ptr<const dt::Weights> second;
     std::string second_name = "second DT";
     if (!args.no_second_dt) {
-      std::string path = args.second_model;
-      if (path.empty()) try {
-          path = gridshield::io::find_models("dt/residual/model.safetensors").string();
-        } catch (const LoadError&) {
-        }
+      std::string path;
+      try {
+        path = paper::dt_model_path(args.second_model, "residual");
+      } catch (const LoadError&) {  // none shipped: the second DT's columns are left out
+      }
       if (!path.empty() && std::filesystem::exists(path)) {
         second = npcc::load_dt_weights(path);
         if (second->config().action_space == dt::ActionSpace::area_residual)

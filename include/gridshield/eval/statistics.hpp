@@ -202,19 +202,24 @@ struct PairedComparison {
 };
 
 /// @brief Compares a_i with b_i pair by pair: the median of a_i / b_i over the pairs with
-/// b_i != 0, and how often a is better (lower when `lower_is_better`, else higher). Pairs with
-/// a non-finite member are skipped.
-/// @throws ConfigError when the sizes differ.
+/// b_i != 0, and how often a is better (lower when `lower_is_better`, else higher). A pair is a
+/// tie when |a_i - b_i| <= tie_rel max(|a_i|, |b_i|) (`tie_rel` 0: exactly equal), so that a
+/// difference in the last digits (a controller the shield never overrides, run twice) is not
+/// counted as a win. Pairs with a non-finite member are skipped.
+/// @throws ConfigError when the sizes differ or tie_rel is negative or not finite.
 inline PairedComparison paired_compare(std::span<const double> a, std::span<const double> b,
-                                       bool lower_is_better = true) {
+                                       bool lower_is_better = true, double tie_rel = 0.0) {
   if (a.size() != b.size()) throw ConfigError("eval::paired_compare: the samples differ in size");
+  if (!(tie_rel >= 0) || !std::isfinite(tie_rel))
+    throw ConfigError("eval::paired_compare: tie_rel = " + std::to_string(tie_rel) +
+                      " must be finite and >= 0");
   PairedComparison c;
   std::vector<double> ratios;
   for (std::size_t i = 0; i < a.size(); ++i) {
     if (!std::isfinite(a[i]) || !std::isfinite(b[i])) continue;
     ++c.n;
     if (b[i] != 0.0) ratios.push_back(a[i] / b[i]);
-    if (a[i] == b[i])
+    if (std::abs(a[i] - b[i]) <= tie_rel * std::max(std::abs(a[i]), std::abs(b[i])))
       ++c.ties;
     else if ((a[i] < b[i]) == lower_is_better)
       ++c.wins;

@@ -143,3 +143,17 @@ TEST_CASE("eval::paired_compare: median ratio, wins, ties, skipped pairs") {
   CHECK_THROWS_AS(gridshield::eval::paired_compare(a, std::vector<double>{1.0}),
                   gridshield::ConfigError);
 }
+
+TEST_CASE("eval::paired_compare: a relative tie tolerance") {
+  const std::vector<double> a = {1000.0, 999.0, 1000.4, 5.0};
+  const std::vector<double> b = {1000.2, 1000.0, 1000.0, 6.0};
+  const auto exact = gridshield::eval::paired_compare(a, b);
+  CHECK(exact.wins == 3);  // 1000 < 1000.2, 999 < 1000, 5 < 6
+  CHECK(exact.ties == 0);
+  const auto tol = gridshield::eval::paired_compare(a, b, true, 5e-4);  // 0.5 in 1000
+  CHECK(tol.wins == 2);  // 999 < 1000 and 5 < 6; 1000 vs 1000.2 and 1000.4 vs 1000 are ties
+  CHECK(tol.ties == 2);
+  CHECK_THROWS_AS(gridshield::eval::paired_compare(a, b, true, -1.0), gridshield::ConfigError);
+  CHECK_THROWS_AS(gridshield::eval::paired_compare(a, b, true, std::nan("")),
+                  gridshield::ConfigError);
+}
