@@ -99,6 +99,11 @@ struct Settings {
   double safety = 1.25, hold_s = 30.0, settle_s = 30.0, min_mw = 1.0, max_mw = 3000.0,
          fit_fraction = 0.7, max_drift_mw = 50.0, rel = 0.1, average_s = 5.0;
   bool anchor_measured = false;  ///< proposals around measured generation, not the setpoints
+  /// What the DAE oracle compares (--dae-error; docs/verifiers.md#dae-claims): the pair's
+  /// difference with the whole prediction (pair), with the prediction of the step from the
+  /// setpoints the baseline holds (step), or the test plant's change since the sample was drawn
+  /// with the whole prediction (now).
+  enum class DaeError : int { pair, step, now } dae_error = DaeError::pair;
   /// The CVU's sensitivities (npcc::CvuSettings::sensitivity) and the oracles that fit the bound.
   npcc::CvuSensitivity sensitivity = npcc::CvuSettings{}.sensitivity;
   bool fit_ac = true, fit_dae = true;
@@ -486,7 +491,16 @@ void dae_sample(const OpPoint& op, int kind, Rng& rng, const Settings& o, Sample
     s.status = op_failed;
     return;
   }
-  const Draw d = draw(v, kind, rng, o);
+  Draw d = draw(v, kind, rng, o);
+  if (d.settles && o.dae_error == Settings::DaeError::step) {
+    // the step alone: what the proposal changes against holding the setpoints the baseline
+    // holds, both from the measured outputs (the CVU's net_step = net_real - net_alt)
+    VecX net_hold(kUnits);
+    d.settles = verify::settled_output_change(v.sp - v.p_meas, v.p_out, v.share, v.lambda,
+                                              v.resp_lo, v.resp_hi, net_hold);
+    d.net -= net_hold;
+    d.x = d.net.lpNorm<1>();
+  }
   s.x = d.x;
   if (!d.settles) {
     s.status = not_converged;
@@ -511,7 +525,8 @@ void dae_sample(const OpPoint& op, int kind, Rng& rng, const Settings& o, Sample
             window_from = steps - control_steps(test, kWindowS),
             average_from = steps - std::max(1, control_steps(test, o.average_s));
   Range r;
-  VecX mf, mt, mv;
+  VecX mf, mt, mv, f0, t0, v0;
+  if (o.dae_error == Settings::DaeError::now) plant_flows(test, f0, t0, v0);
   int averaged = 0;
   for (int k = 0; k < steps; ++k) {
     if (test.step(d.proposal) != StepStatus::ok || base.step(hold) != StepStatus::ok) {
@@ -523,6 +538,7 @@ void dae_sample(const OpPoint& op, int kind, Rng& rng, const Settings& o, Sample
       VecX tf, tt, tv, bf, bt, bv;
       plant_flows(test, tf, tt, tv);
       plant_flows(base, bf, bt, bv);
+      if (o.dae_error == Settings::DaeError::now) bf = f0, bt = t0, bv = v0;
       if (averaged++ == 0) {
         mf = tf - bf;
         mt = tt - bt;
@@ -739,6 +755,7 @@ int main(int argc, char** argv) {
   std::string anchor = "setpoints", loads_list = "0.8,0.9,1.0,1.1,1.2", sensitivity = "hybrid",
               fit_oracles, objective = "absolute";
   bool no_bands = false;
+  std::string dae_error = "pair";
   paper::Cli cli("cvu_error_fit", kAbout);
   cli.option("--out", o.out, "FILE", "JSON output")
       .option("--header", o.header, "FILE",
@@ -752,6 +769,10 @@ int main(int argc, char** argv) {
       .option("--average-s", o.average_s, "S",
               "DAE oracle: the pair's difference averaged over the last S of the hold")
       .option("--settle-s", o.settle_s, "S", "hold after the outage before sampling, s")
+      .option("--dae-error", dae_error, "WHAT",
+              "DAE oracle: pair (the pair's difference against the whole prediction), step "
+              "(against the prediction of the step from the held setpoints) or now (the test "
+              "plant's change since the draw against the whole prediction)")
       .option("--min-mw", o.min_mw, "MW", "smallest |delta|_1 drawn and fitted")
       .option("--max-mw", o.max_mw, "MW", "largest |delta|_1 drawn")
       .option("--fit-fraction", o.fit_fraction, "F", "share of the samples that fits the bound")
@@ -794,6 +815,14 @@ int main(int argc, char** argv) {
       .epilog("  Prints the held-out table; writes FILE (JSON) and, with --header, the constants.");
   if (const auto rc = cli.parse(argc, argv)) return *rc;
   o.load_bands = !no_bands;
+  if (dae_error == "pair")
+    o.dae_error = Settings::DaeError::pair;
+  else if (dae_error == "step")
+    o.dae_error = Settings::DaeError::step;
+  else if (dae_error == "now")
+    o.dae_error = Settings::DaeError::now;
+  else
+    return cli.error("--dae-error must be pair, step or now, got '" + dae_error + "'");
   if (anchor != "setpoints" && anchor != "measured")
     return cli.error("--anchor must be setpoints or measured, got '" + anchor + "'");
   if (sensitivity == "dae")
@@ -1646,6 +1675,7 @@ int main(int argc, char** argv) {
   j["jobs"] = o.jobs;
   j["max_drift_mw"] = o.max_drift_mw;
   j["anchor"] = anchor;
+  j["dae_error"] = dae_error;
   j["sensitivity"] = sensitivity;
   j["objective"] = objective;
   j["acceptable_only"] = o.acceptable_only;
