@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// Training throughput of the paper-size Decision Transformer (sequences per second, batch 64).
+// Training throughput of the Decision Transformer (sequences per second, batch 64): the paper
+// size and the compact size of the shipped residual DT (models/dt/residual/, docs/dt.md).
 #include <benchmark/benchmark.h>
 
 #include <cstdint>
@@ -18,6 +19,19 @@ namespace {
 dtt::NetDims paper_dims() {
   return dtt::NetDims{};
 }  // 708/48, 6 layers, 8 heads, d 256, K 32
+
+/// The shipped compact residual DT's network (models/dt/residual/model_card.json): 44 compact
+/// features, 6 area residuals, 3 layers, 4 heads, d 128, K 32, linear action head.
+dtt::NetDims compact_dims() {
+  dtt::NetDims d;
+  d.state_dim = 44;
+  d.act_dim = 6;
+  d.n_layer = 3;
+  d.n_head = 4;
+  d.d_model = 128;
+  d.action_tanh = false;
+  return d;
+}
 
 struct Data {
   std::vector<float> rtg, states, actions, targets;
@@ -60,11 +74,11 @@ std::string cpu_model() {
 
 /// Trainer + data built once per (batch, threads) so iterations time only the steps.
 struct Fixture {
-  dtt::NetDims d = paper_dims();
+  dtt::NetDims d;
   Data data;
   std::unique_ptr<dtt::Trainer<float>> tr;
   dtt::BatchView<float> bv;
-  Fixture(long B, int threads) : data(d, B) {
+  Fixture(const dtt::NetDims& dims, long B, int threads) : d(dims), data(d, B) {
     dtt::TrainerConfig tc;
     tc.threads = threads;
     const dtt::ParamLayout layout(d);
@@ -75,16 +89,18 @@ struct Fixture {
   }
 };
 
-/// One full optimiser step (forward, backward, clip, AdamW) per iteration, dropout 0.1.
-void BM_dt_train_step(benchmark::State& state) {
+/// One full optimiser step (forward, backward, clip, AdamW) per iteration, dropout 0.1, on a
+/// network of `dims` (`which` keys the fixture).
+void train_step(benchmark::State& state, int which, const dtt::NetDims& dims) {
   const long B = state.range(0);
   const int threads = static_cast<int>(state.range(1));
   static std::unique_ptr<Fixture> fx;
   static long fx_key = -1;
-  if (fx_key != B * 16 + threads) {
+  const long key = (B * 16 + threads) * 4 + which;
+  if (fx_key != key) {
     fx.reset();
-    fx = std::make_unique<Fixture>(B, threads);
-    fx_key = B * 16 + threads;
+    fx = std::make_unique<Fixture>(dims, B, threads);
+    fx_key = key;
   }
   for (auto _ : state) {
     auto l = fx->tr->step(fx->bv);
@@ -93,6 +109,13 @@ void BM_dt_train_step(benchmark::State& state) {
   state.counters["seq_per_s"] =
       benchmark::Counter(static_cast<double>(B * state.iterations()), benchmark::Counter::kIsRate);
   state.SetItemsProcessed(B * state.iterations());
+}
+
+void BM_dt_train_step(benchmark::State& state) {
+  train_step(state, 0, paper_dims());
+}
+void BM_dt_train_step_compact(benchmark::State& state) {
+  train_step(state, 1, compact_dims());
 }
 
 }  // namespace
@@ -105,10 +128,20 @@ BENCHMARK(BM_dt_train_step)
     ->UseRealTime()
     ->MinTime(5.0);
 
+BENCHMARK(BM_dt_train_step_compact)
+    ->ArgNames({"batch", "threads"})
+    ->Args({64, 1})
+    ->Args({64, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(5.0);
+
 int main(int argc, char** argv) {
   benchmark::AddCustomContext("cpu", cpu_model());
   benchmark::AddCustomContext("build", "-O3 -march=native, Eigen GEMM, float");
-  benchmark::AddCustomContext("model", "paper size: 6 layers, 8 heads, d 256, K 32, S 708, A 48");
+  benchmark::AddCustomContext("model",
+                              "paper size: 6 layers, 8 heads, d 256, K 32, S 708, A 48; compact: "
+                              "3 layers, 4 heads, d 128, K 32, S 44, A 6");
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

@@ -8,6 +8,10 @@ the distribution over elements of c1_k = max over samples (x >= 1 MW) of
 named with --watch.
 
   tools/cvu_error_forms.py FILE [--rel 0.1,0.5,1,1.5] [--watch "bus 127,line 11-23"]
+                           [--oracle ac|dae] [--x LO,HI] [--load LO,HI] [--fit-only]
+
+--oracle, --x (MW, the sample's x) and --load (its load_scale) keep only the samples they name;
+--fit-only only the fit samples (not the held-out ones).
 
 File layout (little endian): int32 ne, int32 nl, nl pairs of int32 (from, to bus, 0-based); then
 per sample: int32 oracle, kind, fit; float64 load_scale, x, flow bound, voltage bound; then four
@@ -21,7 +25,7 @@ import struct
 import sys
 
 
-def load(path):
+def load(path, keep=None):
     b = open(path, "rb").read()
     if len(b) < 8:
         sys.exit(f"{path}: too short for a residuals file")
@@ -36,10 +40,11 @@ def load(path):
     rows = []
     while off < len(b):
         oracle, kind, fit = struct.unpack_from("<iii", b, off)
-        _, x, _, _ = struct.unpack_from("<dddd", b, off + 12)
-        a = array.array("d")
-        a.frombytes(b[off + 44:off + rec])
-        rows.append((oracle, x, a))
+        load, x, _, _ = struct.unpack_from("<dddd", b, off + 12)
+        if keep is None or keep(oracle, fit, load, x):
+            a = array.array("d")
+            a.frombytes(b[off + 44:off + rec])
+            rows.append((oracle, x, a))
         off += rec
     return ne, nl, ends, rows
 
@@ -49,8 +54,32 @@ def main():
     ap.add_argument("file")
     ap.add_argument("--rel", default="0.1,0.5,1,1.5")
     ap.add_argument("--watch", default="line 11-23,line 54-55,line 66-134,bus 127,bus 36,bus 24")
+    ap.add_argument("--oracle", choices=["ac", "dae"], help="only this oracle's samples")
+    ap.add_argument("--x", help="LO,HI: only samples with LO <= x <= HI (MW)")
+    ap.add_argument("--load", help="LO,HI: only samples with LO <= load_scale <= HI")
+    ap.add_argument("--fit-only", action="store_true", help="only the fit samples")
     o = ap.parse_args()
-    ne, nl, ends, rows = load(o.file)
+
+    def span(v):
+        if v is None:
+            return -math.inf, math.inf
+        try:
+            lo, hi = (float(t) for t in v.split(","))
+        except ValueError:
+            sys.exit(f"expected LO,HI, got '{v}'")
+        return lo, hi
+
+    xlo, xhi = span(o.x)
+    llo, lhi = span(o.load)
+    want = {None: None, "ac": 0, "dae": 1}[o.oracle]
+
+    def keep(oracle, fit, load_scale, x):
+        return ((want is None or oracle == want) and (fit or not o.fit_only) and
+                xlo <= x <= xhi and llo <= load_scale <= lhi)
+
+    ne, nl, ends, rows = load(o.file, keep)
+    if not rows:
+        sys.exit("no sample is selected")
 
     def name(e):
         if e < 2 * nl:
