@@ -32,6 +32,7 @@
 #include <filesystem>
 #include <fstream>
 #include <numeric>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -104,6 +105,10 @@ struct Settings {
   /// setpoints the baseline holds (step), or the test plant's change since the sample was drawn
   /// with the whole prediction (now).
   enum class DaeError : int { pair, step, now } dae_error = DaeError::pair;
+  /// What the AC oracle compares (--ac-error): the re-solved change against the whole prediction
+  /// (whole), or the re-solved step (the proposal's change less the held setpoints') against
+  /// the step's prediction (step).
+  bool ac_step = false;
   /// The CVU's sensitivities (npcc::CvuSettings::sensitivity) and the oracles that fit the bound.
   npcc::CvuSensitivity sensitivity = npcc::CvuSettings{}.sensitivity;
   bool fit_ac = true, fit_dae = true;
@@ -441,14 +446,22 @@ void errors(const View& v, const Draw& d, const VecX& dpf, const VecX& dpt, cons
 /// imbalance an outage left, which its frequency-response weights only approximate; after an
 /// outage that alone is several MW at any |delta|_1. What the plant does with a proposal, that
 /// difference included, is the DAE oracle's part.)
-void ac_sample(const View& v, const Draw& d, double rel, Sample& s) {
+/// `hold` (--ac-error step): the model re-solved for holding the setpoints in force; the truth
+/// is then the proposal's solution less it, and `d` the step (to_step).
+void ac_sample(const View& v, const Draw& d, double rel, Sample& s,
+               const power::QuasiStaticSolution* hold = nullptr) {
   const auto r = power::quasi_static_solve(v.m, d.delta);
   if (!r.converged) {
     s.status = not_converged;
     return;
   }
   const double base = v.m.base_mva;
-  errors(v, d, r.s_from.real() * base - v.pf0, r.s_to.real() * base - v.pt0, r.vm - v.m.vm, rel, s);
+  if (hold)
+    errors(v, d, (r.s_from - hold->s_from).real() * base, (r.s_to - hold->s_to).real() * base,
+           r.vm - hold->vm, rel, s);
+  else
+    errors(v, d, r.s_from.real() * base - v.pf0, r.s_to.real() * base - v.pt0, r.vm - v.m.vm, rel,
+           s);
   s.lambda_mw = r.lambda_mw;
   const VecX p = power::quasi_static_outputs(v.m) + d.delta / base;
   for (Index u = 0; u < v.m.n_units(); ++u) {
@@ -476,6 +489,19 @@ void plant_flows(const power::Npcc140Plant& plant, VecX& pf, VecX& pt, VecX& vm)
   }
 }
 
+/// Turns `d` into the step from the setpoints in force: its settled change less that of holding
+/// them (both from the measured outputs; the CVU's net_step = net_real - net_alt).
+/// False when holding them has no settled state.
+bool to_step(const View& v, Draw& d) {
+  VecX net_hold(kUnits);
+  if (!verify::settled_output_change(v.sp - v.p_meas, v.p_out, v.share, v.lambda, v.resp_lo,
+                                     v.resp_hi, net_hold))
+    return false;
+  d.net -= net_hold;
+  d.x = d.net.lpNorm<1>();
+  return true;
+}
+
 /// (b) A twin pair of plants: the test one applies the proposal, the baseline holds.
 void dae_sample(const OpPoint& op, int kind, Rng& rng, const Settings& o, Sample& s) {
   power::Npcc140Plant test(op.cfg), base(op.cfg);
@@ -492,15 +518,8 @@ void dae_sample(const OpPoint& op, int kind, Rng& rng, const Settings& o, Sample
     return;
   }
   Draw d = draw(v, kind, rng, o);
-  if (d.settles && o.dae_error == Settings::DaeError::step) {
-    // the step alone: what the proposal changes against holding the setpoints the baseline
-    // holds, both from the measured outputs (the CVU's net_step = net_real - net_alt)
-    VecX net_hold(kUnits);
-    d.settles = verify::settled_output_change(v.sp - v.p_meas, v.p_out, v.share, v.lambda,
-                                              v.resp_lo, v.resp_hi, net_hold);
-    d.net -= net_hold;
-    d.x = d.net.lpNorm<1>();
-  }
+  // the step alone: what the proposal changes against holding the setpoints the baseline holds
+  if (d.settles && o.dae_error == Settings::DaeError::step) d.settles = to_step(v, d);
   s.x = d.x;
   if (!d.settles) {
     s.status = not_converged;
@@ -755,7 +774,7 @@ int main(int argc, char** argv) {
   std::string anchor = "setpoints", loads_list = "0.8,0.9,1.0,1.1,1.2", sensitivity = "hybrid",
               fit_oracles, objective = "absolute";
   bool no_bands = false;
-  std::string dae_error = "pair";
+  std::string dae_error = "pair", ac_error = "whole";
   paper::Cli cli("cvu_error_fit", kAbout);
   cli.option("--out", o.out, "FILE", "JSON output")
       .option("--header", o.header, "FILE",
@@ -773,6 +792,9 @@ int main(int argc, char** argv) {
               "DAE oracle: pair (the pair's difference against the whole prediction), step "
               "(against the prediction of the step from the held setpoints) or now (the test "
               "plant's change since the draw against the whole prediction)")
+      .option("--ac-error", ac_error, "WHAT",
+              "AC oracle: whole (the re-solved change against the whole prediction) or step "
+              "(the re-solved step from the held setpoints against the step's prediction)")
       .option("--min-mw", o.min_mw, "MW", "smallest |delta|_1 drawn and fitted")
       .option("--max-mw", o.max_mw, "MW", "largest |delta|_1 drawn")
       .option("--fit-fraction", o.fit_fraction, "F", "share of the samples that fits the bound")
@@ -823,6 +845,9 @@ int main(int argc, char** argv) {
     o.dae_error = Settings::DaeError::now;
   else
     return cli.error("--dae-error must be pair, step or now, got '" + dae_error + "'");
+  if (ac_error != "whole" && ac_error != "step")
+    return cli.error("--ac-error must be whole or step, got '" + ac_error + "'");
+  o.ac_step = ac_error == "step";
   if (anchor != "setpoints" && anchor != "measured")
     return cli.error("--anchor must be setpoints or measured, got '" + anchor + "'");
   if (sensitivity == "dae")
@@ -975,6 +1000,12 @@ int main(int argc, char** argv) {
           } catch (const std::exception&) {
             good = false;
           }
+        // --ac-error step: the model re-solved for holding the setpoints in force, once per point
+        std::optional<power::QuasiStaticSolution> hold;
+        if (good && o.ac_step) {
+          hold = power::quasi_static_solve(v.m, v.sp - v.p_meas);
+          if (!hold->converged) good = false;
+        }
         for (const std::size_t i : by_op[p]) {
           Sample& s = acs[i];
           if (!good) {
@@ -982,7 +1013,8 @@ int main(int argc, char** argv) {
             continue;
           }
           Rng r(o.seed, ac, i, 1);
-          const Draw d = draw(v, s.kind, r, o);
+          Draw d = draw(v, s.kind, r, o);
+          if (d.settles && o.ac_step) d.settles = to_step(v, d);
           s.x = d.x;
           if (!d.settles) {
             s.status = not_converged;
@@ -996,7 +1028,7 @@ int main(int argc, char** argv) {
             s.status = rejected;
             continue;
           }
-          ac_sample(v, d, o.rel, s);
+          ac_sample(v, d, o.rel, s, hold ? &*hold : nullptr);
         }
       },
       [&](std::size_t done, std::size_t) {
@@ -1676,6 +1708,7 @@ int main(int argc, char** argv) {
   j["max_drift_mw"] = o.max_drift_mw;
   j["anchor"] = anchor;
   j["dae_error"] = dae_error;
+  j["ac_error"] = ac_error;
   j["sensitivity"] = sensitivity;
   j["objective"] = objective;
   j["acceptable_only"] = o.acceptable_only;
