@@ -120,21 +120,19 @@ void BM_dt_train_step_compact(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_dt_train_step)
-    ->ArgNames({"batch", "threads"})
-    ->Args({64, 1})
-    ->Args({64, 2})
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime()
-    ->MinTime(5.0);
+/// Batch 64 on one and two threads, wall time, at least 5 s per run (a step takes 0.2-2 s).
+void train_args(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"batch", "threads"})
+      ->Args({64, 1})
+      ->Args({64, 2})
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime()
+      ->MinTime(5.0);
+}
 
-BENCHMARK(BM_dt_train_step_compact)
-    ->ArgNames({"batch", "threads"})
-    ->Args({64, 1})
-    ->Args({64, 2})
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime()
-    ->MinTime(5.0);
+BENCHMARK(BM_dt_train_step)->Apply(train_args);
+
+BENCHMARK(BM_dt_train_step_compact)->Apply(train_args);
 
 int main(int argc, char** argv) {
   benchmark::AddCustomContext("cpu", cpu_model());
