@@ -40,8 +40,8 @@ def load(path, keep=None):
     rows = []
     while off < len(b):
         oracle, kind, fit = struct.unpack_from("<iii", b, off)
-        load, x, _, _ = struct.unpack_from("<dddd", b, off + 12)
-        if keep is None or keep(oracle, fit, load, x):
+        load_scale, x, _, _ = struct.unpack_from("<dddd", b, off + 12)
+        if keep is None or keep(oracle, fit, load_scale, x):
             a = array.array("d")
             a.frombytes(b[off + 44:off + rec])
             rows.append((oracle, x, a))

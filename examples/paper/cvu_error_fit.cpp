@@ -489,17 +489,21 @@ void plant_flows(const power::Npcc140Plant& plant, VecX& pf, VecX& pt, VecX& vm)
   }
 }
 
-/// Turns `d` into the step from the setpoints in force: its settled change less that of holding
-/// them (both from the measured outputs; the CVU's net_step = net_real - net_alt).
-/// False when holding them has no settled state.
-bool to_step(const View& v, Draw& d) {
+/// The units' settled change from their measured outputs when the setpoints in force are held
+/// (the CVU's net_alt for that alternative); nullopt when holding them has no settled state.
+std::optional<VecX> hold_change(const View& v) {
   VecX net_hold(kUnits);
   if (!verify::settled_output_change(v.sp - v.p_meas, v.p_out, v.share, v.lambda, v.resp_lo,
                                      v.resp_hi, net_hold))
-    return false;
+    return std::nullopt;
+  return net_hold;
+}
+
+/// Turns `d` into the step from the setpoints in force: its settled change less `net_hold`,
+/// hold_change's (the CVU's net_step = net_real - net_alt).
+void to_step(const VecX& net_hold, Draw& d) {
   d.net -= net_hold;
   d.x = d.net.lpNorm<1>();
-  return true;
 }
 
 /// (b) A twin pair of plants: the test one applies the proposal, the baseline holds.
@@ -519,7 +523,11 @@ void dae_sample(const OpPoint& op, int kind, Rng& rng, const Settings& o, Sample
   }
   Draw d = draw(v, kind, rng, o);
   // the step alone: what the proposal changes against holding the setpoints the baseline holds
-  if (d.settles && o.dae_error == Settings::DaeError::step) d.settles = to_step(v, d);
+  if (d.settles && o.dae_error == Settings::DaeError::step) {
+    const std::optional<VecX> net_hold = hold_change(v);
+    d.settles = net_hold.has_value();
+    if (d.settles) to_step(*net_hold, d);
+  }
   s.x = d.x;
   if (!d.settles) {
     s.status = not_converged;
@@ -1000,11 +1008,14 @@ int main(int argc, char** argv) {
           } catch (const std::exception&) {
             good = false;
           }
-        // --ac-error step: the model re-solved for holding the setpoints in force, once per point
+        // --ac-error step: the model re-solved for holding the setpoints in force and the units'
+        // settled change when held, once per point
         std::optional<power::QuasiStaticSolution> hold;
+        std::optional<VecX> net_hold;
         if (good && o.ac_step) {
           hold = power::quasi_static_solve(v.m, v.sp - v.p_meas);
           if (!hold->converged) good = false;
+          net_hold = hold_change(v);
         }
         for (const std::size_t i : by_op[p]) {
           Sample& s = acs[i];
@@ -1014,7 +1025,10 @@ int main(int argc, char** argv) {
           }
           Rng r(o.seed, ac, i, 1);
           Draw d = draw(v, s.kind, r, o);
-          if (d.settles && o.ac_step) d.settles = to_step(v, d);
+          if (d.settles && o.ac_step) {
+            d.settles = net_hold.has_value();
+            if (d.settles) to_step(*net_hold, d);
+          }
           s.x = d.x;
           if (!d.settles) {
             s.status = not_converged;

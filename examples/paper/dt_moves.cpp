@@ -21,7 +21,6 @@
 #include "gridshield/eval/protocol.hpp"
 #include "gridshield/eval/runner.hpp"
 #include "gridshield/eval/statistics.hpp"
-#include "gridshield/io/model_search.hpp"
 #include "gridshield/npcc/dt_policy.hpp"
 #include "gridshield/npcc/shield_loop.hpp"
 #include "paper_common.hpp"

@@ -71,8 +71,7 @@ int main(int argc, char** argv) {
   Index watch = -1;
   if (bus_number != 0) {
     const power::Npcc140Plant probe{power::Npcc140PlantConfig{}};
-    for (std::size_t i = 0; i < probe.network().buses.size(); ++i)
-      if (probe.network().buses[i].number == bus_number) watch = static_cast<Index>(i);
+    watch = probe.network().bus_index(bus_number);
     if (watch < 0) return cli.error("--bus: no bus " + std::to_string(bus_number) + " in the case");
   }
   if (!(mw != 0 && std::isfinite(mw) && load_scale > 0))
