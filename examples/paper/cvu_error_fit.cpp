@@ -687,9 +687,14 @@ int bin_of(double x) {
   return -1;
 }
 
+/// The generated header. `step`: the step's model (npcc/cvu_step_error_model.hpp, symbols
+/// kCvuStepError*, docs/verifiers.md#step-error), else the whole prediction's
+/// (npcc/cvu_error_model.hpp, kCvuError*).
 std::string header_text(const Bound& flow, const Bound& volt, const std::vector<double>& scale,
                         const std::vector<LoadBand>& bands, Index branches, Index buses,
-                        const std::string& command, const std::string& json) {
+                        const std::string& command, const std::string& json, bool step,
+                        double max_mw) {
+  const std::string k = step ? "kCvuStepError" : "kCvuError";
   // %.17g round-trips; a value without '.' or exponent gets ".0" so that it reads as a double
   auto lit = [](double v) {
     char b[40];
@@ -700,7 +705,7 @@ std::string header_text(const Bound& flow, const Bound& volt, const std::vector<
   };
   // one member per line (designated, trailing comma): the layout clang-format keeps as written
   const std::string b =
-      "inline constexpr CvuErrorConstants kCvuErrorModel{\n    .flow_c1 = " + lit(flow.c1) +
+      "inline constexpr CvuErrorConstants " + k + "Model{\n    .flow_c1 = " + lit(flow.c1) +
       ",\n    .flow_c2 = " + lit(flow.c2) + ",\n    .voltage_c1 = " + lit(volt.c1) +
       ",\n    .voltage_c2 = " + lit(volt.c2) + ",\n    .flow_rel = " + lit(flow.rel) +
       ",\n    .voltage_rel = " + lit(volt.rel) + ",\n};\n";
@@ -722,8 +727,14 @@ std::string header_text(const Bound& flow, const Bound& volt, const std::vector<
     band_scales += "\n    {{" + array_of(b.fit.scale, "      ") + "\n    }},";
   }
   const std::string nb = std::to_string(bands.size());
-  return "// SPDX-License-Identifier: MIT\n"
-         "// Certified error of the CVU's linear prediction (docs/verifiers.md#certified-error):\n"
+  const std::string what =
+      step
+          ? "// Certified error of the CVU's prediction of a step (the proposal's settled change\n"
+            "// less the setpoints in force, docs/verifiers.md#step-error), which the materiality\n"
+            "// test uses:\n"
+          : "// Certified error of the CVU's linear prediction "
+            "(docs/verifiers.md#certified-error):\n";
+  return "// SPDX-License-Identifier: MIT\n" + what +
          "// e_k = rel sum_u |s_ku| |dP_u| + scale_k (c1 x + c2 x^2), s_k the element's "
          "sensitivity\n"
          "// row, dP the units' settled output change, x = |dP|_1 in MW; one set of constants for\n"
@@ -734,44 +745,34 @@ std::string header_text(const Bound& flow, const Bound& volt, const std::vector<
          "// and re-checks the bound. Do not edit by hand: rerun the command.\n"
          "#pragma once\n\n"
          "#include <array>\n#include <cstddef>\n\n"
+         "#include \"gridshield/npcc/cvu_error_constants.hpp\"\n\n"
          "namespace gridshield::npcc {\n\n"
-         "/// The constants of e_k = rel sum_u |s_ku| |dP_u| + c1 x + c2 x^2 (x = |dP|_1, MW).\n"
-         "struct CvuErrorConstants {\n"
-         "  double flow_c1;      ///< MW/MW\n"
-         "  double flow_c2;      ///< MW/MW^2\n"
-         "  double voltage_c1;   ///< p.u./MW\n"
-         "  double voltage_c2;   ///< p.u./MW^2\n"
-         "  double flow_rel;     ///< share of sum_u |s_ku| |dP_u| (flows)\n"
-         "  double voltage_rel;  ///< share of sum_u |s_ku| |dP_u| (voltages)\n"
-         "};\n\n"
          "/// The fitted model, safety factor included.\n" +
          std::string(b) +
          "\n/// The case the per-element scales belong to (the NPCC 140-bus case).\n"
-         "inline constexpr std::size_t kCvuErrorBranches = " +
-         std::to_string(branches) + ", kCvuErrorBuses = " + std::to_string(buses) +
+         "inline constexpr std::size_t " +
+         k + "Branches = " + std::to_string(branches) + ", " + k +
+         "Buses = " + std::to_string(buses) +
+         ";\n\n"
+         "/// The largest |dP|_1 the fit drew (--max-mw), MW: the model is certified up to it.\n"
+         "inline constexpr double " +
+         k + "MaxMw = " + lit(max_mw) +
          ";\n\n"
          "/// Per element: e_k = rel sum_u |s_ku| |dP_u| + scale_k (c1 x + c2 x^2), scale_k in\n"
          "/// [0, 1]\n"
          "/// (docs/verifiers.md#certified-error); from ends, to ends (branch index), buses.\n"
          "// clang-format off\n"
-         "inline constexpr std::array<double, 2 * kCvuErrorBranches + kCvuErrorBuses> "
-         "kCvuErrorScale{" +
-         arr +
-         "\n};\n// clang-format on\n\n"
-         "/// One load band (docs/verifiers.md#load-bands): the model fitted on the operating\n"
-         "/// points whose load level (npcc::load_level) lay in [level_lo, level_hi].\n"
-         "struct CvuErrorBandConstants {\n"
-         "  double level_lo, level_hi;\n"
-         "  CvuErrorConstants error;  ///< safety factor included\n"
-         "};\n\n"
-         "// clang-format off\n"
+         "inline constexpr std::array<double, 2 * " +
+         k + "Branches + " + k + "Buses> " + k + "Scale{" + arr +
+         "\n};\n\n"
          "inline constexpr std::array<CvuErrorBandConstants, " +
-         nb + "> kCvuErrorBands{{" + band_list +
+         nb + "> " + k + "Bands{{" + band_list +
          "\n}};\n\n"
-         "/// Per band, per element (the order of kCvuErrorScale).\n"
-         "inline constexpr std::array<std::array<double, 2 * kCvuErrorBranches + "
-         "kCvuErrorBuses>, " +
-         nb + "> kCvuErrorBandScale{{" + band_scales +
+         "/// Per band, per element (the order of " +
+         k +
+         "Scale).\n"
+         "inline constexpr std::array<std::array<double, 2 * " +
+         k + "Branches + " + k + "Buses>, " + nb + "> " + k + "BandScale{{" + band_scales +
          "\n}};\n// clang-format on\n\n}  // namespace gridshield::npcc\n";
 }
 
@@ -880,6 +881,13 @@ int main(int argc, char** argv) {
     return cli.error("--fit-oracles must be dae, ac or ac,dae, got '" + fit_oracles + "'");
   }
   o.anchor_measured = anchor == "measured";
+  // the claim a header is for (docs/verifiers.md#step-error): the whole prediction (the DAE
+  // pair or its change since the draw, the AC whole) or the step (both oracles' step)
+  const bool step_claim = o.dae_error == Settings::DaeError::step && o.ac_step;
+  if (!o.header.empty() && !step_claim && (o.dae_error == Settings::DaeError::step || o.ac_step))
+    return cli.error(
+        "--header needs one claim: --dae-error step with --ac-error step (the step's model), or "
+        "neither (the whole prediction's)");
   std::vector<double> loads;
   std::string bad;
   if (!paper::number_list(loads_list, loads, bad, 0.0))
@@ -1738,7 +1746,7 @@ int main(int argc, char** argv) {
   }
   if (!o.header.empty()) {
     std::ofstream f(o.header);
-    f << header_text(flow, volt, scale, bands, nl, nbus, command, o.out);
+    f << header_text(flow, volt, scale, bands, nl, nbus, command, o.out, step_claim, o.max_mw);
     if (!f) return cli.error("cannot write " + o.header);
     std::fprintf(stderr, "wrote %s\n", o.header.c_str());
   }

@@ -79,6 +79,9 @@ struct Args {
   /// Multiplies every constant of the CVU's certified error (all levels and every load band):
   /// a diagnostic of what the error margin costs; any value but 1 is not certified.
   double cvu_error_factor = 1.0;
+  /// Bound the step by the whole prediction's error (npcc::CvuSettings::separate_step_error =
+  /// false; docs/verifiers.md#step-error): the CVU before the step's model.
+  bool no_step_error = false;
 };
 
 /// The certified error with every constant (c1, c2, rel) multiplied by `f`.
@@ -666,9 +669,11 @@ std::string run_variant(const Args& args, const std::vector<Column>& columns, bo
   }
   Variant v;
   v.ss.modal_stage = !args.no_modal;
+  v.ss.cvu.separate_step_error = !args.no_step_error;
   if (args.cvu_error_factor != 1.0) {
-    scale_error(v.ss.cvu.error, args.cvu_error_factor);
-    for (auto& b : v.ss.cvu.error_bands.bands) scale_error(b.error, args.cvu_error_factor);
+    for (auto* e : {&v.ss.cvu.error, &v.ss.cvu.step_error}) scale_error(*e, args.cvu_error_factor);
+    for (auto* bs : {&v.ss.cvu.error_bands, &v.ss.cvu.step_error_bands})
+      for (auto& b : bs->bands) scale_error(b.error, args.cvu_error_factor);
   }
   v.cfg.low_inertia_level = args.low_inertia;
   v.cfg.load_scale = args.load_scale;
@@ -777,6 +782,9 @@ int main(int argc, char** argv) {
       .option("--cvu-error-factor", args.cvu_error_factor, "F",
               "multiply the CVU's certified error by F (diagnostic: F != 1 is not certified, "
               "docs/verifiers.md#load-bands)")
+      .flag("--no-step-error", args.no_step_error,
+            "bound the step by the whole prediction's error, as before the step's model "
+            "(docs/verifiers.md#step-error)")
       .epilog(
           "  Writes DIR/results_table.md/.csv, episodes.csv, interventions.csv,\n"
           "  trajectories_<variant>_<episode>.csv/.png.");

@@ -12,6 +12,7 @@
 
 #include "gridshield/core/error.hpp"
 #include "gridshield/npcc/cvu_error_model.hpp"
+#include "gridshield/npcc/cvu_step_error_model.hpp"
 #include "gridshield/npcc/operating_point_watch.hpp"
 #include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/quasi_static.hpp"
@@ -48,6 +49,19 @@ verify::CvuErrorModel cvu_error_of(const CvuErrorConstants& c, const std::array<
   e.scale = Eigen::Map<const VecX>(scale.data(), static_cast<Index>(N));
   return e;
 }
+
+/// One committed set of load bands: each band's constants and per-element scales.
+template <std::size_t N, std::size_t B>
+verify::CvuErrorBands cvu_error_bands_of(const std::array<CvuErrorBandConstants, B>& bands,
+                                         const std::array<std::array<double, N>, B>& scales,
+                                         std::size_t branches) {
+  verify::CvuErrorBands b;
+  b.branches = static_cast<Index>(branches);
+  for (std::size_t i = 0; i < B; ++i)
+    b.bands.push_back(
+        {bands[i].level_lo, bands[i].level_hi, cvu_error_of(bands[i].error, scales[i])});
+  return b;
+}
 }  // namespace detail
 
 /// The committed certified error (npcc/cvu_error_model.hpp, models/cvu/error_model.json): the
@@ -63,14 +77,24 @@ inline verify::CvuErrorModel committed_cvu_error() {
 /// The committed load bands of the certified error (npcc/cvu_error_model.hpp,
 /// docs/verifiers.md#load-bands): one model per load level the fit sampled.
 inline verify::CvuErrorBands committed_cvu_error_bands() {
-  verify::CvuErrorBands b;
-  b.branches = static_cast<Index>(kCvuErrorBranches);
-  for (std::size_t i = 0; i < kCvuErrorBands.size(); ++i) {
-    const auto& c = kCvuErrorBands[i];
-    b.bands.push_back(
-        {c.level_lo, c.level_hi, detail::cvu_error_of(c.error, kCvuErrorBandScale[i])});
-  }
-  return b;
+  return detail::cvu_error_bands_of(kCvuErrorBands, kCvuErrorBandScale, kCvuErrorBranches);
+}
+
+/// The committed certified error of a step's prediction (npcc/cvu_step_error_model.hpp,
+/// models/cvu/step_error_model.json, docs/verifiers.md#step-error): what the materiality test
+/// adds to the step's predicted change.
+inline verify::CvuErrorModel committed_cvu_step_error() {
+  static_assert(
+      kCvuStepErrorBranches == static_cast<std::size_t>(power::Npcc140Plant::kBranches) &&
+          kCvuStepErrorBuses == static_cast<std::size_t>(power::Npcc140Plant::kBuses),
+      "npcc/cvu_step_error_model.hpp was fitted for another case: rerun paper/cvu_error_fit");
+  return detail::cvu_error_of(kCvuStepErrorModel, kCvuStepErrorScale);
+}
+
+/// Its load bands (docs/verifiers.md#load-bands).
+inline verify::CvuErrorBands committed_cvu_step_error_bands() {
+  return detail::cvu_error_bands_of(kCvuStepErrorBands, kCvuStepErrorBandScale,
+                                    kCvuStepErrorBranches);
 }
 
 /// Settings of the certified CVU; every constant is documented in docs/verifiers.md#certified-cvu.
@@ -89,6 +113,16 @@ struct CvuSettings {
   /// `refresh_load_drift_mw`, and `error` where the bands do not reach. Clear `bands` to use
   /// `error` at every level.
   verify::CvuErrorBands error_bands = committed_cvu_error_bands();
+  /// Certified error of the step's prediction, which the materiality test uses
+  /// (docs/verifiers.md#step-error): the committed output of `paper/cvu_error_fit` on the step
+  /// claim (npcc/cvu_step_error_model.hpp, models/cvu/step_error_model.json), with its load
+  /// bands chosen as for `error`. `separate_step_error = false`: `error` bounds the step too.
+  bool separate_step_error = true;
+  /// The largest step (‖ΔP‖₁, MW) `step_error` bounds: the largest its fit drew. A larger step
+  /// is bounded by `error`.
+  double step_error_max_mw = kCvuStepErrorMaxMw;
+  verify::CvuErrorModel step_error = committed_cvu_step_error();
+  verify::CvuErrorBands step_error_bands = committed_cvu_step_error_bands();
   /// Measurement uncertainty. The plant reports exact values; a deployment sets its telemetry's.
   double u_flow_mw = 0.0, u_voltage_pu = 0.0;
   /// Materiality per step: an element outside its normal band may worsen by at most this.
@@ -173,16 +207,32 @@ inline CvuLinearModel cvu_linear_model(const power::Npcc140Plant& plant,
   return r;
 }
 
+namespace detail {
+/// The error of `bands` at the plant's load level ± the drift a refresh allows, else `all`.
+inline verify::CvuErrorModel cvu_error_for(const power::Npcc140Plant& plant,
+                                           const verify::CvuErrorBands& bands,
+                                           const verify::CvuErrorModel& all, double drift_mw) {
+  if (bands.empty()) return all;
+  verify::validate(bands, power::Npcc140Plant::kBranches, power::Npcc140Plant::kBuses);
+  const double level = load_level(plant), scheduled = scheduled_load_mw(plant);
+  const double d = scheduled > 0 ? drift_mw / scheduled : 0.0;
+  return verify::error_for_load(bands, level - d, level + d, all);
+}
+}  // namespace detail
+
 /// @brief The certified error the CVU uses at the plant's present load level
 /// (docs/verifiers.md#load-bands): the load bands that meet [L - d, L + d], L =
 /// npcc::load_level, d = refresh_load_drift_mw over the scheduled load (the most the level may
 /// move before the next refresh), else `s.error`. @throws ConfigError on invalid bands.
 inline verify::CvuErrorModel cvu_error_at(const power::Npcc140Plant& plant, const CvuSettings& s) {
-  if (s.error_bands.empty()) return s.error;
-  verify::validate(s.error_bands, power::Npcc140Plant::kBranches, power::Npcc140Plant::kBuses);
-  const double level = load_level(plant), scheduled = scheduled_load_mw(plant);
-  const double d = scheduled > 0 ? s.refresh_load_drift_mw / scheduled : 0.0;
-  return verify::error_for_load(s.error_bands, level - d, level + d, s.error);
+  return detail::cvu_error_for(plant, s.error_bands, s.error, s.refresh_load_drift_mw);
+}
+
+/// @brief The same for the step's error (`step_error_bands`, `step_error`;
+/// docs/verifiers.md#step-error). @throws ConfigError on invalid bands.
+inline verify::CvuErrorModel cvu_step_error_at(const power::Npcc140Plant& plant,
+                                               const CvuSettings& s) {
+  return detail::cvu_error_for(plant, s.step_error_bands, s.step_error, s.refresh_load_drift_mw);
 }
 
 inline verify::CertifiedCvuModel certified_cvu_model(const power::Npcc140Plant& plant,
@@ -203,6 +253,9 @@ inline verify::CertifiedCvuModel certified_cvu_model(const power::Npcc140Plant& 
   m.v_emergency_lo = s.v_emergency_lo;
   m.v_emergency_hi = s.v_emergency_hi;
   m.error = cvu_error_at(plant, s);
+  m.separate_step_error = s.separate_step_error;
+  m.step_error_max_mw = s.step_error_max_mw;
+  if (s.separate_step_error) m.step_error = cvu_step_error_at(plant, s);
   m.u_flow_mw = s.u_flow_mw;
   m.u_voltage_pu = s.u_voltage_pu;
   m.tau_flow_mw = s.tau_flow_mw;

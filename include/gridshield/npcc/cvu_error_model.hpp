@@ -14,17 +14,9 @@
 #include <array>
 #include <cstddef>
 
-namespace gridshield::npcc {
+#include "gridshield/npcc/cvu_error_constants.hpp"
 
-/// The constants of e_k = rel sum_u |s_ku| |dP_u| + c1 x + c2 x^2 (x = |dP|_1, MW).
-struct CvuErrorConstants {
-  double flow_c1;      ///< MW/MW
-  double flow_c2;      ///< MW/MW^2
-  double voltage_c1;   ///< p.u./MW
-  double voltage_c2;   ///< p.u./MW^2
-  double flow_rel;     ///< share of sum_u |s_ku| |dP_u| (flows)
-  double voltage_rel;  ///< share of sum_u |s_ku| |dP_u| (voltages)
-};
+namespace gridshield::npcc {
 
 /// The fitted model, safety factor included.
 inline constexpr CvuErrorConstants kCvuErrorModel{
@@ -38,6 +30,9 @@ inline constexpr CvuErrorConstants kCvuErrorModel{
 
 /// The case the per-element scales belong to (the NPCC 140-bus case).
 inline constexpr std::size_t kCvuErrorBranches = 233, kCvuErrorBuses = 140;
+
+/// The largest |dP|_1 the fit drew (--max-mw), MW: the model is certified up to it.
+inline constexpr double kCvuErrorMaxMw = 3000.0;
 
 /// Per element: e_k = rel sum_u |s_ku| |dP_u| + scale_k (c1 x + c2 x^2), scale_k in
 /// [0, 1]
@@ -146,16 +141,7 @@ inline constexpr std::array<double, 2 * kCvuErrorBranches + kCvuErrorBuses> kCvu
     0.23600000000000002, 0.23600000000000002, 0.23600000000000002, 0.23600000000000002, 0.23600000000000002, 0.23600000000000002,
     0.23600000000000002, 0.23600000000000002, 0.23600000000000002, 0.23600000000000002, 0.23600000000000002, 0.23600000000000002,
 };
-// clang-format on
 
-/// One load band (docs/verifiers.md#load-bands): the model fitted on the operating
-/// points whose load level (npcc::load_level) lay in [level_lo, level_hi].
-struct CvuErrorBandConstants {
-  double level_lo, level_hi;
-  CvuErrorConstants error;  ///< safety factor included
-};
-
-// clang-format off
 inline constexpr std::array<CvuErrorBandConstants, 5> kCvuErrorBands{{
     {0.71214781926607751, 0.8091792320848864,
      {0.0023126084388515478, 0.0, 4.1247856143793263e-05, 0.0, 1.5, 1.5}},

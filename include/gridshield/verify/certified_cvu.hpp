@@ -158,6 +158,20 @@ struct CertifiedCvuModel {
   double v_normal_lo = 0.95, v_normal_hi = 1.05;        ///< p.u.
   double v_emergency_lo = 0.90, v_emergency_hi = 1.10;  ///< p.u.
   CvuErrorModel error;
+  /// Certified error of the step's prediction s_k·(ΔP_proposal − ΔP_alternative), the claim the
+  /// materiality test makes (docs/verifiers.md#step-error). A step's error is a different and
+  /// much smaller quantity than the whole prediction's from the measured outputs: the lags of
+  /// units still settling cancel between the two. `error` applied to the step bounds it too (the
+  /// rule before the step's model was fitted); with `separate_step_error`, for steps of ‖ΔP‖₁ at
+  /// most `step_error_max_mw` (the largest its fit drew), each element takes the smaller of the
+  /// two bounds (detail::cvu_step_error).
+  CvuErrorModel step_error;
+  bool separate_step_error = false;
+  double step_error_max_mw = std::numeric_limits<double>::infinity();
+  /// Whether `step_error` bounds a step of ‖ΔP‖₁ = `step_mw`.
+  [[nodiscard]] bool step_error_applies(double step_mw) const noexcept {
+    return separate_step_error && step_mw <= step_error_max_mw;
+  }
   double u_flow_mw = 0.0;           ///< measurement uncertainty of a flow, MW
   double u_voltage_pu = 0.0;        ///< of a voltage, p.u.
   double tau_flow_mw = 1.0;         ///< materiality: adverse change per step, MW
@@ -222,6 +236,12 @@ inline void validate(const CertifiedCvuModel& m) {
                    m.budget_voltage_pu})
     if (!(c >= 0) || !std::isfinite(c))
       fail("uncertainties, materialities and budgets must be finite and >= 0");
+  if (m.separate_step_error && !(m.step_error_max_mw > 0)) fail("step_error_max_mw must be > 0");
+  if (m.separate_step_error && !error_constants_valid(m.step_error))
+    fail("step_error: constants must be finite and >= 0");
+  if (m.separate_step_error && !error_scale_valid(m.step_error, 2 * l + nb, true))
+    fail("step_error.scale must be empty or have 2L + N = " + std::to_string(2 * l + nb) +
+         " finite entries >= 0");
   if (!error_scale_valid(m.error, 2 * l + nb, true))
     fail("error.scale must be empty or have 2L + N = " + std::to_string(2 * l + nb) +
          " finite entries >= 0");
@@ -334,6 +354,7 @@ struct CertifiedCvuData {
   VecX row_l2, row_l1;  ///< 2L + N: ‖s_k‖₂ and ‖s_k‖₁ of every element's sensitivity row
   MatX abs_from, abs_to, abs_v;  ///< |s_from|, |s_to|, |s_v| (the relative error term)
   VecX escale;                   ///< 2L + N: every element's error scale a_k (1 without a fit)
+  VecX escale_step;              ///< 2L + N: the step error's a_k (CertifiedCvuModel::step_error)
   double row_l1_max = 0.0;       ///< the largest ‖s_k‖₁
   VecX head_margin;              ///< 2L, scratch: normal-band headroom of the branch ends predicted
   VecX lower, slack;  ///< 2L + N, scratch: lower bound of each normal headroom, its slack
@@ -399,6 +420,10 @@ struct CertifiedCvuData {
     abs_to = m.s_to.cwiseAbs();
     abs_v = m.s_v.cwiseAbs();
     escale = m.error.scale.size() == 2 * l + nb ? m.error.scale : VecX::Ones(2 * l + nb);
+    const CvuErrorModel& se = m.step_error;
+    escale_step = m.separate_step_error && se.scale.size() == 2 * l + nb ? se.scale
+                  : m.separate_step_error                                ? VecX::Ones(2 * l + nb)
+                                                                         : escale;
     lower.setZero(2 * l + nb);
     slack.setZero(2 * l + nb);
     predicted.assign(static_cast<std::size_t>(2 * l + nb), 0);
@@ -413,9 +438,10 @@ struct CertifiedCvuData {
 inline bool is_compatible(const CertifiedCvuModel& m, const CertifiedCvuData& d) noexcept {
   return d.d_real.size() == m.n_units() && d.v.size() == m.n_buses() &&
          d.y.size() == 2 * m.n_branches() + m.n_buses() && d.escale.size() == d.y.size() &&
-         d.head_margin.size() == 2 * m.n_branches() && d.first_pred.size() == d.y.size() &&
-         d.apred.size() == d.y.size() && d.abs_from.rows() == m.n_branches() &&
-         d.abs_v.rows() == m.n_buses() && d.abs_from.cols() == m.n_units();
+         d.escale_step.size() == d.y.size() && d.head_margin.size() == 2 * m.n_branches() &&
+         d.first_pred.size() == d.y.size() && d.apred.size() == d.y.size() &&
+         d.abs_from.rows() == m.n_branches() && d.abs_v.rows() == m.n_buses() &&
+         d.abs_from.cols() == m.n_units();
 }
 
 namespace detail {
@@ -426,6 +452,23 @@ inline double cvu_abs_term(const CertifiedCvuData& d, Index l, Index e, const Ve
   return e < l       ? d.abs_from.row(e).dot(v)
          : e < 2 * l ? d.abs_to.row(e - l).dot(v)
                      : d.abs_v.row(e - 2 * l).dot(v);
+}
+
+/// Certified error of element `e`'s step prediction (docs/verifiers.md#step-error): the whole
+/// prediction's model applied to the step, or, for a step its own model covers
+/// (CertifiedCvuModel::step_error_applies), the smaller of the two bounds (both hold, so the
+/// smaller does). `bus`: a voltage (else a flow); `abs_term` = Σ_u |s_eu| |ΔP_step,u|.
+inline double cvu_step_error(const CertifiedCvuModel& m, const CertifiedCvuData& d, Index e,
+                             bool bus, double abs_term) noexcept {
+  const double x = d.norm_step_mw;
+  const CvuErrorModel& w = m.error;
+  const double ew = std::fma(d.escale[e], bus ? w.voltage_pu(x) : w.flow_mw(x),
+                             (bus ? w.voltage_rel : w.flow_rel) * abs_term);
+  if (!m.step_error_applies(x)) return ew;
+  const CvuErrorModel& s = m.step_error;
+  const double es = std::fma(d.escale_step[e], bus ? s.voltage_pu(x) : s.flow_mw(x),
+                             (bus ? s.voltage_rel : s.flow_rel) * abs_term);
+  return std::min(ew, es);
 }
 
 /// Outcome of one element against its bands.
@@ -568,8 +611,6 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
   d.e_voltage_pu = m.error.voltage_pu(d.norm_real_mw);
   const double ea_flow = m.error.flow_mw(d.norm_alt_mw);
   const double ea_volt = m.error.voltage_pu(d.norm_alt_mw);
-  const double es_flow = m.error.flow_mw(d.norm_step_mw);
-  const double es_volt = m.error.voltage_pu(d.norm_step_mw);
   // measured values: from-end flows as observed, to-end flows from the measured voltages (once
   // per check: a repair attempt re-screens the same measurement)
   if (!alternative_known) {
@@ -723,7 +764,7 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
         std::abs(d.pred[e]), sgn * d.step[e], d.ref[e], -std::numeric_limits<double>::infinity(),
         rn, -std::numeric_limits<double>::infinity(), re,
         std::fma(a, d.e_flow_mw, m.error.flow_rel * d.apred[e]),
-        std::fma(a, es_flow, m.error.flow_rel * detail::cvu_abs_term(d, l, e, d.abs_step)), ea,
+        detail::cvu_step_error(m, d, e, false, detail::cvu_abs_term(d, l, e, d.abs_step)), ea,
         m.u_flow_mw, m.tau_flow_mw, m.budget_flow_mw, alt_outside);
   };
   for (Index e = 0; e < 2 * l; ++e) {
@@ -792,7 +833,7 @@ inline Verdict certified_cvu_screen(const CertifiedCvuModel& m, CertifiedCvuData
     const auto r = detail::cvu_element(
         d.pred[e], d.step[e], d.ref[e], m.v_normal_lo, m.v_normal_hi, m.v_emergency_lo,
         m.v_emergency_hi, std::fma(a, d.e_voltage_pu, m.error.voltage_rel * d.apred[e]),
-        std::fma(a, es_volt, m.error.voltage_rel * detail::cvu_abs_term(d, l, e, d.abs_step)), ea,
+        detail::cvu_step_error(m, d, e, true, detail::cvu_abs_term(d, l, e, d.abs_step)), ea,
         m.u_voltage_pu, m.tau_voltage_pu, m.budget_voltage_pu, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
     if (r.failed != CvuTest::none && r.margin < vworst) {
@@ -941,9 +982,9 @@ inline bool cvu_no_room(const CertifiedCvuModel& m, const CertifiedCvuData& d) n
     return a * (bus ? d.e_voltage_pu : d.e_flow_mw) >=
            (bus ? 0.5 * (m.v_emergency_hi - m.v_emergency_lo)
                 : m.rate_emergency_mw[d.binding_index]);
-  if (d.failed_test == CvuTest::materiality)
-    return a * (bus ? m.error.voltage_pu(d.norm_step_mw) : m.error.flow_mw(d.norm_step_mw)) >=
-           (bus ? m.tau_voltage_pu : m.tau_flow_mw);
+  if (d.failed_test == CvuTest::materiality) {
+    return detail::cvu_step_error(m, d, e, bus, 0.0) >= (bus ? m.tau_voltage_pu : m.tau_flow_mw);
+  }
   return false;
 }
 

@@ -25,6 +25,9 @@
 //      proposal equalled the counterfactual (d = 0 in the last sample, the same y).
 // c ‖ĝ‖∞² is the certified first-order error (the remainder is second order in the gain; c
 // measured against exact eigen-solves for ‖ĝ‖∞ <= gain_certified), `margin` a tolerance.
+// Beyond that range c was never measured: a proposal that takes the law further out than the
+// counterfactual would (‖ĝ‖∞ > gain_certified and ‖ĝ‖∞ > ‖ĝ⁰‖∞) gets no error credit, its floor
+// is min(zeta_floor, ζ_i(0)) − margin (docs/verifiers.md#modal, "Beyond the certified range").
 #pragma once
 
 #include <algorithm>
@@ -304,10 +307,15 @@ inline void modal_update(const ModalScreenModel& m, ModalScreenData& d, const Ve
 /// its place, lowers it); else pass with the least slack.
 inline Verdict modal_verdict(const ModalScreenModel& m, const ModalScreenData& d) noexcept {
   if (!(d.deviation_l1_mw > m.deviation_tol_mw)) return Verdict::pass_with(d.worst_slack);
+  // outside the range where the error was measured, and this proposal is what takes it there
+  const double g = d.gain.lpNorm<Eigen::Infinity>(), g_cf = d.gain_cf.lpNorm<Eigen::Infinity>();
+  const bool uncertified = g > m.gain_certified && g > g_cf;
   double worst = std::numeric_limits<double>::infinity();
   Index at = -1;
   for (Index i = 0; i < m.n_modes(); ++i) {
-    const double slack = d.zeta[i] - modal_floor(m, d, i);
+    const double floor =
+        uncertified ? std::min(m.zeta_floor, m.zeta0[i]) - m.margin : modal_floor(m, d, i);
+    const double slack = d.zeta[i] - floor;
     if (!(slack >= 0.0) && d.zeta[i] < d.zeta_cf[i] && !(slack >= worst)) {
       worst = slack;
       at = i;

@@ -17,6 +17,7 @@
 
 #include "gridshield/npcc/certified_cvu_builder.hpp"
 #include "gridshield/npcc/cvu_error_model.hpp"
+#include "gridshield/npcc/cvu_step_error_model.hpp"
 #include "gridshield/npcc/plant.hpp"
 #include "gridshield/power/quasi_static.hpp"
 #include "gridshield/verify/certified_cvu.hpp"
@@ -89,13 +90,21 @@ bool settled_change(const power::QuasiStaticModel& m, const power::QuasiStaticSe
 
 /// Per element (from ends, to ends, buses) |s net - true| - rel |s net| (what
 /// scale_k (c1 x + c2 x^2) must cover) for the re-solved model, NaN for an element out of
-/// service or not energised; false when the oracle does not converge.
+/// service or not energised; false when the oracle does not converge. With `hold` (the model
+/// re-solved for holding the setpoints in force) the truth is the step's, the re-solved change
+/// less the hold's, and `net` is the step's settled change (docs/verifiers.md#step-error).
 bool ac_errors(const power::QuasiStaticModel& m, const power::QuasiStaticSensitivity& s,
-               const VecX& delta, const VecX& net, double rel_f, double rel_v, VecX& res) {
+               const VecX& delta, const VecX& net, double rel_f, double rel_v, VecX& res,
+               const power::QuasiStaticSolution* hold = nullptr) {
   const auto r = power::quasi_static_solve(m, delta);
   if (!r.converged) return false;
   VecX pf0, pt0;
   base_flows(m, pf0, pt0);
+  if (hold) {
+    pf0 = hold->s_from.real() * m.base_mva;
+    pt0 = hold->s_to.real() * m.base_mva;
+  }
+  const VecX& vm0 = hold ? hold->vm : m.vm;
   const VecX pf = s.p_from_mw * net, pt = s.p_to_mw * net, pv = s.vm_pu * net;
   // the relative term's base, Σ_u |s_ku| |ΔP_u| (docs/verifiers.md#certified-error)
   const VecX an = net.cwiseAbs();
@@ -110,7 +119,7 @@ bool ac_errors(const power::QuasiStaticModel& m, const power::QuasiStaticSensiti
   }
   for (Index i = 0; i < m.n_bus(); ++i)
     if (m.live[static_cast<std::size_t>(i)])
-      res[2 * l + i] = std::abs(pv[i] - (r.vm[i] - m.vm[i])) - rel_v * av[i];
+      res[2 * l + i] = std::abs(pv[i] - (r.vm[i] - vm0[i])) - rel_v * av[i];
   return true;
 }
 
@@ -122,11 +131,24 @@ double bound(double c1, double c2, double x) {
 
 using namespace cvu_error_test;
 
-TEST_CASE("CVU error model: the header equals the committed JSON") {
-  std::ifstream f(std::string(GRIDSHIELD_MODELS_DIR) + "/cvu/error_model.json");
+namespace cvu_error_test {
+
+/// One generated model against the JSON of the same run: `k` its constants, `scale` its
+/// per-element scales, `bands` / `band_scale` its load bands, `max_mw` its range, `shipped` and
+/// `shipped_bands` what npcc::CvuSettings carries.
+template <class Scale, class Bands, class BandScale>
+void header_equals_json(const std::string& file, const npcc::CvuErrorConstants& k,
+                        const Scale& scale, const Bands& bands, const BandScale& band_scale,
+                        double max_mw, const verify::CvuErrorModel& shipped,
+                        const verify::CvuErrorBands& shipped_bands, const char* dae_error,
+                        const char* ac_error) {
+  std::ifstream f(std::string(GRIDSHIELD_MODELS_DIR) + "/cvu/" + file);
   REQUIRE(f.good());
   const auto j = nlohmann::json::parse(f);
-  const auto& k = npcc::kCvuErrorModel;
+  // the claim the fit measured (docs/verifiers.md#dae-claims)
+  CHECK(j.at("dae_error").get<std::string>() == dae_error);
+  CHECK(j.at("ac_error").get<std::string>() == ac_error);
+  CHECK(j.at("x_range_mw").at(1).get<double>() == doctest::Approx(max_mw).epsilon(1e-12));
   CHECK(j.at("flow_c1_mw_per_mw").get<double>() == doctest::Approx(k.flow_c1).epsilon(1e-12));
   CHECK(j.at("flow_c2_mw_per_mw2").get<double>() == doctest::Approx(k.flow_c2).epsilon(1e-12));
   CHECK(j.at("voltage_c1_pu_per_mw").get<double>() == doctest::Approx(k.voltage_c1).epsilon(1e-12));
@@ -152,33 +174,31 @@ TEST_CASE("CVU error model: the header equals the committed JSON") {
   }
   // per element: the header's scales are the JSON's, sized for this case, in [0, 1]
   const auto& pe = j.at("per_element");
-  CHECK(pe.at("branches").get<std::size_t>() == npcc::kCvuErrorBranches);
-  CHECK(pe.at("buses").get<std::size_t>() == npcc::kCvuErrorBuses);
-  CHECK(npcc::kCvuErrorBranches == static_cast<std::size_t>(power::Npcc140Plant::kBranches));
-  CHECK(npcc::kCvuErrorBuses == static_cast<std::size_t>(power::Npcc140Plant::kBuses));
+  CHECK(pe.at("branches").get<Index>() == power::Npcc140Plant::kBranches);
+  CHECK(pe.at("buses").get<Index>() == power::Npcc140Plant::kBuses);
   const auto sc = pe.at("scale").get<std::vector<double>>();
-  REQUIRE(sc.size() == npcc::kCvuErrorScale.size());
+  REQUIRE(sc.size() == scale.size());
   int differ = 0, outside = 0;
   for (std::size_t e = 0; e < sc.size(); ++e) {
-    differ += sc[e] != doctest::Approx(npcc::kCvuErrorScale[e]).epsilon(1e-12) ? 1 : 0;
-    outside += npcc::kCvuErrorScale[e] >= 0.0 && npcc::kCvuErrorScale[e] <= 1.0 ? 0 : 1;
+    differ += sc[e] != doctest::Approx(scale[e]).epsilon(1e-12) ? 1 : 0;
+    outside += scale[e] >= 0.0 && scale[e] <= 1.0 ? 0 : 1;
   }
   CHECK(differ == 0);
   CHECK(outside == 0);
   // the shipped settings carry the scales
-  const npcc::CvuSettings cs;
-  REQUIRE(cs.error.scale.size() == static_cast<Index>(sc.size()));
-  CHECK(cs.error.scale[0] == npcc::kCvuErrorScale[0]);
+  REQUIRE(shipped.scale.size() == static_cast<Index>(sc.size()));
+  CHECK(shipped.scale[0] == scale[0]);
+  CHECK(shipped.flow_c1 == k.flow_c1);
   // load bands (docs/verifiers.md#load-bands): the header's are the JSON's, in level order and
   // not overlapping (a band's constants may exceed the all-level fit's: its own optimum of c1
   // against c2 on fewer samples)
   const auto& jb = j.at("load_bands").at("bands");
-  REQUIRE(jb.size() == npcc::kCvuErrorBands.size());
-  REQUIRE(cs.error_bands.bands.size() == jb.size());
+  REQUIRE(jb.size() == bands.size());
+  REQUIRE(shipped_bands.bands.size() == jb.size());
   CHECK(jb.size() >= 3);
   for (std::size_t b = 0; b < jb.size(); ++b) {
     CAPTURE(b);
-    const auto& c = npcc::kCvuErrorBands[b];
+    const auto& c = bands[b];
     CHECK(jb[b].at("level_lo").get<double>() == doctest::Approx(c.level_lo).epsilon(1e-12));
     CHECK(jb[b].at("level_hi").get<double>() == doctest::Approx(c.level_hi).epsilon(1e-12));
     CHECK(jb[b].at("flow_c1_mw_per_mw").get<double>() ==
@@ -187,14 +207,38 @@ TEST_CASE("CVU error model: the header equals the committed JSON") {
           doctest::Approx(c.error.voltage_c1).epsilon(1e-12));
     CHECK(jb[b].at("flow_rel").get<double>() == doctest::Approx(c.error.flow_rel).epsilon(1e-12));
     CHECK(c.level_lo <= c.level_hi);
-    if (b > 0) CHECK(npcc::kCvuErrorBands[b - 1].level_hi < c.level_lo);
+    if (b > 0) CHECK(bands[b - 1].level_hi < c.level_lo);
     const auto bs = jb[b].at("scale").get<std::vector<double>>();
-    REQUIRE(bs.size() == npcc::kCvuErrorBandScale[b].size());
+    REQUIRE(bs.size() == band_scale[b].size());
     int bd = 0;
     for (std::size_t e = 0; e < bs.size(); ++e)
-      bd += bs[e] != doctest::Approx(npcc::kCvuErrorBandScale[b][e]).epsilon(1e-12) ? 1 : 0;
+      bd += bs[e] != doctest::Approx(band_scale[b][e]).epsilon(1e-12) ? 1 : 0;
     CHECK(bd == 0);
   }
+}
+
+}  // namespace cvu_error_test
+
+TEST_CASE("CVU error model: the header equals the committed JSON") {
+  static_assert(npcc::kCvuErrorBranches ==
+                static_cast<std::size_t>(power::Npcc140Plant::kBranches));
+  static_assert(npcc::kCvuErrorBuses == static_cast<std::size_t>(power::Npcc140Plant::kBuses));
+  const npcc::CvuSettings cs;
+  header_equals_json("error_model.json", npcc::kCvuErrorModel, npcc::kCvuErrorScale,
+                     npcc::kCvuErrorBands, npcc::kCvuErrorBandScale, npcc::kCvuErrorMaxMw, cs.error,
+                     cs.error_bands, "pair", "whole");
+}
+
+TEST_CASE("CVU step error model: the header equals the committed JSON") {
+  static_assert(npcc::kCvuStepErrorBranches ==
+                static_cast<std::size_t>(power::Npcc140Plant::kBranches));
+  static_assert(npcc::kCvuStepErrorBuses == static_cast<std::size_t>(power::Npcc140Plant::kBuses));
+  const npcc::CvuSettings cs;
+  CHECK(cs.separate_step_error);
+  CHECK(cs.step_error_max_mw == npcc::kCvuStepErrorMaxMw);
+  header_equals_json("step_error_model.json", npcc::kCvuStepErrorModel, npcc::kCvuStepErrorScale,
+                     npcc::kCvuStepErrorBands, npcc::kCvuStepErrorBandScale,
+                     npcc::kCvuStepErrorMaxMw, cs.step_error, cs.step_error_bands, "step", "step");
 }
 
 // Every held-out sample under every element's own bound (a_k scales the global one), of the
@@ -229,94 +273,109 @@ TEST_CASE("CVU error model: held-out samples under every element's own bound (ta
   }
 }
 
+// Both claims (docs/verifiers.md#step-error): the whole prediction from the measured outputs
+// against its model, and the step from the setpoints in force against the step's model (within
+// the largest step its fit drew).
 TEST_CASE(
     "CVU error model: fresh AC-oracle samples at load 0.9 and 1.1 stay under every element's "
     "bound") {
-  const auto nl = static_cast<Index>(npcc::kCvuErrorBranches);
-  double worst_f = 0.0, worst_v = 0.0;  // largest residual / own bound
-  std::mt19937_64 rng(0xC0FFEE);
-  auto uniform = [&rng] { return (static_cast<double>(rng() >> 11) + 0.5) * 0x1.0p-53; };
-  auto normal = [&] {
-    return std::sqrt(-2.0 * std::log(uniform())) *
-           std::cos(2.0 * 3.14159265358979323846 * uniform());
-  };
-  int checked = 0;
-  for (const double load : {0.9, 1.1}) {
-    power::Npcc140PlantConfig cfg;
-    cfg.load_scale = load;
-    power::Npcc140Plant plant(cfg);
-    hold(plant, 30.0);
-    // the error the CVU applies here: its load bands' (docs/verifiers.md#load-bands)
-    const verify::CvuErrorModel k = npcc::cvu_error_at(plant, npcc::CvuSettings{});
-    const auto m = live_model(plant);
-    // the CVU's own rows (the default hybrid: AVR buses from the settled response)
-    const npcc::CvuLinearModel lin = npcc::cvu_linear_model(plant);
-    power::QuasiStaticSensitivity s;
-    s.p_from_mw = lin.s_from;
-    s.p_to_mw = lin.s_to;
-    s.vm_pu = lin.s_v;
-    s.lambda_mw = lin.lambda_mw;
-    const VecX p_meas = measured_generation(plant), sp = plant.setpoints();
-    // the box cvu_error_fit clips to: capacity and valve limits within the ramp budget
-    VecX lo(kUnits), hi(kUnits);
-    for (Index u = 0; u < kUnits; ++u) {
-      const auto& q = m.units[static_cast<std::size_t>(u)];
-      lo[u] =
-          std::max({plant.p_min_mw()[u], q.p_lo_pu * m.base_mva, sp[u] - plant.ramp_mw_per_step()});
-      hi[u] =
-          std::min({plant.p_max_mw()[u], q.p_hi_pu * m.base_mva, sp[u] + plant.ramp_mw_per_step()});
-      if (lo[u] > hi[u]) lo[u] = hi[u] = sp[u];
-    }
-    for (int i = 0; i < 30; ++i) {
-      const int kind = i % 3;  // unbalanced, balanced, aligned with one branch's from-end row
-      const double target = std::pow(3000.0, uniform());
-      VecX d = VecX::Zero(kUnits);
-      if (kind == 2) {
-        const auto br = static_cast<Index>(uniform() * static_cast<double>(m.n_branches()));
-        const VecX row = s.p_from_mw.row(br).transpose();
-        std::vector<Index> order(static_cast<std::size_t>(kUnits));
-        for (Index u = 0; u < kUnits; ++u) order[static_cast<std::size_t>(u)] = u;
-        std::stable_sort(order.begin(), order.end(),
-                         [&](Index a, Index b) { return std::abs(row[a]) > std::abs(row[b]); });
-        const double sign = uniform() < 0.5 ? -1.0 : 1.0;
-        for (std::size_t t = 0; t < 1 + static_cast<std::size_t>(uniform() * 6); ++t)
-          d[order[t]] = sign * row[order[t]];
-      } else {
-        for (Index u = 0; u < kUnits; ++u) d[u] = normal();
-        if (kind == 1) d.array() -= d.mean();
+  for (const bool step : {false, true}) {
+    CAPTURE(step);
+    const auto nl = static_cast<Index>(npcc::kCvuErrorBranches);
+    const double max_mw = step ? npcc::kCvuStepErrorMaxMw : npcc::kCvuErrorMaxMw;
+    double worst_f = 0.0, worst_v = 0.0;  // largest residual / own bound
+    std::mt19937_64 rng(step ? 0xC0FFEF : 0xC0FFEE);
+    auto uniform = [&rng] { return (static_cast<double>(rng() >> 11) + 0.5) * 0x1.0p-53; };
+    auto normal = [&] {
+      return std::sqrt(-2.0 * std::log(uniform())) *
+             std::cos(2.0 * 3.14159265358979323846 * uniform());
+    };
+    int checked = 0;
+    for (const double load : {0.9, 1.1}) {
+      power::Npcc140PlantConfig cfg;
+      cfg.load_scale = load;
+      power::Npcc140Plant plant(cfg);
+      hold(plant, 30.0);
+      // the error the CVU applies here: its load bands' (docs/verifiers.md#load-bands)
+      const verify::CvuErrorModel k = step ? npcc::cvu_step_error_at(plant, npcc::CvuSettings{})
+                                           : npcc::cvu_error_at(plant, npcc::CvuSettings{});
+      const auto m = live_model(plant);
+      // the CVU's own rows (the default hybrid: AVR buses from the settled response)
+      const npcc::CvuLinearModel lin = npcc::cvu_linear_model(plant);
+      power::QuasiStaticSensitivity s;
+      s.p_from_mw = lin.s_from;
+      s.p_to_mw = lin.s_to;
+      s.vm_pu = lin.s_v;
+      s.lambda_mw = lin.lambda_mw;
+      const VecX p_meas = measured_generation(plant), sp = plant.setpoints();
+      // the box cvu_error_fit clips to: capacity and valve limits within the ramp budget
+      VecX lo(kUnits), hi(kUnits);
+      for (Index u = 0; u < kUnits; ++u) {
+        const auto& q = m.units[static_cast<std::size_t>(u)];
+        lo[u] = std::max(
+            {plant.p_min_mw()[u], q.p_lo_pu * m.base_mva, sp[u] - plant.ramp_mw_per_step()});
+        hi[u] = std::min(
+            {plant.p_max_mw()[u], q.p_hi_pu * m.base_mva, sp[u] + plant.ramp_mw_per_step()});
+        if (lo[u] > hi[u]) lo[u] = hi[u] = sp[u];
       }
-      if (d.lpNorm<1>() > 0) d *= target / d.lpNorm<1>();
-      const VecX proposal = (sp + d).cwiseMax(lo).cwiseMin(hi);
-      const VecX delta = proposal - p_meas;
-      VecX net;
-      if (!settled_change(m, s, delta, net)) continue;  // the CVU rejects these
-      const double x = net.lpNorm<1>();
-      if (x < 1.0) continue;  // the bound is fitted on [1, 3000] MW
-      VecX res;
-      // cvu_error_fit skips those that do not converge too
-      if (!ac_errors(m, s, delta, net, k.flow_rel, k.voltage_rel, res)) continue;
-      CAPTURE(load);
-      CAPTURE(kind);
-      CAPTURE(x);
-      int over = 0;
-      for (Index e = 0; e < res.size(); ++e) {
-        if (std::isnan(res[e])) continue;
-        const bool flow = e < 2 * nl;
-        const double b = k.scale_of(e) * (flow ? bound(k.flow_c1, k.flow_c2, x)
-                                               : bound(k.voltage_c1, k.voltage_c2, x));
-        // the global bound covers the element too (the scale is at most 1)
-        over += res[e] > b ? 1 : 0;
-        if (b > 0) (flow ? worst_f : worst_v) = std::max(flow ? worst_f : worst_v, res[e] / b);
+      // the step's claim: against holding the setpoints in force
+      const power::QuasiStaticSolution hold = power::quasi_static_solve(m, sp - p_meas);
+      REQUIRE(hold.converged);
+      VecX net_hold;
+      REQUIRE(settled_change(m, s, sp - p_meas, net_hold));
+      for (int i = 0; i < 30; ++i) {
+        const int kind = i % 3;  // unbalanced, balanced, aligned with one branch's from-end row
+        const double target = std::pow(max_mw, uniform());
+        VecX d = VecX::Zero(kUnits);
+        if (kind == 2) {
+          const auto br = static_cast<Index>(uniform() * static_cast<double>(m.n_branches()));
+          const VecX row = s.p_from_mw.row(br).transpose();
+          std::vector<Index> order(static_cast<std::size_t>(kUnits));
+          for (Index u = 0; u < kUnits; ++u) order[static_cast<std::size_t>(u)] = u;
+          std::stable_sort(order.begin(), order.end(),
+                           [&](Index a, Index b) { return std::abs(row[a]) > std::abs(row[b]); });
+          const double sign = uniform() < 0.5 ? -1.0 : 1.0;
+          for (std::size_t t = 0; t < 1 + static_cast<std::size_t>(uniform() * 6); ++t)
+            d[order[t]] = sign * row[order[t]];
+        } else {
+          for (Index u = 0; u < kUnits; ++u) d[u] = normal();
+          if (kind == 1) d.array() -= d.mean();
+        }
+        if (d.lpNorm<1>() > 0) d *= target / d.lpNorm<1>();
+        const VecX proposal = (sp + d).cwiseMax(lo).cwiseMin(hi);
+        const VecX delta = proposal - p_meas;
+        VecX net;
+        if (!settled_change(m, s, delta, net)) continue;  // the CVU rejects these
+        if (step) net -= net_hold;
+        const double x = net.lpNorm<1>();
+        if (x < 1.0 || x > max_mw) continue;  // the bound is fitted on [1, max_mw] MW
+        VecX res;
+        // cvu_error_fit skips those that do not converge too
+        if (!ac_errors(m, s, delta, net, k.flow_rel, k.voltage_rel, res, step ? &hold : nullptr))
+          continue;
+        CAPTURE(load);
+        CAPTURE(kind);
+        CAPTURE(x);
+        int over = 0;
+        for (Index e = 0; e < res.size(); ++e) {
+          if (std::isnan(res[e])) continue;
+          const bool flow = e < 2 * nl;
+          const double b = k.scale_of(e) * (flow ? bound(k.flow_c1, k.flow_c2, x)
+                                                 : bound(k.voltage_c1, k.voltage_c2, x));
+          // the global bound covers the element too (the scale is at most 1)
+          over += res[e] > b ? 1 : 0;
+          if (b > 0) (flow ? worst_f : worst_v) = std::max(flow ? worst_f : worst_v, res[e] / b);
+        }
+        CHECK(over == 0);
+        ++checked;
       }
-      CHECK(over == 0);
-      ++checked;
     }
+    std::printf(
+        "  per-element re-check (%s): %d samples, largest residual / own bound %.3f (flows), "
+        "%.3f (voltages)\n",
+        step ? "step" : "whole", checked, worst_f, worst_v);
+    CHECK(checked >= 40);
   }
-  std::printf(
-      "  per-element re-check: %d samples, largest residual / own bound %.3f (flows), "
-      "%.3f (voltages)\n",
-      checked, worst_f, worst_v);
-  CHECK(checked >= 40);
 }
 
 TEST_CASE("quasi-static model: residual, Jacobian, sensitivities and the zero change") {

@@ -162,6 +162,43 @@ TEST_CASE("CertifiedCvu: the certified error is kept as a margin") {
   CHECK(certified.data().e_flow_mw == doctest::Approx(3.8));
 }
 
+// docs/verifiers.md#step-error: the materiality test adds the step's own error, within the
+// largest step its model covers; the other tests keep the whole prediction's.
+TEST_CASE("CertifiedCvu: the step's error model bounds the materiality test, within its range") {
+  CertifiedCvuModel m = two_bus();
+  m.error.flow_c1 = 0.5;  // the whole prediction: 0.5 MW per MW of ‖Δ‖₁
+  TwoBusPlant p;
+  const VecX o = obs_with(95.0);  // outside N, inside E
+  VecX a = step_of(p, 0.2);       // +0.4 MW on the line, ‖Δ‖₁ = 0.4 MW
+  // bounded by the whole error: adverse 0.4 + 0.2 <= tau passes; +0.7 MW gives 0.7 + 0.35 > tau
+  CertifiedCvu whole(m);
+  CHECK(whole.check(p, o, a).kind == VerdictKind::pass);
+  VecX b = step_of(p, 0.35);  // +0.7 MW, ‖Δ‖₁ = 0.7 MW
+  CHECK(whole.check(p, o, b).kind == VerdictKind::reject);
+  CHECK(whole.data().failed_test == CvuTest::materiality);
+  // the step's own model: 0.7 + 0.05 * 0.7 <= tau passes
+  m.separate_step_error = true;
+  m.step_error.flow_c1 = 0.05;
+  m.step_error_max_mw = 1.0;
+  CertifiedCvu step(m);
+  CHECK(step.check(p, o, b).kind == VerdictKind::pass);
+  CHECK(step.data().e_flow_mw == doctest::Approx(0.35));  // the whole prediction's, unchanged
+  // each element takes the smaller of the two bounds: a step model above the whole one changes
+  // nothing
+  m.step_error.flow_c1 = 0.9;
+  CertifiedCvu larger(m);
+  CHECK(larger.check(p, o, b).kind == VerdictKind::reject);
+  CHECK(larger.check(p, o, a).kind == VerdictKind::pass);
+  m.step_error.flow_c1 = 0.05;
+  // beyond the step model's range (‖Δ‖₁ = 0.7 MW > 0.5 MW) the whole error bounds the step
+  m.step_error_max_mw = 0.5;
+  CertifiedCvu narrow(m);
+  const auto v = narrow.check(p, o, b);
+  CHECK(v.kind == VerdictKind::reject);
+  CHECK(narrow.data().failed_test == CvuTest::materiality);
+  CHECK(v.margin == doctest::Approx(1.0 - 0.7 - 0.35));
+}
+
 TEST_CASE("CertifiedCvu: voltages, both bands, materiality and the side they leave") {
   CertifiedCvu cvu(two_bus());  // tau 1 mp.u.
   TwoBusPlant p;
@@ -313,6 +350,19 @@ TEST_CASE("CertifiedCvu: bad input and configuration errors") {
   bad = two_bus();
   bad.error.voltage_c2 = -1.0;
   CHECK_THROWS_AS(CertifiedCvu{bad}, ConfigError);
+  bad = two_bus();
+  bad.separate_step_error = true;
+  bad.step_error.flow_rel = std::nan("");
+  CHECK_THROWS_WITH_AS(CertifiedCvu{bad}, doctest::Contains("CertifiedCvuModel.step_error"),
+                       ConfigError);
+  bad = two_bus();
+  bad.separate_step_error = true;
+  bad.step_error.scale = VecX::Ones(3);
+  CHECK_THROWS_WITH_AS(CertifiedCvu{bad}, doctest::Contains("step_error.scale"), ConfigError);
+  bad = two_bus();
+  bad.separate_step_error = true;
+  bad.step_error_max_mw = 0.0;
+  CHECK_THROWS_WITH_AS(CertifiedCvu{bad}, doctest::Contains("step_error_max_mw"), ConfigError);
   CertifiedCvuModel other = two_bus();
   other.s_from = MatX::Zero(1, 3);
   CHECK_THROWS_AS(cvu.refresh(other), ConfigError);

@@ -30,6 +30,7 @@ using gv::CertifiedCvuData;
 using gv::CertifiedCvuModel;
 using gv::CvuBranch;
 using gv::CvuElement;
+using gv::CvuErrorModel;
 using gv::CvuTest;
 using gv::settled_output_change;
 
@@ -90,8 +91,6 @@ inline Verdict screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
   d.e_voltage_pu = m.error.voltage_pu(d.norm_real_mw);
   const double ea_flow = m.error.flow_mw(d.norm_alt_mw);
   const double ea_volt = m.error.voltage_pu(d.norm_alt_mw);
-  const double es_flow = m.error.flow_mw(d.norm_step_mw);
-  const double es_volt = m.error.voltage_pu(d.norm_step_mw);
   // measured values: from-end flows as observed, to-end flows from the measured voltages
   for (Index b = 0; b < nb; ++b) d.v[b] = std::polar(obs[m.v_offset + b], obs[m.theta_offset + b]);
   for (Index k = 0; k < l; ++k) {
@@ -151,8 +150,8 @@ inline Verdict screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
         std::abs(d.pred[e]), sgn * d.step[e], d.ref[e], -std::numeric_limits<double>::infinity(),
         rn, -std::numeric_limits<double>::infinity(), re,
         std::fma(a, d.e_flow_mw, m.error.flow_rel * d.apred[e]),
-        std::fma(a, es_flow, m.error.flow_rel * gv::detail::cvu_abs_term(d, l, e, d.abs_step)), ea,
-        m.u_flow_mw, m.tau_flow_mw, m.budget_flow_mw, alt_outside);
+        gv::detail::cvu_step_error(m, d, e, false, gv::detail::cvu_abs_term(d, l, e, d.abs_step)),
+        ea, m.u_flow_mw, m.tau_flow_mw, m.budget_flow_mw, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
     if (r.failed != CvuTest::none) {
       if (r.margin < worst) {
@@ -188,7 +187,7 @@ inline Verdict screen(const CertifiedCvuModel& m, CertifiedCvuData& d,
     const auto r = gv::detail::cvu_element(
         d.pred[e], d.step[e], d.ref[e], m.v_normal_lo, m.v_normal_hi, m.v_emergency_lo,
         m.v_emergency_hi, std::fma(a, d.e_voltage_pu, m.error.voltage_rel * d.apred[e]),
-        std::fma(a, es_volt, m.error.voltage_rel * gv::detail::cvu_abs_term(d, l, e, d.abs_step)),
+        gv::detail::cvu_step_error(m, d, e, true, gv::detail::cvu_abs_term(d, l, e, d.abs_step)),
         ea, m.u_voltage_pu, m.tau_voltage_pu, m.budget_voltage_pu, alt_outside);
     d.elements_outside_normal += r.outside ? 1 : 0;
     if (r.failed != CvuTest::none && r.margin < vworst) {
@@ -411,10 +410,12 @@ CertifiedCvuModel scaled(const CertifiedCvuModel& m0, double k, double tau_k = 1
                          bool early_stop = false) {
   CertifiedCvuModel m = m0;
   m.repair_early_stop = early_stop;
-  m.error.flow_c1 *= k;
-  m.error.flow_c2 *= k;
-  m.error.voltage_c1 *= k;
-  m.error.voltage_c2 *= k;
+  for (CvuErrorModel* e : {&m.error, &m.step_error}) {
+    e->flow_c1 *= k;
+    e->flow_c2 *= k;
+    e->voltage_c1 *= k;
+    e->voltage_c2 *= k;
+  }
   m.tau_flow_mw *= tau_k;
   m.tau_voltage_pu *= tau_k;
   return m;
@@ -432,7 +433,14 @@ TEST_CASE("CertifiedCvu fast screen: bit-identical to the reference on the NPCC 
     // the global form (no per-element scale), as for a case without a fit
     CertifiedCvuModel g = scaled(m0, 0.1);
     g.error.scale.resize(0);
+    g.step_error.scale.resize(0);
     models.push_back(g);
+  }
+  {
+    // the step bounded by the whole prediction's error (no separate step model)
+    CertifiedCvuModel w = scaled(m0, 0.1);
+    w.separate_step_error = false;
+    models.push_back(w);
   }
   // the repair's early stop against the reference without it
   for (double k : {1.0, 0.1, 0.01}) models.push_back(scaled(m0, k, 1.0, true));

@@ -156,6 +156,29 @@ TEST_CASE("verify::ModalScreen estimates the gain and rejects a destabilising on
     CHECK(s.data().gain[1] == doctest::Approx(0.25).epsilon(0.01));
     CHECK(rejects > 1500);
   }
+  SUBCASE("beyond the certified range the error earns no credit (g = 0.25, c = 2)") {
+    // c ‖ĝ‖∞² = 0.125 would lower the floor to about −0.1, below ζ(0.25) = −0.035: the
+    // extrapolated bound would pass the law. Outside gain_certified (0.2) it earns none.
+    ModalScreenModel m = toy_model();
+    m.error_per_gain2 = 2.0;
+    ModalScreen s(m);
+    std::vector<Verdict> v;
+    run(0.25, 0.0, v, s);
+    int rejects = 0;
+    for (const auto& x : v) rejects += x.accepted() ? 0 : 1;
+    CHECK(s.data().beyond_certified);
+    CHECK(s.data().error_bound > 0.1);
+    CHECK(rejects > 1500);
+    // inside the range the same c keeps its credit: ĝ = 0.18 (ζ = 0.014, below the floor without
+    // it, 0.025, above it with it, about −0.04) passes
+    ModalScreen inside(m);
+    std::vector<Verdict> w;
+    run(0.18, 0.0, w, inside);
+    int rejects_inside = 0;
+    for (const auto& x : w) rejects_inside += x.accepted() ? 0 : 1;
+    CHECK_FALSE(inside.data().beyond_certified);
+    CHECK(rejects_inside == 0);
+  }
   SUBCASE("stabilising gain, the counterfactual itself and small noise always pass") {
     for (double g : {-0.3, -0.1, 0.0, 0.05}) {
       for (double noise : {0.0, 0.01}) {
