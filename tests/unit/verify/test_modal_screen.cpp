@@ -5,6 +5,8 @@
 // g_0 = g_1 = g the relative mode solves λ² + (c − 2g) λ + 2k = 0 and μ = 1 + dt λ.
 #include <doctest/doctest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <complex>
 #include <random>
@@ -161,23 +163,24 @@ TEST_CASE("verify::ModalScreen estimates the gain and rejects a destabilising on
     // extrapolated bound would pass the law. Outside gain_certified (0.2) it earns none.
     ModalScreenModel m = toy_model();
     m.error_per_gain2 = 2.0;
-    ModalScreen s(m);
-    std::vector<Verdict> v;
-    run(0.25, 0.0, v, s);
-    int rejects = 0;
-    for (const auto& x : v) rejects += x.accepted() ? 0 : 1;
-    CHECK(s.data().beyond_certified);
-    CHECK(s.data().error_bound > 0.1);
-    CHECK(rejects > 1500);
+    // rejections of the law with gain g, and whether its estimate ended beyond the range
+    auto rejections = [&](double g, bool& beyond, double& bound) {
+      ModalScreen s(m);
+      std::vector<Verdict> v;
+      run(g, 0.0, v, s);
+      beyond = s.data().beyond_certified;
+      bound = s.data().error_bound;
+      return std::count_if(v.begin(), v.end(), [](const Verdict& x) { return !x.accepted(); });
+    };
+    bool beyond = false;
+    double bound = 0.0;
+    CHECK(rejections(0.25, beyond, bound) > 1500);
+    CHECK(beyond);
+    CHECK(bound > 0.1);
     // inside the range the same c keeps its credit: ĝ = 0.18 (ζ = 0.014, below the floor without
     // it, 0.025, above it with it, about −0.04) passes
-    ModalScreen inside(m);
-    std::vector<Verdict> w;
-    run(0.18, 0.0, w, inside);
-    int rejects_inside = 0;
-    for (const auto& x : w) rejects_inside += x.accepted() ? 0 : 1;
-    CHECK_FALSE(inside.data().beyond_certified);
-    CHECK(rejects_inside == 0);
+    CHECK(rejections(0.18, beyond, bound) == 0);
+    CHECK_FALSE(beyond);
   }
   SUBCASE("stabilising gain, the counterfactual itself and small noise always pass") {
     for (double g : {-0.3, -0.1, 0.0, 0.05}) {
