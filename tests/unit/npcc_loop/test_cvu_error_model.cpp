@@ -242,34 +242,40 @@ TEST_CASE("CVU step error model: the header equals the committed JSON") {
 }
 
 // Every held-out sample under every element's own bound (a_k scales the global one), of the
-// all-level model and of each load band. Not met by the committed fit
+// all-level model and of each load band, for both committed models (the whole prediction's and
+// the step's, docs/verifiers.md#step-error). Not met by the committed fits
 // (docs/verifiers.md#certified-error, #load-bands); reported until a sharper per-element rule
 // meets it.
 TEST_CASE("CVU error model: held-out samples under every element's own bound (target)" *
           doctest::may_fail()) {
-  std::ifstream f(std::string(GRIDSHIELD_MODELS_DIR) + "/cvu/error_model.json");
-  REQUIRE(f.good());
-  const auto j = nlohmann::json::parse(f);
-  const auto& h = j.at("per_element").at("held_out");
-  for (const char* o : {"ac", "dae"}) {
-    std::printf(
-        "  held out, %s: %d of %d samples over an element's bound (%lld of %lld "
-        "element-samples), largest ratio flows %.3f, voltages %.3f\n",
-        o, h.at(o).at("samples_exceed").get<int>(), h.at(o).at("samples").get<int>(),
-        h.at(o).at("element_samples_exceed").get<long long>(),
-        h.at(o).at("element_samples").get<long long>(), h.at(o).at("flow_max_ratio").get<double>(),
-        h.at(o).at("voltage_max_ratio").get<double>());
-    CHECK(h.at(o).at("samples_exceed").get<int>() == 0);
-  }
-  for (const auto& b : j.at("load_bands").at("bands")) {
-    std::printf(
-        "  held out, load band %.4f-%.4f: %d of %d samples over an element's bound, largest "
-        "ratio flows %.3f, voltages %.3f\n",
-        b.at("level_lo").get<double>(), b.at("level_hi").get<double>(),
-        b.at("held_out_samples_exceed").get<int>(), b.at("held_out_samples").get<int>(),
-        b.at("held_out_flow_max_ratio").get<double>(),
-        b.at("held_out_voltage_max_ratio").get<double>());
-    CHECK(b.at("held_out_samples_exceed").get<int>() == 0);
+  for (const char* file : {"error_model.json", "step_error_model.json"}) {
+    CAPTURE(file);
+    std::ifstream f(std::string(GRIDSHIELD_MODELS_DIR) + "/cvu/" + file);
+    REQUIRE(f.good());
+    const auto j = nlohmann::json::parse(f);
+    std::printf("  %s:\n", file);
+    const auto& h = j.at("per_element").at("held_out");
+    for (const char* o : {"ac", "dae"}) {
+      std::printf(
+          "  held out, %s: %d of %d samples over an element's bound (%lld of %lld "
+          "element-samples), largest ratio flows %.3f, voltages %.3f\n",
+          o, h.at(o).at("samples_exceed").get<int>(), h.at(o).at("samples").get<int>(),
+          h.at(o).at("element_samples_exceed").get<long long>(),
+          h.at(o).at("element_samples").get<long long>(),
+          h.at(o).at("flow_max_ratio").get<double>(),
+          h.at(o).at("voltage_max_ratio").get<double>());
+      CHECK(h.at(o).at("samples_exceed").get<int>() == 0);
+    }
+    for (const auto& b : j.at("load_bands").at("bands")) {
+      std::printf(
+          "  held out, load band %.4f-%.4f: %d of %d samples over an element's bound, largest "
+          "ratio flows %.3f, voltages %.3f\n",
+          b.at("level_lo").get<double>(), b.at("level_hi").get<double>(),
+          b.at("held_out_samples_exceed").get<int>(), b.at("held_out_samples").get<int>(),
+          b.at("held_out_flow_max_ratio").get<double>(),
+          b.at("held_out_voltage_max_ratio").get<double>());
+      CHECK(b.at("held_out_samples_exceed").get<int>() == 0);
+    }
   }
 }
 
