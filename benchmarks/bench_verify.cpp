@@ -103,11 +103,11 @@ void BM_cvu_check(benchmark::State& st) {
 }
 BENCHMARK(BM_cvu_check)->Unit(benchmark::kMicrosecond);
 
-/// The certified CVU of the real NPCC plant (docs/verifiers.md#certified-cvu) on random
-/// redispatches of ±5 MW per unit around the live setpoints (the AGC's and the DT's step sizes).
-void BM_certified_cvu_check(benchmark::State& st) {
+/// The certified CVU built with `s` on ±5 MW per unit around the live setpoints, judged against
+/// the setpoints in force.
+void certified_cvu_random(benchmark::State& st, const npcc::CvuSettings& s) {
   const power::Npcc140Plant plant;
-  verify::CertifiedCvu cvu = npcc::make_certified_cvu(plant);
+  verify::CertifiedCvu cvu = npcc::make_certified_cvu(plant, s);
   VecX obs;
   plant.observe(obs);
   std::mt19937_64 rng(7);
@@ -119,7 +119,23 @@ void BM_certified_cvu_check(benchmark::State& st) {
       st, [&](std::size_t c, VecX& a) { a = prop[c]; },
       [&](std::size_t c, VecX& a) { return cvu.check(plant, obs, a); });
 }
+
+/// The certified CVU of the real NPCC plant (docs/verifiers.md#certified-cvu) on random
+/// redispatches of ±5 MW per unit around the live setpoints (the AGC's and the DT's step sizes).
+void BM_certified_cvu_check(benchmark::State& st) {
+  certified_cvu_random(st, {});
+}
 BENCHMARK(BM_certified_cvu_check)->Unit(benchmark::kMicrosecond);
+
+/// The same proposals with the step bounded by the whole prediction's error alone
+/// (npcc::CvuSettings::separate_step_error = false, docs/verifiers.md#step-error): the cost of
+/// the step's own model.
+void BM_certified_cvu_check_whole_error(benchmark::State& st) {
+  npcc::CvuSettings s;
+  s.separate_step_error = false;
+  certified_cvu_random(st, s);
+}
+BENCHMARK(BM_certified_cvu_check_whole_error)->Unit(benchmark::kMicrosecond);
 
 /// The same CVU judging proposals against a counterfactual (docs/verifiers.md#counterfactual):
 /// counterfactuals of ±5 MW per unit around the live setpoints, proposals ±5 MW around them.
