@@ -499,10 +499,14 @@ std::optional<VecX> hold_change(const View& v) {
   return net_hold;
 }
 
-/// Turns `d` into the step from the setpoints in force: its settled change less `net_hold`,
-/// hold_change's (the CVU's net_step = net_real - net_alt).
-void to_step(const VecX& net_hold, Draw& d) {
-  d.net -= net_hold;
+/// Turns a settled `d` into the step from the setpoints in force: its settled change less
+/// `net_hold`, hold_change's (the CVU's net_step = net_real - net_alt); without one (holding has
+/// no settled state) `d` does not settle.
+void to_step(const std::optional<VecX>& net_hold, Draw& d) {
+  if (!d.settles) return;
+  d.settles = net_hold.has_value();
+  if (!d.settles) return;
+  d.net -= *net_hold;
   d.x = d.net.lpNorm<1>();
 }
 
@@ -523,11 +527,7 @@ void dae_sample(const OpPoint& op, int kind, Rng& rng, const Settings& o, Sample
   }
   Draw d = draw(v, kind, rng, o);
   // the step alone: what the proposal changes against holding the setpoints the baseline holds
-  if (d.settles && o.dae_error == Settings::DaeError::step) {
-    const std::optional<VecX> net_hold = hold_change(v);
-    d.settles = net_hold.has_value();
-    if (d.settles) to_step(*net_hold, d);
-  }
+  if (o.dae_error == Settings::DaeError::step) to_step(hold_change(v), d);
   s.x = d.x;
   if (!d.settles) {
     s.status = not_converged;
@@ -1033,10 +1033,7 @@ int main(int argc, char** argv) {
           }
           Rng r(o.seed, ac, i, 1);
           Draw d = draw(v, s.kind, r, o);
-          if (d.settles && o.ac_step) {
-            d.settles = net_hold.has_value();
-            if (d.settles) to_step(*net_hold, d);
-          }
+          if (o.ac_step) to_step(net_hold, d);
           s.x = d.x;
           if (!d.settles) {
             s.status = not_converged;

@@ -232,9 +232,14 @@ inline bool is_compatible(const ModalScreenModel& m, const ModalScreenData& d) n
          d.prop_mw.size() == m.n_units;
 }
 
+/// The floor of mode i without the error credit: min(zeta_floor, ζ_i(0)) − margin (beyond the
+/// certified gains, modal_verdict).
+inline double modal_floor_uncredited(const ModalScreenModel& m, Index i) noexcept {
+  return std::min(m.zeta_floor, m.zeta0[i]) - m.margin;
+}
 /// @brief floor_i = min(zeta_floor, ζ_i(0)) − margin − c ‖ĝ‖∞² of the last update.
 inline double modal_floor(const ModalScreenModel& m, const ModalScreenData& d, Index i) noexcept {
-  return std::min(m.zeta_floor, m.zeta0[i]) - m.margin - d.error_bound;
+  return modal_floor_uncredited(m, i) - d.error_bound;
 }
 
 /// @brief Forgets the regression's history (ĝ = 0 again).
@@ -313,8 +318,7 @@ inline Verdict modal_verdict(const ModalScreenModel& m, const ModalScreenData& d
   double worst = std::numeric_limits<double>::infinity();
   Index at = -1;
   for (Index i = 0; i < m.n_modes(); ++i) {
-    const double floor =
-        uncertified ? std::min(m.zeta_floor, m.zeta0[i]) - m.margin : modal_floor(m, d, i);
+    const double floor = uncertified ? modal_floor_uncredited(m, i) : modal_floor(m, d, i);
     const double slack = d.zeta[i] - floor;
     if (!(slack >= 0.0) && d.zeta[i] < d.zeta_cf[i] && !(slack >= worst)) {
       worst = slack;
