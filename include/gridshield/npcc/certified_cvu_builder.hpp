@@ -149,8 +149,8 @@ struct CvuSettings {
 /// @brief The linear part of the certified CVU at the plant's present state: sensitivities per
 /// MW of setpoint change (columns: units), the shared imbalance per MW (lambda_mw), the units'
 /// shares of frequency response and the range their governors carry them (valve limits, MW;
-/// capacity where a unit has none). The one place the CVU's linear model is formed: the
-/// builder and `paper/cvu_error_fit` both use it.
+/// unbounded for a unit without a governor, whose damping share no valve limits). The one place the
+/// CVU's linear model is formed: the builder and `paper/cvu_error_fit` both use it.
 struct CvuLinearModel {
   power::QuasiStaticModel qs;  ///< the quasi-static model (shares, valve limits, topology)
   MatX s_from, s_to, s_v;      ///< L×n, L×n MW/MW; N×n p.u./MW
@@ -169,12 +169,15 @@ inline CvuLinearModel cvu_linear_model(const power::Npcc140Plant& plant,
   r.p_lo_mw.resize(n);
   r.p_hi_mw.resize(n);
   // What the units deliver and how far their governors carry them: the valve limits (the
-  // capacity box applies to the setpoints, before); a unit without one is bounded by capacity.
+  // capacity box applies to the setpoints, before). A unit without a governor has none: its
+  // share of an imbalance is machine damping (output = Pm − D Δω), which the plant does not
+  // stop at capacity, nor does the quasi-static model. Bounding it by capacity made the CVU
+  // drop the shares of ungoverned units dispatched at capacity (load 1.1-1.2: 0.05 MW/MW of
+  // linear flow error, docs/verifiers.md#settled-change).
   for (Index u = 0; u < n; ++u) {
     const auto& qu = qm.units[static_cast<std::size_t>(u)];
-    const double hi = qu.p_hi_pu * qm.base_mva, lo = qu.p_lo_pu * qm.base_mva;
-    r.p_hi_mw[u] = std::isfinite(hi) ? hi : plant.p_max_mw()[u];
-    r.p_lo_mw[u] = std::min(std::isfinite(lo) ? lo : plant.p_min_mw()[u], r.p_hi_mw[u]);
+    r.p_hi_mw[u] = qu.p_hi_pu * qm.base_mva;
+    r.p_lo_mw[u] = std::min(qu.p_lo_pu * qm.base_mva, r.p_hi_mw[u]);
     r.share[u] = qu.in_service ? qu.weight : 0.0;
   }
   if (s.sensitivity != CvuSensitivity::dae_settled) {

@@ -180,7 +180,7 @@ struct CertifiedCvuModel {
   double budget_voltage_pu = 5e-3;  ///< p.u.
   VecX p_min_mw, p_max_mw;          ///< capacity (n), the repair box
   double ramp_mw_per_step = 300.0;
-  VecX p_lo_mw, p_hi_mw;  ///< output the units can deliver (valve limits ∩ capacity), n
+  VecX p_lo_mw, p_hi_mw;  ///< output the units can deliver (valve limits; may be ±inf), n
   /// The units' response to an imbalance (settled_output_change): each unit's share w_u (n)
   /// and the shared imbalance per MW of each unit's change (n, the quasi-static model's
   /// lambda_mw). Both empty: the prediction uses the change asked of the units as it is.

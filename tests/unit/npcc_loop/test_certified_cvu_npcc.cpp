@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <vector>
 
 #include "gridshield/npcc/shield_loop.hpp"
 
@@ -264,6 +265,114 @@ TEST_CASE("certified CVU: predictions hold on the dynamic plant after 30 s") {
     CHECK(worst_f <= 1.0);
     CHECK(worst_v <= 1.0);
   }
+}
+
+TEST_CASE("certified CVU: the settled change shares an imbalance as the re-solved model does") {
+  // At load 1.18 the scaled dispatch leaves units without a governor at capacity; their share
+  // of an imbalance is damping, which neither the plant nor the quasi-static model limits. A
+  // CVU that stopped them at capacity erred linearly, 0.05 MW of flow per MW of change
+  // (docs/verifiers.md#settled-change); the linearisation itself errs by about 1e-4 MW/MW at
+  // 5 MW.
+  power::Npcc140PlantConfig cfg;
+  cfg.load_scale = 1.18;
+  power::Npcc140Plant plant(cfg);
+  const VecX sp = plant.setpoints();
+  for (int k = 0; k < 300; ++k) REQUIRE(plant.step(sp) == StepStatus::ok);
+  const npcc::CvuLinearModel lin = npcc::cvu_linear_model(plant);
+  const power::QuasiStaticModel& qm = lin.qs;
+  const Index n = qm.n_units();
+  const VecX p0 = power::quasi_static_outputs(qm) * qm.base_mva;
+  int ungoverned_at_capacity = 0;
+  for (Index u = 0; u < n; ++u)
+    ungoverned_at_capacity +=
+        !plant.unit_governed(u) && lin.share[u] > 0 && p0[u] >= plant.p_max_mw()[u] - 1e-6;
+  REQUIRE(ungoverned_at_capacity > 0);  // the case this test is about
+  const power::QuasiStaticSolution r0 = power::quasi_static_solve(qm, VecX::Zero(n));
+  REQUIRE(r0.converged);
+  std::mt19937 rng(18);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  double worst = 0.0;
+  VecX net(n);
+  for (int t = 0; t < 20; ++t) {
+    VecX d(n);
+    for (Index u = 0; u < n; ++u)
+      d[u] = qm.units[static_cast<std::size_t>(u)].in_service ? nd(rng) : 0.0;
+    d *= 5.0 / d.lpNorm<1>();
+    for (Index u = 0; u < n; ++u)
+      d[u] = std::clamp(std::clamp(p0[u] + d[u], plant.p_min_mw()[u], plant.p_max_mw()[u]),
+                        lin.p_lo_mw[u], lin.p_hi_mw[u]) -
+             p0[u];
+    REQUIRE(verify::settled_output_change(d, p0, lin.share, lin.lambda_mw, lin.p_lo_mw, lin.p_hi_mw,
+                                          net));
+    const power::QuasiStaticSolution r = power::quasi_static_solve(qm, d);
+    REQUIRE(r.converged);
+    const VecX truth = (r.s_from - r0.s_from).real() * qm.base_mva;
+    worst = std::max(worst, (truth - lin.s_from * net).lpNorm<Eigen::Infinity>() / d.lpNorm<1>());
+  }
+  std::printf("  load 1.18, %d ungoverned units at capacity: worst flow error %.2e MW/MW\n",
+              ungoverned_at_capacity, worst);
+  CHECK(worst < 2e-3);
+}
+
+// A target the CVU does not meet yet (docs/verifiers.md#settled-change): a unit at its valve
+// limit has no share of an imbalance in the quasi-static model, in either direction, so the CVU
+// predicts 0 where a TGOV1 at VMAX closes its valve when the others' outputs must fall. Giving
+// those units their share in the model alone made the linearisation (one share per unit, the free
+// side at the kink) err in the other direction and raised the closed loop's interventions at load
+// 1.1; a one-sided linearisation (one lambda per direction) is what is missing.
+TEST_CASE("certified CVU: units at a valve limit back off on the plant as predicted (target)" *
+          doctest::may_fail()) {
+  // At load 1.1 seven governed units sit at VMAX; 10 MW more at one unit lowers the others'
+  // outputs (the plant moved unit 17 by -0.51 MW where the CVU predicts 0).
+  power::Npcc140PlantConfig cfg;
+  cfg.load_scale = 1.1;
+  power::Npcc140Plant plant(cfg), base(cfg);
+  const VecX sp = plant.setpoints();
+  for (int k = 0; k < 300; ++k) {
+    REQUIRE(plant.step(sp) == StepStatus::ok);
+    REQUIRE(base.step(sp) == StepStatus::ok);
+  }
+  const npcc::CvuLinearModel lin = npcc::cvu_linear_model(plant);
+  const Index n = lin.qs.n_units();
+  VecX obs;
+  plant.observe(obs);
+  const VecX p0 = obs.segment(L.p_gen, n);
+  std::vector<Index> at_vmax;
+  for (Index u = 0; u < n; ++u)
+    if (plant.unit_governed(u) && lin.qs.units[static_cast<std::size_t>(u)].in_service &&
+        p0[u] >= lin.p_hi_mw[u] - 1e-6)
+      at_vmax.push_back(u);
+  REQUIRE(at_vmax.size() >= 3);
+  // the largest governed unit clear of its limits takes the step
+  Index mover = -1;
+  for (Index u = 0; u < n; ++u)
+    if (plant.unit_governed(u) && p0[u] < lin.p_hi_mw[u] - 20.0 &&
+        (mover < 0 || lin.share[u] > lin.share[mover]))
+      mover = u;
+  REQUIRE(mover >= 0);
+  VecX d = VecX::Zero(n);
+  d[mover] = 10.0;
+  VecX net(n);
+  REQUIRE(verify::settled_output_change(d, p0, lin.share, lin.lambda_mw, lin.p_lo_mw, lin.p_hi_mw,
+                                        net));
+  const VecX a = sp + d;
+  for (int k = 0; k < 300; ++k) {
+    REQUIRE(plant.step(a) == StepStatus::ok);
+    REQUIRE(base.step(sp) == StepStatus::ok);
+  }
+  VecX o0;
+  plant.observe(obs);
+  base.observe(o0);
+  const VecX real = obs.segment(L.p_gen, n) - o0.segment(L.p_gen, n);
+  double worst = 0.0, moved = 0.0;
+  for (Index u : at_vmax) {
+    worst = std::max(worst, std::abs(real[u] - net[u]));
+    moved = std::max(moved, -real[u]);
+  }
+  std::printf("  load 1.1: %zu units at VMAX back off by up to %.3f MW, predicted within %.3f MW\n",
+              at_vmax.size(), moved, worst);
+  CHECK(moved > 0.2);  // the case this test is about: they do move
+  CHECK(worst < 0.1);
 }
 
 }  // namespace cvu_oracle_test

@@ -135,7 +135,7 @@ TEST_CASE("settled sensitivity: the CVU's linear model from it, and the hybrid d
   const npcc::CvuLinearModel d = npcc::cvu_linear_model(plant, cs);
   REQUIRE(d.s_v.rows() == q.s_v.rows());
   REQUIRE(d.lambda_mw.size() == kUnits);
-  CHECK((d.p_hi_mw - q.p_hi_mw).lpNorm<Eigen::Infinity>() == 0.0);
+  CHECK((d.p_hi_mw.array() == q.p_hi_mw.array()).all());  // ±inf for units without a governor
   CHECK((d.share - q.share).lpNorm<Eigen::Infinity>() < 3e-3);
   CHECK(d.share.sum() == doctest::Approx(1.0));
   // AVR buses move in the plant (IEEEX1 is a proportional regulator): the quasi-static model
