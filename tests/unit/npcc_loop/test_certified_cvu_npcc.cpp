@@ -316,10 +316,10 @@ TEST_CASE("certified CVU: the settled change shares an imbalance as the re-solve
 
 // A target the CVU does not meet yet (docs/verifiers.md#settled-change): a unit at its valve
 // limit has no share of an imbalance in the quasi-static model, in either direction, so the CVU
-// predicts 0 where a TGOV1 at VMAX closes its valve when the others' outputs must fall. Giving
-// those units their share in the model alone made the linearisation (one share per unit, the free
-// side at the kink) err in the other direction and raised the closed loop's interventions at load
-// 1.1; a one-sided linearisation (one lambda per direction) is what is missing.
+// predicts 0 where a TGOV1 at VMAX closes its valve when the others' outputs must fall. Both
+// repairs measured so far raised the closed loop's interventions at load 1.1 and were not kept:
+// the share kept in the model (the linearisation then takes the free side of the kink) and, on
+// top of it, a one-sided linearisation (one lambda per direction).
 TEST_CASE("certified CVU: units at a valve limit back off on the plant as predicted (target)" *
           doctest::may_fail()) {
   // At load 1.1 seven governed units sit at VMAX; 10 MW more at one unit lowers the others'
