@@ -65,6 +65,10 @@ usage: train_dt --data FILE --out DIR [options]
   --dropout X         dropout probability (default 0.1)
   --lambda-ramp X     ramp penalty weight on mean(pred_delta^2) (default 0.01; 0 with
                       --action-mode absolute)
+  --lambda-churn X    churn penalty weight on the mean squared change of the prediction
+                      between adjacent tokens of a window (default 0 = off; docs/dt.md#churn)
+  --churn-of W        prediction (default: the change of the prediction) or error (the change
+                      of the prediction's error: the data's own changes are not penalised)
   --action-mode M     delta (default: normalised setpoint changes) or absolute (normalised
                       setpoints, the safety-stack variant of docs/evaluation.md#safety-stack)
   --rtg-quantile Q    quantile of |episode return| used as rtg_scale (default 0.5, the median)
@@ -148,6 +152,8 @@ struct Args {
        context = 32, max_timestep = 4096, warmup = 0;
   std::uint64_t seed = 0;
   double fraction = 1.0, lr = 3e-4, wd = 0.01, dropout = 0.1, lambda = -1, clip = 0.25;
+  double lambda_churn = 0.0;
+  std::string churn_of = "prediction";
   double rtg_quantile = 0.5, max_minutes = 0, event_mw = 5.0;
   bool action_tanh = true, keep_terminal = false;
   std::string action_space = "units", state_features = "full", action_scaling = "max", loss = "mse",
@@ -203,6 +209,10 @@ Args parse(int argc, char** argv) {
       a.dropout = std::stod(need(i));
     else if (k == "--lambda-ramp")
       a.lambda = std::stod(need(i));
+    else if (k == "--lambda-churn")
+      a.lambda_churn = std::stod(need(i));
+    else if (k == "--churn-of")
+      a.churn_of = need(i);
     else if (k == "--grad-clip")
       a.clip = std::stod(need(i));
     else if (k == "--warmup")
@@ -290,6 +300,7 @@ Args parse(int argc, char** argv) {
   one_of(a.state_features, "--state-features", "full", "compact");
   one_of(a.action_scaling, "--action-scaling", "max", "quantile");
   one_of(a.loss, "--loss", "mse", "huber");
+  one_of(a.churn_of, "--churn-of", "prediction", "error");
   one_of(a.lr_schedule, "--lr-schedule", "constant", "cosine");
   one_of(a.prompt, "--prompt", "best", "held-out");
   one_of(a.rtg, "--rtg", "absolute", "relative");
@@ -299,6 +310,8 @@ Args parse(int argc, char** argv) {
   if (a.select_closed_loop < 0) throw std::runtime_error("--select-closed-loop must be >= 0");
   if (a.action_space == "area_residual") a.action_mode = "absolute";
   if (a.lambda < 0) a.lambda = a.action_mode == "absolute" ? 0.0 : 0.01;
+  if (!(a.lambda_churn >= 0) || !std::isfinite(a.lambda_churn))
+    throw std::runtime_error("--lambda-churn must be a finite number >= 0");
   if (a.batch < 1 || a.threads < 1 || a.epochs < 1 || a.patience < 1)
     throw std::runtime_error("--batch, --threads, --epochs and --patience must be >= 1");
   return a;
@@ -888,6 +901,8 @@ int main(int argc, char** argv) {
     tc.adamw.weight_decay = a.wd;
     tc.dropout = a.dropout;
     tc.lambda_ramp = a.lambda;
+    tc.lambda_churn = a.lambda_churn;
+    tc.churn_of_error = a.churn_of == "error";
     tc.grad_clip = a.clip;
     tc.warmup_steps = a.warmup;
     tc.seed = a.seed;
@@ -948,7 +963,7 @@ int main(int argc, char** argv) {
     steps_csv << "step,epoch,loss,grad_norm\n";
     std::ofstream curve(fs::path(a.out) / "loss_curve.csv");
     curve << "epoch,steps,train_loss,train_mse,train_ramp,val_loss,val_mse,wall_s,"
-             "val_mse_no_change,val_mse_repeat_last,val_mse_ridge,score\n";
+             "val_mse_no_change,val_mse_repeat_last,val_mse_ridge,score,train_churn,val_churn\n";
     nlohmann::ordered_json training;
     auto save = [&](const dtt::AlignedVector<float>& params, const nlohmann::ordered_json& info) {
       auto w = dtt::weights_from_params(cfg, layout, params.data());
@@ -966,7 +981,8 @@ int main(int argc, char** argv) {
     auto on_epoch = [&](const dtt::EpochRecord& r, bool best) {
       curve << r.epoch << ',' << r.steps << ',' << r.train_loss << ',' << r.train_mse << ','
             << r.train_ramp << ',' << r.val_loss << ',' << r.val_mse << ',' << r.wall_s << ','
-            << zero_val << ',' << repeat_val << ',' << ridge_val << ',' << r.score << '\n';
+            << zero_val << ',' << repeat_val << ',' << ridge_val << ',' << r.score << ','
+            << r.train_churn << ',' << r.val_churn << '\n';
       curve.flush();
       std::printf(
           "\n  epoch %d: train %.5f  val %.5f%s  (%s)\n    val MSE on the same %zu windows: model "
@@ -974,6 +990,9 @@ int main(int argc, char** argv) {
           r.epoch, r.train_loss, r.val_loss, best ? "  *best, saved" : "",
           fmt_time(r.wall_s).c_str(), chosen.val.size(), r.val_mse, zero_val, repeat_val,
           ridge_val);
+      if (a.lambda_churn > 0)
+        std::printf("    churn penalty (lambda %.3g): train %.5f  val %.5f\n", a.lambda_churn,
+                    r.train_churn, r.val_churn);
       if (selector)
         std::printf(
             "    closed-loop selection score (median ACE DT / AGC, %d episodes, seed %llu): "
@@ -1059,6 +1078,8 @@ int main(int argc, char** argv) {
                         {"weight_decay", a.wd},
                         {"dropout", a.dropout},
                         {"lambda_ramp", a.lambda},
+                        {"lambda_churn", a.lambda_churn},
+                        {"churn_of", a.churn_of},
                         {"grad_clip", a.clip},
                         {"warmup_steps", a.warmup},
                         {"patience", a.patience},

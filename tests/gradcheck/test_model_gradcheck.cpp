@@ -43,7 +43,8 @@ struct TinyProblem {
   }
 };
 
-void run_model_check(const dtt::NetDims& dims, double p_drop, const char* label) {
+void run_model_check(const dtt::NetDims& dims, double p_drop, const char* label,
+                     double lambda_churn = 0.0) {
   TinyProblem pb(dims, 99);
   const double lambda = 0.05;
   const long count = pb.B * dims.context * dims.act_dim;
@@ -54,12 +55,13 @@ void run_model_check(const dtt::NetDims& dims, double p_drop, const char* label)
   ctx.step = 3;
   auto loss = [&] {
     auto w = dtt::bind_tensors<const double>(pb.layout, dims, pb.params.data());
-    return dtt::train_forward(dims, w, acts, pb.batch(), ctx, count, lambda).total;
+    return dtt::train_forward(dims, w, acts, pb.batch(), ctx, count, lambda, 0.0, lambda_churn)
+        .total;
   };
   loss();
   auto w = dtt::bind_tensors<const double>(pb.layout, dims, pb.params.data());
   auto g = dtt::bind_tensors<double>(pb.layout, dims, pb.grads.data());
-  dtt::train_backward(dims, w, acts, pb.batch(), g, count, lambda);
+  dtt::train_backward(dims, w, acts, pb.batch(), g, count, lambda, 0.0, lambda_churn);
   // every tensor: a few random entries of each, plus every entry of the small ones
   std::mt19937_64 rng(1234);
   std::vector<std::size_t> subset;
@@ -113,6 +115,10 @@ TEST_CASE("dt::train::train_backward matches finite differences on the whole net
   SUBCASE("gelu_tanh, tanh head, dropout 0.1 (fixed masks)") {
     run_model_check(d, 0.1, "model dropout 0.1");
   }
+  SUBCASE("linear head with the churn penalty (docs/dt.md#churn)") {
+    d.action_tanh = false;
+    run_model_check(d, 0.0, "model churn 0.5", 0.5);
+  }
 }
 
 TEST_CASE("dt::train::train_backward on sub-batches adds up to the whole-batch gradient") {
@@ -126,8 +132,8 @@ TEST_CASE("dt::train::train_backward on sub-batches adds up to the whole-batch g
   dtt::Activations<double> acts(d, pb.B, true);
   V whole(pb.params.size(), 0.0), split(pb.params.size(), 0.0);
   auto gw = dtt::bind_tensors<double>(pb.layout, d, whole.data());
-  const double lw = dtt::train_forward(d, w, acts, pb.batch(), ctx, count, 0.05).total;
-  dtt::train_backward(d, w, acts, pb.batch(), gw, count, 0.05);
+  const double lw = dtt::train_forward(d, w, acts, pb.batch(), ctx, count, 0.05, 0.0, 0.3).total;
+  dtt::train_backward(d, w, acts, pb.batch(), gw, count, 0.05, 0.0, 0.3);
   auto gs = dtt::bind_tensors<double>(pb.layout, d, split.data());
   double ls = 0;
   for (long b0 : {0L, 2L}) {
@@ -135,8 +141,8 @@ TEST_CASE("dt::train::train_backward on sub-batches adds up to the whole-batch g
     auto sub = pb.batch().slice(b0, n, d);
     dtt::DropoutCtx c2 = ctx;
     c2.first_sequence = b0;  // masks are keyed by the global sequence index
-    ls += dtt::train_forward(d, w, acts, sub, c2, count, 0.05).total;
-    dtt::train_backward(d, w, acts, sub, gs, count, 0.05);
+    ls += dtt::train_forward(d, w, acts, sub, c2, count, 0.05, 0.0, 0.3).total;
+    dtt::train_backward(d, w, acts, sub, gs, count, 0.05, 0.0, 0.3);
   }
   CHECK(ls == doctest::Approx(lw).epsilon(1e-13));
   // only the summation order differs: agreement to round-off relative to the gradient scale

@@ -237,6 +237,51 @@ TEST_CASE("dt::train::delta_loss_backward matches finite differences") {
   GRADCHECK_EXPECT("delta_loss d_pred", check(pred, minus(dp, pp), loss));
 }
 
+TEST_CASE("dt::train::churn_loss_backward matches finite differences") {
+  std::mt19937_64 rng(83);
+  const long B = 3, K = 4, A = 2, n = B * K * A;
+  V pred = random_vec(n, rng);
+  const V target = random_vec(n, rng);
+  const double lambda = 0.7;
+  const long pairs = dtt::churn_pair_count(n, K);
+  CHECK(pairs == B * (K - 1) * A);
+  for (const bool of_error : {false, true}) {
+    CAPTURE(of_error);
+    const double* y = of_error ? target.data() : nullptr;
+    auto loss = [&] { return dtt::churn_loss_forward(pred.data(), y, B, K, A, pairs, lambda); };
+    // Independent value: squared differences of tokens t and t-1 within each window only
+    // (never across the boundary of two windows), of the prediction or of its error.
+    double sq = 0;
+    for (long b = 0; b < B; ++b)
+      for (long t = 1; t < K; ++t)
+        for (long j = 0; j < A; ++j) {
+          const long i1 = (b * K + t) * A + j, i0 = (b * K + t - 1) * A + j;
+          double d = pred[i1] - pred[i0];
+          if (of_error) d -= target[i1] - target[i0];
+          sq += d * d;
+        }
+    CHECK(loss() == doctest::Approx(lambda * sq / pairs).epsilon(1e-14));
+    const V pp = random_vec(n, rng);
+    V dp = pp;
+    dtt::churn_loss_backward(dp.data(), pred.data(), y, B, K, A, pairs, lambda);
+    GRADCHECK_EXPECT(of_error ? "churn_loss (error) d_pred" : "churn_loss d_pred",
+                     check(pred, minus(dp, pp), loss));
+  }
+  // A prediction constant within each window has no churn, whatever the windows' levels; a
+  // prediction that follows the target's changes has no error churn, whatever its offset.
+  V flat(n), follow(n);
+  for (long b = 0; b < B; ++b)
+    for (long i = 0; i < K * A; ++i) {
+      flat[b * K * A + i] = static_cast<double>(b) - 1.0 * static_cast<double>(i % A);
+      follow[b * K * A + i] = target[b * K * A + i] + 0.3 * static_cast<double>(b + i % A);
+    }
+  CHECK(dtt::churn_loss_forward(flat.data(), static_cast<const double*>(nullptr), B, K, A, pairs,
+                                lambda) == 0.0);
+  CHECK(dtt::churn_loss_forward(follow.data(), target.data(), B, K, A, pairs, lambda) < 1e-24);
+  CHECK(dtt::churn_loss_forward(pred.data(), static_cast<const double*>(nullptr), B, 1, A,
+                                dtt::churn_pair_count(n, 1), lambda) == 0.0);
+}
+
 TEST_CASE("dt::train::delta_loss_backward with a Huber data term matches finite differences") {
   std::mt19937_64 rng(81);
   const long n = 16;

@@ -150,6 +150,40 @@ TEST_CASE("dt::train::Trainer is deterministic for a thread count and close acro
   CHECK(worst < 1e-5);  // same masks; only the float summation order differs
 }
 
+TEST_CASE("dt::train::Trainer adds the churn penalty to the loss, split over threads alike") {
+  const auto cfg = tiny_config();
+  const auto dims = dtt::dims_from_config(cfg);
+  const auto ds = synthetic(6, 2, 4, 40, 2);
+  const auto eps = dtt::split_episodes(ds);
+  const auto z = dtt::fit_normalisation(ds, eps, {0, 1, 2, 3});
+  const dtt::WindowData wd(ds, dims, z, eps);
+  const auto starts = wd.windows(eps, {0, 1, 2, 3});
+  dtt::Batch<float> b(dims, 8);
+  wd.fill(b, starts.data(), 8);
+  const auto params =
+      dtt::params_from_weights<float>(dt::Weights::random(cfg, 7), dtt::ParamLayout(dims));
+  auto eval = [&](double lambda, bool of_error, int threads) {
+    dtt::TrainerConfig tc;
+    tc.lambda_churn = lambda;
+    tc.churn_of_error = of_error;
+    tc.threads = threads;
+    dtt::Trainer<float> tr(dims, tc, 8, params);
+    return tr.evaluate(b.view());
+  };
+  const auto off = eval(0.0, false, 1), on = eval(0.5, false, 1), on2 = eval(0.5, false, 2);
+  const auto err = eval(0.5, true, 1);
+  CHECK(off.churn == 0.0);
+  CHECK(on.churn > 0.0);
+  CHECK(err.churn > 0.0);
+  CHECK(err.churn != doctest::Approx(on.churn));  // the targets' changes enter
+  CHECK(on.total == doctest::Approx(off.total + on.churn).epsilon(1e-12));
+  CHECK(on.mse == off.mse);  // the data term does not see the penalty
+  CHECK(on2.churn == doctest::Approx(on.churn).epsilon(1e-6));  // windows never straddle threads
+  dtt::TrainerConfig bad;
+  bad.lambda_churn = -1.0;
+  CHECK_THROWS_AS(dtt::Trainer<float>(dims, bad, 8, params), gridshield::ConfigError);
+}
+
 TEST_CASE("dt::train::fit stops after `patience` epochs without improvement") {
   const auto cfg = tiny_config();
   const auto dims = dtt::dims_from_config(cfg);

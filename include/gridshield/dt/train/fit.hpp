@@ -38,8 +38,10 @@ struct EpochRecord {
   double train_loss = 0;  ///< mean batch loss of the epoch (dropout on)
   double train_mse = 0;
   double train_ramp = 0;
-  double val_loss = 0;  ///< loss on the validation windows (dropout off)
+  double train_churn = 0;  ///< the churn penalty's part of train_loss (ops/loss.hpp)
+  double val_loss = 0;     ///< loss on the validation windows (dropout off)
   double val_mse = 0;
+  double val_churn = 0;  ///< the churn penalty's part of val_loss
   /// What the checkpoint is selected on (lower is better): val_loss, or the caller's score
   /// (e.g. closed-loop control on held-out episodes, train_dt --select-closed-loop).
   double score = 0;
@@ -106,12 +108,14 @@ inline LossParts evaluate_windows(Trainer<float>& tr, const WindowData& data,
     const auto l = tr.evaluate(b.view());
     sum.mse += l.mse * static_cast<double>(n);
     sum.ramp += l.ramp * static_cast<double>(n);
+    sum.churn += l.churn * static_cast<double>(n);
     sum.total += l.total * static_cast<double>(n);
     done += n;
   }
   if (done > 0) {
     sum.mse /= static_cast<double>(done);
     sum.ramp /= static_cast<double>(done);
+    sum.churn /= static_cast<double>(done);
     sum.total /= static_cast<double>(done);
   }
   return sum;
@@ -163,6 +167,7 @@ FitResult fit(Trainer<float>& tr, const WindowData& data, std::vector<Index> all
       acc.total += l.total;
       acc.mse += l.mse;
       acc.ramp += l.ramp;
+      acc.churn += l.churn;
       ++done;
       StepProgress p;
       p.epoch = epoch;
@@ -184,9 +189,11 @@ FitResult fit(Trainer<float>& tr, const WindowData& data, std::vector<Index> all
     r.train_loss = acc.total / static_cast<double>(done);
     r.train_mse = acc.mse / static_cast<double>(done);
     r.train_ramp = acc.ramp / static_cast<double>(done);
+    r.train_churn = acc.churn / static_cast<double>(done);
     const auto v = evaluate_windows(tr, data, val_windows, cfg.batch);
     r.val_loss = v.total;
     r.val_mse = v.mse;
+    r.val_churn = v.churn;
     r.score = score(static_cast<const EpochRecord&>(r));
     if (std::isnan(r.score)) r.score = std::numeric_limits<double>::infinity();
     r.wall_s = std::chrono::duration<double>(clock::now() - t0).count();

@@ -177,11 +177,14 @@ void residual_dropout(S* out, const S* x, const S* branch, const std::uint8_t* k
 /// @param[out] acts activations; acts.pred (B·K, A) holds Δâ.
 /// @param loss_count M of delta_loss_forward: elements in the WHOLE batch (B_total·K·A).
 /// @param huber_delta δ of the Huber data term (ops/loss.hpp); 0 = MSE.
+/// @param lambda_churn weight of the adjacent-token churn penalty (churn_loss_forward); 0 = off.
+/// @param churn_of_error the penalty acts on the change of the error Δâ − Δa (true) or of Δâ.
 /// @return the loss parts of this slice (they add up over slices to the full-batch loss).
 template <class S>
 LossParts train_forward(const NetDims& d, const Tensors<const S>& w, Activations<S>& a,
                         const BatchView<S>& batch, const DropoutCtx& ctx, Index loss_count,
-                        double lambda_ramp, double huber_delta = 0.0) noexcept {
+                        double lambda_ramp, double huber_delta = 0.0, double lambda_churn = 0.0,
+                        bool churn_of_error = false) noexcept {
   GRIDSHIELD_ASSERT(batch.count <= a.capacity);
   GRIDSHIELD_ASSERT(ctx.p == 0.0 || a.dropout_on);
   const Index B = batch.count, K = d.context, T = d.tokens(), C = d.d_model, A = d.act_dim;
@@ -269,8 +272,12 @@ LossParts train_forward(const NetDims& d, const Tensors<const S>& w, Activations
                     w.ln_f_b, NK, C, eps);
   linear_forward(a.pred.data(), a.lnf.data(), w.head_w, w.head_b, NK, C, A);
   if (d.action_tanh) tanh_forward(a.pred.data(), a.pred.data(), NK * A);
-  return delta_loss_forward(a.pred.data(), batch.targets, NK * A, loss_count, lambda_ramp,
-                            huber_delta);
+  auto parts = delta_loss_forward(a.pred.data(), batch.targets, NK * A, loss_count, lambda_ramp,
+                                  huber_delta);
+  parts.churn = churn_loss_forward(a.pred.data(), churn_of_error ? batch.targets : nullptr, B, K, A,
+                                   churn_pair_count(loss_count, K), lambda_churn);
+  parts.total += parts.churn;
+  return parts;
 }
 
 /// @brief Backward of train_forward (same batch, same acts). ACCUMULATES into g (the
@@ -278,7 +285,8 @@ LossParts train_forward(const NetDims& d, const Tensors<const S>& w, Activations
 template <class S>
 void train_backward(const NetDims& d, const Tensors<const S>& w, Activations<S>& a,
                     const BatchView<S>& batch, Tensors<S>& g, Index loss_count, double lambda_ramp,
-                    double huber_delta = 0.0) noexcept {
+                    double huber_delta = 0.0, double lambda_churn = 0.0,
+                    bool churn_of_error = false) noexcept {
   const Index B = a.count, K = d.context, T = d.tokens(), C = d.d_model, A = d.act_dim;
   const Index N = B * T, NK = B * K, NH = d.n_head;
   const S p = static_cast<S>(a.p);
@@ -287,6 +295,8 @@ void train_backward(const NetDims& d, const Tensors<const S>& w, Activations<S>&
   detail::zero(a.dpred, NK * A);
   delta_loss_backward(a.dpred.data(), a.pred.data(), batch.targets, NK * A, loss_count, lambda_ramp,
                       1.0, huber_delta);
+  churn_loss_backward(a.dpred.data(), a.pred.data(), churn_of_error ? batch.targets : nullptr, B, K,
+                      A, churn_pair_count(loss_count, K), lambda_churn);
   const S* dhead = a.dpred.data();
   if (d.action_tanh) {
     detail::zero(a.dhead, NK * A);

@@ -29,6 +29,12 @@ struct TrainerConfig {
   double lr_min_ratio = 0.1;  ///< m, the floor of the cosine as a share of lr
   /// δ > 0: Huber data term h_δ (ops/loss.hpp) instead of the MSE; 0 = MSE.
   double huber_delta = 0.0;
+  /// λ_churn: weight of the mean squared change of Δâ between adjacent tokens of a window
+  /// (ops/loss.hpp churn_loss_forward, docs/dt.md#churn); 0 = off (the loss of the paper).
+  double lambda_churn = 0.0;
+  /// true: the churn penalty acts on the change of the error Δâ − Δa between adjacent tokens
+  /// (changes the data make are free), false: on the change of Δâ itself.
+  bool churn_of_error = false;
   std::uint64_t seed = 0;  ///< dropout masks (weights are initialised by the caller)
   int threads = 1;         ///< the batch is split into this many contiguous parts
 };
@@ -57,6 +63,8 @@ class Trainer {
       throw ConfigError("dt::train::Trainer: decay_steps must be >= 0, lr_min_ratio in [0, 1]");
     if (!(cfg_.huber_delta >= 0.0) || !std::isfinite(cfg_.huber_delta))
       throw ConfigError("dt::train::Trainer: huber_delta must be finite and >= 0");
+    if (!(cfg_.lambda_churn >= 0.0) || !std::isfinite(cfg_.lambda_churn))
+      throw ConfigError("dt::train::Trainer: lambda_churn must be finite and >= 0");
     capacity_ = batch_capacity;
     const Index per = (batch_capacity + cfg_.threads - 1) / cfg_.threads;
     for (int t = 0; t < cfg_.threads; ++t) {
@@ -167,12 +175,13 @@ class Trainer {
       ctx.step = static_cast<std::uint64_t>(opt_.steps());
       ctx.first_sequence = b0;
       const auto w = bind_tensors<const S>(layout_, dims_, params_.data());
-      parts[t] =
-          train_forward(dims_, w, acts_[t], sub, ctx, count, cfg_.lambda_ramp, cfg_.huber_delta);
+      parts[t] = train_forward(dims_, w, acts_[t], sub, ctx, count, cfg_.lambda_ramp,
+                               cfg_.huber_delta, cfg_.lambda_churn, cfg_.churn_of_error);
       if (backward) {
         std::fill(grads_[t].begin(), grads_[t].end(), S(0));
         auto g = bind_tensors<S>(layout_, dims_, grads_[t].data());
-        train_backward(dims_, w, acts_[t], sub, g, count, cfg_.lambda_ramp, cfg_.huber_delta);
+        train_backward(dims_, w, acts_[t], sub, g, count, cfg_.lambda_ramp, cfg_.huber_delta,
+                       cfg_.lambda_churn, cfg_.churn_of_error);
       }
     };
     parallel(nt, work);
@@ -190,6 +199,7 @@ class Trainer {
       sum.mse += p.mse;
       sum.ramp += p.ramp;
       sum.huber += p.huber;
+      sum.churn += p.churn;
       sum.total += p.total;
     }
     return sum;
