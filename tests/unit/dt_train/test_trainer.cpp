@@ -66,6 +66,21 @@ dtt::OfflineDataset synthetic(Index S, Index A, int episodes, int len, unsigned 
   return d;
 }
 
+/// The first 8 windows of synthetic(6, 2, 4, 40, seed), normalised on its four episodes.
+struct TinyBatch {
+  dt::Config cfg = tiny_config();
+  dtt::NetDims dims = dtt::dims_from_config(cfg);
+  dtt::Batch<float> b{dims, 8};
+  explicit TinyBatch(unsigned seed) {
+    const auto ds = synthetic(6, 2, 4, 40, seed);
+    const auto eps = dtt::split_episodes(ds);
+    const auto z = dtt::fit_normalisation(ds, eps, {0, 1, 2, 3});
+    const dtt::WindowData wd(ds, dims, z, eps);
+    const auto starts = wd.windows(eps, {0, 1, 2, 3});
+    wd.fill(b, starts.data(), 8);
+  }
+};
+
 }  // namespace
 
 TEST_CASE("dt::train::AdamW matches the closed form of torch.optim.AdamW") {
@@ -118,15 +133,10 @@ TEST_CASE("dt::train::clip_grad_norm scales to max_norm like torch.nn.utils.clip
 }
 
 TEST_CASE("dt::train::Trainer is deterministic for a thread count and close across counts") {
-  const auto cfg = tiny_config();
-  const auto dims = dtt::dims_from_config(cfg);
-  const auto ds = synthetic(6, 2, 4, 40, 1);
-  const auto eps = dtt::split_episodes(ds);
-  const auto z = dtt::fit_normalisation(ds, eps, {0, 1, 2, 3});
-  const dtt::WindowData wd(ds, dims, z, eps);
-  const auto starts = wd.windows(eps, {0, 1, 2, 3});
-  dtt::Batch<float> b(dims, 8);
-  wd.fill(b, starts.data(), 8);
+  const TinyBatch tb(1);
+  const auto& cfg = tb.cfg;
+  const auto& dims = tb.dims;
+  const auto& b = tb.b;
   const auto init = dt::Weights::random(cfg, 5);
   auto run = [&](int threads) {
     dtt::TrainerConfig tc;
@@ -151,15 +161,10 @@ TEST_CASE("dt::train::Trainer is deterministic for a thread count and close acro
 }
 
 TEST_CASE("dt::train::Trainer adds the churn penalty to the loss, split over threads alike") {
-  const auto cfg = tiny_config();
-  const auto dims = dtt::dims_from_config(cfg);
-  const auto ds = synthetic(6, 2, 4, 40, 2);
-  const auto eps = dtt::split_episodes(ds);
-  const auto z = dtt::fit_normalisation(ds, eps, {0, 1, 2, 3});
-  const dtt::WindowData wd(ds, dims, z, eps);
-  const auto starts = wd.windows(eps, {0, 1, 2, 3});
-  dtt::Batch<float> b(dims, 8);
-  wd.fill(b, starts.data(), 8);
+  const TinyBatch tb(2);
+  const auto& cfg = tb.cfg;
+  const auto& dims = tb.dims;
+  const auto& b = tb.b;
   const auto params =
       dtt::params_from_weights<float>(dt::Weights::random(cfg, 7), dtt::ParamLayout(dims));
   auto eval = [&](double lambda, bool of_error, int threads) {
