@@ -116,7 +116,8 @@ double churn_loss_forward(const S* pred, const S* target, Index windows, Index K
 }
 
 /// @brief Backward of churn_loss_forward scaled by dloss (ACCUMULATES into dpred):
-///        d = Δâ_t − Δâ_{t−1} adds k·d to token t and −k·d to token t−1, k = 2 dloss λ / M'.
+///        d = e_t − e_{t−1} (e as in churn_loss_forward) adds k·d to token t and −k·d to token
+///        t−1, k = 2 dloss λ / M'.
 template <class S>
 void churn_loss_backward(S* dpred, const S* pred, const S* target, Index windows, Index K, Index A,
                          Index pair_count, double lambda_churn, double dloss = 1.0) noexcept {
