@@ -22,6 +22,10 @@ set(GRIDSHIELD_EXAMPLES_OPT "-O3" CACHE STRING "Optimisation flag of the example
 # get GRIDSHIELD_EXAMPLES_OPT like the others.
 set(GRIDSHIELD_EXAMPLES_UNTESTED_OPT "" CACHE STRING
     "Optimisation flag of the example programs that no test runs (empty: GRIDSHIELD_EXAMPLES_OPT)")
+# `quickstart.sh test` goes further: the programs that no test runs are only compiled to an
+# object, by clang++ where installed (examples/CMakeLists.txt), not built.
+option(GRIDSHIELD_EXAMPLES_CHECK_UNTESTED
+       "Compile-check the example programs that no test runs instead of building them" OFF)
 
 include(GNUInstallDirs)
 

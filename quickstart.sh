@@ -44,9 +44,10 @@ gen=()
 [[ -f $build/CMakeCache.txt ]] || ! command -v ninja >/dev/null || gen=(-G Ninja)
 # ccache (where installed): paths inside this checkout are hashed relative to it, so another
 # clone of the repository on the same machine reuses the objects.
-# The test build compiles the programs at -O1 (they are only tested there; the main job and a
-# plain CMake build use -O3), and those that no test runs at -O0 (they are only compiled), so
-# `main` after `test` in one folder rebuilds them.
+# The test build compiles the programs the tests run at -O1 (they are only tested there; the
+# main job and a plain CMake build use -O3) and only compile-checks the others (an object at -O0,
+# by clang++ where installed: GRIDSHIELD_EXAMPLES_CHECK_UNTESTED), so `main` after `test` in one
+# folder builds them.
 launcher=()
 if command -v ccache >/dev/null; then
   launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
@@ -56,7 +57,8 @@ cmake -S . -B "$build" "${gen[@]}" "${launcher[@]}" -DCMAKE_BUILD_TYPE=Release \
   -DGRIDSHIELD_BUILD_TESTS="$([[ $mode == test ]] && echo ON || echo OFF)" \
   -DGRIDSHIELD_BUILD_BENCHMARKS=OFF -DGRIDSHIELD_BUILD_EXAMPLES=ON \
   -DGRIDSHIELD_EXAMPLES_OPT="$([[ $mode == test ]] && echo -O1 || echo -O3)" \
-  -DGRIDSHIELD_EXAMPLES_UNTESTED_OPT="$([[ $mode == test ]] && echo -O0)" >/dev/null
+  -DGRIDSHIELD_EXAMPLES_UNTESTED_OPT="$([[ $mode == test ]] && echo -O0)" \
+  -DGRIDSHIELD_EXAMPLES_CHECK_UNTESTED="$([[ $mode == test ]] && echo ON || echo OFF)" >/dev/null
 
 if [[ $mode == main ]]; then
   # The main job: the results table of docs/evaluation.md#performance on the built-in NPCC plant

@@ -35,6 +35,10 @@ usage: gen_dataset [options]
   --threads T          worker threads (default 2); the data do not depend on T
   --low-inertia L      plant variant: 0, 0.15, 0.30 (default) or 0.50
   --physical           physical-inertia equivalents variant (default: the data as given)
+  --physical-fraction F  share of the episodes on the physical-inertia variant, drawn per
+                       episode, the others as given (default 0; infos/physical_equivalents
+                       and episodes/physical_equivalents record it; train_dt replays each
+                       episode's own variant)
   --h-sys-all          H_sys target over all 48 machines (default: GENROU machines; the
                        GENCLS equivalents with H = 1000 s dominate the all-machine figure)
   --behaviours LIST    behaviour mix, NAME:WEIGHT[:NOISE_PROB],... with NAME one of pid_ou,
@@ -186,6 +190,8 @@ int main(int argc, char** argv) {
         g.low_inertia_level = std::stod(need(i));
       else if (k == "--physical")
         g.physical_equivalents = true;
+      else if (k == "--physical-fraction")
+        g.physical_fraction = std::stod(need(i));
       else if (k == "--h-sys-all")
         g.h_sys_over_all_machines = true;
       else if (k == "--behaviours")
@@ -237,12 +243,18 @@ int main(int argc, char** argv) {
     if (threads < 1 || threads > 64) throw ConfigError("--threads must be in 1..64");
     if (gzip < 0 || gzip > 9) throw ConfigError("--gzip must be in 0..9");
 
+    char share[96] = "";
+    if (g.physical_equivalents)
+      std::snprintf(share, sizeof share, ", physical equivalents");
+    else if (g.physical_fraction > 0)
+      std::snprintf(share, sizeof share, ", physical-inertia variant on %.0f %% of the episodes",
+                    100.0 * g.physical_fraction);
     std::printf(
         "gen_dataset: %lld steps (%.2f h) in episodes of %d, seed %llu, %d thread(s), "
         "low inertia %.2f%s -> %s (%s)\n",
         static_cast<long long>(g.total_steps), g.total_steps / 36000.0, g.episode_steps,
-        static_cast<unsigned long long>(g.seed), threads, g.low_inertia_level,
-        g.physical_equivalents ? ", physical equivalents" : "", out.c_str(), format.c_str());
+        static_cast<unsigned long long>(g.seed), threads, g.low_inertia_level, share, out.c_str(),
+        format.c_str());
     data::ProgressFn prog;
     if (!quiet)
       prog = [](Index done, Index total, double el) {
@@ -385,7 +397,8 @@ int main(int argc, char** argv) {
       if (!f) throw LoadError(csv + ": cannot open for writing");
       f << "episode,split,steps,terminal,load_scale,h_sys_target_s,h_sys_base_s,inertia_scale,"
            "damping_scale,kp,ki,kd,n_load_steps,return,behaviour,exploration_noise,agc_kp,agc_ki,"
-           "agc_filter_s,certify_tries,n_load_ramps,ace_integral_mw_s,ace_beta_integral_mw_s\n";
+           "agc_filter_s,certify_tries,n_load_ramps,ace_integral_mw_s,ace_beta_integral_mw_s,"
+           "physical_equivalents\n";
       for (std::size_t e = 0; e < d.episodes.size(); ++e) {
         const auto& p = d.episodes[e];
         f << e << ',' << int(d.episode_split[e]) << ',' << p.steps_done << ',' << p.terminal << ','
@@ -394,7 +407,7 @@ int main(int argc, char** argv) {
           << ',' << p.events.size() << ',' << ret[e] << ',' << data::to_string(p.behaviour) << ','
           << p.exploration_noise << ',' << p.agc_kp << ',' << p.agc_ki << ',' << p.agc_filter_s
           << ',' << p.certify_tries << ',' << p.ramps.size() << ',' << p.ace_integral_mw_s << ','
-          << p.ace_beta_integral_mw_s << '\n';
+          << p.ace_beta_integral_mw_s << ',' << p.physical_equivalents << '\n';
       }
       std::printf("wrote %s\n", csv.c_str());
     }

@@ -99,15 +99,19 @@ Formulation (docs/dt.md#formulation; every choice is recorded in the model's con
                       docs/dt.md#compact-features)
   --integral-tau S    leak time constant of the compact features' ACE integral (default 30 s)
   --reference-agc     when the dataset has no reference_actions: compute them here by running
-                      the tuned AGC of the --low-inertia variant in shadow over each episode's
+                      the tuned AGC of the --low-inertia level in shadow over each episode's
                       observations, told every applied action (an approximation of what
-                      gen_dataset records: one AGC for every episode's randomised plant)
-  --low-inertia L     plant variant of --reference-agc (default 0.30, gen_dataset's default)
+                      gen_dataset records: one AGC per plant variant for every episode's
+                      randomised plant; the episode's variant where the data record it,
+                      infos/physical_equivalents, else the data as given)
+  --low-inertia L     inertia level of --reference-agc, --residual-mode level and the
+                      closed-loop runs (default 0.30, gen_dataset's default)
   --residual-mode M   increment (default: the shadow AGC is told every applied action, the
                       residual corrects its increment) or level (docs/dt.md#level-residual: the
                       shadow AGC runs free, targets = applied - the free AGC's output, computed
-                      here by replaying the tuned AGC of the --low-inertia variant on each
-                      episode's observations; the dataset's reference_actions are not used)
+                      here by replaying the tuned AGC of the --low-inertia level and the
+                      episode's plant variant on each episode's observations; the dataset's
+                      reference_actions are not used)
   --action-scaling M  max (default: 1.1 x the largest |target|) or quantile
   --scale-quantile Q  quantile of |target| used by --action-scaling quantile (default 0.99)
   --loss L            mse (default) or huber; --huber-delta X (default 1, normalised units)
@@ -135,6 +139,10 @@ Formulation (docs/dt.md#formulation; every choice is recorded in the model's con
                       the evaluation's 31415) on the --low-inertia plant; score = median over
                       the episodes of its ACE integral / the tuned AGC's (a failed episode
                       counts as infinite); default 0 = select on the validation loss
+  --select-variants V auto (default: the plant variants the data hold, infos/physical_equivalents;
+                      as given when the file does not record them), given, physical or both:
+                      the plants of --select-closed-loop, each running the same N episodes,
+                      ratios pooled
   --help              this text
 
 Measuring learning (docs/dt.md#measuring-learning): the model and the baselines "no change",
@@ -166,6 +174,7 @@ struct Args {
   std::string rtg = "absolute", residual_mode = "increment";
   int select_closed_loop = 0;
   std::uint64_t select_seed = 27182;
+  std::string select_variants = "auto";
 };
 
 Args parse(int argc, char** argv) {
@@ -283,6 +292,8 @@ Args parse(int argc, char** argv) {
       a.select_closed_loop = std::stoi(need(i));
     else if (k == "--select-seed")
       a.select_seed = std::stoull(need(i));
+    else if (k == "--select-variants")
+      a.select_variants = need(i);
     else
       throw std::runtime_error("unknown option " + k + " (see --help)");
   }
@@ -308,6 +319,10 @@ Args parse(int argc, char** argv) {
   if (a.residual_mode == "level" && a.action_space != "area_residual")
     throw std::runtime_error("--residual-mode level needs --action-space area_residual");
   if (a.select_closed_loop < 0) throw std::runtime_error("--select-closed-loop must be >= 0");
+  if (a.select_variants != "auto" && a.select_variants != "given" &&
+      a.select_variants != "physical" && a.select_variants != "both")
+    throw std::runtime_error("--select-variants must be auto, given, physical or both, got '" +
+                             a.select_variants + "'");
   if (a.action_space == "area_residual") a.action_mode = "absolute";
   if (a.lambda < 0) a.lambda = a.action_mode == "absolute" ? 0.0 : 0.01;
   if (!(a.lambda_churn >= 0) || !std::isfinite(a.lambda_churn))
@@ -378,25 +393,46 @@ dtt::EvaluationSetup evaluation_setup(const dtt::OfflineDataset& ds, double even
   return s;
 }
 
-/// --reference-agc: the tuned AGC of the `low_inertia` variant run in shadow over each episode's
+/// --reference-agc: the tuned AGC of the `low_inertia` level run in shadow over each episode's
 /// observations and told every applied action, as gen_dataset records reference_actions
-/// (docs/dataset.md), but with one plant for all episodes (gen_dataset randomises each).
+/// (docs/dataset.md), but with one nominal plant per variant (gen_dataset randomises each
+/// episode's): the episode's own variant where the data record it (infos/physical_equivalents),
+/// else the data as given, or the physical-inertia variant for every episode when `physical`.
+/// This is the AGC the DT's controller adds its residual to on that plant (npcc::DtController).
 /// `told_applied` false (--residual-mode level, docs/dt.md#level-residual): the AGC runs free,
 /// its state driven by the observations only.
 void shadow_reference_actions(dtt::OfflineDataset& d, const std::vector<dtt::Episode>& eps,
-                              double low_inertia, bool told_applied = true) {
+                              double low_inertia, bool told_applied = true, bool physical = false) {
   namespace gs = gridshield;
-  gs::power::Npcc140PlantConfig pc;
-  pc.low_inertia_level = low_inertia;
-  const gs::power::Npcc140Plant plant(pc);
-  gs::control::PidAgc agc(
-      gs::control::pid_agc_model_from_plant(plant, gs::npcc::tuned_agc_config(plant)));
+  auto agc_of = [&](bool phys) {
+    gs::power::Npcc140PlantConfig pc;
+    pc.low_inertia_level = low_inertia;
+    pc.physical_equivalents = phys;
+    const gs::power::Npcc140Plant plant(pc);
+    if (d.state_dim != plant.observation_dim() || d.act_dim != plant.action_dim())
+      throw gs::ConfigError(d.source + ": --reference-agc needs NPCC observations and actions");
+    return gs::control::PidAgc(
+        gs::control::pid_agc_model_from_plant(plant, gs::npcc::tuned_agc_config(plant)));
+  };
+  const bool mixed = !d.physical_equivalents.empty();
+  bool uses[2] = {!mixed && !physical, !mixed && physical};
+  for (const auto& ep : eps)
+    if (mixed && ep.length() > 0) uses[d.physical_equivalents[ep.begin] ? 1 : 0] = true;
+  std::vector<gs::control::PidAgc> agcs;
+  agcs.reserve(2);
+  int slot[2] = {-1, -1};
+  for (int v = 0; v < 2; ++v)
+    if (uses[v]) {
+      slot[v] = static_cast<int>(agcs.size());
+      agcs.push_back(agc_of(v == 1));
+    }
   const gs::Index S = d.state_dim, A = d.act_dim;
-  if (S != plant.observation_dim() || A != plant.action_dim())
-    throw gs::ConfigError(d.source + ": --reference-agc needs NPCC observations and actions");
   d.reference_actions.assign(d.actions.size(), 0.0f);
   gs::VecX obs(S), ref(A), app(A);
   for (const auto& ep : eps) {
+    if (ep.length() == 0) continue;
+    const bool phys = mixed ? d.physical_equivalents[ep.begin] != 0 : physical;
+    auto& agc = agcs[static_cast<std::size_t>(slot[phys ? 1 : 0])];
     agc.reset();
     for (gs::Index t = ep.begin; t < ep.end; ++t) {
       obs = Eigen::Map<const Eigen::VectorXf>(&d.observations[t * S], S).cast<double>();
@@ -407,6 +443,18 @@ void shadow_reference_actions(dtt::OfflineDataset& d, const std::vector<dtt::Epi
       agc.on_applied(app);
     }
   }
+}
+
+/// Prints how many episodes the data hold of each plant variant (infos/physical_equivalents).
+void print_variants(const dtt::OfflineDataset& d, const std::vector<dtt::Episode>& eps) {
+  if (d.physical_equivalents.empty()) {
+    std::printf("  plant variant: not recorded in the data, the data as given assumed\n");
+    return;
+  }
+  std::size_t n[2] = {0, 0};
+  for (const auto& ep : eps)
+    if (ep.length() > 0) ++n[d.physical_equivalents[ep.begin] ? 1 : 0];
+  std::printf("  plant variants: %zu episodes as given, %zu on physical inertia\n", n[0], n[1]);
 }
 
 /// The formulation of the command line (or of the checkpoint, for --evaluate-only).
@@ -638,24 +686,33 @@ nlohmann::ordered_json closed_loop(const std::string& model_path, int n, double 
 /// --select-closed-loop: scores a candidate checkpoint by closed-loop control on held-out
 /// episodes (the protocol generator with its own seed, so the evaluation's episodes stay unseen):
 /// the DT alone (UnshieldedController) against the tuned AGC, whose ACE integrals are computed
-/// once. Score = the median over the episodes of ACE_DT / ACE_AGC; an episode where the DT or
-/// the plant failed counts as +inf.
+/// once. With several plant variants (--select-variants) every variant runs the same episodes
+/// and the ratios are pooled. Score = the median over the episodes of ACE_DT / ACE_AGC; an
+/// episode where the DT or the plant failed counts as +inf.
 class ClosedLoopSelector {
  public:
-  ClosedLoopSelector(int n, std::uint64_t seed, double low_inertia) {
+  /// `physical`: the plant variants, false = the data as given, true = physical inertia.
+  ClosedLoopSelector(int n, std::uint64_t seed, double low_inertia,
+                     const std::vector<bool>& physical) {
     namespace gs = gridshield;
-    pc_.low_inertia_level = low_inertia;
     gs::eval::ProtocolConfig proto;
     proto.include_stress = false;
     proto.random_episodes = n;
     proto.seed = seed;
-    specs_ = gs::eval::make_protocol(gs::power::npcc140_network(), proto);
-    for (const auto& spec : specs_) {
-      gs::power::Npcc140Plant plant(pc_);
-      gs::control::PidAgc agc(
-          gs::control::pid_agc_model_from_plant(plant, gs::npcc::tuned_agc_config(plant)));
-      const auto tr = gs::eval::run_episode(plant, agc, spec, 0.1);
-      agc_ace_.push_back(gs::eval::ace_integral_mw_s(tr.ace_mw, 0.1));
+    const auto specs = gs::eval::make_protocol(gs::power::npcc140_network(), proto);
+    for (bool phys : physical) {
+      gs::power::Npcc140PlantConfig pc;
+      pc.low_inertia_level = low_inertia;
+      pc.physical_equivalents = phys;
+      for (const auto& spec : specs) {
+        gs::power::Npcc140Plant plant(pc);
+        gs::control::PidAgc agc(
+            gs::control::pid_agc_model_from_plant(plant, gs::npcc::tuned_agc_config(plant)));
+        const auto tr = gs::eval::run_episode(plant, agc, spec, 0.1);
+        agc_ace_.push_back(gs::eval::ace_integral_mw_s(tr.ace_mw, 0.1));
+        pcs_.push_back(pc);
+        specs_.push_back(spec);
+      }
     }
   }
   /// Median paired ratio; `ratios` gets the per-episode ones.
@@ -664,7 +721,7 @@ class ClosedLoopSelector {
     namespace gs = gridshield;
     ratios.clear();
     for (std::size_t e = 0; e < specs_.size(); ++e) {
-      gs::power::Npcc140Plant plant(pc_);
+      gs::power::Npcc140Plant plant(pcs_[e]);
       const auto reward = gs::npcc::make_reward_model(plant);
       UnshieldedController dt(gs::npcc::make_dt_controller(plant, w, reward), plant);
       const auto tr = gs::eval::run_episode(plant, dt, specs_[e], 0.1);
@@ -680,7 +737,7 @@ class ClosedLoopSelector {
   }
 
  private:
-  gridshield::power::Npcc140PlantConfig pc_;
+  std::vector<gridshield::power::Npcc140PlantConfig> pcs_;  ///< per scored episode
   std::vector<gridshield::eval::EpisodeSpec> specs_;
   std::vector<double> agc_ace_;
 };
@@ -784,6 +841,7 @@ int main(int argc, char** argv) {
           "  residual_mode level: replaying the free tuned AGC (low inertia %.2f, never told the "
           "applied action) on each episode's observations for the reference actions\n",
           a.low_inertia);
+      print_variants(raw, eps);
       shadow_reference_actions(raw, eps, a.low_inertia, false);
     } else if (form.action_space == gridshield::dt::ActionSpace::area_residual &&
                raw.reference_actions.empty() && a.reference_agc) {
@@ -953,10 +1011,25 @@ int main(int argc, char** argv) {
         val_w.size(), chosen.val.size(), a.fraction, a.batch, a.threads);
 
     std::optional<ClosedLoopSelector> selector;
+    std::string selection_variants;
     if (a.select_closed_loop > 0) {
-      selector.emplace(a.select_closed_loop, a.select_seed, a.low_inertia);
-      std::printf("  checkpoint selection: closed loop on %d episodes (protocol seed %llu)\n",
-                  a.select_closed_loop, static_cast<unsigned long long>(a.select_seed));
+      // --select-variants auto: every variant the data hold
+      bool given = a.select_variants != "physical", phys = a.select_variants != "given";
+      if (a.select_variants == "auto") {
+        given = raw.physical_equivalents.empty();
+        phys = false;
+        for (auto v : raw.physical_equivalents) (v ? phys : given) = true;
+      }
+      std::vector<bool> variants;
+      if (given) variants.push_back(false);
+      if (phys) variants.push_back(true);
+      selector.emplace(a.select_closed_loop, a.select_seed, a.low_inertia, variants);
+      std::printf("  checkpoint selection: closed loop on %d episodes (protocol seed %llu) on %s\n",
+                  a.select_closed_loop, static_cast<unsigned long long>(a.select_seed),
+                  variants.size() == 2 ? "both plant variants (pooled)"
+                  : variants[0]        ? "the physical-inertia variant"
+                                       : "the data as given");
+      selection_variants = variants.size() == 2 ? "both" : variants[0] ? "physical" : "given";
     }
     const std::string model_path = (fs::path(a.out) / "model.safetensors").string();
     std::ofstream steps_csv(fs::path(a.out) / "steps.csv");
@@ -1108,6 +1181,7 @@ int main(int argc, char** argv) {
                         {"rtg", a.rtg},
                         {"select_closed_loop", a.select_closed_loop},
                         {"select_seed", a.select_seed},
+                        {"select_variants", selection_variants},
                         {"steps", tr.steps()},
                         {"wall_time_s", wall}};
     nlohmann::ordered_json losses = nlohmann::json::array();

@@ -19,7 +19,9 @@
 // gains); then min..max load ramps (uniform count), each at a load bus, of ±load_ramp_mw times
 // the load scale over a duration U[load_ramp_s], starting uniform in [first_event_s,
 // max(first_event_s, last_event_fraction T - duration)] on the 0.1 s grid, applied as a
-// staircase of equal load steps every ramp_step_s (the plant has no ramp event).
+// staircase of equal load steps every ramp_step_s (the plant has no ramp event); last, only
+// when 0 < physical_fraction < 1, the plant variant u'' ~ U[0, 1) (physical-inertia
+// equivalents when u'' < physical_fraction; docs/dataset.md#plant-variants).
 // Inertia: the plant is built with the load scale (and the variant), its H_sys over the GENROU
 // machines H0 = inertia_after().h_sys_genrou_s is read (by default; `h_sys_over_all_machines`
 // uses h_sys_all_s instead), and every H is scaled by inertia_scale = H_target / H0 (H_sys is
@@ -90,7 +92,10 @@ struct GeneratorConfig {
   Index total_steps = 432000;         ///< 12 h at 0.1 s
   int episode_steps = 400;            ///< 40 s per episode
   double low_inertia_level = 0.30;    ///< 0, 0.15, 0.30, 0.50 (docs/plant.md#low-inertia)
-  bool physical_equivalents = false;  ///< physical-inertia equivalents variant
+  bool physical_equivalents = false;  ///< physical-inertia equivalents variant, every episode
+  /// Share of the episodes drawn on the physical-inertia variant, the others on the data as
+  /// given (docs/dataset.md#plant-variants): 0 = none (unless physical_equivalents), 1 = all.
+  double physical_fraction = 0.0;
   Range load_scale{0.85, 1.15};
   Range h_sys_s{3.0, 8.0};               ///< target H_sys (GENROU machines by default), s
   bool h_sys_over_all_machines = false;  ///< target H_sys over all 48 machines instead
@@ -137,6 +142,7 @@ struct EpisodeParams {
   BehaviourKind behaviour = BehaviourKind::pid_ou;  ///< drawn; tuned_agc after a failed search
   bool exploration_noise = true;
   std::uint64_t behaviour_seed = 0;
+  bool physical_equivalents = false;  ///< the episode's plant variant (physical inertia)
   // filled when run
   double agc_kp = 0, agc_ki = 0, agc_filter_s = 0;  ///< the AGC behaviours' gains (else NaN)
   int certify_tries = 0;                            ///< random-AGC draws certified
@@ -172,6 +178,7 @@ struct Dataset {
   std::vector<float> reference_rewards;
   std::vector<EpisodeParams> episodes;      ///< in episode order
   std::vector<std::uint8_t> episode_split;  ///< (E)
+  std::vector<std::uint8_t> physical;       ///< infos, (N): 1 = physical-inertia variant
   double wall_s = 0;
 };
 
@@ -203,13 +210,20 @@ inline std::uint64_t episode_seed(std::uint64_t data_seed, Index e) noexcept {
   return detail::splitmix64(data_seed ^ detail::splitmix64(static_cast<std::uint64_t>(e) + 1));
 }
 
-/// @brief The plant configuration of the generator's variant with `load_scale`.
-inline power::Npcc140PlantConfig plant_config(const GeneratorConfig& g, double load_scale) {
+/// @brief The plant configuration of the generator's inertia level, the variant `physical`
+/// (physical-inertia equivalents) and `load_scale`.
+inline power::Npcc140PlantConfig plant_config(const GeneratorConfig& g, double load_scale,
+                                              bool physical) {
   power::Npcc140PlantConfig c;
   c.low_inertia_level = g.low_inertia_level;
-  c.physical_equivalents = g.physical_equivalents;
+  c.physical_equivalents = physical;
   c.load_scale = load_scale;
   return c;
+}
+
+/// @brief The plant configuration of episode `p` (its variant and load scale).
+inline power::Npcc140PlantConfig plant_config(const GeneratorConfig& g, const EpisodeParams& p) {
+  return plant_config(g, p.load_scale, p.physical_equivalents);
 }
 
 /// @brief Validates `g` and draws every episode (no simulation). See the file comment.
@@ -225,6 +239,8 @@ inline std::vector<EpisodeParams> plan_episodes(const GeneratorConfig& g,
   detail::check_range("ki", g.ki);
   detail::check_range("kd", g.kd);
   detail::check_range("load_step_mw", g.load_step_mw);
+  if (!(g.physical_fraction >= 0 && g.physical_fraction <= 1))
+    throw ConfigError("data::GeneratorConfig.physical_fraction must lie in [0, 1]");
   if (!(g.load_scale.lo > 0 && g.h_sys_s.lo > 0 && g.damping_scale.lo >= 0 && g.kp.lo >= 0 &&
         g.ki.lo >= 0 && g.kd.lo >= 0))
     throw ConfigError("data::GeneratorConfig: scales, H_sys and gains must be positive");
@@ -338,19 +354,26 @@ inline std::vector<EpisodeParams> plan_episodes(const GeneratorConfig& g,
       lr.q_mvar = lr.p_mw * b.load_q_mvar / b.load_p_mw;
       p.ramps.push_back(lr);
     }
+    // plant variant, drawn last so that every draw above is the same with or without it
+    p.physical_equivalents = g.physical_equivalents || g.physical_fraction >= 1.0 ||
+                             (g.physical_fraction > 0.0 && detail::u01(r) < g.physical_fraction);
     out.push_back(std::move(p));
   }
   return out;
 }
 
-/// @brief The reward model of the generator: the network's ratings and costs, cost normalised
-/// by the base-case dispatch (load scale 1) of the variant. Each episode then tolerates the
-/// voltage and line violations of its own initial operating point (run_generator_episode;
-/// data::tolerate_base_case, the CVU's rule): a load level the dispatch cannot change must
-/// not dominate the reward.
-inline RewardModel reward_model_for(const GeneratorConfig& g) {
-  const power::Npcc140Plant base(plant_config(g, 1.0));
+/// @brief The reward model of the generator on variant `physical`: the network's ratings and
+/// costs, cost normalised by the base-case dispatch (load scale 1) of the variant. Each episode
+/// then tolerates the voltage and line violations of its own initial operating point
+/// (run_generator_episode; data::tolerate_base_case, the CVU's rule): a load level the dispatch
+/// cannot change must not dominate the reward.
+inline RewardModel reward_model_for(const GeneratorConfig& g, bool physical) {
+  const power::Npcc140Plant base(plant_config(g, 1.0, physical));
   return make_reward_model(base.network(), base.setpoints(), g.reward);
+}
+/// @brief The same for the generator's default variant (GeneratorConfig::physical_equivalents).
+inline RewardModel reward_model_for(const GeneratorConfig& g) {
+  return reward_model_for(g, g.physical_equivalents);
 }
 
 /// @brief The load steps of ramp `lr`: n = max(1, ceil(duration / step_s)) equal steps of
@@ -396,7 +419,7 @@ inline int run_reference_rewards(const GeneratorConfig& g, const RewardModel& rm
                                  const EpisodeParams& p, std::vector<double>& rewards,
                                  std::vector<double>& ace_abs_mw) {
   using Plant = power::Npcc140Plant;
-  Plant plant(plant_config(g, p.load_scale));
+  Plant plant(plant_config(g, p));
   EpisodeParams q = p;
   setup_episode_plant(g, q, plant);
   control::PidAgc agc(tuned_agc_model(plant));
@@ -436,7 +459,7 @@ inline int run_reference_rewards(const GeneratorConfig& g, const RewardModel& rm
 inline int run_generator_episode(const GeneratorConfig& g, const RewardModel& rm, EpisodeParams& p,
                                  Dataset& d) {
   using Plant = power::Npcc140Plant;
-  Plant plant(plant_config(g, p.load_scale));
+  Plant plant(plant_config(g, p));
   setup_episode_plant(g, p, plant);
   OuConfig ou = g.ou;
   ou.seed = p.ou_seed;
@@ -481,6 +504,7 @@ inline int run_generator_episode(const GeneratorConfig& g, const RewardModel& rm
     d.f_coi_hz[row] = static_cast<float>(obs[rm.f_offset]);
     d.episode_id[row] = static_cast<std::int32_t>(p.index);
     d.step_in_episode[row] = t;
+    d.physical[row] = p.physical_equivalents ? 1 : 0;
     d.terminals[row] = 0;
     d.timeouts[row] = 0;
     p.episode_return += rt.reward;
@@ -528,9 +552,14 @@ inline Dataset generate(const GeneratorConfig& g, int threads = 1,
                         const ProgressFn& progress = {}) {
   using Plant = power::Npcc140Plant;
   const auto t0 = std::chrono::steady_clock::now();
-  const RewardModel rm = reward_model_for(g);
   Dataset d;
   d.episodes = plan_episodes(g, power::npcc140_network());
+  // one reward model per plant variant the episodes use (built only where needed)
+  bool uses[2] = {false, false};
+  for (const auto& p : d.episodes) uses[p.physical_equivalents ? 1 : 0] = true;
+  RewardModel rm[2];
+  for (int v = 0; v < 2; ++v)
+    if (uses[v]) rm[v] = reward_model_for(g, v == 1);
   d.state_dim = Plant::kObservationDim;
   d.act_dim = Plant::kUnits;
   const auto N = static_cast<std::size_t>(g.total_steps);
@@ -543,6 +572,7 @@ inline Dataset generate(const GeneratorConfig& g, int threads = 1,
   d.timeouts.resize(N);
   d.episode_id.resize(N);
   d.step_in_episode.resize(N);
+  d.physical.resize(N);
   d.f_coi_hz.resize(N);
   d.reward_freq.resize(N);
   d.reward_ace.resize(N);
@@ -558,7 +588,7 @@ inline Dataset generate(const GeneratorConfig& g, int threads = 1,
       const std::size_t e = next.fetch_add(1);
       if (e >= d.episodes.size() || stop.load()) return;
       try {
-        run_generator_episode(g, rm, d.episodes[e], d);
+        run_generator_episode(g, rm[d.episodes[e].physical_equivalents ? 1 : 0], d.episodes[e], d);
         done.fetch_add(d.episodes[e].steps);
       } catch (...) {
         std::lock_guard<std::mutex> lk(err_mu);
@@ -604,6 +634,7 @@ inline Dataset generate(const GeneratorConfig& g, int threads = 1,
       mv(d.timeouts, 1);
       mv(d.episode_id, 1);
       mv(d.step_in_episode, 1);
+      mv(d.physical, 1);
       mv(d.f_coi_hz, 1);
       mv(d.reward_freq, 1);
       mv(d.reward_ace, 1);
@@ -626,6 +657,7 @@ inline Dataset generate(const GeneratorConfig& g, int threads = 1,
   shrink(d.timeouts, 1);
   shrink(d.episode_id, 1);
   shrink(d.step_in_episode, 1);
+  shrink(d.physical, 1);
   // episode-level split, recorded per episode and per step
   const auto sp = dt::train::split_80_10_10(static_cast<Index>(d.episodes.size()), g.seed);
   d.episode_split.assign(d.episodes.size(), 0);
@@ -656,7 +688,7 @@ struct EpisodeColumns {
       ki, kd;
   std::vector<std::uint64_t> ou_seed;
   // behaviour mix, ramps and outcomes (docs/dataset.md#file-layout)
-  std::vector<std::uint8_t> behaviour, exploration_noise;
+  std::vector<std::uint8_t> behaviour, exploration_noise, physical_equivalents;
   std::vector<std::int64_t> n_load_ramps, certify_tries;
   std::vector<double> agc_kp, agc_ki, agc_filter_s, episode_return, ace_integral_mw_s,
       ace_beta_integral_mw_s;
@@ -683,6 +715,7 @@ inline EpisodeColumns episode_columns(const Dataset& d) {
     c.ou_seed.push_back(p.ou_seed);
     c.behaviour.push_back(static_cast<std::uint8_t>(p.behaviour));
     c.exploration_noise.push_back(p.exploration_noise ? 1 : 0);
+    c.physical_equivalents.push_back(p.physical_equivalents ? 1 : 0);
     c.n_load_ramps.push_back(static_cast<std::int64_t>(p.ramps.size()));
     c.certify_tries.push_back(p.certify_tries);
     c.agc_kp.push_back(p.agc_kp);
@@ -718,6 +751,8 @@ inline std::vector<ArrayView> array_views(const Dataset& d, const EpisodeColumns
   add("infos/step_in_episode", io::DType::I32, {N}, d.step_in_episode);
   add("infos/split", io::DType::U8, {N}, d.split);
   add("infos/f_coi_hz", io::DType::F32, {N}, d.f_coi_hz);
+  if (!d.physical.empty())  // data::generate always records it
+    add("infos/physical_equivalents", io::DType::U8, {N}, d.physical);
   add("infos/reward_freq", io::DType::F32, {N}, d.reward_freq);
   add("infos/reward_ace", io::DType::F32, {N}, d.reward_ace);
   add("infos/reward_cost", io::DType::F32, {N}, d.reward_cost);
@@ -742,6 +777,7 @@ inline std::vector<ArrayView> array_views(const Dataset& d, const EpisodeColumns
   add("episodes/ou_seed", io::DType::U64, {E}, c.ou_seed);
   add("episodes/behaviour", io::DType::U8, {E}, c.behaviour);
   add("episodes/exploration_noise", io::DType::U8, {E}, c.exploration_noise);
+  add("episodes/physical_equivalents", io::DType::U8, {E}, c.physical_equivalents);
   add("episodes/n_load_ramps", io::DType::I64, {E}, c.n_load_ramps);
   add("episodes/certify_tries", io::DType::I64, {E}, c.certify_tries);
   add("episodes/agc_kp", io::DType::F64, {E}, c.agc_kp);
@@ -780,6 +816,10 @@ inline std::map<std::string, std::string> provenance(const GeneratorConfig& g) {
   m["plant"] = "power::Npcc140Plant (NPCC 140-bus, models/npcc140)";
   m["plant.low_inertia_level"] = num(g.low_inertia_level);
   m["plant.physical_equivalents"] = g.physical_equivalents ? "true" : "false";
+  m["plant.physical_fraction"] =
+      num(g.physical_equivalents ? 1.0 : g.physical_fraction) +
+      " (share of episodes drawn on the physical-inertia variant; "
+      "infos/physical_equivalents, episodes/physical_equivalents: 1 = that variant)";
   m["randomisation.load_scale"] = rng(g.load_scale);
   m["randomisation.h_sys_s"] =
       rng(g.h_sys_s) + (g.h_sys_over_all_machines ? " over all machines" : " over GENROU machines");

@@ -167,7 +167,8 @@ inline std::vector<float> load_reference_rewards_hdf5(const std::string& path, I
 ///        (docs/dataset.md#file-layout; `infos/...` and attributes are not needed for training and
 ///        are ignored, except `infos/reference_action`, which fills the result's
 ///        `reference_actions` when dt::train::OfflineDataset has that member; otherwise read it
-///        with load_reference_actions_hdf5; likewise `infos/reference_reward`).
+///        with load_reference_actions_hdf5; likewise `infos/reference_reward`; and
+///        `infos/physical_equivalents`, the plant variant of every step, where the file has it).
 /// @throws LoadError naming the file and dataset (missing, wrong rank or length, non-finite).
 inline dt::train::OfflineDataset load_dataset_hdf5(const std::string& path) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become LoadError, not stderr noise
@@ -190,6 +191,11 @@ inline dt::train::OfflineDataset load_dataset_hdf5(const std::string& path) {
   d.validate();
   detail::fill_reference_actions(d, load_reference_actions_hdf5(path, d.steps, d.act_dim));
   detail::fill_reference_rewards(d, load_reference_rewards_hdf5(path, d.steps));
+  if (H5Lexists(file.get(), "infos", H5P_DEFAULT) > 0 &&
+      H5Lexists(file.get(), "infos/physical_equivalents", H5P_DEFAULT) > 0) {
+    d.physical_equivalents = detail::h5_flags(path, file.get(), "infos/physical_equivalents");
+    d.validate();  // its length
+  }
   return d;
 }
 

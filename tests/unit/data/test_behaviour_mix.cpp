@@ -90,7 +90,7 @@ TEST_CASE("data::generate: the reference is the tuned AGC's increment on the app
   const data::Dataset d = data::generate(g, 1);
   const auto& p = d.episodes[0];
   REQUIRE(p.behaviour == data::BehaviourKind::pid_ou);
-  power::Npcc140Plant plant(data::plant_config(g, p.load_scale));
+  power::Npcc140Plant plant(data::plant_config(g, p));
   plant.set_inertia_damping_scale(p.inertia_scale, p.damping_scale);
   const VecX beta_bias = npcc::frequency_response_bias_mw_per_0p1hz(plant);
   const auto& tg = tuned_30();
@@ -259,7 +259,7 @@ TEST_CASE("data::generate: every expert runs; random AGC gains certified and in 
         CHECK(p.agc_filter_s >= rc.filter_lo_s);
         CHECK(p.agc_filter_s <= rc.filter_hi_s);
         // the full certificate (npcc::make_fallback) accepts the same gains on the same plant
-        power::Npcc140Plant plant(data::plant_config(g, p.load_scale));
+        power::Npcc140Plant plant(data::plant_config(g, p));
         plant.set_inertia_damping_scale(p.inertia_scale, p.damping_scale);
         npcc::ShieldSettings s;
         s.agc = npcc::tuned_agc_config(plant);

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 // data/generator.hpp: randomisation ranges honoured, H_sys hit through the plant's own
 // inertia summary, 1 thread == 2 threads bit for bit, rewards consistent with reward(),
-// safetensors and HDF5 round trips through the train engineer's readers.
+// per-episode plant variants, safetensors and HDF5 round trips through the train engineer's
+// readers.
 #include <doctest/doctest.h>
 
 #include <cstdio>
@@ -88,19 +89,97 @@ TEST_CASE("plan: every draw inside its docs/dataset.md#episodes range, and the r
   CHECK_THROWS_AS(data::plan_episodes(bad, net), ConfigError);
 }
 
+TEST_CASE("plan: physical_fraction draws each episode's plant variant last, leaving the rest") {
+  data::GeneratorConfig g;
+  g.total_steps = 400 * 300;
+  g.behaviour_weight = {1, 1, 0, 1, 0};
+  g.max_load_ramps = 2;
+  const auto& net = power::npcc140_network();
+  const auto base = data::plan_episodes(g, net);
+  data::GeneratorConfig gh = g;
+  gh.physical_fraction = 0.5;
+  const auto half = data::plan_episodes(gh, net);
+  REQUIRE(half.size() == base.size());
+  int phys = 0;
+  for (std::size_t e = 0; e < base.size(); ++e) {
+    CHECK_FALSE(base[e].physical_equivalents);
+    phys += half[e].physical_equivalents;
+    // every other draw is the same with and without the variant draw
+    CHECK(half[e].load_scale == base[e].load_scale);
+    CHECK(half[e].ou_seed == base[e].ou_seed);
+    CHECK(half[e].behaviour == base[e].behaviour);
+    CHECK(half[e].behaviour_seed == base[e].behaviour_seed);
+    REQUIRE(half[e].ramps.size() == base[e].ramps.size());
+    for (std::size_t j = 0; j < base[e].ramps.size(); ++j)
+      CHECK(half[e].ramps[j].p_mw == base[e].ramps[j].p_mw);
+  }
+  // 300 fair draws: 150 +- 3 sigma (8.7)
+  CHECK(phys > 124);
+  CHECK(phys < 176);
+  gh.physical_fraction = 1.0;
+  for (const auto& p : data::plan_episodes(gh, net)) CHECK(p.physical_equivalents);
+  gh.physical_fraction = 0.0;
+  gh.physical_equivalents = true;  // the whole-file switch puts every episode there
+  for (const auto& p : data::plan_episodes(gh, net)) CHECK(p.physical_equivalents);
+  for (double bad : {-0.1, 1.5, std::nan("")}) {
+    gh.physical_fraction = bad;
+    CHECK_THROWS_WITH_AS(data::plan_episodes(gh, net), doctest::Contains("physical_fraction"),
+                         ConfigError);
+  }
+}
+
+TEST_CASE("generate: a mixed-variant file runs each episode on its own plant and records it") {
+  data::GeneratorConfig g;
+  g.total_steps = 120;
+  g.episode_steps = 30;  // 4 short episodes
+  g.physical_fraction = 0.5;
+  // a data seed whose 4 episodes hold both variants (the plan is cheap, no simulation)
+  const auto& net = power::npcc140_network();
+  for (;; ++g.seed) {
+    int n = 0;
+    for (const auto& p : data::plan_episodes(g, net)) n += p.physical_equivalents;
+    if (n > 0 && n < 4) break;
+  }
+  const auto d = data::generate(g, 2);
+  REQUIRE(d.physical.size() == static_cast<std::size_t>(d.steps));
+  for (const auto& p : d.episodes) {
+    // the episode's plant is the variant's: its H_sys before the inertia scale says so
+    const power::Npcc140Plant plant(data::plant_config(g, p.load_scale, p.physical_equivalents));
+    CHECK(p.h_sys_base_s == doctest::Approx(plant.inertia_after().h_sys_genrou_s));
+    for (Index t = p.begin; t < p.begin + p.steps_done; ++t)
+      CHECK(d.physical[static_cast<std::size_t>(t)] == (p.physical_equivalents ? 1 : 0));
+  }
+  // the two variants' GENROU inertia differs, so the check above can tell them apart
+  CHECK(power::Npcc140Plant(data::plant_config(g, 1.0, true)).inertia_after().h_sys_genrou_s !=
+        doctest::Approx(
+            power::Npcc140Plant(data::plant_config(g, 1.0, false)).inertia_after().h_sys_genrou_s));
+  // the trainer's reader gets the per-step variant; the episode table has it too
+  const std::string path = tmp("mixed_variants.safetensors");
+  data::write_dataset_safetensors(d, path, data::provenance(g));
+  const auto r = dt::train::load_dataset_safetensors(path);
+  CHECK(same_bytes(r.physical_equivalents, d.physical));
+  const auto f = io::SafetensorsFile::read(path);
+  const auto col = f.to_vector<std::uint8_t>("episodes/physical_equivalents");
+  REQUIRE(col.size() == d.episodes.size());
+  for (std::size_t e = 0; e < col.size(); ++e)
+    CHECK(col[e] == (d.episodes[e].physical_equivalents ? 1 : 0));
+  CHECK(f.metadata().at("plant.physical_fraction").rfind("0.5 ", 0) == 0);
+  std::remove(path.c_str());
+}
+
 TEST_CASE("generate: H_sys equals the drawn target (checked by the plant's own summary)") {
   const auto& d = small1();
   REQUIRE(d.episodes.size() == 3);
   const auto& p = d.episodes[1];
   CHECK(p.h_sys_s == doctest::Approx(p.h_sys_target_s).epsilon(1e-12));
-  auto cfg = data::plant_config(small_cfg(), p.load_scale);
+  auto cfg = data::plant_config(small_cfg(), p);
   cfg.inertia_scale = p.inertia_scale;  // the configured route must give the same H_sys
   const power::Npcc140Plant plant(cfg);
   CHECK(plant.inertia_after().h_sys_genrou_s == doctest::Approx(p.h_sys_target_s).epsilon(1e-9));
-  CHECK(p.h_sys_base_s ==
-        doctest::Approx(power::Npcc140Plant(data::plant_config(small_cfg(), p.load_scale))
-                            .inertia_after()
-                            .h_sys_genrou_s));
+  CHECK(
+      p.h_sys_base_s ==
+      doctest::Approx(
+          power::Npcc140Plant(data::plant_config(small_cfg(), p)).inertia_after().h_sys_genrou_s));
   CHECK(p.h_sys_target_s >= 3.0);
   CHECK(p.h_sys_target_s <= 8.0);
 }
@@ -193,6 +272,8 @@ TEST_CASE("HDF5 round trip through io::load_dataset_hdf5, with provenance attrib
     CHECK(same_bytes(r.rewards, d.rewards));
     CHECK(same_bytes(r.terminals, d.terminals));
     CHECK(same_bytes(r.timeouts, d.timeouts));
+    CHECK(same_bytes(r.physical_equivalents, d.physical));  // every step as given here
+    CHECK(r.physical_equivalents.size() == static_cast<std::size_t>(d.steps));
     CHECK(dt::train::split_episodes(r).size() == 3);
     CHECK(io::read_hdf5_string_attribute(path, "seed") == "42");
     CHECK(io::read_hdf5_string_attribute(path, "git_commit") == "test");

@@ -114,6 +114,7 @@ data::Dataset independent_reader_dataset() {
     p.steps = 5;
     p.steps_done = lengths[e];
     p.terminal = e == 1;
+    p.physical_equivalents = e == 1;
     p.load_scale = 1.0 + 0.125 * e;
     p.h_sys_target_s = 3.0 + e;
     p.h_sys_base_s = 27.875;
@@ -146,6 +147,7 @@ data::Dataset independent_reader_dataset() {
       d.episode_id.push_back(e);
       d.step_in_episode.push_back(t);
       d.split.push_back(static_cast<std::uint8_t>(e));
+      d.physical.push_back(e == 1 ? 1 : 0);
       d.f_coi_hz.push_back(60.0f - 0.001f * static_cast<float>(row));
       d.reward_freq.push_back(-0.01f * static_cast<float>(row));
       d.reward_ace.push_back(-0.02f * static_cast<float>(row));
@@ -185,6 +187,10 @@ TEST_CASE("io::write_dataset_hdf5: h5py reads the datasets, shapes, dtypes and a
   CHECK(expect["datasets"]["infos/reference_action"]["values"][2 * 5 + 1].get<double>() ==
         1051.125);
   CHECK(expect["datasets"]["episodes/behaviour"]["values"] == nlohmann::json::array({0, 2, 4}));
+  CHECK(expect["datasets"]["infos/physical_equivalents"]["values"] ==
+        nlohmann::json::array({0, 0, 0, 1, 1, 0, 0, 0, 0}));
+  CHECK(expect["datasets"]["episodes/physical_equivalents"]["values"] ==
+        nlohmann::json::array({0, 1, 0}));
   const std::map<std::string, std::string> attrs = {
       {"seed", "42"}, {"git_commit", "independent-reader-test"}, {"note", "π ≈ 3.14159"}};
   expect["attributes"] = attrs;

@@ -39,6 +39,11 @@ struct OfflineDataset {
   /// at the same step of the same episode (gen_dataset --reference-rewards), the base of
   /// RtgMode::relative (docs/dt.md#relative-return-to-go).
   std::vector<float> reference_rewards;
+  /// (N), optional (empty = every step on the variant the trainer is told): 1 where the step
+  /// ran on the physical-inertia plant variant (gen_dataset --physical-fraction,
+  /// `infos/physical_equivalents`), 0 on the data as given. It picks the plant whose tuned AGC
+  /// train_dt replays for each episode's reference actions.
+  std::vector<std::uint8_t> physical_equivalents;
   std::string source;  ///< file it came from (for messages and model cards)
 
   /// @throws LoadError on inconsistent sizes or non-finite values (naming the tensor and index).
@@ -72,6 +77,8 @@ struct OfflineDataset {
       need("reference_rewards", reference_rewards.size(), steps);
       finite("reference_rewards", reference_rewards);
     }
+    if (!physical_equivalents.empty())
+      need("infos/physical_equivalents", physical_equivalents.size(), steps);
   }
 };
 
@@ -132,7 +139,8 @@ inline std::vector<float> floats_from(const io::SafetensorsFile& f, const std::s
 ///        in BOOL/U8/I8/I64/F32 — the D4RL keys, so the HDF5 and safetensors forms match — and
 ///        the optional reference controller's setpoints (N, A) F32/F64, `infos/reference_action`
 ///        as gen_dataset writes it (or `reference_actions`), and its rewards (N),
-///        `infos/reference_reward` (or `reference_rewards`).
+///        `infos/reference_reward` (or `reference_rewards`), and the plant variant of every step
+///        (N), `infos/physical_equivalents` in BOOL/U8/I8/I64/F32.
 /// @throws LoadError naming the file and tensor.
 inline OfflineDataset load_dataset_safetensors(const std::string& path) {
   const auto f = io::SafetensorsFile::read(path);
@@ -174,6 +182,8 @@ inline OfflineDataset load_dataset_safetensors(const std::string& path) {
     d.reference_rewards = detail::floats_from(f, name);
     break;
   }
+  if (f.contains("infos/physical_equivalents"))
+    d.physical_equivalents = detail::flags_from(f, "infos/physical_equivalents");
   d.validate();
   return d;
 }
