@@ -12,15 +12,17 @@ find_package(doctest REQUIRED)
 
 option(GRIDSHIELD_TEST_UNITY "Compile the files of each test executable as one unit" ON)
 
-set(GRIDSHIELD_TEST_FLAGS -O2 ${GRIDSHIELD_WARNINGS})
+# -O1: the tests need the optimiser (Eigen at -O0 is ~100 times slower) but not -O2, which
+# took a quarter more compile time (test_unit_control: 167 s against 129 s with g++ 12).
+set(GRIDSHIELD_TEST_FLAGS -O1 ${GRIDSHIELD_WARNINGS})
 if(GRIDSHIELD_NATIVE)
   list(APPEND GRIDSHIELD_TEST_FLAGS -march=native)
 endif()
 set(GRIDSHIELD_TEST_LINK_FLAGS "")
 if(GRIDSHIELD_SANITIZE)
-  # -O1 (it overrides the -O2 above): ASan's advice, and at -O2 the instrumented Eigen-heavy
-  # tests took over 5 minutes each to compile on the 2-core CI machine.
-  list(APPEND GRIDSHIELD_TEST_FLAGS -O1 -fsanitize=address,undefined -fno-omit-frame-pointer
+  # -O1, as above: also ASan's advice (at -O2 the instrumented Eigen-heavy tests took over 5
+  # minutes each to compile on the 2-core CI machine).
+  list(APPEND GRIDSHIELD_TEST_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer
        -fno-sanitize-recover=undefined)
   list(APPEND GRIDSHIELD_TEST_LINK_FLAGS -fsanitize=address,undefined)
 endif()

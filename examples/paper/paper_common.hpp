@@ -25,8 +25,11 @@ namespace paper {
 /// random-00; n in [2, 22] the first n - 2 random episodes and both stress episodes (tie trip,
 /// extreme step); 22 = all.
 inline std::vector<gridshield::eval::EpisodeSpec> protocol_subset(
-    const gridshield::power::Network& net, int n) {
-  const auto all = gridshield::eval::make_protocol(net);
+    const gridshield::power::Network& net, int n,
+    std::uint64_t seed = gridshield::eval::ProtocolConfig{}.seed) {
+  gridshield::eval::ProtocolConfig cfg;
+  cfg.seed = seed;
+  const auto all = gridshield::eval::make_protocol(net, cfg);
   if (n <= 1) return {all[0]};
   std::vector<gridshield::eval::EpisodeSpec> eps;
   for (int e = 0; e < n - 2 && e < 20; ++e) eps.push_back(all[static_cast<std::size_t>(e)]);

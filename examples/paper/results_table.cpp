@@ -68,6 +68,9 @@ namespace {
 struct Args {
   std::string out = "results/results_table";
   int episodes = 22;
+  /// Seed of the protocol's random episodes (docs/evaluation.md#protocol; the stress episodes do
+  /// not depend on it): another seed gives held-out episodes for choosing between models.
+  std::uint64_t seed = gridshield::eval::ProtocolConfig{}.seed;
   double low_inertia = 0.30;
   std::string model, second_model;
   bool no_dt = false, no_second_dt = false;
@@ -483,10 +486,11 @@ std::string variant_table(const Args& args, const Variant& v, const power::Npcc1
   char head[400];
   std::snprintf(head, sizeof head,
                 "\n### %s data, %.0f %% low inertia (H_sys %.2f s), %zu episodes x 400 steps, "
-                "seed 31415\n\nMeans ± std over the %zu episodes in which no controller's plant "
+                "seed %llu\n\nMeans ± std over the %zu episodes in which no controller's plant "
                 "failed.\n\n"
                 "| Metric",
-                variant, 100 * args.low_inertia, probe.inertia_after().h_sys_all_s, n_eps, n_keep);
+                variant, 100 * args.low_inertia, probe.inertia_after().h_sys_all_s, n_eps,
+                static_cast<unsigned long long>(args.seed), n_keep);
   std::string table = head;
   for (const auto& n : names) table += " | " + n;
   table += " |\n|---";
@@ -682,7 +686,7 @@ std::string run_variant(const Args& args, const std::vector<Column>& columns, bo
   const char* variant = v.name;
   power::Npcc140Plant probe(v.cfg);
   v.layout = power::observation_layout(probe.network());
-  const auto eps = paper::protocol_subset(probe.network(), args.episodes);
+  const auto eps = paper::protocol_subset(probe.network(), args.episodes, args.seed);
   // The LQR gain for this variant (50-state model of the live plant, docs/controllers.md#lqr).
   const auto lqr_model = control::make_lqr_plant_model(control::lqr_params_from_plant(probe));
   control::CareOptions care;
@@ -777,6 +781,9 @@ int main(int argc, char** argv) {
       .quick(quick, "4 episodes (2 random + the 2 stress episodes) instead of 22")
       .option("--episodes", args.episodes, "N", "first N-2 random episodes + the 2 stress ones", 2,
               22)
+      .option("--seed", args.seed, "S",
+              "seed of the protocol's random episodes (the stress episodes are fixed); another "
+              "seed than 31415 holds out the evaluation's episodes, e.g. to choose a model")
       .option("--low-inertia", args.low_inertia, "L", "low-inertia level, docs/plant.md")
       .option("--load-scale", args.load_scale, "S", "load level of the case (0.8-1.2 studied)")
       .option("--cvu-error-factor", args.cvu_error_factor, "F",
