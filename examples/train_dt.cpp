@@ -393,46 +393,43 @@ dtt::EvaluationSetup evaluation_setup(const dtt::OfflineDataset& ds, double even
   return s;
 }
 
+/// The plant variant an episode ran on: the physical-inertia equivalents where the data record
+/// it (infos/physical_equivalents), else the data as given.
+bool episode_is_physical(const dtt::OfflineDataset& d, const dtt::Episode& ep) {
+  return !d.physical_equivalents.empty() && ep.length() > 0 &&
+         d.physical_equivalents[ep.begin] != 0;
+}
+
 /// --reference-agc: the tuned AGC of the `low_inertia` level run in shadow over each episode's
 /// observations and told every applied action, as gen_dataset records reference_actions
 /// (docs/dataset.md), but with one nominal plant per variant (gen_dataset randomises each
-/// episode's): the episode's own variant where the data record it (infos/physical_equivalents),
-/// else the data as given, or the physical-inertia variant for every episode when `physical`.
-/// This is the AGC the DT's controller adds its residual to on that plant (npcc::DtController).
+/// episode's): the episode's own variant (episode_is_physical). This is the AGC the DT's
+/// controller adds its residual to on that plant (npcc::DtController).
 /// `told_applied` false (--residual-mode level, docs/dt.md#level-residual): the AGC runs free,
 /// its state driven by the observations only.
 void shadow_reference_actions(dtt::OfflineDataset& d, const std::vector<dtt::Episode>& eps,
-                              double low_inertia, bool told_applied = true, bool physical = false) {
+                              double low_inertia, bool told_applied = true) {
   namespace gs = gridshield;
-  auto agc_of = [&](bool phys) {
+  // one AGC per variant, built the first time an episode of that variant needs it
+  std::optional<gs::control::PidAgc> agcs[2];
+  auto agc_of = [&](bool phys) -> gs::control::PidAgc& {
+    auto& agc = agcs[phys ? 1 : 0];
+    if (agc) return *agc;
     gs::power::Npcc140PlantConfig pc;
     pc.low_inertia_level = low_inertia;
     pc.physical_equivalents = phys;
     const gs::power::Npcc140Plant plant(pc);
     if (d.state_dim != plant.observation_dim() || d.act_dim != plant.action_dim())
       throw gs::ConfigError(d.source + ": --reference-agc needs NPCC observations and actions");
-    return gs::control::PidAgc(
+    return agc.emplace(
         gs::control::pid_agc_model_from_plant(plant, gs::npcc::tuned_agc_config(plant)));
   };
-  const bool mixed = !d.physical_equivalents.empty();
-  bool uses[2] = {!mixed && !physical, !mixed && physical};
-  for (const auto& ep : eps)
-    if (mixed && ep.length() > 0) uses[d.physical_equivalents[ep.begin] ? 1 : 0] = true;
-  std::vector<gs::control::PidAgc> agcs;
-  agcs.reserve(2);
-  int slot[2] = {-1, -1};
-  for (int v = 0; v < 2; ++v)
-    if (uses[v]) {
-      slot[v] = static_cast<int>(agcs.size());
-      agcs.push_back(agc_of(v == 1));
-    }
   const gs::Index S = d.state_dim, A = d.act_dim;
   d.reference_actions.assign(d.actions.size(), 0.0f);
   gs::VecX obs(S), ref(A), app(A);
   for (const auto& ep : eps) {
     if (ep.length() == 0) continue;
-    const bool phys = mixed ? d.physical_equivalents[ep.begin] != 0 : physical;
-    auto& agc = agcs[static_cast<std::size_t>(slot[phys ? 1 : 0])];
+    auto& agc = agc_of(episode_is_physical(d, ep));
     agc.reset();
     for (gs::Index t = ep.begin; t < ep.end; ++t) {
       obs = Eigen::Map<const Eigen::VectorXf>(&d.observations[t * S], S).cast<double>();
@@ -453,7 +450,7 @@ void print_variants(const dtt::OfflineDataset& d, const std::vector<dtt::Episode
   }
   std::size_t n[2] = {0, 0};
   for (const auto& ep : eps)
-    if (ep.length() > 0) ++n[d.physical_equivalents[ep.begin] ? 1 : 0];
+    if (ep.length() > 0) ++n[episode_is_physical(d, ep) ? 1 : 0];
   std::printf("  plant variants: %zu episodes as given, %zu on physical inertia\n", n[0], n[1]);
 }
 
