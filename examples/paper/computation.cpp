@@ -5,11 +5,14 @@
 // Training: the DT's wall time, epochs and steps from each shipped model's model_card.json
 // (written by examples/train_dt.cpp: training.wall_time_s, training.epochs_run, ...), and the
 // LQR's "training", the CARE solve for the live plant, timed here.
-// Latency: the shielded delta DT (npcc::make_dt_policy + npcc::make_shield) on the NPCC plant
-// over protocol episodes; per control step the shield's DecisionRecord gives steady-clock
-// times of the policy (DtPolicy::act: normalisation, DT forward, denormalisation), the CVU,
-// the twin (steps where it ran), the fallback (PID/AGC act, run every step) and the whole
-// shield step; the time between decisions (plant simulation + runner) is shown beside them.
+// Latency, twice: the shielded delta DT (paper size, npcc::make_dt_policy + npcc::make_shield)
+// and the shielded compact residual DT (npcc::make_dt_controller: the DT's area residuals on
+// the tuned AGC, the main job's controller) on the NPCC plant over protocol episodes; per
+// control step the shield's DecisionRecord gives steady-clock times of the policy (its whole
+// act: normalisation, DT forward, denormalisation; the residual DT's also runs its AGC), the
+// CVU, the twin and the modal screen (steps where they ran), the fallback (PID/AGC act, run
+// every step) and the whole shield step; the time between decisions (plant simulation +
+// runner) is shown beside them.
 // Median and p99 are eval::quantile_sorted's. Timings depend on the machine's load, which the
 // output records (/proc/loadavg at the start and the end).
 #include <chrono>
@@ -49,8 +52,9 @@ struct Args {
 constexpr const char* kAbout =
     "  computation table (docs/evaluation.md#computation): DT training time and epochs from\n"
     "  models/dt/<variant>/\n"
-    "  model_card.json, the LQR's CARE solve time, and the shielded delta DT's per-stage\n"
-    "  latency on the NPCC plant (policy, CVU, twin, fallback, whole step: median, p99).";
+    "  model_card.json, the LQR's CARE solve time, and the per-stage latency of the shielded\n"
+    "  delta DT and of the shielded compact residual DT on the NPCC plant (policy, CVU, twin,\n"
+    "  modal screen, fallback, whole step: median, p99).";
 
 std::string hms(double s) {
   char b[64];
@@ -128,7 +132,9 @@ std::string lqr_row(const power::Npcc140Plant& probe_plant, std::ofstream& csv) 
          paper::fmt("%.1e", sol.relative_residual) + ") | | | 1 | | | |\n";
 }
 
-/// The shielded delta DT over the first protocol episodes, one StepSample per decision.
+/// The shielded DT of `weights` over the first protocol episodes, one StepSample per decision:
+/// the paper formulation through DtPolicy, any other (the residual DT) through DtController,
+/// as paper/results_table runs them.
 std::vector<paper::StepSample> run_latency(const Args& args, const power::Npcc140PlantConfig& cfg,
                                            const power::Npcc140Plant& probe_plant,
                                            const std::shared_ptr<const dt::Weights>& weights,
@@ -143,72 +149,92 @@ std::vector<paper::StepSample> run_latency(const Args& args, const power::Npcc14
     const auto reward = npcc::make_reward_model(plant);
     npcc::DtSettings ds;
     ds.threads = args.threads;
-    auto shield = npcc::make_shield(plant, npcc::make_dt_policy(plant, weights, reward, ds));
     paper::Screens screens(plant, npcc::ShieldSettings{}.cvu_margin_mw);
-    paper::StageProbe probe(plant, shield, screens, log);
     std::fprintf(stderr, "  episode %d/%d (%s, %d steps)...\n", e + 1, args.episodes,
                  ep.name.c_str(), ep.steps);
-    const auto tr = eval::run_episode(plant, probe, ep);
-    plant_failures += tr.plant_failures;
+    auto go = [&](auto&& policy) {
+      auto shield = npcc::make_shield(plant, std::move(policy));
+      paper::StageProbe probe(plant, shield, screens, log);
+      plant_failures += eval::run_episode(plant, probe, ep).plant_failures;
+    };
+    if (npcc::is_paper_formulation(weights->config()))
+      go(npcc::make_dt_policy(plant, weights, reward, ds));
+    else
+      go(npcc::make_dt_controller(plant, weights, reward, ds));
   }
   return log;
 }
 
-/// Median, p99 and max per stage (Markdown rows, CSV rows, the plot's data); DIR/steps.csv.
+/// One latency study's median and p99 per stage (ms), for the plot.
+struct StageTimes {
+  std::vector<std::string> names;
+  std::vector<double> median_ms, p99_ms;
+};
+
+/// Median, p99 and max per stage (Markdown rows, CSV rows with `prefix` before each item, the
+/// plot's data); DIR/steps`suffix`.csv.
 std::string latency_rows(const Args& args, const std::vector<paper::StepSample>& log,
-                         std::ofstream& csv) {
+                         const std::string& prefix, const std::string& suffix, std::ofstream& csv,
+                         StageTimes& times) {
   struct Stage {
     const char* name;
+    const char* short_name;
     std::vector<std::int64_t> ns;
   };
-  std::vector<Stage> stages = {{"policy (DtPolicy::act: DT forward + normalisation)", {}},
-                               {"stage 1: CVU", {}},
-                               {"stage 2: twin (steps it ran)", {}},
-                               {"fallback (PID/AGC act, every step)", {}},
-                               {"whole shield step", {}},
-                               {"plant simulation + runner (between decisions)", {}}};
-  std::ofstream steps_csv(args.out + "/steps.csv");
-  steps_csv << "step,policy_ns,cvu_ns,twin_ns,fallback_ns,total_ns,between_ns,fallback\n";
+  std::vector<Stage> stages = {
+      {"policy (its whole act: DT forward + normalisation; the residual DT's AGC)", "policy", {}},
+      {"stage 1: CVU", "CVU", {}},
+      {"stage 2: twin (steps it ran)", "twin", {}},
+      {"stage 3: modal screen (steps it ran)", "modal", {}},
+      {"fallback (PID/AGC act, every step)", "fallback", {}},
+      {"whole shield step", "whole step", {}},
+      {"plant simulation + runner (between decisions)", "plant+runner", {}}};
+  std::ofstream steps_csv(args.out + "/steps" + suffix + ".csv");
+  steps_csv << "step,policy_ns,cvu_ns,twin_ns,modal_ns,fallback_ns,total_ns,between_ns,fallback\n";
   for (std::size_t k = 0; k < log.size(); ++k) {
     const auto& s = log[k];
     stages[0].ns.push_back(s.policy_ns);
     stages[1].ns.push_back(s.cvu_ns);
     if (s.twin_run) stages[2].ns.push_back(s.twin_ns);
-    stages[3].ns.push_back(s.fallback_ns);
-    stages[4].ns.push_back(s.total_ns);
-    if (s.since_last_ns > 0) stages[5].ns.push_back(s.since_last_ns - s.total_ns);
-    steps_csv << k << "," << s.policy_ns << "," << s.cvu_ns << "," << s.twin_ns << ","
-              << s.fallback_ns << "," << s.total_ns << "," << s.since_last_ns << "," << s.fallback
-              << "\n";
+    if (s.modal_run) stages[3].ns.push_back(s.modal_ns);
+    stages[4].ns.push_back(s.fallback_ns);
+    stages[5].ns.push_back(s.total_ns);
+    if (s.since_last_ns > 0) stages[6].ns.push_back(s.since_last_ns - s.total_ns);
+    steps_csv << k << "," << s.policy_ns << "," << s.cvu_ns << "," << s.twin_ns << "," << s.modal_ns
+              << "," << s.fallback_ns << "," << s.total_ns << "," << s.since_last_ns << ","
+              << s.fallback << "\n";
   }
   std::string md;
-  std::ofstream dat(args.out + "/computation_latency.dat");
-  dat << "# stage median_ms p99_ms\n";
-  const char* short_names[] = {"policy", "CVU", "twin", "fallback", "whole step", "plant+runner"};
-  for (std::size_t i = 0; i < stages.size(); ++i) {
-    const auto s = eval::summarize(std::span<const std::int64_t>(stages[i].ns));
+  for (const auto& stage : stages) {
+    const auto s = eval::summarize(std::span<const std::int64_t>(stage.ns));
+    times.names.push_back(stage.short_name);
+    times.median_ms.push_back(s.n == 0 ? 0.0 : s.median * 1e-6);
+    times.p99_ms.push_back(s.n == 0 ? 0.0 : s.p99 * 1e-6);
     if (s.n == 0) {
-      md += std::string("| ") + stages[i].name + " | – | – | – | 0 |\n";
+      md += std::string("| ") + stage.name + " | – | – | – | 0 |\n";
       continue;
     }
-    md += std::string("| ") + stages[i].name + " | " + paper::fmt("%.4f", s.median * 1e-6) + " | " +
+    md += std::string("| ") + stage.name + " | " + paper::fmt("%.4f", s.median * 1e-6) + " | " +
           paper::fmt("%.4f", s.p99 * 1e-6) + " | " + paper::fmt("%.4f", s.max * 1e-6) + " | " +
           std::to_string(s.n) + " |\n";
-    csv << short_names[i] << ",latency_median," << s.median * 1e-6 << ",ms\n"
-        << short_names[i] << ",latency_p99," << s.p99 * 1e-6 << ",ms\n"
-        << short_names[i] << ",latency_max," << s.max * 1e-6 << ",ms\n";
-    dat << "\"" << short_names[i] << "\" " << s.median * 1e-6 << " " << s.p99 * 1e-6 << "\n";
+    const std::string item = prefix + stage.short_name;
+    csv << item << ",latency_median," << s.median * 1e-6 << ",ms\n"
+        << item << ",latency_p99," << s.p99 * 1e-6 << ",ms\n"
+        << item << ",latency_max," << s.max * 1e-6 << ",ms\n";
   }
   return md;
 }
 
 }  // namespace
 
-/// The latency study: the shielded delta DT over the protocol's first episodes, per stage.
-std::string latency_study(const Args& args, const power::Npcc140PlantConfig& cfg,
-                          power::Npcc140Plant& probe_plant, const std::string& models,
-                          const std::string& load_start, std::ofstream& csv) {
-  const std::string model_path = npcc::default_dt_model_path("delta", models);
+/// One latency study: the shielded DT `variant` (models/dt/<variant>/) over the protocol's first
+/// episodes, per stage. The delta DT's CSV items are unprefixed (paper_numbers.json reads
+/// them); every other variant's start with "<variant> ".
+std::string latency_study(const Args& args, const std::string& variant,
+                          const power::Npcc140PlantConfig& cfg, power::Npcc140Plant& probe_plant,
+                          const std::string& models, const std::string& load_start,
+                          std::ofstream& csv, StageTimes& times) {
+  const std::string model_path = npcc::default_dt_model_path(variant, models);
   const auto weights = npcc::load_dt_weights(model_path);
   const auto t_run = std::chrono::steady_clock::now();
   int plant_failures = 0;
@@ -216,22 +242,24 @@ std::string latency_study(const Args& args, const power::Npcc140PlantConfig& cfg
   const double run_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_run).count();
   const std::string load_end = paper::load_average();
-  char head[1024];
+  const dt::Config& c = weights->config();
+  char head[1200];
   std::snprintf(head, sizeof head,
-                "\n### Latency per stage: shielded delta DT on the NPCC plant (%s data, %.0f %% "
+                "\n### Latency per stage: shielded %s DT on the NPCC plant (%s data, %.0f %% "
                 "low inertia), %zu decisions over %d episode(s), DT forward threads %d\n\n"
-                "Model %s (%ld layers, d %ld, K %ld). Machine: %s, %u hardware threads; load "
-                "average (1/5/15 min) %s at the start, %s at the end: timings on a loaded "
-                "machine are inflated.\n\n"
+                "Model %s (%ld layers, d %ld, K %ld, %ld features, %ld outputs). Machine: %s, "
+                "%u hardware threads; load average (1/5/15 min) %s at the start, %s at the "
+                "end: timings on a loaded machine are inflated.\n\n"
                 "| Stage | median (ms) | p99 (ms) | max (ms) | samples |\n|---|---|---|---|---|\n",
-                args.physical ? "physical-inertia" : "as-given", 100 * args.low_inertia, log.size(),
-                args.episodes, args.threads, model_path.c_str(),
-                static_cast<long>(weights->config().n_layer),
-                static_cast<long>(weights->config().d_model),
-                static_cast<long>(weights->config().context), eval::cpu_model().c_str(),
+                variant.c_str(), args.physical ? "physical-inertia" : "as-given",
+                100 * args.low_inertia, log.size(), args.episodes, args.threads, model_path.c_str(),
+                static_cast<long>(c.n_layer), static_cast<long>(c.d_model),
+                static_cast<long>(c.context), static_cast<long>(c.state_dim),
+                static_cast<long>(c.act_dim), eval::cpu_model().c_str(),
                 std::thread::hardware_concurrency(), load_start.c_str(), load_end.c_str());
   std::string md = head;
-  md += latency_rows(args, log, csv);
+  const bool delta = variant == "delta";
+  md += latency_rows(args, log, delta ? "" : variant + " ", delta ? "" : "_" + variant, csv, times);
   md += "\nEpisode run time " + hms(run_s) + "; plant solver failures " +
         std::to_string(plant_failures) + ".\n";
   return md;
@@ -273,7 +301,18 @@ int main(int argc, char** argv) {
     md += lqr_row(probe_plant, csv);
     md += "| PID/AGC | none (fixed gains) | | | | | | |\n";
 
-    md += latency_study(args, cfg, probe_plant, models, load_start, csv);
+    StageTimes delta_times, residual_times;
+    md += latency_study(args, "delta", cfg, probe_plant, models, load_start, csv, delta_times);
+    md += latency_study(args, "residual", cfg, probe_plant, models, paper::load_average(), csv,
+                        residual_times);
+    {
+      std::ofstream dat(args.out + "/computation_latency.dat");
+      dat << "# stage delta_median_ms delta_p99_ms residual_median_ms residual_p99_ms\n";
+      for (std::size_t i = 0; i < delta_times.names.size(); ++i)
+        dat << '"' << delta_times.names[i] << "\" " << delta_times.median_ms[i] << " "
+            << delta_times.p99_ms[i] << " " << residual_times.median_ms[i] << " "
+            << residual_times.p99_ms[i] << "\n";
+    }
     const std::string load_end = paper::load_average();
     if (!missing.empty()) md += "\nMissing model cards:" + missing + "\n";
     csv << "machine,load_average_start," << '"' << load_start << '"' << ",\n"
@@ -286,10 +325,13 @@ int main(int argc, char** argv) {
             "/computation.png'\nset style data histograms\n"
             "set style histogram clustered gap 1\nset style fill solid 0.8 border -1\n"
             "set logscale y\nset ylabel 'latency per step (ms)'\nset grid ytics\n"
-            "set title 'Shielded DT on NPCC: latency per stage (load " +
+            "set title 'Shielded DTs on NPCC: latency per stage (load " +
             load_end + ")'\nplot '" + args.out +
-            "/computation_latency.dat' using 2:xtic(1) title 'median', '' using 3 title 'p99'\n");
-    std::printf("\nwrote %s/{computation.md, computation.csv, steps.csv}\n", args.out.c_str());
+            "/computation_latency.dat' using 2:xtic(1) title 'delta DT, median', '' using 3 "
+            "title 'delta DT, p99', '' using 4 title 'residual DT, median', '' using 5 title "
+            "'residual DT, p99'\n");
+    std::printf("\nwrote %s/{computation.md, computation.csv, steps.csv, steps_residual.csv}\n",
+                args.out.c_str());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "computation: %s\n", e.what());
     return 1;

@@ -21,6 +21,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "gridshield/core/clock.hpp"
@@ -60,6 +61,8 @@ struct StepSample {
   Reason fallback_reason = Reason::none;
   // Timings, ns (policy_ns is the wrapped controller's whole act for a bare policy).
   std::int64_t policy_ns = 0, cvu_ns = 0, twin_ns = 0, fallback_ns = 0, total_ns = 0;
+  bool modal_run = false;          ///< the shield's stage 3 (the modal screen) ran this step
+  std::int64_t modal_ns = 0;       ///< its time, ns
   std::int64_t since_last_ns = 0;  ///< from the previous act() to this one (plant + runner)
 };
 
@@ -191,6 +194,12 @@ class StageProbe {
         s.twin_kind = r.verdicts[1].kind;
         s.twin_reason = r.verdicts[1].reason;
         s.twin_ns = r.verifier_ns[1];
+      }
+      if constexpr (std::tuple_size_v<decltype(r.verifier_ns)> >= 3) {
+        if (r.stages_run >= 3) {
+          s.modal_run = true;
+          s.modal_ns = r.verifier_ns[2];
+        }
       }
       s.fallback = r.actor == gridshield::Actor::fallback;
       s.fallback_reason = r.fallback_reason;

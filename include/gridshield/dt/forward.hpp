@@ -45,14 +45,21 @@ inline std::pair<Index, Index> split(Index total, int i, int n) noexcept {
   return {total * i / n, total * (i + 1) / n};
 }
 
+/// linear_par over the output panels [p_begin, p_end) only (columns 32·p_begin onwards).
+template <Epilogue E, class Exec>
+inline void linear_par(Exec& ex, const Weights& w, std::size_t pack, Index m, const float* x,
+                       Index lda, float* y, Index ldc, Index p_begin, Index p_end) noexcept {
+  const PackedLinear& p = w.packs()[pack];
+  ex.parallel([&](int i, int n) {
+    const auto [b, e] = split(p_end - p_begin, i, n);
+    linear_panels<E>(p, w.packed(), m, x, lda, y, ldc, p_begin + b, p_begin + e);
+  });
+}
+
 template <Epilogue E, class Exec>
 inline void linear_par(Exec& ex, const Weights& w, std::size_t pack, Index m, const float* x,
                        Index lda, float* y, Index ldc) noexcept {
-  const PackedLinear& p = w.packs()[pack];
-  ex.parallel([&](int i, int n) {
-    const auto [b, e] = split(p.panels(), i, n);
-    linear_panels<E>(p, w.packed(), m, x, lda, y, ldc, b, e);
-  });
+  linear_par<E>(ex, w, pack, m, x, lda, y, ldc, 0, w.packs()[pack].panels());
 }
 
 template <class Exec>
@@ -114,7 +121,15 @@ inline void forward_impl(const Weights& w, Workspace& ws, const Window& win, Exe
     // Rows whose outputs are needed from this block: all, or just the last one.
     const Index r0 = (LastOnly && l == c.n_layer - 1) ? T - 1 : 0, m = T - r0;
     layernorm_par(ex, xn, x, T, C, P + b.ln_1.weight, P + b.ln_1.bias, eps);
-    linear_par<Epilogue::store>(ex, w, pk + 0, T, xn, C, ws.qkv.data(), 3 * C);
+    if (r0 > 0 && C % kPanel == 0) {
+      // the last block of a decision: queries of the last row only, keys and values of all
+      const Index qp = C / kPanel;
+      linear_par<Epilogue::store>(ex, w, pk + 0, 1, xn + r0 * C, C, ws.qkv.data() + r0 * 3 * C,
+                                  3 * C, 0, qp);
+      linear_par<Epilogue::store>(ex, w, pk + 0, T, xn, C, ws.qkv.data(), 3 * C, qp, 3 * qp);
+    } else {
+      linear_par<Epilogue::store>(ex, w, pk + 0, T, xn, C, ws.qkv.data(), 3 * C);
+    }
     ex.parallel([&](int i, int n) {  // heads split between threads; kt/p scratch per part
       const auto [h0, h1] = split(c.n_head, i, n);
       float* kt = ws.kt.data() + static_cast<Index>(i) * kt_slice;
@@ -178,8 +193,8 @@ inline Eigen::Map<const RowMatrixXf> forward(const Weights& w, Workspace& ws,
 /// @brief The decision a policy needs: the head's output at the last state token only
 /// (A values, a view into row K-1 of `ws.actions`), equal to row K-1 of forward().
 /// Skips the work causality makes irrelevant to that output (the last step's action token,
-/// and every other row of the last block's attention output and MLP): about 13 % fewer
-/// flops at the paper size. Other rows of ws.actions are not written. With record_layers,
+/// and every other row of the last block's queries, attention output and MLP): about 15 %
+/// fewer flops at the paper size. Other rows of ws.actions are not written. With record_layers,
 /// the last block's recorded output is valid at row 3K-2 only.
 /// @pre as forward(). @note noexcept, allocation-free.
 inline Eigen::Map<const Eigen::VectorXf> forward_decision(const Weights& w, Workspace& ws,

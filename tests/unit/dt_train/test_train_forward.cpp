@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// The training forward (dropout off, float) agrees with the inference dt::forward.
+// The training forward (dropout off, float) agrees with the inference dt::forward and
+// dt::forward_decision (whose kernels take other paths for other head sizes and widths).
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -48,7 +49,7 @@ void compare(const dt::Config& cfg, unsigned seed) {
                            {rtg.data(), st.data(), ac.data(), ts.data(), tg.data(), B},
                            dtt::DropoutCtx{}, B * K * cfg.act_dim, 0.0);
   dt::Workspace ws(w);
-  double worst = 0, scale = 0;
+  double worst = 0, scale = 0, worst_decision = 0;
   for (long b = 0; b < B; ++b) {
     dt::Window win{rtg.data() + b * K, st.data() + b * K * cfg.state_dim,
                    ac.data() + b * K * cfg.act_dim, ts.data() + b * K, K};
@@ -60,10 +61,18 @@ void compare(const dt::Config& cfg, unsigned seed) {
         worst = std::max(worst, std::abs(ref - got));
         scale = std::max(scale, std::abs(ref));
       }
+    // the decision pass (queries of the last block on the last row only) at the last state token
+    const auto last = dt::forward_decision(w, ws, win);
+    for (long j = 0; j < cfg.act_dim; ++j)
+      worst_decision = std::max(
+          worst_decision,
+          std::abs(double(last(j)) - double(acts.pred[(b * K + K - 1) * cfg.act_dim + j])));
   }
-  MESSAGE("train forward vs dt::forward: max |diff| " << worst << " (max |out| " << scale << ")");
+  MESSAGE("train forward vs dt::forward: max |diff| "
+          << worst << " (max |out| " << scale << "), vs dt::forward_decision " << worst_decision);
   CHECK(scale > 0.05);  // the comparison is not between two near-zero outputs
   CHECK(worst <= kTolF32Fwd);
+  CHECK(worst_decision <= kTolF32Fwd);
 }
 }  // namespace
 
@@ -86,6 +95,20 @@ TEST_CASE("dt::train::train_forward (dropout off) matches dt::forward on the sam
   }
   SUBCASE("paper size") {
     compare(dt::Config{}, 3);
+  }
+  SUBCASE("head size 16, a width that is no multiple of the 32-column panel, 33 tokens") {
+    cfg.d_model = 48;
+    cfg.n_head = 3;
+    cfg.context = 11;
+    compare(cfg, 4);
+  }
+  SUBCASE("the compact residual size: head size 32, 96 tokens") {
+    cfg.d_model = 128;
+    cfg.n_layer = 3;
+    cfg.context = 32;
+    cfg.state_dim = 44;
+    cfg.act_dim = 6;
+    compare(cfg, 5);
   }
 }
 
