@@ -131,7 +131,14 @@ foreach(kind static reference gradcheck)
   endif()
 endforeach()
 
+# The allocation tests (tests/realtime) count heap calls; a sanitizer adds nothing to that, and
+# the unit tests run the same hot paths under it. .ci/sanitize turns them off: they were about
+# 490 of its 1,670 CPU-seconds of build.
+option(GRIDSHIELD_TEST_REALTIME "Build the allocation tests of tests/realtime" ON)
 file(GLOB GRIDSHIELD_RT_SRCS CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/realtime/*.cpp")
+if(NOT GRIDSHIELD_TEST_REALTIME)
+  set(GRIDSHIELD_RT_SRCS "")
+endif()
 foreach(src IN LISTS GRIDSHIELD_RT_SRCS)
   get_filename_component(stem ${src} NAME_WE)
   gridshield_add_test_exe(realtime_${stem} realtime ${src})
