@@ -78,7 +78,7 @@ template <class Prepare, class Check>
 void time_checks(benchmark::State& st, Prepare&& prepare, Check&& check) {
   VecX a(kU);
   bench::LatencySamples t(kCap);
-  std::size_t c = 0, rejected = 0;
+  std::size_t c = 0, rejected = 0, repaired = 0;
   for (auto _ : st) {
     prepare(c % kCases, a);
     const auto t0 = now_ns();
@@ -87,11 +87,13 @@ void time_checks(benchmark::State& st, Prepare&& prepare, Check&& check) {
     benchmark::DoNotOptimize(v);
     t.add(t1 - t0);
     rejected += v.kind == VerdictKind::reject ? 1 : 0;
+    repaired += v.kind == VerdictKind::repair ? 1 : 0;
     ++c;
   }
   t.report(st);
   // which path was timed: the share of checks that ended in a rejection
   st.counters["rejected"] = c ? static_cast<double>(rejected) / static_cast<double>(c) : 0.0;
+  st.counters["repaired"] = c ? static_cast<double>(repaired) / static_cast<double>(c) : 0.0;
 }
 
 void BM_cvu_check(benchmark::State& st) {
@@ -103,15 +105,15 @@ void BM_cvu_check(benchmark::State& st) {
 }
 BENCHMARK(BM_cvu_check)->Unit(benchmark::kMicrosecond);
 
-/// The certified CVU built with `s` on ±5 MW per unit around the live setpoints, judged against
-/// the setpoints in force.
-void certified_cvu_random(benchmark::State& st, const npcc::CvuSettings& s) {
+/// The certified CVU built with `s` on random redispatches of `sd_mw` per unit (normal) around
+/// the live setpoints, judged against the setpoints in force.
+void certified_cvu_random(benchmark::State& st, const npcc::CvuSettings& s, double sd_mw = 5.0) {
   const power::Npcc140Plant plant;
   verify::CertifiedCvu cvu = npcc::make_certified_cvu(plant, s);
   VecX obs;
   plant.observe(obs);
   std::mt19937_64 rng(7);
-  std::normal_distribution<double> nd(0.0, 5.0);
+  std::normal_distribution<double> nd(0.0, sd_mw);
   std::vector<VecX> prop;
   for (int c = 0; c < kCases; ++c)
     prop.push_back(plant.setpoints() + VecX::NullaryExpr(kU, [&] { return nd(rng); }));
@@ -122,10 +124,20 @@ void certified_cvu_random(benchmark::State& st, const npcc::CvuSettings& s) {
 
 /// The certified CVU of the real NPCC plant (docs/verifiers.md#certified-cvu) on random
 /// redispatches of ±5 MW per unit around the live setpoints (the AGC's and the DT's step sizes).
+/// Every one is refused (`voltage_worsening`: a 5 MW-per-unit redispatch moves a bus already
+/// outside 0.95-1.05 p.u. by more than the 1 mp.u. materiality), so this times the reject path,
+/// after the repair attempts.
 void BM_certified_cvu_check(benchmark::State& st) {
   certified_cvu_random(st, {});
 }
 BENCHMARK(BM_certified_cvu_check)->Unit(benchmark::kMicrosecond);
+
+/// The accept path: ±1 MW per unit, most passing unchanged, the rest repaired (the counters
+/// `rejected` and `repaired` give the shares).
+void BM_certified_cvu_check_accept(benchmark::State& st) {
+  certified_cvu_random(st, {}, 1.0);
+}
+BENCHMARK(BM_certified_cvu_check_accept)->Unit(benchmark::kMicrosecond);
 
 /// The same proposals with the step bounded by the whole prediction's error alone
 /// (npcc::CvuSettings::separate_step_error = false, docs/verifiers.md#step-error): the cost of
@@ -158,8 +170,10 @@ void BM_certified_cvu_check_counterfactual(benchmark::State& st) {
 BENCHMARK(BM_certified_cvu_check_counterfactual)->Unit(benchmark::kMicrosecond);
 
 /// DT-like random proposals: ±20 MW per unit around the live setpoints, with the certified
-/// error scaled by `st.range(0)` / 100 (100: the committed model, which rejects nearly every
-/// proposal after its repairs; 1: most pass, the accept path).
+/// error scaled by `st.range(0)` / 100 (100: the committed model; 1: a hundredth of it). Both
+/// refuse every proposal (the proposals' own predicted changes break materiality and line
+/// limits, whatever the error), so both time the reject path; with the smaller error more
+/// repairs are tried before the refusal, which is what makes /1 slower.
 void BM_certified_cvu_check_dt(benchmark::State& st) {
   const power::Npcc140Plant plant;
   verify::CertifiedCvuModel m = npcc::certified_cvu_model(plant);
