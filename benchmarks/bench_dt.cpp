@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// Decision Transformer inference benchmarks: latency per decision at K = 8/16/32/64, GFLOP/s,
-// and this machine's fp32 peak (register FMA loop) and GEMM rates measured in the same run.
+// Decision Transformer inference benchmarks: latency per decision at K = 8/16/32/64 (paper size)
+// and at K = 32 for the compact residual DT's shape, GFLOP/s, and this machine's fp32 peak
+// (register FMA loop) and GEMM rates measured in the same run.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -30,11 +31,26 @@ const dt::Weights& paper_weights() {
   return w;
 }
 
-/// A random window of K steps for the paper-size model.
+/// Random weights of the shipped compact residual DT's shape (models/dt/residual/: 3 layers,
+/// 4 heads, d 128, 44 compact features, 6 area residuals; docs/dt.md#formulation).
+const dt::Weights& compact_weights() {
+  static const dt::Weights w = [] {
+    dt::Config c;
+    c.n_layer = 3;
+    c.n_head = 4;
+    c.d_model = 128;
+    c.state_dim = 44;
+    c.act_dim = 6;
+    return dt::Weights::random(c, 2025);
+  }();
+  return w;
+}
+
+/// A random window of K steps for a model with S features and A actions.
 struct WindowData {
   std::vector<float> rtg, s, a;
   std::vector<std::int64_t> t;
-  explicit WindowData(Index K) : rtg(K), s(K * 708), a(K * 48), t(K) {
+  explicit WindowData(Index K, Index S = 708, Index A = 48) : rtg(K), s(K * S), a(K * A), t(K) {
     std::mt19937 rng(7);
     std::normal_distribution<float> nd;
     for (auto& v : rtg) v = nd(rng);
@@ -59,14 +75,14 @@ void latency_counters(benchmark::State& st, const gridshield::bench::LatencySamp
 
 double thread_cpu_s();
 
-template <bool Decision>
+template <bool Decision, bool Compact = false>
 void BM_dt_forward(benchmark::State& st) {
-  const auto& w = paper_weights();
+  const auto& w = Compact ? compact_weights() : paper_weights();
   const Index K = st.range(0);
   const int threads = static_cast<int>(st.range(1));
   dt::Workspace ws(w, K);
   dt::ParallelForward par(threads);
-  const WindowData data(K);
+  const WindowData data(K, w.config().state_dim, w.config().act_dim);
   const auto win = data.view();
   gridshield::bench::LatencySamples wall(100000), cpu(100000);  // preallocated
   for (auto _ : st) {
@@ -91,6 +107,10 @@ void BM_dt_decision(benchmark::State& st) {
 }
 void BM_dt_forward_full(benchmark::State& st) {
   BM_dt_forward<false>(st);
+}
+/// The compact residual DT's decision (issue 18's 0.5 ms target on one core).
+void BM_dt_decision_compact(benchmark::State& st) {
+  BM_dt_forward<true, true>(st);
 }
 
 /// The packed kernel alone on the largest DT product shape (96 × 1024 → 256, mlp.c_proj).
@@ -183,6 +203,12 @@ BENCHMARK(BM_dt_forward_full)
     ->Args({16, 1})
     ->Args({32, 1})
     ->Args({64, 1})
+    ->Args({32, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(0.5);
+BENCHMARK(BM_dt_decision_compact)
+    ->ArgNames({"K", "threads"})
+    ->Args({32, 1})
     ->Args({32, 2})
     ->Unit(benchmark::kMillisecond)
     ->MinTime(0.5);
