@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // The modal screen (stage 3, docs/verifiers.md#modal) of the NPCC plant allocates nothing per
-// check, in both forms, on its own and as the third stage of a shield.
+// check, in both forms, nor per sample (a step an earlier stage refused), on its own and as the
+// third stage of a shield.
 #include <doctest/doctest.h>
 
 #include <random>
@@ -33,6 +34,7 @@ TEST_CASE("verify::ModalScreen::check on NPCC allocates nothing") {
     NoAllocGuard guard;
     const Verdict v1 = modal.check(plant, obs, a, cf);
     const Verdict v2 = modal.check(plant, obs, a);
+    modal.sample(plant, obs, a, cf);  // what the shield calls when an earlier stage refused
     during += guard.count();
     rejects += (v1.accepted() ? 0 : 1) + (v2.accepted() ? 0 : 1);
   }
@@ -66,5 +68,55 @@ TEST_CASE(
     CHECK(shield.record().stages_run == 3);
     REQUIRE(plant.step(act) == StepStatus::ok);
   }
+  CHECK(during == 0);
+}
+
+namespace {
+/// Proposes the setpoints in force with 400 MW moved from unit 1 to unit 0 on every other step:
+/// the CVU refuses such steps, so the shield shows them to stage 3 through `sample`.
+struct SwingPolicy {
+  const power::Npcc140Plant* plant;
+  int k = 0;
+  static constexpr const char* name = "swing";
+  ActStatus act(const VecX&, VecX& out) noexcept {
+    out = plant->setpoints();
+    if (k++ % 2 == 0) {
+      out[0] += 400.0;
+      out[1] -= 400.0;
+    }
+    return ActStatus::ok;
+  }
+  void reset() noexcept { k = 0; }
+};
+}  // namespace
+
+TEST_CASE(
+    "A shield's steps that stage 3 only samples (an earlier stage refused) allocate nothing") {
+  power::Npcc140Plant plant;
+  control::PidAgc fb = npcc::make_fallback(plant);
+  ShieldedController<power::Npcc140Plant, SwingPolicy, control::PidAgc, verify::CertifiedCvu,
+                     verify::CounterfactualTwin, verify::ModalScreen>
+      shield(plant, SwingPolicy{&plant}, fb, npcc::make_certified_cvu(plant),
+             npcc::make_counterfactual_twin(plant), npcc::make_modal_screen(plant, fb));
+  Eigen::VectorXd obs(708), act(48);
+  for (int k = 0; k < 4; ++k) {
+    plant.observe(obs);
+    (void)shield.step(obs, act);
+    REQUIRE(plant.step(act) == StepStatus::ok);
+  }
+  long long during = 0;
+  int unreached = 0;
+  for (int k = 0; k < 20; ++k) {
+    plant.observe(obs);
+    {
+      NoAllocGuard guard;
+      (void)shield.step(obs, act);
+      during += guard.count();
+    }
+    if (shield.record().stages_run < 3) ++unreached;
+    REQUIRE(plant.step(act) == StepStatus::ok);
+  }
+  MESSAGE("steps on which stage 3 was only sampled: " << unreached << " of 20");
+  CHECK(unreached >= 5);  // the path under test was taken
   CHECK(during == 0);
 }
