@@ -15,6 +15,7 @@
 // runner) is shown beside them.
 // Median and p99 are eval::quantile_sorted's. Timings depend on the machine's load, which the
 // output records (/proc/loadavg at the start and the end).
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -303,8 +304,17 @@ int main(int argc, char** argv) {
 
     StageTimes delta_times, residual_times;
     md += latency_study(args, "delta", cfg, probe_plant, models, load_start, csv, delta_times);
-    md += latency_study(args, "residual", cfg, probe_plant, models, paper::load_average(), csv,
-                        residual_times);
+    // the residual DT's study is skipped, and said so, where only the paper models are there
+    if (const std::string rp = npcc::default_dt_model_path("residual", models); fs::exists(rp)) {
+      md += latency_study(args, "residual", cfg, probe_plant, models, paper::load_average(), csv,
+                          residual_times);
+    } else {
+      md += "\nNo residual DT at " + rp + ": its latency study is skipped.\n";
+      missing += " " + rp;
+      residual_times = delta_times;
+      std::fill(residual_times.median_ms.begin(), residual_times.median_ms.end(), 0.0);
+      std::fill(residual_times.p99_ms.begin(), residual_times.p99_ms.end(), 0.0);
+    }
     {
       std::ofstream dat(args.out + "/computation_latency.dat");
       dat << "# stage delta_median_ms delta_p99_ms residual_median_ms residual_p99_ms\n";
@@ -314,7 +324,7 @@ int main(int argc, char** argv) {
             << residual_times.p99_ms[i] << "\n";
     }
     const std::string load_end = paper::load_average();
-    if (!missing.empty()) md += "\nMissing model cards:" + missing + "\n";
+    if (!missing.empty()) md += "\nMissing model files:" + missing + "\n";
     csv << "machine,load_average_start," << '"' << load_start << '"' << ",\n"
         << "machine,load_average_end," << '"' << load_end << '"' << ",\n";
     std::fputs(md.c_str(), stdout);
