@@ -9,14 +9,18 @@
 #     4 heads, d = 128, K = 32, compact features, relative return-to-go, a churn penalty of 10,
 #     checkpoint chosen on closed-loop control on both plant variants) on the 200,000-step expert
 #     mix (MPC, LQR for ACE, tuned AGC), half of its episodes on the physical-inertia variant
-#     (docs/dt.md#sixth-measurement-both-plant-variants-in-the-data).
+#     (docs/dt.md#sixth-measurement-both-plant-variants-in-the-data);
+#   residual_paper: the same recipe at the paper's size (6 layers, 8 heads, d = 256), on two
+#     threads (docs/dt.md#seventh-measurement-the-paper-size-with-the-same-recipe). Not in the
+#     default list: it is reported beside the compact model, not used by the main job.
 #
 #   models/dt/train.sh [OUT_DIR [VARIANT...]]   (default: out/dt, all three variants; copy
 #                                                OUT_DIR/<variant>/ over models/dt/<variant>/)
 # Needs the examples built with HDF5 (delta, absolute): cmake --build build --target gen_dataset
 # train_dt. Time on the 2-core development machine (-O3 build): the 10 % dataset ~20 s, delta and
 # absolute each their --max-minutes budget (44 and 42 min); the mix dataset ~2 min on two threads,
-# residual 14 min on one thread (14 epochs, no budget: the same steps on any machine; 856 s).
+# residual 14 min on one thread (14 epochs, no budget: the same steps on any machine; 856 s),
+# residual_paper 51 min on two threads (3,035 s).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out="${1:-out/dt}"
@@ -43,7 +47,7 @@ for v in "${variants[@]}"; do
           --batch 64 --max-steps 50 --val-max 512 --warmup 50 --max-minutes 42 --patience 8 --seed 2
       fi
       ;;
-    residual)
+    residual | residual_paper)
       data="$out/npcc_mix_phys.safetensors"
       # the expert mix of docs/dt.md#second-measurement, with the tuned AGC's own run of every
       # episode (--reference-rewards) for the relative return-to-go, half of the episodes on the
@@ -52,15 +56,18 @@ for v in "${variants[@]}"; do
         --behaviours mpc:6:0.25,lqr_ace:2:0.25,tuned_agc:2:0.25 --ou-kappa 0.01 --load-steps 2:4 \
         --ramps 0:2 --ramp-mw 50:300 --reference-rewards --physical-fraction 0.5 --threads 2 \
         --format safetensors --out "$data"
-      "$bin/train_dt" --data "$data" --out "$out/residual" --action-space area_residual \
+      # the same recipe; residual_paper only at the paper's size, on two threads
+      size=(--layers 3 --heads 4 --d-model 128 --threads 1)
+      [[ $v == residual ]] || size=(--layers 6 --heads 8 --d-model 256 --threads 2)
+      "$bin/train_dt" --data "$data" --out "$out/$v" --action-space area_residual \
         --residual-mode level --state-features compact --rtg relative --action-scaling quantile \
         --loss huber --lr-schedule cosine --zero-init-head --prompt held-out --no-action-tanh \
-        --layers 3 --heads 4 --d-model 128 --context 32 --lr 1e-3 --lambda-ramp 0.1 --warmup 50 \
-        --threads 1 --batch 64 --max-steps 250 --epochs 14 --val-max 1024 --patience 5 --seed 3 \
+        "${size[@]}" --context 32 --lr 1e-3 --lambda-ramp 0.1 --warmup 50 \
+        --batch 64 --max-steps 250 --epochs 14 --val-max 1024 --patience 5 --seed 3 \
         --select-closed-loop 6 --lambda-churn 10
       ;;
     *)
-      echo "train.sh: unknown variant '$v' (delta, absolute, residual)" >&2
+      echo "train.sh: unknown variant '$v' (delta, absolute, residual, residual_paper)" >&2
       exit 2
       ;;
   esac
