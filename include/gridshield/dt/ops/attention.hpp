@@ -13,16 +13,16 @@
 
 namespace gridshield::dt::ops {
 
-/// Row stride of the transposed-key scratch for T tokens (a multiple of 64 floats, so the
-/// score loop can always run four 16-key chunks at once).
+/// Row stride of the transposed-key scratch for T tokens (a multiple of 64 floats: the score
+/// loop reads whole 16-key chunks, up to four at once, past T).
 constexpr Eigen::Index attention_kt_stride(Eigen::Index T) noexcept {
   return (T + 63) / 64 * 64;
 }
 
 #if defined(__AVX512F__)
 namespace detail {
-/// dst[i·ldd + c] = src[c·lds + i] for a 16 × 16 block (three shuffle stages in registers;
-/// a gather per row is several times slower on the CPUs measured, docs/dt.md#memory-and-speed).
+/// dst[i·ldd + c] = src[c·lds + i] for a 16 × 16 block, by shuffles in registers (the gathers
+/// this replaced took about a tenth of the attention's time, docs/dt.md#memory-and-speed).
 inline void transpose16(const float* __restrict src, Eigen::Index lds, float* __restrict dst,
                         Eigen::Index ldd) noexcept {
   // the full-mask forms: GCC 12 warns that the unmasked ones read an undefined register
