@@ -42,6 +42,33 @@ TEST_CASE("verify::ModalScreen::check on NPCC allocates nothing") {
   MESSAGE("rejects " << rejects);
 }
 
+namespace {
+/// Runs `warm` shield steps on the plant, then `timed` more under a NoAllocGuard, calling
+/// `after(record)` after each timed step; returns the allocations counted during those steps.
+template <class Shield, class After>
+long long timed_shield_steps(power::Npcc140Plant& plant, Shield& shield, int warm, int timed,
+                             After&& after) {
+  Eigen::VectorXd obs(708), act(48);
+  for (int k = 0; k < warm; ++k) {
+    plant.observe(obs);
+    (void)shield.step(obs, act);
+    REQUIRE(plant.step(act) == StepStatus::ok);
+  }
+  long long during = 0;
+  for (int k = 0; k < timed; ++k) {
+    plant.observe(obs);
+    {
+      NoAllocGuard guard;
+      (void)shield.step(obs, act);
+      during += guard.count();
+    }
+    after(shield.record());
+    REQUIRE(plant.step(act) == StepStatus::ok);
+  }
+  return during;
+}
+}  // namespace
+
 TEST_CASE(
     "ShieldedController<..., CertifiedCvu, CounterfactualTwin, ModalScreen>::step "
     "allocates nothing") {
@@ -51,23 +78,8 @@ TEST_CASE(
                      verify::CounterfactualTwin, verify::ModalScreen>
       shield(plant, fb, fb, npcc::make_certified_cvu(plant), npcc::make_counterfactual_twin(plant),
              npcc::make_modal_screen(plant, fb));
-  Eigen::VectorXd obs(708), act(48);
-  for (int k = 0; k < 5; ++k) {
-    plant.observe(obs);
-    (void)shield.step(obs, act);
-    REQUIRE(plant.step(act) == StepStatus::ok);
-  }
-  long long during = 0;
-  for (int k = 0; k < 20; ++k) {
-    plant.observe(obs);
-    {
-      NoAllocGuard guard;
-      (void)shield.step(obs, act);
-      during += guard.count();
-    }
-    CHECK(shield.record().stages_run == 3);
-    REQUIRE(plant.step(act) == StepStatus::ok);
-  }
+  const long long during =
+      timed_shield_steps(plant, shield, 5, 20, [](const auto& r) { CHECK(r.stages_run == 3); });
   CHECK(during == 0);
 }
 
@@ -98,24 +110,10 @@ TEST_CASE(
                      verify::CounterfactualTwin, verify::ModalScreen>
       shield(plant, SwingPolicy{&plant}, fb, npcc::make_certified_cvu(plant),
              npcc::make_counterfactual_twin(plant), npcc::make_modal_screen(plant, fb));
-  Eigen::VectorXd obs(708), act(48);
-  for (int k = 0; k < 4; ++k) {
-    plant.observe(obs);
-    (void)shield.step(obs, act);
-    REQUIRE(plant.step(act) == StepStatus::ok);
-  }
-  long long during = 0;
   int unreached = 0;
-  for (int k = 0; k < 20; ++k) {
-    plant.observe(obs);
-    {
-      NoAllocGuard guard;
-      (void)shield.step(obs, act);
-      during += guard.count();
-    }
-    if (shield.record().stages_run < 3) ++unreached;
-    REQUIRE(plant.step(act) == StepStatus::ok);
-  }
+  const long long during = timed_shield_steps(plant, shield, 4, 20, [&](const auto& r) {
+    if (r.stages_run < 3) ++unreached;
+  });
   MESSAGE("steps on which stage 3 was only sampled: " << unreached << " of 20");
   CHECK(unreached >= 5);  // the path under test was taken
   CHECK(during == 0);
