@@ -15,7 +15,6 @@
 // runner) is shown beside them.
 // Median and p99 are eval::quantile_sorted's. Timings depend on the machine's load, which the
 // output records (/proc/loadavg at the start and the end).
-#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -311,17 +310,18 @@ int main(int argc, char** argv) {
     } else {
       md += "\nNo residual DT at " + rp + ": its latency study is skipped.\n";
       missing += " " + rp;
-      residual_times = delta_times;
-      std::fill(residual_times.median_ms.begin(), residual_times.median_ms.end(), 0.0);
-      std::fill(residual_times.p99_ms.begin(), residual_times.p99_ms.end(), 0.0);
     }
     {
+      // a skipped study's columns are 0 (nothing to plot)
+      auto at = [](const std::vector<double>& v, std::size_t i) {
+        return i < v.size() ? v[i] : 0.0;
+      };
       std::ofstream dat(args.out + "/computation_latency.dat");
       dat << "# stage delta_median_ms delta_p99_ms residual_median_ms residual_p99_ms\n";
       for (std::size_t i = 0; i < delta_times.names.size(); ++i)
         dat << '"' << delta_times.names[i] << "\" " << delta_times.median_ms[i] << " "
-            << delta_times.p99_ms[i] << " " << residual_times.median_ms[i] << " "
-            << residual_times.p99_ms[i] << "\n";
+            << delta_times.p99_ms[i] << " " << at(residual_times.median_ms, i) << " "
+            << at(residual_times.p99_ms, i) << "\n";
     }
     const std::string load_end = paper::load_average();
     if (!missing.empty()) md += "\nMissing model files:" + missing + "\n";
