@@ -72,15 +72,16 @@ std::string cpu_model() {
   return "unknown";
 }
 
-/// Trainer + data built once per (batch, threads) so iterations time only the steps.
+/// Trainer + data built once per (batch, threads, kernel) so iterations time only the steps.
 struct Fixture {
   dtt::NetDims d;
   Data data;
   std::unique_ptr<dtt::Trainer<float>> tr;
   dtt::BatchView<float> bv;
-  Fixture(const dtt::NetDims& dims, long B, int threads) : d(dims), data(d, B) {
+  Fixture(const dtt::NetDims& dims, long B, int threads, dtt::Gemm gemm) : d(dims), data(d, B) {
     dtt::TrainerConfig tc;
     tc.threads = threads;
+    tc.gemm = gemm;
     const dtt::ParamLayout layout(d);
     tr = std::make_unique<dtt::Trainer<float>>(d, tc, B, random_params(layout));
     bv = {data.rtg.data(), data.states.data(),  data.actions.data(),
@@ -90,16 +91,18 @@ struct Fixture {
 };
 
 /// One full optimiser step (forward, backward, clip, AdamW) per iteration, dropout 0.1, on a
-/// network of `dims` (`which` keys the fixture).
+/// network of `dims` (`which` keys the fixture); range 2 picks the matrix kernel (0 Eigen's GEMM,
+/// 1 the register-tile kernel of dt/train/ops/gemm.hpp).
 void train_step(benchmark::State& state, int which, const dtt::NetDims& dims) {
   const long B = state.range(0);
   const int threads = static_cast<int>(state.range(1));
+  const auto gemm = state.range(2) == 0 ? dtt::Gemm::eigen : dtt::Gemm::avx512;
   static std::unique_ptr<Fixture> fx;
   static long fx_key = -1;
-  const long key = (B * 16 + threads) * 4 + which;
+  const long key = ((B * 16 + threads) * 4 + which) * 2 + state.range(2);
   if (fx_key != key) {
     fx.reset();
-    fx = std::make_unique<Fixture>(dims, B, threads);
+    fx = std::make_unique<Fixture>(dims, B, threads, gemm);
     fx_key = key;
   }
   for (auto _ : state) {
@@ -120,11 +123,14 @@ void BM_dt_train_step_compact(benchmark::State& state) {
 
 }  // namespace
 
-/// Batch 64 on one and two threads, wall time, at least 5 s per run (a step takes 0.2-2 s).
+/// Batch 64 on one and two threads with either kernel, wall time, at least 5 s per run (a step
+/// takes 0.1-2 s).
 void train_args(benchmark::internal::Benchmark* b) {
-  b->ArgNames({"batch", "threads"})
-      ->Args({64, 1})
-      ->Args({64, 2})
+  b->ArgNames({"batch", "threads", "gemm"})
+      ->Args({64, 1, 0})
+      ->Args({64, 1, 1})
+      ->Args({64, 2, 0})
+      ->Args({64, 2, 1})
       ->Unit(benchmark::kMillisecond)
       ->UseRealTime()
       ->MinTime(5.0);
@@ -136,7 +142,8 @@ BENCHMARK(BM_dt_train_step_compact)->Apply(train_args);
 
 int main(int argc, char** argv) {
   benchmark::AddCustomContext("cpu", cpu_model());
-  benchmark::AddCustomContext("build", "-O3 -march=native, Eigen GEMM, float");
+  benchmark::AddCustomContext("build",
+                              "-O3 -march=native, float; gemm 0 = Eigen, 1 = register tiles");
   benchmark::AddCustomContext("model",
                               "paper size: 6 layers, 8 heads, d 256, K 32, S 708, A 48; compact: "
                               "3 layers, 4 heads, d 128, K 32, S 44, A 6");

@@ -56,6 +56,10 @@ usage: train_dt --data FILE --out DIR [options]
   --patience N        early-stopping patience in epochs (default 5)
   --batch B           windows per step (default 64)
   --threads N         worker threads splitting each batch (default 2)
+  --gemm K            matrix kernel of the Linear layers: eigen (default: Eigen's GEMM, with
+                      which the shipped checkpoints were trained) or avx512 (the register-tile
+                      kernel, faster; Eigen's where the build has no AVX-512F; the two differ by
+                      summation order; docs/dt.md#training-kernels)
   --seed S            seed of the split, window order, initial weights and dropout (default 0)
   --fraction F        share of the training windows used, 0 < F <= 1 (default 1)
   --max-steps N       cap on steps per epoch (default 0 = full pass)
@@ -175,7 +179,13 @@ struct Args {
   int select_closed_loop = 0;
   std::uint64_t select_seed = 27182;
   std::string select_variants = "auto";
+  std::string gemm = "eigen";
 };
+
+gridshield::dt::train::Gemm gemm_kernel(const Args& a) {
+  return a.gemm == "eigen" ? gridshield::dt::train::Gemm::eigen
+                           : gridshield::dt::train::Gemm::avx512;
+}
 
 Args parse(int argc, char** argv) {
   Args a;
@@ -270,6 +280,8 @@ Args parse(int argc, char** argv) {
       a.scale_quantile = std::stod(need(i));
     else if (k == "--loss")
       a.loss = need(i);
+    else if (k == "--gemm")
+      a.gemm = need(i);
     else if (k == "--huber-delta")
       a.huber_delta = std::stod(need(i));
     else if (k == "--lr-schedule")
@@ -311,6 +323,7 @@ Args parse(int argc, char** argv) {
   one_of(a.state_features, "--state-features", "full", "compact");
   one_of(a.action_scaling, "--action-scaling", "max", "quantile");
   one_of(a.loss, "--loss", "mse", "huber");
+  one_of(a.gemm, "--gemm", "avx512", "eigen");
   one_of(a.churn_of, "--churn-of", "prediction", "error");
   one_of(a.lr_schedule, "--lr-schedule", "constant", "cosine");
   one_of(a.prompt, "--prompt", "best", "held-out");
@@ -770,6 +783,7 @@ int evaluate_only(const Args& a, const dtt::OfflineDataset& ds,
   dtt::TrainerConfig tc;
   tc.dropout = 0.0;
   tc.threads = a.threads;
+  tc.gemm = gemm_kernel(a);
   const dtt::ParamLayout layout(dims);
   dtt::Trainer<float> tr(dims, tc, a.batch, dtt::params_from_weights<float>(w, layout));
   auto model = [&](const dtt::BatchView<float>& b, float* p) { (void)tr.predict(b, p); };
@@ -962,6 +976,7 @@ int main(int argc, char** argv) {
     tc.warmup_steps = a.warmup;
     tc.seed = a.seed;
     tc.threads = a.threads;
+    tc.gemm = gemm_kernel(a);
     tc.huber_delta = a.loss == "huber" ? a.huber_delta : 0.0;
     const dtt::WindowData wd(ds, dims, norm, eps);
     const auto train_w = wd.windows(eps, split.train);
@@ -1143,6 +1158,7 @@ int main(int argc, char** argv) {
     card["training"] = {{"command", command},
                         {"seed", a.seed},
                         {"threads", a.threads},
+                        {"gemm", a.gemm},
                         {"batch", a.batch},
                         {"lr", a.lr},
                         {"weight_decay", a.wd},

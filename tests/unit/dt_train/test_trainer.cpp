@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "gridshield/dt/forward.hpp"
@@ -158,6 +159,35 @@ TEST_CASE("dt::train::Trainer is deterministic for a thread count and close acro
   }
   CHECK(moved > 1e-4);  // the steps did something
   CHECK(worst < 1e-5);  // same masks; only the float summation order differs
+}
+
+TEST_CASE("dt::train::Trainer trains alike with Eigen's GEMM and the register-tile kernel") {
+  const TinyBatch tb(4);
+  const auto init = dt::Weights::random(tb.cfg, 9);
+  auto run = [&](dtt::Gemm kind, int threads) {
+    dtt::TrainerConfig tc;
+    tc.threads = threads;
+    tc.seed = 3;
+    tc.gemm = kind;
+    dtt::Trainer<float> tr(tb.dims, tc, 8,
+                           dtt::params_from_weights<float>(init, dtt::ParamLayout(tb.dims)));
+    for (int i = 0; i < 5; ++i) (void)tr.step(tb.b.view());
+    return std::make_pair(tr.evaluate(tb.b.view()).total, tr.params());
+  };
+  const auto p0 = init.params();
+  for (int threads : {1, 2}) {
+    CAPTURE(threads);
+    const auto [loss_e, pe] = run(dtt::Gemm::eigen, threads);
+    const auto [loss_t, pt] = run(dtt::Gemm::avx512, threads);
+    double worst = 0, moved = 0;
+    for (std::size_t i = 0; i < pe.size(); ++i) {
+      worst = std::max(worst, static_cast<double>(std::abs(pe[i] - pt[i])));
+      moved = std::max(moved, static_cast<double>(std::abs(pe[i] - p0[i])));
+    }
+    CHECK(moved > 1e-4);
+    CHECK(worst < 1e-5);  // as for two thread counts: only the float summation order differs
+    CHECK(loss_t == doctest::Approx(loss_e).epsilon(1e-5));
+  }
 }
 
 TEST_CASE("dt::train::Trainer adds the churn penalty to the loss, split over threads alike") {

@@ -75,6 +75,12 @@ struct Activations {
   // backward scratch
   AlignedVector<S> dres, dln, dqkv, datty, dfch, dfch_gelu, dproj, dtok, dh_r, dh_s, dh_a, dxs,
       dlnf, dpred, dhead, att_scratch;
+  /// The matrix kernel of every Linear (ops/gemm.hpp) and its packing buffer (the largest
+  /// weight: in·out floats).
+  Gemm gemm = Gemm::eigen;
+  AlignedVector<S> wpack;
+
+  GemmCtx<S> gemm_ctx() noexcept { return {gemm, wpack.data()}; }
 
   Activations() = default;
   Activations(const NetDims& d, Index cap, bool with_dropout) { resize(d, cap, with_dropout); }
@@ -133,6 +139,7 @@ struct Activations {
     dpred.assign(NK * A, 0);
     dhead.assign(NK * A, 0);
     att_scratch.assign(2 * T * T, 0);
+    wpack.assign(std::max({4 * C * C, d.state_dim * C, A * C}), 0);
   }
 };
 
@@ -195,9 +202,10 @@ LossParts train_forward(const NetDims& d, const Tensors<const S>& w, Activations
   a.count = B;
   a.p = ctx.p;
 
-  linear_forward(a.h_r.data(), batch.rtg, w.return_w, w.return_b, NK, 1, C);
-  linear_forward(a.h_s.data(), batch.states, w.state_w, w.state_b, NK, d.state_dim, C);
-  linear_forward(a.h_a.data(), batch.actions, w.action_w, w.action_b, NK, A, C);
+  linear_forward(a.h_r.data(), batch.rtg, w.return_w, w.return_b, NK, 1, C, a.gemm_ctx());
+  linear_forward(a.h_s.data(), batch.states, w.state_w, w.state_b, NK, d.state_dim, C,
+                 a.gemm_ctx());
+  linear_forward(a.h_a.data(), batch.actions, w.action_w, w.action_b, NK, A, C, a.gemm_ctx());
   dt_tokens_forward(a.tokens.data(), a.h_r.data(), a.h_s.data(), a.h_a.data(), batch.timesteps,
                     w.timestep_w, B, K, C);
   layernorm_forward(a.x0.data(), a.emb_mean.data(), a.emb_rstd.data(), a.tokens.data(),
@@ -218,7 +226,7 @@ LossParts train_forward(const NetDims& d, const Tensors<const S>& w, Activations
     }
     layernorm_forward(L.ln1.data(), L.ln1_mean.data(), L.ln1_rstd.data(), x, bw.ln1_w, bw.ln1_b, N,
                       C, eps);
-    linear_forward(L.qkv.data(), L.ln1.data(), bw.attn_w, bw.attn_b, N, C, 3 * C);
+    linear_forward(L.qkv.data(), L.ln1.data(), bw.attn_w, bw.attn_b, N, C, 3 * C, a.gemm_ctx());
     attention_forward(L.atty.data(), L.att.data(), L.qkv.data(), drop ? L.att_keep.data() : nullptr,
                       p, a.att_scratch.data(), B, T, C, NH);
     if (l + 1 == d.n_layer) {
@@ -227,7 +235,7 @@ LossParts train_forward(const NetDims& d, const Tensors<const S>& w, Activations
       // L.fch, L.fch_gelu and L.res2 then hold B·K rows.
       for (Index n = 0; n < NK; ++n)
         std::memcpy(&a.atty_s[n * C], &L.atty[(3 * n + 1) * C], sizeof(S) * C);
-      linear_forward(a.dproj.data(), a.atty_s.data(), bw.proj_w, bw.proj_b, NK, C, C);
+      linear_forward(a.dproj.data(), a.atty_s.data(), bw.proj_w, bw.proj_b, NK, C, C, a.gemm_ctx());
       const S scale = drop ? S(1) / (S(1) - p) : S(1);
       for (Index n = 0; n < NK; ++n) {
         const S* xr = x + (3 * n + 1) * C;
@@ -243,9 +251,10 @@ LossParts train_forward(const NetDims& d, const Tensors<const S>& w, Activations
       }
       layernorm_forward(L.ln2.data(), L.ln2_mean.data(), L.ln2_rstd.data(), L.res1.data(), bw.ln2_w,
                         bw.ln2_b, NK, C, eps);
-      linear_forward(L.fch.data(), L.ln2.data(), bw.fc_w, bw.fc_b, NK, C, 4 * C);
+      linear_forward(L.fch.data(), L.ln2.data(), bw.fc_w, bw.fc_b, NK, C, 4 * C, a.gemm_ctx());
       gelu_forward(L.fch_gelu.data(), L.fch.data(), NK * 4 * C, d.gelu);
-      linear_forward(a.dproj.data(), L.fch_gelu.data(), bw.fcproj_w, bw.fcproj_b, NK, 4 * C, C);
+      linear_forward(a.dproj.data(), L.fch_gelu.data(), bw.fcproj_w, bw.fcproj_b, NK, 4 * C, C,
+                     a.gemm_ctx());
       for (Index n = 0; n < NK; ++n)
         detail::residual_dropout(L.res2.data() + n * C, L.res1.data() + n * C,
                                  a.dproj.data() + n * C,
@@ -254,14 +263,15 @@ LossParts train_forward(const NetDims& d, const Tensors<const S>& w, Activations
       break;
     }
     // the c_proj output is only needed for the residual: reuse the dproj scratch for it
-    linear_forward(a.dproj.data(), L.atty.data(), bw.proj_w, bw.proj_b, N, C, C);
+    linear_forward(a.dproj.data(), L.atty.data(), bw.proj_w, bw.proj_b, N, C, C, a.gemm_ctx());
     detail::residual_dropout(L.res1.data(), x, a.dproj.data(), drop ? L.proj_keep.data() : nullptr,
                              p, N * C);
     layernorm_forward(L.ln2.data(), L.ln2_mean.data(), L.ln2_rstd.data(), L.res1.data(), bw.ln2_w,
                       bw.ln2_b, N, C, eps);
-    linear_forward(L.fch.data(), L.ln2.data(), bw.fc_w, bw.fc_b, N, C, 4 * C);
+    linear_forward(L.fch.data(), L.ln2.data(), bw.fc_w, bw.fc_b, N, C, 4 * C, a.gemm_ctx());
     gelu_forward(L.fch_gelu.data(), L.fch.data(), N * 4 * C, d.gelu);
-    linear_forward(a.dproj.data(), L.fch_gelu.data(), bw.fcproj_w, bw.fcproj_b, N, 4 * C, C);
+    linear_forward(a.dproj.data(), L.fch_gelu.data(), bw.fcproj_w, bw.fcproj_b, N, 4 * C, C,
+                   a.gemm_ctx());
     detail::residual_dropout(L.res2.data(), L.res1.data(), a.dproj.data(),
                              drop ? L.fc_keep.data() : nullptr, p, N * C);
     x = L.res2.data();
@@ -270,7 +280,7 @@ LossParts train_forward(const NetDims& d, const Tensors<const S>& w, Activations
   std::memcpy(a.xs.data(), x, sizeof(S) * NK * C);  // x = the last block's B·K state rows
   layernorm_forward(a.lnf.data(), a.lnf_mean.data(), a.lnf_rstd.data(), a.xs.data(), w.ln_f_w,
                     w.ln_f_b, NK, C, eps);
-  linear_forward(a.pred.data(), a.lnf.data(), w.head_w, w.head_b, NK, C, A);
+  linear_forward(a.pred.data(), a.lnf.data(), w.head_w, w.head_b, NK, C, A, a.gemm_ctx());
   if (d.action_tanh) tanh_forward(a.pred.data(), a.pred.data(), NK * A);
   auto parts = delta_loss_forward(a.pred.data(), batch.targets, NK * A, loss_count, lambda_ramp,
                                   huber_delta);
@@ -303,8 +313,8 @@ void train_backward(const NetDims& d, const Tensors<const S>& w, Activations<S>&
     tanh_backward(a.dhead.data(), a.dpred.data(), a.pred.data(), NK * A);
     dhead = a.dhead.data();
   }
-  detail::zero(a.dlnf, NK * C);
-  linear_backward(a.dlnf.data(), g.head_w, g.head_b, dhead, a.lnf.data(), w.head_w, NK, C, A);
+  linear_backward(a.dlnf.data(), g.head_w, g.head_b, dhead, a.lnf.data(), w.head_w, NK, C, A,
+                  a.gemm_ctx(), InputGrad::overwrite);
   detail::zero(a.dxs, NK * C);
   layernorm_backward(a.dxs.data(), g.ln_f_w, g.ln_f_b, a.dlnf.data(), a.xs.data(), w.ln_f_w,
                      a.lnf_mean.data(), a.lnf_rstd.data(), NK, C);
@@ -323,14 +333,12 @@ void train_backward(const NetDims& d, const Tensors<const S>& w, Activations<S>&
     } else {
       std::copy(a.dres.begin(), a.dres.begin() + R * C, a.dproj.begin());
     }
-    detail::zero(a.dfch_gelu, R * 4 * C);
     linear_backward(a.dfch_gelu.data(), gb.fcproj_w, gb.fcproj_b, a.dproj.data(), L.fch_gelu.data(),
-                    bw.fcproj_w, R, 4 * C, C);
+                    bw.fcproj_w, R, 4 * C, C, a.gemm_ctx(), InputGrad::overwrite);
     detail::zero(a.dfch, R * 4 * C);
     gelu_backward(a.dfch.data(), a.dfch_gelu.data(), L.fch.data(), R * 4 * C, d.gelu);
-    detail::zero(a.dln, R * C);
     linear_backward(a.dln.data(), gb.fc_w, gb.fc_b, a.dfch.data(), L.ln2.data(), bw.fc_w, R, C,
-                    4 * C);
+                    4 * C, a.gemm_ctx(), InputGrad::overwrite);
     layernorm_backward(a.dres.data(), gb.ln2_w, gb.ln2_b, a.dln.data(), L.res1.data(), bw.ln2_w,
                        L.ln2_mean.data(), L.ln2_rstd.data(), R, C);
     // res1 = x + drop(c_proj(attn(c_attn(ln_1(x)))))
@@ -341,12 +349,11 @@ void train_backward(const NetDims& d, const Tensors<const S>& w, Activations<S>&
     } else {
       std::copy(a.dres.begin(), a.dres.begin() + R * C, a.dproj.begin());
     }
-    detail::zero(a.datty, N * C);
     if (last) {
       // c_proj ran on the state rows: its input gradient goes back to rows 3k+1
-      detail::zero(a.dlnf, NK * C);
+      detail::zero(a.datty, N * C);
       linear_backward(a.dlnf.data(), gb.proj_w, gb.proj_b, a.dproj.data(), a.atty_s.data(),
-                      bw.proj_w, NK, C, C);
+                      bw.proj_w, NK, C, C, a.gemm_ctx(), InputGrad::overwrite);
       for (Index n = 0; n < NK; ++n)
         std::memcpy(&a.datty[(3 * n + 1) * C], &a.dlnf[n * C], sizeof(S) * C);
       // the residual gradient of the block input: d(res1) at the state rows, 0 elsewhere
@@ -356,14 +363,13 @@ void train_backward(const NetDims& d, const Tensors<const S>& w, Activations<S>&
         std::memcpy(&a.dres[(3 * n + 1) * C], &a.dxs[n * C], sizeof(S) * C);
     } else {
       linear_backward(a.datty.data(), gb.proj_w, gb.proj_b, a.dproj.data(), L.atty.data(),
-                      bw.proj_w, N, C, C);
+                      bw.proj_w, N, C, C, a.gemm_ctx(), InputGrad::overwrite);
     }
     detail::zero(a.dqkv, N * 3 * C);
     attention_backward(a.dqkv.data(), a.datty.data(), L.qkv.data(), L.att.data(),
                        drop ? L.att_keep.data() : nullptr, p, a.att_scratch.data(), B, T, C, NH);
-    detail::zero(a.dln, N * C);
     linear_backward(a.dln.data(), gb.attn_w, gb.attn_b, a.dqkv.data(), L.ln1.data(), bw.attn_w, N,
-                    C, 3 * C);
+                    C, 3 * C, a.gemm_ctx(), InputGrad::overwrite);
     layernorm_backward(a.dres.data(), gb.ln1_w, gb.ln1_b, a.dln.data(), xin, bw.ln1_w,
                        L.ln1_mean.data(), L.ln1_rstd.data(), N, C);
   }
@@ -383,11 +389,11 @@ void train_backward(const NetDims& d, const Tensors<const S>& w, Activations<S>&
   dt_tokens_backward(a.dh_r.data(), a.dh_s.data(), a.dh_a.data(), g.timestep_w, a.dtok.data(),
                      batch.timesteps, B, K, C);
   linear_backward<S>(nullptr, g.return_w, g.return_b, a.dh_r.data(), batch.rtg, w.return_w, NK, 1,
-                     C);
+                     C, a.gemm_ctx());
   linear_backward<S>(nullptr, g.state_w, g.state_b, a.dh_s.data(), batch.states, w.state_w, NK,
-                     d.state_dim, C);
+                     d.state_dim, C, a.gemm_ctx());
   linear_backward<S>(nullptr, g.action_w, g.action_b, a.dh_a.data(), batch.actions, w.action_w, NK,
-                     A, C);
+                     A, C, a.gemm_ctx());
 }
 
 }  // namespace gridshield::dt::train

@@ -37,6 +37,10 @@ struct TrainerConfig {
   bool churn_of_error = false;
   std::uint64_t seed = 0;  ///< dropout masks (weights are initialised by the caller)
   int threads = 1;         ///< the batch is split into this many contiguous parts
+  /// The Linear layers' matrix kernel (ops/gemm.hpp). Gemm::avx512 is the faster
+  /// (docs/dt.md#training-kernels); Eigen's stays the default so that every recorded training
+  /// command reproduces its checkpoint bit for bit (the two differ by summation order).
+  Gemm gemm = Gemm::eigen;
 };
 
 /// @brief Owns parameters, gradients, AdamW moments and per-thread activations.
@@ -69,6 +73,7 @@ class Trainer {
     const Index per = (batch_capacity + cfg_.threads - 1) / cfg_.threads;
     for (int t = 0; t < cfg_.threads; ++t) {
       acts_.emplace_back(dims_, per, cfg_.dropout > 0);
+      acts_.back().gemm = cfg_.gemm;
       grads_.emplace_back(layout_.size(), S(0));
     }
     opt_ = AdamW<S>(layout_, cfg_.adamw);
