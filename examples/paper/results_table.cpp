@@ -85,6 +85,8 @@ struct Args {
   /// Bound the step by the whole prediction's error (npcc::CvuSettings::separate_step_error =
   /// false; docs/verifiers.md#step-error): the CVU before the step's model.
   bool no_step_error = false;
+  int cvu_shrink = 0;
+  double cvu_shrink_min = 0.5;
 };
 
 /// The certified error with every constant (c1, c2, rel) multiplied by `f`.
@@ -674,6 +676,8 @@ std::string run_variant(const Args& args, const std::vector<Column>& columns, bo
   Variant v;
   v.ss.modal_stage = !args.no_modal;
   v.ss.cvu.separate_step_error = !args.no_step_error;
+  v.ss.cvu.repair_shrink = args.cvu_shrink;
+  v.ss.cvu.repair_shrink_min = args.cvu_shrink_min;
   if (args.cvu_error_factor != 1.0) {
     for (auto* e : {&v.ss.cvu.error, &v.ss.cvu.step_error}) scale_error(*e, args.cvu_error_factor);
     for (auto* bs : {&v.ss.cvu.error_bands, &v.ss.cvu.step_error_bands})
@@ -789,6 +793,12 @@ int main(int argc, char** argv) {
       .option("--cvu-error-factor", args.cvu_error_factor, "F",
               "multiply the CVU's certified error by F (diagnostic: F != 1 is not certified, "
               "docs/verifiers.md#load-bands)")
+      .option("--cvu-shrink", args.cvu_shrink, "N",
+              "after the CVU's corrections fail, try N proposals shrunk towards the "
+              "fallback's action (docs/verifiers.md#repair; default 0)",
+              0, 16)
+      .option("--cvu-shrink-min", args.cvu_shrink_min, "A",
+              "the smallest share of the step --cvu-shrink tries, in (0, 1) (default 0.5)")
       .flag("--no-step-error", args.no_step_error,
             "bound the step by the whole prediction's error, as before the step's model "
             "(docs/verifiers.md#step-error)")

@@ -135,6 +135,9 @@ struct CvuSettings {
   double repair_min_kept = 0.5;
   /// Stop repairing when no correction can pass (verify::CertifiedCvuModel::repair_early_stop).
   bool repair_early_stop = true;
+  /// Shrunk proposals tried after the corrections (verify::CertifiedCvuModel::repair_shrink).
+  int repair_shrink = 0;
+  double repair_shrink_min = 0.5;
   /// The model behind the sensitivities, and the quasi-static model's options (its shares of
   /// frequency response and valve limits are used with either source).
   CvuSensitivity sensitivity = CvuSensitivity::hybrid;
@@ -271,6 +274,8 @@ inline verify::CertifiedCvuModel certified_cvu_model(const power::Npcc140Plant& 
   m.repair_iterations = s.repair_iterations;
   m.repair_min_kept = s.repair_min_kept;
   m.repair_early_stop = s.repair_early_stop;
+  m.repair_shrink = s.repair_shrink;
+  m.repair_shrink_min = s.repair_shrink_min;
   m.unit_area = plant.unit_area();
   m.p_lo_mw = std::move(lin.p_lo_mw);
   m.p_hi_mw = std::move(lin.p_hi_mw);

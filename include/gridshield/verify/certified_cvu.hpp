@@ -196,7 +196,13 @@ struct CertifiedCvuModel {
   /// element's error alone leaves its failed test no room, or a correction would keep less than
   /// `repair_min_kept`. Only ever turns a repair into a rejection (the fallback acts).
   bool repair_early_stop = true;
-  std::vector<Index> unit_area;  ///< n, area of each unit (0-based); empty: one area
+  /// Repair by shrinking (docs/verifiers.md#repair): when the corrections fail, try this many
+  /// proposals on the segment to the alternative, alternative + α (proposal − alternative) with
+  /// α = repair_shrink_min^(j / repair_shrink), j = 1..repair_shrink, each re-verified by the
+  /// same test and refused below `repair_min_kept` like a correction; 0 = off (the default).
+  int repair_shrink = 0;
+  double repair_shrink_min = 0.5;  ///< the smallest α tried, in (0, 1)
+  std::vector<Index> unit_area;    ///< n, area of each unit (0-based); empty: one area
   Index v_offset = 0, theta_offset = 0, p_branch_offset = 0, p_gen_offset = 0;
   [[nodiscard]] Index n_units() const noexcept { return s_from.cols(); }
   [[nodiscard]] Index n_branches() const noexcept { return s_from.rows(); }
@@ -255,6 +261,8 @@ inline void validate(const CertifiedCvuModel& m) {
   if (!(m.base_mva > 0)) fail("base_mva must be > 0");
   if (m.repair_iterations < 0 || !(m.repair_min_kept >= 0 && m.repair_min_kept <= 1))
     fail("repair_iterations must be >= 0 and repair_min_kept in [0, 1]");
+  if (m.repair_shrink < 0 || !(m.repair_shrink_min > 0 && m.repair_shrink_min < 1))
+    fail("repair_shrink must be >= 0 and repair_shrink_min in (0, 1)");
   if (!m.unit_area.empty() && static_cast<Index>(m.unit_area.size()) != n)
     fail("unit_area must be empty or have " + nn + " entries");
   for (Index a : m.unit_area)
@@ -346,6 +354,8 @@ struct CertifiedCvuData {
   std::array<double, 64> area_proposed{}, area_repaired{};  ///< area totals of the redispatch
   int repair_steps = 0;      ///< corrections the last check made (0: none tried or needed)
   double repair_kept = 1.0;  ///< share of the area redispatch the repair kept
+  /// α of an accepted repair by shrinking (the share of the step kept), 1 when none.
+  double repair_alpha = 1.0;
   /// The kind of the element a repair fixed (the verdict gives its reason and index).
   CvuElement repaired_kind = CvuElement::none;
   // The screen's shortcut (docs/verifiers.md#certified-cvu, "Latency"): derived from the model
@@ -1022,6 +1032,7 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
                                    Eigen::Ref<VecX> action) noexcept {
   d.repair_steps = 0;
   d.repair_kept = 1.0;
+  d.repair_alpha = 1.0;
   d.repaired_kind = CvuElement::none;
   const Verdict first =
       detail::certified_cvu_screen(m, d, obs, setpoints_mw, alternative_mw, action);
@@ -1030,7 +1041,7 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
       (first.reason == Reason::line_overload || first.reason == Reason::line_worsening ||
        first.reason == Reason::voltage_low || first.reason == Reason::voltage_high ||
        first.reason == Reason::voltage_worsening);
-  if (!element_reject || m.repair_iterations == 0) return first;
+  if (!element_reject || (m.repair_iterations == 0 && m.repair_shrink == 0)) return first;
   // keep the box-repaired proposal and the first rejection's details, and its screen's data
   // (restored below instead of screening it again)
   d.original = action;
@@ -1068,6 +1079,21 @@ inline Verdict certified_cvu_check(const CertifiedCvuModel& m, CertifiedCvuData&
     if (d.repair_kept < m.repair_min_kept) {
       break;
     }
+    d.repaired_kind = kind0;
+    return Verdict::repaired(first.reason, margin0, static_cast<std::int32_t>(elem0));
+  }
+  // shrink towards the alternative: the step scaled by α (what the alternative does at α = 0
+  // passes every element test, docs/verifiers.md#counterfactual)
+  for (int j = 1; j <= m.repair_shrink; ++j) {
+    const double alpha = std::pow(m.repair_shrink_min, static_cast<double>(j) / m.repair_shrink);
+    action = alternative_mw + alpha * (d.original - alternative_mw);
+    ++d.repair_steps;
+    const Verdict v =
+        detail::certified_cvu_screen(m, d, obs, setpoints_mw, alternative_mw, action, true);
+    if (v.kind == VerdictKind::reject) continue;
+    d.repair_kept = detail::cvu_kept(m, d, setpoints_mw, action);
+    if (d.repair_kept < m.repair_min_kept) break;
+    d.repair_alpha = alpha;
     d.repaired_kind = kind0;
     return Verdict::repaired(first.reason, margin0, static_cast<std::int32_t>(elem0));
   }

@@ -331,6 +331,41 @@ TEST_CASE("CertifiedCvu: repair by projection, re-verified, and its refusal") {
   CHECK(strict.data().repair_kept < 0.5);
 }
 
+TEST_CASE("CertifiedCvu: repair by shrinking towards the alternative, re-verified") {
+  CertifiedCvuModel m = two_bus();  // no corrections: only the shrinking is tried
+  m.repair_shrink = 2;              // alpha = 0.707, then 0.5
+  CertifiedCvu cvu(m);
+  TwoBusPlant p;
+  const VecX o = obs_with(95.0);  // outside N (90 MW), inside E (100 MW): tau = 1 MW per step
+  VecX a = step_of(p, 0.7);       // +1.4 MW on the line: line_worsening
+  const VecX orig = a;
+  auto v = cvu.check(p, o, a);
+  CHECK(v.kind == VerdictKind::repair);
+  CHECK(v.reason == Reason::line_worsening);
+  CHECK(cvu.data().repair_alpha == doctest::Approx(std::sqrt(0.5)));  // 0.99 MW <= tau
+  CHECK(cvu.data().repair_steps == 1);
+  // on the segment to the alternative (here the setpoints in force)
+  const VecX want = p.sp + std::sqrt(0.5) * (orig - p.sp);
+  CHECK((a - want).cwiseAbs().maxCoeff() < 1e-12);
+  VecX again = a;
+  CHECK(cvu.check(p, o, again).kind == VerdictKind::pass);
+  // a step that still worsens by more than tau at half its size is rejected, the action restored
+  VecX big = step_of(p, 1.2);  // 2.4 MW; 1.7 and 1.2 MW shrunk
+  const VecX big0 = big;
+  v = cvu.check(p, o, big);
+  CHECK(v.kind == VerdictKind::reject);
+  CHECK(v.reason == Reason::line_worsening);
+  CHECK(big == big0);
+  CHECK(cvu.data().repair_alpha == 1.0);
+  // off by default
+  CertifiedCvu off(two_bus());
+  VecX b = orig;
+  CHECK(off.check(p, o, b).kind == VerdictKind::reject);
+  CertifiedCvuModel bad = two_bus();
+  bad.repair_shrink = -1;
+  CHECK_THROWS_WITH_AS(CertifiedCvu{bad}, doctest::Contains("repair_shrink"), ConfigError);
+}
+
 TEST_CASE("CertifiedCvu: bad input and configuration errors") {
   CertifiedCvu cvu(two_bus());
   TwoBusPlant p;
