@@ -23,6 +23,17 @@ std::vector<float> randn(Index n, unsigned seed) {
   return v;
 }
 
+/// c[i·n + j] += Σ_p a(i, p)·b(p, j) for i < m, j < n, p < kd, in double.
+template <class A, class B>
+void add_product(std::vector<double>& c, Index m, Index n, Index kd, A a, B b) {
+  for (Index i = 0; i < m; ++i)
+    for (Index j = 0; j < n; ++j) {
+      double acc = 0;
+      for (Index p = 0; p < kd; ++p) acc += static_cast<double>(a(i, p)) * b(p, j);
+      c[i * n + j] += acc;
+    }
+}
+
 /// max |got − ref| / (1 + max |ref|)
 double rel_diff(const std::vector<float>& got, const std::vector<double>& ref) {
   double worst = 0, scale = 0;
@@ -55,26 +66,18 @@ TEST_CASE("training GEMM kernel: linear forward and backward match double-precis
         dw_ref(dw0.begin(), dw0.end()), db_ref(db0.begin(), db0.end());
     for (Index i = 0; i < s.n; ++i)
       for (Index o = 0; o < s.oc; ++o) {
-        double acc = b[o];
-        for (Index k = 0; k < s.ic; ++k)
-          acc += static_cast<double>(x[i * s.ic + k]) * w[o * s.ic + k];
-        y_ref[i * s.oc + o] = acc;
+        y_ref[i * s.oc + o] = b[o];
         db_ref[o] += dy[i * s.oc + o];
       }
-    for (Index i = 0; i < s.n; ++i)
-      for (Index k = 0; k < s.ic; ++k) {
-        double acc = 0;
-        for (Index o = 0; o < s.oc; ++o)
-          acc += static_cast<double>(dy[i * s.oc + o]) * w[o * s.ic + k];
-        dx_ref[i * s.ic + k] += acc;
-      }
-    for (Index o = 0; o < s.oc; ++o)
-      for (Index k = 0; k < s.ic; ++k) {
-        double acc = 0;
-        for (Index i = 0; i < s.n; ++i)
-          acc += static_cast<double>(dy[i * s.oc + o]) * x[i * s.ic + k];
-        dw_ref[o * s.ic + k] += acc;
-      }
+    add_product(
+        y_ref, s.n, s.oc, s.ic, [&](Index i, Index k) { return x[i * s.ic + k]; },
+        [&](Index k, Index o) { return w[o * s.ic + k]; });
+    add_product(
+        dx_ref, s.n, s.ic, s.oc, [&](Index i, Index o) { return dy[i * s.oc + o]; },
+        [&](Index o, Index k) { return w[o * s.ic + k]; });
+    add_product(
+        dw_ref, s.oc, s.ic, s.n, [&](Index o, Index i) { return dy[i * s.oc + o]; },
+        [&](Index i, Index k) { return x[i * s.ic + k]; });
     for (const auto kind : {dtt::Gemm::eigen, dtt::Gemm::avx512}) {
       CAPTURE(static_cast<int>(kind));
       std::vector<float> pack(static_cast<std::size_t>(s.ic * s.oc) + 1, 0.f);
