@@ -139,6 +139,23 @@ void BM_certified_cvu_check_accept(benchmark::State& st) {
 }
 BENCHMARK(BM_certified_cvu_check_accept)->Unit(benchmark::kMicrosecond);
 
+/// The two above with the repair by shrinking on (docs/verifiers.md#shrink: 4 steps of the
+/// proposal towards the setpoints in force, down to a quarter), each step one more screen.
+npcc::CvuSettings shrink_settings() {
+  npcc::CvuSettings s;
+  s.repair_shrink = 4;
+  s.repair_shrink_min = 0.25;
+  return s;
+}
+void BM_certified_cvu_check_shrink(benchmark::State& st) {
+  certified_cvu_random(st, shrink_settings());
+}
+BENCHMARK(BM_certified_cvu_check_shrink)->Unit(benchmark::kMicrosecond);
+void BM_certified_cvu_check_accept_shrink(benchmark::State& st) {
+  certified_cvu_random(st, shrink_settings(), 1.0);
+}
+BENCHMARK(BM_certified_cvu_check_accept_shrink)->Unit(benchmark::kMicrosecond);
+
 /// The same proposals with the step bounded by the whole prediction's error alone
 /// (npcc::CvuSettings::separate_step_error = false, docs/verifiers.md#step-error): the cost of
 /// the step's own model.
