@@ -352,7 +352,8 @@ struct CertifiedCvuData {
   VecX original;  ///< n, the proposal after the capacity/ramp repair
   VecX row;       ///< n, scratch: the binding element's sensitivity
   std::array<double, 64> area_proposed{}, area_repaired{};  ///< area totals of the redispatch
-  int repair_steps = 0;      ///< corrections the last check made (0: none tried or needed)
+  /// Proposals the last check re-screened: corrections and shrunk steps (0: none tried or needed).
+  int repair_steps = 0;
   double repair_kept = 1.0;  ///< share of the area redispatch the repair kept
   /// α of an accepted repair by shrinking (the share of the step kept), 1 when none.
   double repair_alpha = 1.0;

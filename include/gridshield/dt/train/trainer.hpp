@@ -38,8 +38,8 @@ struct TrainerConfig {
   std::uint64_t seed = 0;  ///< dropout masks (weights are initialised by the caller)
   int threads = 1;         ///< the batch is split into this many contiguous parts
   /// The Linear layers' matrix kernel (ops/gemm.hpp). Gemm::avx512 is the faster
-  /// (docs/dt.md#training-kernels); Eigen's stays the default so that every recorded training
-  /// command reproduces its checkpoint bit for bit (the two differ by summation order).
+  /// (docs/dt.md#training-kernels); Eigen's stays the default, the kernel the shipped checkpoints
+  /// were trained with (the two differ by summation order).
   Gemm gemm = Gemm::eigen;
 };
 
